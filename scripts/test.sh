@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Install everything the tests need and run them.  Usage: bash scripts/test.sh [pytest args]
+#   - Debian's chromium for the browser tests (apt, needs root; skipped if present)
+#   - a virtual environment (.venv, or $VENV) with the package and its test extras
+#   - pytest over tests/
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export DEBIAN_FRONTEND=noninteractive PYTHONDONTWRITEBYTECODE=1
+if ! [ -x /usr/bin/chromium ]; then
+  if [ "$(id -u)" = 0 ]; then
+    apt-get update -q && apt-get install -y -q chromium
+  else
+    echo "warning: /usr/bin/chromium missing and not root: browser tests will be skipped" >&2
+  fi
+fi
+VENV=${VENV:-.venv}
+[ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
+"$VENV/bin/pip" install -q --upgrade pip >/dev/null
+"$VENV/bin/pip" install -q -e ".[test]"
+export NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$PWD/.numba_cache}
+"$VENV/bin/python" -m pytest "$@"
