@@ -1,0 +1,1 @@
+"""Independent synthetic-recording generator for evaluating the diagnosis (see model.py)."""
