@@ -1,0 +1,240 @@
+"""Simulate workbook vehicles on drive cycles and write one summary row per run.
+
+Every selected vehicle is driven on every selected cycle.  The result has the
+columns vehicle_name, powertrain, cycle, mpgge, kwh_per_mi, dist_mi, fuel_kwh,
+battery_kwh, soc_init, soc_final, trace_miss_mps (empty where not applicable).
+
+Examples:
+  fastsim-panel run --cycles udds,hwfet --out results.csv
+  fastsim-panel run --workbook my.xlsx --vehicles "2012 Ford Fusion" --cycles trip.csv --out r.xlsx
+  fastsim-panel run --vehicles all --cycles us06 --ambient-c -7 --thermal    (CSV to stdout)
+
+An existing --out file is never overwritten unless --force is given, and the
+output may never be one of the input files.  Files are written atomically (a
+temporary file renamed into place), so an interrupted run leaves no half file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from fastsim_panel.errors import InputError, Problem
+
+OUT_SUFFIXES = (".csv", ".xlsx")
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def _out_path(text: str) -> Path:
+    path = Path(text)
+    if path.suffix.lower() not in OUT_SUFFIXES:
+        raise argparse.ArgumentTypeError(
+            f"--out must end in {' or '.join(OUT_SUFFIXES)}, got {text!r}"
+        )
+    return path
+
+
+def add_common_arguments(parser: argparse.ArgumentParser) -> None:
+    """Workbook, vehicle selection and run conditions (shared with ``batch``)."""
+    parser.add_argument(
+        "--workbook", metavar="W.xlsx", type=Path, default=None,
+        help="vehicle workbook (default: the bundled FASTSim vehicle workbook)",
+    )
+    parser.add_argument(
+        "--vehicles", metavar="all|NAME,NAME", default="all",
+        help="vehicles to simulate: 'all' (default) or comma-separated names as in the workbook",
+    )
+    cond = parser.add_argument_group("run conditions (defaults reproduce base FASTSim)")
+    cond.add_argument("--ambient-c", metavar="X", type=_finite_float, default=None,
+                      help="ambient temperature [degC] (default 22)")
+    cond.add_argument("--init-temp-c", metavar="X", type=_finite_float, default=None,
+                      help="initial engine/cabin/battery temperature [degC] (default: warm); "
+                           "used with --thermal")
+    cond.add_argument("--altitude-m", metavar="X", type=_finite_float, default=None,
+                      help="altitude above sea level [m] (default 0)")
+    cond.add_argument("--wind-mps", metavar="X", type=_finite_float, default=None,
+                      help="headwind [m/s], negative = tailwind (default 0)")
+    cond.add_argument("--thermal", action=argparse.BooleanOptionalAction, default=None,
+                      help="switch the thermal model on (default off, as base FASTSim)")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter  # keep the examples' layout
+    add_common_arguments(parser)
+    parser.add_argument(
+        "--cycles", metavar="udds,hwfet,PATH.csv", default="udds,hwfet",
+        help="comma-separated bundled cycle names and/or cycle CSV files (default udds,hwfet)",
+    )
+    parser.add_argument(
+        "--out", metavar="results.csv|.xlsx", type=_out_path, default=None,
+        help="output file (.csv or .xlsx); default: CSV on stdout",
+    )
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+
+
+def conditions_from_args(args: argparse.Namespace) -> dict:
+    """Keyword arguments for ``simulate`` / ``simulate_batch`` from the CLI options given."""
+    mapping = {
+        "ambient_c": "ambient_temp_c",
+        "init_temp_c": "init_temp_c",
+        "altitude_m": "altitude_m",
+        "wind_mps": "headwind_mps",
+        "thermal": "thermal",
+    }
+    return {key: getattr(args, opt) for opt, key in mapping.items() if getattr(args, opt) is not None}
+
+
+def load_vehicles(workbook: Path | None):
+    """The workbook's vehicles (name -> Vehicle); the bundled workbook when ``None``."""
+    from fastsim_panel.workbook import load_workbook
+
+    if workbook is not None and not workbook.is_file():
+        raise InputError(Problem("workbook not found", file=str(workbook)))
+    wb = load_workbook(workbook) if workbook is not None else load_workbook()
+    return dict(wb.vehicles)
+
+
+def select_vehicles(available: dict, spec: str, source: str) -> list:
+    """Pick vehicles by a comma-separated name list (or ``all``); unknown names are errors.
+
+    Matching is exact, then case-insensitive; an unknown name's error lists the closest
+    names in the workbook.
+    """
+    if not available:
+        raise InputError(Problem("the workbook has no vehicles", file=source))
+    if spec.strip().lower() == "all":
+        return list(available.values())
+    by_lower = {name.lower(): name for name in available}
+    chosen, problems = [], []
+    for raw in spec.split(","):
+        name = raw.strip()
+        if not name:
+            continue
+        key = name if name in available else by_lower.get(name.lower())
+        if key is not None:
+            chosen.append(available[key])
+            continue
+        close = difflib.get_close_matches(name, list(available), n=5, cutoff=0.5)
+        close += [n for n in available if name.lower() in n.lower() and n not in close][: 5 - len(close)]
+        hint = ("; closest: " + "; ".join(repr(c) for c in close)) if close else (
+            f"; the workbook has {len(available)} vehicles, list them with 'fastsim-panel validate'"
+        )
+        problems.append(Problem(f"unknown vehicle {name!r}{hint}", file=source, column="--vehicles"))
+    if problems:
+        raise InputError(problems)
+    if not chosen:
+        raise InputError(Problem("--vehicles names no vehicle", column="--vehicles"))
+    return chosen
+
+
+def load_cycles(spec: str) -> list:
+    """Load each comma-separated bundled cycle name or CSV path; all problems at once."""
+    from fastsim_panel.cycle import list_cycles, load_cycle
+
+    items = [s.strip() for s in spec.split(",") if s.strip()]
+    if not items:
+        raise InputError(Problem("--cycles names no cycle", column="--cycles"))
+    cycles, problems = [], []
+    bundled = list_cycles()
+    for item in items:
+        looks_like_file = item.lower().endswith(".csv") or os.sep in item or "/" in item
+        if looks_like_file and not Path(item).is_file():
+            problems.append(Problem("cycle file not found", file=item, column="--cycles"))
+            continue
+        if not looks_like_file and item.lower() not in bundled:
+            close = difflib.get_close_matches(item.lower(), bundled, n=3, cutoff=0.5)
+            problems.append(Problem(
+                f"unknown cycle {item!r}; bundled cycles: {', '.join(bundled)}"
+                + (f" (did you mean {', '.join(close)}?)" if close else ""),
+                column="--cycles",
+            ))
+            continue
+        try:
+            cycles.append(load_cycle(item))
+        except InputError as exc:
+            problems.extend(exc.problems)
+    if problems:
+        raise InputError(problems)
+    return cycles
+
+
+def check_out_path(out: Path, force: bool, inputs: list[Path]) -> None:
+    """Refuse to overwrite an existing file without ``force``, and any input file ever."""
+    resolved = out.resolve()
+    for path in inputs:
+        if path is not None and Path(path).exists() and Path(path).resolve() == resolved:
+            raise InputError(Problem("--out is one of the input files; it is never overwritten", file=str(out)))
+    if out.exists() and not force:
+        raise InputError(Problem("output file exists; use --force to overwrite it", file=str(out)))
+    if out.exists() and out.is_dir():
+        raise InputError(Problem("output path is a directory", file=str(out)))
+    if not out.parent.exists():
+        raise InputError(Problem("output directory does not exist", file=str(out.parent)))
+
+
+def write_table(frame, out: Path) -> None:
+    """Write the results atomically as CSV or xlsx (temporary file + ``os.replace``)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}-", suffix=out.suffix, dir=out.parent)
+    os.close(fd)
+    try:
+        if out.suffix.lower() == ".csv":
+            frame.to_csv(tmp, index=False)
+        else:
+            _write_xlsx(frame, Path(tmp))
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _write_xlsx(frame, path: Path) -> None:
+    """One sheet 'Results', header row = column names, empty cells for NaN."""
+    import math as _math
+
+    from openpyxl import Workbook
+
+    wb = Workbook()
+    ws = wb.active
+    ws.title = "Results"
+    ws.append(list(frame.columns))
+    for row in frame.itertuples(index=False):
+        ws.append([None if isinstance(v, float) and _math.isnan(v) else v for v in row])
+    ws.freeze_panes = "A2"
+    for col, width in zip("ABC", (38, 10, 12)):
+        ws.column_dimensions[col].width = width
+    wb.save(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from fastsim_panel.batch import simulate_batch
+
+    if args.out is not None:
+        cycle_files = [Path(s.strip()) for s in args.cycles.split(",") if s.strip()]
+        check_out_path(args.out, args.force, [args.workbook, *cycle_files])
+    source = str(args.workbook) if args.workbook else "bundled workbook"
+    vehicles = select_vehicles(load_vehicles(args.workbook), args.vehicles, source)
+    cycles = load_cycles(args.cycles)
+    frame = simulate_batch(
+        vehicles, cycles, progress_bar=not args.quiet, **conditions_from_args(args)
+    )
+    if args.out is None:
+        frame.to_csv(sys.stdout, index=False)
+    else:
+        write_table(frame, args.out)
+        print(f"wrote {len(frame)} rows to {args.out}", file=sys.stderr)
+    return 0
