@@ -1,0 +1,55 @@
+"""Build the bundled vehicle workbook ``workbooks/vehicles.xlsx`` from FASTSim's vehicle database.
+
+Usage::
+
+    python scripts/build_workbook.py            # refuses to overwrite an existing workbook
+    python scripts/build_workbook.py --force    # rebuild in place (atomic replace)
+    python scripts/build_workbook.py --out other.xlsx
+
+The source is the committed copy ``fastsim_panel/data/fastsim2/FASTSim_py_veh_db.csv``
+(FASTSim 2.1.5, Apache-2.0; see SOURCE.txt there).  Every row is read and checked by
+:func:`fastsim_panel.workbook.read_fastsim_csv`, which cleans the database's quirks
+(``83%`` -> 0.83, empty ``veh_override_kg`` -> none, TRUE/FALSE -> booleans, list-valued
+map columns kept as text lists, ``0`` in ``val_*`` / ``veh_year`` -> not known), and
+written by :func:`fastsim_panel.workbook.write_workbook`.  Rebuilding reproduces the
+committed workbook cell for cell (tests/test_workbook_build.py checks it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from fastsim_panel.errors import InputError
+from fastsim_panel.workbook import REPO_ROOT, bundled_workbook_path, read_fastsim_csv, write_workbook
+
+SOURCE_CSV = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
+
+
+def build(out: Path, overwrite: bool = False) -> int:
+    """Build the workbook at ``out``; return the number of vehicles written."""
+    vehicles, problems = read_fastsim_csv(SOURCE_CSV)
+    if problems:
+        raise InputError(problems)
+    write_workbook(vehicles, out, overwrite=overwrite)
+    return len(vehicles)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=bundled_workbook_path(), help="output .xlsx")
+    parser.add_argument("--force", action="store_true", help="replace an existing output file")
+    args = parser.parse_args(argv)
+    try:
+        n = build(args.out, overwrite=args.force)
+    except InputError as exc:
+        for problem in exc.problems:
+            print(f"error: {problem}", file=sys.stderr)
+        return 1
+    print(f"wrote {n} vehicles to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
