@@ -1,0 +1,337 @@
+"""The diagnosis: which physics is missing from the model of a recording.
+
+Steps (issue "Diagnosis"):
+
+1. simulate the recording's speed trace with the vehicle (base conditions);
+2. estimate and remove the sensor delay of the measured channel (cross-correlation);
+3. residual r(t) = measured - simulated; noise level from its first differences;
+   mismatch windows where the moving-average residual is significant, with their
+   excess energy;
+4. greedy forward selection over the effect library: each candidate is fitted by
+   re-simulating with the effect modelled through the engine's run conditions,
+   scored on held-out time blocks (k-fold cross-validation over interleaved
+   blocks); the best candidate is kept only if it cuts the held-out error by at
+   least ``min_gain`` and in most folds; repeat while a significant mismatch remains;
+5. ``unexplained`` when a significant mismatch remains that no effect explains.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from fastsim_panel.diagnose import locate
+from fastsim_panel.diagnose.effects import EFFECT_NAMES, EffectFit, FitContext, library, merge_conditions
+from fastsim_panel.errors import InputError, Problem
+
+#: measured channel -> SimResult attribute holding the same quantity
+CHANNELS = {"fuel_power_kw": "fuel_kw", "battery_power_kw": "ess_kw"}
+
+
+@dataclass
+class Finding:
+    """One effect kept by the diagnosis."""
+
+    effect: str
+    explanation: str
+    parameters: dict
+    rmse_kw: float
+    energy_error_pct: float
+    heldout_gain_pct: float
+
+    def to_dict(self) -> dict:
+        return {"effect": self.effect, "explanation": self.explanation, "parameters": self.parameters,
+                "rmse_kw": self.rmse_kw, "energy_error_pct": self.energy_error_pct,
+                "heldout_gain_pct": self.heldout_gain_pct}
+
+
+@dataclass
+class DiagnosisReport:
+    """Result of :func:`diagnose` (see :meth:`to_dict` for the JSON layout).
+
+    Attributes
+    ----------
+    vehicle, channel : str
+    lag_s : int
+        Sensor delay removed from the measured channel [s].
+    noise_kw : float
+        Noise level of the residual [kW].
+    baseline, final : dict
+        ``rmse_kw`` [kW] and ``energy_error_pct`` [%] before and after the findings.
+    mismatch : list of MismatchWindow
+        Significant windows of the baseline residual.
+    remaining : list of MismatchWindow
+        Significant windows left after the findings.
+    findings : list of Finding
+        Ordered by how much each explains (the greedy order).
+    unexplained : bool
+    candidates : list of dict
+        Held-out gain of every candidate tried at each step (for the report).
+    time_s, measured_kw, baseline_kw, final_kw : ndarray
+        Traces for plotting (measured after delay removal).
+    """
+
+    vehicle: str
+    channel: str
+    lag_s: int
+    noise_kw: float
+    baseline: dict
+    final: dict
+    mismatch: list
+    remaining: list
+    findings: list
+    unexplained: bool
+    candidates: list = field(default_factory=list)
+    time_s: np.ndarray = field(default=None, repr=False)
+    measured_kw: np.ndarray = field(default=None, repr=False)
+    baseline_kw: np.ndarray = field(default=None, repr=False)
+    final_kw: np.ndarray = field(default=None, repr=False)
+    final_conditions: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def effects(self) -> list[str]:
+        """Names of the effects found, in order."""
+        return [f.effect for f in self.findings]
+
+    def to_dict(self) -> dict:
+        """The JSON layout of the issue."""
+        return {
+            "vehicle": self.vehicle,
+            "channel": self.channel,
+            "lag_s": self.lag_s,
+            "noise_kw": self.noise_kw,
+            "baseline": self.baseline,
+            "mismatch": [w.to_dict() for w in self.mismatch],
+            "findings": [f.to_dict() for f in self.findings],
+            "final": self.final,
+            "remaining_mismatch": [w.to_dict() for w in self.remaining],
+            "unexplained": self.unexplained,
+            "candidates": self.candidates,
+        }
+
+    def to_json(self, path) -> None:
+        """Write the JSON report atomically (temp file + rename)."""
+        from fastsim_panel.diagnose.report import write_json
+
+        write_json(self, path)
+
+    def to_html(self, path) -> None:
+        """Write the Bokeh HTML report atomically."""
+        from fastsim_panel.diagnose.report import write_html
+
+        write_html(self, path)
+
+
+def _metrics(measured, simulated, valid) -> dict:
+    return {"rmse_kw": round(locate.rmse_kw(measured, simulated, valid), 4),
+            "energy_error_pct": round(locate.energy_error_pct(measured[valid], simulated[valid]), 3)}
+
+
+def _pick_channel(recording, vehicle, channel: str | None) -> str:
+    chans = getattr(recording, "channels", {}) or {}
+    source = str(getattr(recording, "source", None) or getattr(recording, "path", None) or "recording")
+    if channel is not None:
+        if channel not in CHANNELS:
+            raise InputError(Problem(f"channel must be one of {', '.join(CHANNELS)}, got '{channel}'",
+                                     file=source))
+        if channel not in chans:
+            raise InputError(Problem(f"the recording has no '{channel}' channel", file=source, column=channel))
+        return channel
+    from fastsim_panel.vehicle import Powertrain
+
+    pt = vehicle.powertrain
+    order = ("battery_power_kw", "fuel_power_kw") if pt == Powertrain.BEV else ("fuel_power_kw", "battery_power_kw")
+    for name in order:
+        if name in chans and np.isfinite(np.asarray(chans[name], float)).any():
+            if name == "fuel_power_kw" and pt == Powertrain.BEV:
+                raise InputError(Problem(f"the recording measures fuel but vehicle '{vehicle.name}' is a BEV "
+                                         "(no fuel converter): mismatched vehicle and channel", file=source,
+                                         column=name))
+            if name == "battery_power_kw" and pt == Powertrain.CONV:
+                raise InputError(Problem(f"the recording measures battery power but vehicle '{vehicle.name}' is "
+                                         "conventional (no traction battery): mismatched vehicle and channel",
+                                         file=source, column=name))
+            return name
+    raise InputError(Problem("the recording has no measured energy channel (fuel_power_kw, fuel_rate_g_per_s, "
+                             "fuel_flow_cc_per_s, battery_power_kw or battery_voltage_v + battery_current_a)",
+                             file=source))
+
+
+def _resolve_vehicle(vehicle, workbook):
+    if not isinstance(vehicle, str):
+        return vehicle
+    from fastsim_panel.workbook import load_workbook
+
+    wb = load_workbook(workbook) if workbook is not None else load_workbook()
+    vehicles = wb.vehicles
+    if vehicle in vehicles:
+        return vehicles[vehicle]
+    import difflib
+
+    close = difflib.get_close_matches(vehicle, list(vehicles), n=3, cutoff=0.4)
+    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    raise InputError(Problem(f"vehicle '{vehicle}' is not in the workbook ({len(vehicles)} vehicles){hint}",
+                             file=str(workbook) if workbook else "bundled workbook", sheet="Vehicles"))
+
+
+def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_attr: str) -> bool:
+    """Whether the engine applies a warm-up penalty: a cold start must use more fuel than a hot one."""
+    try:
+        hot = simulate_fn(vehicle, cycle, **merge_conditions(base, {"thermal": True}))
+        cold = simulate_fn(vehicle, cycle, **merge_conditions(base, {"thermal": True, "init_temp_c": -5.0,
+                                                                      "ambient_temp_c": -5.0}))
+    except (TypeError, ValueError, NotImplementedError, KeyError):
+        return False
+    e_hot = float(np.sum(getattr(hot, channel_attr)))
+    e_cold = float(np.sum(getattr(cold, channel_attr)))
+    return e_cold > e_hot * 1.005
+
+
+def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
+             simulate_fn: Callable | None = None, conditions: dict | None = None,
+             effects: list[str] | None = None, max_lag_s: int = 10, n_folds: int = 5,
+             block_s: int = 60, min_gain: float = 0.08, window_s: int = 120,
+             rel_floor: float = 0.06, max_findings: int = 3) -> DiagnosisReport:
+    """Diagnose which physics is missing from the model of a recording.
+
+    Parameters
+    ----------
+    recording : Recording or path
+        A recording (:func:`fastsim_panel.recordings.load_recording`) or its file path.
+    vehicle : Vehicle or str
+        The vehicle, or its name in ``workbook``.
+    workbook : path, optional
+        Workbook to look the vehicle name up in (default: the bundled one).
+    channel : str, optional
+        ``"fuel_power_kw"`` or ``"battery_power_kw"``; default from the powertrain.
+    simulate_fn : callable, optional
+        ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``; default
+        :func:`fastsim_panel.engine.simulate`.
+    conditions : dict, optional
+        Known run conditions applied to every simulation (e.g. a recorded grade).
+    effects : list of str, optional
+        Restrict the candidates (default: all of ``EFFECT_NAMES``).
+    max_lag_s : int
+        Largest sensor delay searched [s].
+    n_folds, block_s : int
+        Cross-validation: interleaved time blocks of ``block_s`` seconds in ``n_folds`` folds.
+    min_gain : float
+        Smallest relative reduction of the held-out squared error for an effect to be kept [-].
+    window_s, rel_floor : float
+        Mismatch windows: moving-average length [s] and practical significance floor as a
+        fraction of the mean absolute measured power [-] (see :func:`locate.locate_mismatch`).
+    max_findings : int
+        Most effects reported.
+
+    Returns
+    -------
+    DiagnosisReport
+    """
+    if isinstance(recording, (str, bytes)) or hasattr(recording, "__fspath__"):
+        from fastsim_panel.recordings import load_recording
+
+        recording = load_recording(recording)
+    vehicle = _resolve_vehicle(vehicle, workbook)
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate as simulate_fn
+    if effects is not None:
+        unknown = sorted(set(effects) - set(EFFECT_NAMES))
+        if unknown:
+            raise InputError(Problem(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}"))
+    chan = _pick_channel(recording, vehicle, channel)
+    attr = CHANNELS[chan]
+    cycle = recording.to_cycle()
+    measured_raw = np.asarray(recording.channels[chan], float)
+    n = len(cycle.time_s)
+    if len(measured_raw) != n:
+        raise InputError(Problem(f"channel '{chan}' has {len(measured_raw)} samples but the speed trace has {n}"))
+    finite = np.isfinite(measured_raw)
+    measured_raw = np.where(finite, measured_raw, 0.0)
+    base = dict(conditions or {})
+    chans = recording.channels
+    ambient = 22.0
+    if "ambient_temp_c" in chans and np.isfinite(np.asarray(chans["ambient_temp_c"], float)).any():
+        ambient = float(np.nanmean(np.asarray(chans["ambient_temp_c"], float)))
+
+    def run_result(extra: dict):
+        return simulate_fn(vehicle, cycle, **merge_conditions(base, extra))
+
+    def channel_of(res) -> np.ndarray:
+        return np.asarray(getattr(res, attr), float)
+
+    def run(extra: dict) -> np.ndarray:
+        return channel_of(run_result(extra))
+
+    baseline_kw = run({})
+    lag = locate.estimate_lag_s(measured_raw, baseline_kw, max_lag_s)
+    measured = locate.shift_series(measured_raw, lag)
+    valid = locate.shift_series(finite.astype(float), lag) > 0.5
+    if lag > 0:
+        valid[n - lag :] = False
+    elif lag < 0:
+        valid[: -lag] = False
+    residual = measured - baseline_kw
+    sigma = locate.noise_sigma_kw(residual[valid])
+    t = np.asarray(cycle.time_s, float)
+    meas_v = np.where(valid, measured, baseline_kw)  # invalid seconds carry no residual
+
+    def windows_of(pred):
+        return locate.locate_mismatch(t, meas_v, pred, sigma, window_s, rel_floor=rel_floor)
+
+    mismatch = windows_of(baseline_kw)
+    has_engine = vehicle.fc_max_power_kw > 0 and chan == "fuel_power_kw"
+    names = list(effects) if effects is not None else list(EFFECT_NAMES)
+    lib = [e for e in library() if e.name in names]
+    thermal_ok = False
+    if has_engine and any(e.name == "cold_start" for e in lib):
+        thermal_ok = thermal_warmup_available(simulate_fn, vehicle, cycle, base, attr)
+    ctx = FitContext(time_s=t, speed_mps=np.asarray(cycle.speed_mps, float), measured_kw=meas_v,
+                     valid=valid, folds=locate.time_blocks(n, n_folds, block_s), n_folds=n_folds,
+                     run=run, run_result=run_result, channel_of=channel_of, has_engine=has_engine,
+                     ambient_temp_c=ambient, thermal_available=thermal_ok)
+
+    findings: list[Finding] = []
+    candidates: list[dict] = []
+    current: dict = {}
+    current_pred = baseline_kw
+    remaining = mismatch
+    used: set[str] = set()
+    while remaining and len(findings) < max_findings:
+        cur_err = meas_v - current_pred
+        cur_fold = np.array([np.sum(cur_err[valid & (ctx.folds == k)] ** 2) for k in range(n_folds)])
+        cur_sse = float(cur_fold.sum())
+        step: list[tuple[float, EffectFit, int]] = []
+        for eff in lib:
+            if eff.name in used or not eff.applicable(ctx):
+                continue
+            fit = eff.fit(ctx, current, current_pred)
+            gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
+            n_better = int(np.sum(fit.fold_sse < cur_fold))
+            candidates.append({"step": len(findings) + 1, "effect": eff.name,
+                               "heldout_gain_pct": round(100 * gain, 2), "folds_improved": n_better,
+                               "parameters": {k: v for k, v in fit.parameters.items() if k != "grade"}})
+            step.append((gain, fit, n_better))
+        if not step:
+            break
+        step.sort(key=lambda s: -s[0])
+        gain, fit, n_better = step[0]
+        if gain < min_gain or n_better < int(np.ceil(0.6 * n_folds)):
+            break
+        eff = next(e for e in lib if e.name == fit.effect)
+        explanation = eff.explain(fit, ctx, cur_err)
+        current = merge_conditions(current, fit.conditions)
+        current_pred = fit.predicted_kw
+        used.add(fit.effect)
+        m = _metrics(meas_v, current_pred, valid)
+        findings.append(Finding(fit.effect, explanation, fit.parameters, m["rmse_kw"], m["energy_error_pct"],
+                                round(100 * gain, 2)))
+        remaining = windows_of(current_pred)
+    unexplained = bool(remaining)
+    return DiagnosisReport(
+        vehicle=vehicle.name, channel=chan, lag_s=int(lag), noise_kw=round(sigma, 4),
+        baseline=_metrics(meas_v, baseline_kw, valid), final=_metrics(meas_v, current_pred, valid),
+        mismatch=mismatch, remaining=remaining, findings=findings, unexplained=unexplained,
+        candidates=candidates, time_s=t, measured_kw=meas_v, baseline_kw=baseline_kw,
+        final_kw=current_pred, final_conditions=current)

@@ -1,0 +1,495 @@
+"""The library of missing-physics effects a diagnosis can name.
+
+Every effect is modelled through the engine's own run conditions
+(:class:`fastsim_panel.conditions.Conditions`): fitting an effect means
+re-simulating the recording's speed trace with that condition changed, never
+fitting a curve to the residual.  Effect names (exact, they are the output
+vocabulary): ``cold_start``, ``hvac_load``, ``road_grade``, ``added_mass``,
+``air_density``, ``wind``, ``rolling_resistance``.
+
+Physical signature of each effect in the residual r(t) (design notes, table
+"Diagnosing a mismatch"):
+
+============================  ==========================================  ==============================
+effect                        physics                                     signature in r(t)
+============================  ==========================================  ==============================
+cold_start                    lower engine efficiency until warm          positive, largest at the start,
+                              (Validation Report eqs. 20, 29-32)          decays with cumulative fuel
+hvac_load                     constant auxiliary power                    offset, present at standstill
+road_grade                    m g sin(theta) v                            ~ v, changes sign along distance
+added_mass                    m (a + g Crr) v                             concentrated in accelerations
+air_density                   1/2 rho Cd A v^3                            ~ v^3, high speed
+wind                          1/2 rho Cd A ((v+w)^2 - v^2) v              ~ v^2 w, high speed
+rolling_resistance            Crr m g v                                   ~ v at all speeds
+============================  ==========================================  ==============================
+
+Scalar effects are fitted on a grid of parameter values simulated once, refined
+by a parabola through the best three grid points; the simulated traces are
+interpolated between grid points so that each cross-validation fold can be fitted
+on its training seconds and scored on its held-out seconds without further
+simulations.  ``road_grade`` is fitted as a piecewise-constant grade along
+distance by regularised linear least squares on the engine's own sensitivity of
+source power to ascent power (two extra simulations), then re-simulated.
+
+References
+----------
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021, sec. 3.4, eqs. 29-33.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from fastsim_panel.units import AIR_DENSITY_KG_PER_M3, S_PER_H
+
+EFFECT_NAMES = ("cold_start", "hvac_load", "road_grade", "added_mass", "air_density", "wind",
+                "rolling_resistance")
+
+
+@dataclass
+class FitContext:
+    """What every effect needs to fit itself to one recording.
+
+    Attributes
+    ----------
+    time_s, speed_mps : ndarray
+        The recording's 1 Hz time [s] and speed [m/s].
+    measured_kw : ndarray
+        The measured channel after removing the sensor delay [kW].
+    valid : ndarray of bool
+        Seconds used in fits and scores (edges lost to the delay removal are excluded).
+    folds : ndarray of int
+        Cross-validation fold of each second (interleaved time blocks).
+    n_folds : int
+    run : callable
+        ``run(conditions: dict) -> ndarray``: simulate the recording's trace with these
+        run conditions (merged onto the base conditions) and return the simulated channel [kW].
+    run_result : callable
+        Same, returning the full :class:`SimResult`.
+    channel_of : callable
+        ``channel_of(result) -> ndarray``: the simulated channel [kW] of a result.
+    has_engine : bool
+        The vehicle has a fuel converter and the channel is fuel power.
+    ambient_temp_c : float
+        Ambient temperature of the test [degC] (recording channel, or 22 degC dyno default).
+    thermal_available : bool
+        The engine applies a warm-up model when ``thermal=True`` and ``init_temp_c`` is cold.
+    """
+
+    time_s: np.ndarray
+    speed_mps: np.ndarray
+    measured_kw: np.ndarray
+    valid: np.ndarray
+    folds: np.ndarray
+    n_folds: int
+    run: Callable[[dict], np.ndarray]
+    run_result: Callable[[dict], object]
+    channel_of: Callable[[object], np.ndarray]
+    has_engine: bool
+    ambient_temp_c: float = 22.0
+    thermal_available: bool = False
+
+
+@dataclass
+class EffectFit:
+    """Result of fitting one effect on top of the current model.
+
+    Attributes
+    ----------
+    effect : str
+    parameters : dict
+        Fitted parameters, names carrying their units (``aux_kw``, ``added_mass_kg``, ...).
+    conditions : dict
+        The run conditions that model the effect (merged with the current model's).
+    predicted_kw : ndarray
+        Simulated channel with the effect, fitted on all seconds [kW].
+    cv_sse : float
+        Sum of squared held-out errors over all folds [kW^2 s].
+    fold_sse : ndarray
+        Held-out SSE per fold [kW^2 s].
+    detail : dict
+        Effect-specific evidence used in the explanation.
+    """
+
+    effect: str
+    parameters: dict
+    conditions: dict
+    predicted_kw: np.ndarray
+    cv_sse: float
+    fold_sse: np.ndarray
+    detail: dict = field(default_factory=dict)
+
+
+def merge_conditions(base: dict, extra: dict) -> dict:
+    """Merge run-condition dicts; auxiliary loads add, other keys of ``extra`` win."""
+    out = dict(base)
+    for key, val in extra.items():
+        if key == "aux_kw" and key in out:
+            out[key] = np.asarray(out[key], float) + np.asarray(val, float)
+            if np.ndim(out[key]) == 0:
+                out[key] = float(out[key])
+        else:
+            out[key] = val
+    return out
+
+
+# ----------------------------------------------------------------------------- scalar fits
+
+def _parabola_min(x3: np.ndarray, y3: np.ndarray) -> float:
+    """Abscissa of the minimum of the parabola through three points (clamped to their span)."""
+    x0, x1, x2 = x3
+    y0, y1, y2 = y3
+    denom = (x0 - x1) * (x0 - x2) * (x1 - x2)
+    if denom == 0:
+        return float(x1)
+    a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / denom
+    b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / denom
+    if a <= 0:
+        return float(x1)
+    return float(np.clip(-b / (2 * a), min(x0, x2), max(x0, x2)))
+
+
+def _interp_pred(grid: np.ndarray, preds: np.ndarray, p: float) -> np.ndarray:
+    """Simulated trace at parameter ``p`` by linear interpolation between grid traces."""
+    j = int(np.clip(np.searchsorted(grid, p) - 1, 0, len(grid) - 2))
+    w = (p - grid[j]) / (grid[j + 1] - grid[j])
+    return (1 - w) * preds[j] + w * preds[j + 1]
+
+
+def _best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> float:
+    """Grid-and-parabola minimiser of the SSE over ``mask``."""
+    sse = np.array([np.sum((measured[mask] - p[mask]) ** 2) for p in preds])
+    g = int(np.argmin(sse))
+    if 0 < g < len(grid) - 1:
+        return _parabola_min(grid[g - 1 : g + 2], sse[g - 1 : g + 2])
+    return float(grid[g])
+
+
+def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Callable[[float], dict],
+               current: dict) -> tuple[float, np.ndarray, float, np.ndarray]:
+    """Fit one scalar parameter by simulated grid + parabola, with fold-wise held-out scores.
+
+    Returns
+    -------
+    best : float
+        Parameter fitted on all valid seconds.
+    predicted_kw : ndarray
+        Re-simulated channel at ``best`` [kW].
+    cv_sse : float
+        Held-out SSE summed over folds [kW^2 s].
+    fold_sse : ndarray
+        Held-out SSE per fold.
+    """
+    grid_arr = np.asarray(sorted(grid), float)
+    preds = np.array([ctx.run(merge_conditions(current, to_conditions(p))) for p in grid_arr])
+    meas = ctx.measured_kw
+    fold_sse = np.zeros(ctx.n_folds)
+    for k in range(ctx.n_folds):
+        train = ctx.valid & (ctx.folds != k)
+        test = ctx.valid & (ctx.folds == k)
+        p_k = _best_on(grid_arr, preds, meas, train)
+        pred_k = _interp_pred(grid_arr, preds, p_k)
+        fold_sse[k] = np.sum((meas[test] - pred_k[test]) ** 2)
+    best = _best_on(grid_arr, preds, meas, ctx.valid)
+    predicted = ctx.run(merge_conditions(current, to_conditions(best)))
+    return best, predicted, float(fold_sse.sum()), fold_sse
+
+
+# ----------------------------------------------------------------------------- evidence helpers
+
+def _corr(a: np.ndarray, b: np.ndarray) -> float:
+    a = a - a.mean()
+    b = b - b.mean()
+    d = np.sqrt(np.dot(a, a) * np.dot(b, b))
+    return float(np.dot(a, b) / d) if d > 0 else 0.0
+
+
+def _speed_bands(ctx: FitContext, delta: np.ndarray) -> dict:
+    """Mean effect [kW] at standstill, below 50 km/h and above 80 km/h."""
+    v = ctx.speed_mps
+    out = {}
+    for label, m in (("standstill", v < 0.1), ("urban", (v >= 0.1) & (v < 13.9)), ("highway", v >= 22.2)):
+        m = m & ctx.valid
+        out[label] = float(delta[m].mean()) if m.any() else float("nan")
+    return out
+
+
+def _fmt_kw(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:+.2f} kW"
+
+
+# ----------------------------------------------------------------------------- the effects
+
+class Effect:
+    """Base class: one named missing effect."""
+
+    name: str = ""
+
+    def applicable(self, ctx: FitContext) -> bool:
+        return True
+
+    def fit(self, ctx: FitContext, current: dict, current_pred: np.ndarray) -> EffectFit:
+        raise NotImplementedError
+
+    def explain(self, fit: EffectFit, ctx: FitContext, residual_kw: np.ndarray) -> str:
+        raise NotImplementedError
+
+
+class _Scalar(Effect):
+    """An effect with one scalar parameter mapped to one run condition."""
+
+    param: str = ""
+    unit: str = ""
+    grid: tuple[float, ...] = ()
+    null: float = 0.0
+
+    def conditions_for(self, value: float) -> dict:
+        return {self.param: float(value)}
+
+    def fit(self, ctx, current, current_pred):
+        best, pred, cv, folds = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current)
+        return EffectFit(self.name, {self.param: round(best, 4)}, self.conditions_for(best), pred, cv,
+                         folds, {"delta_kw": pred - current_pred})
+
+
+class HvacLoad(_Scalar):
+    name = "hvac_load"
+    param = "aux_kw"
+    grid = (0.0, 0.4, 0.8, 1.2, 1.8, 2.5, 3.5, 5.0, 7.0)
+
+    def explain(self, fit, ctx, residual_kw):
+        bands = _speed_bands(ctx, residual_kw)
+        moving = ctx.valid & (ctx.speed_mps >= 0.1)
+        moving_mean = float(residual_kw[moving].mean()) if moving.any() else float("nan")
+        return (f"left out: an auxiliary (heating / air-conditioning) load of {fit.parameters['aux_kw']:.2f} kW. "
+                f"Evidence: the residual is an offset present at standstill ({_fmt_kw(bands['standstill'])} "
+                f"while stopped, {_fmt_kw(moving_mean)} while moving), spread evenly over the whole trip, "
+                f"so it scales with time rather than distance or speed -> hvac_load.")
+
+
+class AddedMass(_Scalar):
+    name = "added_mass"
+    param = "added_mass_kg"
+    grid = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0, 1000.0)
+
+    def explain(self, fit, ctx, residual_kw):
+        accel = np.gradient(ctx.speed_mps)
+        acc = ctx.valid & (accel > 0.3)
+        cruise = ctx.valid & (np.abs(accel) < 0.1) & (ctx.speed_mps > 5)
+        r_acc = float(residual_kw[acc].mean()) if acc.any() else float("nan")
+        r_cru = float(residual_kw[cruise].mean()) if cruise.any() else float("nan")
+        c = _corr(residual_kw[ctx.valid], fit.detail["delta_kw"][ctx.valid])
+        return (f"left out: {fit.parameters['added_mass_kg']:.0f} kg of extra mass (passengers, cargo). "
+                f"Evidence: the residual is concentrated in accelerations ({_fmt_kw(r_acc)} mean while "
+                f"accelerating vs {_fmt_kw(r_cru)} at steady speed), following the inertial power m*a*v "
+                f"(correlation {c:.2f} with the re-simulated mass effect) -> added_mass.")
+
+
+class AirDensity(_Scalar):
+    name = "air_density"
+    param = "air_density_kg_per_m3"
+    grid = (0.85, 0.95, 1.05, 1.13, AIR_DENSITY_KG_PER_M3, 1.27, 1.35, 1.45, 1.55)
+    null = AIR_DENSITY_KG_PER_M3
+
+    def explain(self, fit, ctx, residual_kw):
+        bands = _speed_bands(ctx, residual_kw)
+        rho = fit.parameters["air_density_kg_per_m3"]
+        way = "thinner (altitude / heat)" if rho < AIR_DENSITY_KG_PER_M3 else "denser (cold)"
+        return (f"left out: {way} air, density {rho:.3f} kg/m3 instead of {AIR_DENSITY_KG_PER_M3}. "
+                f"Evidence: the residual grows with speed like v^3 ({_fmt_kw(bands['urban'])} below "
+                f"50 km/h, {_fmt_kw(bands['highway'])} above 80 km/h) and is absent at standstill "
+                f"({_fmt_kw(bands['standstill'])}) -> air_density.")
+
+
+class Wind(_Scalar):
+    name = "wind"
+    param = "headwind_mps"
+    grid = (-10.0, -6.0, -3.0, -1.5, 0.0, 1.5, 3.0, 6.0, 10.0)
+
+    def explain(self, fit, ctx, residual_kw):
+        bands = _speed_bands(ctx, residual_kw)
+        w = fit.parameters["headwind_mps"]
+        kind = "headwind" if w >= 0 else "tailwind"
+        return (f"left out: a {kind} of {abs(w):.1f} m/s. Evidence: the residual is aerodynamic "
+                f"(~ v^2*w, {_fmt_kw(bands['urban'])} below 50 km/h, {_fmt_kw(bands['highway'])} above "
+                f"80 km/h, none at standstill) and fits a speed offset of the air better than a change of "
+                f"air density -> wind.")
+
+
+class RollingResistance(_Scalar):
+    name = "rolling_resistance"
+    param = "rolling_resistance_factor"
+    grid = (0.6, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5, 1.8, 2.2)
+    null = 1.0
+
+    def explain(self, fit, ctx, residual_kw):
+        bands = _speed_bands(ctx, residual_kw)
+        f = fit.parameters["rolling_resistance_factor"]
+        return (f"left out: rolling resistance {f:.2f} x the vehicle's (tyres, pressure, road surface). "
+                f"Evidence: the residual is proportional to speed at all speeds ({_fmt_kw(bands['urban'])} "
+                f"below 50 km/h, {_fmt_kw(bands['highway'])} above 80 km/h, none at standstill), not "
+                f"concentrated in accelerations or at high speed -> rolling_resistance.")
+
+
+class ColdStart(Effect):
+    """Engine warm-up: simulated with the engine's thermal model from a cold initial temperature.
+
+    When the engine does not (yet) provide a warm-up model, a documented fallback is
+    used: an auxiliary load on the engine that decays with cumulative fuel energy,
+    ``aux(t) = P0 * exp(-E_fuel(t) / E0)``, which reproduces the lower efficiency of a
+    cold engine (more fuel for the same work) through the engine's own efficiency map.
+    """
+
+    name = "cold_start"
+    temps_c = (-10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 75.0, 90.0)
+    p0_grid = (0.0, 1.0, 2.0, 3.5, 5.0, 7.0, 10.0)
+    e0_grid_kwh = (0.3, 0.7, 1.5, 3.0)
+
+    def applicable(self, ctx):
+        return ctx.has_engine
+
+    def fit(self, ctx, current, current_pred):
+        if ctx.thermal_available:
+            def cond(t0):
+                return {"thermal": True, "init_temp_c": float(t0), "ambient_temp_c": ctx.ambient_temp_c}
+            best, pred, cv, folds = fit_scalar(ctx, self.name, list(self.temps_c), cond, current)
+            params = {"init_temp_c": round(best, 1), "ambient_temp_c": ctx.ambient_temp_c,
+                      "model": "engine thermal model (Validation Report eqs. 29-32)"}
+            return EffectFit(self.name, params, cond(best), pred, cv, folds,
+                             {"delta_kw": pred - current_pred})
+        return self._fit_fallback(ctx, current, current_pred)
+
+    def _fit_fallback(self, ctx, current, current_pred):
+        cum_kwh = np.concatenate([[0.0], np.cumsum(np.maximum(current_pred, 0.0))[:-1]]) / S_PER_H
+        best = None
+        for e0 in self.e0_grid_kwh:
+            shape = np.exp(-cum_kwh / e0)
+
+            def cond(p0, shape=shape):
+                return {"aux_kw": float(p0) * shape}
+            p0, pred, cv, folds = fit_scalar(ctx, self.name, list(self.p0_grid), cond, current)
+            if best is None or cv < best[3]:
+                best = (e0, p0, pred, cv, folds, cond(p0))
+        e0, p0, pred, cv, folds, cnd = best
+        params = {"warmup_extra_load_kw": round(p0, 3), "warmup_decay_fuel_kwh": e0,
+                  "model": "fallback: engine load decaying with cumulative fuel (no warm-up model in the engine)"}
+        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred})
+
+    def explain(self, fit, ctx, residual_kw):
+        r = residual_kw.copy()
+        r[~ctx.valid] = 0.0
+        n = len(r)
+        total_pos = float(np.sum(np.maximum(r, 0.0)))
+        cut = min(300, n // 3)
+        early = float(np.sum(r[:cut]))
+        late_rate = float(np.mean(r[cut:])) if n > cut else 0.0
+        share = 100.0 * early / total_pos if total_pos > 0 else 0.0
+        if "init_temp_c" in fit.parameters:
+            what = (f"the engine started cold: fitted initial engine temperature "
+                    f"{fit.parameters['init_temp_c']:.0f} degC at {fit.parameters['ambient_temp_c']:.0f} degC ambient, "
+                    f"warm-up simulated with the engine thermal model")
+        else:
+            what = (f"the engine started cold: a warm-up excess equivalent to "
+                    f"{fit.parameters['warmup_extra_load_kw']:.1f} kW of engine load at key-on, decaying over "
+                    f"{fit.parameters['warmup_decay_fuel_kwh']:.1f} kWh of fuel")
+        return (f"left out: {what}. Evidence: the excess is concentrated at the start ({early / S_PER_H:+.3f} kWh "
+                f"in the first {cut} s, {share:.0f} % of all positive residual), decays with cumulative fuel and "
+                f"is absent after warm-up (mean residual {late_rate:+.2f} kW afterwards) -> cold_start.")
+
+
+class RoadGrade(Effect):
+    """Road grade along distance: piecewise-constant grade on fixed-length segments.
+
+    The engine's sensitivity of the source channel to ascent power is measured with
+    two simulations at +/- ``probe`` constant grade; the segment grades then solve a
+    regularised linear least-squares problem (smoothness penalty on neighbouring
+    segments), and the fitted grade is re-simulated.
+    """
+
+    name = "road_grade"
+    segment_m = 400.0
+    probe = 0.02
+    smooth = 30.0  # penalty weight on grade differences between segments, relative units
+    max_grade = 0.15
+
+    def applicable(self, ctx):
+        return float(np.sum(ctx.speed_mps)) > 3 * self.segment_m
+
+    def _design(self, ctx, current):
+        plus = ctx.run_result(merge_conditions(current, {"grade": self.probe}))
+        minus = ctx.run_result(merge_conditions(current, {"grade": -self.probe}))
+        p0 = ctx.run(current)
+        asc_p = np.asarray(plus.ascent_kw, float)
+        asc_m = np.asarray(minus.ascent_kw, float)
+        ch_p = ctx.channel_of(plus)
+        ch_m = ctx.channel_of(minus)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s_up = np.where(asc_p > 0.05, (ch_p - p0) / asc_p, 0.0)
+            s_dn = np.where(asc_m < -0.05, (ch_m - p0) / asc_m, 0.0)
+        # ascent power per unit grade [kW]
+        a_unit = asc_p / self.probe
+        return p0, s_up, s_dn, a_unit
+
+    def _solve(self, r, a_unit, sens, seg, n_seg, mask):
+        x = np.zeros((len(r), n_seg))
+        cols = a_unit * sens
+        x[np.arange(len(r)), seg] = cols
+        xm = x[mask]
+        rm = r[mask]
+        scale = float(np.mean(cols[mask] ** 2)) if mask.any() else 1.0
+        d = np.diff(np.eye(n_seg), axis=0)
+        lam = self.smooth * scale * max(mask.sum() / n_seg, 1.0) * 0.05
+        a = xm.T @ xm + lam * d.T @ d + 1e-6 * scale * np.eye(n_seg)
+        g = np.linalg.solve(a, xm.T @ rm)
+        return np.clip(g, -self.max_grade, self.max_grade)
+
+    def _fit_mask(self, r, a_unit, s_up, s_dn, seg, n_seg, mask):
+        sens = 0.5 * (s_up + s_dn)
+        g = self._solve(r, a_unit, sens, seg, n_seg, mask)
+        for _ in range(2):  # up- and downhill sensitivities differ (regen); pick by sign
+            sens = np.where(g[seg] >= 0, s_up, s_dn)
+            g = self._solve(r, a_unit, sens, seg, n_seg, mask)
+        return g, sens
+
+    def fit(self, ctx, current, current_pred):
+        p0, s_up, s_dn, a_unit = self._design(ctx, current)
+        dist = np.concatenate([[0.0], np.cumsum(0.5 * (ctx.speed_mps[1:] + ctx.speed_mps[:-1]))])
+        seg = np.minimum((dist / self.segment_m).astype(int), int(dist[-1] // self.segment_m))
+        n_seg = int(seg.max()) + 1
+        r = ctx.measured_kw - p0
+        fold_sse = np.zeros(ctx.n_folds)
+        for k in range(ctx.n_folds):
+            train = ctx.valid & (ctx.folds != k)
+            test = ctx.valid & (ctx.folds == k)
+            g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, train)
+            lin = a_unit * sens * g[seg]
+            fold_sse[k] = np.sum((r[test] - lin[test]) ** 2)
+        g, _ = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, ctx.valid)
+        grade_s = g[seg]
+        pred = ctx.run(merge_conditions(current, {"grade": grade_s}))
+        elev = np.concatenate([[0.0], np.cumsum(grade_s[1:] * np.diff(dist))])
+        params = {"grade": [round(float(x), 5) for x in grade_s],
+                  "elevation_range_m": round(float(elev.max() - elev.min()), 1),
+                  "net_elevation_change_m": round(float(elev[-1]), 1),
+                  "segment_m": self.segment_m}
+        return EffectFit(self.name, params, {"grade": grade_s}, pred, float(fold_sse.sum()), fold_sse,
+                         {"delta_kw": pred - current_pred, "elevation_m": elev})
+
+    def explain(self, fit, ctx, residual_kw):
+        g = np.asarray(fit.parameters["grade"])
+        moving = ctx.valid & (ctx.speed_mps > 1)
+        up = float(np.mean(g[moving] > 0.005)) * 100 if moving.any() else 0.0
+        dn = float(np.mean(g[moving] < -0.005)) * 100 if moving.any() else 0.0
+        return (f"left out: road grade (a per-second grade series; elevation range "
+                f"{fit.parameters['elevation_range_m']:.0f} m, net change {fit.parameters['net_elevation_change_m']:+.0f} m). "
+                f"Evidence: the residual is proportional to speed at steady speed and changes sign along the "
+                f"distance (uphill on {up:.0f} % of the moving time, downhill on {dn:.0f} %), with more recovered "
+                f"or less used energy on the descents -> road_grade.")
+
+
+def library() -> list[Effect]:
+    """All effects, in a fixed order (the greedy search ranks them by the evidence)."""
+    return [ColdStart(), HvacLoad(), RoadGrade(), AddedMass(), AirDensity(), Wind(), RollingResistance()]
