@@ -1,0 +1,562 @@
+"""Panel views of the dashboard pages, bound to :mod:`fastsim_panel.dashboard.state`.
+
+One class per page with a ``view()``; the pages hold widgets only, all logic
+and data live in the state classes.  Long work (runs, fleet validation) is
+done in ``async`` callbacks that yield to the event loop between simulations
+so the progress bar moves.  Raw Bokeh models are never mutated in callbacks;
+figures are rebuilt and swapped into their pane (Panel handles the document
+lock for that).  Every error is shown as a message in the page.
+"""
+
+from __future__ import annotations
+
+import asyncio
+
+import numpy as np
+import pandas as pd
+import panel as pn
+
+from fastsim_panel.dashboard import plots
+from fastsim_panel.dashboard.state import (
+    VALIDATION_METRICS,
+    DashboardState,
+    bytes_io,
+    column_title,
+    findings_frame,
+    missing_part,
+    part,
+    problems_text,
+    table_columns,
+    thermal_channels,
+)
+from fastsim_panel.errors import InputError
+from fastsim_panel.vehicle import Powertrain
+
+ACCENT = "#0b6e4f"
+
+
+def _note(text: str, kind: str = "warning") -> pn.pane.Alert:
+    return pn.pane.Alert(text, alert_type=kind, margin=(5, 10))
+
+
+def _missing(*keys: str) -> pn.pane.Alert | None:
+    text = missing_part(*keys)
+    return _note(text, "warning") if text else None
+
+
+def _fmt_table(df: pd.DataFrame, **kw) -> pn.widgets.Tabulator:
+    """A read-only Tabulator with 3-significant-figure number formatting."""
+    formatters = {c: {"type": "money", "precision": 3, "thousand": ","} for c in df.columns
+                  if pd.api.types.is_float_dtype(df[c])}
+    return pn.widgets.Tabulator(df, disabled=True, show_index=False, formatters=formatters,
+                                layout="fit_data_table", sizing_mode="stretch_width", **kw)
+
+
+class Page:
+    """Base of a page: access to the shared state and the message area."""
+
+    title = ""
+
+    def __init__(self, app: DashboardState):
+        self.app = app
+
+    def fail(self, exc: BaseException) -> None:
+        self.app.notify(problems_text(exc), "danger")
+
+
+# --------------------------------------------------------------------------- Vehicles
+
+
+class VehiclesPage(Page):
+    title = "Vehicles"
+
+    def __init__(self, app: DashboardState):
+        super().__init__(app)
+        store = app.store
+        self.upload = pn.widgets.FileInput(accept=".xlsx,.xlsm", multiple=False, css_classes=["wb-upload"])
+        self.upload.param.watch(self._on_upload, "value")
+        self.new_powertrain = pn.widgets.Select(label="Powertrain of a new vehicle",
+                                                options=[p.value for p in Powertrain], value="Conv", width=170)
+        self.add_btn = pn.widgets.Button(label="Add vehicle", color="primary", css_classes=["add-btn"])
+        self.dup_btn = pn.widgets.Button(label="Duplicate selected", css_classes=["dup-btn"])
+        self.del_btn = pn.widgets.Button(label="Remove selected", color="danger", css_classes=["del-btn"])
+        self.add_btn.on_click(self._on_add)
+        self.dup_btn.on_click(self._on_duplicate)
+        self.del_btn.on_click(self._on_remove)
+        self.download = pn.widgets.FileDownload(callback=self._workbook_bytes, filename="vehicles_edited.xlsx",
+                                                label="Download edited workbook", css_classes=["wb-download"],
+                                                color="success")
+        self.info = pn.pane.Markdown("", margin=(0, 10))
+        self.columns = table_columns()
+        self.name_column = next((c.name for c in self.columns if c.field == "name"), "name")
+        self.table = pn.widgets.Tabulator(
+            store.frame(), show_index=False, frozen_columns=[self.name_column], layout="fit_data_table",
+            titles={c.name: column_title(c) for c in self.columns}, groups=self._groups(),
+            editors=self._editors(), header_tooltips={c.name: c.doc for c in self.columns},
+            selectable="checkbox", pagination="local", page_size=15, sizing_mode="stretch_width",
+            height=560, css_classes=["vehicles-table"])
+        self.table.on_edit(self._on_edit)
+        store.param.watch(self._refresh, "revision")
+        self._suppress = False
+        self._update_info()
+
+    def _groups(self) -> dict[str, list[str]]:
+        groups: dict[str, list[str]] = {}
+        for c in self.columns:
+            if c.name != self.name_column:
+                groups.setdefault(c.group, []).append(c.name)
+        return groups
+
+    def _editors(self) -> dict:
+        editors = {}
+        for c in self.columns:
+            kind = c.kind.name
+            if c.choices and kind != "BOOL":
+                editors[c.name] = {"type": "list", "values": list(c.choices)}
+            elif kind == "BOOL":
+                editors[c.name] = {"type": "tickCross"}
+            elif kind in ("FLOAT", "INT"):
+                editors[c.name] = {"type": "number"}
+            else:
+                editors[c.name] = {"type": "input"}
+        return editors
+
+    def _update_info(self):
+        s = self.app.store
+        self.info.object = (f"**{len(s.vehicles)} vehicles** from *{s.source or 'no workbook'}*. "
+                            "Edit a cell to change an input (units in the headers; hover a header "
+                            "for its meaning). Invalid values are refused with the reason.")
+
+    def _refresh(self, *_):
+        if self._suppress:
+            return
+        self.table.value = self.app.store.frame()
+        self.table.selection = []
+        self._update_info()
+
+    def _on_edit(self, event):
+        name = self.app.store.names()[event.row]
+        self._suppress = True
+        try:
+            reason = self.app.store.set_cell(name, event.column, event.value)
+        finally:
+            self._suppress = False
+        if reason is None:
+            self.app.notify(f"'{name}': {event.column} set to {event.value}.", "success")
+            self._update_info()
+            return
+        old = event.old
+        self.table.patch({event.column: [(event.row, old)]}, as_index=False)
+        self.app.notify(f"Edit refused for '{name}': {reason}", "danger")
+
+    def _on_upload(self, event):
+        if not self.upload.value:
+            return
+        filename = self.upload.filename or "upload.xlsx"
+        if self.app.attempt(lambda: self.app.store.load_bytes(self.upload.value, filename)) is None \
+                and self.app.message_kind == "danger":
+            return
+        self.app.notify(f"Loaded {len(self.app.store.vehicles)} vehicles from {filename}.", "success")
+
+    def _selected_names(self) -> list[str]:
+        df = self.table.value
+        return [df.iloc[i][self.name_column] for i in self.table.selection if i < len(df)]
+
+    def _on_add(self, event):
+        pt = Powertrain(self.new_powertrain.value)
+        name = self.app.attempt(lambda: self.app.store.add(pt))
+        if name:
+            self.app.notify(f"Added '{name}' (a copy of the first {pt.value} vehicle; edit its inputs).", "success")
+
+    def _on_duplicate(self, event):
+        names = self._selected_names()
+        if not names:
+            self.app.notify("Select a vehicle (tick its row) to duplicate.", "warning")
+            return
+        new = [self.app.attempt(lambda n=n: self.app.store.duplicate(n)) for n in names]
+        self.app.notify(f"Added {', '.join(str(n) for n in new if n)}.", "success")
+
+    def _on_remove(self, event):
+        names = self._selected_names()
+        if not names:
+            self.app.notify("Select vehicles (tick their rows) to remove.", "warning")
+            return
+        for n in names:
+            self.app.store.remove(n)
+        self.app.notify(f"Removed {', '.join(names)} (the workbook file is unchanged).", "info")
+
+    def _workbook_bytes(self):
+        data = self.app.attempt(self.app.store.workbook_bytes)
+        return bytes_io(data) if data is not None else None
+
+    def view(self):
+        missing = _missing("workbook")
+        head = [missing] if missing else []
+        if self.app.load_error:
+            head.append(_note(f"The workbook could not be loaded:\n{self.app.load_error}", "danger"))
+        controls = pn.Row(
+            pn.Column(pn.pane.Markdown("**Open a workbook** (.xlsx)", margin=(0, 5)), self.upload),
+            pn.Column(self.new_powertrain, self.add_btn), pn.Column(pn.Spacer(height=20), self.dup_btn),
+            pn.Column(pn.Spacer(height=20), self.del_btn), pn.Column(pn.Spacer(height=20), self.download),
+            sizing_mode="stretch_width")
+        return pn.Column(*head, self.info, controls, self.table, sizing_mode="stretch_width",
+                         css_classes=["page-vehicles"])
+
+
+# --------------------------------------------------------------------------- Run
+
+
+class RunPage(Page):
+    title = "Run"
+
+    def __init__(self, app: DashboardState):
+        super().__init__(app)
+        s = app.runs.settings
+        self.vehicles = pn.widgets.MultiChoice.from_param(s.param.vehicles, label="Vehicles",
+                                                          sizing_mode="stretch_width", css_classes=["run-vehicles"])
+        self.cycles = pn.widgets.MultiChoice.from_param(s.param.cycles, label="Cycles",
+                                                        sizing_mode="stretch_width", css_classes=["run-cycles"])
+        self.cycle_upload = pn.widgets.FileInput(accept=".csv", css_classes=["cycle-upload"])
+        self.cycle_upload.param.watch(self._on_cycle_upload, "value")
+        num = dict(width=150)
+        self.ambient = pn.widgets.FloatInput.from_param(s.param.ambient_temp_c, label="Ambient [°C]", step=1, **num)
+        self.init_temp = pn.widgets.FloatInput.from_param(s.param.init_temp_c, label="Initial temp. [°C]", step=1, **num)
+        self.hot = pn.widgets.Checkbox.from_param(s.param.hot_start, label="Hot start (fully warm)")
+        self.altitude = pn.widgets.FloatInput.from_param(s.param.altitude_m, label="Altitude [m]", step=100, **num)
+        self.wind = pn.widgets.FloatInput.from_param(s.param.headwind_mps, label="Headwind [m/s]", step=1, **num)
+        self.thermal = pn.widgets.Switch.from_param(s.param.thermal, label="Thermal model")
+        self.with_label = pn.widgets.Checkbox.from_param(s.param.with_label, label="EPA label values and 0-60 mph")
+        self.run_btn = pn.widgets.Button(label="Run", color="primary", css_classes=["run-btn"], width=140)
+        self.run_btn.on_click(self._on_run)
+        self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
+                                               bar_color="success", css_classes=["run-progress"])
+        self.status = pn.pane.Markdown("", css_classes=["run-status"])
+        self.summary = pn.Column(sizing_mode="stretch_width")
+        app.runs.param.watch(self._show_results, "results")
+        self._show_results()
+
+    def _on_cycle_upload(self, event):
+        if not self.cycle_upload.value:
+            return
+        name = self.app.attempt(lambda: self.app.runs.add_cycle_bytes(self.cycle_upload.value,
+                                                                      self.cycle_upload.filename or "cycle.csv"))
+        if name:
+            self.app.notify(f"Cycle '{name}' loaded and selected.", "success")
+
+    async def _on_run(self, event=None):
+        runs = self.app.runs
+        self.run_btn.disabled = True
+        self.progress.param.update(value=0, max=1, visible=True)
+        self.status.object = "Running..."
+        try:
+            for done, total in runs.steps():
+                self.progress.param.update(value=done, max=max(total, 1))
+                self.status.object = f"Running... {done} / {total}"
+                await asyncio.sleep(0)
+        except Exception as exc:  # shown in the page; the app keeps running
+            self.status.object = ""
+            self.fail(exc)
+        else:
+            self.status.object = f"Done: {len(runs.results)} run(s). See **Traces** and **Export**."
+            self.app.notify(runs.message, "success")
+        finally:
+            self.run_btn.disabled = False
+            self.progress.visible = False
+
+    def _show_results(self, *_):
+        runs = self.app.runs
+        if not runs.results:
+            self.summary[:] = [pn.pane.Markdown("*No results yet: choose vehicles and cycles and press Run.*")]
+            return
+        parts = [pn.pane.Markdown("### Cycle results"),
+                 _fmt_table(runs.summary_frame(), css_classes=["summary-table"], name="summary_table")]
+        if runs.label_rows:
+            parts += [pn.pane.Markdown("### EPA label (adjusted) values, range and acceleration"),
+                      _fmt_table(runs.label_frame(), css_classes=["label-table"])]
+        self.summary[:] = parts
+
+    def view(self):
+        missing = _missing("engine", "cycles")
+        head = [missing] if missing else []
+        if part("label") is None:
+            head.append(_note(missing_part("label") + " Label values and 0-60 mph are left out.", "info"))
+        inputs = pn.Card(
+            pn.Row(pn.Column(self.vehicles, self.cycles, sizing_mode="stretch_width"),
+                   pn.Column(pn.pane.Markdown("**Upload a cycle** (CSV: time and speed columns)", margin=(0, 5)),
+                             self.cycle_upload, width=320)),
+            pn.Row(self.ambient, self.hot, self.init_temp, self.altitude, self.wind,
+                   pn.Column(self.thermal, self.with_label)),
+            pn.Row(self.run_btn, self.status), self.progress,
+            title="What to run", collapsible=False, sizing_mode="stretch_width")
+        return pn.Column(*head, inputs, self.summary, sizing_mode="stretch_width", css_classes=["page-run"])
+
+
+# --------------------------------------------------------------------------- Traces
+
+
+class TracesPage(Page):
+    title = "Traces"
+
+    def __init__(self, app: DashboardState):
+        super().__init__(app)
+        self.pane = pn.pane.Bokeh(plots.trace_figures([]), sizing_mode="stretch_width")
+        self.caption = pn.pane.Markdown("")
+        app.runs.param.watch(self._redraw, "results")
+        self._redraw()
+
+    def _redraw(self, *_):
+        results = self.app.runs.results
+        self.pane.object = plots.trace_figures(results)
+        if results:
+            self.caption.object = (f"{len(results)} run(s) overlaid. Zoom one plot and the others follow; "
+                                   "click a legend entry to hide it.")
+
+    def view(self):
+        return pn.Column(self.caption, self.pane, sizing_mode="stretch_width", css_classes=["page-traces"])
+
+
+# --------------------------------------------------------------------------- Thermal
+
+
+class ThermalPage(Page):
+    title = "Thermal"
+
+    def __init__(self, app: DashboardState):
+        super().__init__(app)
+        th = app.thermal
+        self.vehicle = pn.widgets.Select.from_param(th.param.vehicle, label="Vehicle", width=320)
+        cycles = list(app.runs.settings.param.cycles.objects) or ["udds"]
+        self.cycle = pn.widgets.Select(label="Cycle", options=cycles, value="udds" if "udds" in cycles else cycles[0],
+                                       width=160)
+        self.cycle.link(th, value="cycle")
+        th.cycle = self.cycle.value
+        self.ambient = pn.widgets.FloatInput.from_param(th.param.ambient_temp_c, label="Ambient and soak [°C]",
+                                                        width=170)
+        self.run_btn = pn.widgets.Button(label="Run cold vs hot", color="primary", css_classes=["thermal-btn"])
+        self.run_btn.on_click(self._on_run)
+        self.pane = pn.pane.Bokeh(plots.thermal_figures(None, None, thermal_channels), sizing_mode="stretch_width")
+        self.summary = pn.pane.Markdown("")
+
+    async def _on_run(self, event=None):
+        self.run_btn.disabled = True
+        self.summary.object = "Running..."
+        await asyncio.sleep(0)
+        try:
+            self.app.thermal.run()
+        except Exception as exc:
+            self.summary.object = ""
+            self.fail(exc)
+        else:
+            th = self.app.thermal
+            self.pane.object = plots.thermal_figures(th.cold, th.hot, thermal_channels)
+            rows = []
+            for tag, r in (("cold", th.cold), ("hot", th.hot)):
+                s = r.summary
+                rows.append(f"| {tag} start | {s.get('mpgge', float('nan')):.2f} | {s.get('kwh_per_mi', float('nan')):.3f} |")
+            if not thermal_channels(th.cold):
+                rows.append("\n*The engine returned no temperature channels for this run.*")
+            self.summary.object = "| start | mpgge | kWh/mi |\n|---|---|---|\n" + "\n".join(rows)
+        finally:
+            self.run_btn.disabled = False
+
+    def view(self):
+        missing = _missing("engine", "thermal")
+        head = [missing] if missing else []
+        return pn.Column(*head, pn.Row(self.vehicle, self.cycle, self.ambient,
+                                       pn.Column(pn.Spacer(height=18), self.run_btn)),
+                         self.summary, self.pane, sizing_mode="stretch_width", css_classes=["page-thermal"])
+
+
+# --------------------------------------------------------------------------- Validation
+
+
+class ValidationPage(Page):
+    title = "Validation"
+
+    def __init__(self, app: DashboardState):
+        super().__init__(app)
+        self.run_btn = pn.widgets.Button(label="Compute fleet validation", color="primary",
+                                         css_classes=["validation-btn"])
+        self.run_btn.on_click(self._on_run)
+        self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
+                                               css_classes=["validation-progress"])
+        self.status = pn.pane.Markdown("")
+        self.plots = pn.Row(sizing_mode="stretch_width")
+        self.shares = pn.pane.Markdown("")
+        self._draw()
+
+    def _draw(self):
+        frame = self.app.validation.frame
+        figs, lines = [], []
+        for metric, (_, _, axis) in VALIDATION_METRICS.items():
+            sh = self.app.validation.shares(metric)
+            figs.append(pn.pane.Bokeh(plots.validation_figure(frame, metric, axis.split(" [")[0].capitalize(), axis),
+                                      sizing_mode="stretch_width"))
+            if frame is not None:
+                if sh["n"]:
+                    lines.append(f"| {axis} | {sh['n']} | {100 * sh['within_5']:.0f} % | {100 * sh['within_10']:.0f} % |")
+                else:
+                    lines.append(f"| {axis} | 0 | - | - |")
+        self.plots[:] = figs
+        if lines:
+            self.shares.object = ("| quantity | vehicles with a published value | within ±5 % | within ±10 % |\n"
+                                  "|---|---|---|---|\n" + "\n".join(lines))
+
+    async def _on_run(self, event=None):
+        self.run_btn.disabled = True
+        self.progress.param.update(value=0, max=1, visible=True)
+        try:
+            for done, total in self.app.validation.steps():
+                self.progress.param.update(value=done, max=max(total, 1))
+                self.status.object = f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles"
+                await asyncio.sleep(0)
+        except Exception as exc:
+            self.fail(exc)
+            self.status.object = ""
+        else:
+            self.status.object = f"{len(self.app.validation.frame)} vehicles: model (EPA-adjusted) vs published label."
+            self._draw()
+        finally:
+            self.run_btn.disabled = False
+            self.progress.visible = False
+
+    def view(self):
+        missing = _missing("engine", "label")
+        head = [missing] if missing else []
+        intro = pn.pane.Markdown(
+            "Model versus the published values in the workbook (`val_*` columns) for every vehicle: "
+            "combined EPA-adjusted fuel economy, electricity consumption and 0-60 mph time. "
+            "Shaded: ±5 % and ±10 % of the published value.")
+        return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress, self.shares, self.plots,
+                         sizing_mode="stretch_width", css_classes=["page-validation"])
+
+
+# --------------------------------------------------------------------------- Diagnose
+
+
+class DiagnosePage(Page):
+    title = "Diagnose"
+
+    def __init__(self, app: DashboardState):
+        super().__init__(app)
+        d = app.diagnose
+        self.upload = pn.widgets.FileInput(accept=".csv,.xlsx,.txt", css_classes=["rec-upload"])
+        self.upload.param.watch(self._on_upload, "value")
+        self.vehicle = pn.widgets.Select.from_param(d.param.vehicle, label="Vehicle", width=320)
+        self.run_btn = pn.widgets.Button(label="Diagnose", color="primary", css_classes=["diagnose-btn"])
+        self.run_btn.on_click(self._on_run)
+        self.status = pn.pane.Markdown("*Upload a recording (Argonne D3, BMW i3 trip, or generic CSV).*")
+        self.pane = pn.pane.Bokeh(plots.empty_figure("Measured vs simulated appears here after a diagnosis."),
+                                  sizing_mode="stretch_width")
+        self.findings = pn.Column(sizing_mode="stretch_width")
+
+    def _on_upload(self, event):
+        if not self.upload.value:
+            return
+        filename = self.upload.filename or "recording.csv"
+        ok = self.app.attempt(lambda: self.app.diagnose.load_bytes(self.upload.value, filename) or True)
+        if ok:
+            rec = self.app.diagnose.recording
+            n = len(getattr(rec, "time_s", []))
+            self.status.object = f"Loaded **{filename}** ({n} s). Choose the vehicle and press Diagnose."
+
+    async def _on_run(self, event=None):
+        self.run_btn.disabled = True
+        self.status.object = "Diagnosing (simulating candidate effects)..."
+        await asyncio.sleep(0)
+        try:
+            report = self.app.diagnose.run()
+        except Exception as exc:
+            self.fail(exc)
+            self.status.object = ""
+        else:
+            self._show(report)
+        finally:
+            self.run_btn.disabled = False
+
+    def _show(self, report):
+        table = findings_frame(report)
+        text = getattr(report, "summary", None) or getattr(report, "verdict", None)
+        self.status.object = (str(text) if isinstance(text, str) else
+                              f"{len(table)} finding(s) for **{self.app.diagnose.recording_name}**.")
+        self.findings[:] = [pn.pane.Markdown("### Findings"),
+                            _fmt_table(table, css_classes=["findings-table"]) if not table.empty
+                            else pn.pane.Markdown("*No finding: the recording matches the model.*")]
+        series = diagnose_series(report)
+        if series is not None:
+            self.pane.object = plots.diagnose_figure(**series)
+
+    def view(self):
+        missing = _missing("recordings", "diagnose")
+        head = [missing] if missing else []
+        return pn.Column(*head, pn.Row(pn.Column(pn.pane.Markdown("**Recording**", margin=(0, 5)), self.upload),
+                                       self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
+                         self.status, self.pane, self.findings, sizing_mode="stretch_width",
+                         css_classes=["page-diagnose"])
+
+
+def diagnose_series(report) -> dict | None:
+    """Arrays for :func:`plots.diagnose_figure` from a diagnosis report, if it carries them."""
+    def get(name):
+        return getattr(report, name, None) if not isinstance(report, dict) else report.get(name)
+
+    t = get("time_s")
+    measured, simulated = get("measured_kw"), get("simulated_kw")
+    if t is None or measured is None or simulated is None:
+        return None
+    windows = []
+    for w in get("windows") or []:
+        start = getattr(w, "start_s", None) if not isinstance(w, (tuple, list, dict)) else (
+            w.get("start_s") if isinstance(w, dict) else w[0])
+        end = getattr(w, "end_s", None) if not isinstance(w, (tuple, list, dict)) else (
+            w.get("end_s") if isinstance(w, dict) else w[1])
+        if start is not None and end is not None:
+            windows.append((float(start), float(end)))
+    return {"time_s": np.asarray(t, float), "measured_kw": measured, "simulated_kw": simulated,
+            "improved_kw": get("improved_kw"), "windows": windows, "speed_mps": get("speed_mps")}
+
+
+# --------------------------------------------------------------------------- Export
+
+
+class ExportPage(Page):
+    title = "Export"
+
+    def __init__(self, app: DashboardState):
+        super().__init__(app)
+        self.download = pn.widgets.FileDownload(callback=self._xlsx, filename="fastsim_panel_results.xlsx",
+                                                label="Download results workbook (.xlsx)", color="primary",
+                                                css_classes=["export-download"], width=320)
+        self.csv = pn.widgets.FileDownload(callback=self._csv, filename="fastsim_panel_summary.csv",
+                                           label="Download summary (.csv)", css_classes=["csv-download"], width=240)
+        self.info = pn.pane.Markdown("")
+        app.runs.param.watch(self._update, "results")
+        self._update()
+
+    def _update(self, *_):
+        n = len(self.app.runs.results)
+        self.info.object = (f"The last run holds **{n} result(s)**. The workbook has a Summary sheet, the label "
+                            "values, one sheet of per-second traces per run with native Excel charts, and the "
+                            "vehicle inputs used." if n else
+                            "*Nothing to export yet: run a simulation on the Run page first.*")
+
+    def _xlsx(self):
+        data = self.app.attempt(self.app.runs.export_bytes)
+        return bytes_io(data) if data is not None else None
+
+    def _csv(self):
+        if not self.app.runs.results:
+            self.app.notify("Run a simulation first (Run page).", "warning")
+            return None
+        return bytes_io(self.app.runs.summary_frame().to_csv(index=False).encode())
+
+    def view(self):
+        missing = _missing("export")
+        head = [missing] if missing else []
+        return pn.Column(*head, self.info, pn.Row(self.download, self.csv), sizing_mode="stretch_width",
+                         css_classes=["page-export"])
+
+
+PAGES = [VehiclesPage, RunPage, TracesPage, ThermalPage, ValidationPage, DiagnosePage, ExportPage]
+
+__all__ = ["PAGES", "InputError"] + [p.__name__ for p in PAGES]

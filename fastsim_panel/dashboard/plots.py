@@ -1,0 +1,296 @@
+"""Bokeh figures of the dashboard: traces, thermal, validation scatter, diagnosis.
+
+Pure functions from results to Bokeh layouts (no Panel).  Every data source
+carries a ``name`` so tests (and the browser tests through
+``Bokeh.documents[0].get_model_by_name``) can find the data that is drawn:
+
+- ``trace_<i>``: per-second channels of run *i* (Traces page),
+- ``thermal_cold`` / ``thermal_hot`` (Thermal page),
+- ``validation_<metric>`` (Validation page, one row per vehicle),
+- ``diagnose_trace`` (Diagnose page).
+
+Speeds are shown in mph and energies in kWh, as FASTSim users read them; the
+conversion happens here, at the edge, with :mod:`fastsim_panel.units`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from bokeh.layouts import column, gridplot, row
+from bokeh.models import BoxAnnotation, ColumnDataSource, HoverTool, Label, Legend, Range1d
+from bokeh.palettes import Category10_10
+from bokeh.plotting import figure
+
+from fastsim_panel.units import MPS_PER_MPH, S_PER_H
+
+PALETTE = Category10_10
+TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
+#: per-second channels drawn on the power plot: (SimResult attribute, legend text, dash)
+POWER_CHANNELS = [
+    ("tractive_kw", "tractive", "solid"),
+    ("fc_out_kw", "engine out", "dashed"),
+    ("mc_out_kw", "motor out", "dotdash"),
+    ("ess_kw", "battery", "dotted"),
+    ("brake_kw", "brake", "dashdot"),
+]
+
+
+def _fig(title: str, y_label: str, x_range=None, height: int = 230, x_label: str = "time [s]"):
+    kw = {"x_range": x_range} if x_range is not None else {}
+    fig = figure(title=title, height=height, sizing_mode="stretch_width", tools=TOOLS,
+                 x_axis_label=x_label, y_axis_label=y_label, **kw)
+    fig.toolbar.logo = None
+    fig.title.text_font_size = "13px"
+    return fig
+
+
+def empty_figure(text: str, height: int = 220):
+    """A blank figure showing ``text`` (used before anything has been run)."""
+    fig = _fig("", "", height=height, x_label="")
+    fig.x_range, fig.y_range = Range1d(0, 1), Range1d(0, 1)
+    fig.axis.visible = False
+    fig.grid.visible = False
+    fig.add_layout(Label(x=0.5, y=0.5, text=text, text_align="center", text_baseline="middle",
+                         text_color="#666666", text_font_size="14px"))
+    fig.toolbar_location = None
+    return fig
+
+
+def _channel(result, name: str, n: int) -> np.ndarray:
+    values = getattr(result, name, None)
+    if values is None:
+        return np.full(n, np.nan)
+    return np.asarray(values, dtype=float)
+
+
+def trace_data(result) -> dict[str, np.ndarray]:
+    """Columns drawn on the Traces page for one SimResult (speeds in mph, energy in kWh)."""
+    t = np.asarray(result.time_s, dtype=float)
+    n = len(t)
+    dt_s = np.diff(t, prepend=t[0])
+    data = {
+        "time_s": t,
+        "cyc_speed_mph": _channel(result, "cyc_speed_mps", n) / MPS_PER_MPH,
+        "speed_mph": _channel(result, "speed_mps", n) / MPS_PER_MPH,
+        "soc": _channel(result, "soc", n),
+        "fuel_kw": _channel(result, "fuel_kw", n),
+    }
+    for attr, _, _ in POWER_CHANNELS:
+        data[attr] = _channel(result, attr, n)
+    data["fuel_cum_kwh"] = np.nancumsum(data["fuel_kw"] * dt_s) / S_PER_H
+    data["ess_cum_kwh"] = np.nancumsum(data["ess_kw"] * dt_s) / S_PER_H
+    return data
+
+
+def trace_figures(results: Sequence, labels: Sequence[str] | None = None):
+    """Linked time plots of several runs overlaid: speed, powers, SOC, fuel and energy.
+
+    Parameters
+    ----------
+    results : sequence of SimResult
+        Runs to overlay; run *i* is drawn from the data source named ``trace_<i>``.
+    labels : sequence of str, optional
+        Legend text per run (default ``"<vehicle> | <cycle>"``).
+
+    Returns
+    -------
+    bokeh.models.LayoutDOM
+        A column of four figures sharing the time axis.
+    """
+    if not results:
+        return empty_figure("Run a simulation on the Run page to see its traces here.")
+    labels = list(labels or [f"{r.vehicle.name} | {r.cycle.name}" for r in results])
+    speed = _fig("Speed: target (thin grey) and achieved", "speed [mph]")
+    power = _fig("Powers (line style = component, colour = run)", "power [kW]", x_range=speed.x_range)
+    soc = _fig("Battery state of charge", "SOC [-]", x_range=speed.x_range, height=180)
+    energy = _fig("Fuel power and cumulative energy", "power [kW] / energy [kWh]",
+                  x_range=speed.x_range)
+    legend_items = []
+    for i, (res, label) in enumerate(zip(results, labels, strict=True)):
+        color = PALETTE[i % len(PALETTE)]
+        src = ColumnDataSource(trace_data(res), name=f"trace_{i}")
+        src.data["run"] = [label] * len(src.data["time_s"])
+        speed.line("time_s", "cyc_speed_mph", source=src, color="#9e9e9e", line_width=1)
+        r_speed = speed.line("time_s", "speed_mph", source=src, color=color, line_width=2, alpha=0.85)
+        legend_items.append((label, [r_speed]))
+        speed.add_tools(HoverTool(renderers=[r_speed], mode="vline", tooltips=[
+            ("run", "@run"), ("t [s]", "@time_s{0}"), ("target [mph]", "@cyc_speed_mph{0.0}"),
+            ("achieved [mph]", "@speed_mph{0.0}")]))
+        p_renderers = []
+        for attr, text, dash in POWER_CHANNELS:
+            if np.all(~np.isfinite(src.data[attr])) or np.nanmax(np.abs(src.data[attr])) == 0:
+                continue
+            p_renderers.append(power.line("time_s", attr, source=src, color=color, line_dash=dash,
+                                          line_width=1.5, legend_label=text if i == 0 else None))
+        if p_renderers:
+            power.add_tools(HoverTool(renderers=p_renderers[:1], mode="vline", tooltips=[
+                ("run", "@run"), ("t [s]", "@time_s{0}"), ("tractive [kW]", "@tractive_kw{0.0}"),
+                ("engine [kW]", "@fc_out_kw{0.0}"), ("motor [kW]", "@mc_out_kw{0.0}"),
+                ("battery [kW]", "@ess_kw{0.0}"), ("brake [kW]", "@brake_kw{0.0}")]))
+        r_soc = soc.line("time_s", "soc", source=src, color=color, line_width=2)
+        soc.add_tools(HoverTool(renderers=[r_soc], mode="vline",
+                                tooltips=[("run", "@run"), ("t [s]", "@time_s{0}"), ("SOC", "@soc{0.000}")]))
+        r_fuel = energy.line("time_s", "fuel_kw", source=src, color=color, alpha=0.5,
+                             legend_label="fuel power" if i == 0 else None)
+        r_cum = energy.line("time_s", "fuel_cum_kwh", source=src, color=color, line_width=2.5,
+                            line_dash="dashed", legend_label="cumulative fuel [kWh]" if i == 0 else None)
+        energy.line("time_s", "ess_cum_kwh", source=src, color=color, line_width=2.5, line_dash="dotted",
+                    legend_label="cumulative battery [kWh]" if i == 0 else None)
+        energy.add_tools(HoverTool(renderers=[r_cum], mode="vline", tooltips=[
+            ("run", "@run"), ("t [s]", "@time_s{0}"), ("fuel [kW]", "@fuel_kw{0.0}"),
+            ("fuel energy [kWh]", "@fuel_cum_kwh{0.000}"), ("battery energy [kWh]", "@ess_cum_kwh{0.000}")]))
+        del r_fuel
+    speed.add_layout(Legend(items=legend_items, location="top_left", click_policy="hide"), "right")
+    for fig in (power, energy):
+        if fig.legend:
+            fig.legend.location = "top_left"
+            fig.legend.click_policy = "hide"
+            fig.legend.label_text_font_size = "11px"
+    return column(speed, power, soc, energy, sizing_mode="stretch_width")
+
+
+# --------------------------------------------------------------------------- thermal
+
+
+def thermal_figures(cold, hot, channels_of) -> object:
+    """Temperatures of a cold and a hot start side by side, HVAC power below.
+
+    ``channels_of(result) -> dict name -> array`` extracts the thermal channels
+    (see :func:`fastsim_panel.dashboard.state.thermal_channels`).
+    """
+    if cold is None or hot is None:
+        return empty_figure("Choose a vehicle and press 'Run cold vs hot' to compare starts.")
+    figs, sources = [], {}
+    shared_y = None
+    for tag, res in (("cold", cold), ("hot", hot)):
+        ch = channels_of(res)
+        data = {"time_s": np.asarray(res.time_s, float), **ch}
+        src = ColumnDataSource(data, name=f"thermal_{tag}")
+        sources[tag] = src
+        fig = _fig(f"{tag.capitalize()} start: temperatures", "temperature [°C]",
+                   x_range=figs[0].x_range if figs else None, height=300)
+        if shared_y is None:
+            shared_y = fig.y_range
+        else:
+            fig.y_range = shared_y
+        temps = [k for k in ch if k.endswith("_c") or "temp" in k]
+        for j, name in enumerate(temps):
+            fig.line("time_s", name, source=src, color=PALETTE[j % len(PALETTE)], line_width=2,
+                     legend_label=name.replace("_temp_c", "").replace("_", " "))
+        if temps:
+            fig.add_tools(HoverTool(mode="vline", renderers=fig.renderers[:1], tooltips=[("t [s]", "@time_s{0}")] + [
+                (n, f"@{n}{{0.0}}") for n in temps]))
+            fig.legend.location = "bottom_right"
+            fig.legend.click_policy = "hide"
+        figs.append(fig)
+    hvac = _fig("HVAC power", "power [kW]", x_range=figs[0].x_range, height=220)
+    for j, tag in enumerate(("cold", "hot")):
+        src = sources[tag]
+        key = next((k for k in src.data if "hvac" in k.lower()), None)
+        if key is not None:
+            hvac.line("time_s", key, source=src, color=PALETTE[j], line_width=2, legend_label=f"{tag} start")
+    if hvac.legend:
+        hvac.legend.location = "top_right"
+    return column(row(*figs, sizing_mode="stretch_width"), hvac, sizing_mode="stretch_width")
+
+
+# --------------------------------------------------------------------------- validation
+
+POWERTRAIN_COLORS = {"Conv": PALETTE[0], "HEV": PALETTE[1], "PHEV": PALETTE[2], "BEV": PALETTE[3]}
+
+
+def validation_figure(frame: pd.DataFrame | None, metric: str, title: str, axis: str):
+    """Model versus published value, one point per vehicle, 1:1 line and ±5 % / ±10 % bands.
+
+    Parameters
+    ----------
+    frame : DataFrame
+        Columns ``vehicle``, ``powertrain``, ``model_<metric>``, ``label_<metric>``.
+    metric : str
+        e.g. ``"comb_mpgge"``; the source is named ``validation_<metric>``.
+    """
+    fig = _fig(title, f"model {axis}", height=380, x_label=f"published {axis}")
+    fig.sizing_mode = "stretch_width"
+    if frame is None or frame.empty:
+        src = ColumnDataSource({"vehicle": [], "powertrain": [], "label": [], "model": [],
+                                "error_pct": [], "color": []}, name=f"validation_{metric}")
+        fig.scatter("label", "model", source=src)
+        return fig
+    sub = frame[["vehicle", "powertrain", f"label_{metric}", f"model_{metric}"]].copy()
+    sub.columns = ["vehicle", "powertrain", "label", "model"]
+    sub = sub[np.isfinite(sub["label"].astype(float)) & np.isfinite(sub["model"].astype(float))]
+    sub["error_pct"] = 100.0 * (sub["model"] / sub["label"] - 1.0)
+    sub["color"] = [POWERTRAIN_COLORS.get(p, "#444444") for p in sub["powertrain"]]
+    src = ColumnDataSource(sub, name=f"validation_{metric}")
+    hi = float(max(sub["label"].max(), sub["model"].max())) * 1.08 if len(sub) else 1.0
+    x = np.array([0.0, hi])
+    fig.varea(x=x, y1=x * 0.90, y2=x * 1.10, fill_color="#4caf50", fill_alpha=0.10, legend_label="±10 %")
+    fig.varea(x=x, y1=x * 0.95, y2=x * 1.05, fill_color="#4caf50", fill_alpha=0.20, legend_label="±5 %")
+    fig.line(x, x, color="#333333", line_dash="dashed", legend_label="1:1")
+    pts = fig.scatter("label", "model", source=src, size=9, color="color", line_color="white",
+                      alpha=0.9, legend_field="powertrain")
+    fig.add_tools(HoverTool(renderers=[pts], tooltips=[
+        ("vehicle", "@vehicle"), ("powertrain", "@powertrain"), ("published", "@label{0.000}"),
+        ("model", "@model{0.000}"), ("error", "@error_pct{+0.0} %")]))
+    fig.x_range, fig.y_range = Range1d(0, hi), Range1d(0, hi)
+    fig.legend.location = "top_left"
+    return fig
+
+
+# --------------------------------------------------------------------------- diagnose
+
+
+def diagnose_figure(time_s, measured_kw, simulated_kw, improved_kw=None, windows=(), speed_mps=None,
+                    channel: str = "power [kW]"):
+    """Measured versus simulated energy channel with mismatch windows shaded.
+
+    Parameters
+    ----------
+    time_s : array
+        Time [s].
+    measured_kw, simulated_kw : array
+        Measured and simulated power of the compared channel [kW].
+    improved_kw : array, optional
+        Simulation with the diagnosed effects modelled [kW].
+    windows : sequence of (start_s, end_s)
+        Mismatch windows to shade [s].
+    speed_mps : array, optional
+        Speed [m/s], drawn in a linked plot above (in mph).
+    """
+    t = np.asarray(time_s, float)
+    data = {"time_s": t, "measured": np.asarray(measured_kw, float),
+            "simulated": np.asarray(simulated_kw, float)}
+    if improved_kw is not None:
+        data["improved"] = np.asarray(improved_kw, float)
+    src = ColumnDataSource(data, name="diagnose_trace")
+    fig = _fig("Measured vs simulated", channel, height=320)
+    fig.line("time_s", "measured", source=src, color="#222222", line_width=1.5, legend_label="measured")
+    r_sim = fig.line("time_s", "simulated", source=src, color=PALETTE[3], line_width=1.5,
+                     legend_label="simulated (as given)")
+    if improved_kw is not None:
+        fig.line("time_s", "improved", source=src, color=PALETTE[2], line_width=1.5,
+                 legend_label="simulated with diagnosed effects")
+    for start, end in windows:
+        fig.add_layout(BoxAnnotation(left=float(start), right=float(end), fill_color="#ff9800",
+                                     fill_alpha=0.18, line_alpha=0))
+    tips = [("t [s]", "@time_s{0}"), ("measured", "@measured{0.00}"), ("simulated", "@simulated{0.00}")]
+    if improved_kw is not None:
+        tips.append(("improved", "@improved{0.00}"))
+    fig.add_tools(HoverTool(renderers=[r_sim], mode="vline", tooltips=tips))
+    fig.legend.location = "top_left"
+    fig.legend.click_policy = "hide"
+    if speed_mps is None:
+        return fig
+    sp = _fig("Speed", "speed [mph]", x_range=fig.x_range, height=160)
+    sp.line(t, np.asarray(speed_mps, float) / MPS_PER_MPH, color="#607d8b")
+    for start, end in windows:
+        sp.add_layout(BoxAnnotation(left=float(start), right=float(end), fill_color="#ff9800",
+                                    fill_alpha=0.18, line_alpha=0))
+    return gridplot([[sp], [fig]], sizing_mode="stretch_width", toolbar_location="right")
+
+
+__all__ = ["trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
+           "empty_figure"]

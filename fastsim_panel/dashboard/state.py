@@ -1,0 +1,744 @@
+"""Dashboard state: what the user has loaded, edited, chosen and run.
+
+Everything the pages show lives here, in :class:`param.Parameterized` classes
+that do not import Panel or Bokeh, so the logic is testable without a server or
+a browser (``tests/test_dashboard_state.py``).  The pages (:mod:`.pages`) only
+bind widgets to these parameters and draw what the methods return.
+
+Each analysis comes from the real project API (workbook, engine, label,
+performance, excel_export, recordings, diagnose).  A part that is not
+installed yet is reported by :func:`missing_part` as a plain sentence that the
+page shows instead of the analysis; nothing is imitated.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import io
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pandas as pd
+import param
+
+from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.vehicle import Powertrain, ValidationTargets, Vehicle
+
+# --------------------------------------------------------------------------- parts
+
+#: dashboard feature -> (module, attribute that must exist, what it is)
+PARTS: dict[str, tuple[str, str, str]] = {
+    "workbook": ("fastsim_panel.workbook", "load_workbook", "vehicle workbook reader"),
+    "cycles": ("fastsim_panel.cycle", "load_cycle", "drive-cycle loader"),
+    "engine": ("fastsim_panel.engine", "simulate", "simulation engine"),
+    "label": ("fastsim_panel.label", "label_fe", "EPA label fuel economy"),
+    "performance": ("fastsim_panel.performance", "accel_test", "acceleration test"),
+    "export": ("fastsim_panel.excel_export", "write_results", "Excel results export"),
+    "recordings": ("fastsim_panel.recordings", "load_recording", "recording reader"),
+    "diagnose": ("fastsim_panel.diagnose", "diagnose", "mismatch diagnosis"),
+    "thermal": ("fastsim_panel.thermal", "initial_state", "thermal model"),
+}
+
+
+def part(key: str) -> ModuleType | None:
+    """The module behind dashboard feature ``key``, or ``None`` if it is not available yet."""
+    modname, attr, _ = PARTS[key]
+    try:
+        mod = importlib.import_module(modname)
+    except ModuleNotFoundError as exc:
+        if exc.name and (exc.name == modname or modname.startswith(exc.name + ".")):
+            return None
+        raise
+    return mod if hasattr(mod, attr) else None
+
+
+def missing_part(*keys: str) -> str | None:
+    """A sentence naming the parts among ``keys`` that are not available, or ``None``."""
+    missing = [k for k in keys if part(k) is None]
+    if not missing:
+        return None
+    what = ", ".join(f"{PARTS[k][2]} (`{PARTS[k][0]}.{PARTS[k][1]}`)" for k in missing)
+    return f"Not available yet in this installation: {what}."
+
+
+def problems_text(exc: BaseException) -> str:
+    """User-facing text of an error: one line per :class:`Problem` for an :class:`InputError`."""
+    if isinstance(exc, InputError):
+        return "\n".join(f"- {p}" for p in exc.problems)
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _atomic_bytes_to_file(data: bytes, suffix: str) -> Path:
+    """Write uploaded bytes to a new private temporary file and return its path."""
+    fd, name = tempfile.mkstemp(suffix=suffix, prefix="fastsim_panel_upload_")
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(data)
+    return Path(name)
+
+
+def _read_back(writer: Callable[[Path], object], suffix: str) -> bytes:
+    """Run ``writer(path)`` on a fresh path in a temporary directory and return the file's bytes."""
+    with tempfile.TemporaryDirectory(prefix="fastsim_panel_") as tmp:
+        path = Path(tmp) / f"out{suffix}"
+        writer(path)
+        return path.read_bytes()
+
+
+# --------------------------------------------------------------------------- vehicle columns
+
+
+def table_columns() -> list:
+    """Workbook columns shown in the Vehicles table (``workbook.COLUMNS`` without ``selection``).
+
+    The table uses the workbook's own column names, units, groups and rules, so a
+    user of the FASTSim Excel tool sees the same headers, and an edit is checked by
+    exactly the rules the workbook reader applies.  Empty when the workbook part is
+    not available.
+    """
+    mod = part("workbook")
+    if mod is None:
+        return []
+    return [c for c in mod.COLUMNS if c.field is not None]
+
+
+def column_title(col) -> str:
+    """Header text of a workbook column: its name and unit, e.g. ``"glider_kg [kg]"``."""
+    return col.name if col.unit in ("-", "") else f"{col.name} [{col.unit}]"
+
+
+def vehicle_record(vehicle: Vehicle) -> dict:
+    """One table row for ``vehicle``: workbook column -> cell value in workbook units."""
+    row = part("workbook").vehicle_to_row(vehicle)
+    return {c.name: row.get(c.name) for c in table_columns()}
+
+
+def _clean_cell(value):
+    """A table cell as the workbook reader expects it (NaN / numpy scalars to Python)."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
+def edited_vehicle(vehicle: Vehicle, column: str, raw) -> tuple[Vehicle | None, list[Problem]]:
+    """``vehicle`` with workbook ``column`` set to ``raw``, checked by the workbook's rules.
+
+    Returns ``(new_vehicle, [])`` when the value is valid, else ``(None, problems)``:
+    the same per-cell and cross-column checks (ranges, min_soc < max_soc, map lengths,
+    ...) that :func:`fastsim_panel.workbook.load_workbook` applies to a sheet.
+    """
+    mod = part("workbook")
+    if mod is None:
+        return None, [Problem(missing_part("workbook"))]
+    if column not in mod.COLUMN_BY_NAME:
+        return None, [Problem(f"unknown column {column!r}", column=column)]
+    row = dict(mod.vehicle_to_row(vehicle))
+    row[column] = _clean_cell(raw)
+    record = mod.Record(values=row, cells={}, row=None)
+    vehicles, _, problems = mod.parse_records([record], present_columns=list(row))
+    if problems:
+        return None, problems
+    return next(iter(vehicles.values())), []
+
+
+def _rename_file(exc: InputError, filename: str) -> InputError:
+    """The same problems, naming the user's file instead of a temporary copy."""
+    return InputError([dataclasses.replace(p, file=filename) if p.file else p for p in exc.problems])
+
+
+# --------------------------------------------------------------------------- vehicles
+
+
+class VehicleStore(param.Parameterized):
+    """The vehicles being worked on: loaded from a workbook, edited in the table.
+
+    ``vehicles`` keeps workbook row order.  ``revision`` increases on every change
+    so views and cached results know when to refresh.
+    """
+
+    vehicles = param.Dict(default={}, doc="vehicle name -> Vehicle, in workbook order")
+    source = param.String(default="", doc="where the vehicles came from (file name)")
+    revision = param.Integer(default=0)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self._template: Path | None = None
+
+    # ---- loading
+    def load(self, path: str | os.PathLike | None = None) -> None:
+        """Load a workbook (``None`` = the bundled one); raises :class:`InputError` when bad."""
+        mod = part("workbook")
+        if mod is None:
+            raise InputError(missing_part("workbook"))
+        wb = mod.load_workbook(path)
+        if not wb.vehicles:
+            raise InputError(Problem("the workbook holds no vehicles", file=str(path or "")))
+        self._template = Path(path) if path is not None else None
+        self.param.update(vehicles=dict(wb.vehicles),
+                          source=Path(str(getattr(wb, "path", path) or "bundled workbook")).name,
+                          revision=self.revision + 1)
+
+    def load_bytes(self, data: bytes, filename: str) -> None:
+        """Load an uploaded workbook (its bytes); the upload is kept as the template for saving."""
+        if not filename.lower().endswith((".xlsx", ".xlsm")):
+            raise InputError(Problem("not an Excel workbook: upload a .xlsx file", file=filename))
+        path = _atomic_bytes_to_file(data, Path(filename).suffix)
+        try:
+            self.load(path)
+        except InputError as exc:
+            path.unlink(missing_ok=True)
+            raise _rename_file(exc, filename) from None
+        except Exception:
+            path.unlink(missing_ok=True)
+            raise
+        self.source = filename
+
+    # ---- table
+    def frame(self) -> pd.DataFrame:
+        """The vehicles as a table: one row per vehicle, columns as :func:`table_columns`."""
+        cols = [c.name for c in table_columns()]
+        rows = [vehicle_record(v) for v in self.vehicles.values()] if cols else []
+        return pd.DataFrame(rows, columns=cols)
+
+    def names(self) -> list[str]:
+        """Vehicle names in workbook order."""
+        return list(self.vehicles)
+
+    # ---- editing
+    def set_cell(self, name: str, column: str, raw) -> str | None:
+        """Apply a table edit; return ``None`` if accepted, else the reason it was refused.
+
+        The reason is the workbook reader's own message (e.g. ``"glider_kg: must be >= 0,
+        got -5"``).  A rename to a name already used is refused.
+        """
+        if name not in self.vehicles:
+            return f"no vehicle named {name!r}"
+        new, problems = edited_vehicle(self.vehicles[name], column, raw)
+        if problems:
+            return "; ".join(f"{p.column}: {p.message}" if p.column else p.message for p in problems)
+        if new.name != name and new.name in self.vehicles:
+            return f"a vehicle named {new.name!r} already exists"
+        items = [(new.name, new) if n == name else (n, v) for n, v in self.vehicles.items()]
+        self.param.update(vehicles=dict(items), revision=self.revision + 1)
+        return None
+
+    def _free_name(self, base: str) -> str:
+        name, k = base, 2
+        while name in self.vehicles:
+            name = f"{base} ({k})"
+            k += 1
+        return name
+
+    def duplicate(self, name: str, new_name: str | None = None) -> str:
+        """Copy vehicle ``name`` under a new unique name (``"<name> (2)"`` by default); return it."""
+        if name not in self.vehicles:
+            raise InputError(f"no vehicle named {name!r} to duplicate")
+        new_name = self._free_name(new_name or f"{name} (copy)")
+        vehicles = dict(self.vehicles)
+        vehicles[new_name] = self.vehicles[name].replace(name=new_name)
+        self.param.update(vehicles=vehicles, revision=self.revision + 1)
+        return new_name
+
+    def add(self, powertrain: Powertrain = Powertrain.CONV, name: str | None = None) -> str:
+        """Add a new vehicle: a copy of the first workbook vehicle of that powertrain, renamed.
+
+        Starting from a real vehicle of the same architecture gives consistent component
+        sizes that the user then edits; with no such vehicle the request is refused.
+        """
+        template = next((v for v in self.vehicles.values() if v.powertrain is powertrain), None)
+        if template is None:
+            raise InputError(f"no {powertrain.value} vehicle in the workbook to start from")
+        new_name = self._free_name(name or f"New {powertrain.value} vehicle")
+        vehicles = dict(self.vehicles)
+        vehicles[new_name] = template.replace(name=new_name, validation=ValidationTargets())
+        self.param.update(vehicles=vehicles, revision=self.revision + 1)
+        return new_name
+
+    def remove(self, name: str) -> None:
+        """Delete vehicle ``name`` from the working set."""
+        vehicles = {n: v for n, v in self.vehicles.items() if n != name}
+        self.param.update(vehicles=vehicles, revision=self.revision + 1)
+
+    def workbook_bytes(self) -> bytes:
+        """The edited vehicles as an .xlsx workbook (the loaded workbook is never overwritten)."""
+        mod = part("workbook")
+        if mod is None:
+            raise InputError(missing_part("workbook"))
+
+        return _read_back(lambda path: mod.write_workbook(list(self.vehicles.values()), path,
+                                                          template=self._template), ".xlsx")
+
+
+# --------------------------------------------------------------------------- runs
+
+
+def _num(value) -> float:
+    """A summary value as float (NaN for missing / not applicable)."""
+    if value is None:
+        return float("nan")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def _as_dict(obj) -> dict:
+    if obj is None:
+        return {}
+    if isinstance(obj, dict):
+        return obj
+    if hasattr(obj, "as_dict"):
+        return dict(obj.as_dict())
+    if dataclasses.is_dataclass(obj):
+        return dataclasses.asdict(obj)
+    return dict(vars(obj))
+
+
+SUMMARY_COLUMNS = ["vehicle", "powertrain", "cycle", "dist_mi", "mpgge", "kwh_per_mi",
+                   "fuel_kwh", "battery_kwh", "soc_init", "soc_final", "trace_miss_mps"]
+LABEL_COLUMNS = ["vehicle", "powertrain", "adj_udds_mpgge", "adj_hwy_mpgge", "adj_comb_mpgge",
+                 "adj_comb_kwh_per_mi", "range_mi", "accel_0_60_s"]
+
+
+class RunSettings(param.Parameterized):
+    """What to run and under which conditions (the Run page's inputs)."""
+
+    vehicles = param.ListSelector(default=[], objects=[], doc="vehicles to simulate")
+    cycles = param.ListSelector(default=[], objects=[], doc="cycles to drive")
+    ambient_temp_c = param.Number(default=22.0, bounds=(-40.0, 50.0), doc="ambient temperature [degC]")
+    hot_start = param.Boolean(default=True, doc="start fully warm (initial temperature ignored)")
+    init_temp_c = param.Number(default=22.0, bounds=(-40.0, 120.0), doc="initial temperature [degC]")
+    altitude_m = param.Number(default=0.0, bounds=(-500.0, 5000.0), doc="altitude [m]")
+    headwind_mps = param.Number(default=0.0, bounds=(-30.0, 30.0), doc="headwind [m/s], negative = tailwind")
+    thermal = param.Boolean(default=False, doc="thermal model on")
+    with_label = param.Boolean(default=True, doc="also compute EPA label values and 0-60 mph")
+
+    def conditions(self) -> dict:
+        """Keyword arguments for ``engine.simulate`` (only those differing from base FASTSim)."""
+        cond: dict = {}
+        if self.ambient_temp_c != 22.0:
+            cond["ambient_temp_c"] = float(self.ambient_temp_c)
+        if self.thermal:
+            cond["thermal"] = True
+            if not self.hot_start:
+                cond["init_temp_c"] = float(self.init_temp_c)
+        if self.altitude_m != 0.0:
+            cond["altitude_m"] = float(self.altitude_m)
+        if self.headwind_mps != 0.0:
+            cond["headwind_mps"] = float(self.headwind_mps)
+        return cond
+
+
+def result_label(result) -> str:
+    """Short legend text for a SimResult: ``"<vehicle> | <cycle>"``."""
+    return f"{result.vehicle.name} | {result.cycle.name}"
+
+
+class RunState(param.Parameterized):
+    """Simulation runs of the chosen vehicles x cycles and their results."""
+
+    results = param.List(default=[], doc="SimResults of the last run, vehicle-major order")
+    label_rows = param.List(default=[], doc="label / acceleration values per vehicle (dicts)")
+    progress = param.Integer(default=0, bounds=(0, None))
+    total = param.Integer(default=0, bounds=(0, None))
+    running = param.Boolean(default=False)
+    message = param.String(default="")
+
+    def __init__(self, store: VehicleStore, settings: RunSettings | None = None, **params):
+        super().__init__(**params)
+        self.store = store
+        self.settings = settings or RunSettings()
+        self.uploaded_cycles: dict = {}
+        self._label_cache: dict[Vehicle, dict] = {}
+        store.param.watch(self._on_vehicles, "vehicles")
+        self._on_vehicles()
+        self.refresh_cycles()
+
+    # ---- choices
+    def _on_vehicles(self, *_):
+        names = self.store.names()
+        keep = [n for n in self.settings.vehicles if n in names]
+        self.settings.param.vehicles.objects = names
+        if not keep and names:
+            keep = names[:1]
+        self.settings.vehicles = keep
+
+    def refresh_cycles(self) -> None:
+        """Offer the bundled cycles plus any uploaded ones."""
+        names: list[str] = []
+        mod = part("cycles")
+        if mod is not None and hasattr(mod, "list_cycles"):
+            names = list(mod.list_cycles())
+        names += [n for n in self.uploaded_cycles if n not in names]
+        self.settings.param.cycles.objects = names
+        keep = [c for c in self.settings.cycles if c in names]
+        if not keep:
+            keep = [c for c in ("udds", "hwfet") if c in names] or names[:1]
+        self.settings.cycles = keep
+
+    def add_cycle_bytes(self, data: bytes, filename: str) -> str:
+        """Load an uploaded cycle CSV with ``load_cycle``; return the name it is offered under."""
+        mod = part("cycles")
+        if mod is None:
+            raise InputError(missing_part("cycles"))
+        if not filename.lower().endswith(".csv"):
+            raise InputError(Problem("upload a cycle as a .csv file", file=filename))
+        path = _atomic_bytes_to_file(data, ".csv")
+        try:
+            cycle = mod.load_cycle(path)
+        except InputError as exc:
+            raise _rename_file(exc, filename) from None
+        finally:
+            path.unlink(missing_ok=True)
+        name = f"upload:{Path(filename).stem}"
+        cycle = dataclasses.replace(cycle, name=name)
+        self.uploaded_cycles[name] = cycle
+        self.refresh_cycles()
+        self.settings.cycles = list(dict.fromkeys([*self.settings.cycles, name]))
+        return name
+
+    def cycle(self, name: str):
+        """The Cycle called ``name`` (uploaded or bundled)."""
+        if name in self.uploaded_cycles:
+            return self.uploaded_cycles[name]
+        mod = part("cycles")
+        if mod is None:
+            raise InputError(missing_part("cycles"))
+        return mod.load_cycle(name)
+
+    # ---- running
+    def steps(self) -> Iterator[tuple[int, int]]:
+        """Run the chosen vehicles x cycles one at a time, yielding ``(done, total)``.
+
+        A generator so a page can update a progress bar between simulations.  The
+        results replace :attr:`results` when all are done; on an error the previous
+        results are kept and :class:`InputError` / the error propagates.
+        """
+        missing = missing_part("engine", "cycles")
+        if missing:
+            raise InputError(missing)
+        engine = part("engine")
+        s = self.settings
+        if not s.vehicles:
+            raise InputError("choose at least one vehicle")
+        if not s.cycles:
+            raise InputError("choose at least one cycle")
+        vehicles = [self.store.vehicles[n] for n in s.vehicles if n in self.store.vehicles]
+        cycles = [self.cycle(c) for c in s.cycles]
+        cond = s.conditions()
+        do_label = s.with_label and part("label") is not None
+        total = len(vehicles) * len(cycles) + (len(vehicles) if do_label else 0)
+        self.param.update(progress=0, total=total, running=True)
+        results, labels = [], []
+        try:
+            for v in vehicles:
+                for c in cycles:
+                    results.append(engine.simulate(v, c, **cond))
+                    self.progress += 1
+                    yield self.progress, total
+                if do_label:
+                    labels.append(self.label_row(v))
+                    self.progress += 1
+                    yield self.progress, total
+        finally:
+            self.running = False
+        self.param.update(results=results, label_rows=labels,
+                          message=f"Ran {len(results)} simulation(s).")
+
+    def run(self) -> list:
+        """Run to completion (no progress reporting); return the results."""
+        for _ in self.steps():
+            pass
+        return self.results
+
+    def label_row(self, vehicle: Vehicle) -> dict:
+        """EPA label values and 0-60 mph of ``vehicle`` (``label.label_fe``), cached per vehicle."""
+        if vehicle not in self._label_cache:
+            mod = part("label")
+            if mod is None:
+                raise InputError(missing_part("label"))
+            lab = _as_dict(mod.label_fe(vehicle))
+            row = {"vehicle": vehicle.name, "powertrain": vehicle.powertrain.value}
+            row.update({k: _num(lab.get(k)) for k in LABEL_COLUMNS[2:]})
+            if math.isnan(row["accel_0_60_s"]) and part("performance") is not None:
+                row["accel_0_60_s"] = _num(_as_dict(part("performance").accel_test(vehicle)).get("accel_0_60_s"))
+            self._label_cache[vehicle] = row
+        return dict(self._label_cache[vehicle], vehicle=vehicle.name)
+
+    def summary_frame(self) -> pd.DataFrame:
+        """One row per run of the last results: the engine's summary values."""
+        rows = []
+        for r in self.results:
+            s = r.summary
+            row = {"vehicle": r.vehicle.name, "powertrain": r.vehicle.powertrain.value, "cycle": r.cycle.name}
+            row.update({k: _num(s.get(k)) for k in SUMMARY_COLUMNS[3:]})
+            rows.append(row)
+        return pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+
+    def label_frame(self) -> pd.DataFrame:
+        """One row per vehicle of the last run: adjusted label values, range, 0-60 mph."""
+        return pd.DataFrame(self.label_rows, columns=LABEL_COLUMNS)
+
+    def export_bytes(self) -> bytes:
+        """The results workbook (``excel_export.write_results``) of the last run."""
+        mod = part("export")
+        if mod is None:
+            raise InputError(missing_part("export"))
+        if not self.results:
+            raise InputError("run a simulation first (Run page)")
+        from fastsim_panel import __version__
+
+        metadata = {"tool": f"fastsim_panel {__version__} dashboard",
+                    "vehicles source": self.store.source,
+                    "cycles": ", ".join(dict.fromkeys(r.cycle.name for r in self.results)),
+                    "conditions": ", ".join(f"{k}={v}" for k, v in self.settings.conditions().items()) or "base FASTSim"}
+        vehicles = list(dict.fromkeys(r.vehicle for r in self.results))
+        return _read_back(lambda p: mod.write_results(p, self.results, label_rows=self.label_rows or None,
+                                                      vehicles=vehicles, metadata=metadata), ".xlsx")
+
+
+# --------------------------------------------------------------------------- thermal
+
+
+class ThermalState(param.Parameterized):
+    """Cold versus hot start of one vehicle on one cycle with the thermal model on."""
+
+    vehicle = param.Selector(default=None, objects=[], allow_None=True)
+    cycle = param.String(default="udds")
+    ambient_temp_c = param.Number(default=-7.0, bounds=(-40.0, 50.0), doc="ambient and cold-soak temperature [degC]")
+    cold = param.Parameter(default=None, doc="SimResult, cold start")
+    hot = param.Parameter(default=None, doc="SimResult, hot start")
+
+    def __init__(self, store: VehicleStore, runs: RunState, **params):
+        super().__init__(**params)
+        self.store, self.runs = store, runs
+        store.param.watch(self._on_vehicles, "vehicles")
+        self._on_vehicles()
+
+    def _on_vehicles(self, *_):
+        names = self.store.names()
+        self.param.vehicle.objects = names
+        if self.vehicle not in names:
+            self.vehicle = next((n for n in names if "Fusion" in n), names[0] if names else None)
+
+    def run(self) -> None:
+        """Simulate cold start (soaked at ambient) and hot start at the same ambient."""
+        missing = missing_part("engine", "cycles")
+        if missing:
+            raise InputError(missing)
+        if self.vehicle is None:
+            raise InputError("choose a vehicle")
+        engine = part("engine")
+        v, c = self.store.vehicles[self.vehicle], self.runs.cycle(self.cycle)
+        t = float(self.ambient_temp_c)
+        cold = engine.simulate(v, c, thermal=True, ambient_temp_c=t, init_temp_c=t)
+        hot = engine.simulate(v, c, thermal=True, ambient_temp_c=t, init_temp_c=None)
+        self.param.update(cold=cold, hot=hot)
+
+
+def thermal_channels(result) -> dict[str, np.ndarray]:
+    """Temperature channels [degC] (and HVAC power [kW]) of a SimResult, by name."""
+    temps = getattr(result, "temps", None)
+    out: dict[str, np.ndarray] = {}
+    if temps is None:
+        return out
+    if isinstance(temps, dict):
+        items = temps.items()
+    elif hasattr(temps, "columns"):
+        items = ((c, temps[c].to_numpy()) for c in temps.columns)
+    else:
+        arr = np.asarray(temps, dtype=float)
+        from fastsim_panel.thermal import step as st
+
+        names = {getattr(st, k): k.lower() for k in dir(st) if k.isupper() and k != "N_STATE"
+                 and isinstance(getattr(st, k), int)}
+        if arr.ndim == 2 and arr.shape[0] != len(result.time_s):
+            arr = arr.T
+        items = ((names.get(j, f"state_{j}"), arr[:, j]) for j in range(arr.shape[1] if arr.ndim == 2 else 0))
+    for name, values in items:
+        out[str(name)] = np.asarray(values, dtype=float)
+    return out
+
+
+# --------------------------------------------------------------------------- validation
+
+
+VALIDATION_METRICS = {
+    # metric: (label field, ValidationTargets field, axis title)
+    "comb_mpgge": ("adj_comb_mpgge", "comb_mpgge", "combined fuel economy [mpgge]"),
+    "comb_kwh_per_mi": ("adj_comb_kwh_per_mi", "comb_kwh_per_mi", "combined consumption [kWh/mi]"),
+    "accel_0_60_s": ("accel_0_60_s", "accel_0_60_s", "0-60 mph [s]"),
+}
+
+
+def within_share(model: np.ndarray, published: np.ndarray, tol: float) -> float:
+    """Share [-] of finite pairs with ``|model/published - 1| <= tol`` (NaN with no pairs)."""
+    model, published = np.asarray(model, float), np.asarray(published, float)
+    ok = np.isfinite(model) & np.isfinite(published) & (published != 0)
+    if not ok.any():
+        return float("nan")
+    return float(np.mean(np.abs(model[ok] / published[ok] - 1.0) <= tol))
+
+
+class ValidationState(param.Parameterized):
+    """Model versus published label values for the whole fleet."""
+
+    frame = param.DataFrame(default=None, allow_None=True)
+    progress = param.Integer(default=0)
+    total = param.Integer(default=0)
+
+    def __init__(self, store: VehicleStore, runs: RunState, **params):
+        super().__init__(**params)
+        self.store, self.runs = store, runs
+
+    def steps(self) -> Iterator[tuple[int, int]]:
+        """Compute label values for every vehicle, yielding ``(done, total)``."""
+        missing = missing_part("engine", "label")
+        if missing:
+            raise InputError(missing)
+        vehicles = list(self.store.vehicles.values())
+        self.param.update(progress=0, total=len(vehicles))
+        rows = []
+        for i, v in enumerate(vehicles, 1):
+            row = self.runs.label_row(v)
+            for metric, (model_key, target, _) in VALIDATION_METRICS.items():
+                row[f"model_{metric}"] = row.get(model_key, float("nan"))
+                row[f"label_{metric}"] = _num(getattr(v.validation, target))
+            rows.append(row)
+            self.progress = i
+            yield i, len(vehicles)
+        self.frame = pd.DataFrame(rows)
+
+    def run(self) -> pd.DataFrame:
+        for _ in self.steps():
+            pass
+        return self.frame
+
+    def shares(self, metric: str) -> dict[str, float]:
+        """Share of vehicles within 5 % and 10 % of the published value, and the pair count."""
+        if self.frame is None or self.frame.empty:
+            return {"n": 0, "within_5": float("nan"), "within_10": float("nan")}
+        m = self.frame[f"model_{metric}"].to_numpy(float)
+        p = self.frame[f"label_{metric}"].to_numpy(float)
+        n = int(np.sum(np.isfinite(m) & np.isfinite(p)))
+        return {"n": n, "within_5": within_share(m, p, 0.05), "within_10": within_share(m, p, 0.10)}
+
+
+# --------------------------------------------------------------------------- diagnose
+
+
+class DiagnoseState(param.Parameterized):
+    """A measured recording, the vehicle it is compared with, and the diagnosis."""
+
+    vehicle = param.Selector(default=None, objects=[], allow_None=True)
+    recording_name = param.String(default="")
+    report = param.Parameter(default=None, doc="diagnosis report of the last run")
+
+    def __init__(self, store: VehicleStore, **params):
+        super().__init__(**params)
+        self.store = store
+        self.recording = None
+        store.param.watch(self._on_vehicles, "vehicles")
+        self._on_vehicles()
+
+    def _on_vehicles(self, *_):
+        names = self.store.names()
+        self.param.vehicle.objects = names
+        if self.vehicle not in names:
+            self.vehicle = names[0] if names else None
+
+    def load_bytes(self, data: bytes, filename: str) -> None:
+        """Read an uploaded recording with ``recordings.load_recording``."""
+        mod = part("recordings")
+        if mod is None:
+            raise InputError(missing_part("recordings"))
+        path = _atomic_bytes_to_file(data, Path(filename).suffix or ".csv")
+        try:
+            rec = mod.load_recording(path)
+        except InputError as exc:
+            raise _rename_file(exc, filename) from None
+        finally:
+            path.unlink(missing_ok=True)
+        self.recording = rec
+        self.param.update(recording_name=filename, report=None)
+
+    def run(self):
+        """Diagnose the loaded recording against the chosen vehicle."""
+        missing = missing_part("diagnose", "engine")
+        if missing:
+            raise InputError(missing)
+        if self.recording is None:
+            raise InputError("upload a recording first")
+        if self.vehicle is None:
+            raise InputError("choose a vehicle")
+        self.report = part("diagnose").diagnose(self.recording, self.store.vehicles[self.vehicle])
+        return self.report
+
+
+def findings_frame(report) -> pd.DataFrame:
+    """The report's findings as a table (one row per finding, scalar fields only)."""
+    if report is None:
+        return pd.DataFrame()
+    findings = getattr(report, "findings", None)
+    if findings is None and isinstance(report, dict):
+        findings = report.get("findings")
+    rows = []
+    for f in findings or []:
+        d = _as_dict(f)
+        rows.append({k: v for k, v in d.items() if isinstance(v, (str, int, float, bool, type(None)))})
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- the whole app
+
+
+class DashboardState(param.Parameterized):
+    """Everything the dashboard holds, shared by its pages."""
+
+    message = param.String(default="", doc="last message shown in the page header")
+    message_kind = param.Selector(default="info", objects=["info", "success", "warning", "danger"])
+
+    def __init__(self, workbook: str | os.PathLike | None = None, **params):
+        super().__init__(**params)
+        self.store = VehicleStore()
+        self.load_error: str | None = None
+        try:
+            self.store.load(workbook)
+        except Exception as exc:  # any failure is shown in the page; the app keeps running
+            self.load_error = problems_text(exc)
+        self.runs = RunState(self.store)
+        self.thermal = ThermalState(self.store, self.runs)
+        self.validation = ValidationState(self.store, self.runs)
+        self.diagnose = DiagnoseState(self.store)
+
+    def notify(self, text: str, kind: str = "info") -> None:
+        """Show ``text`` in the message area (``kind``: info, success, warning, danger)."""
+        self.param.update(message=text, message_kind=kind)
+
+    def attempt(self, action: Callable[[], object], success: str | None = None):
+        """Run ``action``; show its error (or ``success``) as a message instead of raising."""
+        try:
+            out = action()
+        except InputError as exc:
+            self.notify(problems_text(exc), "danger")
+            return None
+        except (OSError, ValueError, KeyError, TypeError, RuntimeError) as exc:
+            self.notify(problems_text(exc), "danger")
+            return None
+        if success:
+            self.notify(success, "success")
+        return out
+
+
+def bytes_io(data: bytes) -> io.BytesIO:
+    """``data`` as a rewound BytesIO (what Panel's FileDownload callback returns)."""
+    bio = io.BytesIO(data)
+    bio.seek(0)
+    return bio
