@@ -56,6 +56,9 @@ class DiagnosisReport:
     vehicle, channel : str
     lag_s : int
         Sensor delay removed from the measured channel [s].
+    sensor_tau_s : float
+        First-order time constant of the measured channel's sensor [s]; applied to every
+        simulated trace before comparison.
     noise_kw : float
         Noise level of the residual [kW].
     baseline, final : dict
@@ -76,6 +79,7 @@ class DiagnosisReport:
     vehicle: str
     channel: str
     lag_s: int
+    sensor_tau_s: float
     noise_kw: float
     baseline: dict
     final: dict
@@ -101,6 +105,7 @@ class DiagnosisReport:
             "vehicle": self.vehicle,
             "channel": self.channel,
             "lag_s": self.lag_s,
+            "sensor_tau_s": self.sensor_tau_s,
             "noise_kw": self.noise_kw,
             "baseline": self.baseline,
             "mismatch": [w.to_dict() for w in self.mismatch],
@@ -258,14 +263,16 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     def run_result(extra: dict):
         return simulate_fn(vehicle, cycle, **merge_conditions(base, extra))
 
-    def channel_of(res) -> np.ndarray:
-        return np.asarray(getattr(res, attr), float)
+    tau = 0.0
+
+    def channel_of(res) -> np.ndarray:  # noqa: F811  (simulated channel as the sensor sees it)
+        return locate.first_order_lag(np.asarray(getattr(res, attr), float), tau)
 
     def run(extra: dict) -> np.ndarray:
         return channel_of(run_result(extra))
 
+    lag, tau = locate.estimate_sensor(measured_raw, run({}), max_lag_s)
     baseline_kw = run({})
-    lag = locate.estimate_lag_s(measured_raw, baseline_kw, max_lag_s)
     measured = locate.shift_series(measured_raw, lag)
     valid = locate.shift_series(finite.astype(float), lag) > 0.5
     if lag > 0:
@@ -309,14 +316,17 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
             fit = eff.fit(ctx, current, current_pred)
             gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
             n_better = int(np.sum(fit.fold_sse < cur_fold))
+            ok, why = eff.plausible(fit)
             candidates.append({"step": len(findings) + 1, "effect": eff.name,
                                "heldout_gain_pct": round(100 * gain, 2), "folds_improved": n_better,
+                               "signature_ok": ok, "note": why,
                                "parameters": {k: v for k, v in fit.parameters.items() if k != "grade"}})
-            step.append((gain, fit, n_better))
+            if ok:
+                step.append((gain * eff.rank_weight, gain, fit, n_better))
         if not step:
             break
         step.sort(key=lambda s: -s[0])
-        gain, fit, n_better = step[0]
+        _, gain, fit, n_better = step[0]
         if gain < min_gain or n_better < int(np.ceil(0.6 * n_folds)):
             break
         eff = next(e for e in lib if e.name == fit.effect)
@@ -330,7 +340,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         remaining = windows_of(current_pred)
     unexplained = bool(remaining)
     return DiagnosisReport(
-        vehicle=vehicle.name, channel=chan, lag_s=int(lag), noise_kw=round(sigma, 4),
+        vehicle=vehicle.name, channel=chan, lag_s=int(lag), sensor_tau_s=tau, noise_kw=round(sigma, 4),
         baseline=_metrics(meas_v, baseline_kw, valid), final=_metrics(meas_v, current_pred, valid),
         mismatch=mismatch, remaining=remaining, findings=findings, unexplained=unexplained,
         candidates=candidates, time_s=t, measured_kw=meas_v, baseline_kw=baseline_kw,

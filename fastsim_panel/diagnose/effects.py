@@ -193,9 +193,29 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         p_k = _best_on(grid_arr, preds, meas, train)
         pred_k = _interp_pred(grid_arr, preds, p_k)
         fold_sse[k] = np.sum((meas[test] - pred_k[test]) ** 2)
-    best = _best_on(grid_arr, preds, meas, ctx.valid)
+    best = _refine(ctx, grid_arr, preds, to_conditions, current)
     predicted = ctx.run(merge_conditions(current, to_conditions(best)))
     return best, predicted, float(fold_sse.sum()), fold_sse
+
+
+def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict) -> float:
+    """Bounded scalar minimisation of the full-data SSE inside the best grid bracket."""
+    from scipy.optimize import minimize_scalar
+
+    meas, valid = ctx.measured_kw, ctx.valid
+    sse = np.array([np.sum((meas[valid] - p[valid]) ** 2) for p in preds])
+    g = int(np.argmin(sse))
+    lo, hi = grid[max(g - 1, 0)], grid[min(g + 1, len(grid) - 1)]
+    if hi <= lo:
+        return float(grid[g])
+
+    def objective(p: float) -> float:
+        pred = ctx.run(merge_conditions(current, to_conditions(p)))
+        return float(np.sum((meas[valid] - pred[valid]) ** 2))
+
+    res = minimize_scalar(objective, bounds=(lo, hi), method="bounded",
+                          options={"xatol": 0.005 * (hi - lo), "maxiter": 12})
+    return float(res.x) if res.fun <= sse[g] else float(grid[g])
 
 
 # ----------------------------------------------------------------------------- evidence helpers
@@ -224,15 +244,24 @@ def _fmt_kw(x: float) -> str:
 # ----------------------------------------------------------------------------- the effects
 
 class Effect:
-    """Base class: one named missing effect."""
+    """Base class: one named missing effect.
+
+    ``rank_weight`` scales the held-out gain when candidates are ranked: effects
+    with many parameters (a grade profile) must beat one-parameter effects clearly.
+    """
 
     name: str = ""
+    rank_weight: float = 1.0
 
     def applicable(self, ctx: FitContext) -> bool:
         return True
 
     def fit(self, ctx: FitContext, current: dict, current_pred: np.ndarray) -> EffectFit:
         raise NotImplementedError
+
+    def plausible(self, fit: EffectFit) -> tuple[bool, str]:
+        """Whether the fitted effect shows its physical signature (and why not)."""
+        return True, ""
 
     def explain(self, fit: EffectFit, ctx: FitContext, residual_kw: np.ndarray) -> str:
         raise NotImplementedError
@@ -410,9 +439,10 @@ class RoadGrade(Effect):
     """
 
     name = "road_grade"
+    rank_weight = 0.5
     segment_m = 400.0
     probe = 0.02
-    smooth = 30.0  # penalty weight on grade differences between segments, relative units
+    smooth = 1.0  # penalty weight on grade differences between neighbouring segments [-]
     max_grade = 0.15
 
     def applicable(self, ctx):
@@ -467,9 +497,16 @@ class RoadGrade(Effect):
             g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, train)
             lin = a_unit * sens * g[seg]
             fold_sse[k] = np.sum((r[test] - lin[test]) ** 2)
-        g, _ = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, ctx.valid)
+        g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, ctx.valid)
         grade_s = g[seg]
         pred = ctx.run(merge_conditions(current, {"grade": grade_s}))
+        for _ in range(2):  # Gauss-Newton refinement around the fitted profile, re-simulated
+            lin = a_unit * sens * grade_s
+            g_new, sens = self._fit_mask(ctx.measured_kw - pred + lin, a_unit, s_up, s_dn, seg, n_seg, ctx.valid)
+            pred_new = ctx.run(merge_conditions(current, {"grade": g_new[seg]}))
+            if np.sum((ctx.measured_kw - pred_new)[ctx.valid] ** 2) >= np.sum((ctx.measured_kw - pred)[ctx.valid] ** 2):
+                break
+            g, grade_s, pred = g_new, g_new[seg], pred_new
         elev = np.concatenate([[0.0], np.cumsum(grade_s[1:] * np.diff(dist))])
         params = {"grade": [round(float(x), 5) for x in grade_s],
                   "elevation_range_m": round(float(elev.max() - elev.min()), 1),
@@ -477,6 +514,14 @@ class RoadGrade(Effect):
                   "segment_m": self.segment_m}
         return EffectFit(self.name, params, {"grade": grade_s}, pred, float(fold_sse.sum()), fold_sse,
                          {"delta_kw": pred - current_pred, "elevation_m": elev})
+
+    def plausible(self, fit: EffectFit) -> tuple[bool, str]:
+        """A grade profile must go both up and down (the signature), else it is an offset."""
+        elev = fit.detail["elevation_m"]
+        d = np.diff(elev)
+        up, down = float(d[d > 0].sum()), float(-d[d < 0].sum())
+        ok = min(up, down) >= 0.25 * max(up, down) and max(up, down) > 0
+        return ok, f"fitted profile climbs {up:.0f} m and descends {down:.0f} m"
 
     def explain(self, fit, ctx, residual_kw):
         g = np.asarray(fit.parameters["grade"])

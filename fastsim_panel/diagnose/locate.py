@@ -72,6 +72,47 @@ def estimate_lag_s(measured: np.ndarray, simulated: np.ndarray, max_lag_s: int =
     return best_lag
 
 
+def first_order_lag(x: np.ndarray, tau_s: float) -> np.ndarray:
+    """First-order sensor response ``y' = (x - y) / tau`` of a 1 Hz series (backward Euler).
+
+    Parameters
+    ----------
+    x : ndarray
+        True signal [any unit].
+    tau_s : float
+        Sensor time constant [s]; 0 returns ``x`` unchanged.
+    """
+    x = np.asarray(x, float)
+    if tau_s <= 0 or len(x) == 0:
+        return x.copy()
+    from scipy.signal import lfilter
+
+    a = 1.0 / (1.0 + tau_s)
+    y, _ = lfilter([a], [1.0, -(1.0 - a)], x, zi=[(1.0 - a) * x[0]])
+    return y
+
+
+def estimate_sensor(measured: np.ndarray, simulated: np.ndarray, max_lag_s: int = 10,
+                    taus_s: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)) -> tuple[int, float]:
+    """Sensor delay [s] and first-order time constant [s] of a measured channel.
+
+    The delay is first located by :func:`estimate_lag_s`; then delay (within +/- 3 s of
+    it) and time constant are chosen together to minimise the squared difference of
+    the first differences of the advanced measurement and the lagged simulation.
+    """
+    lag0 = estimate_lag_s(measured, simulated, max_lag_s)
+    best = (np.inf, lag0, 0.0)
+    for tau in taus_s:
+        ds = np.diff(first_order_lag(simulated, tau))
+        for lag in range(max(-max_lag_s, lag0 - 3), min(max_lag_s, lag0 + 3) + 1):
+            dm = np.diff(shift_series(measured, lag))
+            core = slice(max_lag_s + 1, len(dm) - max_lag_s - 1)
+            sse = float(np.sum((dm[core] - ds[core]) ** 2))
+            if sse < best[0]:
+                best = (sse, lag, tau)
+    return int(best[1]), float(best[2])
+
+
 def noise_sigma_kw(residual_kw: np.ndarray) -> float:
     """Robust estimate of the white-noise level of a residual [kW].
 

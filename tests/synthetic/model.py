@@ -101,6 +101,8 @@ class Effects:
     headwind_mps : float
     rr_factor : float
         Multiplier on the rolling resistance coefficient [-].
+    grade : ndarray or float, optional
+        Road grade per second [rise/run]; overrides ``elevation_m``.
     """
 
     cold_excess: float = 0.0
@@ -111,6 +113,7 @@ class Effects:
     air_density_kg_per_m3: float = RHO_REF_KG_PER_M3
     headwind_mps: float = 0.0
     rr_factor: float = 1.0
+    grade: np.ndarray | float | None = None
 
 
 def grade_from_elevation(speed_mps: np.ndarray, elevation_m: np.ndarray) -> np.ndarray:
@@ -128,7 +131,12 @@ def wheel_power_kw(veh: SynthVehicle, speed_mps: np.ndarray, fx: Effects) -> np.
     v = np.asarray(speed_mps, float)
     accel = np.gradient(v)  # central differences, 1 s steps
     mass = veh.mass_kg + fx.added_mass_kg
-    grade = np.zeros_like(v) if fx.elevation_m is None else grade_from_elevation(v, fx.elevation_m)
+    if fx.grade is not None:
+        grade = np.broadcast_to(np.asarray(fx.grade, float), v.shape)
+    elif fx.elevation_m is not None:
+        grade = grade_from_elevation(v, fx.elevation_m)
+    else:
+        grade = np.zeros_like(v)
     theta = np.arctan(grade)
     v_air = v + fx.headwind_mps
     f_aero = 0.5 * fx.air_density_kg_per_m3 * veh.drag_coef * veh.frontal_area_m2 * v_air * np.abs(v_air)
@@ -180,6 +188,13 @@ def add_sensor(signal_kw: np.ndarray, rng: np.random.Generator, lag_s: int = 2, 
         out[i] = acc
     sigma = noise_abs_kw + noise_rel * np.abs(out)
     return out + rng.normal(0.0, 1.0, out.shape) * sigma
+
+
+def ascent_power_kw(veh: SynthVehicle, speed_mps: np.ndarray, fx: Effects) -> np.ndarray:
+    """Power spent climbing [kW] (m g sin(theta) v)."""
+    v = np.asarray(speed_mps, float)
+    zero = Effects(added_mass_kg=fx.added_mass_kg, grade=0.0)
+    return wheel_power_kw(veh, v, replace(zero, grade=fx.grade, elevation_m=fx.elevation_m)) - wheel_power_kw(veh, v, zero)
 
 
 def with_(veh: SynthVehicle, **changes) -> SynthVehicle:
