@@ -1,0 +1,57 @@
+"""Build a vehicle workbook from an EPA test-car list (one base vehicle per tested configuration).
+
+Reads EPA's "Test Car List" CSV (e.g. 22-tstcar.csv; the bundled 2022 list when FILE is
+omitted), converts road-load coefficients A/B/C to drag and rolling resistance, takes test
+weight, rated power, fuel, transmission and drive from the list and documented defaults for
+the rest (see fastsim_panel.epa).  Writes a normal vehicle workbook plus the sheets
+'EPA tests' (measured fuel economy per procedure and FTP bag) and 'EPA rejected'
+(configurations that could not make a vehicle, with the reason).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("file", nargs="?", default=None,
+                        help="EPA test-car list CSV (default: the bundled 2022 list)")
+    parser.add_argument("--out", required=True, help="new workbook to write (.xlsx)")
+    parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    parser.add_argument("--rejected-csv", default=None,
+                        help="also write the rejected configurations to this CSV")
+
+
+def run(args: argparse.Namespace) -> int:
+    from fastsim_panel import epa
+
+    df = epa.read_test_cars(args.file)
+    fleet = epa.build_fleet(df)
+    if not fleet.vehicles:
+        print("error: no configuration of the list could make a vehicle", file=sys.stderr)
+        return 1
+    path = epa.write_fleet_workbook(fleet, args.out, overwrite=args.overwrite)
+    counts = fleet.tests["powertrain"].value_counts().to_dict()
+    print(f"{len(df)} tests -> {len(fleet.vehicles)} vehicles "
+          f"({', '.join(f'{v} {k}' for k, v in counts.items())}); "
+          f"{len(fleet.rejected)} configurations rejected, {len(fleet.skipped_tests)} tests not used")
+    if len(fleet.rejected):
+        for reason, n in fleet.rejected["reason"].str.split(";").str[0].value_counts().items():
+            print(f"  rejected x{n}: {reason}")
+    if args.rejected_csv:
+        import os
+        import tempfile
+        from pathlib import Path
+
+        out = Path(args.rejected_csv)
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=".csv.tmp", dir=out.parent or ".")
+        os.close(fd)
+        try:
+            fleet.rejected.to_csv(tmp, index=False)
+            os.replace(tmp, out)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    print(f"wrote {path}")
+    return 0

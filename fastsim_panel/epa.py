@@ -1,0 +1,967 @@
+"""EPA certification test cars: import, the FTP-75 as EPA runs it, fleet validation.
+
+Three things live here, in the order data flows:
+
+1. **Import** (:func:`read_test_cars`, :func:`build_fleet`): the EPA "Test Car List"
+   (one row per certification test) becomes one base :class:`~fastsim_panel.vehicle.Vehicle`
+   per tested configuration, built from the few public fields the list has -- road-load
+   target coefficients A/B/C, equivalent test weight (ETW), rated power, fuel, transmission
+   and drive -- with documented defaults for everything else, as the FASTSim Validation
+   Report (section 4.2.2) builds its ~700 "partially vetted" vehicles.  The measured fuel
+   economy of every usable test is kept beside each vehicle (harmonic mean of repeats).
+   Configurations that cannot make a vehicle are listed with the reason.
+2. **FTP-75** (:func:`run_ftp75`, :func:`ftp_weighted_fe`): cold-start UDDS (bag 1 = first
+   505 s, bag 2 = the rest), 10-minute soak, hot bag 3 (bag-1 trace again), weighted
+   0.43 / 0.57 as 40 CFR 600.113 weights the cold and hot UDDS.
+3. **Fleet validation** (:func:`validate_fleet`, :func:`summarize`): modelled vs measured per
+   vehicle and procedure with base physics (FASTSim-equivalent: warm, default maps) and
+   extended physics (thermal cold start; transmission-dependent engine-map scale).
+
+Errors are fuel-consumption errors, as the report's Figure 36:
+``error_pct = 100 * (FC_model - FC_measured) / FC_measured = 100 * (FE_measured / FE_model - 1)``.
+
+References
+----------
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (sections 3.2,
+4.2.2, Figure 36).
+U.S. EPA, "Data on Cars used for Testing Fuel Economy" (Test Car List), model year 2022.
+40 CFR 600.113-12 (FTP weighting 0.43 / 0.57), 40 CFR 86.130/86.135 (FTP sequence,
+10-minute hot soak, test-cell 20-30 degC).
+"""
+
+from __future__ import annotations
+
+import enum
+import hashlib
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Iterable, Sequence
+
+import numpy as np
+
+from fastsim_panel import units
+from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+    from fastsim_panel.cycle import Cycle
+
+#: The bundled copy of EPA's 2022 test-car list (a subset; see its SOURCE.txt).
+BUNDLED_TEST_CARS = Path(__file__).resolve().parent / "data" / "epa_test_cars" / "22-tstcar.csv"
+
+# --------------------------------------------------------------------------- constants
+#: Power of one rated (mechanical) horsepower [kW] (550 ft*lbf/s, NIST SP 811).
+KW_PER_HP = 0.745699872
+#: Energy of a gallon of certification diesel [kWh] (128,488 Btu/gal lower heating value,
+#: U.S. DOE Alternative Fuels Data Center, "Fuel Properties Comparison").  Diesel fuel
+#: economy in the list is per gallon of diesel; the model reports per gallon of gasoline
+#: equivalent (:data:`fastsim_panel.units.KWH_PER_GGE`).
+KWH_PER_GAL_DIESEL = 128488.0 * units.J_PER_BTU / units.J_PER_KWH
+
+#: FTP bag boundary: bag 1 ("cold transient") is the first 505 s of the UDDS [s].
+FTP_BAG1_END_S = 505.0
+#: Hot soak between the cold UDDS and bag 3 [s] (40 CFR 86.135: 10 minutes).
+FTP_SOAK_S = 600.0
+#: Weight of the cold-start UDDS (bags 1+2) and of the hot UDDS (bags 3+2), 40 CFR 600.113.
+FTP_COLD_WEIGHT = 0.43
+FTP_HOT_WEIGHT = 0.57
+#: US06 bag boundary (bag 1 "city" 0-130 s and 495-600 s is EPA's split; the list's US06
+#: bag values are not used here, only the whole-cycle value).
+#: Nominal test-cell temperature of the FTP [degC] (40 CFR 86.130: 20-30 degC; soak at the
+#: same temperature, so the engine starts at cell temperature).
+FTP_CELL_TEMP_C = 25.0
+
+#: Frontal area used to split the fitted drag area C_d*A [m2] into C_d (only the product
+#: enters the road load).  Typical of the FASTSim 2016 vehicle database: passenger cars
+#: 2.5-2.7 m2, SUVs / pickups 3.0-3.6 m2.
+FRONTAL_AREA_M2_BY_CLASS = {"Car": 2.5, "Truck": 3.0, "Both": 3.0}
+#: Speed range of the road-load least-squares fit [mph]: the coast-down range EPA's
+#: A/B/C describe (SAE J2263 coasts from ~80 mph).
+FIT_SPEED_MAX_MPH = 80.0
+
+#: HEV defaults.  The list's rated power of the 2022 Toyota / Ford / Hyundai hybrids is the
+#: engine's (Prius 96 hp, Camry Hybrid 176 hp), so the engine gets it all; the motor and the
+#: battery are not in the list and take values typical of the FASTSim database HEVs
+#: (2016 Prius Two: 71 kW engine, 53 kW motor, 0.75 kWh; motor/engine 0.67-0.75).
+HEV_FC_FRAC_OF_RATED = 1.0
+HEV_MC_FRAC_OF_FC = 0.7
+HEV_ESS_KWH = 1.0
+
+# --------------------------------------------------------------------------- column map
+#: EPA column name -> internal name (renamed at the boundary; pvlib's VARIABLE_MAP idea).
+VARIABLE_MAP: dict[str, str] = {
+    "Model Year": "year",
+    "Represented Test Veh Make": "make",
+    "Represented Test Veh Model": "model",
+    "Test Vehicle ID": "test_vehicle_id",
+    "Test Veh Configuration #": "config",
+    "Test Veh Displacement (L)": "displacement_l",
+    "Vehicle Type": "vehicle_class",
+    "Rated Horsepower": "rated_hp",
+    "# of Cylinders and Rotors": "cylinders",
+    "Tested Transmission Type Code": "trans_code",
+    "Tested Transmission Type": "trans_type",
+    "# of Gears": "gears",
+    "Drive System Code": "drive_code",
+    "Drive System Description": "drive",
+    "Equivalent Test Weight (lbs.)": "etw_lb",
+    "Test Number": "test_number",
+    "Test Procedure Description": "procedure_desc",
+    "Test Fuel Type Description": "fuel",
+    "Test Category": "category",
+    "RND_ADJ_FE": "fe_mpg",
+    "FE_UNIT": "fe_unit",
+    "FE Bag 1": "fe_bag1_mpg",
+    "FE Bag 2": "fe_bag2_mpg",
+    "FE Bag 3": "fe_bag3_mpg",
+    "Target Coef A (lbf)": "a_lbf",
+    "Target Coef B (lbf/mph)": "b_lbf_per_mph",
+    "Target Coef C (lbf/mph**2)": "c_lbf_per_mph2",
+}
+_REQUIRED = [c for c in VARIABLE_MAP if c not in ("# of Cylinders and Rotors", "Test Veh Displacement (L)", "FE_UNIT")]
+
+
+class Procedure(enum.IntEnum):
+    """Test procedures validated (the list's ``Test Category``)."""
+
+    FTP = 0
+    HWFET = 1
+    US06 = 2
+
+
+#: Test Category -> procedure (SC03 and charge-depleting tests are not modelled).
+_CATEGORY = {"FTP": Procedure.FTP, "HWY": Procedure.HWFET, "US06": Procedure.US06}
+_FUEL_GASOLINE = ("Tier 2 Cert Gasoline", "Tier 3 E10 Premium Gasoline (9 RVP @Low Alt.)")
+_FUEL_DIESEL = ("Federal Cert Diesel 7-15 PPM Sulfur",)
+_HYBRID_RX = re.compile(r"(\bhybrid\b|\bhev\b|\bfhev\b|\bprius\b|^ioniq$|^niro$|\binsight\b|\bvenza\b|\bsienna\b|\b\d{3}h\b)", re.I)
+_PLUGIN_RX = re.compile(r"(\bphev\b|\bprime\b|e-hybrid|plug-in|\bphv\b|\b\d{3}h\+)", re.I)
+#: Sanity range of a test's fuel economy [mpg]; values outside are data errors (999, 0).
+_FE_RANGE_MPG = (3.0, 150.0)
+
+
+# --------------------------------------------------------------------------- reading
+def read_test_cars(path: str | Path | None = None) -> "pd.DataFrame":
+    """Read an EPA test-car list CSV and rename its columns to internal names.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The CSV (EPA's ``YY-tstcar.csv`` layout, UTF-8 with or without BOM, or latin-1).
+        ``None`` = the bundled 2022 list.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per test, columns named as :data:`VARIABLE_MAP`'s values plus ``csv_row``
+        (1-based line number in the file, header = line 1).
+
+    Raises
+    ------
+    InputError
+        Unreadable file, missing columns or non-numeric values in numeric columns.
+    """
+    import pandas as pd
+
+    path = Path(path) if path is not None else BUNDLED_TEST_CARS
+    if not path.exists():
+        raise InputError(Problem("file not found", file=str(path)))
+    try:
+        try:
+            df = pd.read_csv(path, encoding="utf-8-sig", dtype=str, keep_default_na=False)
+        except UnicodeDecodeError:
+            df = pd.read_csv(path, encoding="latin-1", dtype=str, keep_default_na=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, OSError) as exc:
+        raise InputError(Problem(f"cannot read as CSV: {exc}", file=str(path))) from None
+    df.columns = [c.strip() for c in df.columns]
+    missing = [c for c in _REQUIRED if c not in df.columns]
+    if missing:
+        raise InputError([
+            Problem("required column missing (EPA test-car list layout)", file=str(path), column=c)
+            for c in missing
+        ])
+    df = df[[c for c in VARIABLE_MAP if c in df.columns]].rename(columns=VARIABLE_MAP)
+    df["csv_row"] = np.arange(2, len(df) + 2)
+    problems: list[Problem] = []
+    numeric = ["year", "config", "rated_hp", "gears", "etw_lb", "fe_mpg", "fe_bag1_mpg",
+               "fe_bag2_mpg", "fe_bag3_mpg", "a_lbf", "b_lbf_per_mph", "c_lbf_per_mph2",
+               "displacement_l", "cylinders"]
+    inverse = {v: k for k, v in VARIABLE_MAP.items()}
+    for col in numeric:
+        if col not in df.columns:
+            continue
+        raw = df[col].str.strip()
+        num = pd.to_numeric(raw, errors="coerce")
+        bad = num.isna() & (raw != "")
+        for idx in np.flatnonzero(bad.to_numpy())[:5]:
+            problems.append(Problem(f"not a number: {raw.iloc[idx]!r}", file=str(path),
+                                    column=inverse[col], row=int(df["csv_row"].iloc[idx])))
+        if bad.sum() > 5:
+            problems.append(Problem(f"... and {int(bad.sum()) - 5} more non-numeric values",
+                                    file=str(path), column=inverse[col]))
+        df[col] = num
+    if problems:
+        raise InputError(problems)
+    if df.empty:
+        raise InputError(Problem("no test rows", file=str(path)))
+    for col in ("make", "model", "test_vehicle_id", "vehicle_class", "trans_code", "trans_type",
+                "drive_code", "drive", "procedure_desc", "fuel", "category", "test_number"):
+        df[col] = df[col].str.strip()
+    return df
+
+
+# --------------------------------------------------------------------------- road load
+def road_load_to_drag_rr(
+    a_lbf: float,
+    b_lbf_per_mph: float,
+    c_lbf_per_mph2: float,
+    mass_kg: float,
+    frontal_area_m2: float,
+    air_density_kg_per_m3: float = units.AIR_DENSITY_KG_PER_M3,
+    speed_max_mph: float = FIT_SPEED_MAX_MPH,
+) -> tuple[float, float]:
+    """Drag and rolling-resistance coefficients from coast-down coefficients A, B, C.
+
+    FASTSim's road load has no linear term: ``F(v) = C_rr m g + 1/2 rho C_d A v^2``.  The
+    coast-down polynomial ``F(v) = A + B v + C v^2`` is projected onto that form by least
+    squares with uniform weight over ``0 <= v <= speed_max_mph`` (closed form, normal
+    equations of the basis {1, v^2}).  FASTSim 2's ``abc_to_drag_coeffs`` reaches a similar
+    fit by simulating a coast-down and minimising the force error over time.
+
+    Parameters
+    ----------
+    a_lbf, b_lbf_per_mph, c_lbf_per_mph2 : float
+        Target coefficients [lbf], [lbf/mph], [lbf/mph^2].
+    mass_kg : float
+        Test mass [kg] (equivalent test weight).
+    frontal_area_m2 : float
+        Frontal area [m2] used to split C_d*A.
+    air_density_kg_per_m3 : float
+        Air density [kg/m3] of the model (FASTSim's 1.2).
+    speed_max_mph : float
+        Upper end of the fit [mph].
+
+    Returns
+    -------
+    drag_coef, rr_coef : float
+        Aerodynamic drag coefficient [-] and rolling-resistance coefficient [-].
+    """
+    vmax = units.mph_to_mps(speed_max_mph)
+    a_n = a_lbf * units.N_PER_LBF
+    b_n_per_mps = b_lbf_per_mph * units.N_PER_LBF / units.MPS_PER_MPH
+    c_n_per_mps2 = c_lbf_per_mph2 * units.N_PER_LBF / units.MPS_PER_MPH**2
+    # Moments of v over [0, vmax] with uniform weight: E[v^k] = vmax^k / (k + 1).
+    m = [vmax**k / (k + 1.0) for k in range(5)]
+    # Fit F ~ alpha + gamma v^2: normal equations [[1, m2], [m2, m4]] [alpha, gamma] = [E F, E F v^2].
+    ef = a_n + b_n_per_mps * m[1] + c_n_per_mps2 * m[2]
+    efv2 = a_n * m[2] + b_n_per_mps * m[3] + c_n_per_mps2 * m[4]
+    det = m[4] - m[2] ** 2
+    alpha = (m[4] * ef - m[2] * efv2) / det
+    gamma = (efv2 - m[2] * ef) / det
+    rr_coef = alpha / (mass_kg * units.GRAVITY_MPS2)
+    drag_coef = 2.0 * gamma / (air_density_kg_per_m3 * frontal_area_m2)
+    return float(drag_coef), float(rr_coef)
+
+
+# --------------------------------------------------------------------------- FTP weighting
+def ftp_weighted_fe(
+    fe_bag1: float, fe_bag2: float, fe_bag3: float, dist_bag1_mi: float, dist_bag2_mi: float,
+    dist_bag3_mi: float | None = None,
+) -> float:
+    """FTP-75 weighted fuel economy from the three bags.
+
+    ``FC = 0.43 (F1 + F2) / (D1 + D2) + 0.57 (F3 + F2) / (D3 + D2)`` with bag fuel
+    ``F_i = D_i / FE_i`` (40 CFR 600.113: the cold-start UDDS = bags 1+2, the hot UDDS =
+    bags 3+2, bag 2 counted in both); ``FE = 1 / FC``.
+
+    Parameters
+    ----------
+    fe_bag1, fe_bag2, fe_bag3 : float
+        Bag fuel economies [mi per gallon or per gge].
+    dist_bag1_mi, dist_bag2_mi : float
+        Bag distances [mi]; bag 3 drives the bag-1 trace (``dist_bag3_mi`` = bag 1 if None).
+
+    Returns
+    -------
+    float
+        Weighted fuel economy [same unit as the bags].
+    """
+    d1, d2 = dist_bag1_mi, dist_bag2_mi
+    d3 = d1 if dist_bag3_mi is None else dist_bag3_mi
+    f1, f2, f3 = d1 / fe_bag1, d2 / fe_bag2, d3 / fe_bag3
+    fc = FTP_COLD_WEIGHT * (f1 + f2) / (d1 + d2) + FTP_HOT_WEIGHT * (f3 + f2) / (d3 + d2)
+    return 1.0 / fc
+
+
+# --------------------------------------------------------------------------- fleet import
+@dataclass(frozen=True)
+class EpaFleet:
+    """Result of :func:`build_fleet`.
+
+    Attributes
+    ----------
+    vehicles : list of Vehicle
+        One base vehicle per tested configuration, in the order of ``tests``.
+    tests : pandas.DataFrame
+        One row per vehicle: ``name``, descriptive columns (make, model, powertrain,
+        trans_code, gears, drive_code, vehicle_class, fuel_kind, etw_lb, rated_hp, A/B/C,
+        fitted drag_coef / rr_coef), ``split`` ("fit" or "holdout", stable hash of the test
+        vehicle ID), ``csv_rows`` and the measured fuel economy [mpgge] per procedure:
+        ``meas_ftp``, ``meas_bag1``, ``meas_bag2``, ``meas_bag3``, ``meas_hwfet``, ``meas_us06``
+        (NaN where not tested) and the number of tests ``n_tests``.
+    rejected : pandas.DataFrame
+        ``name``, ``csv_rows``, ``reason``: configurations that could not make a vehicle.
+    skipped_tests : pandas.DataFrame
+        ``csv_row``, ``name``, ``reason``: single tests not used (E85, cold CO, SC03, ...)
+        of configurations that did make a vehicle.
+    """
+
+    vehicles: list
+    tests: "pd.DataFrame"
+    rejected: "pd.DataFrame"
+    skipped_tests: "pd.DataFrame"
+
+
+_MEASURED = {"meas_ftp": None, "meas_bag1": None, "meas_bag2": None, "meas_bag3": None,
+             "meas_hwfet": None, "meas_us06": None}
+_CONFIG_KEY = ["make", "model", "test_vehicle_id", "config", "etw_lb", "rated_hp", "a_lbf",
+               "b_lbf_per_mph", "c_lbf_per_mph2", "gears", "trans_code", "drive_code"]
+
+
+def _harmonic_mean(values: Iterable[float]) -> float:
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    if not vals:
+        return math.nan
+    return len(vals) / sum(1.0 / v for v in vals)
+
+
+def _split_of(test_vehicle_id: str) -> str:
+    """Stable pseudo-random half split by test vehicle (so repeats stay on one side)."""
+    digest = hashlib.sha256(test_vehicle_id.encode("utf-8")).digest()
+    return "fit" if digest[0] % 2 == 0 else "holdout"
+
+
+def _fe_ok(v: float) -> bool:
+    return v is not None and math.isfinite(v) and _FE_RANGE_MPG[0] <= v <= _FE_RANGE_MPG[1]
+
+
+def _test_usable(row) -> str | None:
+    """None if the test is used, else the reason it is skipped."""
+    if row.category not in _CATEGORY:
+        return f"test category {row.category!r} not modelled (only FTP, HWY, US06)"
+    if row.procedure_desc == "Cold CO":
+        return "Cold CO test (-7 degC FTP) not part of the 25 degC validation"
+    if row.fuel not in _FUEL_GASOLINE + _FUEL_DIESEL:
+        return f"fuel {row.fuel!r}: only gasoline and diesel tests are compared"
+    if not _fe_ok(row.fe_mpg):
+        return f"fuel economy {row.fe_mpg} mpg outside the plausible {_FE_RANGE_MPG} range"
+    return None
+
+
+def classify_powertrain(model: str, fuels: Sequence[str], categories: Sequence[str]) -> Powertrain | str:
+    """Powertrain of a tested configuration from its name and tests, or a rejection reason.
+
+    Rules (the list has no powertrain column): any electricity test = BEV; any
+    charge-depleting test or a plug-in name = PHEV; hydrogen = fuel cell; a name with
+    Hybrid / HEV / FHEV (not MHEV: a mild 48 V hybrid is modelled conventional) or a
+    hybrid-only nameplate (Prius, Ioniq, Niro, Insight, Venza, Sienna; Lexus "300h"-style
+    names; "450h+" is a plug-in) = HEV;
+    otherwise conventional.
+    """
+    if any(f == "Electricity" for f in fuels):
+        return "battery-electric: battery capacity and motor map are not in the test-car list"
+    if any(c == "CD" for c in categories) or _PLUGIN_RX.search(model):
+        return "plug-in hybrid: battery capacity is not in the list and charge-depleting tests are not modelled"
+    if any(f.startswith("Hydrogen") for f in fuels):
+        return "fuel-cell vehicle: stack and battery sizes are not in the list"
+    if _HYBRID_RX.search(model) and not re.search(r"\bmhev\b", model, re.I):
+        return Powertrain.HEV
+    return Powertrain.CONV
+
+
+def trans_group(trans_code: str, gears: int) -> str:
+    """Transmission group used by the transmission-dependent engine map.
+
+    ``"CVT"`` for continuously variable (codes CVT, SCV, and single-ratio hybrids), else a
+    gear-count band ``"<=6"``, ``"7-8"``, ``"9-10"`` (report section 3.2: more gears keep the
+    engine nearer its efficient region).
+    """
+    if trans_code in ("CVT", "SCV") or gears <= 1:
+        return "CVT"
+    if gears <= 6:
+        return "<=6"
+    if gears <= 8:
+        return "7-8"
+    return "9-10"
+
+
+def _make_vehicle(name: str, c, powertrain: Powertrain, fuel_kind: str, drag_coef: float,
+                  rr_coef: float, frontal_area_m2: float) -> Vehicle:
+    """One base vehicle from the public fields; documented defaults elsewhere."""
+    mass_kg = float(c.etw_lb) * units.KG_PER_LB
+    rated_kw = float(c.rated_hp) * KW_PER_HP
+    drive_frac = {"F": 0.61, "R": 0.45, "A": 1.0, "4": 1.0, "P": 0.45}.get(c.drive_code, 0.61)
+    common = dict(
+        name=name, year=int(c.year), drag_coef=drag_coef, frontal_area_m2=frontal_area_m2,
+        wheel_rr_coef=rr_coef, mass_override_kg=mass_kg, drive_axle_weight_frac=drive_frac,
+        # 15 gallons of gasoline equivalent: a typical tank (FASTSim DB 2016 cars 434-621 kWh).
+        fs_energy_kwh=15.0 * units.KWH_PER_GGE,
+    )
+    fc_type = FcType.DIESEL if fuel_kind == "diesel" else FcType.SI
+    if powertrain is Powertrain.HEV:
+        fc_kw = HEV_FC_FRAC_OF_RATED * rated_kw
+        mc_kw = HEV_MC_FRAC_OF_FC * fc_kw
+        veh = Vehicle(powertrain=Powertrain.HEV, fc_max_power_kw=fc_kw,
+                      fc_eff_type=FcType.ATKINSON if fc_type is FcType.SI else fc_type,
+                      mc_max_power_kw=mc_kw, ess_max_power_kw=mc_kw,
+                      ess_max_energy_kwh=HEV_ESS_KWH, glider_mass_kg=1.0, **common)
+    else:
+        veh = Vehicle(powertrain=Powertrain.CONV, fc_max_power_kw=rated_kw, fc_eff_type=fc_type,
+                      glider_mass_kg=1.0, **common)
+    # Glider mass: what is left of the test mass after cargo, transmission and engine
+    # (FASTSim's component-mass rule, kept informative: mass_override_kg governs the model).
+    comp = veh.comp_mass_multiplier * (veh.trans_mass_kg + veh.fc_base_mass_kg
+                                       + veh.fc_max_power_kw / veh.fc_specific_power_kw_per_kg)
+    glider = max(mass_kg - veh.cargo_mass_kg - comp, 0.3 * mass_kg)
+    return veh.replace(glider_mass_kg=round(glider, 1))
+
+
+def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
+    """Build one base vehicle per tested configuration of a test-car list.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Output of :func:`read_test_cars`.
+    min_tests : int
+        Minimum number of usable tests for a configuration to become a vehicle.
+
+    Returns
+    -------
+    EpaFleet
+        Vehicles, their measured values, rejected configurations and skipped tests.
+    """
+    import pandas as pd
+
+    df = df.copy()
+    df["_key"] = list(zip(*[df[k].astype(str) for k in _CONFIG_KEY], strict=True))
+    # Deterministic order: make, model, then as in the file.
+    order = df.groupby("_key", sort=False)["csv_row"].min().sort_values()
+    groups = {k: g for k, g in df.groupby("_key", sort=False)}
+    keys = sorted(order.index, key=lambda k: (groups[k]["make"].iloc[0].lower(),
+                                              groups[k]["model"].iloc[0].lower(), order[k]))
+    vehicles, rows, rejected, skipped = [], [], [], []
+    used_names: dict[str, int] = {}
+    for key in keys:
+        g = groups[key]
+        c = g.iloc[0]
+        base = (f"{int(c.year)} {c.make} {c.model} ({c.trans_code}{int(c.gears)}, "
+                f"{c.drive_code}, {int(c.etw_lb)} lb)")
+        n = used_names.get(base, 0) + 1
+        used_names[base] = n
+        name = base if n == 1 else f"{base} #{n}"
+        csv_rows = ",".join(str(r) for r in g["csv_row"])
+        pt = classify_powertrain(c.model, list(g["fuel"]), list(g["category"]))
+        if isinstance(pt, str):
+            rejected.append({"name": name, "csv_rows": csv_rows, "reason": pt})
+            continue
+        reasons = []
+        if not (c.etw_lb > 0):
+            reasons.append(f"equivalent test weight {c.etw_lb} lb must be > 0")
+        if not (c.rated_hp >= 20):
+            reasons.append(f"rated power {c.rated_hp} hp must be >= 20")
+        frontal = FRONTAL_AREA_M2_BY_CLASS.get(c.vehicle_class, 2.8)
+        drag, rr = (math.nan, math.nan)
+        if not reasons:
+            drag, rr = road_load_to_drag_rr(c.a_lbf, c.b_lbf_per_mph, c.c_lbf_per_mph2,
+                                            c.etw_lb * units.KG_PER_LB, frontal)
+            if not (0.3 <= drag * frontal <= 2.5):
+                reasons.append(f"fitted drag area {drag * frontal:.2f} m2 outside 0.3-2.5 m2 "
+                               f"(A={c.a_lbf}, B={c.b_lbf_per_mph}, C={c.c_lbf_per_mph2})")
+            if not (0.002 <= rr <= 0.03):
+                reasons.append(f"fitted rolling resistance {rr:.4f} outside 0.002-0.03 "
+                               f"(A={c.a_lbf} lbf at {c.etw_lb} lb)")
+        usable = []
+        for r in g.itertuples():
+            why = _test_usable(r)
+            if why is None:
+                usable.append(r)
+            else:
+                skipped.append({"csv_row": r.csv_row, "name": name, "reason": why})
+        fuels = {("diesel" if r.fuel in _FUEL_DIESEL else "gasoline") for r in usable}
+        if len(fuels) > 1:
+            reasons.append("tested on both gasoline and diesel")
+        if len(usable) < min_tests:
+            reasons.append(f"{len(usable)} usable FTP/HWY/US06 gasoline or diesel tests (< {min_tests})")
+        if reasons:
+            rejected.append({"name": name, "csv_rows": csv_rows, "reason": "; ".join(reasons)})
+            continue
+        fuel_kind = fuels.pop()
+        to_gge = 1.0 if fuel_kind == "gasoline" else units.KWH_PER_GGE / KWH_PER_GAL_DIESEL
+        meas = dict(_MEASURED)
+        by_proc: dict[Procedure, list] = {}
+        for r in usable:
+            by_proc.setdefault(_CATEGORY[r.category], []).append(r)
+        if Procedure.FTP in by_proc:
+            ftp = by_proc[Procedure.FTP]
+            meas["meas_ftp"] = _harmonic_mean(r.fe_mpg for r in ftp)
+            for b in (1, 2, 3):
+                vals = [getattr(r, f"fe_bag{b}_mpg") for r in ftp]
+                meas[f"meas_bag{b}"] = _harmonic_mean(v for v in vals if _fe_ok(v))
+        if Procedure.HWFET in by_proc:
+            meas["meas_hwfet"] = _harmonic_mean(r.fe_mpg for r in by_proc[Procedure.HWFET])
+        if Procedure.US06 in by_proc:
+            meas["meas_us06"] = _harmonic_mean(r.fe_mpg for r in by_proc[Procedure.US06])
+        meas = {k: (v * to_gge if v is not None and math.isfinite(v) else math.nan) for k, v in meas.items()}
+        veh = _make_vehicle(name, c, pt, fuel_kind, drag, rr, frontal)
+        vehicles.append(veh)
+        rows.append({
+            "name": name, "make": c.make, "model": c.model, "year": int(c.year),
+            "test_vehicle_id": c.test_vehicle_id, "vehicle_class": c.vehicle_class,
+            "powertrain": pt.value, "fuel_kind": fuel_kind, "trans_code": c.trans_code,
+            "trans_type": c.trans_type, "gears": int(c.gears),
+            "trans_group": trans_group(c.trans_code, int(c.gears)),
+            "drive_code": c.drive_code, "drive": c.drive, "etw_lb": float(c.etw_lb),
+            "rated_hp": float(c.rated_hp), "a_lbf": float(c.a_lbf),
+            "b_lbf_per_mph": float(c.b_lbf_per_mph), "c_lbf_per_mph2": float(c.c_lbf_per_mph2),
+            "drag_coef": drag, "frontal_area_m2": frontal, "rr_coef": rr,
+            "split": _split_of(c.test_vehicle_id), "n_tests": len(usable),
+            "csv_rows": ",".join(str(r.csv_row) for r in usable), **meas,
+        })
+    tests = pd.DataFrame(rows, columns=None if rows else ["name"])
+    return EpaFleet(
+        vehicles=vehicles, tests=tests,
+        rejected=pd.DataFrame(rejected, columns=["name", "csv_rows", "reason"]),
+        skipped_tests=pd.DataFrame(skipped, columns=["csv_row", "name", "reason"]),
+    )
+
+
+# --------------------------------------------------------------------------- fleet workbook
+#: Sheets added to the fleet workbook beside the vehicle sheet.
+TESTS_SHEET = "EPA tests"
+REJECTED_SHEET = "EPA rejected"
+
+
+def write_fleet_workbook(fleet: EpaFleet, path: str | Path, overwrite: bool = False) -> Path:
+    """Write the fleet as a normal vehicle workbook plus the measured values.
+
+    The ``Vehicles`` sheet is written by :func:`fastsim_panel.workbook.write_workbook` (so
+    every other part of the tool reads it); sheet :data:`TESTS_SHEET` holds one row per
+    vehicle with the descriptive columns and measured fuel economy [mpgge] of
+    :attr:`EpaFleet.tests`, and :data:`REJECTED_SHEET` the configurations that could not make
+    a vehicle, with the reason.  Written atomically (temporary file + ``os.replace``).
+    """
+    import os
+    import tempfile
+
+    import openpyxl
+
+    from fastsim_panel import workbook
+
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise InputError(Problem("output file already exists; choose a new name (or pass --overwrite)",
+                                 file=str(path)))
+    if not path.parent.exists():
+        raise InputError(Problem(f"output folder '{path.parent}' does not exist", file=str(path)))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".xlsx", dir=path.parent)
+    os.close(fd)
+    try:
+        workbook.write_workbook(fleet.vehicles, tmp, overwrite=True)
+        wb = openpyxl.load_workbook(tmp)
+        for title, frame in ((TESTS_SHEET, fleet.tests), (REJECTED_SHEET, fleet.rejected)):
+            ws = wb.create_sheet(title)
+            ws.append(list(frame.columns))
+            for row in frame.itertuples(index=False):
+                ws.append([None if isinstance(v, float) and math.isnan(v) else
+                           (v.item() if hasattr(v, "item") else v) for v in row])
+            ws.freeze_panes = "B2"
+            for i, col in enumerate(frame.columns, start=1):
+                ws.column_dimensions[openpyxl.utils.get_column_letter(i)].width = (
+                    48 if col in ("name", "reason") else max(10, min(30, len(col) + 2)))
+        workbook.save_atomic(wb, path, overwrite=overwrite)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def read_fleet_workbook(path: str | Path) -> tuple[list[Vehicle], "pd.DataFrame"]:
+    """Read a fleet workbook written by :func:`write_fleet_workbook`.
+
+    Returns
+    -------
+    vehicles : list of Vehicle
+        From the vehicle sheet (through :func:`fastsim_panel.workbook.load_workbook`, so a
+        user's edits of the vehicles are honoured).
+    tests : pandas.DataFrame
+        The :data:`TESTS_SHEET` rows of those vehicles, in the same order.
+
+    Raises
+    ------
+    InputError
+        Missing sheet or columns, or tests naming vehicles that are not in the vehicle sheet.
+    """
+    import openpyxl
+    import pandas as pd
+
+    from fastsim_panel import workbook
+
+    path = Path(path)
+    wbk = workbook.load_workbook(path)
+    xl = openpyxl.load_workbook(path, read_only=True, data_only=True)
+    try:
+        if TESTS_SHEET not in xl.sheetnames:
+            raise InputError(Problem(f"sheet '{TESTS_SHEET}' with the measured values is missing "
+                                     "(write the fleet with 'fastsim-panel import-epa')", file=str(path)))
+        rows = list(xl[TESTS_SHEET].iter_rows(values_only=True))
+    finally:
+        xl.close()
+    if not rows:
+        raise InputError(Problem("sheet is empty", file=str(path), sheet=TESTS_SHEET))
+    header = [str(h) if h is not None else "" for h in rows[0]]
+    need = ["name", "powertrain", "trans_group", "gears", "drive_code", "split"] + list(_MEASURED)
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise InputError([Problem("column missing", file=str(path), sheet=TESTS_SHEET, column=c)
+                          for c in missing])
+    tests = pd.DataFrame([list(r) for r in rows[1:] if any(v is not None for v in r)], columns=header)
+    for c in _MEASURED:
+        tests[c] = pd.to_numeric(tests[c], errors="coerce")
+    unknown = [n for n in tests["name"] if n not in wbk.vehicles]
+    if unknown:
+        raise InputError([Problem(f"vehicle {n!r} is not in the vehicle sheet", file=str(path),
+                                  sheet=TESTS_SHEET, column="name") for n in unknown[:10]])
+    vehicles = [wbk.vehicles[n] for n in tests["name"]]
+    return vehicles, tests.reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------- FTP-75
+@dataclass(frozen=True)
+class FtpResult:
+    """Bag results of one FTP-75 simulation.
+
+    Attributes
+    ----------
+    bag_mpgge : tuple of float
+        Bags 1 (cold transient), 2 (stabilised), 3 (hot transient) [mpgge].
+    bag_dist_mi : tuple of float
+        Achieved bag distances [mi].
+    bag_fuel_kwh : tuple of float
+        Fuel energy per bag [kWh].
+    weighted_mpgge : float
+        FTP-75 weighted value (:func:`ftp_weighted_fe`) [mpgge].
+    trace_miss_mps : float
+        Largest shortfall of achieved vs target speed [m/s].
+    """
+
+    bag_mpgge: tuple[float, float, float]
+    bag_dist_mi: tuple[float, float, float]
+    bag_fuel_kwh: tuple[float, float, float]
+    weighted_mpgge: float
+    trace_miss_mps: float
+
+    @property
+    def hot_over_cold(self) -> float:
+        """Bag 3 / bag 1 fuel economy: the cold-start penalty on the same trace [-]."""
+        return self.bag_mpgge[2] / self.bag_mpgge[0]
+
+
+def ftp75_cycle(udds: "Cycle | None" = None) -> "Cycle":
+    """The FTP-75 schedule: UDDS, 10-minute soak standing still, bag-1 trace again.
+
+    Bag windows (end times of ``time_s``): bag 1 (0, 505], bag 2 (505, 1369],
+    soak (1369, 1969], bag 3 (1969, 2474].
+    """
+    from fastsim_panel.cycle import clip, concat, load_cycle
+
+    udds = load_cycle("udds") if udds is None else udds
+    return concat([udds, clip(udds, 0.0, FTP_BAG1_END_S)], soak_s=FTP_SOAK_S, name="ftp75")
+
+
+def ftp_bag_windows(time_s: np.ndarray, udds_end_s: float) -> list[np.ndarray]:
+    """Boolean step masks of bags 1, 2, 3 on an FTP-75 time axis (a step belongs to the bag
+    in which it ends)."""
+    t = np.asarray(time_s, float)
+    soak_end = udds_end_s + FTP_SOAK_S
+    return [(t > 0.0) & (t <= FTP_BAG1_END_S + 1e-9),
+            (t > FTP_BAG1_END_S + 1e-9) & (t <= udds_end_s + 1e-9),
+            (t > soak_end + 1e-9) & (t <= soak_end + FTP_BAG1_END_S + 1e-9)]
+
+
+def ftp_from_trace(time_s: np.ndarray, fuel_kw: np.ndarray, dist_m: np.ndarray,
+                   udds_end_s: float, trace_miss_mps: float = 0.0) -> FtpResult:
+    """Bag results from the per-step trace of an FTP-75 run.
+
+    Parameters
+    ----------
+    time_s : ndarray
+        Time [s] of the :func:`ftp75_cycle` run.
+    fuel_kw : ndarray
+        Fuel power [kW] per step (held over the step ending at ``time_s[i]``, as FASTSim).
+    dist_m : ndarray
+        Cumulative achieved distance [m].
+    udds_end_s : float
+        End time of the first UDDS [s] (1369 for the EPA trace).
+    """
+    t = np.asarray(time_s, float)
+    dt = np.diff(t, prepend=t[0])
+    fuel_kwh_step = np.asarray(fuel_kw, float) * dt / units.S_PER_H
+    step_m = np.diff(np.asarray(dist_m, float), prepend=0.0)
+    fuel, dist = [], []
+    for m in ftp_bag_windows(t, udds_end_s):
+        fuel.append(float(fuel_kwh_step[m].sum()))
+        dist.append(float(step_m[m].sum()) / units.M_PER_MI)
+    mpgge = tuple(d / (f / units.KWH_PER_GGE) if f > 0 else math.inf for d, f in zip(dist, fuel, strict=True))
+    weighted = ftp_weighted_fe(*mpgge, dist[0], dist[1], dist[2])
+    return FtpResult(mpgge, tuple(dist), tuple(fuel), weighted, float(trace_miss_mps))
+
+
+# --------------------------------------------------------------------------- physics variants
+class Physics(enum.IntEnum):
+    """Model variants compared against the measurements.
+
+    BASE
+        FASTSim-equivalent base physics: isothermal (warm) engine, default maps.
+    THERMAL
+        BASE + the thermal model: bag 1 starts with the engine soaked at the test-cell
+        temperature (:data:`FTP_CELL_TEMP_C`); HWFET and US06 are run warm, as EPA runs them
+        after a warm-up.
+    EXTENDED
+        THERMAL + the transmission-dependent engine map (:func:`transmission_map`).
+    """
+
+    BASE = 0
+    THERMAL = 1
+    EXTENDED = 2
+
+
+#: Procedures of the validation table and the measured column each is compared with.
+PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2",
+                     "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06"}
+
+
+def transmission_map(vehicle: Vehicle, scale: float) -> Vehicle:
+    """The vehicle with its engine efficiency map scaled for its transmission.
+
+    Report section 3.2 / Figure 17: more gears (or a CVT) hold the engine nearer its
+    efficient region, which FASTSim models as a transmission-dependent engine map
+    "obtained empirically by relating FASTSim modeling results with real-world values".
+    Figure 17's curves are not available as numbers, so the adjustment here is a uniform
+    scale of the default map per transmission group (:func:`trans_group`), fitted by
+    :func:`fit_transmission_scales` on one half of the fleet; the peak efficiency is capped
+    at 0.45 (the best production spark-ignition engines, ~40 % brake thermal efficiency,
+    plus margin).
+    """
+    from fastsim_panel.engine.components import fc_eff_map
+
+    frac, eff = fc_eff_map(vehicle)
+    eff = np.asarray(eff, float) * scale
+    peak = float(eff.max())
+    if peak > 0.45:
+        eff = eff * (0.45 / peak)
+    return vehicle.replace(fc_eff_map=tuple(float(e) for e in eff),
+                           fc_power_out_frac=tuple(float(f) for f in frac))
+
+
+def fit_transmission_scales(rows: "pd.DataFrame") -> dict[str, float]:
+    """Engine-map scale per transmission group from base-physics validation rows.
+
+    Uses the ``fit`` half of the conventional vehicles and the warm procedures only (bag 2,
+    bag 3, HWFET: no cold start, so the thermal model cannot explain them).  With a uniform
+    map scale ``s`` every fuel flow is divided by ``s`` (fuel = output / efficiency), so the
+    best scale for a vehicle is ``FE_measured / FE_model`` exactly; the group's scale is the
+    median over its vehicles and procedures (robust to the data's outliers).
+
+    Returns
+    -------
+    dict
+        trans group -> scale [-] (groups with fewer than 10 points get the overall median).
+    """
+    r = rows[(rows["physics"] == Physics.BASE.name.lower()) & (rows["split"] == "fit")
+             & (rows["powertrain"] == Powertrain.CONV.value)
+             & rows["procedure"].isin(["bag2", "bag3", "hwfet"])]
+    r = r[np.isfinite(r["measured_mpgge"]) & np.isfinite(r["modelled_mpgge"])]
+    ratio = r["measured_mpgge"] / r["modelled_mpgge"]
+    overall = float(ratio.median()) if len(ratio) else 1.0
+    scales = {}
+    for g in ("CVT", "<=6", "7-8", "9-10"):
+        rg = ratio[r["trans_group"] == g]
+        scales[g] = float(rg.median()) if len(rg) >= 10 else overall
+    return scales
+
+
+# --------------------------------------------------------------------------- fleet validation
+_META = ["make", "model", "powertrain", "trans_group", "trans_code", "gears", "drive_code",
+         "vehicle_class", "fuel_kind", "split"]
+
+
+def _simulate_procedures(vehicle: Vehicle, cycles: dict, ftp_thermal: bool,
+                         cell_temp_c: float) -> dict[str, tuple[float, float]]:
+    """Modelled mpgge and trace miss [m/s] per procedure for one vehicle."""
+    from fastsim_panel.engine import simulate
+
+    out: dict[str, tuple[float, float]] = {}
+    cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c) if ftp_thermal else {}
+    res = simulate(vehicle, cycles["ftp75"], **cond)
+    ftp = ftp_from_trace(res.time_s, res.fuel_kw, res.dist_m, cycles["udds_end_s"],
+                         res.summary.get("trace_miss_mps", 0.0) or 0.0)
+    for i, name in enumerate(("bag1", "bag2", "bag3")):
+        out[name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
+    out["ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
+    for name in ("hwfet", "us06"):
+        r = simulate(vehicle, cycles[name])
+        out[name] = (float(r.summary["mpgge"] or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
+    return out
+
+
+def validate_fleet(
+    vehicles: Sequence[Vehicle],
+    tests: "pd.DataFrame",
+    physics: Sequence[Physics] = (Physics.BASE, Physics.THERMAL, Physics.EXTENDED),
+    cell_temp_c: float = FTP_CELL_TEMP_C,
+    trans_scales: dict[str, float] | None = None,
+    progress: bool = True,
+) -> tuple["pd.DataFrame", dict[str, float]]:
+    """Simulate every vehicle on the procedures it was tested on, per physics variant.
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`EpaFleet.tests` (or :func:`read_fleet_workbook`'s second result).
+    physics : sequence of Physics
+        Variants to run.  EXTENDED needs the BASE rows to fit the transmission map unless
+        ``trans_scales`` is given.
+    cell_temp_c : float
+        FTP test-cell and soak temperature [degC] for the thermal variants.
+    trans_scales : dict, optional
+        Engine-map scale per transmission group; default: fitted on the BASE rows of the
+        ``fit`` split (:func:`fit_transmission_scales`).
+    progress : bool
+        Show a tqdm progress bar (to stderr).
+
+    Returns
+    -------
+    rows : pandas.DataFrame
+        One row per vehicle x physics x procedure with a measured value: ``name``, the
+        descriptive columns, ``physics`` (lower-case name), ``procedure`` (ftp, bag1, bag2,
+        bag3, hwfet, us06), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``
+        (fuel-consumption error, positive = model uses more fuel), ``trace_miss_mps``.
+    trans_scales : dict
+        The transmission-map scales used (empty if EXTENDED was not run).
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    from fastsim_panel.cycle import load_cycle
+
+    if len(vehicles) != len(tests):
+        raise ValueError(f"{len(vehicles)} vehicles but {len(tests)} test rows")
+    udds = load_cycle("udds")
+    cycles = {"ftp75": ftp75_cycle(udds), "udds_end_s": float(udds.time_s[-1]),
+              "hwfet": load_cycle("hwfet"), "us06": load_cycle("us06")}
+    physics = sorted(set(physics))
+    records = []
+    need_ext = Physics.EXTENDED in physics
+    if need_ext and trans_scales is None and Physics.BASE not in physics:
+        physics = [Physics.BASE] + physics
+    total = len(vehicles) * len(physics)
+    bar = tqdm(total=total, desc="fleet validation", unit="run", disable=not progress)
+    scales_used: dict[str, float] = {}
+
+    def add(veh_rows, ph: Physics, results: dict):
+        for proc, col in PROCEDURE_COLUMNS.items():
+            meas = veh_rows[col]
+            if meas is None or not math.isfinite(meas):
+                continue
+            mod, miss = results[proc]
+            err = 100.0 * (meas / mod - 1.0) if mod and math.isfinite(mod) and mod > 0 else math.nan
+            records.append({"name": veh_rows["name"], **{k: veh_rows.get(k) for k in _META},
+                            "physics": ph.name.lower(), "procedure": proc,
+                            "modelled_mpgge": mod, "measured_mpgge": meas, "error_pct": err,
+                            "trace_miss_mps": miss})
+
+    test_rows = tests.to_dict("records")
+    base_cache: dict[int, dict] = {}
+    for ph in physics:
+        if ph is Physics.EXTENDED:
+            if trans_scales is None:
+                trans_scales = fit_transmission_scales(pd.DataFrame(records))
+            scales_used = dict(trans_scales)
+        for i, (veh, trow) in enumerate(zip(vehicles, test_rows, strict=True)):
+            if ph is Physics.BASE:
+                res = _simulate_procedures(veh, cycles, False, cell_temp_c)
+                base_cache[i] = res
+            elif ph is Physics.THERMAL:
+                res = _simulate_procedures(veh, cycles, True, cell_temp_c)
+            else:
+                v = veh
+                if trow["powertrain"] == Powertrain.CONV.value:
+                    v = transmission_map(veh, scales_used.get(trow["trans_group"], 1.0))
+                res = _simulate_procedures(v, cycles, True, cell_temp_c)
+            add(trow, ph, res)
+            bar.update(1)
+    bar.close()
+    return pd.DataFrame.from_records(records), scales_used
+
+
+def summarize(rows: "pd.DataFrame", by: Sequence[str] = ("physics", "procedure")) -> "pd.DataFrame":
+    """Share within 5 % / 10 % and error percentiles per group of validation rows.
+
+    Returns one row per group: ``n``, ``within_5_pct``, ``within_10_pct`` (shares of
+    ``|error_pct| <= 5`` / ``<= 10``, in %), ``median_error_pct``, ``median_abs_error_pct``,
+    ``p5_error_pct``, ``p25_error_pct``, ``p75_error_pct``, ``p95_error_pct``.
+    """
+    import pandas as pd
+
+    r = rows[np.isfinite(rows["error_pct"])]
+    out = []
+    for key, g in r.groupby(list(by), sort=False):
+        e = g["error_pct"].to_numpy()
+        a = np.abs(e)
+        key = key if isinstance(key, tuple) else (key,)
+        out.append({**dict(zip(by, key, strict=True)), "n": len(e),
+                    "within_5_pct": 100.0 * float(np.mean(a <= 5.0)),
+                    "within_10_pct": 100.0 * float(np.mean(a <= 10.0)),
+                    "median_error_pct": float(np.median(e)),
+                    "median_abs_error_pct": float(np.median(a)),
+                    **{f"p{p}_error_pct": float(np.percentile(e, p)) for p in (5, 25, 75, 95)}})
+    return pd.DataFrame(out)
+
+
+def cold_start_penalty(rows: "pd.DataFrame") -> "pd.DataFrame":
+    """Bag 3 / bag 1 fuel-economy ratio per vehicle, modelled vs measured, per physics.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per vehicle x physics with both bags: ``name``, ``physics``,
+        ``powertrain``, ``trans_group``, ``split``, ``modelled_ratio``, ``measured_ratio``.
+    """
+    import pandas as pd
+
+    b = rows[rows["procedure"].isin(["bag1", "bag3"])]
+    if b.empty:
+        return pd.DataFrame(columns=["name", "physics", "modelled_ratio", "measured_ratio"])
+    w = b.pivot_table(index=["name", "physics"], columns="procedure",
+                      values=["modelled_mpgge", "measured_mpgge"], aggfunc="first")
+    w = w.dropna()
+    out = pd.DataFrame({
+        "modelled_ratio": w[("modelled_mpgge", "bag3")] / w[("modelled_mpgge", "bag1")],
+        "measured_ratio": w[("measured_mpgge", "bag3")] / w[("measured_mpgge", "bag1")],
+    }).reset_index()
+    meta = rows.drop_duplicates("name").set_index("name")[["powertrain", "trans_group", "split"]]
+    return out.join(meta, on="name")
+
+
+def per_nameplate(rows: "pd.DataFrame") -> "pd.DataFrame":
+    """Median error per make + model (all its tested configurations) per physics and
+    procedure: a histogram that counts each nameplate once, however often it was tested."""
+    r = rows[np.isfinite(rows["error_pct"])]
+    return (r.groupby(["make", "model", "physics", "procedure"], sort=False)["error_pct"]
+            .median().reset_index())
