@@ -1,0 +1,166 @@
+"""The simulation engine: ``simulate`` one run or ``simulate_many`` in one compiled batch.
+
+Both go through the same numba kernel (:func:`.kernel.run_batch`), a
+reimplementation of FASTSim 2.1.5's backward/forward 1-s model for conventional
+(incl. stop/start), HEV, PHEV, BEV and fuel-cell (H2FC on an HEV) powertrains.
+
+Initial battery SOC (unless ``init_soc`` is given): HEVs are iterated to charge
+balance (FASTSim ``sim_drive(init_soc=None)``), PHEVs and BEVs start at
+``max_soc``, conventional vehicles at the middle of the SOC window (unused).
+
+Not modelled (as in base FASTSim with default ``SimDriveParams``): time dilation
+for missed traces, coasting / IDM following, roadway charging (``road_type``).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..conditions import Conditions
+from ..cycle import Cycle
+from ..errors import InputError, Problem
+from ..thermal.step import N_STATE
+from ..vehicle import Vehicle
+from . import layout as L
+from ._cache import invalidate_stale_cache
+from .result import THERMAL_STATE_NAMES, EnergyBalance, SimResult
+
+invalidate_stale_cache()
+
+from .kernel import run_batch  # noqa: E402  (after the cache check, on purpose)
+from .pack import step_inputs, thermal_vectors, vehicle_params  # noqa: E402
+
+__all__ = ["simulate", "simulate_many", "SimResult", "EnergyBalance"]
+
+
+def _as_conditions(conditions) -> Conditions:
+    if conditions is None:
+        return Conditions()
+    if isinstance(conditions, Conditions):
+        return conditions
+    if isinstance(conditions, dict):
+        return Conditions.from_kwargs(**conditions)
+    raise TypeError(f"conditions must be a Conditions, a dict or None, got {type(conditions).__name__}")
+
+
+def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: bool) -> list[SimResult]:
+    """Pack runs, call the kernel once, unpack results."""
+    if not pairs:
+        return []
+    n_runs = len(pairs)
+    pars, fcs, mcs, inps, th0, thp = [], [], [], [], [], []
+    problems: list[Problem] = []
+    for veh, cyc, cond, init_soc in pairs:
+        try:
+            p, fc, mc = vehicle_params(veh, cond, init_soc)
+            inp = step_inputs(cyc, cond)
+            s0, sp = thermal_vectors(veh, cond)
+        except InputError as exc:
+            problems.extend(exc.problems)
+            continue
+        pars.append(p)
+        fcs.append(fc)
+        mcs.append(mc)
+        inps.append(inp)
+        th0.append(s0)
+        thp.append(sp)
+    if problems:
+        raise InputError(problems)
+    lens = np.array([x.shape[1] for x in inps], dtype=np.int64)
+    off = np.zeros(n_runs + 1, dtype=np.int64)
+    off[1:] = np.cumsum(lens)
+    inp_all = np.ascontiguousarray(np.concatenate(inps, axis=1))
+    n_thp = max(x.size for x in thp)
+    th_par = np.zeros((n_runs, n_thp))
+    for r, x in enumerate(thp):
+        th_par[r, :x.size] = x
+    any_thermal = any(c.thermal for _, _, c, _ in pairs)
+    hist = np.zeros((L.N_HIST, off[-1] if traces else 0))
+    th_hist = np.zeros((N_STATE, off[-1] if (traces and any_thermal) else 0))
+    summ = np.zeros((n_runs, L.N_SUMM))
+    run_batch(np.stack(pars), np.stack(fcs), np.stack(mcs), inp_all, off, bool(traces),
+              hist, np.stack(th0), th_par, th_hist, summ)
+    results = []
+    for r, (veh, cyc, cond, _) in enumerate(pairs):
+        tr = temps = None
+        if traces:
+            sl = slice(off[r], off[r + 1])
+            tr = {name: hist[c, sl].copy() for c, name in enumerate(L.HIST_NAMES)}
+            tr["time_s"] = inp_all[L.IN_TIME_S, sl].copy()
+            tr["cyc_speed_mps"] = inp_all[L.IN_SPEED_MPS, sl].copy()
+            tr["grade"] = inp_all[L.IN_GRADE, sl].copy()
+            if cond.thermal:
+                temps = {name: th_hist[c, sl].copy() for c, name in enumerate(THERMAL_STATE_NAMES[:N_STATE])}
+        results.append(SimResult(veh, cyc, cond, summ[r].copy(), tr, temps))
+    return results
+
+
+def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, **conditions) -> SimResult:
+    """Drive one vehicle over one cycle.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    cycle : Cycle
+        target speed trace; any (strictly increasing) time step.
+    init_soc : float, optional
+        initial battery SOC [-]; default as described in the module docstring.
+    **conditions
+        fields of :class:`fastsim_panel.conditions.Conditions` (``grade``,
+        ``added_mass_kg``, ``aux_kw``, ``air_density_kg_per_m3``, ``altitude_m``,
+        ``headwind_mps``, ``rolling_resistance_factor``, ``thermal``, ...).
+
+    Returns
+    -------
+    SimResult
+
+    Raises
+    ------
+    InputError
+        for a vehicle, cycle or condition that cannot be simulated.
+    """
+    cond = Conditions.from_kwargs(**conditions)
+    return _run([(vehicle, cycle, cond, init_soc)], traces=True)[0]
+
+
+def simulate_many(vehicles: Sequence[Vehicle] | Vehicle, cycles: Sequence[Cycle] | Cycle,
+                  conditions=None, traces: bool = True, pairwise: bool = False) -> list[SimResult]:
+    """Simulate many runs in one parallel kernel call.
+
+    Parameters
+    ----------
+    vehicles, cycles : sequence (or a single object)
+        by default every vehicle on every cycle (cartesian product, vehicle-major:
+        ``[(v0, c0), (v0, c1), ..., (v1, c0), ...]``); with ``pairwise=True``
+        ``vehicles[i]`` on ``cycles[i]`` (equal lengths).
+    conditions : Conditions, dict, or a sequence of these, optional
+        one set for all runs, or one per run (in the order above).
+    traces : bool
+        keep per-step traces; ``False`` keeps only summaries (much less memory
+        for large batches).
+    pairwise : bool
+        pair vehicles and cycles element-wise instead of the cartesian product.
+
+    Returns
+    -------
+    list of SimResult
+        in the order described above.
+    """
+    vehicles = [vehicles] if isinstance(vehicles, Vehicle) else list(vehicles)
+    cycles = [cycles] if isinstance(cycles, Cycle) else list(cycles)
+    if pairwise:
+        if len(vehicles) != len(cycles):
+            raise ValueError(f"pairwise needs as many vehicles ({len(vehicles)}) as cycles ({len(cycles)})")
+        combos = list(zip(vehicles, cycles))
+    else:
+        combos = list(itertools.product(vehicles, cycles))
+    if isinstance(conditions, (list, tuple)):
+        if len(conditions) != len(combos):
+            raise ValueError(f"{len(conditions)} conditions for {len(combos)} runs")
+        conds = [_as_conditions(c) for c in conditions]
+    else:
+        conds = [_as_conditions(conditions)] * len(combos)
+    return _run([(v, c, cond, None) for (v, c), cond in zip(combos, conds)], traces=traces)

@@ -1,0 +1,665 @@
+"""The per-step backward/forward simulation kernel (numba, nopython).
+
+One step follows FASTSim 2.1.5's ``sim_drive_step`` (Brooker et al. 2015;
+Gonder et al. 2021, sec. 2): (1) miscellaneous state (aux load, SOC flags,
+traction-limited speed), (2) component limits (transient ramps of engine and
+motor, battery power from its SOC window, motor electrical/mechanical limits,
+tyre traction), (3) road load at the target speed: aerodynamic drag
+P = 1/2 rho Cd A (v + w)^2 v, rolling Crr m g cos(theta) v, ascent
+m g sin(theta) v, inertia m (v_i^2 - v_{i-1}^2) / (2 dt) and wheel inertia, with
+the regenerative-braking share max_regen / (1 + a exp(-b (mph + 1))),
+(4) if the powertrain cannot deliver it, the achieved speed from the cubic
+power balance (damped Newton), (5) hybrid control (regen / acceleration SOC
+buffers, all-electric capability, engine minimum on-time, operation relative to
+the engine's most efficient point), (6) motor, battery, engine and fuel power.
+
+Everything is float64 arrays (layouts in :mod:`.layout`); runs of a batch are
+independent and run in parallel (``prange``).  ``dt`` is taken from the time
+vector, so any step length works.  Speeds are in m/s throughout; FASTSim's mph
+thresholds were converted with exact factors (:mod:`fastsim_panel.units`), which
+moves results by < 0.01 %.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..thermal.step import N_STATE, thermal_demand, thermal_update
+from ..units import MPS_PER_MPH, S_PER_H, W_PER_KW
+from .layout import (
+    FC_EFF, FC_KW_OUT, H_AUX_KW, H_ASCENT_KW, H_BRAKE_KW, H_DIST_M, H_DRAG_KW, H_ESS_KW,
+    H_ESS_LOSS_KW, H_FC_ON, H_FC_OUT_KW, H_FUEL_KW, H_INERTIAL_KW, H_MC_ELEC_IN_KW,
+    H_MC_OUT_KW, H_REGEN_KW, H_ROLLING_KW, H_SOC, H_SPEED_MPS, H_TRACE_MET, H_TRACTIVE_KW,
+    H_TRANS_IN_KW, H_TRANS_OUT_KW, H_WHEEL_INERTIA_KW, IN_AIR_DENSITY, IN_AMBIENT_C,
+    IN_AUX_EXTRA_KW, IN_GRADE, IN_HEADWIND_MPS, IN_SPEED_MPS, IN_TIME_S, MC_EFF, MC_KW_IN,
+    MC_KW_OUT, N_HIST, P_ACCEL_BUF_FRAC, P_ACCEL_BUF_SPEED_MPS, P_ALT_EFF, P_AUX_KW,
+    P_DRAG_COEF, P_ESS_CHG_FRAC, P_ESS_DISCHG_FRAC, P_ESS_MAX_KW, P_ESS_MAX_KWH, P_ESS_RTE,
+    P_ESS_TO_FUEL_OK, P_FC_MAX_KW, P_FC_ON_KW, P_FC_ON_SPEED_MPS, P_FC_TIME_TO_PEAK_S,
+    P_FRONTAL_AREA_M2, P_GRAVITY_MPS2, P_HIGH_ACC_BUF_FRAC, P_IDLE_FC_KW, P_INIT_SOC,
+    P_IS_H2FC, P_MASS_KG, P_MAX_FC_EFF_KW, P_MAX_REGEN, P_MAX_REGEN_KWH,
+    P_MAX_TRAC_FORCE_KN, P_MAX_TRAC_MPS2, P_MAX_SOC, P_MC_MAX_ELEC_IN_KW,
+    P_MC_MAX_KW, P_MC_PEAK_EFF, P_MC_TIME_TO_PEAK_S, P_MIN_FC_TIME_ON_S, P_MIN_SOC,
+    P_NEWTON_GAIN, P_NEWTON_MAX_ITER, P_NEWTON_XTOL, P_NO_ELEC_AUX, P_NO_ELEC_SYS,
+    P_NUM_WHEELS, P_PT_TYPE, P_REGEN_A, P_REGEN_B, P_RR_COEF, P_SIM_COUNT_MAX,
+    P_STOP_START, P_THERMAL_ON, P_TRANS_EFF, P_WHEEL_INERTIA_KG_M2, P_WHEEL_RADIUS_M,
+    PT_BEV, PT_CONV, PT_HEV, PT_PHEV, S_AUX_KJ, S_ASCENT_KJ, S_BRAKE_KJ, S_DIST_M, S_DRAG_KJ,
+    S_ESS_DISCHG_KJ, S_ESS_LOSS_KJ, S_FC_LOSS_KJ, S_FUEL_KJ, S_KE_KJ, S_MC_LOSS_KJ,
+    S_ROLLING_KJ, S_SOC_FINAL, S_SOC_INIT, S_SOC_ITERATIONS, S_TRACE_MISS_MPS,
+    S_TRANS_LOSS_KJ,
+)
+
+# scratch slots of the road-load solution (``rl``)
+_RL_DRAG, _RL_ACCEL, _RL_ASCENT, _RL_RR, _RL_TIRE, _RL_WHL, _RL_REGEN, _RL_FRIC, _RL_TRANS_REQ = range(9)
+_N_RL = 9
+_KW_PER_W = 1.0 / W_PER_KW
+_MPH_PER_MPS = 1.0 / MPS_PER_MPH
+_EPS_KW = 0.01  # FASTSim's margin below rated power in table look-ups [kW]
+_ALL_ELEC_TOL = 1e-6  # FASTSim's tolerance against false all-electric decisions [kW], [mph]
+
+
+@njit(cache=True)
+def _first_gt(arr, x):
+    """Index of the first element > x, 0 if none (numpy ``argmax(arr > x)``)."""
+    for k in range(arr.shape[0]):
+        if arr[k] > x:
+            return k
+    return 0
+
+
+@njit(cache=True)
+def _wrap(k, n):
+    """Python-style index (-1 = last)."""
+    return k + n if k < 0 else k
+
+
+@njit(cache=True)
+def _mc_eff_at_out(mc_kw_out, mc_eff, mc_max_kw, p_kw):
+    """Motor efficiency tabulated just below mechanical output p_kw [kW] (index >= 1)."""
+    return mc_eff[max(1, _first_gt(mc_kw_out, min(mc_max_kw - _EPS_KW, p_kw)) - 1)]
+
+
+@njit(cache=True)
+def _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in_kw, p_kw):
+    """Motor efficiency tabulated just below electrical input p_kw [kW] (index >= 1)."""
+    return mc_eff[max(1, _first_gt(mc_kw_in, min(mc_max_in_kw - _EPS_KW, p_kw)) - 1)]
+
+
+@njit(cache=True)
+def _road_load(rl, par, mps, mps_prev, cyc_mps, dt, grade, rho, wind, max_mech_mc_in_kw):
+    """Wheel power balance over one step ending at speed ``mps`` [m/s], written into ``rl`` [kW].
+
+    Drag uses the air speed v_avg + w (w = headwind) and the mean road speed;
+    Eq. forms as FASTSim ``set_power_calcs``.
+    """
+    mass = par[P_MASS_KG]
+    g = par[P_GRAVITY_MPS2]
+    v_avg = 0.5 * (mps_prev + mps)
+    v_air = v_avg + wind
+    theta = math.atan(grade)
+    drag = 0.5 * rho * par[P_DRAG_COEF] * par[P_FRONTAL_AREA_M2] * v_air * abs(v_air) * v_avg * _KW_PER_W
+    accel = mass / (2.0 * dt) * (mps * mps - mps_prev * mps_prev) * _KW_PER_W
+    ascent = g * math.sin(theta) * mass * v_avg * _KW_PER_W
+    rr = mass * g * par[P_RR_COEF] * math.cos(theta) * v_avg * _KW_PER_W
+    iw = 0.5 * par[P_WHEEL_INERTIA_KG_M2] * par[P_NUM_WHEELS]
+    r_w = par[P_WHEEL_RADIUS_M]
+    tire = (iw * (mps / r_w) ** 2 / dt - iw * (mps_prev / r_w) ** 2 / dt) * _KW_PER_W
+    whl = drag + accel + ascent + rr + tire
+    # regenerative share of braking, a function of the mean of target and previous speed [mph]
+    mph_mean = 0.5 * (cyc_mps * _MPH_PER_MPS + mps_prev * _MPH_PER_MPS)
+    regen_frac = par[P_MAX_REGEN] / (1.0 + par[P_REGEN_A] * math.exp(-par[P_REGEN_B] * (mph_mean + 1.0)))
+    regen = max(min(max_mech_mc_in_kw * par[P_TRANS_EFF], regen_frac * -whl), 0.0)
+    fric = -min(regen + whl, 0.0)
+    rl[_RL_DRAG] = drag
+    rl[_RL_ACCEL] = accel
+    rl[_RL_ASCENT] = ascent
+    rl[_RL_RR] = rr
+    rl[_RL_TIRE] = tire
+    rl[_RL_WHL] = whl
+    rl[_RL_REGEN] = regen
+    rl[_RL_FRIC] = fric
+    rl[_RL_TRANS_REQ] = whl + fric
+
+
+@njit(cache=True)
+def _achievable_speed(par, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
+    """Speed [m/s] at which the wheel power demand equals ``max_trans_out_kw``.
+
+    The step's power balance is a cubic in the end speed x (drag with the mean
+    speed (v_prev + x)/2 and headwind w, inertia, wheel inertia, rolling,
+    ascent); solved by FASTSim's damped Newton iteration (gain 0.9, start at
+    max(1, v_prev)), keeping the iterate of least residual.
+    """
+    mass = par[P_MASS_KG]
+    g = par[P_GRAVITY_MPS2]
+    k = 0.5 * rho * par[P_DRAG_COEF] * par[P_FRONTAL_AREA_M2]
+    a = mps_prev
+    w = wind
+    theta = math.atan(grade)
+    sin_t = math.sin(theta)
+    cos_t = math.cos(theta)
+    iw = 0.5 * par[P_WHEEL_INERTIA_KG_M2] * par[P_NUM_WHEELS] / (dt * par[P_WHEEL_RADIUS_M] ** 2)
+    roll = 0.5 * mass * g * par[P_RR_COEF] * cos_t
+    asc = 0.5 * g * sin_t * mass
+    t3 = k / 8.0 * _KW_PER_W
+    t2 = (k * (3.0 * a / 8.0 + w / 2.0) + 0.5 * mass / dt + iw) * _KW_PER_W
+    t1 = (k * (3.0 * a * a / 8.0 + w * a + w * w / 2.0) + roll + asc) * _KW_PER_W
+    t0 = (k * (a ** 3 / 8.0 + w * a * a / 2.0 + w * w * a / 2.0) - 0.5 * mass * a * a / dt
+          + roll * a + asc * a - iw * a * a) * _KW_PER_W - max_trans_out_kw
+    gain = par[P_NEWTON_GAIN]
+    xtol = par[P_NEWTON_XTOL]
+    max_iter = int(par[P_NEWTON_MAX_ITER])
+    x = max(1.0, a)
+    y = ((t3 * x + t2) * x + t1) * x + t0
+    m = (3.0 * t3 * x + 2.0 * t2) * x + t1
+    best_x = x
+    best_y = abs(y)
+    it = 1
+    while it < max_iter:
+        x_new = x * (1.0 - gain) - gain * (y - x * m) / m
+        y = ((t3 * x_new + t2) * x_new + t1) * x_new + t0
+        m = (3.0 * t3 * x_new + 2.0 * t2) * x_new + t1
+        if abs(y) < best_y:
+            best_y = abs(y)
+            best_x = x_new
+        converged = abs((x_new - x) / x) < xtol
+        x = x_new
+        it += 1
+        if converged:
+            break
+    return max(best_x, 0.0)
+
+
+@njit(cache=True)
+def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, rl):
+    """Drive one cycle once from ``init_soc``; fills the summary row ``s`` (and history if ``store``)."""
+    mass = par[P_MASS_KG]
+    fc_max = par[P_FC_MAX_KW]
+    mc_max = par[P_MC_MAX_KW]
+    ess_max_kw = par[P_ESS_MAX_KW]
+    ess_kwh = par[P_ESS_MAX_KWH]
+    min_soc = par[P_MIN_SOC]
+    max_soc = par[P_MAX_SOC]
+    trans_eff = par[P_TRANS_EFF]
+    sqrt_rte = math.sqrt(par[P_ESS_RTE])
+    h2fc = par[P_IS_H2FC] > 0.5
+    no_elec_sys = par[P_NO_ELEC_SYS] > 0.5
+    no_elec_aux = par[P_NO_ELEC_AUX] > 0.5
+    stop_start = par[P_STOP_START] > 0.5
+    pt = int(par[P_PT_TYPE])
+    hybrid_with_engine = (pt == PT_HEV or pt == PT_PHEV) and not h2fc
+    thermal = par[P_THERMAL_ON] > 0.5
+    max_fc_eff_kw = par[P_MAX_FC_EFF_KW]
+    mc_max_in = par[P_MC_MAX_ELEC_IN_KW]
+    aux_kw_veh = par[P_AUX_KW]
+    alt_eff = par[P_ALT_EFF]
+    accel_buf_mps = par[P_ACCEL_BUF_SPEED_MPS]
+    fc_kw_out = fct[FC_KW_OUT]
+    fc_eff = fct[FC_EFF]
+    nfc = fc_eff.shape[0]
+    mc_kw_out = mct[MC_KW_OUT]
+    mc_kw_in = mct[MC_KW_IN]
+    mc_eff = mct[MC_EFF]
+    nmc = mc_eff.shape[0]
+    mc_eff_last = mc_eff[nmc - 1]
+    mc_kw_out_last = mc_kw_out[nmc - 1]
+    trac_force = par[P_MAX_TRAC_FORCE_KN]
+    max_trac_mps2 = par[P_MAX_TRAC_MPS2]
+    th_state = th_init.copy()
+
+    mps_prev = inp[IN_SPEED_MPS, i0]
+    soc_prev = init_soc
+    ess_cur_kwh = init_soc * ess_kwh
+    fc_prev = 0.0
+    mc_prev = 0.0
+    high_acc_prev = False
+    fc_time_on_prev = 0.0
+    acc = np.zeros(12)  # energy accumulators [kJ]: see the end of the loop
+    dist_m = 0.0
+    trace_miss = 0.0
+    if store:
+        for c in range(N_HIST):
+            hist[c, i0] = 0.0
+        hist[H_SPEED_MPS, i0] = mps_prev
+        hist[H_SOC, i0] = init_soc
+        hist[H_TRACE_MET, i0] = 1.0
+        if thermal:
+            for c in range(N_STATE):
+                th_hist[c, i0] = th_state[c]
+
+    for i in range(1, n):
+        k = i0 + i
+        dt = inp[IN_TIME_S, k] - inp[IN_TIME_S, k - 1]
+        cyc_mps = inp[IN_SPEED_MPS, k]
+        grade = inp[IN_GRADE, k]
+        rho = inp[IN_AIR_DENSITY, k]
+        wind = inp[IN_HEADWIND_MPS, k]
+
+        # ---------------- (1) misc: aux load, SOC flags, traction limit
+        eff_factor = 1.0
+        hvac_kw = 0.0
+        if thermal:
+            eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, cyc_mps, inp[IN_AMBIENT_C, k])
+        aux_total = aux_kw_veh + inp[IN_AUX_EXTRA_KW, k] + hvac_kw
+        aux = aux_total / alt_eff if no_elec_aux else aux_total
+        reached_buff = not (soc_prev < min_soc + par[P_HIGH_ACC_BUF_FRAC])
+        high_acc = soc_prev < min_soc or (high_acc_prev and not reached_buff)
+        max_trac_mps = mps_prev + max_trac_mps2 * dt
+
+        # ---------------- (2) component limits
+        cur_max_fc = min(fc_max, fc_prev + fc_max / par[P_FC_TIME_TO_PEAK_S] * dt) if fc_max > 0 else 0.0
+        if ess_kwh == 0 or soc_prev < min_soc:
+            ess_cap_dischg = 0.0
+        else:
+            ess_cap_dischg = ess_kwh * sqrt_rte * S_PER_H * (soc_prev - min_soc) / dt
+        cur_ess_max_out = min(ess_max_kw, ess_cap_dischg)
+        if ess_kwh == 0 or ess_max_kw == 0:
+            ess_cap_chg = 0.0
+        else:
+            ess_cap_chg = max((max_soc - soc_prev) * ess_kwh / sqrt_rte / (dt / S_PER_H), 0.0)
+        cur_max_ess_chg = min(ess_cap_chg, ess_max_kw)
+        cur_max_elec = cur_ess_max_out - aux
+        if h2fc:
+            cur_max_elec += cur_max_fc
+        cur_max_avail_elec = min(cur_max_elec, mc_max_in)
+        if cur_max_elec > 0:
+            if cur_max_avail_elec == mc_max_in:
+                mc_elec_in_lim = min(mc_kw_out_last, mc_max)
+            else:
+                j = _wrap(_first_gt(mc_kw_in, min(mc_max_in - _EPS_KW, cur_max_avail_elec)) - 1, nmc)
+                mc_elec_in_lim = min(mc_kw_out[j], mc_max)
+        else:
+            mc_elec_in_lim = 0.0
+        if mc_max > 0:
+            mc_transi_lim = abs(mc_prev) + mc_max / par[P_MC_TIME_TO_PEAK_S] * dt
+        else:
+            mc_transi_lim = 0.0
+        mc_prop = 0.0 if stop_start else mc_max
+        cur_max_mc_out = max(min(mc_elec_in_lim, mc_transi_lim, mc_prop), -mc_max)
+        if cur_max_mc_out == 0:
+            cur_max_mc_elec_in = 0.0
+        elif cur_max_mc_out == mc_max:
+            cur_max_mc_elec_in = cur_max_mc_out / mc_eff_last
+        else:
+            cur_max_mc_elec_in = cur_max_mc_out / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, cur_max_mc_out)
+        if cur_max_ess_chg == 0:
+            cur_max_mech_mc_in = 0.0
+        elif mc_max == cur_max_ess_chg:
+            cur_max_mech_mc_in = min(mc_max, cur_max_ess_chg / mc_eff_last)
+        else:
+            cur_max_mech_mc_in = min(
+                mc_max, cur_max_ess_chg / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, cur_max_ess_chg))
+        cur_max_trac_kw = trac_force * max_trac_mps
+        if no_elec_sys or no_elec_aux or high_acc:
+            avail = cur_max_mc_out - aux
+        else:
+            avail = cur_max_mc_out - min(cur_max_elec, 0.0)
+        if not h2fc:
+            avail += cur_max_fc
+        cur_max_trans_out = min(avail * trans_eff, cur_max_trac_kw / trans_eff)
+
+        # ---------------- (3) power to follow the trace
+        _road_load(rl, par, cyc_mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in)
+        mps_ach = cyc_mps
+        cyc_met = rl[_RL_TRANS_REQ] <= cur_max_trans_out
+        if not cyc_met:
+            # ------------ (4) trace miss: the speed the powertrain can reach
+            mps_ach = _achievable_speed(par, mps_prev, dt, grade, rho, wind, cur_max_trans_out)
+            _road_load(rl, par, mps_ach, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in)
+            cyc_met = rl[_RL_TRANS_REQ] <= cur_max_trans_out
+        trans_out = rl[_RL_TRANS_REQ] if cyc_met else cur_max_trans_out
+        trans_in = trans_out / trans_eff if trans_out > 0 else trans_out * trans_eff
+        if cyc_met:
+            if h2fc:
+                min_mc_2help_fc = max(trans_in, -cur_max_mech_mc_in)
+            else:
+                min_mc_2help_fc = max(trans_in - cur_max_fc, -cur_max_mech_mc_in)
+        else:
+            min_mc_2help_fc = max(cur_max_mc_out, -cur_max_mech_mc_in)
+
+        # ---------------- (5) hybrid control
+        regen_buff_soc = 0.0
+        ess_regen_buff_dischg = 0.0
+        max_ess_regen_buff_chg = 0.0
+        accel_buff_soc = 0.0
+        ess_accel_buff_chg = 0.0
+        max_ess_accel_buff_dischg = 0.0
+        if not no_elec_sys:
+            regen_buff_soc = max(
+                (ess_kwh * max_soc - 0.5 * mass * cyc_mps ** 2 / W_PER_KW / S_PER_H
+                 * par[P_MC_PEAK_EFF] * par[P_MAX_REGEN]) / ess_kwh, min_soc)
+            ess_regen_buff_dischg = min(cur_ess_max_out, max(
+                0.0, (soc_prev - regen_buff_soc) * ess_kwh * S_PER_H / dt))
+            max_ess_regen_buff_chg = min(max(
+                0.0, (regen_buff_soc - soc_prev) * ess_kwh * S_PER_H / dt), cur_max_ess_chg)
+            accel_buff_soc = min(max(
+                (accel_buf_mps ** 2 - cyc_mps ** 2) / accel_buf_mps ** 2
+                * min(par[P_ACCEL_BUF_FRAC] * (max_soc - min_soc), par[P_MAX_REGEN_KWH] / ess_kwh)
+                + min_soc, min_soc), max_soc)
+            ess_accel_buff_chg = max(0.0, (accel_buff_soc - soc_prev) * ess_kwh * S_PER_H / dt)
+            max_ess_accel_buff_dischg = min(max(
+                0.0, (soc_prev - accel_buff_soc) * ess_kwh * S_PER_H / dt), cur_ess_max_out)
+        if regen_buff_soc < accel_buff_soc:
+            ess_accel_regen_dischg = max(min(
+                (soc_prev - (regen_buff_soc + accel_buff_soc) / 2.0) * ess_kwh * S_PER_H / dt,
+                cur_ess_max_out), -cur_max_ess_chg)
+        elif soc_prev > regen_buff_soc:
+            ess_accel_regen_dischg = max(min(ess_regen_buff_dischg, cur_ess_max_out), -cur_max_ess_chg)
+        elif soc_prev < accel_buff_soc:
+            ess_accel_regen_dischg = max(min(-ess_accel_buff_chg, cur_ess_max_out), -cur_max_ess_chg)
+        else:
+            ess_accel_regen_dischg = max(min(0.0, cur_ess_max_out), -cur_max_ess_chg)
+
+        fc_gap_fr_eff = abs(trans_out - max_fc_eff_kw)
+        if no_elec_sys:
+            mc_elec_in_for_max_fc_eff = 0.0
+        elif trans_out < max_fc_eff_kw:
+            if fc_gap_fr_eff == mc_max:
+                mc_elec_in_for_max_fc_eff = -fc_gap_fr_eff / mc_eff_last
+            else:
+                mc_elec_in_for_max_fc_eff = -fc_gap_fr_eff / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, fc_gap_fr_eff)
+        else:
+            if fc_gap_fr_eff == mc_max:
+                mc_elec_in_for_max_fc_eff = mc_kw_in[nmc - 1]
+            else:
+                j = _wrap(_first_gt(mc_kw_out, min(mc_max - _EPS_KW, fc_gap_fr_eff)) - 1, nmc)
+                mc_elec_in_for_max_fc_eff = mc_kw_in[j]
+
+        if no_elec_sys or trans_in <= 0:
+            elec_kw_req_4ae = 0.0
+        elif trans_in == mc_max:
+            elec_kw_req_4ae = trans_in / mc_eff_last + aux
+        else:
+            elec_kw_req_4ae = trans_in / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, trans_in) + aux
+
+        prev_fc_time_on = fc_time_on_prev
+        can_all_elec = (accel_buff_soc < soc_prev and (trans_in - _ALL_ELEC_TOL) <= cur_max_mc_out
+                        and (elec_kw_req_4ae < cur_max_elec or fc_max == 0))
+        if fc_max != 0:
+            can_all_elec = (can_all_elec
+                            and (cyc_mps * _MPH_PER_MPS - _ALL_ELEC_TOL) <= par[P_FC_ON_SPEED_MPS] * _MPH_PER_MPS
+                            and elec_kw_req_4ae <= par[P_FC_ON_KW])
+
+        if can_all_elec:
+            if trans_in < aux:
+                desired_ess_ae = aux + trans_in
+            elif regen_buff_soc < accel_buff_soc:
+                desired_ess_ae = ess_accel_regen_dischg
+            elif soc_prev > regen_buff_soc:
+                desired_ess_ae = ess_regen_buff_dischg
+            elif soc_prev < accel_buff_soc:
+                desired_ess_ae = -ess_accel_buff_chg
+            else:
+                desired_ess_ae = trans_in + aux
+            ess_ae_out = max(-cur_max_ess_chg, -max_ess_regen_buff_chg, min(0.0, -trans_in + aux),
+                             min(cur_ess_max_out, desired_ess_ae))
+        else:
+            ess_ae_out = 0.0
+
+        # engine forced on (minimum on-time) and its operating point
+        fc_forced_on = prev_fc_time_on > 0 and prev_fc_time_on < par[P_MIN_FC_TIME_ON_S] - dt
+        if not fc_forced_on or not can_all_elec:
+            mc_mech_4forced_fc = 0.0
+        elif trans_in < 0:
+            mc_mech_4forced_fc = trans_in
+        elif max_fc_eff_kw == trans_in:
+            mc_mech_4forced_fc = 0.0
+        elif par[P_IDLE_FC_KW] > trans_in and rl[_RL_ACCEL] >= 0:
+            mc_mech_4forced_fc = trans_in - par[P_IDLE_FC_KW]
+        elif max_fc_eff_kw > trans_in:
+            mc_mech_4forced_fc = 0.0
+        else:
+            mc_mech_4forced_fc = trans_in - max_fc_eff_kw
+
+        # battery request when the engine is on
+        if -mc_elec_in_for_max_fc_eff > 0:
+            ess_desired_4fc_eff = -mc_elec_in_for_max_fc_eff * par[P_ESS_DISCHG_FRAC]
+        else:
+            ess_desired_4fc_eff = -mc_elec_in_for_max_fc_eff * par[P_ESS_CHG_FRAC]
+        ess_if_fc_cap = min(cur_ess_max_out, mc_max_in + aux, cur_max_mc_elec_in + aux)
+        if accel_buff_soc > regen_buff_soc:
+            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, ess_accel_regen_dischg))
+        elif ess_regen_buff_dischg > 0:
+            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, min(
+                ess_accel_regen_dischg, mc_elec_in_lim + aux, max(ess_regen_buff_dischg, ess_desired_4fc_eff))))
+        elif ess_accel_buff_chg > 0:
+            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, max(
+                -max_ess_regen_buff_chg, min(-ess_accel_buff_chg, ess_desired_4fc_eff))))
+        elif ess_desired_4fc_eff > 0:
+            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, min(
+                ess_desired_4fc_eff, max_ess_accel_buff_dischg)))
+        else:
+            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, max(
+                ess_desired_4fc_eff, -max_ess_regen_buff_chg)))
+        mc_elec_in_if_fc_req = ess_if_fc_req - aux
+        if no_elec_sys or mc_elec_in_if_fc_req == 0:
+            mc_if_fc_req = 0.0
+        elif mc_elec_in_if_fc_req > 0:
+            if mc_elec_in_if_fc_req == mc_max_in:
+                mc_if_fc_req = mc_elec_in_if_fc_req * mc_eff_last
+            else:
+                mc_if_fc_req = mc_elec_in_if_fc_req * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, mc_elec_in_if_fc_req)
+        else:
+            if -mc_elec_in_if_fc_req == mc_max_in:
+                mc_if_fc_req = mc_elec_in_if_fc_req / mc_eff_last
+            else:
+                mc_if_fc_req = mc_elec_in_if_fc_req / _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_elec_in_if_fc_req)
+
+        # ---------------- (6) motor, battery, engine
+        if mc_max == 0:
+            mc_out = 0.0
+        elif fc_forced_on and can_all_elec and hybrid_with_engine:
+            mc_out = mc_mech_4forced_fc
+        elif trans_in <= 0:
+            if not h2fc and fc_max > 0:
+                if can_all_elec:
+                    mc_out = -min(cur_max_mech_mc_in, -trans_in)
+                else:
+                    mc_out = min(-min(cur_max_mech_mc_in, -trans_in), max(-cur_max_fc, mc_if_fc_req))
+            else:
+                mc_out = min(-min(cur_max_mech_mc_in, -trans_in), -trans_in)
+        elif can_all_elec:
+            mc_out = trans_in
+        else:
+            mc_out = max(min_mc_2help_fc, mc_if_fc_req)
+
+        if mc_out == 0:
+            mc_elec_in = 0.0
+        elif mc_out < 0:
+            if -mc_out == mc_max_in:
+                mc_elec_in = mc_out * mc_eff_last
+            else:
+                mc_elec_in = mc_out * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_out)
+        elif mc_max == mc_out:
+            mc_elec_in = mc_out / mc_eff_last
+        else:
+            mc_elec_in = mc_out / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, mc_out)
+
+        min_ess_2help_fc = mc_elec_in + aux - cur_max_fc
+        if ess_max_kw == 0 or ess_kwh == 0:
+            ess_out = 0.0
+        elif h2fc:
+            if trans_out >= 0:
+                ess_out = min(max(min_ess_2help_fc, ess_desired_4fc_eff, ess_accel_regen_dischg),
+                              cur_ess_max_out, mc_elec_in + aux)
+            else:
+                ess_out = mc_elec_in + aux
+        elif high_acc or no_elec_aux:
+            ess_out = mc_elec_in
+        else:
+            ess_out = mc_elec_in + aux
+
+        if no_elec_sys:
+            ess_cur_kwh = 0.0
+        elif ess_out < 0:
+            ess_cur_kwh = ess_cur_kwh - ess_out * dt / S_PER_H * sqrt_rte
+        else:
+            ess_cur_kwh = ess_cur_kwh - ess_out * dt / S_PER_H / sqrt_rte
+        soc = 0.0 if ess_kwh == 0 else ess_cur_kwh / ess_kwh
+
+        if can_all_elec and not fc_forced_on:
+            fc_time_on = 0.0
+        else:
+            fc_time_on = fc_time_on_prev + dt
+
+        if fc_max == 0:
+            fc_out = 0.0
+        elif h2fc:
+            fc_out = min(cur_max_fc, max(0.0, mc_elec_in + aux - ess_out))
+        elif no_elec_sys or no_elec_aux or high_acc:
+            fc_out = min(cur_max_fc, max(0.0, trans_in - mc_out + aux))
+        else:
+            fc_out = min(cur_max_fc, max(0.0, trans_in - mc_out))
+        if fc_out == 0:
+            fc_in = 0.0
+        else:
+            e = fc_eff[_wrap(_first_gt(fc_kw_out, min(fc_out, fc_max)) - 1, nfc)] * eff_factor
+            fc_in = fc_out / e if e != 0 else 0.0
+
+        if ess_max_kw == 0 or ess_kwh == 0:
+            ess_loss = 0.0
+        elif ess_out < 0:
+            ess_loss = -ess_out - (-ess_out * sqrt_rte)
+        else:
+            ess_loss = ess_out / sqrt_rte - ess_out
+
+        if thermal:
+            thermal_update(th_state, th_par, dt, mps_ach, inp[IN_AMBIENT_C, k], fc_in, fc_out, fc_max,
+                           ess_loss, mc_elec_in - mc_out)
+
+        # ---------------- bookkeeping
+        step_m = mps_ach * dt  # FASTSim's distance: end-of-step speed x dt
+        dist_m += step_m
+        trace_miss = max(trace_miss, abs(mps_ach - cyc_mps))
+        acc[0] += fc_in * dt
+        acc[1] += rl[_RL_DRAG] * dt
+        acc[2] += rl[_RL_ASCENT] * dt
+        acc[3] += rl[_RL_RR] * dt
+        acc[4] += rl[_RL_FRIC] * dt
+        acc[5] += (trans_in - trans_out) * dt
+        acc[6] += (mc_elec_in - mc_out) * dt
+        acc[7] += ess_loss * dt
+        acc[8] += aux * dt
+        acc[9] += (fc_in - fc_out) * dt
+        if store:
+            hist[H_SPEED_MPS, k] = mps_ach
+            hist[H_DIST_M, k] = dist_m
+            hist[H_TRACTIVE_KW, k] = rl[_RL_DRAG] + rl[_RL_ACCEL] + rl[_RL_ASCENT]
+            hist[H_DRAG_KW, k] = rl[_RL_DRAG]
+            hist[H_ROLLING_KW, k] = rl[_RL_RR]
+            hist[H_INERTIAL_KW, k] = rl[_RL_ACCEL]
+            hist[H_ASCENT_KW, k] = rl[_RL_ASCENT]
+            hist[H_BRAKE_KW, k] = rl[_RL_FRIC]
+            hist[H_WHEEL_INERTIA_KW, k] = rl[_RL_TIRE]
+            hist[H_FUEL_KW, k] = fc_in
+            hist[H_FC_OUT_KW, k] = fc_out
+            hist[H_FC_ON, k] = 1.0 if fc_out > 0 else 0.0
+            hist[H_ESS_KW, k] = ess_out
+            hist[H_SOC, k] = soc
+            hist[H_MC_OUT_KW, k] = mc_out
+            hist[H_MC_ELEC_IN_KW, k] = mc_elec_in
+            hist[H_AUX_KW, k] = aux
+            hist[H_TRANS_IN_KW, k] = trans_in
+            hist[H_TRANS_OUT_KW, k] = trans_out
+            hist[H_ESS_LOSS_KW, k] = ess_loss
+            hist[H_REGEN_KW, k] = rl[_RL_REGEN]
+            hist[H_TRACE_MET, k] = 1.0 if cyc_met else 0.0
+            if thermal:
+                for c in range(N_STATE):
+                    th_hist[c, k] = th_state[c]
+
+        mps_prev = mps_ach
+        soc_prev = soc
+        fc_prev = fc_out
+        mc_prev = mc_out
+        high_acc_prev = high_acc
+        fc_time_on_prev = fc_time_on
+
+    s[S_FUEL_KJ] = acc[0]
+    s[S_DIST_M] = dist_m
+    s[S_SOC_INIT] = init_soc
+    s[S_SOC_FINAL] = soc_prev
+    s[S_TRACE_MISS_MPS] = trace_miss
+    s[S_ESS_DISCHG_KJ] = -(soc_prev - init_soc) * ess_kwh * S_PER_H
+    s[S_DRAG_KJ] = acc[1]
+    s[S_ASCENT_KJ] = acc[2]
+    s[S_ROLLING_KJ] = acc[3]
+    s[S_BRAKE_KJ] = acc[4]
+    s[S_TRANS_LOSS_KJ] = acc[5]
+    s[S_MC_LOSS_KJ] = acc[6]
+    s[S_ESS_LOSS_KJ] = acc[7]
+    s[S_AUX_KJ] = acc[8]
+    s[S_FC_LOSS_KJ] = acc[9]
+    v0 = inp[IN_SPEED_MPS, i0]
+    s[S_KE_KJ] = 0.5 * mass * (v0 * v0 - mps_prev * mps_prev) * _KW_PER_W
+
+
+@njit(cache=True)
+def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s):
+    """One run: choose the initial SOC (HEV: iterate to charge balance) and drive the cycle."""
+    rl = np.zeros(_N_RL)
+    pt = int(par[P_PT_TYPE])
+    min_soc = par[P_MIN_SOC]
+    max_soc = par[P_MAX_SOC]
+    init_soc = par[P_INIT_SOC]
+    count = 0
+    if math.isnan(init_soc):
+        if pt == PT_HEV:
+            # charge balance (FASTSim sim_drive with init_soc=None): repeat until the SOC change
+            # is a small fraction of the fuel energy, each time starting from the last end SOC
+            init_soc = 0.5 * (max_soc + min_soc)
+            err = 1.0
+            while err > par[P_ESS_TO_FUEL_OK] and count < int(par[P_SIM_COUNT_MAX]):
+                count += 1
+                _walk(par, fct, mct, inp, i0, n, init_soc, False, hist, th_init, th_par, th_hist, s, rl)
+                fuel_kj = s[S_FUEL_KJ]
+                if fuel_kj > 0:
+                    err = abs((s[S_SOC_INIT] - s[S_SOC_FINAL]) * par[P_ESS_MAX_KWH] * S_PER_H / fuel_kj)
+                else:
+                    err = 0.0
+                init_soc = min(1.0, max(0.0, s[S_SOC_FINAL]))
+        elif pt == PT_CONV:
+            init_soc = 0.5 * (max_soc + min_soc)
+        else:
+            init_soc = max_soc
+    _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, rl)
+    s[S_SOC_ITERATIONS] = count
+
+
+@njit(cache=True, parallel=True)
+def run_batch(par, fc_tab, mc_tab, inp, off, store, hist, th_init, th_par, th_hist, summ):
+    """Simulate every run of a batch (in parallel over runs).
+
+    Parameters
+    ----------
+    par : ndarray (R, N_PAR)
+        packed scalar parameters per run (:mod:`.layout` ``P_*``).
+    fc_tab : ndarray (R, 2, 100)
+        fuel-converter output grid [kW] and efficiency [-].
+    mc_tab : ndarray (R, 3, 101)
+        motor output grid [kW], electrical input [kW], efficiency [-].
+    inp : ndarray (N_IN, K)
+        per-step inputs of all runs, run r in columns ``off[r]:off[r+1]``.
+    off : ndarray of int64 (R + 1,)
+        column offsets.
+    store : bool
+        write the per-step history.
+    hist : ndarray (N_HIST, K) or (N_HIST, 0)
+        per-step history (output).
+    th_init, th_par : ndarray (R, N_STATE), (R, n_thermal_params)
+        initial thermal state and thermal parameters.
+    th_hist : ndarray (N_STATE, K) or (N_STATE, 0)
+        thermal state history (output).
+    summ : ndarray (R, N_SUMM)
+        run summaries (output).
+    """
+    n_runs = par.shape[0]
+    for r in prange(n_runs):
+        i0 = off[r]
+        n = off[r + 1] - off[r]
+        _run_one(par[r], fc_tab[r], mc_tab[r], inp, i0, n, store, hist, th_init[r], th_par[r], th_hist, summ[r])
+
+
+__all__ = ["run_batch", "PT_BEV", "PT_CONV", "PT_HEV", "PT_PHEV"]

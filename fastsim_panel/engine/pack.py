@@ -1,0 +1,203 @@
+"""Packing vehicles, cycles and conditions into the kernel's float arrays.
+
+The only place where the model objects (:class:`~fastsim_panel.vehicle.Vehicle`,
+:class:`~fastsim_panel.cycle.Cycle`, :class:`~fastsim_panel.conditions.Conditions`)
+meet the numeric layout of :mod:`.layout`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..conditions import Conditions
+from ..cycle import Cycle
+from ..errors import InputError, Problem
+from ..units import AIR_DENSITY_KG_PER_M3, GRAVITY_MPS2, ZERO_C_IN_K
+from ..vehicle import FcType, Powertrain, Vehicle
+from . import components as comp
+from . import layout as L
+
+_PT_CODE = {Powertrain.CONV: L.PT_CONV, Powertrain.HEV: L.PT_HEV,
+            Powertrain.PHEV: L.PT_PHEV, Powertrain.BEV: L.PT_BEV}
+
+# FASTSim SimDriveParams defaults
+SIM_COUNT_MAX = 30  # max. charge-balance iterations of an HEV
+NEWTON_GAIN = 0.9
+NEWTON_MAX_ITER = 100
+NEWTON_XTOL = 1e-9
+
+# International Standard Atmosphere (ISO 2533) for air density from altitude
+_P0_PA = 101325.0
+_T0_K = 288.15
+_LAPSE_K_PER_M = 0.0065
+_R_AIR_J_PER_KG_K = 287.05
+_ISA_EXPONENT = GRAVITY_MPS2 / (_R_AIR_J_PER_KG_K * _LAPSE_K_PER_M)
+
+
+def air_density_kg_per_m3(altitude_m, temp_c):
+    """Air density from altitude and air temperature (ideal gas, ISA pressure) [kg/m3].
+
+    p = p0 (1 - L h / T0)^(g / (R L)),  rho = p / (R T).
+
+    Parameters
+    ----------
+    altitude_m : float or ndarray
+        altitude above sea level [m].
+    temp_c : float or ndarray
+        air temperature [degC].
+
+    References
+    ----------
+    ISO 2533:1975, Standard Atmosphere.
+    """
+    p_pa = _P0_PA * (1.0 - _LAPSE_K_PER_M * np.asarray(altitude_m, float) / _T0_K) ** _ISA_EXPONENT
+    return p_pa / (_R_AIR_J_PER_KG_K * (np.asarray(temp_c, float) + ZERO_C_IN_K))
+
+
+def _per_step(value, n: int, name: str, cycle: Cycle) -> np.ndarray:
+    """Broadcast a scalar or per-step condition to the cycle length, with a clear error."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(Problem(f"condition '{name}' has {arr.size} values but cycle '{cycle.name}' "
+                                 f"has {n} steps; give a scalar or one value per step", column=name))
+    if not np.all(np.isfinite(arr)):
+        raise InputError(Problem(f"condition '{name}' contains non-finite values", column=name))
+    return arr
+
+
+def step_inputs(cycle: Cycle, cond: Conditions) -> np.ndarray:
+    """Per-step inputs (N_IN, n) of one run: time, target speed, grade, air density, wind, aux, ambient."""
+    n = len(cycle)
+    problems = []
+    t = np.asarray(cycle.time_s, float)
+    v = np.asarray(cycle.speed_mps, float)
+    if n < 2:
+        problems.append(Problem(f"cycle '{cycle.name}' needs at least 2 points, has {n}", column="time_s"))
+    elif not np.all(np.diff(t) > 0):
+        k = int(np.argmax(~(np.diff(t) > 0))) + 1
+        problems.append(Problem(f"cycle '{cycle.name}': time must strictly increase (step {k})", column="time_s", row=k + 1))
+    if n and (not np.all(np.isfinite(v)) or v.min() < 0):
+        problems.append(Problem(f"cycle '{cycle.name}': speed must be finite and >= 0", column="speed_mps"))
+    if problems:
+        raise InputError(problems)
+    out = np.empty((L.N_IN, n))
+    out[L.IN_TIME_S] = t
+    out[L.IN_SPEED_MPS] = v
+    out[L.IN_GRADE] = cycle.grade if cond.grade is None else _per_step(cond.grade, n, "grade", cycle)
+    ambient = _per_step(cond.ambient_temp_c, n, "ambient_temp_c", cycle)
+    out[L.IN_AMBIENT_C] = ambient
+    if cond.air_density_kg_per_m3 is not None:
+        rho = _per_step(cond.air_density_kg_per_m3, n, "air_density_kg_per_m3", cycle)
+    elif cond.altitude_m != 0.0 or (cond.thermal and np.any(ambient != 22.0)):
+        rho = air_density_kg_per_m3(cond.altitude_m, ambient)
+    else:
+        rho = np.full(n, AIR_DENSITY_KG_PER_M3)
+    if np.any(rho <= 0):
+        raise InputError(Problem("air density must be > 0", column="air_density_kg_per_m3"))
+    out[L.IN_AIR_DENSITY] = rho
+    out[L.IN_HEADWIND_MPS] = _per_step(cond.headwind_mps, n, "headwind_mps", cycle)
+    out[L.IN_AUX_EXTRA_KW] = _per_step(cond.aux_kw, n, "aux_kw", cycle)
+    return out
+
+
+def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None):
+    """Scalar parameter vector (N_PAR,) and efficiency tables of one run.
+
+    Raises
+    ------
+    InputError
+        when the vehicle breaks a rule the simulation relies on.
+    """
+    broken = comp.check_vehicle(veh)
+    if cond.rolling_resistance_factor < 0:
+        broken.append(f"rolling_resistance_factor must be >= 0, got {cond.rolling_resistance_factor}")
+    if init_soc is not None and comp.has_electric_drive(veh) and not (veh.min_soc <= init_soc <= veh.max_soc):
+        broken.append(f"init_soc {init_soc} outside [min_soc, max_soc] = [{veh.min_soc}, {veh.max_soc}]")
+    if broken:
+        raise InputError([Problem(f"vehicle '{veh.name}': {b}") for b in broken])
+    mass = comp.vehicle_mass_kg(veh) + cond.added_mass_kg
+    if not mass > 0:
+        raise InputError(Problem(f"vehicle '{veh.name}': total mass must be > 0, got {mass}"))
+    fc_kw_out, fc_eff = comp.fc_eff_curve(veh)
+    mc_kw_out, mc_kw_in, mc_eff = comp.mc_eff_curve(veh)
+    p = np.zeros(L.N_PAR)
+    mu = veh.wheel_friction_coef
+    p[L.P_MASS_KG] = mass
+    p[L.P_DRAG_COEF] = veh.drag_coef
+    p[L.P_FRONTAL_AREA_M2] = veh.frontal_area_m2
+    p[L.P_FS_MAX_KW] = veh.fs_max_power_kw
+    p[L.P_FS_TIME_TO_PEAK_S] = veh.fs_time_to_peak_s
+    p[L.P_FC_MAX_KW] = veh.fc_max_power_kw
+    p[L.P_FC_TIME_TO_PEAK_S] = veh.fc_time_to_peak_s
+    p[L.P_MIN_FC_TIME_ON_S] = veh.min_fc_time_on_s
+    p[L.P_IDLE_FC_KW] = veh.idle_fc_power_kw
+    p[L.P_MC_MAX_KW] = veh.mc_max_power_kw
+    p[L.P_MC_TIME_TO_PEAK_S] = veh.mc_time_to_peak_s
+    p[L.P_ESS_MAX_KW] = veh.ess_max_power_kw
+    p[L.P_ESS_MAX_KWH] = veh.ess_max_energy_kwh
+    p[L.P_ESS_RTE] = veh.ess_round_trip_eff
+    p[L.P_MIN_SOC] = veh.min_soc
+    p[L.P_MAX_SOC] = veh.max_soc
+    p[L.P_WHEEL_INERTIA_KG_M2] = veh.wheel_inertia_kg_m2
+    p[L.P_NUM_WHEELS] = veh.num_wheels
+    p[L.P_RR_COEF] = veh.wheel_rr_coef * cond.rolling_resistance_factor
+    p[L.P_WHEEL_RADIUS_M] = veh.wheel_radius_m
+    p[L.P_ESS_DISCHG_FRAC] = veh.ess_dischg_to_fc_max_eff_frac
+    p[L.P_ESS_CHG_FRAC] = veh.ess_chg_to_fc_max_eff_frac
+    p[L.P_ACCEL_BUF_SPEED_MPS] = veh.max_accel_buffer_speed_mps
+    p[L.P_ACCEL_BUF_FRAC] = veh.max_accel_buffer_frac_of_usable_soc
+    p[L.P_HIGH_ACC_BUF_FRAC] = veh.high_accel_buffer_frac
+    p[L.P_FC_ON_SPEED_MPS] = veh.fc_on_speed_mps
+    p[L.P_FC_ON_KW] = veh.fc_on_power_demand_kw
+    p[L.P_MAX_REGEN] = veh.max_regen
+    p[L.P_STOP_START] = float(bool(veh.stop_start))
+    p[L.P_ESS_TO_FUEL_OK] = veh.ess_to_fuel_ok_error
+    p[L.P_ALT_EFF] = veh.alt_eff
+    p[L.P_AUX_KW] = veh.aux_power_kw
+    p[L.P_TRANS_EFF] = veh.trans_eff
+    p[L.P_PT_TYPE] = _PT_CODE[veh.powertrain]
+    p[L.P_IS_H2FC] = float(veh.fc_eff_type is FcType.H2FC)
+    p[L.P_NO_ELEC_SYS] = float(not comp.has_electric_drive(veh))
+    p[L.P_NO_ELEC_AUX] = float(comp.aux_on_engine(veh))
+    p[L.P_MAX_TRAC_MPS2] = comp.max_traction_accel_mps2(veh)
+    p[L.P_MAX_TRAC_FORCE_KN] = (mu * veh.drive_axle_weight_frac * mass * GRAVITY_MPS2
+                                / (1.0 + veh.cg_height_m * mu / veh.wheel_base_m) / 1000.0)
+    p[L.P_MAX_FC_EFF_KW] = fc_kw_out[int(np.argmax(fc_eff))]
+    p[L.P_MC_PEAK_EFF] = float(mc_eff.max())
+    p[L.P_MC_MAX_ELEC_IN_KW] = float(mc_kw_in.max())
+    p[L.P_MAX_REGEN_KWH] = comp.max_regen_kwh(mass)
+    p[L.P_REGEN_A] = comp.REGEN_A
+    p[L.P_REGEN_B] = comp.REGEN_B
+    p[L.P_GRAVITY_MPS2] = GRAVITY_MPS2
+    p[L.P_INIT_SOC] = math.nan if init_soc is None else float(init_soc)
+    p[L.P_SIM_COUNT_MAX] = SIM_COUNT_MAX
+    p[L.P_NEWTON_GAIN] = NEWTON_GAIN
+    p[L.P_NEWTON_MAX_ITER] = NEWTON_MAX_ITER
+    p[L.P_NEWTON_XTOL] = NEWTON_XTOL
+    p[L.P_THERMAL_ON] = float(bool(cond.thermal))
+    fc_tab = np.stack([fc_kw_out, fc_eff])
+    mc_tab = np.stack([mc_kw_out, mc_kw_in, mc_eff])
+    return p, fc_tab, mc_tab
+
+
+def thermal_vectors(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarray]:
+    """Initial thermal state and parameter vector from :mod:`fastsim_panel.thermal` (zeros if not available)."""
+    from ..thermal.step import N_STATE
+
+    state = np.zeros(N_STATE)
+    params = np.zeros(1)
+    if not cond.thermal:
+        return state, params
+    from .. import thermal
+
+    if hasattr(thermal, "initial_state"):
+        state = np.asarray(thermal.initial_state(veh, cond), dtype=float).reshape(N_STATE)
+    if hasattr(thermal, "pack_params"):
+        params = np.asarray(thermal.pack_params(veh, cond), dtype=float).ravel()
+        if params.size == 0:
+            params = np.zeros(1)
+    return state, params

@@ -1,0 +1,126 @@
+"""The result of one simulation run: per-step traces, summary and energy audit."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..conditions import Conditions
+from ..cycle import Cycle
+from ..units import J_PER_KWH, KWH_PER_GGE, M_PER_MI
+from ..vehicle import Vehicle
+from . import components as comp
+from . import layout as L
+
+_KJ_PER_KWH = J_PER_KWH / 1000.0
+
+#: thermal state names, in the order of :mod:`fastsim_panel.thermal.step`'s state vector
+THERMAL_STATE_NAMES = ["engine_temp_c", "oil_temp_c", "catalyst_temp_c", "cabin_temp_c",
+                       "battery_temp_c", "motor_temp_c", "hvac_kw", "fc_eff_factor"]
+
+
+@dataclass(frozen=True)
+class EnergyBalance:
+    """Energy audit of a run [kWh]: what the sources gave vs where it went.
+
+    sources = fuel + battery (chemical) + kinetic energy at start minus end;
+    sinks = drag + rolling + ascent + friction brakes + transmission, motor,
+    battery and engine losses + auxiliaries (FASTSim ``set_post_scalars`` audit).
+    """
+
+    sources_kwh: float
+    sinks_kwh: float
+    terms_kwh: dict
+
+    @property
+    def relative_error(self) -> float:
+        """(sources - sinks) / sources [-] (0 when nothing was spent)."""
+        return (self.sources_kwh - self.sinks_kwh) / self.sources_kwh if self.sources_kwh else 0.0
+
+
+@dataclass(eq=False)
+class SimResult:
+    """One vehicle driven over one cycle under given conditions.
+
+    Per-step arrays [SI, kW] are attributes (``None`` when run with ``traces=False``):
+    ``time_s, cyc_speed_mps, speed_mps, dist_m, grade, tractive_kw`` (drag + inertia +
+    ascent), ``drag_kw, rolling_kw, inertial_kw, ascent_kw, brake_kw`` (friction brake),
+    ``fuel_kw`` (fuel power into the converter), ``fc_out_kw, fc_on, ess_kw`` (battery
+    electrical output, negative = charging), ``soc, mc_out_kw`` (motor mechanical output),
+    ``mc_elec_in_kw, aux_kw, trans_in_kw, trans_out_kw, ess_loss_kw, regen_kw,
+    wheel_inertia_kw, trace_met``; with the thermal model on, ``temps`` (dict of
+    arrays named as :data:`THERMAL_STATE_NAMES`).
+    """
+
+    vehicle: Vehicle
+    cycle: Cycle
+    conditions: Conditions
+    raw_summary: np.ndarray
+    traces: dict | None = None
+    temps: dict | None = None
+    summary: dict = field(init=False)
+
+    def __post_init__(self):
+        self.summary = self._summarize()
+
+    def __getattr__(self, name):
+        traces = self.__dict__.get("traces")
+        if name in L.HIST_NAMES:
+            return None if traces is None else traces[name]
+        if name in ("time_s", "cyc_speed_mps", "grade") and traces is not None:
+            return traces[name]
+        raise AttributeError(f"'SimResult' has no attribute '{name}'")
+
+    # --------------------------------------------------------------- summary
+    def _summarize(self) -> dict:
+        s = self.raw_summary
+        veh = self.vehicle
+        dist_mi = s[L.S_DIST_M] / M_PER_MI
+        fuel_kwh = s[L.S_FUEL_KJ] / _KJ_PER_KWH
+        battery_kwh = s[L.S_ESS_DISCHG_KJ] / _KJ_PER_KWH
+        has_ess = veh.ess_max_energy_kwh > 0
+        out = {
+            "mpgge": dist_mi / (fuel_kwh / KWH_PER_GGE) if fuel_kwh > 0 else None,
+            "kwh_per_mi": (battery_kwh / dist_mi if dist_mi > 0 else None) if comp.is_plug_in(veh) else None,
+            "dist_mi": dist_mi,
+            "fuel_kwh": fuel_kwh,
+            "battery_kwh": battery_kwh,
+            "soc_init": float(s[L.S_SOC_INIT]) if has_ess else None,
+            "soc_final": float(s[L.S_SOC_FINAL]) if has_ess else None,
+            "trace_miss_mps": float(s[L.S_TRACE_MISS_MPS]),
+            "soc_iterations": int(s[L.S_SOC_ITERATIONS]),
+            "mass_kg": comp.vehicle_mass_kg(veh) + self.conditions.added_mass_kg,
+        }
+        return {k: (float(v) if isinstance(v, (np.floating,)) else v) for k, v in out.items()}
+
+    def energy_balance(self) -> EnergyBalance:
+        """Energy audit of the run; see :class:`EnergyBalance`."""
+        s = self.raw_summary
+        terms = {name: s[getattr(L, "S_" + name.upper())] / _KJ_PER_KWH for name in (
+            "drag_kj", "rolling_kj", "ascent_kj", "brake_kj", "trans_loss_kj", "mc_loss_kj",
+            "ess_loss_kj", "aux_kj", "fc_loss_kj")}
+        terms = {k.replace("_kj", "_kwh"): float(v) for k, v in terms.items()}
+        sources = (s[L.S_FUEL_KJ] + s[L.S_ESS_DISCHG_KJ] + s[L.S_KE_KJ]) / _KJ_PER_KWH
+        return EnergyBalance(float(sources), float(sum(terms.values())), terms)
+
+    # --------------------------------------------------------------- export
+    def to_dataframe(self):
+        """Per-step traces as a pandas DataFrame indexed by step (thermal state columns when on)."""
+        import pandas as pd  # lazily: the engine itself never needs pandas
+
+        if self.traces is None:
+            raise ValueError("this result was computed with traces=False; rerun with traces=True")
+        cols = {"time_s": self.traces["time_s"], "cyc_speed_mps": self.traces["cyc_speed_mps"],
+                "grade": self.traces["grade"]}
+        cols.update({name: self.traces[name] for name in L.HIST_NAMES})
+        if self.temps:
+            cols.update(self.temps)
+        return pd.DataFrame(cols)
+
+    def __repr__(self) -> str:
+        s = self.summary
+        fe = f"{s['mpgge']:.2f} mpgge" if s["mpgge"] else ""
+        el = f"{s['kwh_per_mi']:.4f} kWh/mi" if s["kwh_per_mi"] is not None else ""
+        return (f"SimResult({self.vehicle.name!r} on {self.cycle.name!r}: "
+                f"{', '.join(x for x in (fe, el) if x) or 'no energy use'}, {s['dist_mi']:.3f} mi)")
