@@ -585,8 +585,10 @@ def _cross_checks(kw: Mapping[str, Any]) -> list[tuple[str, str]]:
         if frac is not None:
             if any(b <= a for a, b in zip(frac, frac[1:])):
                 out.append(("power fractions must be strictly increasing", frac_col))
-            elif frac[0] != 0.0 or frac[-1] != 1.0:
+                continue
+            if frac[0] != 0.0 or frac[-1] != 1.0:
                 out.append((f"power fractions must run from 0 to 1, got {frac[0]:g} .. {frac[-1]:g}", frac_col))
+                continue
         n_frac = len(frac) if frac is not None else n_default
         if emap is not None and len(emap) != n_frac:
             src = f"{frac_col} has" if frac is not None else f"the default {frac_col} has"
