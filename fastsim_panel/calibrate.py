@@ -1,0 +1,361 @@
+"""Calibration: fit chosen vehicle parameters to one or more recordings.
+
+The objective is the Validation Report's eq. 33, the time-averaged absolute error
+of the measured energy channel (fuel power or battery power),
+
+    omega = integral |x_model - x_test| dt / t,
+
+pooled over all tuning recordings (or the RMSE), minimised with a bounded scipy
+optimiser (Powell) over normalised parameters.  Held-out recordings are scored
+with the calibrated vehicle but never used in the fit (the report's Table 2
+tune/validate split).  The sensor delay and first-order lag of each recording's
+channel are estimated once with the starting vehicle and held fixed.
+
+References
+----------
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021, sec. 3.4.2, eq. 33.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.vehicle import Powertrain, Vehicle
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A calibratable vehicle parameter.
+
+    Attributes
+    ----------
+    name : str
+        Parameter name (the Vehicle field, or a derived scale such as ``fc_eff_scale``).
+    unit : str
+    bounds : tuple of float
+        Search bounds, in the parameter's unit.
+    doc : str
+    """
+
+    name: str
+    unit: str
+    bounds: tuple[float, float]
+    doc: str
+
+
+def _scale_fc_map(veh: Vehicle, scale: float) -> Vehicle:
+    from fastsim_panel.engine.components import fc_eff_map
+
+    frac, eff = fc_eff_map(veh)
+    eff = np.clip(np.asarray(eff) * scale, 0.01, 0.99)
+    return veh.replace(fc_eff_map=tuple(float(x) for x in eff), fc_power_out_frac=tuple(float(x) for x in frac))
+
+
+def _scale_mc_map(veh: Vehicle, scale: float) -> Vehicle:
+    from fastsim_panel.engine.components import mc_eff_map
+
+    frac, eff = mc_eff_map(veh)
+    eff = np.clip(np.asarray(eff) * scale, 0.01, 0.995)
+    return veh.replace(mc_eff_map=tuple(float(x) for x in eff), mc_power_out_frac=tuple(float(x) for x in frac))
+
+
+#: parameters that can be calibrated; scales are relative to the starting vehicle
+PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
+    Parameter("fc_eff_scale", "-", (0.6, 1.4), "multiplier on the fuel-converter efficiency map"),
+    Parameter("idle_fc_power_kw", "kW", (0.0, 12.0), "fuel power at idle"),
+    Parameter("aux_power_kw", "kW", (0.0, 6.0), "auxiliary load"),
+    Parameter("drag_coef", "-", (0.15, 0.6), "aerodynamic drag coefficient"),
+    Parameter("wheel_rr_coef", "-", (0.003, 0.02), "rolling resistance coefficient"),
+    Parameter("mass_override_kg", "kg", (600.0, 4000.0), "total test mass"),
+    Parameter("trans_eff", "-", (0.7, 0.99), "transmission efficiency"),
+    Parameter("mc_eff_scale", "-", (0.8, 1.1), "multiplier on the motor efficiency map"),
+    Parameter("ess_round_trip_eff", "-", (0.8, 0.995), "battery round-trip efficiency"),
+    Parameter("max_regen", "-", (0.2, 1.0), "maximum fraction of braking energy recovered"),
+)}
+
+
+def apply_parameters(vehicle: Vehicle, values: dict[str, float], base: Vehicle | None = None) -> Vehicle:
+    """The vehicle with calibrated parameter values applied.
+
+    Scales (``fc_eff_scale``, ``mc_eff_scale``) multiply the maps of ``base`` (default:
+    ``vehicle``), so repeated application does not compound.
+    """
+    base = vehicle if base is None else base
+    out = vehicle
+    for name, value in values.items():
+        if name == "fc_eff_scale":
+            scaled = _scale_fc_map(base, value)
+            out = out.replace(fc_eff_map=scaled.fc_eff_map, fc_power_out_frac=scaled.fc_power_out_frac)
+        elif name == "mc_eff_scale":
+            scaled = _scale_mc_map(base, value)
+            out = out.replace(mc_eff_map=scaled.mc_eff_map, mc_power_out_frac=scaled.mc_power_out_frac)
+        else:
+            out = out.replace(**{name: float(value)})
+    return out
+
+
+def current_value(vehicle: Vehicle, name: str) -> float:
+    """Starting value of a parameter (1 for scales; the vehicle's mass for ``mass_override_kg``)."""
+    if name in ("fc_eff_scale", "mc_eff_scale"):
+        return 1.0
+    if name == "mass_override_kg" and vehicle.mass_override_kg is None:
+        from fastsim_panel.engine.components import vehicle_mass_kg
+
+        return float(vehicle_mass_kg(vehicle))
+    return float(getattr(vehicle, name))
+
+
+@dataclass
+class _Prepared:
+    name: str
+    cycle: object
+    measured_kw: np.ndarray
+    valid: np.ndarray
+    lag_s: int
+    tau_s: float
+    attr: str
+    conditions: dict
+
+
+@dataclass
+class CalibrationResult:
+    """Outcome of :func:`calibrate`.
+
+    Attributes
+    ----------
+    vehicle : Vehicle
+        The calibrated vehicle (renamed when ``name`` was given).
+    parameters : dict
+        Parameter name -> fitted value (with ``unit`` and ``start`` in :meth:`to_dict`).
+    objective : str
+        ``"mae"`` (eq. 33) or ``"rmse"``.
+    tune, holdout : list of dict
+        Per recording: ``name``, ``lag_s``, before / after ``mae_kw``, ``rmse_kw``,
+        ``energy_error_pct``.
+    start : dict
+        Starting parameter values.
+    """
+
+    vehicle: Vehicle
+    parameters: dict
+    objective: str
+    tune: list
+    holdout: list
+    start: dict = field(default_factory=dict)
+    n_evaluations: int = 0
+
+    def to_dict(self) -> dict:
+        return {"vehicle": self.vehicle.name, "objective": self.objective,
+                "parameters": {k: {"value": v, "unit": PARAMETERS[k].unit, "start": self.start.get(k)}
+                               for k, v in self.parameters.items()},
+                "tune": self.tune, "holdout": self.holdout, "n_evaluations": self.n_evaluations}
+
+
+def _metrics(meas, sim, valid) -> dict:
+    from fastsim_panel.diagnose import locate
+
+    r = (meas - sim)[valid]
+    return {"mae_kw": round(float(np.mean(np.abs(r))), 4),
+            "rmse_kw": round(float(np.sqrt(np.mean(r * r))), 4),
+            "energy_error_pct": round(locate.energy_error_pct(meas[valid], sim[valid]), 3)}
+
+
+def _prepare(recordings, vehicle, channel, simulate_fn, conditions, max_lag_s) -> list[_Prepared]:
+    from fastsim_panel.diagnose import locate
+    from fastsim_panel.diagnose.core import CHANNELS, _pick_channel
+    from fastsim_panel.recordings import load_recording
+
+    out = []
+    for rec in recordings:
+        if isinstance(rec, (str, bytes)) or hasattr(rec, "__fspath__"):
+            rec = load_recording(rec)
+        chan = _pick_channel(rec, vehicle, channel)
+        cyc = rec.to_cycle()
+        meas = np.asarray(rec.channels[chan], float)
+        finite = np.isfinite(meas)
+        meas = np.where(finite, meas, 0.0)
+        attr = CHANNELS[chan]
+        sim0 = np.asarray(getattr(simulate_fn(vehicle, cyc, **conditions), attr), float)
+        lag, tau = locate.estimate_sensor(meas, sim0, max_lag_s)
+        meas_a = locate.shift_series(meas, lag)
+        valid = locate.shift_series(finite.astype(float), lag) > 0.5
+        if lag > 0:
+            valid[len(valid) - lag :] = False
+        elif lag < 0:
+            valid[:-lag] = False
+        out.append(_Prepared(getattr(rec, "name", "recording"), cyc, meas_a, valid, lag, tau, attr, conditions))
+    return out
+
+
+def _simulate_all(vehicle, prepared, simulate_fn) -> list[np.ndarray]:
+    from fastsim_panel.diagnose import locate
+
+    return [locate.first_order_lag(np.asarray(getattr(simulate_fn(vehicle, p.cycle, **p.conditions), p.attr),
+                                              float), p.tau_s) for p in prepared]
+
+
+def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] = ("fc_eff_scale", "idle_fc_power_kw"),
+              *, holdout: Sequence = (), objective: str = "mae", channel: str | None = None,
+              simulate_fn: Callable | None = None, conditions: dict | None = None,
+              bounds: dict[str, tuple[float, float]] | None = None, name: str | None = None,
+              max_lag_s: int = 5, maxiter: int = 60) -> CalibrationResult:
+    """Fit vehicle parameters to recordings.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Starting vehicle (public specifications).
+    recordings : sequence of Recording or path
+        Tuning recordings.
+    parameters : sequence of str
+        Names from :data:`PARAMETERS`.
+    holdout : sequence of Recording or path
+        Validation recordings, scored but not fitted.
+    objective : {"mae", "rmse"}
+        ``"mae"`` = eq. 33 time-averaged absolute error [kW]; ``"rmse"`` [kW].
+    channel : str, optional
+        ``fuel_power_kw`` or ``battery_power_kw``; default from the powertrain.
+    simulate_fn : callable, optional
+        Default :func:`fastsim_panel.engine.simulate`.
+    conditions : dict, optional
+        Run conditions of every recording (e.g. ``ambient_temp_c``).
+    bounds : dict, optional
+        Override search bounds per parameter.
+    name : str, optional
+        Name of the calibrated vehicle.
+    max_lag_s : int
+        Largest sensor delay searched [s].
+    maxiter : int
+        Optimiser iterations (Powell).
+
+    Returns
+    -------
+    CalibrationResult
+    """
+    from scipy.optimize import minimize
+
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate as simulate_fn
+    problems = [Problem(f"unknown calibration parameter '{p}'; known: {', '.join(PARAMETERS)}")
+                for p in parameters if p not in PARAMETERS]
+    if objective not in ("mae", "rmse"):
+        problems.append(Problem(f"objective must be 'mae' (eq. 33) or 'rmse', got '{objective}'"))
+    if not recordings:
+        problems.append(Problem("calibration needs at least one tuning recording"))
+    if vehicle.powertrain == Powertrain.BEV and "fc_eff_scale" in parameters:
+        problems.append(Problem(f"'fc_eff_scale' does not apply: vehicle '{vehicle.name}' has no fuel converter"))
+    if problems:
+        raise InputError(problems)
+    cond = dict(conditions or {})
+    tune = _prepare(recordings, vehicle, channel, simulate_fn, cond, max_lag_s)
+    hold = _prepare(holdout, vehicle, channel, simulate_fn, cond, max_lag_s)
+    names = list(parameters)
+    bnd = {p: (bounds or {}).get(p, PARAMETERS[p].bounds) for p in names}
+    start = {p: current_value(vehicle, p) for p in names}
+    lo = np.array([bnd[p][0] for p in names])
+    hi = np.array([bnd[p][1] for p in names])
+    x0 = np.clip((np.array([start[p] for p in names]) - lo) / (hi - lo), 0.0, 1.0)
+    meas_all = np.concatenate([p.measured_kw for p in tune])
+    valid_all = np.concatenate([p.valid for p in tune])
+    n_eval = 0
+
+    def trial(u: np.ndarray) -> Vehicle:
+        vals = dict(zip(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo)))
+        return apply_parameters(vehicle, vals)
+
+    def loss(u: np.ndarray) -> float:
+        nonlocal n_eval
+        n_eval += 1
+        try:
+            sims = _simulate_all(trial(u), tune, simulate_fn)
+        except InputError:
+            return 1e9
+        r = (meas_all - np.concatenate(sims))[valid_all]
+        return float(np.mean(np.abs(r))) if objective == "mae" else float(np.sqrt(np.mean(r * r)))
+
+    res = minimize(loss, x0, method="Powell", bounds=[(0.0, 1.0)] * len(names),
+                   options={"maxiter": maxiter, "xtol": 1e-3, "ftol": 1e-5})
+    fitted = dict(zip(names, (lo + np.clip(res.x, 0.0, 1.0) * (hi - lo)).tolist()))
+    calibrated = apply_parameters(vehicle, fitted)
+    if name:
+        calibrated = calibrated.replace(name=name)
+
+    def score(prep):
+        before = _simulate_all(vehicle, prep, simulate_fn)
+        after = _simulate_all(calibrated, prep, simulate_fn)
+        return [{"name": p.name, "lag_s": p.lag_s, "sensor_tau_s": p.tau_s,
+                 "before": _metrics(p.measured_kw, b, p.valid), "after": _metrics(p.measured_kw, a, p.valid)}
+                for p, b, a in zip(prep, before, after)]
+
+    return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
+                             score(tune), score(hold), start, n_eval)
+
+
+# ----------------------------------------------------------------------------- writing rows
+
+def _atomic_write(path: Path, write: Callable) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_vehicle_csv(vehicles: Sequence[Vehicle], path, overwrite: bool = False) -> Path:
+    """Write vehicles as rows of a FASTSim vehicle-database CSV (``FASTSim_py_veh_db.csv`` columns).
+
+    Readable by :func:`fastsim_panel.workbook.read_fastsim_csv`.  Refuses to replace an
+    existing file unless ``overwrite``.
+    """
+    from fastsim_panel.workbook import vehicle_to_row
+
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise InputError(Problem("refusing to overwrite an existing file; choose a new output path", file=str(path)))
+    rows = [vehicle_to_row(v) for v in vehicles]
+    for i, row in enumerate(rows, start=1):
+        if "selection" in row:
+            row["selection"] = i
+
+    def write(tmp):
+        with open(tmp, "w", newline="", encoding="utf-8") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            for row in rows:
+                w.writerow({k: ("" if v is None else v) for k, v in row.items()})
+
+    _atomic_write(path, write)
+    return path
+
+
+def write_calibrated_workbook(vehicle: Vehicle, out_path, workbook=None) -> Path:
+    """A new workbook: every vehicle of ``workbook`` (default: bundled) plus the calibrated one.
+
+    A vehicle of the same name is replaced by the calibrated one; the input workbook is
+    never modified (``out_path`` must not exist).
+    """
+    from fastsim_panel.workbook import load_workbook, write_workbook
+
+    wb = load_workbook(workbook) if workbook is not None else load_workbook()
+    vehicles = dict(wb.vehicles)
+    vehicles[vehicle.name] = vehicle
+    return write_workbook(list(vehicles.values()), out_path, template=wb.path)
+
+
+def field_names() -> list[str]:
+    """Vehicle input field names (for documentation of :data:`PARAMETERS`)."""
+    return [f.name for f in dataclasses.fields(Vehicle)]
