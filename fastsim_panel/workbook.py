@@ -615,7 +615,7 @@ def _tidy(x: float) -> float | int:
 
 
 def _format_array(values: Iterable[float]) -> str:
-    return "[" + ", ".join(f"{float(x):.12g}" for x in values) + "]"
+    return "[" + ", ".join(repr(float(x)) for x in values) + "]"  # shortest exact round trip
 
 
 def vehicle_to_row(vehicle: Vehicle) -> dict[str, Any]:
@@ -654,8 +654,10 @@ def vehicle_to_row(vehicle: Vehicle) -> dict[str, Any]:
             row[col.name] = str(value)
         elif col.kind is Kind.INT:
             row[col.name] = int(value)
-        else:
+        elif col.to_si != 1.0:
             row[col.name] = _tidy(value / col.to_si)
+        else:
+            row[col.name] = int(value) if float(value).is_integer() and abs(value) < 1e15 else float(value)
     return row
 
 

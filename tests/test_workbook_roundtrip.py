@@ -1,0 +1,84 @@
+"""Writing vehicles and reading them back gives the same Vehicle objects; atomic, non-clobbering writes."""
+
+from __future__ import annotations
+
+import openpyxl
+import pytest
+
+from fastsim_panel.errors import InputError
+from fastsim_panel.vehicle import FcType, Powertrain, ValidationTargets, Vehicle
+from fastsim_panel.workbook import COLUMNS, load_workbook, vehicle_to_row, write_workbook
+
+
+def test_round_trip_all_bundled_vehicles(tmp_path):
+    original = load_workbook().vehicles
+    out = write_workbook(original, tmp_path / "copy.xlsx")
+    again = load_workbook(out).vehicles
+    assert list(again) == list(original)
+    for name in original:
+        assert again[name] == original[name], name  # dataclass equality: every field identical
+
+
+def test_round_trip_of_every_optional_field(tmp_path):
+    """A vehicle using every optional input (maps, power fractions, override, year, targets)."""
+    v = Vehicle(
+        name="Test HEV, all options", powertrain=Powertrain.HEV, year=2024, mass_override_kg=1650.5,
+        fc_eff_type=FcType.ATKINSON, fc_power_out_frac=(0.0, 0.1, 0.5, 1.0), fc_eff_map=(0.1, 0.3, 0.38, 0.35),
+        mc_power_out_frac=tuple(i / 10 for i in range(11)), mc_eff_map=tuple(0.8 + 0.01 * i for i in range(11)),
+        mc_max_power_kw=60.0, ess_max_power_kw=30.0, ess_max_energy_kwh=1.3, fc_max_power_kw=73.0,
+        fc_on_speed_mps=13.4112, max_accel_buffer_speed_mps=27.0, stop_start=True, force_aux_on_fc=True,
+        cg_height_m=-0.53, validation=ValidationTargets(udds_mpgge=54.0, accel_0_60_s=10.1, msrp_usd=25000.0),
+    )
+    out = write_workbook([v], tmp_path / "one.xlsx")
+    back = load_workbook(out).vehicles[v.name]
+    # m/s -> mph -> m/s: rounded to 12 significant digits on the way out, so 1e-11 relative
+    assert back.fc_on_speed_mps == pytest.approx(v.fc_on_speed_mps, rel=1e-11)
+    assert back.max_accel_buffer_speed_mps == pytest.approx(v.max_accel_buffer_speed_mps, rel=1e-11)
+    assert back.replace(fc_on_speed_mps=v.fc_on_speed_mps,
+                        max_accel_buffer_speed_mps=v.max_accel_buffer_speed_mps) == v
+
+
+def test_vehicle_to_row_uses_workbook_units_and_names():
+    v = Vehicle(name="x", powertrain=Powertrain.CONV, fc_on_speed_mps=0.44704 * 55)
+    row = vehicle_to_row(v)
+    assert list(row) == [c.name for c in COLUMNS]
+    assert row["mph_fc_on"] == 55  # m/s -> mph, float noise removed
+    assert row["veh_pt_type"] == "Conv" and row["stop_start"] is False
+    assert row["veh_override_kg"] is None and row["fc_eff_map"] is None
+
+
+def test_existing_file_is_never_silently_overwritten(tmp_path):
+    vehicles = list(load_workbook().vehicles.values())[:2]
+    path = tmp_path / "v.xlsx"
+    path.write_bytes(b"user data")
+    with pytest.raises(InputError, match="already exists"):
+        write_workbook(vehicles, path)
+    assert path.read_bytes() == b"user data"
+    write_workbook(vehicles, path, overwrite=True)
+    assert list(load_workbook(path).vehicles) == [v.name for v in vehicles]
+    assert [p.name for p in tmp_path.iterdir()] == ["v.xlsx"]  # no temporary file left behind
+
+
+def test_duplicate_names_refused_on_write(tmp_path):
+    v = Vehicle(name="same", powertrain=Powertrain.CONV)
+    with pytest.raises(InputError, match="duplicate vehicle name 'same'"):
+        write_workbook([v, v], tmp_path / "d.xlsx")
+    assert not (tmp_path / "d.xlsx").exists()
+
+
+def test_template_keeps_other_sheets(tmp_path):
+    template = tmp_path / "user.xlsx"
+    vehicles = list(load_workbook().vehicles.values())
+    write_workbook(vehicles[:3], template)
+    book = openpyxl.load_workbook(template)
+    notes = book.create_sheet("Thermal")
+    notes["A1"], notes["B1"], notes["B2"] = "mass", 12.5, "=B1*2"
+    from openpyxl.comments import Comment
+    notes["B1"].comment = Comment("engine thermal mass", "ana")
+    book.save(template)
+    out = write_workbook(vehicles[3:5], tmp_path / "edited.xlsx", template=template)
+    result = openpyxl.load_workbook(out)
+    assert result.sheetnames == ["Vehicles", "Thermal"]
+    assert result["Thermal"]["B2"].value == "=B1*2" and result["Thermal"]["B1"].comment.text == "engine thermal mass"
+    assert list(load_workbook(out).vehicles) == [v.name for v in vehicles[3:5]]
+    assert list(load_workbook(template).vehicles) == [v.name for v in vehicles[:3]]  # template untouched
