@@ -127,7 +127,8 @@ def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, *
 
 
 def simulate_many(vehicles: Sequence[Vehicle] | Vehicle, cycles: Sequence[Cycle] | Cycle,
-                  conditions=None, traces: bool = True, pairwise: bool = False) -> list[SimResult]:
+                  conditions=None, traces: bool = True, pairwise: bool = False,
+                  init_soc=None) -> list[SimResult]:
     """Simulate many runs in one parallel kernel call.
 
     Parameters
@@ -143,6 +144,10 @@ def simulate_many(vehicles: Sequence[Vehicle] | Vehicle, cycles: Sequence[Cycle]
         for large batches).
     pairwise : bool
         pair vehicles and cycles element-wise instead of the cartesian product.
+    init_soc : float, sequence of float/None, optional
+        initial SOC [-] for all runs or one per run; ``None`` = the default rule
+        (module docstring).  FASTSim's acceleration test, e.g., starts HEVs at
+        (min_soc + max_soc) / 2 without charge balancing.
 
     Returns
     -------
@@ -163,4 +168,10 @@ def simulate_many(vehicles: Sequence[Vehicle] | Vehicle, cycles: Sequence[Cycle]
         conds = [_as_conditions(c) for c in conditions]
     else:
         conds = [_as_conditions(conditions)] * len(combos)
-    return _run([(v, c, cond, None) for (v, c), cond in zip(combos, conds)], traces=traces)
+    if init_soc is None or np.isscalar(init_soc):
+        socs = [init_soc] * len(combos)
+    else:
+        socs = list(init_soc)
+        if len(socs) != len(combos):
+            raise ValueError(f"{len(socs)} initial SOCs for {len(combos)} runs")
+    return _run([(v, c, cond, soc) for (v, c), cond, soc in zip(combos, conds, socs)], traces=traces)
