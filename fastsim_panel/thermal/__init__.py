@@ -82,9 +82,13 @@ def resolve_param_set(vehicle: Vehicle, conditions: Conditions | None = None) ->
     return get_param_set(name)
 
 
-def _initial_from(p: ThermalParams, ambient0_c: float, init_temp_c: float | None) -> np.ndarray:
+def _initial_from(p: ThermalParams, ambient0_c: float, init_temp_c: float | None,
+                  has_engine: bool = True) -> np.ndarray:
     state = np.zeros(N_STATE)
-    if init_temp_c is None:  # hot start: engine and catalyst warm, cabin at set-point
+    if init_temp_c is None and not has_engine:  # hot start of a BEV: only the cabin is conditioned
+        state[ENGINE_TEMP_C:MOTOR_TEMP_C + 1] = ambient0_c
+        state[CABIN_TEMP_C] = p.cab_setpoint_c if p.hvac_enabled else ambient0_c
+    elif init_temp_c is None:  # hot start: engine and catalyst warm, cabin at set-point
         warm = max(p.tstat_open_full_c, ambient0_c)
         state[ENGINE_TEMP_C] = warm
         state[OIL_TEMP_C] = warm
@@ -111,7 +115,8 @@ def initial_state(vehicle: Vehicle, conditions: Conditions | None = None) -> np.
     """
     c = conditions if conditions is not None else Conditions(thermal=True)
     p = resolve_param_set(vehicle, c)
-    return _initial_from(p, _first_value(c.ambient_temp_c), c.init_temp_c)
+    return _initial_from(p, _first_value(c.ambient_temp_c), c.init_temp_c,
+                         has_engine=vehicle.powertrain is not Powertrain.BEV)
 
 
 def pack_params(vehicle: Vehicle, conditions: Conditions | None = None) -> np.ndarray:
@@ -224,7 +229,7 @@ def simulate_on_trace(speed_mps, fc_out_kw, fc_fuel_warm_kw, *, param_set: str |
     mc = _as_trace("mc_loss_kw", mc_loss_kw, n)
     p = get_param_set(param_set) if isinstance(param_set, str) else param_set
     params = pack_param_set(p, powertrain_code(powertrain), solar_w_per_m2)
-    state = _initial_from(p, float(amb[0]), init_temp_c)
+    state = _initial_from(p, float(amb[0]), init_temp_c, has_engine=powertrain is not Powertrain.BEV)
     hist = np.empty((n, N_STATE))
     fuel = np.empty(n)
     _drive(state, params, float(dt_s), speed, amb, out, fuel_warm, ess, mc, hist, fuel)

@@ -134,8 +134,9 @@ def thermostat_opening(temp_c, params):
 def fc_temp_eff_factor(temp_c, params):
     """Engine efficiency multiplier from the engine (oil) temperature, eq. 20 [-].
 
-    ``max(min, alpha T + beta)`` divided by its value at the fully-open thermostat temperature
-    and capped at 1, so a warm engine runs on the base FASTSim map.
+    ``max(min, alpha T + beta)`` divided by its value at the thermostat start-to-open
+    temperature and capped at 1, so an engine held in its thermostat band runs on the base
+    FASTSim map (ratios cold / warm, which Table 3 was tuned to, are unchanged).
     """
     coef = params[P_EFF_OFFSET] + params[P_EFF_SLOPE] * temp_c
     coef = max(params[P_EFF_MIN], coef)

@@ -286,7 +286,7 @@ P_ENGINE_MODEL = 2  # EngineModel
 P_EFF_OFFSET = 3
 P_EFF_SLOPE = 4
 P_EFF_MIN = 5
-P_EFF_NORM = 6  # eq. 20 coefficient at the fully-open thermostat (normalises warm -> 1)
+P_EFF_NORM = 6  # eq. 20 coefficient at the thermostat start-to-open temperature (warm -> 1)
 P_TSTAT_START_C = 7
 P_TSTAT_FULL_C = 8
 P_STOP_SPEED_MPS = 9
@@ -375,7 +375,7 @@ def pack_param_set(p: ThermalParams, powertrain: PowertrainCode, solar_w_per_m2:
     v[P_EFF_OFFSET] = p.fc_temp_eff_offset
     v[P_EFF_SLOPE] = p.fc_temp_eff_slope_per_k
     v[P_EFF_MIN] = p.fc_temp_eff_min
-    v[P_EFF_NORM] = max(p.fc_temp_eff_min, min(1.0, p.fc_temp_eff_offset + p.fc_temp_eff_slope_per_k * p.tstat_open_full_c))
+    v[P_EFF_NORM] = max(p.fc_temp_eff_min, min(1.0, p.fc_temp_eff_offset + p.fc_temp_eff_slope_per_k * p.tstat_open_start_c))
     v[P_TSTAT_START_C] = p.tstat_open_start_c
     v[P_TSTAT_FULL_C] = p.tstat_open_full_c
     v[P_STOP_SPEED_MPS] = p.stop_speed_mps
