@@ -70,6 +70,8 @@ class DiagnosisReport:
     findings : list of Finding
         Ordered by how much each explains (the greedy order).
     unexplained : bool
+    key_off_s : int
+        Seconds of key-off soak excluded from the comparison (fuel channel).
     candidates : list of dict
         Held-out gain of every candidate tried at each step (for the report).
     time_s, measured_kw, baseline_kw, final_kw : ndarray
@@ -88,6 +90,7 @@ class DiagnosisReport:
     findings: list
     unexplained: bool
     candidates: list = field(default_factory=list)
+    key_off_s: int = 0
     time_s: np.ndarray = field(default=None, repr=False)
     measured_kw: np.ndarray = field(default=None, repr=False)
     baseline_kw: np.ndarray = field(default=None, repr=False)
@@ -113,6 +116,7 @@ class DiagnosisReport:
             "final": self.final,
             "remaining_mismatch": [w.to_dict() for w in self.remaining],
             "unexplained": self.unexplained,
+            "key_off_excluded_s": self.key_off_s,
             "candidates": self.candidates,
         }
 
@@ -279,6 +283,10 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         valid[n - lag :] = False
     elif lag < 0:
         valid[: -lag] = False
+    key_off = np.zeros(n, bool)
+    if chan == "fuel_power_kw":
+        key_off = locate.key_off_mask(np.asarray(cycle.speed_mps, float), measured)
+        valid &= ~key_off
     residual = measured - baseline_kw
     sigma = locate.noise_sigma_kw(residual[valid])
     t = np.asarray(cycle.time_s, float)
@@ -307,7 +315,8 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     used: set[str] = set()
     while remaining and len(findings) < max_findings:
         cur_err = meas_v - current_pred
-        cur_fold = np.array([np.sum(cur_err[valid & (ctx.folds == k)] ** 2) for k in range(n_folds)])
+        cur_lp = ctx.lowpass(cur_err)
+        cur_fold = np.array([np.sum(cur_lp[valid & (ctx.folds == k)] ** 2) for k in range(n_folds)])
         cur_sse = float(cur_fold.sum())
         step: list[tuple[float, EffectFit, int]] = []
         for eff in lib:
@@ -343,5 +352,6 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         vehicle=vehicle.name, channel=chan, lag_s=int(lag), sensor_tau_s=tau, noise_kw=round(sigma, 4),
         baseline=_metrics(meas_v, baseline_kw, valid), final=_metrics(meas_v, current_pred, valid),
         mismatch=mismatch, remaining=remaining, findings=findings, unexplained=unexplained,
+        key_off_s=int(key_off.sum()),
         candidates=candidates, time_s=t, measured_kw=meas_v, baseline_kw=baseline_kw,
         final_kw=current_pred, final_conditions=current)

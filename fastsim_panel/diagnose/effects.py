@@ -77,6 +77,8 @@ class FitContext:
         Ambient temperature of the test [degC] (recording channel, or 22 degC dyno default).
     thermal_available : bool
         The engine applies a warm-up model when ``thermal=True`` and ``init_temp_c`` is cold.
+    score_window_s : int
+        Moving-mean length of the residual used in fits and scores [s].
     """
 
     time_s: np.ndarray
@@ -91,6 +93,18 @@ class FitContext:
     has_engine: bool
     ambient_temp_c: float = 22.0
     thermal_available: bool = False
+    score_window_s: int = 15
+
+    def lowpass(self, x: np.ndarray) -> np.ndarray:
+        """The residual scale that fits and scores use: a ``score_window_s`` moving mean.
+
+        Fits and held-out scores compare energy over short windows rather than single
+        seconds, so unmodelled second-to-second scatter (fuel-flow spikes, gear shifts)
+        does not drown a slow effect such as a warm-up excess.
+        """
+        from fastsim_panel.diagnose.locate import moving_mean
+
+        return moving_mean(x, self.score_window_s)
 
 
 @dataclass
@@ -184,8 +198,8 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         Held-out SSE per fold.
     """
     grid_arr = np.asarray(sorted(grid), float)
-    preds = np.array([ctx.run(merge_conditions(current, to_conditions(p))) for p in grid_arr])
-    meas = ctx.measured_kw
+    preds = np.array([ctx.lowpass(ctx.run(merge_conditions(current, to_conditions(p)))) for p in grid_arr])
+    meas = ctx.lowpass(ctx.measured_kw)
     fold_sse = np.zeros(ctx.n_folds)
     for k in range(ctx.n_folds):
         train = ctx.valid & (ctx.folds != k)
@@ -202,7 +216,7 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
     """Bounded scalar minimisation of the full-data SSE inside the best grid bracket."""
     from scipy.optimize import minimize_scalar
 
-    meas, valid = ctx.measured_kw, ctx.valid
+    meas, valid = ctx.lowpass(ctx.measured_kw), ctx.valid
     sse = np.array([np.sum((meas[valid] - p[valid]) ** 2) for p in preds])
     g = int(np.argmin(sse))
     lo, hi = grid[max(g - 1, 0)], grid[min(g + 1, len(grid) - 1)]
@@ -210,7 +224,7 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
         return float(grid[g])
 
     def objective(p: float) -> float:
-        pred = ctx.run(merge_conditions(current, to_conditions(p)))
+        pred = ctx.lowpass(ctx.run(merge_conditions(current, to_conditions(p))))
         return float(np.sum((meas[valid] - pred[valid]) ** 2))
 
     res = minimize_scalar(objective, bounds=(lo, hi), method="bounded",
@@ -373,7 +387,7 @@ class ColdStart(Effect):
     """
 
     name = "cold_start"
-    temps_c = (-10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 75.0, 90.0)
+    temps_c = (-10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 70.0, 80.0)
     p0_grid = (0.0, 1.0, 2.0, 3.5, 5.0, 7.0, 10.0)
     e0_grid_kwh = (0.3, 0.7, 1.5, 3.0)
 
@@ -496,7 +510,8 @@ class RoadGrade(Effect):
             test = ctx.valid & (ctx.folds == k)
             g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, train)
             lin = a_unit * sens * g[seg]
-            fold_sse[k] = np.sum((r[test] - lin[test]) ** 2)
+            e = ctx.lowpass(r - lin)
+            fold_sse[k] = np.sum(e[test] ** 2)
         g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, ctx.valid)
         grade_s = g[seg]
         pred = ctx.run(merge_conditions(current, {"grade": grade_s}))

@@ -247,3 +247,36 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
 def time_blocks(n: int, n_folds: int = 5, block_s: int = 60) -> np.ndarray:
     """Fold index of each second: interleaved contiguous blocks of ``block_s`` seconds."""
     return (np.arange(n) // max(block_s, 1)) % max(n_folds, 1)
+
+
+def key_off_mask(speed_mps: np.ndarray, measured_kw: np.ndarray, min_s: int = 30,
+                 off_kw: float = 0.3) -> np.ndarray:
+    """Seconds of a key-off soak: standing still with (almost) no fuel flow for ``min_s`` or more.
+
+    A soak between test phases (e.g. the 10 min between the cold and the hot UDDS of an
+    FTP) is not driving; the model would idle through it, so it is excluded from fits.
+    """
+    off = (np.asarray(speed_mps) < 0.1) & (np.abs(np.asarray(measured_kw)) < off_kw)
+    out = np.zeros(len(off), bool)
+    i = 0
+    while i < len(off):
+        if not off[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < len(off) and off[j + 1]:
+            j += 1
+        if j - i + 1 >= min_s:
+            out[i : j + 1] = True
+        i = j + 1
+    return out
+
+
+def moving_mean(x: np.ndarray, window_s: int) -> np.ndarray:
+    """Centred moving average of a 1 Hz series over ``window_s`` samples (edge-normalised)."""
+    x = np.asarray(x, float)
+    w = int(max(1, min(window_s, len(x))))
+    if w == 1:
+        return x.copy()
+    k = np.ones(w) / w
+    return np.convolve(x, k, mode="same") / np.maximum(np.convolve(np.ones(len(x)), k, mode="same"), 1e-12)
