@@ -19,8 +19,8 @@ _PKG_DIR = _ENGINE_DIR.parent
 _DEPENDENCIES = [
     _ENGINE_DIR / "kernel.py",
     _ENGINE_DIR / "layout.py",
-    _PKG_DIR / "thermal" / "step.py",
     _PKG_DIR / "units.py",
+    *sorted((_PKG_DIR / "thermal").glob("*.py")),  # the hook and every numba function it calls
 ]
 _STAMP_NAME = "kernel.deps-sha256"
 

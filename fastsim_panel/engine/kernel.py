@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..thermal.step import N_STATE, thermal_demand, thermal_update
+from ..thermal.step import ENGINE_ON_REQUEST, N_STATE, thermal_demand, thermal_update
 from ..units import MPS_PER_MPH, S_PER_H, W_PER_KW
 from .layout import (
     FC_EFF, FC_KW_OUT, H_AUX_KW, H_ASCENT_KW, H_BRAKE_KW, H_DIST_M, H_DRAG_KW, H_ESS_KW,
@@ -240,8 +240,11 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         # ---------------- (1) misc: aux load, SOC flags, traction limit
         eff_factor = 1.0
         hvac_kw = 0.0
+        cabin_wants_engine = False
         if thermal:
-            eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, cyc_mps, inp[IN_AMBIENT_C, k])
+            eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, mps_prev, inp[IN_AMBIENT_C, k])
+            # PHEV cabin heating from the engine (FASTSim Hot, report 3.3.3): no all-electric drive
+            cabin_wants_engine = pt == PT_PHEV and th_state[ENGINE_ON_REQUEST] > 0.5
         aux_total = aux_kw_veh + inp[IN_AUX_EXTRA_KW, k] + hvac_kw
         aux = aux_total / alt_eff if no_elec_aux else aux_total
         reached_buff = not (soc_prev < min_soc + par[P_HIGH_ACC_BUF_FRAC])
@@ -377,6 +380,8 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         prev_fc_time_on = fc_time_on_prev
         can_all_elec = (accel_buff_soc < soc_prev and (trans_in - _ALL_ELEC_TOL) <= cur_max_mc_out
                         and (elec_kw_req_4ae < cur_max_elec or fc_max == 0))
+        if cabin_wants_engine:
+            can_all_elec = False
         if fc_max != 0:
             can_all_elec = (can_all_elec
                             and (cyc_mps * _MPH_PER_MPS - _ALL_ELEC_TOL) <= par[P_FC_ON_SPEED_MPS] * _MPH_PER_MPS

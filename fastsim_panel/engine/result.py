@@ -8,6 +8,7 @@ import numpy as np
 
 from ..conditions import Conditions
 from ..cycle import Cycle
+from ..thermal.step import STATE_NAMES
 from ..units import J_PER_KWH, KWH_PER_GGE, M_PER_MI
 from ..vehicle import Vehicle
 from . import components as comp
@@ -15,9 +16,8 @@ from . import layout as L
 
 _KJ_PER_KWH = J_PER_KWH / 1000.0
 
-#: thermal state names, in the order of :mod:`fastsim_panel.thermal.step`'s state vector
-THERMAL_STATE_NAMES = ["engine_temp_c", "oil_temp_c", "catalyst_temp_c", "cabin_temp_c",
-                       "battery_temp_c", "motor_temp_c", "hvac_kw", "fc_eff_factor"]
+#: thermal state names, in the order of the thermal state vector (owned by :mod:`fastsim_panel.thermal`)
+THERMAL_STATE_NAMES = list(STATE_NAMES)
 
 
 @dataclass(frozen=True)

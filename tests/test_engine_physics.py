@@ -1,0 +1,228 @@
+"""Engine physics and API: run conditions, energy conservation, arbitrary dt, errors.
+
+Expected values are hand calculations from the road-load equations, the ISA
+standard atmosphere, and FASTSim 2.1.5's acceleration-test outputs
+(tests/data/reference/fastsim_2_1_5_label_fe.csv).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fastsim_csv as fc
+from fastsim_panel.cycle import Cycle
+from fastsim_panel.engine import components as comp
+from fastsim_panel.engine import simulate, simulate_many
+from fastsim_panel.engine.pack import air_density_kg_per_m3
+from fastsim_panel.errors import InputError
+from fastsim_panel.units import GRAVITY_MPS2, MPS_PER_MPH
+from fastsim_panel.vehicle import Powertrain
+
+REF_DIR = Path(__file__).parent / "data" / "reference"
+FUSION = "vehdb/2012_Ford_Fusion.csv"
+ZOE = "vehdb/2022_Renault_Zoe_ZE50_R135.csv"
+PRIUS = "vehdb/2016_TOYOTA_Prius_Two.csv"
+VOLT = "FASTSim_py_veh_db.csv#13"
+MIRAI = "FASTSim_py_veh_db.csv#24"
+PANDA_SS = "FASTSim_py_veh_db.csv#45"  # conventional with stop/start
+
+
+def _steady_cycle(speed_mps=20.0, ramp_s=40, hold_s=60):
+    """0 -> speed in ramp_s, hold, back to 0 (1 s steps)."""
+    up = np.linspace(0.0, speed_mps, ramp_s + 1)
+    v = np.r_[up, np.full(hold_s, speed_mps), up[::-1], 0.0]
+    return Cycle("steady", np.arange(v.size, dtype=float), v)
+
+
+@pytest.fixture(scope="module")
+def udds():
+    return fc.load_cycle_csv("udds")
+
+
+def test_road_load_terms_at_steady_speed():
+    veh = fc.vehicle_for_source(ZOE)
+    cyc = _steady_cycle(20.0)
+    res = simulate(veh, cyc, headwind_mps=5.0, air_density_kg_per_m3=1.1, grade=0.03,
+                   added_mass_kg=150.0, rolling_resistance_factor=1.2)
+    k = 60  # inside the hold: v_prev = v = 20 m/s
+    m = comp.vehicle_mass_kg(veh) + 150.0
+    theta = math.atan(0.03)
+    v = 20.0
+    # P = 1/2 rho Cd A (v + w)^2 v,   Crr m g cos(theta) v,   m g sin(theta) v   [kW]
+    assert res.drag_kw[k] == pytest.approx(0.5 * 1.1 * veh.drag_coef * veh.frontal_area_m2 * 25.0 ** 2 * v / 1e3, rel=1e-12)
+    assert res.rolling_kw[k] == pytest.approx(1.2 * veh.wheel_rr_coef * m * GRAVITY_MPS2 * math.cos(theta) * v / 1e3, rel=1e-12)
+    assert res.ascent_kw[k] == pytest.approx(m * GRAVITY_MPS2 * math.sin(theta) * v / 1e3, rel=1e-12)
+    assert res.inertial_kw[k] == pytest.approx(0.0, abs=1e-12)
+    assert res.summary["mass_kg"] == pytest.approx(m)
+
+
+def test_ascent_energy_is_m_g_h(udds):
+    veh = fc.vehicle_for_source(FUSION)
+    res = simulate(veh, udds, grade=0.01)
+    e = res.energy_balance().terms_kwh["ascent_kwh"]
+    m = comp.vehicle_mass_kg(veh)
+    # trace met and the cycle starts and ends at rest, so sum(v_avg dt) = sum(v_end dt) = distance
+    assert res.summary["trace_miss_mps"] == 0.0
+    h_m = res.summary["dist_mi"] * 1609.344 * math.sin(math.atan(0.01))
+    assert e == pytest.approx(m * GRAVITY_MPS2 * h_m / 3.6e6, rel=1e-9)
+
+
+def test_air_density_scales_drag(udds):
+    veh = fc.vehicle_for_source(ZOE)
+    base = simulate(veh, udds)
+    thin = simulate(veh, udds, air_density_kg_per_m3=1.0)
+    # the trace is met in both, so speeds are equal and drag is linear in rho (1.0 / 1.2 of FASTSim's default)
+    assert thin.energy_balance().terms_kwh["drag_kwh"] == pytest.approx(
+        base.energy_balance().terms_kwh["drag_kwh"] / 1.2, rel=1e-12)
+    alt = simulate(veh, udds, altitude_m=1500.0, ambient_temp_c=22.0)
+    rho = air_density_kg_per_m3(1500.0, 22.0)
+    assert alt.energy_balance().terms_kwh["drag_kwh"] == pytest.approx(
+        base.energy_balance().terms_kwh["drag_kwh"] * rho / 1.2, rel=1e-12)
+    assert alt.summary["kwh_per_mi"] < base.summary["kwh_per_mi"]
+
+
+def test_isa_air_density():
+    # ISO 2533 table: 1.2250 kg/m3 at 0 m / 15 degC, 1.0581 kg/m3 at 1500 m / 5.25 degC
+    assert air_density_kg_per_m3(0.0, 15.0) == pytest.approx(1.2250, rel=2e-4)
+    assert air_density_kg_per_m3(1500.0, 5.25) == pytest.approx(1.0581, rel=5e-4)
+
+
+def test_extra_aux_on_bev_costs_battery_energy(udds):
+    veh = fc.vehicle_for_source(ZOE)
+    base = simulate(veh, udds)
+    more = simulate(veh, udds, aux_kw=1.0)
+    d_kwh = more.summary["battery_kwh"] - base.summary["battery_kwh"]
+    t_h = (udds.time_s[-1] - udds.time_s[0]) / 3600.0
+    # 1 kW more out of the battery for every second: chemical energy grows by 1 kW / sqrt(eta) while
+    # discharging and 1 kW x sqrt(eta) while charging, so the total lies between the two bounds
+    eta = math.sqrt(veh.ess_round_trip_eff)
+    assert t_h * eta - 1e-9 <= d_kwh <= t_h / eta + 1e-9
+
+
+def test_extra_aux_per_step_on_conventional_idle(udds):
+    veh = fc.vehicle_for_source(FUSION)
+    extra = np.zeros(len(udds))
+    extra[:20] = 1.3  # UDDS idles for the first 20 s
+    res = simulate(veh, udds, aux_kw=extra)
+    # at idle the engine carries only the auxiliaries (alt_eff = 1): 0.7 + 1.3 kW, then 0.7 kW
+    assert res.fc_out_kw[5] == pytest.approx(2.0, rel=1e-12)
+    assert res.aux_kw[5] == pytest.approx(2.0, rel=1e-12)
+    assert res.fc_out_kw[20] == pytest.approx(0.7, rel=1e-12)
+
+
+def test_headwind_costs_energy_tailwind_saves(udds):
+    veh = fc.vehicle_for_source(FUSION)
+    base = simulate(veh, udds).summary["mpgge"]
+    assert simulate(veh, udds, headwind_mps=4.0).summary["mpgge"] < base
+    assert simulate(veh, udds, headwind_mps=-4.0).summary["mpgge"] > base
+
+
+@pytest.mark.parametrize("source", [FUSION, ZOE, PRIUS, VOLT, MIRAI, PANDA_SS])
+@pytest.mark.parametrize("cycle", ["udds", "hwfet", "us06"])
+def test_energy_balance_closes(source, cycle):
+    res = simulate(fc.vehicle_for_source(source), fc.load_cycle_csv(cycle))
+    eb = res.energy_balance()
+    # brief: tractive + losses = source energy within 0.5 % (FASTSim's own audit tolerance is 0.2 %)
+    assert abs(eb.relative_error) < 5e-3, eb
+
+
+def test_dt_0p1_acceleration_matches_fastsim():
+    """0-60 mph at 0.1 s steps (FASTSim's label acceleration test) for all 99 reference vehicles."""
+    with open(REF_DIR / "fastsim_2_1_5_label_fe.csv", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    t = np.arange(0.0, 300.0, 0.1)
+    cyc = Cycle("accel", t, np.r_[0.0, np.full(t.size - 1, 90.0 * MPS_PER_MPH)])
+    vehs = [fc.vehicle_for_source(r["vehicle_source"]) for r in rows]
+    socs = [0.5 * (v.min_soc + v.max_soc) if v.powertrain is Powertrain.HEV else None for v in vehs]
+    res = simulate_many(vehs, [cyc], init_soc=socs)
+    for r, s in zip(rows, res):
+        mph = s.speed_mps / MPS_PER_MPH
+        t60 = np.interp(60.0, mph, t) if np.any(mph >= 60.0) else 1000.0  # FASTSim's "never" value
+        # measured worst 0.008 %; 0.1 % allows FASTSim's 2.2369 mph per m/s rounding at 60 mph
+        assert t60 == pytest.approx(float(r["accel_0_60_s"]), rel=1e-3), r["vehicle_name"]
+
+
+def test_dt_independence_of_cycle_energy(udds):
+    """Halving the step of a smooth trace changes the BEV's consumption only a little."""
+    veh = fc.vehicle_for_source(ZOE)
+    cyc1 = _steady_cycle(25.0, ramp_s=60, hold_s=300)
+    t2 = np.arange(0.0, cyc1.time_s[-1] + 1e-9, 0.5)
+    cyc2 = Cycle("half", t2, np.interp(t2, cyc1.time_s, cyc1.speed_mps))
+    a, b = simulate_many([veh], [cyc1, cyc2], traces=False)
+    # the time discretisation (mean-speed drag, end-speed distance) is first order in dt: 1 % at 1 s
+    assert b.summary["kwh_per_mi"] == pytest.approx(a.summary["kwh_per_mi"], rel=1e-2)
+
+
+def test_simulate_many_same_as_simulate(udds):
+    vehs = [fc.vehicle_for_source(s) for s in (FUSION, PRIUS, ZOE)]
+    hw = fc.load_cycle_csv("hwfet")
+    many = simulate_many(vehs, [udds, hw], traces=False)
+    assert [(r.vehicle.name, r.cycle.name) for r in many] == [(v.name, c.name) for v in vehs for c in (udds, hw)]
+    for r in many:
+        one = simulate(r.vehicle, r.cycle)
+        assert r.summary == one.summary  # one kernel, deterministic
+        assert r.speed_mps is None and r.traces is None
+    pw = simulate_many(vehs, [udds, hw, udds], pairwise=True)
+    assert [r.cycle.name for r in pw] == ["udds", "hwfet", "udds"]
+    with pytest.raises(ValueError):
+        simulate_many(vehs, [udds], pairwise=True)
+
+
+def test_summary_fields(udds):
+    conv = simulate(fc.vehicle_for_source(FUSION), udds).summary
+    assert conv["kwh_per_mi"] is None and conv["soc_init"] is None and conv["mpgge"] > 0
+    bev = simulate(fc.vehicle_for_source(ZOE), udds).summary
+    assert bev["mpgge"] is None and bev["kwh_per_mi"] > 0 and bev["fuel_kwh"] == 0.0
+    hev = simulate(fc.vehicle_for_source(PRIUS), udds).summary
+    assert hev["kwh_per_mi"] is None and hev["soc_iterations"] >= 1
+    # charge balanced: |dSOC x E| / fuel energy <= ess_to_fuel_ok_error (0.005)
+    veh = fc.vehicle_for_source(PRIUS)
+    assert abs(hev["soc_final"] - hev["soc_init"]) * veh.ess_max_energy_kwh / hev["fuel_kwh"] <= 0.005 + 1e-3
+
+
+def test_to_dataframe(udds):
+    res = simulate(fc.vehicle_for_source(PRIUS), udds)
+    df = res.to_dataframe()
+    assert len(df) == len(udds)
+    for col in ("time_s", "cyc_speed_mps", "speed_mps", "dist_m", "soc", "fuel_kw", "ess_kw", "brake_kw"):
+        assert col in df.columns
+    assert df["dist_m"].iloc[-1] == pytest.approx(res.summary["dist_mi"] * 1609.344)
+
+
+def test_init_soc_override(udds):
+    veh = fc.vehicle_for_source(VOLT)
+    res = simulate(veh, udds, init_soc=0.5)
+    assert res.summary["soc_init"] == 0.5
+    with pytest.raises(InputError, match="init_soc"):
+        simulate(veh, udds, init_soc=0.95)
+
+
+def test_thermal_hook_records_state(udds):
+    veh = fc.vehicle_for_source(FUSION)
+    off = simulate(veh, udds)
+    assert off.temps is None
+    on = simulate(veh, udds, thermal=True)
+    assert on.temps is not None and all(len(x) == len(udds) for x in on.temps.values())
+    # a hot start at the 22 degC default must stay close to base FASTSim (warm engine)
+    assert on.summary["mpgge"] == pytest.approx(off.summary["mpgge"], rel=0.1)
+
+
+def test_bad_inputs_give_clear_errors(udds):
+    veh = fc.vehicle_for_source(FUSION)
+    with pytest.raises(InputError, match="grade") as e:
+        simulate(veh, udds, grade=np.zeros(10))
+    assert e.value.problems[0].column == "grade"
+    bad = Cycle("bad", np.array([0.0, 1.0, 1.0, 2.0]), np.array([0.0, 1.0, 2.0, 0.0]))
+    with pytest.raises(InputError, match="strictly increase"):
+        simulate(veh, bad)
+    with pytest.raises(InputError, match="speed"):
+        simulate(veh, Cycle("neg", np.arange(3.0), np.array([0.0, -1.0, 0.0])))
+    with pytest.raises(InputError, match="needs a motor"):
+        simulate(veh.replace(powertrain=Powertrain.BEV, fc_max_power_kw=0.0), udds)
+    with pytest.raises(TypeError, match="unknown condition"):
+        simulate(veh, udds, windspeed=3.0)
