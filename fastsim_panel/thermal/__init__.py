@@ -74,9 +74,12 @@ def _first_value(x) -> float:
 
 
 def resolve_param_set(vehicle: Vehicle, conditions: Conditions | None = None) -> ThermalParams:
-    """The parameter set a run uses: ``conditions.thermal_params`` by name, or the default
-    for the vehicle class (:func:`fastsim_panel.thermal.params.default_set_name`)."""
+    """The parameter set a run uses: ``conditions.thermal_params`` by name (or a
+    :class:`ThermalParams` instance, used as given), or the default for the vehicle class
+    (:func:`fastsim_panel.thermal.params.default_set_name`)."""
     name = conditions.thermal_params if conditions is not None else None
+    if isinstance(name, ThermalParams):  # a per-run set, e.g. scaled to the engine's size
+        return name
     if name is None:
         name = default_set_name(vehicle.powertrain, vehicle.fc_eff_type)
     return get_param_set(name)
