@@ -15,10 +15,16 @@ from fastsim_panel import __version__
 from fastsim_panel.dashboard.pages import PAGES
 from fastsim_panel.dashboard.state import DashboardState
 
-CSS = """
-.fp-header {background: #0b3d2e; color: white; padding: 10px 18px; border-radius: 6px;}
-.fp-header h1 {margin: 0; font-size: 22px; font-weight: 600;}
-.fp-header p {margin: 2px 0 0 0; font-size: 13px; opacity: 0.85;}
+HEADER_CSS = """
+.fp-header {background: linear-gradient(90deg, #0b3d2e, #14694f); color: white; padding: 12px 20px;
+            border-radius: 6px; font-family: system-ui, -apple-system, 'Segoe UI', Roboto, sans-serif;}
+.fp-header h1 {margin: 0; font-size: 22px; font-weight: 600; letter-spacing: 0.3px;}
+.fp-header p {margin: 3px 0 0 0; font-size: 13px; opacity: 0.85;}
+"""
+TABS_CSS = """
+:host .bk-header {border-bottom: 2px solid #14694f;}
+:host .bk-tab {font-size: 14px; padding: 6px 16px;}
+:host .bk-tab.bk-active {background: #14694f; color: white; border-color: #14694f;}
 """
 
 _EXTENSION_LOADED = False
@@ -27,7 +33,7 @@ _EXTENSION_LOADED = False
 def _extension() -> None:
     global _EXTENSION_LOADED
     if not _EXTENSION_LOADED:
-        pn.extension("tabulator", raw_css=[CSS], notifications=False)
+        pn.extension("tabulator", notifications=False)
         _EXTENSION_LOADED = True
 
 
@@ -50,9 +56,10 @@ class Dashboard:
         header = pn.pane.HTML(
             "<div class='fp-header'><h1>fastsim_panel</h1>"
             f"<p>FASTSim-compatible vehicle energy simulator &middot; version {__version__}</p></div>",
-            sizing_mode="stretch_width", margin=(8, 10))
+            sizing_mode="stretch_width", margin=(8, 10), stylesheets=[HEADER_CSS])
         tabs = pn.Tabs(*[(title, page.view()) for title, page in self.pages.items()],
-                       dynamic=False, sizing_mode="stretch_width", css_classes=["app-tabs"])
+                       dynamic=False, sizing_mode="stretch_width", css_classes=["app-tabs"],
+                       stylesheets=[TABS_CSS])
         layout = pn.Column(header, self.alert, tabs, sizing_mode="stretch_width")
         layout.dashboard = self  # reach the state from the layout (notebooks, tests)
         return layout

@@ -44,11 +44,26 @@ def _missing(*keys: str) -> pn.pane.Alert | None:
     return _note(text, "warning") if text else None
 
 
+#: result column -> header shown (unit in brackets)
+TITLES = {
+    "vehicle": "vehicle", "powertrain": "powertrain", "cycle": "cycle", "dist_mi": "distance [mi]",
+    "mpgge": "fuel economy [mpgge]", "kwh_per_mi": "electricity [kWh/mi]", "fuel_kwh": "fuel [kWh]",
+    "battery_kwh": "battery [kWh]", "soc_init": "SOC start", "soc_final": "SOC end",
+    "trace_miss_mps": "trace miss [m/s]", "adj_udds_mpgge": "city [mpgge]", "adj_hwy_mpgge": "highway [mpgge]",
+    "adj_comb_mpgge": "combined [mpgge]", "adj_comb_kwh_per_mi": "combined [kWh/mi]", "range_mi": "range [mi]",
+    "accel_0_60_s": "0-60 mph [s]", "rmse_kw": "RMSE after [kW]", "energy_error_pct": "energy error after [%]",
+    "heldout_gain_pct": "held-out gain [%]",
+}
+
+
 def _fmt_table(df: pd.DataFrame, **kw) -> pn.widgets.Tabulator:
-    """A read-only Tabulator with 3-significant-figure number formatting."""
-    formatters = {c: {"type": "money", "precision": 3, "thousand": ","} for c in df.columns
+    """A read-only Tabulator: numbers to 3 decimals, empty for not applicable, units in titles."""
+    from bokeh.models.widgets.tables import NumberFormatter
+
+    formatters = {c: NumberFormatter(format="0,0.000", nan_format="–") for c in df.columns
                   if pd.api.types.is_float_dtype(df[c])}
     return pn.widgets.Tabulator(df, disabled=True, show_index=False, formatters=formatters,
+                                titles={c: TITLES.get(c, c) for c in df.columns},
                                 layout="fit_data_table", sizing_mode="stretch_width", **kw)
 
 
@@ -93,7 +108,7 @@ class VehiclesPage(Page):
             store.frame(), show_index=False, frozen_columns=[self.name_column], layout="fit_data_table",
             titles={c.name: column_title(c) for c in self.columns}, groups=self._groups(),
             editors=self._editors(), header_tooltips={c.name: c.doc for c in self.columns},
-            selectable="checkbox", pagination="local", page_size=15, sizing_mode="stretch_width",
+            formatters=self._formatters(), selectable="checkbox", pagination="local", page_size=15, sizing_mode="stretch_width",
             height=560, css_classes=["vehicles-table"])
         self.table.on_edit(self._on_edit)
         store.param.watch(self._refresh, "revision")
@@ -106,6 +121,11 @@ class VehiclesPage(Page):
             if c.name != self.name_column:
                 groups.setdefault(c.group, []).append(c.name)
         return groups
+
+    def _formatters(self) -> dict:
+        from bokeh.models.widgets.tables import NumberFormatter
+
+        return {c.name: NumberFormatter(format="0", nan_format="") for c in self.columns if c.kind.name == "INT"}
 
     def _editors(self) -> dict:
         editors = {}
@@ -299,17 +319,21 @@ class TracesPage(Page):
 
     def __init__(self, app: DashboardState):
         super().__init__(app)
-        self.pane = pn.pane.Bokeh(plots.trace_figures([]), sizing_mode="stretch_width")
-        self.caption = pn.pane.Markdown("")
+        self.plots = plots.TracePlots()
+        self.pane = pn.pane.Bokeh(self.plots.layout, sizing_mode="stretch_width")
+        self.caption = pn.pane.Markdown("*Run a simulation on the Run page to see its traces here.*")
         app.runs.param.watch(self._redraw, "results")
         self._redraw()
 
     def _redraw(self, *_):
         results = self.app.runs.results
-        self.pane.object = plots.trace_figures(results)
+        # raw Bokeh models are mutated here: callbacks run without the document lock
+        with pn.io.unlocked():
+            shown = self.plots.update(results)
         if results:
-            self.caption.object = (f"{len(results)} run(s) overlaid. Zoom one plot and the others follow; "
-                                   "click a legend entry to hide it.")
+            more = f" (the first {shown} of {len(results)} are drawn)" if shown < len(results) else ""
+            self.caption.object = (f"**{len(results)} run(s)** overlaid{more}. Zoom one plot and the others "
+                                   "follow; hover for values; click a legend entry to hide it.")
 
     def view(self):
         return pn.Column(self.caption, self.pane, sizing_mode="stretch_width", css_classes=["page-traces"])
@@ -476,9 +500,7 @@ class DiagnosePage(Page):
 
     def _show(self, report):
         table = findings_frame(report)
-        text = getattr(report, "summary", None) or getattr(report, "verdict", None)
-        self.status.object = (str(text) if isinstance(text, str) else
-                              f"{len(table)} finding(s) for **{self.app.diagnose.recording_name}**.")
+        self.status.object = diagnose_summary(report)
         self.findings[:] = [pn.pane.Markdown("### Findings"),
                             _fmt_table(table, css_classes=["findings-table"]) if not table.empty
                             else pn.pane.Markdown("*No finding: the recording matches the model.*")]
@@ -496,24 +518,35 @@ class DiagnosePage(Page):
 
 
 def diagnose_series(report) -> dict | None:
-    """Arrays for :func:`plots.diagnose_figure` from a diagnosis report, if it carries them."""
-    def get(name):
-        return getattr(report, name, None) if not isinstance(report, dict) else report.get(name)
-
-    t = get("time_s")
-    measured, simulated = get("measured_kw"), get("simulated_kw")
-    if t is None or measured is None or simulated is None:
+    """Arrays for :func:`plots.diagnose_figure` from a :class:`DiagnosisReport`, if it carries them."""
+    t = getattr(report, "time_s", None)
+    measured, baseline = getattr(report, "measured_kw", None), getattr(report, "baseline_kw", None)
+    if t is None or measured is None or baseline is None:
         return None
-    windows = []
-    for w in get("windows") or []:
-        start = getattr(w, "start_s", None) if not isinstance(w, (tuple, list, dict)) else (
-            w.get("start_s") if isinstance(w, dict) else w[0])
-        end = getattr(w, "end_s", None) if not isinstance(w, (tuple, list, dict)) else (
-            w.get("end_s") if isinstance(w, dict) else w[1])
-        if start is not None and end is not None:
-            windows.append((float(start), float(end)))
-    return {"time_s": np.asarray(t, float), "measured_kw": measured, "simulated_kw": simulated,
-            "improved_kw": get("improved_kw"), "windows": windows, "speed_mps": get("speed_mps")}
+    windows = [(float(w.t_start_s), float(w.t_end_s)) for w in getattr(report, "mismatch", []) or []]
+    channel = getattr(report, "channel", "")
+    axis = "fuel power [kW]" if channel == "fuel_power_kw" else "battery power [kW]"
+    final = getattr(report, "final_kw", None)
+    return {"time_s": np.asarray(t, float), "measured_kw": measured, "simulated_kw": baseline,
+            "improved_kw": final if getattr(report, "findings", None) else None,
+            "windows": windows, "channel": axis}
+
+
+def diagnose_summary(report) -> str:
+    """Markdown summary of a diagnosis: errors before / after and the verdict."""
+    b, f = report.baseline, report.final
+    lines = [f"**{report.vehicle}**, channel `{report.channel}`; sensor delay removed {report.lag_s} s, "
+             f"noise {report.noise_kw:.2f} kW.",
+             f"Before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %. "
+             f"After the findings: RMSE {f['rmse_kw']:.2f} kW, energy error {f['energy_error_pct']:+.1f} %."]
+    if report.findings:
+        lines.append("Found: " + ", ".join(f"**{x.effect}**" for x in report.findings) + ".")
+    else:
+        lines.append("No finding: the recording matches the model within its noise." if not report.unexplained
+                     else "No effect of the library explains the mismatch.")
+    if report.unexplained:
+        lines.append("**A significant mismatch remains unexplained.**")
+    return "\n\n".join(lines)
 
 
 # --------------------------------------------------------------------------- Export

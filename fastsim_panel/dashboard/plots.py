@@ -19,8 +19,17 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
+from bokeh.core.properties import value
 from bokeh.layouts import column, gridplot, row
-from bokeh.models import BoxAnnotation, ColumnDataSource, HoverTool, Label, Legend, Range1d
+from bokeh.models import (
+    BoxAnnotation,
+    ColumnDataSource,
+    HoverTool,
+    Label,
+    Legend,
+    LegendItem,
+    Range1d,
+)
 from bokeh.palettes import Category10_10
 from bokeh.plotting import figure
 
@@ -36,6 +45,11 @@ POWER_CHANNELS = [
     ("ess_kw", "battery", "dotted"),
     ("brake_kw", "brake", "dashdot"),
 ]
+
+
+def _legend(text: str, first: bool) -> dict:
+    """``legend_label`` keyword for the first run only (one legend entry per channel)."""
+    return {"legend_label": text} if first else {}
 
 
 def _fig(title: str, y_label: str, x_range=None, height: int = 230, x_label: str = "time [s]"):
@@ -70,12 +84,13 @@ def trace_data(result) -> dict[str, np.ndarray]:
     """Columns drawn on the Traces page for one SimResult (speeds in mph, energy in kWh)."""
     t = np.asarray(result.time_s, dtype=float)
     n = len(t)
+    has_battery = result.summary.get("soc_init") is not None
     dt_s = np.diff(t, prepend=t[0])
     data = {
         "time_s": t,
         "cyc_speed_mph": _channel(result, "cyc_speed_mps", n) / MPS_PER_MPH,
         "speed_mph": _channel(result, "speed_mps", n) / MPS_PER_MPH,
-        "soc": _channel(result, "soc", n),
+        "soc": _channel(result, "soc", n) if has_battery else np.full(n, np.nan),
         "fuel_kw": _channel(result, "fuel_kw", n),
     }
     for attr, _, _ in POWER_CHANNELS:
@@ -85,71 +100,107 @@ def trace_data(result) -> dict[str, np.ndarray]:
     return data
 
 
-def trace_figures(results: Sequence, labels: Sequence[str] | None = None):
-    """Linked time plots of several runs overlaid: speed, powers, SOC, fuel and energy.
+#: how many runs the Traces page overlays (further runs are listed but not drawn)
+MAX_TRACE_RUNS = 10
 
-    Parameters
-    ----------
-    results : sequence of SimResult
-        Runs to overlay; run *i* is drawn from the data source named ``trace_<i>``.
-    labels : sequence of str, optional
-        Legend text per run (default ``"<vehicle> | <cycle>"``).
 
-    Returns
-    -------
-    bokeh.models.LayoutDOM
-        A column of four figures sharing the time axis.
+def _empty_trace_data() -> dict[str, list]:
+    keys = ["time_s", "cyc_speed_mph", "speed_mph", "soc", "fuel_kw", "fuel_cum_kwh", "ess_cum_kwh", "run"]
+    return {k: [] for k in keys + [a for a, _, _ in POWER_CHANNELS]}
+
+
+class TracePlots:
+    """Linked time plots of up to :data:`MAX_TRACE_RUNS` runs overlaid, updated in place.
+
+    Built once with one data source per overlay slot (``trace_<i>``); :meth:`update`
+    replaces the sources' data and shows / hides the slots.  Updating in place (rather
+    than rebuilding figures) keeps one model per name in the browser document and keeps
+    the user's zoom.  Under a Panel server call :meth:`update` inside
+    ``pn.io.unlocked()`` (it mutates raw Bokeh models).
+
+    Plots: speed (target thin grey, achieved in the run's colour) [mph]; powers
+    (line style = component: tractive, engine out, motor out, battery, brake) [kW];
+    battery SOC [-]; fuel power [kW] with cumulative fuel and battery energy [kWh].
     """
-    if not results:
-        return empty_figure("Run a simulation on the Run page to see its traces here.")
-    labels = list(labels or [f"{r.vehicle.name} | {r.cycle.name}" for r in results])
-    speed = _fig("Speed: target (thin grey) and achieved", "speed [mph]")
-    power = _fig("Powers (line style = component, colour = run)", "power [kW]", x_range=speed.x_range)
-    soc = _fig("Battery state of charge", "SOC [-]", x_range=speed.x_range, height=180)
-    energy = _fig("Fuel power and cumulative energy", "power [kW] / energy [kWh]",
-                  x_range=speed.x_range)
-    legend_items = []
-    for i, (res, label) in enumerate(zip(results, labels, strict=True)):
-        color = PALETTE[i % len(PALETTE)]
-        src = ColumnDataSource(trace_data(res), name=f"trace_{i}")
-        src.data["run"] = [label] * len(src.data["time_s"])
-        speed.line("time_s", "cyc_speed_mph", source=src, color="#9e9e9e", line_width=1)
-        r_speed = speed.line("time_s", "speed_mph", source=src, color=color, line_width=2, alpha=0.85)
-        legend_items.append((label, [r_speed]))
-        speed.add_tools(HoverTool(renderers=[r_speed], mode="vline", tooltips=[
-            ("run", "@run"), ("t [s]", "@time_s{0}"), ("target [mph]", "@cyc_speed_mph{0.0}"),
-            ("achieved [mph]", "@speed_mph{0.0}")]))
-        p_renderers = []
-        for attr, text, dash in POWER_CHANNELS:
-            if np.all(~np.isfinite(src.data[attr])) or np.nanmax(np.abs(src.data[attr])) == 0:
-                continue
-            p_renderers.append(power.line("time_s", attr, source=src, color=color, line_dash=dash,
-                                          line_width=1.5, legend_label=text if i == 0 else None))
-        if p_renderers:
-            power.add_tools(HoverTool(renderers=p_renderers[:1], mode="vline", tooltips=[
+
+    def __init__(self, n_slots: int = MAX_TRACE_RUNS):
+        self.speed = _fig("Speed: target (grey) and achieved", "speed [mph]")
+        self.power = _fig("Powers (line style = component, colour = run)", "power [kW]", x_range=self.speed.x_range)
+        self.soc = _fig("Battery state of charge", "SOC [-]", x_range=self.speed.x_range, height=180)
+        self.fuel = _fig("Fuel power (into the fuel converter)", "fuel power [kW]", x_range=self.speed.x_range,
+                         height=200)
+        self.energy = _fig("Cumulative energy from the tank and the battery", "energy [kWh]",
+                           x_range=self.speed.x_range, height=200)
+        self.sources, self.renderers, self.items = [], [], []
+        for i in range(n_slots):
+            color = PALETTE[i % len(PALETTE)]
+            src = ColumnDataSource(_empty_trace_data(), name=f"trace_{i}")
+            first = i == 0
+            rs = [self.speed.line("time_s", "cyc_speed_mph", source=src, color="#9e9e9e", line_width=1)]
+            r_speed = self.speed.line("time_s", "speed_mph", source=src, color=color, line_width=2, alpha=0.85)
+            rs.append(r_speed)
+            self.speed.add_tools(HoverTool(renderers=[r_speed], mode="vline", tooltips=[
+                ("run", "@run"), ("t [s]", "@time_s{0}"), ("target [mph]", "@cyc_speed_mph{0.0}"),
+                ("achieved [mph]", "@speed_mph{0.0}")]))
+            p_rs = [self.power.line("time_s", attr, source=src, color=color, line_dash=dash, line_width=1.5,
+                                    **_legend(text, first)) for attr, text, dash in POWER_CHANNELS]
+            rs += p_rs
+            self.power.add_tools(HoverTool(renderers=p_rs[:1], mode="vline", tooltips=[
                 ("run", "@run"), ("t [s]", "@time_s{0}"), ("tractive [kW]", "@tractive_kw{0.0}"),
                 ("engine [kW]", "@fc_out_kw{0.0}"), ("motor [kW]", "@mc_out_kw{0.0}"),
                 ("battery [kW]", "@ess_kw{0.0}"), ("brake [kW]", "@brake_kw{0.0}")]))
-        r_soc = soc.line("time_s", "soc", source=src, color=color, line_width=2)
-        soc.add_tools(HoverTool(renderers=[r_soc], mode="vline",
-                                tooltips=[("run", "@run"), ("t [s]", "@time_s{0}"), ("SOC", "@soc{0.000}")]))
-        r_fuel = energy.line("time_s", "fuel_kw", source=src, color=color, alpha=0.5,
-                             legend_label="fuel power" if i == 0 else None)
-        r_cum = energy.line("time_s", "fuel_cum_kwh", source=src, color=color, line_width=2.5,
-                            line_dash="dashed", legend_label="cumulative fuel [kWh]" if i == 0 else None)
-        energy.line("time_s", "ess_cum_kwh", source=src, color=color, line_width=2.5, line_dash="dotted",
-                    legend_label="cumulative battery [kWh]" if i == 0 else None)
-        energy.add_tools(HoverTool(renderers=[r_cum], mode="vline", tooltips=[
-            ("run", "@run"), ("t [s]", "@time_s{0}"), ("fuel [kW]", "@fuel_kw{0.0}"),
-            ("fuel energy [kWh]", "@fuel_cum_kwh{0.000}"), ("battery energy [kWh]", "@ess_cum_kwh{0.000}")]))
-        del r_fuel
-    speed.add_layout(Legend(items=legend_items, location="top_left", click_policy="hide"), "right")
-    for fig in (power, energy):
-        if fig.legend:
+            r_soc = self.soc.line("time_s", "soc", source=src, color=color, line_width=2)
+            rs.append(r_soc)
+            self.soc.add_tools(HoverTool(renderers=[r_soc], mode="vline", tooltips=[
+                ("run", "@run"), ("t [s]", "@time_s{0}"), ("SOC", "@soc{0.000}")]))
+            r_fuel = self.fuel.line("time_s", "fuel_kw", source=src, color=color, alpha=0.8)
+            rs.append(r_fuel)
+            self.fuel.add_tools(HoverTool(renderers=[r_fuel], mode="vline", tooltips=[
+                ("run", "@run"), ("t [s]", "@time_s{0}"), ("fuel [kW]", "@fuel_kw{0.0}")]))
+            r_cum = self.energy.line("time_s", "fuel_cum_kwh", source=src, color=color, line_width=2.5,
+                                     line_dash="solid", **_legend("fuel", first))
+            rs.append(r_cum)
+            rs.append(self.energy.line("time_s", "ess_cum_kwh", source=src, color=color, line_width=2.5,
+                                       line_dash="dotted", **_legend("battery (net discharge)", first)))
+            self.energy.add_tools(HoverTool(renderers=[r_cum], mode="vline", tooltips=[
+                ("run", "@run"), ("t [s]", "@time_s{0}"), ("fuel [kW]", "@fuel_kw{0.0}"),
+                ("fuel energy [kWh]", "@fuel_cum_kwh{0.000}"), ("battery energy [kWh]", "@ess_cum_kwh{0.000}")]))
+            for r in rs:
+                r.visible = False
+            self.sources.append(src)
+            self.renderers.append(rs)
+            self.items.append(LegendItem(label=value(f"run {i + 1}"), renderers=[r_speed], visible=False))
+        self.speed.add_layout(Legend(items=self.items, location="top_left", click_policy="hide",
+                                     label_text_font_size="11px"), "right")
+        for fig in (self.power, self.energy):
             fig.legend.location = "top_left"
             fig.legend.click_policy = "hide"
             fig.legend.label_text_font_size = "11px"
-    return column(speed, power, soc, energy, sizing_mode="stretch_width")
+        self.layout = column(self.speed, self.power, self.soc, self.fuel, self.energy, sizing_mode="stretch_width")
+
+    def update(self, results: Sequence, labels: Sequence[str] | None = None) -> int:
+        """Show ``results`` (the first :data:`MAX_TRACE_RUNS`); return how many are drawn."""
+        labels = list(labels or [f"{r.vehicle.name} | {r.cycle.name}" for r in results])
+        n = min(len(results), len(self.sources))
+        for i, src in enumerate(self.sources):
+            if i < n:
+                data = trace_data(results[i])
+                data["run"] = [labels[i]] * len(data["time_s"])
+                src.data = data
+                self.items[i].label = value(labels[i])
+            else:
+                src.data = _empty_trace_data()
+            self.items[i].visible = i < n
+            for r in self.renderers[i]:
+                r.visible = i < n
+        return n
+
+
+def trace_figures(results: Sequence, labels: Sequence[str] | None = None):
+    """Linked time plots of ``results`` overlaid (a new :class:`TracePlots` layout)."""
+    plots = TracePlots()
+    plots.update(results, labels)
+    return plots.layout
 
 
 # --------------------------------------------------------------------------- thermal
@@ -292,5 +343,5 @@ def diagnose_figure(time_s, measured_kw, simulated_kw, improved_kw=None, windows
     return gridplot([[sp], [fig]], sizing_mode="stretch_width", toolbar_location="right")
 
 
-__all__ = ["trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
+__all__ = ["TracePlots", "trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
            "empty_figure"]

@@ -46,8 +46,14 @@ PARTS: dict[str, tuple[str, str, str]] = {
 }
 
 
+#: features that call other parts when they run
+PART_NEEDS: dict[str, tuple[str, ...]] = {"label": ("engine", "performance"), "diagnose": ("engine",)}
+
+
 def part(key: str) -> ModuleType | None:
-    """The module behind dashboard feature ``key``, or ``None`` if it is not available yet."""
+    """The module behind dashboard feature ``key``, or ``None`` if it (or a part it needs) is missing."""
+    if any(part(k) is None for k in PART_NEEDS.get(key, ())):
+        return None
     modname, attr, _ = PARTS[key]
     try:
         mod = importlib.import_module(modname)
@@ -60,7 +66,8 @@ def part(key: str) -> ModuleType | None:
 
 def missing_part(*keys: str) -> str | None:
     """A sentence naming the parts among ``keys`` that are not available, or ``None``."""
-    missing = [k for k in keys if part(k) is None]
+    missing = list(dict.fromkeys(m for k in keys for m in (*PART_NEEDS.get(k, ()), k) if part(m) is None
+                                 and all(part(n) is not None for n in PART_NEEDS.get(m, ()))))
     if not missing:
         return None
     what = ", ".join(f"{PARTS[k][2]} (`{PARTS[k][0]}.{PARTS[k][1]}`)" for k in missing)
@@ -692,7 +699,12 @@ def findings_frame(report) -> pd.DataFrame:
     rows = []
     for f in findings or []:
         d = _as_dict(f)
-        rows.append({k: v for k, v in d.items() if isinstance(v, (str, int, float, bool, type(None)))})
+        row = {k: v for k, v in d.items() if isinstance(v, (str, int, float, bool, type(None)))}
+        params = d.get("parameters")
+        if isinstance(params, dict):  # fitted parameters as text; per-second arrays left out
+            row["parameters"] = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                                          for k, v in params.items() if np.ndim(v) == 0)
+        rows.append(row)
     return pd.DataFrame(rows)
 
 
