@@ -1,0 +1,442 @@
+"""Simulation results as one Excel workbook with native charts.
+
+:func:`write_results` writes
+
+* ``Summary`` -- one row per vehicle x cycle run (names row, units row, a link to
+  each run's trace sheet);
+* ``Label`` -- EPA label / acceleration values per vehicle when given, beside the
+  published values of the vehicle (``Vehicle.validation``), with a scatter chart
+  model vs label and the 1:1 line;
+* one trace sheet per run (per-second channels with units, a line chart of the
+  speed traces and one of the power flows);
+* ``Vehicles used`` -- the vehicle inputs in the vehicle-workbook format, so the
+  file can be read back with :func:`fastsim_panel.workbook.load_workbook`;
+* ``About`` -- tool version, date, cycles, conditions and any caller metadata.
+
+With ``template=`` the sheets are added to a copy of the user's workbook, whose
+own sheets stay as they were (values, formulas, validation, comments).  The file
+is written atomically and an existing file is never replaced unless asked.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import math
+import os
+import re
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+from fastsim_panel import units
+from fastsim_panel.errors import InputError, Problem
+
+__all__ = ["write_results", "trace_sheet_names", "SUMMARY_SHEET", "LABEL_SHEET", "VEHICLE_SHEET", "ABOUT_SHEET"]
+
+SUMMARY_SHEET = "Summary"
+LABEL_SHEET = "Label"
+VEHICLE_SHEET = "Vehicles used"
+ABOUT_SHEET = "About"
+_MAX_SHEET = 31  # Excel's limit on sheet-name length
+_BAD_SHEET_CHARS = re.compile(r"[\[\]:*?/\\']")
+
+#: Summary columns in order (others found in ``SimResult.summary`` follow) and their units.
+SUMMARY_UNITS = {
+    "vehicle_name": "-", "powertrain": "-", "cycle": "-", "mpgge": "mpgge", "kwh_per_mi": "kWh/mi",
+    "dist_mi": "mi", "fuel_kwh": "kWh", "battery_kwh": "kWh", "soc_init": "-", "soc_final": "-",
+    "trace_miss_mps": "m/s", "soc_iterations": "-", "mass_kg": "kg",
+}
+#: (label column, published-value field of ValidationTargets) pairs for the Label sheet
+LABEL_TARGETS = (
+    ("adj_udds_mpgge", "udds_mpgge"), ("adj_hwy_mpgge", "hwy_mpgge"), ("adj_comb_mpgge", "comb_mpgge"),
+    ("adj_udds_kwh_per_mi", "udds_kwh_per_mi"), ("adj_hwy_kwh_per_mi", "hwy_kwh_per_mi"),
+    ("adj_comb_kwh_per_mi", "comb_kwh_per_mi"), ("range_mi", "range_mi"), ("accel_0_60_s", "accel_0_60_s"),
+)
+SPEED_CHANNELS = ("cyc_speed_mps", "speed_mps")
+POWER_CHANNELS = ("tractive_kw", "fuel_kw", "fc_out_kw", "mc_out_kw", "ess_kw", "brake_kw", "aux_kw")
+
+_SUFFIX_UNITS = (
+    ("_mpgge", "mpgge"), ("_kwh_per_mi", "kWh/mi"), ("_mps", "m/s"), ("_kwh", "kWh"), ("_kw", "kW"),
+    ("_mi", "mi"), ("_kg", "kg"), ("_m", "m"), ("_s", "s"), ("_c", "degC"), ("_usd", "USD"),
+)
+
+
+def unit_of(name: str) -> str:
+    """Unit of a result column from its name suffix (``speed_mps`` -> ``m/s``); ``-`` otherwise."""
+    if name in SUMMARY_UNITS:
+        return SUMMARY_UNITS[name]
+    for suffix, unit in _SUFFIX_UNITS:
+        if name.endswith(suffix):
+            return unit
+    return "-"
+
+
+def _cell_value(value: Any) -> Any:
+    """A value Excel can store: numpy scalars to Python, NaN / inf to an empty cell, enums to text."""
+    if value is None:
+        return None
+    if hasattr(value, "item") and not isinstance(value, (str, bytes)):
+        try:
+            value = value.item()
+        except (ValueError, TypeError):
+            return str(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (bool, int, float, str, _dt.datetime, _dt.date)):
+        return value
+    enum_value = getattr(value, "value", None)
+    if isinstance(enum_value, str):
+        return enum_value
+    return str(value)
+
+
+def _sheet_name(text: str, taken: set[str]) -> str:
+    """Excel-safe sheet name: no []:*?/\\', at most 31 characters, unique (case-insensitive)."""
+    base = _BAD_SHEET_CHARS.sub("_", text).strip() or "Sheet"
+    base = base[:_MAX_SHEET].rstrip()
+    lower = {t.lower() for t in taken}
+    name, n = base, 2
+    while name.lower() in lower:
+        tail = f" ({n})"
+        name = base[: _MAX_SHEET - len(tail)].rstrip() + tail
+        n += 1
+    taken.add(name)
+    return name
+
+
+def trace_sheet_names(results: Sequence[Any], taken: Iterable[str] = ()) -> list[str]:
+    """The trace-sheet name of each run: ``"<n> <vehicle> <cycle>"``, Excel-safe and unique."""
+    used = set(taken)
+    width = len(str(len(results)))
+    names = []
+    for i, res in enumerate(results, start=1):
+        cycle = str(getattr(res.cycle, "name", "cycle"))[:10]
+        room = _MAX_SHEET - width - len(cycle) - 2
+        vehicle = str(res.vehicle.name)[: max(room, 4)].rstrip()
+        names.append(_sheet_name(f"{i:0{width}d} {vehicle} {cycle}", used))
+    return names
+
+
+def _style_header(ws, row: int, ncols: int, fill: str = "DDEBF7") -> None:
+    from openpyxl.styles import Font, PatternFill
+
+    for c in range(1, ncols + 1):
+        cell = ws.cell(row, c)
+        cell.font = Font(bold=True)
+        cell.fill = PatternFill("solid", fgColor=fill)
+        unit = ws.cell(row + 1, c)
+        unit.font = Font(italic=True, color="595959")
+
+
+def _write_table(ws, columns: Sequence[str], rows: Iterable[Sequence[Any]], units_row: Sequence[str]) -> int:
+    """Names row 1, units row 2, data from row 3; returns the last data row."""
+    ws.append(list(columns))
+    ws.append(list(units_row))
+    last = 2
+    for row in rows:
+        ws.append([_cell_value(v) for v in row])
+        last += 1
+    _style_header(ws, 1, len(columns))
+    ws.freeze_panes = "A3"
+    for i, name in enumerate(columns, start=1):
+        ws.column_dimensions[_letter(i)].width = max(10, min(34, len(str(name)) + 2))
+    return last
+
+
+def _letter(i: int) -> str:
+    from openpyxl.utils import get_column_letter
+
+    return get_column_letter(i)
+
+
+def _run_conditions(res: Any) -> str:
+    """Non-default run conditions of a result as text (``ambient_temp_c=-7, thermal=True``)."""
+    cond = getattr(res, "conditions", None)
+    if cond is None or not dataclasses.is_dataclass(cond):
+        return "" if cond is None else str(cond)
+    parts = []
+    for f in dataclasses.fields(cond):
+        value = getattr(cond, f.name)
+        default = f.default if f.default is not dataclasses.MISSING else None
+        if hasattr(value, "shape") and getattr(value, "shape", ()) != ():
+            parts.append(f"{f.name}=per-step array")
+        elif value != default:
+            parts.append(f"{f.name}={value}")
+    return ", ".join(parts)
+
+
+# ---------------------------------------------------------------------------------------------
+# Sheets
+# ---------------------------------------------------------------------------------------------
+
+
+def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]) -> None:
+    from openpyxl.styles import Font
+
+    extra = []
+    for res in results:
+        for key in res.summary:
+            if key not in SUMMARY_UNITS and key not in extra:
+                extra.append(key)
+    keys = [k for k in SUMMARY_UNITS if k not in ("vehicle_name", "powertrain", "cycle")] + extra
+    columns = ["vehicle_name", "powertrain", "cycle", *keys, "conditions", "trace_sheet"]
+    rows = []
+    for res in results:
+        powertrain = getattr(res.vehicle, "powertrain", None)
+        rows.append([res.vehicle.name, powertrain, getattr(res.cycle, "name", None),
+                     *(res.summary.get(k) for k in keys), _run_conditions(res), None])
+    _write_table(ws, columns, rows, [unit_of(c) if c not in ("conditions", "trace_sheet") else "-"
+                                     for c in columns])
+    link_col = len(columns)
+    for r, name in enumerate(trace_names, start=3):
+        if name:
+            cell = ws.cell(r, link_col, name)
+            cell.hyperlink = f"#'{name}'!A1"
+            cell.font = Font(color="0563C1", underline="single")
+    ws.column_dimensions["A"].width = 38
+
+
+def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[str, Any]) -> None:
+    """Label values as given, then the published values (``val_*``) and a model-vs-label chart."""
+    from openpyxl.chart import Reference, ScatterChart, Series
+
+    columns: list[str] = []
+    for row in label_rows:
+        for key in row:
+            if key not in columns:
+                columns.append(key)
+    name_key = next((k for k in ("vehicle_name", "vehicle", "name") if k in columns), None)
+    targets = [(model, field) for model, field in LABEL_TARGETS if model in columns]
+    val_columns = [f"val_{field}" for _, field in targets]
+    data = []
+    for row in label_rows:
+        vehicle = vehicles.get(row.get(name_key)) if name_key else None
+        published = [getattr(getattr(vehicle, "validation", None), field, None) for _, field in targets]
+        data.append([row.get(c) for c in columns] + published)
+    all_columns = columns + val_columns
+    last = _write_table(ws, all_columns, data, [unit_of(c.removeprefix("val_")) for c in all_columns])
+    ws.column_dimensions["A"].width = 38
+    if last < 3:
+        return
+    anchor_col = _letter(len(all_columns) + 2)
+    chart_row, n_charts = 1, 0
+    for model, field in targets:
+        if field not in ("comb_mpgge", "comb_kwh_per_mi", "accel_0_60_s"):
+            continue
+        mcol = all_columns.index(model) + 1
+        vcol = all_columns.index(f"val_{field}") + 1
+        pairs = [(ws.cell(r, vcol).value, ws.cell(r, mcol).value) for r in range(3, last + 1)]
+        pairs = [(x, y) for x, y in pairs if isinstance(x, (int, float)) and isinstance(y, (int, float))]
+        if not pairs:
+            continue
+        chart = ScatterChart()
+        chart.title = f"Model vs label: {field}"
+        chart.style = 13
+        chart.x_axis.title = f"published (EPA label) [{unit_of(field)}]"
+        chart.y_axis.title = f"model [{unit_of(field)}]"
+        chart.x_axis.delete = False
+        chart.y_axis.delete = False
+        xs = Reference(ws, min_col=vcol, min_row=3, max_row=last)
+        ys = Reference(ws, min_col=mcol, min_row=3, max_row=last)
+        points = Series(ys, xs, title="vehicles")
+        points.marker.symbol = "circle"
+        points.marker.size = 7
+        points.graphicalProperties.line.noFill = True
+        chart.series.append(points)
+        # 1:1 line from two helper cells below the table
+        lo = min(min(p) for p in pairs)
+        hi = max(max(p) for p in pairs)
+        helper_row = last + 3 + 3 * n_charts
+        ws.cell(helper_row, vcol, lo)
+        ws.cell(helper_row + 1, vcol, hi)
+        ws.cell(helper_row, mcol, lo)
+        ws.cell(helper_row + 1, mcol, hi)
+        ws.cell(helper_row, 1, f"1:1 line ({field})")
+        one = Series(Reference(ws, min_col=mcol, min_row=helper_row, max_row=helper_row + 1),
+                     Reference(ws, min_col=vcol, min_row=helper_row, max_row=helper_row + 1), title="1:1")
+        one.marker.symbol = "none"
+        chart.series.append(one)
+        chart.height, chart.width = 9, 14
+        ws.add_chart(chart, f"{anchor_col}{chart_row}")
+        chart_row += 19
+        n_charts += 1
+
+
+def _trace_sheet(ws, res: Any) -> None:
+    """Per-second channels (names, units, data) and two line charts."""
+    from openpyxl.chart import LineChart, Reference, Series
+
+    frame = res.to_dataframe()
+    columns = [str(c) for c in frame.columns]
+    first_data = 3  # row 1 names, row 2 units
+    # column-wise conversion to Python values once (much faster than per cell through pandas)
+    arrays = [frame[c].to_numpy().tolist() for c in frame.columns]
+    n = len(frame)
+    rows = ([a[i] for a in arrays] for i in range(n))
+    last = _write_table(ws, columns, rows, [unit_of(c) for c in columns])
+    if n == 0:
+        return
+    anchor = _letter(len(columns) + 2)
+    x_col = columns.index("time_s") + 1 if "time_s" in columns else None
+    for title, channels, y_title, row in (
+        (f"Speed: {res.vehicle.name} on {getattr(res.cycle, 'name', '')}", SPEED_CHANNELS, "speed [m/s]", 1),
+        ("Power flows", POWER_CHANNELS, "power [kW]", 20),
+    ):
+        present = [c for c in channels if c in columns]
+        if not present:
+            continue
+        chart = LineChart()
+        chart.title = title
+        chart.y_axis.title = y_title
+        chart.x_axis.title = "time [s]"
+        chart.x_axis.delete = False
+        chart.y_axis.delete = False
+        chart.height, chart.width = 9, 22
+        for name in present:
+            c = columns.index(name) + 1
+            series = Series(Reference(ws, min_col=c, min_row=first_data, max_row=last),
+                            title=f"{name} [{unit_of(name)}]")
+            series.graphicalProperties.line.width = 12700  # 1 pt in EMU
+            series.smooth = False
+            chart.series.append(series)
+        if x_col is not None:
+            chart.set_categories(Reference(ws, min_col=x_col, min_row=first_data, max_row=last))
+            chart.x_axis.tickLblSkip = max(1, n // 10)
+            chart.x_axis.tickMarkSkip = max(1, n // 10)
+        ws.add_chart(chart, f"{anchor}{row}")
+
+
+def _about_sheet(ws, results: Sequence[Any], metadata: Mapping[str, Any] | None, n_traces: int) -> None:
+    from openpyxl.styles import Font
+
+    from fastsim_panel import __version__
+
+    cycles = list(dict.fromkeys(str(getattr(r.cycle, "name", "")) for r in results))
+    conditions = list(dict.fromkeys(_run_conditions(r) or "base FASTSim (defaults)" for r in results))
+    info: list[tuple[str, Any]] = [
+        ("tool", f"fastsim_panel {__version__}"),
+        ("written (UTC)", _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S")),
+        ("runs", len(results)),
+        ("vehicles", len({r.vehicle.name for r in results})),
+        ("cycles", ", ".join(cycles)),
+        ("conditions", "; ".join(conditions)),
+        ("trace sheets", n_traces),
+        ("units", f"SI inside; fuel economy in mpgge ({units.KWH_PER_GGE} kWh per gallon gasoline equivalent)"),
+        ("model", "FASTSim 2.1.5-compatible backward/forward 1 s simulation (NREL FASTSim, Apache-2.0)"),
+    ]
+    for key, value in (metadata or {}).items():
+        info.append((str(key), value))
+    ws.append(["item", "value"])
+    for key, value in info:
+        ws.append([key, _cell_value(value)])
+    ws["A1"].font = ws["B1"].font = Font(bold=True)
+    ws.column_dimensions["A"].width = 18
+    ws.column_dimensions["B"].width = 90
+
+
+# ---------------------------------------------------------------------------------------------
+# Public entry
+# ---------------------------------------------------------------------------------------------
+
+
+def write_results(
+    path: str | os.PathLike,
+    results: Sequence[Any],
+    label_rows: Sequence[Mapping[str, Any]] | None = None,
+    vehicles: Iterable[Any] | Mapping[str, Any] | None = None,
+    metadata: Mapping[str, Any] | None = None,
+    template: str | os.PathLike | None = None,
+    *,
+    traces: bool = True,
+    overwrite: bool = False,
+) -> Path:
+    """Write simulation results to a new Excel workbook.
+
+    Parameters
+    ----------
+    path : str or path-like
+        New .xlsx file; an existing file is refused unless ``overwrite`` is true.
+    results : sequence of SimResult
+        Runs (``.vehicle``, ``.cycle``, ``.conditions``, ``.summary``, ``.to_dataframe()``).
+    label_rows : sequence of dict, optional
+        One dict per vehicle (e.g. ``LabelResult.as_dict()``) with a ``vehicle_name``
+        (or ``vehicle``) key; written to the ``Label`` sheet with the published values.
+    vehicles : iterable of Vehicle, optional
+        The vehicle inputs to record; default: the distinct vehicles of ``results``.
+    metadata : dict, optional
+        Extra lines for the ``About`` sheet (source workbook, user, notes).
+    template : str or path-like, optional
+        A user's workbook to copy; its sheets are kept unchanged and the result
+        sheets are added (renamed ``... (2)`` if a name is taken).
+    traces : bool
+        Write one trace sheet per run (needs per-step traces in the results).
+    overwrite : bool
+        Allow replacing ``path``.
+
+    Returns
+    -------
+    Path
+        The written file.
+
+    Raises
+    ------
+    InputError
+        Output exists / bad template / nothing to write.
+    """
+    import openpyxl
+
+    from fastsim_panel.workbook import _open_xlsx, save_atomic, write_vehicle_sheet
+
+    results = list(results)
+    path = Path(path)
+    if not results and not label_rows:
+        raise InputError(Problem("nothing to export: no results and no label rows", file=str(path)))
+    if path.exists() and not overwrite:
+        raise InputError(Problem("output file already exists; choose a new name (or pass overwrite=True)",
+                                 file=str(path)))
+    if template is not None and Path(template).resolve() == path.resolve():
+        raise InputError(Problem("the output must be a new file, not the template", file=str(path)))
+    if vehicles is None:
+        vehicle_list = list({id(r.vehicle): r.vehicle for r in results}.values())
+    elif isinstance(vehicles, Mapping):
+        vehicle_list = list(vehicles.values())
+    else:
+        vehicle_list = list(vehicles)
+    unique: dict[str, Any] = {}
+    for v in vehicle_list:
+        unique.setdefault(v.name, v)
+    vehicle_list = list(unique.values())
+    by_name = dict(unique)
+    for r in results:
+        by_name.setdefault(r.vehicle.name, r.vehicle)
+
+    if template is not None:
+        wb = _open_xlsx(Path(template))
+        first_new = len(wb.sheetnames)
+    else:
+        wb = openpyxl.Workbook()
+        wb.remove(wb.active)
+        first_new = 0
+    taken = set(wb.sheetnames)
+    summary_name = _sheet_name(SUMMARY_SHEET, taken)
+    label_name = _sheet_name(LABEL_SHEET, taken) if label_rows else None
+    names = trace_sheet_names(results, taken) if traces else []
+    taken.update(names)
+    vehicles_name = _sheet_name(VEHICLE_SHEET, taken) if vehicle_list else None
+    about_name = _sheet_name(ABOUT_SHEET, taken)
+
+    if results:
+        _summary_sheet(wb.create_sheet(summary_name), results, names or [None] * len(results))
+    if label_rows:
+        _label_sheet(wb.create_sheet(label_name), list(label_rows), by_name)
+    for name, res in zip(names, results):
+        try:
+            _trace_sheet(wb.create_sheet(name), res)
+        except ValueError as exc:  # results computed without traces
+            raise InputError(Problem(f"run '{res.vehicle.name}' on '{getattr(res.cycle, 'name', '')}' has no "
+                                     f"per-step traces ({exc}); export with traces=False", file=str(path))) from None
+    if vehicles_name:
+        write_vehicle_sheet(wb.create_sheet(vehicles_name), vehicle_list)
+    _about_sheet(wb.create_sheet(about_name), results, metadata, len(names))
+    wb.active = first_new
+    return save_atomic(wb, path, overwrite=overwrite)
