@@ -184,7 +184,8 @@ def _prepare(recordings, vehicle, channel, simulate_fn, conditions, max_lag_s) -
         finite = np.isfinite(meas)
         meas = np.where(finite, meas, 0.0)
         attr = CHANNELS[chan]
-        sim0 = np.asarray(getattr(simulate_fn(vehicle, cyc, **conditions), attr), float)
+        cond = dict(conditions(rec)) if callable(conditions) else dict(conditions)
+        sim0 = np.asarray(getattr(simulate_fn(vehicle, cyc, **cond), attr), float)
         lag, tau = locate.estimate_sensor(meas, sim0, max_lag_s)
         meas_a = locate.shift_series(meas, lag)
         valid = locate.shift_series(finite.astype(float), lag) > 0.5
@@ -192,7 +193,7 @@ def _prepare(recordings, vehicle, channel, simulate_fn, conditions, max_lag_s) -
             valid[len(valid) - lag :] = False
         elif lag < 0:
             valid[:-lag] = False
-        out.append(_Prepared(getattr(rec, "name", "recording"), cyc, meas_a, valid, lag, tau, attr, conditions))
+        out.append(_Prepared(getattr(rec, "name", "recording"), cyc, meas_a, valid, lag, tau, attr, cond))
     return out
 
 
@@ -226,8 +227,10 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         ``fuel_power_kw`` or ``battery_power_kw``; default from the powertrain.
     simulate_fn : callable, optional
         Default :func:`fastsim_panel.engine.simulate`.
-    conditions : dict, optional
-        Run conditions of every recording (e.g. ``ambient_temp_c``).
+    conditions : dict or callable, optional
+        Run conditions of every recording (e.g. ``ambient_temp_c``), or a function
+        ``conditions(recording) -> dict`` giving each recording its own (e.g. its
+        recorded air-conditioning power as ``aux_kw``).
     bounds : dict, optional
         Override search bounds per parameter.
     name : str, optional
@@ -255,7 +258,7 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         problems.append(Problem(f"'fc_eff_scale' does not apply: vehicle '{vehicle.name}' has no fuel converter"))
     if problems:
         raise InputError(problems)
-    cond = dict(conditions or {})
+    cond = conditions if callable(conditions) else dict(conditions or {})
     tune = _prepare(recordings, vehicle, channel, simulate_fn, cond, max_lag_s)
     hold = _prepare(holdout, vehicle, channel, simulate_fn, cond, max_lag_s)
     names = list(parameters)
