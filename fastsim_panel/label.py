@@ -487,7 +487,10 @@ def _cycle_run(res) -> CycleRun:
     s = res.summary
     soc = getattr(res, "soc", None)
     soc_min = float(np.min(soc)) if soc is not None and len(soc) else math.nan
-    nan_if_none = (lambda x: math.nan if x is None else float(x))
+
+    def nan_if_none(x):
+        return math.nan if x is None else float(x)
+
     return CycleRun(dist_mi=float(s["dist_mi"]), fuel_kwh=float(s["fuel_kwh"]), battery_kwh=float(s["battery_kwh"]),
                     soc_init=nan_if_none(s.get("soc_init")), soc_final=nan_if_none(s.get("soc_final")),
                     soc_min=soc_min)

@@ -43,7 +43,11 @@ import numpy as np
 
 from fastsim_panel import units
 from fastsim_panel.cycle import (
-    DEFAULT_GRADE_WINDOW_M, Cycle, grade_from_elevation, interval_mean, normalize_column_name,
+    DEFAULT_GRADE_WINDOW_M,
+    Cycle,
+    grade_from_elevation,
+    interval_mean,
+    normalize_column_name,
 )
 from fastsim_panel.errors import InputError, Problem
 

@@ -7,7 +7,14 @@ import pytest
 
 from fastsim_panel import units
 from fastsim_panel.cycle import (
-    Cycle, concat, grade_from_elevation, interval_mean, list_cycles, load_cycle, repeat, resample,
+    Cycle,
+    concat,
+    grade_from_elevation,
+    interval_mean,
+    list_cycles,
+    load_cycle,
+    repeat,
+    resample,
 )
 from fastsim_panel.errors import InputError
 
@@ -104,7 +111,7 @@ def test_resample_keeps_distance(tmp_path):
     # 0.1 s trace of a constant 0.5 m/s^2 acceleration for 10 s: distance 25 m exactly
     t = np.round(np.arange(0, 10.0001, 0.1), 10)
     v = 0.5 * t
-    text = "time_s,speed_mps\n" + "\n".join(f"{a:.1f},{b:.6f}" for a, b in zip(t, v))
+    text = "time_s,speed_mps\n" + "\n".join(f"{a:.1f},{b:.6f}" for a, b in zip(t, v, strict=True))
     cyc = load_cycle(_write(tmp_path, text))
     np.testing.assert_allclose(np.diff(cyc.time_s), 1.0)
     assert len(cyc) == 11

@@ -1,0 +1,88 @@
+"""EPA label fuel economy (UDDS + HWFET, 2-cycle adjusted) and 0-60 mph for workbook vehicles.
+
+One row per vehicle with the columns vehicle_name, powertrain, lab_udds_mpgge,
+lab_hwy_mpgge, lab_comb_mpgge, adj_udds_mpgge, adj_hwy_mpgge, adj_comb_mpgge,
+lab_udds_kwh_per_mi, lab_hwy_kwh_per_mi, lab_comb_kwh_per_mi, adj_udds_kwh_per_mi,
+adj_hwy_kwh_per_mi, adj_comb_kwh_per_mi, range_mi, accel_0_60_s (empty where a value
+does not apply, e.g. mpgge of a BEV, or 60 mph never reached).  Adjusted kWh/mi are
+from the wall (battery / charger efficiency); range_mi is the BEV range or the PHEV
+total range (FASTSim netRangeMiles).
+
+Examples:
+  fastsim-panel label --out label.csv
+  fastsim-panel label --vehicles "2016 Leaf 24 kWh,2017 CHEVROLET Bolt" --adjustment 2008 --out l.xlsx
+
+An existing --out file is never overwritten unless --force is given; files are
+written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from fastsim_panel.cli.run import (
+    _out_path,
+    check_out_path,
+    load_vehicles,
+    select_vehicles,
+    write_table,
+)
+from fastsim_panel.errors import InputError, Problem
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.add_argument("--workbook", metavar="W.xlsx", type=Path, default=None,
+                        help="vehicle workbook (default: the bundled FASTSim vehicle workbook)")
+    parser.add_argument("--vehicles", metavar="all|NAME,NAME", default="all",
+                        help="'all' (default) or comma-separated vehicle names")
+    parser.add_argument("--adjustment", choices=("2017", "2008", "auto"), default="2017",
+                        help="EPA adjustment coefficients (default 2017; 'auto' = 2008 before model "
+                             "year 2017, as FASTSim)")
+    parser.add_argument("--no-accel", action="store_true", help="skip the acceleration test (accel_0_60_s empty)")
+    parser.add_argument("--out", metavar="label.csv|.xlsx", type=_out_path, default=None,
+                        help="output file; default: CSV on stdout")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+
+
+def label_rows(vehicles, adjustment: str, accel: bool = True, progress: bool = True):
+    """Label every vehicle; returns (rows as dicts in LABEL_COLUMNS order, problems)."""
+    from tqdm import tqdm
+
+    from fastsim_panel.label import LABEL_COLUMNS, label_fe
+
+    rows, problems = [], []
+    for veh in tqdm(vehicles, desc="label", unit="veh", disable=not progress, file=sys.stderr):
+        try:
+            res = label_fe(veh, adjustment, accel=accel)
+        except InputError as exc:
+            problems.extend(Problem(f"{veh.name}: {p.message}", file=p.file, sheet=p.sheet, cell=p.cell,
+                                    column=p.column, row=p.row) for p in exc.problems)
+            continue
+        d = res.as_dict()
+        rows.append({k: d[k] for k in LABEL_COLUMNS})
+    return rows, problems
+
+
+def run(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from fastsim_panel.label import LABEL_COLUMNS
+
+    if args.out is not None:
+        check_out_path(args.out, args.force, [args.workbook])
+    source = str(args.workbook) if args.workbook else "bundled workbook"
+    vehicles = select_vehicles(load_vehicles(args.workbook), args.vehicles, source)
+    rows, problems = label_rows(vehicles, args.adjustment, accel=not args.no_accel, progress=not args.quiet)
+    frame = pd.DataFrame(rows, columns=list(LABEL_COLUMNS))
+    if args.out is None:
+        frame.to_csv(sys.stdout, index=False)
+    else:
+        write_table(frame, args.out)
+        print(f"wrote {len(frame)} vehicles to {args.out}", file=sys.stderr)
+    for p in problems:
+        print(f"error: {p}", file=sys.stderr)
+    return 1 if problems else 0

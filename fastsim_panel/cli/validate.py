@@ -1,0 +1,125 @@
+"""Compare modelled label values with the EPA sticker values in the workbook.
+
+One row per vehicle: the modelled adjusted combined fuel economy (mpgge; kWh/mi from
+the wall for BEVs; the charge-sustaining mpgge for PHEVs, whose sticker mpg is gasoline-only) and 0-60 mph time next to the published values of the workbook's
+validation columns (val_comb_mpgge, val_comb_kwh_per_mi, val_0_60_s), with the
+error in percent, 100 * (model / published - 1).  Prints the share of vehicles
+within 5 % and 10 % (the FASTSim Validation Report's bands).
+
+Examples:
+  fastsim-panel validate --out validation.csv
+  fastsim-panel validate --workbook my.xlsx --adjustment 2017
+
+By default the EPA coefficients are chosen by model year ('auto': 2008 before 2017),
+as the stickers were.  Vehicles without a published value get empty cells.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+from fastsim_panel.cli.run import (
+    _out_path,
+    check_out_path,
+    load_vehicles,
+    select_vehicles,
+    write_table,
+)
+
+#: output columns
+VALIDATION_COLUMNS = (
+    "vehicle_name", "powertrain", "metric", "model_fe", "epa_fe", "fe_err_pct",
+    "model_accel_0_60_s", "epa_accel_0_60_s", "accel_err_pct",
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.add_argument("--workbook", metavar="W.xlsx", type=Path, default=None,
+                        help="vehicle workbook (default: the bundled FASTSim vehicle workbook)")
+    parser.add_argument("--vehicles", metavar="all|NAME,NAME", default="all",
+                        help="'all' (default) or comma-separated vehicle names")
+    parser.add_argument("--adjustment", choices=("2017", "2008", "auto"), default="auto",
+                        help="EPA adjustment coefficients (default auto: by model year)")
+    parser.add_argument("--out", metavar="validation.csv|.xlsx", type=_out_path, default=None,
+                        help="output file; default: CSV on stdout")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+
+
+def _err_pct(model: float | None, epa: float | None) -> float:
+    if model is None or epa is None or not (math.isfinite(model) and math.isfinite(epa)) or epa == 0:
+        return math.nan
+    return 100.0 * (model / epa - 1.0)
+
+
+def _nan(x) -> float:
+    return math.nan if x is None else float(x)
+
+
+def validation_row(vehicle, label) -> dict:
+    """One output row from a vehicle and its :class:`fastsim_panel.label.LabelResult`."""
+    from fastsim_panel.vehicle import Powertrain
+
+    val = vehicle.validation
+    if vehicle.powertrain == Powertrain.BEV:
+        metric, model, epa = "comb_kwh_per_mi", label.adj_comb_kwh_per_mi, val.comb_kwh_per_mi
+    elif vehicle.powertrain == Powertrain.PHEV:
+        # a PHEV sticker's mpg (FASTSim's val_comb_mpgge) is its gasoline-only, charge-sustaining value
+        metric, model, epa = "cs_comb_mpgge", label.adj_cs_comb_mpgge, val.comb_mpgge
+    else:
+        metric, model, epa = "comb_mpgge", label.adj_comb_mpgge, val.comb_mpgge
+    return {
+        "vehicle_name": vehicle.name, "powertrain": vehicle.powertrain.value, "metric": metric,
+        "model_fe": model, "epa_fe": _nan(epa), "fe_err_pct": _err_pct(model, epa),
+        "model_accel_0_60_s": label.accel_0_60_s, "epa_accel_0_60_s": _nan(val.accel_0_60_s),
+        "accel_err_pct": _err_pct(label.accel_0_60_s, val.accel_0_60_s),
+    }
+
+
+def shares(errors_pct) -> tuple[int, float, float]:
+    """(number compared, share within 5 %, share within 10 %) of finite errors."""
+    e = [abs(x) for x in errors_pct if math.isfinite(x)]
+    if not e:
+        return 0, math.nan, math.nan
+    return len(e), sum(x <= 5 for x in e) / len(e), sum(x <= 10 for x in e) / len(e)
+
+
+def run(args: argparse.Namespace) -> int:
+    import pandas as pd
+    from tqdm import tqdm
+
+    from fastsim_panel.errors import InputError
+    from fastsim_panel.label import label_fe
+
+    if args.out is not None:
+        check_out_path(args.out, args.force, [args.workbook])
+    source = str(args.workbook) if args.workbook else "bundled workbook"
+    vehicles = select_vehicles(load_vehicles(args.workbook), args.vehicles, source)
+    rows, failed = [], []
+    for veh in tqdm(vehicles, desc="validate", unit="veh", disable=args.quiet, file=sys.stderr):
+        try:
+            rows.append(validation_row(veh, label_fe(veh, args.adjustment)))
+        except InputError as exc:
+            failed.extend(f"{veh.name}: {p}" for p in exc.problems)
+    frame = pd.DataFrame(rows, columns=list(VALIDATION_COLUMNS))
+    if args.out is None:
+        frame.to_csv(sys.stdout, index=False)
+        report = sys.stderr
+    else:
+        write_table(frame, args.out)
+        print(f"wrote {len(frame)} vehicles to {args.out}", file=sys.stderr)
+        report = sys.stdout
+    for what, col in (("fuel economy", "fe_err_pct"), ("0-60 mph", "accel_err_pct")):
+        n, s5, s10 = shares(frame[col].tolist())
+        if n:
+            print(f"{what}: {n} vehicles with an EPA value; within 5 %: {100 * s5:.0f} %, "
+                  f"within 10 %: {100 * s10:.0f} %", file=report)
+        else:
+            print(f"{what}: no vehicle has an EPA value", file=report)
+    for msg in failed:
+        print(f"error: {msg}", file=sys.stderr)
+    return 1 if failed else 0

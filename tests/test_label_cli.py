@@ -1,0 +1,74 @@
+"""`fastsim-panel label` and `fastsim-panel validate` commands."""
+
+import math
+
+import pandas as pd
+import pytest
+
+from fastsim_panel.cli import main
+from fastsim_panel.label import LABEL_COLUMNS
+
+EXPECTED_COLUMNS = [
+    "vehicle_name", "powertrain", "lab_udds_mpgge", "lab_hwy_mpgge", "lab_comb_mpgge", "adj_udds_mpgge",
+    "adj_hwy_mpgge", "adj_comb_mpgge", "lab_udds_kwh_per_mi", "lab_hwy_kwh_per_mi", "lab_comb_kwh_per_mi",
+    "adj_udds_kwh_per_mi", "adj_hwy_kwh_per_mi", "adj_comb_kwh_per_mi", "range_mi", "accel_0_60_s",
+]
+VEHS = "2016 TOYOTA Corolla 4cyl 2WD,2016 Leaf 24 kWh,2016 CHEVROLET Volt"
+
+
+def test_label_csv(tmp_path, capsys):
+    out = tmp_path / "label.csv"
+    assert main(["label", "--vehicles", VEHS, "--out", str(out)]) == 0
+    df = pd.read_csv(out)
+    assert list(df.columns) == EXPECTED_COLUMNS == list(LABEL_COLUMNS)
+    assert df.vehicle_name.tolist() == VEHS.split(",")
+    assert df.powertrain.tolist() == ["Conv", "BEV", "PHEV"]
+    corolla, leaf, volt = (df.iloc[i] for i in range(3))
+    # empty cells where a value does not apply
+    assert math.isnan(leaf.adj_comb_mpgge) and math.isnan(corolla.adj_comb_kwh_per_mi)
+    assert math.isnan(corolla.range_mi)
+    # 2017 coefficients by default: adjusted city = 1 / (0.004091 + 1.1601 / lab city), by hand
+    assert corolla.adj_udds_mpgge == pytest.approx(1 / (0.004091 + 1.1601 / corolla.lab_udds_mpgge), rel=1e-9)
+    assert volt.range_mi > leaf.range_mi > 50
+    err = capsys.readouterr().err
+    assert "label" in err and "3/3" in err  # the progress bar went to stderr
+
+
+def test_label_refuses_overwrite_and_unknown(tmp_path, capsys):
+    out = tmp_path / "label.csv"
+    out.write_text("keep me")
+    assert main(["label", "--vehicles", "2016 Leaf 24 kWh", "--out", str(out)]) == 1
+    assert out.read_text() == "keep me"
+    assert "exists" in capsys.readouterr().err
+    assert main(["label", "--vehicles", "2016 Leaf 24 kWh", "--out", str(out), "--force", "-q"]) == 0
+    assert pd.read_csv(out).shape == (1, len(EXPECTED_COLUMNS))
+    assert main(["label", "--vehicles", "No Such Car", "-q"]) == 1
+    assert "unknown vehicle" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main(["label", "--adjustment", "1999"])
+    assert exc.value.code == 2
+
+
+def test_label_2008_and_no_accel(tmp_path):
+    out = tmp_path / "l.xlsx"
+    assert main(["label", "--vehicles", "2016 TOYOTA Corolla 4cyl 2WD", "--adjustment", "2008", "--no-accel",
+                 "-q", "--out", str(out)]) == 0
+    df = pd.read_excel(out)
+    r = df.iloc[0]
+    assert r.adj_udds_mpgge == pytest.approx(1 / (0.003259 + 1.1805 / r.lab_udds_mpgge), rel=1e-9)
+    assert math.isnan(r.accel_0_60_s)
+
+
+def test_validate(tmp_path, capsys):
+    out = tmp_path / "validation.csv"
+    assert main(["validate", "--vehicles", VEHS, "-q", "--out", str(out)]) == 0
+    df = pd.read_csv(out)
+    assert df.metric.tolist() == ["comb_mpgge", "comb_kwh_per_mi", "cs_comb_mpgge"]
+    # published values from the FASTSim vehicle database (EPA stickers): Corolla 31 mpg, Leaf 0.296 kWh/mi,
+    # Volt 42 mpg on gasoline
+    assert df.epa_fe.tolist() == pytest.approx([31.0, 0.296, 42.0])
+    assert df.fe_err_pct.tolist() == pytest.approx((100 * (df.model_fe / df.epa_fe - 1)).tolist())
+    # the model is FASTSim, which the Validation Report puts within ~10 % of labels for these
+    assert (df.fe_err_pct.abs() < 10).all()
+    text = capsys.readouterr().out
+    assert "within 5 %" in text and "within 10 %" in text and "fuel economy: 3 vehicles" in text
