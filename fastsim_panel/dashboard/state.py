@@ -472,7 +472,8 @@ class RunState(param.Parameterized):
             if mod is None:
                 raise InputError(missing_part("label"))
             lab = _as_dict(mod.label_fe(vehicle))
-            row = {"vehicle": vehicle.name, "powertrain": vehicle.powertrain.value}
+            row = {k: v for k, v in lab.items() if isinstance(v, (int, float, str, type(None)))}
+            row.update({"vehicle": vehicle.name, "powertrain": vehicle.powertrain.value})
             row.update({k: _num(lab.get(k)) for k in LABEL_COLUMNS[2:]})
             if math.isnan(row["accel_0_60_s"]) and part("performance") is not None:
                 row["accel_0_60_s"] = _num(_as_dict(part("performance").accel_test(vehicle)).get("accel_0_60_s"))
@@ -491,7 +492,7 @@ class RunState(param.Parameterized):
 
     def label_frame(self) -> pd.DataFrame:
         """One row per vehicle of the last run: adjusted label values, range, 0-60 mph."""
-        return pd.DataFrame(self.label_rows, columns=LABEL_COLUMNS)
+        return pd.DataFrame([{k: r.get(k) for k in LABEL_COLUMNS} for r in self.label_rows], columns=LABEL_COLUMNS)
 
     def export_bytes(self) -> bytes:
         """The results workbook (``excel_export.write_results``) of the last run."""

@@ -1,0 +1,248 @@
+"""Dashboard state classes, without Panel, a server or a browser.
+
+Expected values come from outside the dashboard: the FASTSim 2.1.5 reference table
+(tests/data/reference, see its SOURCE.txt), the FASTSim vehicle database names, the
+workbook's documented rules, unit definitions and hand calculations.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import openpyxl
+import pytest
+
+from fastsim_panel.dashboard import state as st
+from fastsim_panel.errors import InputError
+from fastsim_panel.units import MPS_PER_MPH
+from fastsim_panel.vehicle import Powertrain
+
+DATA = Path(__file__).parent / "data"
+COROLLA = "2016 TOYOTA Corolla 4cyl 2WD"
+
+
+def _reference(vehicle: str, cycle: str) -> dict:
+    with open(DATA / "reference" / "fastsim_2_1_5_cycles.csv", newline="") as fh:
+        for row in csv.DictReader(fh):
+            if row["vehicle_name"] == vehicle and row["cycle"] == cycle:
+                return row
+    raise LookupError(vehicle)
+
+
+@pytest.fixture(scope="module")
+def app():
+    return st.DashboardState()
+
+
+@pytest.fixture
+def store():
+    s = st.VehicleStore()
+    s.load()
+    return s
+
+
+def test_state_module_does_not_import_panel_or_bokeh():
+    code = ("import sys, fastsim_panel, fastsim_panel.dashboard.state as s; s.DashboardState(); "
+            "print('panel' in sys.modules, 'bokeh' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
+
+
+def test_bundled_workbook_table_has_every_database_vehicle(store):
+    with open(DATA / "reference" / "FASTSim_py_veh_db.csv", newline="", encoding="utf-8-sig") as fh:
+        names = [row["Scenario name"] for row in csv.DictReader(fh)]
+    frame = store.frame()
+    assert list(frame["Scenario name"]) == names  # all 70, exact names, workbook row order
+    # columns are the workbook's own (FASTSim names), with units from its table
+    assert "glider_kg" in frame.columns and "mph_fc_on" in frame.columns
+    titles = {c.name: st.column_title(c) for c in st.table_columns()}
+    assert titles["glider_kg"] == "glider_kg [kg]" and titles["mph_fc_on"] == "mph_fc_on [mph]"
+
+
+@pytest.mark.parametrize("column, value, reason", [
+    ("glider_kg", -5, "must be >= 0"),
+    ("glider_kg", "heavy", "must be a number"),
+    ("veh_pt_type", "Steam", "must be one of Conv, HEV, PHEV, BEV"),
+    ("min_soc", 0.95, "must be less than max_soc"),
+    ("fc_eff_map", "[0.1, 0.2]", "lengths must match"),
+])
+def test_invalid_edits_are_refused_with_the_workbook_rule(store, column, value, reason):
+    before = store.vehicles[COROLLA]
+    msg = store.set_cell(COROLLA, column, value)
+    assert msg is not None and reason in msg
+    assert store.vehicles[COROLLA] is before  # unchanged
+
+
+def test_valid_edits_convert_units_like_the_workbook(store):
+    assert store.set_cell(COROLLA, "glider_kg", 1545.5) is None
+    assert store.vehicles[COROLLA].glider_mass_kg == 1545.5
+    # mph_fc_on is in mph in the workbook, m/s in the model: 60 mph = 60 x 0.44704 m/s (exact)
+    assert store.set_cell(COROLLA, "mph_fc_on", 60) is None
+    assert store.vehicles[COROLLA].fc_on_speed_mps == pytest.approx(60 * 0.44704, rel=1e-12)
+    assert store.set_cell(COROLLA, "stop_start", True) is None
+    assert store.vehicles[COROLLA].stop_start is True
+
+
+def test_rename_keeps_order_and_refuses_duplicates(store):
+    names = store.names()
+    assert store.set_cell(COROLLA, "Scenario name", names[1]) is not None  # already used
+    assert store.set_cell(COROLLA, "Scenario name", "My Corolla") is None
+    assert store.names()[0] == "My Corolla" and store.names()[1:] == names[1:]
+
+
+def test_add_duplicate_remove(store):
+    n = len(store.vehicles)
+    copy = store.duplicate(COROLLA)
+    assert store.vehicles[copy].replace(name=COROLLA) == store.vehicles[COROLLA]
+    new = store.add(Powertrain.BEV)
+    assert store.vehicles[new].powertrain is Powertrain.BEV
+    assert store.vehicles[new].validation.comb_kwh_per_mi is None  # not the template's label
+    store.remove(copy)
+    assert len(store.vehicles) == n + 1 and copy not in store.vehicles
+
+
+def test_download_is_a_readable_workbook_and_the_source_is_untouched(store):
+    from fastsim_panel.workbook import bundled_workbook_path, load_workbook
+
+    src = bundled_workbook_path()
+    digest = hashlib.sha256(src.read_bytes()).hexdigest()
+    store.set_cell(COROLLA, "glider_kg", 1111.0)
+    data = store.workbook_bytes()
+    assert hashlib.sha256(src.read_bytes()).hexdigest() == digest
+    tmp = Path(__file__).parent / "_dashboard_tmp.xlsx"
+    try:
+        tmp.write_bytes(data)
+        wb = load_workbook(tmp)
+    finally:
+        tmp.unlink(missing_ok=True)
+    assert wb.vehicles[COROLLA].glider_mass_kg == 1111.0
+    assert list(wb.vehicles) == store.names()
+
+
+def test_upload_errors_name_the_users_file(store):
+    with pytest.raises(InputError) as err:
+        store.load_bytes(b"hello", "notes.txt")
+    assert "notes.txt" in str(err.value)
+    with pytest.raises(InputError) as err:
+        store.load_bytes(b"PK\x03\x04 not really a zip", "broken.xlsx")
+    assert "broken.xlsx" in str(err.value) and "fastsim_panel_upload_" not in str(err.value)
+    assert len(store.vehicles) == 70  # the loaded vehicles are kept
+
+
+def test_missing_workbook_is_a_message_not_a_crash(tmp_path):
+    app = st.DashboardState(tmp_path / "nope.xlsx")
+    assert app.load_error and "nope.xlsx" in app.load_error
+    assert app.store.vehicles == {}
+
+
+def test_conditions_only_carry_what_differs_from_base_fastsim():
+    s = st.RunSettings()
+    assert s.conditions() == {}
+    s.param.update(thermal=True, hot_start=False, init_temp_c=-7.0, ambient_temp_c=-7.0, headwind_mps=5.0)
+    assert s.conditions() == {"thermal": True, "init_temp_c": -7.0, "ambient_temp_c": -7.0, "headwind_mps": 5.0}
+    s.hot_start = True
+    assert "init_temp_c" not in s.conditions()
+
+
+def test_run_matches_fastsim_reference_and_reports_progress(app):
+    runs = app.runs
+    runs.settings.param.update(vehicles=[COROLLA], cycles=["udds", "hwfet"], with_label=False)
+    steps = list(runs.steps())
+    assert steps == [(1, 2), (2, 2)]
+    frame = runs.summary_frame()
+    assert list(frame["cycle"]) == ["udds", "hwfet"]
+    for _, row in frame.iterrows():
+        ref = _reference(COROLLA, row["cycle"])
+        # FASTSim 2.1.5 itself; 0.5 % is the engine's accuracy target (units differ by 0.02 %)
+        assert row["mpgge"] == pytest.approx(float(ref["mpgge"]), rel=5e-3)
+        assert row["dist_mi"] == pytest.approx(float(ref["dist_mi"]), rel=5e-3)
+    assert np.isnan(frame["kwh_per_mi"]).all()  # a conventional car has no electricity use
+
+
+def test_uploaded_cycle_is_offered_and_driven(app, tmp_path):
+    # ramp 0 -> 30 mph in 30 s, hold 90 s: sum(v * dt) = (1 + ... + 30) + 90 x 30 = 3165 mph s
+    speeds = list(range(0, 31)) + [30] * 90
+    text = "time_s,speed_mph\n" + "\n".join(f"{t},{v}" for t, v in enumerate(speeds))
+    name = app.runs.add_cycle_bytes(text.encode(), "ramp.csv")
+    assert name in app.runs.settings.param.cycles.objects and name in app.runs.settings.cycles
+    app.runs.settings.param.update(vehicles=[COROLLA], cycles=[name], with_label=False)
+    [res] = app.runs.run()
+    assert res.summary["dist_mi"] == pytest.approx(3165 / 3600, rel=1e-6)  # trace is met (gentle ramp)
+    assert np.max(res.cyc_speed_mps) == pytest.approx(30 * MPS_PER_MPH, rel=1e-12)
+
+
+def test_bad_cycle_upload_names_the_file(app):
+    with pytest.raises(InputError) as err:
+        app.runs.add_cycle_bytes(b"time_s,speed_mph\n0,0\n1,-3\n2,5\n", "bad_cycle.csv")
+    assert "bad_cycle.csv" in str(err.value)
+    with pytest.raises(InputError):
+        app.runs.add_cycle_bytes(b"x", "cycle.xlsx")
+
+
+def test_label_rows_and_export_workbook(app):
+    runs = app.runs
+    runs.settings.param.update(vehicles=[COROLLA], cycles=["udds"], with_label=True)
+    runs.run()
+    [lab] = runs.label_rows
+    ref = _reference(COROLLA, "udds")
+    assert lab["vehicle"] == COROLLA
+    # adjusted city < unadjusted UDDS (EPA 2-cycle adjustment always lowers fuel economy)
+    assert 0 < lab["adj_udds_mpgge"] < float(ref["mpgge"])
+    # published 0-60 of a 2016 Corolla 1.8 L is about 9-10 s (Car and Driver: 9.4 s); 25 % band
+    assert 7.0 < lab["accel_0_60_s"] < 12.5
+    data = runs.export_bytes()
+    wb = openpyxl.load_workbook(io.BytesIO(data))
+    assert "Summary" in wb.sheetnames
+    assert any(ws._charts for ws in wb.worksheets)  # native Excel charts
+
+
+def test_within_share_by_hand():
+    model = np.array([1.0, 1.04, 1.09, 1.2, np.nan])
+    label = np.array([1.0, 1.0, 1.0, 1.0, 1.0])
+    assert st.within_share(model, label, 0.05) == pytest.approx(2 / 4)
+    assert st.within_share(model, label, 0.10) == pytest.approx(3 / 4)
+    assert np.isnan(st.within_share(np.array([np.nan]), np.array([1.0]), 0.05))
+
+
+def test_validation_frame_one_row_per_vehicle(tmp_path):
+    app = st.DashboardState()
+    keep = list(app.store.vehicles)[:3]
+    for name in list(app.store.vehicles):
+        if name not in keep:
+            app.store.remove(name)
+    frame = app.validation.run()
+    assert list(frame["vehicle"]) == keep
+    for metric, (_, target, _) in st.VALIDATION_METRICS.items():
+        published = [getattr(app.store.vehicles[n].validation, target) for n in keep]
+        assert [None if np.isnan(x) else x for x in frame[f"label_{metric}"]] == published
+    sh = app.validation.shares("comb_mpgge")
+    assert sh["n"] == int(np.isfinite(frame["label_comb_mpgge"]).sum())
+
+
+def test_thermal_cold_start_uses_more_fuel(app):
+    th = app.thermal
+    th.param.update(vehicle=COROLLA, cycle="udds", ambient_temp_c=-7.0)
+    th.run()
+    chans = st.thermal_channels(th.cold)
+    assert "engine_temp_c" in chans
+    # cold soak: the engine starts at ambient and warms up; hot start begins warm
+    assert chans["engine_temp_c"][0] == pytest.approx(-7.0, abs=0.5)  # one step of warm-up at most
+    assert st.thermal_channels(th.hot)["engine_temp_c"][0] > 60.0
+    # a cold start costs fuel on the UDDS (report section 5: cold-start penalty)
+    assert th.cold.summary["fuel_kwh"] > th.hot.summary["fuel_kwh"]
+
+
+def test_findings_frame_formats_parameters():
+    from fastsim_panel.diagnose import Finding
+
+    f = Finding(effect="hvac_load", explanation="constant extra load", parameters={"aux_kw": 1.23456, "grade": [0, 1]},
+                rmse_kw=1.0, energy_error_pct=2.0, heldout_gain_pct=30.0)
+    frame = st.findings_frame(type("R", (), {"findings": [f]})())
+    assert frame.loc[0, "effect"] == "hvac_load"
+    assert frame.loc[0, "parameters"] == "aux_kw=1.235"  # arrays (per-second grade) left out
