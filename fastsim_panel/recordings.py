@@ -253,6 +253,18 @@ class Recording:
         return dataclasses.replace(self, channels=kept, hidden=self.hidden + tuple(channels),
                                    notes=self.notes + (f"hidden: {', '.join(channels)}",))
 
+    def clip(self, t_start_s: float = 0.0, t_end_s: float | None = None) -> "Recording":
+        """The part with ``t_start_s <= time_s <= t_end_s``, time restarted at 0 (e.g. one test bag)."""
+        t_end_s = self.time_s[-1] if t_end_s is None else t_end_s
+        m = (self.time_s >= t_start_s) & (self.time_s <= t_end_s)
+        if m.sum() < 2:
+            raise InputError(Problem(f"clip {t_start_s:g}..{t_end_s:g} s leaves fewer than 2 samples",
+                                     file=self.path))
+        return dataclasses.replace(
+            self, time_s=self.time_s[m] - self.time_s[m][0], speed_mps=self.speed_mps[m],
+            channels={k: v[m] for k, v in self.channels.items()},
+            notes=self.notes + (f"clipped to {t_start_s:g}..{t_end_s:g} s",))
+
     def to_dataframe(self):
         """``pandas.DataFrame`` with ``time_s``, ``speed_mps`` and every channel."""
         import pandas as pd

@@ -193,3 +193,23 @@ def test_unparsable_xlsx(tmp_path):
 def test_detect_format():
     assert detect_format(["Time[s]", "Eng_FuelFlow_Direct_DI[ccps]", "Dyno_Spd[mph]"]) == "anl_d3"
     assert detect_format(["time_s", "speed_mps", "fuel_power_kw"]) == "generic"
+
+
+@pytest.mark.skipif(not (SHARED / "anl_d3_2018_toyota_camry").exists(), reason="shared data not present")
+def test_camry_cold_start_costs_fuel():
+    # 61811011: cold-start UDDS, key-off soak, the same UDDS hot.  Bag 1 (first 505 s) cold vs the same
+    # 505 s hot: published FTP cold-start penalties of gasoline cars are ~5-20 % more fuel on bag 1
+    rec = load_recording(SHARED / "anl_d3_2018_toyota_camry" / "61811011 Test Data.txt")
+    v = rec.speed_mps
+    # locate the hot repeat: the lag at which the speed trace best matches bag 1 (dyno idle speed is
+    # not exactly zero, so standstill detection alone is fragile)
+    lags = np.arange(1369, len(v) - 505)
+    sse = [np.sum((v[lag:lag + 506] - v[:506]) ** 2) for lag in lags]
+    t_hot = rec.time_s[lags[int(np.argmin(sse))]]
+    assert 1369 + 500 < t_hot < 1369 + 800  # after a ~10 min soak
+    cold = rec.clip(0, 505)
+    hot = rec.clip(t_hot, t_hot + 505)
+    # both bags drive the same trace: distances agree within 1 %
+    assert cold.dist_m == pytest.approx(hot.dist_m, rel=0.01)
+    penalty = cold.energy_kwh("fuel_power_kw") / hot.energy_kwh("fuel_power_kw") - 1
+    assert 0.05 < penalty < 0.20
