@@ -55,6 +55,11 @@ from fastsim_panel.thermal.params import (
 from fastsim_panel.thermal.step import engine_on_requested, thermal_demand, thermal_update
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
+from ._cache import invalidate_stale_cache
+
+# numba compiles lazily: no thermal function has been loaded from the disk cache yet
+invalidate_stale_cache()
+
 __all__ = [
     "N_PARAMS", "N_STATE", "STATE_NAMES", "ThermalParams", "ThermalTrace",
     "air_density_kg_per_m3", "engine_on_requested", "get_param_set", "initial_state",
