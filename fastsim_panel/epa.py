@@ -69,11 +69,10 @@ FTP_SOAK_S = 600.0
 #: Weight of the cold-start UDDS (bags 1+2) and of the hot UDDS (bags 3+2), 40 CFR 600.113.
 FTP_COLD_WEIGHT = 0.43
 FTP_HOT_WEIGHT = 0.57
-#: US06 bag boundary (bag 1 "city" 0-130 s and 495-600 s is EPA's split; the list's US06
-#: bag values are not used here, only the whole-cycle value).
-#: Nominal test-cell temperature of the FTP [degC] (40 CFR 86.130: 20-30 degC; soak at the
-#: same temperature, so the engine starts at cell temperature).
-FTP_CELL_TEMP_C = 25.0
+#: Test-cell (and soak) temperature of the FTP [degC]: 40 CFR 86.130 allows 20-30 degC;
+#: 22 degC is inside that range, FASTSim's reference ambient, and the thermal sets' cabin
+#: set-point, so the (dyno-irrelevant) HVAC stays off.
+FTP_CELL_TEMP_C = 22.0
 
 #: Frontal area used to split the fitted drag area C_d*A [m2] into C_d (only the product
 #: enters the road load).  Typical of the FASTSim 2016 vehicle database: passenger cars
@@ -122,7 +121,7 @@ VARIABLE_MAP: dict[str, str] = {
     "Target Coef B (lbf/mph)": "b_lbf_per_mph",
     "Target Coef C (lbf/mph**2)": "c_lbf_per_mph2",
 }
-_REQUIRED = [c for c in VARIABLE_MAP if c not in ("# of Cylinders and Rotors", "Test Veh Displacement (L)", "FE_UNIT")]
+_REQUIRED = [c for c in VARIABLE_MAP if c not in ("# of Cylinders and Rotors", "FE_UNIT")]
 
 
 class Procedure(enum.IntEnum):
@@ -473,6 +472,8 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
             reasons.append(f"equivalent test weight {c.etw_lb} lb must be > 0")
         if not (c.rated_hp >= 20):
             reasons.append(f"rated power {c.rated_hp} hp must be >= 20")
+        if not (0.5 <= c.displacement_l <= 9.0):
+            reasons.append(f"engine displacement {c.displacement_l} L outside 0.5-9 L")
         frontal = FRONTAL_AREA_M2_BY_CLASS.get(c.vehicle_class, 2.8)
         drag, rr = (math.nan, math.nan)
         if not reasons:
@@ -525,7 +526,8 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
             "trans_type": c.trans_type, "gears": int(c.gears),
             "trans_group": trans_group(c.trans_code, int(c.gears)),
             "drive_code": c.drive_code, "drive": c.drive, "etw_lb": float(c.etw_lb),
-            "rated_hp": float(c.rated_hp), "a_lbf": float(c.a_lbf),
+            "rated_hp": float(c.rated_hp), "displacement_l": float(c.displacement_l),
+            "a_lbf": float(c.a_lbf),
             "b_lbf_per_mph": float(c.b_lbf_per_mph), "c_lbf_per_mph2": float(c.c_lbf_per_mph2),
             "drag_coef": drag, "frontal_area_m2": frontal, "rr_coef": rr,
             "split": _split_of(c.test_vehicle_id), "n_tests": len(usable),
@@ -727,11 +729,16 @@ class Physics(enum.IntEnum):
     BASE
         FASTSim-equivalent base physics: isothermal (warm) engine, default maps.
     THERMAL
-        BASE + the thermal model: bag 1 starts with the engine soaked at the test-cell
-        temperature (:data:`FTP_CELL_TEMP_C`); HWFET and US06 are run warm, as EPA runs them
-        after a warm-up.
+        BASE + the thermal model with its bundled default set for the vehicle class
+        (``car_si``: the report's Table 3 warm-up model of a 2.5 L engine, for every engine):
+        bag 1 starts with the engine soaked at the test-cell temperature
+        (:data:`FTP_CELL_TEMP_C`); HWFET and US06 are run warm, as EPA runs them after a
+        warm-up drive.
     EXTENDED
-        THERMAL + the transmission-dependent engine map (:func:`transmission_map`).
+        The thermal cold start with the engine's own size (:func:`engine_thermal_params`:
+        thermal mass and size from the list's displacement, eq. 20 penalty strength fitted
+        once for the fleet on the ``fit`` half) and the transmission-dependent engine map
+        (:func:`transmission_map`, fitted on the ``fit`` half).
     """
 
     BASE = 0
@@ -742,6 +749,52 @@ class Physics(enum.IntEnum):
 #: Procedures of the validation table and the measured column each is compared with.
 PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2",
                      "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06"}
+#: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
+#: 2011 Ford Fusion, 2.5 L).
+REFERENCE_DISPLACEMENT_L = 2.5
+
+
+def engine_thermal_params(vehicle: Vehicle, displacement_l: float, penalty_strength: float = 1.0):
+    """The vehicle class's thermal set resized to the engine and with a scaled cold penalty.
+
+    * Engine thermal mass scales with displacement (a geometrically similar engine: mass
+      and heat capacity ~ swept volume) and its characteristic diameter with
+      displacement^(1/3) (report eqs. 29-32 use both), from the 2.5 L reference engine of
+      the bundled set.
+    * The eq. 20 efficiency-temperature line ``f(T) = (a + b T) / (a + b T_w)`` (``T_w`` the
+      thermostat start-to-open temperature) becomes ``1 - k (1 - f(T))``: the same shape and
+      the same warm value 1, the cold loss scaled by ``k = penalty_strength``; in the set's
+      terms ``a' = a + (1 - k) b T_w``, ``b' = k b``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    displacement_l : float
+        Engine displacement [L].
+    penalty_strength : float
+        ``k`` in (0, 1.5] [-]; 1 = the bundled set's penalty.
+
+    Returns
+    -------
+    fastsim_panel.thermal.ThermalParams
+        Pass as ``thermal_params=`` to ``simulate``.
+    """
+    import dataclasses
+
+    from fastsim_panel import thermal
+    from fastsim_panel.conditions import Conditions
+
+    if not (0.0 < penalty_strength <= 1.5):
+        raise ValueError(f"penalty_strength must lie in (0, 1.5], got {penalty_strength}")
+    p = thermal.resolve_param_set(vehicle, Conditions(thermal=True))
+    size = float(displacement_l) / REFERENCE_DISPLACEMENT_L
+    a, b, tw = p.fc_temp_eff_offset, p.fc_temp_eff_slope_per_k, p.tstat_open_start_c
+    k = float(penalty_strength)
+    return dataclasses.replace(
+        p, name=f"{p.name} x{size:.2f} size, k={k:.3f}",
+        fc_thermal_mass_kj_per_k=p.fc_thermal_mass_kj_per_k * size,
+        fc_diameter_m=p.fc_diameter_m * size ** (1.0 / 3.0),
+        fc_temp_eff_offset=a + (1.0 - k) * b * tw, fc_temp_eff_slope_per_k=k * b)
 
 
 def transmission_map(vehicle: Vehicle, scale: float) -> Vehicle:
@@ -753,8 +806,8 @@ def transmission_map(vehicle: Vehicle, scale: float) -> Vehicle:
     Figure 17's curves are not available as numbers, so the adjustment here is a uniform
     scale of the default map per transmission group (:func:`trans_group`), fitted by
     :func:`fit_transmission_scales` on one half of the fleet; the peak efficiency is capped
-    at 0.45 (the best production spark-ignition engines, ~40 % brake thermal efficiency,
-    plus margin).
+    at 0.45 (the best production spark-ignition engines reach ~0.40-0.41 brake thermal
+    efficiency).
     """
     from fastsim_panel.engine.components import fc_eff_map
 
@@ -799,23 +852,104 @@ _META = ["make", "model", "powertrain", "trans_group", "trans_code", "gears", "d
          "vehicle_class", "fuel_kind", "split"]
 
 
-def _simulate_procedures(vehicle: Vehicle, cycles: dict, ftp_thermal: bool,
-                         cell_temp_c: float) -> dict[str, tuple[float, float]]:
+@dataclass(frozen=True)
+class _Cycles:
+    ftp75: "Cycle"
+    udds_end_s: float
+    hwfet: "Cycle"
+    us06: "Cycle"
+
+
+def _load_cycles() -> _Cycles:
+    from fastsim_panel.cycle import load_cycle
+
+    udds = load_cycle("udds")
+    return _Cycles(ftp75_cycle(udds), float(udds.time_s[-1]), load_cycle("hwfet"), load_cycle("us06"))
+
+
+def run_ftp75(vehicle: Vehicle, cycles: _Cycles | None = None, **conditions) -> FtpResult:
+    """Simulate the FTP-75 (:func:`ftp75_cycle`) and return its bags.
+
+    ``conditions`` go to :func:`fastsim_panel.engine.simulate`; for a real cold start pass
+    ``thermal=True, ambient_temp_c=T, init_temp_c=T`` (engine soaked in the cell).  The
+    soak is driven as 600 s standing still with the engine idling (the engine model has no
+    key-off), so the soak's fuel is excluded from the bags and bag 3 starts fully warm.
+    """
+    from fastsim_panel.engine import simulate
+
+    cycles = _load_cycles() if cycles is None else cycles
+    res = simulate(vehicle, cycles.ftp75, **conditions)
+    return ftp_from_trace(res.time_s, res.fuel_kw, res.dist_m, cycles.udds_end_s,
+                          res.summary.get("trace_miss_mps") or 0.0)
+
+
+def _simulate_procedures(vehicle: Vehicle, cycles: _Cycles, ftp_conditions: dict,
+                         procedures: Iterable[str]) -> dict[str, tuple[float, float]]:
     """Modelled mpgge and trace miss [m/s] per procedure for one vehicle."""
     from fastsim_panel.engine import simulate
 
+    procedures = set(procedures)
     out: dict[str, tuple[float, float]] = {}
-    cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c) if ftp_thermal else {}
-    res = simulate(vehicle, cycles["ftp75"], **cond)
-    ftp = ftp_from_trace(res.time_s, res.fuel_kw, res.dist_m, cycles["udds_end_s"],
-                         res.summary.get("trace_miss_mps", 0.0) or 0.0)
-    for i, name in enumerate(("bag1", "bag2", "bag3")):
-        out[name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
-    out["ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
+    if procedures & {"ftp", "bag1", "bag2", "bag3"}:
+        ftp = run_ftp75(vehicle, cycles, **ftp_conditions)
+        for i, name in enumerate(("bag1", "bag2", "bag3")):
+            out[name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
+        out["ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
     for name in ("hwfet", "us06"):
-        r = simulate(vehicle, cycles[name])
-        out[name] = (float(r.summary["mpgge"] or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
+        if name in procedures:
+            r = simulate(vehicle, getattr(cycles, name))
+            mpg = r.summary.get("mpgge")
+            out[name] = (float(mpg) if mpg else math.nan, float(r.summary.get("trace_miss_mps") or 0.0))
     return out
+
+
+def fit_cold_start_strength(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", cell_temp_c: float = FTP_CELL_TEMP_C,
+    cycles: _Cycles | None = None, max_vehicles: int = 150, progress: bool = False,
+) -> tuple[float, float]:
+    """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
+
+    Finds ``k`` (bisection, monotone: a larger ``k`` means a larger cold loss) such that the
+    median modelled bag 3 / bag 1 fuel-economy ratio of the conventional ``fit`` vehicles,
+    each with its displacement (:func:`engine_thermal_params`), equals their measured median.
+    At most ``max_vehicles`` evenly spaced vehicles are simulated per trial.
+
+    Returns
+    -------
+    k : float
+        Penalty strength [-].
+    measured_median : float
+        The target: measured median bag 3 / bag 1 ratio of those vehicles [-].
+    """
+    from tqdm import tqdm
+
+    cycles = _load_cycles() if cycles is None else cycles
+    t = tests.reset_index(drop=True)
+    ok = ((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)
+          & np.isfinite(t["meas_bag1"]) & np.isfinite(t["meas_bag3"]))
+    idx = np.flatnonzero(ok.to_numpy())
+    if len(idx) == 0:
+        raise ValueError("no conventional 'fit' vehicle with measured bags 1 and 3")
+    idx = idx[np.linspace(0, len(idx) - 1, min(max_vehicles, len(idx))).round().astype(int)]
+    target = float(np.median(t.loc[idx, "meas_bag3"] / t.loc[idx, "meas_bag1"]))
+
+    def median_ratio(k: float) -> float:
+        ratios = []
+        for i in tqdm(idx, desc=f"cold-start fit k={k:.3f}", disable=not progress, leave=False):
+            p = engine_thermal_params(vehicles[i], t.loc[i, "displacement_l"], k)
+            ftp = run_ftp75(vehicles[i], cycles, thermal=True, ambient_temp_c=cell_temp_c,
+                            init_temp_c=cell_temp_c, thermal_params=p)
+            ratios.append(ftp.hot_over_cold)
+        return float(np.median(ratios))
+
+    lo, hi = 0.05, 1.5
+    for _ in range(8):  # 8 halvings: k within 0.006 (ratio within ~0.002)
+        mid = 0.5 * (lo + hi)
+        if median_ratio(mid) > target:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi), target
 
 
 def validate_fleet(
@@ -824,6 +958,7 @@ def validate_fleet(
     physics: Sequence[Physics] = (Physics.BASE, Physics.THERMAL, Physics.EXTENDED),
     cell_temp_c: float = FTP_CELL_TEMP_C,
     trans_scales: dict[str, float] | None = None,
+    cold_start_strength: float | None = None,
     progress: bool = True,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
@@ -836,14 +971,15 @@ def validate_fleet(
         :attr:`EpaFleet.tests` (or :func:`read_fleet_workbook`'s second result).
     physics : sequence of Physics
         Variants to run.  EXTENDED needs the BASE rows to fit the transmission map unless
-        ``trans_scales`` is given.
+        ``trans_scales`` is given (BASE is then run too).
     cell_temp_c : float
         FTP test-cell and soak temperature [degC] for the thermal variants.
     trans_scales : dict, optional
-        Engine-map scale per transmission group; default: fitted on the BASE rows of the
-        ``fit`` split (:func:`fit_transmission_scales`).
+        Engine-map scale per transmission group; default: :func:`fit_transmission_scales`.
+    cold_start_strength : float, optional
+        Eq. 20 penalty strength of EXTENDED; default: :func:`fit_cold_start_strength`.
     progress : bool
-        Show a tqdm progress bar (to stderr).
+        Show tqdm progress bars (stderr).
 
     Returns
     -------
@@ -852,62 +988,83 @@ def validate_fleet(
         descriptive columns, ``physics`` (lower-case name), ``procedure`` (ftp, bag1, bag2,
         bag3, hwfet, us06), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``
         (fuel-consumption error, positive = model uses more fuel), ``trace_miss_mps``.
-    trans_scales : dict
-        The transmission-map scales used (empty if EXTENDED was not run).
+        HEV bag rows are left out: a hybrid's bags shift charge between each other (EPA
+        corrects only the whole test for the battery's net charge).
+    fitted : dict
+        What EXTENDED used: ``scale_<group>`` per transmission group, ``cold_start_strength``
+        and ``measured_bag3_over_bag1_fit`` (empty if EXTENDED was not run).
     """
     import pandas as pd
     from tqdm import tqdm
 
-    from fastsim_panel.cycle import load_cycle
-
     if len(vehicles) != len(tests):
         raise ValueError(f"{len(vehicles)} vehicles but {len(tests)} test rows")
-    udds = load_cycle("udds")
-    cycles = {"ftp75": ftp75_cycle(udds), "udds_end_s": float(udds.time_s[-1]),
-              "hwfet": load_cycle("hwfet"), "us06": load_cycle("us06")}
+    tests = tests.reset_index(drop=True)
+    cycles = _load_cycles()
     physics = sorted(set(physics))
-    records = []
-    need_ext = Physics.EXTENDED in physics
-    if need_ext and trans_scales is None and Physics.BASE not in physics:
+    if Physics.EXTENDED in physics and trans_scales is None and Physics.BASE not in physics:
         physics = [Physics.BASE] + physics
-    total = len(vehicles) * len(physics)
-    bar = tqdm(total=total, desc="fleet validation", unit="run", disable=not progress)
-    scales_used: dict[str, float] = {}
+    records: list[dict] = []
+    fitted: dict[str, float] = {}
+    test_rows = tests.to_dict("records")
 
-    def add(veh_rows, ph: Physics, results: dict):
+    def add(trow: dict, ph: Physics, results: dict):
+        hev = trow["powertrain"] == Powertrain.HEV.value
         for proc, col in PROCEDURE_COLUMNS.items():
-            meas = veh_rows[col]
-            if meas is None or not math.isfinite(meas):
+            meas = trow[col]
+            if proc not in results or meas is None or not math.isfinite(meas):
+                continue
+            if hev and proc.startswith("bag"):
                 continue
             mod, miss = results[proc]
-            err = 100.0 * (meas / mod - 1.0) if mod and math.isfinite(mod) and mod > 0 else math.nan
-            records.append({"name": veh_rows["name"], **{k: veh_rows.get(k) for k in _META},
+            err = 100.0 * (meas / mod - 1.0) if math.isfinite(mod) and mod > 0 else math.nan
+            records.append({"name": trow["name"], **{k: trow.get(k) for k in _META},
                             "physics": ph.name.lower(), "procedure": proc,
                             "modelled_mpgge": mod, "measured_mpgge": meas, "error_pct": err,
                             "trace_miss_mps": miss})
 
-    test_rows = tests.to_dict("records")
-    base_cache: dict[int, dict] = {}
+    def measured_procs(trow: dict) -> list[str]:
+        return [p for p, c in PROCEDURE_COLUMNS.items()
+                if trow[c] is not None and math.isfinite(trow[c])]
+
+    base_results: dict[int, dict] = {}
     for ph in physics:
         if ph is Physics.EXTENDED:
             if trans_scales is None:
-                trans_scales = fit_transmission_scales(pd.DataFrame(records))
-            scales_used = dict(trans_scales)
+                trans_scales = fit_transmission_scales(pd.DataFrame.from_records(records))
+            if cold_start_strength is None:
+                cold_start_strength, target = fit_cold_start_strength(
+                    vehicles, tests, cell_temp_c, cycles, progress=progress)
+                fitted["measured_bag3_over_bag1_fit"] = target
+            fitted.update({f"scale_{g}": s for g, s in trans_scales.items()})
+            fitted["cold_start_strength"] = cold_start_strength
+        bar = tqdm(total=len(vehicles), desc=f"{ph.name.lower()} physics", unit="vehicle",
+                   disable=not progress)
         for i, (veh, trow) in enumerate(zip(vehicles, test_rows, strict=True)):
+            procs = measured_procs(trow)
             if ph is Physics.BASE:
-                res = _simulate_procedures(veh, cycles, False, cell_temp_c)
-                base_cache[i] = res
+                res = _simulate_procedures(veh, cycles, {}, procs)
+                base_results[i] = res
             elif ph is Physics.THERMAL:
-                res = _simulate_procedures(veh, cycles, True, cell_temp_c)
+                cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c)
+                res = _simulate_procedures(veh, cycles, cond, [p for p in procs if p in ("ftp", "bag1", "bag2", "bag3")])
+                if i in base_results:  # warm procedures: identical to BASE
+                    res.update({p: base_results[i][p] for p in ("hwfet", "us06") if p in base_results[i]})
+                else:
+                    res.update(_simulate_procedures(veh, cycles, {}, [p for p in procs if p in ("hwfet", "us06")]))
             else:
                 v = veh
                 if trow["powertrain"] == Powertrain.CONV.value:
-                    v = transmission_map(veh, scales_used.get(trow["trans_group"], 1.0))
-                res = _simulate_procedures(v, cycles, True, cell_temp_c)
+                    v = transmission_map(veh, trans_scales.get(trow["trans_group"], 1.0))
+                p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
+                cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c,
+                            thermal_params=p)
+                res = _simulate_procedures(v, cycles, cond, [q for q in procs if q in ("ftp", "bag1", "bag2", "bag3")])
+                res.update(_simulate_procedures(v, cycles, {}, [q for q in procs if q in ("hwfet", "us06")]))
             add(trow, ph, res)
             bar.update(1)
-    bar.close()
-    return pd.DataFrame.from_records(records), scales_used
+        bar.close()
+    return pd.DataFrame.from_records(records), fitted
 
 
 def summarize(rows: "pd.DataFrame", by: Sequence[str] = ("physics", "procedure")) -> "pd.DataFrame":
@@ -946,17 +1103,17 @@ def cold_start_penalty(rows: "pd.DataFrame") -> "pd.DataFrame":
     import pandas as pd
 
     b = rows[rows["procedure"].isin(["bag1", "bag3"])]
+    cols = ["name", "physics", "modelled_ratio", "measured_ratio", "powertrain", "trans_group", "split"]
     if b.empty:
-        return pd.DataFrame(columns=["name", "physics", "modelled_ratio", "measured_ratio"])
+        return pd.DataFrame(columns=cols)
     w = b.pivot_table(index=["name", "physics"], columns="procedure",
-                      values=["modelled_mpgge", "measured_mpgge"], aggfunc="first")
-    w = w.dropna()
+                      values=["modelled_mpgge", "measured_mpgge"], aggfunc="first").dropna()
     out = pd.DataFrame({
         "modelled_ratio": w[("modelled_mpgge", "bag3")] / w[("modelled_mpgge", "bag1")],
         "measured_ratio": w[("measured_mpgge", "bag3")] / w[("measured_mpgge", "bag1")],
     }).reset_index()
     meta = rows.drop_duplicates("name").set_index("name")[["powertrain", "trans_group", "split"]]
-    return out.join(meta, on="name")
+    return out.join(meta, on="name")[cols]
 
 
 def per_nameplate(rows: "pd.DataFrame") -> "pd.DataFrame":
