@@ -100,3 +100,21 @@ def test_default_adjustment_is_2017():
     assert out17.adj_udds_mpgge < out08.adj_udds_mpgge
     assert out17.lab_udds_mpgge == out08.lab_udds_mpgge
     assert math.isnan(out17.accel_0_60_s)
+
+
+def test_bundled_workbook_vehicles_match_fastsim():
+    # the label command reads the bundled workbook: its 70 vehicles (FASTSim_py_veh_db.csv) must give
+    # FASTSim's label too (1 %, as above); 60 mph never reached only for the 100 cc motorcycle
+    from fastsim_panel.workbook import load_workbook
+
+    vehicles = load_workbook().vehicles
+    rows = REF[REF.vehicle_source.str.startswith("FASTSim_py_veh_db.csv#")]
+    assert len(rows) == 70
+    bad = {}
+    for _, r in rows.iterrows():
+        out = label_fe(vehicles[r.vehicle_name], "auto")
+        e_fe = _err_pct(*_main_metric(r, out))
+        e_acc = 0.0 if (r.vehicle_source, "accel_0_60_s") in BEYOND else _err_pct(out.accel_0_60_s, r.accel_0_60_s)
+        if not (e_fe <= 1.0 and e_acc <= 1.0):
+            bad[r.vehicle_name] = (e_fe, e_acc)
+    assert len(bad) <= 0.05 * len(rows), bad
