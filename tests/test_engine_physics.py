@@ -131,6 +131,13 @@ def test_energy_balance_closes(source, cycle):
     assert abs(eb.relative_error) < 5e-3, eb
 
 
+@pytest.mark.parametrize("source", [FUSION, VOLT, ZOE, PRIUS])
+def test_energy_balance_closes_cold_thermal(source, udds):
+    res = simulate(fc.vehicle_for_source(source), udds, thermal=True, ambient_temp_c=-7.0, init_temp_c=-7.0)
+    # cold start: thermal factor on the engine, HVAC on the aux bus, PHEV engine forced on for cabin heat
+    assert abs(res.energy_balance().relative_error) < 5e-3
+
+
 def test_dt_0p1_acceleration_matches_fastsim():
     """0-60 mph at 0.1 s steps (FASTSim's label acceleration test) for all 99 reference vehicles."""
     with open(REF_DIR / "fastsim_2_1_5_label_fe.csv", encoding="utf-8") as f:

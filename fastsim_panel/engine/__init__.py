@@ -30,7 +30,7 @@ from .result import THERMAL_STATE_NAMES, EnergyBalance, SimResult
 
 invalidate_stale_cache()
 
-from .kernel import run_batch  # noqa: E402  (after the cache check, on purpose)
+from .kernel import run_batch, run_serial  # noqa: E402  (after the cache check, on purpose)
 from .pack import step_inputs, thermal_vectors, vehicle_params  # noqa: E402
 
 __all__ = ["simulate", "simulate_many", "SimResult", "EnergyBalance"]
@@ -81,8 +81,9 @@ def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: b
     hist = np.zeros((L.N_HIST, off[-1] if traces else 0))
     th_hist = np.zeros((N_STATE, off[-1] if (traces and any_thermal) else 0))
     summ = np.zeros((n_runs, L.N_SUMM))
-    run_batch(np.stack(pars), np.stack(fcs), np.stack(mcs), inp_all, off, bool(traces),
-              hist, np.stack(th0), th_par, th_hist, summ)
+    kernel = run_serial if n_runs == 1 else run_batch  # same per-run code; threads only pay off for batches
+    kernel(np.stack(pars), np.stack(fcs), np.stack(mcs), inp_all, off, bool(traces),
+           hist, np.stack(th0), th_par, th_hist, summ)
     results = []
     for r, (veh, cyc, cond, _) in enumerate(pairs):
         tr = temps = None

@@ -41,7 +41,7 @@ from .layout import (
     P_FRONTAL_AREA_M2, P_GRAVITY_MPS2, P_HIGH_ACC_BUF_FRAC, P_IDLE_FC_KW, P_INIT_SOC,
     P_IS_H2FC, P_MASS_KG, P_MAX_FC_EFF_KW, P_MAX_REGEN, P_MAX_REGEN_KWH,
     P_MAX_TRAC_FORCE_KN, P_MAX_TRAC_MPS2, P_MAX_SOC, P_MC_MAX_ELEC_IN_KW,
-    P_MC_MAX_KW, P_MC_PEAK_EFF, P_MC_TIME_TO_PEAK_S, P_MIN_FC_TIME_ON_S, P_MIN_SOC,
+    P_MC_MAX_KW, P_MC_PEAK_EFF, P_MC_IN_MONOTONIC, P_MC_TIME_TO_PEAK_S, P_MIN_FC_TIME_ON_S, P_MIN_SOC,
     P_NEWTON_GAIN, P_NEWTON_MAX_ITER, P_NEWTON_XTOL, P_NO_ELEC_AUX, P_NO_ELEC_SYS,
     P_NUM_WHEELS, P_PT_TYPE, P_REGEN_A, P_REGEN_B, P_RR_COEF, P_SIM_COUNT_MAX,
     P_STOP_START, P_THERMAL_ON, P_TRANS_EFF, P_WHEEL_INERTIA_KG_M2, P_WHEEL_RADIUS_M,
@@ -62,11 +62,31 @@ _ALL_ELEC_TOL = 1e-6  # FASTSim's tolerance against false all-electric decisions
 
 @njit(cache=True)
 def _first_gt(arr, x):
-    """Index of the first element > x, 0 if none (numpy ``argmax(arr > x)``)."""
+    """Index of the first element > x, 0 if none (numpy ``argmax(arr > x)``); linear scan."""
     for k in range(arr.shape[0]):
         if arr[k] > x:
             return k
     return 0
+
+
+@njit(cache=True)
+def _first_gt_sorted(arr, x):
+    """As :func:`_first_gt` for a non-decreasing ``arr``, by bisection."""
+    lo = 0
+    hi = arr.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if arr[mid] > x:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo if lo < arr.shape[0] else 0
+
+
+@njit(cache=True)
+def _first_gt_in(mc_kw_in, x, sorted_in):
+    """First index of the motor input grid above x (bisection when the grid is monotonic)."""
+    return _first_gt_sorted(mc_kw_in, x) if sorted_in else _first_gt(mc_kw_in, x)
 
 
 @njit(cache=True)
@@ -78,13 +98,13 @@ def _wrap(k, n):
 @njit(cache=True)
 def _mc_eff_at_out(mc_kw_out, mc_eff, mc_max_kw, p_kw):
     """Motor efficiency tabulated just below mechanical output p_kw [kW] (index >= 1)."""
-    return mc_eff[max(1, _first_gt(mc_kw_out, min(mc_max_kw - _EPS_KW, p_kw)) - 1)]
+    return mc_eff[max(1, _first_gt_sorted(mc_kw_out, min(mc_max_kw - _EPS_KW, p_kw)) - 1)]
 
 
 @njit(cache=True)
-def _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in_kw, p_kw):
+def _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in_kw, p_kw, sorted_in):
     """Motor efficiency tabulated just below electrical input p_kw [kW] (index >= 1)."""
-    return mc_eff[max(1, _first_gt(mc_kw_in, min(mc_max_in_kw - _EPS_KW, p_kw)) - 1)]
+    return mc_eff[max(1, _first_gt_in(mc_kw_in, min(mc_max_in_kw - _EPS_KW, p_kw), sorted_in) - 1)]
 
 
 @njit(cache=True)
@@ -204,6 +224,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
     mc_eff = mct[MC_EFF]
     nmc = mc_eff.shape[0]
     mc_eff_last = mc_eff[nmc - 1]
+    sorted_in = par[P_MC_IN_MONOTONIC] > 0.5
     mc_kw_out_last = mc_kw_out[nmc - 1]
     trac_force = par[P_MAX_TRAC_FORCE_KN]
     max_trac_mps2 = par[P_MAX_TRAC_MPS2]
@@ -243,7 +264,8 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         cabin_wants_engine = False
         if thermal:
             eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, mps_prev, inp[IN_AMBIENT_C, k])
-            # PHEV cabin heating from the engine (FASTSim Hot, report 3.3.3): no all-electric drive
+            # PHEV cabin heating from the engine (FASTSim Hot, report 3.3.3): the engine is forced
+            # on as by its minimum on-time, the motor taking up the difference (state 2-6 below)
             cabin_wants_engine = pt == PT_PHEV and th_state[ENGINE_ON_REQUEST] > 0.5
         aux_total = aux_kw_veh + inp[IN_AUX_EXTRA_KW, k] + hvac_kw
         aux = aux_total / alt_eff if no_elec_aux else aux_total
@@ -271,7 +293,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             if cur_max_avail_elec == mc_max_in:
                 mc_elec_in_lim = min(mc_kw_out_last, mc_max)
             else:
-                j = _wrap(_first_gt(mc_kw_in, min(mc_max_in - _EPS_KW, cur_max_avail_elec)) - 1, nmc)
+                j = _wrap(_first_gt_in(mc_kw_in, min(mc_max_in - _EPS_KW, cur_max_avail_elec), sorted_in) - 1, nmc)
                 mc_elec_in_lim = min(mc_kw_out[j], mc_max)
         else:
             mc_elec_in_lim = 0.0
@@ -367,7 +389,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             if fc_gap_fr_eff == mc_max:
                 mc_elec_in_for_max_fc_eff = mc_kw_in[nmc - 1]
             else:
-                j = _wrap(_first_gt(mc_kw_out, min(mc_max - _EPS_KW, fc_gap_fr_eff)) - 1, nmc)
+                j = _wrap(_first_gt_sorted(mc_kw_out, min(mc_max - _EPS_KW, fc_gap_fr_eff)) - 1, nmc)
                 mc_elec_in_for_max_fc_eff = mc_kw_in[j]
 
         if no_elec_sys or trans_in <= 0:
@@ -380,8 +402,6 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         prev_fc_time_on = fc_time_on_prev
         can_all_elec = (accel_buff_soc < soc_prev and (trans_in - _ALL_ELEC_TOL) <= cur_max_mc_out
                         and (elec_kw_req_4ae < cur_max_elec or fc_max == 0))
-        if cabin_wants_engine:
-            can_all_elec = False
         if fc_max != 0:
             can_all_elec = (can_all_elec
                             and (cyc_mps * _MPH_PER_MPS - _ALL_ELEC_TOL) <= par[P_FC_ON_SPEED_MPS] * _MPH_PER_MPS
@@ -404,7 +424,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             ess_ae_out = 0.0
 
         # engine forced on (minimum on-time) and its operating point
-        fc_forced_on = prev_fc_time_on > 0 and prev_fc_time_on < par[P_MIN_FC_TIME_ON_S] - dt
+        fc_forced_on = (prev_fc_time_on > 0 and prev_fc_time_on < par[P_MIN_FC_TIME_ON_S] - dt) or cabin_wants_engine
         if not fc_forced_on or not can_all_elec:
             mc_mech_4forced_fc = 0.0
         elif trans_in < 0:
@@ -445,12 +465,12 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             if mc_elec_in_if_fc_req == mc_max_in:
                 mc_if_fc_req = mc_elec_in_if_fc_req * mc_eff_last
             else:
-                mc_if_fc_req = mc_elec_in_if_fc_req * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, mc_elec_in_if_fc_req)
+                mc_if_fc_req = mc_elec_in_if_fc_req * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, mc_elec_in_if_fc_req, sorted_in)
         else:
             if -mc_elec_in_if_fc_req == mc_max_in:
                 mc_if_fc_req = mc_elec_in_if_fc_req / mc_eff_last
             else:
-                mc_if_fc_req = mc_elec_in_if_fc_req / _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_elec_in_if_fc_req)
+                mc_if_fc_req = mc_elec_in_if_fc_req / _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_elec_in_if_fc_req, sorted_in)
 
         # ---------------- (6) motor, battery, engine
         if mc_max == 0:
@@ -476,7 +496,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             if -mc_out == mc_max_in:
                 mc_elec_in = mc_out * mc_eff_last
             else:
-                mc_elec_in = mc_out * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_out)
+                mc_elec_in = mc_out * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_out, sorted_in)
         elif mc_max == mc_out:
             mc_elec_in = mc_out / mc_eff_last
         else:
@@ -520,7 +540,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         if fc_out == 0:
             fc_in = 0.0
         else:
-            e = fc_eff[_wrap(_first_gt(fc_kw_out, min(fc_out, fc_max)) - 1, nfc)] * eff_factor
+            e = fc_eff[_wrap(_first_gt_sorted(fc_kw_out, min(fc_out, fc_max)) - 1, nfc)] * eff_factor
             fc_in = fc_out / e if e != 0 else 0.0
 
         if ess_max_kw == 0 or ess_kwh == 0:
@@ -667,4 +687,13 @@ def run_batch(par, fc_tab, mc_tab, inp, off, store, hist, th_init, th_par, th_hi
         _run_one(par[r], fc_tab[r], mc_tab[r], inp, i0, n, store, hist, th_init[r], th_par[r], th_hist, summ[r])
 
 
-__all__ = ["run_batch", "PT_BEV", "PT_CONV", "PT_HEV", "PT_PHEV"]
+@njit(cache=True)
+def run_serial(par, fc_tab, mc_tab, inp, off, store, hist, th_init, th_par, th_hist, summ):
+    """Same as :func:`run_batch` without threads (no thread-pool start-up for a single run)."""
+    for r in range(par.shape[0]):
+        i0 = off[r]
+        n = off[r + 1] - off[r]
+        _run_one(par[r], fc_tab[r], mc_tab[r], inp, i0, n, store, hist, th_init[r], th_par[r], th_hist, summ[r])
+
+
+__all__ = ["run_batch", "run_serial", "PT_BEV", "PT_CONV", "PT_HEV", "PT_PHEV"]

@@ -179,6 +179,7 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     p[L.P_NEWTON_MAX_ITER] = NEWTON_MAX_ITER
     p[L.P_NEWTON_XTOL] = NEWTON_XTOL
     p[L.P_THERMAL_ON] = float(bool(cond.thermal))
+    p[L.P_MC_IN_MONOTONIC] = float(bool(np.all(np.diff(mc_kw_in) >= 0)))
     fc_tab = np.stack([fc_kw_out, fc_eff])
     mc_tab = np.stack([mc_kw_out, mc_kw_in, mc_eff])
     return p, fc_tab, mc_tab
