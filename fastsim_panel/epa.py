@@ -625,13 +625,14 @@ def read_fleet_workbook(path: str | Path) -> tuple[list[Vehicle], "pd.DataFrame"
     if not rows:
         raise InputError(Problem("sheet is empty", file=str(path), sheet=TESTS_SHEET))
     header = [str(h) if h is not None else "" for h in rows[0]]
-    need = ["name", "powertrain", "trans_group", "gears", "drive_code", "split"] + list(_MEASURED)
+    need = ["name", "powertrain", "trans_group", "gears", "drive_code", "split",
+            "displacement_l"] + list(_MEASURED)
     missing = [c for c in need if c not in header]
     if missing:
         raise InputError([Problem("column missing", file=str(path), sheet=TESTS_SHEET, column=c)
                           for c in missing])
     tests = pd.DataFrame([list(r) for r in rows[1:] if any(v is not None for v in r)], columns=header)
-    for c in _MEASURED:
+    for c in [*_MEASURED, "displacement_l", "gears"]:
         tests[c] = pd.to_numeric(tests[c], errors="coerce")
     unknown = [n for n in tests["name"] if n not in wbk.vehicles]
     if unknown:
@@ -749,6 +750,13 @@ class Physics(enum.IntEnum):
 #: Procedures of the validation table and the measured column each is compared with.
 PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2",
                      "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06"}
+#: EXTENDED's fitted values, from ``python benchmarks/fleet_validation.py`` on the ``fit`` half
+#: of the bundled 2022 list (conventional vehicles; see benchmarks/fleet_validation.md): the
+#: engine-map scale per transmission group (:func:`fit_transmission_scales`) and the eq. 20
+#: cold-penalty strength (:func:`fit_cold_start_strength`).  ``validate_fleet(refit=True)``
+#: fits them again on the fleet given.
+DEFAULT_TRANS_SCALES = {"CVT": 1.0937, "<=6": 0.9580, "7-8": 1.0978, "9-10": 1.0130}
+DEFAULT_COLD_START_STRENGTH = 0.5456
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
@@ -959,6 +967,7 @@ def validate_fleet(
     cell_temp_c: float = FTP_CELL_TEMP_C,
     trans_scales: dict[str, float] | None = None,
     cold_start_strength: float | None = None,
+    refit: bool = False,
     progress: bool = True,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
@@ -970,14 +979,18 @@ def validate_fleet(
     tests : pandas.DataFrame
         :attr:`EpaFleet.tests` (or :func:`read_fleet_workbook`'s second result).
     physics : sequence of Physics
-        Variants to run.  EXTENDED needs the BASE rows to fit the transmission map unless
-        ``trans_scales`` is given (BASE is then run too).
+        Variants to run.  With ``refit``, EXTENDED needs the BASE rows to fit the
+        transmission map unless ``trans_scales`` is given (BASE is then run too).
     cell_temp_c : float
         FTP test-cell and soak temperature [degC] for the thermal variants.
     trans_scales : dict, optional
-        Engine-map scale per transmission group; default: :func:`fit_transmission_scales`.
+        Engine-map scale per transmission group; default :data:`DEFAULT_TRANS_SCALES`, or
+        :func:`fit_transmission_scales` on this fleet with ``refit``.
     cold_start_strength : float, optional
-        Eq. 20 penalty strength of EXTENDED; default: :func:`fit_cold_start_strength`.
+        Eq. 20 penalty strength of EXTENDED; default :data:`DEFAULT_COLD_START_STRENGTH`, or
+        :func:`fit_cold_start_strength` on this fleet with ``refit``.
+    refit : bool
+        Fit EXTENDED's values on the ``fit`` half of this fleet instead of using the defaults.
     progress : bool
         Show tqdm progress bars (stderr).
 
@@ -1002,6 +1015,9 @@ def validate_fleet(
     tests = tests.reset_index(drop=True)
     cycles = _load_cycles()
     physics = sorted(set(physics))
+    if not refit:
+        trans_scales = dict(DEFAULT_TRANS_SCALES) if trans_scales is None else trans_scales
+        cold_start_strength = DEFAULT_COLD_START_STRENGTH if cold_start_strength is None else cold_start_strength
     if Physics.EXTENDED in physics and trans_scales is None and Physics.BASE not in physics:
         physics = [Physics.BASE] + physics
     records: list[dict] = []

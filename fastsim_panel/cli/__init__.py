@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "diagnose": "diagnose",
     "calibrate": "calibrate",
     "import-epa": "import_epa",
+    "validate-fleet": "validate_fleet",
     "serve": "serve",
 }
 
