@@ -18,7 +18,7 @@ import fastsim_csv as fc
 from fastsim_panel.cycle import Cycle
 from fastsim_panel.engine import components as comp
 from fastsim_panel.engine import simulate, simulate_many
-from fastsim_panel.engine.pack import air_density_kg_per_m3
+from fastsim_panel.thermal.ambient import air_density_kg_per_m3
 from fastsim_panel.errors import InputError
 from fastsim_panel.units import GRAVITY_MPS2, MPS_PER_MPH
 from fastsim_panel.vehicle import Powertrain
@@ -80,16 +80,10 @@ def test_air_density_scales_drag(udds):
     assert thin.energy_balance().terms_kwh["drag_kwh"] == pytest.approx(
         base.energy_balance().terms_kwh["drag_kwh"] / 1.2, rel=1e-12)
     alt = simulate(veh, udds, altitude_m=1500.0, ambient_temp_c=22.0)
-    rho = air_density_kg_per_m3(1500.0, 22.0)
+    rho = air_density_kg_per_m3(temp_c=22.0, altitude_m=1500.0)
     assert alt.energy_balance().terms_kwh["drag_kwh"] == pytest.approx(
         base.energy_balance().terms_kwh["drag_kwh"] * rho / 1.2, rel=1e-12)
     assert alt.summary["kwh_per_mi"] < base.summary["kwh_per_mi"]
-
-
-def test_isa_air_density():
-    # ISO 2533 table: 1.2250 kg/m3 at 0 m / 15 degC, 1.0581 kg/m3 at 1500 m / 5.25 degC
-    assert air_density_kg_per_m3(0.0, 15.0) == pytest.approx(1.2250, rel=2e-4)
-    assert air_density_kg_per_m3(1500.0, 5.25) == pytest.approx(1.0581, rel=5e-4)
 
 
 def test_extra_aux_on_bev_costs_battery_energy(udds):

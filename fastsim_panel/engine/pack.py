@@ -14,7 +14,8 @@ import numpy as np
 from ..conditions import Conditions
 from ..cycle import Cycle
 from ..errors import InputError, Problem
-from ..units import AIR_DENSITY_KG_PER_M3, GRAVITY_MPS2, ZERO_C_IN_K
+from ..thermal.ambient import air_density_kg_per_m3
+from ..units import AIR_DENSITY_KG_PER_M3, GRAVITY_MPS2
 from ..vehicle import FcType, Powertrain, Vehicle
 from . import components as comp
 from . import layout as L
@@ -27,34 +28,6 @@ SIM_COUNT_MAX = 30  # max. charge-balance iterations of an HEV
 NEWTON_GAIN = 0.9
 NEWTON_MAX_ITER = 100
 NEWTON_XTOL = 1e-9
-
-# International Standard Atmosphere (ISO 2533) for air density from altitude
-_P0_PA = 101325.0
-_T0_K = 288.15
-_LAPSE_K_PER_M = 0.0065
-_R_AIR_J_PER_KG_K = 287.05
-_ISA_EXPONENT = GRAVITY_MPS2 / (_R_AIR_J_PER_KG_K * _LAPSE_K_PER_M)
-
-
-def air_density_kg_per_m3(altitude_m, temp_c):
-    """Air density from altitude and air temperature (ideal gas, ISA pressure) [kg/m3].
-
-    p = p0 (1 - L h / T0)^(g / (R L)),  rho = p / (R T).
-
-    Parameters
-    ----------
-    altitude_m : float or ndarray
-        altitude above sea level [m].
-    temp_c : float or ndarray
-        air temperature [degC].
-
-    References
-    ----------
-    ISO 2533:1975, Standard Atmosphere.
-    """
-    p_pa = _P0_PA * (1.0 - _LAPSE_K_PER_M * np.asarray(altitude_m, float) / _T0_K) ** _ISA_EXPONENT
-    return p_pa / (_R_AIR_J_PER_KG_K * (np.asarray(temp_c, float) + ZERO_C_IN_K))
-
 
 def _per_step(value, n: int, name: str, cycle: Cycle) -> np.ndarray:
     """Broadcast a scalar or per-step condition to the cycle length, with a clear error."""
@@ -93,7 +66,10 @@ def step_inputs(cycle: Cycle, cond: Conditions) -> np.ndarray:
     if cond.air_density_kg_per_m3 is not None:
         rho = _per_step(cond.air_density_kg_per_m3, n, "air_density_kg_per_m3", cycle)
     elif cond.altitude_m != 0.0 or (cond.thermal and np.any(ambient != 22.0)):
-        rho = air_density_kg_per_m3(cond.altitude_m, ambient)
+        try:
+            rho = np.broadcast_to(air_density_kg_per_m3(temp_c=ambient, altitude_m=cond.altitude_m), (n,)).copy()
+        except ValueError as exc:
+            raise InputError(Problem(f"air density from altitude and temperature: {exc}", column="altitude_m")) from None
     else:
         rho = np.full(n, AIR_DENSITY_KG_PER_M3)
     if np.any(rho <= 0):
