@@ -41,6 +41,9 @@ CYCLES_DIR = Path(__file__).resolve().parents[1] / "cycles"
 #: default distance window over which an elevation profile is differentiated [m]
 DEFAULT_GRADE_WINDOW_M = 50.0
 
+#: soaks shorter than this are ignored (they would make time stamps coincide) [s]
+_MIN_SOAK_S = 1e-6
+
 #: most problems reported per column before the rest are summarised
 _MAX_PROBLEMS_PER_COLUMN = 10
 
@@ -599,7 +602,7 @@ def concat(cycles: Iterable[Cycle], soak_s: float = 0.0, name: str | None = None
     ----------
     cycles : iterable of Cycle
     soak_s : float, default 0
-        Standing time between consecutive cycles [s], >= 0.
+        Standing time between consecutive cycles [s], >= 0 (below 1 microsecond: none).
     name : str, optional
         Default: the names joined with ``+``.
 
@@ -617,8 +620,8 @@ def concat(cycles: Iterable[Cycle], soak_s: float = 0.0, name: str | None = None
     ts, vs, gs, rs = [first.time_s], [first.speed_mps], [first.grade], [first.road_type]
     t_end = first.time_s[-1]
     for c in cycles[1:]:
-        if soak_s > 0:
-            n = int(np.ceil(soak_s / dt - 1e-9))
+        if soak_s > _MIN_SOAK_S:
+            n = max(1, int(np.ceil(soak_s / dt - 1e-9)))
             soak_t = t_end + np.arange(1, n + 1) * (soak_s / n)
             ts.append(soak_t)
             vs.append(np.zeros(n))
