@@ -72,6 +72,8 @@ ENERGY_CHANNELS = ("fuel_power_kw", "battery_power_kw")
 VARIABLE_MAP_GENERIC: dict[str, tuple[str, float]] = {
     "time_s": ("time_s", 1.0),
     "time": ("time_s", 1.0),
+    "timestamp": ("time_s", 1.0),
+    "datetime": ("time_s", 1.0),
     "speed_mps": ("speed_mps", 1.0),
     "speed_mph": ("speed_mps", units.MPS_PER_MPH),
     "speed_kmh": ("speed_mps", units.MPS_PER_KMH),
@@ -371,6 +373,24 @@ def _to_float(values: list[Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return out, missing, bad
 
 
+def _timestamps_s(values: list[Any]) -> np.ndarray | None:
+    """Seconds since the first of a column of date-time stamps, or None if they are not all stamps."""
+    import datetime as _dt
+
+    import pandas as pd
+
+    if all(isinstance(v, _dt.datetime) for v in values):
+        stamps = pd.to_datetime(pd.Series(values))
+    else:
+        try:
+            stamps = pd.to_datetime(pd.Series([str(v).strip() for v in values]), errors="raise", format="mixed")
+        except (ValueError, TypeError, OverflowError):
+            return None
+    if stamps.isna().any():
+        return None
+    return ((stamps - stamps.iloc[0]).dt.total_seconds()).to_numpy(float)
+
+
 def detect_format(header: list[str]) -> str:
     """The recording format of a header: ``"tum_bmw_i3"``, ``"anl_d3"`` or ``"generic"``."""
     canon = {normalize_column_name(h) for h in header}
@@ -474,6 +494,11 @@ def load_recording(
     raw: dict[str, np.ndarray] = {}
     for ch, (j, factor) in chosen.items():
         vals, missing, bad = _to_float(table.columns[j])
+        if ch == "time_s" and bad.any():
+            stamps = _timestamps_s(table.columns[j])
+            if stamps is not None:
+                vals, bad = stamps, np.zeros(len(vals), bool)
+                notes.append(f"time from the date-time stamps of column '{table.header[j]}'")
         for k in np.flatnonzero(bad)[:10]:
             problems.append(Problem(f"not a number: {table.columns[j][k]!r}", **table.where(j, int(k))))
         if bad.sum() > 10:

@@ -213,3 +213,15 @@ def test_camry_cold_start_costs_fuel():
     assert cold.dist_m == pytest.approx(hot.dist_m, rel=0.01)
     penalty = cold.energy_kwh("fuel_power_kw") / hot.energy_kwh("fuel_power_kw") - 1
     assert 0.05 < penalty < 0.20
+
+
+def test_datetime_time_column(tmp_path):
+    # loggers often write wall-clock stamps: 0.5 s apart here, 5 kW for 10 s = 0.013889 kWh
+    rows = "\n".join(f"2024-03-01 10:00:{k * 0.5:06.3f},{10},{5}" for k in range(21))
+    rec = load_recording(_csv(tmp_path, "timestamp,speed_mps,battery_power_kw\n" + rows))
+    assert rec.time_s[-1] == 10 and len(rec.time_s) == 11
+    assert rec.energy_kwh("battery_power_kw") == pytest.approx(5 * 10 / 3600)
+    assert any("date-time" in n for n in rec.notes)
+    bad = "timestamp,speed_mps,battery_power_kw\nmonday,1,1\ntuesday,1,1\n"
+    with pytest.raises(InputError, match="not a number"):
+        load_recording(_csv(tmp_path, bad))
