@@ -72,3 +72,14 @@ def test_validate(tmp_path, capsys):
     assert (df.fe_err_pct.abs() < 10).all()
     text = capsys.readouterr().out
     assert "within 5 %" in text and "within 10 %" in text and "fuel economy: 3 vehicles" in text
+
+
+def test_label_rows_reports_unsimulatable_vehicle():
+    from fastsim_panel.cli.label import label_rows
+    from fastsim_panel.vehicle import Powertrain, Vehicle
+
+    good = Vehicle(name="ok car", powertrain=Powertrain.CONV, fc_max_power_kw=100.0, fs_energy_kwh=400.0)
+    broken = Vehicle(name="no battery", powertrain=Powertrain.BEV)
+    rows, problems = label_rows([good, broken], "2017", accel=False, progress=False)
+    assert [r["vehicle_name"] for r in rows] == ["ok car"]
+    assert len(problems) == 1 and problems[0].message.startswith("no battery:")
