@@ -9,10 +9,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import fastsim_csv as fc
 import numpy as np
 import pytest
 
-import fastsim_csv as fc
 from fastsim_panel.engine import components as comp
 from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
 

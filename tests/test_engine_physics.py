@@ -11,15 +11,15 @@ import csv
 import math
 from pathlib import Path
 
+import fastsim_csv as fc
 import numpy as np
 import pytest
 
-import fastsim_csv as fc
 from fastsim_panel.cycle import Cycle
 from fastsim_panel.engine import components as comp
 from fastsim_panel.engine import simulate, simulate_many
-from fastsim_panel.thermal.ambient import air_density_kg_per_m3
 from fastsim_panel.errors import InputError
+from fastsim_panel.thermal.ambient import air_density_kg_per_m3
 from fastsim_panel.units import GRAVITY_MPS2, MPS_PER_MPH
 from fastsim_panel.vehicle import Powertrain
 
@@ -141,7 +141,7 @@ def test_dt_0p1_acceleration_matches_fastsim():
     vehs = [fc.vehicle_for_source(r["vehicle_source"]) for r in rows]
     socs = [0.5 * (v.min_soc + v.max_soc) if v.powertrain is Powertrain.HEV else None for v in vehs]
     res = simulate_many(vehs, [cyc], init_soc=socs)
-    for r, s in zip(rows, res):
+    for r, s in zip(rows, res, strict=True):
         mph = s.speed_mps / MPS_PER_MPH
         t60 = np.interp(60.0, mph, t) if np.any(mph >= 60.0) else 1000.0  # FASTSim's "never" value
         # measured worst 0.008 %; 0.1 % allows FASTSim's 2.2369 mph per m/s rounding at 60 mph

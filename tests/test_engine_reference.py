@@ -14,11 +14,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import fastsim_csv as fc
 import numpy as np
 import pandas as pd
 import pytest
 
-import fastsim_csv as fc
 from fastsim_panel.engine import simulate, simulate_many
 
 TRACE_DIR = Path(__file__).parent / "data" / "reference" / "traces"
@@ -56,13 +56,13 @@ def _metric(row, summary):
 
 def test_reference_table_accuracy(table):
     rows, res = table
-    errs = [_metric(r, s.summary) for r, s in zip(rows, res)]
+    errs = [_metric(r, s.summary) for r, s in zip(rows, res, strict=True)]
     n = len(errs)
     assert n == 297  # 99 vehicles x 3 cycles
     within = sum(e <= 0.5 for e in errs)
     # brief: >= 95 % of rows within 0.5 % (all powertrains); measured 297 / 297
     assert within / n >= 0.95, f"only {within}/{n} rows within 0.5 %"
-    beyond = {(r["vehicle_source"], r["cycle"]): e for r, e in zip(rows, errs) if e > 2.0}
+    beyond = {(r["vehicle_source"], r["cycle"]): e for r, e in zip(rows, errs, strict=True) if e > 2.0}
     unexplained = set(beyond) - set(EXPLAINED_BEYOND_2PCT)
     assert not unexplained, f"rows beyond 2 % without a stated reason: {sorted(unexplained)}"
 
@@ -70,7 +70,7 @@ def test_reference_table_accuracy(table):
 @pytest.mark.parametrize("powertrain", ["Conv", "HEV", "PHEV", "BEV"])
 def test_reference_table_per_powertrain(table, powertrain):
     rows, res = table
-    errs = [_metric(r, s.summary) for r, s in zip(rows, res) if r["powertrain"] == powertrain]
+    errs = [_metric(r, s.summary) for r, s in zip(rows, res, strict=True) if r["powertrain"] == powertrain]
     assert errs
     # every row of every powertrain within 0.5 %: the same physics must give the same answer;
     # the largest measured deviation is 0.29 % (HEV, explained in the module docstring)
@@ -79,7 +79,7 @@ def test_reference_table_per_powertrain(table, powertrain):
 
 def test_reference_distance_soc_and_trace_miss(table):
     rows, res = table
-    for r, s in zip(rows, res):
+    for r, s in zip(rows, res, strict=True):
         sm = s.summary
         # distance in miles differs by FASTSim's 1609.00 m/mi (0.021 %) plus trace-miss solver noise
         assert sm["dist_mi"] == pytest.approx(r["dist_mi"], rel=5e-4), r["vehicle_name"]

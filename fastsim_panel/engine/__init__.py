@@ -160,7 +160,7 @@ def simulate_many(vehicles: Sequence[Vehicle] | Vehicle, cycles: Sequence[Cycle]
     if pairwise:
         if len(vehicles) != len(cycles):
             raise ValueError(f"pairwise needs as many vehicles ({len(vehicles)}) as cycles ({len(cycles)})")
-        combos = list(zip(vehicles, cycles))
+        combos = list(zip(vehicles, cycles, strict=True))
     else:
         combos = list(itertools.product(vehicles, cycles))
     if isinstance(conditions, (list, tuple)):
@@ -175,4 +175,4 @@ def simulate_many(vehicles: Sequence[Vehicle] | Vehicle, cycles: Sequence[Cycle]
         socs = list(init_soc)
         if len(socs) != len(combos):
             raise ValueError(f"{len(socs)} initial SOCs for {len(combos)} runs")
-    return _run([(v, c, cond, soc) for (v, c), cond, soc in zip(combos, conds, socs)], traces=traces)
+    return _run([(v, c, cond, soc) for (v, c), cond, soc in zip(combos, conds, socs, strict=True)], traces=traces)
