@@ -3,7 +3,8 @@
 Three formats are read by :func:`load_recording`, detected from the header:
 
 ``generic``
-    CSV (``,`` ``;`` or tab) or ``.xlsx`` with ``time_s``, a speed column
+    CSV (``,`` ``;`` or tab) or ``.xlsx`` with ``time_s`` (or date-time stamps in
+    ``timestamp`` / ``datetime``), a speed column
     (``speed_mps``, ``speed_mph`` or ``speed_kmh``) and a measured energy channel:
     ``fuel_power_kw``, ``fuel_rate_g_per_s``, ``fuel_flow_cc_per_s``,
     ``battery_power_kw`` (positive = discharging) or ``battery_voltage_v`` +
