@@ -172,6 +172,7 @@ def _run_conditions(res: Any) -> str:
 
 def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]) -> None:
     from openpyxl.styles import Font
+    from openpyxl.worksheet.hyperlink import Hyperlink
 
     extra = []
     for res in results:
@@ -191,7 +192,7 @@ def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]
     for r, name in enumerate(trace_names, start=3):
         if name:
             cell = ws.cell(r, link_col, name)
-            cell.hyperlink = f"#'{name}'!A1"
+            cell.hyperlink = Hyperlink(ref=cell.coordinate, location=f"'{name}'!A1", display=name)  # in-book link
             cell.font = Font(color="0563C1", underline="single")
     ws.column_dimensions["A"].width = 38
 

@@ -608,9 +608,17 @@ def _cross_checks(kw: Mapping[str, Any]) -> list[tuple[str, str]]:
 # ---------------------------------------------------------------------------------------------
 
 
-def _tidy(x: float) -> float | int:
-    """Undo float noise of a unit round trip (e.g. 60 mph -> m/s -> 60.00000000000001)."""
-    y = float(f"{x:.12g}")
+def _from_si(x: float, to_si: float) -> float | int:
+    """Workbook value of an SI value: the shortest decimal that reads back to exactly ``x``.
+
+    ``60 mph`` is stored as 26.8224 m/s and written back as 60, not 60.00000000000001.
+    openpyxl writes numbers with 16 significant digits, so a value that needs 17 comes
+    back within 6e-16 relative (all decimal inputs typed by users come back exactly).
+    """
+    y = x / to_si
+    candidates = [float(f"{y:.{digits}g}") for digits in (12, 15, 16)]
+    exact = [c for c in candidates if c * to_si == x]
+    y = exact[0] if exact else candidates[-1]
     return int(y) if y.is_integer() and abs(y) < 1e15 else y
 
 
@@ -655,7 +663,7 @@ def vehicle_to_row(vehicle: Vehicle) -> dict[str, Any]:
         elif col.kind is Kind.INT:
             row[col.name] = int(value)
         elif col.to_si != 1.0:
-            row[col.name] = _tidy(value / col.to_si)
+            row[col.name] = _from_si(value, col.to_si)
         else:
             row[col.name] = int(value) if float(value).is_integer() and abs(value) < 1e15 else float(value)
     return row

@@ -31,11 +31,25 @@ def test_round_trip_of_every_optional_field(tmp_path):
     )
     out = write_workbook([v], tmp_path / "one.xlsx")
     back = load_workbook(out).vehicles[v.name]
-    # m/s -> mph -> m/s: rounded to 12 significant digits on the way out, so 1e-11 relative
-    assert back.fc_on_speed_mps == pytest.approx(v.fc_on_speed_mps, rel=1e-11)
-    assert back.max_accel_buffer_speed_mps == pytest.approx(v.max_accel_buffer_speed_mps, rel=1e-11)
-    assert back.replace(fc_on_speed_mps=v.fc_on_speed_mps,
-                        max_accel_buffer_speed_mps=v.max_accel_buffer_speed_mps) == v
+    assert back == v  # exact, including the m/s -> mph -> m/s columns
+
+
+def test_unit_converted_columns_round_trip(tmp_path):
+    """SI speeds survive m/s -> mph (workbook) -> m/s: decimals exactly, any double to 16 digits."""
+    rng = __import__("random").Random(7)
+    typed_mph = [60, 55.5, 47, 0.1, 85.25]  # what a user types into the mph columns
+    speeds = [rng.uniform(0.0, 60.0) for _ in range(40)] + [26.8, 24.6] + [m * 0.44704 for m in typed_mph]
+    vehicles = [Vehicle(name=f"v{i}", powertrain=Powertrain.CONV, fc_on_speed_mps=s, max_accel_buffer_speed_mps=s)
+                for i, s in enumerate(speeds)]
+    back = load_workbook(write_workbook(vehicles, tmp_path / "s.xlsx")).vehicles
+    # openpyxl writes numbers with 16 significant digits: a random double (17 digits) comes
+    # back within half a unit of the 16th digit (<= 5e-16 relative) plus one rounding (1.1e-16)
+    for b, s in zip(back.values(), speeds):
+        assert b.fc_on_speed_mps == pytest.approx(s, rel=6.2e-16, abs=0)
+        assert b.max_accel_buffer_speed_mps == pytest.approx(s, rel=6.2e-16, abs=0)
+    # values typed in mph (all of FASTSim's) come back bit for bit, and are shown as typed
+    assert [b.fc_on_speed_mps for b in back.values()][-5:] == speeds[-5:]
+    assert [vehicle_to_row(v)["mph_fc_on"] for v in vehicles[-5:]] == typed_mph
 
 
 def test_vehicle_to_row_uses_workbook_units_and_names():
