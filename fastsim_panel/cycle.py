@@ -130,6 +130,20 @@ class Cycle:
         """Elevation relative to the start [m], ``cumsum(step_dist_m * grade)`` (FASTSim ``delta_elev_m``)."""
         return np.cumsum(self.step_dist_m * self.grade)
 
+    def summary(self) -> dict[str, float]:
+        """Duration [s], distance [m, mi], top and mean speed [m/s], share of time stopped [-],
+        net climb [m]."""
+        moving = self.speed_mps > 0
+        return {
+            "duration_s": self.duration_s,
+            "dist_m": self.dist_m,
+            "dist_mi": self.dist_mi,
+            "max_speed_mps": float(self.speed_mps.max()) if len(self) else 0.0,
+            "mean_speed_mps": self.dist_m / self.duration_s if self.duration_s > 0 else 0.0,
+            "stop_fraction": float(np.sum(self.dt_s[~moving]) / self.duration_s) if self.duration_s > 0 else 1.0,
+            "net_climb_m": float(self.elevation_m[-1]) if len(self) else 0.0,
+        }
+
     def replace(self, **changes) -> "Cycle":
         """Return a copy with some fields changed (``name``, ``grade``, ...)."""
         return replace(self, **changes)
@@ -657,6 +671,39 @@ def clip(cycle: Cycle, t_start_s: float = 0.0, t_end_s: float | None = None) -> 
                  cycle.grade[m], cycle.road_type[m])
 
 
+def save_cycle(cycle: Cycle, path: str | Path, *, overwrite: bool = False) -> Path:
+    """Write a cycle as a FASTSim cycle CSV (``cycSecs,cycMps,cycGrade,cycRoadType``).
+
+    Written atomically (temporary file, then ``os.replace``); an existing file is
+    kept unless ``overwrite``.  :func:`load_cycle` reads the file back unchanged.
+
+    Raises
+    ------
+    InputError
+        The file exists (and ``overwrite`` is False) or its folder does not.
+    """
+    import os
+    import tempfile
+
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise InputError(Problem("file exists; not overwritten", file=str(path)))
+    if not path.parent.is_dir():
+        raise InputError(Problem("folder does not exist", file=str(path.parent)))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".csv", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["cycSecs", "cycMps", "cycGrade", "cycRoadType"])
+            for row in zip(cycle.time_s, cycle.speed_mps, cycle.grade, cycle.road_type, strict=True):
+                w.writerow([repr(float(x)) for x in row[:3]] + [repr(float(row[3]))])
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
 def accel_cycle(dt_s: float = 0.1, duration_s: float = 300.0, target_speed_mps: float | None = None) -> Cycle:
     """FASTSim's acceleration-test trace: 0 at t = 0, then a constant target (90 mph).
 
@@ -678,5 +725,5 @@ def accel_cycle(dt_s: float = 0.1, duration_s: float = 300.0, target_speed_mps: 
 
 __all__ = [
     "CYCLES_DIR", "Cycle", "accel_cycle", "clip", "concat", "grade_from_elevation",
-    "interval_mean", "list_cycles", "load_cycle", "normalize_column_name", "repeat", "resample",
+    "interval_mean", "list_cycles", "load_cycle", "normalize_column_name", "repeat", "resample", "save_cycle",
 ]

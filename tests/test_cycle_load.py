@@ -205,3 +205,29 @@ def test_resample_function_direct():
     cyc = Cycle("x", [0, 0.5, 1.0, 1.5, 2.0], [0, 1, 2, 3, 4])
     r = resample(cyc, 1.0)
     np.testing.assert_allclose(r.speed_mps, [0, 1.0, 3.0])  # means of the linear ramp per second
+
+
+def test_save_cycle_roundtrip_and_no_overwrite(tmp_path):
+    from fastsim_panel.cycle import save_cycle
+
+    cyc = repeat(load_cycle("us06"), 2, soak_s=30).replace(grade=0.01)
+    p = save_cycle(cyc, tmp_path / "mine.csv")
+    back = load_cycle(p)
+    np.testing.assert_array_equal(back.time_s, cyc.time_s)  # repr() of floats round-trips exactly
+    np.testing.assert_array_equal(back.speed_mps, cyc.speed_mps)
+    np.testing.assert_array_equal(back.grade, cyc.grade)
+    with pytest.raises(InputError, match="exists"):
+        save_cycle(cyc, p)
+    save_cycle(load_cycle("udds"), p, overwrite=True)
+    assert load_cycle(p).dist_mi == pytest.approx(7.4505, abs=1e-4)
+    assert [f.name for f in tmp_path.iterdir()] == ["mine.csv"]  # no temporary file left
+
+
+def test_summary():
+    s = load_cycle("udds").summary()
+    assert s["duration_s"] == 1369 and s["dist_mi"] == pytest.approx(7.45, abs=0.006)
+    # EPA: UDDS average speed 19.6 mph (31.5 km/h), top 56.7 mph (91.2 km/h)
+    assert s["mean_speed_mps"] / units.MPS_PER_MPH == pytest.approx(19.6, abs=0.05)
+    assert s["max_speed_mps"] / units.MPS_PER_MPH == pytest.approx(56.7, abs=0.05)
+    assert 0.15 < s["stop_fraction"] < 0.25  # ~18 % idle in the UDDS
+    assert s["net_climb_m"] == 0
