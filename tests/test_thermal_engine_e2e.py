@@ -142,3 +142,15 @@ def test_thermal_history_is_in_the_result(wb, udds):
     assert t.shape == res.time_s.shape
     assert t[0] == pytest.approx(-7.0, abs=1.0) and t.max() > 40.0
     assert np.all((res.temps["fc_eff_factor"] > 0) & (res.temps["fc_eff_factor"] <= 1.0))
+
+
+def test_phev_engine_runs_for_cabin_heat(wb, udds):
+    """Report 3.3.3: a PHEV's engine is commanded on when the cabin needs heat, even with a full battery.
+    At 22 degC the Volt drives UDDS on electricity alone; soaked at -7 degC it burns fuel."""
+    veh = wb.vehicles["2016 CHEVROLET Volt"]
+    warm = fp.simulate(veh, udds, thermal=True, ambient_temp_c=22.0, init_temp_c=22.0)
+    cold = fp.simulate(veh, udds, thermal=True, ambient_temp_c=-7.0, init_temp_c=-7.0)
+    assert warm.summary["fuel_kwh"] == 0.0
+    assert cold.summary["fuel_kwh"] > 1.0
+    assert cold.temps["engine_on_request"][1] == 1.0
+    assert cold.temps["cabin_temp_c"][-1] > -7.0 + 5.0  # the coolant heat reached the cabin
