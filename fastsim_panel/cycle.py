@@ -419,6 +419,10 @@ def load_cycle(
             if speed_unit not in SPEED_UNITS:
                 raise InputError(Problem(f"speed_unit must be one of {SPEED_UNITS}, got {speed_unit!r}"))
             cols["speed"], unit = j, speed_unit
+        elif j is None and any(c.startswith(("speed_", "velocity_")) for c in canon):
+            k = next(i for i, c in enumerate(canon) if c.startswith(("speed_", "velocity_")))
+            problems.append(Problem("speed column with an unknown unit; use speed_mps, speed_mph or speed_kmh",
+                                    file=str(path), column=header[k]))
         elif j is not None:
             problems.append(Problem(
                 "speed column has no unit in its name; rename it speed_mps, speed_mph or speed_kmh "

@@ -473,7 +473,11 @@ def load_recording(
                                 file=str(path)))
     if "speed_mps" not in chosen:
         amb = [table.header[j] for j, c in enumerate(canon) if c in ("speed", "velocity", "vehicle_speed")]
-        if amb:
+        odd = [j for j, c in enumerate(canon) if c.startswith(("speed_", "velocity_", "vehicle_speed_"))]
+        if odd:
+            problems.append(Problem("speed column with an unknown unit; use speed_mps, speed_mph or speed_kmh",
+                                    **table.where(odd[0])))
+        elif amb:
             problems.append(Problem("speed column has no unit in its name; rename it speed_mps, speed_mph "
                                     "or speed_kmh", **table.where(canon.index(normalize_column_name(amb[0])))))
         else:

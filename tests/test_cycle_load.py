@@ -193,6 +193,8 @@ def test_bad_cells_named(tmp_path, text, column, row, what):
 def test_missing_columns(tmp_path):
     with pytest.raises(InputError, match="no speed column"):
         load_cycle(_write(tmp_path, "time_s,foo\n0,0\n"))
+    with pytest.raises(InputError, match="unknown unit"):
+        load_cycle(_write(tmp_path, "time_s,speed_knots\n0,0\n"))
     with pytest.raises(InputError, match="no time column"):
         load_cycle(_write(tmp_path, "foo,speed_mps\n0,0\n"))
     with pytest.raises(InputError, match="no bundled cycle"):

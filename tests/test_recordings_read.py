@@ -173,6 +173,7 @@ def test_xlsx(tmp_path):
     ("time_s,fuel_power_kw\n0,1\n1,1\n", "no speed column"),
     ("time_s,speed_mps\n0,1\n1,1\n", "no measured energy channel"),
     ("time_s,speed,fuel_power_kw\n0,1,1\n1,1,1\n", "no unit"),
+    ("time_s,speed_fps,fuel_power_kw\n0,1,1\n1,1,1\n", "unknown unit"),
     ("time_s,speed_mps,fuel_power_kw\n0,1,1\n1,x,1\n", "not a number"),
     ("time_s,speed_mps,fuel_power_kw\n0,1,1\n2,1,1\n1,1,1\n", "backwards"),
     ("time_s,speed_mps,battery_power_kw,soc\n0,1,1,80\n1,1,1,79\n", "soc_pct"),
