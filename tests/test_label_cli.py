@@ -83,3 +83,11 @@ def test_label_rows_reports_unsimulatable_vehicle():
     rows, problems = label_rows([good, broken], "2017", accel=False, progress=False)
     assert [r["vehicle_name"] for r in rows] == ["ok car"]
     assert len(problems) == 1 and problems[0].message.startswith("no battery:")
+
+
+def test_public_api_names():
+    import fastsim_panel as fp
+
+    cyc = fp.load_cycle("hwfet")
+    assert cyc.dist_mi == pytest.approx(10.26, abs=0.006)  # EPA: 10.26 mi
+    assert callable(fp.label_fe) and callable(fp.accel_test) and callable(fp.load_recording)
