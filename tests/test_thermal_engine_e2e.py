@@ -154,3 +154,29 @@ def test_phev_engine_runs_for_cabin_heat(wb, udds):
     assert cold.summary["fuel_kwh"] > 1.0
     assert cold.temps["engine_on_request"][1] == 1.0
     assert cold.temps["cabin_temp_c"][-1] > -7.0 + 5.0  # the coolant heat reached the cabin
+
+
+def _fe_loss(veh, cyc, cold_c=-6.7, warm_c=25.0):
+    """Fractional loss of fuel economy (or range), cold start at 20 degF vs cold start at 77 degF."""
+    w = fp.simulate(veh, cyc, thermal=True, ambient_temp_c=warm_c, init_temp_c=warm_c).summary
+    c = fp.simulate(veh, cyc, thermal=True, ambient_temp_c=cold_c, init_temp_c=cold_c).summary
+    if w["mpgge"]:
+        return 1.0 - c["mpgge"] / w["mpgge"]
+    return 1.0 - w["kwh_per_mi"] / c["kwh_per_mi"]
+
+
+def test_cold_weather_fuel_economy_loss_matches_doe_fact_1164(wb, udds):
+    """U.S. DOE VTO Fact of the Week #1164 (14 Dec 2020, from fueleconomy.gov "Fuel Economy in Cold
+    Weather", laboratory FTP tests): city fuel economy at 20 degF vs 77 degF is ~15 % lower for
+    conventional gasoline cars (Fact #818, 2014, ORNL over 600 vehicles: 12 %), ~30 % for hybrids and
+    nearly 40 % for all-electric vehicles.  Default parameter sets, UDDS cold start at both temperatures.
+    Tolerances: conventional 15 +- 5 points (spans the 12 % and 15 % publications and car-to-car spread);
+    BEV 40 +- 8 points (cabin parameters are estimates).  Hybrids: only the published ordering
+    (hybrid loss > conventional) is asserted, the model gives ~19 % (battery temperature effects are not
+    modelled, report 3.3.2)."""
+    conv = [_fe_loss(wb.vehicles[n], udds) for n in
+            ("2012 Ford Fusion", "2016 TOYOTA Camry 4cyl 2WD", "2016 TOYOTA Corolla 4cyl 2WD")]
+    for loss in conv:
+        assert loss == pytest.approx(0.15, abs=0.05)
+    assert _fe_loss(wb.vehicles["2017 CHEVROLET Bolt"], udds) == pytest.approx(0.40, abs=0.08)
+    assert _fe_loss(wb.vehicles["2016 Toyota Prius Two FWD"], udds) > max(conv)
