@@ -202,7 +202,8 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
              simulate_fn: Callable | None = None, conditions: dict | None = None,
              effects: list[str] | None = None, max_lag_s: int = 10, n_folds: int = 5,
              block_s: int = 60, min_gain: float = 0.08, window_s: int = 120,
-             rel_floor: float = 0.06, max_findings: int = 3) -> DiagnosisReport:
+             rel_floor: float = 0.06, max_scatter_rel: float = 0.06,
+             max_findings: int = 3) -> DiagnosisReport:
     """Diagnose which physics is missing from the model of a recording.
 
     Parameters
@@ -231,6 +232,9 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     window_s, rel_floor : float
         Mismatch windows: moving-average length [s] and practical significance floor as a
         fraction of the mean absolute measured power [-] (see :func:`locate.locate_mismatch`).
+    max_scatter_rel : float
+        Cap on the model's window-mean scatter used as the significance yardstick, as a
+        fraction of the mean absolute measured power [-].
     max_findings : int
         Most effects reported.
 
@@ -292,8 +296,18 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     t = np.asarray(cycle.time_s, float)
     meas_v = np.where(valid, measured, baseline_kw)  # invalid seconds carry no residual
 
+    # model scatter over minutes, estimated from this recording but capped at the accuracy of a
+    # calibrated model (the Validation Report's 5.6 % on-road RMSE): a missing effect that
+    # changes sign along the trip (grade) must not inflate the yardstick it is measured with
+    scale = min(locate.window_scale_kw(meas_v - baseline_kw, window_s, valid),
+                max_scatter_rel * float(np.mean(np.abs(meas_v[valid]))))
+
     def windows_of(pred):
-        return locate.locate_mismatch(t, meas_v, pred, sigma, window_s, rel_floor=rel_floor)
+        local = locate.locate_mismatch(t, meas_v, pred, sigma, window_s, rel_floor=rel_floor, scale_kw=scale)
+        if local:
+            return local
+        whole = locate.global_mismatch(t, meas_v, pred, valid, scale, window_s)
+        return [whole] if whole is not None else []
 
     mismatch = windows_of(baseline_kw)
     has_engine = vehicle.fc_max_power_kw > 0 and chan == "fuel_power_kw"

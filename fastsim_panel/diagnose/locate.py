@@ -180,9 +180,49 @@ def significance_threshold_kw(measured_kw: np.ndarray, sigma_kw: float, window_s
     return max(stat, practical, abs_floor_kw)
 
 
+def window_scale_kw(residual_kw: np.ndarray, window_s: int = 120, valid: np.ndarray | None = None) -> float:
+    """Robust scatter of the residual's non-overlapping window means [kW].
+
+    1.4826 x the median absolute deviation of the ``window_s`` means from their median.
+    It measures how far a calibrated model wanders from a recording over minutes when
+    nothing is missing (structural model error plus noise); being a median statistic it
+    ignores a localised excess (cold start) and a common offset (HVAC) alike.
+    """
+    r = np.asarray(residual_kw, float)
+    ok = np.ones(len(r), bool) if valid is None else np.asarray(valid, bool)
+    w = int(max(1, window_s))
+    means = [r[i : i + w][ok[i : i + w]].mean() for i in range(0, len(r) - w + 1, w) if ok[i : i + w].sum() > w // 2]
+    if len(means) < 3:
+        return 0.0
+    m = np.asarray(means)
+    return float(_MAD_TO_SIGMA * np.median(np.abs(m - np.median(m))))
+
+
+def global_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: np.ndarray,
+                    valid: np.ndarray, scale_kw: float, window_s: int = 120, z: float = 4.0,
+                    rel_floor: float = 0.05) -> MismatchWindow | None:
+    """The whole recording as one mismatch window when its mean residual is significant.
+
+    Significant = the mean residual exceeds ``z`` standard errors of a mean of independent
+    ``window_s`` windows of scatter ``scale_kw`` and ``rel_floor`` of the mean absolute
+    measured power (the few-percent accuracy of a calibrated model).
+    """
+    t = np.asarray(time_s, float)
+    r = (np.asarray(measured_kw, float) - np.asarray(simulated_kw, float))[valid]
+    if len(r) == 0:
+        return None
+    n_w = max(len(r) / max(window_s, 1), 1.0)
+    mean = float(r.mean())
+    floor = rel_floor * float(np.mean(np.abs(np.asarray(measured_kw, float)[valid])))
+    if abs(mean) > max(z * scale_kw / np.sqrt(n_w), floor):
+        return MismatchWindow(float(t[0]), float(t[-1]), float(r.sum()) / S_PER_H)
+    return None
+
+
 def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: np.ndarray,
                     sigma_kw: float | None = None, window_s: int = 120, z: float = 4.0,
-                    rel_floor: float = 0.06) -> list[MismatchWindow]:
+                    rel_floor: float = 0.06, scale_kw: float = 0.0,
+                    z_scale: float = 3.5) -> list[MismatchWindow]:
     """Time windows where the moving-average residual exceeds the significance threshold.
 
     Parameters
@@ -197,6 +237,9 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
         Length of the centred moving average [s].
     z, rel_floor : float
         See :func:`significance_threshold_kw`.
+    scale_kw, z_scale : float
+        Window-mean scatter of the model without missing physics (:func:`window_scale_kw`)
+        and the number of such scatters a window must exceed.
 
     Returns
     -------
@@ -211,7 +254,7 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
         return []
     sigma = noise_sigma_kw(r) if sigma_kw is None else sigma_kw
     w = int(min(window_s, n))
-    thr = significance_threshold_kw(measured_kw, sigma, w, z, rel_floor)
+    thr = max(significance_threshold_kw(measured_kw, sigma, w, z, rel_floor), z_scale * scale_kw)
     kernel = np.ones(w) / w
     smooth = np.convolve(r, kernel, mode="same")
     # edge correction: the 'same' convolution divides by w where fewer samples overlap

@@ -1,0 +1,95 @@
+"""Synthetic evaluation of the diagnosis with the project's engine (the honest one).
+
+The recordings come from :mod:`synthetic.model` (an independent implementation); the
+diagnosis simulates with :func:`fastsim_panel.engine.simulate`.  As a user would, each
+vehicle is first calibrated on effect-free reference recordings (UDDS and HWFET alone),
+starting from its nominal specifications; then every evaluation case is diagnosed.
+
+Run ``python -m synthetic.evaluate`` from ``tests/`` to print the confusion table.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from collections import Counter
+from pathlib import Path
+
+from fastsim_panel.calibrate import calibrate
+from fastsim_panel.diagnose import EFFECT_NAMES, diagnose
+from fastsim_panel.recordings import load_recording
+from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
+
+from . import cases as C
+from . import model as M
+
+
+def nominal_vehicle(sv: M.SynthVehicle) -> Vehicle:
+    """Project vehicle with the synthetic vehicle's nominal specifications."""
+    common = dict(name=sv.name, drag_coef=sv.drag_coef, frontal_area_m2=sv.frontal_area_m2,
+                  mass_override_kg=sv.mass_kg, wheel_rr_coef=sv.rr_coef, aux_power_kw=sv.aux_kw)
+    if sv.kind == "conv":
+        return Vehicle(powertrain=Powertrain.CONV, fc_max_power_kw=sv.peak_kw, fc_eff_type=FcType.SI,
+                       fs_energy_kwh=500.0, **common)
+    return Vehicle(powertrain=Powertrain.BEV, mc_max_power_kw=sv.peak_kw, ess_max_power_kw=sv.peak_kw * 1.2,
+                   ess_max_energy_kwh=40.0, min_soc=0.05, max_soc=0.95, fc_max_power_kw=0.0,
+                   fs_max_power_kw=0.0, **common)
+
+
+def calibrated_vehicle(sv: M.SynthVehicle, folder: Path) -> tuple[Vehicle, dict]:
+    """Nominal vehicle calibrated on the effect-free reference recordings."""
+    paths = [c.write_csv(folder) for c in C.reference_cases(sv)]
+    params = ["fc_eff_scale", "aux_power_kw"] if sv.kind == "conv" else ["mc_eff_scale", "aux_power_kw"]
+    res = calibrate(nominal_vehicle(sv), paths, params, objective="rmse")
+    return res.vehicle, res.to_dict()
+
+
+def run(cases=None, folder: Path | None = None) -> list[dict]:
+    """Diagnose every case; one row per case with truth, found effects and errors."""
+    folder = Path(folder or tempfile.mkdtemp(prefix="synth_eval_"))
+    cases = C.evaluation_cases() if cases is None else cases
+    vehicles = {}
+    rows = []
+    for case in cases:
+        if case.vehicle.name not in vehicles:
+            vehicles[case.vehicle.name] = calibrated_vehicle(case.vehicle, folder)[0]
+        rep = diagnose(load_recording(case.write_csv(folder)), vehicles[case.vehicle.name])
+        rows.append({"case": case.name, "kind": case.vehicle.kind, "truth": case.effects,
+                     "found": tuple(rep.effects), "unexplained": rep.unexplained,
+                     "before_pct": rep.baseline["energy_error_pct"], "after_pct": rep.final["energy_error_pct"],
+                     "before_rmse": rep.baseline["rmse_kw"], "after_rmse": rep.final["rmse_kw"],
+                     "parameters": [{k: v for k, v in f.parameters.items() if k != "grade"} for f in rep.findings]})
+    return rows
+
+
+def confusion(rows: list[dict]) -> tuple[list[str], dict]:
+    """Rows: true effect ('none' for controls); columns: effects named (each named effect counted)."""
+    cols = list(EFFECT_NAMES) + ["(none)", "unexplained"]
+    table: dict[str, Counter] = {}
+    for r in rows:
+        for t in (r["truth"] or ("none",)):
+            c = table.setdefault(t, Counter())
+            c["n"] += 1
+            for f in r["found"]:
+                c[f] += 1
+            if not r["found"]:
+                c["(none)"] += 1
+            if r["unexplained"]:
+                c["unexplained"] += 1
+    return cols, table
+
+
+def markdown(rows: list[dict]) -> str:
+    cols, table = confusion(rows)
+    head = "| true effect | n | " + " | ".join(cols) + " |\n|---|---|" + "---|" * len(cols) + "\n"
+    body = "".join(f"| {t} | {c['n']} | " + " | ".join(str(c.get(k, 0)) for k in cols) + " |\n"
+                   for t, c in table.items())
+    exact = sum(set(r["found"]) == set(r["truth"]) for r in rows)
+    return head + body + f"\nexact set named in {exact} of {len(rows)} cases\n"
+
+
+if __name__ == "__main__":
+    rows = run()
+    for r in rows:
+        print(f"{r['case']:40s} found {','.join(r['found']) or '-':45s} unexpl {r['unexplained']!s:5s} "
+              f"energy {r['before_pct']:+6.1f} -> {r['after_pct']:+6.1f} %  {r['parameters']}")
+    print(markdown(rows))
