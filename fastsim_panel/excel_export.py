@@ -430,7 +430,7 @@ def write_results(
         _summary_sheet(wb.create_sheet(summary_name), results, names or [None] * len(results))
     if label_rows:
         _label_sheet(wb.create_sheet(label_name), list(label_rows), by_name)
-    for name, res in zip(names, results):
+    for name, res in zip(names, results, strict=False):
         try:
             _trace_sheet(wb.create_sheet(name), res)
         except ValueError as exc:  # results computed without traces

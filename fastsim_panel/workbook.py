@@ -583,7 +583,7 @@ def _cross_checks(kw: Mapping[str, Any]) -> list[tuple[str, str]]:
     ):
         frac, emap = v[frac_field], v[map_field]
         if frac is not None:
-            if any(b <= a for a, b in zip(frac, frac[1:])):
+            if any(b <= a for a, b in zip(frac, frac[1:], strict=False)):
                 out.append(("power fractions must be strictly increasing", frac_col))
                 continue
             if frac[0] != 0.0 or frac[-1] != 1.0:

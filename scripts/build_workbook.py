@@ -22,7 +22,12 @@ import sys
 from pathlib import Path
 
 from fastsim_panel.errors import InputError
-from fastsim_panel.workbook import REPO_ROOT, bundled_workbook_path, read_fastsim_csv, write_workbook
+from fastsim_panel.workbook import (
+    REPO_ROOT,
+    bundled_workbook_path,
+    read_fastsim_csv,
+    write_workbook,
+)
 
 SOURCE_CSV = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
 

@@ -55,10 +55,10 @@ def test_sheets_units_values_and_charts(tmp_path):
     assert wb.sheetnames == ["Summary", *names, "Vehicles used", "About"]
     ws = wb["Summary"]
     header = [c.value for c in ws[1]]
-    units = dict(zip(header, (c.value for c in ws[2])))
+    units = dict(zip(header, (c.value for c in ws[2]), strict=True))
     assert header[:4] == ["vehicle_name", "powertrain", "cycle", "mpgge"] and "extra_metric" in header
     assert units["mpgge"] == "mpgge" and units["fuel_kwh"] == "kWh" and units["dist_mi"] == "mi"
-    rows = [dict(zip(header, (c.value for c in r))) for r in ws.iter_rows(min_row=3)]
+    rows = [dict(zip(header, (c.value for c in r), strict=True)) for r in ws.iter_rows(min_row=3)]
     assert [(r["cycle"], r["mpgge"], r["powertrain"]) for r in rows] == [("udds", 30.0, "Conv"), ("hwfet", 40.0, "Conv")]
     assert rows[0]["kwh_per_mi"] is None  # not applicable -> empty cell
     assert ws.cell(3, header.index("trace_sheet") + 1).hyperlink.location == f"'{names[0]}'!A1"
@@ -85,7 +85,7 @@ def test_vehicles_used_sheet_reads_back_as_a_vehicle_workbook(tmp_path):
     back = load_workbook(out)
     assert back.sheet_name == "Vehicles used"
     assert list(back.vehicles) == ["Car A", "Car B"]
-    for got, want in zip(back.vehicles.values(), (a.vehicle, b.vehicle)):
+    for got, want in zip(back.vehicles.values(), (a.vehicle, b.vehicle), strict=True):
         # Vehicle's default 26.8 m/s in mph needs 17 digits; openpyxl writes 16 (see workbook tests)
         assert got.max_accel_buffer_speed_mps == pytest.approx(want.max_accel_buffer_speed_mps, rel=6.2e-16)
         assert got.replace(max_accel_buffer_speed_mps=want.max_accel_buffer_speed_mps) == want
@@ -100,7 +100,7 @@ def test_label_sheet_with_published_values_and_scatter_chart(tmp_path):
     ws = openpyxl.load_workbook(out)["Label"]
     header = [c.value for c in ws[1]]
     assert header[:2] == ["vehicle_name", "adj_comb_mpgge"] and "val_comb_mpgge" in header
-    units = dict(zip(header, (c.value for c in ws[2])))
+    units = dict(zip(header, (c.value for c in ws[2]), strict=True))
     assert units["adj_comb_mpgge"] == "mpgge" and units["val_comb_mpgge"] == "mpgge" and units["accel_0_60_s"] == "s"
     col = header.index("val_comb_mpgge") + 1
     assert [ws.cell(r, col).value for r in (3, 4)] == [31.0, 40.0]
@@ -118,7 +118,7 @@ def test_trace_sheet_names_are_excel_safe_and_unique():
     names = trace_sheet_names(results, taken={"Summary"})
     assert len(set(n.lower() for n in names)) == 3
     assert all(len(n) <= 31 and not set(n) & set("[]:*?/\\'") for n in names)
-    assert all(n.endswith(c) for n, c in zip(names, ("udds", "udds", "wltc_3b")))
+    assert all(n.endswith(c) for n, c in zip(names, ("udds", "udds", "wltc_3b"), strict=True))
 
 
 def test_existing_output_refused_and_overwrite(tmp_path):

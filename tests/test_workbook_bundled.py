@@ -167,7 +167,7 @@ def test_layout_groups_units_comments_validation_freeze():
         csv_header = next(csv.reader(fh))
     assert set(csv_header) <= set(header)  # every database column is a workbook column
     assert header[:2] == ["selection", "Scenario name"]
-    units = dict(zip(header, (c.value for c in ws[3])))
+    units = dict(zip(header, (c.value for c in ws[3]), strict=True))
     assert units["glider_kg"] == "kg" and units["mph_fc_on"] == "mph" and units["fs_kwh"] == "kWh"
     groups = [c.value for c in ws[1] if c.value]
     assert groups[0] == "Vehicle" and groups[-1].startswith("Validation") and len(groups) == 9

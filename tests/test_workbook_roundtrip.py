@@ -44,7 +44,7 @@ def test_unit_converted_columns_round_trip(tmp_path):
     back = load_workbook(write_workbook(vehicles, tmp_path / "s.xlsx")).vehicles
     # openpyxl writes numbers with 16 significant digits: a random double (17 digits) comes
     # back within half a unit of the 16th digit (<= 5e-16 relative) plus one rounding (1.1e-16)
-    for b, s in zip(back.values(), speeds):
+    for b, s in zip(back.values(), speeds, strict=True):
         assert b.fc_on_speed_mps == pytest.approx(s, rel=6.2e-16, abs=0)
         assert b.max_accel_buffer_speed_mps == pytest.approx(s, rel=6.2e-16, abs=0)
     # values typed in mph (all of FASTSim's) come back bit for bit, and are shown as typed

@@ -38,7 +38,12 @@ def _unique_name(name: str, taken: set[str]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fastsim_panel.workbook import bundled_workbook_path, load_workbook, read_fastsim_csv, write_workbook
+    from fastsim_panel.workbook import (
+        bundled_workbook_path,
+        load_workbook,
+        read_fastsim_csv,
+        write_workbook,
+    )
 
     base_path = args.workbook or bundled_workbook_path()
     out = args.out
