@@ -90,6 +90,15 @@ HEV_FC_FRAC_OF_RATED = 1.0
 HEV_MC_FRAC_OF_FC = 0.7
 HEV_ESS_KWH = 1.0
 
+#: Fraction of the weight on the driven axle(s) by drive code.  FASTSim's traction limit
+#: ``mu f g / (1 + h mu / L)`` is written for front drive (weight moves off the driven axle
+#: under acceleration).  Front drive: FASTSim's 0.61.  Rear drive (and part-time 4WD, driven
+#: on the rear axle on the dyno): ~50 % static rear load, on which weight moves *onto* the
+#: driven axle, ``0.5 / (1 - h mu / L)``, expressed in FASTSim's formula as
+#: ``0.5 (1 + h mu / L) / (1 - h mu / L)`` = 0.67 with the default h = 0.53 m, mu = 0.7,
+#: L = 2.6 m.  All-wheel and 4-wheel drive: every wheel driven, 1.0.
+_DRIVE_AXLE_FRAC = {"F": 0.61, "R": 0.67, "P": 0.67, "A": 1.0, "4": 1.0}
+
 # --------------------------------------------------------------------------- column map
 #: EPA column name -> internal name (renamed at the boundary; pvlib's VARIABLE_MAP idea).
 VARIABLE_MAP: dict[str, str] = {
@@ -402,7 +411,7 @@ def _make_vehicle(name: str, c, powertrain: Powertrain, fuel_kind: str, drag_coe
     """One base vehicle from the public fields; documented defaults elsewhere."""
     mass_kg = float(c.etw_lb) * units.KG_PER_LB
     rated_kw = float(c.rated_hp) * KW_PER_HP
-    drive_frac = {"F": 0.61, "R": 0.45, "A": 1.0, "4": 1.0, "P": 0.45}.get(c.drive_code, 0.61)
+    drive_frac = _DRIVE_AXLE_FRAC.get(c.drive_code, _DRIVE_AXLE_FRAC["F"])
     common = dict(
         name=name, year=int(c.year), drag_coef=drag_coef, frontal_area_m2=frontal_area_m2,
         wheel_rr_coef=rr_coef, mass_override_kg=mass_kg, drive_axle_weight_frac=drive_frac,
@@ -817,7 +826,7 @@ def transmission_map(vehicle: Vehicle, scale: float) -> Vehicle:
     at 0.45 (the best production spark-ignition engines reach ~0.40-0.41 brake thermal
     efficiency).
     """
-    from fastsim_panel.engine.components import fc_eff_map
+    from fastsim_panel.vehicle import fc_eff_map
 
     frac, eff = fc_eff_map(vehicle)
     eff = np.asarray(eff, float) * scale

@@ -196,7 +196,7 @@ def _scatter_figure(title: str, frame, x: str, y: str, x_label: str, y_label: st
             fig.line([lo, hi], [lo * (1 + sgn * band), hi * (1 + sgn * band)], color="grey",
                      line_dash="dashed" if band == 0.05 else "dotted")
     for ph, g in frame.groupby("physics", sort=False):
-        src = ColumnDataSource(g[["name", x, y, "trans_group", "drive_code", "powertrain"]])
+        src = ColumnDataSource({c: g[c].tolist() for c in ("name", x, y, "trans_group", "drive_code", "powertrain")})
         fig.scatter(x, y, source=src, size=5, alpha=0.6, color=_COLORS.get(ph, "black"),
                     legend_label=str(ph))
     fig.add_tools(HoverTool(tooltips=[("vehicle", "@name"), ("measured", f"@{{{x}}}{{0.00}}"),
