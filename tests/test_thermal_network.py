@@ -206,10 +206,14 @@ def test_phev_requests_engine_for_cabin_heat():
     s = _cabin_state(22.0, engine_c=-5.0)
     thermal_demand(s, p, 1.0, 5.0, 22.0)
     assert s[ENGINE_ON_REQUEST] == 0.0
+    hev = pack_param_set(get_param_set("hybrid"), PowertrainCode.HEV)
+    s = _cabin_state(-5.0, engine_c=-5.0)
+    thermal_demand(s, hev, 1.0, 5.0, -5.0)
+    assert s[ENGINE_ON_REQUEST] == 1.0  # a full hybrid's heater also lives on the coolant
     conv = pack_param_set(get_param_set("car_si"), PowertrainCode.CONV)
     s = _cabin_state(-5.0, engine_c=-5.0)
     thermal_demand(s, conv, 1.0, 5.0, -5.0)
-    assert s[ENGINE_ON_REQUEST] == 0.0  # only PHEVs ask
+    assert s[ENGINE_ON_REQUEST] == 0.0  # a conventional engine is on anyway: no request
 
 
 def test_cabin_in_the_sun_settles_at_the_conduction_balance():

@@ -117,6 +117,7 @@ from fastsim_panel.thermal.params import (
 from fastsim_panel.units import W_PER_KW, ZERO_C_IN_K
 
 _NETWORK = 2  # EngineModel.NETWORK
+_HEV = 1  # PowertrainCode.HEV
 _PHEV = 2  # PowertrainCode.PHEV
 _BEV = 3  # PowertrainCode.BEV
 
@@ -186,13 +187,15 @@ def cabin_htc_w_per_k(speed_mps, params):
 @njit(cache=True)
 def hvac_request(state, params, speed_mps, ambient_temp_c):
     """HVAC heat to the cabin [W] (+ heating, - cooling), its auxiliary power [kW] and the
-    PHEV engine request [0/1], from the cabin heat balance at the set-point (eq. 14).
+    engine request of a PHEV (report 3.3.3) or HEV (same logic: heat only from the coolant)
+    [0/1], from the cabin heat balance at the set-point (eq. 14).
 
     The request is the load that holds the set-point (conduction, sky and sun at the set-point)
     plus a pull toward it with time constant ``cab_pull_time_s``; heating is limited by the
     heater core (coolant vehicles: ``m_air cp eff (T_cool - T_intake)``, eq. 5 intake mix) or the
     electric heater capacity (BEV, aux = Q / COP, eqs. 27-28); the heater-core blower ramps up
-    between ``heater_coolant_start_c`` and ``heater_coolant_full_c`` (cold-engine lockout); cooling by ``ac_max_kw``
+    between ``heater_coolant_start_c`` and ``heater_coolant_full_c`` (cold-engine lockout);
+    cooling by ``ac_max_kw``
     (aux = Q / COP_AC, eq. 17).
     """
     if params[P_HVAC_ON] == 0.0:
@@ -219,7 +222,8 @@ def hvac_request(state, params, speed_mps, ambient_temp_c):
             q_max_w *= min(1.0, max(0.0, blower))
             q_w = min(q_req_w, max(0.0, q_max_w))
             aux_kw = 0.0
-            if int(params[P_POWERTRAIN]) == _PHEV and q_req_w > params[P_PHEV_HEAT_REQ_KW] * W_PER_KW:
+            pt = int(params[P_POWERTRAIN])
+            if (pt == _PHEV or pt == _HEV) and q_req_w > params[P_PHEV_HEAT_REQ_KW] * W_PER_KW:
                 request = 1.0
     else:
         q_w = max(q_req_w, -params[P_AC_MAX_KW] * W_PER_KW)

@@ -119,7 +119,7 @@ class ThermalParams:
     ev_heater_max_kw: float = _p("kW", "electric heating capacity (heat pump + PTC), BEV", 6.0, "cabin")
     hp_cop_slope_per_k: float = _p("1/K", "heat-pump COP slope c1, per degC ambient (eq. 28)", 0.05, "cabin")
     hp_cop_offset: float = _p("-", "heat-pump COP at 0 degC c2 (eq. 28); COP = max(1, c1 T + c2)", 2.0, "cabin")
-    phev_heat_request_kw: float = _p("kW", "PHEV: cabin heat demand above which the engine is requested on (section 3.3.3)", 0.5, "cabin")
+    phev_heat_request_kw: float = _p("kW", "PHEV / HEV: cabin heat demand above which the engine is requested on (section 3.3.3)", 0.5, "cabin")
     # --- battery and motor (eqs. 21-24)
     ess_thermal_mass_kj_per_k: float = _p("kJ/K", "battery thermal mass m_bat", 200.0, "battery")
     ess_htc_amb_w_per_k: float = _p("W/K", "battery-to-ambient conductance at rest a2_bat (eq. 22)", 5.0, "battery")

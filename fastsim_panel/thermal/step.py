@@ -20,7 +20,7 @@ At each step i the kernel calls, in this order:
 
 The kernel copies ``state`` into its per-step history every step.
 
-PHEV (report 3.3.3): after ``thermal_demand``, ``state[ENGINE_ON_REQUEST] == 1.0`` means the
+PHEV and HEV (report 3.3.3): after ``thermal_demand``, ``state[ENGINE_ON_REQUEST] == 1.0`` means the
 cabin needs heat and the engine should be forced on (``engine_on_requested(state)``).
 """
 
