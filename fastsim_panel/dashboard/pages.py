@@ -60,9 +60,13 @@ def _fmt_table(df: pd.DataFrame, **kw) -> pn.widgets.Tabulator:
     """A read-only Tabulator: numbers to 3 decimals, empty for not applicable, units in titles."""
     from bokeh.models.widgets.tables import NumberFormatter
 
-    formatters = {c: NumberFormatter(format="0,0.000", nan_format="–") for c in df.columns
-                  if pd.api.types.is_float_dtype(df[c])}
-    return pn.widgets.Tabulator(df, disabled=True, show_index=False, formatters=formatters,
+    formatters: dict = {c: NumberFormatter(format="0,0.000", nan_format="–") for c in df.columns
+                        if pd.api.types.is_float_dtype(df[c])}
+    widths = {}
+    for c in df.columns:  # long text (explanations) wraps in a fixed-width column
+        if df[c].dtype == object and df[c].map(lambda x: len(str(x))).max() > 60:
+            formatters[c], widths[c] = {"type": "textarea"}, 520
+    return pn.widgets.Tabulator(df, disabled=True, show_index=False, formatters=formatters, widths=widths,
                                 titles={c: TITLES.get(c, c) for c in df.columns},
                                 layout="fit_data_table", sizing_mode="stretch_width", **kw)
 
@@ -405,26 +409,37 @@ class ValidationPage(Page):
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
                                                css_classes=["validation-progress"])
         self.status = pn.pane.Markdown("")
-        self.plots = pn.Row(sizing_mode="stretch_width")
+        self.figures = {m: plots.ValidationPlot(m, axis.split(" [")[0].capitalize(), axis)
+                        for m, (_, _, axis) in VALIDATION_METRICS.items()}
+        self.plots = pn.Row(*[pn.pane.Bokeh(f.figure, sizing_mode="stretch_width") for f in self.figures.values()],
+                            sizing_mode="stretch_width")
+        self.legend = pn.pane.HTML(" ".join(
+            f"<span style='color:{c};font-size:18px'>&#9679;</span> {p}&nbsp;&nbsp;"
+            for p, c in plots.POWERTRAIN_COLORS.items()), margin=(0, 10))
         self.shares = pn.pane.Markdown("")
         self._draw()
 
     def _draw(self):
         frame = self.app.validation.frame
-        figs, lines = [], []
+        lines = []
+        with pn.io.unlocked():  # raw Bokeh sources are updated in place
+            for fig in self.figures.values():
+                fig.update(frame)
+        if frame is None:
+            return
         for metric, (_, _, axis) in VALIDATION_METRICS.items():
             sh = self.app.validation.shares(metric)
-            figs.append(pn.pane.Bokeh(plots.validation_figure(frame, metric, axis.split(" [")[0].capitalize(), axis),
-                                      sizing_mode="stretch_width"))
-            if frame is not None:
-                if sh["n"]:
-                    lines.append(f"| {axis} | {sh['n']} | {100 * sh['within_5']:.0f} % | {100 * sh['within_10']:.0f} % |")
-                else:
-                    lines.append(f"| {axis} | 0 | - | - |")
-        self.plots[:] = figs
-        if lines:
-            self.shares.object = ("| quantity | vehicles with a published value | within ±5 % | within ±10 % |\n"
-                                  "|---|---|---|---|\n" + "\n".join(lines))
+            if sh["n"]:
+                lines.append(f"| {axis} | {sh['n']} | {100 * sh['within_5']:.0f} % | {100 * sh['within_10']:.0f} % |")
+            else:
+                lines.append(f"| {axis} | 0 | – | – |")
+        notes = []
+        for metric, (_, _, axis) in VALIDATION_METRICS.items():
+            missing = self.app.validation.shares(metric)["no_model"]
+            if missing:
+                notes.append(f"No model value for {axis} (not reached or not applicable): {', '.join(missing)}.")
+        self.shares.object = ("| quantity | vehicles compared | within ±5 % | within ±10 % |\n"
+                              "|---|---|---|---|\n" + "\n".join(lines) + "\n\n" + "  \n".join(notes))
 
     async def _on_run(self, event=None):
         self.run_btn.disabled = True
@@ -451,7 +466,8 @@ class ValidationPage(Page):
             "Model versus the published values in the workbook (`val_*` columns) for every vehicle: "
             "combined EPA-adjusted fuel economy, electricity consumption and 0-60 mph time. "
             "Shaded: ±5 % and ±10 % of the published value.")
-        return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress, self.shares, self.plots,
+        return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress, self.shares, self.legend,
+                         self.plots,
                          sizing_mode="stretch_width", css_classes=["page-validation"])
 
 
@@ -466,7 +482,8 @@ class DiagnosePage(Page):
         d = app.diagnose
         self.upload = pn.widgets.FileInput(accept=".csv,.xlsx,.txt", css_classes=["rec-upload"])
         self.upload.param.watch(self._on_upload, "value")
-        self.vehicle = pn.widgets.Select.from_param(d.param.vehicle, label="Vehicle", width=320)
+        self.vehicle = pn.widgets.Select.from_param(d.param.vehicle, label="Vehicle", width=320,
+                                                    css_classes=["diag-vehicle"])
         self.run_btn = pn.widgets.Button(label="Diagnose", color="primary", css_classes=["diagnose-btn"])
         self.run_btn.on_click(self._on_run)
         self.status = pn.pane.Markdown("*Upload a recording (Argonne D3, BMW i3 trip, or generic CSV).*")

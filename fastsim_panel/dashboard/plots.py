@@ -253,42 +253,64 @@ def thermal_figures(cold, hot, channels_of) -> object:
 POWERTRAIN_COLORS = {"Conv": PALETTE[0], "HEV": PALETTE[1], "PHEV": PALETTE[2], "BEV": PALETTE[3]}
 
 
-def validation_figure(frame: pd.DataFrame | None, metric: str, title: str, axis: str):
-    """Model versus published value, one point per vehicle, 1:1 line and ±5 % / ±10 % bands.
-
-    Parameters
-    ----------
-    frame : DataFrame
-        Columns ``vehicle``, ``powertrain``, ``model_<metric>``, ``label_<metric>``.
-    metric : str
-        e.g. ``"comb_mpgge"``; the source is named ``validation_<metric>``.
-    """
-    fig = _fig(title, f"model {axis}", height=380, x_label=f"published {axis}")
-    fig.sizing_mode = "stretch_width"
+def _validation_data(frame: pd.DataFrame | None, metric: str) -> dict[str, list]:
+    cols = ["vehicle", "powertrain", "label", "model", "error_pct", "color"]
     if frame is None or frame.empty:
-        src = ColumnDataSource({"vehicle": [], "powertrain": [], "label": [], "model": [],
-                                "error_pct": [], "color": []}, name=f"validation_{metric}")
-        fig.scatter("label", "model", source=src)
-        return fig
+        return {c: [] for c in cols}
     sub = frame[["vehicle", "powertrain", f"label_{metric}", f"model_{metric}"]].copy()
     sub.columns = ["vehicle", "powertrain", "label", "model"]
     sub = sub[np.isfinite(sub["label"].astype(float)) & np.isfinite(sub["model"].astype(float))]
     sub["error_pct"] = 100.0 * (sub["model"] / sub["label"] - 1.0)
     sub["color"] = [POWERTRAIN_COLORS.get(p, "#444444") for p in sub["powertrain"]]
-    src = ColumnDataSource(sub, name=f"validation_{metric}")
-    hi = float(max(sub["label"].max(), sub["model"].max())) * 1.08 if len(sub) else 1.0
-    x = np.array([0.0, hi])
-    fig.varea(x=x, y1=x * 0.90, y2=x * 1.10, fill_color="#4caf50", fill_alpha=0.10, legend_label="±10 %")
-    fig.varea(x=x, y1=x * 0.95, y2=x * 1.05, fill_color="#4caf50", fill_alpha=0.20, legend_label="±5 %")
-    fig.line(x, x, color="#333333", line_dash="dashed", legend_label="1:1")
-    pts = fig.scatter("label", "model", source=src, size=9, color="color", line_color="white",
-                      alpha=0.9, legend_field="powertrain")
-    fig.add_tools(HoverTool(renderers=[pts], tooltips=[
-        ("vehicle", "@vehicle"), ("powertrain", "@powertrain"), ("published", "@label{0.000}"),
-        ("model", "@model{0.000}"), ("error", "@error_pct{+0.0} %")]))
-    fig.x_range, fig.y_range = Range1d(0, hi), Range1d(0, hi)
-    fig.legend.location = "top_left"
-    return fig
+    return {c: list(sub[c]) for c in cols}
+
+
+class ValidationPlot:
+    """Model versus published value, one point per vehicle, 1:1 line and ±5 % / ±10 % bands.
+
+    The point source is named ``validation_<metric>`` (columns ``vehicle, powertrain,
+    label, model, error_pct``); :meth:`update` replaces its data in place (call it inside
+    ``pn.io.unlocked()`` under a server).
+    """
+
+    def __init__(self, metric: str, title: str, axis: str):
+        self.metric = metric
+        fig = _fig(title, f"model {axis}", height=380, x_label=f"published {axis}")
+        self.bands = ColumnDataSource({"x": [0.0, 1.0], "lo10": [0.0, 0.9], "hi10": [0.0, 1.1],
+                                       "lo5": [0.0, 0.95], "hi5": [0.0, 1.05]})
+        fig.varea(x="x", y1="lo10", y2="hi10", source=self.bands, fill_color="#4caf50", fill_alpha=0.10,
+                  legend_label="±10 %")
+        fig.varea(x="x", y1="lo5", y2="hi5", source=self.bands, fill_color="#4caf50", fill_alpha=0.22,
+                  legend_label="±5 %")
+        fig.line("x", "x", source=self.bands, color="#333333", line_dash="dashed", legend_label="1:1")
+        self.source = ColumnDataSource(_validation_data(None, metric), name=f"validation_{metric}")
+        pts = fig.scatter("label", "model", source=self.source, size=9, color="color", line_color="white",
+                          alpha=0.9)
+        fig.add_tools(HoverTool(renderers=[pts], tooltips=[
+            ("vehicle", "@vehicle"), ("powertrain", "@powertrain"), ("published", "@label{0.000}"),
+            ("model", "@model{0.000}"), ("error", "@error_pct{+0.0} %")]))
+        fig.x_range, fig.y_range = Range1d(0, 1), Range1d(0, 1)
+        fig.legend.location = "top_left"
+        self.figure = fig
+
+    def update(self, frame: pd.DataFrame | None) -> int:
+        """Show ``frame`` (columns ``vehicle, powertrain, model_<metric>, label_<metric>``); return the point count."""
+        data = _validation_data(frame, self.metric)
+        self.source.data = data
+        values = [v for v in data["label"] + data["model"] if np.isfinite(v)]
+        hi = float(max(values)) * 1.08 if values else 1.0
+        self.bands.data = {"x": [0.0, hi], "lo10": [0.0, 0.9 * hi], "hi10": [0.0, 1.1 * hi],
+                           "lo5": [0.0, 0.95 * hi], "hi5": [0.0, 1.05 * hi]}
+        self.figure.x_range.end = hi
+        self.figure.y_range.end = hi
+        return len(data["vehicle"])
+
+
+def validation_figure(frame: pd.DataFrame | None, metric: str, title: str, axis: str):
+    """A new :class:`ValidationPlot` figure showing ``frame``."""
+    plot = ValidationPlot(metric, title, axis)
+    plot.update(frame)
+    return plot.figure
 
 
 # --------------------------------------------------------------------------- diagnose
@@ -343,5 +365,5 @@ def diagnose_figure(time_s, measured_kw, simulated_kw, improved_kw=None, windows
     return gridplot([[sp], [fig]], sizing_mode="stretch_width", toolbar_location="right")
 
 
-__all__ = ["TracePlots", "trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
+__all__ = ["TracePlots", "ValidationPlot", "trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
            "empty_figure"]

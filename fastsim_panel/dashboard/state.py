@@ -632,11 +632,13 @@ class ValidationState(param.Parameterized):
     def shares(self, metric: str) -> dict[str, float]:
         """Share of vehicles within 5 % and 10 % of the published value, and the pair count."""
         if self.frame is None or self.frame.empty:
-            return {"n": 0, "within_5": float("nan"), "within_10": float("nan")}
+            return {"n": 0, "within_5": float("nan"), "within_10": float("nan"), "no_model": []}
         m = self.frame[f"model_{metric}"].to_numpy(float)
         p = self.frame[f"label_{metric}"].to_numpy(float)
         n = int(np.sum(np.isfinite(m) & np.isfinite(p)))
-        return {"n": n, "within_5": within_share(m, p, 0.05), "within_10": within_share(m, p, 0.10)}
+        no_model = list(self.frame.loc[np.isfinite(p) & ~np.isfinite(m), "vehicle"])
+        return {"n": n, "within_5": within_share(m, p, 0.05), "within_10": within_share(m, p, 0.10),
+                "no_model": no_model}
 
 
 # --------------------------------------------------------------------------- diagnose

@@ -1,0 +1,98 @@
+"""Validation scatter, Export download and Diagnose findings in the served app."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+import openpyxl
+from dash_browser import goto_tab, model_data_js, open_app, screenshot
+
+REFERENCE_DB = Path(__file__).resolve().parents[1] / "data" / "reference" / "FASTSim_py_veh_db.csv"
+RECORDING = Path(__file__).resolve().parents[1] / "data" / "recordings" / "61811012 Test Data.txt"
+
+
+def _published(column: str) -> set[str]:
+    """Vehicles of the FASTSim database with a published value in ``column`` (0 / empty = unknown)."""
+    with open(REFERENCE_DB, newline="", encoding="utf-8-sig") as fh:
+        rows = list(csv.DictReader(fh))
+    out = set()
+    for row in rows:
+        text = (row.get(column) or "").strip()
+        try:
+            if float(text) != 0.0:
+                out.add(row["Scenario name"])
+        except ValueError:
+            pass
+    return out
+
+
+# Vehicles with a published value that the model cannot reach: FASTSim 2.1.5 itself returns its
+# 1000 s "never reached" sentinel for the 0-60 of this 100 cc motorcycle (top speed ~54 mph).
+NO_MODEL_VALUE = {"accel_0_60_s": {"2020 Hero Splendor+ 100cc"}}
+
+
+def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
+    open_app(page, app_url)
+    goto_tab(page, "Validation")
+    assert page.evaluate(model_data_js("validation_comb_mpgge", "vehicle")) == []
+    page.locator(".validation-btn button").click()
+    page.wait_for_function(
+        "() => Bokeh.documents[0].get_model_by_name('validation_comb_mpgge').data.vehicle.length > 0",
+        timeout=170_000)
+    for metric, column in (("comb_mpgge", "val_comb_mpgge"), ("comb_kwh_per_mi", "val_comb_kwh_per_mile"),
+                           ("accel_0_60_s", "val0_to60_mph")):
+        names = page.evaluate(model_data_js(f"validation_{metric}", "vehicle"))
+        assert len(names) == len(set(names))  # one point per vehicle
+        assert set(names) == _published(column) - NO_MODEL_VALUE.get(metric, set()), metric
+    page.locator(".page-validation").filter(has_text="within ±10 %").first.wait_for(timeout=10_000)
+    screenshot(page, "validation")
+    assert console.errors == [], "\n".join(console.errors)
+
+
+def test_export_download_holds_sheets_and_charts(page, app_url, tmp_path):
+    open_app(page, app_url)
+    goto_tab(page, "Run")
+    page.locator(".run-btn button").click()
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('trace_1').data.time_s.length > 0",
+                           timeout=120_000)
+    goto_tab(page, "Export")
+    page.locator(".page-export").filter(has_text="result(s)").first.wait_for(timeout=10_000)
+    screenshot(page, "export")
+    with page.expect_download(timeout=60_000) as dl_info:
+        page.locator(".export-download button, .export-download a").first.click()
+    dl = dl_info.value
+    assert dl.suggested_filename == "fastsim_panel_results.xlsx"
+    path = tmp_path / dl.suggested_filename
+    dl.save_as(path)
+    wb = openpyxl.load_workbook(path)
+    assert "Summary" in wb.sheetnames
+    summary = wb["Summary"]
+    values = [[c.value for c in row] for row in summary.iter_rows()]
+    flat = [v for row in values for v in row if isinstance(v, str)]
+    assert "udds" in flat and "hwfet" in flat
+    assert sum(len(ws._charts) for ws in wb.worksheets) >= 2  # a chart per trace sheet at least
+    with open(path, "rb") as fh:
+        assert io.BytesIO(fh.read()).read(2) == b"PK"
+
+
+def test_uploaded_recording_produces_findings(page, app_url, console):
+    open_app(page, app_url)
+    goto_tab(page, "Diagnose")
+    # a real hot-start UDDS of a 2018 Camry (Argonne D3) against the database's 2016 Camry:
+    # different model year and no calibration, so the recording does not match the model
+    page.locator(".rec-upload input[type=file]").set_input_files(str(RECORDING))
+    page.locator(".page-diagnose").filter(has_text="Loaded").first.wait_for(timeout=30_000)
+    page.locator(".diag-vehicle select").select_option("2016 TOYOTA Camry 4cyl 2WD")
+    page.wait_for_timeout(500)
+    page.locator(".diagnose-btn button").click()
+    page.locator(".findings-table").first.wait_for(timeout=120_000)
+    rows = page.locator(".findings-table .tabulator-row").count()
+    assert rows >= 1
+    measured = page.evaluate(model_data_js("diagnose_trace", "measured"))
+    time_s = page.evaluate(model_data_js("diagnose_trace", "time_s"))
+    # the recording is one UDDS (1369 s published length) at 1 Hz, give or take key-on/off seconds
+    assert len(measured) == len(time_s) and abs(len(time_s) - 1370) < 60
+    screenshot(page, "diagnose")
+    assert console.errors == [], "\n".join(console.errors)
