@@ -247,3 +247,10 @@ def test_bad_trace_input_is_reported():
         simulate_on_trace(np.zeros(10), np.zeros(10), np.full(10, np.nan))
     with pytest.raises(InputError, match="init_temp_c"):
         simulate_on_trace(np.zeros(10), np.zeros(10), np.zeros(10), init_temp_c=500.0)
+
+
+def test_trace_to_dataframe():
+    tr = simulate_on_trace(np.zeros(5), np.zeros(5), np.zeros(5), init_temp_c=10.0)
+    df = tr.to_dataframe()
+    assert list(df.columns[:3]) == ["time_s", "fuel_kw", "engine_temp_c"]
+    assert len(df) == 5 and df["engine_temp_c"].iloc[0] == 10.0

@@ -161,6 +161,15 @@ class ThermalTrace:
             return self.history[:, STATE_NAMES.index(name)]
         raise AttributeError(name)
 
+    def to_dataframe(self, dt_s: float = 1.0):
+        """Per-step table: ``time_s``, ``fuel_kw`` and one column per state entry (pandas)."""
+        import pandas as pd  # the thermal package itself never needs pandas
+
+        df = pd.DataFrame(self.history, columns=list(STATE_NAMES))
+        df.insert(0, "fuel_kw", self.fuel_kw)
+        df.insert(0, "time_s", np.arange(len(self.fuel_kw)) * dt_s)
+        return df
+
 
 @njit(cache=True)
 def _drive(state, params, dt_s, speed_mps, ambient_c, fc_out_kw, fc_fuel_warm_kw, ess_loss_kw,
