@@ -227,3 +227,42 @@ def test_bad_inputs_give_clear_errors(udds):
         simulate(veh.replace(powertrain=Powertrain.BEV, fc_max_power_kw=0.0), udds)
     with pytest.raises(TypeError, match="unknown condition"):
         simulate(veh, udds, windspeed=3.0)
+
+
+def test_conditions_object_and_pickle(udds):
+    import pickle
+
+    from fastsim_panel.conditions import Conditions
+
+    veh = fc.vehicle_for_source(FUSION)
+    a = simulate(veh, udds, conditions=Conditions(added_mass_kg=200.0), grade=0.01)
+    b = simulate(veh, udds, added_mass_kg=200.0, grade=0.01)
+    assert a.summary == b.summary
+    c = pickle.loads(pickle.dumps(b))  # results travel to dask workers and back
+    assert c.summary == b.summary and np.array_equal(c.fuel_kw, b.fuel_kw)
+
+
+# --- properties over random run conditions (hypothesis; few examples, each is a full UDDS run)
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=12, deadline=None)
+@given(grade=st.floats(-0.03, 0.03), mass=st.floats(0.0, 500.0), wind=st.floats(-5.0, 5.0),
+       rrf=st.floats(0.5, 1.5), aux=st.floats(0.0, 3.0),
+       source=st.sampled_from([FUSION, ZOE, PRIUS, VOLT]))
+def test_energy_balance_property(grade, mass, wind, rrf, aux, source):
+    veh = fc.vehicle_for_source(source)
+    res = simulate(veh, fc.load_cycle_csv("udds"), grade=grade, added_mass_kg=mass, headwind_mps=wind,
+                   rolling_resistance_factor=rrf, aux_kw=aux)
+    # energy is conserved whatever the conditions (0.5 %, the brief's audit tolerance)
+    assert abs(res.energy_balance().relative_error) < 5e-3
+    assert res.summary["dist_mi"] > 0
+
+
+@settings(max_examples=8, deadline=None)
+@given(mass=st.floats(50.0, 800.0))
+def test_added_mass_costs_fuel(mass):
+    veh = fc.vehicle_for_source(FUSION)
+    cyc = fc.load_cycle_csv("udds")
+    assert simulate(veh, cyc, added_mass_kg=mass).summary["fuel_kwh"] > simulate(veh, cyc).summary["fuel_kwh"]

@@ -14,6 +14,7 @@ for missed traces, coasting / IDM following, roadway charging (``road_type``).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Sequence
 
@@ -53,11 +54,18 @@ def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: b
     n_runs = len(pairs)
     pars, fcs, mcs, inps, th0, thp = [], [], [], [], [], []
     problems: list[Problem] = []
+    veh_memo: dict = {}  # packing is per (vehicle, conditions) and (cycle, conditions), not per run
+    cyc_memo: dict = {}
     for veh, cyc, cond, init_soc in pairs:
         try:
-            p, fc, mc = vehicle_params(veh, cond, init_soc)
-            inp = step_inputs(cyc, cond)
-            s0, sp = thermal_vectors(veh, cond)
+            key_v = (id(veh), id(cond), init_soc)
+            if key_v not in veh_memo:
+                veh_memo[key_v] = vehicle_params(veh, cond, init_soc) + thermal_vectors(veh, cond)
+            p, fc, mc, s0, sp = veh_memo[key_v]
+            key_c = (id(cyc), id(cond))
+            if key_c not in cyc_memo:
+                cyc_memo[key_c] = step_inputs(cyc, cond)
+            inp = cyc_memo[key_c]
         except InputError as exc:
             problems.extend(exc.problems)
             continue
@@ -68,7 +76,7 @@ def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: b
         th0.append(s0)
         thp.append(sp)
     if problems:
-        raise InputError(problems)
+        raise InputError(list(dict.fromkeys(problems)))  # one line per distinct problem
     lens = np.array([x.shape[1] for x in inps], dtype=np.int64)
     off = np.zeros(n_runs + 1, dtype=np.int64)
     off[1:] = np.cumsum(lens)
@@ -112,7 +120,8 @@ def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, *
     **conditions
         fields of :class:`fastsim_panel.conditions.Conditions` (``grade``,
         ``added_mass_kg``, ``aux_kw``, ``air_density_kg_per_m3``, ``altitude_m``,
-        ``headwind_mps``, ``rolling_resistance_factor``, ``thermal``, ...).
+        ``headwind_mps``, ``rolling_resistance_factor``, ``thermal``, ...); a whole
+        ``conditions=Conditions(...)`` (or dict) is accepted too, other keywords override it.
 
     Returns
     -------
@@ -123,7 +132,14 @@ def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, *
     InputError
         for a vehicle, cycle or condition that cannot be simulated.
     """
-    cond = Conditions.from_kwargs(**conditions)
+    base = conditions.pop("conditions", None)
+    if base is None:
+        cond = Conditions.from_kwargs(**conditions)
+    else:
+        cond = _as_conditions(base)
+        if conditions:
+            Conditions.from_kwargs(**conditions)  # reject unknown names with the usual message
+            cond = dataclasses.replace(cond, **conditions)
     return _run([(vehicle, cycle, cond, init_soc)], traces=True)[0]
 
 
