@@ -125,6 +125,27 @@ def simulate_batch(
     fastsim_panel.errors.InputError
         A cycle that cannot be loaded.
     """
+    results = simulate_batch_results(
+        vehicles, cycles, progress=progress, progress_bar=progress_bar, chunk_runs=chunk_runs,
+        **conditions,
+    )
+    return _rows_frame([_summary_row(r.vehicle, r.cycle, r.summary) for r in results], SUMMARY_COLUMNS)
+
+
+def simulate_batch_results(
+    vehicles: Iterable[Vehicle] | Mapping[str, Vehicle],
+    cycles: Iterable[Cycle | str | os.PathLike],
+    *,
+    progress: ProgressCallback | None = None,
+    progress_bar: bool = False,
+    chunk_runs: int = DEFAULT_CHUNK_RUNS,
+    **conditions,
+) -> list:
+    """As :func:`simulate_batch`, but return the summary-only ``SimResult`` objects.
+
+    For writers that take results (e.g. :func:`fastsim_panel.excel_export.write_results`
+    with ``traces=False``).  Same order as the rows of :func:`simulate_batch`.
+    """
     if chunk_runs < 1:
         raise ValueError(f"chunk_runs must be >= 1, got {chunk_runs}")
     cond = Conditions.from_kwargs(**conditions)
@@ -132,37 +153,34 @@ def simulate_batch(
     cycs = [_as_cycle(c) for c in cycles]
     pairs = [(v, c) for v in vehs for c in cycs]
     total = len(pairs)
-    rows: list[dict] = []
+    results: list = []
     bar = _progress_bar(total, progress_bar)
     try:
         for start in range(0, total, chunk_runs):
             chunk = pairs[start : start + chunk_runs]
-            rows.extend(
-                _simulate_pairs([p[0] for p in chunk], [p[1] for p in chunk], cond)
-            )
-            done = min(start + chunk_runs, total)
+            results.extend(_simulate_pairs([p[0] for p in chunk], [p[1] for p in chunk], cond))
             if bar is not None:
                 bar.update(len(chunk))
             if progress is not None:
-                progress(done, total)
+                progress(min(start + chunk_runs, total), total)
     finally:
         if bar is not None:
             bar.close()
-    return _rows_frame(rows, SUMMARY_COLUMNS)
+    return results
 
 
-def _simulate_pairs(vehicles: Sequence[Vehicle], cycles: Sequence[Cycle], cond: Conditions) -> list[dict]:
-    """Run ``vehicles[i]`` on ``cycles[i]`` for every i, summary only; one row dict each."""
+def _simulate_pairs(vehicles: Sequence[Vehicle], cycles: Sequence[Cycle], cond: Conditions) -> list:
+    """Run ``vehicles[i]`` on ``cycles[i]`` for every i in one engine call, summary only."""
     from fastsim_panel.engine import simulate_many
 
     if not vehicles:
         return []
-    results = simulate_many(list(vehicles), list(cycles), conditions=cond, traces=False)
+    results = simulate_many(list(vehicles), list(cycles), conditions=cond, traces=False, pairwise=True)
     if len(results) != len(vehicles):  # pragma: no cover - engine contract
         raise RuntimeError(
             f"engine.simulate_many returned {len(results)} results for {len(vehicles)} runs"
         )
-    return [_summary_row(veh, cyc, res.summary) for veh, cyc, res in zip(vehicles, cycles, results)]
+    return results
 
 
 def _summary_row(vehicle: Vehicle, cycle: Cycle, summary: Mapping) -> dict:
@@ -452,7 +470,8 @@ def run_chunk(
         numba.set_num_threads(max(1, min(num_threads, numba.config.NUMBA_NUM_THREADS)))
     run_vehs = [v for _ in trips for v in vehicles]
     run_cycs = [c for _, c in trips for _ in vehicles]
-    rows = _simulate_pairs(run_vehs, run_cycs, conditions)
+    results = _simulate_pairs(run_vehs, run_cycs, conditions)
+    rows = [_summary_row(r.vehicle, r.cycle, r.summary) for r in results]
     files = [f for f, _ in trips for _ in vehicles]
     for i, (row, path) in enumerate(zip(rows, files)):
         row["run_index"] = first_run + i
