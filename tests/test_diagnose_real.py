@@ -43,9 +43,7 @@ def test_camry_cold_start(vehicles):
     before = 100 * (e_meas - rep.baseline_kw[bag].sum()) / e_meas
     after = 100 * (e_meas - rep.final_kw[bag].sum()) / e_meas
     print(f"bag 1 energy error before {before:+.1f} %, after {after:+.1f} %")
-    # improved, not halved: the engine's warm-up model uses default (Fusion, Table 3) thermal
-    # parameters, which overshoot the Camry's early excess (measured: +18.0 % -> -11.3 %)
-    assert abs(after) < abs(before)
+    assert abs(after) < 0.5 * abs(before)
 
 
 def test_camry_hot_repeat_matches(vehicles):

@@ -314,12 +314,21 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     names = list(effects) if effects is not None else list(EFFECT_NAMES)
     lib = [e for e in library() if e.name in names]
     thermal_ok = False
+    thermal_base = None
     if has_engine and any(e.name == "cold_start" for e in lib):
         thermal_ok = thermal_warmup_available(simulate_fn, vehicle, cycle, base, attr)
+        if thermal_ok and "thermal_params" not in base:
+            try:
+                from fastsim_panel.conditions import Conditions
+                from fastsim_panel.thermal import resolve_param_set
+
+                thermal_base = resolve_param_set(vehicle, Conditions(thermal=True))
+            except (ImportError, InputError, KeyError):
+                thermal_base = None
     ctx = FitContext(time_s=t, speed_mps=np.asarray(cycle.speed_mps, float), measured_kw=meas_v,
                      valid=valid, folds=locate.time_blocks(n, n_folds, block_s), n_folds=n_folds,
                      run=run, run_result=run_result, channel_of=channel_of, has_engine=has_engine,
-                     ambient_temp_c=ambient, thermal_available=thermal_ok)
+                     ambient_temp_c=ambient, thermal_available=thermal_ok, thermal_base=thermal_base)
 
     findings: list[Finding] = []
     candidates: list[dict] = []

@@ -79,6 +79,8 @@ class FitContext:
         The engine applies a warm-up model when ``thermal=True`` and ``init_temp_c`` is cold.
     score_window_s : int
         Moving-mean length of the residual used in fits and scores [s].
+    thermal_base : ThermalParams, optional
+        The vehicle's thermal parameter set (cold_start scales its engine thermal mass).
     """
 
     time_s: np.ndarray
@@ -94,6 +96,7 @@ class FitContext:
     ambient_temp_c: float = 22.0
     thermal_available: bool = False
     score_window_s: int = 15
+    thermal_base: object = None
 
     def lowpass(self, x: np.ndarray) -> np.ndarray:
         """The residual scale that fits and scores use: a ``score_window_s`` moving mean.
@@ -388,6 +391,7 @@ class ColdStart(Effect):
 
     name = "cold_start"
     temps_c = (-10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 70.0, 80.0)
+    mass_scales = (0.25, 0.5, 1.0, 2.0)
     p0_grid = (0.0, 1.0, 2.0, 3.5, 5.0, 7.0, 10.0)
     e0_grid_kwh = (0.3, 0.7, 1.5, 3.0)
 
@@ -396,14 +400,34 @@ class ColdStart(Effect):
 
     def fit(self, ctx, current, current_pred):
         if ctx.thermal_available:
-            def cond(t0):
-                return {"thermal": True, "init_temp_c": float(t0), "ambient_temp_c": ctx.ambient_temp_c}
-            best, pred, cv, folds = fit_scalar(ctx, self.name, list(self.temps_c), cond, current)
-            params = {"init_temp_c": round(best, 1), "ambient_temp_c": ctx.ambient_temp_c,
-                      "model": "engine thermal model (Validation Report eqs. 29-32)"}
-            return EffectFit(self.name, params, cond(best), pred, cv, folds,
-                             {"delta_kw": pred - current_pred})
+            return self._fit_thermal(ctx, current, current_pred)
         return self._fit_fallback(ctx, current, current_pred)
+
+    def _fit_thermal(self, ctx, current, current_pred):
+        """Initial engine temperature x engine thermal mass (warm-up duration), eqs. 29-32."""
+        import dataclasses
+
+        base = ctx.thermal_base
+        scales = self.mass_scales if base is not None else (1.0,)
+        best = None
+        for scale in scales:
+            extra = {}
+            if base is not None:
+                extra["thermal_params"] = dataclasses.replace(
+                    base, fc_thermal_mass_kj_per_k=base.fc_thermal_mass_kj_per_k * scale)
+
+            def cond(t0, extra=extra):
+                return {"thermal": True, "init_temp_c": float(t0), "ambient_temp_c": ctx.ambient_temp_c, **extra}
+            t0, pred, cv, folds = fit_scalar(ctx, self.name, list(self.temps_c), cond, current)
+            if best is None or cv < best[3]:
+                best = (scale, t0, pred, cv, folds, cond(t0))
+        scale, t0, pred, cv, folds, cnd = best
+        params = {"init_temp_c": round(t0, 1), "ambient_temp_c": ctx.ambient_temp_c,
+                  "model": "engine thermal model (Validation Report eqs. 29-32)"}
+        if base is not None:
+            params["engine_thermal_mass_kj_per_k"] = round(base.fc_thermal_mass_kj_per_k * scale, 2)
+            params["thermal_params"] = base.name
+        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred})
 
     def _fit_fallback(self, ctx, current, current_pred):
         cum_kwh = np.concatenate([[0.0], np.cumsum(np.maximum(current_pred, 0.0))[:-1]]) / S_PER_H

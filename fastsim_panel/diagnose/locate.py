@@ -280,7 +280,7 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
             merged.append([a, b, s])
     out = []
     for a, b, _ in merged:
-        if b - a + 1 < max(10, w // 4):
+        if b - a + 1 < max(10, w // 2):  # shorter than half the averaging window: an edge artefact
             continue
         excess = float(np.sum(r[a : b + 1])) / S_PER_H
         out.append(MismatchWindow(float(t[a]), float(t[b]), excess))
