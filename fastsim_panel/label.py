@@ -496,6 +496,68 @@ def _cycle_run(res) -> CycleRun:
                     soc_min=soc_min)
 
 
+def _run_plan(vehicle: Vehicle, udds, hwy, accel_cyc) -> list[tuple[str, object, float | None]]:
+    """(key, cycle, initial SOC) of every run the label of ``vehicle`` needs (FASTSim get_label_fe)."""
+    from fastsim_panel.performance import accel_init_soc
+
+    if vehicle.powertrain == Powertrain.PHEV:
+        cs_soc = vehicle.min_soc + PHEV_CS_SOC_MARGIN
+        plan = [("udds", udds, vehicle.max_soc), ("udds_cs", udds, cs_soc),
+                ("hwy", hwy, vehicle.max_soc), ("hwy_cs", hwy, cs_soc)]
+    else:
+        plan = [("udds", udds, None), ("hwy", hwy, None)]
+    if accel_cyc is not None:
+        plan.append(("accel", accel_cyc, accel_init_soc(vehicle)))
+    return plan
+
+
+def label_many(vehicles, adjustment: str = "2017", *, accel: bool = True) -> list[LabelResult]:
+    """EPA label of many vehicles, all their test runs in one parallel engine call.
+
+    Same results as :func:`label_fe` for each vehicle (same runs, same kernel).
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+    adjustment : {"2017", "2008", "auto"}, default "2017"
+    accel : bool, default True
+        Include the acceleration test.
+
+    Returns
+    -------
+    list of LabelResult
+        In the order of ``vehicles``.
+
+    Raises
+    ------
+    InputError
+        A vehicle that cannot be simulated (all such problems at once).
+    """
+    from fastsim_panel.cycle import accel_cycle, load_cycle
+    from fastsim_panel.engine import simulate_many
+    from fastsim_panel.performance import accel_from_result
+
+    adjustment_coefficients(adjustment)  # fail early on a bad name
+    vehicles = list(vehicles)
+    udds, hwy = load_cycle("udds"), load_cycle("hwfet")
+    accel_cyc = accel_cycle() if accel else None
+    plans = [_run_plan(v, udds, hwy, accel_cyc) for v in vehicles]
+    flat = [(v, cyc, soc) for v, plan in zip(vehicles, plans, strict=True) for _, cyc, soc in plan]
+    if not flat:
+        return []
+    results = simulate_many([f[0] for f in flat], [f[1] for f in flat], pairwise=True,
+                            init_soc=[f[2] for f in flat], traces=True)
+    out, k = [], 0
+    for veh, plan in zip(vehicles, plans, strict=True):
+        res = {key: results[k + n] for n, (key, _, _) in enumerate(plan)}
+        k += len(plan)
+        t060 = accel_from_result(veh, res.pop("accel")).accel_0_60_s if accel else math.nan
+        lab = label_from_runs(veh, {key: _cycle_run(r) for key, r in res.items()}, adjustment, t060)
+        out.append(dataclasses.replace(lab, udds_trace_miss_mps=float(res["udds"].summary["trace_miss_mps"]),
+                                       hwy_trace_miss_mps=float(res["hwy"].summary["trace_miss_mps"])))
+    return out
+
+
 def label_fe(vehicle: Vehicle, adjustment: str = "2017", *, accel: bool = True) -> LabelResult:
     """EPA label fuel economy of a vehicle, simulating UDDS, HWFET and the acceleration test.
 
@@ -505,7 +567,7 @@ def label_fe(vehicle: Vehicle, adjustment: str = "2017", *, accel: bool = True) 
     adjustment : {"2017", "2008", "auto"}, default "2017"
         EPA coefficient set; ``"auto"`` = FASTSim's choice by model year.
     accel : bool, default True
-        Run the acceleration test (:func:`fastsim_panel.performance.accel_test`).
+        Run the acceleration test (as :func:`fastsim_panel.performance.accel_test`).
 
     Returns
     -------
@@ -519,33 +581,11 @@ def label_fe(vehicle: Vehicle, adjustment: str = "2017", *, accel: bool = True) 
     transition test FASTSim also simulates is not run here: its results are not
     used by the label.
     """
-    from fastsim_panel.cycle import load_cycle
-    from fastsim_panel.engine import simulate
-
-    adjustment_coefficients(adjustment)  # fail early on a bad name
-    udds, hwy = load_cycle("udds"), load_cycle("hwfet")
-    runs: dict[str, CycleRun] = {}
-    results = {}
-    if vehicle.powertrain == Powertrain.PHEV:
-        for key, cyc in (("udds", udds), ("hwy", hwy)):
-            results[key] = simulate(vehicle, cyc, init_soc=vehicle.max_soc)
-            results[key + "_cs"] = simulate(vehicle, cyc, init_soc=vehicle.min_soc + PHEV_CS_SOC_MARGIN)
-    else:
-        results["udds"] = simulate(vehicle, udds)
-        results["hwy"] = simulate(vehicle, hwy)
-    runs = {k: _cycle_run(r) for k, r in results.items()}
-    t060 = math.nan
-    if accel:
-        from fastsim_panel.performance import accel_test
-
-        t060 = accel_test(vehicle).accel_0_60_s
-    out = label_from_runs(vehicle, runs, adjustment, t060)
-    return dataclasses.replace(out, udds_trace_miss_mps=float(results["udds"].summary["trace_miss_mps"]),
-                               hwy_trace_miss_mps=float(results["hwy"].summary["trace_miss_mps"]))
+    return label_many([vehicle], adjustment, accel=accel)[0]
 
 
 __all__ = [
     "ADJUSTMENTS", "AdjustmentCoefficients", "CycleRun", "LABEL_COLUMNS", "LabelResult", "PhevCycleLabel",
     "adjust_kwh_per_mi", "adjust_mpgge", "adjust_mpgge_capped", "adjustment_coefficients", "combine_kwh_per_mi",
-    "combine_mpgge", "label_fe", "label_from_runs", "model_year", "phev_cycle_label", "phev_regen_soc_buffer", "utility_factor",
+    "combine_mpgge", "label_fe", "label_from_runs", "label_many", "model_year", "phev_cycle_label", "phev_regen_soc_buffer", "utility_factor",
 ]

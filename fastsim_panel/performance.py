@@ -126,7 +126,15 @@ def accel_test(vehicle: Vehicle, *, dt_s: float = 0.1, duration_s: float = 300.0
     from fastsim_panel.engine import simulate
 
     cyc = accel_cycle(dt_s=dt_s, duration_s=duration_s, target_speed_mps=target_speed_mps)
-    res = simulate(vehicle, cyc, init_soc=accel_init_soc(vehicle), **conditions)
+    return accel_from_result(vehicle, simulate(vehicle, cyc, init_soc=accel_init_soc(vehicle), **conditions))
+
+
+def accel_from_result(vehicle: Vehicle, res) -> AccelResult:
+    """Read the acceleration times from a simulated full-demand run (a ``SimResult`` with traces).
+
+    Used by :func:`accel_test` and by batched label runs
+    (:func:`fastsim_panel.label.label_many`).
+    """
     t = np.asarray(res.time_s, float)
     v = np.asarray(res.speed_mps, float)
     d = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
@@ -137,4 +145,4 @@ def accel_test(vehicle: Vehicle, *, dt_s: float = 0.1, duration_s: float = 300.0
     return AccelResult(vehicle.name, t60, t30, t60 - t30, tq, vq, float(v.max()), t, v, d)
 
 
-__all__ = ["AccelResult", "QUARTER_MILE_M", "accel_init_soc", "accel_test", "first_crossing_time"]
+__all__ = ["AccelResult", "QUARTER_MILE_M", "accel_from_result", "accel_init_soc", "accel_test", "first_crossing_time"]

@@ -118,3 +118,17 @@ def test_bundled_workbook_vehicles_match_fastsim():
         if not (e_fe <= 1.0 and e_acc <= 1.0):
             bad[r.vehicle_name] = (e_fe, e_acc)
     assert len(bad) <= 0.05 * len(rows), bad
+
+
+def test_label_many_equals_label_fe():
+    # one parallel engine call for several vehicles gives exactly the single-vehicle results
+    from fastsim_panel.label import label_many
+
+    names = ["2016 TOYOTA Corolla 4cyl 2WD", "2016 Toyota Prius Two FWD", "2016 CHEVROLET Volt", "2016 Leaf 24 kWh"]
+    vehs = [fc.vehicle_for_source(REF[REF.vehicle_name == n].vehicle_source.iloc[0]) for n in names]
+    many = label_many(vehs, "auto")
+    for v, m in zip(vehs, many, strict=True):
+        one = label_fe(v, "auto")
+        for k, x in one.as_dict().items():
+            y = m.as_dict()[k]
+            assert x == y or (isinstance(x, float) and math.isnan(x) and math.isnan(y)), (v.name, k)

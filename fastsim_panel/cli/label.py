@@ -48,20 +48,44 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
 
 
-def label_rows(vehicles, adjustment: str, accel: bool = True, progress: bool = True):
-    """Label every vehicle; returns (rows as dicts in LABEL_COLUMNS order, problems)."""
+#: vehicles per engine call (one progress-bar step); bounds the memory of the kept traces
+CHUNK = 10
+
+
+def label_results(vehicles, adjustment: str, accel: bool = True, progress: bool = True):
+    """Label vehicles in parallel chunks; returns ([(vehicle, LabelResult)], problems).
+
+    A chunk with a vehicle that cannot be simulated is redone one vehicle at a
+    time, so only that vehicle is missing and its problem is reported.
+    """
     from tqdm import tqdm
 
-    from fastsim_panel.label import LABEL_COLUMNS, label_fe
+    from fastsim_panel.label import label_fe, label_many
 
-    rows, problems = [], []
-    for veh in tqdm(vehicles, desc="label", unit="veh", disable=not progress, file=sys.stderr):
-        try:
-            res = label_fe(veh, adjustment, accel=accel)
-        except InputError as exc:
-            problems.extend(Problem(f"{veh.name}: {p.message}", file=p.file, sheet=p.sheet, cell=p.cell,
-                                    column=p.column, row=p.row) for p in exc.problems)
-            continue
+    done, problems = [], []
+    with tqdm(total=len(vehicles), desc="label", unit="veh", disable=not progress, file=sys.stderr) as bar:
+        for start in range(0, len(vehicles), CHUNK):
+            chunk = vehicles[start:start + CHUNK]
+            try:
+                done.extend(zip(chunk, label_many(chunk, adjustment, accel=accel), strict=True))
+            except InputError:
+                for veh in chunk:
+                    try:
+                        done.append((veh, label_fe(veh, adjustment, accel=accel)))
+                    except InputError as exc:
+                        problems.extend(Problem(f"{veh.name}: {p.message}", file=p.file, sheet=p.sheet, cell=p.cell,
+                                                column=p.column, row=p.row) for p in exc.problems)
+            bar.update(len(chunk))
+    return done, problems
+
+
+def label_rows(vehicles, adjustment: str, accel: bool = True, progress: bool = True):
+    """Label every vehicle; returns (rows as dicts in LABEL_COLUMNS order, problems)."""
+    from fastsim_panel.label import LABEL_COLUMNS
+
+    done, problems = label_results(vehicles, adjustment, accel, progress)
+    rows = []
+    for _, res in done:
         d = res.as_dict()
         rows.append({k: d[k] for k in LABEL_COLUMNS})
     return rows, problems

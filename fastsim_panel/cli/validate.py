@@ -90,21 +90,15 @@ def shares(errors_pct) -> tuple[int, float, float]:
 
 def run(args: argparse.Namespace) -> int:
     import pandas as pd
-    from tqdm import tqdm
 
-    from fastsim_panel.errors import InputError
-    from fastsim_panel.label import label_fe
+    from fastsim_panel.cli.label import label_results
 
     if args.out is not None:
         check_out_path(args.out, args.force, [args.workbook])
     source = str(args.workbook) if args.workbook else "bundled workbook"
     vehicles = select_vehicles(load_vehicles(args.workbook), args.vehicles, source)
-    rows, failed = [], []
-    for veh in tqdm(vehicles, desc="validate", unit="veh", disable=args.quiet, file=sys.stderr):
-        try:
-            rows.append(validation_row(veh, label_fe(veh, args.adjustment)))
-        except InputError as exc:
-            failed.extend(f"{veh.name}: {p}" for p in exc.problems)
+    done, failed = label_results(vehicles, args.adjustment, accel=True, progress=not args.quiet)
+    rows = [validation_row(veh, res) for veh, res in done]
     frame = pd.DataFrame(rows, columns=list(VALIDATION_COLUMNS))
     if args.out is None:
         frame.to_csv(sys.stdout, index=False)
@@ -120,6 +114,6 @@ def run(args: argparse.Namespace) -> int:
                   f"within 10 %: {100 * s10:.0f} %", file=report)
         else:
             print(f"{what}: no vehicle has an EPA value", file=report)
-    for msg in failed:
-        print(f"error: {msg}", file=sys.stderr)
+    for p in failed:
+        print(f"error: {p}", file=sys.stderr)
     return 1 if failed else 0
