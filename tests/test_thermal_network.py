@@ -254,3 +254,15 @@ def test_trace_to_dataframe():
     df = tr.to_dataframe()
     assert list(df.columns[:3]) == ["time_s", "fuel_kw", "engine_temp_c"]
     assert len(df) == 5 and df["engine_temp_c"].iloc[0] == 10.0
+
+
+def test_catalyst_light_off_enrichment():
+    """Before light-off the efficiency factor carries the enrichment penalty; after, it does not."""
+    p = get_param_set("car_si").replace(cat_enrich_eff_penalty=0.1, fc_temp_eff_offset=1.0)
+    n = 900
+    tr = simulate_on_trace(np.full(n, 10.0), np.full(n, 10.0), np.full(n, 35.0), param_set=p,
+                           ambient_temp_c=20.0, init_temp_c=20.0)
+    lit = tr.catalyst_temp_c[:-1] >= p.cat_lightoff_c
+    assert lit.any() and not lit[0]
+    f = tr.fc_eff_factor[1:]
+    assert np.all(f[~lit] == pytest.approx(0.9)) and np.all(f[lit] == 1.0)

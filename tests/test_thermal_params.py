@@ -97,3 +97,38 @@ def test_pack_params_layout_and_switch():
         pack_params(veh, Conditions(thermal=True, thermal_params="nope"))
     with pytest.raises(InputError, match="solar_w_per_m2"):
         pack_params(veh, Conditions(thermal=True, solar_w_per_m2=-5.0))
+
+
+def test_sheet_row_to_param_set_and_registry():
+    from fastsim_panel.thermal import param_set_from_mapping, register_param_set, resolve_param_set
+
+    row = {"name": "my_car", "fc_thermal_mass_kj_per_k": "60", "cab_setpoint_c": 21.0, "source": "",
+           "ac_cop": None}
+    p = param_set_from_mapping(row, file="fleet.xlsx", row=3)
+    assert p.fc_thermal_mass_kj_per_k == 60.0 and p.cab_setpoint_c == 21.0
+    assert p.ac_cop == ThermalParams().ac_cop  # empty cell -> default
+    register_param_set(p)
+    assert "my_car" in list_param_sets()
+    veh = Vehicle(name="t", powertrain=Powertrain.CONV, fc_max_power_kw=100.0)
+    assert resolve_param_set(veh, Conditions(thermal=True, thermal_params="my_car")) == p
+    # the object itself works too (picklable for distributed runs)
+    assert resolve_param_set(veh, Conditions(thermal=True, thermal_params=p)) == p
+    with pytest.raises(InputError, match="bundled"):
+        register_param_set(get_param_set("car_si"))
+
+
+def test_sheet_row_problems_name_file_sheet_row_column():
+    from fastsim_panel.thermal import param_set_from_mapping
+
+    with pytest.raises(InputError) as e:
+        param_set_from_mapping({"name": "x", "fc_diameter_m": "wide", "colour": "red"}, file="f.xlsx", row=7)
+    probs = {p.column: p for p in e.value.problems}
+    assert set(probs) == {"fc_diameter_m", "colour"}
+    for p in probs.values():
+        assert p.file == "f.xlsx" and p.sheet == "Thermal" and p.row == 7
+    assert "[m]" in probs["fc_diameter_m"].message
+    with pytest.raises(InputError) as e:
+        param_set_from_mapping({"name": "x", "tstat_open_start_c": 95.0}, row=4)
+    assert e.value.problems[0].row == 4 and e.value.problems[0].column == "tstat_open_full_c"
+    with pytest.raises(InputError, match="needs a name"):
+        param_set_from_mapping({"fc_diameter_m": 0.1})

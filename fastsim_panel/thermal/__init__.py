@@ -11,6 +11,7 @@ Public API::
     initial_state(vehicle, conditions) -> ndarray[N_STATE]
     pack_params(vehicle, conditions) -> ndarray[N_PARAMS]
     get_param_set(name), list_param_sets(), param_set_fields(), ThermalParams
+    param_set_from_mapping(row, sheet=..., row=...), register_param_set(params)
     simulate_on_trace(speed_mps, fc_out_kw, fc_fuel_warm_kw, ...) -> ThermalTrace
     air_density_kg_per_m3(temp_c, altitude_m, pressure_pa), pressure_at_altitude_pa(altitude_m)
 
@@ -49,7 +50,9 @@ from fastsim_panel.thermal.params import (
     list_param_sets,
     pack_param_set,
     param_set_fields,
+    param_set_from_mapping,
     powertrain_code,
+    register_param_set,
     validate_param_set,
 )
 from fastsim_panel.thermal.step import engine_on_requested, thermal_demand, thermal_update
@@ -63,7 +66,8 @@ invalidate_stale_cache()
 __all__ = [
     "N_PARAMS", "N_STATE", "STATE_NAMES", "ThermalParams", "ThermalTrace",
     "air_density_kg_per_m3", "engine_on_requested", "get_param_set", "initial_state",
-    "list_param_sets", "pack_params", "param_set_fields", "pressure_at_altitude_pa",
+    "list_param_sets", "pack_params", "param_set_fields", "param_set_from_mapping",
+    "pressure_at_altitude_pa", "register_param_set",
     "resolve_param_set", "simulate_on_trace", "thermal_demand", "thermal_update",
     "validate_param_set",
 ]
@@ -84,6 +88,7 @@ def resolve_param_set(vehicle: Vehicle, conditions: Conditions | None = None) ->
     (:func:`fastsim_panel.thermal.params.default_set_name`)."""
     name = conditions.thermal_params if conditions is not None else None
     if isinstance(name, ThermalParams):  # a per-run set, e.g. scaled to the engine's size
+        validate_param_set(name)
         return name
     if name is None:
         name = default_set_name(vehicle.powertrain, vehicle.fc_eff_type)

@@ -18,6 +18,7 @@ import dataclasses
 import enum
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
@@ -94,10 +95,10 @@ class ThermalParams:
     coolant_htc_open_w_per_k_per_mps: float = _p("W/K/(m/s)", "same, per speed a3_cool (eq. 4)", 5.0, "network")
     # --- exhaust catalyst (eqs. 6-8)
     cat_thermal_mass_kj_per_k: float = _p("kJ/K", "catalyst (front brick) thermal mass m_cat (eq. 6)", 1.5, "catalyst")
-    cat_htc_amb_w_per_k: float = _p("W/K", "catalyst-to-ambient conductance at rest a_h2cat (eq. 7)", 8.0, "catalyst")
-    cat_htc_amb_w_per_k_per_mps: float = _p("W/K/(m/s)", "same, per speed a_h1cat (eq. 7)", 1.5, "catalyst")
+    cat_htc_amb_w_per_k: float = _p("W/K", "catalyst-to-ambient conductance at rest a_h2cat (eq. 7); shielded shell ~0.3 m2", 2.0, "catalyst")
+    cat_htc_amb_w_per_k_per_mps: float = _p("W/K/(m/s)", "same, per speed a_h1cat (eq. 7)", 0.3, "catalyst")
     cat_heat_frac_at_0c: float = _p("-", "waste-heat fraction into the catalyst at 0 degC a_alpha2cat (eq. 8)", 0.3, "catalyst")
-    cat_heat_frac_slope_per_k: float = _p("1/K", "change of that fraction per K a_alpha1cat (eq. 8), < 0", -4.0e-4, "catalyst")
+    cat_heat_frac_slope_per_k: float = _p("1/K", "change of that fraction per K a_alpha1cat (eq. 8), < 0 (zero at 1000 degC)", -3.0e-4, "catalyst")
     cat_lightoff_c: float = _p("degC", "catalyst light-off temperature", 400.0, "catalyst")
     cat_enrich_eff_penalty: float = _p("-", "fractional efficiency loss (fuel enrichment) before light-off; 0 = off", 0.0, "catalyst")
     # --- cabin and HVAC (eqs. 9-17, 25-28)
@@ -178,17 +179,18 @@ _NON_NEGATIVE = (
 )
 
 
-def validate_param_set(p: ThermalParams, sheet: str | None = "Thermal", file: str | None = None) -> None:
+def validate_param_set(p: ThermalParams, sheet: str | None = "Thermal", file: str | None = None,
+                       row: int | None = None) -> None:
     """Raise :class:`InputError` listing every broken rule of a parameter set.
 
-    Problems name the set (``row`` is not known here, so the set name is in the message) and
-    the field as ``column``.
+    Problems name the set in the message, the field as ``column`` and, when given, the file,
+    sheet and 1-based ``row`` it came from.
     """
     probs: list[Problem] = []
 
     def bad(col: str, rule: str) -> None:
         probs.append(Problem(f"thermal set '{p.name}': {col} {rule}, got {getattr(p, col)!r}",
-                             file=file, sheet=sheet, column=col))
+                             file=file, sheet=sheet, column=col, row=row))
 
     for f in dataclasses.fields(p):
         v = getattr(p, f.name)
@@ -227,6 +229,64 @@ def validate_param_set(p: ThermalParams, sheet: str | None = "Thermal", file: st
         raise InputError(probs)
 
 
+def param_set_from_mapping(values: Mapping[str, object], *, file: str | None = None,
+                           sheet: str | None = "Thermal", row: int | None = None) -> ThermalParams:
+    """Build and validate a parameter set from one sheet row or dict (field name -> value).
+
+    Missing or empty values take the defaults; numbers may be given as text.  Unknown field
+    names, unparsable numbers and broken rules are all reported at once.
+
+    Raises
+    ------
+    InputError
+        One :class:`Problem` per bad entry, naming file, sheet, row and column.
+    """
+    fields = {f.name: f for f in dataclasses.fields(ThermalParams)}
+    probs: list[Problem] = []
+    kwargs: dict[str, object] = {}
+    for key, raw in values.items():
+        if key not in fields:
+            probs.append(Problem(f"unknown thermal parameter '{key}'; see param_set_fields()",
+                                 file=file, sheet=sheet, column=str(key), row=row))
+            continue
+        if raw is None or (isinstance(raw, str) and not raw.strip()):
+            continue
+        if isinstance(fields[key].default, str):
+            kwargs[key] = str(raw).strip()
+            continue
+        try:
+            if isinstance(raw, bool):
+                raise ValueError
+            kwargs[key] = float(raw)
+        except (TypeError, ValueError):
+            probs.append(Problem(f"must be a number [{fields[key].metadata['unit']}], got {raw!r}",
+                                 file=file, sheet=sheet, column=key, row=row))
+    if "name" not in kwargs:
+        probs.append(Problem("a thermal parameter set needs a name", file=file, sheet=sheet,
+                             column="name", row=row))
+    if probs:
+        raise InputError(probs)
+    p = ThermalParams(**kwargs)
+    validate_param_set(p, sheet=sheet, file=file, row=row)
+    return p
+
+
+_REGISTERED: dict[str, ThermalParams] = {}
+
+
+def register_param_set(p: ThermalParams) -> None:
+    """Make a user parameter set (e.g. a workbook ``Thermal`` row) selectable by name.
+
+    A bundled name cannot be redefined.  The registry lives in this process only: for
+    distributed runs pass the :class:`ThermalParams` object itself as ``thermal_params``.
+    """
+    validate_param_set(p)
+    if p.name in _bundled_sets():
+        raise InputError(Problem(f"'{p.name}' is a bundled thermal set; choose another name",
+                                 sheet="Thermal", column="name"))
+    _REGISTERED[p.name] = p
+
+
 @lru_cache(maxsize=1)
 def _bundled_sets() -> dict[str, ThermalParams]:
     text = resources.files("fastsim_panel").joinpath("data/thermal/param_sets.json").read_text("utf-8")
@@ -246,19 +306,19 @@ def _bundled_sets() -> dict[str, ThermalParams]:
 
 
 def list_param_sets() -> list[str]:
-    """Names of the bundled thermal parameter sets."""
-    return sorted(_bundled_sets())
+    """Names of the bundled (and registered) thermal parameter sets."""
+    return sorted({**_bundled_sets(), **_REGISTERED})
 
 
 def get_param_set(name: str) -> ThermalParams:
-    """A bundled parameter set by name.
+    """A bundled or registered parameter set by name.
 
     Raises
     ------
     InputError
         If the name is unknown; the message lists the known names.
     """
-    sets = _bundled_sets()
+    sets = {**_bundled_sets(), **_REGISTERED}
     if name not in sets:
         raise InputError(Problem(f"unknown thermal parameter set '{name}'; known: {', '.join(sorted(sets))}",
                                  column="thermal_params"))

@@ -45,7 +45,9 @@ from fastsim_panel.thermal.layout import (  # noqa: F401  (re-exported contract 
     STATE_NAMES,
 )
 from fastsim_panel.thermal.network import advance, demand
-from fastsim_panel.thermal.params import P_MODEL_ON
+
+# lower-case alias: the upper-case names of this module are exactly the state layout
+from fastsim_panel.thermal.params import P_MODEL_ON as _model_on_index
 
 
 @njit(cache=True)
@@ -73,7 +75,7 @@ def thermal_demand(state, params, dt_s, speed_mps, ambient_temp_c):
     hvac_aux_kw : float
         HVAC auxiliary load [kW] (AC compressor, BEV heat pump / PTC), eqs. 17, 27.
     """
-    if params[P_MODEL_ON] == 0.0:
+    if params[_model_on_index] == 0.0:
         return 1.0, 0.0
     return demand(state, params, speed_mps, ambient_temp_c)
 
@@ -99,7 +101,7 @@ def thermal_update(state, params, dt_s, speed_mps, ambient_temp_c, fc_fuel_kw, f
     ess_loss_kw, mc_loss_kw : float
         Battery and motor/inverter loss powers [kW].
     """
-    if params[P_MODEL_ON] == 0.0:
+    if params[_model_on_index] == 0.0:
         return None
     advance(state, params, dt_s, speed_mps, ambient_temp_c, fc_fuel_kw, fc_out_kw,
             ess_loss_kw, mc_loss_kw)
