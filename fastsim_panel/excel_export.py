@@ -56,7 +56,7 @@ SPEED_CHANNELS = ("cyc_speed_mps", "speed_mps")
 POWER_CHANNELS = ("tractive_kw", "fuel_kw", "fc_out_kw", "mc_out_kw", "ess_kw", "brake_kw", "aux_kw")
 
 _SUFFIX_UNITS = (
-    ("_mpgge", "mpgge"), ("_kwh_per_mi", "kWh/mi"), ("_mps", "m/s"), ("_kwh", "kWh"), ("_kw", "kW"),
+    ("_mpgge", "mpgge"), ("_kwh_per_mi", "kWh/mi"), ("_mps", "m/s"), ("_kwh", "kWh"), ("_kw", "kW"), ("_kj", "kJ"),
     ("_mi", "mi"), ("_kg", "kg"), ("_m", "m"), ("_s", "s"), ("_c", "degC"), ("_usd", "USD"),
 )
 

@@ -58,6 +58,10 @@ __all__ = [
     "load_workbook",
     "parse_records",
     "read_fastsim_csv",
+    "read_table",
+    "Table",
+    "TableColumn",
+    "TableRow",
     "vehicle_to_row",
     "write_workbook",
 ]
@@ -726,6 +730,13 @@ class VehicleWorkbook:
         """Cell reference (e.g. ``"F7"``) of a vehicle's value in a column."""
         return f"{self.columns[column]}{self.rows[name]}"
 
+    def table(self, sheet_name: str) -> list[TableRow]:
+        """Rows of another sheet of this workbook read as a parameter table (see :func:`read_table`);
+        empty when the sheet does not exist (e.g. no ``Thermal`` sheet)."""
+        if sheet_name not in self.sheets:
+            return []
+        return read_table(self.path, sheet_name)
+
 
 def _shortlist(names: Iterable[str], n: int = 5) -> str:
     names = list(names)
@@ -1259,6 +1270,7 @@ def write_workbook(
     template: str | os.PathLike | None = None,
     overwrite: bool = False,
     sheet_name: str = DEFAULT_SHEET,
+    tables: Mapping[str, Table] | None = None,
 ) -> Path:
     """Write vehicles as a vehicle workbook (atomically).
 
@@ -1275,6 +1287,9 @@ def write_workbook(
         Allow replacing an existing ``path``.
     sheet_name : str
         Name of the vehicle sheet.
+    tables : dict, optional
+        Extra parameter sheets, sheet name -> :class:`Table` (e.g. ``Thermal``); a sheet of
+        the same name in ``template`` is replaced.
 
     Returns
     -------
@@ -1303,8 +1318,138 @@ def write_workbook(
         wb.properties.created = _FIXED_TIME
         wb.properties.modified = _FIXED_TIME
     write_vehicle_sheet(ws, vehicles)
+    for title, table in (tables or {}).items():
+        index = None
+        if title in wb.sheetnames:
+            index = wb.sheetnames.index(title)
+            del wb[title]
+        write_table_sheet(wb.create_sheet(title, index), table)
     wb.active = wb.sheetnames.index(sheet_name)
     return save_atomic(wb, path, overwrite=overwrite)
+
+
+# ---------------------------------------------------------------------------------------------
+# Parameter tables on other sheets (e.g. the thermal parameter sets, sheet "Thermal")
+# ---------------------------------------------------------------------------------------------
+
+THERMAL_SHEET = "Thermal"
+
+
+@dataclass(frozen=True)
+class TableColumn:
+    """A column of a parameter table: header name, unit (units row) and description (comment)."""
+
+    name: str
+    unit: str = "-"
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class Table:
+    """A parameter table to write: columns and one mapping (column name -> value) per row."""
+
+    columns: tuple[TableColumn, ...]
+    rows: tuple[Mapping[str, Any], ...]
+    title: str = ""
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One row read from a parameter table.
+
+    ``values`` maps header -> value (formulas evaluated, empty cells ``None``);
+    ``cells`` maps header -> cell reference; ``row`` is the 1-based sheet row.
+    """
+
+    row: int
+    values: dict[str, Any]
+    cells: dict[str, str]
+
+
+def write_table_sheet(ws, table: Table) -> None:
+    """Fill an empty worksheet with a parameter table: names row 1, units row 2, rows from 3."""
+    from openpyxl.comments import Comment
+    from openpyxl.styles import Font, PatternFill
+    from openpyxl.utils import get_column_letter
+
+    fill = PatternFill("solid", fgColor="E2EFDA")
+    for i, col in enumerate(table.columns, start=1):
+        head = ws.cell(1, i, col.name)
+        head.font = Font(bold=True)
+        head.fill = fill
+        if col.doc:
+            head.comment = Comment(f"{col.doc} [{col.unit}]", "fastsim_panel", width=300, height=100)
+        unit = ws.cell(2, i, col.unit)
+        unit.font = Font(italic=True, color="595959")
+        unit.fill = fill
+        ws.column_dimensions[get_column_letter(i)].width = max(10.0, min(30.0, 0.9 * len(col.name) + 2))
+    for r, values in enumerate(table.rows, start=3):
+        for i, col in enumerate(table.columns, start=1):
+            value = values.get(col.name)
+            if isinstance(value, float) and not math.isfinite(value):
+                value = None
+            ws.cell(r, i, value.value if isinstance(value, enum.Enum) else value)
+    ws.freeze_panes = "B3"
+
+
+def read_table(path: str | os.PathLike, sheet_name: str) -> list[TableRow]:
+    """Rows of a parameter table (header row 1, optional units row 2), formulas evaluated.
+
+    The reader of the table's meaning (e.g. ``thermal.params.param_set_from_mapping``)
+    checks the values; this function only reads them and reports unreadable files,
+    a missing sheet and formulas that cannot be evaluated (all at once).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The workbook.
+    sheet_name : str
+        The sheet.
+
+    Returns
+    -------
+    list of TableRow
+        Non-empty rows below the header (and units row).
+    """
+    from openpyxl.utils import get_column_letter
+
+    path = Path(path)
+    wb = _open_xlsx(path)
+    if sheet_name not in wb.sheetnames:
+        raise InputError(Problem(f"no sheet named '{sheet_name}' (sheets: {', '.join(wb.sheetnames)})",
+                                 file=str(path)))
+    ws = wb[sheet_name]
+    headers = {c.column: str(c.value).strip() for c in ws[1] if c.value is not None and str(c.value).strip()}
+    if not headers:
+        return []
+    first = 2
+    if ws.max_row >= 2:
+        below = [ws.cell(2, c).value for c in headers]
+        lead = ws.cell(2, min(headers)).value
+        if (lead is None or str(lead).strip() == "-") and not any(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in below
+        ):
+            first = 3
+    data_rows = [r for r in range(first, ws.max_row + 1)
+                 if any(not _is_empty(ws.cell(r, c).value) for c in headers)]
+    formula_cells = [ws.cell(r, c).coordinate for r in data_rows for c in headers
+                     if _formula_text(ws.cell(r, c).value) is not None]
+    evaluated = _evaluate_formulas(wb, path, sheet_name, formula_cells) if formula_cells else {}
+    problems = [Problem(str(v), file=str(path), sheet=sheet_name, cell=ref,
+                        column=headers[ws[ref].column])
+                for ref, v in evaluated.items() if isinstance(v, _Bad)]
+    if problems:
+        raise InputError(problems)
+    rows = []
+    for r in data_rows:
+        values, cells = {}, {}
+        for c, name in headers.items():
+            ref = f"{get_column_letter(c)}{r}"
+            raw = evaluated.get(ref, ws.cell(r, c).value)
+            values[name] = None if _is_empty(raw) else raw
+            cells[name] = ref
+        rows.append(TableRow(r, values, cells))
+    return rows
 
 
 def sheet_content(path: str | os.PathLike, sheet_name: str = DEFAULT_SHEET) -> list[list[Any]]:

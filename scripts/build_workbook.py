@@ -11,19 +11,24 @@ The source is the committed copy ``fastsim_panel/data/fastsim2/FASTSim_py_veh_db
 :func:`fastsim_panel.workbook.read_fastsim_csv`, which cleans the database's quirks
 (``83%`` -> 0.83, empty ``veh_override_kg`` -> none, TRUE/FALSE -> booleans, list-valued
 map columns kept as text lists, ``0`` in ``val_*`` / ``veh_year`` -> not known), and
-written by :func:`fastsim_panel.workbook.write_workbook`.  Rebuilding reproduces the
-committed workbook cell for cell (tests/test_workbook_build.py checks it).
+written by :func:`fastsim_panel.workbook.write_workbook`, with a ``Thermal`` sheet listing the
+bundled thermal parameter sets (one row per set) for users to copy and edit.  Rebuilding reproduces the
+committed workbook cell for cell (tests/test_workbook_bundled.py checks it).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
 from fastsim_panel.errors import InputError
 from fastsim_panel.workbook import (
     REPO_ROOT,
+    THERMAL_SHEET,
+    Table,
+    TableColumn,
     bundled_workbook_path,
     read_fastsim_csv,
     write_workbook,
@@ -32,12 +37,25 @@ from fastsim_panel.workbook import (
 SOURCE_CSV = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
 
 
+def thermal_table() -> Table:
+    """The bundled thermal parameter sets (``fastsim_panel/data/thermal``) as a ``Thermal`` sheet.
+
+    One row per set, one column per :class:`~fastsim_panel.thermal.params.ThermalParams`
+    field; users copy a row, rename it and edit it to make their own set.
+    """
+    from fastsim_panel.thermal.params import get_param_set, list_param_sets, param_set_fields
+
+    columns = tuple(TableColumn(f["name"], f["unit"], f["doc"]) for f in param_set_fields())
+    rows = tuple(dataclasses.asdict(get_param_set(name)) for name in list_param_sets())
+    return Table(columns, rows)
+
+
 def build(out: Path, overwrite: bool = False) -> int:
     """Build the workbook at ``out``; return the number of vehicles written."""
     vehicles, problems = read_fastsim_csv(SOURCE_CSV)
     if problems:
         raise InputError(problems)
-    write_workbook(vehicles, out, overwrite=overwrite)
+    write_workbook(vehicles, out, overwrite=overwrite, tables={THERMAL_SHEET: thermal_table()})
     return len(vehicles)
 
 

@@ -149,6 +149,7 @@ def test_rebuild_reproduces_committed_workbook(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert sheet_content(out) == sheet_content(bundled_workbook_path())
+    assert sheet_content(out, "Thermal") == sheet_content(bundled_workbook_path(), "Thermal")
     a = openpyxl.load_workbook(out)["Vehicles"]
     b = openpyxl.load_workbook(bundled_workbook_path())["Vehicles"]
     assert [c.comment.text for c in a[2]] == [c.comment.text for c in b[2]]
@@ -189,3 +190,16 @@ def test_vehicles_are_consistent_with_fastsim_mass(wb, fastsim_parsed):
             assert v.mass_override_kg == pytest.approx(ref, rel=1e-12)
         else:
             assert math.isfinite(ref) and ref > v.glider_mass_kg
+
+
+def test_thermal_sheet_lists_the_bundled_parameter_sets(wb):
+    """The Thermal sheet reads back (via the thermal part's own row parser) as the bundled sets."""
+    from fastsim_panel.thermal.params import get_param_set, list_param_sets, param_set_from_mapping
+
+    rows = wb.table("Thermal")
+    assert [r.values["name"] for r in rows] == list_param_sets()
+    for r in rows:
+        assert param_set_from_mapping(r.values, file=str(wb.path), sheet="Thermal", row=r.row) == \
+            get_param_set(r.values["name"])
+    # Table 3 of the FASTSim Validation Report is among them
+    assert "fusion_2011_tuned" in [r.values["name"] for r in rows]

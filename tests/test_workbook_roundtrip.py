@@ -96,3 +96,35 @@ def test_template_keeps_other_sheets(tmp_path):
     assert result["Thermal"]["B2"].value == "=B1*2" and result["Thermal"]["B1"].comment.text == "engine thermal mass"
     assert list(load_workbook(out).vehicles) == [v.name for v in vehicles[3:5]]
     assert list(load_workbook(template).vehicles) == [v.name for v in vehicles[:3]]  # template untouched
+
+
+def test_parameter_tables_written_read_with_formulas_and_replaced_in_templates(tmp_path):
+    from fastsim_panel.workbook import Table, TableColumn, read_table
+
+    table = Table((TableColumn("name"), TableColumn("mass_kg", "kg", "a mass")),
+                  ({"name": "a", "mass_kg": 12.5}, {"name": "b", "mass_kg": None}))
+    vehicles = list(load_workbook().vehicles.values())[:1]
+    path = write_workbook(vehicles, tmp_path / "t.xlsx", tables={"Params": table})
+    book = openpyxl.load_workbook(path)
+    assert book.sheetnames == ["Vehicles", "Params"]
+    assert [c.value for c in book["Params"][2]] == ["-", "kg"]
+    book["Params"]["B4"] = "=B3*2"
+    book.save(path)
+    rows = read_table(path, "Params")
+    assert [(r.row, r.values, r.cells["mass_kg"]) for r in rows] == [
+        (3, {"name": "a", "mass_kg": 12.5}, "B3"), (4, {"name": "b", "mass_kg": 25.0}, "B4")]
+    assert load_workbook(path).table("Params") == rows and load_workbook(path).table("Nope") == []
+
+    book["Params"]["B4"] = "=NOPE(1)"
+    book.save(path)
+    with pytest.raises(InputError) as info:
+        read_table(path, "Params")
+    [p] = info.value.problems
+    assert p.cell == "B4" and p.sheet == "Params" and p.column == "mass_kg" and "#NAME?" in p.message
+    with pytest.raises(InputError, match="no sheet named 'Other'"):
+        read_table(path, "Other")
+
+    new = Table((TableColumn("name"),), ({"name": "only"},))
+    out = write_workbook(vehicles, tmp_path / "t2.xlsx", template=path, tables={"Params": new})
+    assert [r.values for r in read_table(out, "Params")] == [{"name": "only"}]
+    assert openpyxl.load_workbook(out).sheetnames == ["Vehicles", "Params"]
