@@ -293,7 +293,7 @@ class RunPage(Page):
             self.summary[:] = [pn.pane.Markdown("*No results yet: choose vehicles and cycles and press Run.*")]
             return
         parts = [pn.pane.Markdown("### Cycle results"),
-                 _fmt_table(runs.summary_frame(), css_classes=["summary-table"], name="summary_table")]
+                 _fmt_table(runs.summary_frame(), css_classes=["summary-table"])]
         if runs.label_rows:
             parts += [pn.pane.Markdown("### EPA label (adjusted) values, range and acceleration"),
                       _fmt_table(runs.label_frame(), css_classes=["label-table"])]
