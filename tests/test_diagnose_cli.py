@@ -1,0 +1,48 @@
+"""``fastsim-panel diagnose`` / ``calibrate`` end to end on real recordings."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from fastsim_panel.calibrate import write_calibrated_workbook
+from fastsim_panel.cli import main
+from fastsim_panel.workbook import read_fastsim_csv
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED = ROOT.parent / "shared" / "data" / "recordings"
+pytestmark = pytest.mark.skipif(not SHARED.exists(), reason="shared recordings not available")
+
+
+@pytest.fixture(scope="module")
+def workbook(tmp_path_factory):
+    vs, _ = read_fastsim_csv(ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv")
+    path = tmp_path_factory.mktemp("wb") / "with_calibrated.xlsx"
+    return write_calibrated_workbook(vs["2014 BMW i3 60Ah"], path)
+
+
+def test_diagnose_cli_json_html(tmp_path, workbook, capsys):
+    rec = SHARED / "bmw_i3" / "TripB16.csv"
+    out_json, out_html = tmp_path / "d.json", tmp_path / "d.html"
+    code = main(["diagnose", str(rec), "--vehicle", "2014 BMW i3 60Ah", "--workbook", str(workbook),
+                 "--hide", "heating_power_kw,ambient_temp_c,cabin_temp_c,battery_temp_c,elevation_m",
+                 "--json", str(out_json), "--html", str(out_html)])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "hvac_load" in out and "unexplained:" in out
+    d = json.loads(out_json.read_text())
+    assert d["vehicle"] == "2014 BMW i3 60Ah" and d["channel"] == "battery_power_kw"
+    assert d["findings"][0]["effect"] == "hvac_load"
+    assert {"rmse_kw", "energy_error_pct"} <= set(d["baseline"]) and d["mismatch"]
+    assert "<html" in out_html.read_text().lower()
+
+
+def test_calibrate_cli_writes_new_csv(tmp_path, capsys):
+    d = SHARED / "anl_d3_2018_toyota_camry"
+    out = tmp_path / "cal.csv"
+    code = main(["calibrate", "--vehicle", "2016 TOYOTA Camry 4cyl 2WD", "--tune", str(d / "61811012 Test Data.txt"),
+                 "--holdout", str(d / "61811013 Test Data.txt"), "--params", "fc_eff_scale",
+                 "--name", "Camry (cal)", "--out", str(out)])
+    assert code == 0 and "holdout" in capsys.readouterr().out
+    vs, problems = read_fastsim_csv(out)
+    assert problems == [] and list(vs) == ["Camry (cal)"]
