@@ -205,15 +205,15 @@ def test_extra_sheets_and_columns_are_tolerated_without_warnings(tmp_path, layou
     free = ws.max_column + 1
     ws.cell(2, free, "my_notes")
     ws.cell(4, free, "checked by Ana")
-    thermal = book.create_sheet("Thermal")
-    thermal["A1"], thermal["B1"] = "fc_thrml_mass_kg", "=10*10"
+    notes = book.create_sheet("My notes")
+    notes["A1"], notes["B1"] = "fc_thrml_mass_kg", "=10*10"
     book.save(path)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         wb = load_workbook(path)
     assert len(wb.vehicles) == 70
     assert wb.extra_columns == ["my_notes"]
-    assert wb.sheets == ["Vehicles", "Thermal"]
+    assert wb.sheets == ["Vehicles", "Thermal", "My notes"]
 
 
 def test_minimal_hand_made_sheet_with_legacy_names_and_no_units_row(tmp_path):
