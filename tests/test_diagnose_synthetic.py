@@ -1,0 +1,42 @@
+"""Synthetic concealed effects diagnosed with the project's engine (the honest evaluation).
+
+Data: tests/synthetic/model.py, an implementation independent of fastsim_panel.engine (different
+acceleration scheme, inertia, analytic engine map, fuel cut-off, regen law, cold-start law), with
+sensor delay, sensor lag and noise; one case per effect, five pairs, three controls per vehicle.
+The vehicles are calibrated first on effect-free reference drives (tests/synthetic/evaluate.py).
+Prints the confusion table (run ``pytest -s``).
+"""
+
+import pytest
+
+from synthetic import evaluate as E
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def rows(tmp_path_factory):
+    rows = E.run(folder=tmp_path_factory.mktemp("synth"))
+    print("\n" + E.markdown(rows))
+    return rows
+
+
+def test_controls_give_no_finding(rows):
+    controls = [r for r in rows if not r["truth"]]
+    assert len(controls) == 6
+    assert all(r["found"] == () and not r["unexplained"] for r in controls)
+
+
+def test_single_effects_named(rows):
+    singles = [r for r in rows if len(r["truth"]) == 1]
+    first_right = sum(r["found"][:1] == r["truth"] for r in singles)
+    # bar: at least two thirds of the single effects named first.  The engine and the generator
+    # differ by design, so effects with near-collinear regressors on one drive (rolling resistance
+    # vs added mass: m g Crr v is part of both) can be confused; the table shows which.
+    assert first_right >= (2 * len(singles)) // 3
+
+
+def test_findings_reduce_error(rows):
+    for r in rows:
+        if r["found"]:
+            assert r["after_rmse"] < r["before_rmse"]
