@@ -506,8 +506,7 @@ def parse_records(
         if col.required and col.name not in present:
             problems.append(Problem(f"required column '{col.name}' is missing", file=file, sheet=sheet,
                                     column=col.name))
-    if any(c.required and c.name not in present for c in COLUMNS):
-        return {}, {}, problems
+    columns_missing = bool(problems)  # still check every cell, but build no vehicle
 
     vehicles: dict[str, Vehicle] = {}
     rows: dict[str, int | None] = {}
@@ -522,7 +521,7 @@ def parse_records(
                                              rec, NAME_COLUMN, file, sheet))
             else:
                 first_seen[name] = rec
-        if row_problems:
+        if row_problems or columns_missing:
             problems.extend(row_problems)
             continue
         vehicle = Vehicle(**kwargs, validation=ValidationTargets(**val_kwargs))

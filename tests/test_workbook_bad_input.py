@@ -127,9 +127,11 @@ def test_missing_required_column(tmp_path, layout):
     shutil.copy(bundled_workbook_path(), path)
     book = openpyxl.load_workbook(path)
     book["Vehicles"][f"{columns['wheel_radius_m']}2"] = "wheel_radius_inches"
+    book["Vehicles"][cell(layout, FUSION, "glider_kg")] = -5  # cell problems are still reported too
     book.save(path)
-    [p] = problems_of(path)
-    assert p.message == "required column 'wheel_radius_m' is missing" and p.sheet == "Vehicles"
+    first, second = problems_of(path)
+    assert first.message == "required column 'wheel_radius_m' is missing" and first.sheet == "Vehicles"
+    assert second.cell == cell(layout, FUSION, "glider_kg") and "must be >= 0" in second.message
 
 
 def test_formula_cells_are_evaluated(tmp_path, layout):
