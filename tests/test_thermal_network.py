@@ -266,3 +266,20 @@ def test_catalyst_light_off_enrichment():
     assert lit.any() and not lit[0]
     f = tr.fc_eff_factor[1:]
     assert np.all(f[~lit] == pytest.approx(0.9)) and np.all(f[lit] == 1.0)
+
+
+def test_stiff_user_set_stays_stable():
+    """A 5 J/K catalyst (time constant 0.3 s at speed) forces shorter sub-steps: its temperature
+    stays between ambient and the steady state of the largest input (no Euler overshoot)."""
+    from fastsim_panel.thermal.params import stable_substep_s
+
+    p = get_param_set("car_si").replace(cat_thermal_mass_kj_per_k=0.005)
+    assert stable_substep_s(p) < 0.2
+    n = 300
+    speed = np.where(np.arange(n) % 60 < 30, 20.0, 0.0)
+    tr = simulate_on_trace(speed, np.full(n, 10.0), np.full(n, 30.0), param_set=p.replace(
+        fc_temp_eff_offset=1.0), ambient_temp_c=20.0, init_temp_c=20.0)
+    # steady state at rest with the full 20 kW waste: (0.3 - 3e-4 T) 20e3 = 2 (T - 20)
+    t_max = (0.3 * 20e3 + 2 * 20.0) / (2.0 + 3e-4 * 20e3)
+    c = tr.catalyst_temp_c
+    assert np.all(c >= 20.0 - 1e-9) and np.all(c <= t_max + 1e-6)

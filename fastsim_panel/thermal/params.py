@@ -406,7 +406,37 @@ P_HEATER_FULL_C = 62
 N_PARAMS = 63
 
 J_PER_KJ = 1.0e3  # SI prefix; the kernel works in J, W and J/K
-MAX_SUBSTEP_S = 1.0  # every lump's time constant is > 20 s with the bundled sets
+MAX_SUBSTEP_S = 1.0  # upper bound of the sub-step; stiffer user sets get a shorter one
+STABILITY_SPEED_MPS = 45.0  # convection evaluated at this speed (above any road cycle) for the bound
+
+
+def stable_substep_s(p: ThermalParams) -> float:
+    """Longest explicit-Euler sub-step [s] keeping every lump stable and non-oscillating.
+
+    Half the shortest time constant ``C / G`` over the lumps, with each conductance ``G`` at its
+    largest (thermostat open, ``STABILITY_SPEED_MPS``, HVAC pull), capped at ``MAX_SUBSTEP_S``.
+    """
+    from fastsim_panel.thermal.ambient import AIR_CP_J_PER_KG_K, forced_convection_htc_w_per_m2_k_nb
+
+    v = STABILITY_SPEED_MPS
+    area = math.pi * p.fc_diameter_m ** 2
+    h_move = forced_convection_htc_w_per_m2_k_nb(v, p.fc_diameter_m, 100.0)
+    g_engine = max(p.fc_htc_stop_w_per_m2_k, h_move) * area * max(1.0, p.rad_fin_effectiveness)
+    g_heater = p.hvac_air_flow_kg_per_s * AIR_CP_J_PER_KG_K * p.heater_core_effectiveness
+    pairs = [
+        (p.fc_thermal_mass_kj_per_k, g_engine + g_heater),
+        (p.oil_thermal_mass_kj_per_k, p.oil_htc_amb_w_per_k + p.oil_htc_amb_w_per_k_per_mps * v + p.oil_coolant_ua_w_per_k),
+        (p.coolant_thermal_mass_kj_per_k, max(p.coolant_htc_open_w_per_k + p.coolant_htc_open_w_per_k_per_mps * v,
+                                              p.coolant_htc_closed_w_per_k + p.coolant_htc_closed_w_per_k_per_mps * v)
+         + p.oil_coolant_ua_w_per_k + g_heater),
+        (p.cat_thermal_mass_kj_per_k, p.cat_htc_amb_w_per_k + p.cat_htc_amb_w_per_k_per_mps * v),
+        (p.cab_thermal_mass_kj_per_k, p.cab_htc_amb_w_per_k + p.cab_htc_amb_w_per_k_per_mps * v
+         + p.cab_thermal_mass_kj_per_k * J_PER_KJ / p.cab_pull_time_s),
+        (p.ess_thermal_mass_kj_per_k, p.ess_htc_amb_w_per_k + p.ess_htc_amb_w_per_k_per_mps * v),
+        (p.mc_thermal_mass_kj_per_k, p.mc_htc_amb_w_per_k + p.mc_htc_amb_w_per_k_per_mps * v),
+    ]
+    taus = [c * J_PER_KJ / g for c, g in pairs if g > 0.0]
+    return min(MAX_SUBSTEP_S, 0.5 * min(taus)) if taus else MAX_SUBSTEP_S
 
 
 def pack_param_set(p: ThermalParams, powertrain: PowertrainCode, solar_w_per_m2: float = 0.0,
@@ -488,7 +518,7 @@ def pack_param_set(p: ThermalParams, powertrain: PowertrainCode, solar_w_per_m2:
     v[P_MC_H_A1] = p.mc_htc_amb_w_per_k_per_mps
     v[P_MC_FRAC] = p.mc_heat_frac
     v[P_SOLAR_W_PER_M2] = solar_w_per_m2
-    v[P_MAX_SUBSTEP_S] = MAX_SUBSTEP_S
+    v[P_MAX_SUBSTEP_S] = stable_substep_s(p)
     v[P_HVAC_ON] = p.hvac_enabled
     v[P_HEATER_START_C] = p.heater_coolant_start_c
     v[P_HEATER_FULL_C] = p.heater_coolant_full_c
