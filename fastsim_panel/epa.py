@@ -748,7 +748,8 @@ class Physics(enum.IntEnum):
         The thermal cold start with the engine's own size (:func:`engine_thermal_params`:
         thermal mass and size from the list's displacement, eq. 20 penalty strength fitted
         once for the fleet on the ``fit`` half) and the transmission-dependent engine map
-        (:func:`transmission_map`, fitted on the ``fit`` half).
+        (:func:`transmission_map`: a load-dependent efficiency correction per transmission
+        group, fitted on the ``fit`` half's warm tests; conventional vehicles only).
     """
 
     BASE = 0
@@ -761,11 +762,17 @@ PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2"
                      "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06"}
 #: EXTENDED's fitted values, from ``python benchmarks/fleet_validation.py`` on the ``fit`` half
 #: of the bundled 2022 list (conventional vehicles; see benchmarks/fleet_validation.md): the
-#: engine-map scale per transmission group (:func:`fit_transmission_scales`) and the eq. 20
-#: cold-penalty strength (:func:`fit_cold_start_strength`).  ``validate_fleet(refit=True)``
-#: fits them again on the fleet given.
-DEFAULT_TRANS_SCALES = {"CVT": 1.0937, "<=6": 0.9580, "7-8": 1.0978, "9-10": 1.0130}
-DEFAULT_COLD_START_STRENGTH = 0.5456
+#: engine-map multipliers per transmission group at :data:`MAP_KNOTS_FRAC`
+#: (:func:`fit_transmission_maps`) and the eq. 20 cold-penalty strength
+#: (:func:`fit_cold_start_strength`).  ``validate_fleet(refit=True)`` fits them again on the
+#: fleet given.
+DEFAULT_TRANS_MAPS: dict[str, tuple[float, ...]] = {
+    "CVT": (1.0245, 1.0411, 1.1199, 1.2017, 0.9322, 0.9160, 0.9150),
+    "<=6": (0.7013, 0.7744, 1.0842, 1.0603, 0.8548, 0.8744, 0.8914),
+    "7-8": (0.8101, 0.9988, 1.2718, 1.0968, 0.9521, 0.9479, 0.9491),
+    "9-10": (0.7036, 0.8452, 1.2858, 1.0660, 0.8749, 0.9148, 0.9175),
+}
+DEFAULT_COLD_START_STRENGTH = 0.5060
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
@@ -814,54 +821,143 @@ def engine_thermal_params(vehicle: Vehicle, displacement_l: float, penalty_stren
         fc_temp_eff_offset=a + (1.0 - k) * b * tw, fc_temp_eff_slope_per_k=k * b)
 
 
-def transmission_map(vehicle: Vehicle, scale: float) -> Vehicle:
-    """The vehicle with its engine efficiency map scaled for its transmission.
+#: Output fractions [-] at which the transmission-dependent map correction is defined
+#: (a subset of FASTSim's map points; linear in between, constant beyond 1).
+MAP_KNOTS_FRAC = (0.0, 0.015, 0.04, 0.10, 0.20, 0.40, 1.0)
+#: Output fractions of the corrected map handed to the engine: FASTSim's points plus a dense
+#: grid, so the engine's linear interpolation of efficiency follows the correction closely.
+_MAP_FRAC = np.union1d(np.union1d([0.0, 0.005, 0.015, 0.04, 0.06, 0.10, 0.14, 0.20, 0.40, 0.60, 0.80, 1.0],
+                                  np.linspace(0.0, 0.2, 41)), np.linspace(0.2, 1.0, 17))
+#: Peak efficiency allowed after correction [-] (the best production spark-ignition engines
+#: reach ~0.40-0.41 brake thermal efficiency).
+MAP_PEAK_EFF_MAX = 0.45
 
-    Report section 3.2 / Figure 17: more gears (or a CVT) hold the engine nearer its
-    efficient region, which FASTSim models as a transmission-dependent engine map
-    "obtained empirically by relating FASTSim modeling results with real-world values".
-    Figure 17's curves are not available as numbers, so the adjustment here is a uniform
-    scale of the default map per transmission group (:func:`trans_group`), fitted by
-    :func:`fit_transmission_scales` on one half of the fleet; the peak efficiency is capped
-    at 0.45 (the best production spark-ignition engines reach ~0.40-0.41 brake thermal
-    efficiency).
+
+def _hat_weights(x: np.ndarray, knots: Sequence[float] = MAP_KNOTS_FRAC) -> np.ndarray:
+    """Weights of piecewise-linear interpolation on ``knots`` [shape (len(x), len(knots))]."""
+    k = np.asarray(knots, float)
+    x = np.clip(np.asarray(x, float), k[0], k[-1])
+    j = np.clip(np.searchsorted(k, x, side="right") - 1, 0, len(k) - 2)
+    u = (x - k[j]) / (k[j + 1] - k[j])
+    w = np.zeros((len(x), len(k)))
+    w[np.arange(len(x)), j] = 1.0 - u
+    w[np.arange(len(x)), j + 1] += u
+    return w
+
+
+def transmission_map(vehicle: Vehicle, multipliers: float | Sequence[float]) -> Vehicle:
+    """The vehicle with its engine map corrected for its transmission group.
+
+    Report section 3.2 / Figure 17: the transmission (gear count, CVT) moves the engine's
+    operating points, which FASTSim represents by transmission-dependent engine
+    efficiency-vs-power curves "obtained empirically by relating FASTSim modeling results
+    with real-world values".  Figure 17's curves are not available as numbers; here the
+    correction is an efficiency multiplier ``m(x)`` of the output fraction ``x``, linear
+    between :data:`MAP_KNOTS_FRAC`, fitted per transmission group
+    (:func:`fit_transmission_maps`).  ``eff'(x) = eff(x) * m(x)``, scaled down if its peak
+    exceeds :data:`MAP_PEAK_EFF_MAX`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    multipliers : float or sequence of float
+        One multiplier [-] per knot, or one for all.
     """
     from fastsim_panel.vehicle import fc_eff_map
 
-    frac, eff = fc_eff_map(vehicle)
-    eff = np.asarray(eff, float) * scale
+    frac0, eff0 = fc_eff_map(vehicle)
+    m = np.broadcast_to(np.asarray(multipliers, float), (len(MAP_KNOTS_FRAC),))
+    if not np.all(np.isfinite(m)) or np.any(m <= 0):
+        raise ValueError(f"map multipliers must be positive, got {m}")
+    frac = np.union1d(_MAP_FRAC, frac0)
+    frac = frac[frac <= max(float(frac0[-1]), 1.0)]
+    eff = np.interp(frac, frac0, eff0) * np.interp(frac, MAP_KNOTS_FRAC, m)
     peak = float(eff.max())
-    if peak > 0.45:
-        eff = eff * (0.45 / peak)
+    if peak > MAP_PEAK_EFF_MAX:
+        eff = eff * (MAP_PEAK_EFF_MAX / peak)
     return vehicle.replace(fc_eff_map=tuple(float(e) for e in eff),
                            fc_power_out_frac=tuple(float(f) for f in frac))
 
 
-def fit_transmission_scales(rows: "pd.DataFrame") -> dict[str, float]:
-    """Engine-map scale per transmission group from base-physics validation rows.
+def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np.ndarray:
+    """Fuel per mile [gge/mi] of a run split onto the map-correction knots.
 
-    Uses the ``fit`` half of the conventional vehicles and the warm procedures only (bag 2,
-    bag 3, HWFET: no cold start, so the thermal model cannot explain them).  With a uniform
-    map scale ``s`` every fuel flow is divided by ``s`` (fuel = output / efficiency), so the
-    best scale for a vehicle is ``FE_measured / FE_model`` exactly; the group's scale is the
-    median over its vehicles and procedures (robust to the data's outliers).
+    With the map corrected by ``m(x)``, the fuel of each step becomes ``fuel_t / m(x_t)``;
+    writing ``g = 1/m`` linear between the knots, the run's fuel per mile is
+    ``sum_k g_k F_k`` with ``F_k = sum_t w_k(x_t) fuel_t / distance`` (``w_k`` the
+    interpolation weights): linear in ``g``.  ``mask`` selects steps (a bag).
+    """
+    t = np.asarray(result.time_s, float)
+    dt = np.diff(t, prepend=t[0])
+    step_m = np.diff(np.asarray(result.dist_m, float), prepend=0.0)
+    fuel_gge = np.asarray(result.fuel_kw, float) * dt / units.S_PER_H / units.KWH_PER_GGE
+    x = np.asarray(result.fc_out_kw, float) / vehicle.fc_max_power_kw
+    if mask is None:
+        mask = np.ones(len(t), bool)
+    dist_mi = float(step_m[mask].sum()) / units.M_PER_MI
+    return (_hat_weights(x[mask]) * fuel_gge[mask, None]).sum(axis=0) / dist_mi
+
+
+def fit_transmission_maps(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", smoothness: float = 0.003,
+    min_rows: int = 40, progress: bool = False,
+) -> dict[str, tuple[float, ...]]:
+    """Engine-map multipliers per transmission group, fitted on the ``fit`` half.
+
+    For every conventional ``fit`` vehicle the warm procedures (FTP bag 2 and bag 3, HWFET,
+    US06: no cold start in them) are simulated once with base physics, and their fuel is
+    split onto the knots (:func:`map_features`).  Per group, ``g = 1/m`` minimises the
+    squared relative fuel-consumption error ``sum (F g / y - 1)^2`` (``y`` the measured
+    gge/mi) plus ``smoothness * n * sum (g_k+1 - g_k)^2`` (n = number of rows), a linear
+    least-squares problem.  A group with fewer than ``min_rows`` rows gets the pooled fit.
 
     Returns
     -------
     dict
-        trans group -> scale [-] (groups with fewer than 10 points get the overall median).
+        trans group -> efficiency multipliers at :data:`MAP_KNOTS_FRAC` [-].
     """
-    r = rows[(rows["physics"] == Physics.BASE.name.lower()) & (rows["split"] == "fit")
-             & (rows["powertrain"] == Powertrain.CONV.value)
-             & rows["procedure"].isin(["bag2", "bag3", "hwfet"])]
-    r = r[np.isfinite(r["measured_mpgge"]) & np.isfinite(r["modelled_mpgge"])]
-    ratio = r["measured_mpgge"] / r["modelled_mpgge"]
-    overall = float(ratio.median()) if len(ratio) else 1.0
-    scales = {}
-    for g in ("CVT", "<=6", "7-8", "9-10"):
-        rg = ratio[r["trans_group"] == g]
-        scales[g] = float(rg.median()) if len(rg) >= 10 else overall
-    return scales
+    from tqdm import tqdm
+
+    from fastsim_panel.engine import simulate
+
+    cycles = _load_cycles()
+    t = tests.reset_index(drop=True)
+    feats, ys, groups = [], [], []
+    sel = np.flatnonzero(((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)).to_numpy())
+    for i in tqdm(sel, desc="transmission-map fit", disable=not progress, leave=False):
+        veh, row = vehicles[i], t.loc[i]
+        if any(math.isfinite(row[c]) for c in ("meas_bag2", "meas_bag3")):
+            res = simulate(veh, cycles.ftp75)
+            win = ftp_bag_windows(res.time_s, cycles.udds_end_s)
+            for col, m in (("meas_bag2", win[1]), ("meas_bag3", win[2])):
+                if math.isfinite(row[col]):
+                    feats.append(map_features(veh, res, m))
+                    ys.append(1.0 / row[col])
+                    groups.append(row["trans_group"])
+        for col, cyc in (("meas_hwfet", cycles.hwfet), ("meas_us06", cycles.us06)):
+            if math.isfinite(row[col]):
+                feats.append(map_features(veh, simulate(veh, cyc)))
+                ys.append(1.0 / row[col])
+                groups.append(row["trans_group"])
+    if not feats:
+        raise ValueError("no conventional 'fit' vehicle with a warm measured procedure")
+    f_all, y_all, g_all = np.array(feats), np.array(ys), np.array(groups)
+    nk = len(MAP_KNOTS_FRAC)
+    diff = np.diff(np.eye(nk), axis=0)
+
+    def solve(mask: np.ndarray) -> tuple[float, ...]:
+        a = f_all[mask] / y_all[mask, None]
+        n = int(mask.sum())
+        lhs = np.vstack([a, math.sqrt(smoothness * n) * diff])
+        rhs = np.r_[np.ones(n), np.zeros(nk - 1)]
+        g, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
+        if np.any(g <= 0):
+            raise ValueError(f"map fit gave non-positive fuel multipliers {g}; increase smoothness")
+        return tuple(float(v) for v in 1.0 / g)
+
+    pooled = solve(np.ones(len(y_all), bool))
+    return {grp: (solve(g_all == grp) if np.sum(g_all == grp) >= min_rows else pooled)
+            for grp in ("CVT", "<=6", "7-8", "9-10")}
 
 
 # --------------------------------------------------------------------------- fleet validation
@@ -922,14 +1018,16 @@ def _simulate_procedures(vehicle: Vehicle, cycles: _Cycles, ftp_conditions: dict
 
 def fit_cold_start_strength(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", cell_temp_c: float = FTP_CELL_TEMP_C,
-    cycles: _Cycles | None = None, max_vehicles: int = 150, progress: bool = False,
+    cycles: _Cycles | None = None, max_vehicles: int = 150,
+    trans_maps: dict[str, Sequence[float]] | None = None, progress: bool = False,
 ) -> tuple[float, float]:
     """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
 
     Finds ``k`` (bisection, monotone: a larger ``k`` means a larger cold loss) such that the
     median modelled bag 3 / bag 1 fuel-economy ratio of the conventional ``fit`` vehicles,
     each with its displacement (:func:`engine_thermal_params`), equals their measured median.
-    At most ``max_vehicles`` evenly spaced vehicles are simulated per trial.
+    At most ``max_vehicles`` evenly spaced vehicles are simulated per trial, with their
+    transmission-map correction when ``trans_maps`` is given (as EXTENDED runs them).
 
     Returns
     -------
@@ -950,11 +1048,14 @@ def fit_cold_start_strength(
     idx = idx[np.linspace(0, len(idx) - 1, min(max_vehicles, len(idx))).round().astype(int)]
     target = float(np.median(t.loc[idx, "meas_bag3"] / t.loc[idx, "meas_bag1"]))
 
+    fleet = {i: (transmission_map(vehicles[i], trans_maps[t.loc[i, "trans_group"]])
+                 if trans_maps is not None else vehicles[i]) for i in idx}
+
     def median_ratio(k: float) -> float:
         ratios = []
         for i in tqdm(idx, desc=f"cold-start fit k={k:.3f}", disable=not progress, leave=False):
             p = engine_thermal_params(vehicles[i], t.loc[i, "displacement_l"], k)
-            ftp = run_ftp75(vehicles[i], cycles, thermal=True, ambient_temp_c=cell_temp_c,
+            ftp = run_ftp75(fleet[i], cycles, thermal=True, ambient_temp_c=cell_temp_c,
                             init_temp_c=cell_temp_c, thermal_params=p)
             ratios.append(ftp.hot_over_cold)
         return float(np.median(ratios))
@@ -974,7 +1075,7 @@ def validate_fleet(
     tests: "pd.DataFrame",
     physics: Sequence[Physics] = (Physics.BASE, Physics.THERMAL, Physics.EXTENDED),
     cell_temp_c: float = FTP_CELL_TEMP_C,
-    trans_scales: dict[str, float] | None = None,
+    trans_maps: dict[str, Sequence[float]] | None = None,
     cold_start_strength: float | None = None,
     refit: bool = False,
     progress: bool = True,
@@ -988,18 +1089,18 @@ def validate_fleet(
     tests : pandas.DataFrame
         :attr:`EpaFleet.tests` (or :func:`read_fleet_workbook`'s second result).
     physics : sequence of Physics
-        Variants to run.  With ``refit``, EXTENDED needs the BASE rows to fit the
-        transmission map unless ``trans_scales`` is given (BASE is then run too).
+        Variants to run.
     cell_temp_c : float
         FTP test-cell and soak temperature [degC] for the thermal variants.
-    trans_scales : dict, optional
-        Engine-map scale per transmission group; default :data:`DEFAULT_TRANS_SCALES`, or
-        :func:`fit_transmission_scales` on this fleet with ``refit``.
+    trans_maps : dict, optional
+        Engine-map multipliers per transmission group (:func:`transmission_map`); default
+        :data:`DEFAULT_TRANS_MAPS`, or :func:`fit_transmission_maps` on this fleet with
+        ``refit``.
     cold_start_strength : float, optional
         Eq. 20 penalty strength of EXTENDED; default :data:`DEFAULT_COLD_START_STRENGTH`, or
         :func:`fit_cold_start_strength` on this fleet with ``refit``.
     refit : bool
-        Fit EXTENDED's values on the ``fit`` half of this fleet instead of using the defaults.
+        Fit EXTENDED's values on the ``fit`` half of this fleet instead of the defaults.
     progress : bool
         Show tqdm progress bars (stderr).
 
@@ -1013,8 +1114,8 @@ def validate_fleet(
         HEV bag rows are left out: a hybrid's bags shift charge between each other (EPA
         corrects only the whole test for the battery's net charge).
     fitted : dict
-        What EXTENDED used: ``scale_<group>`` per transmission group, ``cold_start_strength``
-        and ``measured_bag3_over_bag1_fit`` (empty if EXTENDED was not run).
+        What EXTENDED used: ``map_<group>_<knot>`` multipliers, ``cold_start_strength`` and,
+        when refitted, ``measured_bag3_over_bag1_fit`` (empty if EXTENDED was not run).
     """
     import pandas as pd
     from tqdm import tqdm
@@ -1024,14 +1125,23 @@ def validate_fleet(
     tests = tests.reset_index(drop=True)
     cycles = _load_cycles()
     physics = sorted(set(physics))
-    if not refit:
-        trans_scales = dict(DEFAULT_TRANS_SCALES) if trans_scales is None else trans_scales
-        cold_start_strength = DEFAULT_COLD_START_STRENGTH if cold_start_strength is None else cold_start_strength
-    if Physics.EXTENDED in physics and trans_scales is None and Physics.BASE not in physics:
-        physics = [Physics.BASE] + physics
     records: list[dict] = []
     fitted: dict[str, float] = {}
     test_rows = tests.to_dict("records")
+    if Physics.EXTENDED in physics:
+        if trans_maps is None:
+            trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress) if refit
+                          else dict(DEFAULT_TRANS_MAPS))
+        if cold_start_strength is None:
+            if refit:
+                cold_start_strength, target = fit_cold_start_strength(
+                    vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps, progress=progress)
+                fitted["measured_bag3_over_bag1_fit"] = target
+            else:
+                cold_start_strength = DEFAULT_COLD_START_STRENGTH
+        for g, m in trans_maps.items():
+            fitted.update({f"map_{g}_{k:g}": float(v) for k, v in zip(MAP_KNOTS_FRAC, m, strict=True)})
+        fitted["cold_start_strength"] = float(cold_start_strength)
 
     def add(trow: dict, ph: Physics, results: dict):
         hev = trow["powertrain"] == Powertrain.HEV.value
@@ -1048,44 +1158,36 @@ def validate_fleet(
                             "modelled_mpgge": mod, "measured_mpgge": meas, "error_pct": err,
                             "trace_miss_mps": miss})
 
-    def measured_procs(trow: dict) -> list[str]:
-        return [p for p, c in PROCEDURE_COLUMNS.items()
-                if trow[c] is not None and math.isfinite(trow[c])]
-
+    ftp_procs = ("ftp", "bag1", "bag2", "bag3")
+    warm_procs = ("hwfet", "us06")
     base_results: dict[int, dict] = {}
     for ph in physics:
-        if ph is Physics.EXTENDED:
-            if trans_scales is None:
-                trans_scales = fit_transmission_scales(pd.DataFrame.from_records(records))
-            if cold_start_strength is None:
-                cold_start_strength, target = fit_cold_start_strength(
-                    vehicles, tests, cell_temp_c, cycles, progress=progress)
-                fitted["measured_bag3_over_bag1_fit"] = target
-            fitted.update({f"scale_{g}": s for g, s in trans_scales.items()})
-            fitted["cold_start_strength"] = cold_start_strength
         bar = tqdm(total=len(vehicles), desc=f"{ph.name.lower()} physics", unit="vehicle",
                    disable=not progress)
         for i, (veh, trow) in enumerate(zip(vehicles, test_rows, strict=True)):
-            procs = measured_procs(trow)
+            procs = [p for p, c in PROCEDURE_COLUMNS.items()
+                     if trow[c] is not None and math.isfinite(trow[c])]
+            ftp = [p for p in procs if p in ftp_procs]
+            warm = [p for p in procs if p in warm_procs]
             if ph is Physics.BASE:
                 res = _simulate_procedures(veh, cycles, {}, procs)
                 base_results[i] = res
             elif ph is Physics.THERMAL:
                 cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c)
-                res = _simulate_procedures(veh, cycles, cond, [p for p in procs if p in ("ftp", "bag1", "bag2", "bag3")])
+                res = _simulate_procedures(veh, cycles, cond, ftp)
                 if i in base_results:  # warm procedures: identical to BASE
-                    res.update({p: base_results[i][p] for p in ("hwfet", "us06") if p in base_results[i]})
+                    res.update({p: base_results[i][p] for p in warm})
                 else:
-                    res.update(_simulate_procedures(veh, cycles, {}, [p for p in procs if p in ("hwfet", "us06")]))
+                    res.update(_simulate_procedures(veh, cycles, {}, warm))
             else:
                 v = veh
-                if trow["powertrain"] == Powertrain.CONV.value:
-                    v = transmission_map(veh, trans_scales.get(trow["trans_group"], 1.0))
+                if trow["powertrain"] == Powertrain.CONV.value and trow["trans_group"] in trans_maps:
+                    v = transmission_map(veh, trans_maps[trow["trans_group"]])
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
                 cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c,
                             thermal_params=p)
-                res = _simulate_procedures(v, cycles, cond, [q for q in procs if q in ("ftp", "bag1", "bag2", "bag3")])
-                res.update(_simulate_procedures(v, cycles, {}, [q for q in procs if q in ("hwfet", "us06")]))
+                res = _simulate_procedures(v, cycles, cond, ftp)
+                res.update(_simulate_procedures(v, cycles, {}, warm))
             add(trow, ph, res)
             bar.update(1)
         bar.close()

@@ -217,3 +217,21 @@ def test_cli_import_and_validate(tmp_path, capsys):
 def test_dataclass_is_frozen(fleet):
     with pytest.raises(dataclasses.FrozenInstanceError):
         fleet.vehicles[0].name = "x"  # type: ignore[misc]
+
+
+def test_map_features_predict_the_corrected_map(conv):
+    # The map fit is linear in g = 1/m: the knot features must (a) sum to the run's fuel per
+    # mile and (b) predict the fuel of a run with the corrected map.  (b) within 1.5 %: the
+    # engine samples the corrected map on its own 100-point grid (0.5 % output steps between
+    # 3 and 7 %, where the multiplier has its kink at the 4 % knot) and interpolates
+    # efficiency, not 1/efficiency; steps near that knot deviate up to ~4 %, a cycle ~1 %.
+    hwfet = load_cycle("hwfet")
+    m = np.array(epa.DEFAULT_TRANS_MAPS["7-8"])
+    for veh in conv[:3]:
+        res = simulate(veh, hwfet)
+        feats = epa.map_features(veh, res)
+        fuel_per_mi = res.summary["fuel_kwh"] / units.KWH_PER_GGE / res.summary["dist_mi"]
+        assert feats.sum() == pytest.approx(fuel_per_mi, rel=1e-9)
+        corrected = simulate(epa.transmission_map(veh, m), hwfet).summary
+        assert corrected["fuel_kwh"] / units.KWH_PER_GGE / corrected["dist_mi"] == pytest.approx(
+            float(feats @ (1 / m)), rel=0.015)
