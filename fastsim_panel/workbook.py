@@ -1222,12 +1222,22 @@ def write_vehicle_sheet(ws, vehicles: Iterable[Vehicle]) -> None:
         for r in range(4, 4 + max(len(vehicles), 1)):
             ws.cell(r, i).number_format = _number_format(col)
         _add_validation(ws, col, letter, 4, 4 + len(vehicles) + _SPARE_ROWS)
+    from openpyxl.utils.exceptions import IllegalCharacterError
+
+    bad: list[Problem] = []
     for n, vehicle in enumerate(vehicles, start=1):
         row = vehicle_to_row(vehicle)
         row["selection"] = n
         r = 3 + n
         for i, col in enumerate(COLUMNS, start=1):
-            ws.cell(r, i, row[col.name])
+            try:
+                ws.cell(r, i, row[col.name])
+            except IllegalCharacterError:
+                bad.append(Problem(f"vehicle {vehicle.name!r}: text contains control characters that Excel "
+                                   "cannot store", sheet=ws.title, cell=f"{get_column_letter(i)}{r}",
+                                   column=col.name))
+    if bad:
+        raise InputError(bad)
     ws.freeze_panes = "C4"
     ws.sheet_view.zoomScale = 90
     ws.auto_filter.ref = f"A2:{get_column_letter(len(COLUMNS))}{3 + max(len(vehicles), 1)}"

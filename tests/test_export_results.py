@@ -198,3 +198,22 @@ def test_export_command(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["export", "--out", str(tmp_path / "x.csv")])
     assert exc.value.code == 2
+
+
+def test_export_command_with_label_and_template(tmp_path):
+    """--label adds the EPA label beside the published values (FASTSim database: Fusion 25.6 mpgge combined)."""
+    pytest.importorskip("fastsim_panel.label")
+    template = _user_workbook(tmp_path / "user.xlsx")
+    out = tmp_path / "lab.xlsx"
+    assert main(["export", "--vehicles", "2012 Ford Fusion", "--cycles", "hwfet", "--label", "--template",
+                 str(template), "--out", str(out), "-q"]) == 0
+    wb = openpyxl.load_workbook(out)
+    assert wb.sheetnames[:2] == ["Inputs", "Summary"] and "Label" in wb.sheetnames
+    ws = wb["Label"]
+    header = [c.value for c in ws[1]]
+    row = dict(zip(header, (c.value for c in ws[3]), strict=True))
+    assert row["vehicle_name"] == "2012 Ford Fusion" and row["val_comb_mpgge"] == 25.6
+    # the model's adjusted combined label is a plausible fuel economy for this car (within 25 % of EPA's)
+    assert row["adj_comb_mpgge"] == pytest.approx(25.6, rel=0.25)
+    assert any(isinstance(c, ScatterChart) for c in ws._charts)
+    assert _cells(wb["Inputs"]) == _cells(openpyxl.load_workbook(template)["Inputs"])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import openpyxl
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import FcType, Powertrain, ValidationTargets, Vehicle
@@ -128,3 +130,63 @@ def test_parameter_tables_written_read_with_formulas_and_replaced_in_templates(t
     out = write_workbook(vehicles, tmp_path / "t2.xlsx", template=path, tables={"Params": new})
     assert [r.values for r in read_table(out, "Params")] == [{"name": "only"}]
     assert openpyxl.load_workbook(out).sheetnames == ["Vehicles", "Params"]
+
+
+# --- property test: any valid vehicle survives write -> read --------------------------------
+
+_names = st.text(st.characters(min_codepoint=32, max_codepoint=0x2FFF, exclude_characters="\x7f"),
+                 min_size=1, max_size=40).map(str.strip).filter(bool)
+_pos = st.floats(1e-6, 1e6, allow_nan=False, allow_infinity=False)
+_frac = st.floats(0.0, 1.0, allow_nan=False)
+_eff = st.floats(1e-3, 1.0, allow_nan=False)
+
+
+@st.composite
+def vehicles(draw):
+    lo = draw(st.floats(0.0, 0.98))
+    n_fc = draw(st.integers(2, 15))
+    fc_frac = tuple(sorted({0.0, 1.0, *draw(st.lists(st.floats(0.001, 0.999), min_size=n_fc - 2,
+                                                      max_size=n_fc - 2))}))
+    return Vehicle(
+        name=draw(_names), powertrain=draw(st.sampled_from(list(Powertrain))),
+        year=draw(st.none() | st.integers(1990, 2050)), drag_coef=draw(_pos), glider_mass_kg=draw(_pos),
+        cg_height_m=draw(st.floats(-2, 2)), drive_axle_weight_frac=draw(_frac),
+        mass_override_kg=draw(st.none() | _pos), fc_eff_type=draw(st.sampled_from(list(FcType))),
+        fc_power_out_frac=fc_frac, fc_eff_map=tuple(draw(st.lists(_eff, min_size=len(fc_frac),
+                                                                   max_size=len(fc_frac)))),
+        min_soc=lo, max_soc=draw(st.floats(lo + 0.01, 1.0)), trans_eff=draw(_eff),
+        fc_on_speed_mps=draw(st.floats(0, 60)), stop_start=draw(st.booleans()),
+        validation=ValidationTargets(comb_mpgge=draw(st.none() | _pos)),
+    )
+
+
+def _same(a, b, rel=6.2e-16):
+    """Field by field; floats within openpyxl's 16 significant digits (see the speed test above)."""
+    import dataclasses
+
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if dataclasses.is_dataclass(x):
+            _same(x, y, rel)
+        elif isinstance(x, float):
+            assert y == pytest.approx(x, rel=rel, abs=0), f.name
+        elif isinstance(x, tuple):
+            assert y == pytest.approx(x, rel=rel, abs=0), f.name
+        else:
+            assert y == x, f.name
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(v=vehicles())
+def test_property_any_valid_vehicle_round_trips(tmp_path, v):
+    path = tmp_path / "p.xlsx"
+    write_workbook([v], path, overwrite=True)
+    [back] = load_workbook(path).vehicles.values()
+    _same(v, back)
+
+
+def test_control_characters_are_an_input_error_not_a_traceback(tmp_path):
+    v = Vehicle(name="bad\x01name", powertrain=Powertrain.CONV)
+    with pytest.raises(InputError, match="control characters"):
+        write_workbook([v], tmp_path / "c.xlsx")
+    assert not (tmp_path / "c.xlsx").exists()
