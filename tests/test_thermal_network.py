@@ -283,3 +283,15 @@ def test_stiff_user_set_stays_stable():
     t_max = (0.3 * 20e3 + 2 * 20.0) / (2.0 + 3e-4 * 20e3)
     c = tr.catalyst_temp_c
     assert np.all(c >= 20.0 - 1e-9) and np.all(c <= t_max + 1e-6)
+
+
+def test_initial_state_cold_and_hot():
+    cold = initial_state(CONV, Conditions(thermal=True, ambient_temp_c=-7.0, init_temp_c=-7.0))
+    assert np.all(cold[:6] == -7.0)
+    # eq. 20, Table 3 (car_si engine): (0.382 - 7 * 6.31e-3) / (0.382 + 89.4 * 6.31e-3)
+    assert cold[7] == pytest.approx((0.382 - 7 * 6.31e-3) / (0.382 + 89.4 * 6.31e-3), rel=1e-9)
+    hot = initial_state(CONV, Conditions(thermal=True, ambient_temp_c=-7.0))
+    assert hot[ENGINE_TEMP_C] == 90.9 and hot[CABIN_TEMP_C] == 22.0 and hot[7] == 1.0
+    bev_hot = initial_state(BEV, Conditions(thermal=True, ambient_temp_c=-7.0))
+    assert bev_hot[ENGINE_TEMP_C] == -7.0 and bev_hot[CABIN_TEMP_C] == 22.0
+    assert cold.shape == (N_STATE,)

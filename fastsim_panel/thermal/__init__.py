@@ -42,8 +42,10 @@ from fastsim_panel.thermal.layout import (
     OIL_TEMP_C,
     STATE_NAMES,
 )
+from fastsim_panel.thermal.network import fc_temp_eff_factor
 from fastsim_panel.thermal.params import (
     N_PARAMS,
+    PowertrainCode,
     ThermalParams,
     default_set_name,
     get_param_set,
@@ -115,7 +117,9 @@ def _initial_from(p: ThermalParams, ambient0_c: float, init_temp_c: float | None
             raise InputError(Problem(f"must lie in [-60, 80] degC, got {init_temp_c!r}", column="init_temp_c"))
         for i in (ENGINE_TEMP_C, OIL_TEMP_C, CATALYST_TEMP_C, CABIN_TEMP_C, BATTERY_TEMP_C, MOTOR_TEMP_C):
             state[i] = t0
-    state[FC_EFF_FACTOR] = 1.0
+    # the factor the first step will see (eq. 20), so that history row 0 is consistent
+    lump = OIL_TEMP_C if p.engine_model == "network" else ENGINE_TEMP_C
+    state[FC_EFF_FACTOR] = fc_temp_eff_factor(state[lump], pack_param_set(p, PowertrainCode.CONV))
     return state
 
 
