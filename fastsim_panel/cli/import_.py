@@ -39,6 +39,7 @@ def _unique_name(name: str, taken: set[str]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from fastsim_panel.workbook import (
+        NAME_COLUMN,
         bundled_workbook_path,
         load_workbook,
         read_fastsim_csv,
@@ -70,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
                     problems.append(Problem(
                         f"a vehicle named '{name}' is already in {base_path.name if name in base.vehicles else 'an earlier file'}"
                         " (use --on-duplicate suffix to import it as a renamed copy)",
-                        file=str(path), column="Scenario name"))
+                        file=str(path), column=NAME_COLUMN))
                     continue
                 new_name = _unique_name(name, set(vehicles))
                 vehicle = vehicle.replace(name=new_name)
