@@ -1249,3 +1249,29 @@ def per_nameplate(rows: "pd.DataFrame") -> "pd.DataFrame":
     r = rows[np.isfinite(rows["error_pct"])]
     return (r.groupby(["make", "model", "physics", "procedure"], sort=False)["error_pct"]
             .median().reset_index())
+
+
+def fleet_points(rows: "pd.DataFrame", physics: str = "extended", procedure: str = "ftp") -> "pd.DataFrame":
+    """One point per vehicle for a model-vs-measured scatter (the dashboard's Validation page).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        :func:`validate_fleet` rows, or the ``validation.csv`` that ``validate-fleet`` writes.
+    physics, procedure : str
+        Which variant and procedure to show (e.g. ``"base"``, ``"hwfet"``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``name`` (hover), ``make``, ``model``, ``powertrain``, ``gears``, ``trans_group``,
+        ``drive_code`` (filters), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``,
+        ``within_5``, ``within_10`` (bool).
+    """
+    r = rows[(rows["physics"] == physics) & (rows["procedure"] == procedure)]
+    cols = ["name", "make", "model", "powertrain", "gears", "trans_group", "drive_code",
+            "modelled_mpgge", "measured_mpgge", "error_pct"]
+    out = r[cols].reset_index(drop=True).copy()
+    out["within_5"] = out["error_pct"].abs() <= 5.0
+    out["within_10"] = out["error_pct"].abs() <= 10.0
+    return out

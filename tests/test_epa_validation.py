@@ -235,3 +235,11 @@ def test_map_features_predict_the_corrected_map(conv):
         corrected = simulate(epa.transmission_map(veh, m), hwfet).summary
         assert corrected["fuel_kwh"] / units.KWH_PER_GGE / corrected["dist_mi"] == pytest.approx(
             float(feats @ (1 / m)), rel=0.015)
+
+
+def test_fleet_points_for_the_dashboard(rows):
+    r, _ = rows
+    pts = epa.fleet_points(r, "base", "hwfet")
+    assert pts.name.is_unique and len(pts) == (r[(r.physics == "base") & (r.procedure == "hwfet")]).shape[0]
+    assert {"powertrain", "gears", "drive_code", "trans_group"} <= set(pts.columns)
+    assert (pts.within_5 == (pts.error_pct.abs() <= 5)).all()
