@@ -43,7 +43,19 @@ def _per_step(value, n: int, name: str, cycle: Cycle) -> np.ndarray:
 
 
 def step_inputs(cycle: Cycle, cond: Conditions) -> np.ndarray:
-    """Per-step inputs (N_IN, n) of one run: time, target speed, grade, air density, wind, aux, ambient."""
+    """Per-step inputs (N_IN, n) of one run: time, target speed, grade, air density, wind, aux, ambient.
+
+    Air density: ``air_density_kg_per_m3`` when given; else from the ISA pressure at
+    ``altitude_m`` and the ambient temperature (ideal gas) when the altitude is not 0,
+    or when the thermal model is on and the ambient differs from 22 degC; else FASTSim's
+    1.2 kg/m3 (so that default conditions reproduce FASTSim exactly).
+
+    Raises
+    ------
+    InputError
+        for a cycle that is not strictly increasing in time, negative or non-finite
+        speeds, or a per-step condition of the wrong length.
+    """
     n = len(cycle)
     problems = []
     t = np.asarray(cycle.time_s, float)
