@@ -9,7 +9,8 @@ import pytest
 
 from fastsim_panel.thermal import get_param_set, simulate_on_trace
 from fastsim_panel.thermal.tuning import tune_warmup
-from fastsim_panel.units import J_PER_BTU, KG_PER_LB, MPS_PER_MPH, W_PER_KW
+from fastsim_panel.units import J_PER_BTU, KG_PER_LB, MPS_PER_KMH, MPS_PER_MPH, W_PER_KW
+from fastsim_panel.vehicle import Powertrain
 
 DATA = Path(__file__).parent / "data"
 F2_COLD = DATA / "thermal" / "f2_thermal_2012_Ford_Fusion_udds_cold_start_-7C.csv"
@@ -150,3 +151,28 @@ def test_fusion_tuned_set_does_not_transfer_to_the_camry(camry):
     cold = simulate_on_trace(camry["speed"], camry["out"], camry["hot"], init_temp_c=22.0, **kw).fuel_kw
     hot = simulate_on_trace(camry["speed"], camry["out"], camry["hot"], init_temp_c=None, **kw).fuel_kw
     assert _excess(cold, hot, bag1) > _excess(camry["cold"], camry["hot"], bag1) + 0.10
+
+
+# ---------------------------------------------------------------- TUM BMW i3 winter trip (heating)
+
+I3_B16 = DATA / "thermal" / "bmw_i3_TripB16_1hz.csv"
+
+
+def test_bev_cabin_heating_power_matches_bmw_i3_winter_trip():
+    """TUM BMW i3 TripB16 (3 degC, 25 min of Munich driving, target 22 degC): measured mean heater
+    power 1.45 kW.  The 2014 i3 heats with a high-voltage resistive coolant heater (COP 1), i.e. the
+    bev_ptc set, driven with the trip's own speed, ambient temperature and initial cabin temperature.
+    25 %: the cabin conductance (40 W/K + 3 W/K per m/s) and thermal mass are generic mid-size-car
+    estimates and the heating load is proportional to them; the i3 held its cabin 1-3 K above the
+    22 degC target (sensor position), which alone is ~10 % of the load."""
+    d = pd.read_csv(I3_B16)
+    speed = d.speed_kmh.to_numpy() * MPS_PER_KMH
+    measured_kw = d.heating_power_kw.mean()
+    assert measured_kw == pytest.approx(1.45, abs=0.02)  # the file itself
+    p = get_param_set("bev_ptc").replace(cab_setpoint_c=22.0)
+    n = len(d)
+    tr = simulate_on_trace(speed, np.zeros(n), np.zeros(n), param_set=p, powertrain=Powertrain.BEV,
+                           ambient_temp_c=d.ambient_temp_c.to_numpy(), init_temp_c=float(d.cabin_temp_c.iloc[0]))
+    assert tr.hvac_kw.mean() == pytest.approx(measured_kw, rel=0.25)
+    # COP 1: electrical power = heat delivered (eq. 27-28 with c1 = 0, c2 = 1)
+    np.testing.assert_allclose(tr.hvac_kw, tr.hvac_heat_kw, rtol=1e-12, atol=1e-12)
