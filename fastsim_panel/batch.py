@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import hashlib
+import itertools
 import json
 import math
 import os
@@ -199,8 +200,6 @@ def _rows_frame(rows: list[dict], columns: Sequence[str]) -> pd.DataFrame:
     frame = pd.DataFrame.from_records(rows, columns=list(columns))
     for key in _SUMMARY_VALUES:
         frame[key] = frame[key].astype("float64")
-    for key in ("vehicle_name", "powertrain", "cycle"):
-        frame[key] = frame[key].astype(object)
     return frame
 
 
@@ -534,7 +533,7 @@ def _run_dask(kind, address, n_workers, vehs, todo, cond, finished) -> dict[str,
             futures[fut.key] = chunk
             return fut
 
-        initial = [submit(c) for c, _ in zip(pending, range(2 * n_slots))]
+        initial = [submit(c) for c in itertools.islice(pending, 2 * n_slots)]
         queue = as_completed(initial)
         for fut in queue:
             chunk = futures.pop(fut.key)
