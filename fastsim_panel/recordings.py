@@ -392,6 +392,30 @@ def _timestamps_s(values: list[Any]) -> np.ndarray | None:
     return ((stamps - stamps.iloc[0]).dt.total_seconds()).to_numpy(float)
 
 
+def _merge_units_row(table: _Table, notes: list[str]) -> None:
+    """A second header row of units (``s``, ``km/h``, ``kW``, ...) is folded into the names.
+
+    ``time`` over ``s`` becomes ``time [s]`` (-> ``time_s``), ``speed`` over ``km/h``
+    ``speed [km/h]`` (-> ``speed_kmh``).  Detected when no cell of the first data
+    row is a number and at least one is a known unit word.
+    """
+    if not table.columns or not table.columns[0]:
+        return
+    first = [col[0] for col in table.columns]
+    texts = ["" if v is None else str(v).strip() for v in first]
+    vals, _, _ = _to_float(first)
+    if np.isfinite(vals).any():
+        return  # some cell is a number: a data row
+    unit_words = {"s", "sec", "m/s", "mph", "km/h", "kmh", "kw", "w", "v", "a", "%", "-", "degc", "°c", "c",
+                  "m", "g/s", "cc/s", "ml/s", "kwh", "rpm", "nm"}
+    if not any(t.lower().strip("[]()") in unit_words for t in texts):
+        return
+    table.header = [f"{h} [{t.strip('[]()')}]" if t else h for h, t in zip(table.header, texts, strict=True)]
+    table.columns = [col[1:] for col in table.columns]
+    table.first_row += 1
+    notes.append("second header row read as units")
+
+
 def detect_format(header: list[str]) -> str:
     """The recording format of a header: ``"tum_bmw_i3"``, ``"anl_d3"`` or ``"generic"``."""
     canon = {normalize_column_name(h) for h in header}
@@ -447,12 +471,14 @@ def load_recording(
     if path.is_dir():
         raise InputError(Problem("is a folder, expected a recording file", file=str(path)))
     table = _read_xlsx(path, sheet) if path.suffix.lower() in (".xlsx", ".xlsm") else _read_text(path)
+    notes_pre: list[str] = []
+    _merge_units_row(table, notes_pre)
     fmt = source_format or detect_format(table.header)
     if fmt not in VARIABLE_MAPS:
         raise InputError(Problem(f"unknown recording format {fmt!r}; one of {', '.join(VARIABLE_MAPS)}",
                                  file=str(path)))
     vmap = VARIABLE_MAPS[fmt]
-    notes: list[str] = [f"format: {fmt}"]
+    notes: list[str] = [f"format: {fmt}", *notes_pre]
     problems: list[Problem] = []
 
     # ---- pick columns -------------------------------------------------------------

@@ -226,3 +226,14 @@ def test_datetime_time_column(tmp_path):
     bad = "timestamp,speed_mps,battery_power_kw\nmonday,1,1\ntuesday,1,1\n"
     with pytest.raises(InputError, match="not a number"):
         load_recording(_csv(tmp_path, bad))
+
+
+def test_units_header_row(tmp_path):
+    text = "time,speed,fuel_power\ns,km/h,kW\n0,36,10\n1,36,10\n2,36,10\n"
+    rec = load_recording(_csv(tmp_path, text))
+    np.testing.assert_allclose(rec.speed_mps, 10.0)
+    assert rec.energy_kwh("fuel_power_kw") == pytest.approx(20 / 3600)
+    assert "second header row read as units" in rec.notes
+    with pytest.raises(InputError) as exc:
+        load_recording(_csv(tmp_path, "time,speed,fuel_power\ns,km/h,kW\n0,36,10\n1,x,10\n"))
+    assert exc.value.problems[0].row == 4  # file line of the bad cell, counting both header rows
