@@ -1391,7 +1391,9 @@ def write_table_sheet(ws, table: Table) -> None:
         unit = ws.cell(2, i, col.unit)
         unit.font = Font(italic=True, color="595959")
         unit.fill = fill
-        ws.column_dimensions[get_column_letter(i)].width = max(10.0, min(30.0, 0.9 * len(col.name) + 2))
+        longest = max([len(col.name)] + [len(str(r.get(col.name))) for r in table.rows
+                                         if isinstance(r.get(col.name), str)])
+        ws.column_dimensions[get_column_letter(i)].width = max(10.0, min(110.0, 0.9 * longest + 2))
     for r, values in enumerate(table.rows, start=3):
         for i, col in enumerate(table.columns, start=1):
             value = values.get(col.name)

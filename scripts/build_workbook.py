@@ -50,12 +50,35 @@ def thermal_table() -> Table:
     return Table(columns, rows)
 
 
+README_LINES = (
+    ("what", "The 70 vehicles of the FASTSim 2 vehicle database, for fastsim_panel (and FASTSim users)."),
+    ("sheet Vehicles", "One vehicle per row from row 4. Row 1: column groups; row 2: FASTSim column names "
+                       "(hover for a description, unit and allowed range); row 3: units."),
+    ("editing", "Add rows or edit values; drop-downs and ranges are checked by Excel and again, cell by cell, "
+                "when fastsim_panel reads the file. Formulas are allowed. Empty optional cells = FASTSim default."),
+    ("lists", "Efficiency maps are text lists like [0.10, 0.12, ...] with as many values as their power "
+              "fractions (fc_pwr_out_perc: 12 by default, mc_pwr_out_perc: 11)."),
+    ("sheet Thermal", "The bundled thermal parameter sets, one per row; copy a row, rename it and edit it "
+                      "to make your own set."),
+    ("source", "FASTSim_py_veh_db.csv of fastsim 2.1.5, NREL, https://github.com/NREL/fastsim"),
+    ("licence", "Apache-2.0, Copyright 2020 Alliance for Sustainable Energy, LLC (see LICENSE / NOTICE in "
+                "fastsim_panel/data/fastsim2)."),
+    ("rebuild", "python scripts/build_workbook.py --force"),
+)
+
+
+def readme_table() -> Table:
+    """A short 'Read me' sheet: layout, editing rules, source and licence."""
+    return Table((TableColumn("item"), TableColumn("text")),
+                 tuple({"item": k, "text": v} for k, v in README_LINES))
+
+
 def build(out: Path, overwrite: bool = False) -> int:
     """Build the workbook at ``out``; return the number of vehicles written."""
     vehicles, problems = read_fastsim_csv(SOURCE_CSV)
     if problems:
         raise InputError(problems)
-    write_workbook(vehicles, out, overwrite=overwrite, tables={THERMAL_SHEET: thermal_table()})
+    write_workbook(vehicles, out, overwrite=overwrite, tables={THERMAL_SHEET: thermal_table(), "Read me": readme_table()})
     return len(vehicles)
 
 

@@ -215,7 +215,7 @@ def test_extra_sheets_and_columns_are_tolerated_without_warnings(tmp_path, layou
         wb = load_workbook(path)
     assert len(wb.vehicles) == 70
     assert wb.extra_columns == ["my_notes"]
-    assert wb.sheets == ["Vehicles", "Thermal", "My notes"]
+    assert wb.sheets == ["Vehicles", "Thermal", "Read me", "My notes"]
 
 
 def test_minimal_hand_made_sheet_with_legacy_names_and_no_units_row(tmp_path):

@@ -149,7 +149,8 @@ def test_rebuild_reproduces_committed_workbook(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert sheet_content(out) == sheet_content(bundled_workbook_path())
-    assert sheet_content(out, "Thermal") == sheet_content(bundled_workbook_path(), "Thermal")
+    for sheet in ("Thermal", "Read me"):
+        assert sheet_content(out, sheet) == sheet_content(bundled_workbook_path(), sheet)
     a = openpyxl.load_workbook(out)["Vehicles"]
     b = openpyxl.load_workbook(bundled_workbook_path())["Vehicles"]
     assert [c.comment.text for c in a[2]] == [c.comment.text for c in b[2]]
