@@ -11,7 +11,8 @@ Three formats are read by :func:`load_recording`, detected from the header:
     ``battery_current_a`` (positive = discharging).  Optional: ``soc`` [0-1] or
     ``soc_pct``, ``engine_temp_c``, ``ambient_temp_c``, ``cabin_temp_c``,
     ``elevation_m``, ``grade`` [-], ``aux_power_kw``, ``hvac_power_kw`` and any other
-    numeric column (kept under its normalised name).
+    numeric column (kept under its normalised name).  Units may also be written in
+    brackets (``Speed [km/h]``) or in a second header row.
 ``anl_d3``
     Argonne Downloadable Dynamometer Database test files (``Time[s]``,
     ``Dyno_Spd[mph]``, ``Eng_FuelFlow_Direct_DI[ccps]``, ...).
