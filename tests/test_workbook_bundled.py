@@ -150,7 +150,9 @@ def test_rebuild_reproduces_committed_workbook(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert sheet_content(out) == sheet_content(bundled_workbook_path())
     for sheet in ("Thermal", "Read me"):
-        assert sheet_content(out, sheet) == sheet_content(bundled_workbook_path(), sheet)
+        assert sheet_content(out, sheet) == sheet_content(bundled_workbook_path(), sheet), (
+            f"workbooks/vehicles.xlsx sheet {sheet!r} is out of date (e.g. thermal/param_sets.json changed): "
+            "run python scripts/build_workbook.py --force")
     a = openpyxl.load_workbook(out)["Vehicles"]
     b = openpyxl.load_workbook(bundled_workbook_path())["Vehicles"]
     assert [c.comment.text for c in a[2]] == [c.comment.text for c in b[2]]
