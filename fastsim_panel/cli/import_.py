@@ -9,6 +9,10 @@ writes the result to a NEW file given by --out; no input file is ever modified.
 A vehicle whose name is already taken is an error (exit code 1) unless
 --on-duplicate suffix is given, which renames it 'NAME (2)', 'NAME (3)', ...
 Every problem is printed as 'error: FILE, row N, column 'C': rule'.
+
+Examples:
+  fastsim-panel import 2012_Ford_Fusion.csv --out my_vehicles.xlsx
+  fastsim-panel import fleet_db.csv --workbook mine.xlsx --out mine_v2.xlsx --on-duplicate suffix
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from fastsim_panel.errors import InputError, Problem
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter  # keep the examples' layout
     parser.add_argument("files", nargs="+", type=Path, metavar="FILE.csv",
                         help="FASTSim vehicle CSV file(s)")
     parser.add_argument("--workbook", type=Path, default=None, metavar="W.xlsx",
