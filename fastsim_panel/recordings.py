@@ -58,6 +58,9 @@ GASOLINE_DENSITY_KG_PER_L = 0.743
 #: gasoline lower heating value, 18,344 BTU/lbm, in [kJ/kg] (42.67 MJ/kg)
 GASOLINE_LHV_KJ_PER_KG = 18344.0 * units.J_PER_BTU / units.KG_PER_LBM / units.W_PER_KW
 
+_G_PER_KG = 1000.0
+_CC_PER_L = 1000.0
+
 #: a time step longer than this many median steps (and > 2 s) is reported as a gap
 _GAP_FACTOR = 5.0
 
@@ -605,11 +608,11 @@ def load_recording(
     # ---- energy channels (at the native rate, before resampling) -------------------
     if "fuel_power_kw" not in raw:
         if "fuel_rate_g_per_s" in raw:
-            raw["fuel_power_kw"] = raw["fuel_rate_g_per_s"] / 1000.0 * fuel_lhv_kj_per_kg
+            raw["fuel_power_kw"] = raw["fuel_rate_g_per_s"] / _G_PER_KG * fuel_lhv_kj_per_kg
             notes.append(f"fuel_power_kw = fuel_rate_g_per_s x LHV {fuel_lhv_kj_per_kg:.0f} kJ/kg")
         elif "fuel_flow_cc_per_s" in raw:
-            # cc/s x kg/L / 1000 = kg/s; x kJ/kg = kW
-            raw["fuel_power_kw"] = raw["fuel_flow_cc_per_s"] * fuel_density_kg_per_l / 1000.0 * fuel_lhv_kj_per_kg
+            # cc/s x kg/L / (cc/L) = kg/s; x kJ/kg = kW
+            raw["fuel_power_kw"] = raw["fuel_flow_cc_per_s"] * fuel_density_kg_per_l / _CC_PER_L * fuel_lhv_kj_per_kg
             notes.append(f"fuel_power_kw = fuel_flow_cc_per_s x {fuel_density_kg_per_l:g} g/mL x LHV "
                          f"{fuel_lhv_kj_per_kg:.0f} kJ/kg")
     if "battery_power_kw" not in raw and {"battery_voltage_v", "battery_current_a"} <= raw.keys():
