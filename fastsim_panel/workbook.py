@@ -1240,7 +1240,8 @@ def write_vehicle_sheet(ws, vehicles: Iterable[Vehicle]) -> None:
         raise InputError(bad)
     ws.freeze_panes = "C4"
     ws.sheet_view.zoomScale = 90
-    ws.auto_filter.ref = f"A2:{get_column_letter(len(COLUMNS))}{3 + max(len(vehicles), 1)}"
+    # filter arrows on the units row: sorting then moves only vehicle rows (row 4 on)
+    ws.auto_filter.ref = f"A3:{get_column_letter(len(COLUMNS))}{3 + max(len(vehicles), 1)}"
 
 
 def save_atomic(wb, path: str | os.PathLike, overwrite: bool = False) -> Path:
