@@ -17,6 +17,8 @@ References
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -103,18 +105,19 @@ def air_density_nb(temp_c, pressure_pa):
 @njit(cache=True)
 def air_viscosity_pa_s_nb(temp_c):
     """Dynamic viscosity of air [Pa s], Sutherland's law ([3] eq. 1-36)."""
-    t_k = temp_c + ZERO_C_IN_K
-    return _SUTH_MU0_PA_S * (t_k / _SUTH_T0_K) ** 1.5 * (_SUTH_T0_K + _SUTH_S_MU_K) / (t_k + _SUTH_S_MU_K)
+    r = (temp_c + ZERO_C_IN_K) / _SUTH_T0_K
+    return _SUTH_MU0_PA_S * r * math.sqrt(r) * (_SUTH_T0_K + _SUTH_S_MU_K) / (r * _SUTH_T0_K + _SUTH_S_MU_K)
 
 
 @njit(cache=True)
 def air_conductivity_w_per_m_k_nb(temp_c):
     """Thermal conductivity of air [W/(m K)], Sutherland's law ([3] eq. 1-42)."""
-    t_k = temp_c + ZERO_C_IN_K
-    return _SUTH_K0_W_PER_M_K * (t_k / _SUTH_T0_K) ** 1.5 * (_SUTH_T0_K + _SUTH_S_K_K) / (t_k + _SUTH_S_K_K)
+    r = (temp_c + ZERO_C_IN_K) / _SUTH_T0_K
+    return _SUTH_K0_W_PER_M_K * r * math.sqrt(r) * (_SUTH_T0_K + _SUTH_S_K_K) / (r * _SUTH_T0_K + _SUTH_S_K_K)
 
 
 AIR_PRANDTL = 0.71  # [4] Table A.4, within 1 % from 250 K to 400 K
+_PR_CUBE_ROOT = AIR_PRANDTL ** (1.0 / 3.0)
 
 
 @njit(cache=True)
@@ -140,7 +143,7 @@ def forced_convection_htc_w_per_m2_k_nb(speed_mps, length_m, film_temp_c):
     j = 0
     while re > _HILPERT_RE_UPPER[j]:
         j += 1
-    nu = _HILPERT_C[j] * re ** _HILPERT_M[j] * AIR_PRANDTL ** (1.0 / 3.0)
+    nu = _HILPERT_C[j] * re ** _HILPERT_M[j] * _PR_CUBE_ROOT
     return nu * k / length_m
 
 
@@ -152,5 +155,5 @@ def sky_temp_c_nb(ambient_temp_c):
     339-348, doi:10.1002/qj.49708938105.  About 20 K below ambient at 10 degC.
     """
     t_k = ambient_temp_c + ZERO_C_IN_K
-    return 0.0552 * t_k ** 1.5 - ZERO_C_IN_K
+    return 0.0552 * t_k * math.sqrt(t_k) - ZERO_C_IN_K
 

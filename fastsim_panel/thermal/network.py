@@ -173,6 +173,8 @@ def coolant_htc_w_per_k(temp_c, speed_mps, params):
 @njit(cache=True)
 def sky_radiation_w(cabin_temp_c, ambient_temp_c, params):
     """Long-wave exchange of the cabin with the sky [W], eq. 15 (positive = into the cabin)."""
+    if params[P_CAB_SKY_AREA_M2] == 0.0:
+        return 0.0
     t_sky_k = sky_temp_c_nb(ambient_temp_c) + ZERO_C_IN_K
     t_cab_k = cabin_temp_c + ZERO_C_IN_K
     return params[P_CAB_SKY_AREA_M2] * STEFAN_BOLTZMANN_W_PER_M2_K4 * (t_sky_k ** 4 - t_cab_k ** 4)
