@@ -710,10 +710,11 @@ def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s
             # charge balance (FASTSim sim_drive with init_soc=None): repeat until the SOC change
             # is a small fraction of the fuel energy, each time starting from the last end SOC
             init_soc = 0.5 * (max_soc + min_soc)
+            no_history = store and not store  # False, typed as bool (a literal would compile _walk twice)
             err = 1.0
             while err > par[P_ESS_TO_FUEL_OK] and count < int(par[P_SIM_COUNT_MAX]):
                 count += 1
-                _walk(par, fct, mct, inp, i0, n, init_soc, False, hist, th_init, th_par, th_hist, s, rl)
+                _walk(par, fct, mct, inp, i0, n, init_soc, no_history, hist, th_init, th_par, th_hist, s, rl)
                 fuel_kj = s[S_FUEL_KJ]
                 if fuel_kj > 0:
                     err = abs((s[S_SOC_INIT] - s[S_SOC_FINAL]) * par[P_ESS_MAX_KWH] * S_PER_H / fuel_kj)
