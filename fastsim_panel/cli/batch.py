@@ -23,7 +23,7 @@ import glob
 import sys
 from pathlib import Path
 
-from fastsim_panel.cli.run import add_common_arguments, conditions_from_args, load_vehicles, select_vehicles
+from fastsim_panel.cli.run import add_common_arguments, bundled_workbook, conditions_from_args, load_vehicles, select_vehicles
 from fastsim_panel.errors import InputError, Problem
 
 
@@ -80,7 +80,7 @@ def find_trip_files(specs: list[str]) -> list[str]:
         else:
             found = sorted(p for p in glob.glob(spec, recursive=True) if Path(p).is_file())
         if not found:
-            problems.append(Problem("no trip files (*.csv) found", file=spec, column="--cycles"))
+            problems.append(Problem("--cycles: no trip files (*.csv) found", file=spec))
         files.update(found)
     if problems:
         raise InputError(problems)
@@ -90,7 +90,7 @@ def find_trip_files(specs: list[str]) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from fastsim_panel.batch import run_dataset
 
-    source = str(args.workbook) if args.workbook else "bundled workbook"
+    source = str(args.workbook) if args.workbook else str(bundled_workbook())
     if args.workbook is not None and args.out.resolve() == args.workbook.resolve():
         raise InputError(Problem("--out is the workbook; it is never overwritten", file=str(args.out)))
     trips = find_trip_files(args.cycles)

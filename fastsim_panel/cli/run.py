@@ -109,6 +109,13 @@ def load_vehicles(workbook: Path | None):
     return dict(wb.vehicles)
 
 
+def bundled_workbook() -> Path:
+    """Path of the bundled vehicle workbook (for messages)."""
+    from fastsim_panel.workbook import bundled_workbook_path
+
+    return bundled_workbook_path()
+
+
 def select_vehicles(available: dict, spec: str, source: str) -> list:
     """Pick vehicles by a comma-separated name list (or ``all``); unknown names are errors.
 
@@ -129,17 +136,36 @@ def select_vehicles(available: dict, spec: str, source: str) -> list:
         if key is not None:
             chosen.append(available[key])
             continue
-        close = difflib.get_close_matches(name, list(available), n=5, cutoff=0.5)
-        close += [n for n in available if name.lower() in n.lower() and n not in close][: 5 - len(close)]
+        close = close_names(name, list(available))
         hint = ("; closest: " + "; ".join(repr(c) for c in close)) if close else (
-            f"; the workbook has {len(available)} vehicles, list them with 'fastsim-panel validate'"
+            f"; the workbook's {len(available)} vehicles include "
+            + "; ".join(repr(n) for n in list(available)[:3])
         )
-        problems.append(Problem(f"unknown vehicle {name!r}{hint}", file=source, column="--vehicles"))
+        problems.append(Problem(f"--vehicles: unknown vehicle {name!r}{hint}", file=source))
     if problems:
         raise InputError(problems)
     if not chosen:
-        raise InputError(Problem("--vehicles names no vehicle", column="--vehicles"))
+        raise InputError(Problem("--vehicles names no vehicle"))
     return chosen
+
+
+def close_names(query: str, names: list[str], n: int = 5, cutoff: float = 0.6) -> list[str]:
+    """Names closest to ``query``: whole-name similarity, or of any run of as many words.
+
+    So ``"corola"`` finds ``"2016 TOYOTA Corolla 4cyl 2WD"`` and ``"prius two"`` the Prius.
+    """
+    q = query.lower().strip()
+    k = max(1, len(q.split()))
+    scored = []
+    for name in names:
+        low = name.lower()
+        words = low.split()
+        windows = [" ".join(words[i:i + k]) for i in range(max(1, len(words) - k + 1))]
+        score = max([difflib.SequenceMatcher(None, q, low).ratio()]
+                    + [difflib.SequenceMatcher(None, q, w).ratio() for w in windows])
+        if score >= cutoff:
+            scored.append((-score, name))
+    return [name for _, name in sorted(scored)[:n]]
 
 
 def load_cycles(spec: str) -> list:
@@ -148,20 +174,19 @@ def load_cycles(spec: str) -> list:
 
     items = [s.strip() for s in spec.split(",") if s.strip()]
     if not items:
-        raise InputError(Problem("--cycles names no cycle", column="--cycles"))
+        raise InputError(Problem("--cycles names no cycle"))
     cycles, problems = [], []
     bundled = list_cycles()
     for item in items:
         looks_like_file = item.lower().endswith(".csv") or os.sep in item or "/" in item
         if looks_like_file and not Path(item).is_file():
-            problems.append(Problem("cycle file not found", file=item, column="--cycles"))
+            problems.append(Problem("--cycles: cycle file not found", file=item))
             continue
         if not looks_like_file and item.lower() not in bundled:
             close = difflib.get_close_matches(item.lower(), bundled, n=3, cutoff=0.5)
             problems.append(Problem(
-                f"unknown cycle {item!r}; bundled cycles: {', '.join(bundled)}"
+                f"--cycles: unknown cycle {item!r}; bundled cycles: {', '.join(bundled)}"
                 + (f" (did you mean {', '.join(close)}?)" if close else ""),
-                column="--cycles",
             ))
             continue
         try:
@@ -221,20 +246,45 @@ def _write_xlsx(frame, path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fastsim_panel.batch import simulate_batch
+    from fastsim_panel.batch import simulate_batch, simulate_batch_results
 
     if args.out is not None:
         cycle_files = [Path(s.strip()) for s in args.cycles.split(",") if s.strip()]
         check_out_path(args.out, args.force, [args.workbook, *cycle_files])
-    source = str(args.workbook) if args.workbook else "bundled workbook"
+    source = str(args.workbook) if args.workbook else str(bundled_workbook())
     vehicles = select_vehicles(load_vehicles(args.workbook), args.vehicles, source)
     cycles = load_cycles(args.cycles)
-    frame = simulate_batch(
-        vehicles, cycles, progress_bar=not args.quiet, **conditions_from_args(args)
-    )
-    if args.out is None:
-        frame.to_csv(sys.stdout, index=False)
+    conditions = conditions_from_args(args)
+    if args.out is not None and args.out.suffix.lower() == ".xlsx":
+        results = simulate_batch_results(vehicles, cycles, progress_bar=not args.quiet, **conditions)
+        write_xlsx(results, args.out, overwrite=args.force, source=source)
+        n_rows = len(results)
     else:
-        write_table(frame, args.out)
-        print(f"wrote {len(frame)} rows to {args.out}", file=sys.stderr)
+        frame = simulate_batch(vehicles, cycles, progress_bar=not args.quiet, **conditions)
+        n_rows = len(frame)
+        if args.out is None:
+            frame.to_csv(sys.stdout, index=False)
+        else:
+            write_table(frame, args.out)
+    if args.out is not None:
+        print(f"wrote {n_rows} rows to {args.out}", file=sys.stderr)
     return 0
+
+
+def write_xlsx(results: list, out: Path, *, overwrite: bool, source: str) -> None:
+    """Results workbook through :func:`fastsim_panel.excel_export.write_results` (summary only).
+
+    Its ``Summary`` sheet starts with the same columns as the CSV (then a units row and
+    a few more columns); ``Vehicles used`` and ``About`` record the inputs.  Falls back
+    to a plain one-sheet workbook if the export module is not available.
+    """
+    try:
+        from fastsim_panel.excel_export import write_results
+    except ImportError:  # pragma: no cover - the export module ships with the package
+        from fastsim_panel.batch import SUMMARY_COLUMNS, _rows_frame, _summary_row
+
+        frame = _rows_frame([_summary_row(r.vehicle, r.cycle, r.summary) for r in results], SUMMARY_COLUMNS)
+        write_table(frame, out)
+        return
+    write_results(out, results, traces=False, overwrite=overwrite,
+                  metadata={"command": "fastsim-panel run", "vehicle workbook": source})
