@@ -15,6 +15,17 @@ Public API::
     simulate_on_trace(speed_mps, fc_out_kw, fc_fuel_warm_kw, ...) -> ThermalTrace
     air_density_kg_per_m3(temp_c, altitude_m, pressure_pa), pressure_at_altitude_pa(altitude_m)
 
+Bundled parameter sets (``list_param_sets()``; data in ``fastsim_panel/data/thermal``):
+``car_si`` (default for SI conventional cars; engine = Table 3), ``car_si_network`` (oil/coolant
+network), ``car_diesel``, ``hybrid``, ``phev``, ``bev`` (heat pump), ``bev_ptc``,
+``fusion_2011_tuned`` (Table 3 verbatim, HVAC off) and ``camry_2018_d3`` (tuned to ANL D3 test
+61811011).  A run picks one with ``thermal_params=`` (a name or a :class:`ThermalParams`).
+
+Validation (tests/test_thermal_validation.py, test_thermal_engine_e2e.py): FASTSim 2.1.5's
+thermal Fusion (cold-start penalty and warm-up shape), the D3 Camry cold start (held-out
+prediction), repeated US06 at -17.8 degC (Figure ES-6 shape), DOE cold-weather fuel-economy loss,
+AAA 2019 BEV range loss and the TUM BMW i3 winter heater power.
+
 References
 ----------
 Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021, sections 3.3-3.4.
