@@ -4,9 +4,11 @@
    0.05-0.905 of 22 kWh), ~1,195 kg curb + 80 kg driver, Cd 0.29, frontal area 2.38 m2,
    narrow low-resistance tyres (rolling resistance coefficient 0.008 to start).
 2. Calibration on the TUM summer trips TripA01 and TripA06 with their recorded elevation (grade)
-   and air-conditioning power (``aux_kw`` per second) as known conditions: motor efficiency scale
-   and auxiliary load, objective RMSE of battery power (fitting the rolling resistance as well
-   drives it to an unphysical 0.003, so it stays at the public-spec-like 0.008).  Held out:
+   and air-conditioning power (``aux_kw`` per second) as known conditions: test mass, motor
+   efficiency scale and auxiliary load, objective RMSE of battery power.  The fitted mass comes
+   out well above curb + driver (the test car carried measurement equipment and, on some trips,
+   passengers; measured regeneration exceeds the public-spec model's on every trip).  Fitting
+   the rolling resistance as well drives it to an unphysical 0.003, so it stays at 0.008.  Held out:
    the winter trip TripB16 with its recorded heating + AC power and elevation.
 3. Writes the calibrated row to ``fastsim_panel/data/calibrated_vehicles.csv`` (replacing only
    this vehicle's row).
@@ -64,7 +66,7 @@ def run(recordings: Path, out: Path) -> dict:
 
     tune = [recordings / "TripA01.csv", recordings / "TripA06.csv"]
     hold = [recordings / "TripB16.csv"]
-    res = calibrate(public_spec_vehicle(), tune, ["mc_eff_scale", "aux_power_kw"],
+    res = calibrate(public_spec_vehicle(), tune, ["mass_override_kg", "mc_eff_scale", "aux_power_kw"],
                     holdout=hold, objective="rmse", name=NAME, conditions=recorded_loads)
     others = []
     if out.exists():

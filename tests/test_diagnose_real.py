@@ -69,5 +69,13 @@ def test_i3_winter_heating(vehicles):
 def test_i3_summer_grade(vehicles):
     rec = load_recording(SHARED / "bmw_i3" / "TripA06.csv")
     rep = diagnose(rec.without("elevation_m"), vehicles["2014 BMW i3 60Ah"])
-    assert "road_grade" in rep.effects
+    assert rep.effects[0] == "road_grade"
     assert rep.final["rmse_kw"] < rep.baseline["rmse_kw"]
+    # the fitted per-second grade, integrated along distance, follows the hidden recorded
+    # elevation (GPS/barometric, integer metres): profile correlation above 0.7
+    grade = np.asarray(rep.findings[0].parameters["grade"])
+    v = rec.speed_mps
+    dist = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]))])
+    fitted = np.concatenate([[0.0], np.cumsum(grade[1:] * np.diff(dist))])
+    recorded = rec.channels["elevation_m"] - rec.channels["elevation_m"][0]
+    assert np.corrcoef(fitted, recorded)[0, 1] > 0.7

@@ -203,7 +203,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
              effects: list[str] | None = None, max_lag_s: int = 10, n_folds: int = 5,
              block_s: int = 60, min_gain: float = 0.08, window_s: int = 120,
              rel_floor: float = 0.06, max_scatter_rel: float = 0.06,
-             max_findings: int = 3) -> DiagnosisReport:
+             max_energy_worsening_pct: float = 1.0, max_findings: int = 3) -> DiagnosisReport:
     """Diagnose which physics is missing from the model of a recording.
 
     Parameters
@@ -235,6 +235,9 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     max_scatter_rel : float
         Cap on the model's window-mean scatter used as the significance yardstick, as a
         fraction of the mean absolute measured power [-].
+    max_energy_worsening_pct : float
+        A candidate that makes the whole-recording energy error worse by more than this many
+        percentage points is rejected (it trades energy for shape, explaining nothing) [%].
     max_findings : int
         Most effects reported.
 
@@ -349,6 +352,11 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
             gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
             n_better = int(np.sum(fit.fold_sse < cur_fold))
             ok, why = eff.plausible(fit)
+            e_before = locate.energy_error_pct(meas_v[valid], current_pred[valid])
+            e_after = locate.energy_error_pct(meas_v[valid], fit.predicted_kw[valid])
+            if ok and abs(e_after) > abs(e_before) + max_energy_worsening_pct:
+                ok, why = False, (f"would worsen the energy error from {e_before:+.1f} % to {e_after:+.1f} %: "
+                                  "it does not explain the mismatch")
             candidates.append({"step": len(findings) + 1, "effect": eff.name,
                                "heldout_gain_pct": round(100 * gain, 2), "folds_improved": n_better,
                                "signature_ok": ok, "note": why,
