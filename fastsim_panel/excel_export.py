@@ -359,8 +359,8 @@ def write_results(
         New .xlsx file; an existing file is refused unless ``overwrite`` is true.
     results : sequence of SimResult
         Runs (``.vehicle``, ``.cycle``, ``.conditions``, ``.summary``, ``.to_dataframe()``).
-    label_rows : sequence of dict, optional
-        One dict per vehicle (e.g. ``LabelResult.as_dict()``) with a ``vehicle_name``
+    label_rows : sequence of dict or LabelResult, optional
+        One per vehicle (``LabelResult`` or its ``as_dict()``) with a ``vehicle_name``
         (or ``vehicle``) key; written to the ``Label`` sheet with the published values.
     vehicles : iterable of Vehicle, optional
         The vehicle inputs to record; default: the distinct vehicles of ``results``.
@@ -390,6 +390,8 @@ def write_results(
 
     results = list(results)
     path = Path(path)
+    if label_rows is not None:  # LabelResult objects or dicts
+        label_rows = [r.as_dict() if hasattr(r, "as_dict") else dict(r) for r in label_rows]
     if not results and not label_rows:
         raise InputError(Problem("nothing to export: no results and no label rows", file=str(path)))
     if path.exists() and not overwrite:

@@ -1258,7 +1258,7 @@ def save_atomic(wb, path: str | os.PathLike, overwrite: bool = False) -> Path:
                                  file=str(path)))
     if not path.parent.exists():
         raise InputError(Problem(f"output folder '{path.parent}' does not exist", file=str(path)))
-    if path.suffix.lower() not in (".xlsx", ".xlsm"):
+    if path.suffix.lower() != ".xlsx":  # .xlsm would need the macros kept; not supported
         raise InputError(Problem("output file must end in .xlsx", file=str(path)))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".xlsx.tmp", dir=path.parent)
     os.close(fd)
