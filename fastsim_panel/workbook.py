@@ -788,7 +788,7 @@ def _formula_text(value: Any) -> str | None:
     return None
 
 
-def _evaluate_formulas(wb, path: Path, sheet: str, cells: list[str]) -> dict[str, Any]:
+def _evaluate_formulas(wb, sheet: str, cells: list[str]) -> dict[str, Any]:
     """Evaluate formula cells of one sheet with the ``formulas`` package.
 
     Returns cell -> value, or cell -> :class:`_Bad` naming why it cannot be evaluated.
@@ -934,7 +934,7 @@ def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None 
                  if any(not _is_empty(ws.cell(r, c).value) for c in col_of.values())]
     formula_cells = [ws.cell(r, c).coordinate for r in data_rows for c in col_of.values()
                      if _formula_text(ws.cell(r, c).value) is not None]
-    evaluated = _evaluate_formulas(wb, path, sheet_name, formula_cells) if formula_cells else {}
+    evaluated = _evaluate_formulas(wb, sheet_name, formula_cells) if formula_cells else {}
 
     records = []
     for r in data_rows:
@@ -1446,7 +1446,7 @@ def read_table(path: str | os.PathLike, sheet_name: str) -> list[TableRow]:
                  if any(not _is_empty(ws.cell(r, c).value) for c in headers)]
     formula_cells = [ws.cell(r, c).coordinate for r in data_rows for c in headers
                      if _formula_text(ws.cell(r, c).value) is not None]
-    evaluated = _evaluate_formulas(wb, path, sheet_name, formula_cells) if formula_cells else {}
+    evaluated = _evaluate_formulas(wb, sheet_name, formula_cells) if formula_cells else {}
     problems = [Problem(str(v), file=str(path), sheet=sheet_name, cell=ref,
                         column=headers[ws[ref].column])
                 for ref, v in evaluated.items() if isinstance(v, _Bad)]
