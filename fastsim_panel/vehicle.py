@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -364,6 +365,14 @@ def max_regen_kwh(mass_kg: float) -> float:
 def check_vehicle(veh: Vehicle) -> list[str]:
     """Physical consistency rules for simulation; returns a list of broken rules (empty = fine)."""
     out = []
+    for f in input_fields():
+        x = getattr(veh, f.name)
+        if isinstance(x, float) and not math.isfinite(x):
+            out.append(f"{f.name} must be a finite number, got {x}")
+        elif isinstance(x, tuple) and not all(math.isfinite(v) for v in x):
+            out.append(f"{f.name} must contain finite numbers only")
+    if out:
+        return out
     pos = ["drag_coef", "frontal_area_m2", "wheel_radius_m", "wheel_base_m", "trans_eff"]
     for name in pos:
         if not getattr(veh, name) > 0:

@@ -225,6 +225,12 @@ def test_bad_inputs_give_clear_errors(udds):
         simulate(veh, Cycle("neg", np.arange(3.0), np.array([0.0, -1.0, 0.0])))
     with pytest.raises(InputError, match="needs a motor"):
         simulate(veh.replace(powertrain=Powertrain.BEV, fc_max_power_kw=0.0), udds)
+    with pytest.raises(InputError, match="finite"):
+        simulate(veh.replace(drag_coef=float("nan")), udds)
+    with pytest.raises(InputError, match="rolling_resistance_factor"):
+        simulate(veh, udds, rolling_resistance_factor=float("nan"))
+    with pytest.raises(InputError, match="headwind_mps"):
+        simulate(veh, udds, headwind_mps="strong")
     with pytest.raises(TypeError, match="unknown condition"):
         simulate(veh, udds, windspeed=3.0)
 

@@ -31,8 +31,14 @@ NEWTON_XTOL = 1e-9
 
 def _per_step(value, n: int, name: str, cycle: Cycle) -> np.ndarray:
     """Broadcast a scalar or per-step condition to the cycle length, with a clear error."""
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(Problem(f"condition '{name}' must be a number or an array of numbers, got {value!r}",
+                                 column=name)) from None
     if arr.ndim == 0:
+        if not np.isfinite(arr):
+            raise InputError(Problem(f"condition '{name}' must be finite, got {value!r}", column=name))
         return np.full(n, float(arr))
     if arr.shape != (n,):
         raise InputError(Problem(f"condition '{name}' has {arr.size} values but cycle '{cycle.name}' "
@@ -100,6 +106,11 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     InputError
         when the vehicle breaks a rule the simulation relies on.
     """
+    bad_cond = [Problem(f"condition '{name}' must be a finite number, got {getattr(cond, name)!r}", column=name)
+                for name in ("added_mass_kg", "rolling_resistance_factor", "altitude_m")
+                if not (isinstance(getattr(cond, name), (int, float)) and math.isfinite(getattr(cond, name)))]
+    if bad_cond:
+        raise InputError(bad_cond)
     broken = comp.check_vehicle(veh)
     if cond.rolling_resistance_factor < 0:
         broken.append(f"rolling_resistance_factor must be >= 0, got {cond.rolling_resistance_factor}")
