@@ -39,7 +39,10 @@ def _fmt(x: float, nd: int = 1) -> str:
     return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
 
 
-def _share_table(summary, split: str, powertrain: str, procedures=("ftp", "hwfet", "us06", "bag1", "bag2", "bag3")) -> list[str]:
+_ALL_PROCS = ("ftp", "hwfet", "us06", "bag1", "bag2", "bag3", "cold_ftp", "cold_bag1", "cold_bag2", "cold_bag3")
+
+
+def _share_table(summary, split: str, powertrain: str, procedures=_ALL_PROCS) -> list[str]:
     s = summary[(summary.split == split) & (summary.powertrain == powertrain)]
     lines = ["| procedure | physics | n | within 5 % | within 10 % | median error % | median abs error % | p5 / p25 / p75 / p95 % |",
              "|---|---|---:|---:|---:|---:|---:|---|"]
@@ -150,6 +153,26 @@ def main(argv: list[str] | None = None) -> int:
               f"fleet-wide strength of the eq. 20 cold-efficiency loss on the fit half (k = {fitted['cold_start_strength']:.3f}); "
               f"holdout correlation {corr['extended']:+.2f}.",
               ""]
+    cf = {ph: (_get(s, "all", "Conv", "cold_ftp", ph, "median_error_pct"),
+               _get(s, "all", "Conv", "cold_ftp", ph, "within_5_pct"),
+               _get(s, "all", "Conv", "cold_bag1", ph, "median_error_pct"),
+               _get(s, "all", "Conv", "cold_bag3", ph, "median_error_pct")) for ph in ("base", "thermal", "extended")}
+    n_cold = int(tests.meas_cold_ftp.notna().sum())
+    L += ["## The 20 degF FTP (\"Cold CO\" tests): out-of-sample in temperature", "",
+          f"{n_cold} configurations were tested only at 20 degF (-6.7 degC; none of them also at 22 degC). Nothing was "
+          "fitted on them. The thermal variants soak and drive the FTP at -6.7 degC with the cabin heater on "
+          "(40 CFR 1066.710) and the road load at the cold air density. Median fuel-consumption error "
+          "(FTP / bag 1 / bag 3) and share within 5 % (FTP), conventional:", "",
+          "| physics | FTP median % | FTP within 5 % | bag 1 median % | bag 3 median % |", "|---|---:|---:|---:|---:|"]
+    for ph, (m, w, b1, b3) in cf.items():
+        L.append(f"| {ph} | {_fmt(m)} | {_fmt(w)} | {_fmt(b1)} | {_fmt(b3)} |")
+    L += ["",
+          "Base physics has no temperature and misses the cold test by about a fifth. The extended physics' cold "
+          "loss, fitted at 22 degC, is too weak at -7 degC (bag 1 under-predicted); the bundled generic set, "
+          "too strong at 22 degC, lands nearer here. Even the warm bag 3 stays under-predicted by ~7-10 %: "
+          "an effect present in every bag at low ambient that no variant has (cold drivetrain oil and tyres, "
+          "heater blower / defrost electrical load). One linear eq. 20 line cannot serve both temperatures: the "
+          "cold-start loss grows faster than linearly as the soak temperature drops.", ""]
     L += ["## Fitted on the fit half (extended physics)", "",
           f"* Eq. 20 cold-loss strength k = {fitted['cold_start_strength']:.4f} "
           f"(target: measured median bag 3 / bag 1 = {fitted.get('measured_bag3_over_bag1_fit', math.nan):.4f}).",
@@ -162,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     L += ["## Conventional vehicles, holdout half", ""] + _share_table(s, "holdout", "Conv")
     L += ["", "## Conventional vehicles, fit half (in-sample for the extended physics)", ""] + _share_table(s, "fit", "Conv")
     L += ["", "## Conventional vehicles, all", ""] + _share_table(s, "all", "Conv")
-    L += ["", "## Hybrids, all (FTP weighted only: a hybrid's bags trade battery charge)", ""] + _share_table(s, "all", "HEV", ("ftp", "hwfet", "us06"))
+    L += ["", "## Hybrids, all (FTP weighted only: a hybrid's bags trade battery charge)", ""] + _share_table(s, "all", "HEV", ("ftp", "hwfet", "us06", "cold_ftp"))
     L += ["", "## Notes", "",
           "* Base vehicles are built from the list's public fields only (ETW, rated power, road-load A/B/C, fuel, "
           "transmission, drive; FASTSim defaults for the rest), as the report's ~700 partially vetted vehicles. "

@@ -134,17 +134,22 @@ _REQUIRED = [c for c in VARIABLE_MAP if c not in ("# of Cylinders and Rotors", "
 
 
 class Procedure(enum.IntEnum):
-    """Test procedures validated (the list's ``Test Category``)."""
+    """Test procedures validated (the list's ``Test Category``; COLD_FTP = its "Cold CO" FTP)."""
 
     FTP = 0
     HWFET = 1
     US06 = 2
+    COLD_FTP = 3
 
 
 #: Test Category -> procedure (SC03 and charge-depleting tests are not modelled).
 _CATEGORY = {"FTP": Procedure.FTP, "HWY": Procedure.HWFET, "US06": Procedure.US06}
-_FUEL_GASOLINE = ("Tier 2 Cert Gasoline", "Tier 3 E10 Premium Gasoline (9 RVP @Low Alt.)")
-_FUEL_DIESEL = ("Federal Cert Diesel 7-15 PPM Sulfur",)
+_FUEL_GASOLINE = ("Tier 2 Cert Gasoline", "Tier 3 E10 Premium Gasoline (9 RVP @Low Alt.)",
+                  "Cold CO Regular (Tier 2)", "Cold CO Premium (Tier 2)",
+                  "Cold CO E10 Premium Gasoline (Tier 3)")
+_FUEL_DIESEL = ("Federal Cert Diesel 7-15 PPM Sulfur", "Cold CO Diesel 7-15 ppm Sulfur")
+#: Ambient of the cold FTP ("Cold CO", 40 CFR 86.230 / 1066.710: 20 degF) [degC].
+COLD_FTP_TEMP_C = (20.0 - 32.0) * 5.0 / 9.0
 _HYBRID_RX = re.compile(r"(\bhybrid\b|\bhev\b|\bfhev\b|\bprius\b|^ioniq$|^niro$|\binsight\b|\bvenza\b|\bsienna\b|\b\d{3}h\b)", re.I)
 _PLUGIN_RX = re.compile(r"(\bphev\b|\bprime\b|e-hybrid|plug-in|\bphv\b|\b\d{3}h\+)", re.I)
 #: Sanity range of a test's fuel economy [mpg]; values outside are data errors (999, 0).
@@ -318,7 +323,8 @@ class EpaFleet:
         trans_code, gears, drive_code, vehicle_class, fuel_kind, etw_lb, rated_hp, A/B/C,
         fitted drag_coef / rr_coef), ``split`` ("fit" or "holdout", stable hash of the test
         vehicle ID), ``csv_rows`` and the measured fuel economy [mpgge] per procedure:
-        ``meas_ftp``, ``meas_bag1``, ``meas_bag2``, ``meas_bag3``, ``meas_hwfet``, ``meas_us06``
+        ``meas_ftp``, ``meas_bag1``, ``meas_bag2``, ``meas_bag3``, ``meas_hwfet``, ``meas_us06``,
+        ``meas_cold_ftp``, ``meas_cold_bag1..3`` (the 20 degF "Cold CO" FTP)
         (NaN where not tested) and the number of tests ``n_tests``.
     rejected : pandas.DataFrame
         ``name``, ``csv_rows``, ``reason``: configurations that could not make a vehicle.
@@ -334,7 +340,8 @@ class EpaFleet:
 
 
 _MEASURED = {"meas_ftp": None, "meas_bag1": None, "meas_bag2": None, "meas_bag3": None,
-             "meas_hwfet": None, "meas_us06": None}
+             "meas_hwfet": None, "meas_us06": None, "meas_cold_ftp": None, "meas_cold_bag1": None,
+             "meas_cold_bag2": None, "meas_cold_bag3": None}
 _CONFIG_KEY = ["make", "model", "test_vehicle_id", "config", "etw_lb", "rated_hp", "a_lbf",
                "b_lbf_per_mph", "c_lbf_per_mph2", "gears", "trans_code", "drive_code"]
 
@@ -360,8 +367,6 @@ def _test_usable(row) -> str | None:
     """None if the test is used, else the reason it is skipped."""
     if row.category not in _CATEGORY:
         return f"test category {row.category!r} not modelled (only FTP, HWY, US06)"
-    if row.procedure_desc == "Cold CO":
-        return "Cold CO test (-7 degC FTP) not part of the 25 degC validation"
     if row.fuel not in _FUEL_GASOLINE + _FUEL_DIESEL:
         return f"fuel {row.fuel!r}: only gasoline and diesel tests are compared"
     if not _fe_ok(row.fe_mpg):
@@ -514,13 +519,15 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
         meas = dict(_MEASURED)
         by_proc: dict[Procedure, list] = {}
         for r in usable:
-            by_proc.setdefault(_CATEGORY[r.category], []).append(r)
-        if Procedure.FTP in by_proc:
-            ftp = by_proc[Procedure.FTP]
-            meas["meas_ftp"] = _harmonic_mean(r.fe_mpg for r in ftp)
-            for b in (1, 2, 3):
-                vals = [getattr(r, f"fe_bag{b}_mpg") for r in ftp]
-                meas[f"meas_bag{b}"] = _harmonic_mean(v for v in vals if _fe_ok(v))
+            proc = Procedure.COLD_FTP if r.procedure_desc == "Cold CO" else _CATEGORY[r.category]
+            by_proc.setdefault(proc, []).append(r)
+        for proc, prefix in ((Procedure.FTP, "meas_"), (Procedure.COLD_FTP, "meas_cold_")):
+            if proc in by_proc:
+                ftp = by_proc[proc]
+                meas[f"{prefix}ftp"] = _harmonic_mean(r.fe_mpg for r in ftp)
+                for b in (1, 2, 3):
+                    vals = [getattr(r, f"fe_bag{b}_mpg") for r in ftp]
+                    meas[f"{prefix}bag{b}"] = _harmonic_mean(v for v in vals if _fe_ok(v))
         if Procedure.HWFET in by_proc:
             meas["meas_hwfet"] = _harmonic_mean(r.fe_mpg for r in by_proc[Procedure.HWFET])
         if Procedure.US06 in by_proc:
@@ -757,9 +764,12 @@ class Physics(enum.IntEnum):
     EXTENDED = 2
 
 
-#: Procedures of the validation table and the measured column each is compared with.
+#: Procedures of the validation table and the measured column each is compared with
+#: (``cold_*``: the FTP at 20 degF, :data:`COLD_FTP_TEMP_C`).
 PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2",
-                     "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06"}
+                     "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06",
+                     "cold_ftp": "meas_cold_ftp", "cold_bag1": "meas_cold_bag1",
+                     "cold_bag2": "meas_cold_bag2", "cold_bag3": "meas_cold_bag3"}
 #: EXTENDED's fitted values, from ``python benchmarks/fleet_validation.py`` on the ``fit`` half
 #: of the bundled 2022 list (conventional vehicles; see benchmarks/fleet_validation.md): the
 #: engine-map multipliers per transmission group at :data:`MAP_KNOTS_FRAC`
@@ -996,18 +1006,37 @@ def run_ftp75(vehicle: Vehicle, cycles: _Cycles | None = None, **conditions) -> 
                           res.summary.get("trace_miss_mps") or 0.0)
 
 
-def _simulate_procedures(vehicle: Vehicle, cycles: _Cycles, ftp_conditions: dict,
-                         procedures: Iterable[str]) -> dict[str, tuple[float, float]]:
-    """Modelled mpgge and trace miss [m/s] per procedure for one vehicle."""
+_FTP_NAMES = ("ftp", "bag1", "bag2", "bag3")
+_COLD_NAMES = tuple(f"cold_{n}" for n in _FTP_NAMES)
+
+
+def _simulate_procedures(vehicle: Vehicle, cycles: _Cycles, ftp_conditions: dict | None,
+                         procedures: Iterable[str], cold_conditions: dict | None = None,
+                         ) -> dict[str, tuple[float, float]]:
+    """Modelled mpgge and trace miss [m/s] per procedure for one vehicle.
+
+    ``ftp_conditions`` for the FTP at the cell temperature; ``cold_conditions`` for the
+    20 degF FTP (``None``: the model has no temperature, the cold FTP equals the FTP).
+    """
     from fastsim_panel.engine import simulate
 
     procedures = set(procedures)
     out: dict[str, tuple[float, float]] = {}
-    if procedures & {"ftp", "bag1", "bag2", "bag3"}:
-        ftp = run_ftp75(vehicle, cycles, **ftp_conditions)
+
+    def ftp_into(prefix: str, cond: dict):
+        ftp = run_ftp75(vehicle, cycles, **cond)
         for i, name in enumerate(("bag1", "bag2", "bag3")):
-            out[name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
-        out["ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
+            out[prefix + name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
+        out[prefix + "ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
+
+    want_cold = bool(procedures & set(_COLD_NAMES))
+    if ftp_conditions is not None and (procedures & set(_FTP_NAMES) or (want_cold and cold_conditions is None)):
+        ftp_into("", ftp_conditions)
+    if want_cold:
+        if cold_conditions is not None:
+            ftp_into("cold_", cold_conditions)
+        elif "ftp" in out:
+            out.update({f"cold_{n}": out[n] for n in _FTP_NAMES})
     for name in ("hwfet", "us06"):
         if name in procedures:
             r = simulate(vehicle, getattr(cycles, name))
@@ -1109,7 +1138,9 @@ def validate_fleet(
     rows : pandas.DataFrame
         One row per vehicle x physics x procedure with a measured value: ``name``, the
         descriptive columns, ``physics`` (lower-case name), ``procedure`` (ftp, bag1, bag2,
-        bag3, hwfet, us06), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``
+        bag3, hwfet, us06, and cold_ftp, cold_bag1..3 for the 20 degF FTP: the thermal
+        variants soak and run it at :data:`COLD_FTP_TEMP_C` with the cabin heater on and the
+        road load at the cold air density, as 40 CFR 1066.710 runs it), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``
         (fuel-consumption error, positive = model uses more fuel), ``trace_miss_mps``.
         HEV bag rows are left out: a hybrid's bags shift charge between each other (EPA
         corrects only the whole test for the battery's net charge).
@@ -1158,7 +1189,6 @@ def validate_fleet(
                             "modelled_mpgge": mod, "measured_mpgge": meas, "error_pct": err,
                             "trace_miss_mps": miss})
 
-    ftp_procs = ("ftp", "bag1", "bag2", "bag3")
     warm_procs = ("hwfet", "us06")
     base_results: dict[int, dict] = {}
     for ph in physics:
@@ -1167,27 +1197,26 @@ def validate_fleet(
         for i, (veh, trow) in enumerate(zip(vehicles, test_rows, strict=True)):
             procs = [p for p, c in PROCEDURE_COLUMNS.items()
                      if trow[c] is not None and math.isfinite(trow[c])]
-            ftp = [p for p in procs if p in ftp_procs]
+            cool = [p for p in procs if p not in warm_procs]
             warm = [p for p in procs if p in warm_procs]
             if ph is Physics.BASE:
                 res = _simulate_procedures(veh, cycles, {}, procs)
                 base_results[i] = res
-            elif ph is Physics.THERMAL:
-                cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c)
-                res = _simulate_procedures(veh, cycles, cond, ftp)
-                if i in base_results:  # warm procedures: identical to BASE
-                    res.update({p: base_results[i][p] for p in warm})
-                else:
-                    res.update(_simulate_procedures(veh, cycles, {}, warm))
-            else:
-                v = veh
+                add(trow, ph, res)
+                bar.update(1)
+                continue
+            v, p = veh, None
+            if ph is Physics.EXTENDED:
                 if trow["powertrain"] == Powertrain.CONV.value and trow["trans_group"] in trans_maps:
                     v = transmission_map(veh, trans_maps[trow["trans_group"]])
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
-                cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c,
-                            thermal_params=p)
-                res = _simulate_procedures(v, cycles, cond, ftp)
-                res.update(_simulate_procedures(v, cycles, {}, warm))
+            cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
+            cold = dict(cond, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C)
+            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold)
+            if ph is Physics.THERMAL and i in base_results:  # warm procedures: as BASE
+                res.update({q: base_results[i][q] for q in warm})
+            else:
+                res.update(_simulate_procedures(v, cycles, None, warm))
             add(trow, ph, res)
             bar.update(1)
         bar.close()

@@ -81,8 +81,9 @@ def test_measured_cold_start_penalty_of_the_list():
 
 # ------------------------------------------------------------------ fleet building
 def test_fleet_from_subset(fleet):
-    assert len(fleet.vehicles) == 20
-    assert len({v.name for v in fleet.vehicles}) == 20
+    assert len(fleet.vehicles) == 22
+    assert len({v.name for v in fleet.vehicles}) == 22
+    assert fleet.tests.meas_cold_ftp.notna().sum() == 2  # the two "Cold CO" (20 degF) configurations
     assert (fleet.tests.powertrain == "HEV").sum() == 3
     reasons = " | ".join(fleet.rejected.reason)
     assert "battery-electric" in reasons and "plug-in" in reasons

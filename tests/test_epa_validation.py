@@ -157,6 +157,7 @@ def test_cold_start_penalty_against_measured(rows):
     ext = cs[cs.physics == "extended"]
     assert len(ext) >= 15
     assert ext.modelled_ratio.median() == pytest.approx(ext.measured_ratio.median(), abs=0.03)
+    assert len(ext) == 17
     assert 1.10 < ext.measured_ratio.median() < 1.20
 
 
@@ -190,7 +191,7 @@ def test_cli_import_and_validate(tmp_path, capsys):
     xlsx = tmp_path / "fleet.xlsx"
     assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--rejected-csv", str(tmp_path / "rej.csv")]) == 0
     out = capsys.readouterr().out
-    assert "20 vehicles" in out and "battery-electric" in out
+    assert "22 vehicles" in out and "battery-electric" in out
     assert len(pd.read_csv(tmp_path / "rej.csv")) == 2
     csv = tmp_path / "val.csv"
     html = tmp_path / "report.html"
@@ -243,3 +244,22 @@ def test_fleet_points_for_the_dashboard(rows):
     assert pts.name.is_unique and len(pts) == (r[(r.physics == "base") & (r.procedure == "hwfet")]).shape[0]
     assert {"powertrain", "gears", "drive_code", "trans_group"} <= set(pts.columns)
     assert (pts.within_5 == (pts.error_pct.abs() <= 5)).all()
+
+
+def test_cold_ftp_at_20_degf(fleet, rows):
+    # "Cold CO" FTP at 20 degF (-6.7 degC): base physics has no temperature, so its cold FTP
+    # equals its FTP; with the thermal model a colder soak costs more fuel in bag 1.
+    r, _ = rows
+    cold = r[r.procedure == "cold_ftp"]
+    assert set(cold.physics) == {"base", "thermal", "extended"} and cold.name.nunique() == 2
+    veh = next(v for v in fleet.vehicles if v.name == cold.name.iloc[0])
+    base = epa.run_ftp75(veh)
+    assert cold[cold.physics == "base"].set_index("name").loc[veh.name, "modelled_mpgge"] == pytest.approx(
+        base.weighted_mpgge, rel=1e-9)
+    trow = fleet.tests.set_index("name").loc[veh.name]
+    p = epa.engine_thermal_params(veh, trow.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
+    at22 = epa.run_ftp75(veh, thermal=True, ambient_temp_c=22.0, init_temp_c=22.0, thermal_params=p)
+    atm7 = epa.run_ftp75(veh, thermal=True, ambient_temp_c=epa.COLD_FTP_TEMP_C,
+                         init_temp_c=epa.COLD_FTP_TEMP_C, thermal_params=p)
+    assert epa.COLD_FTP_TEMP_C == pytest.approx(-6.667, abs=1e-3)
+    assert atm7.bag_mpgge[0] < at22.bag_mpgge[0] < base.bag_mpgge[0]

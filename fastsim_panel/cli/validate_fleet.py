@@ -3,7 +3,7 @@
 Reads a fleet workbook written by 'fastsim-panel import-epa' (vehicle sheet + 'EPA tests'),
 simulates every vehicle on the procedures it was tested on -- the FTP-75 as EPA runs it
 (cold-start UDDS bags 1-2, 10-minute soak, hot bag 3; weighted 0.43 / 0.57), HWFET, US06 --
-with base physics (FASTSim-equivalent, warm), thermal (bundled warm-up set) and extended
+and the 20 degF "Cold CO" FTP, with base physics (FASTSim-equivalent, warm), thermal (bundled warm-up set) and extended
 physics (cold start with the engine's size and a fleet-fitted penalty strength, plus a
 transmission-dependent engine map fitted on the 'fit' half of the fleet), and writes one
 row per vehicle x physics x procedure with the fuel-consumption error in percent
@@ -232,7 +232,7 @@ def fleet_report_html(rows, fitted: dict, title: str = "Fleet validation") -> st
                           f"{_html.escape(k)} = {v:.3f}" for k, v in fitted.items()) + "</p>" if fitted else ""),
                  width=900)]
     per_plate = epa.per_nameplate(rows)
-    for proc in ("ftp", "hwfet", "us06", "bag1"):
+    for proc in ("ftp", "hwfet", "us06", "bag1", "cold_ftp"):
         r = rows[rows.procedure == proc]
         if r.empty:
             continue
