@@ -2,11 +2,13 @@
 
 Expected numbers come from the real FASTSim 2.1.5 package (Rust core), never from
 this code.  Our engine uses exact unit definitions (1609.344 m/mi, 0.44704 m/s per
-mph) where FASTSim rounds (1609.00, 1/2.2369): distance in miles is 0.021 % lower,
-and the mph thresholds of the hybrid controller (regen curve, acceleration buffer,
-engine-on speed) move by 1.6e-5 relative.  HEV engine on/off decisions amplify such
-perturbations: measured up to 0.29 % on HEV UDDS rows (Kia Optima Hybrid), which
-vanishes (< 0.05 %) when FASTSim's rounded constants are used instead.
+mph) where FASTSim rounds (1609.00, 1/2.2369): distance in miles, hence mpgge and
+kWh/mi, is 0.021 % lower on every row.  The largest deviation measured is 0.072 %
+(Hero Splendor scooter on US06, which misses the trace: the Newton speed solve and
+the rounding above compound).  Before the engine-on speed threshold got its unit-
+rounding tolerance (kernel ``_SPEED_THRESHOLD_REL_TOL``), HEVs with mph_fc_on = 1
+deviated by 0.29 %: FASTSim's cycles are stored as mph / 2.2369, so a "1.0 mph"
+point is 1.000016 exact mph and flipped the all-electric decision.
 """
 
 from __future__ import annotations
@@ -72,9 +74,9 @@ def test_reference_table_per_powertrain(table, powertrain):
     rows, res = table
     errs = [_metric(r, s.summary) for r, s in zip(rows, res, strict=True) if r["powertrain"] == powertrain]
     assert errs
-    # every row of every powertrain within 0.5 %: the same physics must give the same answer;
-    # the largest measured deviation is 0.29 % (HEV, explained in the module docstring)
-    assert max(errs) <= 0.5, f"{powertrain}: worst {max(errs):.3f} %"
+    # the same physics must give the same answer: every row within 0.1 % (0.021 % from FASTSim's
+    # 1609.00 m/mi plus trace-miss solver noise; worst measured 0.072 %, see the module docstring)
+    assert max(errs) <= 0.1, f"{powertrain}: worst {max(errs):.3f} %"
 
 
 def test_reference_distance_soc_and_trace_miss(table):

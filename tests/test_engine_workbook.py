@@ -45,5 +45,5 @@ def test_workbook_fleet_matches_fastsim(wb_vehicles):
     for r in res:
         row = ref[(r.vehicle.name, r.cycle.name)]
         key = "kwh_per_mi" if row["powertrain"] in ("BEV", "PHEV") else "mpgge"
-        # 0.5 %: the brief's criterion; the worst row measured is 0.29 % (HEV, see test_engine_reference)
+        # 0.5 %: the brief's criterion; the worst row measured is 0.072 % (see test_engine_reference)
         assert r.summary[key] == pytest.approx(row[key], rel=5e-3), (r.vehicle.name, r.cycle.name)

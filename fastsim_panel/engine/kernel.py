@@ -146,6 +146,11 @@ _KW_PER_W = 1.0 / W_PER_KW
 _MPH_PER_MPS = 1.0 / MPS_PER_MPH
 _EPS_KW = 0.01  # FASTSim's margin below rated power in table look-ups [kW]
 _ALL_ELEC_TOL = 1e-6  # FASTSim's tolerance against false all-electric decisions [kW], [mph]
+# Relative tolerance of the engine-on speed threshold.  FASTSim's cycle files and mph inputs were
+# made with its rounded 2.2369 mph per m/s (1.6e-5 from exact), so a cycle speed of "1.0 mph" is
+# 1.000016 exact mph and would flip the comparison against mph_fc_on = 1 (Kia Optima Hybrid: 0.29 %
+# on UDDS); 1e-4 (0.005 mph at 55 mph) is far above that rounding and far below any speed step.
+_SPEED_THRESHOLD_REL_TOL = 1e-4
 
 
 @njit(cache=True)
@@ -492,7 +497,8 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
                         and (elec_kw_req_4ae < cur_max_elec or fc_max == 0))
         if fc_max != 0:
             can_all_elec = (can_all_elec
-                            and (cyc_mps * _MPH_PER_MPS - _ALL_ELEC_TOL) <= par[P_FC_ON_SPEED_MPS] * _MPH_PER_MPS
+                            and cyc_mps * _MPH_PER_MPS - _ALL_ELEC_TOL
+                            <= par[P_FC_ON_SPEED_MPS] * _MPH_PER_MPS * (1.0 + _SPEED_THRESHOLD_REL_TOL)
                             and elec_kw_req_4ae <= par[P_FC_ON_KW])
 
         # (FASTSim's all-electric battery request, ess_ae_kw_out, only feeds roadway charging,
