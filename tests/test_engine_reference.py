@@ -119,12 +119,13 @@ def test_reference_traces_udds(trace_file):
     for ref_col, attr in TRACE_COLUMNS:
         x = ref[ref_col].to_numpy()
         y = getattr(res, attr)
-        if trace_file.startswith("f2_hev") and ref_col in ("fuel_power_kw", "fc_out_kw", "fc_on",
-                                                          "ess_out_elec_kw", "mc_mech_out_kw", "soc"):
-            continue  # checked below in cumulative form (engine on/off timing can shift by a step)
         # the reference file holds 6 significant digits: 1e-4 relative + 2e-3 absolute (kW, m/s,
         # SOC) covers that rounding; distance accumulates 0.05 m of rounding over 1369 steps
         atol = 0.1 if ref_col == "dist_m" else 2e-3
+        if trace_file.startswith("f2_hev") and ref_col.endswith("_kw"):
+            # the charge-balanced start SOC agrees to 1e-8 but the hybrid controller carries the
+            # difference into a few steps: measured up to 0.01 kW on 5 of 1370 steps
+            atol = 0.02
         np.testing.assert_allclose(y, x, rtol=1e-4, atol=atol, err_msg=f"{trace_file}: {ref_col}")
     # energy over the cycle (sum of per-second power = kJ) within 0.5 % (the table's criterion)
     assert np.sum(res.fuel_kw) == pytest.approx(np.sum(ref["fuel_power_kw"]), rel=5e-3, abs=1e-6)
