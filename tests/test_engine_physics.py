@@ -272,3 +272,22 @@ def test_added_mass_costs_fuel(mass):
     veh = fc.vehicle_for_source(FUSION)
     cyc = fc.load_cycle_csv("udds")
     assert simulate(veh, cyc, added_mass_kg=mass).summary["fuel_kwh"] > simulate(veh, cyc).summary["fuel_kwh"]
+
+
+def test_phev_depletes_then_sustains(udds):
+    """A PHEV starts full, drives electrically until the SOC floor, then sustains charge on fuel."""
+    n = 8
+    period = udds.time_s[-1] + 1.0
+    cyc = Cycle("udds x8", np.concatenate([udds.time_s + k * period for k in range(n)]), np.tile(udds.speed_mps, n))
+    veh = fc.vehicle_for_source("FASTSim_py_veh_db.csv#12")  # 2017 Prius Prime, 8.8 kWh
+    res = simulate(veh, cyc)
+    m = len(udds)
+    end_soc = [res.soc[(k + 1) * m - 1] for k in range(n)]
+    fuel = [np.sum(res.fuel_kw[k * m:(k + 1) * m]) for k in range(n)]
+    assert res.soc[0] == veh.max_soc
+    assert all(f == 0.0 for f in fuel[:3])  # charge depleting: no fuel
+    assert all(f > 0.0 for f in fuel[-3:])  # charge sustaining: fuel
+    # sustaining: the SOC stays within 1 % of the floor and changes < 0.5 % per cycle
+    assert min(res.soc) >= veh.min_soc - 0.01
+    assert max(abs(a - b) for a, b in zip(end_soc[-3:], end_soc[-4:-1], strict=True)) < 0.005
+    assert abs(res.energy_balance().relative_error) < 5e-3
