@@ -404,9 +404,15 @@ def check_vehicle(veh: Vehicle) -> list[str]:
         if veh.mc_time_to_peak_s <= 0:
             out.append(f"mc_time_to_peak_s must be > 0, got {veh.mc_time_to_peak_s}")
         try:
-            _, eff = mc_eff_map(veh)
+            frac, eff = mc_eff_map(veh)
             if eff.min() < 0 or eff.max() >= 1:
                 out.append("motor efficiencies must be in [0, 1)")
+            elif np.any(eff[frac > 0] <= 0):
+                out.append("motor efficiencies must be > 0 wherever the output fraction is > 0")
         except ValueError as exc:
             out.append(str(exc))
+    if has_electric_drive(veh) and not veh.max_accel_buffer_speed_mps > 0:
+        out.append(f"max_accel_buffer_speed_mps must be > 0, got {veh.max_accel_buffer_speed_mps}")
+    if aux_on_engine(veh) and not veh.alt_eff > 0:
+        out.append(f"alt_eff must be > 0, got {veh.alt_eff}")
     return out

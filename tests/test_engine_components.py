@@ -72,3 +72,13 @@ def test_check_vehicle_rules():
     rules = comp.check_vehicle(bad)
     assert any("fc_max_power_kw = 0" in r for r in rules)
     assert any("needs a motor" in r for r in rules)
+
+
+def test_check_vehicle_division_guards():
+    hev = DB[36] if 36 in DB else next(v for v in DB.values() if v.powertrain is Powertrain.HEV)
+    assert comp.check_vehicle(hev) == []
+    assert any("max_accel_buffer_speed_mps" in r for r in comp.check_vehicle(hev.replace(max_accel_buffer_speed_mps=0.0)))
+    zero_eff = hev.replace(mc_eff_map=(0.0,) * 11)
+    assert any("motor efficiencies must be > 0" in r for r in comp.check_vehicle(zero_eff))
+    conv = DB[1]
+    assert any("alt_eff" in r for r in comp.check_vehicle(conv.replace(alt_eff=0.0)))

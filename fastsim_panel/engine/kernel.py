@@ -270,7 +270,7 @@ def _achievable_speed(par, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
     best_x = x
     best_y = abs(y)
     it = 1
-    while it < max_iter:
+    while it < max_iter and m != 0.0 and x != 0.0:
         x_new = x * (1.0 - gain) - gain * (y - x * m) / m
         y = ((t3 * x_new + t2) * x_new + t1) * x_new + t0
         m = (3.0 * t3 * x_new + 2.0 * t2) * x_new + t1
