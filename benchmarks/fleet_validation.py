@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
     for reason, n in fleet.rejected["reason"].str.split(";").str[0].str.split(":").str[0].value_counts().items():
         L.append(f"  * {n} x {reason}")
     L += [f"* Vehicles simulated: **{n_sim}**; the `holdout` half ({int((tests.split == 'holdout').sum())} vehicles, "
-          "split by a hash of the test vehicle ID) was used for no fitting.",
+          "split by a hash of the nameplate family, make + first word of the model, so no variant of a holdout nameplate was seen in fitting) was used for no fitting.",
           "* Error = fuel-consumption error, 100 (FE measured / FE model - 1): positive = the model uses more fuel "
           "(as the report's Figure 36). Measured values: harmonic mean of a configuration's repeat tests; "
           "diesel mpg converted to mpgge (37.66 kWh/gal).",
@@ -125,10 +125,12 @@ def main(argv: list[str] | None = None) -> int:
     d10 = _get(s, "holdout", "Conv", "ftp", "extended", "within_10_pct") - _get(s, "holdout", "Conv", "ftp", "base", "within_10_pct")
     dm = _get(s, "holdout", "Conv", "ftp", "base", "median_abs_error_pct") - _get(s, "holdout", "Conv", "ftp", "extended", "median_abs_error_pct")
     d5t = _get(s, "holdout", "Conv", "ftp", "thermal", "within_5_pct") - _get(s, "holdout", "Conv", "ftp", "base", "within_5_pct")
+    d10t = _get(s, "holdout", "Conv", "ftp", "thermal", "within_10_pct") - _get(s, "holdout", "Conv", "ftp", "base", "within_10_pct")
     L += ["",
           f"Extended vs base physics on the FTP (holdout): {d5:+.1f} points within 5 %, {d10:+.1f} points within 10 %, "
           f"median absolute error {dm:.1f} points lower. The thermal model with its bundled generic set alone "
-          f"changes the share within 5 % by {d5t:+.1f} points (see the cold-start section for why).",
+          f"changes the shares within 5 % / 10 % by {d5t:+.1f} / {d10t:+.1f} points: it over-predicts the cold "
+          "start (next section), which base physics partly offsets with too much fuel in the warm bags.",
           ""]
     if len(cold):
         c = cold[(cold.powertrain == "Conv")]
@@ -179,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
           "* Engine-map efficiency multipliers per transmission group at output fractions "
           + ", ".join(f"{k:g}" for k in epa.MAP_KNOTS_FRAC) + ":"]
     for g in epa.DEFAULT_TRANS_MAPS:
-        L.append(f"  * {g}: " + ", ".join(f"{fitted[f'map_{g}_{k:g}']:.3f}" for k in epa.MAP_KNOTS_FRAC))
+        L.append(f"  * {g}: " + ", ".join(f"{fitted[f'map_{g}_{k:g}']:.4f}" for k in epa.MAP_KNOTS_FRAC))
     L += [f"* Shipped defaults (`epa.DEFAULT_TRANS_MAPS`, `DEFAULT_COLD_START_STRENGTH`) differ from this refit by at most "
           f"{dmax:.4f} (map) and {dk:.4f} (k).", ""]
     L += ["## Conventional vehicles, holdout half", ""] + _share_table(s, "holdout", "Conv")

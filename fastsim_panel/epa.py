@@ -321,8 +321,8 @@ class EpaFleet:
     tests : pandas.DataFrame
         One row per vehicle: ``name``, descriptive columns (make, model, powertrain,
         trans_code, gears, drive_code, vehicle_class, fuel_kind, etw_lb, rated_hp, A/B/C,
-        fitted drag_coef / rr_coef), ``split`` ("fit" or "holdout", stable hash of the test
-        vehicle ID), ``csv_rows`` and the measured fuel economy [mpgge] per procedure:
+        fitted drag_coef / rr_coef), ``split`` ("fit" or "holdout", stable hash of the
+        nameplate family, :func:`nameplate_family`), ``csv_rows`` and the measured fuel economy [mpgge] per procedure:
         ``meas_ftp``, ``meas_bag1``, ``meas_bag2``, ``meas_bag3``, ``meas_hwfet``, ``meas_us06``,
         ``meas_cold_ftp``, ``meas_cold_bag1..3`` (the 20 degF "Cold CO" FTP)
         (NaN where not tested) and the number of tests ``n_tests``.
@@ -353,9 +353,17 @@ def _harmonic_mean(values: Iterable[float]) -> float:
     return len(vals) / sum(1.0 / v for v in vals)
 
 
-def _split_of(test_vehicle_id: str) -> str:
-    """Stable pseudo-random half split by test vehicle (so repeats stay on one side)."""
-    digest = hashlib.sha256(test_vehicle_id.encode("utf-8")).digest()
+def nameplate_family(make: str, model: str) -> str:
+    """Make + first word of the model, upper case: ``"TOYOTA CAMRY"`` for "CAMRY HYBRID LE"."""
+    words = re.split(r"[\s/_-]+", model.strip().upper())
+    return f"{make.strip().upper()} {words[0] if words else ''}".strip()
+
+
+def _split_of(make: str, model: str) -> str:
+    """Stable pseudo-random half split by nameplate family (:func:`nameplate_family`), so
+    that variants of one nameplate (2WD / 4WD, trims, repeat test vehicles) never sit on both
+    sides of the fit / holdout split."""
+    digest = hashlib.sha256(nameplate_family(make, model).encode("utf-8")).digest()
     return "fit" if digest[0] % 2 == 0 else "holdout"
 
 
@@ -546,7 +554,7 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
             "a_lbf": float(c.a_lbf),
             "b_lbf_per_mph": float(c.b_lbf_per_mph), "c_lbf_per_mph2": float(c.c_lbf_per_mph2),
             "drag_coef": drag, "frontal_area_m2": frontal, "rr_coef": rr,
-            "split": _split_of(c.test_vehicle_id), "n_tests": len(usable),
+            "split": _split_of(c.make, c.model), "n_tests": len(usable),
             "csv_rows": ",".join(str(r.csv_row) for r in usable), **meas,
         })
     tests = pd.DataFrame(rows, columns=None if rows else ["name"])
@@ -777,12 +785,12 @@ PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2"
 #: (:func:`fit_cold_start_strength`).  ``validate_fleet(refit=True)`` fits them again on the
 #: fleet given.
 DEFAULT_TRANS_MAPS: dict[str, tuple[float, ...]] = {
-    "CVT": (1.0245, 1.0411, 1.1199, 1.2017, 0.9322, 0.9160, 0.9150),
-    "<=6": (0.7013, 0.7744, 1.0842, 1.0603, 0.8548, 0.8744, 0.8914),
-    "7-8": (0.8101, 0.9988, 1.2718, 1.0968, 0.9521, 0.9479, 0.9491),
-    "9-10": (0.7036, 0.8452, 1.2858, 1.0660, 0.8749, 0.9148, 0.9175),
+    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
+    "<=6": (0.6758, 0.7893, 1.0863, 1.0728, 0.8782, 0.8772, 0.8774),
+    "7-8": (0.8166, 0.9483, 1.2414, 1.1182, 0.9209, 0.9014, 0.9024),
+    "9-10": (0.7294, 0.8611, 1.3056, 1.0701, 0.8784, 0.9195, 0.9242),
 }
-DEFAULT_COLD_START_STRENGTH = 0.5060
+DEFAULT_COLD_START_STRENGTH = 0.5229
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
