@@ -291,3 +291,14 @@ def test_phev_depletes_then_sustains(udds):
     assert min(res.soc) >= veh.min_soc - 0.01
     assert max(abs(a - b) for a, b in zip(end_soc[-3:], end_soc[-4:-1], strict=True)) < 0.005
     assert abs(res.energy_balance().relative_error) < 5e-3
+
+
+def test_grade_override_equals_cycle_grade(udds):
+    """A per-second grade given as a condition acts exactly like the same grade in the cycle."""
+    g = 0.02 * np.sin(np.arange(len(udds)) / 60.0)
+    veh = fc.vehicle_for_source(PRIUS)
+    a = simulate(veh, udds, grade=g)
+    b = simulate(veh, Cycle("udds graded", udds.time_s, udds.speed_mps, g))
+    assert a.summary == b.summary
+    np.testing.assert_array_equal(a.ascent_kw, b.ascent_kw)
+    assert np.any(a.ascent_kw < 0) and np.any(a.ascent_kw > 0)
