@@ -200,6 +200,10 @@ FC_FRAC_GRID = np.r_[np.arange(0.0, 3.0, 0.1), np.arange(3.0, 7.0, 0.5),
 #: Fractions of rated power at which the motor efficiency is tabulated (101 points).
 MC_FRAC_GRID = np.linspace(0.0, 1.0, 101)
 
+for _arr in (FC_POWER_OUT_FRAC_DEFAULT, *FC_EFF_MAP_DEFAULT.values(), MC_POWER_OUT_FRAC_DEFAULT,
+             MC_EFF_LARGE_BASELINE, MC_EFF_SMALL_BASELINE, FC_FRAC_GRID, MC_FRAC_GRID):
+    _arr.setflags(write=False)  # shared defaults: read-only
+
 #: Regenerative-braking control curve parameters (FASTSim ``regen_a``, ``regen_b``).
 REGEN_A = 500.0
 REGEN_B = 0.99
