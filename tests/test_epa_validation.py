@@ -263,3 +263,27 @@ def test_cold_ftp_at_20_degf(fleet, rows):
                          init_temp_c=epa.COLD_FTP_TEMP_C, thermal_params=p)
     assert epa.COLD_FTP_TEMP_C == pytest.approx(-6.667, abs=1e-3)
     assert atm7.bag_mpgge[0] < at22.bag_mpgge[0] < base.bag_mpgge[0]
+
+
+def test_fleet_workbook_errors_are_named(fleet, tmp_path):
+    import openpyxl
+
+    from fastsim_panel.errors import InputError
+
+    path = epa.write_fleet_workbook(fleet, tmp_path / "fleet.xlsx")
+    wb = openpyxl.load_workbook(path)
+    ws = wb[epa.TESTS_SHEET]
+    header = [c.value for c in ws[1]]
+    ws.cell(row=2, column=header.index("name") + 1, value="no such car")
+    ws.cell(row=1, column=header.index("meas_hwfet") + 1, value="hwfet?")
+    bad = tmp_path / "bad.xlsx"
+    wb.save(bad)
+    with pytest.raises(InputError) as exc:
+        epa.read_fleet_workbook(bad)
+    probs = exc.value.problems
+    assert any(p.sheet == epa.TESTS_SHEET and p.column == "meas_hwfet" for p in probs)
+    ws.cell(row=1, column=header.index("meas_hwfet") + 1, value="meas_hwfet")
+    wb.save(bad)
+    with pytest.raises(InputError) as exc:
+        epa.read_fleet_workbook(bad)
+    assert "no such car" in str(exc.value) and exc.value.problems[0].column == "name"

@@ -147,7 +147,12 @@ def format_summary(summary: dict, fitted: dict, n_vehicles: int) -> str:
         lines.append("extended physics uses: " + ", ".join(f"{k} = {v:.3f}" for k, v in fitted.items()))
     cols = ["split", "powertrain", "physics", "procedure", "n", "within_5_pct", "within_10_pct",
             "median_error_pct", "median_abs_error_pct", "p5_error_pct", "p95_error_pct"]
-    lines.append(s[cols].to_string(index=False, float_format=lambda x: f"{x:.1f}"))
+    shown = s[s.split.isin(["all", "holdout"]) & s.procedure.isin(["ftp", "hwfet", "us06", "cold_ftp"])]
+    order = {"ftp": 0, "hwfet": 1, "us06": 2, "cold_ftp": 3}
+    shown = shown.sort_values(["split", "powertrain", "procedure", "physics"],
+                              key=lambda c: c.map(order) if c.name == "procedure" else c)
+    lines.append(shown[cols].to_string(index=False, float_format=lambda x: f"{x:.1f}"))
+    lines.append("(all procedures, bags and splits: --summary-csv / --html)")
     if len(summary["cold"]):
         lines.append("cold-start penalty, median bag 3 / bag 1 fuel economy:")
         lines.append(summary["cold"].to_string(index=False, float_format=lambda x: f"{x:.3f}"))
