@@ -272,7 +272,7 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     n_eval = 0
 
     def trial(u: np.ndarray) -> Vehicle:
-        vals = dict(zip(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo)))
+        vals = dict(zip(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo), strict=True))
         return apply_parameters(vehicle, vals)
 
     def loss(u: np.ndarray) -> float:
@@ -287,7 +287,7 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
 
     res = minimize(loss, x0, method="Powell", bounds=[(0.0, 1.0)] * len(names),
                    options={"maxiter": maxiter, "xtol": 1e-3, "ftol": 1e-5})
-    fitted = dict(zip(names, (lo + np.clip(res.x, 0.0, 1.0) * (hi - lo)).tolist()))
+    fitted = dict(zip(names, (lo + np.clip(res.x, 0.0, 1.0) * (hi - lo)).tolist(), strict=True))
     calibrated = apply_parameters(vehicle, fitted)
     if name:
         calibrated = calibrated.replace(name=name)
@@ -297,7 +297,7 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         after = _simulate_all(calibrated, prep, simulate_fn)
         return [{"name": p.name, "lag_s": p.lag_s, "sensor_tau_s": p.tau_s,
                  "before": _metrics(p.measured_kw, b, p.valid), "after": _metrics(p.measured_kw, a, p.valid)}
-                for p, b, a in zip(prep, before, after)]
+                for p, b, a in zip(prep, before, after, strict=True)]
 
     return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
                              score(tune), score(hold), start, n_eval)

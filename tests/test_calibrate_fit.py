@@ -6,11 +6,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fastsim_panel.calibrate import apply_parameters, calibrate, write_calibrated_workbook, write_vehicle_csv
+from fastsim_panel.calibrate import (
+    apply_parameters,
+    calibrate,
+    write_calibrated_workbook,
+    write_vehicle_csv,
+)
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
 from fastsim_panel.errors import InputError
-from fastsim_panel.recordings import load_recording
 from fastsim_panel.workbook import load_workbook, read_fastsim_csv
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,14 +9,13 @@ import json
 
 import numpy as np
 import pytest
-
-from fastsim_panel.diagnose import diagnose
-from fastsim_panel.diagnose import locate
-from fastsim_panel.recordings import load_recording
-from fastsim_panel.vehicle import Powertrain, Vehicle
 from synthetic import cases as C
 from synthetic import model as M
 from synthetic.standin import make_simulate
+
+from fastsim_panel.diagnose import diagnose, locate
+from fastsim_panel.recordings import load_recording
+from fastsim_panel.vehicle import Powertrain, Vehicle
 
 
 def _vehicle(sv):

@@ -8,7 +8,6 @@ Prints the confusion table (run ``pytest -s``).
 """
 
 import pytest
-
 from synthetic import evaluate as E
 
 pytestmark = pytest.mark.slow

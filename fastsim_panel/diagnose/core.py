@@ -23,7 +23,13 @@ from typing import Callable
 import numpy as np
 
 from fastsim_panel.diagnose import locate
-from fastsim_panel.diagnose.effects import EFFECT_NAMES, EffectFit, FitContext, library, merge_conditions
+from fastsim_panel.diagnose.effects import (
+    EFFECT_NAMES,
+    EffectFit,
+    FitContext,
+    library,
+    merge_conditions,
+)
 from fastsim_panel.errors import InputError, Problem
 
 #: measured channel -> SimResult attribute holding the same quantity
@@ -335,24 +341,50 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
 
     findings: list[Finding] = []
     candidates: list[dict] = []
+    accepted: list[EffectFit] = []
     current: dict = {}
     current_pred = baseline_kw
     remaining = mismatch
-    used: set[str] = set()
+    by_name = {e.name: e for e in lib}
+
+    def combined(fits: list[EffectFit]) -> dict:
+        out: dict = {}
+        for f in fits:
+            out = merge_conditions(out, f.conditions)
+        return out
+
+    def fit_jointly(eff, fits: list[EffectFit]) -> tuple[EffectFit, list[EffectFit]]:
+        """Fit ``eff`` on top of ``fits``, refit each earlier effect given the others, refit ``eff``.
+
+        One backfitting pass: an effect found first (e.g. an HVAC offset) may have absorbed part
+        of the one found now (e.g. a headwind); refitting lets the pair share the residual.
+        """
+        cur = combined(fits)
+        new = eff.fit(ctx, cur, run(cur) if fits else baseline_kw)
+        if not fits:
+            return new, []
+        refit = list(fits)
+        for i, old in enumerate(refit):
+            others = combined([f for j, f in enumerate(refit) if j != i] + [new])
+            refit[i] = by_name[old.effect].fit(ctx, others, run(others))
+        cur = combined(refit)
+        new = eff.fit(ctx, cur, run(cur))
+        return new, refit
+
     while remaining and len(findings) < max_findings:
         cur_err = meas_v - current_pred
         cur_lp = ctx.lowpass(cur_err)
         cur_fold = np.array([np.sum(cur_lp[valid & (ctx.folds == k)] ** 2) for k in range(n_folds)])
         cur_sse = float(cur_fold.sum())
-        step: list[tuple[float, EffectFit, int]] = []
+        e_before = locate.energy_error_pct(meas_v[valid], current_pred[valid])
+        step: list[tuple] = []
         for eff in lib:
-            if eff.name in used or not eff.applicable(ctx):
+            if any(f.effect == eff.name for f in accepted) or not eff.applicable(ctx):
                 continue
-            fit = eff.fit(ctx, current, current_pred)
+            fit, refit = fit_jointly(eff, accepted)
             gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
             n_better = int(np.sum(fit.fold_sse < cur_fold))
-            ok, why = eff.plausible(fit)
-            e_before = locate.energy_error_pct(meas_v[valid], current_pred[valid])
+            ok, why = eff.plausible(fit, ctx, cur_err)
             e_after = locate.energy_error_pct(meas_v[valid], fit.predicted_kw[valid])
             if ok and abs(e_after) > abs(e_before) + max_energy_worsening_pct:
                 ok, why = False, (f"would worsen the energy error from {e_before:+.1f} % to {e_after:+.1f} %: "
@@ -362,18 +394,19 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
                                "signature_ok": ok, "note": why,
                                "parameters": {k: v for k, v in fit.parameters.items() if k != "grade"}})
             if ok:
-                step.append((gain * eff.rank_weight, gain, fit, n_better))
+                step.append((gain * eff.rank_weight, gain, fit, n_better, refit))
         if not step:
             break
         step.sort(key=lambda s: -s[0])
-        _, gain, fit, n_better = step[0]
+        _, gain, fit, n_better, refit = step[0]
         if gain < min_gain or n_better < int(np.ceil(0.6 * n_folds)):
             break
-        eff = next(e for e in lib if e.name == fit.effect)
-        explanation = eff.explain(fit, ctx, cur_err)
-        current = merge_conditions(current, fit.conditions)
+        explanation = by_name[fit.effect].explain(fit, ctx, cur_err)
+        for finding, updated in zip(findings, refit, strict=True):  # parameters after the joint refit
+            finding.parameters = updated.parameters
+        accepted = refit + [fit]
+        current = combined(accepted)
         current_pred = fit.predicted_kw
-        used.add(fit.effect)
         m = _metrics(meas_v, current_pred, valid)
         findings.append(Finding(fit.effect, explanation, fit.parameters, m["rmse_kw"], m["energy_error_pct"],
                                 round(100 * gain, 2)))

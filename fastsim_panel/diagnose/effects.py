@@ -276,7 +276,8 @@ class Effect:
     def fit(self, ctx: FitContext, current: dict, current_pred: np.ndarray) -> EffectFit:
         raise NotImplementedError
 
-    def plausible(self, fit: EffectFit) -> tuple[bool, str]:
+    def plausible(self, fit: EffectFit, ctx: FitContext | None = None,
+                  residual_kw: np.ndarray | None = None) -> tuple[bool, str]:
         """Whether the fitted effect shows its physical signature (and why not)."""
         return True, ""
 
@@ -284,8 +285,41 @@ class Effect:
         raise NotImplementedError
 
 
+def band_signature(ctx: FitContext, delta_kw: np.ndarray, residual_kw: np.ndarray,
+                   min_seconds: int = 60, ratio: float = 0.3,
+                   required: tuple[str, ...] = ()) -> tuple[bool, str]:
+    """Check an effect's speed signature against the residual.
+
+    Speed bands: standstill, below 50 km/h, above 80 km/h (each needing ``min_seconds``).  In
+    the band where the re-simulated effect is largest, and in the ``required`` bands (e.g.
+    standstill for an HVAC load, whose signature is to be present there), the residual must
+    have the effect's sign and at least ``ratio`` of its size: an effect that lives at
+    standstill cannot explain a residual that vanishes there.
+    """
+    d_b = _speed_bands(ctx, delta_kw)
+    r_b = _speed_bands(ctx, residual_kw)
+    counts = {"standstill": int(np.sum(ctx.valid & (ctx.speed_mps < 0.1))),
+              "urban": int(np.sum(ctx.valid & (ctx.speed_mps >= 0.1) & (ctx.speed_mps < 13.9))),
+              "highway": int(np.sum(ctx.valid & (ctx.speed_mps >= 22.2)))}
+    bands = [b for b in d_b if counts[b] >= min_seconds and np.isfinite(d_b[b])]
+    if not bands:
+        return True, ""
+    top_band = max(bands, key=lambda b: abs(d_b[b]))
+    for b in bands:
+        if b == top_band or b in required:
+            if r_b[b] * np.sign(d_b[b]) < ratio * abs(d_b[b]):
+                return False, (f"signature mismatch {b}: the effect adds {d_b[b]:+.2f} kW there but the "
+                               f"residual is {r_b[b]:+.2f} kW")
+    return True, ""
+
+
 class _Scalar(Effect):
     """An effect with one scalar parameter mapped to one run condition."""
+
+    def plausible(self, fit, ctx=None, residual_kw=None):
+        if ctx is None or residual_kw is None:
+            return True, ""
+        return band_signature(ctx, fit.detail["delta_kw"], residual_kw)
 
     param: str = ""
     unit: str = ""
@@ -305,6 +339,11 @@ class HvacLoad(_Scalar):
     name = "hvac_load"
     param = "aux_kw"
     grid = (0.0, 0.4, 0.8, 1.2, 1.8, 2.5, 3.5, 5.0, 7.0)
+
+    def plausible(self, fit, ctx=None, residual_kw=None):
+        if ctx is None or residual_kw is None:
+            return True, ""
+        return band_signature(ctx, fit.detail["delta_kw"], residual_kw, required=("standstill",))
 
     def explain(self, fit, ctx, residual_kw):
         bands = _speed_bands(ctx, residual_kw)
@@ -554,7 +593,8 @@ class RoadGrade(Effect):
         return EffectFit(self.name, params, {"grade": grade_s}, pred, float(fold_sse.sum()), fold_sse,
                          {"delta_kw": pred - current_pred, "elevation_m": elev})
 
-    def plausible(self, fit: EffectFit) -> tuple[bool, str]:
+    def plausible(self, fit: EffectFit, ctx: FitContext | None = None,
+                  residual_kw: np.ndarray | None = None) -> tuple[bool, str]:
         """A grade profile must go both up and down (the signature), else it is an offset."""
         elev = fit.detail["elevation_m"]
         d = np.diff(elev)

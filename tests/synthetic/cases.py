@@ -99,7 +99,7 @@ def make_case(veh: m.SynthVehicle, effects: tuple[str, ...], seed: int, name: st
 def reference_cases(veh: m.SynthVehicle, seeds=(101, 102)) -> list[Case]:
     """Effect-free recordings for calibrating the diagnosis vehicle (UDDS and HWFET alone)."""
     out = []
-    for seed, cyc in zip(seeds, ("udds", "hwfet")):
+    for seed, cyc in zip(seeds, ("udds", "hwfet"), strict=True):
         out.append(make_case(veh, (), seed, name=f"{veh.kind}_reference_{cyc}", speed_mps=load_speed(cyc)))
     return out
 
