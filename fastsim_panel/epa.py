@@ -14,8 +14,13 @@ Three things live here, in the order data flows:
    505 s, bag 2 = the rest), 10-minute soak, hot bag 3 (bag-1 trace again), weighted
    0.43 / 0.57 as 40 CFR 600.113 weights the cold and hot UDDS.
 3. **Fleet validation** (:func:`validate_fleet`, :func:`summarize`): modelled vs measured per
-   vehicle and procedure with base physics (FASTSim-equivalent: warm, default maps) and
-   extended physics (thermal cold start; transmission-dependent engine-map scale).
+   vehicle and procedure (FTP and its bags, HWFET, US06, and the 20 degF "Cold CO" FTP)
+   with base physics (FASTSim-equivalent: warm, default maps), the thermal model with its
+   bundled set, and extended physics: a cold start scaled to the engine's displacement
+   with a fleet-fitted strength (:func:`engine_thermal_params`) plus a load-dependent,
+   transmission-group engine-map correction (:func:`transmission_map`), both fitted on the
+   ``fit`` half of the fleet only (split by nameplate family) and judged on the ``holdout``
+   half.  ``benchmarks/fleet_validation.py`` runs it all and writes the report.
 
 Errors are fuel-consumption errors, as the report's Figure 36:
 ``error_pct = 100 * (FC_model - FC_measured) / FC_measured = 100 * (FE_measured / FE_model - 1)``.
@@ -26,7 +31,7 @@ Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (sectio
 4.2.2, Figure 36).
 U.S. EPA, "Data on Cars used for Testing Fuel Economy" (Test Car List), model year 2022.
 40 CFR 600.113-12 (FTP weighting 0.43 / 0.57), 40 CFR 86.130/86.135 (FTP sequence,
-10-minute hot soak, test-cell 20-30 degC).
+10-minute hot soak, test-cell 20-30 degC), 40 CFR 86.230 / 1066.710 (20 degF FTP).
 """
 
 from __future__ import annotations
@@ -149,7 +154,7 @@ _FUEL_GASOLINE = ("Tier 2 Cert Gasoline", "Tier 3 E10 Premium Gasoline (9 RVP @L
                   "Cold CO E10 Premium Gasoline (Tier 3)")
 _FUEL_DIESEL = ("Federal Cert Diesel 7-15 PPM Sulfur", "Cold CO Diesel 7-15 ppm Sulfur")
 #: Ambient of the cold FTP ("Cold CO", 40 CFR 86.230 / 1066.710: 20 degF) [degC].
-COLD_FTP_TEMP_C = (20.0 - 32.0) * 5.0 / 9.0
+COLD_FTP_TEMP_C = units.f_to_c(20.0)
 _HYBRID_RX = re.compile(r"(\bhybrid\b|\bhev\b|\bfhev\b|\bprius\b|^ioniq$|^niro$|\binsight\b|\bvenza\b|\bsienna\b|\b\d{3}h\b)", re.I)
 _PLUGIN_RX = re.compile(r"(\bphev\b|\bprime\b|e-hybrid|plug-in|\bphv\b|\b\d{3}h\+)", re.I)
 #: Sanity range of a test's fuel economy [mpg]; values outside are data errors (999, 0).
@@ -375,6 +380,9 @@ def _test_usable(row) -> str | None:
     """None if the test is used, else the reason it is skipped."""
     if row.category not in _CATEGORY:
         return f"test category {row.category!r} not modelled (only FTP, HWY, US06)"
+    unit = str(getattr(row, "fe_unit", "MPG") or "MPG").strip().upper()
+    if unit != "MPG":
+        return f"fuel economy unit {unit!r}: only MPG is compared"
     if row.fuel not in _FUEL_GASOLINE + _FUEL_DIESEL:
         return f"fuel {row.fuel!r}: only gasoline and diesel tests are compared"
     if not _fe_ok(row.fe_mpg):
