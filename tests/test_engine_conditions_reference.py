@@ -36,10 +36,10 @@ def test_conditions_match_fastsim_modified_inputs():
     for r, s in zip(rows, res, strict=True):
         assert s.summary["mass_kg"] == pytest.approx(float(r["veh_kg"]), rel=1e-9)
         if r["mpgge"]:
-            # 0.1 %: FASTSim's 1609.00 m/mi (0.021 %) plus the HEV controller's response to it
-            assert s.summary["mpgge"] == pytest.approx(float(r["mpgge"]), rel=1e-3), (r["vehicle_source"], r["case"])
+            # 0.05 %: FASTSim's 1609.00 m/mi (0.021 %) with margin for the HEV controller (worst measured 0.0216 %)
+            assert s.summary["mpgge"] == pytest.approx(float(r["mpgge"]), rel=5e-4), (r["vehicle_source"], r["case"])
         else:
-            assert s.summary["kwh_per_mi"] == pytest.approx(float(r["battery_kwh_per_mi"]), rel=1e-3), r["case"]
+            assert s.summary["kwh_per_mi"] == pytest.approx(float(r["battery_kwh_per_mi"]), rel=5e-4), r["case"]
         # battery chemical energy (HEVs: the charge-balance residual) within 0.1 % of the fuel energy
         assert s.summary["battery_kwh"] == pytest.approx(
             float(r["ess_chem_kwh"]), abs=1e-3 * max(float(r["fuel_kwh"]), abs(float(r["ess_chem_kwh"])))), r["case"]
