@@ -488,22 +488,30 @@ class ColdStart(Effect):
         r = residual_kw.copy()
         r[~ctx.valid] = 0.0
         n = len(r)
-        total_pos = float(np.sum(np.maximum(r, 0.0)))
         cut = min(300, n // 3)
-        early = float(np.sum(r[:cut]))
-        late_rate = float(np.mean(r[cut:])) if n > cut else 0.0
-        share = 100.0 * early / total_pos if total_pos > 0 else 0.0
+        early_kwh = float(np.sum(r[:cut])) / S_PER_H
+        early_rate = float(np.mean(r[:cut])) if cut else 0.0
+        late = ctx.valid.copy()
+        late[:cut] = False
+        late_rate = float(np.mean(residual_kw[late])) if late.any() else 0.0
+        # decay: the re-simulated warm-up excess, first vs second half of the warm-up window
+        delta = fit.detail["delta_kw"]
+        d_first = float(np.mean(delta[: cut // 2])) if cut >= 2 else 0.0
+        d_second = float(np.mean(delta[cut // 2 : cut])) if cut >= 2 else 0.0
         if "init_temp_c" in fit.parameters:
+            mass = fit.parameters.get("engine_thermal_mass_kj_per_k")
             what = (f"the engine started cold: fitted initial engine temperature "
-                    f"{fit.parameters['init_temp_c']:.0f} degC at {fit.parameters['ambient_temp_c']:.0f} degC ambient, "
-                    f"warm-up simulated with the engine thermal model")
+                    f"{fit.parameters['init_temp_c']:.0f} degC at {fit.parameters['ambient_temp_c']:.0f} degC ambient"
+                    + (f", engine thermal mass {mass:.1f} kJ/K" if mass is not None else "")
+                    + ", warm-up simulated with the engine thermal model (eqs. 29-32)")
         else:
             what = (f"the engine started cold: a warm-up excess equivalent to "
                     f"{fit.parameters['warmup_extra_load_kw']:.1f} kW of engine load at key-on, decaying over "
                     f"{fit.parameters['warmup_decay_fuel_kwh']:.1f} kWh of fuel")
-        return (f"left out: {what}. Evidence: the excess is concentrated at the start ({early / S_PER_H:+.3f} kWh "
-                f"in the first {cut} s, {share:.0f} % of all positive residual), decays with cumulative fuel and "
-                f"is absent after warm-up (mean residual {late_rate:+.2f} kW afterwards) -> cold_start.")
+        return (f"left out: {what}. Evidence: the excess is concentrated at the start ({early_kwh:+.3f} kWh in the "
+                f"first {cut} s, a mean residual of {early_rate:+.2f} kW there against {late_rate:+.2f} kW "
+                f"afterwards), decays as fuel is burnt (modelled excess {d_first:+.2f} kW in the first half of "
+                f"that window, {d_second:+.2f} kW in the second) and is absent after warm-up -> cold_start.")
 
 
 class RoadGrade(Effect):
