@@ -68,3 +68,27 @@ def test_cli_refuses_to_overwrite(tmp_path, capsys):
     code = main(["diagnose", str(path), "--vehicle", "2016 TOYOTA Camry 4cyl 2WD", "--json", str(out)])
     assert code == 1 and "refusing to overwrite" in capsys.readouterr().err
     assert out.read_text() == "{}"
+
+
+def _drive_csv(tmp_path, power_kw, speed_scale=1.0):
+    import numpy as np
+
+    t = np.arange(600.0)
+    v = 12.0 * np.clip(np.sin(t / 60.0), 0, None) * speed_scale
+    path = tmp_path / "drive.csv"
+    pd.DataFrame({"time_s": t, "speed_mps": v, "fuel_power_kw": power_kw}).to_csv(path, index=False)
+    return path
+
+
+def test_power_in_watts_is_a_unit_mismatch(tmp_path):
+    # fuel power written in W under a kW name: 1000x the model's ~10-20 kW
+    path = _drive_csv(tmp_path, 15000.0)
+    with pytest.raises(InputError, match="mismatched units"):
+        diagnose(load_recording(path), CONV)
+
+
+def test_speed_in_kmh_under_mps_name(tmp_path):
+    # 12 m/s peak scaled as if km/h were written as m/s and then x 3.6 twice: 155 m/s
+    path = _drive_csv(tmp_path, 15.0, speed_scale=12.96)
+    with pytest.raises(InputError, match="speed column's unit"):
+        diagnose(load_recording(path), CONV)

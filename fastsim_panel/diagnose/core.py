@@ -191,6 +191,40 @@ def _resolve_vehicle(vehicle, workbook):
                              file=str(workbook) if workbook else "bundled workbook", sheet="Vehicles"))
 
 
+#: largest plausible road speed [m/s] (270 km/h); above it the speed unit is wrong
+MAX_PLAUSIBLE_SPEED_MPS = 75.0
+#: measured vs simulated mean power ratio beyond which units (or the vehicle) must be wrong
+MAX_POWER_RATIO = 5.0
+
+
+def check_units(recording, channel: str, measured_kw: np.ndarray, simulated_kw: np.ndarray,
+                speed_mps: np.ndarray, vehicle_name: str) -> None:
+    """Reject recordings whose units cannot be right before diagnosing them.
+
+    Raises
+    ------
+    InputError
+        Speed above 270 km/h (e.g. km/h read as m/s), or a measured channel whose mean
+        absolute power differs from the simulated one by more than a factor of five (W read
+        as kW, cc/s as g/s, the wrong vehicle).
+    """
+    source = str(getattr(recording, "path", "") or "recording")
+    problems = []
+    vmax = float(np.nanmax(speed_mps)) if len(speed_mps) else 0.0
+    if vmax > MAX_PLAUSIBLE_SPEED_MPS:
+        problems.append(Problem(f"speed reaches {vmax:.0f} m/s ({vmax * 3.6:.0f} km/h): not a road vehicle speed; "
+                                "check the speed column's unit (speed_mps / speed_kmh / speed_mph)",
+                                file=source, column="speed"))
+    m = float(np.mean(np.abs(measured_kw)))
+    s = float(np.mean(np.abs(simulated_kw)))
+    if s > 0 and m > 0 and not (1.0 / MAX_POWER_RATIO <= m / s <= MAX_POWER_RATIO):
+        problems.append(Problem(f"measured {channel} averages {m:.3g} kW but vehicle '{vehicle_name}' needs "
+                                f"{s:.3g} kW on this speed trace (factor {m / s:.3g}): mismatched units "
+                                "(W vs kW? cc/s vs g/s?) or the wrong vehicle", file=source, column=channel))
+    if problems:
+        raise InputError(problems)
+
+
 def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_attr: str) -> bool:
     """Whether the engine applies a warm-up penalty: a cold start must use more fuel than a hot one."""
     try:
@@ -290,6 +324,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
 
     lag, tau = locate.estimate_sensor(measured_raw, run({}), max_lag_s)
     baseline_kw = run({})
+    check_units(recording, chan, measured_raw, baseline_kw, np.asarray(cycle.speed_mps, float), vehicle.name)
     measured = locate.shift_series(measured_raw, lag)
     valid = locate.shift_series(finite.astype(float), lag) > 0.5
     if lag > 0:
