@@ -197,10 +197,17 @@ def _summary_row(vehicle: Vehicle, cycle: Cycle, summary: Mapping) -> dict:
 
 
 def _rows_frame(rows: list[dict], columns: Sequence[str]) -> pd.DataFrame:
-    frame = pd.DataFrame.from_records(rows, columns=list(columns))
-    for key in _SUMMARY_VALUES:
-        frame[key] = frame[key].astype("float64")
-    return frame
+    """Row dicts -> DataFrame, built column-wise (float64 for the summary values)."""
+    data = {}
+    for key in columns:
+        values = [row[key] for row in rows]
+        if key in _SUMMARY_VALUES:
+            data[key] = np.array(values, dtype=np.float64)
+        elif key == "run_index":
+            data[key] = np.array(values, dtype=np.int64)
+        else:
+            data[key] = values
+    return pd.DataFrame(data, columns=list(columns))
 
 
 def _enum_value(value) -> str:
@@ -475,9 +482,7 @@ def run_chunk(
     for i, (row, path) in enumerate(zip(rows, files)):
         row["run_index"] = first_run + i
         row["trip_file"] = path
-    frame = _rows_frame(rows, SUMMARY_COLUMNS + DATASET_EXTRA_COLUMNS)
-    frame["run_index"] = frame["run_index"].astype("int64")
-    return frame
+    return _rows_frame(rows, SUMMARY_COLUMNS + DATASET_EXTRA_COLUMNS)
 
 
 def read_dataset(out_dir: str | os.PathLike) -> pd.DataFrame:

@@ -1,0 +1,253 @@
+"""How fastsim_panel's batch throughput scales on this machine; writes docs/img/scaling.png.
+
+Usage (from the repository root; needs matplotlib, ``pip install -e .[bench]``)::
+
+    python3 benchmarks/scaling.py            # about 3 minutes on 2 cores
+
+Three panels:
+
+1. **throughput vs batch size**: runs per second of one ``engine.simulate_many(...,
+   traces=False, pairwise=True)`` call with 1 ... 1024 runs (the 70 vehicles in turn, on
+   UDDS), with all numba threads.  Small batches pay the per-call packing overhead and
+   cannot use both cores.
+2. **throughput vs workers**: the same 512-run batch with 1 .. N numba threads in this
+   process, and ``batch.run_dataset`` over trip files with a Dask ``LocalCluster`` of
+   1 .. N worker processes (one thread each; cluster start-up excluded).
+3. **cost vs number of trips**: wall time of ``batch.run_dataset`` (in-process) for
+   5 vehicles x 50 ... 800 synthetic real-world trips; a linear fit shows the cost per
+   trip (it should be a straight line through about zero: no per-trip overhead that grows).
+
+Trips are made reproducibly (seed 1) by chaining stop-to-stop pieces of the EPA UDDS,
+HWFET and US06 schedules with idle periods between them, 5 to 30 minutes long.
+Numbers go to ``benchmarks/scaling.json`` and ``benchmarks/scaling.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+IMG = ROOT / "docs" / "img" / "scaling.png"
+
+
+def micro_trips() -> list[np.ndarray]:
+    """Stop-to-stop speed pieces [m/s] of UDDS, HWFET and US06 (1 s steps)."""
+    from fastsim_panel.cycle import load_cycle
+
+    pieces = []
+    for name in ("udds", "hwfet", "us06"):
+        v = load_cycle(name).speed_mps
+        moving = np.flatnonzero(v > 0)
+        splits = np.flatnonzero(np.diff(moving) > 1)
+        for seg in np.split(moving, splits + 1):
+            if len(seg) > 15:
+                pieces.append(v[seg[0] - 1 if seg[0] > 0 else 0: seg[-1] + 2])
+    return pieces
+
+
+def make_trips(n: int, out_dir: Path, seed: int = 1) -> list[str]:
+    """Write ``n`` synthetic trips (CSV: time_s, speed_mps) of 5-30 min; return the paths."""
+    rng = np.random.default_rng(seed)
+    pieces = micro_trips()
+    paths = []
+    for k in range(n):
+        target_s = rng.uniform(300, 1800)
+        parts, length = [np.zeros(5)], 5
+        while length < target_s:
+            p = pieces[rng.integers(len(pieces))]
+            idle = np.zeros(int(rng.integers(5, 60)))
+            parts += [p, idle]
+            length += len(p) + len(idle)
+        v = np.concatenate(parts)
+        path = out_dir / f"trip_{k:05d}.csv"
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write("time_s,speed_mps\n")
+            fh.writelines(f"{t},{s:.4f}\n" for t, s in enumerate(v))
+        paths.append(str(path))
+    return paths
+
+
+def _best_of(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=3, help="best of N for each point")
+    ap.add_argument("--max-trips", type=int, default=800)
+    ap.add_argument("--no-dask", action="store_true")
+    args = ap.parse_args(argv)
+
+    import numba
+
+    from fastsim_panel.batch import run_dataset
+    from fastsim_panel.cycle import load_cycle
+    from fastsim_panel.engine import simulate_many
+    from fastsim_panel.workbook import load_workbook
+
+    cores = os.cpu_count() or 1
+    load_start = os.getloadavg()
+    vehicles = list(load_workbook().vehicles.values())
+    udds = load_cycle("udds")
+    simulate_many(vehicles[:2], [udds, udds], traces=False, pairwise=True)  # JIT / cache load
+    simulate_many(vehicles[:1], [udds], traces=False, pairwise=True)
+
+    # 1. throughput vs batch size
+    sizes = [1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024]
+    by_size = []
+    for n in sizes:
+        vs = [vehicles[i % len(vehicles)] for i in range(n)]
+        t = _best_of(lambda: simulate_many(vs, [udds] * n, traces=False, pairwise=True), args.repeats)
+        by_size.append({"runs": n, "wall_s": t, "runs_per_s": n / t})
+        print(f"batch {n:5d}: {n / t:8.0f} runs/s", file=sys.stderr)
+
+    # 2. throughput vs threads / workers
+    n = 512
+    vs = [vehicles[i % len(vehicles)] for i in range(n)]
+    by_threads = []
+    for k in range(1, cores + 1):
+        numba.set_num_threads(k)
+        t = _best_of(lambda: simulate_many(vs, [udds] * n, traces=False, pairwise=True), args.repeats)
+        by_threads.append({"threads": k, "runs_per_s": n / t})
+        print(f"threads {k}: {n / t:8.0f} runs/s", file=sys.stderr)
+    numba.set_num_threads(cores)
+
+    tmp = Path(tempfile.mkdtemp(prefix="scaling-"))
+    try:
+        five = vehicles[:5]
+        trips = make_trips(args.max_trips, tmp / "trips_all")
+        by_workers = []
+        if not args.no_dask:
+            from distributed import Client, LocalCluster
+
+            dask_trips = trips[:200]
+            for k in range(1, cores + 1):
+                with LocalCluster(n_workers=k, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, Client(cluster) as client:
+                    client.run(lambda: __import__("fastsim_panel.engine"))  # worker warm-up
+                    run_dataset(five, dask_trips[:10], tmp / f"warm{k}", scheduler=cluster.scheduler_address,
+                                chunk_runs=25)
+                    t0 = time.perf_counter()
+                    rep = run_dataset(five, dask_trips, tmp / f"dask{k}", scheduler=cluster.scheduler_address,
+                                      chunk_runs=100)
+                    t = time.perf_counter() - t0
+                by_workers.append({"workers": k, "runs_per_s": rep.n_runs / t})
+                print(f"dask workers {k}: {rep.n_runs / t:8.0f} runs/s", file=sys.stderr)
+
+        # 3. cost vs number of trips (in-process, fresh output each time)
+        counts = [c for c in (50, 100, 200, 400, 800, 1600) if c <= args.max_trips]
+        by_trips = []
+        for c in counts:
+            def once(c=c):
+                out = tmp / f"trips{c}"
+                shutil.rmtree(out, ignore_errors=True)
+                return run_dataset(five, trips[:c], out, chunk_runs=500)
+            t = _best_of(once, max(1, args.repeats - 1))
+            steps = sum(sum(1 for _ in open(p)) - 1 for p in trips[:c])
+            by_trips.append({"trips": c, "runs": c * len(five), "steps": steps * len(five), "wall_s": t})
+            print(f"trips {c:5d}: {t:7.2f} s", file=sys.stderr)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    x = np.array([r["trips"] for r in by_trips], float)
+    y = np.array([r["wall_s"] for r in by_trips])
+    slope, intercept = np.polyfit(x, y, 1)
+    resid = y - (slope * x + intercept)
+    r2 = 1 - np.sum(resid**2) / np.sum((y - y.mean()) ** 2)
+    steps_per_s = statistics.median(r["steps"] / r["wall_s"] for r in by_trips)
+    result = {
+        "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "cores": cores, "load_average_start": load_start, "load_average_end": os.getloadavg(),
+        "by_batch_size": by_size, "by_threads": by_threads, "by_dask_workers": by_workers,
+        "by_trips": by_trips,
+        "trips_fit": {"s_per_trip": slope, "intercept_s": intercept, "r2": r2,
+                      "vehicles": 5, "median_steps_per_s": steps_per_s},
+    }
+    (HERE / "scaling.json").write_text(json.dumps(result, indent=1))
+    plot(result)
+    (HERE / "scaling.md").write_text(render(result))
+    print((HERE / "scaling.md").read_text())
+    return 0
+
+
+def plot(res: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
+    b = res["by_batch_size"]
+    ax[0].loglog([r["runs"] for r in b], [r["runs_per_s"] for r in b], "o-")
+    ax[0].set(xlabel="runs per simulate_many call", ylabel="runs / s (UDDS)", title="throughput vs batch size")
+    th = res["by_threads"]
+    ax[1].plot([r["threads"] for r in th], [r["runs_per_s"] for r in th], "o-", label="numba threads, 1 process")
+    if res["by_dask_workers"]:
+        w = res["by_dask_workers"]
+        ax[1].plot([r["workers"] for r in w], [r["runs_per_s"] for r in w], "s--",
+                   label="Dask worker processes (trip files)")
+    ax[1].set(xlabel="threads / workers", ylabel="runs / s", title=f"throughput vs workers ({res['cores']} cores)",
+              ylim=(0, None))
+    ax[1].set_xticks(range(1, res["cores"] + 1))
+    ax[1].legend(fontsize=8)
+    t = res["by_trips"]
+    f = res["trips_fit"]
+    x = np.array([r["trips"] for r in t])
+    ax[2].plot(x, [r["wall_s"] for r in t], "o", label="run_dataset, 5 vehicles")
+    ax[2].plot(x, f["s_per_trip"] * x + f["intercept_s"], "-",
+               label=f"linear fit: {f['s_per_trip'] * 1e3:.1f} ms/trip, R²={f['r2']:.4f}")
+    ax[2].set(xlabel="trips (5-30 min each)", ylabel="wall time [s]", title="cost vs number of trips",
+              xlim=(0, None), ylim=(0, None))
+    ax[2].legend(fontsize=8)
+    fig.suptitle(f"fastsim_panel batch scaling ({res['date_utc']}, load avg {res['load_average_start'][0]:.1f})",
+                 fontsize=10)
+    fig.tight_layout()
+    IMG.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(IMG, dpi=110)
+
+
+def render(res: dict) -> str:
+    f = res["trips_fit"]
+    lines = [
+        "# Batch scaling on this machine",
+        "",
+        f"`benchmarks/scaling.py`, {res['date_utc']}, {res['cores']} cores, load average "
+        f"{res['load_average_start'][0]:.1f} -> {res['load_average_end'][0]:.1f} (shared machine). "
+        "Figure: `docs/img/scaling.png`.",
+        "",
+        "| runs per call | runs/s |", "|---:|---:|",
+        *[f"| {r['runs']} | {r['runs_per_s']:.0f} |" for r in res["by_batch_size"]],
+        "",
+        "| numba threads (512 runs) | runs/s |", "|---:|---:|",
+        *[f"| {r['threads']} | {r['runs_per_s']:.0f} |" for r in res["by_threads"]],
+    ]
+    if res["by_dask_workers"]:
+        lines += ["", "| Dask workers (5 vehicles x 200 trip files) | runs/s |", "|---:|---:|",
+                  *[f"| {r['workers']} | {r['runs_per_s']:.0f} |" for r in res["by_dask_workers"]]]
+    lines += ["", "| trips | runs | wall time |", "|---:|---:|---:|",
+              *[f"| {r['trips']} | {r['runs']} | {r['wall_s']:.2f} s |" for r in res["by_trips"]],
+              "",
+              f"Linear fit: {f['s_per_trip'] * 1e3:.2f} ms per trip (5 vehicles), intercept "
+              f"{f['intercept_s']:.2f} s, R² = {f['r2']:.4f}; {f['median_steps_per_s'] / 1e6:.2f} M "
+              "simulated vehicle-seconds per second of wall time."]
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())
