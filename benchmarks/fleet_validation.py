@@ -196,6 +196,10 @@ def main(argv: list[str] | None = None) -> int:
           "* The HWFET error of base physics grows with rated power (FASTSim's one map per engine type puts a large "
           "engine cruising at 5-10 % of rated power at low efficiency); the transmission-group map correction "
           "raises efficiency at 4-10 % output and lowers it at idle, as a downsped engine with more gears runs.",
+          "* After the map correction the hot UDDS bags stay ~3-5 % under-predicted while the HWFET is centred: "
+          "a loss specific to city driving (transients, torque-converter slip, launch enrichment) that a map of "
+          "output fraction alone cannot carry, since the same output fractions occur on both cycles. A "
+          "time-proportional parasitic load per transmission group was tried offline and explained little.",
           "* Hybrid inputs (motor, battery) are not in the list; defaults are documented in `fastsim_panel.epa`.",
           "* US06: FASTSim's 6 s engine power ramp misses the trace by up to ~1.2 m/s in the hardest accelerations.",
           "* The FTP soak is driven as 600 s at standstill with the engine idling (no key-off in the engine model); "
