@@ -195,7 +195,8 @@ def main(argv: list[str] | None = None) -> int:
           "by -4 % to +4 % (median -1 %).",
           "* The HWFET error of base physics grows with rated power (FASTSim's one map per engine type puts a large "
           "engine cruising at 5-10 % of rated power at low efficiency); the transmission-group map correction "
-          "raises efficiency at 4-10 % output and lowers it at idle, as a downsped engine with more gears runs.",
+          "raises efficiency at 4-10 % output (as a downsped engine with more gears runs) and, for the geared "
+          "groups, lowers it near idle.",
           "* After the map correction the hot UDDS bags stay ~3-5 % under-predicted while the HWFET is centred: "
           "a loss specific to city driving (transients, torque-converter slip, launch enrichment) that a map of "
           "output fraction alone cannot carry, since the same output fractions occur on both cycles. A "
