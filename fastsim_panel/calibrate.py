@@ -83,6 +83,35 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
 )}
 
 
+#: prefix of thermal-model parameters (fields of :class:`fastsim_panel.thermal.params.ThermalParams`)
+THERMAL_PREFIX = "thermal."
+#: search bounds of the thermal parameters most often calibrated (others: 0.25x to 4x the default)
+THERMAL_BOUNDS: dict[str, tuple[float, float]] = {
+    "fc_thermal_mass_kj_per_k": (5.0, 300.0),
+    "fc_temp_eff_offset": (0.05, 0.95),
+    "fc_temp_eff_slope_per_k": (1e-3, 3e-2),
+    "fc_comb_heat_frac": (0.05, 0.6),
+    "fc_diameter_m": (0.03, 0.6),
+}
+
+
+def _thermal_base(vehicle: Vehicle, conditions: dict):
+    from fastsim_panel.conditions import Conditions
+    from fastsim_panel.thermal import resolve_param_set
+
+    return resolve_param_set(vehicle, Conditions(thermal=True, thermal_params=conditions.get("thermal_params")))
+
+
+def _thermal_field(name: str):
+    from fastsim_panel.thermal.params import ThermalParams
+
+    fields = {f.name: f for f in dataclasses.fields(ThermalParams)}
+    f = fields.get(name[len(THERMAL_PREFIX):])
+    if f is None or not isinstance(f.default, float):
+        return None
+    return f
+
+
 def apply_parameters(vehicle: Vehicle, values: dict[str, float], base: Vehicle | None = None) -> Vehicle:
     """The vehicle with calibrated parameter values applied.
 
@@ -143,6 +172,9 @@ class CalibrationResult:
         ``energy_error_pct``.
     start : dict
         Starting parameter values.
+    thermal_params : ThermalParams or None
+        The calibrated thermal parameter set when ``thermal.*`` parameters were fitted (pass it
+        as the ``thermal_params`` run condition).
     """
 
     vehicle: Vehicle
@@ -152,10 +184,17 @@ class CalibrationResult:
     holdout: list
     start: dict = field(default_factory=dict)
     n_evaluations: int = 0
+    thermal_params: object = None
 
     def to_dict(self) -> dict:
+        def unit(k):
+            if k in PARAMETERS:
+                return PARAMETERS[k].unit
+            f = _thermal_field(k)
+            return f.metadata.get("unit", "-") if f is not None else "-"
+
         return {"vehicle": self.vehicle.name, "objective": self.objective,
-                "parameters": {k: {"value": v, "unit": PARAMETERS[k].unit, "start": self.start.get(k)}
+                "parameters": {k: {"value": v, "unit": unit(k), "start": self.start.get(k)}
                                for k, v in self.parameters.items()},
                 "tune": self.tune, "holdout": self.holdout, "n_evaluations": self.n_evaluations}
 
@@ -193,15 +232,17 @@ def _prepare(recordings, vehicle, channel, simulate_fn, conditions, max_lag_s) -
             valid[len(valid) - lag :] = False
         elif lag < 0:
             valid[:-lag] = False
+        if chan == "fuel_power_kw":  # a key-off soak is not driving: the model would idle through it
+            valid &= ~locate.key_off_mask(np.asarray(cyc.speed_mps, float), meas_a)
         out.append(_Prepared(getattr(rec, "name", "recording"), cyc, meas_a, valid, lag, tau, attr, cond))
     return out
 
 
-def _simulate_all(vehicle, prepared, simulate_fn) -> list[np.ndarray]:
+def _simulate_all(vehicle, extra: dict, prepared, simulate_fn) -> list[np.ndarray]:
     from fastsim_panel.diagnose import locate
 
-    return [locate.first_order_lag(np.asarray(getattr(simulate_fn(vehicle, p.cycle, **p.conditions), p.attr),
-                                              float), p.tau_s) for p in prepared]
+    return [locate.first_order_lag(np.asarray(getattr(simulate_fn(vehicle, p.cycle, **{**p.conditions, **extra}),
+                                                      p.attr), float), p.tau_s) for p in prepared]
 
 
 def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] = ("fc_eff_scale", "idle_fc_power_kw"),
@@ -218,7 +259,9 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     recordings : sequence of Recording or path
         Tuning recordings.
     parameters : sequence of str
-        Names from :data:`PARAMETERS`.
+        Names from :data:`PARAMETERS`, or ``"thermal.<field>"`` for a numeric field of the
+        thermal parameter set (:class:`fastsim_panel.thermal.params.ThermalParams`, e.g.
+        ``thermal.fc_thermal_mass_kj_per_k``); those need ``thermal=True`` in ``conditions``.
     holdout : sequence of Recording or path
         Validation recordings, scored but not fitted.
     objective : {"mae", "rmse"}
@@ -248,8 +291,9 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
 
     if simulate_fn is None:
         from fastsim_panel.engine import simulate as simulate_fn
-    problems = [Problem(f"unknown calibration parameter '{p}'; known: {', '.join(PARAMETERS)}")
-                for p in parameters if p not in PARAMETERS]
+    problems = [Problem(f"unknown calibration parameter '{p}'; known: {', '.join(PARAMETERS)}, or "
+                        f"'{THERMAL_PREFIX}<field>' for a numeric thermal parameter")
+                for p in parameters if p not in PARAMETERS and not (p.startswith(THERMAL_PREFIX) and _thermal_field(p))]
     if objective not in ("mae", "rmse"):
         problems.append(Problem(f"objective must be 'mae' (eq. 33) or 'rmse', got '{objective}'"))
     if not recordings:
@@ -262,8 +306,19 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     tune = _prepare(recordings, vehicle, channel, simulate_fn, cond, max_lag_s)
     hold = _prepare(holdout, vehicle, channel, simulate_fn, cond, max_lag_s)
     names = list(parameters)
-    bnd = {p: (bounds or {}).get(p, PARAMETERS[p].bounds) for p in names}
-    start = {p: current_value(vehicle, p) for p in names}
+    thermal_names = [p for p in names if p.startswith(THERMAL_PREFIX)]
+    base_cond = cond if isinstance(cond, dict) else {}
+    th_base = _thermal_base(vehicle, base_cond) if thermal_names else None
+    bnd, start = {}, {}
+    for p in names:
+        if p in thermal_names:
+            field_name = p[len(THERMAL_PREFIX):]
+            start[p] = float(getattr(th_base, field_name))
+            default = THERMAL_BOUNDS.get(field_name, (0.25 * start[p], 4.0 * start[p]))
+        else:
+            start[p] = current_value(vehicle, p)
+            default = PARAMETERS[p].bounds
+        bnd[p] = (bounds or {}).get(p, default)
     lo = np.array([bnd[p][0] for p in names])
     hi = np.array([bnd[p][1] for p in names])
     x0 = np.clip((np.array([start[p] for p in names]) - lo) / (hi - lo), 0.0, 1.0)
@@ -271,15 +326,22 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     valid_all = np.concatenate([p.valid for p in tune])
     n_eval = 0
 
-    def trial(u: np.ndarray) -> Vehicle:
-        vals = dict(zip(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo), strict=True))
-        return apply_parameters(vehicle, vals)
+    def split(vals: dict) -> tuple[Vehicle, dict]:
+        veh_vals = {k: v for k, v in vals.items() if k not in thermal_names}
+        extra = {}
+        if thermal_names:
+            extra["thermal_params"] = dataclasses.replace(
+                th_base, **{k[len(THERMAL_PREFIX):]: float(vals[k]) for k in thermal_names})
+        return apply_parameters(vehicle, veh_vals), extra
+
+    def trial(u: np.ndarray) -> tuple[Vehicle, dict]:
+        return split(dict(zip(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo), strict=True)))
 
     def loss(u: np.ndarray) -> float:
         nonlocal n_eval
         n_eval += 1
         try:
-            sims = _simulate_all(trial(u), tune, simulate_fn)
+            sims = _simulate_all(*trial(u), tune, simulate_fn)
         except InputError:
             return 1e9
         r = (meas_all - np.concatenate(sims))[valid_all]
@@ -288,19 +350,19 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     res = minimize(loss, x0, method="Powell", bounds=[(0.0, 1.0)] * len(names),
                    options={"maxiter": maxiter, "xtol": 1e-3, "ftol": 1e-5})
     fitted = dict(zip(names, (lo + np.clip(res.x, 0.0, 1.0) * (hi - lo)).tolist(), strict=True))
-    calibrated = apply_parameters(vehicle, fitted)
+    calibrated, extra = split(fitted)
     if name:
         calibrated = calibrated.replace(name=name)
 
     def score(prep):
-        before = _simulate_all(vehicle, prep, simulate_fn)
-        after = _simulate_all(calibrated, prep, simulate_fn)
+        before = _simulate_all(vehicle, {}, prep, simulate_fn)
+        after = _simulate_all(calibrated, extra, prep, simulate_fn)
         return [{"name": p.name, "lag_s": p.lag_s, "sensor_tau_s": p.tau_s,
                  "before": _metrics(p.measured_kw, b, p.valid), "after": _metrics(p.measured_kw, a, p.valid)}
                 for p, b, a in zip(prep, before, after, strict=True)]
 
     return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
-                             score(tune), score(hold), start, n_eval)
+                             score(tune), score(hold), start, n_eval, extra.get("thermal_params"))
 
 
 # ----------------------------------------------------------------------------- writing rows

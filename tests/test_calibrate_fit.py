@@ -15,6 +15,7 @@ from fastsim_panel.calibrate import (
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
 from fastsim_panel.errors import InputError
+from fastsim_panel.recordings import load_recording
 from fastsim_panel.workbook import load_workbook, read_fastsim_csv
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -86,3 +87,29 @@ def test_camry_calibration_improves_holdout():
     assert abs(h["after"]["energy_error_pct"]) < abs(h["before"]["energy_error_pct"])
     assert abs(h["after"]["energy_error_pct"]) < 6.0
     assert h["after"]["rmse_kw"] < h["before"]["rmse_kw"]
+
+
+@pytest.mark.skipif(not SHARED.exists(), reason="shared recordings not available")
+def test_thermal_parameters_calibrated_on_cold_start():
+    """Warm-up model parameters fitted to the cold-start FTP with the known soak temperature.
+
+    The D3 test cell runs at ~22-25 degC (SOURCE.txt), so the engine starts soaked at 22 degC;
+    the default thermal set is not tuned to this engine, and fitting its thermal mass and
+    efficiency offset (Table 3 quantities) must improve the fit of the fuel trace.
+    """
+    vs, _ = read_fastsim_csv(ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv")
+    d = SHARED / "anl_d3_2018_toyota_camry"
+    res = calibrate(vs["2018 Toyota Camry XLE"], [d / "61811011 Test Data.txt"],
+                    ["thermal.fc_thermal_mass_kj_per_k", "thermal.fc_temp_eff_offset"], objective="rmse",
+                    conditions={"thermal": True, "init_temp_c": 22.0, "ambient_temp_c": 22.0}, maxiter=20)
+    r = res.tune[0]
+    assert r["after"]["rmse_kw"] < r["before"]["rmse_kw"] and r["after"]["mae_kw"] < r["before"]["mae_kw"]
+    # bag 1 (0-505 s, the cold phase): the fitted warm-up matches its fuel better than the default
+    rec = load_recording(d / "61811011 Test Data.txt")
+    cyc, meas = rec.to_cycle(), rec.channels["fuel_power_kw"][:505].sum()
+    cold = {"thermal": True, "init_temp_c": 22.0, "ambient_temp_c": 22.0}
+    err = [abs(meas - simulate(vs["2018 Toyota Camry XLE"], cyc, **cold, **extra).fuel_kw[:505].sum()) / meas
+           for extra in ({}, {"thermal_params": res.thermal_params})]
+    assert err[1] < err[0]
+    assert res.thermal_params.fc_thermal_mass_kj_per_k == pytest.approx(res.parameters["thermal.fc_thermal_mass_kj_per_k"])
+    assert res.to_dict()["parameters"]["thermal.fc_thermal_mass_kj_per_k"]["unit"] == "kJ/K"
