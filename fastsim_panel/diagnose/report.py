@@ -62,11 +62,14 @@ def build_layout(report):
     from bokeh.models import BoxAnnotation, ColumnDataSource, DataTable, Div, TableColumn
     from bokeh.plotting import figure
 
+    from fastsim_panel.diagnose.locate import moving_mean
+
     t = np.asarray(report.time_s, float)
+    r0 = report.measured_kw - report.baseline_kw
+    r1 = report.measured_kw - report.final_kw
     src = ColumnDataSource({"t": t, "measured": report.measured_kw, "baseline": report.baseline_kw,
-                            "final": report.final_kw,
-                            "r0": report.measured_kw - report.baseline_kw,
-                            "r1": report.measured_kw - report.final_kw})
+                            "final": report.final_kw, "r0": r0, "r1": r1,
+                            "r0s": moving_mean(r0, 120), "r1s": moving_mean(r1, 120)})
     unit = "fuel power [kW]" if report.channel == "fuel_power_kw" else "battery power [kW]"
     p1 = figure(height=300, sizing_mode="stretch_width", title="Measured vs simulated",
                 x_axis_label="time [s]", y_axis_label=unit)
@@ -78,8 +81,11 @@ def build_layout(report):
                 x_axis_label="time [s]", y_axis_label="residual [kW]")
     for w in report.mismatch:
         p2.add_layout(BoxAnnotation(left=w.t_start_s, right=w.t_end_s, fill_color="orange", fill_alpha=0.25))
-    p2.line("t", "r0", source=src, color="#d62728", alpha=0.7, legend_label="before")
-    p2.line("t", "r1", source=src, color="#1f77b4", alpha=0.7, legend_label="after")
+    p2.line("t", "r0", source=src, color="#d62728", alpha=0.25, legend_label="before")
+    p2.line("t", "r1", source=src, color="#1f77b4", alpha=0.25, legend_label="after")
+    p2.line("t", "r0s", source=src, color="#d62728", line_width=3, legend_label="before, 2 min mean")
+    p2.line("t", "r1s", source=src, color="#1f77b4", line_width=3, legend_label="after, 2 min mean")
+    p2.legend.click_policy = "hide"
     rows = {"effect": [], "parameters": [], "rmse_kw": [], "energy_error_pct": [], "explanation": []}
     for f in report.findings:
         rows["effect"].append(f.effect)
