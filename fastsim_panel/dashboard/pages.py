@@ -11,6 +11,7 @@ lock for that).  Every error is shown as a message in the page.
 from __future__ import annotations
 
 import asyncio
+import time
 
 import numpy as np
 import pandas as pd
@@ -32,7 +33,8 @@ from fastsim_panel.dashboard.state import (
 from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import Powertrain
 
-ACCENT = "#0b6e4f"
+#: least time between progress-bar updates sent to the browser [s]
+PROGRESS_INTERVAL_S = 0.25
 
 
 def _note(text: str, kind: str = "warning") -> pn.pane.Alert:
@@ -273,10 +275,13 @@ class RunPage(Page):
         self.progress.param.update(value=0, max=1, visible=True)
         self.status.object = "Running..."
         try:
+            last = 0.0
             for done, total in runs.steps():
-                self.progress.param.update(value=done, max=max(total, 1))
-                self.status.object = f"Running... {done} / {total}"
-                await asyncio.sleep(0)
+                if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
+                    self.progress.param.update(value=done, max=max(total, 1))
+                    self.status.object = f"Running... {done} / {total}"
+                    await asyncio.sleep(0)  # let the server send the progress to the browser
+                    last = time.monotonic()
         except Exception as exc:  # shown in the page; the app keeps running
             self.status.object = ""
             self.fail(exc)
@@ -445,10 +450,13 @@ class ValidationPage(Page):
         self.run_btn.disabled = True
         self.progress.param.update(value=0, max=1, visible=True)
         try:
+            last = 0.0
             for done, total in self.app.validation.steps():
-                self.progress.param.update(value=done, max=max(total, 1))
-                self.status.object = f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles"
-                await asyncio.sleep(0)
+                if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
+                    self.progress.param.update(value=done, max=max(total, 1))
+                    self.status.object = f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles"
+                    await asyncio.sleep(0)  # let the server send the progress to the browser
+                    last = time.monotonic()
         except Exception as exc:
             self.fail(exc)
             self.status.object = ""

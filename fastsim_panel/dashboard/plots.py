@@ -101,7 +101,7 @@ def trace_data(result) -> dict[str, np.ndarray]:
 
 
 #: how many runs the Traces page overlays (further runs are listed but not drawn)
-MAX_TRACE_RUNS = 10
+MAX_TRACE_RUNS = 8
 
 
 def _empty_trace_data() -> dict[str, list]:

@@ -163,6 +163,27 @@ def _rename_file(exc: InputError, filename: str) -> InputError:
 # --------------------------------------------------------------------------- vehicles
 
 
+_WORKBOOK_CACHE: dict[tuple, object] = {}
+
+
+def _load_workbook_cached(mod: ModuleType, path):
+    """``mod.load_workbook(path)``, reused while the file is unchanged (same path, size, mtime).
+
+    Every browser session starts from the workbook; Vehicles are immutable, so sessions can
+    share what was read.  Edits never write to the file, they replace the session's dict.
+    """
+    file = Path(path) if path is not None else Path(mod.bundled_workbook_path())
+    try:
+        st = file.stat()
+    except OSError:
+        return mod.load_workbook(path)  # let the reader name the problem
+    key = (str(file.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _WORKBOOK_CACHE:
+        _WORKBOOK_CACHE.clear()
+        _WORKBOOK_CACHE[key] = mod.load_workbook(path)
+    return _WORKBOOK_CACHE[key]
+
+
 class VehicleStore(param.Parameterized):
     """The vehicles being worked on: loaded from a workbook, edited in the table.
 
@@ -184,7 +205,7 @@ class VehicleStore(param.Parameterized):
         mod = part("workbook")
         if mod is None:
             raise InputError(missing_part("workbook"))
-        wb = mod.load_workbook(path)
+        wb = _load_workbook_cached(mod, path)
         if not wb.vehicles:
             raise InputError(Problem("the workbook holds no vehicles", file=str(path or "")))
         self._template = Path(path) if path is not None else None

@@ -51,19 +51,25 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def _wait_http(url: str, proc: subprocess.Popen, timeout: float = 90.0) -> None:
+def _wait_http(url: str, port: int, proc: subprocess.Popen, timeout: float = 240.0) -> None:
+    """Wait for the port to accept connections, then for ONE full page load.
+
+    One request only: every GET of /app builds a new session (workbook load, pages), so
+    polling with short timeouts on a loaded machine would pile up sessions.
+    """
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if proc.poll() is not None:
             raise RuntimeError(f"panel serve exited early with rc={proc.returncode} "
                                f"(log: {ARTIFACTS / 'panel-serve.log'})")
-        try:
-            with urllib.request.urlopen(url, timeout=5) as r:
-                if r.status == 200:
-                    return
-        except OSError:
-            time.sleep(0.3)
-    raise TimeoutError(f"{url} not up after {timeout} s")
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                break
+        time.sleep(0.3)
+    remaining = max(deadline - time.monotonic(), 10.0)
+    with urllib.request.urlopen(url, timeout=remaining) as r:
+        if r.status != 200:
+            raise RuntimeError(f"{url} answered HTTP {r.status}")
 
 
 @pytest.fixture(scope="session")
@@ -81,7 +87,7 @@ def app_url():
         stdout=log, stderr=subprocess.STDOUT, cwd=REPO, env=env)
     url = f"http://127.0.0.1:{port}/app"
     try:
-        _wait_http(url, proc)
+        _wait_http(url, port, proc)
         yield url
     finally:
         proc.terminate()

@@ -12,8 +12,8 @@ READY = "() => window.Bokeh && Bokeh.documents.length > 0"
 def open_app(page, url: str) -> None:
     """Load the app and wait until Bokeh has rendered the tab headers."""
     page.goto(url)
-    page.wait_for_function(READY, timeout=60_000)
-    page.locator(".bk-tab").first.wait_for(timeout=60_000)
+    page.wait_for_function(READY, timeout=150_000)
+    page.locator(".bk-tab").first.wait_for(timeout=150_000)
 
 
 def goto_tab(page, title: str) -> None:

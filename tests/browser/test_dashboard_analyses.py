@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import csv
-import io
 from pathlib import Path
 
-import openpyxl
 from dash_browser import goto_tab, model_data_js, open_app, screenshot
 
 REFERENCE_DB = Path(__file__).resolve().parents[1] / "data" / "reference" / "FASTSim_py_veh_db.csv"
@@ -49,32 +47,6 @@ def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
     page.locator(".page-validation").filter(has_text="within ±10 %").first.wait_for(timeout=10_000)
     screenshot(page, "validation")
     assert console.errors == [], "\n".join(console.errors)
-
-
-def test_export_download_holds_sheets_and_charts(page, app_url, tmp_path):
-    open_app(page, app_url)
-    goto_tab(page, "Run")
-    page.locator(".run-btn button").click()
-    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('trace_1').data.time_s.length > 0",
-                           timeout=120_000)
-    goto_tab(page, "Export")
-    page.locator(".page-export").filter(has_text="result(s)").first.wait_for(timeout=10_000)
-    screenshot(page, "export")
-    with page.expect_download(timeout=60_000) as dl_info:
-        page.locator(".export-download button, .export-download a").first.click()
-    dl = dl_info.value
-    assert dl.suggested_filename == "fastsim_panel_results.xlsx"
-    path = tmp_path / dl.suggested_filename
-    dl.save_as(path)
-    wb = openpyxl.load_workbook(path)
-    assert "Summary" in wb.sheetnames
-    summary = wb["Summary"]
-    values = [[c.value for c in row] for row in summary.iter_rows()]
-    flat = [v for row in values for v in row if isinstance(v, str)]
-    assert "udds" in flat and "hwfet" in flat
-    assert sum(len(ws._charts) for ws in wb.worksheets) >= 2  # a chart per trace sheet at least
-    with open(path, "rb") as fh:
-        assert io.BytesIO(fh.read()).read(2) == b"PK"
 
 
 def test_uploaded_recording_produces_findings(page, app_url, console):

@@ -1,7 +1,8 @@
-"""Run page -> Traces data, and an edit in the Vehicles table changing the result (served app)."""
+"""Run page -> Traces data, an edit in the Vehicles table changing the result, Export download."""
 
 from __future__ import annotations
 
+import openpyxl
 import pytest
 from dash_browser import goto_tab, model_data_js, open_app, screenshot
 from playwright.sync_api import expect
@@ -23,7 +24,7 @@ def _first_vehicle_udds_fuel(page) -> float:
                          " const d = m.data['fuel_cum_kwh']; return d[d.length - 1]; }")
 
 
-def test_run_fills_traces_then_mass_edit_raises_fuel(page, app_url, console):
+def test_run_traces_edit_rerun_and_export(page, app_url, console, tmp_path):
     open_app(page, app_url)
     assert page.evaluate(model_data_js("trace_0", "time_s")) == []  # nothing run yet
 
@@ -74,3 +75,22 @@ def test_run_fills_traces_then_mass_edit_raises_fuel(page, app_url, console):
     # total mass exceeds the glider mass, so (glider + 500) / glider bounds the mass ratio.
     assert 1.0 < fuel_after / fuel_before < (old_kg + 500.0) / old_kg
     assert console.errors == [], "\n".join(console.errors)
+
+    # Export: the results workbook of this run downloads and opens with openpyxl
+    goto_tab(page, "Export")
+    page.locator(".page-export").filter(has_text="result(s)").first.wait_for(timeout=10_000)
+    screenshot(page, "export")
+    with page.expect_download(timeout=90_000) as dl_info:
+        page.locator(".export-download button, .export-download a").first.click()
+    dl = dl_info.value
+    assert dl.suggested_filename == "fastsim_panel_results.xlsx"
+    path = tmp_path / dl.suggested_filename
+    dl.save_as(path)
+    wb = openpyxl.load_workbook(path)
+    assert {"Summary", "Label"} <= set(wb.sheetnames)
+    cells = [c.value for ws in (wb["Summary"],) for row in ws.iter_rows() for c in row]
+    assert "udds" in cells and "hwfet" in cells
+    # the edited vehicle's inputs are recorded: some cell holds the new glider mass
+    assert any(v == pytest.approx(old_kg + 500.0) for ws in wb.worksheets for row in ws.iter_rows()
+               for c in row for v in [c.value] if isinstance(v, (int, float)))
+    assert sum(len(ws._charts) for ws in wb.worksheets) >= 2  # native charts (a line chart per trace sheet)
