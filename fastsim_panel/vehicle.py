@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .units import GRAVITY_MPS2
+from .units import GRAVITY_MPS2, MPS_PER_MPH
 
 
 class Powertrain(enum.Enum):
@@ -140,7 +140,7 @@ class Vehicle:
     # --- hybrid controls
     ess_dischg_to_fc_max_eff_frac: float = _f("-", "battery discharge relative to the engine's most efficient point", 0.0, "hybrid controls")
     ess_chg_to_fc_max_eff_frac: float = _f("-", "battery charge relative to the engine's most efficient point", 0.0, "hybrid controls")
-    max_accel_buffer_speed_mps: float = _f("m/s", "speed at which the acceleration SOC buffer is zero", 26.8, "hybrid controls")
+    max_accel_buffer_speed_mps: float = _f("m/s", "speed at which the acceleration SOC buffer is zero (FASTSim default 60 mph)", 60.0 * MPS_PER_MPH, "hybrid controls")
     max_accel_buffer_frac_of_usable_soc: float = _f("-", "acceleration buffer as fraction of usable SOC", 0.2, "hybrid controls")
     high_accel_buffer_frac: float = _f("-", "fraction of the acceleration buffer for high acceleration", 0.0, "hybrid controls")
     fc_on_speed_mps: float = _f("m/s", "speed above which the engine is forced on", 24.6, "hybrid controls")

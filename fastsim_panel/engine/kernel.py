@@ -357,9 +357,9 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         cabin_wants_engine = False
         if thermal:
             eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, mps_prev, inp[IN_AMBIENT_C, k])
-            # PHEV cabin heating from the engine (FASTSim Hot, report 3.3.3): the engine is forced
-            # on as by its minimum on-time, the motor taking up the difference (state 2-6 below)
-            cabin_wants_engine = pt == PT_PHEV and th_state[ENGINE_ON_REQUEST] > 0.5
+            # PHEV and HEV cabin heating from the engine (FASTSim Hot, report 3.3.3): the engine is
+            # forced on as by its minimum on-time, the motor taking up the difference (state 2-6 below)
+            cabin_wants_engine = hybrid_with_engine and th_state[ENGINE_ON_REQUEST] > 0.5
         aux_total = aux_kw_veh + inp[IN_AUX_EXTRA_KW, k] + hvac_kw
         aux = aux_total / alt_eff if no_elec_aux else aux_total
         reached_buff = not (soc_prev < min_soc + par[P_HIGH_ACC_BUF_FRAC])
