@@ -381,14 +381,19 @@ class ThermalPage(Page):
             self.fail(exc)
         else:
             th = self.app.thermal
-            self.pane.object = plots.thermal_figures(th.cold, th.hot, thermal_channels)
             rows = []
             for tag, r in (("cold", th.cold), ("hot", th.hot)):
                 s = r.summary
-                rows.append(f"| {tag} start | {s.get('mpgge', float('nan')):.2f} | {s.get('kwh_per_mi', float('nan')):.3f} |")
+                mpg, kwh = s.get("mpgge"), s.get("kwh_per_mi")
+                rows.append(f"| {tag} start | {'–' if mpg is None else f'{mpg:.2f}'} | "
+                            f"{'–' if kwh is None else f'{kwh:.3f}'} |")
             if not thermal_channels(th.cold):
                 rows.append("\n*The engine returned no temperature channels for this run.*")
-            self.summary.object = "| start | mpgge | kWh/mi |\n|---|---|---|\n" + "\n".join(rows)
+            self.summary.object = (f"**{th.vehicle}** on **{th.cycle}** at {th.ambient_temp_c:g} °C: cold start "
+                                   "(soaked at ambient) vs hot start (fully warm).\n\n"
+                                   "| start | fuel economy [mpgge] | electricity [kWh/mi] |\n|---|---|---|\n"
+                                   + "\n".join(rows))
+            self.pane.object = plots.thermal_figures(th.cold, th.hot, thermal_channels)
         finally:
             self.run_btn.disabled = False
 

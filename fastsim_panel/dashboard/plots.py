@@ -206,46 +206,62 @@ def trace_figures(results: Sequence, labels: Sequence[str] | None = None):
 # --------------------------------------------------------------------------- thermal
 
 
+def _nice(name: str) -> str:
+    return name.replace("_temp_c", "").replace("_", " ")
+
+
 def thermal_figures(cold, hot, channels_of) -> object:
-    """Temperatures of a cold and a hot start side by side, HVAC power below.
+    """Cold versus hot start: component temperatures side by side, then catalyst, engine
+    efficiency factor and HVAC power of both starts overlaid.
 
     ``channels_of(result) -> dict name -> array`` extracts the thermal channels
-    (see :func:`fastsim_panel.dashboard.state.thermal_channels`).
+    (see :func:`fastsim_panel.dashboard.state.thermal_channels`).  Data sources are
+    named ``thermal_cold`` and ``thermal_hot``.  Channels that stay constant in both
+    runs (e.g. battery and motor of a conventional car) are left out of the plots.
     """
     if cold is None or hot is None:
         return empty_figure("Choose a vehicle and press 'Run cold vs hot' to compare starts.")
-    figs, sources = [], {}
-    shared_y = None
-    for tag, res in (("cold", cold), ("hot", hot)):
-        ch = channels_of(res)
-        data = {"time_s": np.asarray(res.time_s, float), **ch}
-        src = ColumnDataSource(data, name=f"thermal_{tag}")
-        sources[tag] = src
+    chans = {"cold": channels_of(cold), "hot": channels_of(hot)}
+    sources = {tag: ColumnDataSource({"time_s": np.asarray(res.time_s, float), **chans[tag]},
+                                     name=f"thermal_{tag}") for tag, res in (("cold", cold), ("hot", hot))}
+
+    def varies(name):
+        return any(name in chans[t] and np.nanmax(chans[t][name]) - np.nanmin(chans[t][name]) > 1e-6
+                   for t in chans)
+
+    temps = [k for k in chans["cold"] if k.endswith("_temp_c") and k != "catalyst_temp_c" and varies(k)]
+    figs = []
+    for tag in ("cold", "hot"):
         fig = _fig(f"{tag.capitalize()} start: temperatures", "temperature [°C]",
                    x_range=figs[0].x_range if figs else None, height=300)
-        if shared_y is None:
-            shared_y = fig.y_range
-        else:
-            fig.y_range = shared_y
-        temps = [k for k in ch if k.endswith("_c") or "temp" in k]
-        for j, name in enumerate(temps):
-            fig.line("time_s", name, source=src, color=PALETTE[j % len(PALETTE)], line_width=2,
-                     legend_label=name.replace("_temp_c", "").replace("_", " "))
-        if temps:
-            fig.add_tools(HoverTool(mode="vline", renderers=fig.renderers[:1], tooltips=[("t [s]", "@time_s{0}")] + [
-                (n, f"@{n}{{0.0}}") for n in temps]))
+        if figs:
+            fig.y_range = figs[0].y_range
+        rs = [fig.line("time_s", name, source=sources[tag], color=PALETTE[j % len(PALETTE)], line_width=2,
+                       legend_label=_nice(name)) for j, name in enumerate(temps)]
+        if rs:
+            fig.add_tools(HoverTool(mode="vline", renderers=rs[:1], tooltips=[("t [s]", "@time_s{0}")] + [
+                (_nice(n) + " [°C]", f"@{n}{{0.0}}") for n in temps]))
             fig.legend.location = "bottom_right"
             fig.legend.click_policy = "hide"
         figs.append(fig)
-    hvac = _fig("HVAC power", "power [kW]", x_range=figs[0].x_range, height=220)
-    for j, tag in enumerate(("cold", "hot")):
-        src = sources[tag]
-        key = next((k for k in src.data if "hvac" in k.lower()), None)
-        if key is not None:
-            hvac.line("time_s", key, source=src, color=PALETTE[j], line_width=2, legend_label=f"{tag} start")
-    if hvac.legend:
-        hvac.legend.location = "top_right"
-    return column(row(*figs, sizing_mode="stretch_width"), hvac, sizing_mode="stretch_width")
+    x_range = figs[0].x_range
+    overlays = []
+    for key, title, axis in (("catalyst_temp_c", "Catalyst temperature", "temperature [°C]"),
+                             ("fc_eff_factor", "Engine efficiency factor (thermal)", "factor [-]"),
+                             ("hvac_kw", "HVAC power", "power [kW]")):
+        if key not in chans["cold"]:
+            continue
+        fig = _fig(title, axis, x_range=x_range, height=220)
+        rs = [fig.line("time_s", key, source=sources[tag], color=PALETTE[j], line_width=2,
+                       legend_label=f"{tag} start") for j, tag in enumerate(("cold", "hot"))]
+        fig.add_tools(HoverTool(mode="vline", renderers=rs[:1], tooltips=[("t [s]", "@time_s{0}"), (
+            axis, f"@{key}{{0.00}}")]))
+        fig.legend.location = "bottom_right"
+        overlays.append(fig)
+    rows = [row(*figs, sizing_mode="stretch_width")]
+    if overlays:
+        rows.append(row(*overlays, sizing_mode="stretch_width"))
+    return column(*rows, sizing_mode="stretch_width")
 
 
 # --------------------------------------------------------------------------- validation

@@ -638,7 +638,11 @@ class ValidationState(param.Parameterized):
         for i, v in enumerate(vehicles, 1):
             row = self.runs.label_row(v)
             for metric, (model_key, target, _) in VALIDATION_METRICS.items():
-                row[f"model_{metric}"] = row.get(model_key, float("nan"))
+                if metric == "comb_mpgge" and v.powertrain is Powertrain.PHEV:
+                    # a PHEV sticker's mpg is its gasoline-only, charge-sustaining value (as the
+                    # `validate` command compares it)
+                    model_key = "adj_cs_comb_mpgge"
+                row[f"model_{metric}"] = _num(row.get(model_key))
                 row[f"label_{metric}"] = _num(getattr(v.validation, target))
             rows.append(row)
             self.progress = i

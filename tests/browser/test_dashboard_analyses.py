@@ -1,10 +1,11 @@
-"""Validation scatter, Export download and Diagnose findings in the served app."""
+"""Validation scatter, Thermal cold vs hot and Diagnose findings in the served app."""
 
 from __future__ import annotations
 
 import csv
 from pathlib import Path
 
+import pytest
 from dash_browser import goto_tab, model_data_js, open_app, screenshot
 
 REFERENCE_DB = Path(__file__).resolve().parents[1] / "data" / "reference" / "FASTSim_py_veh_db.csv"
@@ -67,4 +68,22 @@ def test_uploaded_recording_produces_findings(page, app_url, console):
     # the recording is one UDDS (1369 s published length) at 1 Hz, give or take key-on/off seconds
     assert len(measured) == len(time_s) and abs(len(time_s) - 1370) < 60
     screenshot(page, "diagnose")
+    assert console.errors == [], "\n".join(console.errors)
+
+
+def test_thermal_cold_and_hot_start_side_by_side(page, app_url, console):
+    open_app(page, app_url)
+    goto_tab(page, "Thermal")
+    page.locator(".thermal-btn button").click()  # default: the Fusion-like first choice, UDDS, -7 degC
+    page.wait_for_function("() => { const m = Bokeh.documents[0].get_model_by_name('thermal_hot');"
+                           " return m && m.data.engine_temp_c && m.data.engine_temp_c.length > 0; }",
+                           timeout=120_000)
+    cold = page.evaluate(model_data_js("thermal_cold", "engine_temp_c"))
+    hot = page.evaluate(model_data_js("thermal_hot", "engine_temp_c"))
+    assert len(cold) == len(hot) == 1370  # UDDS: 1369 s at 1 Hz from t = 0
+    # a cold start soaks at the ambient (-7 degC, the page default; within one step of warm-up)
+    assert cold[0] == pytest.approx(-7.0, abs=0.5)
+    assert hot[0] > 60.0 and cold[-1] > cold[0] + 40.0  # warm engine; the cold one warms up on the road
+    assert page.evaluate(model_data_js("thermal_cold", "hvac_kw")) is not None
+    screenshot(page, "thermal")
     assert console.errors == [], "\n".join(console.errors)
