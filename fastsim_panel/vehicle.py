@@ -155,6 +155,9 @@ class Vehicle:
     aux_power_kw: float = _f("kW", "auxiliary electrical load", 0.7, "misc")
     trans_mass_kg: float = _f("kg", "transmission mass", 114.0, "misc")
     trans_eff: float = _f("-", "transmission efficiency", 0.92, "misc")
+    trans_num_gears: int | None = _f(
+        "-", "number of transmission gears for the transmission-dependent engine map (report 3.2); "
+        "None = off, FASTSim's base map", None, "misc")
     # --- validation values (not simulation inputs)
     validation: ValidationTargets = field(default_factory=ValidationTargets, metadata={"unit": "-", "doc": "published values", "group": "validation"})
 
@@ -209,6 +212,57 @@ REGEN_A = 500.0
 REGEN_B = 0.99
 #: Speed used for the maximum-regeneration energy of the SOC buffers [m/s] (FASTSim's 27 m/s).
 MAX_REGEN_SPEED_MPS = 27.0
+
+
+# --- transmission-dependent engine map (report section 3.2, Figure 17)
+#: Gear count at which the transmission-dependent map equals FASTSim's base map [-].
+TRANS_REF_GEARS = 6
+#: Gear counts the adjustment is defined for [-] (the report's maps: 4 to 9; 10 extrapolated).
+TRANS_GEARS_MIN = 4
+TRANS_GEARS_MAX = 10
+#: Relative engine-efficiency change per gear above (below) TRANS_REF_GEARS at moderate and high
+#: output [-/gear].  Figure 17 is not available as numbers; 2 %/gear is the size of this
+#: project's EPA-fleet fit of 7-8 vs <=6-speed transmissions (fastsim_panel.epa
+#: DEFAULT_TRANS_MAPS: +4.9 % at 40 %, +4.2 % at 20 %, +2.8 % at 100 % output for ~2 more gears).
+TRANS_EFF_GAIN_PER_GEAR = 0.02
+#: Output fraction up to which the gear count leaves the efficiency unchanged [-] (report 3.2:
+#: "the engine efficiency is similar during operation points at roughly 20% of engine output power").
+TRANS_MAP_NEUTRAL_FRAC = 0.20
+#: Output fraction from which the full per-gear change applies [-] ("moderate and high power").
+TRANS_MAP_FULL_FRAC = 0.40
+
+
+def transmission_eff_multiplier(frac: np.ndarray, num_gears: int | None) -> np.ndarray:
+    """Engine-efficiency multiplier of the transmission-dependent map [-].
+
+    Report section 3.2 (Gonder et al. 2021, Figures 16-17): more gears keep the engine nearer its
+    efficient region, which FASTSim represents by gear-count-dependent efficiency-vs-power curves
+    that are "improved for moderate and high power levels" and "similar ... at roughly 20% of
+    engine output power".  Here::
+
+        m(x, n) = 1 + TRANS_EFF_GAIN_PER_GEAR * (n - TRANS_REF_GEARS) * r(x),
+        r(x) = clip((x - 0.20) / (0.40 - 0.20), 0, 1)
+
+    so the base map is kept at and below 20 % output, and ``n`` gears change the efficiency by
+    2 %/gear (relative) from 40 % output up.
+
+    Parameters
+    ----------
+    frac : ndarray
+        engine output as a fraction of rated power [-].
+    num_gears : int or None
+        gear count; ``None`` = off (all ones).
+
+    Returns
+    -------
+    ndarray
+        multiplier on the efficiency [-], same shape as ``frac``.
+    """
+    x = np.asarray(frac, float)
+    if num_gears is None:
+        return np.ones_like(x)
+    ramp = np.clip((x - TRANS_MAP_NEUTRAL_FRAC) / (TRANS_MAP_FULL_FRAC - TRANS_MAP_NEUTRAL_FRAC), 0.0, 1.0)
+    return 1.0 + TRANS_EFF_GAIN_PER_GEAR * (int(num_gears) - TRANS_REF_GEARS) * ramp
 
 
 @dataclass(frozen=True)
@@ -294,6 +348,9 @@ def fc_eff_map(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
 def fc_eff_curve(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     """Fuel-converter efficiency on the 100-point simulation grid.
 
+    With ``trans_num_gears`` set, the interpolated map is multiplied by the
+    transmission-dependent correction (:func:`transmission_eff_multiplier`, report 3.2).
+
     Returns
     -------
     fc_kw_out : ndarray
@@ -302,7 +359,10 @@ def fc_eff_curve(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
         efficiency at those outputs [-], linear interpolation of the map.
     """
     frac, eff = fc_eff_map(veh)
-    return veh.fc_max_power_kw * FC_FRAC_GRID, np.interp(FC_FRAC_GRID, frac, eff)
+    grid_eff = np.interp(FC_FRAC_GRID, frac, eff)
+    if veh.trans_num_gears is not None:
+        grid_eff = grid_eff * transmission_eff_multiplier(FC_FRAC_GRID, veh.trans_num_gears)
+    return veh.fc_max_power_kw * FC_FRAC_GRID, grid_eff
 
 
 def mc_eff_map(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
@@ -415,6 +475,11 @@ def check_vehicle(veh: Vehicle) -> list[str]:
                 out.append("motor efficiencies must be > 0 wherever the output fraction is > 0")
         except ValueError as exc:
             out.append(str(exc))
+    if veh.trans_num_gears is not None and not (
+            isinstance(veh.trans_num_gears, (int, np.integer)) and not isinstance(veh.trans_num_gears, bool)
+            and TRANS_GEARS_MIN <= veh.trans_num_gears <= TRANS_GEARS_MAX):
+        out.append(f"trans_num_gears must be a whole number in [{TRANS_GEARS_MIN}, {TRANS_GEARS_MAX}] "
+                   f"or None (off), got {veh.trans_num_gears!r}")
     if has_electric_drive(veh) and not veh.max_accel_buffer_speed_mps > 0:
         out.append(f"max_accel_buffer_speed_mps must be > 0, got {veh.max_accel_buffer_speed_mps}")
     if aux_on_engine(veh) and not veh.alt_eff > 0:

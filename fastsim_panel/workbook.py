@@ -47,7 +47,7 @@ from typing import Any, Iterable, Mapping
 
 from fastsim_panel import units
 from fastsim_panel.errors import InputError, Problem
-from fastsim_panel.vehicle import FcType, Powertrain, ValidationTargets, Vehicle
+from fastsim_panel.vehicle import TRANS_GEARS_MAX, TRANS_GEARS_MIN, FcType, Powertrain, ValidationTargets, Vehicle
 
 __all__ = [
     "COLUMNS",
@@ -277,6 +277,9 @@ COLUMNS: tuple[Column, ...] = (
     Column("aux_kw", "aux_power_kw", "kW", _F, NONNEG, legacy="auxKw"),
     Column("trans_kg", "trans_mass_kg", "kg", _F, NONNEG, legacy="transKg"),
     Column("trans_eff", "trans_eff", "-", _F, EFF, legacy="transEff"),
+    Column("trans_num_gears", "trans_num_gears", "-", _I, Range(TRANS_GEARS_MIN, TRANS_GEARS_MAX), False,
+           note="Transmission-dependent engine map (report 3.2): 2 %/gear relative efficiency vs a "
+                "6-speed from 40 % output up, none at or below 20 %; empty = off (FASTSim's base map)"),
     # --- validation (EPA label values, published 0-60 times)
     *(
         Column(name, f"validation.{fname}", unit, _F, NONNEG, False, legacy=legacy, note=_VAL_NOTE)
