@@ -243,7 +243,8 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
              effects: list[str] | None = None, max_lag_s: int = 10, n_folds: int = 5,
              block_s: int = 60, min_gain: float = 0.08, window_s: int = 120,
              rel_floor: float = 0.06, max_scatter_rel: float = 0.06,
-             max_energy_worsening_pct: float = 1.0, max_findings: int = 3) -> DiagnosisReport:
+             max_energy_worsening_pct: float = 1.0, strong_gain: float = 0.25,
+             max_findings: int = 3) -> DiagnosisReport:
     """Diagnose which physics is missing from the model of a recording.
 
     Parameters
@@ -278,6 +279,8 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     max_energy_worsening_pct : float
         A candidate that makes the whole-recording energy error worse by more than this many
         percentage points is rejected (it trades energy for shape, explaining nothing) [%].
+    strong_gain : float
+        Held-out gain an additional effect needs once no significant mismatch remains [-].
     max_findings : int
         Most effects reported.
 
@@ -388,25 +391,30 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
             out = merge_conditions(out, f.conditions)
         return out
 
-    def fit_jointly(eff, fits: list[EffectFit]) -> tuple[EffectFit, list[EffectFit]]:
+    def fit_jointly(eff, fits: list[EffectFit]) -> tuple[EffectFit, list[EffectFit], np.ndarray]:
         """Fit ``eff`` on top of ``fits``, refit each earlier effect given the others, refit ``eff``.
 
         One backfitting pass: an effect found first (e.g. an HVAC offset) may have absorbed part
         of the one found now (e.g. a headwind); refitting lets the pair share the residual.
         """
         cur = combined(fits)
-        new = eff.fit(ctx, cur, run(cur) if fits else baseline_kw)
+        pred_cur = run(cur) if fits else baseline_kw
+        new = eff.fit(ctx, cur, pred_cur)
         if not fits:
-            return new, []
+            return new, [], meas_v - pred_cur
         refit = list(fits)
         for i, old in enumerate(refit):
             others = combined([f for j, f in enumerate(refit) if j != i] + [new])
             refit[i] = by_name[old.effect].fit(ctx, others, run(others))
         cur = combined(refit)
-        new = eff.fit(ctx, cur, run(cur))
-        return new, refit
+        pred_cur = run(cur)
+        new = eff.fit(ctx, cur, pred_cur)
+        return new, refit, meas_v - pred_cur
 
-    while remaining and len(findings) < max_findings:
+    while (remaining or findings) and len(findings) < max_findings:
+        # after a finding, the search goes on while a significant mismatch remains; once none
+        # does, a further effect must clear the stricter ``strong_gain`` to be kept
+        need = min_gain if remaining else strong_gain
         cur_err = meas_v - current_pred
         cur_lp = ctx.lowpass(cur_err)
         cur_fold = np.array([np.sum(cur_lp[valid & (ctx.folds == k)] ** 2) for k in range(n_folds)])
@@ -416,10 +424,10 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         for eff in lib:
             if any(f.effect == eff.name for f in accepted) or not eff.applicable(ctx):
                 continue
-            fit, refit = fit_jointly(eff, accepted)
+            fit, refit, resid_others = fit_jointly(eff, accepted)
             gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
             n_better = int(np.sum(fit.fold_sse < cur_fold))
-            ok, why = eff.plausible(fit, ctx, cur_err)
+            ok, why = eff.plausible(fit, ctx, resid_others)
             e_after = locate.energy_error_pct(meas_v[valid], fit.predicted_kw[valid])
             if ok and abs(e_after) > abs(e_before) + max_energy_worsening_pct:
                 ok, why = False, (f"would worsen the energy error from {e_before:+.1f} % to {e_after:+.1f} %: "
@@ -429,14 +437,14 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
                                "signature_ok": ok, "note": why,
                                "parameters": {k: v for k, v in fit.parameters.items() if k != "grade"}})
             if ok:
-                step.append((gain * eff.rank_weight, gain, fit, n_better, refit))
+                step.append((gain * eff.rank_weight, gain, fit, n_better, refit, resid_others))
         if not step:
             break
         step.sort(key=lambda s: -s[0])
-        _, gain, fit, n_better, refit = step[0]
-        if gain < min_gain or n_better < int(np.ceil(0.6 * n_folds)):
+        _, gain, fit, n_better, refit, resid_others = step[0]
+        if gain < need or n_better < int(np.ceil(0.6 * n_folds)):
             break
-        explanation = by_name[fit.effect].explain(fit, ctx, cur_err)
+        explanation = by_name[fit.effect].explain(fit, ctx, resid_others)
         for finding, updated in zip(findings, refit, strict=True):  # parameters after the joint refit
             finding.parameters = updated.parameters
         accepted = refit + [fit]

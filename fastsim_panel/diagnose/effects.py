@@ -287,7 +287,7 @@ class Effect:
 
 def band_signature(ctx: FitContext, delta_kw: np.ndarray, residual_kw: np.ndarray,
                    min_seconds: int = 60, ratio: float = 0.3,
-                   required: tuple[str, ...] = ()) -> tuple[bool, str]:
+                   required: tuple[str, ...] = (), check_top: bool = True) -> tuple[bool, str]:
     """Check an effect's speed signature against the residual.
 
     Speed bands: standstill, below 50 km/h, above 80 km/h (each needing ``min_seconds``).  In
@@ -306,7 +306,7 @@ def band_signature(ctx: FitContext, delta_kw: np.ndarray, residual_kw: np.ndarra
         return True, ""
     top_band = max(bands, key=lambda b: abs(d_b[b]))
     for b in bands:
-        if b == top_band or b in required:
+        if (check_top and b == top_band) or b in required:
             if r_b[b] * np.sign(d_b[b]) < ratio * abs(d_b[b]):
                 return False, (f"signature mismatch {b}: the effect adds {d_b[b]:+.2f} kW there but the "
                                f"residual is {r_b[b]:+.2f} kW")
@@ -343,7 +343,9 @@ class HvacLoad(_Scalar):
     def plausible(self, fit, ctx=None, residual_kw=None):
         if ctx is None or residual_kw is None:
             return True, ""
-        return band_signature(ctx, fit.detail["delta_kw"], residual_kw, required=("standstill",))
+        # a load the same at every speed: only its standstill presence is a distinct signature
+        return band_signature(ctx, fit.detail["delta_kw"], residual_kw, required=("standstill",),
+                              check_top=False)
 
     def explain(self, fit, ctx, residual_kw):
         bands = _speed_bands(ctx, residual_kw)
