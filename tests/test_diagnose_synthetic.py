@@ -2,13 +2,16 @@
 
 Data: tests/synthetic/model.py, an implementation independent of fastsim_panel.engine (different
 acceleration scheme, inertia, analytic engine map, fuel cut-off, regen law, cold-start law), with
-sensor delay, sensor lag and noise; one case per effect, five pairs, three controls per vehicle.
+sensor delay, sensor lag and noise; one case per effect, five pairs, three controls per vehicle, and two cases of an effect
+outside the library (regenerative braking failing mid-drive).
 The vehicles are calibrated first on effect-free reference drives (tests/synthetic/evaluate.py).
 Prints the confusion table (run ``pytest -s``).
 """
 
 import pytest
 from synthetic import evaluate as E
+
+from fastsim_panel.diagnose import EFFECT_NAMES
 
 pytestmark = pytest.mark.slow
 
@@ -26,8 +29,16 @@ def test_controls_give_no_finding(rows):
     assert all(r["found"] == () and not r["unexplained"] for r in controls)
 
 
+def test_unknown_effect_is_unexplained(rows):
+    # regenerative braking failing mid-drive is not in the library: no effect may be forced onto
+    # it, and the mismatch must be reported unexplained
+    unknown = [r for r in rows if r["truth"] == ("regen_failure",)]
+    assert len(unknown) == 2
+    assert all(r["found"] == () and r["unexplained"] for r in unknown)
+
+
 def test_single_effects_named(rows):
-    singles = [r for r in rows if len(r["truth"]) == 1]
+    singles = [r for r in rows if len(r["truth"]) == 1 and r["truth"][0] in EFFECT_NAMES]
     first_right = sum(r["found"][:1] == r["truth"] for r in singles)
     # bar: at least two thirds of the single effects named first.  The engine and the generator
     # differ by design, so effects with near-collinear regressors on one drive (rolling resistance

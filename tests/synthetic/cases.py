@@ -33,6 +33,11 @@ EFFECT_SETTINGS = {
     "rolling_resistance": {"rr_factor": 1.45},
 }
 
+#: effects outside the diagnosis library (the diagnosis must report them unexplained)
+UNKNOWN_SETTINGS = {
+    "regen_failure": {"regen_lost_after_s": 1000.0},
+}
+
 PAIRS = [
     ("cold_start", "hvac_load"),
     ("road_grade", "added_mass"),
@@ -84,7 +89,7 @@ def make_case(veh: m.SynthVehicle, effects: tuple[str, ...], seed: int, name: st
     v = drive_speed_mps() if speed_mps is None else speed_mps
     kwargs: dict = {}
     for eff in effects:
-        for key, val in EFFECT_SETTINGS[eff].items():
+        for key, val in {**EFFECT_SETTINGS, **UNKNOWN_SETTINGS}[eff].items():
             kwargs[key] = rolling_hills_m(v) if val == "rolling_hills" else val
     fx = m.Effects(**kwargs)
     truth_kw = m.source_power_kw(veh, v, fx)
@@ -105,7 +110,7 @@ def reference_cases(veh: m.SynthVehicle, seeds=(101, 102)) -> list[Case]:
 
 
 def evaluation_cases(seed0: int = 1) -> list[Case]:
-    """Every single effect, the pairs, and three controls per vehicle."""
+    """Every single effect, the pairs, three controls per vehicle, two effects outside the library."""
     cases = []
     seed = seed0
     for veh in (m.SEDAN, m.SMALL_BEV):
@@ -122,4 +127,7 @@ def evaluation_cases(seed0: int = 1) -> list[Case]:
         for _ in range(3):
             cases.append(make_case(veh, (), seed))
             seed += 1
+    for _ in range(2):  # outside the library: must come out unexplained
+        cases.append(make_case(m.SMALL_BEV, ("regen_failure",), seed))
+        seed += 1
     return cases

@@ -83,8 +83,14 @@ def markdown(rows: list[dict]) -> str:
     head = "| true effect | n | " + " | ".join(cols) + " |\n|---|---|" + "---|" * len(cols) + "\n"
     body = "".join(f"| {t} | {c['n']} | " + " | ".join(str(c.get(k, 0)) for k in cols) + " |\n"
                    for t, c in table.items())
-    exact = sum(set(r["found"]) == set(r["truth"]) for r in rows)
-    return head + body + f"\nexact set named in {exact} of {len(rows)} cases\n"
+    def right(r):
+        known = set(r["truth"]) & set(EFFECT_NAMES)
+        unknown = bool(set(r["truth"]) - known)
+        return set(r["found"]) == known and (r["unexplained"] or not unknown)
+
+    exact = sum(right(r) for r in rows)
+    return head + body + (f"\nexactly right (the concealed library effects named, nothing else; an effect "
+                          f"outside the library reported unexplained) in {exact} of {len(rows)} cases\n")
 
 
 if __name__ == "__main__":

@@ -103,6 +103,9 @@ class Effects:
         Multiplier on the rolling resistance coefficient [-].
     grade : ndarray or float, optional
         Road grade per second [rise/run]; overrides ``elevation_m``.
+    regen_lost_after_s : float, optional
+        Regenerative braking fails from this time on [s] (bev): an effect outside the
+        diagnosis library, for testing that a mismatch is reported unexplained.
     """
 
     cold_excess: float = 0.0
@@ -114,6 +117,7 @@ class Effects:
     headwind_mps: float = 0.0
     rr_factor: float = 1.0
     grade: np.ndarray | float | None = None
+    regen_lost_after_s: float | None = None
 
 
 def grade_from_elevation(speed_mps: np.ndarray, elevation_m: np.ndarray) -> np.ndarray:
@@ -172,6 +176,8 @@ def source_power_kw(veh: SynthVehicle, speed_mps: np.ndarray, fx: Effects = Effe
     fade = np.clip(v / veh.regen_fade_mps, 0.0, 1.0)
     drive = np.maximum(p_wheel, 0.0) / veh.drivetrain_eff
     regen = np.minimum(p_wheel, 0.0) * veh.regen_eff * fade
+    if fx.regen_lost_after_s is not None:
+        regen = np.where(np.arange(len(v)) >= fx.regen_lost_after_s, 0.0, regen)
     return drive + regen + aux / 0.95  # accessories through a 95 % DC/DC
 
 
