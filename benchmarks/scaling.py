@@ -58,6 +58,7 @@ def micro_trips() -> list[np.ndarray]:
 
 def make_trips(n: int, out_dir: Path, seed: int = 1) -> list[str]:
     """Write ``n`` synthetic trips (CSV: time_s, speed_mps) of 5-30 min; return the paths."""
+    out_dir.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     pieces = micro_trips()
     paths = []
@@ -114,7 +115,7 @@ def main(argv=None) -> int:
     for n in sizes:
         vs = [vehicles[i % len(vehicles)] for i in range(n)]
         t = _best_of(lambda: simulate_many(vs, [udds] * n, traces=False, pairwise=True), args.repeats)
-        by_size.append({"runs": n, "wall_s": t, "runs_per_s": n / t})
+        by_size.append({"runs": n, "wall_s": t, "runs_per_s": n / t, "steps_per_s": n * len(udds) / t})
         print(f"batch {n:5d}: {n / t:8.0f} runs/s", file=sys.stderr)
 
     # 2. throughput vs threads / workers
@@ -124,7 +125,7 @@ def main(argv=None) -> int:
     for k in range(1, cores + 1):
         numba.set_num_threads(k)
         t = _best_of(lambda: simulate_many(vs, [udds] * n, traces=False, pairwise=True), args.repeats)
-        by_threads.append({"threads": k, "runs_per_s": n / t})
+        by_threads.append({"threads": k, "runs_per_s": n / t, "steps_per_s": n * len(udds) / t})
         print(f"threads {k}: {n / t:8.0f} runs/s", file=sys.stderr)
     numba.set_num_threads(cores)
 
@@ -133,22 +134,31 @@ def main(argv=None) -> int:
         five = vehicles[:5]
         trips = make_trips(args.max_trips, tmp / "trips_all")
         by_workers = []
+        dask_trips = trips[:200]
+        dask_steps = sum(sum(1 for _ in open(p)) - 1 for p in dask_trips) * len(five)
+        t = _best_of(lambda: run_dataset(five, dask_trips, tmp / f"local{time.perf_counter_ns()}",
+                                         chunk_runs=100), args.repeats)
+        local_trip_run = {"runs_per_s": len(dask_trips) * len(five) / t, "steps_per_s": dask_steps / t}
+        print(f"run_dataset local: {dask_steps / t / 1e6:6.2f} M steps/s", file=sys.stderr)
         if not args.no_dask:
             from distributed import Client, LocalCluster
 
-            dask_trips = trips[:200]
             for k in range(1, cores + 1):
                 with LocalCluster(n_workers=k, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster, Client(cluster) as client:
                     client.run(lambda: __import__("fastsim_panel.engine"))  # worker warm-up
                     run_dataset(five, dask_trips[:10], tmp / f"warm{k}", scheduler=cluster.scheduler_address,
                                 chunk_runs=25)
-                    t0 = time.perf_counter()
-                    rep = run_dataset(five, dask_trips, tmp / f"dask{k}", scheduler=cluster.scheduler_address,
-                                      chunk_runs=100)
-                    t = time.perf_counter() - t0
-                by_workers.append({"workers": k, "runs_per_s": rep.n_runs / t})
-                print(f"dask workers {k}: {rep.n_runs / t:8.0f} runs/s", file=sys.stderr)
+                    best = None
+                    for i in range(args.repeats):
+                        t0 = time.perf_counter()
+                        rep = run_dataset(five, dask_trips, tmp / f"dask{k}_{i}",
+                                          scheduler=cluster.scheduler_address, chunk_runs=100)
+                        t = time.perf_counter() - t0
+                        best = t if best is None else min(best, t)
+                by_workers.append({"workers": k, "runs_per_s": rep.n_runs / best,
+                                   "steps_per_s": dask_steps / best})
+                print(f"dask workers {k}: {dask_steps / best / 1e6:6.2f} M steps/s", file=sys.stderr)
 
         # 3. cost vs number of trips (in-process, fresh output each time)
         counts = [c for c in (50, 100, 200, 400, 800, 1600) if c <= args.max_trips]
@@ -175,6 +185,7 @@ def main(argv=None) -> int:
         "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "cores": cores, "load_average_start": load_start, "load_average_end": os.getloadavg(),
         "by_batch_size": by_size, "by_threads": by_threads, "by_dask_workers": by_workers,
+        "run_dataset_local_200_trips": local_trip_run,
         "by_trips": by_trips,
         "trips_fit": {"s_per_trip": slope, "intercept_s": intercept, "r2": r2,
                       "vehicles": 5, "median_steps_per_s": steps_per_s},
@@ -194,18 +205,22 @@ def plot(res: dict) -> None:
 
     fig, ax = plt.subplots(1, 3, figsize=(13, 3.8))
     b = res["by_batch_size"]
-    ax[0].loglog([r["runs"] for r in b], [r["runs_per_s"] for r in b], "o-")
-    ax[0].set(xlabel="runs per simulate_many call", ylabel="runs / s (UDDS)", title="throughput vs batch size")
+    ax[0].semilogx([r["runs"] for r in b], [r["steps_per_s"] / 1e6 for r in b], "o-")
+    ax[0].set(xlabel="runs per simulate_many call (UDDS)", ylabel="M simulated vehicle-seconds / s",
+              title="throughput vs batch size", ylim=(0, None))
     th = res["by_threads"]
-    ax[1].plot([r["threads"] for r in th], [r["runs_per_s"] for r in th], "o-", label="numba threads, 1 process")
+    ax[1].plot([r["threads"] for r in th], [r["steps_per_s"] / 1e6 for r in th], "o-",
+               label="simulate_many, 512 UDDS runs: numba threads")
     if res["by_dask_workers"]:
         w = res["by_dask_workers"]
-        ax[1].plot([r["workers"] for r in w], [r["runs_per_s"] for r in w], "s--",
-                   label="Dask worker processes (trip files)")
-    ax[1].set(xlabel="threads / workers", ylabel="runs / s", title=f"throughput vs workers ({res['cores']} cores)",
-              ylim=(0, None))
+        ax[1].plot([r["workers"] for r in w], [r["steps_per_s"] / 1e6 for r in w], "s--",
+                   label="run_dataset, 200 trip files: Dask workers")
+    loc = res["run_dataset_local_200_trips"]
+    ax[1].axhline(loc["steps_per_s"] / 1e6, color="gray", ls=":", label="run_dataset, 200 trip files: local")
+    ax[1].set(xlabel="threads / worker processes", ylabel="M simulated vehicle-seconds / s",
+              title=f"throughput vs workers ({res['cores']} cores)", ylim=(0, None))
     ax[1].set_xticks(range(1, res["cores"] + 1))
-    ax[1].legend(fontsize=8)
+    ax[1].legend(fontsize=7)
     t = res["by_trips"]
     f = res["trips_fit"]
     x = np.array([r["trips"] for r in t])
@@ -231,15 +246,21 @@ def render(res: dict) -> str:
         f"{res['load_average_start'][0]:.1f} -> {res['load_average_end'][0]:.1f} (shared machine). "
         "Figure: `docs/img/scaling.png`.",
         "",
-        "| runs per call | runs/s |", "|---:|---:|",
-        *[f"| {r['runs']} | {r['runs_per_s']:.0f} |" for r in res["by_batch_size"]],
+        "| UDDS runs per `simulate_many` call | runs/s | M vehicle-s/s |", "|---:|---:|---:|",
+        *[f"| {r['runs']} | {r['runs_per_s']:.0f} | {r['steps_per_s'] / 1e6:.2f} |" for r in res["by_batch_size"]],
         "",
-        "| numba threads (512 runs) | runs/s |", "|---:|---:|",
-        *[f"| {r['threads']} | {r['runs_per_s']:.0f} |" for r in res["by_threads"]],
+        "| numba threads (512 UDDS runs) | runs/s | M vehicle-s/s |", "|---:|---:|---:|",
+        *[f"| {r['threads']} | {r['runs_per_s']:.0f} | {r['steps_per_s'] / 1e6:.2f} |" for r in res["by_threads"]],
+        "",
+        f"`run_dataset` in-process, 5 vehicles x 200 trip files: {res['run_dataset_local_200_trips']['runs_per_s']:.0f} "
+        f"runs/s, {res['run_dataset_local_200_trips']['steps_per_s'] / 1e6:.2f} M vehicle-s/s (includes reading "
+        "the CSV files and writing Parquet).",
     ]
     if res["by_dask_workers"]:
-        lines += ["", "| Dask workers (5 vehicles x 200 trip files) | runs/s |", "|---:|---:|",
-                  *[f"| {r['workers']} | {r['runs_per_s']:.0f} |" for r in res["by_dask_workers"]]]
+        lines += ["", "| Dask worker processes (5 vehicles x 200 trip files) | runs/s | M vehicle-s/s |",
+                  "|---:|---:|---:|",
+                  *[f"| {r['workers']} | {r['runs_per_s']:.0f} | {r['steps_per_s'] / 1e6:.2f} |"
+                    for r in res["by_dask_workers"]]]
     lines += ["", "| trips | runs | wall time |", "|---:|---:|---:|",
               *[f"| {r['trips']} | {r['runs']} | {r['wall_s']:.2f} s |" for r in res["by_trips"]],
               "",

@@ -1,30 +1,71 @@
-"""The command line must not load Panel or Bokeh (architecture.md: start-up cost, headless use)."""
+"""The command line must not load Panel or Bokeh (architecture.md: start-up cost, headless use).
 
+Each check runs in a fresh interpreter, so modules imported by other tests do not count.
+"""
+
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
-CHECK = r"""
+import pytest
+
+REF_CYCLES = Path(__file__).parent / "data" / "reference" / "cycles"
+
+HELP = r"""
 import contextlib, io, sys
 import fastsim_panel, fastsim_panel.cli
 parser = fastsim_panel.cli.build_parser()
 with contextlib.redirect_stdout(io.StringIO()) as out:
-    try:
-        fastsim_panel.cli.main(["run", "--help"])
-    except SystemExit as exc:
-        assert exc.code == 0, exc.code
-    try:
-        fastsim_panel.cli.main(["batch", "--help"])
-    except SystemExit as exc:
-        assert exc.code == 0, exc.code
+    for cmd in ("run", "batch"):
+        try:
+            fastsim_panel.cli.main([cmd, "--help"])
+        except SystemExit as exc:
+            assert exc.code == 0, exc.code
 assert "--vehicles" in out.getvalue() and "--scheduler" in out.getvalue()
 import fastsim_panel.batch  # the batch runner is part of the CLI's import graph
 loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("panel", "bokeh"))
 print("LOADED", loaded)
-assert not loaded, loaded
+"""
+
+RUN = r"""
+import sys
+from fastsim_panel.cli import main
+out, trips = sys.argv[1], sys.argv[2]
+car = "2016 TOYOTA Corolla 4cyl 2WD"
+assert main(["run", "--vehicles", car, "--cycles", "udds", "--out", out + "/r.xlsx", "-q"]) == 0
+assert main(["run", "--vehicles", car, "--cycles", "udds", "--out", out + "/r.csv", "-q"]) == 0
+assert main(["batch", "--vehicles", car, "--cycles", trips, "--out", out + "/b.parquet", "-q",
+             *sys.argv[3:]]) == 0
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("panel", "bokeh"))
+print("LOADED", loaded)
 """
 
 
-def test_cli_does_not_import_panel_or_bokeh():
-    proc = subprocess.run([sys.executable, "-c", CHECK], capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "LOADED []" in proc.stdout
+def _check(code, *args):
+    proc = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+    assert "LOADED []" in proc.stdout, proc.stdout
+
+
+def test_cli_help_does_not_import_panel_or_bokeh():
+    _check(HELP)
+
+
+def _trips(tmp_path):
+    trips = tmp_path / "trips"
+    trips.mkdir()
+    shutil.copy(REF_CYCLES / "hwfet.csv", trips / "hwfet.csv")
+    return trips
+
+
+def test_cli_runs_do_not_import_panel_or_bokeh(tmp_path):
+    _check(RUN, tmp_path, _trips(tmp_path))
+    assert (tmp_path / "r.xlsx").is_file() and (tmp_path / "b.parquet" / "_manifest.json").is_file()
+
+
+@pytest.mark.slow
+def test_cli_dask_batch_does_not_import_panel_or_bokeh(tmp_path):
+    # a LocalCluster's scheduler runs in this process: its Bokeh dashboard must stay off
+    _check(RUN, tmp_path, _trips(tmp_path), "--scheduler", "processes", "--workers", "1")
