@@ -76,3 +76,19 @@ def test_example_notebook_runs(tmp_path):
     assert "Summary" in wb.sheetnames
     outputs = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []))
     assert "must be >= 0" in outputs  # the refused edit printed its reason
+
+
+def test_app_builds_and_says_so_when_a_part_is_missing(monkeypatch):
+    from fastsim_panel.dashboard import state as st
+
+    monkeypatch.setitem(st.PARTS, "workbook", ("fastsim_panel.no_such_part", "load_workbook", "vehicle workbook reader"))
+    monkeypatch.setitem(st.PARTS, "diagnose", ("fastsim_panel.no_such_diag", "diagnose", "mismatch diagnosis"))
+    dash = Dashboard()
+    layout = dash.view()
+    doc = Document()
+    doc.add_root(layout.get_root(doc))
+    text = st.missing_part("workbook", "diagnose")
+    assert "vehicle workbook reader" in text and "mismatch diagnosis" in text
+    assert dash.state.store.vehicles == {} and dash.state.load_error
+    # the Run page refuses to run with a message instead of raising
+    assert dash.state.attempt(dash.state.runs.run) is None and dash.state.message_kind == "danger"

@@ -21,6 +21,10 @@ HEADER_CSS = """
 .fp-header h1 {margin: 0; font-size: 22px; font-weight: 600; letter-spacing: 0.3px;}
 .fp-header p {margin: 3px 0 0 0; font-size: 13px; opacity: 0.85;}
 """
+ALERT_CSS = """
+:host .alert {padding: 6px 14px; margin: 0; font-size: 13px; white-space: pre-line;}
+:host p {margin: 0.2em 0;}
+"""
 TABS_CSS = """
 :host .bk-header {border-bottom: 2px solid #14694f;}
 :host .bk-tab {font-size: 14px; padding: 6px 16px;}
@@ -45,7 +49,7 @@ class Dashboard:
         self.state = DashboardState(workbook)
         self.pages = {cls.title: cls(self.state) for cls in PAGES}
         self.alert = pn.pane.Alert("", alert_type="info", visible=False, sizing_mode="stretch_width",
-                                   css_classes=["app-message"], margin=(5, 10))
+                                   css_classes=["app-message"], margin=(2, 10), stylesheets=[ALERT_CSS])
         self.state.param.watch(self._on_message, ["message", "message_kind"])
 
     def _on_message(self, *_):

@@ -593,15 +593,26 @@ class ExportPage(Page):
         self.csv = pn.widgets.FileDownload(callback=self._csv, filename="fastsim_panel_summary.csv",
                                            label="Download summary (.csv)", css_classes=["csv-download"], width=240)
         self.info = pn.pane.Markdown("")
+        self.preview = pn.Column(sizing_mode="stretch_width")
         app.runs.param.watch(self._update, "results")
         self._update()
 
     def _update(self, *_):
-        n = len(self.app.runs.results)
-        self.info.object = (f"The last run holds **{n} result(s)**. The workbook has a Summary sheet, the label "
-                            "values, one sheet of per-second traces per run with native Excel charts, and the "
-                            "vehicle inputs used." if n else
-                            "*Nothing to export yet: run a simulation on the Run page first.*")
+        runs = self.app.runs
+        n = len(runs.results)
+        if not n:
+            self.info.object = "*Nothing to export yet: run a simulation on the Run page first.*"
+            self.preview[:] = []
+            return
+        self.info.object = (
+            f"The last run holds **{n} result(s)**. The results workbook (`excel_export.write_results`) has:\n\n"
+            "- **Summary**: one row per vehicle x cycle, with a units row;\n"
+            "- **Label**: EPA-adjusted label values and 0-60 mph next to the published values (when computed);\n"
+            "- one **trace sheet per run** (per-second channels) with native Excel line charts;\n"
+            "- the **vehicle inputs** used, in the workbook's format, and an **About** sheet (version, date, "
+            "conditions).")
+        self.preview[:] = [pn.pane.Markdown("### Summary of the last run"),
+                           _fmt_table(runs.summary_frame(), css_classes=["export-preview"])]
 
     def _xlsx(self):
         data = self.app.attempt(self.app.runs.export_bytes)
@@ -616,8 +627,8 @@ class ExportPage(Page):
     def view(self):
         missing = _missing("export")
         head = [missing] if missing else []
-        return pn.Column(*head, self.info, pn.Row(self.download, self.csv), sizing_mode="stretch_width",
-                         css_classes=["page-export"])
+        return pn.Column(*head, self.info, pn.Row(self.download, self.csv), self.preview,
+                         sizing_mode="stretch_width", css_classes=["page-export"])
 
 
 PAGES = [VehiclesPage, RunPage, TracesPage, ThermalPage, ValidationPage, DiagnosePage, ExportPage]

@@ -193,6 +193,8 @@ class TracePlots:
             self.items[i].visible = i < n
             for r in self.renderers[i]:
                 r.visible = i < n
+        # the SOC plot only when a shown run has a battery
+        self.soc.visible = any(r.summary.get("soc_init") is not None for r in results[:n])
         return n
 
 

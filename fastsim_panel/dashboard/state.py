@@ -46,6 +46,9 @@ PARTS: dict[str, tuple[str, str, str]] = {
 }
 
 
+#: feature -> import error of a part that exists but failed to load (shown in the page)
+PART_ERRORS: dict[str, str] = {}
+
 #: features that call other parts when they run
 PART_NEEDS: dict[str, tuple[str, ...]] = {"label": ("engine", "performance"), "diagnose": ("engine",)}
 
@@ -60,7 +63,12 @@ def part(key: str) -> ModuleType | None:
     except ModuleNotFoundError as exc:
         if exc.name and (exc.name == modname or modname.startswith(exc.name + ".")):
             return None
-        raise
+        PART_ERRORS[key] = f"{type(exc).__name__}: {exc}"
+        return None
+    except Exception as exc:  # a part that fails to import is reported in the page, not a crash
+        PART_ERRORS[key] = f"{type(exc).__name__}: {exc}"
+        return None
+    PART_ERRORS.pop(key, None)
     return mod if hasattr(mod, attr) else None
 
 
@@ -70,8 +78,9 @@ def missing_part(*keys: str) -> str | None:
                                  and all(part(n) is not None for n in PART_NEEDS.get(m, ()))))
     if not missing:
         return None
-    what = ", ".join(f"{PARTS[k][2]} (`{PARTS[k][0]}.{PARTS[k][1]}`)" for k in missing)
-    return f"Not available yet in this installation: {what}."
+    what = ", ".join(f"{PARTS[k][2]} (`{PARTS[k][0]}.{PARTS[k][1]}`)"
+                     + (f", which failed to load: {PART_ERRORS[k]}" if k in PART_ERRORS else "") for k in missing)
+    return f"Not available in this installation: {what}."
 
 
 def problems_text(exc: BaseException) -> str:

@@ -22,3 +22,29 @@ def test_every_page_renders_without_console_errors(page, app_url, console):
         shot = screenshot(page, f"page_{title.lower()}")
         assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert console.errors == [], "\n".join(console.errors)
+
+
+def test_bad_uploads_are_messages_and_the_app_keeps_working(page, app_url, console, tmp_path):
+    open_app(page, app_url)
+    bad_wb = tmp_path / "broken.xlsx"
+    bad_wb.write_bytes(b"this is not a workbook")
+    page.locator(".wb-upload input[type=file]").set_input_files(str(bad_wb))
+    msg = page.locator(".app-message")
+    msg.filter(has_text="broken.xlsx").first.wait_for(timeout=30_000)
+    assert page.locator(".vehicles-table .tabulator-row").count() == 15  # vehicles kept
+
+    bad_cycle = tmp_path / "bad_cycle.csv"
+    bad_cycle.write_text("time_s,speed_mph\n0,0\n1,-4\n2,3\n")  # negative speed
+    goto_tab(page, "Run")
+    page.locator(".cycle-upload input[type=file]").set_input_files(str(bad_cycle))
+    msg.filter(has_text="bad_cycle.csv").first.wait_for(timeout=30_000)
+    wrong_columns = tmp_path / "no_speed.csv"
+    wrong_columns.write_text("seconds,velocity_furlongs\n0,0\n1,1\n")  # unknown columns
+    page.locator(".cycle-upload input[type=file]").set_input_files(str(wrong_columns))
+    msg.filter(has_text="no_speed.csv").first.wait_for(timeout=30_000)
+    screenshot(page, "run_bad_upload")
+    # still works: a run after the errors fills the traces
+    page.locator(".run-btn button").click()
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('trace_0').data.time_s.length > 0",
+                           timeout=120_000)
+    assert console.errors == [], "\n".join(console.errors)
