@@ -146,7 +146,13 @@ class Vehicle:
     fc_on_speed_mps: float = _f("m/s", "speed above which the engine is forced on", 24.6, "hybrid controls")
     fc_on_power_demand_kw: float = _f("kW", "power demand above which the engine is forced on", 100.0, "hybrid controls")
     max_regen: float = _f("-", "maximum fraction of braking energy recovered", 0.98, "hybrid controls")
-    stop_start: bool = _f("-", "engine stop/start (conventional vehicles)", False, "hybrid controls")
+    stop_start: bool = _f("-", "engine stop/start (conventional vehicles): FASTSim's micro-hybrid, the motor "
+                          "gives no propulsion; without motor and battery FASTSim idles (see stop_start_aux_battery)",
+                          False, "hybrid controls")
+    stop_start_aux_battery: bool = _f(
+        "-", "with stop_start and no traction battery: engine off at standstill and fuel cut-off when "
+        "decelerating, the aux load drawn from the 12 V battery and returned by the alternator; "
+        "False = FASTSim 2.1.5 (idles)", False, "hybrid controls")
     force_aux_on_fc: bool = _f("-", "auxiliary load always supplied by the engine", False, "hybrid controls")
     ess_to_fuel_ok_error: float = _f("-", "allowed battery-to-fuel energy imbalance (SOC iteration)", 0.005, "hybrid controls")
     # --- misc
@@ -263,6 +269,18 @@ def transmission_eff_multiplier(frac: np.ndarray, num_gears: int | None) -> np.n
         return np.ones_like(x)
     ramp = np.clip((x - TRANS_MAP_NEUTRAL_FRAC) / (TRANS_MAP_FULL_FRAC - TRANS_MAP_NEUTRAL_FRAC), 0.0, 1.0)
     return 1.0 + TRANS_EFF_GAIN_PER_GEAR * (int(num_gears) - TRANS_REF_GEARS) * ramp
+
+
+# --- stop/start with the 12 V battery (``Vehicle.stop_start_aux_battery``; report section 3.5)
+#: Energy round-trip efficiency of the 12 V (AGM / enhanced flooded lead-acid) battery [-]
+#: (lead-acid: ~75-85 % energy efficiency at moderate rates).
+STOP_START_BATTERY_RTE = 0.80
+#: Largest alternator output spent on recharging the 12 V battery [kW] (a 14 V, 150 A alternator
+#: delivers ~2.1 kW in all; recharge above the aux load limited to 2 kW).
+STOP_START_RECHARGE_MAX_KW = 2.0
+#: Usable energy of the 12 V battery for engine-off periods [kJ] (70 Ah x 12 V at ~12 %
+#: depth of discharge = 0.1 kWh); at that deficit the engine restarts and idles to recharge.
+STOP_START_BATTERY_USABLE_KJ = 360.0
 
 
 @dataclass(frozen=True)
@@ -475,6 +493,11 @@ def check_vehicle(veh: Vehicle) -> list[str]:
                 out.append("motor efficiencies must be > 0 wherever the output fraction is > 0")
         except ValueError as exc:
             out.append(str(exc))
+    if veh.stop_start_aux_battery and not veh.stop_start:
+        out.append("stop_start_aux_battery needs stop_start = True")
+    if veh.stop_start_aux_battery and (veh.powertrain is not Powertrain.CONV or has_electric_drive(veh)):
+        out.append("stop_start_aux_battery is for conventional vehicles without motor and battery "
+                   "(with them, stop_start alone gives FASTSim's micro-hybrid stop/start)")
     if veh.trans_num_gears is not None and not (
             isinstance(veh.trans_num_gears, (int, np.integer)) and not isinstance(veh.trans_num_gears, bool)
             and TRANS_GEARS_MIN <= veh.trans_num_gears <= TRANS_GEARS_MAX):

@@ -47,7 +47,14 @@ from typing import Any, Iterable, Mapping
 
 from fastsim_panel import units
 from fastsim_panel.errors import InputError, Problem
-from fastsim_panel.vehicle import TRANS_GEARS_MAX, TRANS_GEARS_MIN, FcType, Powertrain, ValidationTargets, Vehicle
+from fastsim_panel.vehicle import (
+    TRANS_GEARS_MAX,
+    TRANS_GEARS_MIN,
+    FcType,
+    Powertrain,
+    ValidationTargets,
+    Vehicle,
+)
 
 __all__ = [
     "COLUMNS",
@@ -269,6 +276,8 @@ COLUMNS: tuple[Column, ...] = (
     Column("kw_demand_fc_on", "fc_on_power_demand_kw", "kW", _F, NONNEG, legacy="kwDemandFcOn"),
     Column("max_regen", "max_regen", "-", _F, FRAC, legacy="maxRegen"),
     Column("stop_start", "stop_start", "-", _B, legacy="stopStart"),
+    Column("stop_start_aux_battery", "stop_start_aux_battery", "-", _B, required=False,
+           note="Not a FASTSim column; empty = FALSE. Needs stop_start = TRUE, no motor and no battery"),
     Column("force_aux_on_fc", "force_aux_on_fc", "-", _B, legacy="forceAuxOnFC"),
     Column("ess_to_fuel_ok_error", "ess_to_fuel_ok_error", "-", _F, NONNEG, legacy="essToFuelOkError"),
     # --- misc

@@ -8,6 +8,13 @@ Initial battery SOC (unless ``init_soc`` is given): HEVs are iterated to charge
 balance (FASTSim ``sim_drive(init_soc=None)``), PHEVs and BEVs start at
 ``max_soc``, conventional vehicles at the middle of the SOC window (unused).
 
+Stop/start (report 3.5): ``stop_start`` with a small motor and battery is FASTSim's
+micro-hybrid (motor without propulsion; matches FASTSim 2.1.5); ``stop_start`` alone idles at
+stops exactly as FASTSim 2.1.5 does; ``stop_start`` with ``stop_start_aux_battery`` switches the
+engine off (or cuts its fuel) whenever the wheels ask for no positive power, the 12 V battery
+carrying the aux load and the alternator returning it (``vehicle.STOP_START_*``); the energy still
+owed to that battery at the end is in ``summary["battery_kwh"]``.
+
 Not modelled (as in base FASTSim with default ``SimDriveParams``): time dilation
 for missed traces, coasting / IDM following, roadway charging (``road_type``).
 """

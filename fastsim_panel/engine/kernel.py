@@ -111,6 +111,10 @@ from .layout import (
     P_REGEN_B,
     P_RR_COEF,
     P_SIM_COUNT_MAX,
+    P_SS_AUX_BATT,
+    P_SS_BATT_RTE,
+    P_SS_RECHARGE_MAX_KW,
+    P_SS_USABLE_KJ,
     P_STOP_START,
     P_THERMAL_ON,
     P_TRANS_EFF,
@@ -301,6 +305,11 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
     no_elec_sys = par[P_NO_ELEC_SYS] > 0.5
     no_elec_aux = par[P_NO_ELEC_AUX] > 0.5
     stop_start = par[P_STOP_START] > 0.5
+    ss_aux_batt = par[P_SS_AUX_BATT] > 0.5
+    ss_rte = par[P_SS_BATT_RTE]
+    ss_recharge_max = par[P_SS_RECHARGE_MAX_KW]
+    ss_usable_kj = par[P_SS_USABLE_KJ]
+    ss_deficit_kj = 0.0  # electrical energy drawn from the 12 V battery and not yet returned [kJ]
     pt = int(par[P_PT_TYPE])
     hybrid_with_engine = (pt == PT_HEV or pt == PT_PHEV) and not h2fc
     thermal = par[P_THERMAL_ON] > 0.5
@@ -610,8 +619,24 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         else:
             fc_time_on = fc_time_on_prev + dt
 
+        ss_loss = 0.0
         if fc_max == 0:
             fc_out = 0.0
+        elif ss_aux_batt:
+            # stop/start on the 12 V battery (report 3.5): with no positive demand (standstill,
+            # deceleration) the engine is off or its fuel cut and the battery carries the aux load,
+            # unless its usable energy is spent; when the engine runs, the alternator returns the
+            # deficit (at most ss_recharge_max, stored at the round-trip efficiency)
+            if trans_in <= 0.0 and ss_deficit_kj + aux_total * dt <= ss_usable_kj:
+                fc_out = 0.0
+                ss_deficit_kj += aux_total * dt
+                aux = aux_total  # drawn from the battery, no alternator loss
+            else:
+                p_chg = min(ss_recharge_max, ss_deficit_kj / (ss_rte * dt))
+                p_chg = max(0.0, min(p_chg, (cur_max_fc - max(0.0, trans_in) - aux) * alt_eff))
+                fc_out = min(cur_max_fc, max(0.0, trans_in + aux + p_chg / alt_eff))
+                ss_deficit_kj -= p_chg * ss_rte * dt
+                ss_loss = p_chg / alt_eff - p_chg * ss_rte
         elif h2fc:
             fc_out = min(cur_max_fc, max(0.0, mc_elec_in + aux - ess_out))
         elif no_elec_sys or no_elec_aux or high_acc:
@@ -625,7 +650,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             fc_in = fc_out / e if e != 0 else 0.0
 
         if ess_max_kw == 0 or ess_kwh == 0:
-            ess_loss = 0.0
+            ess_loss = ss_loss
         elif ess_out < 0:
             ess_loss = -ess_out - (-ess_out * sqrt_rte)
         else:
@@ -688,7 +713,8 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
     s[S_SOC_INIT] = init_soc
     s[S_SOC_FINAL] = soc_prev
     s[S_TRACE_MISS_MPS] = trace_miss
-    s[S_ESS_DISCHG_KJ] = -(soc_prev - init_soc) * ess_kwh * S_PER_H
+    # net battery energy drawn: the traction battery, or the 12 V battery of stop/start
+    s[S_ESS_DISCHG_KJ] = -(soc_prev - init_soc) * ess_kwh * S_PER_H + ss_deficit_kj
     s[S_DRAG_KJ] = acc[1]
     s[S_ASCENT_KJ] = acc[2]
     s[S_ROLLING_KJ] = acc[3]

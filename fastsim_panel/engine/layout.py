@@ -73,7 +73,11 @@ P_NEWTON_MAX_ITER = 49
 P_NEWTON_XTOL = 50
 P_THERMAL_ON = 51
 P_MC_IN_MONOTONIC = 52
-N_PAR = 53
+P_SS_AUX_BATT = 53  # 1.0: stop/start on the 12 V battery (conventional without traction battery)
+P_SS_BATT_RTE = 54
+P_SS_RECHARGE_MAX_KW = 55
+P_SS_USABLE_KJ = 56
+N_PAR = 57
 
 # --- efficiency tables
 FC_KW_OUT = 0

@@ -179,6 +179,11 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     p[L.P_NEWTON_XTOL] = NEWTON_XTOL
     p[L.P_THERMAL_ON] = float(bool(cond.thermal))
     p[L.P_MC_IN_MONOTONIC] = float(bool(np.all(np.diff(mc_kw_in) >= 0)))
+    p[L.P_SS_AUX_BATT] = float(bool(veh.stop_start and veh.stop_start_aux_battery
+                                    and veh.powertrain is Powertrain.CONV and not comp.has_electric_drive(veh)))
+    p[L.P_SS_BATT_RTE] = comp.STOP_START_BATTERY_RTE
+    p[L.P_SS_RECHARGE_MAX_KW] = comp.STOP_START_RECHARGE_MAX_KW
+    p[L.P_SS_USABLE_KJ] = comp.STOP_START_BATTERY_USABLE_KJ
     fc_tab = np.stack([fc_kw_out, fc_eff])
     mc_tab = np.stack([mc_kw_out, mc_kw_in, mc_eff])
     return p, fc_tab, mc_tab
