@@ -421,6 +421,53 @@ def write_calibrated_workbook(vehicle: Vehicle, out_path, workbook=None) -> Path
     return write_workbook(list(vehicles.values()), out_path, template=wb.path)
 
 
+def calibrated_vehicles_path() -> Path:
+    """The bundled calibrated-vehicle rows (``fastsim_panel/data/calibrated_vehicles.csv``)."""
+    return Path(__file__).resolve().parent / "data" / "calibrated_vehicles.csv"
+
+
+def bundled_calibrated_vehicles() -> dict[str, Vehicle]:
+    """The bundled calibrated vehicles by name (``2018 Toyota Camry XLE``, ``2014 BMW i3 60Ah``).
+
+    Reproduced by ``scripts/calibrate_camry.py`` and ``scripts/calibrate_i3.py``; the bundled
+    workbook includes them once its build appends this file.
+    """
+    from fastsim_panel.workbook import read_fastsim_csv
+
+    path = calibrated_vehicles_path()
+    if not path.exists():
+        return {}
+    vehicles, problems = read_fastsim_csv(path)
+    if problems:
+        raise InputError(problems)
+    return vehicles
+
+
+def find_vehicle(name: str, workbook=None) -> Vehicle:
+    """A vehicle by name from ``workbook`` (default: bundled), else from the bundled calibrated rows.
+
+    Raises
+    ------
+    InputError
+        The name is in neither, with the closest names as a hint.
+    """
+    import difflib
+
+    from fastsim_panel.workbook import load_workbook
+
+    wb = load_workbook(workbook) if workbook is not None else load_workbook()
+    if name in wb.vehicles:
+        return wb.vehicles[name]
+    extra = bundled_calibrated_vehicles() if workbook is None else {}
+    if name in extra:
+        return extra[name]
+    names = list(wb.vehicles) + [n for n in extra if n not in wb.vehicles]
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.4)
+    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+    raise InputError(Problem(f"vehicle '{name}' is not in the workbook ({len(wb.vehicles)} vehicles){hint}",
+                             file=str(workbook) if workbook else str(wb.path), sheet=wb.sheet_name))
+
+
 def field_names() -> list[str]:
     """Vehicle input field names (for documentation of :data:`PARAMETERS`)."""
     return [f.name for f in dataclasses.fields(Vehicle)]

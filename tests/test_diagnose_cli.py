@@ -46,3 +46,11 @@ def test_calibrate_cli_writes_new_csv(tmp_path, capsys):
     assert code == 0 and "holdout" in capsys.readouterr().out
     vs, problems = read_fastsim_csv(out)
     assert problems == [] and list(vs) == ["Camry (cal)"]
+
+
+def test_bundled_calibrated_name_resolves_and_typo_hints(capsys):
+    rec = SHARED / "anl_d3_2018_toyota_camry" / "61811012 Test Data.txt"
+    assert main(["diagnose", str(rec), "--vehicle", "2018 Toyota Camry XLE"]) == 0
+    assert "findings: none" in capsys.readouterr().out  # the hot repeat matches the calibrated model
+    assert main(["diagnose", str(rec), "--vehicle", "2018 Toyota Camri"]) == 1
+    assert "did you mean '2018 Toyota Camry XLE'" in capsys.readouterr().err

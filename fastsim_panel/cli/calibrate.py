@@ -37,9 +37,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fastsim_panel.calibrate import calibrate, write_calibrated_workbook, write_vehicle_csv
+    from fastsim_panel.calibrate import (
+        calibrate,
+        find_vehicle,
+        write_calibrated_workbook,
+        write_vehicle_csv,
+    )
     from fastsim_panel.diagnose.report import _atomic_write_text
-    from fastsim_panel.workbook import load_workbook
 
     problems = []
     for out, sfx in ((args.out, (".xlsx", ".csv")), (args.json, (".json",))):
@@ -53,8 +57,7 @@ def run(args: argparse.Namespace) -> int:
             problems.append(Problem("is the input workbook; choose a different output", file=str(out)))
     if problems:
         raise InputError(problems)
-    wb = load_workbook(args.workbook) if args.workbook else load_workbook()
-    vehicle = wb[args.vehicle]
+    vehicle = find_vehicle(args.vehicle, args.workbook)
     params = [p.strip() for p in args.params.split(",") if p.strip()]
     res = calibrate(vehicle, args.tune, params, holdout=args.holdout, objective=args.objective, name=args.name)
     for k, v in res.parameters.items():

@@ -177,18 +177,9 @@ def _pick_channel(recording, vehicle, channel: str | None) -> str:
 def _resolve_vehicle(vehicle, workbook):
     if not isinstance(vehicle, str):
         return vehicle
-    from fastsim_panel.workbook import load_workbook
+    from fastsim_panel.calibrate import find_vehicle
 
-    wb = load_workbook(workbook) if workbook is not None else load_workbook()
-    vehicles = wb.vehicles
-    if vehicle in vehicles:
-        return vehicles[vehicle]
-    import difflib
-
-    close = difflib.get_close_matches(vehicle, list(vehicles), n=3, cutoff=0.4)
-    hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
-    raise InputError(Problem(f"vehicle '{vehicle}' is not in the workbook ({len(vehicles)} vehicles){hint}",
-                             file=str(workbook) if workbook else "bundled workbook", sheet="Vehicles"))
+    return find_vehicle(vehicle, workbook)
 
 
 #: largest plausible road speed [m/s] (270 km/h); above it the speed unit is wrong

@@ -215,7 +215,7 @@ def global_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
     mean = float(r.mean())
     floor = rel_floor * float(np.mean(np.abs(np.asarray(measured_kw, float)[valid])))
     if abs(mean) > max(z * scale_kw / np.sqrt(n_w), floor):
-        return MismatchWindow(float(t[0]), float(t[-1]), float(r.sum()) / S_PER_H)
+        return MismatchWindow(float(t[0]) + 0.0, float(t[-1]) + 0.0, float(r.sum()) / S_PER_H)
     return None
 
 
@@ -283,7 +283,7 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
         if b - a + 1 < max(10, w // 2):  # shorter than half the averaging window: an edge artefact
             continue
         excess = float(np.sum(r[a : b + 1])) / S_PER_H
-        out.append(MismatchWindow(float(t[a]), float(t[b]), excess))
+        out.append(MismatchWindow(float(t[a]) + 0.0, float(t[b]) + 0.0, excess))  # + 0.0: no "-0"
     return out
 
 
