@@ -100,13 +100,18 @@ def conditions_from_args(args: argparse.Namespace) -> dict:
 
 
 def load_vehicles(workbook: Path | None):
-    """The workbook's vehicles (name -> Vehicle); the bundled workbook when ``None``."""
+    """The workbook's vehicles (name -> Vehicle); the bundled workbook when ``None``.
+
+    The sets of the workbook's ``Thermal`` sheet take effect for these vehicles
+    (:func:`fastsim_panel.thermal.use_workbook_sets`).
+    """
+    from fastsim_panel.thermal import use_workbook_sets
     from fastsim_panel.workbook import load_workbook
 
     if workbook is not None and not workbook.is_file():
         raise InputError(Problem("workbook not found", file=str(workbook)))
     wb = load_workbook(workbook) if workbook is not None else load_workbook()
-    return dict(wb.vehicles)
+    return dict(use_workbook_sets(wb).vehicles)
 
 
 def bundled_workbook() -> Path:
@@ -240,7 +245,7 @@ def _write_xlsx(frame, path: Path) -> None:
     for row in frame.itertuples(index=False):
         ws.append([None if isinstance(v, float) and _math.isnan(v) else v for v in row])
     ws.freeze_panes = "A2"
-    for col, width in zip("ABC", (38, 10, 12)):
+    for col, width in zip("ABC", (38, 10, 12), strict=True):
         ws.column_dimensions[col].width = width
     wb.save(path)
 
