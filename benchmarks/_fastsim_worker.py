@@ -190,7 +190,7 @@ def _batch(cmd):
                 sds.append(exc)
     wall = time.perf_counter() - t0
     out = []
-    for (v, c), sd in zip(keys, sds):
+    for (v, c), sd in zip(keys, sds, strict=True):
         if isinstance(sd, Exception):
             out.append({"vehicle": v, "cycle": c, "error": repr(sd)[:1500]})
         else:

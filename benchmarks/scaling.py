@@ -114,7 +114,8 @@ def main(argv=None) -> int:
     by_size = []
     for n in sizes:
         vs = [vehicles[i % len(vehicles)] for i in range(n)]
-        t = _best_of(lambda: simulate_many(vs, [udds] * n, traces=False, pairwise=True), args.repeats)
+        t = _best_of(lambda vs=vs, n=n: simulate_many(vs, [udds] * n, traces=False, pairwise=True),
+                     args.repeats)
         by_size.append({"runs": n, "wall_s": t, "runs_per_s": n / t, "steps_per_s": n * len(udds) / t})
         print(f"batch {n:5d}: {n / t:8.0f} runs/s", file=sys.stderr)
 

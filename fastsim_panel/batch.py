@@ -327,8 +327,9 @@ def plan_chunks(
     """Cut ``trips x vehicles`` into chunks of about ``chunk_runs`` runs (whole trips).
 
     Runs are numbered trip-major: run ``i`` is trip ``i // n_vehicles`` with vehicle
-    ``i % n_vehicles``.  Each chunk's key hashes the package version, the conditions,
-    every vehicle's inputs and each trip's file name and bytes.
+    ``i % n_vehicles``.  Each chunk's key hashes the package version and model code
+    (:func:`model_code_digest`), the conditions, user thermal parameter sets, every
+    vehicle's inputs and each trip's file name and bytes.
     """
     from fastsim_panel import __version__
 
@@ -337,8 +338,10 @@ def plan_chunks(
     n_veh = len(vehicles)
     trips_per_chunk = max(1, chunk_runs // max(n_veh, 1))
     common = hashlib.sha256()
-    common.update(f"{_DATASET_FORMAT}|{__version__}|".encode())
+    common.update(f"{_DATASET_FORMAT}|{__version__}|{model_code_digest()}|".encode())
     common.update(_stable_repr(conditions).encode())
+    for p in _user_thermal_sets():
+        common.update(_stable_repr(p).encode())
     for veh in vehicles:
         common.update(_stable_repr(veh).encode())
     chunks = []
@@ -464,12 +467,16 @@ def run_chunk(
     conditions: Conditions,
     first_run: int,
     num_threads: int | None = None,
+    thermal_sets: Sequence = (),
 ) -> pd.DataFrame:
     """Simulate one chunk (every trip with every vehicle); the part file's rows.
 
     Top-level so Dask can ship it to worker processes.  ``num_threads`` caps numba's
-    threads in a worker (one thread per worker process avoids oversubscription).
+    threads in a worker (one thread per worker process avoids oversubscription);
+    ``thermal_sets`` are user thermal parameter sets to register in the worker first.
     """
+    if thermal_sets:
+        _register_thermal_sets(thermal_sets)
     if num_threads is not None:
         import numba
 
@@ -479,7 +486,7 @@ def run_chunk(
     results = _simulate_pairs(run_vehs, run_cycs, conditions)
     rows = [_summary_row(r.vehicle, r.cycle, r.summary) for r in results]
     files = [f for f, _ in trips for _ in vehicles]
-    for i, (row, path) in enumerate(zip(rows, files)):
+    for i, (row, path) in enumerate(zip(rows, files, strict=True)):
         row["run_index"] = first_run + i
         row["trip_file"] = path
     return _rows_frame(rows, SUMMARY_COLUMNS + DATASET_EXTRA_COLUMNS)
@@ -499,6 +506,43 @@ def read_dataset(out_dir: str | os.PathLike) -> pd.DataFrame:
 
 
 # --------------------------------------------------------------------------- internals
+
+
+#: sources whose change can change a summary row (the model, the cycle reader, this module)
+_MODEL_SOURCES = ("engine", "thermal", "vehicle.py", "conditions.py", "cycle.py", "units.py", "batch.py")
+
+
+def model_code_digest() -> str:
+    """SHA-256 of the model's source files, so results of other code are never reused."""
+    pkg = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for entry in _MODEL_SOURCES:
+        path = pkg / entry
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            h.update(str(f.relative_to(pkg)).encode() + b"\0")
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _user_thermal_sets() -> tuple:
+    """Thermal parameter sets registered in this process (e.g. a workbook's Thermal sheet).
+
+    The registry lives in one process; Dask workers get these objects with every chunk.
+    """
+    from fastsim_panel.thermal import params as tp
+
+    bundled = set(tp._bundled_sets())
+    return tuple(tp.get_param_set(n) for n in tp.list_param_sets() if n not in bundled)
+
+
+def _register_thermal_sets(sets) -> None:
+    from fastsim_panel.thermal import params as tp
+
+    known = set(tp.list_param_sets())
+    for p in sets:
+        if p.name not in known or tp.get_param_set(p.name) != p:
+            tp.register_param_set(p)
 
 
 def _load_trips(chunk: Chunk) -> list[tuple[str, Cycle]]:
@@ -526,13 +570,14 @@ def _run_dask(kind, address, n_workers, vehs, todo, cond, finished) -> dict[str,
         n_slots = max(1, len(client.scheduler_info().get("workers", {})) or 1)
         threads = 1 if kind is Scheduler.PROCESSES else None
         vehs_future = client.scatter(list(vehs), broadcast=True)
+        thermal_sets = _user_thermal_sets()
         pending = iter(todo)
         futures = {}
 
         def submit(chunk: Chunk):
             trips = _load_trips(chunk)
             fut = client.submit(
-                run_chunk, vehs_future, trips, cond, chunk.first_run, threads,
+                run_chunk, vehs_future, trips, cond, chunk.first_run, threads, thermal_sets,
                 key=f"fastsim-chunk-{chunk.key[:24]}", pure=False,
             )
             futures[fut.key] = chunk
@@ -609,6 +654,7 @@ def _write_manifest(out, chunks, vehs, files, cond, scheduler) -> None:
     manifest = {
         "format": _DATASET_FORMAT,
         "fastsim_panel_version": __version__,
+        "model_code_sha256": model_code_digest(),
         "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "scheduler": scheduler,
         "conditions": _stable_repr(cond),

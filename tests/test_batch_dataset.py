@@ -233,15 +233,46 @@ def test_dask_local_cluster_processes_equal_local(tmp_path, vehicles, trip_files
     pd.testing.assert_frame_equal(read_dataset(out), expected, check_exact=True)
 
 
-@pytest.mark.slow
-def test_dask_cluster_by_address_equal_local(tmp_path, vehicles, trip_files, expected):
+@pytest.fixture(scope="module")
+def cluster():
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
-        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
-        out = tmp_path / "tcp.parquet"
-        report = run_dataset(vehicles, trip_files, out, scheduler=cluster.scheduler_address,
-                             chunk_runs=30)
+                      dashboard_address=None) as c:
+        yield c
+
+
+@pytest.mark.slow
+def test_dask_cluster_by_address_equal_local(cluster, tmp_path, vehicles, trip_files, expected):
+    assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+    out = tmp_path / "tcp.parquet"
+    report = run_dataset(vehicles, trip_files, out, scheduler=cluster.scheduler_address, chunk_runs=30)
     assert report.scheduler.startswith("tcp://")
     pd.testing.assert_frame_equal(read_dataset(out), expected, check_exact=True)
+
+
+@pytest.mark.slow
+def test_dask_workers_get_user_thermal_sets(cluster, tmp_path, vehicles, trip_files):
+    """A set registered in this process only (e.g. a workbook's Thermal sheet) reaches the workers."""
+    import dataclasses
+
+    from fastsim_panel.thermal import params as tp
+
+    base = tp.get_param_set("car_si")
+    mine = dataclasses.replace(base, name="test_batch_slow_warmup",
+                               fc_thermal_mass_kj_per_k=base.fc_thermal_mass_kj_per_k * 3)
+    tp.register_param_set(mine)
+    try:
+        trips = trip_files[-3:]
+        kw = dict(thermal=True, ambient_temp_c=-7.0, init_temp_c=-7.0, thermal_params=mine.name)
+        local = run_dataset(vehicles[:1], trips, tmp_path / "l", **kw)
+        remote = run_dataset(vehicles[:1], trips, tmp_path / "r", scheduler=cluster.scheduler_address, **kw)
+        assert local.runs_computed == remote.runs_computed == 3
+        got, exp = read_dataset(tmp_path / "r"), read_dataset(tmp_path / "l")
+        pd.testing.assert_frame_equal(got, exp, check_exact=True)
+        # and the set matters: the bundled set gives other numbers (heavier engine warms slower)
+        bundled = run_dataset(vehicles[:1], trips, tmp_path / "b", **{**kw, "thermal_params": "car_si"})
+        assert bundled.runs_computed == 3
+        assert not np.allclose(read_dataset(tmp_path / "b").fuel_kwh, exp.fuel_kwh, rtol=1e-6)
+    finally:
+        tp._REGISTERED.pop(mine.name, None)

@@ -49,7 +49,7 @@ def test_run_csv(tmp_path, reference, capsys):
     assert code == 0
     frame = pd.read_csv(out)
     assert tuple(frame.columns) == SUMMARY_COLUMNS
-    assert list(zip(frame.vehicle_name, frame.cycle)) == [
+    assert list(zip(frame.vehicle_name, frame.cycle, strict=True)) == [
         (COROLLA, "udds"), (COROLLA, "hwfet"), (LEAF, "udds"), (LEAF, "hwfet")]
     _check_against_reference(frame, reference)
     assert "wrote 4 rows" in capsys.readouterr().err
@@ -72,7 +72,7 @@ def test_run_xlsx(tmp_path, reference):
     rows = list(ws.iter_rows(values_only=True))
     header = rows[0]
     assert tuple(header[: len(SUMMARY_COLUMNS)]) == SUMMARY_COLUMNS  # the CSV's columns first
-    data = [dict(zip(header, r)) for r in rows[2:]]  # row 2 holds the units
+    data = [dict(zip(header, r, strict=False)) for r in rows[2:]]  # row 2 holds the units
     frame = pd.DataFrame(data)[list(SUMMARY_COLUMNS)].astype({c: float for c in SUMMARY_COLUMNS[3:]})
     assert list(frame.vehicle_name) == [COROLLA, LEAF]
     _check_against_reference(frame, reference)

@@ -23,7 +23,13 @@ import glob
 import sys
 from pathlib import Path
 
-from fastsim_panel.cli.run import add_common_arguments, bundled_workbook, conditions_from_args, load_vehicles, select_vehicles
+from fastsim_panel.cli.run import (
+    add_common_arguments,
+    bundled_workbook,
+    conditions_from_args,
+    load_vehicles,
+    select_vehicles,
+)
 from fastsim_panel.errors import InputError, Problem
 
 
