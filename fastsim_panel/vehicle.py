@@ -164,6 +164,10 @@ class Vehicle:
     trans_num_gears: int | None = _f(
         "-", "number of transmission gears for the transmission-dependent engine map (report 3.2); "
         "None = off, FASTSim's base map", None, "misc")
+    thermal_param_set: str | None = _f(
+        "-", "thermal parameter set used when the thermal model is on (a bundled set or a row of the "
+        "workbook's Thermal sheet); None = the default of the vehicle class (car_si, car_diesel, hybrid, "
+        "phev, bev); Conditions.thermal_params overrides it", None, "misc")
     # --- validation values (not simulation inputs)
     validation: ValidationTargets = field(default_factory=ValidationTargets, metadata={"unit": "-", "doc": "published values", "group": "validation"})
 

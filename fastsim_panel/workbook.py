@@ -34,6 +34,7 @@ import dataclasses
 import datetime as _dt
 import enum
 import io
+import json
 import logging
 import math
 import os
@@ -42,6 +43,7 @@ import tempfile
 import warnings
 import zipfile
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -289,6 +291,8 @@ COLUMNS: tuple[Column, ...] = (
     Column("trans_num_gears", "trans_num_gears", "-", _I, Range(TRANS_GEARS_MIN, TRANS_GEARS_MAX), False,
            note="Transmission-dependent engine map (report 3.2): 2 %/gear relative efficiency vs a "
                 "6-speed from 40 % output up, none at or below 20 %; empty = off (FASTSim's base map)"),
+    Column("thermal_param_set", "thermal_param_set", "-", _T, required=False,
+           note="Not a FASTSim column. A name from the Thermal sheet or a bundled set; empty = class default"),
     # --- validation (EPA label values, published 0-60 times)
     *(
         Column(name, f"validation.{fname}", unit, _F, NONNEG, False, legacy=legacy, note=_VAL_NOTE)
@@ -748,6 +752,11 @@ class VehicleWorkbook:
             return []
         return read_table(self.path, sheet_name)
 
+    def thermal_table(self) -> list[TableRow]:
+        """The raw rows of the ``Thermal`` sheet (thermal parameter sets, one per row; empty when
+        the workbook has none).  :func:`fastsim_panel.thermal.use_workbook_sets` gives them meaning."""
+        return self.table(THERMAL_SHEET)
+
 
 def _shortlist(names: Iterable[str], n: int = 5) -> str:
     names = list(names)
@@ -958,6 +967,9 @@ def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None 
         records.append(Record(values, cells, row=r))
     vehicles, rows, more = parse_records(records, file=file, sheet=sheet_name, present_columns=col_of)
     problems.extend(more)
+    if "thermal_param_set" in col_of:
+        problems.extend(_check_thermal_set_names(path, wb, vehicles, rows, get_column_letter(col_of["thermal_param_set"]),
+                                                 sheet_name))
     if not problems and not vehicles:
         problems.append(Problem("the sheet has no vehicle rows", file=file, sheet=sheet_name))
     if problems:
@@ -967,6 +979,46 @@ def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None 
         header_row=header_row, columns={n: get_column_letter(c) for n, c in col_of.items()},
         extra_columns=extra, sheets=list(wb.sheetnames),
     )
+
+
+def bundled_thermal_set_names() -> list[str]:
+    """Names of the thermal parameter sets bundled with the package (data/thermal/param_sets.json).
+
+    Read here as data so that this input layer can check a workbook's set names without
+    importing :mod:`fastsim_panel.thermal` (which gives the sets their meaning).
+    """
+    text = resources.files("fastsim_panel").joinpath("data/thermal/param_sets.json").read_text("utf-8")
+    return sorted(json.loads(text)["sets"])
+
+
+def _thermal_sheet_names(wb) -> dict[str, str]:
+    """Set names defined in a workbook's Thermal sheet -> their cell (column ``name``, header row 1)."""
+    if THERMAL_SHEET not in wb.sheetnames:
+        return {}
+    ws = wb[THERMAL_SHEET]
+    name_col = next((c.column for c in ws[1] if c.value is not None and str(c.value).strip() == "name"), None)
+    if name_col is None:
+        return {}
+    out = {}
+    for r in range(2, ws.max_row + 1):
+        cell = ws.cell(r, name_col)
+        if isinstance(cell.value, str) and cell.value.strip() and cell.value.strip() != "-":
+            out.setdefault(cell.value.strip(), cell.coordinate)
+    return out
+
+
+def _check_thermal_set_names(path: Path, wb, vehicles: Mapping[str, Vehicle], rows: Mapping[str, int | None],
+                             letter: str, sheet: str) -> list[Problem]:
+    """Every ``thermal_param_set`` must name a Thermal-sheet row or a bundled set."""
+    known = set(_thermal_sheet_names(wb)) | set(bundled_thermal_set_names())
+    problems = []
+    for name, veh in vehicles.items():
+        if veh.thermal_param_set is not None and veh.thermal_param_set not in known:
+            problems.append(Problem(
+                f"unknown thermal parameter set '{veh.thermal_param_set}'; known: the '{THERMAL_SHEET}' sheet's "
+                f"names and the bundled sets ({_shortlist(sorted(known), 12)})",
+                file=str(path), sheet=sheet, cell=f"{letter}{rows[name]}", column="thermal_param_set"))
+    return problems
 
 
 # ---------------------------------------------------------------------------------------------

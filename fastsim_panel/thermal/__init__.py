@@ -12,6 +12,7 @@ Public API::
     pack_params(vehicle, conditions) -> ndarray[N_PARAMS]
     get_param_set(name), list_param_sets(), param_set_fields(), ThermalParams
     param_set_from_mapping(row, sheet=..., row=...), register_param_set(params)
+    use_workbook_sets(vehicle_workbook) -> VehicleWorkbook   (the workbook's Thermal sheet sets)
     simulate_on_trace(speed_mps, fc_out_kw, fc_fuel_warm_kw, ...) -> ThermalTrace
     air_density_kg_per_m3(temp_c, altitude_m, pressure_pa), pressure_at_altitude_pa(altitude_m)
 
@@ -72,6 +73,7 @@ from fastsim_panel.thermal.step import engine_on_requested, thermal_demand, ther
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
 from ._cache import invalidate_stale_cache
+from .workbook_sets import use_workbook_sets, workbook_param_sets
 
 # numba compiles lazily: no thermal function has been loaded from the disk cache yet
 invalidate_stale_cache()
@@ -82,7 +84,7 @@ __all__ = [
     "list_param_sets", "pack_params", "param_set_fields", "param_set_from_mapping",
     "pressure_at_altitude_pa", "register_param_set",
     "resolve_param_set", "simulate_on_trace", "thermal_demand", "thermal_update",
-    "validate_param_set",
+    "use_workbook_sets", "validate_param_set", "workbook_param_sets",
 ]
 
 HOT_START_CATALYST_MARGIN_K = 100.0  # a hot-start catalyst sits this far above light-off
@@ -97,12 +99,14 @@ def _first_value(x) -> float:
 
 def resolve_param_set(vehicle: Vehicle, conditions: Conditions | None = None) -> ThermalParams:
     """The parameter set a run uses: ``conditions.thermal_params`` by name (or a
-    :class:`ThermalParams` instance, used as given), or the default for the vehicle class
-    (:func:`fastsim_panel.thermal.params.default_set_name`)."""
+    :class:`ThermalParams` instance, used as given), else the vehicle's ``thermal_param_set``,
+    else the default for the vehicle class (:func:`fastsim_panel.thermal.params.default_set_name`)."""
     name = conditions.thermal_params if conditions is not None else None
     if isinstance(name, ThermalParams):  # a per-run set, e.g. scaled to the engine's size
         validate_param_set(name)
         return name
+    if name is None:
+        name = vehicle.thermal_param_set
     if name is None:
         name = default_set_name(vehicle.powertrain, vehicle.fc_eff_type)
     return get_param_set(name)
