@@ -21,7 +21,9 @@ from __future__ import annotations
 import csv
 import dataclasses
 import os
+import sys
 import tempfile
+import types
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -471,3 +473,14 @@ def find_vehicle(name: str, workbook=None) -> Vehicle:
 def field_names() -> list[str]:
     """Vehicle input field names (for documentation of :data:`PARAMETERS`)."""
     return [f.name for f in dataclasses.fields(Vehicle)]
+
+
+class _CallableModule(types.ModuleType):
+    """Importing this module binds ``fastsim_panel.calibrate`` to the module, which would shadow
+    the lazily exported function; calling the module calls :func:`calibrate`."""
+
+    def __call__(self, *args, **kwargs) -> CalibrationResult:
+        return calibrate(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

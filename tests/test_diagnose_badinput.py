@@ -92,3 +92,14 @@ def test_speed_in_kmh_under_mps_name(tmp_path):
     path = _drive_csv(tmp_path, 15.0, speed_scale=12.96)
     with pytest.raises(InputError, match="speed column's unit"):
         diagnose(load_recording(path), CONV)
+
+
+def test_public_api_callables():
+    # importing the subpackages binds the package attributes to modules; they stay callable
+    import fastsim_panel as fp
+    import fastsim_panel.calibrate  # noqa: F401
+    import fastsim_panel.diagnose.locate  # noqa: F401
+
+    assert callable(fp.diagnose) and callable(fp.calibrate)
+    with pytest.raises(InputError, match="unknown calibration parameter"):
+        fp.calibrate(CONV, ["x.csv"], ["warp_factor"])

@@ -11,7 +11,22 @@ Modules: :mod:`.locate` (residual, alignment, windows), :mod:`.effects` (the
 effect library), :mod:`.core` (the search), :mod:`.report` (JSON + Bokeh HTML).
 """
 
+import sys
+import types
+
 from fastsim_panel.diagnose.core import DiagnosisReport, Finding, diagnose
 from fastsim_panel.diagnose.effects import EFFECT_NAMES
 
 __all__ = ["diagnose", "DiagnosisReport", "Finding", "EFFECT_NAMES"]
+
+
+class _CallableModule(types.ModuleType):
+    """Importing this subpackage binds ``fastsim_panel.diagnose`` to the module, which would
+    shadow the lazily exported function; calling the module calls :func:`diagnose`, so
+    ``fastsim_panel.diagnose(recording, vehicle)`` works however it was reached."""
+
+    def __call__(self, *args, **kwargs) -> DiagnosisReport:
+        return diagnose(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

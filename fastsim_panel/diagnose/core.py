@@ -310,7 +310,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
 
     tau = 0.0
 
-    def channel_of(res) -> np.ndarray:  # noqa: F811  (simulated channel as the sensor sees it)
+    def channel_of(res) -> np.ndarray:  # the simulated channel as the sensor sees it
         return locate.first_order_lag(np.asarray(getattr(res, attr), float), tau)
 
     def run(extra: dict) -> np.ndarray:
