@@ -79,6 +79,25 @@ def make_trips(n: int, out_dir: Path, seed: int = 1) -> list[str]:
     return paths
 
 
+def fleet_run(n_trips: int, tmp: Path) -> dict:
+    """``fastsim-panel batch`` on all bundled vehicles x ``n_trips`` trips, in a fresh process."""
+    import subprocess
+
+    trips = tmp / "fleet_trips"
+    make_trips(n_trips, trips, seed=2)
+    cmd = [sys.executable, "-m", "fastsim_panel", "batch", "--cycles", str(trips), "--out",
+           str(tmp / "fleet.parquet"), "-q"]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise RuntimeError(proc.stderr[-2000:])
+    again = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    return {"trips": n_trips, "command": "fastsim-panel batch --cycles DIR --out fleet.parquet",
+            "process_wall_s": wall, "lines": proc.stderr.strip().splitlines()[-3:],
+            "rerun_lines": again.stderr.strip().splitlines()[-3:]}
+
+
 def _best_of(fn, repeats: int) -> float:
     times = []
     for _ in range(repeats):
@@ -93,6 +112,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3, help="best of N for each point")
     ap.add_argument("--max-trips", type=int, default=800)
     ap.add_argument("--no-dask", action="store_true")
+    ap.add_argument("--fleet-trips", type=int, default=2000,
+                    help="trips for the fleet run through the CLI (70 vehicles each); 0 = skip")
     args = ap.parse_args(argv)
 
     import numba
@@ -173,6 +194,12 @@ def main(argv=None) -> int:
             steps = sum(sum(1 for _ in open(p)) - 1 for p in trips[:c])
             by_trips.append({"trips": c, "runs": c * len(five), "steps": steps * len(five), "wall_s": t})
             print(f"trips {c:5d}: {t:7.2f} s", file=sys.stderr)
+
+        # 4. a fleet through the command line: all 70 vehicles x thousands of trips
+        fleet = None
+        if args.fleet_trips:
+            fleet = fleet_run(args.fleet_trips, tmp)
+            print(f"fleet: {fleet['lines']}", file=sys.stderr)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
@@ -188,6 +215,7 @@ def main(argv=None) -> int:
         "by_batch_size": by_size, "by_threads": by_threads, "by_dask_workers": by_workers,
         "run_dataset_local_200_trips": local_trip_run,
         "by_trips": by_trips,
+        "fleet_cli": fleet,
         "trips_fit": {"s_per_trip": slope, "intercept_s": intercept, "r2": r2,
                       "vehicles": 5, "median_steps_per_s": steps_per_s},
     }
@@ -268,6 +296,12 @@ def render(res: dict) -> str:
               f"Linear fit: {f['s_per_trip'] * 1e3:.2f} ms per trip (5 vehicles), intercept "
               f"{f['intercept_s']:.2f} s, R² = {f['r2']:.4f}; {f['median_steps_per_s'] / 1e6:.2f} M "
               "simulated vehicle-seconds per second of wall time."]
+    fl = res.get("fleet_cli")
+    if fl:
+        lines += ["", f"## Fleet through the command line ({fl['trips']} trips x all bundled vehicles)", "",
+                  f"`{fl['command']}` in a fresh process ({fl['process_wall_s']:.1f} s including start-up):", "",
+                  "```", *fl["lines"], "```", "", "The same command again (resume: nothing left to do):", "",
+                  "```", *fl["rerun_lines"], "```"]
     return "\n".join(lines) + "\n"
 
 

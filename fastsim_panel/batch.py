@@ -362,7 +362,7 @@ def run_dataset(
     out_dir: str | os.PathLike,
     *,
     scheduler: str = "local",
-    chunk_runs: int = 2048,
+    chunk_runs: int = 1024,
     n_workers: int | None = None,
     progress: ProgressCallback | None = None,
     progress_bar: bool = False,

@@ -67,8 +67,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         type=_scheduler, default="local", help="where to run (default local)")
     parser.add_argument("--workers", metavar="N", type=_positive_int, default=None,
                         help="worker processes for --scheduler processes (default: CPU count)")
-    parser.add_argument("--chunk-size", metavar="N", type=_positive_int, default=2048,
-                        help="runs per chunk, rounded to whole trips (default 2048)")
+    parser.add_argument("--chunk-size", metavar="N", type=_positive_int, default=1024,
+                        help="runs per chunk, rounded to whole trips (default 1024); memory grows "
+                             "with it, throughput levels off above a few hundred")
     parser.add_argument("--force", action="store_true",
                         help="delete part files in --out left by a run with other inputs")
 
