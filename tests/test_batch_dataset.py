@@ -224,6 +224,24 @@ def test_bad_inputs(tmp_path, vehicles, trip_files):
         run_dataset(vehicles, [bad], tmp_path / "o3")
 
 
+def test_bad_trip_stops_the_run_and_keeps_finished_chunks(tmp_path, vehicles, trip_files):
+    src = tmp_path / "trips"
+    src.mkdir()
+    for f in trip_files[:6]:
+        shutil.copy(f, src)
+    bad = src / "zzzz_bad.csv"  # sorted last: the chunks before it finish first
+    bad.write_text("time_s,speed_mps\n0,0\n1,-5\n2,0\n")
+    files = sorted(str(p) for p in src.glob("*.csv"))
+    out = tmp_path / "r.parquet"
+    with pytest.raises(InputError) as exc:
+        run_dataset(vehicles, files, out, chunk_runs=2 * len(vehicles))
+    assert "zzzz_bad.csv" in str(exc.value)
+    assert len(list(out.glob("part-*.parquet"))) == 3  # 6 good trips, 2 per chunk
+    bad.unlink()
+    again = run_dataset(vehicles, files[:-1], out, chunk_runs=2 * len(vehicles))
+    assert again.chunks_skipped == 3 and again.runs_computed == 0
+
+
 @pytest.mark.slow
 def test_dask_local_cluster_processes_equal_local(tmp_path, vehicles, trip_files, expected):
     out = tmp_path / "dask.parquet"

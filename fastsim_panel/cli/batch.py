@@ -5,7 +5,10 @@ into chunks; each finished chunk is written at once as one part file of the
 dataset directory --out (read it whole with pandas.read_parquet(OUT)).  A chunk is
 named by a hash of its inputs (vehicles, trip file contents, conditions, version),
 so re-running the same command skips the finished chunks and resumes an
-interrupted run; inputs that changed are recomputed.
+interrupted run; inputs that changed are recomputed (part files of the old
+inputs are then refused unless --force deletes them).  A trip file that cannot
+be read stops the run with an error naming it; the chunks finished before it
+are kept, so fix or remove the file and run the command again.
 
 Schedulers:
   local (default)    this process, numba-parallel over the runs of a chunk
