@@ -246,3 +246,18 @@ def test_findings_frame_formats_parameters():
     frame = st.findings_frame(type("R", (), {"findings": [f]})())
     assert frame.loc[0, "effect"] == "hvac_load"
     assert frame.loc[0, "parameters"] == "aux_kw=1.235"  # arrays (per-second grade) left out
+
+
+def test_validation_filter_by_powertrain():
+    app = st.DashboardState()
+    keep = [n for n, v in app.store.vehicles.items() if v.powertrain is Powertrain.CONV][:2]
+    keep += [n for n, v in app.store.vehicles.items() if v.powertrain is Powertrain.BEV][:2]
+    for name in list(app.store.vehicles):
+        if name not in keep:
+            app.store.remove(name)
+    app.validation.run()
+    app.validation.powertrains = ["BEV"]
+    shown = app.validation.shown()
+    assert set(shown["powertrain"]) == {"BEV"} and len(shown) == 2
+    # the share counts only the shown (BEV) vehicles that have a published kWh/mi
+    assert app.validation.shares("comb_kwh_per_mi")["n"] == int(np.isfinite(shown["label_comb_kwh_per_mi"]).sum())

@@ -427,10 +427,13 @@ class ValidationPage(Page):
             f"<span style='color:{c};font-size:18px'>&#9679;</span> {p}&nbsp;&nbsp;"
             for p, c in plots.POWERTRAIN_COLORS.items()), margin=(0, 10))
         self.shares = pn.pane.Markdown("")
+        self.filter = pn.widgets.CheckButtonGroup.from_param(app.validation.param.powertrains, label="Powertrains",
+                                                             css_classes=["validation-filter"])
+        app.validation.param.watch(self._draw, "powertrains")
         self._draw()
 
-    def _draw(self):
-        frame = self.app.validation.frame
+    def _draw(self, *_):
+        frame = self.app.validation.shown()
         lines = []
         with pn.io.unlocked():  # raw Bokeh sources are updated in place
             for fig in self.figures.values():
@@ -479,7 +482,8 @@ class ValidationPage(Page):
             "Model versus the published values in the workbook (`val_*` columns) for every vehicle: "
             "combined EPA-adjusted fuel economy, electricity consumption and 0-60 mph time. "
             "Shaded: ±5 % and ±10 % of the published value.")
-        return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress, self.shares, self.legend,
+        return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress,
+                         pn.Row(pn.pane.Markdown("**Show**", margin=(12, 5)), self.filter), self.shares, self.legend,
                          self.plots,
                          sizing_mode="stretch_width", css_classes=["page-validation"])
 

@@ -629,6 +629,8 @@ class ValidationState(param.Parameterized):
     """Model versus published label values for the whole fleet."""
 
     frame = param.DataFrame(default=None, allow_None=True)
+    powertrains = param.ListSelector(default=[p.value for p in Powertrain], objects=[p.value for p in Powertrain],
+                                     doc="powertrains shown and counted")
     progress = param.Integer(default=0)
     total = param.Integer(default=0)
 
@@ -663,14 +665,21 @@ class ValidationState(param.Parameterized):
             pass
         return self.frame
 
+    def shown(self) -> pd.DataFrame | None:
+        """The computed rows of the chosen powertrains (``None`` before a computation)."""
+        if self.frame is None:
+            return None
+        return self.frame[self.frame["powertrain"].isin(self.powertrains)].reset_index(drop=True)
+
     def shares(self, metric: str) -> dict[str, float]:
-        """Share of vehicles within 5 % and 10 % of the published value, and the pair count."""
-        if self.frame is None or self.frame.empty:
+        """Share of shown vehicles within 5 % and 10 % of the published value, and the pair count."""
+        frame = self.shown()
+        if frame is None or frame.empty:
             return {"n": 0, "within_5": float("nan"), "within_10": float("nan"), "no_model": []}
-        m = self.frame[f"model_{metric}"].to_numpy(float)
-        p = self.frame[f"label_{metric}"].to_numpy(float)
+        m = frame[f"model_{metric}"].to_numpy(float)
+        p = frame[f"label_{metric}"].to_numpy(float)
         n = int(np.sum(np.isfinite(m) & np.isfinite(p)))
-        no_model = list(self.frame.loc[np.isfinite(p) & ~np.isfinite(m), "vehicle"])
+        no_model = list(frame.loc[np.isfinite(p) & ~np.isfinite(m), "vehicle"])
         return {"n": n, "within_5": within_share(m, p, 0.05), "within_10": within_share(m, p, 0.10),
                 "no_model": no_model}
 
