@@ -103,3 +103,9 @@ def test_public_api_callables():
     assert callable(fp.diagnose) and callable(fp.calibrate)
     with pytest.raises(InputError, match="unknown calibration parameter"):
         fp.calibrate(CONV, ["x.csv"], ["warp_factor"])
+
+
+def test_too_short_to_diagnose(tmp_path):
+    path = _csv(tmp_path, fuel_power_kw=20.0)  # 200 s < 5 folds x 60 s
+    with pytest.raises(InputError, match="at least 300 s"):
+        diagnose(load_recording(path), CONV)

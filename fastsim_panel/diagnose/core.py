@@ -298,6 +298,10 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     if len(measured_raw) != n:
         raise InputError(Problem(f"channel '{chan}' has {len(measured_raw)} samples but the speed trace has {n}"))
     finite = np.isfinite(measured_raw)
+    if int(finite.sum()) < n_folds * block_s:
+        raise InputError(Problem(f"only {int(finite.sum())} s of measured '{chan}': a diagnosis needs at least "
+                                 f"{n_folds * block_s} s ({n_folds} cross-validation folds of {block_s} s blocks)",
+                                 file=str(getattr(recording, "path", "") or "recording"), column=chan))
     measured_raw = np.where(finite, measured_raw, 0.0)
     base = dict(conditions or {})
     chans = recording.channels
