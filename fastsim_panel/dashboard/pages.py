@@ -33,6 +33,12 @@ from fastsim_panel.dashboard.state import (
 from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import Powertrain
 
+TABLE_CSS = """
+.tabulator-col-group > .tabulator-col-content {background: #e6f2ec; font-weight: 600;}
+.tabulator-col-group .tabulator-col-title {color: #0b3d2e;}
+.tabulator-cell.tabulator-editable:hover {background: #f3faf6;}
+"""
+
 #: least time between progress-bar updates sent to the browser [s]
 PROGRESS_INTERVAL_S = 0.25
 
@@ -115,7 +121,7 @@ class VehiclesPage(Page):
             titles={c.name: column_title(c) for c in self.columns}, groups=self._groups(),
             editors=self._editors(), header_tooltips={c.name: c.doc for c in self.columns},
             formatters=self._formatters(), selectable="checkbox", pagination="local", page_size=15, sizing_mode="stretch_width",
-            height=560, css_classes=["vehicles-table"])
+            height=560, css_classes=["vehicles-table"], stylesheets=[TABLE_CSS])
         self.table.on_edit(self._on_edit)
         store.param.watch(self._refresh, "revision")
         self._suppress = False

@@ -66,6 +66,17 @@ def test_run_traces_edit_rerun_and_export(page, app_url, console, tmp_path):
     editor.press("Enter")
     msg.filter(has_text="set to").first.wait_for(timeout=20_000)
 
+    # the edited workbook downloads (a new file; the bundled one is not touched) and reads back
+    with page.expect_download(timeout=60_000) as dl_info:
+        page.locator(".wb-download button, .wb-download a").first.click()
+    edited = tmp_path / dl_info.value.suggested_filename
+    dl_info.value.save_as(edited)
+    from fastsim_panel.workbook import load_workbook
+
+    vehicles = load_workbook(edited).vehicles
+    assert len(vehicles) == 70
+    assert next(iter(vehicles.values())).glider_mass_kg == pytest.approx(old_kg + 500.0)
+
     _run(page, "(before) => { const m = Bokeh.documents[0].get_model_by_name('trace_0');"
                " const d = m.data['fuel_cum_kwh']; return Math.abs(d[d.length - 1] - before) > 1e-9; }",
          arg=fuel_before)
