@@ -251,7 +251,8 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
               *, holdout: Sequence = (), objective: str = "mae", channel: str | None = None,
               simulate_fn: Callable | None = None, conditions: dict | None = None,
               bounds: dict[str, tuple[float, float]] | None = None, name: str | None = None,
-              max_lag_s: int = 5, maxiter: int = 60) -> CalibrationResult:
+              max_lag_s: int = 5, maxiter: int = 60, method: str = "powell", pop_size: int = 24,
+              seed: int = 1) -> CalibrationResult:
     """Fit vehicle parameters to recordings.
 
     Parameters
@@ -283,7 +284,14 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     max_lag_s : int
         Largest sensor delay searched [s].
     maxiter : int
-        Optimiser iterations (Powell).
+        Optimiser iterations (Powell) or generations (NSGA-II).
+    method : {"powell", "nsga2"}
+        ``"powell"``: scipy's bounded Powell on the pooled objective.  ``"nsga2"``: pymoo's
+        NSGA-II with one objective per tuning recording (the report tuned its thermal model
+        with NSGA-III, sec. 3.4.2); the Pareto solution with the lowest pooled objective is
+        returned.
+    pop_size, seed : int
+        NSGA-II population size and random seed.
 
     Returns
     -------
@@ -296,6 +304,8 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     problems = [Problem(f"unknown calibration parameter '{p}'; known: {', '.join(PARAMETERS)}, or "
                         f"'{THERMAL_PREFIX}<field>' for a numeric thermal parameter")
                 for p in parameters if p not in PARAMETERS and not (p.startswith(THERMAL_PREFIX) and _thermal_field(p))]
+    if method not in ("powell", "nsga2"):
+        problems.append(Problem(f"method must be 'powell' or 'nsga2', got '{method}'"))
     if objective not in ("mae", "rmse"):
         problems.append(Problem(f"objective must be 'mae' (eq. 33) or 'rmse', got '{objective}'"))
     if not recordings:
@@ -349,9 +359,26 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         r = (meas_all - np.concatenate(sims))[valid_all]
         return float(np.mean(np.abs(r))) if objective == "mae" else float(np.sqrt(np.mean(r * r)))
 
-    res = minimize(loss, x0, method="Powell", bounds=[(0.0, 1.0)] * len(names),
-                   options={"maxiter": maxiter, "xtol": 1e-3, "ftol": 1e-5})
-    fitted = dict(zip(names, (lo + np.clip(res.x, 0.0, 1.0) * (hi - lo)).tolist(), strict=True))
+    def err(meas, sim, valid) -> float:
+        r = (meas - sim)[valid]
+        return float(np.mean(np.abs(r))) if objective == "mae" else float(np.sqrt(np.mean(r * r)))
+
+    def per_recording(u: np.ndarray) -> list[float]:
+        nonlocal n_eval
+        n_eval += 1
+        try:
+            sims = _simulate_all(*trial(u), tune, simulate_fn)
+        except InputError:
+            return [1e9] * len(tune)
+        return [err(p.measured_kw, sim, p.valid) for p, sim in zip(tune, sims, strict=True)]
+
+    if method == "powell":
+        res = minimize(loss, x0, method="Powell", bounds=[(0.0, 1.0)] * len(names),
+                       options={"maxiter": maxiter, "xtol": 1e-3, "ftol": 1e-5})
+        u_best = res.x
+    else:
+        u_best = _nsga2(per_recording, loss, len(names), x0, maxiter, pop_size, seed)
+    fitted = dict(zip(names, (lo + np.clip(u_best, 0.0, 1.0) * (hi - lo)).tolist(), strict=True))
     calibrated, extra = split(fitted)
     if name:
         calibrated = calibrated.replace(name=name)
@@ -365,6 +392,31 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
 
     return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
                              score(tune), score(hold), start, n_eval, extra.get("thermal_params"))
+
+
+def _nsga2(per_recording: Callable, pooled: Callable, n_var: int, x0: np.ndarray, n_gen: int,
+           pop_size: int, seed: int) -> np.ndarray:
+    """Multi-objective search (one objective per recording) on the unit box; returns the
+    Pareto-front member with the lowest pooled objective."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.problem import ElementwiseProblem
+    from pymoo.optimize import minimize as moo_minimize
+
+    n_obj = len(per_recording(np.asarray(x0)))
+
+    class _Problem(ElementwiseProblem):
+        def __init__(self):
+            super().__init__(n_var=n_var, n_obj=n_obj, xl=np.zeros(n_var), xu=np.ones(n_var))
+
+        def _evaluate(self, x, out, *args, **kwargs):
+            out["F"] = per_recording(x)
+
+    rng = np.random.default_rng(seed)
+    start = np.vstack([np.asarray(x0, float)[None, :], rng.random((pop_size - 1, n_var))])
+    res = moo_minimize(_Problem(), NSGA2(pop_size=pop_size, sampling=start), ("n_gen", n_gen),
+                       seed=seed, verbose=False)
+    xs = np.atleast_2d(res.X)
+    return xs[int(np.argmin([pooled(x) for x in xs]))]
 
 
 # ----------------------------------------------------------------------------- writing rows

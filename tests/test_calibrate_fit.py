@@ -53,6 +53,17 @@ def test_recovers_known_parameters(tmp_path, camry16):
     assert abs(res.holdout[0]["before"]["energy_error_pct"]) > 5.0
 
 
+def test_nsga2_multi_objective_recovers_parameters(tmp_path, camry16):
+    truth = {"fc_eff_scale": 0.88, "aux_power_kw": 1.3}
+    true_vehicle = apply_parameters(camry16, truth)
+    tune = [_recording(tmp_path, true_vehicle, "udds", 4), _recording(tmp_path, true_vehicle, "hwfet", 5)]
+    res = calibrate(camry16, tune, list(truth), method="nsga2", maxiter=15, pop_size=16)
+    # a 16 x 15 genetic search resolves the unit box to ~1 %; the noise adds well under that:
+    # 2 % on the scale, 0.1 kW on the aux load
+    assert res.parameters["fc_eff_scale"] == pytest.approx(0.88, rel=0.02)
+    assert res.parameters["aux_power_kw"] == pytest.approx(1.3, abs=0.1)
+
+
 def test_rows_written_as_new_files(tmp_path, camry16):
     v = apply_parameters(camry16, {"fc_eff_scale": 0.9}).replace(name="Calibrated Camry")
     csv_path = write_vehicle_csv([v], tmp_path / "cal.csv")

@@ -30,6 +30,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", default="fc_eff_scale,idle_fc_power_kw", help="parameters to fit, comma-separated")
     parser.add_argument("--objective", choices=("mae", "rmse"), default="mae",
                         help="mae = eq. 33 time-averaged absolute error (default), or rmse")
+    parser.add_argument("--method", choices=("powell", "nsga2"), default="powell",
+                        help="powell (scipy, pooled objective) or nsga2 (pymoo, one objective per recording)")
     parser.add_argument("--name", default=None, help="name of the calibrated vehicle")
     parser.add_argument("--out", type=Path, default=None, help="new workbook (.xlsx) or vehicle CSV (.csv)")
     parser.add_argument("--json", type=Path, default=None, help="write the calibration summary as JSON")
@@ -59,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(problems)
     vehicle = find_vehicle(args.vehicle, args.workbook)
     params = [p.strip() for p in args.params.split(",") if p.strip()]
-    res = calibrate(vehicle, args.tune, params, holdout=args.holdout, objective=args.objective, name=args.name)
+    res = calibrate(vehicle, args.tune, params, holdout=args.holdout, objective=args.objective, name=args.name,
+                    method=args.method)
     for k, v in res.parameters.items():
         print(f"{k}: {res.start[k]:.4g} -> {v:.4g}")
     for label, rows in (("tune", res.tune), ("holdout", res.holdout)):
