@@ -115,6 +115,9 @@ def test_sheet_row_to_param_set_and_registry():
     assert resolve_param_set(veh, Conditions(thermal=True, thermal_params=p)) == p
     with pytest.raises(InputError, match="bundled"):
         register_param_set(get_param_set("car_si"))
+    from fastsim_panel.thermal import params as thermal_params
+
+    thermal_params._REGISTERED.pop("my_car")  # the registry is per process: leave it clean for other tests
 
 
 def test_sheet_row_problems_name_file_sheet_row_column():
