@@ -59,7 +59,14 @@ README_LINES = (
     ("lists", "Efficiency maps are text lists like [0.10, 0.12, ...] with as many values as their power "
               "fractions (fc_pwr_out_perc: 12 by default, mc_pwr_out_perc: 11)."),
     ("sheet Thermal", "The bundled thermal parameter sets, one per row; copy a row, rename it and edit it "
-                      "to make your own set."),
+                      "to make your own set. Rows of this sheet (edited or new) are the sets this workbook's "
+                      "vehicles run with when the thermal model is on (fastsim-panel run --thermal)."),
+    ("thermal_param_set", "Per vehicle (Vehicles sheet, misc group): the name of a Thermal-sheet row or bundled "
+                          "set. Empty = the default of the vehicle class: car_si (gasoline conventional), "
+                          "car_diesel (diesel), hybrid (HEV), phev (PHEV), bev (BEV). The thermal model is off "
+                          "unless a run switches it on."),
+    ("new columns", "Not in FASTSim 2: stop_start_aux_battery (stop/start on the 12 V battery), trans_num_gears "
+                    "(transmission-dependent engine map), thermal_param_set. Empty = FASTSim's behaviour."),
     ("source", "FASTSim_py_veh_db.csv of fastsim 2.1.5, NREL, https://github.com/NREL/fastsim"),
     ("licence", "Apache-2.0, Copyright 2020 Alliance for Sustainable Energy, LLC (see LICENSE / NOTICE in "
                 "fastsim_panel/data/fastsim2)."),
