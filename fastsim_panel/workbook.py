@@ -893,6 +893,9 @@ def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None 
     Returns
     -------
     VehicleWorkbook
+        Each vehicle's ``thermal_param_set`` is checked against the ``Thermal`` sheet's
+        names and the bundled sets; the sheet's sets take effect for runs through
+        ``fastsim_panel.thermal.use_workbook_sets(wb)`` (the command line does this).
 
     Raises
     ------
