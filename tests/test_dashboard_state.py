@@ -171,6 +171,7 @@ def test_uploaded_cycle_is_offered_and_driven(app, tmp_path):
     text = "time_s,speed_mph\n" + "\n".join(f"{t},{v}" for t, v in enumerate(speeds))
     name = app.runs.add_cycle_bytes(text.encode(), "ramp.csv")
     assert name in app.runs.settings.param.cycles.objects and name in app.runs.settings.cycles
+    assert name in app.runs.cycle_names  # offered on the Thermal page too
     app.runs.settings.param.update(vehicles=[COROLLA], cycles=[name], with_label=False)
     [res] = app.runs.run()
     assert res.summary["dist_mi"] == pytest.approx(3165 / 3600, rel=1e-6)  # trace is met (gentle ramp)

@@ -263,9 +263,16 @@ class RunPage(Page):
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
                                                bar_color="success", css_classes=["run-progress"])
         self.status = pn.pane.Markdown("", css_classes=["run-status"])
+        s.param.watch(self._enable_inputs, ["thermal", "hot_start"])
+        self._enable_inputs()
         self.summary = pn.Column(sizing_mode="stretch_width")
         app.runs.param.watch(self._show_results, "results")
         self._show_results()
+
+    def _enable_inputs(self, *_):
+        s = self.app.runs.settings
+        self.hot.disabled = not s.thermal  # without the thermal model every start is warm
+        self.init_temp.disabled = not s.thermal or s.hot_start
 
     def _on_cycle_upload(self, event):
         if not self.cycle_upload.value:
@@ -375,9 +382,15 @@ class ThermalPage(Page):
         self.run_btn.on_click(self._on_run)
         self.pane = pn.pane.Bokeh(plots.thermal_figures(None, None, thermal_channels), sizing_mode="stretch_width")
         self.summary = pn.pane.Markdown("")
+        self.busy = pn.indicators.Progress(active=True, visible=False, sizing_mode="stretch_width")
+        app.runs.param.watch(self._on_cycles, "cycle_names")
+
+    def _on_cycles(self, event):
+        self.cycle.options = list(event.new)
 
     async def _on_run(self, event=None):
         self.run_btn.disabled = True
+        self.busy.visible = True
         self.summary.object = "Running..."
         await asyncio.sleep(0)
         try:
@@ -402,13 +415,15 @@ class ThermalPage(Page):
             self.pane.object = plots.thermal_figures(th.cold, th.hot, thermal_channels)
         finally:
             self.run_btn.disabled = False
+            self.busy.visible = False
 
     def view(self):
         missing = _missing("engine", "thermal")
         head = [missing] if missing else []
         return pn.Column(*head, pn.Row(self.vehicle, self.cycle, self.ambient,
                                        pn.Column(pn.Spacer(height=18), self.run_btn)),
-                         self.summary, self.pane, sizing_mode="stretch_width", css_classes=["page-thermal"])
+                         self.busy, self.summary, self.pane, sizing_mode="stretch_width",
+                         css_classes=["page-thermal"])
 
 
 # --------------------------------------------------------------------------- Validation
@@ -513,6 +528,7 @@ class DiagnosePage(Page):
         self.pane = pn.pane.Bokeh(plots.empty_figure("Measured vs simulated appears here after a diagnosis."),
                                   sizing_mode="stretch_width")
         self.findings = pn.Column(sizing_mode="stretch_width")
+        self.busy = pn.indicators.Progress(active=True, visible=False, sizing_mode="stretch_width")
 
     def _on_upload(self, event):
         if not self.upload.value:
@@ -527,6 +543,7 @@ class DiagnosePage(Page):
     async def _on_run(self, event=None):
         self.run_btn.disabled = True
         self.status.object = "Diagnosing (simulating candidate effects)..."
+        self.busy.visible = True
         await asyncio.sleep(0)
         try:
             report = self.app.diagnose.run()
@@ -537,6 +554,7 @@ class DiagnosePage(Page):
             self._show(report)
         finally:
             self.run_btn.disabled = False
+            self.busy.visible = False
 
     def _show(self, report):
         table = findings_frame(report)
@@ -553,7 +571,7 @@ class DiagnosePage(Page):
         head = [missing] if missing else []
         return pn.Column(*head, pn.Row(pn.Column(pn.pane.Markdown("**Recording**", margin=(0, 5)), self.upload),
                                        self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
-                         self.status, self.pane, self.findings, sizing_mode="stretch_width",
+                         self.busy, self.status, self.pane, self.findings, sizing_mode="stretch_width",
                          css_classes=["page-diagnose"])
 
 

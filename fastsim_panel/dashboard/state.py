@@ -387,6 +387,7 @@ class RunState(param.Parameterized):
     total = param.Integer(default=0, bounds=(0, None))
     running = param.Boolean(default=False)
     message = param.String(default="")
+    cycle_names = param.List(default=[], doc="cycles on offer: bundled, then uploaded")
 
     def __init__(self, store: VehicleStore, settings: RunSettings | None = None, **params):
         super().__init__(**params)
@@ -415,6 +416,7 @@ class RunState(param.Parameterized):
             names = list(mod.list_cycles())
         names += [n for n in self.uploaded_cycles if n not in names]
         self.settings.param.cycles.objects = names
+        self.cycle_names = names
         keep = [c for c in self.settings.cycles if c in names]
         if not keep:
             keep = [c for c in ("udds", "hwfet") if c in names] or names[:1]
