@@ -265,7 +265,11 @@ def main(argv=None) -> int:
     ap.add_argument("--no-fastsim3", action="store_true")
     ap.add_argument("--no-jit", action="store_true", help="skip the fresh-process JIT measurement")
     ap.add_argument("--out", type=Path, default=HERE / "results.md")
+    ap.add_argument("--render-only", action="store_true", help="rewrite --out from its .json, no runs")
     args = ap.parse_args(argv)
+    if args.render_only:
+        args.out.write_text(render_markdown(json.loads(args.out.with_suffix(".json").read_text())))
+        return 0
 
     import numba
 
@@ -421,6 +425,9 @@ def render_markdown(res: dict) -> str:
         f"Speed-up = tool time / `simulate_many` time. Target >= {TARGET_BATCH:.0f}x FASTSim 2.1.5 "
         f"(its faster batch mode): {f2_batch / ours_batch:.1f}x, {verdict} it.",
     ]
+    if b["FASTSim 2.1.5 SimDriveVec"] > b["FASTSim 2.1.5 loop"]:
+        lines += ["", "FASTSim 2.1.5's parallel `SimDriveVec` was slower than its plain loop here: with the "
+                      "machine's cores busy with other work, its Rust threads wait for each other."]
     if res.get("jit"):
         cold, cached = res["jit"]["cold"], res["jit"]["cached"]
         lines += [

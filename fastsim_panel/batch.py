@@ -463,7 +463,7 @@ def run_dataset(
 
 def run_chunk(
     vehicles: Sequence[Vehicle],
-    trips: Sequence[tuple[str, Cycle]],
+    trips: Sequence[tuple[str, Cycle | None]],
     conditions: Conditions,
     first_run: int,
     num_threads: int | None = None,
@@ -474,6 +474,7 @@ def run_chunk(
     Top-level so Dask can ship it to worker processes.  ``num_threads`` caps numba's
     threads in a worker (one thread per worker process avoids oversubscription);
     ``thermal_sets`` are user thermal parameter sets to register in the worker first.
+    A trip given as ``(path, None)`` is read here (a worker on the same file system).
     """
     if thermal_sets:
         _register_thermal_sets(thermal_sets)
@@ -481,6 +482,10 @@ def run_chunk(
         import numba
 
         numba.set_num_threads(max(1, min(num_threads, numba.config.NUMBA_NUM_THREADS)))
+    if any(c is None for _, c in trips):
+        from fastsim_panel.cycle import load_cycle
+
+        trips = [(f, load_cycle(f) if c is None else c) for f, c in trips]
     run_vehs = [v for _ in trips for v in vehicles]
     run_cycs = [c for _, c in trips for _ in vehicles]
     results = _simulate_pairs(run_vehs, run_cycs, conditions)
@@ -575,7 +580,10 @@ def _run_dask(kind, address, n_workers, vehs, todo, cond, finished) -> dict[str,
         futures = {}
 
         def submit(chunk: Chunk):
-            trips = _load_trips(chunk)
+            # a LocalCluster shares this file system: its workers parse the trip files in
+            # parallel; a remote cluster may not see them, so they are sent already read
+            trips = ([(f, None) for f in chunk.trip_files] if kind is Scheduler.PROCESSES
+                     else _load_trips(chunk))
             fut = client.submit(
                 run_chunk, vehs_future, trips, cond, chunk.first_run, threads, thermal_sets,
                 key=f"fastsim-chunk-{chunk.key[:24]}", pure=False,
