@@ -262,3 +262,20 @@ def test_validation_filter_by_powertrain():
     assert set(shown["powertrain"]) == {"BEV"} and len(shown) == 2
     # the share counts only the shown (BEV) vehicles that have a published kWh/mi
     assert app.validation.shares("comb_kwh_per_mi")["n"] == int(np.isfinite(shown["label_comb_kwh_per_mi"]).sum())
+
+
+def test_uploaded_workbook_is_used_and_its_other_sheets_kept_on_download(tmp_path):
+    from fastsim_panel.workbook import bundled_workbook_path
+
+    wb = openpyxl.load_workbook(bundled_workbook_path())
+    notes = wb.create_sheet("My notes")
+    notes["A1"], notes["B2"] = "fleet study", "=1+1"
+    path = tmp_path / "mine.xlsx"
+    wb.save(path)
+    store = st.VehicleStore()
+    store.load_bytes(path.read_bytes(), "mine.xlsx")
+    assert store.source == "mine.xlsx" and len(store.vehicles) == 70
+    assert store.set_cell(COROLLA, "glider_kg", 1200.0) is None
+    out = openpyxl.load_workbook(io.BytesIO(store.workbook_bytes()))
+    assert "My notes" in out.sheetnames
+    assert out["My notes"]["A1"].value == "fleet study" and out["My notes"]["B2"].value == "=1+1"
