@@ -279,3 +279,14 @@ def test_uploaded_workbook_is_used_and_its_other_sheets_kept_on_download(tmp_pat
     out = openpyxl.load_workbook(io.BytesIO(store.workbook_bytes()))
     assert "My notes" in out.sheetnames
     assert out["My notes"]["A1"].value == "fleet study" and out["My notes"]["B2"].value == "=1+1"
+
+
+def test_one_unsimulatable_vehicle_does_not_stop_the_fleet_validation():
+    app = st.DashboardState()
+    a, b = list(app.store.vehicles)[:2]
+    # bypass the workbook rules on purpose: a conventional car without an engine
+    app.store.vehicles = {a: app.store.vehicles[a].replace(fc_max_power_kw=0.0), b: app.store.vehicles[b]}
+    frame = app.validation.run()
+    assert list(frame["vehicle"]) == [a, b]
+    assert a in app.validation.failures and "fc_max_power_kw" in app.validation.failures[a]
+    assert np.isnan(frame.loc[0, "model_comb_mpgge"]) and np.isfinite(frame.loc[1, "model_comb_mpgge"])

@@ -472,6 +472,8 @@ class ValidationPage(Page):
             missing = self.app.validation.shares(metric)["no_model"]
             if missing:
                 notes.append(f"No model value for {axis} (not reached or not applicable): {', '.join(missing)}.")
+        for name, why in self.app.validation.failures.items():
+            notes.append(f"Could not simulate **{name}**: {why}")
         self.shares.object = ("| quantity | vehicles compared | within ±5 % | within ±10 % |\n"
                               "|---|---|---|---|\n" + "\n".join(lines) + "\n\n" + "  \n".join(notes))
 

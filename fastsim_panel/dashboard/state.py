@@ -639,6 +639,7 @@ class ValidationState(param.Parameterized):
     def __init__(self, store: VehicleStore, runs: RunState, **params):
         super().__init__(**params)
         self.store, self.runs = store, runs
+        self.failures: dict[str, str] = {}  # vehicle -> why its label values could not be computed
 
     def steps(self) -> Iterator[tuple[int, int]]:
         """Compute label values for every vehicle, yielding ``(done, total)``."""
@@ -648,8 +649,13 @@ class ValidationState(param.Parameterized):
         vehicles = list(self.store.vehicles.values())
         self.param.update(progress=0, total=len(vehicles))
         rows = []
+        self.failures = {}
         for i, v in enumerate(vehicles, 1):
-            row = self.runs.label_row(v)
+            try:
+                row = self.runs.label_row(v)
+            except (InputError, ValueError, ArithmeticError) as exc:  # one bad vehicle does not stop the fleet
+                self.failures[v.name] = problems_text(exc)
+                row = {"vehicle": v.name, "powertrain": v.powertrain.value}
             for metric, (model_key, target, _) in VALIDATION_METRICS.items():
                 if metric == "comb_mpgge" and v.powertrain is Powertrain.PHEV:
                     # a PHEV sticker's mpg is its gasoline-only, charge-sustaining value (as the
