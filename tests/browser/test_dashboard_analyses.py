@@ -47,6 +47,12 @@ def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
         assert set(names) == _published(column) - NO_MODEL_VALUE.get(metric, set()), metric
     page.locator(".page-validation").filter(has_text="within ±10 %").first.wait_for(timeout=10_000)
     screenshot(page, "validation")
+    # filter: hide the conventional vehicles; the scatter keeps only the others
+    page.locator(".validation-filter button", has_text="Conv").first.click()
+    page.wait_for_function("() => !Array.from(Bokeh.documents[0].get_model_by_name('validation_comb_mpgge')"
+                           ".data.powertrain).includes('Conv')", timeout=30_000)
+    left = page.evaluate(model_data_js("validation_comb_mpgge", "powertrain"))
+    assert left and set(left) <= {"HEV", "PHEV", "BEV"}
     assert console.errors == [], "\n".join(console.errors)
 
 
