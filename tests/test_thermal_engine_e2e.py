@@ -172,8 +172,9 @@ def test_cold_weather_fuel_economy_loss_matches_doe_fact_1164(wb, udds):
     nearly 40 % for all-electric vehicles.  Default parameter sets, UDDS cold start at both temperatures.
     Tolerances: conventional 15 +- 5 points (spans the 12 % and 15 % publications and car-to-car spread);
     BEV 40 +- 8 points (cabin parameters are estimates).  Hybrids: only the published ordering
-    (hybrid loss > conventional) is asserted, the model gives ~19 % (battery temperature effects are not
-    modelled, report 3.3.2)."""
+    (hybrid loss > conventional) is asserted here; with the engine heating the cabin the model gives
+    23-31 % (tests/test_thermal_workbook_hev_heat.py; battery temperature effects are not modelled,
+    report 3.3.2)."""
     conv = [_fe_loss(wb.vehicles[n], udds) for n in
             ("2012 Ford Fusion", "2016 TOYOTA Camry 4cyl 2WD", "2016 TOYOTA Corolla 4cyl 2WD")]
     for loss in conv:
