@@ -290,3 +290,17 @@ def test_one_unsimulatable_vehicle_does_not_stop_the_fleet_validation():
     assert list(frame["vehicle"]) == [a, b]
     assert a in app.validation.failures and "fc_max_power_kw" in app.validation.failures[a]
     assert np.isnan(frame.loc[0, "model_comb_mpgge"]) and np.isfinite(frame.loc[1, "model_comb_mpgge"])
+
+
+def test_metric_units_by_hand():
+    import pandas as pd
+
+    frame = pd.DataFrame({"vehicle": ["a", "b"], "mpgge": [30.0, float("nan")], "kwh_per_mi": [float("nan"), 0.25],
+                          "dist_mi": [7.45, 10.0], "range_mi": [float("nan"), 200.0]})
+    m = st.to_metric(frame)
+    assert list(m.columns) == ["vehicle", "l_per_100km", "kwh_per_100km", "dist_km", "range_km"]
+    # 100 x 3.785411784 L / (1.609344 km x 30) = 7.8405 L/100 km
+    assert m.loc[0, "l_per_100km"] == pytest.approx(7.84049, rel=1e-5)
+    assert m.loc[1, "kwh_per_100km"] == pytest.approx(0.25 * 100 / 1.609344, rel=1e-12)
+    assert m.loc[0, "dist_km"] == pytest.approx(7.45 * 1.609344, rel=1e-12)
+    assert np.isnan(m.loc[1, "l_per_100km"]) and np.isnan(m.loc[0, "range_km"])

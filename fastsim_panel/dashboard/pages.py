@@ -61,6 +61,10 @@ TITLES = {
     "adj_comb_mpgge": "combined [mpgge]", "adj_comb_kwh_per_mi": "combined [kWh/mi]", "range_mi": "range [mi]",
     "accel_0_60_s": "0-60 mph [s]", "rmse_kw": "RMSE after [kW]", "energy_error_pct": "energy error after [%]",
     "heldout_gain_pct": "held-out gain [%]",
+    "dist_km": "distance [km]", "l_per_100km": "fuel [L/100 km]", "kwh_per_100km": "electricity [kWh/100 km]",
+    "adj_udds_l_per_100km": "city [L/100 km]", "adj_hwy_l_per_100km": "highway [L/100 km]",
+    "adj_comb_l_per_100km": "combined [L/100 km]", "adj_comb_kwh_per_100km": "combined [kWh/100 km]",
+    "range_km": "range [km]",
 }
 
 
@@ -266,7 +270,9 @@ class RunPage(Page):
         s.param.watch(self._enable_inputs, ["thermal", "hot_start"])
         self._enable_inputs()
         self.summary = pn.Column(sizing_mode="stretch_width")
+        self.metric = pn.widgets.Checkbox.from_param(s.param.metric_units, label="Metric units (L/100 km, kWh/100 km)")
         app.runs.param.watch(self._show_results, "results")
+        s.param.watch(self._show_results, "metric_units")
         self._show_results()
 
     def _enable_inputs(self, *_):
@@ -310,11 +316,12 @@ class RunPage(Page):
         if not runs.results:
             self.summary[:] = [pn.pane.Markdown("*No results yet: choose vehicles and cycles and press Run.*")]
             return
+        metric = runs.settings.metric_units
         parts = [pn.pane.Markdown("### Cycle results"),
-                 _fmt_table(runs.summary_frame(), css_classes=["summary-table"])]
+                 _fmt_table(runs.summary_frame(metric), css_classes=["summary-table"])]
         if runs.label_rows:
             parts += [pn.pane.Markdown("### EPA label (adjusted) values, range and acceleration"),
-                      _fmt_table(runs.label_frame(), css_classes=["label-table"])]
+                      _fmt_table(runs.label_frame(metric), css_classes=["label-table"])]
         self.summary[:] = parts
 
     def view(self):
@@ -327,7 +334,7 @@ class RunPage(Page):
                    pn.Column(pn.pane.Markdown("**Upload a cycle** (CSV: time and speed columns)", margin=(0, 5)),
                              self.cycle_upload, width=320)),
             pn.Row(self.ambient, self.hot, self.init_temp, self.altitude, self.wind,
-                   pn.Column(self.thermal, self.with_label)),
+                   pn.Column(self.thermal, self.with_label, self.metric)),
             pn.Row(self.run_btn, self.status), self.progress,
             title="What to run", collapsible=False, sizing_mode="stretch_width")
         return pn.Column(*head, inputs, self.summary, sizing_mode="stretch_width", css_classes=["page-run"])

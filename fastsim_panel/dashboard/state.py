@@ -28,6 +28,7 @@ import pandas as pd
 import param
 
 from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.units import L_PER_GAL, M_PER_MI
 from fastsim_panel.vehicle import Powertrain, ValidationTargets, Vehicle
 
 # --------------------------------------------------------------------------- parts
@@ -344,6 +345,29 @@ LABEL_COLUMNS = ["vehicle", "powertrain", "adj_udds_mpgge", "adj_hwy_mpgge", "ad
                  "adj_comb_kwh_per_mi", "range_mi", "accel_0_60_s"]
 
 
+def to_metric(frame: pd.DataFrame) -> pd.DataFrame:
+    """Result table in metric units: ``*_mpgge`` [mi/gal gasoline equivalent] -> ``*_l_per_100km``
+    [L/100 km gasoline equivalent], ``*_kwh_per_mi`` -> ``*_kwh_per_100km``, ``*_mi`` -> ``*_km``.
+
+    L/100 km = 100 x (L per gallon) / (km per mile x mpgge) (design notes: fuel economy in
+    the units users read).  Column order is kept.
+    """
+    km_per_mi = M_PER_MI / 1000.0
+    out = {}
+    for col in frame.columns:
+        values = frame[col]
+        if col.endswith("mpgge"):
+            x = pd.to_numeric(values, errors="coerce")
+            out[col.removesuffix("mpgge") + "l_per_100km"] = (100.0 * L_PER_GAL / km_per_mi) / x.where(x > 0)
+        elif col.endswith("kwh_per_mi"):
+            out[col.removesuffix("kwh_per_mi") + "kwh_per_100km"] = pd.to_numeric(values, errors="coerce") * 100.0 / km_per_mi
+        elif col.endswith("_mi"):
+            out[col.removesuffix("_mi") + "_km"] = pd.to_numeric(values, errors="coerce") * km_per_mi
+        else:
+            out[col] = values
+    return pd.DataFrame(out)
+
+
 class RunSettings(param.Parameterized):
     """What to run and under which conditions (the Run page's inputs)."""
 
@@ -356,6 +380,7 @@ class RunSettings(param.Parameterized):
     headwind_mps = param.Number(default=0.0, bounds=(-30.0, 30.0), doc="headwind [m/s], negative = tailwind")
     thermal = param.Boolean(default=False, doc="thermal model on")
     with_label = param.Boolean(default=True, doc="also compute EPA label values and 0-60 mph")
+    metric_units = param.Boolean(default=False, doc="show L/100 km, kWh/100 km and km instead of mpgge, kWh/mi, mi")
 
     def conditions(self) -> dict:
         """Keyword arguments for ``engine.simulate`` (only those differing from base FASTSim)."""
@@ -512,19 +537,25 @@ class RunState(param.Parameterized):
             self._label_cache[vehicle] = row
         return dict(self._label_cache[vehicle], vehicle=vehicle.name)
 
-    def summary_frame(self) -> pd.DataFrame:
-        """One row per run of the last results: the engine's summary values."""
+    def summary_frame(self, metric: bool = False) -> pd.DataFrame:
+        """One row per run of the last results: the engine's summary values.
+
+        ``metric=True`` gives L/100 km (gasoline equivalent), kWh/100 km and km instead of
+        mpgge, kWh/mi and mi (see :func:`to_metric`).
+        """
         rows = []
         for r in self.results:
             s = r.summary
             row = {"vehicle": r.vehicle.name, "powertrain": r.vehicle.powertrain.value, "cycle": r.cycle.name}
             row.update({k: _num(s.get(k)) for k in SUMMARY_COLUMNS[3:]})
             rows.append(row)
-        return pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+        frame = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+        return to_metric(frame) if metric else frame
 
-    def label_frame(self) -> pd.DataFrame:
+    def label_frame(self, metric: bool = False) -> pd.DataFrame:
         """One row per vehicle of the last run: adjusted label values, range, 0-60 mph."""
-        return pd.DataFrame([{k: r.get(k) for k in LABEL_COLUMNS} for r in self.label_rows], columns=LABEL_COLUMNS)
+        frame = pd.DataFrame([{k: r.get(k) for k in LABEL_COLUMNS} for r in self.label_rows], columns=LABEL_COLUMNS)
+        return to_metric(frame) if metric else frame
 
     def export_bytes(self) -> bytes:
         """The results workbook (``excel_export.write_results``) of the last run."""
