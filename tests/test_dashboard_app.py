@@ -92,3 +92,15 @@ def test_app_builds_and_says_so_when_a_part_is_missing(monkeypatch):
     assert dash.state.store.vehicles == {} and dash.state.load_error
     # the Run page refuses to run with a message instead of raising
     assert dash.state.attempt(dash.state.runs.run) is None and dash.state.message_kind == "danger"
+
+
+def test_column_group_buttons_hide_and_show_workbook_groups(dash):
+    page = dash.pages["Vehicles"]
+    groups = page._groups()
+    assert list(groups)[:3] == ["vehicle", "fuel storage", "fuel converter"]  # the workbook's group order
+    page.show_groups.value = ["vehicle", "battery"]
+    hidden = set(page.table.hidden_columns)
+    assert "glider_kg" not in hidden and "ess_max_kwh" not in hidden
+    assert "fc_max_kw" in hidden and "val_comb_mpgge" in hidden
+    page.show_groups.value = list(groups)
+    assert page.table.hidden_columns == []

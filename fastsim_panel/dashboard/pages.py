@@ -127,6 +127,10 @@ class VehiclesPage(Page):
             formatters=self._formatters(), selectable="checkbox", pagination="local", page_size=15, sizing_mode="stretch_width",
             height=560, css_classes=["vehicles-table"], stylesheets=[TABLE_CSS])
         self.table.on_edit(self._on_edit)
+        groups = list(self._groups())
+        self.show_groups = pn.widgets.CheckButtonGroup(options=groups, value=groups, label="Column groups shown",
+                                                       css_classes=["group-filter"], color="primary", variant="outline")
+        self.show_groups.param.watch(self._on_groups, "value")
         store.param.watch(self._refresh, "revision")
         self._suppress = False
         self._update_info()
@@ -137,6 +141,10 @@ class VehiclesPage(Page):
             if c.name != self.name_column:
                 groups.setdefault(c.group, []).append(c.name)
         return groups
+
+    def _on_groups(self, event):
+        hidden = [c for g, cols in self._groups().items() if g not in event.new for c in cols]
+        self.table.hidden_columns = hidden
 
     def _formatters(self) -> dict:
         from bokeh.models.widgets.tables import NumberFormatter
@@ -235,8 +243,9 @@ class VehiclesPage(Page):
             pn.Column(self.new_powertrain, self.add_btn), pn.Column(pn.Spacer(height=20), self.dup_btn),
             pn.Column(pn.Spacer(height=20), self.del_btn), pn.Column(pn.Spacer(height=20), self.download),
             sizing_mode="stretch_width")
-        return pn.Column(*head, self.info, controls, self.table, sizing_mode="stretch_width",
-                         css_classes=["page-vehicles"])
+        return pn.Column(*head, self.info, controls,
+                         pn.Row(pn.pane.Markdown("**Column groups**", margin=(12, 5)), self.show_groups),
+                         self.table, sizing_mode="stretch_width", css_classes=["page-vehicles"])
 
 
 # --------------------------------------------------------------------------- Run
@@ -456,6 +465,7 @@ class ValidationPage(Page):
             for p, c in plots.POWERTRAIN_COLORS.items()), margin=(0, 10))
         self.shares = pn.pane.Markdown("")
         self.filter = pn.widgets.CheckButtonGroup.from_param(app.validation.param.powertrains, label="Powertrains",
+                                                             color="primary", variant="outline",
                                                              css_classes=["validation-filter"])
         app.validation.param.watch(self._draw, "powertrains")
         self._draw()
