@@ -13,7 +13,7 @@ Three panels:
 2. **throughput vs workers**: the same 512-run batch with 1 .. N numba threads in this
    process, and ``batch.run_dataset`` over trip files with a Dask ``LocalCluster`` of
    1 .. N worker processes (one thread each; cluster start-up excluded).
-3. **cost vs number of trips**: wall time of ``batch.run_dataset`` (in-process) for
+3. **cost vs number of trips**: CPU time (and wall time) of ``batch.run_dataset`` (in-process) for
    5 vehicles x 50 ... 800 synthetic real-world trips; a linear fit shows the cost per
    trip (it should be a straight line through about zero: no per-trip overhead that grows).
 
@@ -99,12 +99,22 @@ def fleet_run(n_trips: int, tmp: Path) -> dict:
 
 
 def _best_of(fn, repeats: int) -> float:
-    times = []
+    """Smallest wall time of ``repeats`` calls [s]."""
+    return _best_of_both(fn, repeats)[0]
+
+
+def _best_of_both(fn, repeats: int) -> tuple[float, float]:
+    """Smallest wall time and smallest CPU time (all threads of this process) of ``repeats`` calls [s].
+
+    CPU time is the cost that does not depend on what else the machine is doing.
+    """
+    walls, cpus = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return min(walls), min(cpus)
 
 
 def main(argv=None) -> int:
@@ -190,10 +200,11 @@ def main(argv=None) -> int:
                 out = tmp / f"trips{c}"
                 shutil.rmtree(out, ignore_errors=True)
                 return run_dataset(five, trips[:c], out, chunk_runs=500)
-            t = _best_of(once, max(1, args.repeats - 1))
+            t, cpu = _best_of_both(once, args.repeats)
             steps = sum(sum(1 for _ in open(p)) - 1 for p in trips[:c])
-            by_trips.append({"trips": c, "runs": c * len(five), "steps": steps * len(five), "wall_s": t})
-            print(f"trips {c:5d}: {t:7.2f} s", file=sys.stderr)
+            by_trips.append({"trips": c, "runs": c * len(five), "steps": steps * len(five), "wall_s": t,
+                             "cpu_s": cpu})
+            print(f"trips {c:5d}: {t:7.2f} s wall, {cpu:7.2f} s CPU", file=sys.stderr)
 
         # 4. a fleet through the command line: all 70 vehicles x thousands of trips
         fleet = None
@@ -204,11 +215,11 @@ def main(argv=None) -> int:
         shutil.rmtree(tmp, ignore_errors=True)
 
     x = np.array([r["trips"] for r in by_trips], float)
-    y = np.array([r["wall_s"] for r in by_trips])
+    y = np.array([r["cpu_s"] for r in by_trips])  # CPU time: the cost, independent of other load
     slope, intercept = np.polyfit(x, y, 1)
     resid = y - (slope * x + intercept)
     r2 = 1 - np.sum(resid**2) / np.sum((y - y.mean()) ** 2)
-    steps_per_s = statistics.median(r["steps"] / r["wall_s"] for r in by_trips)
+    steps_per_s = statistics.median(r["steps"] / r["cpu_s"] for r in by_trips)
     result = {
         "date_utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
         "cores": cores, "load_average_start": load_start, "load_average_end": os.getloadavg(),
@@ -253,10 +264,11 @@ def plot(res: dict) -> None:
     t = res["by_trips"]
     f = res["trips_fit"]
     x = np.array([r["trips"] for r in t])
-    ax[2].plot(x, [r["wall_s"] for r in t], "o", label="run_dataset, 5 vehicles")
+    ax[2].plot(x, [r["cpu_s"] for r in t], "o", label="run_dataset, 5 vehicles: CPU time")
+    ax[2].plot(x, [r["wall_s"] for r in t], "x", color="gray", label="wall time (shared machine)")
     ax[2].plot(x, f["s_per_trip"] * x + f["intercept_s"], "-",
-               label=f"linear fit: {f['s_per_trip'] * 1e3:.1f} ms/trip, R²={f['r2']:.4f}")
-    ax[2].set(xlabel="trips (5-30 min each)", ylabel="wall time [s]", title="cost vs number of trips",
+               label=f"linear fit (CPU): {f['s_per_trip'] * 1e3:.1f} ms/trip, R²={f['r2']:.4f}")
+    ax[2].set(xlabel="trips (5-30 min each)", ylabel="time [s]", title="cost vs number of trips",
               xlim=(0, None), ylim=(0, None))
     ax[2].legend(fontsize=8)
     fig.suptitle(f"fastsim_panel batch scaling ({res['date_utc']}, load avg {res['load_average_start'][0]:.1f})",
@@ -290,12 +302,13 @@ def render(res: dict) -> str:
                   "|---:|---:|---:|",
                   *[f"| {r['workers']} | {r['runs_per_s']:.0f} | {r['steps_per_s'] / 1e6:.2f} |"
                     for r in res["by_dask_workers"]]]
-    lines += ["", "| trips | runs | wall time |", "|---:|---:|---:|",
-              *[f"| {r['trips']} | {r['runs']} | {r['wall_s']:.2f} s |" for r in res["by_trips"]],
+    lines += ["", "| trips | runs | CPU time | wall time |", "|---:|---:|---:|---:|",
+              *[f"| {r['trips']} | {r['runs']} | {r['cpu_s']:.2f} s | {r['wall_s']:.2f} s |"
+                for r in res["by_trips"]],
               "",
-              f"Linear fit: {f['s_per_trip'] * 1e3:.2f} ms per trip (5 vehicles), intercept "
+              f"Linear fit of CPU time: {f['s_per_trip'] * 1e3:.2f} ms per trip (5 vehicles), intercept "
               f"{f['intercept_s']:.2f} s, R² = {f['r2']:.4f}; {f['median_steps_per_s'] / 1e6:.2f} M "
-              "simulated vehicle-seconds per second of wall time."]
+              "simulated vehicle-seconds per CPU second."]
     fl = res.get("fleet_cli")
     if fl:
         lines += ["", f"## Fleet through the command line ({fl['trips']} trips x all bundled vehicles)", "",
