@@ -39,6 +39,13 @@ TABLE_CSS = """
 .tabulator-cell.tabulator-editable:hover {background: #f3faf6;}
 """
 
+#: FileDownload ignores its colour in Panel 1.9.4; style its button directly
+DOWNLOAD_CSS = """
+.bk-btn, .bk-btn.bk-btn-default {background-color: #14694f !important; border-color: #14694f !important;
+                                  color: white !important; font-weight: 500;}
+.bk-btn:hover, .bk-btn.bk-btn-default:hover {background-color: #0b3d2e !important;}
+"""
+
 #: least time between progress-bar updates sent to the browser [s]
 PROGRESS_INTERVAL_S = 0.25
 
@@ -116,7 +123,7 @@ class VehiclesPage(Page):
         self.del_btn.on_click(self._on_remove)
         self.download = pn.widgets.FileDownload(callback=self._workbook_bytes, filename="vehicles_edited.xlsx",
                                                 label="Download edited workbook", css_classes=["wb-download"],
-                                                color="success")
+                                                stylesheets=[DOWNLOAD_CSS])
         self.info = pn.pane.Markdown("", margin=(0, 10))
         self.columns = table_columns()
         self.name_column = next((c.name for c in self.columns if c.field == "name"), "name")
@@ -635,10 +642,11 @@ class ExportPage(Page):
     def __init__(self, app: DashboardState):
         super().__init__(app)
         self.download = pn.widgets.FileDownload(callback=self._xlsx, filename="fastsim_panel_results.xlsx",
-                                                label="Download results workbook (.xlsx)", color="primary",
-                                                css_classes=["export-download"], width=320)
+                                                label="Download results workbook (.xlsx)",
+                                                css_classes=["export-download"], width=320, stylesheets=[DOWNLOAD_CSS])
         self.csv = pn.widgets.FileDownload(callback=self._csv, filename="fastsim_panel_summary.csv",
-                                           label="Download summary (.csv)", css_classes=["csv-download"], width=240)
+                                           label="Download summary (.csv)", css_classes=["csv-download"], width=240,
+                                           stylesheets=[DOWNLOAD_CSS])
         self.info = pn.pane.Markdown("")
         self.preview = pn.Column(sizing_mode="stretch_width")
         app.runs.param.watch(self._update, "results")
