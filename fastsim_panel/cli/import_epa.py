@@ -18,7 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", nargs="?", default=None,
                         help="EPA test-car list CSV (default: the bundled 2022 list)")
     parser.add_argument("--out", required=True, help="new workbook to write (.xlsx)")
-    parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    parser.add_argument("--force", "--overwrite", dest="overwrite", action="store_true",
+                        help="replace --out if it exists")
     parser.add_argument("--rejected-csv", default=None,
                         help="also write the rejected configurations to this CSV")
 

@@ -47,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "'fit' half of this fleet (default: the values fitted on the bundled 2022 list)")
     parser.add_argument("--limit", type=int, default=None,
                         help="validate only the first N vehicles (quick look)")
-    parser.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+    parser.add_argument("--force", "--overwrite", dest="overwrite", action="store_true",
+                        help="replace existing outputs")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -60,7 +61,7 @@ def _check_out(path: str | None, suffixes: tuple[str, ...], overwrite: bool):
     if p.suffix.lower() not in suffixes:
         raise InputError(Problem(f"output must end in {' or '.join(suffixes)}", file=str(p)))
     if p.exists() and not overwrite:
-        raise InputError(Problem("output file already exists; choose a new name (or pass --overwrite)",
+        raise InputError(Problem("output file already exists; choose a new name (or pass --force)",
                                  file=str(p)))
     if not p.resolve().parent.exists():
         raise InputError(Problem(f"output folder '{p.resolve().parent}' does not exist", file=str(p)))
