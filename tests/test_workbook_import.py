@@ -12,7 +12,8 @@ import pytest
 from fastsim_panel.cli import main
 from fastsim_panel.workbook import bundled_workbook_path, load_workbook, read_fastsim_csv
 
-VEHDB = Path("/work/shared/data/fastsim2/vehdb")
+# ../shared beside the checkout (as laid for sessions and CI)
+VEHDB = Path(__file__).resolve().parents[2] / "shared" / "data" / "fastsim2" / "vehdb"
 needs_vehdb = pytest.mark.skipif(not VEHDB.is_dir(), reason="FASTSim vehdb files not available")
 
 SINGLE = """,Param Name,Param Value,Param Source / Comments
