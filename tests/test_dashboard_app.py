@@ -8,10 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# bokeh 3.9 calls DataFrame.reset_index(inplace=True), deprecated in pandas 3.1 (not our code)
-pytestmark = pytest.mark.filterwarnings("ignore:The inplace keyword:DeprecationWarning",
-                                        "ignore::pandas.errors.Pandas4Warning")
-
 pn = pytest.importorskip("panel")
 from bokeh.document import Document  # noqa: E402
 

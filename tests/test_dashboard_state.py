@@ -304,3 +304,36 @@ def test_metric_units_by_hand():
     assert m.loc[1, "kwh_per_100km"] == pytest.approx(0.25 * 100 / 1.609344, rel=1e-12)
     assert m.loc[0, "dist_km"] == pytest.approx(7.45 * 1.609344, rel=1e-12)
     assert np.isnan(m.loc[1, "l_per_100km"]) and np.isnan(m.loc[0, "range_km"])
+
+
+def test_uploaded_workbook_thermal_sheet_takes_effect_for_runs(tmp_path):
+    """An edited Thermal-sheet set (car_si with twice the engine's thermal mass) is the set the
+    dashboard's vehicles run with, as ``fastsim-panel run`` does (thermal/workbook_sets.py rules:
+    a redefined bundled set is registered as ``car_si@<digest>``); the bundled set is untouched."""
+    from fastsim_panel.thermal import get_param_set
+    from fastsim_panel.thermal import params as thermal_params
+    from fastsim_panel.workbook import bundled_workbook_path
+
+    saved = dict(thermal_params._REGISTERED)
+    try:
+        base = get_param_set("car_si")
+        book = openpyxl.load_workbook(bundled_workbook_path())
+        ws = book["Thermal"]
+        head = {c.value: c.column for c in ws[1]}
+        row = next(r for r in range(2, ws.max_row + 1) if ws.cell(r, head["name"]).value == "car_si")
+        ws.cell(row, head["fc_thermal_mass_kj_per_k"], 2 * base.fc_thermal_mass_kj_per_k)
+        path = tmp_path / "thermal_edit.xlsx"
+        book.save(path)
+        store = st.VehicleStore()
+        store.load_bytes(path.read_bytes(), "thermal_edit.xlsx")
+        fusion = store.vehicles["2012 Ford Fusion"]
+        assert fusion.thermal_param_set is not None and fusion.thermal_param_set.startswith("car_si@")
+        assert get_param_set(fusion.thermal_param_set).fc_thermal_mass_kj_per_k == pytest.approx(
+            2 * base.fc_thermal_mass_kj_per_k, rel=1e-12)  # float written to and read from the cell
+        assert get_param_set("car_si") == base
+        # the bundled workbook's sheet equals the bundled sets: nothing changes
+        store.load()
+        assert store.vehicles["2012 Ford Fusion"].thermal_param_set is None
+    finally:
+        thermal_params._REGISTERED.clear()
+        thermal_params._REGISTERED.update(saved)

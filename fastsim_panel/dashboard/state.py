@@ -216,6 +216,11 @@ class VehicleStore(param.Parameterized):
         if mod is None:
             raise InputError(missing_part("workbook"))
         wb = _load_workbook_cached(mod, path)
+        thermal = part("thermal")
+        if thermal is not None:
+            # the workbook's Thermal sheet sets take effect for its vehicles, as on the command line
+            # (cli/run.py load_vehicles); registering the same sets again is a no-op
+            wb = thermal.use_workbook_sets(wb)
         if not wb.vehicles:
             raise InputError(Problem("the workbook holds no vehicles", file=str(path or "")))
         self._template = Path(path) if path is not None else None
