@@ -70,6 +70,149 @@ def _scale_mc_map(veh: Vehicle, scale: float) -> Vehicle:
     return veh.replace(mc_eff_map=tuple(float(x) for x in eff), mc_power_out_frac=tuple(float(x) for x in frac))
 
 
+#: output fractions of the motor map written by :func:`motor_map_with_no_load_loss`: dense at low load,
+#: where a constant loss dominates, then FASTSim's default points (vehicle.MC_POWER_OUT_FRAC_DEFAULT)
+MC_NO_LOAD_FRAC = (0.0, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.08, 0.10, 0.15, 0.20, 0.30, 0.40, 0.60, 0.80, 1.00)
+
+
+def motor_map_with_no_load_loss(veh: Vehicle, no_load_loss_kw: float,
+                                eff_inf: float | None = None) -> tuple[tuple, tuple]:
+    """Motor map whose loss is the base map's plus a constant no-load loss.
+
+    The electrical input for a mechanical output ``P`` becomes
+
+        P_in = P / eta_base(P) + P_0,    eta(P) = 1 / (1 / eta_base(P) + P_0 / P),
+
+    the usual two-term loss split of a permanent-magnet drive: load-independent iron,
+    bearing and inverter switching losses ``P_0`` plus the load-proportional losses of the
+    base map.  FASTSim's default motor map (a 1990s large-motor curve shifted to a 0.95 peak)
+    is 0.86-0.88 efficient at 2-4 % load; the BMW i3's battery power against its recorded motor
+    torque x shaft speed shows 0.80 at 3 kW and 0.84 at 7 kW (tests/data/diagnose/RESULTS.md).
+    FASTSim evaluates the map at the 1 % grid point below the output (1 % at the smallest
+    outputs), so the value at zero output is never used; it is set to the 1 % value.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        Vehicle whose map (or FASTSim's default) is the base.
+    no_load_loss_kw : float
+        Constant loss ``P_0`` [kW].
+    eff_inf : float, optional
+        Use a constant ``eta_base = eff_inf`` [-] instead of the vehicle's map (the model of
+        :func:`fit_drivetrain_losses`).
+
+    Returns
+    -------
+    frac, eff : tuple of float
+        Output fractions [-] (:data:`MC_NO_LOAD_FRAC`) and efficiencies [-].
+    """
+    from fastsim_panel.engine.components import mc_eff_map
+
+    frac0, eff0 = mc_eff_map(veh) if eff_inf is None else (np.array([0.0, 1.0]), np.array([eff_inf, eff_inf]))
+    frac = np.asarray(MC_NO_LOAD_FRAC)
+    p_kw = np.maximum(frac, frac[1]) * veh.mc_max_power_kw
+    eff = 1.0 / (1.0 / np.interp(frac, frac0, eff0) + no_load_loss_kw / p_kw)
+    eff[0] = eff[1]
+    return tuple(float(x) for x in frac), tuple(float(x) for x in np.clip(eff, 0.01, 0.995))
+
+
+@dataclass(frozen=True)
+class DrivetrainLosses:
+    """Electric drivetrain losses measured from recorded shaft and battery power.
+
+    Attributes
+    ----------
+    base_load_kw : float
+        Battery power at standstill beyond the recorded HVAC loads (12 V DC-DC converter,
+        control units, pumps, fans) [kW].
+    no_load_loss_kw : float
+        Constant loss while driving under traction (iron, bearing, inverter switching) [kW].
+    eff_inf : float
+        Motor + inverter efficiency at high load, without the constant loss [-].
+    regen_eff : float
+        Mean shaft-to-battery efficiency while regenerating [-] (reported; FASTSim applies
+        the traction map to regeneration).
+    rmse_kw : float
+        Per-second scatter of the battery power about the loss model while moving [kW].
+    n_standstill_s, n_moving_s : int
+        Seconds used for the base load and for the loss fit.
+    """
+
+    base_load_kw: float
+    no_load_loss_kw: float
+    eff_inf: float
+    regen_eff: float
+    rmse_kw: float
+    n_standstill_s: int
+    n_moving_s: int
+
+
+def fit_drivetrain_losses(speed_mps: np.ndarray, shaft_kw: np.ndarray, battery_kw: np.ndarray,
+                          hvac_kw: np.ndarray | float = 0.0, stop_margin_s: int = 2) -> DrivetrainLosses:
+    """Measure base load and motor losses from recorded shaft power and battery power.
+
+    The battery power of an electric vehicle is modelled as
+
+        P_batt - P_hvac = P_base + P_shaft / eta_inf + P_0     (P_shaft > 0, traction)
+        P_batt - P_hvac = P_base + P_shaft * eta_regen          (P_shaft < 0, regeneration)
+
+    ``P_base`` is the mean over standstill seconds (speed zero for ``stop_margin_s`` seconds
+    either side: no traction, no transients); ``P_0``, ``eta_inf`` and ``eta_regen`` are then a
+    bounded least-squares fit over the moving seconds.  No road-load model is involved, so the
+    drivetrain is separated from mass, rolling resistance and drag (which are fitted to the shaft
+    power, see ``scripts/calibrate_i3.py``).  Several recordings: concatenate their arrays.
+
+    Parameters
+    ----------
+    speed_mps : ndarray
+        Vehicle speed [m/s].
+    shaft_kw : ndarray
+        Motor shaft power, e.g. recorded torque x shaft speed [kW].
+    battery_kw : ndarray
+        Battery terminal power, positive discharging [kW].
+    hvac_kw : ndarray or float
+        Recorded HVAC power drawn from the battery [kW].
+    stop_margin_s : int
+        Stopped seconds required either side of a standstill second.
+
+    Returns
+    -------
+    DrivetrainLosses
+
+    Raises
+    ------
+    InputError
+        arrays of different lengths, non-finite values, or too few standstill (< 30 s) or
+        traction (< 60 s) seconds.
+    """
+    from scipy.ndimage import maximum_filter1d
+    from scipy.optimize import least_squares
+
+    v = np.asarray(speed_mps, float)
+    pm = np.asarray(shaft_kw, float)
+    pb = np.asarray(battery_kw, float) - np.broadcast_to(np.asarray(hvac_kw, float), v.shape)
+    if not (len(v) == len(pm) == len(pb)):
+        raise InputError(Problem(f"speed, shaft power and battery power must have equal lengths, got "
+                                 f"{len(v)}, {len(pm)}, {len(pb)}"))
+    ok = np.isfinite(v) & np.isfinite(pm) & np.isfinite(pb)
+    stop = ok & (maximum_filter1d(np.where(np.isfinite(v), v, 1.0), 2 * stop_margin_s + 1, mode="nearest") < 0.1)
+    moving = ok & (v >= 0.1) & (np.abs(pm) > 0.05)
+    if stop.sum() < 30 or np.sum(moving & (pm > 0)) < 60:
+        raise InputError(Problem(f"drivetrain losses need >= 30 standstill and >= 60 traction seconds, got "
+                                 f"{int(stop.sum())} and {int(np.sum(moving & (pm > 0)))}"))
+    base = float(np.mean(pb[stop]))
+    x_pm, y = pm[moving], pb[moving] - base
+
+    def resid(x):
+        p0, e_inf, e_reg = x
+        return np.where(x_pm > 0, x_pm / e_inf + p0, x_pm * e_reg) - y
+
+    fit = least_squares(resid, [0.5, 0.95, 0.9], bounds=([0.0, 0.6, 0.3], [5.0, 1.0, 1.0]))
+    p0, e_inf, e_reg = (float(x) for x in fit.x)
+    return DrivetrainLosses(base, p0, e_inf, e_reg, float(np.sqrt(np.mean(fit.fun ** 2))),
+                            int(stop.sum()), int(moving.sum()))
+
+
 #: parameters that can be calibrated; scales are relative to the starting vehicle
 PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
     Parameter("fc_eff_scale", "-", (0.6, 1.4), "multiplier on the fuel-converter efficiency map"),
@@ -82,6 +225,8 @@ PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
     Parameter("mc_eff_scale", "-", (0.8, 1.1), "multiplier on the motor efficiency map"),
     Parameter("ess_round_trip_eff", "-", (0.8, 0.995), "battery round-trip efficiency"),
     Parameter("max_regen", "-", (0.2, 1.0), "maximum fraction of braking energy recovered"),
+    Parameter("mc_no_load_loss_kw", "kW", (0.0, 3.0),
+              "constant motor/inverter loss added to the motor map (motor_map_with_no_load_loss)"),
 )}
 
 
@@ -122,13 +267,18 @@ def apply_parameters(vehicle: Vehicle, values: dict[str, float], base: Vehicle |
     """
     base = vehicle if base is None else base
     out = vehicle
-    for name, value in values.items():
+    for name, value in sorted(values.items(), key=lambda kv: kv[0] == "mc_no_load_loss_kw"):
         if name == "fc_eff_scale":
             scaled = _scale_fc_map(base, value)
             out = out.replace(fc_eff_map=scaled.fc_eff_map, fc_power_out_frac=scaled.fc_power_out_frac)
         elif name == "mc_eff_scale":
             scaled = _scale_mc_map(base, value)
             out = out.replace(mc_eff_map=scaled.mc_eff_map, mc_power_out_frac=scaled.mc_power_out_frac)
+        elif name == "mc_no_load_loss_kw":
+            # on the scaled map when mc_eff_scale is fitted too: proportional + constant loss
+            scaled = _scale_mc_map(base, values["mc_eff_scale"]) if "mc_eff_scale" in values else base
+            frac, eff = motor_map_with_no_load_loss(scaled, value)
+            out = out.replace(mc_eff_map=eff, mc_power_out_frac=frac)
         else:
             out = out.replace(**{name: float(value)})
     return out
@@ -138,6 +288,8 @@ def current_value(vehicle: Vehicle, name: str) -> float:
     """Starting value of a parameter (1 for scales; the vehicle's mass for ``mass_override_kg``)."""
     if name in ("fc_eff_scale", "mc_eff_scale"):
         return 1.0
+    if name == "mc_no_load_loss_kw":
+        return 0.0
     if name == "mass_override_kg" and vehicle.mass_override_kg is None:
         from fastsim_panel.engine.components import vehicle_mass_kg
 
@@ -392,6 +544,32 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
 
     return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
                              score(tune), score(hold), start, n_eval, extra.get("thermal_params"))
+
+
+def score(vehicle: Vehicle, recordings: Sequence, *, reference: Vehicle | None = None,
+          channel: str | None = None, conditions: dict | Callable | None = None,
+          simulate_fn: Callable | None = None, max_lag_s: int = 5) -> list[dict]:
+    """Score a vehicle on recordings the way :func:`calibrate` scores its held-out set.
+
+    The sensor delay and lag of each recording are estimated with ``reference`` (default
+    ``vehicle``), e.g. the public-specification vehicle, so that before / after compare alike.
+
+    Returns
+    -------
+    list of dict
+        Per recording: ``name``, ``lag_s``, ``sensor_tau_s``, ``before`` (``reference``) and
+        ``after`` (``vehicle``) metrics ``mae_kw``, ``rmse_kw``, ``energy_error_pct``.
+    """
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate as simulate_fn
+    reference = vehicle if reference is None else reference
+    cond = conditions if callable(conditions) else dict(conditions or {})
+    prep = _prepare(recordings, reference, channel, simulate_fn, cond, max_lag_s)
+    before = _simulate_all(reference, {}, prep, simulate_fn)
+    after = _simulate_all(vehicle, {}, prep, simulate_fn)
+    return [{"name": p.name, "lag_s": p.lag_s, "sensor_tau_s": p.tau_s,
+             "before": _metrics(p.measured_kw, b, p.valid), "after": _metrics(p.measured_kw, a, p.valid)}
+            for p, b, a in zip(prep, before, after, strict=True)]
 
 
 def _nsga2(per_recording: Callable, pooled: Callable, n_var: int, x0: np.ndarray, n_gen: int,

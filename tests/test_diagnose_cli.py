@@ -32,7 +32,8 @@ def test_diagnose_cli_json_html(tmp_path, workbook, capsys):
     assert "hvac_load" in out and "unexplained:" in out
     d = json.loads(out_json.read_text())
     assert d["vehicle"] == "2014 BMW i3 60Ah" and d["channel"] == "battery_power_kw"
-    assert d["findings"][0]["effect"] == "hvac_load"
+    # the heater and the winter rolling resistance (tests/test_diagnose_real.py), in either order
+    assert "hvac_load" in [f["effect"] for f in d["findings"]]
     assert {"rmse_kw", "energy_error_pct"} <= set(d["baseline"]) and d["mismatch"]
     assert "<html" in out_html.read_text().lower()
 

@@ -58,12 +58,48 @@ def test_i3_winter_heating(vehicles):
     hidden = [c for c in ("heating_power_kw", "ambient_temp_c", "cabin_temp_c", "battery_temp_c",
                           "elevation_m") if c in rec.channels]
     rep = diagnose(rec.without(*hidden), vehicles["2014 BMW i3 60Ah"])
+    print(rep.effects, [f.parameters for f in rep.findings])
+    assert "hvac_load" in rep.effects
+    aux = next(f for f in rep.findings if f.effect == "hvac_load").parameters["aux_kw"]
+    # the fitted load is the recorded heater power (1.45 kW mean) within +-30 %: the HVAC load is
+    # measured at standstill above the summer-calibrated 0.5 kW base load (12 V DC-DC, pumps,
+    # control units); in January that base load differs by lights, fans, seat/mirror heating that
+    # the heater channel does not see, a few hundred W = ~30 % of the heater power
+    assert 0.7 * heating_kw <= aux <= 1.3 * heating_kw
+    # the rest of the winter excess grows with speed: cold, winter-tyred rolling resistance
+    assert rep.effects[:2] in (["hvac_load", "rolling_resistance"], ["rolling_resistance", "hvac_load"])
+    assert abs(rep.final["energy_error_pct"]) < 5.0  # the two explain the trip's energy
+
+
+def test_i3_winter_excess_is_road_load_in_shaft_power(vehicles):
+    # independent evidence for the rolling_resistance finding above: the recorded motor torque x
+    # shaft speed (not used by the diagnosis) exceeds the summer-calibrated model's shaft power
+    # while cruising, which no electrical (heating) load can do
+    import sys
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from calibrate_i3 import shaft_power_kw
+
+    from fastsim_panel.engine import simulate
+
+    rec = load_recording(SHARED / "bmw_i3" / "TripB16.csv")
+    res = simulate(vehicles["2014 BMW i3 60Ah"], rec.to_cycle())
+    v = rec.speed_mps
+    cruise = (v > 10.0) & (np.abs(np.gradient(v)) < 0.15)
+    recorded = float(np.mean(shaft_power_kw(rec)[cruise]))
+    model = float(np.mean(np.asarray(res.mc_out_kw)[cruise]))
+    print(f"B16 cruise shaft power recorded {recorded:.2f} kW, summer model {model:.2f} kW")
+    # more than 20 % above: well beyond the ~5 % of tyre radius / ratio uncertainty in the shaft speed
+    assert recorded > 1.2 * model
+
+
+def test_i3_summer_ac(vehicles):
+    rec = load_recording(SHARED / "bmw_i3" / "TripA01.csv")
+    ac_kw = float(np.nanmean(rec.channels["ac_power_kw"]))
+    rep = diagnose(rec.without("ac_power_kw"), vehicles["2014 BMW i3 60Ah"])
     assert rep.effects[0] == "hvac_load"
-    aux = rep.findings[0].parameters["aux_kw"]
-    # the fitted load covers the recorded heater power; it is larger by the calibrated model's
-    # own offset on the summer trips (~1 kW beyond the recorded AC on TripA01) plus cold-battery
-    # losses the heater channel does not see: allow heater power + 2 kW
-    assert heating_kw <= aux <= heating_kw + 2.0
+    # recorded AC mean 1.61 kW; same +-30 % reasoning as the winter heater (base-load variation)
+    assert 0.7 * ac_kw <= rep.findings[0].parameters["aux_kw"] <= 1.3 * ac_kw
 
 
 def test_i3_summer_grade(vehicles):

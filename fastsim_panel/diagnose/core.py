@@ -33,7 +33,10 @@ from fastsim_panel.diagnose.effects import (
 from fastsim_panel.errors import InputError, Problem
 
 #: measured channel -> SimResult attribute holding the same quantity
-CHANNELS = {"fuel_power_kw": "fuel_kw", "battery_power_kw": "ess_kw"}
+CHANNELS = {"fuel_power_kw": "fuel_kw", "battery_power_kw": "ess_kw",
+            # motor shaft power (recorded torque x shaft speed): separates road load from drivetrain
+            # losses in calibration (scripts/calibrate_i3.py); only used when asked for by name
+            "motor_power_kw": "mc_out_kw"}
 
 
 @dataclass

@@ -186,8 +186,12 @@ def _best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np
 
 
 def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Callable[[float], dict],
-               current: dict) -> tuple[float, np.ndarray, float, np.ndarray]:
+               current: dict, select: np.ndarray | None = None) -> tuple[float, np.ndarray, float, np.ndarray]:
     """Fit one scalar parameter by simulated grid + parabola, with fold-wise held-out scores.
+
+    ``select`` (optional boolean mask): choose the parameter by the per-second SSE over these
+    seconds only (e.g. standstill for an HVAC load) instead of the smoothed SSE over all valid
+    seconds; the held-out scores are still taken over all valid seconds of the test folds.
 
     Returns
     -------
@@ -201,16 +205,23 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         Held-out SSE per fold.
     """
     grid_arr = np.asarray(sorted(grid), float)
-    preds = np.array([ctx.lowpass(ctx.run(merge_conditions(current, to_conditions(p)))) for p in grid_arr])
+    raw = np.array([ctx.run(merge_conditions(current, to_conditions(p))) for p in grid_arr])
+    preds = np.array([ctx.lowpass(r) for r in raw])
     meas = ctx.lowpass(ctx.measured_kw)
     fold_sse = np.zeros(ctx.n_folds)
     for k in range(ctx.n_folds):
         train = ctx.valid & (ctx.folds != k)
         test = ctx.valid & (ctx.folds == k)
-        p_k = _best_on(grid_arr, preds, meas, train)
+        if select is not None and np.any(select & train):
+            p_k = _best_on(grid_arr, raw, ctx.measured_kw, select & train)
+        else:
+            p_k = _best_on(grid_arr, preds, meas, train)
         pred_k = _interp_pred(grid_arr, preds, p_k)
         fold_sse[k] = np.sum((meas[test] - pred_k[test]) ** 2)
-    best = _refine(ctx, grid_arr, preds, to_conditions, current)
+    if select is not None:
+        best = _best_on(grid_arr, raw, ctx.measured_kw, select & ctx.valid)
+    else:
+        best = _refine(ctx, grid_arr, preds, to_conditions, current)
     predicted = ctx.run(merge_conditions(current, to_conditions(best)))
     return best, predicted, float(fold_sse.sum()), fold_sse
 
@@ -335,10 +346,41 @@ class _Scalar(Effect):
                          folds, {"delta_kw": pred - current_pred})
 
 
+#: standstill seconds (with the neighbouring +-``STANDSTILL_MARGIN_S`` also stopped) from which
+#: an HVAC load is measured directly, when a recording has at least ``MIN_STANDSTILL_S`` of them
+STANDSTILL_MARGIN_S = 2
+MIN_STANDSTILL_S = 60
+
+
+def standstill_core(ctx: FitContext) -> np.ndarray:
+    """Valid seconds stopped with ``STANDSTILL_MARGIN_S`` stopped seconds either side [bool]."""
+    from scipy.ndimage import maximum_filter1d
+
+    width = 2 * STANDSTILL_MARGIN_S + 1
+    return ctx.valid & (maximum_filter1d(np.asarray(ctx.speed_mps, float), width, mode="nearest") < 0.1)
+
+
 class HvacLoad(_Scalar):
+    """A constant auxiliary (heating / air-conditioning) load.
+
+    When the recording stops for at least ``MIN_STANDSTILL_S`` seconds the load is fitted on
+    those seconds only: stopped, an electric vehicle's battery (or an idling engine) supplies
+    nothing but the auxiliaries, so the standstill residual measures the missing load directly,
+    while a trip-wide fit would also absorb speed-dependent misses (winter rolling resistance,
+    drivetrain losses) that other effects model.  Shorter stops: fitted on all seconds.
+    """
+
     name = "hvac_load"
     param = "aux_kw"
     grid = (0.0, 0.4, 0.8, 1.2, 1.8, 2.5, 3.5, 5.0, 7.0)
+
+    def fit(self, ctx, current, current_pred):
+        stop = standstill_core(ctx)
+        select = stop if int(stop.sum()) >= MIN_STANDSTILL_S else None
+        best, pred, cv, folds = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
+                                           select=select)
+        return EffectFit(self.name, {self.param: round(best, 4)}, self.conditions_for(best), pred, cv,
+                         folds, {"delta_kw": pred - current_pred, "from_standstill": select is not None})
 
     def plausible(self, fit, ctx=None, residual_kw=None):
         if ctx is None or residual_kw is None:
