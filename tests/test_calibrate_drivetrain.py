@@ -10,7 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fastsim_panel.calibrate import (apply_parameters, fit_drivetrain_losses, motor_map_with_no_load_loss)
+from fastsim_panel.calibrate import (
+    apply_parameters,
+    fit_drivetrain_losses,
+    motor_map_with_no_load_loss,
+)
 from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import Powertrain, Vehicle, mc_eff_curve
 
