@@ -584,7 +584,81 @@ def label_fe(vehicle: Vehicle, adjustment: str = "2017", *, accel: bool = True) 
     return label_many([vehicle], adjustment, accel=accel)[0]
 
 
+# --------------------------------------------------------------------------- label vs sticker
+
+#: EPA coefficients of a comparison with the stickers: by model year, as the stickers were
+VALIDATION_ADJUSTMENT = "auto"
+
+#: columns of :func:`validation_row`
+VALIDATION_COLUMNS = (
+    "vehicle_name", "powertrain", "metric", "model_fe", "epa_fe", "fe_err_pct",
+    "model_accel_0_60_s", "epa_accel_0_60_s", "accel_err_pct",
+)
+
+
+def _err_pct(model: float | None, epa: float | None) -> float:
+    if model is None or epa is None or not (math.isfinite(model) and math.isfinite(epa)) or epa == 0:
+        return math.nan
+    return 100.0 * (model / epa - 1.0)
+
+
+def _nan(x) -> float:
+    return math.nan if x is None else float(x)
+
+
+def validation_row(vehicle: Vehicle, label: LabelResult) -> dict:
+    """Modelled label values of ``vehicle`` next to its published (sticker) values.
+
+    One fuel-economy quantity per vehicle, the one its sticker states: adjusted combined
+    kWh/mi from the wall for a BEV, the charge-sustaining (gasoline-only) combined mpgge for
+    a PHEV (FASTSim's ``val_comb_mpgge`` of a PHEV is its gasoline sticker value), the
+    adjusted combined mpgge otherwise; and the 0-60 mph time.  The ``validate`` command and
+    the dashboard's Validation page both use this row, so they count the same vehicles.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        With its published values in ``vehicle.validation``.
+    label : LabelResult
+        Its label, e.g. :func:`label_fe` with :data:`VALIDATION_ADJUSTMENT`.
+
+    Returns
+    -------
+    dict
+        Keys :data:`VALIDATION_COLUMNS`: ``metric`` (``comb_mpgge``, ``cs_comb_mpgge`` or
+        ``comb_kwh_per_mi``), ``model_fe`` / ``epa_fe`` [mpgge or kWh/mi], ``fe_err_pct`` =
+        100 (model / published - 1) [%], ``model_accel_0_60_s`` / ``epa_accel_0_60_s`` [s],
+        ``accel_err_pct`` [%]; NaN where a value is missing.
+    """
+    val = vehicle.validation
+    if vehicle.powertrain == Powertrain.BEV:
+        metric, model, epa = "comb_kwh_per_mi", label.adj_comb_kwh_per_mi, val.comb_kwh_per_mi
+    elif vehicle.powertrain == Powertrain.PHEV:
+        metric, model, epa = "cs_comb_mpgge", label.adj_cs_comb_mpgge, val.comb_mpgge
+    else:
+        metric, model, epa = "comb_mpgge", label.adj_comb_mpgge, val.comb_mpgge
+    return {
+        "vehicle_name": vehicle.name, "powertrain": vehicle.powertrain.value, "metric": metric,
+        "model_fe": _nan(model), "epa_fe": _nan(epa), "fe_err_pct": _err_pct(model, epa),
+        "model_accel_0_60_s": _nan(label.accel_0_60_s), "epa_accel_0_60_s": _nan(val.accel_0_60_s),
+        "accel_err_pct": _err_pct(label.accel_0_60_s, val.accel_0_60_s),
+    }
+
+
+def within_shares(errors_pct) -> tuple[int, float, float]:
+    """(number compared, share within 5 %, share within 10 %) of the finite errors [%].
+
+    The bands of the FASTSim Validation Report (Gonder et al. 2021, section 3.2); NaN
+    shares when no error is finite.
+    """
+    e = [abs(x) for x in errors_pct if x is not None and math.isfinite(x)]
+    if not e:
+        return 0, math.nan, math.nan
+    return len(e), sum(x <= 5 for x in e) / len(e), sum(x <= 10 for x in e) / len(e)
+
+
 __all__ = [
+    "VALIDATION_ADJUSTMENT", "VALIDATION_COLUMNS", "validation_row", "within_shares",
     "ADJUSTMENTS", "AdjustmentCoefficients", "CycleRun", "LABEL_COLUMNS", "LabelResult", "PhevCycleLabel",
     "adjust_kwh_per_mi", "adjust_mpgge", "adjust_mpgge_capped", "adjustment_coefficients", "combine_kwh_per_mi",
     "combine_mpgge", "label_fe", "label_from_runs", "label_many", "model_year", "phev_cycle_label", "phev_regen_soc_buffer", "utility_factor",

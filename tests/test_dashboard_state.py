@@ -220,10 +220,42 @@ def test_validation_frame_one_row_per_vehicle(tmp_path):
     frame = app.validation.run()
     assert list(frame["vehicle"]) == keep
     for metric, (_, target, _) in st.VALIDATION_METRICS.items():
-        published = [getattr(app.store.vehicles[n].validation, target) for n in keep]
+        # a vehicle's published value is in the plot of its sticker's unit: kWh/mi for a BEV only
+        published = [getattr(app.store.vehicles[n].validation, target)
+                     if (metric == "comb_kwh_per_mi") == (app.store.vehicles[n].powertrain is Powertrain.BEV)
+                     or metric == "accel_0_60_s" else None for n in keep]
         assert [None if np.isnan(x) else x for x in frame[f"label_{metric}"]] == published
     sh = app.validation.shares("comb_mpgge")
     assert sh["n"] == int(np.isfinite(frame["label_comb_mpgge"]).sum())
+
+
+def test_validation_counts_what_the_validate_command_counts(tmp_path, capsys):
+    """Same comparison as `fastsim-panel validate`: one fuel-economy quantity per vehicle, EPA
+    coefficients by model year, a PHEV's gasoline-only value."""
+    from fastsim_panel.cli import main
+
+    names = ["2016 TOYOTA Corolla 4cyl 2WD", "2016 Leaf 24 kWh", "2016 CHEVROLET Volt"]
+    app = st.DashboardState()
+    for name in list(app.store.vehicles):
+        if name not in names:
+            app.store.remove(name)
+    frame = app.validation.run().set_index("vehicle").loc[names].reset_index()
+    # published stickers (FASTSim vehicle database): Corolla 31 mpg, Leaf 0.296 kWh/mi, Volt 42 mpg gasoline
+    assert frame["epa_fe"].tolist() == pytest.approx([31.0, 0.296, 42.0])
+    assert frame["metric"].tolist() == ["comb_mpgge", "comb_kwh_per_mi", "cs_comb_mpgge"]
+    fe = app.validation.shares("fe")
+    assert fe["n"] == 3
+    assert app.validation.shares("comb_mpgge")["n"] + app.validation.shares("comb_kwh_per_mi")["n"] == 3
+    out = tmp_path / "validation.csv"
+    assert main(["validate", "--vehicles", ",".join(names), "-q", "--out", str(out)]) == 0
+    import pandas as pd
+
+    cli = pd.read_csv(out).set_index("vehicle_name").loc[names].reset_index()
+    # same numbers (CSV round trip: 15+ significant digits)
+    assert frame["model_fe"].tolist() == pytest.approx(cli["model_fe"].tolist(), rel=1e-12)
+    assert "fuel economy: 3 vehicles" in capsys.readouterr().out
+    errors = np.abs(cli["fe_err_pct"].to_numpy())
+    assert fe["within_5"] == pytest.approx(np.mean(errors <= 5)) and fe["within_10"] == pytest.approx(np.mean(errors <= 10))
 
 
 def test_thermal_cold_start_uses_more_fuel(app):

@@ -17,7 +17,6 @@ as the stickers were.  Vehicles without a published value get empty cells.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -29,11 +28,9 @@ from fastsim_panel.cli.run import (
     write_table,
 )
 
-#: output columns
-VALIDATION_COLUMNS = (
-    "vehicle_name", "powertrain", "metric", "model_fe", "epa_fe", "fe_err_pct",
-    "model_accel_0_60_s", "epa_accel_0_60_s", "accel_err_pct",
-)
+# the comparison itself lives in label.py (the dashboard's Validation page uses it too)
+from fastsim_panel.label import VALIDATION_COLUMNS, validation_row  # noqa: F401  (public here before)
+from fastsim_panel.label import within_shares as shares
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,44 +45,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output file; default: CSV on stdout")
     parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
-
-
-def _err_pct(model: float | None, epa: float | None) -> float:
-    if model is None or epa is None or not (math.isfinite(model) and math.isfinite(epa)) or epa == 0:
-        return math.nan
-    return 100.0 * (model / epa - 1.0)
-
-
-def _nan(x) -> float:
-    return math.nan if x is None else float(x)
-
-
-def validation_row(vehicle, label) -> dict:
-    """One output row from a vehicle and its :class:`fastsim_panel.label.LabelResult`."""
-    from fastsim_panel.vehicle import Powertrain
-
-    val = vehicle.validation
-    if vehicle.powertrain == Powertrain.BEV:
-        metric, model, epa = "comb_kwh_per_mi", label.adj_comb_kwh_per_mi, val.comb_kwh_per_mi
-    elif vehicle.powertrain == Powertrain.PHEV:
-        # a PHEV sticker's mpg (FASTSim's val_comb_mpgge) is its gasoline-only, charge-sustaining value
-        metric, model, epa = "cs_comb_mpgge", label.adj_cs_comb_mpgge, val.comb_mpgge
-    else:
-        metric, model, epa = "comb_mpgge", label.adj_comb_mpgge, val.comb_mpgge
-    return {
-        "vehicle_name": vehicle.name, "powertrain": vehicle.powertrain.value, "metric": metric,
-        "model_fe": model, "epa_fe": _nan(epa), "fe_err_pct": _err_pct(model, epa),
-        "model_accel_0_60_s": label.accel_0_60_s, "epa_accel_0_60_s": _nan(val.accel_0_60_s),
-        "accel_err_pct": _err_pct(label.accel_0_60_s, val.accel_0_60_s),
-    }
-
-
-def shares(errors_pct) -> tuple[int, float, float]:
-    """(number compared, share within 5 %, share within 10 %) of finite errors."""
-    e = [abs(x) for x in errors_pct if math.isfinite(x)]
-    if not e:
-        return 0, math.nan, math.nan
-    return len(e), sum(x <= 5 for x in e) / len(e), sum(x <= 10 for x in e) / len(e)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -485,7 +485,9 @@ class ValidationPage(Page):
                 fig.update(frame)
         if frame is None:
             return
-        for metric, (_, _, axis) in VALIDATION_METRICS.items():
+        quantities = [("fe", "fuel economy, as `fastsim-panel validate` (mpgge; kWh/mi for BEVs)"),
+                      *((m, axis) for m, (_, _, axis) in VALIDATION_METRICS.items())]
+        for metric, axis in quantities:
             sh = self.app.validation.shares(metric)
             if sh["n"]:
                 lines.append(f"| {axis} | {sh['n']} | {100 * sh['within_5']:.0f} % | {100 * sh['within_10']:.0f} % |")
@@ -526,9 +528,10 @@ class ValidationPage(Page):
         missing = _missing("engine", "label")
         head = [missing] if missing else []
         intro = pn.pane.Markdown(
-            "Model versus the published values in the workbook (`val_*` columns) for every vehicle: "
-            "combined EPA-adjusted fuel economy, electricity consumption and 0-60 mph time. "
-            "Shaded: ±5 % and ±10 % of the published value.")
+            "Model versus the published values in the workbook (`val_*` columns) for every vehicle, "
+            "as `fastsim-panel validate` compares them: combined EPA-adjusted fuel economy (coefficients "
+            "by model year; a PHEV's gasoline-only, charge-sustaining value), a BEV's electricity "
+            "consumption from the wall and 0-60 mph time. Shaded: ±5 % and ±10 % of the published value.")
         return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress,
                          pn.Row(pn.pane.Markdown("**Show**", margin=(12, 5)), self.filter), self.shares, self.legend,
                          self.plots,

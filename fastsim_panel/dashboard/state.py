@@ -647,11 +647,14 @@ def thermal_channels(result) -> dict[str, np.ndarray]:
 
 
 VALIDATION_METRICS = {
-    # metric: (label field, ValidationTargets field, axis title)
-    "comb_mpgge": ("adj_comb_mpgge", "comb_mpgge", "combined fuel economy [mpgge]"),
-    "comb_kwh_per_mi": ("adj_comb_kwh_per_mi", "comb_kwh_per_mi", "combined consumption [kWh/mi]"),
-    "accel_0_60_s": ("accel_0_60_s", "accel_0_60_s", "0-60 mph [s]"),
+    # plotted metric: (validation_row metrics shown in it, ValidationTargets field, axis title)
+    "comb_mpgge": (("comb_mpgge", "cs_comb_mpgge"), "comb_mpgge", "combined fuel economy [mpgge]"),
+    "comb_kwh_per_mi": (("comb_kwh_per_mi",), "comb_kwh_per_mi", "combined consumption [kWh/mi]"),
+    "accel_0_60_s": ((), "accel_0_60_s", "0-60 mph [s]"),
 }
+
+#: vehicles labelled per engine call of the fleet validation (one progress step each)
+VALIDATION_CHUNK = 8
 
 
 def within_share(model: np.ndarray, published: np.ndarray, tol: float) -> float:
@@ -663,8 +666,34 @@ def within_share(model: np.ndarray, published: np.ndarray, tol: float) -> float:
     return float(np.mean(np.abs(model[ok] / published[ok] - 1.0) <= tol))
 
 
+def validation_frame_row(vehicle: Vehicle, comparison: dict) -> dict:
+    """One Validation-page row from ``label.validation_row`` output.
+
+    Keeps the comparison's columns (``metric, model_fe, epa_fe, fe_err_pct, ...``) and adds
+    ``model_<m>`` / ``label_<m>`` for each plotted metric of :data:`VALIDATION_METRICS`: the
+    fuel-economy pair lands in the plot of its unit (mpgge, incl. a PHEV's charge-sustaining
+    value; kWh/mi for a BEV), NaN in the other.
+    """
+    row = {"vehicle": vehicle.name, "powertrain": vehicle.powertrain.value, **comparison}
+    for metric, (fe_metrics, _, _) in VALIDATION_METRICS.items():
+        if metric == "accel_0_60_s":
+            model, published = comparison.get("model_accel_0_60_s"), comparison.get("epa_accel_0_60_s")
+        elif comparison.get("metric") in fe_metrics:
+            model, published = comparison.get("model_fe"), comparison.get("epa_fe")
+        else:
+            model, published = None, None
+        row[f"model_{metric}"], row[f"label_{metric}"] = _num(model), _num(published)
+    return row
+
+
 class ValidationState(param.Parameterized):
-    """Model versus published label values for the whole fleet."""
+    """Model versus published label values for the whole fleet.
+
+    The same comparison as ``fastsim-panel validate``: EPA coefficients by model year
+    (:data:`fastsim_panel.label.VALIDATION_ADJUSTMENT`), one fuel-economy quantity per vehicle
+    (:func:`fastsim_panel.label.validation_row`) and the shares of
+    :func:`fastsim_panel.label.within_shares`, so both count the same vehicles.
+    """
 
     frame = param.DataFrame(default=None, allow_None=True)
     powertrains = param.ListSelector(default=[p.value for p in Powertrain], objects=[p.value for p in Powertrain],
@@ -676,32 +705,50 @@ class ValidationState(param.Parameterized):
         super().__init__(**params)
         self.store, self.runs = store, runs
         self.failures: dict[str, str] = {}  # vehicle -> why its label values could not be computed
+        self._cache: dict[Vehicle, dict] = {}  # vehicle -> validation_row (Vehicles are immutable)
+
+    def _label_chunk(self, mod: ModuleType, vehicles: list[Vehicle]) -> None:
+        """Compare ``vehicles`` (one engine call; one at a time if one cannot be simulated)."""
+        todo = [v for v in vehicles if v not in self._cache]
+        try:
+            labels = list(zip(todo, mod.label_many(todo, mod.VALIDATION_ADJUSTMENT, accel=True), strict=True))
+        except InputError:
+            labels = []
+            for v in todo:
+                try:
+                    labels.append((v, mod.label_fe(v, mod.VALIDATION_ADJUSTMENT, accel=True)))
+                except (InputError, ValueError, ArithmeticError) as exc:  # one bad vehicle does not stop the fleet
+                    self.failures[v.name] = problems_text(exc)
+        for v, lab in labels:
+            self._cache[v] = mod.validation_row(v, lab)
 
     def steps(self) -> Iterator[tuple[int, int]]:
-        """Compute label values for every vehicle, yielding ``(done, total)``."""
+        """Compare every vehicle with its published values, yielding ``(done, total)``."""
         missing = missing_part("engine", "label")
         if missing:
             raise InputError(missing)
+        mod = part("label")
         vehicles = list(self.store.vehicles.values())
         self.param.update(progress=0, total=len(vehicles))
-        rows = []
         self.failures = {}
-        for i, v in enumerate(vehicles, 1):
-            try:
-                row = self.runs.label_row(v)
-            except (InputError, ValueError, ArithmeticError) as exc:  # one bad vehicle does not stop the fleet
-                self.failures[v.name] = problems_text(exc)
-                row = {"vehicle": v.name, "powertrain": v.powertrain.value}
-            for metric, (model_key, target, _) in VALIDATION_METRICS.items():
-                if metric == "comb_mpgge" and v.powertrain is Powertrain.PHEV:
-                    # a PHEV sticker's mpg is its gasoline-only, charge-sustaining value (as the
-                    # `validate` command compares it)
-                    model_key = "adj_cs_comb_mpgge"
-                row[f"model_{metric}"] = _num(row.get(model_key))
-                row[f"label_{metric}"] = _num(getattr(v.validation, target))
-            rows.append(row)
-            self.progress = i
-            yield i, len(vehicles)
+        for start in range(0, len(vehicles), VALIDATION_CHUNK):
+            chunk = vehicles[start:start + VALIDATION_CHUNK]
+            self._label_chunk(mod, chunk)
+            self.progress = start + len(chunk)
+            yield self.progress, len(vehicles)
+        empty = {"metric": None, "model_fe": math.nan, "epa_fe": math.nan, "fe_err_pct": math.nan,
+                 "model_accel_0_60_s": math.nan, "epa_accel_0_60_s": math.nan, "accel_err_pct": math.nan}
+        rows = []
+        for v in vehicles:
+            comparison = self._cache.get(v)
+            if comparison is None:  # could not be simulated: published values only
+                comparison = dict(empty, vehicle_name=v.name, powertrain=v.powertrain.value,
+                                  epa_fe=_num(v.validation.comb_kwh_per_mi if v.powertrain is Powertrain.BEV
+                                              else v.validation.comb_mpgge),
+                                  epa_accel_0_60_s=_num(v.validation.accel_0_60_s))
+                comparison["metric"] = {Powertrain.BEV: "comb_kwh_per_mi",
+                                        Powertrain.PHEV: "cs_comb_mpgge"}.get(v.powertrain, "comb_mpgge")
+            rows.append(validation_frame_row(v, comparison))
         self.frame = pd.DataFrame(rows)
 
     def run(self) -> pd.DataFrame:
@@ -716,16 +763,24 @@ class ValidationState(param.Parameterized):
         return self.frame[self.frame["powertrain"].isin(self.powertrains)].reset_index(drop=True)
 
     def shares(self, metric: str) -> dict[str, float]:
-        """Share of shown vehicles within 5 % and 10 % of the published value, and the pair count."""
+        """Share of shown vehicles within 5 % and 10 % of the published value, and the pair count.
+
+        ``metric`` is a plotted metric of :data:`VALIDATION_METRICS`, or ``"fe"``: every shown
+        vehicle's fuel-economy quantity, the count ``fastsim-panel validate`` prints.
+        """
         frame = self.shown()
         if frame is None or frame.empty:
             return {"n": 0, "within_5": float("nan"), "within_10": float("nan"), "no_model": []}
-        m = frame[f"model_{metric}"].to_numpy(float)
-        p = frame[f"label_{metric}"].to_numpy(float)
-        n = int(np.sum(np.isfinite(m) & np.isfinite(p)))
+        if metric == "fe":
+            m, p = frame["model_fe"].to_numpy(float), frame["epa_fe"].to_numpy(float)
+            n, s5, s10 = part("label").within_shares(frame["fe_err_pct"].to_numpy(float).tolist())
+        else:
+            m = frame[f"model_{metric}"].to_numpy(float)
+            p = frame[f"label_{metric}"].to_numpy(float)
+            n = int(np.sum(np.isfinite(m) & np.isfinite(p)))
+            s5, s10 = within_share(m, p, 0.05), within_share(m, p, 0.10)
         no_model = list(frame.loc[np.isfinite(p) & ~np.isfinite(m), "vehicle"])
-        return {"n": n, "within_5": within_share(m, p, 0.05), "within_10": within_share(m, p, 0.10),
-                "no_model": no_model}
+        return {"n": n, "within_5": s5, "within_10": s10, "no_model": no_model}
 
 
 # --------------------------------------------------------------------------- diagnose
