@@ -783,6 +783,199 @@ class ValidationState(param.Parameterized):
         return {"n": n, "within_5": s5, "within_10": s10, "no_model": no_model}
 
 
+# --------------------------------------------------------------------------- EPA fleet validation
+
+#: columns a ``validation.csv`` (``fastsim-panel validate-fleet``) must have for the fleet view
+FLEET_COLUMNS = ("name", "make", "model", "powertrain", "gears", "trans_group", "drive_code",
+                 "physics", "procedure", "modelled_mpgge", "measured_mpgge", "error_pct")
+#: procedures offered in the fleet view (label: EPA test)
+FLEET_PROCEDURES = {"ftp": "FTP-75 (city)", "hwfet": "HWFET (highway)"}
+#: physics variants offered, in this order, when the rows have them
+FLEET_PHYSICS = ("base", "thermal", "extended")
+#: vehicles simulated per call of ``epa.validate_fleet`` (one progress step each)
+FLEET_CHUNK = 10
+
+
+#: transmission groups of ``epa.trans_group`` in the order of their gear counts
+_TRANS_ORDER = {"CVT": 0, "<=6": 1, "7-8": 2, "9-10": 3}
+
+
+def _choices(values) -> list[str]:
+    """Distinct filter values as text, sorted naturally (numbers by value, groups by gears)."""
+    def key(v: str):
+        if v in _TRANS_ORDER:
+            return (0, float(_TRANS_ORDER[v]), v)
+        return (1, float(v), v) if v.replace(".", "", 1).isdigit() else (2, 0.0, v)
+    return sorted({str(v) for v in values}, key=key)
+
+
+def _gears_text(value) -> str:
+    """Number of gears as filter text (``"8"``; a CVT's 1 as written in the rows)."""
+    try:
+        return str(int(float(value)))
+    except (TypeError, ValueError):
+        return str(value)
+
+
+class FleetValidationState(param.Parameterized):
+    """EPA test cars, model versus measured, one point per tested configuration.
+
+    Rows are :func:`fastsim_panel.epa.validate_fleet` rows: loaded from the ``validation.csv``
+    that ``fastsim-panel validate-fleet`` writes, or computed here from a fleet workbook that
+    ``fastsim-panel import-epa`` writes (base and extended physics, the extended values the
+    bundled 2022 list fitted: no refit, so each vehicle is independent of the others).
+    :meth:`points` is :func:`fastsim_panel.epa.fleet_points` of the chosen physics and
+    procedure, filtered by powertrain, transmission group and drive.
+    """
+
+    rows = param.DataFrame(default=None, allow_None=True, doc="validate_fleet rows")
+    source = param.String(default="", doc="file the rows came from")
+    physics = param.Selector(default="extended", objects=list(FLEET_PHYSICS))
+    procedure = param.Selector(default="ftp", objects=list(FLEET_PROCEDURES))
+    powertrains = param.ListSelector(default=[], objects=[], doc="powertrains shown")
+    trans_groups = param.ListSelector(default=[], objects=[], doc="transmission groups shown (CVT, <=6, ...)")
+    gears = param.ListSelector(default=[], objects=[], doc="numbers of gears shown")
+    drives = param.ListSelector(default=[], objects=[], doc="drive codes shown (F, R, A, 4, P)")
+    progress = param.Integer(default=0)
+    total = param.Integer(default=0)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.rejected: list[str] = []  # fleet-workbook vehicles that could not be validated, with the reason
+
+    # ---- loading
+    def set_rows(self, rows: pd.DataFrame, source: str) -> None:
+        """Show ``rows`` (checked as :meth:`load_csv_bytes` checks a file); every filter value on."""
+        rows = self._checked(rows, source)
+        have = [p for p in FLEET_PHYSICS if p in set(rows["physics"])]
+        if not have:
+            raise InputError(Problem(f"no rows of physics {', '.join(FLEET_PHYSICS)}", file=source, column="physics"))
+        self.param.physics.objects = have
+        physics = self.physics if self.physics in have else ("extended" if "extended" in have else have[0])
+        one = rows.drop_duplicates("name")
+        filters = {"powertrains": _choices(one["powertrain"]), "trans_groups": _choices(one["trans_group"]),
+                   "gears": _choices(_gears_text(g) for g in one["gears"]), "drives": _choices(one["drive_code"])}
+        for name, values in filters.items():
+            self.param[name].objects = values
+        self.param.update(rows=rows, source=source, physics=physics, **filters)
+
+    @staticmethod
+    def _checked(rows: pd.DataFrame, source: str) -> pd.DataFrame:
+        missing = [c for c in FLEET_COLUMNS if c not in rows.columns]
+        if missing:
+            raise InputError([Problem("column missing (write the table with 'fastsim-panel validate-fleet')",
+                                      file=source, column=c) for c in missing])
+        rows = rows.copy()
+        problems = []
+        for c in ("modelled_mpgge", "measured_mpgge", "error_pct"):
+            num = pd.to_numeric(rows[c], errors="coerce")
+            bad = rows.index[num.isna() & rows[c].notna() & (rows[c].astype(str).str.strip() != "")]
+            problems += [Problem(f"must be a number, got {rows.at[i, c]!r}", file=source, column=c, row=int(i) + 2)
+                         for i in bad[:5]]
+            rows[c] = num
+        if problems:
+            raise InputError(problems)
+        for c in ("name", "powertrain", "trans_group", "drive_code", "physics", "procedure"):
+            rows[c] = rows[c].astype(str).str.strip()
+        return rows
+
+    def load_csv_bytes(self, data: bytes, filename: str) -> None:
+        """Load an uploaded ``validation.csv`` (``fastsim-panel validate-fleet --out``)."""
+        try:
+            rows = pd.read_csv(io.BytesIO(data))
+        except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+            raise InputError(Problem(f"not a readable CSV table: {exc}", file=filename)) from None
+        self.set_rows(rows, filename)
+
+    def fleet_steps(self, data: bytes, filename: str,
+                    physics: tuple[str, ...] = ("base", "extended")) -> Iterator[tuple[int, int]]:
+        """Validate an uploaded fleet workbook (``fastsim-panel import-epa --out``), yielding ``(done, total)``.
+
+        ``epa.validate_fleet`` on chunks of :data:`FLEET_CHUNK` vehicles without refitting
+        (the same rows as one call: each vehicle uses only the fitted defaults).  A chunk
+        whose simulation fails is redone per vehicle; a vehicle that still fails is listed
+        in :attr:`rejected`.
+        """
+        epa = importlib.import_module("fastsim_panel.epa")
+        path = _atomic_bytes_to_file(data, Path(filename).suffix or ".xlsx")
+        try:
+            vehicles, tests = epa.read_fleet_workbook(path)
+        except InputError as exc:
+            raise _rename_file(exc, filename) from None
+        finally:
+            path.unlink(missing_ok=True)
+        variants = [epa.Physics[p.upper()] for p in physics]
+        self.param.update(progress=0, total=len(vehicles))
+        parts, rejected = [], []
+
+        def one(vs, ts):
+            return epa.validate_fleet(vs, ts, physics=variants, progress=False)[0]
+
+        for start in range(0, len(vehicles), FLEET_CHUNK):
+            vs, ts = vehicles[start:start + FLEET_CHUNK], tests.iloc[start:start + FLEET_CHUNK]
+            try:
+                parts.append(one(vs, ts))
+            except (InputError, ValueError, ArithmeticError):
+                for k, v in enumerate(vs):
+                    try:
+                        parts.append(one([v], ts.iloc[k:k + 1]))
+                    except (InputError, ValueError, ArithmeticError) as exc:  # one bad car does not stop the fleet
+                        rejected.append(f"{v.name}: {problems_text(exc)}")
+            self.progress = start + len(vs)
+            yield self.progress, len(vehicles)
+        rows = pd.concat([p for p in parts if len(p)], ignore_index=True) if any(len(p) for p in parts) else None
+        if rows is None:
+            raise InputError(Problem("no vehicle of the fleet has a measured FTP or HWFET that could be simulated",
+                                     file=filename))
+        self.set_rows(rows, filename)
+        self.rejected = rejected
+
+    def load_fleet_bytes(self, data: bytes, filename: str) -> None:
+        """Validate an uploaded fleet workbook to completion (no progress reporting)."""
+        for _ in self.fleet_steps(data, filename):
+            pass
+
+    def load_bytes(self, data: bytes, filename: str) -> None:
+        """An uploaded ``validation.csv`` or fleet workbook (``.xlsx``), by its extension."""
+        suffix = Path(filename).suffix.lower()
+        if suffix == ".csv":
+            self.load_csv_bytes(data, filename)
+        elif suffix in (".xlsx", ".xlsm"):
+            self.load_fleet_bytes(data, filename)
+        else:
+            raise InputError(Problem("upload the validation.csv of 'fastsim-panel validate-fleet' or the "
+                                     "fleet workbook (.xlsx) of 'fastsim-panel import-epa'", file=filename))
+
+    # ---- what is shown
+    def points(self) -> pd.DataFrame | None:
+        """``epa.fleet_points`` of the chosen physics and procedure, filtered (``None`` before loading)."""
+        if self.rows is None:
+            return None
+        epa = importlib.import_module("fastsim_panel.epa")
+        pts = epa.fleet_points(self.rows, self.physics, self.procedure)
+        keep = (pts["powertrain"].astype(str).isin(self.powertrains)
+                & pts["trans_group"].astype(str).isin(self.trans_groups)
+                & pts["gears"].map(_gears_text).isin(self.gears)
+                & pts["drive_code"].astype(str).isin(self.drives))
+        return pts[keep].reset_index(drop=True)
+
+    def shares(self) -> dict:
+        """Shown points with a finite error: count and shares within 5 % and 10 % (``epa.fleet_points`` flags)."""
+        pts = self.points()
+        if pts is None:
+            return {"n": 0, "within_5": float("nan"), "within_10": float("nan")}
+        ok = pts[np.isfinite(pts["error_pct"].to_numpy(float))]
+        if ok.empty:
+            return {"n": 0, "within_5": float("nan"), "within_10": float("nan")}
+        return {"n": len(ok), "within_5": float(ok["within_5"].mean()), "within_10": float(ok["within_10"].mean())}
+
+    def csv_bytes(self) -> bytes:
+        """The loaded rows as a ``validation.csv`` (the format ``validate-fleet`` writes)."""
+        if self.rows is None:
+            raise InputError("load or compute a fleet validation first")
+        return self.rows.to_csv(index=False).encode()
+
+
 # --------------------------------------------------------------------------- diagnose
 
 
@@ -873,6 +1066,7 @@ class DashboardState(param.Parameterized):
         self.runs = RunState(self.store)
         self.thermal = ThermalState(self.store, self.runs)
         self.validation = ValidationState(self.store, self.runs)
+        self.fleet = FleetValidationState()
         self.diagnose = DiagnoseState(self.store)
 
     def notify(self, text: str, kind: str = "info") -> None:

@@ -12,12 +12,15 @@ REFERENCE_DB = Path(__file__).resolve().parents[1] / "data" / "reference" / "FAS
 RECORDING = Path(__file__).resolve().parents[1] / "data" / "recordings" / "61811012 Test Data.txt"
 
 
-def _published(column: str) -> set[str]:
-    """Vehicles of the FASTSim database with a published value in ``column`` (0 / empty = unknown)."""
+def _published(column: str, powertrains: set[str] | None = None) -> set[str]:
+    """Vehicles of the FASTSim database with a published value in ``column`` (0 / empty = unknown),
+    of the given ``veh_pt_type`` values (all when ``None``)."""
     with open(REFERENCE_DB, newline="", encoding="utf-8-sig") as fh:
         rows = list(csv.DictReader(fh))
     out = set()
     for row in rows:
+        if powertrains is not None and row["veh_pt_type"] not in powertrains:
+            continue
         text = (row.get(column) or "").strip()
         try:
             if float(text) != 0.0:
@@ -40,11 +43,13 @@ def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
     page.wait_for_function(
         "() => Bokeh.documents[0].get_model_by_name('validation_comb_mpgge').data.vehicle.length > 0",
         timeout=170_000)
-    for metric, column in (("comb_mpgge", "val_comb_mpgge"), ("comb_kwh_per_mi", "val_comb_kwh_per_mile"),
-                           ("accel_0_60_s", "val0_to60_mph")):
+    # as `fastsim-panel validate`: the sticker's quantity, kWh/mi for a BEV, mpg for the others
+    for metric, column, pts in (("comb_mpgge", "val_comb_mpgge", {"Conv", "HEV", "PHEV"}),
+                                ("comb_kwh_per_mi", "val_comb_kwh_per_mile", {"BEV"}),
+                                ("accel_0_60_s", "val0_to60_mph", None)):
         names = page.evaluate(model_data_js(f"validation_{metric}", "vehicle"))
         assert len(names) == len(set(names))  # one point per vehicle
-        assert set(names) == _published(column) - NO_MODEL_VALUE.get(metric, set()), metric
+        assert set(names) == _published(column, pts) - NO_MODEL_VALUE.get(metric, set()), metric
     page.locator(".page-validation").filter(has_text="within ±10 %").first.wait_for(timeout=10_000)
     screenshot(page, "validation")
     # filter: hide the conventional vehicles; the scatter keeps only the others

@@ -1,0 +1,153 @@
+"""Validation page, EPA fleet mode: the state behind it (no Panel, no browser).
+
+Expected counts come from the committed EPA test-car subset itself (tests/data/epa/SOURCE.txt:
+20 configurations make vehicles, one plug-in hybrid is rejected) read with the csv module, and
+shares from a hand-made table with known errors.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fastsim_panel import epa
+from fastsim_panel.dashboard import state as st
+from fastsim_panel.errors import InputError
+
+SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
+#: FTP test procedures of the EPA test-car list (its "Test Procedure Description" values)
+FTP_PROCEDURES = {"Federal fuel 2-day exhaust (w/can load)", "CVS 75 and later (w/o can. load)",
+                  "Federal fuel 3-day exhaust"}
+#: the plug-in hybrid the import rejects (SOURCE.txt)
+REJECTED_MODEL = "A7 55 TFSIe quattro"
+
+
+def _ftp_configurations(drive: str | None = None) -> int:
+    """Tested configurations of the subset with a warm FTP, straight from the CSV."""
+    keys = set()
+    with open(SUBSET, newline="", encoding="utf-8-sig") as fh:
+        for row in csv.DictReader(fh):
+            if row["Test Procedure Description"] not in FTP_PROCEDURES:
+                continue
+            if row["Represented Test Veh Model"] == REJECTED_MODEL:
+                continue
+            if drive is not None and row["Drive System Code"] != drive:
+                continue
+            keys.add((row["Represented Test Veh Make"], row["Represented Test Veh Model"], row["Test Vehicle ID"],
+                      row["Test Veh Configuration #"], row["Equivalent Test Weight (lbs.)"]))
+    return len(keys)
+
+
+@pytest.fixture(scope="module")
+def fleet_bytes(tmp_path_factory) -> bytes:
+    """The subset as an `import-epa` fleet workbook."""
+    fleet = epa.build_fleet(epa.read_test_cars(SUBSET))
+    path = tmp_path_factory.mktemp("fleet") / "fleet.xlsx"
+    epa.write_fleet_workbook(fleet, path)
+    return path.read_bytes()
+
+
+@pytest.fixture(scope="module")
+def computed(fleet_bytes) -> st.FleetValidationState:
+    f = st.FleetValidationState()
+    done = list(f.fleet_steps(fleet_bytes, "fleet.xlsx"))
+    # 20 configurations with warm tests + 2 tested only on the 20 degF FTP (SOURCE.txt) make vehicles;
+    # progress is reported per chunk of 10
+    assert done[-1][0] == done[-1][1] == 22 and len(done) == 3
+    return f
+
+
+def test_fleet_workbook_gives_one_ftp_point_per_configuration(computed):
+    assert _ftp_configurations() == 20  # as SOURCE.txt says
+    pts = computed.points()
+    assert len(pts) == 20 and pts["name"].is_unique
+    assert set(computed.param.physics.objects) == {"base", "extended"} and computed.physics == "extended"
+    assert sorted(computed.powertrains) == ["Conv", "HEV"]
+    assert computed.trans_groups == ["CVT", "<=6", "7-8", "9-10"]  # ordered by gears
+    assert computed.rejected == []
+
+
+def test_filters_reduce_the_points_to_the_chosen_ones(computed):
+    computed.drives = ["F"]
+    try:
+        pts = computed.points()
+        assert len(pts) == _ftp_configurations("F") == 9
+        assert set(pts["drive_code"]) == {"F"}
+        computed.powertrains = ["HEV"]
+        assert set(computed.points()["powertrain"]) == {"HEV"} and len(computed.points()) == 1  # the ES 300h
+        computed.param.update(powertrains=["Conv", "HEV"], drives=list(computed.param.drives.objects),
+                              trans_groups=["CVT"])
+        assert set(computed.points()["trans_group"]) == {"CVT"}
+        computed.param.update(trans_groups=list(computed.param.trans_groups.objects), gears=["10"])
+        assert set(computed.points()["gears"].astype(int)) == {10}
+    finally:
+        computed.param.update(**{k: list(computed.param[k].objects)
+                                 for k in ("powertrains", "trans_groups", "gears", "drives")})
+    assert len(computed.points()) == 20
+
+
+def test_switching_physics_and_procedure(computed):
+    computed.param.update(physics="base", procedure="hwfet")
+    try:
+        pts = computed.points()
+        # every configuration with an FTP in this subset also has an HWFET (SOURCE.txt)
+        assert len(pts) == 20
+        rows = computed.rows
+        sel = rows[(rows.physics == "base") & (rows.procedure == "hwfet")]
+        assert pts["modelled_mpgge"].tolist() == sel["modelled_mpgge"].tolist()
+    finally:
+        computed.param.update(physics="extended", procedure="ftp")
+
+
+def test_downloaded_csv_loads_back_to_the_same_points(computed):
+    again = st.FleetValidationState()
+    again.load_bytes(computed.csv_bytes(), "validation.csv")
+    a, b = computed.points(), again.points()
+    assert a["name"].tolist() == b["name"].tolist()
+    # CSV keeps 15+ significant digits
+    np.testing.assert_allclose(a["error_pct"], b["error_pct"], rtol=1e-12)
+
+
+def _csv(rows: list[list], header=st.FLEET_COLUMNS) -> bytes:
+    lines = [",".join(header)] + [",".join(str(v) for v in r) for r in rows]
+    return ("\n".join(lines) + "\n").encode()
+
+
+def test_shares_by_hand():
+    # error_pct = 100 (measured / modelled - 1): 2, -7 and 15 %: within 5 %: 1 of 3, within 10 %: 2 of 3
+    rows = [["a", "M", "A", "Conv", 6, "<=6", "F", "base", "ftp", 30.0, 30.6, 2.0],
+            ["b", "M", "B", "Conv", 8, "7-8", "R", "base", "ftp", 30.0, 27.9, -7.0],
+            ["c", "M", "C", "HEV", 1, "CVT", "F", "base", "ftp", 40.0, 46.0, 15.0],
+            ["c", "M", "C", "HEV", 1, "CVT", "F", "base", "hwfet", 40.0, 40.0, 0.0]]
+    f = st.FleetValidationState()
+    f.load_csv_bytes(_csv(rows), "validation.csv")
+    assert f.param.physics.objects == ["base"] and f.physics == "base"
+    sh = f.shares()
+    assert sh["n"] == 3 and sh["within_5"] == pytest.approx(1 / 3) and sh["within_10"] == pytest.approx(2 / 3)
+    f.powertrains = ["Conv"]
+    assert f.shares() == {"n": 2, "within_5": 0.5, "within_10": 1.0}
+
+
+def test_bad_tables_are_clear_errors():
+    f = st.FleetValidationState()
+    with pytest.raises(InputError) as exc:
+        f.load_csv_bytes(_csv([["a"] * 11], header=[c for c in st.FLEET_COLUMNS if c != "drive_code"]), "v.csv")
+    assert any(p.column == "drive_code" and p.file == "v.csv" for p in exc.value.problems)
+    row = ["a", "M", "A", "Conv", 6, "<=6", "F", "base", "ftp", "lots", 30.6, 2.0]
+    with pytest.raises(InputError) as exc:
+        f.load_csv_bytes(_csv([row]), "v.csv")
+    p = exc.value.problems[0]
+    assert p.column == "modelled_mpgge" and p.row == 2 and "must be a number" in p.message
+    with pytest.raises(InputError, match="fleet workbook"):
+        f.load_bytes(b"x", "notes.txt")
+    with pytest.raises(InputError) as exc:
+        f.load_bytes(b"not a workbook", "fleet.xlsx")
+    assert all(p.file in ("fleet.xlsx", "", None) for p in exc.value.problems)
+    assert f.rows is None  # nothing half-loaded
+
+
+def test_dashboard_state_has_the_fleet_mode():
+    assert isinstance(st.DashboardState().fleet, st.FleetValidationState)
