@@ -100,3 +100,46 @@ def test_column_group_buttons_hide_and_show_workbook_groups(dash):
     assert "fc_max_kw" in hidden and "val_comb_mpgge" in hidden
     page.show_groups.value = list(groups)
     assert page.table.hidden_columns == []
+
+
+def test_validation_button_fills_the_scatter_and_the_validate_count():
+    """The page's own callback (progress in chunks of 8 vehicles) over the 70 bundled vehicles."""
+    import asyncio
+
+    dash = Dashboard()
+    doc = Document()
+    doc.add_root(dash.view().get_root(doc))
+    page = dash.pages["Validation"]
+    asyncio.run(page._on_run())
+    assert dash.state.message == ""  # no error shown
+    names = doc.get_model_by_name("validation_comb_mpgge").data["vehicle"]
+    assert len(names) > 0
+    # the count `fastsim-panel validate` prints for the bundled workbook: every vehicle with a
+    # published fuel economy (FASTSim database val_comb_mpgge / val_comb_kwh_per_mile, non-zero)
+    import csv
+
+    with open(REPO / "tests" / "data" / "reference" / "FASTSim_py_veh_db.csv", newline="", encoding="utf-8-sig") as fh:
+        rows = list(csv.DictReader(fh))
+    col = {"BEV": "val_comb_kwh_per_mile"}
+    published = sum(1 for r in rows if float(r[col.get(r["veh_pt_type"], "val_comb_mpgge")] or 0) != 0)
+    assert f"| {published} |" in page.shares.object.splitlines()[2]
+
+
+def test_fleet_mode_draws_the_loaded_points_and_follows_filters(tmp_path):
+    from fastsim_panel import epa
+
+    dash = Dashboard()
+    doc = Document()
+    doc.add_root(dash.view().get_root(doc))
+    page = dash.pages["Validation"]
+    page.mode.value = page.MODES[1]
+    assert page.fleet_section.visible and not page.label_section.visible
+    fleet = dash.state.fleet
+    vehicles = epa.build_fleet(epa.read_test_cars(REPO / "tests" / "data" / "epa" / "tstcar_subset.csv"))
+    rows, _ = epa.validate_fleet(vehicles.vehicles, vehicles.tests, physics=[epa.Physics.BASE], progress=False)
+    fleet.load_csv_bytes(rows.to_csv(index=False).encode(), "validation.csv")
+    src = doc.get_model_by_name("fleet_points")
+    assert len(src.data["name"]) == 20  # SOURCE.txt: 20 configurations with a warm FTP
+    page.fleet_filters["powertrains"].value = ["HEV"]
+    assert set(src.data["powertrain"]) == {"HEV"} and len(src.data["name"]) == 3  # SOURCE.txt: 3 hybrids
+    assert "**3** of 20" in page.fleet_shares.object

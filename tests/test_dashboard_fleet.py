@@ -151,3 +151,13 @@ def test_bad_tables_are_clear_errors():
 
 def test_dashboard_state_has_the_fleet_mode():
     assert isinstance(st.DashboardState().fleet, st.FleetValidationState)
+
+
+def test_a_second_table_with_other_variants_replaces_the_choices():
+    base = ["a", "M", "A", "Conv", 6, "<=6", "F", "base", "ftp", 30.0, 30.6, 2.0]
+    ext = ["b", "M", "B", "HEV", 1, "CVT", "R", "extended", "ftp", 40.0, 40.0, 0.0]
+    f = st.FleetValidationState()
+    f.load_csv_bytes(_csv([base]), "one.csv")
+    f.load_csv_bytes(_csv([ext]), "two.csv")
+    assert f.param.physics.objects == ["extended"] and f.physics == "extended"
+    assert f.powertrains == ["HEV"] and f.drives == ["R"] and f.points()["name"].tolist() == ["b"]

@@ -19,6 +19,7 @@ import panel as pn
 
 from fastsim_panel.dashboard import plots
 from fastsim_panel.dashboard.state import (
+    FLEET_PROCEDURES,
     VALIDATION_METRICS,
     DashboardState,
     bytes_io,
@@ -313,7 +314,8 @@ class RunPage(Page):
             last = 0.0
             for done, total in runs.steps():
                 if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                    self.progress.param.update(value=done, max=max(total, 1))
+                    self.progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
+                    self.progress.value = done
                     self.status.object = f"Running... {done} / {total}"
                     await asyncio.sleep(0)  # let the server send the progress to the browser
                     last = time.monotonic()
@@ -476,6 +478,117 @@ class ValidationPage(Page):
                                                              css_classes=["validation-filter"])
         app.validation.param.watch(self._draw, "powertrains")
         self._draw()
+        self._init_fleet()
+        self.mode = pn.widgets.RadioButtonGroup(options=list(self.MODES), value=self.MODES[0], color="primary",
+                                                variant="outline", css_classes=["validation-mode"])
+        self.mode.param.watch(self._on_mode, "value")
+        self.label_section, self.fleet_section = self._label_view(), self._fleet_view()
+        self._on_mode()
+
+    MODES = ("Workbook vehicles vs labels", "EPA test cars (fleet)")
+
+    def _on_mode(self, event=None):
+        fleet = self.mode.value == self.MODES[1]
+        self.label_section.visible, self.fleet_section.visible = not fleet, fleet
+
+    # ---- EPA fleet mode
+    def _init_fleet(self):
+        f = self.app.fleet
+        self.fleet_upload = pn.widgets.FileInput(accept=".csv,.xlsx", multiple=False, css_classes=["fleet-upload"])
+        self.fleet_upload.param.watch(self._on_fleet_upload, "value")
+        self.fleet_progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
+                                                     css_classes=["fleet-progress"])
+        self.fleet_status = pn.pane.Markdown("*No fleet loaded yet.*", css_classes=["fleet-status"])
+        self.fleet_physics = pn.widgets.RadioButtonGroup.from_param(f.param.physics, color="primary",
+                                                                    variant="outline", css_classes=["fleet-physics"])
+        self.fleet_procedure = pn.widgets.RadioButtonGroup(options={v: k for k, v in FLEET_PROCEDURES.items()},
+                                                           value=f.procedure, color="primary",
+                                                           variant="outline", css_classes=["fleet-procedure"])
+        self.fleet_procedure.param.watch(lambda e: setattr(f, "procedure", e.new), "value")
+        self.fleet_filters = {
+            name: pn.widgets.CheckButtonGroup.from_param(f.param[name], color="primary", variant="outline",
+                                                         css_classes=[f"fleet-filter-{name}"])
+            for name in ("powertrains", "trans_groups", "gears", "drives")}
+        self.fleet_plot = plots.FleetPlot()
+        self.fleet_pane = pn.pane.Bokeh(self.fleet_plot.figure, sizing_mode="stretch_width")
+        self.fleet_shares = pn.pane.Markdown("", css_classes=["fleet-shares"])
+        self.fleet_download = pn.widgets.FileDownload(callback=self._fleet_csv, filename="validation.csv",
+                                                      label="Download validation.csv", css_classes=["fleet-download"],
+                                                      stylesheets=[DOWNLOAD_CSS], visible=False)
+        f.param.watch(self._draw_fleet, ["rows", "physics", "procedure", "powertrains", "trans_groups", "gears",
+                                         "drives"])
+        self._draw_fleet()
+
+    def _fleet_csv(self):
+        return bytes_io(self.app.fleet.csv_bytes())
+
+    def _draw_fleet(self, *_):
+        f = self.app.fleet
+        pts = f.points()
+        with pn.io.unlocked():  # raw Bokeh sources are updated in place
+            n = self.fleet_plot.update(pts)
+        if pts is None:
+            self.fleet_shares.object = ""
+            return
+        total = len(f.rows[(f.rows["physics"] == f.physics) & (f.rows["procedure"] == f.procedure)]
+                    .drop_duplicates("name"))
+        sh = f.shares()
+        within = (f"within ±5 %: **{100 * sh['within_5']:.0f} %**, within ±10 %: **{100 * sh['within_10']:.0f} %** "
+                  f"of {sh['n']}" if sh["n"] else "no point with a finite error")
+        self.fleet_shares.object = (f"**{n}** of {total} tested configurations shown "
+                                    f"({f.physics} physics, {FLEET_PROCEDURES[f.procedure]}); {within}. "
+                                    "Error = fuel consumption, 100 (measured mpg / model mpg - 1).")
+
+    async def _on_fleet_upload(self, event):
+        data, filename = self.fleet_upload.value, self.fleet_upload.filename or "upload"
+        if not data:
+            return
+        f = self.app.fleet
+        self.fleet_upload.disabled = True
+        self.fleet_progress.param.update(value=0, max=1, visible=True)
+        try:
+            if filename.lower().endswith((".xlsx", ".xlsm")):
+                last = 0.0
+                for done, total in f.fleet_steps(data, filename):
+                    if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
+                        self.fleet_progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
+                        self.fleet_progress.value = done
+                        self.fleet_status.object = (f"Simulating FTP-75, HWFET, US06 (base and extended physics): "
+                                                    f"{done} / {total} vehicles")
+                        await asyncio.sleep(0)  # let the server send the progress to the browser
+                        last = time.monotonic()
+            else:
+                f.load_bytes(data, filename)
+        except Exception as exc:
+            self.fail(exc)
+            self.fleet_status.object = f"*Could not load {filename}.*"
+        else:
+            n = f.rows["name"].nunique()
+            notes = "".join(f"  \nCould not validate {r}" for r in f.rejected)
+            self.fleet_status.object = f"Loaded **{filename}**: {n} vehicles, {len(f.rows)} rows.{notes}"
+            self.fleet_download.visible = True
+            self._draw_fleet()
+        finally:
+            self.fleet_upload.disabled = False
+            self.fleet_progress.visible = False
+
+    def _fleet_view(self):
+        intro = pn.pane.Markdown(
+            "EPA certification test cars, model versus measured fuel economy, one point per tested "
+            "configuration (FASTSim Validation Report, Figure 36). Upload the `validation.csv` of "
+            "`fastsim-panel validate-fleet`, or a fleet workbook of `fastsim-panel import-epa` to compute it "
+            "here (base and extended physics; a few seconds per 10 vehicles). Hover a point for the car.")
+        label = {"powertrains": "Powertrain", "trans_groups": "Transmission", "gears": "Gears", "drives": "Drive"}
+        filters = pn.Column(*[pn.Row(pn.pane.Markdown(f"**{label[k]}**", width=110, margin=(12, 5)), w)
+                              for k, w in self.fleet_filters.items()])
+        choose = pn.Row(pn.pane.Markdown("**Physics**", margin=(12, 5)), self.fleet_physics,
+                        pn.pane.Markdown("**Test**", margin=(12, 5)), self.fleet_procedure)
+        return pn.Column(intro, pn.Row(self.fleet_upload, self.fleet_download), self.fleet_progress,
+                         self.fleet_status, choose, filters, self.fleet_shares, self.legend_fleet(), self.fleet_pane,
+                         sizing_mode="stretch_width", css_classes=["validation-fleet"], visible=False)
+
+    def legend_fleet(self):
+        return pn.pane.HTML(self.legend.object, margin=(0, 10))
 
     def _draw(self, *_):
         frame = self.app.validation.shown()
@@ -510,7 +623,8 @@ class ValidationPage(Page):
             last = 0.0
             for done, total in self.app.validation.steps():
                 if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                    self.progress.param.update(value=done, max=max(total, 1))
+                    self.progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
+                    self.progress.value = done
                     self.status.object = f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles"
                     await asyncio.sleep(0)  # let the server send the progress to the browser
                     last = time.monotonic()
@@ -524,7 +638,7 @@ class ValidationPage(Page):
             self.run_btn.disabled = False
             self.progress.visible = False
 
-    def view(self):
+    def _label_view(self):
         missing = _missing("engine", "label")
         head = [missing] if missing else []
         intro = pn.pane.Markdown(
@@ -533,8 +647,11 @@ class ValidationPage(Page):
             "by model year; a PHEV's gasoline-only, charge-sustaining value), a BEV's electricity "
             "consumption from the wall and 0-60 mph time. Shaded: ±5 % and ±10 % of the published value.")
         return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress,
-                         pn.Row(pn.pane.Markdown("**Show**", margin=(12, 5)), self.filter), self.shares, self.legend,
-                         self.plots,
+                         pn.Row(pn.pane.Markdown("**Show**", margin=(12, 5)), self.filter), self.shares,
+                         self.legend, self.plots, sizing_mode="stretch_width")
+
+    def view(self):
+        return pn.Column(self.mode, self.label_section, self.fleet_section,
                          sizing_mode="stretch_width", css_classes=["page-validation"])
 
 

@@ -7,6 +7,7 @@ carries a ``name`` so tests (and the browser tests through
 - ``trace_<i>``: per-second channels of run *i* (Traces page),
 - ``thermal_cold`` / ``thermal_hot`` (Thermal page),
 - ``validation_<metric>`` (Validation page, one row per vehicle),
+- ``fleet_points`` (Validation page, EPA fleet: one row per tested configuration),
 - ``diagnose_trace`` (Diagnose page).
 
 Speeds are shown in mph and energies in kWh, as FASTSim users read them; the
@@ -322,6 +323,71 @@ class ValidationPlot:
         self.figure.x_range.end = hi
         self.figure.y_range.end = hi
         return len(data["vehicle"])
+
+
+#: fleet scatter point source columns
+FLEET_POINT_COLUMNS = ["name", "powertrain", "trans_group", "gears", "drive_code", "measured", "modelled",
+                       "error_pct", "color"]
+
+
+def _fleet_data(points: pd.DataFrame | None) -> dict[str, list]:
+    if points is None or points.empty:
+        return {c: [] for c in FLEET_POINT_COLUMNS}
+    sub = points[np.isfinite(points["modelled_mpgge"].astype(float)) & np.isfinite(points["measured_mpgge"].astype(float))]
+    return {"name": list(sub["name"]), "powertrain": [str(p) for p in sub["powertrain"]],
+            "trans_group": [str(g) for g in sub["trans_group"]], "gears": [str(g) for g in sub["gears"]],
+            "drive_code": [str(d) for d in sub["drive_code"]],
+            "measured": [float(x) for x in sub["measured_mpgge"]], "modelled": [float(x) for x in sub["modelled_mpgge"]],
+            "error_pct": [float(x) for x in sub["error_pct"]],
+            "color": [POWERTRAIN_COLORS.get(str(p), "#444444") for p in sub["powertrain"]]}
+
+
+class FleetPlot:
+    """EPA test cars: modelled versus measured fuel economy, one point per tested configuration.
+
+    The bands are those of ``epa.fleet_points``' fuel-consumption error
+    ``100 (FE_measured / FE_model - 1)`` (FASTSim Validation Report, Figure 36): within
+    ``tol`` means ``FE_model`` between ``FE_measured / (1 + tol)`` and ``FE_measured / (1 - tol)``,
+    so a point inside the ±5 % band is one that the share counts.  The point source is named
+    ``fleet_points`` (columns :data:`FLEET_POINT_COLUMNS`); :meth:`update` replaces its data in
+    place (inside ``pn.io.unlocked()`` under a server).
+    """
+
+    def __init__(self):
+        fig = _fig("EPA test cars: model vs measured", "modelled fuel economy [mpgge]", height=460,
+                   x_label="measured fuel economy [mpgge]")
+        self.bands = ColumnDataSource(self._bands(1.0))
+        fig.varea(x="x", y1="lo10", y2="hi10", source=self.bands, fill_color="#4caf50", fill_alpha=0.10,
+                  legend_label="±10 %")
+        fig.varea(x="x", y1="lo5", y2="hi5", source=self.bands, fill_color="#4caf50", fill_alpha=0.22,
+                  legend_label="±5 %")
+        fig.line("x", "x", source=self.bands, color="#333333", line_dash="dashed", legend_label="1:1")
+        self.source = ColumnDataSource(_fleet_data(None), name="fleet_points")
+        pts = fig.scatter("measured", "modelled", source=self.source, size=8, color="color", line_color="white",
+                          alpha=0.85)
+        fig.add_tools(HoverTool(renderers=[pts], tooltips=[
+            ("vehicle", "@name"), ("powertrain", "@powertrain"), ("transmission", "@trans_group (@gears gears)"),
+            ("drive", "@drive_code"), ("measured", "@measured{0.0} mpgge"), ("model", "@modelled{0.0} mpgge"),
+            ("fuel-consumption error", "@error_pct{+0.0} %")]))
+        fig.x_range, fig.y_range = Range1d(0, 1), Range1d(0, 1)
+        fig.legend.location = "top_left"
+        self.figure = fig
+
+    @staticmethod
+    def _bands(hi: float) -> dict[str, list[float]]:
+        return {"x": [0.0, hi], "lo10": [0.0, hi / 1.10], "hi10": [0.0, hi / 0.90],
+                "lo5": [0.0, hi / 1.05], "hi5": [0.0, hi / 0.95]}
+
+    def update(self, points: pd.DataFrame | None) -> int:
+        """Show ``points`` (``epa.fleet_points`` columns); return the point count."""
+        data = _fleet_data(points)
+        self.source.data = data
+        values = data["measured"] + data["modelled"]
+        hi = float(max(values)) * 1.08 if values else 1.0
+        self.bands.data = self._bands(hi)
+        self.figure.x_range.end = hi
+        self.figure.y_range.end = hi
+        return len(data["name"])
 
 
 def validation_figure(frame: pd.DataFrame | None, metric: str, title: str, axis: str):

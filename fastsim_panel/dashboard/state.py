@@ -850,14 +850,20 @@ class FleetValidationState(param.Parameterized):
         have = [p for p in FLEET_PHYSICS if p in set(rows["physics"])]
         if not have:
             raise InputError(Problem(f"no rows of physics {', '.join(FLEET_PHYSICS)}", file=source, column="physics"))
-        self.param.physics.objects = have
         physics = self.physics if self.physics in have else ("extended" if "extended" in have else have[0])
+        # value before objects, so that a widget bound to the parameter never holds a value
+        # outside its options (it would send None back)
+        self.param.physics.objects = list(dict.fromkeys([*self.param.physics.objects, *have]))
+        self.physics = physics
+        self.param.physics.objects = have
         one = rows.drop_duplicates("name")
         filters = {"powertrains": _choices(one["powertrain"]), "trans_groups": _choices(one["trans_group"]),
                    "gears": _choices(_gears_text(g) for g in one["gears"]), "drives": _choices(one["drive_code"])}
+        with param.parameterized.batch_call_watchers(self):
+            self.param.update(**{name: [] for name in filters})
         for name, values in filters.items():
             self.param[name].objects = values
-        self.param.update(rows=rows, source=source, physics=physics, **filters)
+        self.param.update(rows=rows, source=source, **filters)
 
     @staticmethod
     def _checked(rows: pd.DataFrame, source: str) -> pd.DataFrame:

@@ -1,4 +1,5 @@
-"""Validation scatter, Thermal cold vs hot and Diagnose findings in the served app."""
+"""Validation scatter (workbook labels and EPA fleet), Thermal cold vs hot and Diagnose findings
+in the served app."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from dash_browser import goto_tab, model_data_js, open_app, screenshot
 
 REFERENCE_DB = Path(__file__).resolve().parents[1] / "data" / "reference" / "FASTSim_py_veh_db.csv"
 RECORDING = Path(__file__).resolve().parents[1] / "data" / "recordings" / "61811012 Test Data.txt"
+EPA_SUBSET = Path(__file__).resolve().parents[1] / "data" / "epa" / "tstcar_subset.csv"
 
 
 def _published(column: str, powertrains: set[str] | None = None) -> set[str]:
@@ -58,6 +60,35 @@ def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
                            ".data.powertrain).includes('Conv')", timeout=30_000)
     left = page.evaluate(model_data_js("validation_comb_mpgge", "powertrain"))
     assert left and set(left) <= {"HEV", "PHEV", "BEV"}
+    assert console.errors == [], "\n".join(console.errors)
+
+
+def test_fleet_workbook_upload_shows_every_configuration_and_filters(page, app_url, console, tmp_path):
+    from fastsim_panel import epa
+
+    fleet = tmp_path / "fleet.xlsx"  # what `fastsim-panel import-epa --in <subset> --out fleet.xlsx` writes
+    epa.write_fleet_workbook(epa.build_fleet(epa.read_test_cars(EPA_SUBSET)), fleet)
+    open_app(page, app_url)
+    goto_tab(page, "Validation")
+    page.locator(".validation-mode button", has_text="EPA test cars").first.click()
+    page.locator(".fleet-upload input[type=file]").set_input_files(str(fleet))
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('fleet_points').data.name.length > 0",
+                           timeout=170_000)
+    names = page.evaluate(model_data_js("fleet_points", "name"))
+    # tests/data/epa/SOURCE.txt: 20 configurations with a warm FTP make vehicles (one point each);
+    # the 2 tested only on the 20 degF FTP have no FTP point, the plug-in hybrid is rejected
+    assert len(names) == len(set(names)) == 20
+    drives = page.evaluate(model_data_js("fleet_points", "drive_code"))
+    n_front = drives.count("F")
+    assert 0 < n_front < 20
+    page.locator(".page-validation").filter(has_text="of 20 tested configurations shown").first.wait_for(timeout=10_000)
+    screenshot(page, "validation_fleet")
+    # filter: switch front-wheel drive off; only the others stay
+    page.locator(".fleet-filter-drives button", has_text="F").first.click()
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('fleet_points').data.name.length < 20",
+                           timeout=30_000)
+    left = page.evaluate(model_data_js("fleet_points", "drive_code"))
+    assert len(left) == 20 - n_front and "F" not in left
     assert console.errors == [], "\n".join(console.errors)
 
 
