@@ -546,7 +546,7 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
                              score(tune), score(hold), start, n_eval, extra.get("thermal_params"))
 
 
-def score(vehicle: Vehicle, recordings: Sequence, *, reference: Vehicle | None = None,
+def score_recordings(vehicle: Vehicle, recordings: Sequence, *, reference: Vehicle | None = None,
           channel: str | None = None, conditions: dict | Callable | None = None,
           simulate_fn: Callable | None = None, max_lag_s: int = 5) -> list[dict]:
     """Score a vehicle on recordings the way :func:`calibrate` scores its held-out set.

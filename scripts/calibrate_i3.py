@@ -103,7 +103,7 @@ def run(recordings: Path, out: Path) -> dict:
         calibrate,
         fit_drivetrain_losses,
         motor_map_with_no_load_loss,
-        score,
+        score_recordings,
         write_vehicle_csv,
     )
     from fastsim_panel.workbook import read_fastsim_csv
@@ -125,8 +125,8 @@ def run(recordings: Path, out: Path) -> dict:
                      channel="motor_power_kw", conditions=recorded_loads, name=NAME)
     vehicle = road.vehicle
 
-    battery = {"tune": score(vehicle, tune, reference=start, conditions=recorded_loads),
-               "holdout": score(vehicle, hold, reference=start, conditions=recorded_loads)}
+    battery = {"tune": score_recordings(vehicle, tune, reference=start, conditions=recorded_loads),
+               "holdout": score_recordings(vehicle, hold, reference=start, conditions=recorded_loads)}
     others = []
     if out.exists():
         existing, _ = read_fastsim_csv(out)

@@ -363,9 +363,9 @@ def standstill_core(ctx: FitContext) -> np.ndarray:
 class HvacLoad(_Scalar):
     """A constant auxiliary (heating / air-conditioning) load.
 
-    When the recording stops for at least ``MIN_STANDSTILL_S`` seconds the load is fitted on
-    those seconds only: stopped, an electric vehicle's battery (or an idling engine) supplies
-    nothing but the auxiliaries, so the standstill residual measures the missing load directly,
+    When a battery-power recording stops for at least ``MIN_STANDSTILL_S`` seconds the load is
+    fitted on those seconds only: stopped, an electric vehicle's battery supplies nothing but the
+    auxiliaries, so the standstill residual measures the missing load directly,
     while a trip-wide fit would also absorb speed-dependent misses (winter rolling resistance,
     drivetrain losses) that other effects model.  Shorter stops: fitted on all seconds.
     """
@@ -376,7 +376,9 @@ class HvacLoad(_Scalar):
 
     def fit(self, ctx, current, current_pred):
         stop = standstill_core(ctx)
-        select = stop if int(stop.sum()) >= MIN_STANDSTILL_S else None
+        # battery power only: an idling engine's fuel also carries the calibrated idle fuel rate
+        # and its idle efficiency, which the standstill residual cannot tell from an HVAC load
+        select = stop if (not ctx.has_engine and int(stop.sum()) >= MIN_STANDSTILL_S) else None
         best, pred, cv, folds = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
                                            select=select)
         return EffectFit(self.name, {self.param: round(best, 4)}, self.conditions_for(best), pred, cv,
