@@ -90,3 +90,14 @@ def test_json_and_html_written(tmp_path):
     assert set(d) >= {"vehicle", "channel", "baseline", "mismatch", "findings", "final", "unexplained"}
     assert d["findings"][0]["effect"] == "hvac_load" and "aux_kw" in d["findings"][0]["parameters"]
     assert "Bokeh" in (tmp_path / "r.html").read_text()
+
+
+def test_bev_hvac_and_rolling_resistance_split(tmp_path):
+    # the winter pattern of the real TripB16: an HVAC load plus a higher rolling resistance; the
+    # HVAC load is measured at standstill (battery power), the speed-proportional rest is rolling
+    # resistance.  Truth: generator settings 1.8 kW and 1.45 x; tolerances as SINGLE above.
+    rep = _diagnose(tmp_path, M.SMALL_BEV, ("hvac_load", "rolling_resistance"))
+    assert sorted(rep.effects) == ["hvac_load", "rolling_resistance"]
+    params = {f.effect: f.parameters for f in rep.findings}
+    assert params["hvac_load"]["aux_kw"] == pytest.approx(1.8, rel=0.10)
+    assert params["rolling_resistance"]["rolling_resistance_factor"] == pytest.approx(1.45, rel=0.08)
