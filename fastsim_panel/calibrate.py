@@ -11,6 +11,13 @@ with the calibrated vehicle but never used in the fit (the report's Table 2
 tune/validate split).  The sensor delay and first-order lag of each recording's
 channel are estimated once with the starting vehicle and held fixed.
 
+For an electric vehicle whose recording has the motor torque, the energy path can be split
+(``scripts/calibrate_i3.py``): :func:`fit_drivetrain_losses` measures the standstill base load and
+the motor's constant no-load loss and high-load efficiency from battery vs shaft power (no road-load
+model involved), written as a motor map by :func:`motor_map_with_no_load_loss`; the road load is then
+calibrated against the shaft power (``channel="motor_power_kw"``).  :func:`score_recordings` scores
+any vehicle against a reference the way held-out recordings are scored.
+
 References
 ----------
 Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021, sec. 3.4.2, eq. 33.
