@@ -499,8 +499,12 @@ class ValidationPage(Page):
         self.fleet_progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
                                                      css_classes=["fleet-progress"])
         self.fleet_status = pn.pane.Markdown("*No fleet loaded yet.*", css_classes=["fleet-status"])
-        self.fleet_physics = pn.widgets.RadioButtonGroup.from_param(f.param.physics, color="primary",
-                                                                    variant="outline", css_classes=["fleet-physics"])
+        # not from_param: options and value must reach the browser in one update when a new table
+        # narrows the variants (else the old active index can fall outside the new buttons)
+        self.fleet_physics = pn.widgets.RadioButtonGroup(options=list(f.param.physics.objects), value=f.physics,
+                                                         color="primary", variant="outline",
+                                                         css_classes=["fleet-physics"])
+        self.fleet_physics.param.watch(lambda e: e.new is not None and setattr(f, "physics", e.new), "value")
         self.fleet_procedure = pn.widgets.RadioButtonGroup(options={v: k for k, v in FLEET_PROCEDURES.items()},
                                                            value=f.procedure, color="primary",
                                                            variant="outline", css_classes=["fleet-procedure"])
@@ -524,6 +528,11 @@ class ValidationPage(Page):
 
     def _draw_fleet(self, *_):
         f = self.app.fleet
+        physics = list(f.param.physics.objects)
+        if list(self.fleet_physics.options) != physics or self.fleet_physics.value != f.physics:
+            # new options keep the browser's old active index; re-send the value as a change
+            self.fleet_physics.param.update(options=physics, value=None)
+            self.fleet_physics.value = f.physics
         pts = f.points()
         with pn.io.unlocked():  # raw Bokeh sources are updated in place
             n = self.fleet_plot.update(pts)
@@ -536,7 +545,7 @@ class ValidationPage(Page):
         within = (f"within ±5 %: **{100 * sh['within_5']:.0f} %**, within ±10 %: **{100 * sh['within_10']:.0f} %** "
                   f"of {sh['n']}" if sh["n"] else "no point with a finite error")
         self.fleet_shares.object = (f"**{n}** of {total} tested configurations shown "
-                                    f"({f.physics} physics, {FLEET_PROCEDURES[f.procedure]}); {within}. "
+                                    f"({f.physics} physics on the {FLEET_PROCEDURES[f.procedure]}); {within}. "
                                     "Error = fuel consumption, 100 (measured mpg / model mpg - 1).")
 
     async def _on_fleet_upload(self, event):
@@ -580,7 +589,10 @@ class ValidationPage(Page):
             "here (base and extended physics; a few seconds per 10 vehicles). Hover a point for the car.")
         label = {"powertrains": "Powertrain", "trans_groups": "Transmission", "gears": "Gears", "drives": "Drive"}
         filters = pn.Column(*[pn.Row(pn.pane.Markdown(f"**{label[k]}**", width=110, margin=(12, 5)), w)
-                              for k, w in self.fleet_filters.items()])
+                              for k, w in self.fleet_filters.items()],
+                            pn.pane.Markdown("*Drive: F front, R rear, A all-wheel, 4 four-wheel, P part-time "
+                                             "four-wheel (EPA drive codes).*",
+                                             margin=(0, 10)))
         choose = pn.Row(pn.pane.Markdown("**Physics**", margin=(12, 5)), self.fleet_physics,
                         pn.pane.Markdown("**Test**", margin=(12, 5)), self.fleet_procedure)
         return pn.Column(intro, pn.Row(self.fleet_upload, self.fleet_download), self.fleet_progress,

@@ -82,6 +82,11 @@ def test_fleet_workbook_upload_shows_every_configuration_and_filters(page, app_u
     n_front = drives.count("F")
     assert 0 < n_front < 20
     page.locator(".page-validation").filter(has_text="of 20 tested configurations shown").first.wait_for(timeout=10_000)
+    # the computed variants are offered, extended physics chosen
+    group = page.evaluate("() => { const m = Array.from(Bokeh.documents[0]._all_models.values()).find("
+                          "x => x.css_classes && x.css_classes.includes('fleet-physics'));"
+                          " return [Array.from(m.labels), m.active]; }")
+    assert group == [["base", "extended"], 1]
     screenshot(page, "validation_fleet")
     # filter: switch front-wheel drive off; only the others stay
     page.locator(".fleet-filter-drives button", has_text="F").first.click()
