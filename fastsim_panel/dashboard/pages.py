@@ -544,8 +544,8 @@ class ValidationPage(Page):
         sh = f.shares()
         within = (f"within ±5 %: **{100 * sh['within_5']:.0f} %**, within ±10 %: **{100 * sh['within_10']:.0f} %** "
                   f"of {sh['n']}" if sh["n"] else "no point with a finite error")
-        self.fleet_shares.object = (f"**{n}** of {total} tested configurations shown "
-                                    f"({f.physics} physics on the {FLEET_PROCEDURES[f.procedure]}); {within}. "
+        self.fleet_shares.object = (f"**{n}** of {total} tested configurations shown · {f.physics} physics · "
+                                    f"{FLEET_PROCEDURES[f.procedure]} · {within}. "
                                     "Error = fuel consumption, 100 (measured mpg / model mpg - 1).")
 
     async def _on_fleet_upload(self, event):
