@@ -143,3 +143,42 @@ def test_fleet_mode_draws_the_loaded_points_and_follows_filters(tmp_path):
     page.fleet_filters["powertrains"].value = ["HEV"]
     assert set(src.data["powertrain"]) == {"HEV"} and len(src.data["name"]) == 3  # SOURCE.txt: 3 hybrids
     assert "**3** of 20" in page.fleet_shares.object
+
+
+def test_thermal_runs_update_the_same_figures_in_place():
+    """A second run replaces the data of the same Bokeh models (no new figures in the document)."""
+    dash = Dashboard()
+    doc = Document()
+    doc.add_root(dash.view().get_root(doc))
+    page = dash.pages["Thermal"]
+    import asyncio
+
+    th = dash.state.thermal
+    th.param.update(vehicle="2012 Ford Fusion", cycle="udds", ambient_temp_c=-7.0)
+    asyncio.run(page._on_run())
+    models = {m.id for m in doc.models}
+    src = doc.get_model_by_name("thermal_cold")
+    assert src.data["engine_temp_c"][0] == pytest.approx(-7.0, abs=0.5)  # soaked at ambient, one step of warm-up
+    th.param.update(ambient_temp_c=10.0)
+    asyncio.run(page._on_run())
+    assert doc.get_model_by_name("thermal_cold") is src
+    assert src.data["engine_temp_c"][0] == pytest.approx(10.0, abs=0.5)
+    assert {m.id for m in doc.models} == models
+    # a conventional car's battery and motor stay at ambient: hidden with their legend entries
+    plots = page.plots
+    assert not plots.temp_lines["cold"]["battery_temp_c"].visible and plots.temp_lines["cold"]["engine_temp_c"].visible
+    assert not plots.temp_items["cold"]["motor_temp_c"].visible
+
+
+def test_diagnose_plot_updates_in_place():
+    from fastsim_panel.dashboard import plots
+
+    p = plots.DiagnosePlot()
+    t = np.arange(5.0)
+    p.update(t, t * 2, t, improved_kw=t * 1.9, windows=[(1.0, 2.0), (3.0, 4.0)], channel="fuel power [kW]")
+    src = p.source
+    assert list(src.data["measured"]) == [0, 2, 4, 6, 8] and p.improved.visible
+    assert list(p.windows.data["start_s"]) == [1.0, 3.0] and p.figure.yaxis[0].axis_label == "fuel power [kW]"
+    p.update(t[:3], t[:3], t[:3])  # a diagnosis without findings: no improved line, no windows
+    assert p.source is src and len(src.data["time_s"]) == 3 and not p.improved.visible
+    assert list(p.windows.data["start_s"]) == [] and np.isnan(src.data["improved"]).all()

@@ -3,9 +3,9 @@
 One class per page with a ``view()``; the pages hold widgets only, all logic
 and data live in the state classes.  Long work (runs, fleet validation) is
 done in ``async`` callbacks that yield to the event loop between simulations
-so the progress bar moves.  Raw Bokeh models are never mutated in callbacks;
-figures are rebuilt and swapped into their pane (Panel handles the document
-lock for that).  Every error is shown as a message in the page.
+so the progress bar moves.  Figures are built once per session and their raw
+Bokeh models updated in place inside ``pn.io.unlocked()`` (one model per name in
+the browser document, zoom kept).  Every error is shown as a message in the page.
 """
 
 from __future__ import annotations
@@ -405,8 +405,9 @@ class ThermalPage(Page):
                                                         width=170)
         self.run_btn = pn.widgets.Button(label="Run cold vs hot", color="primary", css_classes=["thermal-btn"])
         self.run_btn.on_click(self._on_run)
-        self.pane = pn.pane.Bokeh(plots.thermal_figures(None, None, thermal_channels), sizing_mode="stretch_width")
-        self.summary = pn.pane.Markdown("")
+        self.plots = plots.ThermalPlots()  # built once, updated in place (one model per name in the browser)
+        self.pane = pn.pane.Bokeh(self.plots.layout, sizing_mode="stretch_width")
+        self.summary = pn.pane.Markdown("*Choose a vehicle and press 'Run cold vs hot' to compare starts.*")
         self.busy = pn.indicators.Progress(active=True, visible=False, sizing_mode="stretch_width")
         app.runs.param.watch(self._on_cycles, "cycle_names")
 
@@ -437,7 +438,8 @@ class ThermalPage(Page):
                                    "(soaked at ambient) vs hot start (fully warm).\n\n"
                                    "| start | fuel economy [mpgge] | electricity [kWh/mi] |\n|---|---|---|\n"
                                    + "\n".join(rows))
-            self.pane.object = plots.thermal_figures(th.cold, th.hot, thermal_channels)
+            with pn.io.unlocked():  # raw Bokeh models are updated in place
+                self.plots.update(th.cold, th.hot, thermal_channels)
         finally:
             self.run_btn.disabled = False
             self.busy.visible = False
@@ -683,8 +685,8 @@ class DiagnosePage(Page):
         self.run_btn = pn.widgets.Button(label="Diagnose", color="primary", css_classes=["diagnose-btn"])
         self.run_btn.on_click(self._on_run)
         self.status = pn.pane.Markdown("*Upload a recording (Argonne D3, BMW i3 trip, or generic CSV).*")
-        self.pane = pn.pane.Bokeh(plots.empty_figure("Measured vs simulated appears here after a diagnosis."),
-                                  sizing_mode="stretch_width")
+        self.plot = plots.DiagnosePlot()  # built once, updated in place
+        self.pane = pn.pane.Bokeh(self.plot.figure, sizing_mode="stretch_width")
         self.findings = pn.Column(sizing_mode="stretch_width")
         self.busy = pn.indicators.Progress(active=True, visible=False, sizing_mode="stretch_width")
 
@@ -722,7 +724,8 @@ class DiagnosePage(Page):
                             else pn.pane.Markdown("*No finding: the recording matches the model.*")]
         series = diagnose_series(report)
         if series is not None:
-            self.pane.object = plots.diagnose_figure(**series)
+            with pn.io.unlocked():  # raw Bokeh models are updated in place
+                self.plot.update(**series, title=f"Measured vs simulated: {report.vehicle}")
 
     def view(self):
         missing = _missing("recordings", "diagnose")
@@ -734,7 +737,7 @@ class DiagnosePage(Page):
 
 
 def diagnose_series(report) -> dict | None:
-    """Arrays for :func:`plots.diagnose_figure` from a :class:`DiagnosisReport`, if it carries them."""
+    """Arrays for :meth:`plots.DiagnosePlot.update` from a :class:`DiagnosisReport`, if it carries them."""
     t = getattr(report, "time_s", None)
     measured, baseline = getattr(report, "measured_kw", None), getattr(report, "baseline_kw", None)
     if t is None or measured is None or baseline is None:

@@ -8,7 +8,7 @@ carries a ``name`` so tests (and the browser tests through
 - ``thermal_cold`` / ``thermal_hot`` (Thermal page),
 - ``validation_<metric>`` (Validation page, one row per vehicle),
 - ``fleet_points`` (Validation page, EPA fleet: one row per tested configuration),
-- ``diagnose_trace`` (Diagnose page).
+- ``diagnose_trace`` and ``diagnose_windows`` (Diagnose page).
 
 Speeds are shown in mph and energies in kWh, as FASTSim users read them; the
 conversion happens here, at the edge, with :mod:`fastsim_panel.units`.
@@ -213,58 +213,97 @@ def _nice(name: str) -> str:
     return name.replace("_temp_c", "").replace("_", " ")
 
 
+#: temperature channels drawn per start (``thermal_channels`` names) and overlays of both starts
+THERMAL_TEMPS = ("engine_temp_c", "oil_temp_c", "cabin_temp_c", "battery_temp_c", "motor_temp_c")
+THERMAL_OVERLAYS = (("catalyst_temp_c", "Catalyst temperature", "temperature [°C]", "0.0"),
+                    ("fc_eff_factor", "Engine efficiency factor (thermal)", "factor [-]", "0.000"),
+                    ("hvac_kw", "HVAC power", "power [kW]", "0.00"))
+
+
+class ThermalPlots:
+    """Cold versus hot start, built once and updated in place (like :class:`TracePlots`).
+
+    Component temperatures of each start side by side (sources ``thermal_cold`` and
+    ``thermal_hot``), then catalyst temperature, engine efficiency factor and HVAC power of
+    both starts overlaid.  A temperature that stays constant in both runs (battery and motor
+    of a conventional car) is hidden with its legend entry; an overlay whose channel the
+    engine did not return is hidden.  Under a Panel server call :meth:`update` inside
+    ``pn.io.unlocked()``.
+    """
+
+    def __init__(self):
+        self.sources = {tag: ColumnDataSource(self._data(None, {}), name=f"thermal_{tag}") for tag in ("cold", "hot")}
+        self.temp_figs, self.temp_lines, self.temp_items, self.temp_hover = {}, {}, {}, {}
+        for tag in ("cold", "hot"):
+            first = self.temp_figs.get("cold")
+            fig = _fig(f"{tag.capitalize()} start: temperatures", "temperature [°C]",
+                       x_range=first.x_range if first else None, height=300)
+            if first:
+                fig.y_range = first.y_range
+            fig.y_range.only_visible = True
+            lines = {name: fig.line("time_s", name, source=self.sources[tag], color=PALETTE[j % len(PALETTE)],
+                                    line_width=2) for j, name in enumerate(THERMAL_TEMPS)}
+            items = {name: LegendItem(label=_nice(name), renderers=[r]) for name, r in lines.items()}
+            fig.add_layout(Legend(items=list(items.values()), location="bottom_right", click_policy="hide"))
+            hover = HoverTool(mode="vline", renderers=[lines[THERMAL_TEMPS[0]]], tooltips=[("t [s]", "@time_s{0}")])
+            fig.add_tools(hover)
+            self.temp_figs[tag], self.temp_lines[tag], self.temp_items[tag], self.temp_hover[tag] = fig, lines, items, hover
+        x_range = self.temp_figs["cold"].x_range
+        self.overlays = {}
+        for key, title, axis, fmt in THERMAL_OVERLAYS:
+            fig = _fig(title, axis, x_range=x_range, height=220)
+            rs = [fig.line("time_s", key, source=self.sources[tag], color=PALETTE[j], line_width=2,
+                           legend_label=f"{tag} start") for j, tag in enumerate(("cold", "hot"))]
+            fig.add_tools(HoverTool(mode="vline", renderers=rs[:1], tooltips=[("t [s]", "@time_s{0}"),
+                                                                             (axis, f"@{key}{{{fmt}}}")]))
+            fig.legend.location = "bottom_right"
+            self.overlays[key] = fig
+        self.layout = column(row(*self.temp_figs.values(), sizing_mode="stretch_width"),
+                             row(*self.overlays.values(), sizing_mode="stretch_width"), sizing_mode="stretch_width")
+
+    @staticmethod
+    def _data(result, chans: dict) -> dict:
+        t = np.asarray(result.time_s, float) if result is not None else np.zeros(0)
+        data = {"time_s": t}
+        for name in (*THERMAL_TEMPS, *(k for k, *_ in THERMAL_OVERLAYS)):
+            data[name] = np.full(len(t), np.nan)
+        data.update({k: v for k, v in chans.items() if len(v) == len(t)})
+        return data
+
+    def update(self, cold, hot, channels_of) -> None:
+        """Show the cold and hot SimResults (``None``, ``None`` = empty); ``channels_of`` as in
+        :func:`thermal_figures`."""
+        chans = {"cold": channels_of(cold) if cold is not None else {},
+                 "hot": channels_of(hot) if hot is not None else {}}
+        for tag, res in (("cold", cold), ("hot", hot)):
+            self.sources[tag].data = self._data(res, chans[tag])
+
+        def varies(name):
+            return any(name in c and np.size(c[name]) and np.nanmax(c[name]) - np.nanmin(c[name]) > 1e-6
+                       for c in chans.values())
+
+        shown = [n for n in THERMAL_TEMPS if varies(n)]
+        for tag in ("cold", "hot"):
+            for name in THERMAL_TEMPS:
+                self.temp_lines[tag][name].visible = name in shown
+                self.temp_items[tag][name].visible = name in shown
+            self.temp_hover[tag].renderers = [self.temp_lines[tag][shown[0] if shown else THERMAL_TEMPS[0]]]
+            self.temp_hover[tag].tooltips = [("t [s]", "@time_s{0}")] + [
+                (_nice(n) + " [°C]", f"@{n}{{0.0}}") for n in shown]
+        for key, fig in self.overlays.items():
+            fig.visible = any(key in c for c in chans.values()) or cold is None
+
+
+
 def thermal_figures(cold, hot, channels_of) -> object:
-    """Cold versus hot start: component temperatures side by side, then catalyst, engine
-    efficiency factor and HVAC power of both starts overlaid.
+    """A new :class:`ThermalPlots` layout showing ``cold`` and ``hot``.
 
     ``channels_of(result) -> dict name -> array`` extracts the thermal channels
-    (see :func:`fastsim_panel.dashboard.state.thermal_channels`).  Data sources are
-    named ``thermal_cold`` and ``thermal_hot``.  Channels that stay constant in both
-    runs (e.g. battery and motor of a conventional car) are left out of the plots.
+    (see :func:`fastsim_panel.dashboard.state.thermal_channels`).
     """
-    if cold is None or hot is None:
-        return empty_figure("Choose a vehicle and press 'Run cold vs hot' to compare starts.")
-    chans = {"cold": channels_of(cold), "hot": channels_of(hot)}
-    sources = {tag: ColumnDataSource({"time_s": np.asarray(res.time_s, float), **chans[tag]},
-                                     name=f"thermal_{tag}") for tag, res in (("cold", cold), ("hot", hot))}
-
-    def varies(name):
-        return any(name in chans[t] and np.nanmax(chans[t][name]) - np.nanmin(chans[t][name]) > 1e-6
-                   for t in chans)
-
-    temps = [k for k in chans["cold"] if k.endswith("_temp_c") and k != "catalyst_temp_c" and varies(k)]
-    figs = []
-    for tag in ("cold", "hot"):
-        fig = _fig(f"{tag.capitalize()} start: temperatures", "temperature [°C]",
-                   x_range=figs[0].x_range if figs else None, height=300)
-        if figs:
-            fig.y_range = figs[0].y_range
-        rs = [fig.line("time_s", name, source=sources[tag], color=PALETTE[j % len(PALETTE)], line_width=2,
-                       legend_label=_nice(name)) for j, name in enumerate(temps)]
-        if rs:
-            fig.add_tools(HoverTool(mode="vline", renderers=rs[:1], tooltips=[("t [s]", "@time_s{0}")] + [
-                (_nice(n) + " [°C]", f"@{n}{{0.0}}") for n in temps]))
-            fig.legend.location = "bottom_right"
-            fig.legend.click_policy = "hide"
-        figs.append(fig)
-    x_range = figs[0].x_range
-    overlays = []
-    for key, title, axis in (("catalyst_temp_c", "Catalyst temperature", "temperature [°C]"),
-                             ("fc_eff_factor", "Engine efficiency factor (thermal)", "factor [-]"),
-                             ("hvac_kw", "HVAC power", "power [kW]")):
-        if key not in chans["cold"]:
-            continue
-        fig = _fig(title, axis, x_range=x_range, height=220)
-        rs = [fig.line("time_s", key, source=sources[tag], color=PALETTE[j], line_width=2,
-                       legend_label=f"{tag} start") for j, tag in enumerate(("cold", "hot"))]
-        fig.add_tools(HoverTool(mode="vline", renderers=rs[:1], tooltips=[("t [s]", "@time_s{0}"), (
-            axis, f"@{key}{{0.00}}")]))
-        fig.legend.location = "bottom_right"
-        overlays.append(fig)
-    rows = [row(*figs, sizing_mode="stretch_width")]
-    if overlays:
-        rows.append(row(*overlays, sizing_mode="stretch_width"))
-    return column(*rows, sizing_mode="stretch_width")
+    plots = ThermalPlots()
+    plots.update(cold, hot, channels_of)
+    return plots.layout
 
 
 # --------------------------------------------------------------------------- validation
@@ -400,6 +439,46 @@ def validation_figure(frame: pd.DataFrame | None, metric: str, title: str, axis:
 # --------------------------------------------------------------------------- diagnose
 
 
+class DiagnosePlot:
+    """Measured versus simulated energy channel with mismatch windows shaded, updated in place.
+
+    Source ``diagnose_trace`` (``time_s, measured, simulated, improved``) and
+    ``diagnose_windows`` (``start_s, end_s``, drawn as vertical strips).  Under a Panel server
+    call :meth:`update` inside ``pn.io.unlocked()``.
+    """
+
+    def __init__(self):
+        self.source = ColumnDataSource({"time_s": [], "measured": [], "simulated": [], "improved": []},
+                                       name="diagnose_trace")
+        self.windows = ColumnDataSource({"start_s": [], "end_s": []}, name="diagnose_windows")
+        fig = _fig("Measured vs simulated (upload a recording and press Diagnose)", "power [kW]", height=320)
+        fig.vstrip(x0="start_s", x1="end_s", source=self.windows, fill_color="#ff9800", fill_alpha=0.18,
+                   line_alpha=0, legend_label="mismatch window")
+        fig.line("time_s", "measured", source=self.source, color="#222222", line_width=1.5, legend_label="measured")
+        r_sim = fig.line("time_s", "simulated", source=self.source, color=PALETTE[3], line_width=1.5,
+                         legend_label="simulated (as given)")
+        self.improved = fig.line("time_s", "improved", source=self.source, color=PALETTE[2], line_width=1.5,
+                                 legend_label="simulated with diagnosed effects")
+        fig.add_tools(HoverTool(renderers=[r_sim], mode="vline", tooltips=[
+            ("t [s]", "@time_s{0}"), ("measured", "@measured{0.00}"), ("simulated", "@simulated{0.00}"),
+            ("improved", "@improved{0.00}")]))
+        fig.legend.location = "top_left"
+        fig.legend.click_policy = "hide"
+        self.figure = fig
+
+    def update(self, time_s, measured_kw, simulated_kw, improved_kw=None, windows=(), channel: str = "power [kW]",
+               title: str = "Measured vs simulated") -> None:
+        """Show one diagnosis: arrays [s] / [kW] as :func:`diagnose_figure` takes them."""
+        t = np.asarray(time_s, float)
+        improved = np.full(len(t), np.nan) if improved_kw is None else np.asarray(improved_kw, float)
+        self.source.data = {"time_s": t, "measured": np.asarray(measured_kw, float),
+                            "simulated": np.asarray(simulated_kw, float), "improved": improved}
+        self.windows.data = {"start_s": [float(a) for a, _ in windows], "end_s": [float(b) for _, b in windows]}
+        self.improved.visible = improved_kw is not None
+        self.figure.yaxis.axis_label = channel
+        self.figure.title.text = title
+
+
 def diagnose_figure(time_s, measured_kw, simulated_kw, improved_kw=None, windows=(), speed_mps=None,
                     channel: str = "power [kW]"):
     """Measured versus simulated energy channel with mismatch windows shaded.
@@ -449,5 +528,5 @@ def diagnose_figure(time_s, measured_kw, simulated_kw, improved_kw=None, windows
     return gridplot([[sp], [fig]], sizing_mode="stretch_width", toolbar_location="right")
 
 
-__all__ = ["TracePlots", "ValidationPlot", "trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
+__all__ = ["TracePlots", "ThermalPlots", "DiagnosePlot", "FleetPlot", "ValidationPlot", "trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
            "empty_figure"]
