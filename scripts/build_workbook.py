@@ -7,7 +7,8 @@ Usage::
     python scripts/build_workbook.py --out other.xlsx
 
 The source is the committed copy ``fastsim_panel/data/fastsim2/FASTSim_py_veh_db.csv``
-(FASTSim 2.1.5, Apache-2.0; see SOURCE.txt there).  Every row is read and checked by
+(FASTSim 2.1.5, Apache-2.0; see SOURCE.txt there), followed by the two calibrated vehicles of
+``fastsim_panel/data/calibrated_vehicles.csv`` (same format).  Every row is read and checked by
 :func:`fastsim_panel.workbook.read_fastsim_csv`, which cleans the database's quirks
 (``83%`` -> 0.83, empty ``veh_override_kg`` -> none, TRUE/FALSE -> booleans, list-valued
 map columns kept as text lists, ``0`` in ``val_*`` / ``veh_year`` -> not known), and
@@ -35,6 +36,9 @@ from fastsim_panel.workbook import (
 )
 
 SOURCE_CSV = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
+#: vehicles calibrated on real recordings (scripts/calibrate_camry.py, scripts/calibrate_i3.py),
+#: appended after the FASTSim database rows
+CALIBRATED_CSV = REPO_ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv"
 
 
 def thermal_table() -> Table:
@@ -51,7 +55,10 @@ def thermal_table() -> Table:
 
 
 README_LINES = (
-    ("what", "The 70 vehicles of the FASTSim 2 vehicle database, for fastsim_panel (and FASTSim users)."),
+    ("what", "The 70 vehicles of the FASTSim 2 vehicle database, for fastsim_panel (and FASTSim users), "
+             "then two vehicles calibrated on real recordings: 2018 Toyota Camry XLE (Argonne D3 hot "
+             "dynamometer tests) and 2014 BMW i3 60Ah (TUM summer road trips); see "
+             "fastsim_panel/data/calibrated_vehicles.SOURCE.txt."),
     ("sheet Vehicles", "One vehicle per row from row 4. Row 1: column groups; row 2: FASTSim column names "
                        "(hover for a description, unit and allowed range); row 3: units."),
     ("editing", "Add rows or edit values; drop-downs and ranges are checked by Excel and again, cell by cell, "
@@ -83,6 +90,8 @@ def readme_table() -> Table:
 def build(out: Path, overwrite: bool = False) -> int:
     """Build the workbook at ``out``; return the number of vehicles written."""
     vehicles, problems = read_fastsim_csv(SOURCE_CSV)
+    calibrated, more = read_fastsim_csv(CALIBRATED_CSV)
+    vehicles, problems = {**vehicles, **calibrated}, [*problems, *more]
     if problems:
         raise InputError(problems)
     write_workbook(vehicles, out, overwrite=overwrite, tables={THERMAL_SHEET: thermal_table(), "Read me": readme_table()})

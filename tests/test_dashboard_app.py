@@ -103,7 +103,7 @@ def test_column_group_buttons_hide_and_show_workbook_groups(dash):
 
 
 def test_validation_button_fills_the_scatter_and_the_validate_count():
-    """The page's own callback (progress in chunks of 8 vehicles) over the 70 bundled vehicles."""
+    """The page's own callback (progress in chunks of 8 vehicles) over the 72 bundled vehicles."""
     import asyncio
 
     dash = Dashboard()
@@ -115,13 +115,13 @@ def test_validation_button_fills_the_scatter_and_the_validate_count():
     names = doc.get_model_by_name("validation_comb_mpgge").data["vehicle"]
     assert len(names) > 0
     # the count `fastsim-panel validate` prints for the bundled workbook: every vehicle with a
-    # published fuel economy (FASTSim database val_comb_mpgge / val_comb_kwh_per_mile, non-zero)
-    import csv
+    # published fuel economy in its sticker's unit (workbook val_comb_mpgge; val_comb_kwh_per_mile of a BEV)
+    from fastsim_panel.vehicle import Powertrain
 
-    with open(REPO / "tests" / "data" / "reference" / "FASTSim_py_veh_db.csv", newline="", encoding="utf-8-sig") as fh:
-        rows = list(csv.DictReader(fh))
-    col = {"BEV": "val_comb_kwh_per_mile"}
-    published = sum(1 for r in rows if float(r[col.get(r["veh_pt_type"], "val_comb_mpgge")] or 0) != 0)
+    published = sum(1 for v in dash.state.store.vehicles.values()
+                    if (v.validation.comb_kwh_per_mi if v.powertrain is Powertrain.BEV
+                        else v.validation.comb_mpgge) is not None)
+    assert published >= 31  # the 70 FASTSim database vehicles alone have 31
     assert f"| {published} |" in page.shares.object.splitlines()[2]
 
 

@@ -35,6 +35,13 @@ def _reference(vehicle: str, cycle: str) -> dict:
     raise LookupError(vehicle)
 
 
+def _bundled_names() -> list[str]:
+    """Vehicle names of the bundled workbook, read by the workbook reader itself."""
+    from fastsim_panel.workbook import load_workbook
+
+    return list(load_workbook().vehicles)
+
+
 @pytest.fixture(scope="module")
 def app():
     return st.DashboardState()
@@ -58,7 +65,9 @@ def test_bundled_workbook_table_has_every_database_vehicle(store):
     with open(DATA / "reference" / "FASTSim_py_veh_db.csv", newline="", encoding="utf-8-sig") as fh:
         names = [row["Scenario name"] for row in csv.DictReader(fh)]
     frame = store.frame()
-    assert list(frame["Scenario name"]) == names  # all 70, exact names, workbook row order
+    # all 70, exact names, workbook row order; calibrated vehicles (recordings) may follow them
+    shown = list(frame["Scenario name"])
+    assert shown[:len(names)] == names and not set(shown[len(names):]) & set(names)
     # columns are the workbook's own (FASTSim names), with units from its table
     assert "glider_kg" in frame.columns and "mph_fc_on" in frame.columns
     titles = {c.name: st.column_title(c) for c in st.table_columns()}
@@ -132,7 +141,7 @@ def test_upload_errors_name_the_users_file(store):
     with pytest.raises(InputError) as err:
         store.load_bytes(b"PK\x03\x04 not really a zip", "broken.xlsx")
     assert "broken.xlsx" in str(err.value) and "fastsim_panel_upload_" not in str(err.value)
-    assert len(store.vehicles) == 70  # the loaded vehicles are kept
+    assert list(store.vehicles) == _bundled_names()  # the loaded vehicles are kept
 
 
 def test_missing_workbook_is_a_message_not_a_crash(tmp_path):
@@ -306,7 +315,7 @@ def test_uploaded_workbook_is_used_and_its_other_sheets_kept_on_download(tmp_pat
     wb.save(path)
     store = st.VehicleStore()
     store.load_bytes(path.read_bytes(), "mine.xlsx")
-    assert store.source == "mine.xlsx" and len(store.vehicles) == 70
+    assert store.source == "mine.xlsx" and list(store.vehicles) == _bundled_names()
     assert store.set_cell(COROLLA, "glider_kg", 1200.0) is None
     out = openpyxl.load_workbook(io.BytesIO(store.workbook_bytes()))
     assert "My notes" in out.sheetnames

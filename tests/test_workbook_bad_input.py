@@ -213,7 +213,7 @@ def test_extra_sheets_and_columns_are_tolerated_without_warnings(tmp_path, layou
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         wb = load_workbook(path)
-    assert len(wb.vehicles) == 70
+    assert len(wb.vehicles) == 72  # 70 FASTSim + 2 calibrated
     assert wb.extra_columns == ["my_notes"]
     assert wb.sheets == ["Vehicles", "Thermal", "Read me", "My notes"]
 

@@ -24,6 +24,7 @@ from fastsim_panel.workbook import (
 )
 
 DB_CSV = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
+CALIBRATED_CSV = REPO_ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv"
 FASTSIM_PARSED = Path(__file__).parent / "data" / "workbooks" / "fastsim215_vehdb_parsed.json"
 MPH_TO_MPS = 0.44704  # exact definition (NIST SP 811), written out independently of units.py
 
@@ -74,15 +75,22 @@ def fastsim_parsed():
 
 def test_all_70_names_exact_and_in_order(wb, csv_rows):
     assert len(csv_rows) == 70
-    assert list(wb.vehicles) == [r["Scenario name"] for r in csv_rows]
+    assert list(wb.vehicles)[:70] == [r["Scenario name"] for r in csv_rows]
+    # then the two vehicles calibrated on real recordings (issue: named exactly so)
+    with open(CALIBRATED_CSV, newline="", encoding="utf-8") as fh:
+        calibrated = [r["Scenario name"] for r in csv.DictReader(fh)]
+    assert sorted(calibrated) == ["2014 BMW i3 60Ah", "2018 Toyota Camry XLE"]
+    assert list(wb.vehicles)[70:] == calibrated
     assert wb.path == bundled_workbook_path()
     assert wb.sheet_name == "Vehicles"
     # rows: data starts below the group, header and units rows
-    assert list(wb.rows.values()) == list(range(4, 74))
+    assert list(wb.rows.values()) == list(range(4, 4 + 72))
 
 
 def test_scalar_inputs_match_fastsim_own_parsing(wb, fastsim_parsed):
     for name, vehicle in wb.vehicles.items():
+        if name not in fastsim_parsed:  # the two calibrated vehicles are not FASTSim's
+            continue
         ref = fastsim_parsed[name]
         for fs_key, field in SCALARS.items():
             ours = getattr(vehicle, field)
@@ -188,6 +196,8 @@ def test_layout_groups_units_comments_validation_freeze():
 def test_vehicles_are_consistent_with_fastsim_mass(wb, fastsim_parsed):
     """Masses that FASTSim computes from the inputs must be reproducible from our inputs (sanity)."""
     for name, v in wb.vehicles.items():
+        if name not in fastsim_parsed:  # the two calibrated vehicles
+            continue
         ref = fastsim_parsed[name]["veh_kg"]
         if v.mass_override_kg is not None:
             assert v.mass_override_kg == pytest.approx(ref, rel=1e-12)

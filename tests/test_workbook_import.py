@@ -88,7 +88,7 @@ def test_import_single_vehicle_file_appends_to_bundled(tmp_path, capsys):
     out = tmp_path / "new.xlsx"
     assert main(["import", str(src), "--out", str(out)]) == 0
     wb = load_workbook(out)
-    assert len(wb.vehicles) == 71 and list(wb.vehicles)[-1] == "My Test Car"
+    assert len(wb.vehicles) == 73 and list(wb.vehicles)[-1] == "My Test Car"
     car = wb.vehicles["My Test Car"]
     assert car.fc_max_power_kw == 95 and car.mc_specific_mass_kg_per_kw == 0.83
     assert car.fc_on_speed_mps == pytest.approx(55 * 0.44704, rel=1e-12)  # exact mph definition
@@ -181,4 +181,4 @@ def test_fastsim_vehdb_files(tmp_path):
         "fail_overrides.csv", "2020_Chevrolet_Colorado_2WD_Diesel.csv")]
     out = tmp_path / "all.xlsx"
     assert main(["import", *map(str, good), "--out", str(out), "--on-duplicate", "suffix"]) == 0
-    assert len(load_workbook(out).vehicles) == 70 + len(good)
+    assert len(load_workbook(out).vehicles) == 72 + len(good)  # bundled: 70 FASTSim + 2 calibrated

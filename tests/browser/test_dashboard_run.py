@@ -74,7 +74,7 @@ def test_run_traces_edit_rerun_and_export(page, app_url, console, tmp_path):
     from fastsim_panel.workbook import load_workbook
 
     vehicles = load_workbook(edited).vehicles
-    assert len(vehicles) == 70
+    assert len(vehicles) == 72  # bundled: 70 FASTSim + 2 calibrated
     assert next(iter(vehicles.values())).glider_mass_kg == pytest.approx(old_kg + 500.0)
 
     _run(page, "(before) => { const m = Bokeh.documents[0].get_model_by_name('trace_0');"
