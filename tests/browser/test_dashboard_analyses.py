@@ -32,6 +32,11 @@ def _published(column: str, powertrains: set[str] | None = None) -> set[str]:
     return out
 
 
+def _database_names() -> set[str]:
+    with open(REFERENCE_DB, newline="", encoding="utf-8-sig") as fh:
+        return {row["Scenario name"] for row in csv.DictReader(fh)}
+
+
 # Vehicles with a published value that the model cannot reach: FASTSim 2.1.5 itself returns its
 # 1000 s "never reached" sentinel for the 0-60 of this 100 cc motorcycle (top speed ~54 mph).
 NO_MODEL_VALUE = {"accel_0_60_s": {"2020 Hero Splendor+ 100cc"}}
@@ -51,7 +56,8 @@ def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
                                 ("accel_0_60_s", "val0_to60_mph", None)):
         names = page.evaluate(model_data_js(f"validation_{metric}", "vehicle"))
         assert len(names) == len(set(names))  # one point per vehicle
-        assert set(names) == _published(column, pts) - NO_MODEL_VALUE.get(metric, set()), metric
+        # the FASTSim database vehicles (calibrated vehicles of recordings may follow them in the workbook)
+        assert set(names) & _database_names() == _published(column, pts) - NO_MODEL_VALUE.get(metric, set()), metric
     page.locator(".page-validation").filter(has_text="within ±10 %").first.wait_for(timeout=10_000)
     screenshot(page, "validation")
     # filter: hide the conventional vehicles; the scatter keeps only the others
