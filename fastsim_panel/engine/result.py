@@ -91,7 +91,17 @@ class SimResult:
             "trace_miss_mps": float(s[L.S_TRACE_MISS_MPS]),
             "soc_iterations": int(s[L.S_SOC_ITERATIONS]),
             "mass_kg": comp.vehicle_mass_kg(veh) + self.conditions.added_mass_kg,
+            # conditions of the run (issue 4: the summary states ambient and initial temperatures)
+            "thermal": bool(self.conditions.thermal),
+            "ambient_temp_c": float(np.mean(self.conditions.ambient_temp_c)),
+            "init_temp_c": (None if self.conditions.init_temp_c is None
+                            else float(self.conditions.init_temp_c)),
         }
+        if self.temps and "engine_temp_c" in self.temps:
+            engine_temp = np.asarray(self.temps["engine_temp_c"], dtype=float)
+            if engine_temp.size and veh.fc_max_power_kw > 0:
+                out["engine_temp_init_c"] = float(engine_temp[0])
+                out["engine_temp_final_c"] = float(engine_temp[-1])
         return {k: (float(v) if isinstance(v, (np.floating,)) else v) for k, v in out.items()}
 
     def energy_balance(self) -> EnergyBalance:
