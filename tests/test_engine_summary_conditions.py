@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import fastsim_csv as fc
-from fastsim_panel.engine import simulate
 
+from fastsim_panel.engine import simulate
 
 
 def _fusion():

@@ -1,9 +1,14 @@
 """Dump FASTSim 2.1.5's own parsed vehicle inputs for every vehicle of its database (reference for tests)."""
-import json, logging, math, sys
+import json
+import logging
+import math
+import sys
+
+import fastsim
 import numpy as np
 import pandas as pd
-import fastsim
 from fastsim import vehicle as fv
+
 logging.disable(logging.CRITICAL)
 db = pd.read_csv(fv.DEFAULT_VEH_DB)
 keys = [c for c in db.columns if c not in ("selection",)]
