@@ -373,7 +373,8 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     ctx = FitContext(time_s=t, speed_mps=np.asarray(cycle.speed_mps, float), measured_kw=meas_v,
                      valid=valid, folds=locate.time_blocks(n, n_folds, block_s), n_folds=n_folds,
                      run=run, run_result=run_result, channel_of=channel_of, has_engine=has_engine,
-                     ambient_temp_c=ambient, thermal_available=thermal_ok, thermal_base=thermal_base)
+                     ambient_temp_c=ambient, thermal_available=thermal_ok, thermal_base=thermal_base,
+                     sensor_tau_s=float(tau))
 
     findings: list[Finding] = []
     candidates: list[dict] = []

@@ -81,6 +81,9 @@ class FitContext:
         Moving-mean length of the residual used in fits and scores [s].
     thermal_base : ThermalParams, optional
         The vehicle's thermal parameter set (cold_start scales its engine thermal mass).
+    sensor_tau_s : float
+        First-order time constant of the measured channel's sensor [s] (standstill seconds
+        within a few time constants of driving still carry its smeared traction power).
     """
 
     time_s: np.ndarray
@@ -97,6 +100,7 @@ class FitContext:
     thermal_available: bool = False
     score_window_s: int = 15
     thermal_base: object = None
+    sensor_tau_s: float = 0.0
 
     def lowpass(self, x: np.ndarray) -> np.ndarray:
         """The residual scale that fits and scores use: a ``score_window_s`` moving mean.
@@ -350,13 +354,26 @@ class _Scalar(Effect):
 #: an HVAC load is measured directly, when a recording has at least ``MIN_STANDSTILL_S`` of them
 STANDSTILL_MARGIN_S = 2
 MIN_STANDSTILL_S = 60
+#: sensor time constants a standstill second must be away from driving: a first-order sensor
+#: still shows exp(-3) = 5 % of the traction or regeneration power of the last second of driving
+STANDSTILL_TAU_MULT = 3.0
+
+
+def standstill_margin_s(sensor_tau_s: float) -> int:
+    """Stopped seconds required either side of a standstill second [s].
+
+    At least ``STANDSTILL_MARGIN_S``, and ``STANDSTILL_TAU_MULT`` sensor time constants: within
+    them the measured channel still carries the smeared power of the driving before the stop
+    (where the model's regeneration, not its base load, decides the residual).
+    """
+    return max(STANDSTILL_MARGIN_S, int(np.ceil(STANDSTILL_TAU_MULT * max(float(sensor_tau_s), 0.0))))
 
 
 def standstill_core(ctx: FitContext) -> np.ndarray:
-    """Valid seconds stopped with ``STANDSTILL_MARGIN_S`` stopped seconds either side [bool]."""
+    """Valid seconds stopped with :func:`standstill_margin_s` stopped seconds either side [bool]."""
     from scipy.ndimage import maximum_filter1d
 
-    width = 2 * STANDSTILL_MARGIN_S + 1
+    width = 2 * standstill_margin_s(ctx.sensor_tau_s) + 1
     return ctx.valid & (maximum_filter1d(np.asarray(ctx.speed_mps, float), width, mode="nearest") < 0.1)
 
 

@@ -14,6 +14,8 @@ import tempfile
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
 from fastsim_panel.calibrate import calibrate
 from fastsim_panel.diagnose import EFFECT_NAMES, diagnose
 from fastsim_panel.recordings import load_recording
@@ -35,12 +37,61 @@ def nominal_vehicle(sv: M.SynthVehicle) -> Vehicle:
                    fs_max_power_kw=0.0, **common)
 
 
+def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
+    """Base (accessory) load [kW] of a BEV measured where it is the only consumer, at standstill.
+
+    Stopped, the battery supplies nothing but the accessories, so the base load is fitted on the
+    standstill seconds alone (as :func:`fastsim_panel.calibrate.fit_drivetrain_losses` does for the
+    i3; stopped seconds either side as the diagnosis requires,
+    :func:`fastsim_panel.diagnose.effects.standstill_margin_s`): the simulated battery
+    power there, with the recording's own sensor delay and lag applied, is linear in
+    ``aux_power_kw``, so two simulations give the value matching the measured standstill mean.
+    A battery-power RMSE fit of base load and motor efficiency together would trade one against
+    the other.
+    """
+    from scipy.ndimage import maximum_filter1d
+
+    from fastsim_panel.diagnose import locate
+    from fastsim_panel.diagnose.effects import standstill_margin_s
+    from fastsim_panel.engine import simulate
+
+    probes = (0.0, 1.0)
+    meas_all, sim_all = [], {a: [] for a in probes}
+    for path in paths:
+        rec = load_recording(path)
+        cyc = rec.to_cycle()
+        speed = np.asarray(cyc.speed_mps, float)
+        measured = np.asarray(rec.channels["battery_power_kw"], float)
+        sims = {a: np.asarray(simulate(vehicle.replace(aux_power_kw=a), cyc).ess_kw, float) for a in probes}
+        lag, tau = locate.estimate_sensor(measured, sims[probes[1]], 10)
+        stop = maximum_filter1d(speed, 2 * standstill_margin_s(tau) + 1, mode="nearest") < 0.1
+        stop &= locate.shift_series(np.ones_like(speed), lag) > 0.5
+        if lag > 0:
+            stop[len(speed) - lag:] = False
+        meas_all.append(locate.shift_series(measured, lag)[stop])
+        for a in probes:
+            sim_all[a].append(locate.first_order_lag(sims[a], tau)[stop])
+    meas = np.concatenate(meas_all)
+    s0, s1 = (np.concatenate(sim_all[a]) for a in probes)
+    slope = float(np.mean(s1 - s0)) / (probes[1] - probes[0])
+    return probes[0] + float(np.mean(meas - s0)) / slope
+
+
 def calibrated_vehicle(sv: M.SynthVehicle, folder: Path) -> tuple[Vehicle, dict]:
-    """Nominal vehicle calibrated on the effect-free reference recordings."""
+    """Nominal vehicle calibrated on the effect-free reference recordings.
+
+    Conventional: fuel-map scale and accessory load on fuel-power RMSE.  BEV: the base load is
+    measured at standstill first (:func:`standstill_base_load_kw`), then only the motor-map scale
+    is fitted on battery-power RMSE.
+    """
     paths = [c.write_csv(folder) for c in C.reference_cases(sv)]
-    params = ["fc_eff_scale", "aux_power_kw"] if sv.kind == "conv" else ["mc_eff_scale", "aux_power_kw"]
-    res = calibrate(nominal_vehicle(sv), paths, params, objective="rmse")
-    return res.vehicle, res.to_dict()
+    veh = nominal_vehicle(sv)
+    if sv.kind == "conv":
+        res = calibrate(veh, paths, ["fc_eff_scale", "aux_power_kw"], objective="rmse")
+        return res.vehicle, res.to_dict()
+    base_kw = standstill_base_load_kw(veh, paths)
+    res = calibrate(veh.replace(aux_power_kw=base_kw), paths, ["mc_eff_scale"], objective="rmse")
+    return res.vehicle, {**res.to_dict(), "standstill_base_load_kw": base_kw}
 
 
 def run(cases=None, folder: Path | None = None) -> list[dict]:
