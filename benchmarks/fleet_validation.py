@@ -14,7 +14,8 @@ extended physics, **refits** the extended physics' values on the ``fit`` half of
   the holdout half and on all vehicles; percentiles; the cold-start penalty; and whether
   the refitted values agree with the defaults shipped in ``fastsim_panel.epa``.
 
-Takes about 3-4 minutes on one core (about 840 vehicles x 3 physics variants, plus the fits).
+Takes about a minute on one core (950 vehicles x 3 physics variants, the fits, and the two other
+transmission models of the extended physics refitted for the comparison).
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from fastsim_panel import epa
+from fastsim_panel.cycle import load_cycle
+from fastsim_panel.engine import simulate
+from fastsim_panel.vehicle import Powertrain
 from fastsim_panel.cli.validate_fleet import fleet_report_html, report_tables, write_text_atomic
 
 HERE = Path(__file__).resolve().parent
@@ -81,6 +85,14 @@ def main(argv: list[str] | None = None) -> int:
     t_import = time.perf_counter() - t0
     rows, fitted = epa.validate_fleet(vehicles, tests, refit=True, progress=True)
     t_run = time.perf_counter() - t0 - t_import
+    # the other transmission models, refitted the same way on the fit half, for the comparison
+    # on the holdout (the shipped default is the one run above)
+    by_model = {epa.DEFAULT_TRANS_MODEL: (report_tables(rows)["by_split"], fitted)}
+    for tm in epa.TransModel:
+        if tm is not epa.DEFAULT_TRANS_MODEL:
+            r_tm, f_tm = epa.validate_fleet(vehicles, tests, physics=(epa.Physics.EXTENDED,), refit=True,
+                                            progress=True, trans_model=tm)
+            by_model[tm] = (report_tables(r_tm)["by_split"], f_tm)
     write_text_atomic(out_dir / "validation.csv", rows.to_csv(index=False))
     write_text_atomic(out_dir / "validation.html", fleet_report_html(rows, fitted, "EPA 2022 fleet validation"))
     tabs = report_tables(rows)
@@ -90,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     n_hev = int((tests.powertrain == "HEV").sum())
     n_sim = rows.name.nunique()
     # agreement of the refit with the shipped defaults
-    dmax = max(abs(fitted[f"map_{g}_{k:g}"] - v) for g, m in epa.DEFAULT_TRANS_MAPS.items()
+    dmax = max(abs(fitted[f"map_{g}_{k:g}"] - v) for g, m in epa.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL].items()
                for k, v in zip(epa.MAP_KNOTS_FRAC, m, strict=True))
     dk = abs(fitted["cold_start_strength"] - epa.DEFAULT_COLD_START_STRENGTH)
 
@@ -175,14 +187,46 @@ def main(argv: list[str] | None = None) -> int:
           "an effect present in every bag at low ambient that no variant has (cold drivetrain oil and tyres, "
           "heater blower / defrost electrical load). One linear eq. 20 line cannot serve both temperatures: the "
           "cold-start loss grows faster than linearly as the soak temperature drops.", ""]
-    L += ["## Fitted on the fit half (extended physics)", "",
+    hi20 = []
+    for veh in [v for v in vehicles if v.powertrain is Powertrain.CONV][:100]:
+        for cyc in ("udds", "hwfet"):
+            r = simulate(veh, load_cycle(cyc))
+            hi20.append(float(r.fuel_kw[r.fc_out_kw > 0.2 * veh.fc_max_power_kw].sum() / r.fuel_kw.sum()))
+    labels = {epa.TransModel.GROUP_MAPS: "per-group fitted maps, no gear count",
+              epa.TransModel.GEARS_POOLED: "gear count + residual (stepped, CVT)",
+              epa.TransModel.GEARS_GROUP: "gear count + residual per group"}
+    L += ["## Transmission model of the extended physics (holdout, conventional)", "",
+          "`epa.TransModel`: GEARS_* build stepped transmissions with `trans_num_gears` = the tested gear count "
+          "(the Vehicle-level model workbook users get: 2 %/gear vs a 6-speed from 40 % output, none at or below "
+          "20 %) and fit only a residual map on the fit half: GEARS_POOLED one for all stepped transmissions and "
+          "one for the CVTs, GEARS_GROUP one per group CVT / <=6 / 7-8 / 9-10. GROUP_MAPS fits one map per group "
+          "and has no gear count. Each was refitted on the same fit half with the same key-off FTP; "
+          f"shipped default: **{epa.DEFAULT_TRANS_MODEL.name}**.", "",
+          f"Share of UDDS and HWFET fuel (base physics, first {len(hi20) // 2} conventional vehicles, per run) burnt above "
+          f"20 % of rated output, where the gear-count model acts at all: median {100 * np.median(hi20):.1f} %, "
+          f"max {100 * np.max(hi20):.1f} %. On these cycles the Vehicle-level model therefore hardly changes a "
+          "vehicle, and the fitted group differences sit at 0-4 % output (idle and light cruise) and are not "
+          "monotone in the gear count (<=6 / 7-8 / 9-10 at 1.5 % output: see the maps below). A single stepped "
+          "residual therefore loses the group information; a per-group residual on top of the gear count "
+          "reproduces the group maps (the gear count adds a little within-group spread on the US06).", "",
+          "| procedure | transmission model | within 5 % | within 10 % | median abs error % |",
+          "|---|---|---:|---:|---:|"]
+    for proc in ("ftp", "hwfet", "us06", "bag3"):
+        for tm, (tab, _f) in sorted(by_model.items()):
+            label = labels[tm] + (" (shipped)" if tm is epa.DEFAULT_TRANS_MODEL else "")
+            L.append(f"| {proc.upper()} | {label} | {_fmt(_get(tab, 'holdout', 'Conv', proc, 'extended', 'within_5_pct'))} | "
+                     f"{_fmt(_get(tab, 'holdout', 'Conv', proc, 'extended', 'within_10_pct'))} | "
+                     f"{_fmt(_get(tab, 'holdout', 'Conv', proc, 'extended', 'median_abs_error_pct'))} |")
+    L += ["", "## Fitted on the fit half (extended physics)", "",
           f"* Eq. 20 cold-loss strength k = {fitted['cold_start_strength']:.4f} "
           f"(target: measured median bag 3 / bag 1 = {fitted.get('measured_bag3_over_bag1_fit', math.nan):.4f}).",
-          "* Engine-map efficiency multipliers per transmission group at output fractions "
+          "* Engine-map efficiency multipliers (GEARS_*: residual on top of the gear-count model) at output fractions "
           + ", ".join(f"{k:g}" for k in epa.MAP_KNOTS_FRAC) + ":"]
-    for g in epa.DEFAULT_TRANS_MAPS:
-        L.append(f"  * {g}: " + ", ".join(f"{fitted[f'map_{g}_{k:g}']:.4f}" for k in epa.MAP_KNOTS_FRAC))
-    L += [f"* Shipped defaults (`epa.DEFAULT_TRANS_MAPS`, `DEFAULT_COLD_START_STRENGTH`) differ from this refit by at most "
+    for tm, (_tab, f_tm) in sorted(by_model.items()):
+        L.append(f"  * {tm.name} (k = {f_tm['cold_start_strength']:.4f}):")
+        for g in epa.map_groups(tm):
+            L.append(f"    * {g}: " + ", ".join(f"{f_tm[f'map_{g}_{k:g}']:.4f}" for k in epa.MAP_KNOTS_FRAC))
+    L += [f"* Shipped defaults (`epa.DEFAULT_MAPS[{epa.DEFAULT_TRANS_MODEL.name}]`, `DEFAULT_COLD_START_STRENGTH`) differ from this refit by at most "
           f"{dmax:.4f} (map) and {dk:.4f} (k).", ""]
     L += ["## Conventional vehicles, holdout half", ""] + _share_table(s, "holdout", "Conv")
     L += ["", "## Conventional vehicles, fit half (in-sample for the extended physics)", ""] + _share_table(s, "fit", "Conv")
@@ -203,8 +247,12 @@ def main(argv: list[str] | None = None) -> int:
           "time-proportional parasitic load per transmission group was tried offline and explained little.",
           "* Hybrid inputs (motor, battery) are not in the list; defaults are documented in `fastsim_panel.epa`.",
           "* US06: FASTSim's 6 s engine power ramp misses the trace by up to ~1.2 m/s in the hardest accelerations.",
-          "* The FTP soak is driven as 600 s at standstill with the engine idling (no key-off in the engine model); "
-          "bag 3 therefore starts fully warm.",
+          "* FTP soak: key-off. The engine kernel has no key-off (it idles through the 600 s standstill), so "
+          "`epa.run_ftp75` re-drives the run's thermal state with the engine off during the soak "
+          "(`epa.key_off_fuel_kw`: no fuel, no heat; engine and catalyst cool towards the cell) and takes bag 3's "
+          "fuel from that; soak fuel is in no bag. Base physics has no temperature, so key-off changes nothing "
+          "there. Over 10 min the modelled engine cools only a few kelvin (e.g. 90.1 -> 87.6 degC, catalyst "
+          "498 -> 236 degC for the first vehicle), so bag 3 is nearly as warm as after an idle soak.",
           ""]
     Path(args.md).write_text("\n".join(L), encoding="utf-8")
     print("\n".join(L))

@@ -11,14 +11,16 @@ Three things live here, in the order data flows:
    economy of every usable test is kept beside each vehicle (harmonic mean of repeats).
    Configurations that cannot make a vehicle are listed with the reason.
 2. **FTP-75** (:func:`run_ftp75`, :func:`ftp_weighted_fe`): cold-start UDDS (bag 1 = first
-   505 s, bag 2 = the rest), 10-minute soak, hot bag 3 (bag-1 trace again), weighted
-   0.43 / 0.57 as 40 CFR 600.113 weights the cold and hot UDDS.
+   505 s, bag 2 = the rest), 10-minute key-off soak (engine off: no fuel, the engine cools;
+   :func:`key_off_fuel_kw`), hot bag 3 (bag-1 trace again), weighted 0.43 / 0.57 as
+   40 CFR 600.113 weights the cold and hot UDDS.
 3. **Fleet validation** (:func:`validate_fleet`, :func:`summarize`): modelled vs measured per
    vehicle and procedure (FTP and its bags, HWFET, US06, and the 20 degF "Cold CO" FTP)
    with base physics (FASTSim-equivalent: warm, default maps), the thermal model with its
    bundled set, and extended physics: a cold start scaled to the engine's displacement
    with a fleet-fitted strength (:func:`engine_thermal_params`) plus a load-dependent,
-   transmission-group engine-map correction (:func:`transmission_map`), both fitted on the
+   transmission-group engine-map correction (:func:`transmission_map`; :class:`TransModel`
+   selects it or the Vehicle-level gear-count model ``trans_num_gears`` plus a residual), both fitted on the
    ``fit`` half of the fleet only (split by nameplate family) and judged on the ``holdout``
    half.  ``benchmarks/fleet_validation.py`` runs it all and writes the report.
 
@@ -427,6 +429,74 @@ def trans_group(trans_code: str, gears: int) -> str:
     return "9-10"
 
 
+#: Residual map groups of the gear-count model: the Vehicle-level transmission model
+#: (``Vehicle.trans_num_gears``) explains the stepped gear counts; what it does not explain is
+#: fitted once for all stepped transmissions (``"stepped"``) and once for the CVTs (``"CVT"``).
+RESIDUAL_GROUPS = ("CVT", "stepped")
+
+
+def gear_count(trans_group_name: str, gears: float) -> int | None:
+    """``Vehicle.trans_num_gears`` for a tested transmission: ``None`` for a CVT (no gear
+    count; the model's map stays FASTSim's), else the gear count clipped to the range the
+    Vehicle-level model is defined for (:data:`fastsim_panel.vehicle.TRANS_GEARS_MIN` ..
+    ``TRANS_GEARS_MAX``)."""
+    from fastsim_panel.vehicle import TRANS_GEARS_MAX, TRANS_GEARS_MIN
+
+    if trans_group_name == "CVT" or not math.isfinite(float(gears)):
+        return None
+    return int(min(max(int(gears), TRANS_GEARS_MIN), TRANS_GEARS_MAX))
+
+
+def residual_group(trans_group_name: str) -> str:
+    """Residual-map group (:data:`RESIDUAL_GROUPS`) of a transmission group."""
+    return "CVT" if trans_group_name == "CVT" else "stepped"
+
+
+#: Transmission groups of :func:`trans_group`, fewest gears first.
+TRANS_GROUPS = ("CVT", "<=6", "7-8", "9-10")
+
+
+class TransModel(enum.IntEnum):
+    """How EXTENDED physics models the transmission's effect on the engine map.
+
+    GROUP_MAPS
+        One fitted engine-map correction per :func:`trans_group` (:data:`DEFAULT_TRANS_MAPS`),
+        no gear count.
+    GEARS_POOLED
+        The Vehicle-level gear-count model (``Vehicle.trans_num_gears`` = the tested gear
+        count, stepped transmissions) plus a residual map per :data:`RESIDUAL_GROUPS` (all
+        stepped transmissions together; the CVTs).
+    GEARS_GROUP
+        The gear-count model plus a residual map per :func:`trans_group`.
+    """
+
+    GROUP_MAPS = 0
+    GEARS_POOLED = 1
+    GEARS_GROUP = 2
+
+
+def map_group(trans_model: TransModel, trans_group_name: str) -> str:
+    """Key of the fitted map a transmission group uses under ``trans_model``."""
+    return residual_group(trans_group_name) if trans_model is TransModel.GEARS_POOLED else trans_group_name
+
+
+def map_groups(trans_model: TransModel) -> tuple[str, ...]:
+    """All map keys of ``trans_model``."""
+    return RESIDUAL_GROUPS if trans_model is TransModel.GEARS_POOLED else TRANS_GROUPS
+
+
+def extended_vehicle(vehicle: Vehicle, trans_group_name: str, gears: float,
+                     maps: dict[str, Sequence[float]], trans_model: TransModel) -> Vehicle:
+    """The vehicle as EXTENDED physics runs it (conventional vehicles): with the gear count
+    (``trans_num_gears``, :func:`gear_count`) unless ``trans_model`` is GROUP_MAPS, and the
+    fitted map (:func:`transmission_map`) of its :func:`map_group` from ``maps``."""
+    v = vehicle
+    if trans_model is not TransModel.GROUP_MAPS:
+        v = v.replace(trans_num_gears=gear_count(trans_group_name, gears))
+    grp = map_group(trans_model, trans_group_name)
+    return transmission_map(v, maps[grp]) if grp in maps else v
+
+
 def _make_vehicle(name: str, c, powertrain: Powertrain, fuel_kind: str, drag_coef: float,
                   rr_coef: float, frontal_area_m2: float) -> Vehicle:
     """One base vehicle from the public fields; documented defaults elsewhere."""
@@ -772,7 +842,8 @@ class Physics(enum.IntEnum):
         thermal mass and size from the list's displacement, eq. 20 penalty strength fitted
         once for the fleet on the ``fit`` half) and the transmission-dependent engine map
         (:func:`transmission_map`: a load-dependent efficiency correction per transmission
-        group, fitted on the ``fit`` half's warm tests; conventional vehicles only).
+        group, fitted on the ``fit`` half's warm tests; conventional vehicles only;
+        :class:`TransModel` / :func:`extended_vehicle` for the gear-count alternatives).
     """
 
     BASE = 0
@@ -798,6 +869,34 @@ DEFAULT_TRANS_MAPS: dict[str, tuple[float, ...]] = {
     "7-8": (0.8166, 0.9483, 1.2414, 1.1182, 0.9209, 0.9014, 0.9024),
     "9-10": (0.7294, 0.8611, 1.3056, 1.0701, 0.8784, 0.9195, 0.9242),
 }
+#: EXTENDED's residual engine-map multipliers on top of the Vehicle-level gear-count model
+#: (:func:`extended_vehicle`), per :data:`RESIDUAL_GROUPS`, fitted on the ``fit`` half as
+#: above (``fit_transmission_maps(trans_model=TransModel.GEARS_POOLED)``).  ``DEFAULT_TRANS_MAPS`` (one map per
+#: transmission group, no gear count) is the earlier approach, kept for the comparison.
+DEFAULT_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
+    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
+    "stepped": (0.7747, 0.9136, 1.2511, 1.0924, 0.8841, 0.8804, 0.8820),
+}
+#: GEARS_GROUP's residual maps (gear-count model plus one residual per transmission group),
+#: fitted the same way.
+DEFAULT_GROUP_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
+    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
+    "<=6": (0.6756, 0.7893, 1.0865, 1.0721, 0.8798, 0.8816, 0.8820),
+    "7-8": (0.8168, 0.9483, 1.2410, 1.1195, 0.9162, 0.8926, 0.8932),
+    "9-10": (0.7300, 0.8610, 1.3045, 1.0734, 0.8663, 0.8908, 0.8940),
+}
+#: Shipped map sets per transmission model.
+DEFAULT_MAPS = {TransModel.GROUP_MAPS: DEFAULT_TRANS_MAPS, TransModel.GEARS_POOLED: DEFAULT_RESIDUAL_MAPS,
+                TransModel.GEARS_GROUP: DEFAULT_GROUP_RESIDUAL_MAPS}
+#: The transmission model EXTENDED uses by default.  benchmarks/fleet_validation.md compares the
+#: three on the holdout half: the gear-count model with one stepped residual (GEARS_POOLED) is
+#: clearly worse (FTP within 5 % 31.5 vs 37.9, HWFET 55.6 vs 59.1): the group differences the
+#: fit finds sit at low output (0-4 %), where the gear-count model changes nothing, and are not
+#: monotone in the gear count.  GEARS_GROUP ties GROUP_MAPS (FTP equal; HWFET within 5 % +0.5,
+#: within 10 % -0.3 points, i.e. one or two vehicles), so the existing approach stays the default.
+DEFAULT_TRANS_MODEL = TransModel.GROUP_MAPS
+#: Eq. 20 cold-penalty strength fitted with the default transmission model and the key-off soak
+#: (GEARS_GROUP: the same; GEARS_POOLED: 0.5173, within the fit's 0.006 resolution).
 DEFAULT_COLD_START_STRENGTH = 0.5229
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
@@ -926,12 +1025,17 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
 
 def fit_transmission_maps(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", smoothness: float = 0.003,
-    min_rows: int = 40, progress: bool = False,
+    min_rows: int = 40, progress: bool = False, trans_model: TransModel | None = None,
 ) -> dict[str, tuple[float, ...]]:
     """Engine-map multipliers per transmission group, fitted on the ``fit`` half.
 
+    ``trans_model`` (default :data:`DEFAULT_TRANS_MODEL`): with a gear-count model every
+    stepped transmission first gets the Vehicle-level model (``trans_num_gears``,
+    :func:`gear_count`) and the multipliers are the *residual* per :func:`map_groups`; with
+    GROUP_MAPS one map per :func:`trans_group` and no gear count.
+
     For every conventional ``fit`` vehicle the warm procedures (FTP bag 2 and bag 3, HWFET,
-    US06: no cold start in them) are simulated once with base physics, and their fuel is
+    US06: no cold start in them) are simulated once (base physics, plus the gear count), and their fuel is
     split onto the knots (:func:`map_features`).  Per group, ``g = 1/m`` minimises the
     squared relative fuel-consumption error ``sum (F g / y - 1)^2`` (``y`` the measured
     gge/mi) plus ``smoothness * n * sum (g_k+1 - g_k)^2`` (n = number of rows), a linear
@@ -940,18 +1044,22 @@ def fit_transmission_maps(
     Returns
     -------
     dict
-        trans group -> efficiency multipliers at :data:`MAP_KNOTS_FRAC` [-].
+        group -> efficiency multipliers at :data:`MAP_KNOTS_FRAC` [-].
     """
     from tqdm import tqdm
 
     from fastsim_panel.engine import simulate
 
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
     cycles = _load_cycles()
     t = tests.reset_index(drop=True)
     feats, ys, groups = [], [], []
     sel = np.flatnonzero(((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)).to_numpy())
     for i in tqdm(sel, desc="transmission-map fit", disable=not progress, leave=False):
         veh, row = vehicles[i], t.loc[i]
+        grp = map_group(trans_model, row["trans_group"])
+        if trans_model is not TransModel.GROUP_MAPS:
+            veh = veh.replace(trans_num_gears=gear_count(row["trans_group"], row["gears"]))
         if any(math.isfinite(row[c]) for c in ("meas_bag2", "meas_bag3")):
             res = simulate(veh, cycles.ftp75)
             win = ftp_bag_windows(res.time_s, cycles.udds_end_s)
@@ -959,12 +1067,12 @@ def fit_transmission_maps(
                 if math.isfinite(row[col]):
                     feats.append(map_features(veh, res, m))
                     ys.append(1.0 / row[col])
-                    groups.append(row["trans_group"])
+                    groups.append(grp)
         for col, cyc in (("meas_hwfet", cycles.hwfet), ("meas_us06", cycles.us06)):
             if math.isfinite(row[col]):
                 feats.append(map_features(veh, simulate(veh, cyc)))
                 ys.append(1.0 / row[col])
-                groups.append(row["trans_group"])
+                groups.append(grp)
     if not feats:
         raise ValueError("no conventional 'fit' vehicle with a warm measured procedure")
     f_all, y_all, g_all = np.array(feats), np.array(ys), np.array(groups)
@@ -983,7 +1091,7 @@ def fit_transmission_maps(
 
     pooled = solve(np.ones(len(y_all), bool))
     return {grp: (solve(g_all == grp) if np.sum(g_all == grp) >= min_rows else pooled)
-            for grp in ("CVT", "<=6", "7-8", "9-10")}
+            for grp in map_groups(trans_model)}
 
 
 # --------------------------------------------------------------------------- fleet validation
@@ -1006,20 +1114,67 @@ def _load_cycles() -> _Cycles:
     return _Cycles(ftp75_cycle(udds), float(udds.time_s[-1]), load_cycle("hwfet"), load_cycle("us06"))
 
 
-def run_ftp75(vehicle: Vehicle, cycles: _Cycles | None = None, **conditions) -> FtpResult:
+def run_ftp75(vehicle: Vehicle, cycles: _Cycles | None = None, key_off: bool = True,
+              **conditions) -> FtpResult:
     """Simulate the FTP-75 (:func:`ftp75_cycle`) and return its bags.
 
     ``conditions`` go to :func:`fastsim_panel.engine.simulate`; for a real cold start pass
-    ``thermal=True, ambient_temp_c=T, init_temp_c=T`` (engine soaked in the cell).  The
-    soak is driven as 600 s standing still with the engine idling (the engine model has no
-    key-off), so the soak's fuel is excluded from the bags and bag 3 starts fully warm.
+    ``thermal=True, ambient_temp_c=T, init_temp_c=T`` (engine soaked in the cell).
+
+    The 10-minute soak is key-off (40 CFR 86.135: engine off).  The engine kernel has no
+    key-off, so it idles through the soak; with ``key_off`` and the thermal model on, the
+    run's thermal state is re-driven (:func:`key_off_fuel_kw`) with the engine off during
+    the soak -- no fuel, no heat, the engine and catalyst cooling towards the cell -- and
+    bag 3's fuel is that of the engine as warm as it is after the soak.  Soak fuel is never
+    counted in any bag.  ``key_off=False``: the engine idles through the soak and stays warm.
     """
     from fastsim_panel.engine import simulate
 
     cycles = _load_cycles() if cycles is None else cycles
     res = simulate(vehicle, cycles.ftp75, **conditions)
-    return ftp_from_trace(res.time_s, res.fuel_kw, res.dist_m, cycles.udds_end_s,
+    fuel_kw = res.fuel_kw
+    if key_off and res.temps:
+        fuel_kw = key_off_fuel_kw(vehicle, res, cycles.udds_end_s, **conditions)
+    return ftp_from_trace(res.time_s, fuel_kw, res.dist_m, cycles.udds_end_s,
                           res.summary.get("trace_miss_mps") or 0.0)
+
+
+def key_off_fuel_kw(vehicle: Vehicle, result, udds_end_s: float, **conditions) -> np.ndarray:
+    """Fuel power [kW] of an FTP-75 thermal run with the engine switched off during the soak.
+
+    The kernel's run gives per step the engine's shaft power, the efficiency factor it used
+    (eq. 20, ``temps["fc_eff_factor"]``) and hence the warm-engine fuel power
+    ``fuel_kw * factor``.  Those traces, with shaft power, fuel and battery / motor losses
+    set to zero inside the soak (key-off), drive the thermal model again from the same
+    initial state (:func:`fastsim_panel.thermal.simulate_on_trace`, the kernel's step order):
+    outside the soak's influence the result equals the kernel's; after it, bag 3 starts
+    from the cooled engine instead of one kept warm by idling.
+
+    Limitation: the shaft power is the kernel's, so an HVAC load that would differ after the
+    soak (cabin cooled at key-off) is not fed back; at the 22 degC cell the HVAC is off.
+    """
+    from fastsim_panel import thermal
+    from fastsim_panel.conditions import Conditions
+
+    cond = Conditions.from_kwargs(**conditions)
+    t = np.asarray(result.time_s, float)
+    dt = np.diff(t)
+    if not np.allclose(dt, dt[0], rtol=0.0, atol=1e-9):
+        raise ValueError("key-off re-drive needs a constant time step")
+    soak = (t > udds_end_s + 1e-9) & (t <= udds_end_s + FTP_SOAK_S + 1e-9)
+    on = ~soak
+    factor = np.asarray(result.temps["fc_eff_factor"], float)
+    warm_kw = np.asarray(result.fuel_kw, float) * factor * on
+    fc_out_kw = np.asarray(result.fc_out_kw, float) * on
+    ess_loss_kw = np.asarray(result.ess_loss_kw, float) * on
+    mc_loss_kw = (np.asarray(result.mc_elec_in_kw, float) - np.asarray(result.mc_out_kw, float)) * on
+    ambient = cond.ambient_temp_c
+    trace = thermal.simulate_on_trace(
+        np.asarray(result.speed_mps, float), fc_out_kw, warm_kw,
+        param_set=thermal.resolve_param_set(vehicle, cond), powertrain=vehicle.powertrain,
+        ambient_temp_c=ambient, init_temp_c=cond.init_temp_c, solar_w_per_m2=cond.solar_w_per_m2,
+        ess_loss_kw=ess_loss_kw, mc_loss_kw=mc_loss_kw, dt_s=float(dt[0]))
+    return trace.fuel_kw
 
 
 _FTP_NAMES = ("ftp", "bag1", "bag2", "bag3")
@@ -1065,6 +1220,7 @@ def fit_cold_start_strength(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", cell_temp_c: float = FTP_CELL_TEMP_C,
     cycles: _Cycles | None = None, max_vehicles: int = 150,
     trans_maps: dict[str, Sequence[float]] | None = None, progress: bool = False,
+    trans_model: TransModel | None = None,
 ) -> tuple[float, float]:
     """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
 
@@ -1072,7 +1228,8 @@ def fit_cold_start_strength(
     median modelled bag 3 / bag 1 fuel-economy ratio of the conventional ``fit`` vehicles,
     each with its displacement (:func:`engine_thermal_params`), equals their measured median.
     At most ``max_vehicles`` evenly spaced vehicles are simulated per trial, with their
-    transmission-map correction when ``trans_maps`` is given (as EXTENDED runs them).
+    transmission model when ``trans_maps`` is given (as EXTENDED runs them,
+    :func:`extended_vehicle` with ``trans_model``, default :data:`DEFAULT_TRANS_MODEL`).
 
     Returns
     -------
@@ -1084,6 +1241,7 @@ def fit_cold_start_strength(
     from tqdm import tqdm
 
     cycles = _load_cycles() if cycles is None else cycles
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
     t = tests.reset_index(drop=True)
     ok = ((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)
           & np.isfinite(t["meas_bag1"]) & np.isfinite(t["meas_bag3"]))
@@ -1093,7 +1251,7 @@ def fit_cold_start_strength(
     idx = idx[np.linspace(0, len(idx) - 1, min(max_vehicles, len(idx))).round().astype(int)]
     target = float(np.median(t.loc[idx, "meas_bag3"] / t.loc[idx, "meas_bag1"]))
 
-    fleet = {i: (transmission_map(vehicles[i], trans_maps[t.loc[i, "trans_group"]])
+    fleet = {i: (extended_vehicle(vehicles[i], t.loc[i, "trans_group"], t.loc[i, "gears"], trans_maps, trans_model)
                  if trans_maps is not None else vehicles[i]) for i in idx}
 
     def median_ratio(k: float) -> float:
@@ -1124,6 +1282,7 @@ def validate_fleet(
     cold_start_strength: float | None = None,
     refit: bool = False,
     progress: bool = True,
+    trans_model: TransModel | None = None,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
 
@@ -1138,9 +1297,9 @@ def validate_fleet(
     cell_temp_c : float
         FTP test-cell and soak temperature [degC] for the thermal variants.
     trans_maps : dict, optional
-        Engine-map multipliers per transmission group (:func:`transmission_map`); default
-        :data:`DEFAULT_TRANS_MAPS`, or :func:`fit_transmission_maps` on this fleet with
-        ``refit``.
+        Engine-map multipliers (:func:`transmission_map`) per :func:`map_groups` key of
+        ``trans_model``; default the shipped set of that model (:data:`DEFAULT_MAPS`), or
+        :func:`fit_transmission_maps` on this fleet with ``refit``.
     cold_start_strength : float, optional
         Eq. 20 penalty strength of EXTENDED; default :data:`DEFAULT_COLD_START_STRENGTH`, or
         :func:`fit_cold_start_strength` on this fleet with ``refit``.
@@ -1148,6 +1307,9 @@ def validate_fleet(
         Fit EXTENDED's values on the ``fit`` half of this fleet instead of the defaults.
     progress : bool
         Show tqdm progress bars (stderr).
+    trans_model : TransModel, optional
+        How EXTENDED models the transmission (:class:`TransModel`); default
+        :data:`DEFAULT_TRANS_MODEL`.
 
     Returns
     -------
@@ -1172,17 +1334,19 @@ def validate_fleet(
     tests = tests.reset_index(drop=True)
     cycles = _load_cycles()
     physics = sorted(set(physics))
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
     records: list[dict] = []
     fitted: dict[str, float] = {}
     test_rows = tests.to_dict("records")
     if Physics.EXTENDED in physics:
         if trans_maps is None:
-            trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress) if refit
-                          else dict(DEFAULT_TRANS_MAPS))
+            trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=trans_model)
+                          if refit else dict(DEFAULT_MAPS[trans_model]))
         if cold_start_strength is None:
             if refit:
                 cold_start_strength, target = fit_cold_start_strength(
-                    vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps, progress=progress)
+                    vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps, progress=progress,
+                    trans_model=trans_model)
                 fitted["measured_bag3_over_bag1_fit"] = target
             else:
                 cold_start_strength = DEFAULT_COLD_START_STRENGTH
@@ -1223,8 +1387,8 @@ def validate_fleet(
                 continue
             v, p = veh, None
             if ph is Physics.EXTENDED:
-                if trow["powertrain"] == Powertrain.CONV.value and trow["trans_group"] in trans_maps:
-                    v = transmission_map(veh, trans_maps[trow["trans_group"]])
+                if trow["powertrain"] == Powertrain.CONV.value:
+                    v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model)
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
             cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
             cold = dict(cond, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C)

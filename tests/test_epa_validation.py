@@ -74,9 +74,9 @@ def test_bag_accounting_closes(conv):
 
 def test_thermal_bag1_is_a_cold_start(conv):
     # With the thermal model and the engine soaked at the 22 degC cell, bag 1 uses more
-    # fuel than the hot bag 3 of the same trace; bag 3 starts after a 10-minute idle soak
-    # with the engine warm, so it stays within 1.5 % of the warm (base) bag 3 (the warm-up
-    # factor sits within ~1 % of 1 around the thermostat temperature).
+    # fuel than the hot bag 3 of the same trace; bag 3 starts after a 10-minute key-off soak
+    # in which the engine cools only a few kelvin, so it stays within 1.5 % of the warm (base)
+    # bag 3 (the warm-up factor sits within ~1 % of 1 around the thermostat temperature).
     for veh in conv[:4]:
         base = epa.run_ftp75(veh)
         cold = epa.run_ftp75(veh, thermal=True, ambient_temp_c=22.0, init_temp_c=22.0)

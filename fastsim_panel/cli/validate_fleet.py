@@ -30,6 +30,8 @@ import tempfile
 from pathlib import Path
 
 _PHYSICS_NAMES = ("base", "thermal", "extended")
+#: lower-case names of ``epa.TransModel`` (kept here so that building the parser imports nothing)
+_TRANS_MODEL_NAMES = ("group_maps", "gears_pooled", "gears_group")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refit", action="store_true",
                         help="fit the extended physics' engine-map scales and cold-start strength on the "
                              "'fit' half of this fleet (default: the values fitted on the bundled 2022 list)")
+    parser.add_argument("--trans-model", choices=_TRANS_MODEL_NAMES, default=None,
+                        help="extended physics' transmission model: group_maps (one fitted map per "
+                             "transmission group), gears_pooled / gears_group (Vehicle-level trans_num_gears "
+                             "= tested gear count plus a fitted residual map); default: epa.DEFAULT_TRANS_MODEL")
     parser.add_argument("--limit", type=int, default=None,
                         help="validate only the first N vehicles (quick look)")
     parser.add_argument("--force", "--overwrite", dest="overwrite", action="store_true",
@@ -106,7 +112,9 @@ def run(args: argparse.Namespace) -> int:
     if not (-40.0 <= cell <= 50.0):
         raise InputError(Problem(f"--cell-temp-c must lie in [-40, 50] degC, got {cell}"))
     rows, fitted = epa.validate_fleet(vehicles, tests, physics=physics, cell_temp_c=cell,
-                                      refit=args.refit, progress=not args.no_progress)
+                                      refit=args.refit, progress=not args.no_progress,
+                                      trans_model=(None if args.trans_model is None
+                                                   else epa.TransModel[args.trans_model.upper()]))
     write_text_atomic(out, rows.to_csv(index=False))
     summary = report_tables(rows)
     print(format_summary(summary, fitted, len(vehicles)))
