@@ -31,10 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from fastsim_panel import epa
+from fastsim_panel.cli.validate_fleet import fleet_report_html, report_tables, write_text_atomic
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
 from fastsim_panel.vehicle import Powertrain
-from fastsim_panel.cli.validate_fleet import fleet_report_html, report_tables, write_text_atomic
 
 HERE = Path(__file__).resolve().parent
 
@@ -183,10 +183,13 @@ def main(argv: list[str] | None = None) -> int:
     L += ["",
           "Base physics has no temperature and misses the cold test by about a fifth. The extended physics' cold "
           "loss, fitted at 22 degC, is too weak at -7 degC (bag 1 under-predicted); the bundled generic set, "
-          "too strong at 22 degC, lands nearer here. Even the warm bag 3 stays under-predicted by ~7-10 %: "
-          "an effect present in every bag at low ambient that no variant has (cold drivetrain oil and tyres, "
-          "heater blower / defrost electrical load). One linear eq. 20 line cannot serve both temperatures: the "
-          "cold-start loss grows faster than linearly as the soak temperature drops.", ""]
+          "too strong at 22 degC, lands nearer here. Bag 3 follows the 10-minute key-off soak, in which engine, "
+          "catalyst and cabin cool towards -7 degC, and is still under-predicted "
+          f"(thermal {_fmt(cf['thermal'][3])} %, extended {_fmt(cf['extended'][3])} %; with the earlier idling soak "
+          "-6.4 / -8.9 %): an effect present in every bag at low ambient that no variant has "
+          "(cold drivetrain oil and tyres, heater blower / defrost electrical load). One linear eq. 20 line "
+          "cannot serve both temperatures: the cold-start loss grows faster than linearly as the soak "
+          "temperature drops.", ""]
     hi20 = []
     for veh in [v for v in vehicles if v.powertrain is Powertrain.CONV][:100]:
         for cyc in ("udds", "hwfet"):
@@ -252,7 +255,10 @@ def main(argv: list[str] | None = None) -> int:
           "(`epa.key_off_fuel_kw`: no fuel, no heat; engine and catalyst cool towards the cell) and takes bag 3's "
           "fuel from that; soak fuel is in no bag. Base physics has no temperature, so key-off changes nothing "
           "there. Over 10 min the modelled engine cools only a few kelvin (e.g. 90.1 -> 87.6 degC, catalyst "
-          "498 -> 236 degC for the first vehicle), so bag 3 is nearly as warm as after an idle soak.",
+          "498 -> 236 degC for the first vehicle), so at 22 degC bag 3 is nearly as warm as after an idle soak "
+          "(extended bag 3 / bag 1 holdout median 1.149, as before). Limitation: the shaft power re-used is the "
+          "kernel's, so at 20 degF the heater load after a key-off soak (cabin cooled) is not fed back; a kernel "
+          "key-off flag (engine off, aux off, thermal update with zero fuel over flagged steps) would remove it.",
           ""]
     Path(args.md).write_text("\n".join(L), encoding="utf-8")
     print("\n".join(L))
