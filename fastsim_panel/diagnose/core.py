@@ -272,7 +272,8 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         fraction of the mean absolute measured power [-].
     max_energy_worsening_pct : float
         A candidate that makes the whole-recording energy error worse by more than this many
-        percentage points is rejected (it trades energy for shape, explaining nothing) [%].
+        percentage points is rejected (it trades energy for shape, explaining nothing) [%],
+        unless its held-out gain reaches ``strong_gain``.
     strong_gain : float
         Held-out gain an additional effect needs once no significant mismatch remains [-].
     max_findings : int
@@ -428,7 +429,9 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
             n_better = int(np.sum(fit.fold_sse < cur_fold))
             ok, why = eff.plausible(fit, ctx, resid_others)
             e_after = locate.energy_error_pct(meas_v[valid], fit.predicted_kw[valid])
-            if ok and abs(e_after) > abs(e_before) + max_energy_worsening_pct:
+            # a strong held-out gain is itself the evidence: after a joint refit an earlier effect
+            # (a grade profile's net climb) may give back energy it had absorbed from this one
+            if ok and gain < strong_gain and abs(e_after) > abs(e_before) + max_energy_worsening_pct:
                 ok, why = False, (f"would worsen the energy error from {e_before:+.1f} % to {e_after:+.1f} %: "
                                   "it does not explain the mismatch")
             candidates.append({"step": len(findings) + 1, "effect": eff.name,
