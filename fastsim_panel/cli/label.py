@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from fastsim_panel.cli.run import (
-    _out_path,
+    add_output_arguments,
+    add_vehicle_arguments,
     check_out_path,
     load_vehicles,
     select_vehicles,
@@ -34,18 +34,12 @@ from fastsim_panel.errors import InputError, Problem
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.add_argument("--workbook", metavar="W.xlsx", type=Path, default=None,
-                        help="vehicle workbook (default: the bundled FASTSim vehicle workbook)")
-    parser.add_argument("--vehicles", metavar="all|NAME,NAME", default="all",
-                        help="'all' (default) or comma-separated vehicle names")
+    add_vehicle_arguments(parser)
     parser.add_argument("--adjustment", choices=("2017", "2008", "auto"), default="2017",
                         help="EPA adjustment coefficients (default 2017; 'auto' = 2008 before model "
                              "year 2017, as FASTSim)")
     parser.add_argument("--no-accel", action="store_true", help="skip the acceleration test (accel_0_60_s empty)")
-    parser.add_argument("--out", metavar="label.csv|.xlsx", type=_out_path, default=None,
-                        help="output file; default: CSV on stdout")
-    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+    add_output_arguments(parser, "label.csv|.xlsx")
 
 
 #: vehicles per engine call (one progress-bar step); bounds the memory of the kept traces

@@ -48,8 +48,8 @@ def _out_path(text: str) -> Path:
     return path
 
 
-def add_common_arguments(parser: argparse.ArgumentParser) -> None:
-    """Workbook, vehicle selection and run conditions (shared with ``batch``)."""
+def add_vehicle_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--workbook`` and ``--vehicles`` (every command that reads workbook vehicles)."""
     parser.add_argument(
         "--workbook", metavar="W.xlsx", type=Path, default=None,
         help="vehicle workbook (default: the bundled FASTSim vehicle workbook)",
@@ -58,6 +58,19 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
         "--vehicles", metavar="all|NAME,NAME", default="all",
         help="vehicles to simulate: 'all' (default) or comma-separated names as in the workbook",
     )
+
+
+def add_output_arguments(parser: argparse.ArgumentParser, metavar: str) -> None:
+    """``--out`` (CSV on stdout when omitted), ``--force`` and ``-q`` for table-writing commands."""
+    parser.add_argument("--out", metavar=metavar, type=_out_path, default=None,
+                        help="output file; default: CSV on stdout")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+
+
+def add_common_arguments(parser: argparse.ArgumentParser) -> None:
+    """Workbook, vehicle selection and run conditions (shared with ``batch``)."""
+    add_vehicle_arguments(parser)
     cond = parser.add_argument_group("run conditions (defaults reproduce base FASTSim)")
     cond.add_argument("--ambient-c", metavar="X", type=_finite_float, default=None,
                       help="ambient temperature [degC] (default 22)")

@@ -18,10 +18,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from fastsim_panel.cli.run import (
-    _out_path,
+    add_output_arguments,
+    add_vehicle_arguments,
     check_out_path,
     load_vehicles,
     select_vehicles,
@@ -35,16 +35,10 @@ from fastsim_panel.label import within_shares as shares
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.add_argument("--workbook", metavar="W.xlsx", type=Path, default=None,
-                        help="vehicle workbook (default: the bundled FASTSim vehicle workbook)")
-    parser.add_argument("--vehicles", metavar="all|NAME,NAME", default="all",
-                        help="'all' (default) or comma-separated vehicle names")
+    add_vehicle_arguments(parser)
     parser.add_argument("--adjustment", choices=("2017", "2008", "auto"), default="auto",
                         help="EPA adjustment coefficients (default auto: by model year)")
-    parser.add_argument("--out", metavar="validation.csv|.xlsx", type=_out_path, default=None,
-                        help="output file; default: CSV on stdout")
-    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+    add_output_arguments(parser, "validation.csv|.xlsx")
 
 
 def run(args: argparse.Namespace) -> int:
