@@ -8,9 +8,9 @@ highway test (HWFET), plus the acceleration test:
   distance;
 * adjusted values use EPA's derived 5-cycle relation
   ``adjusted_mpg = 1 / (intercept + slope / lab_mpg)`` (40 CFR 600.210; FASTSim
-  ``simdrivelabel.get_label_fe``), with the 2017 coefficients by default and
-  the 2008 set selectable (``adjustment="2008"``); ``"auto"`` picks as FASTSim
-  does, 2008 for model years before 2017;
+  ``simdrivelabel.get_label_fe``).  The default, ``"auto"``, picks the
+  coefficient set as FASTSim does: 2008 for model years before 2017 (or an
+  unknown year), else 2017; ``"2008"`` or ``"2017"`` force one set;
 * for electricity, the same relation is applied to the energy-equivalent mpgge
   (33.7 / kWh_per_mi) but the adjustment may not lower fuel economy by more than
   30 % (FASTSim ``max_epa_adj = 0.3``), and wall energy is battery energy divided
@@ -65,6 +65,9 @@ _REGEN_BUFFER_SPEED_MPS = units.mph_to_mps(60.0)
 
 #: accepted ``adjustment`` values
 ADJUSTMENTS = ("2017", "2008", "auto")
+
+#: the default everywhere (API, CLI, dashboard): FASTSim 2.1.5's choice by model year
+DEFAULT_ADJUSTMENT = "auto"
 
 
 # --------------------------------------------------------------------------------------
@@ -413,7 +416,7 @@ class LabelResult:
         return {**{k: d[k] for k in LABEL_COLUMNS}, **{k: v for k, v in d.items() if k not in LABEL_COLUMNS}}
 
 
-def label_from_runs(vehicle: Vehicle, runs: dict[str, CycleRun], adjustment: str = "2017",
+def label_from_runs(vehicle: Vehicle, runs: dict[str, CycleRun], adjustment: str = DEFAULT_ADJUSTMENT,
                     accel_0_60_s: float = math.nan, *, mass_kg: float | None = None,
                     mc_peak_eff: float | None = None) -> LabelResult:
     """The label from simulated tests (pure: no simulation here).
@@ -511,7 +514,7 @@ def _run_plan(vehicle: Vehicle, udds, hwy, accel_cyc) -> list[tuple[str, object,
     return plan
 
 
-def label_many(vehicles, adjustment: str = "2017", *, accel: bool = True) -> list[LabelResult]:
+def label_many(vehicles, adjustment: str = DEFAULT_ADJUSTMENT, *, accel: bool = True) -> list[LabelResult]:
     """EPA label of many vehicles, all their test runs in one parallel engine call.
 
     Same results as :func:`label_fe` for each vehicle (same runs, same kernel).
@@ -519,7 +522,8 @@ def label_many(vehicles, adjustment: str = "2017", *, accel: bool = True) -> lis
     Parameters
     ----------
     vehicles : sequence of Vehicle
-    adjustment : {"2017", "2008", "auto"}, default "2017"
+    adjustment : {"auto", "2017", "2008"}, default "auto"
+        EPA coefficient set; ``"auto"`` = FASTSim's choice by model year.
     accel : bool, default True
         Include the acceleration test.
 
@@ -558,14 +562,15 @@ def label_many(vehicles, adjustment: str = "2017", *, accel: bool = True) -> lis
     return out
 
 
-def label_fe(vehicle: Vehicle, adjustment: str = "2017", *, accel: bool = True) -> LabelResult:
+def label_fe(vehicle: Vehicle, adjustment: str = DEFAULT_ADJUSTMENT, *, accel: bool = True) -> LabelResult:
     """EPA label fuel economy of a vehicle, simulating UDDS, HWFET and the acceleration test.
 
     Parameters
     ----------
     vehicle : Vehicle
-    adjustment : {"2017", "2008", "auto"}, default "2017"
-        EPA coefficient set; ``"auto"`` = FASTSim's choice by model year.
+    adjustment : {"auto", "2017", "2008"}, default "auto"
+        EPA coefficient set; ``"auto"`` = FASTSim's choice by model year (2008 before
+        model year 2017).
     accel : bool, default True
         Run the acceleration test (as :func:`fastsim_panel.performance.accel_test`).
 
@@ -587,7 +592,7 @@ def label_fe(vehicle: Vehicle, adjustment: str = "2017", *, accel: bool = True) 
 # --------------------------------------------------------------------------- label vs sticker
 
 #: EPA coefficients of a comparison with the stickers: by model year, as the stickers were
-VALIDATION_ADJUSTMENT = "auto"
+VALIDATION_ADJUSTMENT = DEFAULT_ADJUSTMENT
 
 #: columns of :func:`validation_row`
 VALIDATION_COLUMNS = (

@@ -27,8 +27,9 @@ def test_label_csv(tmp_path, capsys):
     # empty cells where a value does not apply
     assert math.isnan(leaf.adj_comb_mpgge) and math.isnan(corolla.adj_comb_kwh_per_mi)
     assert math.isnan(corolla.range_mi)
-    # 2017 coefficients by default: adjusted city = 1 / (0.004091 + 1.1601 / lab city), by hand
-    assert corolla.adj_udds_mpgge == pytest.approx(1 / (0.004091 + 1.1601 / corolla.lab_udds_mpgge), rel=1e-9)
+    # FASTSim's rule by default: a 2016 car gets the 2008 city coefficients,
+    # adjusted city = 1 / (0.003259 + 1.1805 / lab city) (longparams.json), by hand
+    assert corolla.adj_udds_mpgge == pytest.approx(1 / (0.003259 + 1.1805 / corolla.lab_udds_mpgge), rel=1e-9)
     assert volt.range_mi > leaf.range_mi > 50
     err = capsys.readouterr().err
     assert "label" in err and "3/3" in err  # the progress bar went to stderr
@@ -91,3 +92,34 @@ def test_public_api_names():
     cyc = fp.load_cycle("hwfet")
     assert cyc.dist_mi == pytest.approx(10.26, abs=0.006)  # EPA: 10.26 mi
     assert callable(fp.label_fe) and callable(fp.accel_test) and callable(fp.load_recording)
+
+
+@pytest.mark.slow
+def test_label_all_matches_fastsim_2_1_5_by_default(tmp_path):
+    """``fastsim-panel label --vehicles all`` with no options gives FASTSim 2.1.5's label values.
+
+    Reference: tests/data/label/fastsim_2_1_5_label_fe.csv, FASTSim 2.1.5 ``get_label_fe`` on
+    the same vehicle database (its SOURCE.txt).  Tolerance 1 %: the same physics; the residual
+    differences are float order and FASTSim's 1609.00 m/mi (0.02 %).  Every value FASTSim
+    computes is compared; its 1000 s "never reaches 60 mph" convention for the 100 cc
+    motorcycle is not a computed value (this project returns an empty cell).
+    """
+    from pathlib import Path
+
+    out = tmp_path / "label.csv"
+    assert main(["label", "--vehicles", "all", "--out", str(out), "-q"]) == 0
+    mine = pd.read_csv(out).set_index("vehicle_name")
+    ref = pd.read_csv(Path(__file__).parent / "data" / "label" / "fastsim_2_1_5_label_fe.csv")
+    ref = ref[ref.vehicle_source.str.startswith("FASTSim_py_veh_db.csv#")]
+    assert len(ref) == 70
+    compared, bad = 0, {}
+    for _, r in ref.iterrows():
+        m = mine.loc[r.vehicle_name]
+        for col in [c for c in LABEL_COLUMNS if c.startswith(("lab_", "adj_"))] + ["accel_0_60_s", "range_mi"]:
+            want = r.net_range_miles if col == "range_mi" else r[col]
+            if want == 0 or (col == "accel_0_60_s" and want == 1000.0):
+                continue  # FASTSim's 0 = not applicable; 1000 s = not reached
+            compared += 1
+            if not abs(m[col] / want - 1.0) <= 0.01:
+                bad[(r.vehicle_name, col)] = (m[col], want)
+    assert compared > 140 and not bad, bad

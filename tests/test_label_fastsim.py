@@ -87,12 +87,15 @@ def test_range_within_1pct(results):
     assert sum(e <= 1.0 for e in errs.values()) >= 0.95 * len(errs), errs
 
 
-def test_default_adjustment_is_2017():
+def test_default_adjustment_is_fastsims_rule():
     r = REF[REF.vehicle_name == "2016 TOYOTA Corolla 4cyl 2WD"].iloc[0]
     veh = fc.vehicle_for_source(r.vehicle_source)
-    out17 = label_fe(veh, accel=False)
+    default = label_fe(veh, accel=False)
+    out17 = label_fe(veh, "2017", accel=False)
     out08 = label_fe(veh, "2008", accel=False)
-    assert out17.adjustment == "2017" and out08.adjustment == "2008"
+    # FASTSim 2.1.5 (simdrivelabel.get_label_fe) takes the 2008 set before model year 2017
+    assert default.adjustment == "2008" and out17.adjustment == "2017" and out08.adjustment == "2008"
+    assert default.adj_comb_mpgge == pytest.approx(r.adj_comb_mpgge, rel=0.01)
     # FASTSim uses 2008 for this 2016 car: ours with "2008" matches it (float/unit rounding, 1 %)
     assert out08.adj_comb_mpgge == pytest.approx(r.adj_comb_mpgge, rel=0.01)
     # 2017 coefficients give lower adjusted city fuel economy for the same lab value (hand:

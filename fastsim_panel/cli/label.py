@@ -35,9 +35,9 @@ from fastsim_panel.errors import InputError, Problem
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     add_vehicle_arguments(parser)
-    parser.add_argument("--adjustment", choices=("2017", "2008", "auto"), default="2017",
-                        help="EPA adjustment coefficients (default 2017; 'auto' = 2008 before model "
-                             "year 2017, as FASTSim)")
+    parser.add_argument("--adjustment", choices=("auto", "2017", "2008"), default="auto",
+                        help="EPA adjustment coefficients (default 'auto': 2008 before model "
+                             "year 2017, else 2017, as FASTSim chooses)")
     parser.add_argument("--no-accel", action="store_true", help="skip the acceleration test (accel_0_60_s empty)")
     add_output_arguments(parser, "label.csv|.xlsx")
 
