@@ -1,0 +1,69 @@
+"""Regression floors of the diagnosis on the bundled BMW i3 corpus (tests/data/diagnosis_corpus).
+
+The 15 trips are the TUM dataset's development set: the figures are in-sample development
+figures (docs/diagnosis_corpus_baseline.md analyses them), not an evaluation.  The floors are
+the figures measured when the corpus was added (benchmarks/diagnosis_corpus.md): the test fails
+when the diagnosis gets worse on any of them, and should be raised when it gets better.
+
+Tolerance: the counts (effects named, false findings, clean trips) are integers and held
+exactly: one effect more or less is a real change of the diagnosis, not numerical noise.  The
+median energy-error gain is held to 2 percentage points below the measured 89 %: a trip's gain
+follows the bounded scalar minimisation of each fitted parameter, which stops at 0.5 % of its
+bracket (fastsim_panel's diagnosis effects, ``_refine``), so the final energy error can move by
+a few tenths of a percent with floating-point summation order across platforms.
+"""
+
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = ROOT / "tests" / "data" / "diagnosis_corpus"
+
+# measured on the corpus as bundled (development set, in-sample)
+FLOOR_MUST_NAMED = 10           # of 21 must-name effects
+FLOOR_BY_EFFECT = {"hvac_load": 7, "road_grade": 3, "added_mass": 0}
+CEIL_FALSE = 3                  # false findings in 15 trips (20 per 100)
+FLOOR_CLEAN = 4                 # of 15 trips
+FLOOR_MEDIAN_GAIN_PCT = 89.0 - 2.0
+
+
+@pytest.fixture(scope="module")
+def score():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        import diagnosis_corpus as bench
+    finally:
+        sys.path.remove(str(ROOT / "benchmarks"))
+    cases = bench.list_cases(CASES)
+    assert len(cases) == 15
+    results = bench.run_cases(cases, jobs=1, progress=lambda s: None)
+    errors = [r["name"] + ": " + r["error"] for r in results if "error" in r]
+    assert errors == []
+    s = bench.score_results(results)
+    print(bench.figures_text(s))
+    return s
+
+
+@pytest.mark.slow
+def test_recall_floor(score):
+    assert score.must_total == 21
+    assert score.must_named >= FLOOR_MUST_NAMED
+    for effect, floor in FLOOR_BY_EFFECT.items():
+        assert score.recall_by_effect[effect][0] >= floor, effect
+
+
+@pytest.mark.slow
+def test_false_findings_ceiling(score):
+    assert score.false_total <= CEIL_FALSE
+
+
+@pytest.mark.slow
+def test_clean_trips_floor(score):
+    assert score.clean >= FLOOR_CLEAN
+
+
+@pytest.mark.slow
+def test_median_gain_floor(score):
+    assert score.median_gain_pct >= FLOOR_MEDIAN_GAIN_PCT
