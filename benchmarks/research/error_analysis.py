@@ -71,7 +71,7 @@ def main():
         A = np.c_[np.ones(len(ok)), (ok[X.columns] - ok[X.columns].mean()) / ok[X.columns].std()]
         coef, *_ = np.linalg.lstsq(A, ok[p].to_numpy(), rcond=None)
         r2 = 1 - np.var(ok[p].to_numpy() - A @ coef) / np.var(ok[p].to_numpy())
-        print(p, "standardised coefficients [%-points per sd]:", dict(zip(["const", *X.columns], np.round(coef, 2))),
+        print(p, "standardised coefficients [%-points per sd]:", dict(zip(["const", *X.columns], np.round(coef, 2), strict=True)),
               f"R2={r2:.2f}")
 
 

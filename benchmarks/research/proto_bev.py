@@ -15,8 +15,6 @@ listed and compared after conversion, separately.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 
@@ -91,10 +89,6 @@ def main():
               f"HWY {(100 * (r[~r.kwh100_unit & (r.proc.str.contains('High'))].meas_mpge / (r.model_mpge * ce / CHG_EFF) - 1)).median():+.1f} %")
 
 
-if __name__ == "__main__":
-    main()
-
-
 def variants():
     """Physical variants (nothing fitted; all rows are out of sample): dyno aux load 0.3 kW
     (no HVAC, lights on the dyno), charger 0.90 (level-2 AC charging), and a motor map in
@@ -138,5 +132,6 @@ def variants():
         print("  Spearman(err, rated hp):", round(r.err.rank().corr(r.hp.rank()), 2))
 
 
-if __name__ == "__main__" and math.isfinite(1.0):
+if __name__ == "__main__":
+    main()
     variants()

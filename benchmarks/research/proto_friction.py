@@ -24,7 +24,7 @@ import numpy as np
 import pandas as pd
 
 from fastsim_panel import epa, epa_family
-from fastsim_panel.vehicle import Powertrain, fc_eff_map
+from fastsim_panel.vehicle import fc_eff_map
 
 OUT = Path(tempfile.gettempdir()) / "fr"
 GRID = np.union1d(np.linspace(0, 0.2, 81), np.linspace(0.2, 1.0, 33))

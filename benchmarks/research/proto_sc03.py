@@ -30,10 +30,6 @@ def main():
     fleet = epa.build_fleet(df)
     t = fleet.tests
     sc = df[(df.category == "SC03") & df.fuel.isin(epa._FUEL_GASOLINE + epa._FUEL_DIESEL)]
-    row_to_veh = {}
-    for i, rows in enumerate(t.csv_rows.astype(str)):
-        for r in rows.split(","):
-            row_to_veh[int(r)] = i
     # SC03 rows are skipped tests of built vehicles: map them through the config key
     key_cols = epa._CONFIG_KEY
     tk = {tuple(str(x) for x in df.loc[df.csv_row == int(str(t.csv_rows[i]).split(",")[0]), key_cols].iloc[0]): i
@@ -44,10 +40,9 @@ def main():
         i = tk.get(tuple(str(getattr(r, k)) for k in key_cols))
         if i is None or t.powertrain[i] != "Conv":
             continue
-        to_gge = 1.0 if t.fuel_kind[i] == "gasoline" else 37.66 / 40.7 if False else 1.0
         veh = epa.extended_vehicle(fleet.vehicles[i], t.trans_group[i], t.gears[i], epa.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL)
         p = epa.engine_thermal_params(fleet.vehicles[i], t.displacement_l[i], epa.DEFAULT_COLD_START_STRENGTH)
-        out = {"name": t.name[i], "split": t.split[i], "meas": r.fe_mpg * to_gge, "fuel": t.fuel_kind[i]}
+        out = {"name": t.name[i], "split": t.split[i], "meas": r.fe_mpg, "fuel": t.fuel_kind[i]}
         out["no_ac"] = simulate(veh, cyc).summary["mpgge"]
         warm = simulate(veh, cyc, thermal=True, ambient_temp_c=35.0, solar_w_per_m2=850.0, thermal_params=p)
         out["ac_warm"] = warm.summary["mpgge"]
