@@ -74,20 +74,32 @@ def test_example_notebook_runs(tmp_path):
     assert "must be >= 0" in outputs  # the refused edit printed its reason
 
 
-def test_app_builds_and_says_so_when_a_part_is_missing(monkeypatch):
-    from fastsim_panel.dashboard import state as st
-
-    monkeypatch.setitem(st.PARTS, "workbook", ("fastsim_panel.no_such_part", "load_workbook", "vehicle workbook reader"))
-    monkeypatch.setitem(st.PARTS, "diagnose", ("fastsim_panel.no_such_diag", "diagnose", "mismatch diagnosis"))
-    dash = Dashboard()
+def test_app_builds_and_says_so_when_the_workbook_cannot_be_loaded(tmp_path):
+    missing = tmp_path / "no_such_workbook.xlsx"
+    dash = Dashboard(missing)
     layout = dash.view()
     doc = Document()
     doc.add_root(layout.get_root(doc))
-    text = st.missing_part("workbook", "diagnose")
-    assert "vehicle workbook reader" in text and "mismatch diagnosis" in text
-    assert dash.state.store.vehicles == {} and dash.state.load_error
+    assert dash.state.store.vehicles == {} and "no_such_workbook.xlsx" in dash.state.load_error
     # the Run page refuses to run with a message instead of raising
     assert dash.state.attempt(dash.state.runs.run) is None and dash.state.message_kind == "danger"
+
+
+def test_served_app_builds_a_page_when_its_tab_is_first_shown():
+    from fastsim_panel.dashboard.app import build_app
+
+    layout = build_app()
+    dash = layout.dashboard
+    assert list(dash.pages) == ["Vehicles"]  # only the first tab is built for a new session
+    doc = Document()
+    doc.add_root(layout.get_root(doc))
+    assert doc.get_model_by_name("trace_0") is None
+    tabs = layout[2]
+    tabs.active = dash.titles.index("Traces")
+    assert "Traces" in dash.pages and doc.get_model_by_name("trace_0") is not None
+    tabs.active = dash.titles.index("Validation")  # first view computes and draws the comparison
+    assert len(doc.get_model_by_name("validation_comb_mpgge").data["vehicle"]) > 0
+    assert dash.state.validation.frame is not None and dash.state.message == ""
 
 
 def test_column_group_buttons_hide_and_show_workbook_groups(dash):

@@ -1,8 +1,8 @@
 """Assemble the dashboard: header, message area and one tab per page.
 
-``build_app(workbook=None)`` returns the servable layout and keeps the state on
-it (``layout.state``) so notebooks and tests can drive the same objects the
-browser sees.
+``build_app(workbook=None)`` returns the servable layout (pages built when first
+shown) and keeps the dashboard on it (``layout.dashboard``) so notebooks and tests
+can drive the same objects the browser sees.
 """
 
 from __future__ import annotations
@@ -41,13 +41,40 @@ def _extension() -> None:
         _EXTENSION_LOADED = True
 
 
-class Dashboard:
-    """The dashboard of one browser session: the shared state and its pages."""
+class _Pages(dict):
+    """Page title -> page of one session; a page is built the first time it is asked for."""
 
-    def __init__(self, workbook: str | os.PathLike | None = None):
+    def __init__(self, state: DashboardState):
+        super().__init__()
+        self._state = state
+        self._classes = {cls.title: cls for cls in PAGES}
+
+    def __missing__(self, title: str):
+        page = self[title] = self._classes[title](self._state)
+        return page
+
+
+class Dashboard:
+    """The dashboard of one browser session: its state and its pages.
+
+    ``lazy=True`` (the server: :func:`build_app`) builds a page the first time its tab is
+    shown, so a new session costs only its state and the first page; the read-only data
+    behind them (workbook, cycles, per-vehicle values) is shared by every session of the
+    process (:mod:`.state.common`).  ``lazy=False`` (notebooks, tests) builds every page at
+    once.  Showing a page the first time calls its ``shown()`` (the Validation page then
+    computes and draws its points).
+    """
+
+    def __init__(self, workbook: str | os.PathLike | None = None, *, lazy: bool = False):
         _extension()
         self.state = DashboardState(workbook)
-        self.pages = {cls.title: cls(self.state) for cls in PAGES}
+        self.lazy = lazy
+        self.titles = [cls.title for cls in PAGES]
+        self.pages = _Pages(self.state)
+        for title in self.titles[:1] if lazy else self.titles:
+            self.pages[title]  # noqa: B018 - builds the page
+        self._shown: set[str] = set()
+        self._slots: dict[str, pn.Column] = {}
         self.alert = pn.pane.Alert("", alert_type="info", visible=False, sizing_mode="stretch_width",
                                    css_classes=["app-message"], margin=(2, 10), stylesheets=[ALERT_CSS])
         self.state.param.watch(self._on_message, ["message", "message_kind"])
@@ -56,19 +83,37 @@ class Dashboard:
         self.alert.param.update(object=self.state.message, alert_type=self.state.message_kind,
                                 visible=bool(self.state.message))
 
+    def _on_tab(self, event) -> None:
+        self.show(self.titles[event.new])
+
+    def show(self, title: str) -> None:
+        """Build page ``title`` into its tab if not yet there, and tell it the first time it is shown."""
+        slot = self._slots.get(title)
+        if slot is not None and not slot.objects:
+            slot[:] = [self.pages[title].view()]
+        if title not in self._shown:
+            self._shown.add(title)
+            self.pages[title].shown()
+
     def view(self) -> pn.viewable.Viewable:
         header = pn.pane.HTML(
             "<div class='fp-header'><h1>fastsim_panel</h1>"
             f"<p>FASTSim-compatible vehicle energy simulator &middot; version {__version__}</p></div>",
             sizing_mode="stretch_width", margin=(8, 10), stylesheets=[HEADER_CSS])
-        tabs = pn.Tabs(*[(title, page.view()) for title, page in self.pages.items()],
-                       dynamic=False, sizing_mode="stretch_width", css_classes=["app-tabs"],
-                       stylesheets=[TABS_CSS])
+        self._slots = {title: pn.Column(*([self.pages[title].view()] if title in self.pages else []),
+                                        sizing_mode="stretch_width") for title in self.titles}
+        tabs = pn.Tabs(*self._slots.items(), dynamic=False, sizing_mode="stretch_width",
+                       css_classes=["app-tabs"], stylesheets=[TABS_CSS])
+        tabs.param.watch(self._on_tab, "active")
+        self._shown.add(self.titles[tabs.active])
         layout = pn.Column(header, self.alert, tabs, sizing_mode="stretch_width")
         layout.dashboard = self  # reach the state from the layout (notebooks, tests)
         return layout
 
 
 def build_app(workbook: str | os.PathLike | None = None) -> pn.viewable.Viewable:
-    """The dashboard layout for ``workbook`` (``None`` = the bundled vehicle workbook)."""
-    return Dashboard(workbook).view()
+    """The served dashboard layout for ``workbook`` (``None`` = the bundled vehicle workbook).
+
+    Pages are built when their tab is first shown (see :class:`Dashboard`).
+    """
+    return Dashboard(workbook, lazy=True).view()

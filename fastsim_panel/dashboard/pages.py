@@ -25,9 +25,8 @@ from fastsim_panel.dashboard.state import (
     bytes_io,
     column_title,
     findings_frame,
-    missing_part,
-    part,
     problems_text,
+    summary_csv_bytes,
     table_columns,
     thermal_channels,
 )
@@ -53,11 +52,6 @@ PROGRESS_INTERVAL_S = 0.25
 
 def _note(text: str, kind: str = "warning") -> pn.pane.Alert:
     return pn.pane.Alert(text, alert_type=kind, margin=(5, 10))
-
-
-def _missing(*keys: str) -> pn.pane.Alert | None:
-    text = missing_part(*keys)
-    return _note(text, "warning") if text else None
 
 
 #: result column -> header shown (unit in brackets)
@@ -101,6 +95,9 @@ class Page:
 
     def fail(self, exc: BaseException) -> None:
         self.app.notify(problems_text(exc), "danger")
+
+    def shown(self) -> None:
+        """Called the first time the page's tab is shown (nothing by default)."""
 
 
 # --------------------------------------------------------------------------- Vehicles
@@ -242,8 +239,7 @@ class VehiclesPage(Page):
         return bytes_io(data) if data is not None else None
 
     def view(self):
-        missing = _missing("workbook")
-        head = [missing] if missing else []
+        head = []
         if self.app.load_error:
             head.append(_note(f"The workbook could not be loaded:\n{self.app.load_error}", "danger"))
         controls = pn.Row(
@@ -343,10 +339,6 @@ class RunPage(Page):
         self.summary[:] = parts
 
     def view(self):
-        missing = _missing("engine", "cycles")
-        head = [missing] if missing else []
-        if part("label") is None:
-            head.append(_note(missing_part("label") + " Label values and 0-60 mph are left out.", "info"))
         inputs = pn.Card(
             pn.Row(pn.Column(self.vehicles, self.cycles, sizing_mode="stretch_width"),
                    pn.Column(pn.pane.Markdown("**Upload a cycle** (CSV: time and speed columns)", margin=(0, 5)),
@@ -355,7 +347,7 @@ class RunPage(Page):
                    pn.Column(self.thermal, self.with_label, self.metric)),
             pn.Row(self.run_btn, self.status), self.progress,
             title="What to run", collapsible=False, sizing_mode="stretch_width")
-        return pn.Column(*head, inputs, self.summary, sizing_mode="stretch_width", css_classes=["page-run"])
+        return pn.Column(inputs, self.summary, sizing_mode="stretch_width", css_classes=["page-run"])
 
 
 # --------------------------------------------------------------------------- Traces
@@ -445,9 +437,7 @@ class ThermalPage(Page):
             self.busy.visible = False
 
     def view(self):
-        missing = _missing("engine", "thermal")
-        head = [missing] if missing else []
-        return pn.Column(*head, pn.Row(self.vehicle, self.cycle, self.ambient,
+        return pn.Column(pn.Row(self.vehicle, self.cycle, self.ambient,
                                        pn.Column(pn.Spacer(height=18), self.run_btn)),
                          self.busy, self.summary, self.pane, sizing_mode="stretch_width",
                          css_classes=["page-thermal"])
@@ -488,6 +478,21 @@ class ValidationPage(Page):
         self._on_mode()
 
     MODES = ("Workbook vehicles vs labels", "EPA test cars (fleet)")
+
+    def shown(self) -> None:
+        """First view: compute and draw the workbook comparison (the button recomputes it)."""
+        if self.app.validation.frame is not None or self.run_btn.disabled:
+            return
+        doc = pn.state.curdoc
+        if doc is not None and doc.session_context is not None:
+            pn.state.execute(self._on_run)  # on the server's loop: the progress bar moves while it runs
+            return
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:  # no event loop (a script or a test): compute now
+            asyncio.run(self._on_run())
+        else:  # a notebook's loop
+            loop.create_task(self._on_run())
 
     def _on_mode(self, event=None):
         fleet = self.mode.value == self.MODES[1]
@@ -653,14 +658,12 @@ class ValidationPage(Page):
             self.progress.visible = False
 
     def _label_view(self):
-        missing = _missing("engine", "label")
-        head = [missing] if missing else []
         intro = pn.pane.Markdown(
             "Model versus the published values in the workbook (`val_*` columns) for every vehicle, "
             "as `fastsim-panel validate` compares them: combined EPA-adjusted fuel economy (coefficients "
             "by model year; a PHEV's gasoline-only, charge-sustaining value), a BEV's electricity "
             "consumption from the wall and 0-60 mph time. Shaded: ±5 % and ±10 % of the published value.")
-        return pn.Column(*head, intro, pn.Row(self.run_btn, self.status), self.progress,
+        return pn.Column(intro, pn.Row(self.run_btn, self.status), self.progress,
                          pn.Row(pn.pane.Markdown("**Show**", margin=(12, 5)), self.filter), self.shares,
                          self.legend, self.plots, sizing_mode="stretch_width")
 
@@ -728,9 +731,7 @@ class DiagnosePage(Page):
                 self.plot.update(**series, title=f"Measured vs simulated: {report.vehicle}")
 
     def view(self):
-        missing = _missing("recordings", "diagnose")
-        head = [missing] if missing else []
-        return pn.Column(*head, pn.Row(pn.Column(pn.pane.Markdown("**Recording**", margin=(0, 5)), self.upload),
+        return pn.Column(pn.Row(pn.Column(pn.pane.Markdown("**Recording**", margin=(0, 5)), self.upload),
                                        self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
                          self.busy, self.status, self.pane, self.findings, sizing_mode="stretch_width",
                          css_classes=["page-diagnose"])
@@ -812,12 +813,10 @@ class ExportPage(Page):
         if not self.app.runs.results:
             self.app.notify("Run a simulation first (Run page).", "warning")
             return None
-        return bytes_io(self.app.runs.summary_frame().to_csv(index=False).encode())
+        return bytes_io(summary_csv_bytes(self.app.runs))
 
     def view(self):
-        missing = _missing("export")
-        head = [missing] if missing else []
-        return pn.Column(*head, self.info, pn.Row(self.download, self.csv), self.preview,
+        return pn.Column(self.info, pn.Row(self.download, self.csv), self.preview,
                          sizing_mode="stretch_width", css_classes=["page-export"])
 
 

@@ -45,11 +45,12 @@ NO_MODEL_VALUE = {"accel_0_60_s": {"2020 Hero Splendor+ 100cc"}}
 def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
     open_app(page, app_url)
     goto_tab(page, "Validation")
-    assert page.evaluate(model_data_js("validation_comb_mpgge", "vehicle")) == []
-    page.locator(".validation-btn button").click()
+    # the first view computes and draws the points, no button press needed
     page.wait_for_function(
-        "() => Bokeh.documents[0].get_model_by_name('validation_comb_mpgge').data.vehicle.length > 0",
+        "() => Bokeh.documents[0].get_model_by_name('validation_comb_mpgge')?.data.vehicle.length > 0",
         timeout=170_000)
+    page.locator(".validation-btn button").click()  # recomputes (per-vehicle values reused): same points
+    page.wait_for_function("() => !document.querySelector('.validation-btn button').disabled", timeout=60_000)
     # as `fastsim-panel validate`: the sticker's quantity, kWh/mi for a BEV, mpg for the others
     for metric, column, pts in (("comb_mpgge", "val_comb_mpgge", {"Conv", "HEV", "PHEV"}),
                                 ("comb_kwh_per_mi", "val_comb_kwh_per_mile", {"BEV"}),

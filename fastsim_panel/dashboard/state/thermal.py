@@ -1,0 +1,61 @@
+"""State of the Thermal page: cold versus hot start of one vehicle with the thermal model."""
+
+from __future__ import annotations
+
+import numpy as np
+import param
+
+from fastsim_panel import engine
+from fastsim_panel.dashboard.state.common import follow_vehicles
+from fastsim_panel.dashboard.state.run import RunState
+from fastsim_panel.dashboard.state.vehicles import VehicleStore
+from fastsim_panel.errors import InputError
+
+
+class ThermalState(param.Parameterized):
+    """Cold versus hot start of one vehicle on one cycle with the thermal model on."""
+
+    vehicle = param.Selector(default=None, objects=[], allow_None=True)
+    cycle = param.String(default="udds")
+    ambient_temp_c = param.Number(default=-7.0, bounds=(-40.0, 50.0), doc="ambient and cold-soak temperature [degC]")
+    cold = param.Parameter(default=None, doc="SimResult, cold start")
+    hot = param.Parameter(default=None, doc="SimResult, hot start")
+
+    def __init__(self, store: VehicleStore, runs: RunState, **params):
+        super().__init__(**params)
+        self.store, self.runs = store, runs
+        follow_vehicles(store, self, "vehicle", prefer="Fusion")  # a vehicle with a thermal set first
+
+    def run(self) -> None:
+        """Simulate cold start (soaked at ambient) and hot start at the same ambient."""
+        if self.vehicle is None:
+            raise InputError("choose a vehicle")
+        v, c = self.store.vehicles[self.vehicle], self.runs.cycle(self.cycle)
+        t = float(self.ambient_temp_c)
+        cold = engine.simulate(v, c, thermal=True, ambient_temp_c=t, init_temp_c=t)
+        hot = engine.simulate(v, c, thermal=True, ambient_temp_c=t, init_temp_c=None)
+        self.param.update(cold=cold, hot=hot)
+
+
+def thermal_channels(result) -> dict[str, np.ndarray]:
+    """Temperature channels [degC] (and HVAC power [kW]) of a SimResult, by name."""
+    temps = getattr(result, "temps", None)
+    out: dict[str, np.ndarray] = {}
+    if temps is None:
+        return out
+    if isinstance(temps, dict):
+        items = temps.items()
+    elif hasattr(temps, "columns"):
+        items = ((c, temps[c].to_numpy()) for c in temps.columns)
+    else:
+        arr = np.asarray(temps, dtype=float)
+        from fastsim_panel.thermal import step as st
+
+        names = {getattr(st, k): k.lower() for k in dir(st) if k.isupper() and k != "N_STATE"
+                 and isinstance(getattr(st, k), int)}
+        if arr.ndim == 2 and arr.shape[0] != len(result.time_s):
+            arr = arr.T
+        items = ((names.get(j, f"state_{j}"), arr[:, j]) for j in range(arr.shape[1] if arr.ndim == 2 else 0))
+    for name, values in items:
+        out[str(name)] = np.asarray(values, dtype=float)
+    return out
