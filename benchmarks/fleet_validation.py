@@ -31,7 +31,8 @@ from pathlib import Path
 import numpy as np
 
 from fastsim_panel import epa
-from fastsim_panel.cli.validate_fleet import fleet_report_html, report_tables, write_text_atomic
+from fastsim_panel._io import atomic_write_text as write_text_atomic
+from fastsim_panel.cli.validate_fleet import fleet_report_html, report_tables
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
 from fastsim_panel.vehicle import Powertrain

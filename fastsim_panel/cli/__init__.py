@@ -6,8 +6,9 @@ functions::
     def add_arguments(parser: argparse.ArgumentParser) -> None: ...
     def run(args: argparse.Namespace) -> int: ...   # exit code
 
-and a module docstring whose first line is the command's help.  Register new
-commands in :data:`COMMANDS`.  Input errors (:class:`fastsim_panel.errors.InputError`)
+and a module docstring whose first line is the command's help.  Every command is
+listed in :data:`COMMANDS`; a module imports what it runs (engine, Panel, ...) inside
+``run()``, so ``fastsim-panel --help`` stays quick and never loads Panel or Bokeh.  Input errors (:class:`fastsim_panel.errors.InputError`)
 are printed one per line and give exit code 1; bad arguments give exit code 2
 with a one-line message (argparse).  No traceback reaches the user for bad input.
 """
@@ -48,12 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"fastsim-panel {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name, modname in COMMANDS.items():
-        try:
-            mod = importlib.import_module(f"fastsim_panel.cli.{modname}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"fastsim_panel.cli.{modname}":
-                continue  # command not written yet
-            raise
+        # each command module imports its heavy parts (engine, Panel, ...) inside run()
+        mod = importlib.import_module(f"fastsim_panel.cli.{modname}")
         help_line = (mod.__doc__ or name).strip().splitlines()[0]
         p = sub.add_parser(name, help=help_line, description=(mod.__doc__ or "").strip())
         mod.add_arguments(p)

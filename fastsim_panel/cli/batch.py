@@ -26,7 +26,7 @@ import glob
 import sys
 from pathlib import Path
 
-from fastsim_panel.cli.run import (
+from fastsim_panel.cli._options import (
     add_common_arguments,
     bundled_workbook,
     conditions_from_args,

@@ -22,8 +22,9 @@ import argparse
 import sys
 from pathlib import Path
 
-from fastsim_panel.cli.run import (
+from fastsim_panel.cli._options import (
     add_common_arguments,
+    add_cycle_arguments,
     check_out_path,
     conditions_from_args,
     load_cycles,
@@ -42,8 +43,7 @@ def _xlsx_path(text: str) -> Path:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     add_common_arguments(parser)
-    parser.add_argument("--cycles", metavar="udds,hwfet,PATH.csv", default="udds,hwfet",
-                        help="comma-separated bundled cycle names and/or cycle CSV files (default udds,hwfet)")
+    add_cycle_arguments(parser)
     parser.add_argument("--out", metavar="results.xlsx", type=_xlsx_path, required=True,
                         help="new results workbook (.xlsx)")
     parser.add_argument("--template", metavar="W.xlsx", type=Path, default=None,

@@ -41,18 +41,8 @@ def run(args: argparse.Namespace) -> int:
         for reason, n in fleet.rejected["reason"].str.split(";").str[0].value_counts().items():
             print(f"  rejected x{n}: {reason}")
     if args.rejected_csv:
-        import os
-        import tempfile
-        from pathlib import Path
+        from fastsim_panel._io import atomic_write
 
-        out = Path(args.rejected_csv)
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=".csv.tmp", dir=out.parent or ".")
-        os.close(fd)
-        try:
-            fleet.rejected.to_csv(tmp, index=False)
-            os.replace(tmp, out)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        atomic_write(args.rejected_csv, lambda tmp: fleet.rejected.to_csv(tmp, index=False))
     print(f"wrote {path}")
     return 0

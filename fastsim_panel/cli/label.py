@@ -21,7 +21,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fastsim_panel.cli.run import (
+from fastsim_panel.cli._options import (
     add_output_arguments,
     add_vehicle_arguments,
     check_out_path,

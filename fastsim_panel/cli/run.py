@@ -17,250 +17,33 @@ temporary file renamed into place), so an interrupted run leaves no half file.
 from __future__ import annotations
 
 import argparse
-import difflib
-import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 
-from fastsim_panel.errors import InputError, Problem
-
-OUT_SUFFIXES = (".csv", ".xlsx")
-
-
-def _finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-    return value
-
-
-def _out_path(text: str) -> Path:
-    path = Path(text)
-    if path.suffix.lower() not in OUT_SUFFIXES:
-        raise argparse.ArgumentTypeError(
-            f"--out must end in {' or '.join(OUT_SUFFIXES)}, got {text!r}"
-        )
-    return path
-
-
-def add_vehicle_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--workbook`` and ``--vehicles`` (every command that reads workbook vehicles)."""
-    parser.add_argument(
-        "--workbook", metavar="W.xlsx", type=Path, default=None,
-        help="vehicle workbook (default: the bundled FASTSim vehicle workbook)",
-    )
-    parser.add_argument(
-        "--vehicles", metavar="all|NAME,NAME", default="all",
-        help="vehicles to simulate: 'all' (default) or comma-separated names as in the workbook",
-    )
-
-
-def add_output_arguments(parser: argparse.ArgumentParser, metavar: str) -> None:
-    """``--out`` (CSV on stdout when omitted), ``--force`` and ``-q`` for table-writing commands."""
-    parser.add_argument("--out", metavar=metavar, type=_out_path, default=None,
-                        help="output file; default: CSV on stdout")
-    parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
-
-
-def add_common_arguments(parser: argparse.ArgumentParser) -> None:
-    """Workbook, vehicle selection and run conditions (shared with ``batch``)."""
-    add_vehicle_arguments(parser)
-    cond = parser.add_argument_group("run conditions (defaults reproduce base FASTSim)")
-    cond.add_argument("--ambient-c", metavar="X", type=_finite_float, default=None,
-                      help="ambient temperature [degC] (default 22)")
-    cond.add_argument("--init-temp-c", metavar="X", type=_finite_float, default=None,
-                      help="initial engine/cabin/battery temperature [degC] (default: warm); "
-                           "used with --thermal")
-    cond.add_argument("--altitude-m", metavar="X", type=_finite_float, default=None,
-                      help="altitude above sea level [m] (default 0)")
-    cond.add_argument("--wind-mps", metavar="X", type=_finite_float, default=None,
-                      help="headwind [m/s], negative = tailwind (default 0)")
-    cond.add_argument("--thermal", action=argparse.BooleanOptionalAction, default=None,
-                      help="switch the thermal model on (default off, as base FASTSim)")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
+from fastsim_panel.cli._options import (  # noqa: F401  (close_names: public here before)
+    _out_path,
+    add_common_arguments,
+    add_cycle_arguments,
+    bundled_workbook,
+    check_out_path,
+    close_names,
+    conditions_from_args,
+    load_cycles,
+    load_vehicles,
+    select_vehicles,
+    write_table,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter  # keep the examples' layout
     add_common_arguments(parser)
-    parser.add_argument(
-        "--cycles", metavar="udds,hwfet,PATH.csv", default="udds,hwfet",
-        help="comma-separated bundled cycle names and/or cycle CSV files (default udds,hwfet)",
-    )
+    add_cycle_arguments(parser)
     parser.add_argument(
         "--out", metavar="results.csv|.xlsx", type=_out_path, default=None,
         help="output file (.csv or .xlsx); default: CSV on stdout",
     )
     parser.add_argument("--force", action="store_true", help="overwrite an existing --out file")
-
-
-def conditions_from_args(args: argparse.Namespace) -> dict:
-    """Keyword arguments for ``simulate`` / ``simulate_batch`` from the CLI options given."""
-    mapping = {
-        "ambient_c": "ambient_temp_c",
-        "init_temp_c": "init_temp_c",
-        "altitude_m": "altitude_m",
-        "wind_mps": "headwind_mps",
-        "thermal": "thermal",
-    }
-    return {key: getattr(args, opt) for opt, key in mapping.items() if getattr(args, opt) is not None}
-
-
-def load_vehicles(workbook: Path | None):
-    """The workbook's vehicles (name -> Vehicle); the bundled workbook when ``None``.
-
-    The sets of the workbook's ``Thermal`` sheet take effect for these vehicles
-    (:func:`fastsim_panel.thermal.use_workbook_sets`).
-    """
-    from fastsim_panel.thermal import use_workbook_sets
-    from fastsim_panel.workbook import load_workbook
-
-    if workbook is not None and not workbook.is_file():
-        raise InputError(Problem("workbook not found", file=str(workbook)))
-    wb = load_workbook(workbook) if workbook is not None else load_workbook()
-    return dict(use_workbook_sets(wb).vehicles)
-
-
-def bundled_workbook() -> Path:
-    """Path of the bundled vehicle workbook (for messages)."""
-    from fastsim_panel.workbook import bundled_workbook_path
-
-    return bundled_workbook_path()
-
-
-def select_vehicles(available: dict, spec: str, source: str) -> list:
-    """Pick vehicles by a comma-separated name list (or ``all``); unknown names are errors.
-
-    Matching is exact, then case-insensitive; an unknown name's error lists the closest
-    names in the workbook.
-    """
-    if not available:
-        raise InputError(Problem("the workbook has no vehicles", file=source))
-    if spec.strip().lower() == "all":
-        return list(available.values())
-    by_lower = {name.lower(): name for name in available}
-    chosen, problems = [], []
-    for raw in spec.split(","):
-        name = raw.strip()
-        if not name:
-            continue
-        key = name if name in available else by_lower.get(name.lower())
-        if key is not None:
-            chosen.append(available[key])
-            continue
-        close = close_names(name, list(available))
-        hint = ("; closest: " + "; ".join(repr(c) for c in close)) if close else (
-            f"; the workbook's {len(available)} vehicles include "
-            + "; ".join(repr(n) for n in list(available)[:3])
-        )
-        problems.append(Problem(f"--vehicles: unknown vehicle {name!r}{hint}", file=source))
-    if problems:
-        raise InputError(problems)
-    if not chosen:
-        raise InputError(Problem("--vehicles names no vehicle"))
-    return chosen
-
-
-def close_names(query: str, names: list[str], n: int = 5, cutoff: float = 0.6) -> list[str]:
-    """Names closest to ``query``: whole-name similarity, or of any run of as many words.
-
-    So ``"corola"`` finds ``"2016 TOYOTA Corolla 4cyl 2WD"`` and ``"prius two"`` the Prius.
-    """
-    q = query.lower().strip()
-    k = max(1, len(q.split()))
-    scored = []
-    for name in names:
-        low = name.lower()
-        words = low.split()
-        windows = [" ".join(words[i:i + k]) for i in range(max(1, len(words) - k + 1))]
-        score = max([difflib.SequenceMatcher(None, q, low).ratio()]
-                    + [difflib.SequenceMatcher(None, q, w).ratio() for w in windows])
-        if score >= cutoff:
-            scored.append((-score, name))
-    return [name for _, name in sorted(scored)[:n]]
-
-
-def load_cycles(spec: str) -> list:
-    """Load each comma-separated bundled cycle name or CSV path; all problems at once."""
-    from fastsim_panel.cycle import list_cycles, load_cycle
-
-    items = [s.strip() for s in spec.split(",") if s.strip()]
-    if not items:
-        raise InputError(Problem("--cycles names no cycle"))
-    cycles, problems = [], []
-    bundled = list_cycles()
-    for item in items:
-        looks_like_file = item.lower().endswith(".csv") or os.sep in item or "/" in item
-        if looks_like_file and not Path(item).is_file():
-            problems.append(Problem("--cycles: cycle file not found", file=item))
-            continue
-        if not looks_like_file and item.lower() not in bundled:
-            close = difflib.get_close_matches(item.lower(), bundled, n=3, cutoff=0.5)
-            problems.append(Problem(
-                f"--cycles: unknown cycle {item!r}; bundled cycles: {', '.join(bundled)}"
-                + (f" (did you mean {', '.join(close)}?)" if close else ""),
-            ))
-            continue
-        try:
-            cycles.append(load_cycle(item))
-        except InputError as exc:
-            problems.extend(exc.problems)
-    if problems:
-        raise InputError(problems)
-    return cycles
-
-
-def check_out_path(out: Path, force: bool, inputs: list[Path]) -> None:
-    """Refuse to overwrite an existing file without ``force``, and any input file ever."""
-    resolved = out.resolve()
-    for path in inputs:
-        if path is not None and Path(path).exists() and Path(path).resolve() == resolved:
-            raise InputError(Problem("--out is one of the input files; it is never overwritten", file=str(out)))
-    if out.exists() and not force:
-        raise InputError(Problem("output file exists; use --force to overwrite it", file=str(out)))
-    if out.exists() and out.is_dir():
-        raise InputError(Problem("output path is a directory", file=str(out)))
-    if not out.parent.exists():
-        raise InputError(Problem("output directory does not exist", file=str(out.parent)))
-
-
-def write_table(frame, out: Path) -> None:
-    """Write the results atomically as CSV or xlsx (temporary file + ``os.replace``)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}-", suffix=out.suffix, dir=out.parent)
-    os.close(fd)
-    try:
-        if out.suffix.lower() == ".csv":
-            frame.to_csv(tmp, index=False)
-        else:
-            _write_xlsx(frame, Path(tmp))
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _write_xlsx(frame, path: Path) -> None:
-    """One sheet 'Results', header row = column names, empty cells for NaN."""
-    import math as _math
-
-    from openpyxl import Workbook
-
-    wb = Workbook()
-    ws = wb.active
-    ws.title = "Results"
-    ws.append(list(frame.columns))
-    for row in frame.itertuples(index=False):
-        ws.append([None if isinstance(v, float) and _math.isnan(v) else v for v in row])
-    ws.freeze_panes = "A2"
-    for col, width in zip("ABC", (38, 10, 12), strict=True):
-        ws.column_dimensions[col].width = width
-    wb.save(path)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -24,10 +24,10 @@ Examples:
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 from pathlib import Path
+
+from fastsim_panel._io import atomic_write_text
 
 _PHYSICS_NAMES = ("base", "thermal", "extended")
 #: lower-case names of ``epa.TransModel`` (kept here so that building the parser imports nothing)
@@ -74,22 +74,6 @@ def _check_out(path: str | None, suffixes: tuple[str, ...], overwrite: bool):
     return p
 
 
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix + ".tmp",
-                               dir=path.resolve().parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual permissions
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def run(args: argparse.Namespace) -> int:
     from fastsim_panel import epa
     from fastsim_panel.errors import InputError, Problem
@@ -115,13 +99,13 @@ def run(args: argparse.Namespace) -> int:
                                       refit=args.refit, progress=not args.no_progress,
                                       trans_model=(None if args.trans_model is None
                                                    else epa.TransModel[args.trans_model.upper()]))
-    write_text_atomic(out, rows.to_csv(index=False))
+    atomic_write_text(out, rows.to_csv(index=False))
     summary = report_tables(rows)
     print(format_summary(summary, fitted, len(vehicles)))
     if summary_csv is not None:
-        write_text_atomic(summary_csv, summary["by_split"].to_csv(index=False))
+        atomic_write_text(summary_csv, summary["by_split"].to_csv(index=False))
     if html is not None:
-        write_text_atomic(html, fleet_report_html(rows, fitted, title=f"Fleet validation: {Path(args.fleet).name}"))
+        atomic_write_text(html, fleet_report_html(rows, fitted, title=f"Fleet validation: {Path(args.fleet).name}"))
         print(f"wrote {html}")
     print(f"wrote {out} ({len(rows)} rows)", file=sys.stderr)
     return 0

@@ -153,7 +153,11 @@ class SharedCache:
             return self._data.get(key, default)
 
     def put(self, key: Hashable, value) -> None:
-        self.get(key, lambda: value)
+        with self._lock:
+            self._data[key] = value
+            self._data.move_to_end(key)
+            while len(self._data) > self.maxsize:
+                self._data.popitem(last=False)
 
     def clear(self) -> None:
         with self._lock:
@@ -188,9 +192,25 @@ def load_workbook_shared(path):
     key = file_key(file)
     if key is None:
         return wbmod.load_workbook(path)  # let the reader name the problem
-    wb = WORKBOOKS.get(key, lambda: wbmod.load_workbook(path))
-    # registers the sheet's sets in this process (registering the same sets again is a no-op)
-    return thermal.use_workbook_sets(wb)
+    wb = WORKBOOKS.get(key, lambda: thermal.use_workbook_sets(wbmod.load_workbook(path)))
+    # use_workbook_sets registered the sheet's sets in this process; should the registry have
+    # been reset since, register them again (the same sets again is a no-op)
+    if not _sets_registered(wb):
+        wb = thermal.use_workbook_sets(wbmod.load_workbook(path))
+        WORKBOOKS.put(key, wb)
+    return wb
+
+
+def _sets_registered(wb) -> bool:
+    from fastsim_panel import thermal
+
+    names = {v.thermal_param_set for v in wb.vehicles.values() if v.thermal_param_set}
+    try:
+        for name in names:
+            thermal.get_param_set(name)
+    except InputError:
+        return False
+    return True
 
 
 def bundled_cycle(name: str):
