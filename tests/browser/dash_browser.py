@@ -20,6 +20,8 @@ def goto_tab(page, title: str) -> None:
     """Click the tab header ``title`` (CSS locators pierce Bokeh's open shadow DOM)."""
     page.locator(".bk-tab", has_text=title).first.click()
     page.wait_for_timeout(300)
+    # the served app builds a page when its tab is first shown: wait until it has arrived
+    page.locator(f".page-{title.lower()}").first.wait_for(state="attached", timeout=60_000)
 
 
 def model_data_js(name: str, column: str) -> str:

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from dash_browser import goto_tab, model_data_js, open_app, screenshot
+from playwright.sync_api import expect
 
 REFERENCE_DB = Path(__file__).resolve().parents[1] / "data" / "reference" / "FASTSim_py_veh_db.csv"
 RECORDING = Path(__file__).resolve().parents[1] / "data" / "recordings" / "61811012 Test Data.txt"
@@ -49,8 +50,10 @@ def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
     page.wait_for_function(
         "() => Bokeh.documents[0].get_model_by_name('validation_comb_mpgge')?.data.vehicle.length > 0",
         timeout=170_000)
-    page.locator(".validation-btn button").click()  # recomputes (per-vehicle values reused): same points
-    page.wait_for_function("() => !document.querySelector('.validation-btn button').disabled", timeout=60_000)
+    button = page.locator(".validation-btn button")
+    button.click()  # recomputes (per-vehicle values reused): the same points
+    page.wait_for_timeout(300)
+    expect(button).to_be_enabled(timeout=60_000)
     # as `fastsim-panel validate`: the sticker's quantity, kWh/mi for a BEV, mpg for the others
     for metric, column, pts in (("comb_mpgge", "val_comb_mpgge", {"Conv", "HEV", "PHEV"}),
                                 ("comb_kwh_per_mi", "val_comb_kwh_per_mile", {"BEV"}),

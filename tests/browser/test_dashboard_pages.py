@@ -45,6 +45,7 @@ def test_bad_uploads_are_messages_and_the_app_keeps_working(page, app_url, conso
     screenshot(page, "run_bad_upload")
     # still works: a run after the errors fills the traces
     page.locator(".run-btn button").click()
-    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('trace_0').data.time_s.length > 0",
+    goto_tab(page, "Traces")  # pages are built when first shown
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('trace_0')?.data.time_s.length > 0",
                            timeout=120_000)
     assert console.errors == [], "\n".join(console.errors)

@@ -26,6 +26,7 @@ def _first_vehicle_udds_fuel(page) -> float:
 
 def test_run_traces_edit_rerun_and_export(page, app_url, console, tmp_path):
     open_app(page, app_url)
+    goto_tab(page, "Traces")  # pages are built when first shown
     assert page.evaluate(model_data_js("trace_0", "time_s")) == []  # nothing run yet
 
     # default choice: first workbook vehicle on UDDS and HWFET
