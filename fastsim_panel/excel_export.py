@@ -386,7 +386,8 @@ def write_results(
     """
     import openpyxl
 
-    from fastsim_panel.workbook import _open_xlsx, save_atomic, write_vehicle_sheet
+    from fastsim_panel.workbook import open_xlsx as _open_xlsx
+    from fastsim_panel.workbook import save_atomic, write_vehicle_sheet
 
     results = list(results)
     path = Path(path)

@@ -1,118 +1,45 @@
 """Private test helper: build Vehicle / Cycle objects from FASTSim 2 CSV files.
 
-Used by the engine tests until they switch to the workbook loader; maps FASTSim's
-column names onto :class:`fastsim_panel.vehicle.Vehicle` fields (same table as the
-brief of the workbook work).  Data: ``tests/data/reference/`` (FASTSim 2.1.5,
+Used by the engine tests: FASTSim's column names are mapped onto
+:class:`fastsim_panel.vehicle.Vehicle` fields by the package's one column table
+(:data:`fastsim_panel.workbook.COLUMNS`).  Data: ``tests/data/reference/`` (FASTSim 2.1.5,
 Apache-2.0, see SOURCE.txt there).
 """
 
 from __future__ import annotations
 
-import ast
 import csv
-import dataclasses
 import math
 from pathlib import Path
 
 import numpy as np
 
 from fastsim_panel.cycle import Cycle
-from fastsim_panel.units import MPS_PER_MPH
-from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
+from fastsim_panel.vehicle import Vehicle
+from fastsim_panel.workbook import COLUMN_BY_NAME, HEADER_ALIASES, Record, parse_records
+from fastsim_panel.workbook.parse import is_empty
 
 REF_DIR = Path(__file__).parent / "data" / "reference"
 
-RENAME = {
-    "veh_pt_type": "powertrain", "glider_kg": "glider_mass_kg", "veh_cg_m": "cg_height_m",
-    "cargo_kg": "cargo_mass_kg", "veh_override_kg": "mass_override_kg", "fs_max_kw": "fs_max_power_kw",
-    "fs_secs_to_peak_pwr": "fs_time_to_peak_s", "fs_kwh": "fs_energy_kwh",
-    "fs_kwh_per_kg": "fs_specific_energy_kwh_per_kg", "fc_max_kw": "fc_max_power_kw",
-    "fc_pwr_out_perc": "fc_power_out_frac", "fc_sec_to_peak_pwr": "fc_time_to_peak_s",
-    "fc_base_kg": "fc_base_mass_kg", "fc_kw_per_kg": "fc_specific_power_kw_per_kg",
-    "min_fc_time_on": "min_fc_time_on_s", "idle_fc_kw": "idle_fc_power_kw", "mc_max_kw": "mc_max_power_kw",
-    "mc_pwr_out_perc": "mc_power_out_frac", "mc_sec_to_peak_pwr": "mc_time_to_peak_s",
-    "mc_pe_kg_per_kw": "mc_specific_mass_kg_per_kw", "mc_pe_base_kg": "mc_base_mass_kg",
-    "ess_max_kw": "ess_max_power_kw", "ess_max_kwh": "ess_max_energy_kwh",
-    "ess_kg_per_kwh": "ess_specific_mass_kg_per_kwh", "ess_base_kg": "ess_base_mass_kg",
-    "wheel_coef_of_fric": "wheel_friction_coef", "ess_dischg_to_fc_max_eff_perc": "ess_dischg_to_fc_max_eff_frac",
-    "ess_chg_to_fc_max_eff_perc": "ess_chg_to_fc_max_eff_frac", "max_accel_buffer_mph": "max_accel_buffer_speed_mps",
-    "max_accel_buffer_perc_of_useable_soc": "max_accel_buffer_frac_of_usable_soc",
-    "perc_high_acc_buf": "high_accel_buffer_frac", "mph_fc_on": "fc_on_speed_mps",
-    "kw_demand_fc_on": "fc_on_power_demand_kw", "aux_kw": "aux_power_kw", "trans_kg": "trans_mass_kg",
-    "Scenario name": "name", "Scenario_name": "name", "scenario_name": "name", "veh_year": "year",
-}
-# legacy (camelCase) FASTSim column names of some vehdb files -> snake_case (FASTSim vehicle_base.NEW_TO_OLD)
-LEGACY = {
-    "vehYear": "veh_year", "vehPtType": "veh_pt_type", "dragCoef": "drag_coef",
-    "frontalAreaM2": "frontal_area_m2", "gliderKg": "glider_kg", "vehCgM": "veh_cg_m",
-    "driveAxleWeightFrac": "drive_axle_weight_frac", "wheelBaseM": "wheel_base_m", "cargoKg": "cargo_kg",
-    "vehOverrideKg": "veh_override_kg", "maxFuelStorKw": "fs_max_kw",
-    "fuelStorSecsToPeakPwr": "fs_secs_to_peak_pwr", "fuelStorKwh": "fs_kwh",
-    "fuelStorKwhPerKg": "fs_kwh_per_kg", "maxFuelConvKw": "fc_max_kw", "fcEffMap": "fc_eff_map",
-    "fcEffType": "fc_eff_type", "fuelConvSecsToPeakPwr": "fc_sec_to_peak_pwr", "fuelConvBaseKg": "fc_base_kg",
-    "fuelConvKwPerKg": "fc_kw_per_kg", "mcPwrOutPerc": "mc_pwr_out_perc", "maxMotorKw": "mc_max_kw",
-    "motorSecsToPeakPwr": "mc_sec_to_peak_pwr", "stopStart": "stop_start", "mcPeKgPerKw": "mc_pe_kg_per_kw",
-    "mcPeBaseKg": "mc_pe_base_kg", "maxEssKw": "ess_max_kw", "maxEssKwh": "ess_max_kwh",
-    "essKgPerKwh": "ess_kg_per_kwh", "essBaseKg": "ess_base_kg", "essRoundTripEff": "ess_round_trip_eff",
-    "essLifeCoefA": "ess_life_coef_a", "essLifeCoefB": "ess_life_coef_b",
-    "wheelInertiaKgM2": "wheel_inertia_kg_m2", "numWheels": "num_wheels", "wheelRrCoef": "wheel_rr_coef",
-    "wheelRadiusM": "wheel_radius_m", "wheelCoefOfFric": "wheel_coef_of_fric", "minSoc": "min_soc",
-    "maxSoc": "max_soc", "essDischgToFcMaxEffPerc": "ess_dischg_to_fc_max_eff_perc",
-    "essChgToFcMaxEffPerc": "ess_chg_to_fc_max_eff_perc", "maxAccelBufferMph": "max_accel_buffer_mph",
-    "maxAccelBufferPercOfUseableSoc": "max_accel_buffer_perc_of_useable_soc",
-    "percHighAccBuf": "perc_high_acc_buf", "mphFcOn": "mph_fc_on", "kwDemandFcOn": "kw_demand_fc_on",
-    "altEff": "alt_eff", "chgEff": "chg_eff", "auxKw": "aux_kw", "forceAuxOnFC": "force_aux_on_fc",
-    "transKg": "trans_kg", "transEff": "trans_eff", "compMassMultiplier": "comp_mass_multiplier",
-    "essToFuelOkError": "ess_to_fuel_ok_error", "maxRegen": "max_regen", "minFcTimeOn": "min_fc_time_on",
-    "idleFcKw": "idle_fc_kw", "mcEffMap": "mc_eff_map", "fcPwrOutPerc": "fc_pwr_out_perc",
-}
-MPH_FIELDS = {"max_accel_buffer_speed_mps", "fc_on_speed_mps"}
-ARRAY_FIELDS = {"fc_eff_map", "fc_power_out_frac", "mc_eff_map", "mc_power_out_frac"}
-BOOL_FIELDS = {"stop_start", "force_aux_on_fc"}
-FIELDS = {f.name: f for f in dataclasses.fields(Vehicle)}
-
-
-def _value(name: str, raw: str):
-    raw = raw.strip()
-    if raw == "" or raw.lower() == "nan":
-        return None
-    if name in ARRAY_FIELDS:
-        return tuple(float(x) for x in ast.literal_eval(raw))
-    if name in BOOL_FIELDS:
-        return raw.lower() in ("true", "1", "1.0")
-    if name == "powertrain":
-        return Powertrain(raw)
-    if name == "fc_eff_type":
-        return FcType(raw)
-    if name == "name":
-        return raw
-    if raw.endswith("%"):
-        return float(raw[:-1]) / 100.0
-    x = float(raw)
-    if name in ("year", "num_wheels"):
-        return int(x)
-    if name in MPH_FIELDS:
-        return x * MPS_PER_MPH
-    return x
-
 
 def vehicle_from_params(params: dict[str, str]) -> Vehicle:
-    """Vehicle from FASTSim column -> cell text; empty cells keep the Vehicle default."""
-    kw = {}
-    for col, raw in params.items():
-        col = LEGACY.get(col, col)
-        name = RENAME.get(col, col)
-        if name not in FIELDS or name == "validation":
+    """Vehicle from FASTSim column -> cell text, through the workbook's column table.
+
+    Names are mapped and values parsed by :mod:`fastsim_panel.workbook` (``HEADER_ALIASES``,
+    ``parse_records``), more leniently than :func:`~fastsim_panel.workbook.read_fastsim_csv`:
+    empty cells and missing columns keep the Vehicle default, unknown columns, the
+    validation columns and FASTSim's peak-efficiency overrides are ignored.
+    """
+    values: dict[str, str] = {}
+    for name, raw in params.items():
+        col = HEADER_ALIASES.get(name)
+        if col is None or col.field is None or col.field.startswith("validation.") or is_empty(raw):
             continue
-        v = _value(name, raw)
-        if v is None:
-            if name == "name":
-                continue
-            if FIELDS[name].default is dataclasses.MISSING:
-                raise ValueError(f"missing required column {col}")
-            continue
-        kw[name] = v
-    return Vehicle(**kw)
+        values[col.name] = raw
+    vehicles, _, problems = parse_records([Record(values, {})], present_columns=COLUMN_BY_NAME)
+    if problems:
+        raise ValueError("; ".join(str(p) for p in problems))
+    return next(iter(vehicles.values()))
 
 
 def db_vehicles(path: Path | None = None) -> dict[int, Vehicle]:

@@ -66,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     vehicles = select_vehicles(load_vehicles(args.workbook), args.vehicles, source)
     cycles = load_cycles(args.cycles)
     if args.template is not None:
-        from fastsim_panel.workbook import _open_xlsx
+        from fastsim_panel.workbook import open_xlsx as _open_xlsx
 
         _open_xlsx(args.template)  # fail before simulating if the template is unreadable
     conditions = conditions_from_args(args)
