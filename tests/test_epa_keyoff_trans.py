@@ -28,7 +28,7 @@ def conv(fleet):
 
 @pytest.fixture(scope="module")
 def cycles():
-    return epa._load_cycles()
+    return epa.load_procedure_cycles()
 
 
 # ------------------------------------------------------------------ key-off soak

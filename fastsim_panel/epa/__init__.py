@@ -1,0 +1,133 @@
+"""EPA certification test cars: import, the FTP-75 as EPA runs it, fleet validation.
+
+Four modules, in the order data flows:
+
+1. :mod:`~fastsim_panel.epa.testcars` -- **import** (:func:`read_test_cars`,
+   :func:`build_fleet`): the EPA "Test Car List" (one row per certification test) becomes
+   one base :class:`~fastsim_panel.vehicle.Vehicle` per tested configuration, built from
+   the few public fields the list has -- road-load target coefficients A/B/C, equivalent
+   test weight (ETW), rated power, fuel, transmission and drive -- with documented
+   defaults for everything else, as the FASTSim Validation Report (section 4.2.2) builds
+   its ~700 "partially vetted" vehicles.  The measured fuel economy of every usable test
+   is kept beside each vehicle (harmonic mean of repeats).  Configurations that cannot
+   make a vehicle are listed with the reason.
+2. :mod:`~fastsim_panel.epa.ftp` -- **FTP-75** (:func:`run_ftp75`, :func:`ftp_weighted_fe`):
+   cold-start UDDS (bag 1 = first 505 s, bag 2 = the rest), 10-minute key-off soak
+   (engine off: no fuel, the engine cools; :func:`key_off_fuel_kw`), hot bag 3 (bag-1
+   trace again), weighted 0.43 / 0.57 as 40 CFR 600.113 weights the cold and hot UDDS.
+3. :mod:`~fastsim_panel.epa.corrections` -- EXTENDED physics' corrections: a cold start
+   scaled to the engine's displacement with a fleet-fitted strength
+   (:func:`engine_thermal_params`) plus a load-dependent, transmission-group engine-map
+   correction (:func:`transmission_map`; :class:`TransModel` selects it or the
+   Vehicle-level gear-count model ``trans_num_gears`` plus a residual), both fitted on
+   the ``fit`` half of the fleet only (split by nameplate family).
+4. :mod:`~fastsim_panel.epa.validate` -- **fleet validation** (:func:`validate_fleet`,
+   :func:`summarize`): modelled vs measured per vehicle and procedure (FTP and its bags,
+   HWFET, US06, and the 20 degF "Cold CO" FTP) with base physics (FASTSim-equivalent:
+   warm, default maps), the thermal model with its bundled set, and extended physics,
+   judged on the ``holdout`` half.  ``benchmarks/fleet_validation.py`` runs it all and
+   writes the report.
+
+Errors are fuel-consumption errors, as the report's Figure 36:
+``error_pct = 100 * (FC_model - FC_measured) / FC_measured = 100 * (FE_measured / FE_model - 1)``.
+
+References
+----------
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (sections 3.2,
+4.2.2, Figure 36).
+U.S. EPA, "Data on Cars used for Testing Fuel Economy" (Test Car List), model year 2022.
+40 CFR 600.113-12 (FTP weighting 0.43 / 0.57), 40 CFR 86.130/86.135 (FTP sequence,
+10-minute hot soak, test-cell 20-30 degC), 40 CFR 86.230 / 1066.710 (20 degF FTP).
+"""
+
+from fastsim_panel.epa.corrections import (
+    DEFAULT_COLD_START_STRENGTH,
+    DEFAULT_GROUP_RESIDUAL_MAPS,
+    DEFAULT_MAPS,
+    DEFAULT_RESIDUAL_MAPS,
+    DEFAULT_TRANS_MAPS,
+    DEFAULT_TRANS_MODEL,
+    MAP_KNOTS_FRAC,
+    MAP_PEAK_EFF_MAX,
+    REFERENCE_DISPLACEMENT_L,
+    RESIDUAL_GROUPS,
+    TransModel,
+    engine_thermal_params,
+    extended_vehicle,
+    fit_cold_start_strength,
+    fit_transmission_maps,
+    gear_count,
+    map_features,
+    map_group,
+    map_groups,
+    residual_group,
+    transmission_map,
+)
+from fastsim_panel.epa.ftp import (
+    COLD_FTP_TEMP_C,
+    FTP_BAG1_END_S,
+    FTP_CELL_TEMP_C,
+    FTP_COLD_WEIGHT,
+    FTP_HOT_WEIGHT,
+    FTP_SOAK_S,
+    FtpResult,
+    ProcedureCycles,
+    ftp75_cycle,
+    ftp_bag_windows,
+    ftp_from_trace,
+    ftp_weighted_fe,
+    key_off_fuel_kw,
+    load_procedure_cycles,
+    run_ftp75,
+)
+from fastsim_panel.epa.testcars import (
+    BUNDLED_TEST_CARS,
+    FIT_SPEED_MAX_MPH,
+    FRONTAL_AREA_M2_BY_CLASS,
+    HEV_ESS_KWH,
+    HEV_FC_FRAC_OF_RATED,
+    HEV_MC_FRAC_OF_FC,
+    KW_PER_HP,
+    KWH_PER_GAL_DIESEL,
+    REJECTED_SHEET,
+    TESTS_SHEET,
+    TRANS_GROUPS,
+    VARIABLE_MAP,
+    EpaFleet,
+    Procedure,
+    build_fleet,
+    classify_powertrain,
+    nameplate_family,
+    read_fleet_workbook,
+    read_test_cars,
+    road_load_to_drag_rr,
+    trans_group,
+    write_fleet_workbook,
+)
+from fastsim_panel.epa.validate import (
+    PROCEDURE_COLUMNS,
+    Physics,
+    cold_start_penalty,
+    fleet_points,
+    per_nameplate,
+    summarize,
+    validate_fleet,
+)
+
+__all__ = [
+    "BUNDLED_TEST_CARS", "COLD_FTP_TEMP_C", "DEFAULT_COLD_START_STRENGTH", "DEFAULT_GROUP_RESIDUAL_MAPS",
+    "DEFAULT_MAPS", "DEFAULT_RESIDUAL_MAPS", "DEFAULT_TRANS_MAPS", "DEFAULT_TRANS_MODEL",
+    "FIT_SPEED_MAX_MPH", "FRONTAL_AREA_M2_BY_CLASS", "FTP_BAG1_END_S", "FTP_CELL_TEMP_C",
+    "FTP_COLD_WEIGHT", "FTP_HOT_WEIGHT", "FTP_SOAK_S", "HEV_ESS_KWH", "HEV_FC_FRAC_OF_RATED",
+    "HEV_MC_FRAC_OF_FC", "KWH_PER_GAL_DIESEL", "KW_PER_HP", "MAP_KNOTS_FRAC", "MAP_PEAK_EFF_MAX",
+    "PROCEDURE_COLUMNS", "REFERENCE_DISPLACEMENT_L", "REJECTED_SHEET", "RESIDUAL_GROUPS",
+    "TESTS_SHEET", "TRANS_GROUPS", "VARIABLE_MAP",
+    "EpaFleet", "FtpResult", "Physics", "Procedure", "ProcedureCycles", "TransModel",
+    "build_fleet", "classify_powertrain", "cold_start_penalty", "engine_thermal_params",
+    "extended_vehicle", "fit_cold_start_strength", "fit_transmission_maps", "fleet_points",
+    "ftp75_cycle", "ftp_bag_windows", "ftp_from_trace", "ftp_weighted_fe", "gear_count",
+    "key_off_fuel_kw", "load_procedure_cycles", "map_features", "map_group", "map_groups",
+    "nameplate_family", "per_nameplate", "read_fleet_workbook", "read_test_cars",
+    "residual_group", "road_load_to_drag_rr", "run_ftp75", "summarize", "trans_group",
+    "transmission_map", "validate_fleet", "write_fleet_workbook",
+]

@@ -1,0 +1,468 @@
+"""EXTENDED physics' corrections: the transmission-dependent engine map and the sized cold start.
+
+* Transmission: :func:`transmission_map` multiplies the engine map by a load-dependent
+  correction per transmission group (report section 3.2), fitted on the ``fit`` half of
+  the fleet (:func:`fit_transmission_maps`); :class:`TransModel` selects it or the
+  Vehicle-level gear-count model ``trans_num_gears`` plus a residual
+  (:func:`extended_vehicle`).
+* Cold start: :func:`engine_thermal_params` resizes the bundled thermal set to the
+  engine's displacement and scales its eq. 20 cold penalty by a fleet-fitted strength
+  (:func:`fit_cold_start_strength`).
+
+The shipped fitted values (:data:`DEFAULT_MAPS`, :data:`DEFAULT_COLD_START_STRENGTH`) come
+from ``benchmarks/fleet_validation.py``.
+
+References
+----------
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (section 3.2,
+Figure 17; eqs. 20, 29-32; Table 3).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from fastsim_panel import units
+from fastsim_panel.epa.ftp import (
+    FTP_CELL_TEMP_C,
+    ProcedureCycles,
+    ftp_bag_windows,
+    load_procedure_cycles,
+    run_ftp75,
+)
+from fastsim_panel.epa.testcars import TRANS_GROUPS
+from fastsim_panel.vehicle import Powertrain, Vehicle
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+#: Residual map groups of the gear-count model: the Vehicle-level transmission model
+#: (``Vehicle.trans_num_gears``) explains the stepped gear counts; what it does not explain is
+#: fitted once for all stepped transmissions (``"stepped"``) and once for the CVTs (``"CVT"``).
+RESIDUAL_GROUPS = ("CVT", "stepped")
+
+
+def gear_count(trans_group_name: str, gears: float) -> int | None:
+    """``Vehicle.trans_num_gears`` for a tested transmission: ``None`` for a CVT (no gear
+    count; the model's map stays FASTSim's), else the gear count clipped to the range the
+    Vehicle-level model is defined for (:data:`fastsim_panel.vehicle.TRANS_GEARS_MIN` ..
+    ``TRANS_GEARS_MAX``).
+
+    Parameters
+    ----------
+    trans_group_name : str
+        :func:`~fastsim_panel.epa.testcars.trans_group` of the transmission.
+    gears : float
+        Tested gear count [-] (NaN = not known).
+    """
+    from fastsim_panel.vehicle import TRANS_GEARS_MAX, TRANS_GEARS_MIN
+
+    if trans_group_name == "CVT" or not math.isfinite(float(gears)):
+        return None
+    return int(min(max(int(gears), TRANS_GEARS_MIN), TRANS_GEARS_MAX))
+
+
+def residual_group(trans_group_name: str) -> str:
+    """Residual-map group (:data:`RESIDUAL_GROUPS`) of a transmission group."""
+    return "CVT" if trans_group_name == "CVT" else "stepped"
+
+
+class TransModel(enum.IntEnum):
+    """How EXTENDED physics models the transmission's effect on the engine map.
+
+    GROUP_MAPS
+        One fitted engine-map correction per :func:`trans_group` (:data:`DEFAULT_TRANS_MAPS`),
+        no gear count.
+    GEARS_POOLED
+        The Vehicle-level gear-count model (``Vehicle.trans_num_gears`` = the tested gear
+        count, stepped transmissions) plus a residual map per :data:`RESIDUAL_GROUPS` (all
+        stepped transmissions together; the CVTs).
+    GEARS_GROUP
+        The gear-count model plus a residual map per :func:`trans_group`.
+    """
+
+    GROUP_MAPS = 0
+    GEARS_POOLED = 1
+    GEARS_GROUP = 2
+
+
+def map_group(trans_model: TransModel, trans_group_name: str) -> str:
+    """Key of the fitted map a transmission group uses under ``trans_model``."""
+    return residual_group(trans_group_name) if trans_model is TransModel.GEARS_POOLED else trans_group_name
+
+
+def map_groups(trans_model: TransModel) -> tuple[str, ...]:
+    """All map keys of ``trans_model``."""
+    return RESIDUAL_GROUPS if trans_model is TransModel.GEARS_POOLED else TRANS_GROUPS
+
+
+def extended_vehicle(vehicle: Vehicle, trans_group_name: str, gears: float,
+                     maps: dict[str, Sequence[float]], trans_model: TransModel) -> Vehicle:
+    """The vehicle as EXTENDED physics runs it (conventional vehicles): with the gear count
+    (``trans_num_gears``, :func:`gear_count`) unless ``trans_model`` is GROUP_MAPS, and the
+    fitted map (:func:`transmission_map`) of its :func:`map_group` from ``maps``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The base vehicle.
+    trans_group_name : str
+        Its transmission group (:func:`~fastsim_panel.epa.testcars.trans_group`).
+    gears : float
+        Tested gear count [-].
+    maps : dict
+        Map key -> efficiency multipliers [-] at :data:`MAP_KNOTS_FRAC`.
+    trans_model : TransModel
+        How the transmission is modelled.
+    """
+    v = vehicle
+    if trans_model is not TransModel.GROUP_MAPS:
+        v = v.replace(trans_num_gears=gear_count(trans_group_name, gears))
+    grp = map_group(trans_model, trans_group_name)
+    return transmission_map(v, maps[grp]) if grp in maps else v
+
+
+#: EXTENDED's fitted values, from ``python benchmarks/fleet_validation.py`` on the ``fit`` half
+#: of the bundled 2022 list (conventional vehicles; see benchmarks/fleet_validation.md): the
+#: engine-map multipliers per transmission group at :data:`MAP_KNOTS_FRAC`
+#: (:func:`fit_transmission_maps`) and the eq. 20 cold-penalty strength
+#: (:func:`fit_cold_start_strength`).  ``validate_fleet(refit=True)`` fits them again on the
+#: fleet given.
+DEFAULT_TRANS_MAPS: dict[str, tuple[float, ...]] = {
+    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
+    "<=6": (0.6758, 0.7893, 1.0863, 1.0728, 0.8782, 0.8772, 0.8774),
+    "7-8": (0.8166, 0.9483, 1.2414, 1.1182, 0.9209, 0.9014, 0.9024),
+    "9-10": (0.7294, 0.8611, 1.3056, 1.0701, 0.8784, 0.9195, 0.9242),
+}
+#: EXTENDED's residual engine-map multipliers on top of the Vehicle-level gear-count model
+#: (:func:`extended_vehicle`), per :data:`RESIDUAL_GROUPS`, fitted on the ``fit`` half as
+#: above (``fit_transmission_maps(trans_model=TransModel.GEARS_POOLED)``).  ``DEFAULT_TRANS_MAPS`` (one map per
+#: transmission group, no gear count) is the earlier approach, kept for the comparison.
+DEFAULT_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
+    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
+    "stepped": (0.7747, 0.9136, 1.2511, 1.0924, 0.8841, 0.8804, 0.8820),
+}
+#: GEARS_GROUP's residual maps (gear-count model plus one residual per transmission group),
+#: fitted the same way.
+DEFAULT_GROUP_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
+    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
+    "<=6": (0.6756, 0.7893, 1.0865, 1.0721, 0.8798, 0.8816, 0.8820),
+    "7-8": (0.8168, 0.9483, 1.2410, 1.1195, 0.9162, 0.8926, 0.8932),
+    "9-10": (0.7300, 0.8610, 1.3045, 1.0734, 0.8663, 0.8908, 0.8940),
+}
+#: Shipped map sets per transmission model.
+DEFAULT_MAPS = {TransModel.GROUP_MAPS: DEFAULT_TRANS_MAPS, TransModel.GEARS_POOLED: DEFAULT_RESIDUAL_MAPS,
+                TransModel.GEARS_GROUP: DEFAULT_GROUP_RESIDUAL_MAPS}
+#: The transmission model EXTENDED uses by default.  benchmarks/fleet_validation.md compares the
+#: three on the holdout half: the gear-count model with one stepped residual (GEARS_POOLED) is
+#: clearly worse (FTP within 5 % 31.5 vs 37.9, HWFET 55.6 vs 59.1): the group differences the
+#: fit finds sit at low output (0-4 %), where the gear-count model changes nothing, and are not
+#: monotone in the gear count.  GEARS_GROUP ties GROUP_MAPS (FTP equal; HWFET within 5 % +0.5,
+#: within 10 % -0.3 points, i.e. one or two vehicles), so the existing approach stays the default.
+DEFAULT_TRANS_MODEL = TransModel.GROUP_MAPS
+#: Eq. 20 cold-penalty strength fitted with the default transmission model and the key-off soak
+#: (GEARS_GROUP: the same; GEARS_POOLED: 0.5173, within the fit's 0.006 resolution).
+DEFAULT_COLD_START_STRENGTH = 0.5229
+#: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
+#: 2011 Ford Fusion, 2.5 L).
+REFERENCE_DISPLACEMENT_L = 2.5
+
+
+def engine_thermal_params(vehicle: Vehicle, displacement_l: float, penalty_strength: float = 1.0):
+    """The vehicle class's thermal set resized to the engine and with a scaled cold penalty.
+
+    * Engine thermal mass scales with displacement (a geometrically similar engine: mass
+      and heat capacity ~ swept volume) and its characteristic diameter with
+      displacement^(1/3) (report eqs. 29-32 use both), from the 2.5 L reference engine of
+      the bundled set.
+    * The eq. 20 efficiency-temperature line ``f(T) = (a + b T) / (a + b T_w)`` (``T_w`` the
+      thermostat start-to-open temperature) becomes ``1 - k (1 - f(T))``: the same shape and
+      the same warm value 1, the cold loss scaled by ``k = penalty_strength``; in the set's
+      terms ``a' = a + (1 - k) b T_w``, ``b' = k b``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    displacement_l : float
+        Engine displacement [L].
+    penalty_strength : float
+        ``k`` in (0, 1.5] [-]; 1 = the bundled set's penalty.
+
+    Returns
+    -------
+    fastsim_panel.thermal.ThermalParams
+        Pass as ``thermal_params=`` to ``simulate``.
+    """
+    import dataclasses
+
+    from fastsim_panel import thermal
+    from fastsim_panel.conditions import Conditions
+
+    if not (0.0 < penalty_strength <= 1.5):
+        raise ValueError(f"penalty_strength must lie in (0, 1.5], got {penalty_strength}")
+    p = thermal.resolve_param_set(vehicle, Conditions(thermal=True))
+    size = float(displacement_l) / REFERENCE_DISPLACEMENT_L
+    a, b, tw = p.fc_temp_eff_offset, p.fc_temp_eff_slope_per_k, p.tstat_open_start_c
+    k = float(penalty_strength)
+    return dataclasses.replace(
+        p, name=f"{p.name} x{size:.2f} size, k={k:.3f}",
+        fc_thermal_mass_kj_per_k=p.fc_thermal_mass_kj_per_k * size,
+        fc_diameter_m=p.fc_diameter_m * size ** (1.0 / 3.0),
+        fc_temp_eff_offset=a + (1.0 - k) * b * tw, fc_temp_eff_slope_per_k=k * b)
+
+
+#: Output fractions [-] at which the transmission-dependent map correction is defined
+#: (a subset of FASTSim's map points; linear in between, constant beyond 1).
+MAP_KNOTS_FRAC = (0.0, 0.015, 0.04, 0.10, 0.20, 0.40, 1.0)
+#: Output fractions of the corrected map handed to the engine: FASTSim's points plus a dense
+#: grid, so the engine's linear interpolation of efficiency follows the correction closely.
+_MAP_FRAC = np.union1d(np.union1d([0.0, 0.005, 0.015, 0.04, 0.06, 0.10, 0.14, 0.20, 0.40, 0.60, 0.80, 1.0],
+                                  np.linspace(0.0, 0.2, 41)), np.linspace(0.2, 1.0, 17))
+#: Peak efficiency allowed after correction [-] (the best production spark-ignition engines
+#: reach ~0.40-0.41 brake thermal efficiency).
+MAP_PEAK_EFF_MAX = 0.45
+
+
+def _hat_weights(x: np.ndarray, knots: Sequence[float] = MAP_KNOTS_FRAC) -> np.ndarray:
+    """Weights of piecewise-linear interpolation on ``knots`` [shape (len(x), len(knots))]."""
+    k = np.asarray(knots, float)
+    x = np.clip(np.asarray(x, float), k[0], k[-1])
+    j = np.clip(np.searchsorted(k, x, side="right") - 1, 0, len(k) - 2)
+    u = (x - k[j]) / (k[j + 1] - k[j])
+    w = np.zeros((len(x), len(k)))
+    w[np.arange(len(x)), j] = 1.0 - u
+    w[np.arange(len(x)), j + 1] += u
+    return w
+
+
+def transmission_map(vehicle: Vehicle, multipliers: float | Sequence[float]) -> Vehicle:
+    """The vehicle with its engine map corrected for its transmission group.
+
+    Report section 3.2 / Figure 17: the transmission (gear count, CVT) moves the engine's
+    operating points, which FASTSim represents by transmission-dependent engine
+    efficiency-vs-power curves "obtained empirically by relating FASTSim modeling results
+    with real-world values".  Figure 17's curves are not available as numbers; here the
+    correction is an efficiency multiplier ``m(x)`` of the output fraction ``x``, linear
+    between :data:`MAP_KNOTS_FRAC`, fitted per transmission group
+    (:func:`fit_transmission_maps`).  ``eff'(x) = eff(x) * m(x)``, scaled down if its peak
+    exceeds :data:`MAP_PEAK_EFF_MAX`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    multipliers : float or sequence of float
+        One multiplier [-] per knot, or one for all.
+    """
+    from fastsim_panel.vehicle import fc_eff_map
+
+    frac0, eff0 = fc_eff_map(vehicle)
+    m = np.broadcast_to(np.asarray(multipliers, float), (len(MAP_KNOTS_FRAC),))
+    if not np.all(np.isfinite(m)) or np.any(m <= 0):
+        raise ValueError(f"map multipliers must be positive, got {m}")
+    frac = np.union1d(_MAP_FRAC, frac0)
+    frac = frac[frac <= max(float(frac0[-1]), 1.0)]
+    eff = np.interp(frac, frac0, eff0) * np.interp(frac, MAP_KNOTS_FRAC, m)
+    peak = float(eff.max())
+    if peak > MAP_PEAK_EFF_MAX:
+        eff = eff * (MAP_PEAK_EFF_MAX / peak)
+    return vehicle.replace(fc_eff_map=tuple(float(e) for e in eff),
+                           fc_power_out_frac=tuple(float(f) for f in frac))
+
+
+def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np.ndarray:
+    """Fuel per mile [gge/mi] of a run split onto the map-correction knots.
+
+    With the map corrected by ``m(x)``, the fuel of each step becomes ``fuel_t / m(x_t)``;
+    writing ``g = 1/m`` linear between the knots, the run's fuel per mile is
+    ``sum_k g_k F_k`` with ``F_k = sum_t w_k(x_t) fuel_t / distance`` (``w_k`` the
+    interpolation weights): linear in ``g``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle of the run (its ``fc_max_power_kw`` [kW] gives the output fraction).
+    result
+        The run (``time_s`` [s], ``dist_m`` [m], ``fuel_kw`` [kW], ``fc_out_kw`` [kW]).
+    mask : ndarray of bool, optional
+        Steps to count (a bag); default all.
+
+    Returns
+    -------
+    ndarray
+        ``F_k`` per knot of :data:`MAP_KNOTS_FRAC` [gge/mi].
+    """
+    t = np.asarray(result.time_s, float)
+    dt = np.diff(t, prepend=t[0])
+    step_m = np.diff(np.asarray(result.dist_m, float), prepend=0.0)
+    fuel_gge = np.asarray(result.fuel_kw, float) * dt / units.S_PER_H / units.KWH_PER_GGE
+    x = np.asarray(result.fc_out_kw, float) / vehicle.fc_max_power_kw
+    if mask is None:
+        mask = np.ones(len(t), bool)
+    dist_mi = float(step_m[mask].sum()) / units.M_PER_MI
+    return (_hat_weights(x[mask]) * fuel_gge[mask, None]).sum(axis=0) / dist_mi
+
+
+def fit_transmission_maps(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", smoothness: float = 0.003,
+    min_rows: int = 40, progress: bool = False, trans_model: TransModel | None = None,
+) -> dict[str, tuple[float, ...]]:
+    """Engine-map multipliers per transmission group, fitted on the ``fit`` half.
+
+    ``trans_model`` (default :data:`DEFAULT_TRANS_MODEL`): with a gear-count model every
+    stepped transmission first gets the Vehicle-level model (``trans_num_gears``,
+    :func:`gear_count`) and the multipliers are the *residual* per :func:`map_groups`; with
+    GROUP_MAPS one map per :func:`trans_group` and no gear count.
+
+    For every conventional ``fit`` vehicle the warm procedures (FTP bag 2 and bag 3, HWFET,
+    US06: no cold start in them) are simulated once (base physics, plus the gear count), and their fuel is
+    split onto the knots (:func:`map_features`).  Per group, ``g = 1/m`` minimises the
+    squared relative fuel-consumption error ``sum (F g / y - 1)^2`` (``y`` the measured
+    gge/mi) plus ``smoothness * n * sum (g_k+1 - g_k)^2`` (n = number of rows), a linear
+    least-squares problem.  A group with fewer than ``min_rows`` rows gets the pooled fit.
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (measured values [mpgge]).
+    smoothness : float
+        Weight of the smoothness penalty [-].
+    min_rows : int
+        Fewest measured procedures for a group's own fit.
+    progress : bool
+        Show a tqdm progress bar.
+    trans_model : TransModel, optional
+        How the transmission is modelled.
+
+    Returns
+    -------
+    dict
+        group -> efficiency multipliers at :data:`MAP_KNOTS_FRAC` [-].
+    """
+    from tqdm import tqdm
+
+    from fastsim_panel.engine import simulate
+
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
+    cycles = load_procedure_cycles()
+    t = tests.reset_index(drop=True)
+    feats, ys, groups = [], [], []
+    sel = np.flatnonzero(((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)).to_numpy())
+    for i in tqdm(sel, desc="transmission-map fit", disable=not progress, leave=False):
+        veh, row = vehicles[i], t.loc[i]
+        grp = map_group(trans_model, row["trans_group"])
+        if trans_model is not TransModel.GROUP_MAPS:
+            veh = veh.replace(trans_num_gears=gear_count(row["trans_group"], row["gears"]))
+        if any(math.isfinite(row[c]) for c in ("meas_bag2", "meas_bag3")):
+            res = simulate(veh, cycles.ftp75)
+            win = ftp_bag_windows(res.time_s, cycles.udds_end_s)
+            for col, m in (("meas_bag2", win[1]), ("meas_bag3", win[2])):
+                if math.isfinite(row[col]):
+                    feats.append(map_features(veh, res, m))
+                    ys.append(1.0 / row[col])
+                    groups.append(grp)
+        for col, cyc in (("meas_hwfet", cycles.hwfet), ("meas_us06", cycles.us06)):
+            if math.isfinite(row[col]):
+                feats.append(map_features(veh, simulate(veh, cyc)))
+                ys.append(1.0 / row[col])
+                groups.append(grp)
+    if not feats:
+        raise ValueError("no conventional 'fit' vehicle with a warm measured procedure")
+    f_all, y_all, g_all = np.array(feats), np.array(ys), np.array(groups)
+    nk = len(MAP_KNOTS_FRAC)
+    diff = np.diff(np.eye(nk), axis=0)
+
+    def solve(mask: np.ndarray) -> tuple[float, ...]:
+        a = f_all[mask] / y_all[mask, None]
+        n = int(mask.sum())
+        lhs = np.vstack([a, math.sqrt(smoothness * n) * diff])
+        rhs = np.r_[np.ones(n), np.zeros(nk - 1)]
+        g, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
+        if np.any(g <= 0):
+            raise ValueError(f"map fit gave non-positive fuel multipliers {g}; increase smoothness")
+        return tuple(float(v) for v in 1.0 / g)
+
+    pooled = solve(np.ones(len(y_all), bool))
+    return {grp: (solve(g_all == grp) if np.sum(g_all == grp) >= min_rows else pooled)
+            for grp in map_groups(trans_model)}
+
+
+def fit_cold_start_strength(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", cell_temp_c: float = FTP_CELL_TEMP_C,
+    cycles: ProcedureCycles | None = None, max_vehicles: int = 150,
+    trans_maps: dict[str, Sequence[float]] | None = None, progress: bool = False,
+    trans_model: TransModel | None = None,
+) -> tuple[float, float]:
+    """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
+
+    Finds ``k`` (bisection, monotone: a larger ``k`` means a larger cold loss) such that the
+    median modelled bag 3 / bag 1 fuel-economy ratio of the conventional ``fit`` vehicles,
+    each with its displacement (:func:`engine_thermal_params`), equals their measured median.
+    At most ``max_vehicles`` evenly spaced vehicles are simulated per trial, with their
+    transmission model when ``trans_maps`` is given (as EXTENDED runs them,
+    :func:`extended_vehicle` with ``trans_model``, default :data:`DEFAULT_TRANS_MODEL`).
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (measured bags [mpgge]).
+    cell_temp_c : float
+        Test-cell and soak temperature [degC].
+    cycles : ProcedureCycles, optional
+        Loaded cycles; loaded when ``None``.
+    max_vehicles : int
+        Most vehicles simulated per trial.
+    trans_maps : dict, optional
+        Map key -> efficiency multipliers [-]; ``None`` = base maps.
+    progress : bool
+        Show tqdm progress bars.
+    trans_model : TransModel, optional
+        How the transmission is modelled.
+
+    Returns
+    -------
+    k : float
+        Penalty strength [-].
+    measured_median : float
+        The target: measured median bag 3 / bag 1 ratio of those vehicles [-].
+    """
+    from tqdm import tqdm
+
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
+    t = tests.reset_index(drop=True)
+    ok = ((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)
+          & np.isfinite(t["meas_bag1"]) & np.isfinite(t["meas_bag3"]))
+    idx = np.flatnonzero(ok.to_numpy())
+    if len(idx) == 0:
+        raise ValueError("no conventional 'fit' vehicle with measured bags 1 and 3")
+    idx = idx[np.linspace(0, len(idx) - 1, min(max_vehicles, len(idx))).round().astype(int)]
+    target = float(np.median(t.loc[idx, "meas_bag3"] / t.loc[idx, "meas_bag1"]))
+
+    fleet = {i: (extended_vehicle(vehicles[i], t.loc[i, "trans_group"], t.loc[i, "gears"], trans_maps, trans_model)
+                 if trans_maps is not None else vehicles[i]) for i in idx}
+
+    def median_ratio(k: float) -> float:
+        ratios = []
+        for i in tqdm(idx, desc=f"cold-start fit k={k:.3f}", disable=not progress, leave=False):
+            p = engine_thermal_params(vehicles[i], t.loc[i, "displacement_l"], k)
+            ftp = run_ftp75(fleet[i], cycles, thermal=True, ambient_temp_c=cell_temp_c,
+                            init_temp_c=cell_temp_c, thermal_params=p)
+            ratios.append(ftp.hot_over_cold)
+        return float(np.median(ratios))
+
+    lo, hi = 0.05, 1.5
+    for _ in range(8):  # 8 halvings: k within 0.006 (ratio within ~0.002)
+        mid = 0.5 * (lo + hi)
+        if median_ratio(mid) > target:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi), target

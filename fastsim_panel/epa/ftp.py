@@ -1,0 +1,288 @@
+"""The FTP-75 as EPA runs it: bags, weighting and the key-off soak.
+
+:func:`run_ftp75` drives the cold-start UDDS (bag 1 = first 505 s, bag 2 = the rest),
+a 10-minute key-off soak (engine off: no fuel, the engine cools; :func:`key_off_fuel_kw`)
+and the hot bag 3 (bag-1 trace again) in one run (:func:`ftp75_cycle`), and weights the
+bags 0.43 / 0.57 (:func:`ftp_weighted_fe`) as 40 CFR 600.113 weights the cold and hot
+UDDS.  :func:`load_procedure_cycles` loads the cycles of every validated procedure.
+
+References
+----------
+40 CFR 600.113-12 (FTP weighting 0.43 / 0.57), 40 CFR 86.130/86.135 (FTP sequence,
+10-minute hot soak, test-cell 20-30 degC), 40 CFR 86.230 / 1066.710 (20 degF FTP).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from fastsim_panel import units
+from fastsim_panel.vehicle import Vehicle
+
+if TYPE_CHECKING:  # pragma: no cover
+    from fastsim_panel.cycle import Cycle
+
+#: FTP bag boundary: bag 1 ("cold transient") is the first 505 s of the UDDS [s].
+FTP_BAG1_END_S = 505.0
+#: Hot soak between the cold UDDS and bag 3 [s] (40 CFR 86.135: 10 minutes).
+FTP_SOAK_S = 600.0
+#: Weight of the cold-start UDDS (bags 1+2) and of the hot UDDS (bags 3+2), 40 CFR 600.113.
+FTP_COLD_WEIGHT = 0.43
+FTP_HOT_WEIGHT = 0.57
+#: Test-cell (and soak) temperature of the FTP [degC]: 40 CFR 86.130 allows 20-30 degC;
+#: 22 degC is inside that range, FASTSim's reference ambient, and the thermal sets' cabin
+#: set-point, so the (dyno-irrelevant) HVAC stays off.
+FTP_CELL_TEMP_C = 22.0
+
+
+#: Ambient of the cold FTP ("Cold CO", 40 CFR 86.230 / 1066.710: 20 degF) [degC].
+COLD_FTP_TEMP_C = units.f_to_c(20.0)
+
+
+def ftp_weighted_fe(
+    fe_bag1: float, fe_bag2: float, fe_bag3: float, dist_bag1_mi: float, dist_bag2_mi: float,
+    dist_bag3_mi: float | None = None,
+) -> float:
+    """FTP-75 weighted fuel economy from the three bags.
+
+    ``FC = 0.43 (F1 + F2) / (D1 + D2) + 0.57 (F3 + F2) / (D3 + D2)`` with bag fuel
+    ``F_i = D_i / FE_i`` (40 CFR 600.113: the cold-start UDDS = bags 1+2, the hot UDDS =
+    bags 3+2, bag 2 counted in both); ``FE = 1 / FC``.
+
+    Parameters
+    ----------
+    fe_bag1, fe_bag2, fe_bag3 : float
+        Bag fuel economies [mi per gallon or per gge].
+    dist_bag1_mi, dist_bag2_mi : float
+        Bag distances [mi]; bag 3 drives the bag-1 trace (``dist_bag3_mi`` = bag 1 if None).
+
+    Returns
+    -------
+    float
+        Weighted fuel economy [same unit as the bags].
+    """
+    d1, d2 = dist_bag1_mi, dist_bag2_mi
+    d3 = d1 if dist_bag3_mi is None else dist_bag3_mi
+    f1, f2, f3 = d1 / fe_bag1, d2 / fe_bag2, d3 / fe_bag3
+    fc = FTP_COLD_WEIGHT * (f1 + f2) / (d1 + d2) + FTP_HOT_WEIGHT * (f3 + f2) / (d3 + d2)
+    return 1.0 / fc
+
+
+@dataclass(frozen=True)
+class FtpResult:
+    """Bag results of one FTP-75 simulation.
+
+    Attributes
+    ----------
+    bag_mpgge : tuple of float
+        Bags 1 (cold transient), 2 (stabilised), 3 (hot transient) [mpgge].
+    bag_dist_mi : tuple of float
+        Achieved bag distances [mi].
+    bag_fuel_kwh : tuple of float
+        Fuel energy per bag [kWh].
+    weighted_mpgge : float
+        FTP-75 weighted value (:func:`ftp_weighted_fe`) [mpgge].
+    trace_miss_mps : float
+        Largest shortfall of achieved vs target speed [m/s].
+    """
+
+    bag_mpgge: tuple[float, float, float]
+    bag_dist_mi: tuple[float, float, float]
+    bag_fuel_kwh: tuple[float, float, float]
+    weighted_mpgge: float
+    trace_miss_mps: float
+
+    @property
+    def hot_over_cold(self) -> float:
+        """Bag 3 / bag 1 fuel economy: the cold-start penalty on the same trace [-]."""
+        return self.bag_mpgge[2] / self.bag_mpgge[0]
+
+
+def ftp75_cycle(udds: "Cycle | None" = None) -> "Cycle":
+    """The FTP-75 schedule: UDDS, 10-minute soak standing still, bag-1 trace again.
+
+    Bag windows (end times of ``time_s``): bag 1 (0, 505], bag 2 (505, 1369],
+    soak (1369, 1969], bag 3 (1969, 2474].
+
+    Parameters
+    ----------
+    udds : Cycle, optional
+        The UDDS trace; default the bundled ``udds`` cycle.
+
+    Returns
+    -------
+    Cycle
+        The FTP-75 schedule (time [s], speed [m/s]).
+    """
+    from fastsim_panel.cycle import clip, concat, load_cycle
+
+    udds = load_cycle("udds") if udds is None else udds
+    return concat([udds, clip(udds, 0.0, FTP_BAG1_END_S)], soak_s=FTP_SOAK_S, name="ftp75")
+
+
+def ftp_bag_windows(time_s: np.ndarray, udds_end_s: float) -> list[np.ndarray]:
+    """Boolean step masks of bags 1, 2, 3 on an FTP-75 time axis (a step belongs to the bag
+    in which it ends).
+
+    Parameters
+    ----------
+    time_s : ndarray
+        Time [s] of the :func:`ftp75_cycle` run.
+    udds_end_s : float
+        End time of the first UDDS [s] (1369 for the EPA trace).
+
+    Returns
+    -------
+    list of ndarray
+        Masks of bags 1, 2 and 3 (bool, shape of ``time_s``).
+    """
+    t = np.asarray(time_s, float)
+    soak_end = udds_end_s + FTP_SOAK_S
+    return [(t > 0.0) & (t <= FTP_BAG1_END_S + 1e-9),
+            (t > FTP_BAG1_END_S + 1e-9) & (t <= udds_end_s + 1e-9),
+            (t > soak_end + 1e-9) & (t <= soak_end + FTP_BAG1_END_S + 1e-9)]
+
+
+def ftp_from_trace(time_s: np.ndarray, fuel_kw: np.ndarray, dist_m: np.ndarray,
+                   udds_end_s: float, trace_miss_mps: float = 0.0) -> FtpResult:
+    """Bag results from the per-step trace of an FTP-75 run.
+
+    Parameters
+    ----------
+    time_s : ndarray
+        Time [s] of the :func:`ftp75_cycle` run.
+    fuel_kw : ndarray
+        Fuel power [kW] per step (held over the step ending at ``time_s[i]``, as FASTSim).
+    dist_m : ndarray
+        Cumulative achieved distance [m].
+    udds_end_s : float
+        End time of the first UDDS [s] (1369 for the EPA trace).
+    """
+    t = np.asarray(time_s, float)
+    dt = np.diff(t, prepend=t[0])
+    fuel_kwh_step = np.asarray(fuel_kw, float) * dt / units.S_PER_H
+    step_m = np.diff(np.asarray(dist_m, float), prepend=0.0)
+    fuel, dist = [], []
+    for m in ftp_bag_windows(t, udds_end_s):
+        fuel.append(float(fuel_kwh_step[m].sum()))
+        dist.append(float(step_m[m].sum()) / units.M_PER_MI)
+    mpgge = tuple(d / (f / units.KWH_PER_GGE) if f > 0 else math.inf for d, f in zip(dist, fuel, strict=True))
+    weighted = ftp_weighted_fe(*mpgge, dist[0], dist[1], dist[2])
+    return FtpResult(mpgge, tuple(dist), tuple(fuel), weighted, float(trace_miss_mps))
+
+
+@dataclass(frozen=True)
+class ProcedureCycles:
+    """Cycles of the validated procedures; ``udds_end_s`` [s] ends the FTP's first UDDS."""
+
+    ftp75: "Cycle"
+    udds_end_s: float
+    hwfet: "Cycle"
+    us06: "Cycle"
+
+
+def load_procedure_cycles() -> ProcedureCycles:
+    """The bundled cycles of the validated procedures: FTP-75, HWFET and US06."""
+    from fastsim_panel.cycle import load_cycle
+
+    udds = load_cycle("udds")
+    return ProcedureCycles(ftp75_cycle(udds), float(udds.time_s[-1]), load_cycle("hwfet"), load_cycle("us06"))
+
+
+def run_ftp75(vehicle: Vehicle, cycles: ProcedureCycles | None = None, key_off: bool = True,
+              **conditions) -> FtpResult:
+    """Simulate the FTP-75 (:func:`ftp75_cycle`) and return its bags.
+
+    ``conditions`` go to :func:`fastsim_panel.engine.simulate`; for a real cold start pass
+    ``thermal=True, ambient_temp_c=T, init_temp_c=T`` (engine soaked in the cell).
+
+    The 10-minute soak is key-off (40 CFR 86.135: engine off).  The engine kernel has no
+    key-off, so it idles through the soak; with ``key_off`` and the thermal model on, the
+    run's thermal state is re-driven (:func:`key_off_fuel_kw`) with the engine off during
+    the soak -- no fuel, no heat, the engine and catalyst cooling towards the cell -- and
+    bag 3's fuel is that of the engine as warm as it is after the soak.  Soak fuel is never
+    counted in any bag.  ``key_off=False``: the engine idles through the soak and stays warm.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    cycles : ProcedureCycles, optional
+        Loaded cycles (:func:`load_procedure_cycles`); loaded when ``None``.
+    key_off : bool
+        Switch the engine off during the soak (thermal runs only).
+    **conditions
+        Passed to :func:`fastsim_panel.engine.simulate` (e.g. ``ambient_temp_c`` [degC]).
+
+    Returns
+    -------
+    FtpResult
+        Bag and weighted fuel economies [mpgge].
+    """
+    from fastsim_panel.engine import simulate
+
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    res = simulate(vehicle, cycles.ftp75, **conditions)
+    fuel_kw = res.fuel_kw
+    if key_off and res.temps:
+        fuel_kw = key_off_fuel_kw(vehicle, res, cycles.udds_end_s, **conditions)
+    return ftp_from_trace(res.time_s, fuel_kw, res.dist_m, cycles.udds_end_s,
+                          res.summary.get("trace_miss_mps") or 0.0)
+
+
+def key_off_fuel_kw(vehicle: Vehicle, result, udds_end_s: float, **conditions) -> np.ndarray:
+    """Fuel power [kW] of an FTP-75 thermal run with the engine switched off during the soak.
+
+    The kernel's run gives per step the engine's shaft power, the efficiency factor it used
+    (eq. 20, ``temps["fc_eff_factor"]``) and hence the warm-engine fuel power
+    ``fuel_kw * factor``.  Those traces, with shaft power, fuel and battery / motor losses
+    set to zero inside the soak (key-off), drive the thermal model again from the same
+    initial state (:func:`fastsim_panel.thermal.simulate_on_trace`, the kernel's step order):
+    outside the soak's influence the result equals the kernel's; after it, bag 3 starts
+    from the cooled engine instead of one kept warm by idling.
+
+    Limitation: the shaft power is the kernel's, so an HVAC load that would differ after the
+    soak (cabin cooled at key-off) is not fed back; at the 22 degC cell the HVAC is off.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle of the run.
+    result
+        The kernel's thermal run of :func:`ftp75_cycle` (``simulate(..., thermal=True)``).
+    udds_end_s : float
+        End time of the first UDDS [s]; the soak follows it for :data:`FTP_SOAK_S`.
+    **conditions
+        The run's conditions (as passed to ``simulate``).
+
+    Returns
+    -------
+    ndarray
+        Fuel power [kW] per step, zero during the soak.
+    """
+    from fastsim_panel import thermal
+    from fastsim_panel.conditions import Conditions
+
+    cond = Conditions.from_kwargs(**conditions)
+    t = np.asarray(result.time_s, float)
+    dt = np.diff(t)
+    if not np.allclose(dt, dt[0], rtol=0.0, atol=1e-9):
+        raise ValueError("key-off re-drive needs a constant time step")
+    soak = (t > udds_end_s + 1e-9) & (t <= udds_end_s + FTP_SOAK_S + 1e-9)
+    on = ~soak
+    factor = np.asarray(result.temps["fc_eff_factor"], float)
+    warm_kw = np.asarray(result.fuel_kw, float) * factor * on
+    fc_out_kw = np.asarray(result.fc_out_kw, float) * on
+    ess_loss_kw = np.asarray(result.ess_loss_kw, float) * on
+    mc_loss_kw = (np.asarray(result.mc_elec_in_kw, float) - np.asarray(result.mc_out_kw, float)) * on
+    ambient = cond.ambient_temp_c
+    trace = thermal.simulate_on_trace(
+        np.asarray(result.speed_mps, float), fc_out_kw, warm_kw,
+        param_set=thermal.resolve_param_set(vehicle, cond), powertrain=vehicle.powertrain,
+        ambient_temp_c=ambient, init_temp_c=cond.init_temp_c, solar_w_per_m2=cond.solar_w_per_m2,
+        ess_loss_kw=ess_loss_kw, mc_loss_kw=mc_loss_kw, dt_s=float(dt[0]))
+    return trace.fuel_kw

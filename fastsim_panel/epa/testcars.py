@@ -1,0 +1,621 @@
+"""EPA's Test Car List: reading it and building one base Vehicle per tested configuration.
+
+:func:`read_test_cars` reads the list and renames its columns (:data:`VARIABLE_MAP`);
+:func:`build_fleet` makes one :class:`~fastsim_panel.vehicle.Vehicle` per tested
+configuration from the few public fields the list has -- road-load target coefficients
+A/B/C (:func:`road_load_to_drag_rr`), equivalent test weight (ETW), rated power, fuel,
+transmission and drive -- with documented defaults for everything else, as the FASTSim
+Validation Report (section 4.2.2) builds its ~700 "partially vetted" vehicles.  The
+measured fuel economy of every usable test is kept beside each vehicle (harmonic mean of
+repeats); configurations that cannot make a vehicle are listed with the reason.
+:func:`write_fleet_workbook` / :func:`read_fleet_workbook` store a fleet as a vehicle
+workbook plus the measured values.
+
+References
+----------
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (section 4.2.2).
+U.S. EPA, "Data on Cars used for Testing Fuel Economy" (Test Car List), model year 2022.
+"""
+
+from __future__ import annotations
+
+import enum
+import hashlib
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Iterable, Sequence
+
+import numpy as np
+
+from fastsim_panel import units
+from fastsim_panel._io import check_output_path
+from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+#: The bundled copy of EPA's 2022 test-car list (a subset; see its SOURCE.txt).
+BUNDLED_TEST_CARS = Path(__file__).resolve().parents[1] / "data" / "epa_test_cars" / "22-tstcar.csv"
+
+
+#: Power of one rated (mechanical) horsepower [kW] (550 ft*lbf/s, NIST SP 811).
+KW_PER_HP = 0.745699872
+#: Energy of a gallon of certification diesel [kWh] (128,488 Btu/gal lower heating value,
+#: U.S. DOE Alternative Fuels Data Center, "Fuel Properties Comparison").  Diesel fuel
+#: economy in the list is per gallon of diesel; the model reports per gallon of gasoline
+#: equivalent (:data:`fastsim_panel.units.KWH_PER_GGE`).
+KWH_PER_GAL_DIESEL = 128488.0 * units.J_PER_BTU / units.J_PER_KWH
+
+
+#: Frontal area used to split the fitted drag area C_d*A [m2] into C_d (only the product
+#: enters the road load).  Typical of the FASTSim 2016 vehicle database: passenger cars
+#: 2.5-2.7 m2, SUVs / pickups 3.0-3.6 m2.
+FRONTAL_AREA_M2_BY_CLASS = {"Car": 2.5, "Truck": 3.0, "Both": 3.0}
+#: Speed range of the road-load least-squares fit [mph]: the coast-down range EPA's
+#: A/B/C describe (SAE J2263 coasts from ~80 mph).
+FIT_SPEED_MAX_MPH = 80.0
+
+#: HEV defaults.  The list's rated power of the 2022 Toyota / Ford / Hyundai hybrids is the
+#: engine's (Prius 96 hp, Camry Hybrid 176 hp), so the engine gets it all; the motor and the
+#: battery are not in the list and take values typical of the FASTSim database HEVs
+#: (2016 Prius Two: 71 kW engine, 53 kW motor, 0.75 kWh; motor/engine 0.67-0.75).
+HEV_FC_FRAC_OF_RATED = 1.0
+HEV_MC_FRAC_OF_FC = 0.7
+HEV_ESS_KWH = 1.0
+
+#: Fraction of the weight on the driven axle(s) by drive code.  FASTSim's traction limit
+#: ``mu f g / (1 + h mu / L)`` is written for front drive (weight moves off the driven axle
+#: under acceleration).  Front drive: FASTSim's 0.61.  Rear drive (and part-time 4WD, driven
+#: on the rear axle on the dyno): ~50 % static rear load, on which weight moves *onto* the
+#: driven axle, ``0.5 / (1 - h mu / L)``, expressed in FASTSim's formula as
+#: ``0.5 (1 + h mu / L) / (1 - h mu / L)`` = 0.67 with the default h = 0.53 m, mu = 0.7,
+#: L = 2.6 m.  All-wheel and 4-wheel drive: every wheel driven, 1.0.
+_DRIVE_AXLE_FRAC = {"F": 0.61, "R": 0.67, "P": 0.67, "A": 1.0, "4": 1.0}
+
+
+#: EPA column name -> internal name (renamed at the boundary; pvlib's VARIABLE_MAP idea).
+VARIABLE_MAP: dict[str, str] = {
+    "Model Year": "year",
+    "Represented Test Veh Make": "make",
+    "Represented Test Veh Model": "model",
+    "Test Vehicle ID": "test_vehicle_id",
+    "Test Veh Configuration #": "config",
+    "Test Veh Displacement (L)": "displacement_l",
+    "Vehicle Type": "vehicle_class",
+    "Rated Horsepower": "rated_hp",
+    "# of Cylinders and Rotors": "cylinders",
+    "Tested Transmission Type Code": "trans_code",
+    "Tested Transmission Type": "trans_type",
+    "# of Gears": "gears",
+    "Drive System Code": "drive_code",
+    "Drive System Description": "drive",
+    "Equivalent Test Weight (lbs.)": "etw_lb",
+    "Test Number": "test_number",
+    "Test Procedure Description": "procedure_desc",
+    "Test Fuel Type Description": "fuel",
+    "Test Category": "category",
+    "RND_ADJ_FE": "fe_mpg",
+    "FE_UNIT": "fe_unit",
+    "FE Bag 1": "fe_bag1_mpg",
+    "FE Bag 2": "fe_bag2_mpg",
+    "FE Bag 3": "fe_bag3_mpg",
+    "Target Coef A (lbf)": "a_lbf",
+    "Target Coef B (lbf/mph)": "b_lbf_per_mph",
+    "Target Coef C (lbf/mph**2)": "c_lbf_per_mph2",
+}
+_REQUIRED = [c for c in VARIABLE_MAP if c not in ("# of Cylinders and Rotors", "FE_UNIT")]
+
+
+class Procedure(enum.IntEnum):
+    """Test procedures validated (the list's ``Test Category``; COLD_FTP = its "Cold CO" FTP)."""
+
+    FTP = 0
+    HWFET = 1
+    US06 = 2
+    COLD_FTP = 3
+
+
+#: Test Category -> procedure (SC03 and charge-depleting tests are not modelled).
+_CATEGORY = {"FTP": Procedure.FTP, "HWY": Procedure.HWFET, "US06": Procedure.US06}
+_FUEL_GASOLINE = ("Tier 2 Cert Gasoline", "Tier 3 E10 Premium Gasoline (9 RVP @Low Alt.)",
+                  "Cold CO Regular (Tier 2)", "Cold CO Premium (Tier 2)",
+                  "Cold CO E10 Premium Gasoline (Tier 3)")
+_FUEL_DIESEL = ("Federal Cert Diesel 7-15 PPM Sulfur", "Cold CO Diesel 7-15 ppm Sulfur")
+
+
+_HYBRID_RX = re.compile(r"(\bhybrid\b|\bhev\b|\bfhev\b|\bprius\b|^ioniq$|^niro$|\binsight\b|\bvenza\b|\bsienna\b|\b\d{3}h\b)", re.I)
+_PLUGIN_RX = re.compile(r"(\bphev\b|\bprime\b|e-hybrid|plug-in|\bphv\b|\b\d{3}h\+)", re.I)
+#: Sanity range of a test's fuel economy [mpg]; values outside are data errors (999, 0).
+_FE_RANGE_MPG = (3.0, 150.0)
+
+
+def read_test_cars(path: str | Path | None = None) -> "pd.DataFrame":
+    """Read an EPA test-car list CSV and rename its columns to internal names.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The CSV (EPA's ``YY-tstcar.csv`` layout, UTF-8 with or without BOM, or latin-1).
+        ``None`` = the bundled 2022 list.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per test, columns named as :data:`VARIABLE_MAP`'s values plus ``csv_row``
+        (1-based line number in the file, header = line 1).
+
+    Raises
+    ------
+    InputError
+        Unreadable file, missing columns or non-numeric values in numeric columns.
+    """
+    import pandas as pd
+
+    path = Path(path) if path is not None else BUNDLED_TEST_CARS
+    if not path.exists():
+        raise InputError(Problem("file not found", file=str(path)))
+    try:
+        try:
+            df = pd.read_csv(path, encoding="utf-8-sig", dtype=str, keep_default_na=False)
+        except UnicodeDecodeError:
+            df = pd.read_csv(path, encoding="latin-1", dtype=str, keep_default_na=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, OSError) as exc:
+        raise InputError(Problem(f"cannot read as CSV: {exc}", file=str(path))) from None
+    df.columns = [c.strip() for c in df.columns]
+    missing = [c for c in _REQUIRED if c not in df.columns]
+    if missing:
+        raise InputError([
+            Problem("required column missing (EPA test-car list layout)", file=str(path), column=c)
+            for c in missing
+        ])
+    df = df[[c for c in VARIABLE_MAP if c in df.columns]].rename(columns=VARIABLE_MAP)
+    df["csv_row"] = np.arange(2, len(df) + 2)
+    problems: list[Problem] = []
+    numeric = ["year", "config", "rated_hp", "gears", "etw_lb", "fe_mpg", "fe_bag1_mpg",
+               "fe_bag2_mpg", "fe_bag3_mpg", "a_lbf", "b_lbf_per_mph", "c_lbf_per_mph2",
+               "displacement_l", "cylinders"]
+    inverse = {v: k for k, v in VARIABLE_MAP.items()}
+    for col in numeric:
+        if col not in df.columns:
+            continue
+        raw = df[col].str.strip()
+        num = pd.to_numeric(raw, errors="coerce")
+        bad = num.isna() & (raw != "")
+        for idx in np.flatnonzero(bad.to_numpy())[:5]:
+            problems.append(Problem(f"not a number: {raw.iloc[idx]!r}", file=str(path),
+                                    column=inverse[col], row=int(df["csv_row"].iloc[idx])))
+        if bad.sum() > 5:
+            problems.append(Problem(f"... and {int(bad.sum()) - 5} more non-numeric values",
+                                    file=str(path), column=inverse[col]))
+        df[col] = num
+    if problems:
+        raise InputError(problems)
+    if df.empty:
+        raise InputError(Problem("no test rows", file=str(path)))
+    for col in ("make", "model", "test_vehicle_id", "vehicle_class", "trans_code", "trans_type",
+                "drive_code", "drive", "procedure_desc", "fuel", "category", "test_number"):
+        df[col] = df[col].str.strip()
+    return df
+
+
+def road_load_to_drag_rr(
+    a_lbf: float,
+    b_lbf_per_mph: float,
+    c_lbf_per_mph2: float,
+    mass_kg: float,
+    frontal_area_m2: float,
+    air_density_kg_per_m3: float = units.AIR_DENSITY_KG_PER_M3,
+    speed_max_mph: float = FIT_SPEED_MAX_MPH,
+) -> tuple[float, float]:
+    """Drag and rolling-resistance coefficients from coast-down coefficients A, B, C.
+
+    FASTSim's road load has no linear term: ``F(v) = C_rr m g + 1/2 rho C_d A v^2``.  The
+    coast-down polynomial ``F(v) = A + B v + C v^2`` is projected onto that form by least
+    squares with uniform weight over ``0 <= v <= speed_max_mph`` (closed form, normal
+    equations of the basis {1, v^2}).  FASTSim 2's ``abc_to_drag_coeffs`` reaches a similar
+    fit by simulating a coast-down and minimising the force error over time.
+
+    Parameters
+    ----------
+    a_lbf, b_lbf_per_mph, c_lbf_per_mph2 : float
+        Target coefficients [lbf], [lbf/mph], [lbf/mph^2].
+    mass_kg : float
+        Test mass [kg] (equivalent test weight).
+    frontal_area_m2 : float
+        Frontal area [m2] used to split C_d*A.
+    air_density_kg_per_m3 : float
+        Air density [kg/m3] of the model (FASTSim's 1.2).
+    speed_max_mph : float
+        Upper end of the fit [mph].
+
+    Returns
+    -------
+    drag_coef, rr_coef : float
+        Aerodynamic drag coefficient [-] and rolling-resistance coefficient [-].
+    """
+    vmax = units.mph_to_mps(speed_max_mph)
+    a_n = a_lbf * units.N_PER_LBF
+    b_n_per_mps = b_lbf_per_mph * units.N_PER_LBF / units.MPS_PER_MPH
+    c_n_per_mps2 = c_lbf_per_mph2 * units.N_PER_LBF / units.MPS_PER_MPH**2
+    # Moments of v over [0, vmax] with uniform weight: E[v^k] = vmax^k / (k + 1).
+    m = [vmax**k / (k + 1.0) for k in range(5)]
+    # Fit F ~ alpha + gamma v^2: normal equations [[1, m2], [m2, m4]] [alpha, gamma] = [E F, E F v^2].
+    ef = a_n + b_n_per_mps * m[1] + c_n_per_mps2 * m[2]
+    efv2 = a_n * m[2] + b_n_per_mps * m[3] + c_n_per_mps2 * m[4]
+    det = m[4] - m[2] ** 2
+    alpha = (m[4] * ef - m[2] * efv2) / det
+    gamma = (efv2 - m[2] * ef) / det
+    rr_coef = alpha / (mass_kg * units.GRAVITY_MPS2)
+    drag_coef = 2.0 * gamma / (air_density_kg_per_m3 * frontal_area_m2)
+    return float(drag_coef), float(rr_coef)
+
+
+@dataclass(frozen=True)
+class EpaFleet:
+    """Result of :func:`build_fleet`.
+
+    Attributes
+    ----------
+    vehicles : list of Vehicle
+        One base vehicle per tested configuration, in the order of ``tests``.
+    tests : pandas.DataFrame
+        One row per vehicle: ``name``, descriptive columns (make, model, powertrain,
+        trans_code, gears, drive_code, vehicle_class, fuel_kind, etw_lb, rated_hp, A/B/C,
+        fitted drag_coef / rr_coef), ``split`` ("fit" or "holdout", stable hash of the
+        nameplate family, :func:`nameplate_family`), ``csv_rows`` and the measured fuel economy [mpgge] per procedure:
+        ``meas_ftp``, ``meas_bag1``, ``meas_bag2``, ``meas_bag3``, ``meas_hwfet``, ``meas_us06``,
+        ``meas_cold_ftp``, ``meas_cold_bag1..3`` (the 20 degF "Cold CO" FTP)
+        (NaN where not tested) and the number of tests ``n_tests``.
+    rejected : pandas.DataFrame
+        ``name``, ``csv_rows``, ``reason``: configurations that could not make a vehicle.
+    skipped_tests : pandas.DataFrame
+        ``csv_row``, ``name``, ``reason``: single tests not used (E85, cold CO, SC03, ...)
+        of configurations that did make a vehicle.
+    """
+
+    vehicles: list
+    tests: "pd.DataFrame"
+    rejected: "pd.DataFrame"
+    skipped_tests: "pd.DataFrame"
+
+
+_MEASURED = {"meas_ftp": None, "meas_bag1": None, "meas_bag2": None, "meas_bag3": None,
+             "meas_hwfet": None, "meas_us06": None, "meas_cold_ftp": None, "meas_cold_bag1": None,
+             "meas_cold_bag2": None, "meas_cold_bag3": None}
+_CONFIG_KEY = ["make", "model", "test_vehicle_id", "config", "etw_lb", "rated_hp", "a_lbf",
+               "b_lbf_per_mph", "c_lbf_per_mph2", "gears", "trans_code", "drive_code"]
+
+
+def _harmonic_mean(values: Iterable[float]) -> float:
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    if not vals:
+        return math.nan
+    return len(vals) / sum(1.0 / v for v in vals)
+
+
+def nameplate_family(make: str, model: str) -> str:
+    """Make + first word of the model, upper case: ``"TOYOTA CAMRY"`` for "CAMRY HYBRID LE"."""
+    words = re.split(r"[\s/_-]+", model.strip().upper())
+    return f"{make.strip().upper()} {words[0] if words else ''}".strip()
+
+
+def _split_of(make: str, model: str) -> str:
+    """Stable pseudo-random half split by nameplate family (:func:`nameplate_family`), so
+    that variants of one nameplate (2WD / 4WD, trims, repeat test vehicles) never sit on both
+    sides of the fit / holdout split."""
+    digest = hashlib.sha256(nameplate_family(make, model).encode("utf-8")).digest()
+    return "fit" if digest[0] % 2 == 0 else "holdout"
+
+
+def _fe_ok(v: float) -> bool:
+    return v is not None and math.isfinite(v) and _FE_RANGE_MPG[0] <= v <= _FE_RANGE_MPG[1]
+
+
+def _test_usable(row) -> str | None:
+    """None if the test is used, else the reason it is skipped."""
+    if row.category not in _CATEGORY:
+        return f"test category {row.category!r} not modelled (only FTP, HWY, US06)"
+    unit = str(getattr(row, "fe_unit", "MPG") or "MPG").strip().upper()
+    if unit != "MPG":
+        return f"fuel economy unit {unit!r}: only MPG is compared"
+    if row.fuel not in _FUEL_GASOLINE + _FUEL_DIESEL:
+        return f"fuel {row.fuel!r}: only gasoline and diesel tests are compared"
+    if not _fe_ok(row.fe_mpg):
+        return f"fuel economy {row.fe_mpg} mpg outside the plausible {_FE_RANGE_MPG} range"
+    return None
+
+
+def classify_powertrain(model: str, fuels: Sequence[str], categories: Sequence[str]) -> Powertrain | str:
+    """Powertrain of a tested configuration from its name and tests, or a rejection reason.
+
+    Rules (the list has no powertrain column): any electricity test = BEV; any
+    charge-depleting test or a plug-in name = PHEV; hydrogen = fuel cell; a name with
+    Hybrid / HEV / FHEV (not MHEV: a mild 48 V hybrid is modelled conventional) or a
+    hybrid-only nameplate (Prius, Ioniq, Niro, Insight, Venza, Sienna; Lexus "300h"-style
+    names; "450h+" is a plug-in) = HEV;
+    otherwise conventional.
+    """
+    if any(f == "Electricity" for f in fuels):
+        return "battery-electric: battery capacity and motor map are not in the test-car list"
+    if any(c == "CD" for c in categories) or _PLUGIN_RX.search(model):
+        return "plug-in hybrid: battery capacity is not in the list and charge-depleting tests are not modelled"
+    if any(f.startswith("Hydrogen") for f in fuels):
+        return "fuel-cell vehicle: stack and battery sizes are not in the list"
+    if _HYBRID_RX.search(model) and not re.search(r"\bmhev\b", model, re.I):
+        return Powertrain.HEV
+    return Powertrain.CONV
+
+
+def trans_group(trans_code: str, gears: int) -> str:
+    """Transmission group used by the transmission-dependent engine map.
+
+    ``"CVT"`` for continuously variable (codes CVT, SCV, and single-ratio hybrids), else a
+    gear-count band ``"<=6"``, ``"7-8"``, ``"9-10"`` (report section 3.2: more gears keep the
+    engine nearer its efficient region).
+
+    Parameters
+    ----------
+    trans_code : str
+        The list's ``Tested Transmission Type Code`` (e.g. ``"A"``, ``"CVT"``).
+    gears : int
+        Gear count [-].
+    """
+    if trans_code in ("CVT", "SCV") or gears <= 1:
+        return "CVT"
+    if gears <= 6:
+        return "<=6"
+    if gears <= 8:
+        return "7-8"
+    return "9-10"
+
+
+#: Transmission groups of :func:`trans_group`, fewest gears first.
+TRANS_GROUPS = ("CVT", "<=6", "7-8", "9-10")
+
+
+def _make_vehicle(name: str, c, powertrain: Powertrain, fuel_kind: str, drag_coef: float,
+                  rr_coef: float, frontal_area_m2: float) -> Vehicle:
+    """One base vehicle from the public fields; documented defaults elsewhere."""
+    mass_kg = float(c.etw_lb) * units.KG_PER_LB
+    rated_kw = float(c.rated_hp) * KW_PER_HP
+    drive_frac = _DRIVE_AXLE_FRAC.get(c.drive_code, _DRIVE_AXLE_FRAC["F"])
+    common = dict(
+        name=name, year=int(c.year), drag_coef=drag_coef, frontal_area_m2=frontal_area_m2,
+        wheel_rr_coef=rr_coef, mass_override_kg=mass_kg, drive_axle_weight_frac=drive_frac,
+        # 15 gallons of gasoline equivalent: a typical tank (FASTSim DB 2016 cars 434-621 kWh).
+        fs_energy_kwh=15.0 * units.KWH_PER_GGE,
+    )
+    fc_type = FcType.DIESEL if fuel_kind == "diesel" else FcType.SI
+    if powertrain is Powertrain.HEV:
+        fc_kw = HEV_FC_FRAC_OF_RATED * rated_kw
+        mc_kw = HEV_MC_FRAC_OF_FC * fc_kw
+        veh = Vehicle(powertrain=Powertrain.HEV, fc_max_power_kw=fc_kw,
+                      fc_eff_type=FcType.ATKINSON if fc_type is FcType.SI else fc_type,
+                      mc_max_power_kw=mc_kw, ess_max_power_kw=mc_kw,
+                      ess_max_energy_kwh=HEV_ESS_KWH, glider_mass_kg=1.0, **common)
+    else:
+        veh = Vehicle(powertrain=Powertrain.CONV, fc_max_power_kw=rated_kw, fc_eff_type=fc_type,
+                      glider_mass_kg=1.0, **common)
+    # Glider mass: what is left of the test mass after cargo, transmission and engine
+    # (FASTSim's component-mass rule, kept informative: mass_override_kg governs the model).
+    comp = veh.comp_mass_multiplier * (veh.trans_mass_kg + veh.fc_base_mass_kg
+                                       + veh.fc_max_power_kw / veh.fc_specific_power_kw_per_kg)
+    glider = max(mass_kg - veh.cargo_mass_kg - comp, 0.3 * mass_kg)
+    return veh.replace(glider_mass_kg=round(glider, 1))
+
+
+def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
+    """Build one base vehicle per tested configuration of a test-car list.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Output of :func:`read_test_cars`.
+    min_tests : int
+        Minimum number of usable tests for a configuration to become a vehicle.
+
+    Returns
+    -------
+    EpaFleet
+        Vehicles, their measured values, rejected configurations and skipped tests.
+    """
+    import pandas as pd
+
+    df = df.copy()
+    df["_key"] = list(zip(*[df[k].astype(str) for k in _CONFIG_KEY], strict=True))
+    # Deterministic order: make, model, then as in the file.
+    order = df.groupby("_key", sort=False)["csv_row"].min().sort_values()
+    groups = {k: g for k, g in df.groupby("_key", sort=False)}
+    keys = sorted(order.index, key=lambda k: (groups[k]["make"].iloc[0].lower(),
+                                              groups[k]["model"].iloc[0].lower(), order[k]))
+    vehicles, rows, rejected, skipped = [], [], [], []
+    used_names: dict[str, int] = {}
+    for key in keys:
+        g = groups[key]
+        c = g.iloc[0]
+        base = (f"{int(c.year)} {c.make} {c.model} ({c.trans_code}{int(c.gears)}, "
+                f"{c.drive_code}, {int(c.etw_lb)} lb)")
+        n = used_names.get(base, 0) + 1
+        used_names[base] = n
+        name = base if n == 1 else f"{base} #{n}"
+        csv_rows = ",".join(str(r) for r in g["csv_row"])
+        pt = classify_powertrain(c.model, list(g["fuel"]), list(g["category"]))
+        if isinstance(pt, str):
+            rejected.append({"name": name, "csv_rows": csv_rows, "reason": pt})
+            continue
+        reasons = []
+        if not (c.etw_lb > 0):
+            reasons.append(f"equivalent test weight {c.etw_lb} lb must be > 0")
+        if not (c.rated_hp >= 20):
+            reasons.append(f"rated power {c.rated_hp} hp must be >= 20")
+        if not (0.5 <= c.displacement_l <= 9.0):
+            reasons.append(f"engine displacement {c.displacement_l} L outside 0.5-9 L")
+        frontal = FRONTAL_AREA_M2_BY_CLASS.get(c.vehicle_class, 2.8)
+        drag, rr = (math.nan, math.nan)
+        if not reasons:
+            drag, rr = road_load_to_drag_rr(c.a_lbf, c.b_lbf_per_mph, c.c_lbf_per_mph2,
+                                            c.etw_lb * units.KG_PER_LB, frontal)
+            if not (0.3 <= drag * frontal <= 2.5):
+                reasons.append(f"fitted drag area {drag * frontal:.2f} m2 outside 0.3-2.5 m2 "
+                               f"(A={c.a_lbf}, B={c.b_lbf_per_mph}, C={c.c_lbf_per_mph2})")
+            if not (0.002 <= rr <= 0.03):
+                reasons.append(f"fitted rolling resistance {rr:.4f} outside 0.002-0.03 "
+                               f"(A={c.a_lbf} lbf at {c.etw_lb} lb)")
+        usable = []
+        for r in g.itertuples():
+            why = _test_usable(r)
+            if why is None:
+                usable.append(r)
+            else:
+                skipped.append({"csv_row": r.csv_row, "name": name, "reason": why})
+        fuels = {("diesel" if r.fuel in _FUEL_DIESEL else "gasoline") for r in usable}
+        if len(fuels) > 1:
+            reasons.append("tested on both gasoline and diesel")
+        if len(usable) < min_tests:
+            reasons.append(f"{len(usable)} usable FTP/HWY/US06 gasoline or diesel tests (< {min_tests})")
+        if reasons:
+            rejected.append({"name": name, "csv_rows": csv_rows, "reason": "; ".join(reasons)})
+            continue
+        fuel_kind = fuels.pop()
+        to_gge = 1.0 if fuel_kind == "gasoline" else units.KWH_PER_GGE / KWH_PER_GAL_DIESEL
+        meas = dict(_MEASURED)
+        by_proc: dict[Procedure, list] = {}
+        for r in usable:
+            proc = Procedure.COLD_FTP if r.procedure_desc == "Cold CO" else _CATEGORY[r.category]
+            by_proc.setdefault(proc, []).append(r)
+        for proc, prefix in ((Procedure.FTP, "meas_"), (Procedure.COLD_FTP, "meas_cold_")):
+            if proc in by_proc:
+                ftp = by_proc[proc]
+                meas[f"{prefix}ftp"] = _harmonic_mean(r.fe_mpg for r in ftp)
+                for b in (1, 2, 3):
+                    vals = [getattr(r, f"fe_bag{b}_mpg") for r in ftp]
+                    meas[f"{prefix}bag{b}"] = _harmonic_mean(v for v in vals if _fe_ok(v))
+        if Procedure.HWFET in by_proc:
+            meas["meas_hwfet"] = _harmonic_mean(r.fe_mpg for r in by_proc[Procedure.HWFET])
+        if Procedure.US06 in by_proc:
+            meas["meas_us06"] = _harmonic_mean(r.fe_mpg for r in by_proc[Procedure.US06])
+        meas = {k: (v * to_gge if v is not None and math.isfinite(v) else math.nan) for k, v in meas.items()}
+        veh = _make_vehicle(name, c, pt, fuel_kind, drag, rr, frontal)
+        vehicles.append(veh)
+        rows.append({
+            "name": name, "make": c.make, "model": c.model, "year": int(c.year),
+            "test_vehicle_id": c.test_vehicle_id, "vehicle_class": c.vehicle_class,
+            "powertrain": pt.value, "fuel_kind": fuel_kind, "trans_code": c.trans_code,
+            "trans_type": c.trans_type, "gears": int(c.gears),
+            "trans_group": trans_group(c.trans_code, int(c.gears)),
+            "drive_code": c.drive_code, "drive": c.drive, "etw_lb": float(c.etw_lb),
+            "rated_hp": float(c.rated_hp), "displacement_l": float(c.displacement_l),
+            "a_lbf": float(c.a_lbf),
+            "b_lbf_per_mph": float(c.b_lbf_per_mph), "c_lbf_per_mph2": float(c.c_lbf_per_mph2),
+            "drag_coef": drag, "frontal_area_m2": frontal, "rr_coef": rr,
+            "split": _split_of(c.make, c.model), "n_tests": len(usable),
+            "csv_rows": ",".join(str(r.csv_row) for r in usable), **meas,
+        })
+    tests = pd.DataFrame(rows, columns=None if rows else ["name"])
+    return EpaFleet(
+        vehicles=vehicles, tests=tests,
+        rejected=pd.DataFrame(rejected, columns=["name", "csv_rows", "reason"]),
+        skipped_tests=pd.DataFrame(skipped, columns=["csv_row", "name", "reason"]),
+    )
+
+
+#: Sheets added to the fleet workbook beside the vehicle sheet.
+TESTS_SHEET = "EPA tests"
+REJECTED_SHEET = "EPA rejected"
+
+
+def write_fleet_workbook(fleet: EpaFleet, path: str | Path, overwrite: bool = False) -> Path:
+    """Write the fleet as a normal vehicle workbook plus the measured values.
+
+    The ``Vehicles`` sheet is built by :func:`fastsim_panel.workbook.build_workbook` (as
+    :func:`~fastsim_panel.workbook.write_workbook` writes it, so every other part of the
+    tool reads it); sheet :data:`TESTS_SHEET` holds one row per vehicle with the
+    descriptive columns and measured fuel economy [mpgge] of :attr:`EpaFleet.tests`, and
+    :data:`REJECTED_SHEET` the configurations that could not make a vehicle, with the
+    reason.  Saved atomically (:func:`fastsim_panel.workbook.save_atomic`).
+
+    Parameters
+    ----------
+    fleet : EpaFleet
+        From :func:`build_fleet`.
+    path : str or Path
+        The new ``.xlsx`` file.
+    overwrite : bool
+        Allow replacing an existing file (refused before anything is built otherwise).
+
+    Returns
+    -------
+    Path
+        The written file.
+    """
+    import openpyxl
+
+    from fastsim_panel.workbook import build_workbook, save_atomic
+
+    path = check_output_path(path, overwrite=overwrite)
+    wb = build_workbook(fleet.vehicles)
+    for title, frame in ((TESTS_SHEET, fleet.tests), (REJECTED_SHEET, fleet.rejected)):
+        ws = wb.create_sheet(title)
+        ws.append(list(frame.columns))
+        for row in frame.itertuples(index=False):
+            ws.append([None if isinstance(v, float) and math.isnan(v) else
+                       (v.item() if hasattr(v, "item") else v) for v in row])
+        ws.freeze_panes = "B2"
+        for i, col in enumerate(frame.columns, start=1):
+            ws.column_dimensions[openpyxl.utils.get_column_letter(i)].width = (
+                48 if col in ("name", "reason") else max(10, min(30, len(col) + 2)))
+    return save_atomic(wb, path, overwrite=overwrite)
+
+
+def read_fleet_workbook(path: str | Path) -> tuple[list[Vehicle], "pd.DataFrame"]:
+    """Read a fleet workbook written by :func:`write_fleet_workbook`.
+
+    Returns
+    -------
+    vehicles : list of Vehicle
+        From the vehicle sheet (through :func:`fastsim_panel.workbook.load_workbook`, so a
+        user's edits of the vehicles are honoured).
+    tests : pandas.DataFrame
+        The :data:`TESTS_SHEET` rows of those vehicles, in the same order.
+
+    Raises
+    ------
+    InputError
+        Missing sheet or columns, or tests naming vehicles that are not in the vehicle sheet.
+    """
+    import openpyxl
+    import pandas as pd
+
+    from fastsim_panel import workbook
+
+    path = Path(path)
+    wbk = workbook.load_workbook(path)
+    xl = openpyxl.load_workbook(path, read_only=True, data_only=True)
+    try:
+        if TESTS_SHEET not in xl.sheetnames:
+            raise InputError(Problem(f"sheet '{TESTS_SHEET}' with the measured values is missing "
+                                     "(write the fleet with 'fastsim-panel import-epa')", file=str(path)))
+        rows = list(xl[TESTS_SHEET].iter_rows(values_only=True))
+    finally:
+        xl.close()
+    if not rows:
+        raise InputError(Problem("sheet is empty", file=str(path), sheet=TESTS_SHEET))
+    header = [str(h) if h is not None else "" for h in rows[0]]
+    need = ["name", "powertrain", "trans_group", "gears", "drive_code", "split",
+            "displacement_l"] + list(_MEASURED)
+    missing = [c for c in need if c not in header]
+    if missing:
+        raise InputError([Problem("column missing", file=str(path), sheet=TESTS_SHEET, column=c)
+                          for c in missing])
+    tests = pd.DataFrame([list(r) for r in rows[1:] if any(v is not None for v in r)], columns=header)
+    for c in [*_MEASURED, "displacement_l", "gears"]:
+        tests[c] = pd.to_numeric(tests[c], errors="coerce")
+    unknown = [n for n in tests["name"] if n not in wbk.vehicles]
+    if unknown:
+        raise InputError([Problem(f"vehicle {n!r} is not in the vehicle sheet", file=str(path),
+                                  sheet=TESTS_SHEET, column="name") for n in unknown[:10]])
+    vehicles = [wbk.vehicles[n] for n in tests["name"]]
+    return vehicles, tests.reset_index(drop=True)

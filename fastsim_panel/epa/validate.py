@@ -1,0 +1,333 @@
+"""Fleet validation: modelled vs measured fuel economy per vehicle, procedure and physics.
+
+:func:`validate_fleet` simulates every vehicle on the procedures it was tested on (FTP
+and its bags, HWFET, US06, and the 20 degF "Cold CO" FTP) with each :class:`Physics`
+variant; :func:`summarize`, :func:`cold_start_penalty`, :func:`per_nameplate` and
+:func:`fleet_points` condense the rows for the report and the dashboard.
+
+Errors are fuel-consumption errors, as the report's Figure 36:
+``error_pct = 100 * (FC_model - FC_measured) / FC_measured = 100 * (FE_measured / FE_model - 1)``.
+
+References
+----------
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (Figure 36).
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from typing import TYPE_CHECKING, Iterable, Sequence
+
+import numpy as np
+
+from fastsim_panel.epa.corrections import (
+    DEFAULT_COLD_START_STRENGTH,
+    DEFAULT_MAPS,
+    DEFAULT_TRANS_MODEL,
+    MAP_KNOTS_FRAC,
+    TransModel,
+    engine_thermal_params,
+    extended_vehicle,
+    fit_cold_start_strength,
+    fit_transmission_maps,
+)
+from fastsim_panel.epa.ftp import (
+    COLD_FTP_TEMP_C,
+    FTP_CELL_TEMP_C,
+    ProcedureCycles,
+    load_procedure_cycles,
+    run_ftp75,
+)
+from fastsim_panel.vehicle import Powertrain, Vehicle
+
+if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
+
+class Physics(enum.IntEnum):
+    """Model variants compared against the measurements.
+
+    BASE
+        FASTSim-equivalent base physics: isothermal (warm) engine, default maps.
+    THERMAL
+        BASE + the thermal model with its bundled default set for the vehicle class
+        (``car_si``: the report's Table 3 warm-up model of a 2.5 L engine, for every engine):
+        bag 1 starts with the engine soaked at the test-cell temperature
+        (:data:`FTP_CELL_TEMP_C`); HWFET and US06 are run warm, as EPA runs them after a
+        warm-up drive.
+    EXTENDED
+        The thermal cold start with the engine's own size (:func:`engine_thermal_params`:
+        thermal mass and size from the list's displacement, eq. 20 penalty strength fitted
+        once for the fleet on the ``fit`` half) and the transmission-dependent engine map
+        (:func:`transmission_map`: a load-dependent efficiency correction per transmission
+        group, fitted on the ``fit`` half's warm tests; conventional vehicles only;
+        :class:`TransModel` / :func:`extended_vehicle` for the gear-count alternatives).
+    """
+
+    BASE = 0
+    THERMAL = 1
+    EXTENDED = 2
+
+
+#: Procedures of the validation table and the measured column each is compared with
+#: (``cold_*``: the FTP at 20 degF, :data:`COLD_FTP_TEMP_C`).
+PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2",
+                     "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06",
+                     "cold_ftp": "meas_cold_ftp", "cold_bag1": "meas_cold_bag1",
+                     "cold_bag2": "meas_cold_bag2", "cold_bag3": "meas_cold_bag3"}
+
+
+_META = ["make", "model", "powertrain", "trans_group", "trans_code", "gears", "drive_code",
+         "vehicle_class", "fuel_kind", "split"]
+
+
+_FTP_NAMES = ("ftp", "bag1", "bag2", "bag3")
+_COLD_NAMES = tuple(f"cold_{n}" for n in _FTP_NAMES)
+
+
+def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditions: dict | None,
+                         procedures: Iterable[str], cold_conditions: dict | None = None,
+                         ) -> dict[str, tuple[float, float]]:
+    """Modelled mpgge and trace miss [m/s] per procedure for one vehicle.
+
+    ``ftp_conditions`` for the FTP at the cell temperature; ``cold_conditions`` for the
+    20 degF FTP (``None``: the model has no temperature, the cold FTP equals the FTP).
+    """
+    from fastsim_panel.engine import simulate
+
+    procedures = set(procedures)
+    out: dict[str, tuple[float, float]] = {}
+
+    def ftp_into(prefix: str, cond: dict):
+        ftp = run_ftp75(vehicle, cycles, **cond)
+        for i, name in enumerate(("bag1", "bag2", "bag3")):
+            out[prefix + name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
+        out[prefix + "ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
+
+    want_cold = bool(procedures & set(_COLD_NAMES))
+    if ftp_conditions is not None and (procedures & set(_FTP_NAMES) or (want_cold and cold_conditions is None)):
+        ftp_into("", ftp_conditions)
+    if want_cold:
+        if cold_conditions is not None:
+            ftp_into("cold_", cold_conditions)
+        elif "ftp" in out:
+            out.update({f"cold_{n}": out[n] for n in _FTP_NAMES})
+    for name in ("hwfet", "us06"):
+        if name in procedures:
+            r = simulate(vehicle, getattr(cycles, name))
+            mpg = r.summary.get("mpgge")
+            out[name] = (float(mpg) if mpg else math.nan, float(r.summary.get("trace_miss_mps") or 0.0))
+    return out
+
+
+def validate_fleet(
+    vehicles: Sequence[Vehicle],
+    tests: "pd.DataFrame",
+    physics: Sequence[Physics] = (Physics.BASE, Physics.THERMAL, Physics.EXTENDED),
+    cell_temp_c: float = FTP_CELL_TEMP_C,
+    trans_maps: dict[str, Sequence[float]] | None = None,
+    cold_start_strength: float | None = None,
+    refit: bool = False,
+    progress: bool = True,
+    trans_model: TransModel | None = None,
+) -> tuple["pd.DataFrame", dict[str, float]]:
+    """Simulate every vehicle on the procedures it was tested on, per physics variant.
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`EpaFleet.tests` (or :func:`read_fleet_workbook`'s second result).
+    physics : sequence of Physics
+        Variants to run.
+    cell_temp_c : float
+        FTP test-cell and soak temperature [degC] for the thermal variants.
+    trans_maps : dict, optional
+        Engine-map multipliers (:func:`transmission_map`) per :func:`map_groups` key of
+        ``trans_model``; default the shipped set of that model (:data:`DEFAULT_MAPS`), or
+        :func:`fit_transmission_maps` on this fleet with ``refit``.
+    cold_start_strength : float, optional
+        Eq. 20 penalty strength of EXTENDED; default :data:`DEFAULT_COLD_START_STRENGTH`, or
+        :func:`fit_cold_start_strength` on this fleet with ``refit``.
+    refit : bool
+        Fit EXTENDED's values on the ``fit`` half of this fleet instead of the defaults.
+    progress : bool
+        Show tqdm progress bars (stderr).
+    trans_model : TransModel, optional
+        How EXTENDED models the transmission (:class:`TransModel`); default
+        :data:`DEFAULT_TRANS_MODEL`.
+
+    Returns
+    -------
+    rows : pandas.DataFrame
+        One row per vehicle x physics x procedure with a measured value: ``name``, the
+        descriptive columns, ``physics`` (lower-case name), ``procedure`` (ftp, bag1, bag2,
+        bag3, hwfet, us06, and cold_ftp, cold_bag1..3 for the 20 degF FTP: the thermal
+        variants soak and run it at :data:`COLD_FTP_TEMP_C` with the cabin heater on and the
+        road load at the cold air density, as 40 CFR 1066.710 runs it), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``
+        (fuel-consumption error, positive = model uses more fuel), ``trace_miss_mps``.
+        HEV bag rows are left out: a hybrid's bags shift charge between each other (EPA
+        corrects only the whole test for the battery's net charge).
+    fitted : dict
+        What EXTENDED used: ``map_<group>_<knot>`` multipliers, ``cold_start_strength`` and,
+        when refitted, ``measured_bag3_over_bag1_fit`` (empty if EXTENDED was not run).
+    """
+    import pandas as pd
+    from tqdm import tqdm
+
+    if len(vehicles) != len(tests):
+        raise ValueError(f"{len(vehicles)} vehicles but {len(tests)} test rows")
+    tests = tests.reset_index(drop=True)
+    cycles = load_procedure_cycles()
+    physics = sorted(set(physics))
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
+    records: list[dict] = []
+    fitted: dict[str, float] = {}
+    test_rows = tests.to_dict("records")
+    if Physics.EXTENDED in physics:
+        if trans_maps is None:
+            trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=trans_model)
+                          if refit else dict(DEFAULT_MAPS[trans_model]))
+        if cold_start_strength is None:
+            if refit:
+                cold_start_strength, target = fit_cold_start_strength(
+                    vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps, progress=progress,
+                    trans_model=trans_model)
+                fitted["measured_bag3_over_bag1_fit"] = target
+            else:
+                cold_start_strength = DEFAULT_COLD_START_STRENGTH
+        for g, m in trans_maps.items():
+            fitted.update({f"map_{g}_{k:g}": float(v) for k, v in zip(MAP_KNOTS_FRAC, m, strict=True)})
+        fitted["cold_start_strength"] = float(cold_start_strength)
+
+    def add(trow: dict, ph: Physics, results: dict):
+        hev = trow["powertrain"] == Powertrain.HEV.value
+        for proc, col in PROCEDURE_COLUMNS.items():
+            meas = trow[col]
+            if proc not in results or meas is None or not math.isfinite(meas):
+                continue
+            if hev and proc.startswith("bag"):
+                continue
+            mod, miss = results[proc]
+            err = 100.0 * (meas / mod - 1.0) if math.isfinite(mod) and mod > 0 else math.nan
+            records.append({"name": trow["name"], **{k: trow.get(k) for k in _META},
+                            "physics": ph.name.lower(), "procedure": proc,
+                            "modelled_mpgge": mod, "measured_mpgge": meas, "error_pct": err,
+                            "trace_miss_mps": miss})
+
+    warm_procs = ("hwfet", "us06")
+    base_results: dict[int, dict] = {}
+    for ph in physics:
+        bar = tqdm(total=len(vehicles), desc=f"{ph.name.lower()} physics", unit="vehicle",
+                   disable=not progress)
+        for i, (veh, trow) in enumerate(zip(vehicles, test_rows, strict=True)):
+            procs = [p for p, c in PROCEDURE_COLUMNS.items()
+                     if trow[c] is not None and math.isfinite(trow[c])]
+            cool = [p for p in procs if p not in warm_procs]
+            warm = [p for p in procs if p in warm_procs]
+            if ph is Physics.BASE:
+                res = _simulate_procedures(veh, cycles, {}, procs)
+                base_results[i] = res
+                add(trow, ph, res)
+                bar.update(1)
+                continue
+            v, p = veh, None
+            if ph is Physics.EXTENDED:
+                if trow["powertrain"] == Powertrain.CONV.value:
+                    v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model)
+                p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
+            cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
+            cold = dict(cond, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C)
+            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold)
+            if ph is Physics.THERMAL and i in base_results:  # warm procedures: as BASE
+                res.update({q: base_results[i][q] for q in warm})
+            else:
+                res.update(_simulate_procedures(v, cycles, None, warm))
+            add(trow, ph, res)
+            bar.update(1)
+        bar.close()
+    return pd.DataFrame.from_records(records), fitted
+
+
+def summarize(rows: "pd.DataFrame", by: Sequence[str] = ("physics", "procedure")) -> "pd.DataFrame":
+    """Share within 5 % / 10 % and error percentiles per group of validation rows.
+
+    Returns one row per group: ``n``, ``within_5_pct``, ``within_10_pct`` (shares of
+    ``|error_pct| <= 5`` / ``<= 10``, in %), ``median_error_pct``, ``median_abs_error_pct``,
+    ``p5_error_pct``, ``p25_error_pct``, ``p75_error_pct``, ``p95_error_pct``.
+    """
+    import pandas as pd
+
+    r = rows[np.isfinite(rows["error_pct"])]
+    out = []
+    for key, g in r.groupby(list(by), sort=False):
+        e = g["error_pct"].to_numpy()
+        a = np.abs(e)
+        key = key if isinstance(key, tuple) else (key,)
+        out.append({**dict(zip(by, key, strict=True)), "n": len(e),
+                    "within_5_pct": 100.0 * float(np.mean(a <= 5.0)),
+                    "within_10_pct": 100.0 * float(np.mean(a <= 10.0)),
+                    "median_error_pct": float(np.median(e)),
+                    "median_abs_error_pct": float(np.median(a)),
+                    **{f"p{p}_error_pct": float(np.percentile(e, p)) for p in (5, 25, 75, 95)}})
+    return pd.DataFrame(out)
+
+
+def cold_start_penalty(rows: "pd.DataFrame") -> "pd.DataFrame":
+    """Bag 3 / bag 1 fuel-economy ratio per vehicle, modelled vs measured, per physics.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per vehicle x physics with both bags: ``name``, ``physics``,
+        ``powertrain``, ``trans_group``, ``split``, ``modelled_ratio``, ``measured_ratio``.
+    """
+    import pandas as pd
+
+    b = rows[rows["procedure"].isin(["bag1", "bag3"])]
+    cols = ["name", "physics", "modelled_ratio", "measured_ratio", "powertrain", "trans_group", "split"]
+    if b.empty:
+        return pd.DataFrame(columns=cols)
+    w = b.pivot_table(index=["name", "physics"], columns="procedure",
+                      values=["modelled_mpgge", "measured_mpgge"], aggfunc="first").dropna()
+    out = pd.DataFrame({
+        "modelled_ratio": w[("modelled_mpgge", "bag3")] / w[("modelled_mpgge", "bag1")],
+        "measured_ratio": w[("measured_mpgge", "bag3")] / w[("measured_mpgge", "bag1")],
+    }).reset_index()
+    meta = rows.drop_duplicates("name").set_index("name")[["powertrain", "trans_group", "split"]]
+    return out.join(meta, on="name")[cols]
+
+
+def per_nameplate(rows: "pd.DataFrame") -> "pd.DataFrame":
+    """Median error per make + model (all its tested configurations) per physics and
+    procedure: a histogram that counts each nameplate once, however often it was tested."""
+    r = rows[np.isfinite(rows["error_pct"])]
+    return (r.groupby(["make", "model", "physics", "procedure"], sort=False)["error_pct"]
+            .median().reset_index())
+
+
+def fleet_points(rows: "pd.DataFrame", physics: str = "extended", procedure: str = "ftp") -> "pd.DataFrame":
+    """One point per vehicle for a model-vs-measured scatter (the dashboard's Validation page).
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        :func:`validate_fleet` rows, or the ``validation.csv`` that ``validate-fleet`` writes.
+    physics, procedure : str
+        Which variant and procedure to show (e.g. ``"base"``, ``"hwfet"``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``name`` (hover), ``make``, ``model``, ``powertrain``, ``gears``, ``trans_group``,
+        ``drive_code`` (filters), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``,
+        ``within_5``, ``within_10`` (bool).
+    """
+    r = rows[(rows["physics"] == physics) & (rows["procedure"] == procedure)]
+    cols = ["name", "make", "model", "powertrain", "gears", "trans_group", "drive_code",
+            "modelled_mpgge", "measured_mpgge", "error_pct"]
+    out = r[cols].reset_index(drop=True).copy()
+    out["within_5"] = out["error_pct"].abs() <= 5.0
+    out["within_10"] = out["error_pct"].abs() <= 10.0
+    return out
