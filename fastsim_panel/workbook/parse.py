@@ -41,6 +41,7 @@ class BadValue(Exception):
 
 
 def as_number(value: Any) -> float:
+    """A finite number from a cell value (``"83%"`` reads as 0.83, as FASTSim), or raise :class:`BadValue`."""
     if isinstance(value, bool) or isinstance(value, (_dt.date, _dt.datetime, _dt.time)):
         raise BadValue(f"must be a number, got {value!r}")
     if isinstance(value, (int, float)):
@@ -66,6 +67,7 @@ def _check_range(x: float, col: Column, what: str = "") -> None:
 
 
 def parse_array(value: Any, col: Column) -> tuple[float, ...]:
+    """At least two numbers from a list cell (``"[0.1, 0.2]"``, brackets optional), each in ``col.rule``."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         items: list[Any] = [value]
     elif isinstance(value, str):
@@ -128,6 +130,7 @@ def parse_cell(value: Any, col: Column) -> Any:
 
 
 def is_empty(value: Any) -> bool:
+    """Whether a cell value counts as empty (None, NaN, blank text, ``"nan"``, ``"None"``)."""
     if value is None:
         return True
     if isinstance(value, float) and math.isnan(value):
@@ -301,5 +304,6 @@ def _cross_checks(kw: Mapping[str, Any]) -> list[tuple[str, str]]:
 
 
 def format_array(values: Iterable[float]) -> str:
+    """List-cell text of numbers that :func:`parse_array` reads back exactly."""
     return "[" + ", ".join(repr(float(x)) for x in values) + "]"  # shortest exact round trip
 
