@@ -37,8 +37,8 @@ _API = {
     "label_fe": "fastsim_panel.label",
     "accel_test": "fastsim_panel.performance",
     "load_recording": "fastsim_panel.recordings",
-    "calibrate": "fastsim_panel.calibrate",
-    "diagnose": "fastsim_panel.diagnose",
+    "calibrate": "fastsim_panel.calibration",
+    "diagnose": "fastsim_panel.diagnosis",
 }
 
 __all__ = sorted(_API) + ["__version__"]

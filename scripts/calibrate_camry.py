@@ -63,7 +63,7 @@ def public_spec_vehicle() -> Vehicle:
 
 
 def run(recordings: Path, out: Path) -> dict:
-    from fastsim_panel.calibrate import calibrate, write_vehicle_csv
+    from fastsim_panel.calibration import calibrate, write_vehicle_csv
     from fastsim_panel.workbook import read_fastsim_csv
 
     tune = [recordings / "61811012 Test Data.txt", recordings / "61811013 Test Data.txt"]

@@ -9,10 +9,10 @@
    summer trips TripA01 and TripA06 with their recorded air-conditioning power as a known load:
 
    a. drivetrain, battery power against shaft power, no road-load model involved
-      (:func:`fastsim_panel.calibrate.fit_drivetrain_losses`): the standstill base load
+      (:func:`fastsim_panel.calibration.fit_drivetrain_losses`): the standstill base load
       (12 V DC-DC, control units, pumps: ``aux_power_kw``), and the motor's constant no-load loss
       and high-load efficiency, written as the motor map
-      (:func:`fastsim_panel.calibrate.motor_map_with_no_load_loss`);
+      (:func:`fastsim_panel.calibration.motor_map_with_no_load_loss`);
    b. road load, simulated shaft power against recorded shaft power with the recorded
       elevation as grade: the test mass (RMSE objective; the inertia of accelerations and
       decelerations fixes it).  Cd and rolling resistance stay at the published values.
@@ -99,7 +99,7 @@ def load_trip(path: Path):
 
 
 def run(recordings: Path, out: Path) -> dict:
-    from fastsim_panel.calibrate import (
+    from fastsim_panel.calibration import (
         calibrate,
         fit_drivetrain_losses,
         motor_map_with_no_load_loss,

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fastsim_panel.calibrate import (
+from fastsim_panel.calibration import (
     apply_parameters,
     fit_drivetrain_losses,
     motor_map_with_no_load_loss,

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fastsim_panel.calibrate import (
+from fastsim_panel.calibration import (
     apply_parameters,
     calibrate,
     write_calibrated_workbook,

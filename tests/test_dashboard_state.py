@@ -281,7 +281,7 @@ def test_thermal_cold_start_uses_more_fuel(app):
 
 
 def test_findings_frame_formats_parameters():
-    from fastsim_panel.diagnose import Finding
+    from fastsim_panel.diagnosis import Finding
 
     f = Finding(effect="hvac_load", explanation="constant extra load", parameters={"aux_kw": 1.23456, "grade": [0, 1]},
                 rmse_kw=1.0, energy_error_pct=2.0, heldout_gain_pct=30.0)

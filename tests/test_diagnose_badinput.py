@@ -3,9 +3,9 @@
 import pandas as pd
 import pytest
 
-from fastsim_panel.calibrate import calibrate
+from fastsim_panel.calibration import calibrate
 from fastsim_panel.cli import main
-from fastsim_panel.diagnose import diagnose
+from fastsim_panel.diagnosis import diagnose
 from fastsim_panel.errors import InputError
 from fastsim_panel.recordings import load_recording
 from fastsim_panel.vehicle import Powertrain, Vehicle
@@ -95,14 +95,32 @@ def test_speed_in_kmh_under_mps_name(tmp_path):
 
 
 def test_public_api_callables():
-    # importing the subpackages binds the package attributes to modules; they stay callable
+    # importing the calibration and diagnosis modules binds fp.calibration / fp.diagnosis, never
+    # fp.calibrate / fp.diagnose: those stay the API functions
     import fastsim_panel as fp
-    import fastsim_panel.calibrate  # noqa: F401
-    import fastsim_panel.diagnose.locate  # noqa: F401
+    import fastsim_panel.calibration  # noqa: F401
+    import fastsim_panel.diagnosis.locate  # noqa: F401
 
     assert callable(fp.diagnose) and callable(fp.calibrate)
     with pytest.raises(InputError, match="unknown calibration parameter"):
         fp.calibrate(CONV, ["x.csv"], ["warp_factor"])
+
+
+def test_api_names_are_functions_not_modules():
+    import importlib.machinery
+    import types
+
+    import fastsim_panel as fp
+    import fastsim_panel.calibration
+    import fastsim_panel.diagnosis
+
+    assert fp.calibrate is fastsim_panel.calibration.calibrate
+    assert fp.diagnose is fastsim_panel.diagnosis.diagnose
+    assert isinstance(fp.calibrate, types.FunctionType) and isinstance(fp.diagnose, types.FunctionType)
+    # no module of the package shares a name with the API functions (searched in the package's
+    # own folder: an installed copy of an older version elsewhere does not count)
+    for name in ("calibrate", "diagnose"):
+        assert importlib.machinery.PathFinder.find_spec(f"fastsim_panel.{name}", fp.__path__) is None
 
 
 def test_too_short_to_diagnose(tmp_path):

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from fastsim_panel.calibrate import write_calibrated_workbook
+from fastsim_panel.calibration import write_calibrated_workbook
 from fastsim_panel.cli import main
 from fastsim_panel.workbook import read_fastsim_csv
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fastsim_panel.diagnose import diagnose
+from fastsim_panel.diagnosis import diagnose
 from fastsim_panel.recordings import load_recording
 from fastsim_panel.workbook import read_fastsim_csv
 

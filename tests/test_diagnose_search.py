@@ -13,7 +13,8 @@ from synthetic import cases as C
 from synthetic import model as M
 from synthetic.standin import make_simulate
 
-from fastsim_panel.diagnose import diagnose, locate
+from fastsim_panel import compare
+from fastsim_panel.diagnosis import diagnose
 from fastsim_panel.recordings import load_recording
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
@@ -78,7 +79,7 @@ def test_road_grade_series(tmp_path):
 def test_sensor_delay_estimated():
     rng = np.random.default_rng(3)
     x = np.convolve(rng.normal(size=600), np.ones(5) / 5, mode="same")
-    lag, tau = locate.estimate_sensor(locate.first_order_lag(np.concatenate([[0, 0, 0], x[:-3]]), 2.0), x)
+    lag, tau = compare.estimate_sensor(compare.first_order_lag(np.concatenate([[0, 0, 0], x[:-3]]), 2.0), x)
     assert lag == 3 and tau == 2.0
 
 

@@ -9,8 +9,8 @@ from synthetic import cases as C
 from synthetic import evaluate as E
 from synthetic import model as M
 
-from fastsim_panel.diagnose import locate
-from fastsim_panel.diagnose.effects import STANDSTILL_MARGIN_S, standstill_margin_s
+from fastsim_panel import compare
+from fastsim_panel.diagnosis.effects import STANDSTILL_MARGIN_S, standstill_margin_s
 
 
 def test_margin_covers_three_sensor_time_constants():
@@ -24,7 +24,7 @@ def test_margin_covers_three_sensor_time_constants():
     # margin's seconds stopped before it)
     tau = 3.0
     step = np.r_[np.full(20, 10.0), np.zeros(40)]  # 10 kW, then stopped from index 20
-    lagged = locate.first_order_lag(step, tau)
+    lagged = compare.first_order_lag(step, tau)
     first_core = 20 + standstill_margin_s(tau)
     assert lagged[first_core] <= 10.0 * (tau / (1 + tau)) ** (standstill_margin_s(tau) + 1) * (1 + 1e-9)
     assert lagged[first_core] < 0.06 * 10.0  # close to the continuous 5 %: the rule's intent

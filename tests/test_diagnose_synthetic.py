@@ -11,7 +11,7 @@ Prints the confusion table (run ``pytest -s``).
 import pytest
 from synthetic import evaluate as E
 
-from fastsim_panel.diagnose import EFFECT_NAMES
+from fastsim_panel.diagnosis import EFFECT_NAMES
 
 pytestmark = pytest.mark.slow
 

@@ -39,13 +39,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fastsim_panel.calibrate import (
+    from fastsim_panel._io import atomic_write_text
+    from fastsim_panel.calibration import (
         calibrate,
         find_vehicle,
         write_calibrated_workbook,
         write_vehicle_csv,
     )
-    from fastsim_panel.diagnose.report import _atomic_write_text
 
     problems = []
     for out, sfx in ((args.out, (".xlsx", ".csv")), (args.json, (".json",))):
@@ -79,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
             write_calibrated_workbook(res.vehicle, args.out, args.workbook)
         print(f"wrote {args.out}")
     if args.json is not None:
-        _atomic_write_text(args.json, json.dumps(res.to_dict(), indent=2))
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(args.json, json.dumps(res.to_dict(), indent=2))
         print(f"wrote {args.json}")
     return 0

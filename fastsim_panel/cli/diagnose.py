@@ -51,7 +51,7 @@ def _check_out(path: Path | None, suffix: str, force: bool, inputs: list[Path]) 
 
 
 def run(args: argparse.Namespace) -> int:
-    from fastsim_panel.diagnose import diagnose
+    from fastsim_panel.diagnosis import diagnose
     from fastsim_panel.recordings import load_recording
 
     problems = _check_out(args.json, ".json", args.force, [args.recording, args.workbook])

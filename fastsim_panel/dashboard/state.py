@@ -42,7 +42,7 @@ PARTS: dict[str, tuple[str, str, str]] = {
     "performance": ("fastsim_panel.performance", "accel_test", "acceleration test"),
     "export": ("fastsim_panel.excel_export", "write_results", "Excel results export"),
     "recordings": ("fastsim_panel.recordings", "load_recording", "recording reader"),
-    "diagnose": ("fastsim_panel.diagnose", "diagnose", "mismatch diagnosis"),
+    "diagnose": ("fastsim_panel.diagnosis", "diagnose", "mismatch diagnosis"),
     "thermal": ("fastsim_panel.thermal", "initial_state", "thermal model"),
 }
 

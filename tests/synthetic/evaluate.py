@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fastsim_panel.calibrate import calibrate
-from fastsim_panel.diagnose import EFFECT_NAMES, diagnose
+from fastsim_panel.calibration import calibrate
+from fastsim_panel.diagnosis import EFFECT_NAMES, diagnose
 from fastsim_panel.recordings import load_recording
 from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
 
@@ -41,9 +41,9 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
     """Base (accessory) load [kW] of a BEV measured where it is the only consumer, at standstill.
 
     Stopped, the battery supplies nothing but the accessories, so the base load is fitted on the
-    standstill seconds alone (as :func:`fastsim_panel.calibrate.fit_drivetrain_losses` does for the
+    standstill seconds alone (as :func:`fastsim_panel.calibration.fit_drivetrain_losses` does for the
     i3; stopped seconds either side as the diagnosis requires,
-    :func:`fastsim_panel.diagnose.effects.standstill_margin_s`): the simulated battery
+    :func:`fastsim_panel.diagnosis.effects.standstill_margin_s`): the simulated battery
     power there, with the recording's own sensor delay and lag applied, is linear in
     ``aux_power_kw``, so two simulations give the value matching the measured standstill mean.
     A battery-power RMSE fit of base load and motor efficiency together would trade one against
@@ -51,8 +51,8 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
     """
     from scipy.ndimage import maximum_filter1d
 
-    from fastsim_panel.diagnose import locate
-    from fastsim_panel.diagnose.effects import standstill_margin_s
+    from fastsim_panel import compare
+    from fastsim_panel.diagnosis.effects import standstill_margin_s
     from fastsim_panel.engine import simulate
 
     probes = (0.0, 1.0)
@@ -63,14 +63,14 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
         speed = np.asarray(cyc.speed_mps, float)
         measured = np.asarray(rec.channels["battery_power_kw"], float)
         sims = {a: np.asarray(simulate(vehicle.replace(aux_power_kw=a), cyc).ess_kw, float) for a in probes}
-        lag, tau = locate.estimate_sensor(measured, sims[probes[1]], 10)
+        lag, tau = compare.estimate_sensor(measured, sims[probes[1]], 10)
         stop = maximum_filter1d(speed, 2 * standstill_margin_s(tau) + 1, mode="nearest") < 0.1
-        stop &= locate.shift_series(np.ones_like(speed), lag) > 0.5
+        stop &= compare.shift_series(np.ones_like(speed), lag) > 0.5
         if lag > 0:
             stop[len(speed) - lag:] = False
-        meas_all.append(locate.shift_series(measured, lag)[stop])
+        meas_all.append(compare.shift_series(measured, lag)[stop])
         for a in probes:
-            sim_all[a].append(locate.first_order_lag(sims[a], tau)[stop])
+            sim_all[a].append(compare.first_order_lag(sims[a], tau)[stop])
     meas = np.concatenate(meas_all)
     s0, s1 = (np.concatenate(sim_all[a]) for a in probes)
     slope = float(np.mean(s1 - s0)) / (probes[1] - probes[0])

@@ -1,6 +1,6 @@
 """The diagnosis: which physics is missing from the model of a recording.
 
-Steps (issue "Diagnosis"):
+The search, step by step (the layout of its JSON report is :meth:`DiagnosisReport.to_dict`):
 
 1. simulate the recording's speed trace with the vehicle (base conditions);
 2. estimate and remove the sensor delay of the measured channel (cross-correlation);
@@ -22,8 +22,11 @@ from typing import Callable
 
 import numpy as np
 
-from fastsim_panel.diagnose import locate
-from fastsim_panel.diagnose.effects import (
+from fastsim_panel import compare
+from fastsim_panel.calibration import find_vehicle
+from fastsim_panel.compare import CHANNELS, pick_channel
+from fastsim_panel.diagnosis import locate
+from fastsim_panel.diagnosis.effects import (
     EFFECT_NAMES,
     EffectFit,
     FitContext,
@@ -31,12 +34,6 @@ from fastsim_panel.diagnose.effects import (
     merge_conditions,
 )
 from fastsim_panel.errors import InputError, Problem
-
-#: measured channel -> SimResult attribute holding the same quantity
-CHANNELS = {"fuel_power_kw": "fuel_kw", "battery_power_kw": "ess_kw",
-            # motor shaft power (recorded torque x shaft speed): separates road load from drivetrain
-            # losses in calibration (scripts/calibrate_i3.py); only used when asked for by name
-            "motor_power_kw": "mc_out_kw"}
 
 
 @dataclass
@@ -112,7 +109,15 @@ class DiagnosisReport:
         return [f.effect for f in self.findings]
 
     def to_dict(self) -> dict:
-        """The JSON layout of the issue."""
+        """The JSON report (what :meth:`to_json` writes).
+
+        Keys: ``vehicle``, ``channel`` (str); ``lag_s`` [s]; ``sensor_tau_s`` [s];
+        ``noise_kw`` [kW]; ``baseline`` and ``final`` (``rmse_kw`` [kW],
+        ``energy_error_pct`` [%]); ``mismatch`` and ``remaining_mismatch`` (windows with
+        ``t_start_s``, ``t_end_s`` [s] and ``excess_kwh`` [kWh]); ``findings`` (see
+        :meth:`Finding.to_dict`); ``unexplained`` (bool); ``key_off_excluded_s`` [s];
+        ``candidates`` (every effect tried at each step, with its held-out gain [%]).
+        """
         return {
             "vehicle": self.vehicle,
             "channel": self.channel,
@@ -131,58 +136,24 @@ class DiagnosisReport:
 
     def to_json(self, path) -> None:
         """Write the JSON report atomically (temp file + rename)."""
-        from fastsim_panel.diagnose.report import write_json
+        from fastsim_panel.diagnosis.report import write_json
 
         write_json(self, path)
 
     def to_html(self, path) -> None:
         """Write the Bokeh HTML report atomically."""
-        from fastsim_panel.diagnose.report import write_html
+        from fastsim_panel.diagnosis.report import write_html
 
         write_html(self, path)
 
 
 def _metrics(measured, simulated, valid) -> dict:
-    return {"rmse_kw": round(locate.rmse_kw(measured, simulated, valid), 4),
-            "energy_error_pct": round(locate.energy_error_pct(measured[valid], simulated[valid]), 3)}
-
-
-def _pick_channel(recording, vehicle, channel: str | None) -> str:
-    chans = getattr(recording, "channels", {}) or {}
-    source = str(getattr(recording, "source", None) or getattr(recording, "path", None) or "recording")
-    if channel is not None:
-        if channel not in CHANNELS:
-            raise InputError(Problem(f"channel must be one of {', '.join(CHANNELS)}, got '{channel}'",
-                                     file=source))
-        if channel not in chans:
-            raise InputError(Problem(f"the recording has no '{channel}' channel", file=source, column=channel))
-        return channel
-    from fastsim_panel.vehicle import Powertrain
-
-    pt = vehicle.powertrain
-    order = ("battery_power_kw", "fuel_power_kw") if pt == Powertrain.BEV else ("fuel_power_kw", "battery_power_kw")
-    for name in order:
-        if name in chans and np.isfinite(np.asarray(chans[name], float)).any():
-            if name == "fuel_power_kw" and pt == Powertrain.BEV:
-                raise InputError(Problem(f"the recording measures fuel but vehicle '{vehicle.name}' is a BEV "
-                                         "(no fuel converter): mismatched vehicle and channel", file=source,
-                                         column=name))
-            if name == "battery_power_kw" and pt == Powertrain.CONV:
-                raise InputError(Problem(f"the recording measures battery power but vehicle '{vehicle.name}' is "
-                                         "conventional (no traction battery): mismatched vehicle and channel",
-                                         file=source, column=name))
-            return name
-    raise InputError(Problem("the recording has no measured energy channel (fuel_power_kw, fuel_rate_g_per_s, "
-                             "fuel_flow_cc_per_s, battery_power_kw or battery_voltage_v + battery_current_a)",
-                             file=source))
+    m = compare.fit_metrics(measured, simulated, valid)
+    return {"rmse_kw": m["rmse_kw"], "energy_error_pct": m["energy_error_pct"]}
 
 
 def _resolve_vehicle(vehicle, workbook):
-    if not isinstance(vehicle, str):
-        return vehicle
-    from fastsim_panel.calibrate import find_vehicle
-
-    return find_vehicle(vehicle, workbook)
+    return vehicle if not isinstance(vehicle, str) else find_vehicle(vehicle, workbook)
 
 
 #: largest plausible road speed [m/s] (270 km/h); above it the speed unit is wrong
@@ -294,7 +265,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         unknown = sorted(set(effects) - set(EFFECT_NAMES))
         if unknown:
             raise InputError(Problem(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}"))
-    chan = _pick_channel(recording, vehicle, channel)
+    chan = pick_channel(recording, vehicle, channel)
     attr = CHANNELS[chan]
     cycle = recording.to_cycle()
     measured_raw = np.asarray(recording.channels[chan], float)
@@ -319,24 +290,15 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     tau = 0.0
 
     def channel_of(res) -> np.ndarray:  # the simulated channel as the sensor sees it
-        return locate.first_order_lag(np.asarray(getattr(res, attr), float), tau)
+        return compare.first_order_lag(np.asarray(getattr(res, attr), float), tau)
 
     def run(extra: dict) -> np.ndarray:
         return channel_of(run_result(extra))
 
-    lag, tau = locate.estimate_sensor(measured_raw, run({}), max_lag_s)
+    lag, tau = compare.estimate_sensor(measured_raw, run({}), max_lag_s)
     baseline_kw = run({})
     check_units(recording, chan, measured_raw, baseline_kw, np.asarray(cycle.speed_mps, float), vehicle.name)
-    measured = locate.shift_series(measured_raw, lag)
-    valid = locate.shift_series(finite.astype(float), lag) > 0.5
-    if lag > 0:
-        valid[n - lag :] = False
-    elif lag < 0:
-        valid[: -lag] = False
-    key_off = np.zeros(n, bool)
-    if chan == "fuel_power_kw":
-        key_off = locate.key_off_mask(np.asarray(cycle.speed_mps, float), measured)
-        valid &= ~key_off
+    measured, valid, key_off = compare.align_measured(measured_raw, finite, lag, cycle.speed_mps, chan)
     residual = measured - baseline_kw
     sigma = locate.noise_sigma_kw(residual[valid])
     t = np.asarray(cycle.time_s, float)
@@ -419,7 +381,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         cur_lp = ctx.lowpass(cur_err)
         cur_fold = np.array([np.sum(cur_lp[valid & (ctx.folds == k)] ** 2) for k in range(n_folds)])
         cur_sse = float(cur_fold.sum())
-        e_before = locate.energy_error_pct(meas_v[valid], current_pred[valid])
+        e_before = compare.energy_error_pct(meas_v[valid], current_pred[valid])
         step: list[tuple] = []
         for eff in lib:
             if any(f.effect == eff.name for f in accepted) or not eff.applicable(ctx):
@@ -428,7 +390,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
             gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
             n_better = int(np.sum(fit.fold_sse < cur_fold))
             ok, why = eff.plausible(fit, ctx, resid_others)
-            e_after = locate.energy_error_pct(meas_v[valid], fit.predicted_kw[valid])
+            e_after = compare.energy_error_pct(meas_v[valid], fit.predicted_kw[valid])
             # a strong held-out gain is itself the evidence: after a joint refit an earlier effect
             # (a grade profile's net climb) may give back energy it had absorbed from this one
             if ok and gain < strong_gain and abs(e_after) > abs(e_before) + max_energy_worsening_pct:

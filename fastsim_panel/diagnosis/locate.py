@@ -1,8 +1,8 @@
-"""Residual, alignment, noise estimate and mismatch windows.
+"""Where a recording departs from the model: noise estimate, mismatch windows, folds.
 
 Pure numeric functions of 1 Hz arrays (power in kW, time in s).  The residual is
 r(t) = measured(t) - simulated(t) of the recording's energy channel (fuel power or
-battery power at the source).
+battery power at the source), after the sensor alignment of :mod:`fastsim_panel.compare`.
 """
 
 from __future__ import annotations
@@ -11,106 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fastsim_panel.compare import moving_mean
 from fastsim_panel.units import S_PER_H
 
 #: normal-distribution consistency constant of the median absolute deviation
 _MAD_TO_SIGMA = 1.4826
-
-
-def shift_series(x: np.ndarray, lag_s: int) -> np.ndarray:
-    """Advance a 1 Hz series by ``lag_s`` samples (remove a delay), padding with the edge value.
-
-    Parameters
-    ----------
-    x : ndarray
-        Series [any unit].
-    lag_s : int
-        Delay to remove [s]; ``y[t] = x[t + lag_s]``.  Negative values delay the series.
-    """
-    x = np.asarray(x, float)
-    if lag_s == 0 or len(x) == 0:
-        return x.copy()
-    if lag_s > 0:
-        return np.concatenate([x[lag_s:], np.full(lag_s, x[-1])])
-    return np.concatenate([np.full(-lag_s, x[0]), x[:lag_s]])
-
-
-def estimate_lag_s(measured: np.ndarray, simulated: np.ndarray, max_lag_s: int = 10) -> int:
-    """Sensor delay of the measured channel relative to the simulation [s].
-
-    The lag maximising the normalised cross-correlation of the first differences
-    (differencing removes offsets and slow drifts, e.g. a concealed HVAC load or a
-    warm-up excess, that would otherwise bias the estimate).
-
-    Parameters
-    ----------
-    measured, simulated : ndarray
-        The two power series [kW], 1 Hz, same length.
-    max_lag_s : int
-        Largest delay searched, both signs [s].
-
-    Returns
-    -------
-    int
-        ``lag`` such that ``measured[t + lag]`` best matches ``simulated[t]``.
-    """
-    a = np.diff(np.asarray(measured, float))
-    b = np.diff(np.asarray(simulated, float))
-    n = len(a)
-    if n < 4 * max_lag_s + 2:
-        return 0
-    best_lag, best_corr = 0, -np.inf
-    for lag in range(-max_lag_s, max_lag_s + 1):
-        if lag >= 0:
-            x, y = a[lag:], b[: n - lag]
-        else:
-            x, y = a[: n + lag], b[-lag:]
-        denom = np.sqrt(np.dot(x, x) * np.dot(y, y))
-        corr = np.dot(x, y) / denom if denom > 0 else 0.0
-        if corr > best_corr:
-            best_lag, best_corr = lag, corr
-    return best_lag
-
-
-def first_order_lag(x: np.ndarray, tau_s: float) -> np.ndarray:
-    """First-order sensor response ``y' = (x - y) / tau`` of a 1 Hz series (backward Euler).
-
-    Parameters
-    ----------
-    x : ndarray
-        True signal [any unit].
-    tau_s : float
-        Sensor time constant [s]; 0 returns ``x`` unchanged.
-    """
-    x = np.asarray(x, float)
-    if tau_s <= 0 or len(x) == 0:
-        return x.copy()
-    from scipy.signal import lfilter
-
-    a = 1.0 / (1.0 + tau_s)
-    y, _ = lfilter([a], [1.0, -(1.0 - a)], x, zi=[(1.0 - a) * x[0]])
-    return y
-
-
-def estimate_sensor(measured: np.ndarray, simulated: np.ndarray, max_lag_s: int = 10,
-                    taus_s: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)) -> tuple[int, float]:
-    """Sensor delay [s] and first-order time constant [s] of a measured channel.
-
-    The delay is first located by :func:`estimate_lag_s`; then delay (within +/- 3 s of
-    it) and time constant are chosen together to minimise the squared difference of
-    the first differences of the advanced measurement and the lagged simulation.
-    """
-    lag0 = estimate_lag_s(measured, simulated, max_lag_s)
-    best = (np.inf, lag0, 0.0)
-    for tau in taus_s:
-        ds = np.diff(first_order_lag(simulated, tau))
-        for lag in range(max(-max_lag_s, lag0 - 3), min(max_lag_s, lag0 + 3) + 1):
-            dm = np.diff(shift_series(measured, lag))
-            core = slice(max_lag_s + 1, len(dm) - max_lag_s - 1)
-            sse = float(np.sum((dm[core] - ds[core]) ** 2))
-            if sse < best[0]:
-                best = (sse, lag, tau)
-    return int(best[1]), float(best[2])
 
 
 def noise_sigma_kw(residual_kw: np.ndarray) -> float:
@@ -125,23 +30,6 @@ def noise_sigma_kw(residual_kw: np.ndarray) -> float:
         return 0.0
     mad = np.median(np.abs(d - np.median(d)))
     return float(_MAD_TO_SIGMA * mad / np.sqrt(2.0))
-
-
-def rmse_kw(measured: np.ndarray, simulated: np.ndarray, mask: np.ndarray | None = None) -> float:
-    """Root-mean-square error [kW], optionally over ``mask``."""
-    r = np.asarray(measured, float) - np.asarray(simulated, float)
-    if mask is not None:
-        r = r[mask]
-    return float(np.sqrt(np.mean(r * r))) if len(r) else 0.0
-
-
-def energy_error_pct(measured: np.ndarray, simulated: np.ndarray, dt_s: float = 1.0) -> float:
-    """Error of the simulated energy relative to the measured one [%] (positive = model too low)."""
-    e_meas = float(np.sum(measured)) * dt_s
-    e_sim = float(np.sum(simulated)) * dt_s
-    if abs(e_meas) < 1e-12:
-        return 0.0
-    return 100.0 * (e_meas - e_sim) / abs(e_meas)
 
 
 @dataclass(frozen=True)
@@ -255,11 +143,7 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
     sigma = noise_sigma_kw(r) if sigma_kw is None else sigma_kw
     w = int(min(window_s, n))
     thr = max(significance_threshold_kw(measured_kw, sigma, w, z, rel_floor), z_scale * scale_kw)
-    kernel = np.ones(w) / w
-    smooth = np.convolve(r, kernel, mode="same")
-    # edge correction: the 'same' convolution divides by w where fewer samples overlap
-    overlap = np.convolve(np.ones(n), kernel, mode="same")
-    smooth = smooth / np.maximum(overlap, 1e-9)
+    smooth = moving_mean(r, w)  # edge-normalised where fewer than w samples overlap
     sign = np.where(smooth > thr, 1, np.where(smooth < -thr, -1, 0))
     windows: list[tuple[int, int, int]] = []
     i = 0
@@ -290,36 +174,3 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
 def time_blocks(n: int, n_folds: int = 5, block_s: int = 60) -> np.ndarray:
     """Fold index of each second: interleaved contiguous blocks of ``block_s`` seconds."""
     return (np.arange(n) // max(block_s, 1)) % max(n_folds, 1)
-
-
-def key_off_mask(speed_mps: np.ndarray, measured_kw: np.ndarray, min_s: int = 30,
-                 off_kw: float = 0.3) -> np.ndarray:
-    """Seconds of a key-off soak: standing still with (almost) no fuel flow for ``min_s`` or more.
-
-    A soak between test phases (e.g. the 10 min between the cold and the hot UDDS of an
-    FTP) is not driving; the model would idle through it, so it is excluded from fits.
-    """
-    off = (np.asarray(speed_mps) < 0.1) & (np.abs(np.asarray(measured_kw)) < off_kw)
-    out = np.zeros(len(off), bool)
-    i = 0
-    while i < len(off):
-        if not off[i]:
-            i += 1
-            continue
-        j = i
-        while j + 1 < len(off) and off[j + 1]:
-            j += 1
-        if j - i + 1 >= min_s:
-            out[i : j + 1] = True
-        i = j + 1
-    return out
-
-
-def moving_mean(x: np.ndarray, window_s: int) -> np.ndarray:
-    """Centred moving average of a 1 Hz series over ``window_s`` samples (edge-normalised)."""
-    x = np.asarray(x, float)
-    w = int(max(1, min(window_s, len(x))))
-    if w == 1:
-        return x.copy()
-    k = np.ones(w) / w
-    return np.convolve(x, k, mode="same") / np.maximum(np.convolve(np.ones(len(x)), k, mode="same"), 1e-12)

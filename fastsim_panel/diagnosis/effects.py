@@ -43,6 +43,7 @@ from typing import Callable
 
 import numpy as np
 
+from fastsim_panel.compare import moving_mean
 from fastsim_panel.units import AIR_DENSITY_KG_PER_M3, S_PER_H
 
 EFFECT_NAMES = ("cold_start", "hvac_load", "road_grade", "added_mass", "air_density", "wind",
@@ -109,8 +110,6 @@ class FitContext:
         seconds, so unmodelled second-to-second scatter (fuel-flow spikes, gear shifts)
         does not drown a slow effect such as a warm-up excess.
         """
-        from fastsim_panel.diagnose.locate import moving_mean
-
         return moving_mean(x, self.score_window_s)
 
 
@@ -411,10 +410,10 @@ class HvacLoad(_Scalar):
     def explain(self, fit, ctx, residual_kw):
         bands = _speed_bands(ctx, residual_kw)
         moving = ctx.valid & (ctx.speed_mps >= 0.1)
-        moving_mean = float(residual_kw[moving].mean()) if moving.any() else float("nan")
+        moving_kw = float(residual_kw[moving].mean()) if moving.any() else float("nan")
         return (f"left out: an auxiliary (heating / air-conditioning) load of {fit.parameters['aux_kw']:.2f} kW. "
                 f"Evidence: the residual is an offset present at standstill ({_fmt_kw(bands['standstill'])} "
-                f"while stopped, {_fmt_kw(moving_mean)} while moving), spread evenly over the whole trip, "
+                f"while stopped, {_fmt_kw(moving_kw)} while moving), spread evenly over the whole trip, "
                 f"so it scales with time rather than distance or speed -> hvac_load.")
 
 

@@ -27,16 +27,14 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import os
-import sys
-import tempfile
-import types
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
+from fastsim_panel import compare
+from fastsim_panel._io import atomic_write
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
@@ -360,49 +358,29 @@ class CalibrationResult:
                 "tune": self.tune, "holdout": self.holdout, "n_evaluations": self.n_evaluations}
 
 
-def _metrics(meas, sim, valid) -> dict:
-    from fastsim_panel.diagnose import locate
-
-    r = (meas - sim)[valid]
-    return {"mae_kw": round(float(np.mean(np.abs(r))), 4),
-            "rmse_kw": round(float(np.sqrt(np.mean(r * r))), 4),
-            "energy_error_pct": round(locate.energy_error_pct(meas[valid], sim[valid]), 3)}
-
-
 def _prepare(recordings, vehicle, channel, simulate_fn, conditions, max_lag_s) -> list[_Prepared]:
-    from fastsim_panel.diagnose import locate
-    from fastsim_panel.diagnose.core import CHANNELS, _pick_channel
     from fastsim_panel.recordings import load_recording
 
     out = []
     for rec in recordings:
         if isinstance(rec, (str, bytes)) or hasattr(rec, "__fspath__"):
             rec = load_recording(rec)
-        chan = _pick_channel(rec, vehicle, channel)
+        chan = compare.pick_channel(rec, vehicle, channel)
         cyc = rec.to_cycle()
         meas = np.asarray(rec.channels[chan], float)
         finite = np.isfinite(meas)
         meas = np.where(finite, meas, 0.0)
-        attr = CHANNELS[chan]
+        attr = compare.CHANNELS[chan]
         cond = dict(conditions(rec)) if callable(conditions) else dict(conditions)
         sim0 = np.asarray(getattr(simulate_fn(vehicle, cyc, **cond), attr), float)
-        lag, tau = locate.estimate_sensor(meas, sim0, max_lag_s)
-        meas_a = locate.shift_series(meas, lag)
-        valid = locate.shift_series(finite.astype(float), lag) > 0.5
-        if lag > 0:
-            valid[len(valid) - lag :] = False
-        elif lag < 0:
-            valid[:-lag] = False
-        if chan == "fuel_power_kw":  # a key-off soak is not driving: the model would idle through it
-            valid &= ~locate.key_off_mask(np.asarray(cyc.speed_mps, float), meas_a)
+        lag, tau = compare.estimate_sensor(meas, sim0, max_lag_s)
+        meas_a, valid, _ = compare.align_measured(meas, finite, lag, cyc.speed_mps, chan)
         out.append(_Prepared(getattr(rec, "name", "recording"), cyc, meas_a, valid, lag, tau, attr, cond))
     return out
 
 
 def _simulate_all(vehicle, extra: dict, prepared, simulate_fn) -> list[np.ndarray]:
-    from fastsim_panel.diagnose import locate
-
-    return [locate.first_order_lag(np.asarray(getattr(simulate_fn(vehicle, p.cycle, **{**p.conditions, **extra}),
+    return [compare.first_order_lag(np.asarray(getattr(simulate_fn(vehicle, p.cycle, **{**p.conditions, **extra}),
                                                       p.attr), float), p.tau_s) for p in prepared]
 
 
@@ -419,25 +397,30 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     vehicle : Vehicle
         Starting vehicle (public specifications).
     recordings : sequence of Recording or path
-        Tuning recordings.
+        Tuning recordings (1 Hz speed [m/s] and measured energy channel [kW]; see
+        :func:`fastsim_panel.recordings.load_recording`).
     parameters : sequence of str
-        Names from :data:`PARAMETERS`, or ``"thermal.<field>"`` for a numeric field of the
-        thermal parameter set (:class:`fastsim_panel.thermal.params.ThermalParams`, e.g.
-        ``thermal.fc_thermal_mass_kj_per_k``); those need ``thermal=True`` in ``conditions``.
+        Names from :data:`PARAMETERS` (each with its unit there), or ``"thermal.<field>"`` for a
+        numeric field of the thermal parameter set
+        (:class:`fastsim_panel.thermal.params.ThermalParams`, e.g.
+        ``thermal.fc_thermal_mass_kj_per_k`` [kJ/K]); those need ``thermal=True`` in ``conditions``.
     holdout : sequence of Recording or path
         Validation recordings, scored but not fitted.
     objective : {"mae", "rmse"}
         ``"mae"`` = eq. 33 time-averaged absolute error [kW]; ``"rmse"`` [kW].
     channel : str, optional
-        ``fuel_power_kw`` or ``battery_power_kw``; default from the powertrain.
+        Measured channel, a key of :data:`fastsim_panel.compare.CHANNELS`: ``fuel_power_kw``
+        [kW], ``battery_power_kw`` [kW] or ``motor_power_kw`` (shaft power) [kW]; default from
+        the powertrain (:func:`fastsim_panel.compare.pick_channel`).
     simulate_fn : callable, optional
-        Default :func:`fastsim_panel.engine.simulate`.
+        ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``; default
+        :func:`fastsim_panel.engine.simulate`.
     conditions : dict or callable, optional
-        Run conditions of every recording (e.g. ``ambient_temp_c``), or a function
+        Run conditions of every recording (e.g. ``ambient_temp_c`` [degC]), or a function
         ``conditions(recording) -> dict`` giving each recording its own (e.g. its
-        recorded air-conditioning power as ``aux_kw``).
+        recorded air-conditioning power as ``aux_kw`` [kW]).
     bounds : dict, optional
-        Override search bounds per parameter.
+        Override search bounds per parameter (``(low, high)`` in the parameter's unit).
     name : str, optional
         Name of the calibrated vehicle.
     max_lag_s : int
@@ -450,11 +433,17 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         with NSGA-III, sec. 3.4.2); the Pareto solution with the lowest pooled objective is
         returned.
     pop_size, seed : int
-        NSGA-II population size and random seed.
+        NSGA-II population size [-] and random seed.
 
     Returns
     -------
     CalibrationResult
+
+    Raises
+    ------
+    InputError
+        Unknown parameter, method or objective, no tuning recording, a parameter the
+        powertrain lacks, or a recording without a usable energy channel.
     """
     from scipy.optimize import minimize
 
@@ -508,6 +497,8 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     def trial(u: np.ndarray) -> tuple[Vehicle, dict]:
         return split(dict(zip(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo), strict=True)))
 
+    err = compare.mae_kw if objective == "mae" else compare.rmse_kw
+
     def loss(u: np.ndarray) -> float:
         nonlocal n_eval
         n_eval += 1
@@ -515,12 +506,7 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
             sims = _simulate_all(*trial(u), tune, simulate_fn)
         except InputError:
             return 1e9
-        r = (meas_all - np.concatenate(sims))[valid_all]
-        return float(np.mean(np.abs(r))) if objective == "mae" else float(np.sqrt(np.mean(r * r)))
-
-    def err(meas, sim, valid) -> float:
-        r = (meas - sim)[valid]
-        return float(np.mean(np.abs(r))) if objective == "mae" else float(np.sqrt(np.mean(r * r)))
+        return err(meas_all, np.concatenate(sims), valid_all)
 
     def per_recording(u: np.ndarray) -> list[float]:
         nonlocal n_eval
@@ -542,15 +528,21 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
     if name:
         calibrated = calibrated.replace(name=name)
 
-    def score(prep):
-        before = _simulate_all(vehicle, {}, prep, simulate_fn)
-        after = _simulate_all(calibrated, extra, prep, simulate_fn)
-        return [{"name": p.name, "lag_s": p.lag_s, "sensor_tau_s": p.tau_s,
-                 "before": _metrics(p.measured_kw, b, p.valid), "after": _metrics(p.measured_kw, a, p.valid)}
-                for p, b, a in zip(prep, before, after, strict=True)]
-
     return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
-                             score(tune), score(hold), start, n_eval, extra.get("thermal_params"))
+                             _score(vehicle, calibrated, extra, tune, simulate_fn),
+                             _score(vehicle, calibrated, extra, hold, simulate_fn),
+                             start, n_eval, extra.get("thermal_params"))
+
+
+def _score(before_vehicle: Vehicle, after_vehicle: Vehicle, after_extra: dict, prepared,
+           simulate_fn) -> list[dict]:
+    """Before / after fit metrics of each prepared recording."""
+    before = _simulate_all(before_vehicle, {}, prepared, simulate_fn)
+    after = _simulate_all(after_vehicle, after_extra, prepared, simulate_fn)
+    return [{"name": p.name, "lag_s": p.lag_s, "sensor_tau_s": p.tau_s,
+             "before": compare.fit_metrics(p.measured_kw, b, p.valid),
+             "after": compare.fit_metrics(p.measured_kw, a, p.valid)}
+            for p, b, a in zip(prepared, before, after, strict=True)]
 
 
 def score_recordings(vehicle: Vehicle, recordings: Sequence, *, reference: Vehicle | None = None,
@@ -560,6 +552,17 @@ def score_recordings(vehicle: Vehicle, recordings: Sequence, *, reference: Vehic
 
     The sensor delay and lag of each recording are estimated with ``reference`` (default
     ``vehicle``), e.g. the public-specification vehicle, so that before / after compare alike.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle scored (``after``).
+    recordings : sequence of Recording or path
+        Recordings (1 Hz speed [m/s], measured energy channel [kW]).
+    reference : Vehicle, optional
+        The vehicle scored as ``before`` and used for the sensor estimate.
+    channel, conditions, simulate_fn, max_lag_s
+        As for :func:`calibrate` (``max_lag_s`` [s]).
 
     Returns
     -------
@@ -572,11 +575,7 @@ def score_recordings(vehicle: Vehicle, recordings: Sequence, *, reference: Vehic
     reference = vehicle if reference is None else reference
     cond = conditions if callable(conditions) else dict(conditions or {})
     prep = _prepare(recordings, reference, channel, simulate_fn, cond, max_lag_s)
-    before = _simulate_all(reference, {}, prep, simulate_fn)
-    after = _simulate_all(vehicle, {}, prep, simulate_fn)
-    return [{"name": p.name, "lag_s": p.lag_s, "sensor_tau_s": p.tau_s,
-             "before": _metrics(p.measured_kw, b, p.valid), "after": _metrics(p.measured_kw, a, p.valid)}
-            for p, b, a in zip(prep, before, after, strict=True)]
+    return _score(reference, vehicle, {}, prep, simulate_fn)
 
 
 def _nsga2(per_recording: Callable, pooled: Callable, n_var: int, x0: np.ndarray, n_gen: int,
@@ -606,19 +605,6 @@ def _nsga2(per_recording: Callable, pooled: Callable, n_var: int, x0: np.ndarray
 
 # ----------------------------------------------------------------------------- writing rows
 
-def _atomic_write(path: Path, write: Callable) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_vehicle_csv(vehicles: Sequence[Vehicle], path, overwrite: bool = False) -> Path:
     """Write vehicles as rows of a FASTSim vehicle-database CSV (``FASTSim_py_veh_db.csv`` columns).
 
@@ -628,8 +614,6 @@ def write_vehicle_csv(vehicles: Sequence[Vehicle], path, overwrite: bool = False
     from fastsim_panel.workbook import vehicle_to_row
 
     path = Path(path)
-    if path.exists() and not overwrite:
-        raise InputError(Problem("refusing to overwrite an existing file; choose a new output path", file=str(path)))
     rows = [vehicle_to_row(v) for v in vehicles]
     for i, row in enumerate(rows, start=1):
         if "selection" in row:
@@ -642,8 +626,8 @@ def write_vehicle_csv(vehicles: Sequence[Vehicle], path, overwrite: bool = False
             for row in rows:
                 w.writerow({k: ("" if v is None else v) for k, v in row.items()})
 
-    _atomic_write(path, write)
-    return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return atomic_write(path, write, overwrite=overwrite)
 
 
 def write_calibrated_workbook(vehicle: Vehicle, out_path, workbook=None) -> Path:
@@ -710,14 +694,3 @@ def find_vehicle(name: str, workbook=None) -> Vehicle:
 def field_names() -> list[str]:
     """Vehicle input field names (for documentation of :data:`PARAMETERS`)."""
     return [f.name for f in dataclasses.fields(Vehicle)]
-
-
-class _CallableModule(types.ModuleType):
-    """Importing this module binds ``fastsim_panel.calibrate`` to the module, which would shadow
-    the lazily exported function; calling the module calls :func:`calibrate`."""
-
-    def __call__(self, *args, **kwargs) -> CalibrationResult:
-        return calibrate(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule

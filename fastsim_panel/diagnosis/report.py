@@ -1,33 +1,26 @@
 """Writing a diagnosis: JSON and a self-contained Bokeh HTML page.
 
 Bokeh is imported only when an HTML report is written (the command line and
-``import fastsim_panel`` never load it).  Files are written atomically
-(temporary file in the target folder, then :func:`os.replace`).
+``import fastsim_panel`` never load it).  Files are written atomically through
+:func:`fastsim_panel._io.atomic_write_text`.
 """
 
 from __future__ import annotations
 
 import html
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from fastsim_panel._io import atomic_write_text
+from fastsim_panel.compare import moving_mean
 
-def _atomic_write_text(path, text: str) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+def _write_text(path, text: str) -> None:
+    """Write ``text`` atomically, creating the folder when needed (a report may go to a new folder)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(path, text)
 
 
 def _jsonable(obj):
@@ -53,7 +46,7 @@ def to_json_text(report) -> str:
 
 def write_json(report, path) -> None:
     """Write the JSON report to ``path`` atomically."""
-    _atomic_write_text(path, to_json_text(report))
+    _write_text(path, to_json_text(report))
 
 
 def build_layout(report):
@@ -61,8 +54,6 @@ def build_layout(report):
     from bokeh.layouts import column
     from bokeh.models import BoxAnnotation, ColumnDataSource, DataTable, Div, TableColumn
     from bokeh.plotting import figure
-
-    from fastsim_panel.diagnose.locate import moving_mean
 
     t = np.asarray(report.time_s, float)
     r0 = report.measured_kw - report.baseline_kw
@@ -114,4 +105,4 @@ def write_html(report, path) -> None:
     from bokeh.resources import INLINE
 
     text = file_html(build_layout(report), INLINE, title=f"Diagnosis {report.vehicle}")
-    _atomic_write_text(path, text)
+    _write_text(path, text)

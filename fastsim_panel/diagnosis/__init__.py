@@ -1,0 +1,19 @@
+"""Mismatch diagnosis: locate where a recording departs from the model and name the missing physics.
+
+``diagnose(recording, vehicle)`` returns a :class:`DiagnosisReport` with the
+baseline error, the mismatch windows, the effects found (``cold_start``,
+``hvac_load``, ``road_grade``, ``added_mass``, ``air_density``, ``wind``,
+``rolling_resistance``) with their fitted parameters and a plain-words
+explanation, the final error, and whether a significant mismatch is left
+unexplained.  ``report.to_json(path)`` / ``report.to_html(path)`` write it.
+
+Modules: :mod:`.locate` (noise level, mismatch windows, cross-validation folds),
+:mod:`.effects` (the effect library), :mod:`.search` (the greedy search and the
+report), :mod:`.report` (JSON + Bokeh HTML).  The sensor alignment and fit metrics
+shared with calibration are in :mod:`fastsim_panel.compare`.
+"""
+
+from fastsim_panel.diagnosis.effects import EFFECT_NAMES
+from fastsim_panel.diagnosis.search import DiagnosisReport, Finding, diagnose
+
+__all__ = ["diagnose", "DiagnosisReport", "Finding", "EFFECT_NAMES"]
