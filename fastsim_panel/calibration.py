@@ -9,7 +9,8 @@ pooled over all tuning recordings (or the RMSE), minimised with a bounded scipy
 optimiser (Powell) over normalised parameters.  Held-out recordings are scored
 with the calibrated vehicle but never used in the fit (the report's Table 2
 tune/validate split).  The sensor delay and first-order lag of each recording's
-channel are estimated once with the starting vehicle and held fixed.
+channel are estimated once with the starting vehicle and held fixed; channel choice,
+sensor alignment and fit metrics are those of :mod:`fastsim_panel.compare`.
 
 For an electric vehicle whose recording has the motor torque, the energy path can be split
 (``scripts/calibrate_i3.py``): :func:`fit_drivetrain_losses` measures the standstill base load and

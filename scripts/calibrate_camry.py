@@ -25,17 +25,16 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 from pathlib import Path
+
+from _calibration_common import RECORDINGS_ROOT, replace_vehicle_row
+from _calibration_common import main as script_main
 
 from fastsim_panel import units
 from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
 
-REPO = Path(__file__).resolve().parents[1]
-DEFAULT_RECORDINGS = REPO.parent / "shared" / "data" / "recordings" / "anl_d3_2018_toyota_camry"
-DEFAULT_OUT = REPO / "fastsim_panel" / "data" / "calibrated_vehicles.csv"
+DEFAULT_RECORDINGS = RECORDINGS_ROOT / "anl_d3_2018_toyota_camry"
 NAME = "2018 Toyota Camry XLE"
 
 # EPA 2022 test-car list, CAMRY XLE/XSE 2.487 L 203 hp FWD, ETW 3625 lb
@@ -63,30 +62,18 @@ def public_spec_vehicle() -> Vehicle:
 
 
 def run(recordings: Path, out: Path) -> dict:
-    from fastsim_panel.calibration import calibrate, write_vehicle_csv
-    from fastsim_panel.workbook import read_fastsim_csv
+    from fastsim_panel.calibration import calibrate
 
     tune = [recordings / "61811012 Test Data.txt", recordings / "61811013 Test Data.txt"]
     hold = [recordings / "61811014 Test Data.txt"]
     res = calibrate(public_spec_vehicle(), tune, ["fc_eff_scale", "aux_power_kw"],
                     holdout=hold, objective="rmse", name=NAME)
-    others = []
-    if out.exists():
-        existing, problems = read_fastsim_csv(out)
-        others = [v for n, v in existing.items() if n != NAME]
-    vehicles = others + [res.vehicle]
-    vehicles.sort(key=lambda v: v.name)
-    write_vehicle_csv(vehicles, out, overwrite=True)
+    replace_vehicle_row(res.vehicle, out)
     return res.to_dict()
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--recordings", type=Path, default=DEFAULT_RECORDINGS)
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    args = p.parse_args(argv)
-    print(json.dumps(run(args.recordings, args.out), indent=2))
-    return 0
+    return script_main(run, __doc__.splitlines()[0], DEFAULT_RECORDINGS, argv)
 
 
 if __name__ == "__main__":

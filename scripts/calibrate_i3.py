@@ -28,20 +28,18 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
+from _calibration_common import RECORDINGS_ROOT, replace_vehicle_row
+from _calibration_common import main as script_main
 
 from fastsim_panel import units
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
-REPO = Path(__file__).resolve().parents[1]
-DEFAULT_RECORDINGS = REPO.parent / "shared" / "data" / "recordings" / "bmw_i3"
-DEFAULT_OUT = REPO / "fastsim_panel" / "data" / "calibrated_vehicles.csv"
+DEFAULT_RECORDINGS = RECORDINGS_ROOT / "bmw_i3"
 NAME = "2014 BMW i3 60Ah"
 CURB_KG = 1195.0
 DRIVER_KG = 80.0
@@ -104,9 +102,7 @@ def run(recordings: Path, out: Path) -> dict:
         fit_drivetrain_losses,
         motor_map_with_no_load_loss,
         score_recordings,
-        write_vehicle_csv,
     )
-    from fastsim_panel.workbook import read_fastsim_csv
 
     tune = [load_trip(recordings / f) for f in TUNE]
     hold = [load_trip(recordings / f) for f in HOLD]
@@ -127,12 +123,7 @@ def run(recordings: Path, out: Path) -> dict:
 
     battery = {"tune": score_recordings(vehicle, tune, reference=start, conditions=recorded_loads),
                "holdout": score_recordings(vehicle, hold, reference=start, conditions=recorded_loads)}
-    others = []
-    if out.exists():
-        existing, _ = read_fastsim_csv(out)
-        others = [v for n, v in existing.items() if n != NAME]
-    vehicles = sorted(others + [vehicle], key=lambda v: v.name)
-    write_vehicle_csv(vehicles, out, overwrite=True)
+    replace_vehicle_row(vehicle, out)
     return {"vehicle": NAME, "drivetrain": {k: round(v, 4) if isinstance(v, float) else v
                                             for k, v in losses.__dict__.items()},
             "motor_map": {"frac": [round(x, 3) for x in frac], "eff": [round(x, 4) for x in eff]},
@@ -142,12 +133,7 @@ def run(recordings: Path, out: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--recordings", type=Path, default=DEFAULT_RECORDINGS)
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT)
-    args = p.parse_args(argv)
-    print(json.dumps(run(args.recordings, args.out), indent=2))
-    return 0
+    return script_main(run, __doc__.splitlines()[0], DEFAULT_RECORDINGS, argv)
 
 
 if __name__ == "__main__":

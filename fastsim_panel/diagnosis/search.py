@@ -215,24 +215,28 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     Parameters
     ----------
     recording : Recording or path
-        A recording (:func:`fastsim_panel.recordings.load_recording`) or its file path.
+        A recording (:func:`fastsim_panel.recordings.load_recording`: 1 Hz speed [m/s] and
+        measured energy channel [kW]) or its file path.
     vehicle : Vehicle or str
-        The vehicle, or its name in ``workbook``.
+        The vehicle, or its name in ``workbook`` (or in the bundled calibrated vehicles,
+        :func:`fastsim_panel.calibration.find_vehicle`).
     workbook : path, optional
         Workbook to look the vehicle name up in (default: the bundled one).
     channel : str, optional
-        ``"fuel_power_kw"`` or ``"battery_power_kw"``; default from the powertrain.
+        ``"fuel_power_kw"`` [kW] or ``"battery_power_kw"`` [kW]; default from the powertrain
+        (:func:`fastsim_panel.compare.pick_channel`).
     simulate_fn : callable, optional
         ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``; default
         :func:`fastsim_panel.engine.simulate`.
     conditions : dict, optional
-        Known run conditions applied to every simulation (e.g. a recorded grade).
+        Known run conditions applied to every simulation (e.g. a recorded ``grade`` [-] or
+        ``aux_kw`` [kW]; see :class:`fastsim_panel.conditions.Conditions`).
     effects : list of str, optional
         Restrict the candidates (default: all of ``EFFECT_NAMES``).
     max_lag_s : int
         Largest sensor delay searched [s].
     n_folds, block_s : int
-        Cross-validation: interleaved time blocks of ``block_s`` seconds in ``n_folds`` folds.
+        Cross-validation: interleaved time blocks of ``block_s`` [s] in ``n_folds`` [-] folds.
     min_gain : float
         Smallest relative reduction of the held-out squared error for an effect to be kept [-].
     window_s, rel_floor : float
@@ -248,11 +252,17 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     strong_gain : float
         Held-out gain an additional effect needs once no significant mismatch remains [-].
     max_findings : int
-        Most effects reported.
+        Most effects reported [-].
 
     Returns
     -------
     DiagnosisReport
+
+    Raises
+    ------
+    InputError
+        Unknown effect or vehicle, no usable measured channel, a recording too short for the
+        cross-validation, or units that cannot be right (:func:`check_units`).
     """
     if isinstance(recording, (str, bytes)) or hasattr(recording, "__fspath__"):
         from fastsim_panel.recordings import load_recording
