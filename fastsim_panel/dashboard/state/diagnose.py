@@ -50,7 +50,7 @@ class DiagnoseState(param.Parameterized):
             raise InputError("upload a recording first")
         if self.vehicle is None:
             raise InputError("choose a vehicle")
-        from fastsim_panel.diagnose import diagnose
+        from fastsim_panel.diagnosis import diagnose
 
         self.report = diagnose(self.recording, self.store.vehicles[self.vehicle])
         return self.report
