@@ -23,6 +23,7 @@ moves results by < 0.01 %.
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
@@ -65,6 +66,7 @@ from .layout import (
     MC_KW_IN,
     MC_KW_OUT,
     N_HIST,
+    N_TOT,
     P_ACCEL_BUF_FRAC,
     P_ACCEL_BUF_SPEED_MPS,
     P_ALT_EFF,
@@ -141,6 +143,16 @@ from .layout import (
     S_SOC_ITERATIONS,
     S_TRACE_MISS_MPS,
     S_TRANS_LOSS_KJ,
+    T_ASCENT_KJ,
+    T_AUX_KJ,
+    T_BRAKE_KJ,
+    T_DRAG_KJ,
+    T_ESS_LOSS_KJ,
+    T_FC_LOSS_KJ,
+    T_FUEL_KJ,
+    T_MC_LOSS_KJ,
+    T_ROLLING_KJ,
+    T_TRANS_LOSS_KJ,
 )
 
 # scratch slots of the road-load solution (``rl``)
@@ -158,32 +170,27 @@ _SPEED_THRESHOLD_REL_TOL = 1e-4
 
 
 @njit(cache=True)
-def _first_gt(arr, x):
-    """Index of the first element > x, 0 if none (numpy ``argmax(arr > x)``); linear scan."""
-    for k in range(arr.shape[0]):
-        if arr[k] > x:
+def _first_gt(tab, row, x):
+    """Index of the first element of ``tab[row]`` > x, 0 if none (numpy ``argmax(arr > x)``);
+    linear scan."""
+    for k in range(tab.shape[1]):
+        if tab[row, k] > x:
             return k
     return 0
 
 
 @njit(cache=True)
-def _first_gt_sorted(arr, x):
-    """As :func:`_first_gt` for a non-decreasing ``arr``, by bisection."""
+def _first_gt_sorted(tab, row, x):
+    """As :func:`_first_gt` for a non-decreasing ``tab[row]``, by bisection."""
     lo = 0
-    hi = arr.shape[0]
+    hi = tab.shape[1]
     while lo < hi:
         mid = (lo + hi) // 2
-        if arr[mid] > x:
+        if tab[row, mid] > x:
             hi = mid
         else:
             lo = mid + 1
-    return lo if lo < arr.shape[0] else 0
-
-
-@njit(cache=True)
-def _first_gt_in(mc_kw_in, x, sorted_in):
-    """First index of the motor input grid above x (bisection when the grid is monotonic)."""
-    return _first_gt_sorted(mc_kw_in, x) if sorted_in else _first_gt(mc_kw_in, x)
+    return lo if lo < tab.shape[1] else 0
 
 
 @njit(cache=True)
@@ -192,16 +199,26 @@ def _wrap(k, n):
     return k + n if k < 0 else k
 
 
+@njit(cache=True, inline="always")
+def _table_row(tab, grid_row, x, grid_sorted):
+    """Index into a look-up table for the value x: the last entry of the grid ``tab[grid_row]``
+    not above x (FASTSim's ``np.argmax(grid > x) - 1``, where -1 wraps to the last entry)."""
+    k = _first_gt_sorted(tab, grid_row, x) if grid_sorted else _first_gt(tab, grid_row, x)
+    return _wrap(k - 1, tab.shape[1])
+
+
 @njit(cache=True)
-def _mc_eff_at_out(mc_kw_out, mc_eff, mc_max_kw, p_kw):
+def _mc_eff_at_out(mct, mc_max_kw, p_kw):
     """Motor efficiency tabulated just below mechanical output p_kw [kW] (index >= 1)."""
-    return mc_eff[max(1, _first_gt_sorted(mc_kw_out, min(mc_max_kw - _EPS_KW, p_kw)) - 1)]
+    return mct[MC_EFF, max(1, _first_gt_sorted(mct, MC_KW_OUT, min(mc_max_kw - _EPS_KW, p_kw)) - 1)]
 
 
 @njit(cache=True)
-def _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in_kw, p_kw, sorted_in):
+def _mc_eff_at_in(mct, mc_max_in_kw, p_kw, sorted_in):
     """Motor efficiency tabulated just below electrical input p_kw [kW] (index >= 1)."""
-    return mc_eff[max(1, _first_gt_in(mc_kw_in, min(mc_max_in_kw - _EPS_KW, p_kw), sorted_in) - 1)]
+    x = min(mc_max_in_kw - _EPS_KW, p_kw)
+    k = _first_gt_sorted(mct, MC_KW_IN, x) if sorted_in else _first_gt(mct, MC_KW_IN, x)
+    return mct[MC_EFF, max(1, k - 1)]
 
 
 @njit(cache=True)
@@ -289,47 +306,497 @@ def _achievable_speed(par, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
     return max(best_x, 0.0)
 
 
-@njit(cache=True)
-def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, rl):
-    """Drive one cycle once from ``init_soc``; fills the summary row ``s`` (and history if ``store``)."""
-    mass = par[P_MASS_KG]
-    fc_max = par[P_FC_MAX_KW]
-    mc_max = par[P_MC_MAX_KW]
-    ess_max_kw = par[P_ESS_MAX_KW]
-    ess_kwh = par[P_ESS_MAX_KWH]
-    min_soc = par[P_MIN_SOC]
-    max_soc = par[P_MAX_SOC]
-    trans_eff = par[P_TRANS_EFF]
-    sqrt_rte = math.sqrt(par[P_ESS_RTE])
+# ------------------------------------------------------------------ per-run constants
+#: scalar parameters and efficiency tables of one run, unpacked once before the time loop
+_Veh = namedtuple("_Veh", [
+    "mass", "fc_max", "mc_max", "ess_max_kw", "ess_kwh", "min_soc", "max_soc", "trans_eff",
+    "sqrt_rte", "h2fc", "no_elec_sys", "no_elec_aux", "stop_start", "ss_aux_batt", "ss_rte",
+    "ss_recharge_max", "ss_usable_kj", "hybrid_with_engine", "thermal", "max_fc_eff_kw",
+    "mc_max_in", "aux_kw_veh", "alt_eff", "accel_buf_mps", "mc_eff_last", "sorted_in",
+    "mc_kw_out_last", "mc_kw_in_last",
+    "trac_force", "max_trac_mps2", "high_acc_buf_frac", "fc_time_to_peak_s", "mc_time_to_peak_s",
+    "mc_peak_eff", "max_regen", "accel_buf_frac", "max_regen_kwh", "fc_on_speed_mps", "fc_on_kw",
+    "min_fc_time_on_s", "idle_fc_kw", "ess_dischg_frac", "ess_chg_frac",
+])
+
+
+@njit(cache=True, inline="always")
+def _vehicle_constants(par, mct):
+    """The run's scalar parameters as a :data:`_Veh` (loop invariants of the time loop).
+
+    Only scalars: a tuple holding arrays would be reference-counted at every phase call.
+    """
     h2fc = par[P_IS_H2FC] > 0.5
+    pt = int(par[P_PT_TYPE])
+    hybrid_with_engine = (pt == PT_HEV or pt == PT_PHEV) and not h2fc
+    sqrt_rte = math.sqrt(par[P_ESS_RTE])
     no_elec_sys = par[P_NO_ELEC_SYS] > 0.5
     no_elec_aux = par[P_NO_ELEC_AUX] > 0.5
     stop_start = par[P_STOP_START] > 0.5
     ss_aux_batt = par[P_SS_AUX_BATT] > 0.5
-    ss_rte = par[P_SS_BATT_RTE]
-    ss_recharge_max = par[P_SS_RECHARGE_MAX_KW]
-    ss_usable_kj = par[P_SS_USABLE_KJ]
-    ss_deficit_kj = 0.0  # electrical energy drawn from the 12 V battery and not yet returned [kJ]
-    pt = int(par[P_PT_TYPE])
-    hybrid_with_engine = (pt == PT_HEV or pt == PT_PHEV) and not h2fc
     thermal = par[P_THERMAL_ON] > 0.5
-    max_fc_eff_kw = par[P_MAX_FC_EFF_KW]
-    mc_max_in = par[P_MC_MAX_ELEC_IN_KW]
-    aux_kw_veh = par[P_AUX_KW]
-    alt_eff = par[P_ALT_EFF]
-    accel_buf_mps = par[P_ACCEL_BUF_SPEED_MPS]
-    fc_kw_out = fct[FC_KW_OUT]
-    fc_eff = fct[FC_EFF]
-    nfc = fc_eff.shape[0]
-    mc_kw_out = mct[MC_KW_OUT]
-    mc_kw_in = mct[MC_KW_IN]
-    mc_eff = mct[MC_EFF]
-    nmc = mc_eff.shape[0]
-    mc_eff_last = mc_eff[nmc - 1]
     sorted_in = par[P_MC_IN_MONOTONIC] > 0.5
-    mc_kw_out_last = mc_kw_out[nmc - 1]
-    trac_force = par[P_MAX_TRAC_FORCE_KN]
-    max_trac_mps2 = par[P_MAX_TRAC_MPS2]
+    nmc = mct.shape[1]
+    mc_eff_last = mct[MC_EFF, nmc - 1]
+    mc_kw_out_last = mct[MC_KW_OUT, nmc - 1]
+    mc_kw_in_last = mct[MC_KW_IN, nmc - 1]
+    return _Veh(
+        par[P_MASS_KG], par[P_FC_MAX_KW], par[P_MC_MAX_KW], par[P_ESS_MAX_KW], par[P_ESS_MAX_KWH],
+        par[P_MIN_SOC], par[P_MAX_SOC], par[P_TRANS_EFF], sqrt_rte, h2fc, no_elec_sys, no_elec_aux,
+        stop_start, ss_aux_batt, par[P_SS_BATT_RTE], par[P_SS_RECHARGE_MAX_KW], par[P_SS_USABLE_KJ],
+        hybrid_with_engine, thermal, par[P_MAX_FC_EFF_KW], par[P_MC_MAX_ELEC_IN_KW], par[P_AUX_KW],
+        par[P_ALT_EFF], par[P_ACCEL_BUF_SPEED_MPS], mc_eff_last, sorted_in, mc_kw_out_last,
+        mc_kw_in_last,
+        par[P_MAX_TRAC_FORCE_KN], par[P_MAX_TRAC_MPS2], par[P_HIGH_ACC_BUF_FRAC],
+        par[P_FC_TIME_TO_PEAK_S], par[P_MC_TIME_TO_PEAK_S], par[P_MC_PEAK_EFF], par[P_MAX_REGEN],
+        par[P_ACCEL_BUF_FRAC], par[P_MAX_REGEN_KWH], par[P_FC_ON_SPEED_MPS], par[P_FC_ON_KW],
+        par[P_MIN_FC_TIME_ON_S], par[P_IDLE_FC_KW], par[P_ESS_DISCHG_FRAC], par[P_ESS_CHG_FRAC],
+    )
+
+
+# ------------------------------------------------------------------ motor table look-ups
+@njit(cache=True, inline="always")
+def _mc_eff_for_out(veh, mct, p_kw):
+    """Motor efficiency [-] at mechanical output ``p_kw`` [kW]: the last table entry at rated
+    power, else the entry just below ``p_kw`` (FASTSim's look-up, repeated in every phase)."""
+    if p_kw == veh.mc_max:
+        return veh.mc_eff_last
+    return _mc_eff_at_out(mct, veh.mc_max, p_kw)
+
+
+@njit(cache=True, inline="always")
+def _mc_eff_for_in(veh, mct, p_kw):
+    """Motor efficiency [-] at electrical input ``p_kw`` [kW] (as :func:`_mc_eff_for_out`)."""
+    if p_kw == veh.mc_max_in:
+        return veh.mc_eff_last
+    return _mc_eff_at_in(mct, veh.mc_max_in, p_kw, veh.sorted_in)
+
+
+# ------------------------------------------------------------------ the phases of one step
+@njit(cache=True, inline="always")
+def set_misc_calcs(veh, th_state, th_par, dt, mps_prev, ambient_c, aux_extra_kw, soc_prev,
+                   high_acc_prev):
+    """Step phase (1), FASTSim ``set_misc_calcs``: aux load, SOC flags, traction-limited speed.
+
+    Returns the engine efficiency factor [-] of the thermal model, the aux load [kW] before and
+    after the alternator, the high-acceleration flag, the traction-limited speed [m/s] and
+    whether the cabin asks for the engine (thermal model).
+    """
+    eff_factor = 1.0
+    hvac_kw = 0.0
+    cabin_wants_engine = False
+    if veh.thermal:
+        eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, mps_prev, ambient_c)
+        # PHEV and HEV cabin heating from the engine (FASTSim Hot, report 3.3.3): the engine is
+        # forced on as by its minimum on-time, the motor taking up the difference
+        cabin_wants_engine = veh.hybrid_with_engine and th_state[ENGINE_ON_REQUEST] > 0.5
+    aux_total = veh.aux_kw_veh + aux_extra_kw + hvac_kw
+    aux = aux_total / veh.alt_eff if veh.no_elec_aux else aux_total
+    reached_buff = not (soc_prev < veh.min_soc + veh.high_acc_buf_frac)
+    high_acc = soc_prev < veh.min_soc or (high_acc_prev and not reached_buff)
+    max_trac_mps = mps_prev + veh.max_trac_mps2 * dt
+    return eff_factor, aux_total, aux, high_acc, max_trac_mps, cabin_wants_engine
+
+
+@njit(cache=True, inline="always")
+def set_comp_lims(veh, mct, dt, soc_prev, fc_prev, mc_prev, aux, high_acc, max_trac_mps):
+    """Step phase (2), FASTSim ``set_comp_lims``: component power limits of the step [kW].
+
+    Engine and motor transient ramps, battery discharge / charge limits from the SOC window,
+    motor electrical and mechanical limits, tyre traction; returns
+    ``(cur_max_fc, cur_ess_max_out, cur_max_ess_chg, cur_max_elec, mc_elec_in_lim,
+    cur_max_mc_out, cur_max_mc_elec_in, cur_max_mech_mc_in, cur_max_trans_out)``.
+    """
+    fc_max = veh.fc_max
+    mc_max = veh.mc_max
+    ess_kwh = veh.ess_kwh
+    ess_max_kw = veh.ess_max_kw
+    mc_max_in = veh.mc_max_in
+    cur_max_fc = min(fc_max, fc_prev + fc_max / veh.fc_time_to_peak_s * dt) if fc_max > 0 else 0.0
+    if ess_kwh == 0 or soc_prev < veh.min_soc:
+        ess_cap_dischg = 0.0
+    else:
+        ess_cap_dischg = ess_kwh * veh.sqrt_rte * S_PER_H * (soc_prev - veh.min_soc) / dt
+    cur_ess_max_out = min(ess_max_kw, ess_cap_dischg)
+    if ess_kwh == 0 or ess_max_kw == 0:
+        ess_cap_chg = 0.0
+    else:
+        ess_cap_chg = max((veh.max_soc - soc_prev) * ess_kwh / veh.sqrt_rte / (dt / S_PER_H), 0.0)
+    cur_max_ess_chg = min(ess_cap_chg, ess_max_kw)
+    cur_max_elec = cur_ess_max_out - aux
+    if veh.h2fc:
+        cur_max_elec += cur_max_fc
+    cur_max_avail_elec = min(cur_max_elec, mc_max_in)
+    if cur_max_elec > 0:
+        if cur_max_avail_elec == mc_max_in:
+            mc_elec_in_lim = min(veh.mc_kw_out_last, mc_max)
+        else:
+            j = _table_row(mct, MC_KW_IN, min(mc_max_in - _EPS_KW, cur_max_avail_elec), veh.sorted_in)
+            mc_elec_in_lim = min(mct[MC_KW_OUT, j], mc_max)
+    else:
+        mc_elec_in_lim = 0.0
+    if mc_max > 0:
+        mc_transi_lim = abs(mc_prev) + mc_max / veh.mc_time_to_peak_s * dt
+    else:
+        mc_transi_lim = 0.0
+    mc_prop = 0.0 if veh.stop_start else mc_max
+    cur_max_mc_out = max(min(mc_elec_in_lim, mc_transi_lim, mc_prop), -mc_max)
+    if cur_max_mc_out == 0:
+        cur_max_mc_elec_in = 0.0
+    else:
+        cur_max_mc_elec_in = cur_max_mc_out / _mc_eff_for_out(veh, mct, cur_max_mc_out)
+    if cur_max_ess_chg == 0:
+        cur_max_mech_mc_in = 0.0
+    else:
+        cur_max_mech_mc_in = min(mc_max, cur_max_ess_chg / _mc_eff_for_out(veh, mct, cur_max_ess_chg))
+    cur_max_trac_kw = veh.trac_force * max_trac_mps
+    if veh.no_elec_sys or veh.no_elec_aux or high_acc:
+        avail = cur_max_mc_out - aux
+    else:
+        avail = cur_max_mc_out - min(cur_max_elec, 0.0)
+    if not veh.h2fc:
+        avail += cur_max_fc
+    cur_max_trans_out = min(avail * veh.trans_eff, cur_max_trac_kw / veh.trans_eff)
+    return (cur_max_fc, cur_ess_max_out, cur_max_ess_chg, cur_max_elec, mc_elec_in_lim,
+            cur_max_mc_out, cur_max_mc_elec_in, cur_max_mech_mc_in, cur_max_trans_out)
+
+
+@njit(cache=True, inline="always")
+def set_power_calcs(rl, veh, par, mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+                    cur_max_trans_out, cur_max_fc, cur_max_mc_out):
+    """Step phase (3), FASTSim ``set_power_calcs``: road load at end speed ``mps`` [m/s] into ``rl``.
+
+    Returns whether the powertrain meets it, the transmission output and input [kW] and the
+    least motor power that helps the engine [kW].
+    """
+    _road_load(rl, par, mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in)
+    cyc_met = rl[_RL_TRANS_REQ] <= cur_max_trans_out
+    trans_out = rl[_RL_TRANS_REQ] if cyc_met else cur_max_trans_out
+    trans_in = trans_out / veh.trans_eff if trans_out > 0 else trans_out * veh.trans_eff
+    if cyc_met:
+        if veh.h2fc:
+            min_mc_2help_fc = max(trans_in, -cur_max_mech_mc_in)
+        else:
+            min_mc_2help_fc = max(trans_in - cur_max_fc, -cur_max_mech_mc_in)
+    else:
+        min_mc_2help_fc = max(cur_max_mc_out, -cur_max_mech_mc_in)
+    return cyc_met, trans_out, trans_in, min_mc_2help_fc
+
+
+@njit(cache=True, inline="always")
+def set_ach_speed(rl, veh, par, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+                  cur_max_trans_out, cur_max_fc, cur_max_mc_out):
+    """Step phase (4), FASTSim ``set_ach_speed``: after a trace miss, the speed [m/s] the
+    powertrain reaches (cubic power balance) and :func:`set_power_calcs` at that speed."""
+    mps_ach = _achievable_speed(par, mps_prev, dt, grade, rho, wind, cur_max_trans_out)
+    cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
+        rl, veh, par, mps_ach, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+        cur_max_trans_out, cur_max_fc, cur_max_mc_out)
+    return mps_ach, cyc_met, trans_out, trans_in, min_mc_2help_fc
+
+
+@njit(cache=True, inline="always")
+def set_hybrid_cont_calcs(veh, mct, dt, cyc_mps, soc_prev, cur_ess_max_out, cur_max_ess_chg, cur_max_mc_out,
+                          cur_max_elec, trans_out, trans_in, aux):
+    """Step phase (5a), FASTSim ``set_hybrid_cont_calcs``: regen / acceleration SOC buffers and
+    all-electric capability.
+
+    Returns ``(regen_buff_soc, accel_buff_soc, ess_regen_buff_dischg, max_ess_regen_buff_chg,
+    ess_accel_buff_chg, max_ess_accel_buff_dischg, ess_accel_regen_dischg,
+    mc_elec_in_for_max_fc_eff, can_all_elec)`` (SOC [-], powers [kW]).
+    """
+    ess_kwh = veh.ess_kwh
+    min_soc = veh.min_soc
+    max_soc = veh.max_soc
+    mc_max = veh.mc_max
+    max_fc_eff_kw = veh.max_fc_eff_kw
+    regen_buff_soc = 0.0
+    ess_regen_buff_dischg = 0.0
+    max_ess_regen_buff_chg = 0.0
+    accel_buff_soc = 0.0
+    ess_accel_buff_chg = 0.0
+    max_ess_accel_buff_dischg = 0.0
+    if not veh.no_elec_sys:
+        regen_buff_soc = max(
+            (ess_kwh * max_soc - 0.5 * veh.mass * cyc_mps ** 2 / W_PER_KW / S_PER_H
+             * veh.mc_peak_eff * veh.max_regen) / ess_kwh, min_soc)
+        ess_regen_buff_dischg = min(cur_ess_max_out, max(
+            0.0, (soc_prev - regen_buff_soc) * ess_kwh * S_PER_H / dt))
+        max_ess_regen_buff_chg = min(max(
+            0.0, (regen_buff_soc - soc_prev) * ess_kwh * S_PER_H / dt), cur_max_ess_chg)
+        accel_buff_soc = min(max(
+            (veh.accel_buf_mps ** 2 - cyc_mps ** 2) / veh.accel_buf_mps ** 2
+            * min(veh.accel_buf_frac * (max_soc - min_soc), veh.max_regen_kwh / ess_kwh)
+            + min_soc, min_soc), max_soc)
+        ess_accel_buff_chg = max(0.0, (accel_buff_soc - soc_prev) * ess_kwh * S_PER_H / dt)
+        max_ess_accel_buff_dischg = min(max(
+            0.0, (soc_prev - accel_buff_soc) * ess_kwh * S_PER_H / dt), cur_ess_max_out)
+    if regen_buff_soc < accel_buff_soc:
+        ess_accel_regen_dischg = max(min(
+            (soc_prev - (regen_buff_soc + accel_buff_soc) / 2.0) * ess_kwh * S_PER_H / dt,
+            cur_ess_max_out), -cur_max_ess_chg)
+    elif soc_prev > regen_buff_soc:
+        ess_accel_regen_dischg = max(min(ess_regen_buff_dischg, cur_ess_max_out), -cur_max_ess_chg)
+    elif soc_prev < accel_buff_soc:
+        ess_accel_regen_dischg = max(min(-ess_accel_buff_chg, cur_ess_max_out), -cur_max_ess_chg)
+    else:
+        ess_accel_regen_dischg = max(min(0.0, cur_ess_max_out), -cur_max_ess_chg)
+
+    # motor power that would move the engine to its most efficient point
+    fc_gap_fr_eff = abs(trans_out - max_fc_eff_kw)
+    if veh.no_elec_sys:
+        mc_elec_in_for_max_fc_eff = 0.0
+    elif trans_out < max_fc_eff_kw:
+        mc_elec_in_for_max_fc_eff = -fc_gap_fr_eff / _mc_eff_for_out(veh, mct, fc_gap_fr_eff)
+    else:
+        if fc_gap_fr_eff == mc_max:
+            mc_elec_in_for_max_fc_eff = veh.mc_kw_in_last
+        else:
+            j = _table_row(mct, MC_KW_OUT, min(mc_max - _EPS_KW, fc_gap_fr_eff), True)
+            mc_elec_in_for_max_fc_eff = mct[MC_KW_IN, j]
+
+    if veh.no_elec_sys or trans_in <= 0:
+        elec_kw_req_4ae = 0.0
+    else:
+        elec_kw_req_4ae = trans_in / _mc_eff_for_out(veh, mct, trans_in) + aux
+
+    can_all_elec = (accel_buff_soc < soc_prev and (trans_in - _ALL_ELEC_TOL) <= cur_max_mc_out
+                    and (elec_kw_req_4ae < cur_max_elec or veh.fc_max == 0))
+    if veh.fc_max != 0:
+        can_all_elec = (can_all_elec
+                        and cyc_mps * _MPH_PER_MPS - _ALL_ELEC_TOL
+                        <= veh.fc_on_speed_mps * _MPH_PER_MPS * (1.0 + _SPEED_THRESHOLD_REL_TOL)
+                        and elec_kw_req_4ae <= veh.fc_on_kw)
+    # (FASTSim's all-electric battery request, ess_ae_kw_out, only feeds roadway charging,
+    # which is not modelled; the battery output follows from the motor)
+    return (regen_buff_soc, accel_buff_soc, ess_regen_buff_dischg, max_ess_regen_buff_chg,
+            ess_accel_buff_chg, max_ess_accel_buff_dischg, ess_accel_regen_dischg,
+            mc_elec_in_for_max_fc_eff, can_all_elec)
+
+
+@njit(cache=True, inline="always")
+def set_fc_forced_state(veh, dt, fc_time_on_prev, cabin_wants_engine, can_all_elec, trans_in, accel_kw):
+    """Step phase (5b), FASTSim ``set_fc_forced_state``: engine forced on (minimum on-time or
+    cabin heat) and the motor power [kW] that puts the forced engine at its operating point."""
+    max_fc_eff_kw = veh.max_fc_eff_kw
+    fc_forced_on = (fc_time_on_prev > 0 and fc_time_on_prev < veh.min_fc_time_on_s - dt) or cabin_wants_engine
+    if not fc_forced_on or not can_all_elec:
+        mc_mech_4forced_fc = 0.0
+    elif trans_in < 0:
+        mc_mech_4forced_fc = trans_in
+    elif max_fc_eff_kw == trans_in:
+        mc_mech_4forced_fc = 0.0
+    elif veh.idle_fc_kw > trans_in and accel_kw >= 0:
+        mc_mech_4forced_fc = trans_in - veh.idle_fc_kw
+    elif max_fc_eff_kw > trans_in:
+        mc_mech_4forced_fc = 0.0
+    else:
+        mc_mech_4forced_fc = trans_in - max_fc_eff_kw
+    return fc_forced_on, mc_mech_4forced_fc
+
+
+@njit(cache=True, inline="always")
+def set_hybrid_cont_decisions(veh, mct, dt, trans_out, trans_in, aux, high_acc, cur_max_fc, cur_ess_max_out,
+                              cur_max_ess_chg, mc_elec_in_lim, cur_max_mc_elec_in, cur_max_mech_mc_in,
+                              min_mc_2help_fc, fc_forced_on, can_all_elec, mc_mech_4forced_fc,
+                              regen_buff_soc, accel_buff_soc, ess_regen_buff_dischg,
+                              max_ess_regen_buff_chg, ess_accel_buff_chg, max_ess_accel_buff_dischg,
+                              ess_accel_regen_dischg, mc_elec_in_for_max_fc_eff):
+    """Step phase (5c), FASTSim ``set_hybrid_cont_decisions``: motor output, motor electrical
+    input and battery output [kW] of the step (battery request when the engine is on first)."""
+    mc_max = veh.mc_max
+    mc_max_in = veh.mc_max_in
+    h2fc = veh.h2fc
+    if -mc_elec_in_for_max_fc_eff > 0:
+        ess_desired_4fc_eff = -mc_elec_in_for_max_fc_eff * veh.ess_dischg_frac
+    else:
+        ess_desired_4fc_eff = -mc_elec_in_for_max_fc_eff * veh.ess_chg_frac
+    ess_if_fc_cap = min(cur_ess_max_out, mc_max_in + aux, cur_max_mc_elec_in + aux)
+    if accel_buff_soc > regen_buff_soc:
+        ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, ess_accel_regen_dischg))
+    elif ess_regen_buff_dischg > 0:
+        ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, min(
+            ess_accel_regen_dischg, mc_elec_in_lim + aux, max(ess_regen_buff_dischg, ess_desired_4fc_eff))))
+    elif ess_accel_buff_chg > 0:
+        ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, max(
+            -max_ess_regen_buff_chg, min(-ess_accel_buff_chg, ess_desired_4fc_eff))))
+    elif ess_desired_4fc_eff > 0:
+        ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, min(
+            ess_desired_4fc_eff, max_ess_accel_buff_dischg)))
+    else:
+        ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, max(
+            ess_desired_4fc_eff, -max_ess_regen_buff_chg)))
+    mc_elec_in_if_fc_req = ess_if_fc_req - aux
+    if veh.no_elec_sys or mc_elec_in_if_fc_req == 0:
+        mc_if_fc_req = 0.0
+    elif mc_elec_in_if_fc_req > 0:
+        mc_if_fc_req = mc_elec_in_if_fc_req * _mc_eff_for_in(veh, mct, mc_elec_in_if_fc_req)
+    else:
+        mc_if_fc_req = mc_elec_in_if_fc_req / _mc_eff_for_in(veh, mct, -mc_elec_in_if_fc_req)
+
+    if mc_max == 0:
+        mc_out = 0.0
+    elif fc_forced_on and can_all_elec and veh.hybrid_with_engine:
+        mc_out = mc_mech_4forced_fc
+    elif trans_in <= 0:
+        if not h2fc and veh.fc_max > 0:
+            if can_all_elec:
+                mc_out = -min(cur_max_mech_mc_in, -trans_in)
+            else:
+                mc_out = min(-min(cur_max_mech_mc_in, -trans_in), max(-cur_max_fc, mc_if_fc_req))
+        else:
+            mc_out = min(-min(cur_max_mech_mc_in, -trans_in), -trans_in)
+    elif can_all_elec:
+        mc_out = trans_in
+    else:
+        mc_out = max(min_mc_2help_fc, mc_if_fc_req)
+
+    if mc_out == 0:
+        mc_elec_in = 0.0
+    elif mc_out < 0:
+        mc_elec_in = mc_out * _mc_eff_for_in(veh, mct, -mc_out)
+    else:
+        mc_elec_in = mc_out / _mc_eff_for_out(veh, mct, mc_out)
+
+    min_ess_2help_fc = mc_elec_in + aux - cur_max_fc
+    if veh.ess_max_kw == 0 or veh.ess_kwh == 0:
+        ess_out = 0.0
+    elif h2fc:
+        if trans_out >= 0:
+            ess_out = min(max(min_ess_2help_fc, ess_desired_4fc_eff, ess_accel_regen_dischg),
+                          cur_ess_max_out, mc_elec_in + aux)
+        else:
+            ess_out = mc_elec_in + aux
+    elif high_acc or veh.no_elec_aux:
+        ess_out = mc_elec_in
+    else:
+        ess_out = mc_elec_in + aux
+    return mc_out, mc_elec_in, ess_out
+
+
+@njit(cache=True, inline="always")
+def set_ess_energy(veh, dt, ess_cur_kwh, ess_out):
+    """Battery energy [kWh] and SOC [-] at the end of the step (round-trip loss split evenly)."""
+    if veh.no_elec_sys:
+        ess_cur_kwh = 0.0
+    elif ess_out < 0:
+        ess_cur_kwh = ess_cur_kwh - ess_out * dt / S_PER_H * veh.sqrt_rte
+    else:
+        ess_cur_kwh = ess_cur_kwh - ess_out * dt / S_PER_H / veh.sqrt_rte
+    soc = 0.0 if veh.ess_kwh == 0 else ess_cur_kwh / veh.ess_kwh
+    return ess_cur_kwh, soc
+
+
+@njit(cache=True, inline="always")
+def set_fc_power(veh, fct, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux, cur_max_fc, high_acc,
+                 eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj):
+    """Step phase (6), FASTSim ``set_fc_power``: engine output and fuel power [kW].
+
+    Also the engine's time on [s] and, for stop/start on the 12 V battery, the aux load
+    actually drawn [kW], the energy owed to that battery [kJ] and the charging loss [kW].
+    Returns ``(fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss)``.
+    """
+    fc_max = veh.fc_max
+    alt_eff = veh.alt_eff
+    if can_all_elec and not fc_forced_on:
+        fc_time_on = 0.0
+    else:
+        fc_time_on = fc_time_on_prev + dt
+
+    ss_loss = 0.0
+    if fc_max == 0:
+        fc_out = 0.0
+    elif veh.ss_aux_batt:
+        # stop/start on the 12 V battery (report 3.5): with no positive demand (standstill,
+        # deceleration) the engine is off or its fuel cut and the battery carries the aux load,
+        # unless its usable energy is spent; when the engine runs, the alternator returns the
+        # deficit (at most ss_recharge_max, stored at the round-trip efficiency)
+        if trans_in <= 0.0 and ss_deficit_kj + aux_total * dt <= veh.ss_usable_kj:
+            fc_out = 0.0
+            ss_deficit_kj += aux_total * dt
+            aux = aux_total  # drawn from the battery, no alternator loss
+        else:
+            p_chg = min(veh.ss_recharge_max, ss_deficit_kj / (veh.ss_rte * dt))
+            p_chg = max(0.0, min(p_chg, (cur_max_fc - max(0.0, trans_in) - aux) * alt_eff))
+            fc_out = min(cur_max_fc, max(0.0, trans_in + aux + p_chg / alt_eff))
+            ss_deficit_kj -= p_chg * veh.ss_rte * dt
+            ss_loss = p_chg / alt_eff - p_chg * veh.ss_rte
+    elif veh.h2fc:
+        fc_out = min(cur_max_fc, max(0.0, mc_elec_in + aux - ess_out))
+    elif veh.no_elec_sys or veh.no_elec_aux or high_acc:
+        fc_out = min(cur_max_fc, max(0.0, trans_in - mc_out + aux))
+    else:
+        fc_out = min(cur_max_fc, max(0.0, trans_in - mc_out))
+    if fc_out == 0:
+        fc_in = 0.0
+    else:
+        e = fct[FC_EFF, _table_row(fct, FC_KW_OUT, min(fc_out, fc_max), True)] * eff_factor
+        fc_in = fc_out / e if e != 0 else 0.0
+    return fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss
+
+
+@njit(cache=True, inline="always")
+def set_ess_loss(veh, ess_out, ss_loss):
+    """Battery loss power [kW] of the step (the 12 V battery's charging loss without a traction battery)."""
+    if veh.ess_max_kw == 0 or veh.ess_kwh == 0:
+        return ss_loss
+    if ess_out < 0:
+        return -ess_out - (-ess_out * veh.sqrt_rte)
+    return ess_out / veh.sqrt_rte - ess_out
+
+
+@njit(cache=True, inline="always")
+def add_step_totals(tot, rl, dt, fc_in, fc_out, trans_in, trans_out, mc_elec_in, mc_out, ess_loss, aux):
+    """Add the step's energies [kJ] to the run totals ``tot`` (layout ``T_*``)."""
+    tot[T_FUEL_KJ] += fc_in * dt
+    tot[T_DRAG_KJ] += rl[_RL_DRAG] * dt
+    tot[T_ASCENT_KJ] += rl[_RL_ASCENT] * dt
+    tot[T_ROLLING_KJ] += rl[_RL_RR] * dt
+    tot[T_BRAKE_KJ] += rl[_RL_FRIC] * dt
+    tot[T_TRANS_LOSS_KJ] += (trans_in - trans_out) * dt
+    tot[T_MC_LOSS_KJ] += (mc_elec_in - mc_out) * dt
+    tot[T_ESS_LOSS_KJ] += ess_loss * dt
+    tot[T_AUX_KJ] += aux * dt
+    tot[T_FC_LOSS_KJ] += (fc_in - fc_out) * dt
+
+
+@njit(cache=True, inline="always")
+def store_step(hist, k, rl, mps_ach, dist_m, fc_in, fc_out, ess_out, soc, mc_out, mc_elec_in, aux,
+               trans_in, trans_out, ess_loss, cyc_met):
+    """Write step ``k`` into the per-step history (layout ``H_*``)."""
+    hist[H_SPEED_MPS, k] = mps_ach
+    hist[H_DIST_M, k] = dist_m
+    hist[H_TRACTIVE_KW, k] = rl[_RL_DRAG] + rl[_RL_ACCEL] + rl[_RL_ASCENT]
+    hist[H_DRAG_KW, k] = rl[_RL_DRAG]
+    hist[H_ROLLING_KW, k] = rl[_RL_RR]
+    hist[H_INERTIAL_KW, k] = rl[_RL_ACCEL]
+    hist[H_ASCENT_KW, k] = rl[_RL_ASCENT]
+    hist[H_BRAKE_KW, k] = rl[_RL_FRIC]
+    hist[H_WHEEL_INERTIA_KW, k] = rl[_RL_TIRE]
+    hist[H_FUEL_KW, k] = fc_in
+    hist[H_FC_OUT_KW, k] = fc_out
+    hist[H_FC_ON, k] = 1.0 if fc_out > 0 else 0.0
+    hist[H_ESS_KW, k] = ess_out
+    hist[H_SOC, k] = soc
+    hist[H_MC_OUT_KW, k] = mc_out
+    hist[H_MC_ELEC_IN_KW, k] = mc_elec_in
+    hist[H_AUX_KW, k] = aux
+    hist[H_TRANS_IN_KW, k] = trans_in
+    hist[H_TRANS_OUT_KW, k] = trans_out
+    hist[H_ESS_LOSS_KW, k] = ess_loss
+    hist[H_REGEN_KW, k] = rl[_RL_REGEN]
+    hist[H_TRACE_MET, k] = 1.0 if cyc_met else 0.0
+
+
+@njit(cache=True)
+def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, rl):
+    """Drive one cycle once from ``init_soc``; fills the summary row ``s`` (and history if ``store``).
+
+    Each step runs FASTSim's phases in order (``set_misc_calcs`` ... ``set_fc_power``), then
+    the thermal model's update, the run totals and the history.
+    """
+    veh = _vehicle_constants(par, mct)
+    ess_kwh = veh.ess_kwh
     th_state = th_init.copy()
 
     mps_prev = inp[IN_SPEED_MPS, i0]
@@ -339,7 +806,8 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
     mc_prev = 0.0
     high_acc_prev = False
     fc_time_on_prev = 0.0
-    acc = np.zeros(12)  # energy accumulators [kJ]: see the end of the loop
+    ss_deficit_kj = 0.0  # electrical energy drawn from the 12 V battery and not yet returned [kJ]
+    tot = np.zeros(N_TOT)  # energy totals of the run [kJ], layout T_*
     dist_m = 0.0
     trace_miss = 0.0
     if store:
@@ -348,7 +816,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         hist[H_SPEED_MPS, i0] = mps_prev
         hist[H_SOC, i0] = init_soc
         hist[H_TRACE_MET, i0] = 1.0
-        if thermal:
+        if veh.thermal:
             for c in range(N_STATE):
                 th_hist[c, i0] = th_state[c]
 
@@ -360,344 +828,50 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         rho = inp[IN_AIR_DENSITY, k]
         wind = inp[IN_HEADWIND_MPS, k]
 
-        # ---------------- (1) misc: aux load, SOC flags, traction limit
-        eff_factor = 1.0
-        hvac_kw = 0.0
-        cabin_wants_engine = False
-        if thermal:
-            eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, mps_prev, inp[IN_AMBIENT_C, k])
-            # PHEV and HEV cabin heating from the engine (FASTSim Hot, report 3.3.3): the engine is
-            # forced on as by its minimum on-time, the motor taking up the difference (state 2-6 below)
-            cabin_wants_engine = hybrid_with_engine and th_state[ENGINE_ON_REQUEST] > 0.5
-        aux_total = aux_kw_veh + inp[IN_AUX_EXTRA_KW, k] + hvac_kw
-        aux = aux_total / alt_eff if no_elec_aux else aux_total
-        reached_buff = not (soc_prev < min_soc + par[P_HIGH_ACC_BUF_FRAC])
-        high_acc = soc_prev < min_soc or (high_acc_prev and not reached_buff)
-        max_trac_mps = mps_prev + max_trac_mps2 * dt
-
-        # ---------------- (2) component limits
-        cur_max_fc = min(fc_max, fc_prev + fc_max / par[P_FC_TIME_TO_PEAK_S] * dt) if fc_max > 0 else 0.0
-        if ess_kwh == 0 or soc_prev < min_soc:
-            ess_cap_dischg = 0.0
-        else:
-            ess_cap_dischg = ess_kwh * sqrt_rte * S_PER_H * (soc_prev - min_soc) / dt
-        cur_ess_max_out = min(ess_max_kw, ess_cap_dischg)
-        if ess_kwh == 0 or ess_max_kw == 0:
-            ess_cap_chg = 0.0
-        else:
-            ess_cap_chg = max((max_soc - soc_prev) * ess_kwh / sqrt_rte / (dt / S_PER_H), 0.0)
-        cur_max_ess_chg = min(ess_cap_chg, ess_max_kw)
-        cur_max_elec = cur_ess_max_out - aux
-        if h2fc:
-            cur_max_elec += cur_max_fc
-        cur_max_avail_elec = min(cur_max_elec, mc_max_in)
-        if cur_max_elec > 0:
-            if cur_max_avail_elec == mc_max_in:
-                mc_elec_in_lim = min(mc_kw_out_last, mc_max)
-            else:
-                j = _wrap(_first_gt_in(mc_kw_in, min(mc_max_in - _EPS_KW, cur_max_avail_elec), sorted_in) - 1, nmc)
-                mc_elec_in_lim = min(mc_kw_out[j], mc_max)
-        else:
-            mc_elec_in_lim = 0.0
-        if mc_max > 0:
-            mc_transi_lim = abs(mc_prev) + mc_max / par[P_MC_TIME_TO_PEAK_S] * dt
-        else:
-            mc_transi_lim = 0.0
-        mc_prop = 0.0 if stop_start else mc_max
-        cur_max_mc_out = max(min(mc_elec_in_lim, mc_transi_lim, mc_prop), -mc_max)
-        if cur_max_mc_out == 0:
-            cur_max_mc_elec_in = 0.0
-        elif cur_max_mc_out == mc_max:
-            cur_max_mc_elec_in = cur_max_mc_out / mc_eff_last
-        else:
-            cur_max_mc_elec_in = cur_max_mc_out / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, cur_max_mc_out)
-        if cur_max_ess_chg == 0:
-            cur_max_mech_mc_in = 0.0
-        elif mc_max == cur_max_ess_chg:
-            cur_max_mech_mc_in = min(mc_max, cur_max_ess_chg / mc_eff_last)
-        else:
-            cur_max_mech_mc_in = min(
-                mc_max, cur_max_ess_chg / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, cur_max_ess_chg))
-        cur_max_trac_kw = trac_force * max_trac_mps
-        if no_elec_sys or no_elec_aux or high_acc:
-            avail = cur_max_mc_out - aux
-        else:
-            avail = cur_max_mc_out - min(cur_max_elec, 0.0)
-        if not h2fc:
-            avail += cur_max_fc
-        cur_max_trans_out = min(avail * trans_eff, cur_max_trac_kw / trans_eff)
-
-        # ---------------- (3) power to follow the trace
-        _road_load(rl, par, cyc_mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in)
+        eff_factor, aux_total, aux, high_acc, max_trac_mps, cabin_wants_engine = set_misc_calcs(
+            veh, th_state, th_par, dt, mps_prev, inp[IN_AMBIENT_C, k], inp[IN_AUX_EXTRA_KW, k],
+            soc_prev, high_acc_prev)
+        (cur_max_fc, cur_ess_max_out, cur_max_ess_chg, cur_max_elec, mc_elec_in_lim, cur_max_mc_out,
+         cur_max_mc_elec_in, cur_max_mech_mc_in, cur_max_trans_out) = set_comp_lims(
+            veh, mct, dt, soc_prev, fc_prev, mc_prev, aux, high_acc, max_trac_mps)
         mps_ach = cyc_mps
-        cyc_met = rl[_RL_TRANS_REQ] <= cur_max_trans_out
+        cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
+            rl, veh, par, cyc_mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+            cur_max_trans_out, cur_max_fc, cur_max_mc_out)
         if not cyc_met:
-            # ------------ (4) trace miss: the speed the powertrain can reach
-            mps_ach = _achievable_speed(par, mps_prev, dt, grade, rho, wind, cur_max_trans_out)
-            _road_load(rl, par, mps_ach, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in)
-            cyc_met = rl[_RL_TRANS_REQ] <= cur_max_trans_out
-        trans_out = rl[_RL_TRANS_REQ] if cyc_met else cur_max_trans_out
-        trans_in = trans_out / trans_eff if trans_out > 0 else trans_out * trans_eff
-        if cyc_met:
-            if h2fc:
-                min_mc_2help_fc = max(trans_in, -cur_max_mech_mc_in)
-            else:
-                min_mc_2help_fc = max(trans_in - cur_max_fc, -cur_max_mech_mc_in)
-        else:
-            min_mc_2help_fc = max(cur_max_mc_out, -cur_max_mech_mc_in)
-
-        # ---------------- (5) hybrid control
-        regen_buff_soc = 0.0
-        ess_regen_buff_dischg = 0.0
-        max_ess_regen_buff_chg = 0.0
-        accel_buff_soc = 0.0
-        ess_accel_buff_chg = 0.0
-        max_ess_accel_buff_dischg = 0.0
-        if not no_elec_sys:
-            regen_buff_soc = max(
-                (ess_kwh * max_soc - 0.5 * mass * cyc_mps ** 2 / W_PER_KW / S_PER_H
-                 * par[P_MC_PEAK_EFF] * par[P_MAX_REGEN]) / ess_kwh, min_soc)
-            ess_regen_buff_dischg = min(cur_ess_max_out, max(
-                0.0, (soc_prev - regen_buff_soc) * ess_kwh * S_PER_H / dt))
-            max_ess_regen_buff_chg = min(max(
-                0.0, (regen_buff_soc - soc_prev) * ess_kwh * S_PER_H / dt), cur_max_ess_chg)
-            accel_buff_soc = min(max(
-                (accel_buf_mps ** 2 - cyc_mps ** 2) / accel_buf_mps ** 2
-                * min(par[P_ACCEL_BUF_FRAC] * (max_soc - min_soc), par[P_MAX_REGEN_KWH] / ess_kwh)
-                + min_soc, min_soc), max_soc)
-            ess_accel_buff_chg = max(0.0, (accel_buff_soc - soc_prev) * ess_kwh * S_PER_H / dt)
-            max_ess_accel_buff_dischg = min(max(
-                0.0, (soc_prev - accel_buff_soc) * ess_kwh * S_PER_H / dt), cur_ess_max_out)
-        if regen_buff_soc < accel_buff_soc:
-            ess_accel_regen_dischg = max(min(
-                (soc_prev - (regen_buff_soc + accel_buff_soc) / 2.0) * ess_kwh * S_PER_H / dt,
-                cur_ess_max_out), -cur_max_ess_chg)
-        elif soc_prev > regen_buff_soc:
-            ess_accel_regen_dischg = max(min(ess_regen_buff_dischg, cur_ess_max_out), -cur_max_ess_chg)
-        elif soc_prev < accel_buff_soc:
-            ess_accel_regen_dischg = max(min(-ess_accel_buff_chg, cur_ess_max_out), -cur_max_ess_chg)
-        else:
-            ess_accel_regen_dischg = max(min(0.0, cur_ess_max_out), -cur_max_ess_chg)
-
-        fc_gap_fr_eff = abs(trans_out - max_fc_eff_kw)
-        if no_elec_sys:
-            mc_elec_in_for_max_fc_eff = 0.0
-        elif trans_out < max_fc_eff_kw:
-            if fc_gap_fr_eff == mc_max:
-                mc_elec_in_for_max_fc_eff = -fc_gap_fr_eff / mc_eff_last
-            else:
-                mc_elec_in_for_max_fc_eff = -fc_gap_fr_eff / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, fc_gap_fr_eff)
-        else:
-            if fc_gap_fr_eff == mc_max:
-                mc_elec_in_for_max_fc_eff = mc_kw_in[nmc - 1]
-            else:
-                j = _wrap(_first_gt_sorted(mc_kw_out, min(mc_max - _EPS_KW, fc_gap_fr_eff)) - 1, nmc)
-                mc_elec_in_for_max_fc_eff = mc_kw_in[j]
-
-        if no_elec_sys or trans_in <= 0:
-            elec_kw_req_4ae = 0.0
-        elif trans_in == mc_max:
-            elec_kw_req_4ae = trans_in / mc_eff_last + aux
-        else:
-            elec_kw_req_4ae = trans_in / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, trans_in) + aux
-
-        prev_fc_time_on = fc_time_on_prev
-        can_all_elec = (accel_buff_soc < soc_prev and (trans_in - _ALL_ELEC_TOL) <= cur_max_mc_out
-                        and (elec_kw_req_4ae < cur_max_elec or fc_max == 0))
-        if fc_max != 0:
-            can_all_elec = (can_all_elec
-                            and cyc_mps * _MPH_PER_MPS - _ALL_ELEC_TOL
-                            <= par[P_FC_ON_SPEED_MPS] * _MPH_PER_MPS * (1.0 + _SPEED_THRESHOLD_REL_TOL)
-                            and elec_kw_req_4ae <= par[P_FC_ON_KW])
-
-        # (FASTSim's all-electric battery request, ess_ae_kw_out, only feeds roadway charging,
-        # which is not modelled; the battery output follows from the motor below)
-
-        # engine forced on (minimum on-time) and its operating point
-        fc_forced_on = (prev_fc_time_on > 0 and prev_fc_time_on < par[P_MIN_FC_TIME_ON_S] - dt) or cabin_wants_engine
-        if not fc_forced_on or not can_all_elec:
-            mc_mech_4forced_fc = 0.0
-        elif trans_in < 0:
-            mc_mech_4forced_fc = trans_in
-        elif max_fc_eff_kw == trans_in:
-            mc_mech_4forced_fc = 0.0
-        elif par[P_IDLE_FC_KW] > trans_in and rl[_RL_ACCEL] >= 0:
-            mc_mech_4forced_fc = trans_in - par[P_IDLE_FC_KW]
-        elif max_fc_eff_kw > trans_in:
-            mc_mech_4forced_fc = 0.0
-        else:
-            mc_mech_4forced_fc = trans_in - max_fc_eff_kw
-
-        # battery request when the engine is on
-        if -mc_elec_in_for_max_fc_eff > 0:
-            ess_desired_4fc_eff = -mc_elec_in_for_max_fc_eff * par[P_ESS_DISCHG_FRAC]
-        else:
-            ess_desired_4fc_eff = -mc_elec_in_for_max_fc_eff * par[P_ESS_CHG_FRAC]
-        ess_if_fc_cap = min(cur_ess_max_out, mc_max_in + aux, cur_max_mc_elec_in + aux)
-        if accel_buff_soc > regen_buff_soc:
-            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, ess_accel_regen_dischg))
-        elif ess_regen_buff_dischg > 0:
-            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, min(
-                ess_accel_regen_dischg, mc_elec_in_lim + aux, max(ess_regen_buff_dischg, ess_desired_4fc_eff))))
-        elif ess_accel_buff_chg > 0:
-            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, max(
-                -max_ess_regen_buff_chg, min(-ess_accel_buff_chg, ess_desired_4fc_eff))))
-        elif ess_desired_4fc_eff > 0:
-            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, min(
-                ess_desired_4fc_eff, max_ess_accel_buff_dischg)))
-        else:
-            ess_if_fc_req = min(ess_if_fc_cap, max(-cur_max_ess_chg, max(
-                ess_desired_4fc_eff, -max_ess_regen_buff_chg)))
-        mc_elec_in_if_fc_req = ess_if_fc_req - aux
-        if no_elec_sys or mc_elec_in_if_fc_req == 0:
-            mc_if_fc_req = 0.0
-        elif mc_elec_in_if_fc_req > 0:
-            if mc_elec_in_if_fc_req == mc_max_in:
-                mc_if_fc_req = mc_elec_in_if_fc_req * mc_eff_last
-            else:
-                mc_if_fc_req = mc_elec_in_if_fc_req * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, mc_elec_in_if_fc_req, sorted_in)
-        else:
-            if -mc_elec_in_if_fc_req == mc_max_in:
-                mc_if_fc_req = mc_elec_in_if_fc_req / mc_eff_last
-            else:
-                mc_if_fc_req = mc_elec_in_if_fc_req / _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_elec_in_if_fc_req, sorted_in)
-
-        # ---------------- (6) motor, battery, engine
-        if mc_max == 0:
-            mc_out = 0.0
-        elif fc_forced_on and can_all_elec and hybrid_with_engine:
-            mc_out = mc_mech_4forced_fc
-        elif trans_in <= 0:
-            if not h2fc and fc_max > 0:
-                if can_all_elec:
-                    mc_out = -min(cur_max_mech_mc_in, -trans_in)
-                else:
-                    mc_out = min(-min(cur_max_mech_mc_in, -trans_in), max(-cur_max_fc, mc_if_fc_req))
-            else:
-                mc_out = min(-min(cur_max_mech_mc_in, -trans_in), -trans_in)
-        elif can_all_elec:
-            mc_out = trans_in
-        else:
-            mc_out = max(min_mc_2help_fc, mc_if_fc_req)
-
-        if mc_out == 0:
-            mc_elec_in = 0.0
-        elif mc_out < 0:
-            if -mc_out == mc_max_in:
-                mc_elec_in = mc_out * mc_eff_last
-            else:
-                mc_elec_in = mc_out * _mc_eff_at_in(mc_kw_in, mc_eff, mc_max_in, -mc_out, sorted_in)
-        elif mc_max == mc_out:
-            mc_elec_in = mc_out / mc_eff_last
-        else:
-            mc_elec_in = mc_out / _mc_eff_at_out(mc_kw_out, mc_eff, mc_max, mc_out)
-
-        min_ess_2help_fc = mc_elec_in + aux - cur_max_fc
-        if ess_max_kw == 0 or ess_kwh == 0:
-            ess_out = 0.0
-        elif h2fc:
-            if trans_out >= 0:
-                ess_out = min(max(min_ess_2help_fc, ess_desired_4fc_eff, ess_accel_regen_dischg),
-                              cur_ess_max_out, mc_elec_in + aux)
-            else:
-                ess_out = mc_elec_in + aux
-        elif high_acc or no_elec_aux:
-            ess_out = mc_elec_in
-        else:
-            ess_out = mc_elec_in + aux
-
-        if no_elec_sys:
-            ess_cur_kwh = 0.0
-        elif ess_out < 0:
-            ess_cur_kwh = ess_cur_kwh - ess_out * dt / S_PER_H * sqrt_rte
-        else:
-            ess_cur_kwh = ess_cur_kwh - ess_out * dt / S_PER_H / sqrt_rte
-        soc = 0.0 if ess_kwh == 0 else ess_cur_kwh / ess_kwh
-
-        if can_all_elec and not fc_forced_on:
-            fc_time_on = 0.0
-        else:
-            fc_time_on = fc_time_on_prev + dt
-
-        ss_loss = 0.0
-        if fc_max == 0:
-            fc_out = 0.0
-        elif ss_aux_batt:
-            # stop/start on the 12 V battery (report 3.5): with no positive demand (standstill,
-            # deceleration) the engine is off or its fuel cut and the battery carries the aux load,
-            # unless its usable energy is spent; when the engine runs, the alternator returns the
-            # deficit (at most ss_recharge_max, stored at the round-trip efficiency)
-            if trans_in <= 0.0 and ss_deficit_kj + aux_total * dt <= ss_usable_kj:
-                fc_out = 0.0
-                ss_deficit_kj += aux_total * dt
-                aux = aux_total  # drawn from the battery, no alternator loss
-            else:
-                p_chg = min(ss_recharge_max, ss_deficit_kj / (ss_rte * dt))
-                p_chg = max(0.0, min(p_chg, (cur_max_fc - max(0.0, trans_in) - aux) * alt_eff))
-                fc_out = min(cur_max_fc, max(0.0, trans_in + aux + p_chg / alt_eff))
-                ss_deficit_kj -= p_chg * ss_rte * dt
-                ss_loss = p_chg / alt_eff - p_chg * ss_rte
-        elif h2fc:
-            fc_out = min(cur_max_fc, max(0.0, mc_elec_in + aux - ess_out))
-        elif no_elec_sys or no_elec_aux or high_acc:
-            fc_out = min(cur_max_fc, max(0.0, trans_in - mc_out + aux))
-        else:
-            fc_out = min(cur_max_fc, max(0.0, trans_in - mc_out))
-        if fc_out == 0:
-            fc_in = 0.0
-        else:
-            e = fc_eff[_wrap(_first_gt_sorted(fc_kw_out, min(fc_out, fc_max)) - 1, nfc)] * eff_factor
-            fc_in = fc_out / e if e != 0 else 0.0
-
-        if ess_max_kw == 0 or ess_kwh == 0:
-            ess_loss = ss_loss
-        elif ess_out < 0:
-            ess_loss = -ess_out - (-ess_out * sqrt_rte)
-        else:
-            ess_loss = ess_out / sqrt_rte - ess_out
-
-        if thermal:
-            thermal_update(th_state, th_par, dt, mps_ach, inp[IN_AMBIENT_C, k], fc_in, fc_out, fc_max,
+            mps_ach, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_ach_speed(
+                rl, veh, par, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+                cur_max_trans_out, cur_max_fc, cur_max_mc_out)
+        (regen_buff_soc, accel_buff_soc, ess_regen_buff_dischg, max_ess_regen_buff_chg, ess_accel_buff_chg,
+         max_ess_accel_buff_dischg, ess_accel_regen_dischg, mc_elec_in_for_max_fc_eff,
+         can_all_elec) = set_hybrid_cont_calcs(
+            veh, mct, dt, cyc_mps, soc_prev, cur_ess_max_out, cur_max_ess_chg, cur_max_mc_out, cur_max_elec,
+            trans_out, trans_in, aux)
+        fc_forced_on, mc_mech_4forced_fc = set_fc_forced_state(
+            veh, dt, fc_time_on_prev, cabin_wants_engine, can_all_elec, trans_in, rl[_RL_ACCEL])
+        mc_out, mc_elec_in, ess_out = set_hybrid_cont_decisions(
+            veh, mct, dt, trans_out, trans_in, aux, high_acc, cur_max_fc, cur_ess_max_out, cur_max_ess_chg,
+            mc_elec_in_lim, cur_max_mc_elec_in, cur_max_mech_mc_in, min_mc_2help_fc, fc_forced_on,
+            can_all_elec, mc_mech_4forced_fc, regen_buff_soc, accel_buff_soc, ess_regen_buff_dischg,
+            max_ess_regen_buff_chg, ess_accel_buff_chg, max_ess_accel_buff_dischg, ess_accel_regen_dischg,
+            mc_elec_in_for_max_fc_eff)
+        ess_cur_kwh, soc = set_ess_energy(veh, dt, ess_cur_kwh, ess_out)
+        fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss = set_fc_power(
+            veh, fct, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux, cur_max_fc, high_acc,
+            eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj)
+        ess_loss = set_ess_loss(veh, ess_out, ss_loss)
+        if veh.thermal:
+            thermal_update(th_state, th_par, dt, mps_ach, inp[IN_AMBIENT_C, k], fc_in, fc_out, veh.fc_max,
                            ess_loss, mc_elec_in - mc_out)
 
-        # ---------------- bookkeeping
         step_m = mps_ach * dt  # FASTSim's distance: end-of-step speed x dt
         dist_m += step_m
         trace_miss = max(trace_miss, abs(mps_ach - cyc_mps))
-        acc[0] += fc_in * dt
-        acc[1] += rl[_RL_DRAG] * dt
-        acc[2] += rl[_RL_ASCENT] * dt
-        acc[3] += rl[_RL_RR] * dt
-        acc[4] += rl[_RL_FRIC] * dt
-        acc[5] += (trans_in - trans_out) * dt
-        acc[6] += (mc_elec_in - mc_out) * dt
-        acc[7] += ess_loss * dt
-        acc[8] += aux * dt
-        acc[9] += (fc_in - fc_out) * dt
+        add_step_totals(tot, rl, dt, fc_in, fc_out, trans_in, trans_out, mc_elec_in, mc_out, ess_loss, aux)
         if store:
-            hist[H_SPEED_MPS, k] = mps_ach
-            hist[H_DIST_M, k] = dist_m
-            hist[H_TRACTIVE_KW, k] = rl[_RL_DRAG] + rl[_RL_ACCEL] + rl[_RL_ASCENT]
-            hist[H_DRAG_KW, k] = rl[_RL_DRAG]
-            hist[H_ROLLING_KW, k] = rl[_RL_RR]
-            hist[H_INERTIAL_KW, k] = rl[_RL_ACCEL]
-            hist[H_ASCENT_KW, k] = rl[_RL_ASCENT]
-            hist[H_BRAKE_KW, k] = rl[_RL_FRIC]
-            hist[H_WHEEL_INERTIA_KW, k] = rl[_RL_TIRE]
-            hist[H_FUEL_KW, k] = fc_in
-            hist[H_FC_OUT_KW, k] = fc_out
-            hist[H_FC_ON, k] = 1.0 if fc_out > 0 else 0.0
-            hist[H_ESS_KW, k] = ess_out
-            hist[H_SOC, k] = soc
-            hist[H_MC_OUT_KW, k] = mc_out
-            hist[H_MC_ELEC_IN_KW, k] = mc_elec_in
-            hist[H_AUX_KW, k] = aux
-            hist[H_TRANS_IN_KW, k] = trans_in
-            hist[H_TRANS_OUT_KW, k] = trans_out
-            hist[H_ESS_LOSS_KW, k] = ess_loss
-            hist[H_REGEN_KW, k] = rl[_RL_REGEN]
-            hist[H_TRACE_MET, k] = 1.0 if cyc_met else 0.0
-            if thermal:
+            store_step(hist, k, rl, mps_ach, dist_m, fc_in, fc_out, ess_out, soc, mc_out, mc_elec_in, aux,
+                       trans_in, trans_out, ess_loss, cyc_met)
+            if veh.thermal:
                 for c in range(N_STATE):
                     th_hist[c, k] = th_state[c]
 
@@ -708,24 +882,24 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         high_acc_prev = high_acc
         fc_time_on_prev = fc_time_on
 
-    s[S_FUEL_KJ] = acc[0]
+    s[S_FUEL_KJ] = tot[T_FUEL_KJ]
     s[S_DIST_M] = dist_m
     s[S_SOC_INIT] = init_soc
     s[S_SOC_FINAL] = soc_prev
     s[S_TRACE_MISS_MPS] = trace_miss
     # net battery energy drawn: the traction battery, or the 12 V battery of stop/start
     s[S_ESS_DISCHG_KJ] = -(soc_prev - init_soc) * ess_kwh * S_PER_H + ss_deficit_kj
-    s[S_DRAG_KJ] = acc[1]
-    s[S_ASCENT_KJ] = acc[2]
-    s[S_ROLLING_KJ] = acc[3]
-    s[S_BRAKE_KJ] = acc[4]
-    s[S_TRANS_LOSS_KJ] = acc[5]
-    s[S_MC_LOSS_KJ] = acc[6]
-    s[S_ESS_LOSS_KJ] = acc[7]
-    s[S_AUX_KJ] = acc[8]
-    s[S_FC_LOSS_KJ] = acc[9]
+    s[S_DRAG_KJ] = tot[T_DRAG_KJ]
+    s[S_ASCENT_KJ] = tot[T_ASCENT_KJ]
+    s[S_ROLLING_KJ] = tot[T_ROLLING_KJ]
+    s[S_BRAKE_KJ] = tot[T_BRAKE_KJ]
+    s[S_TRANS_LOSS_KJ] = tot[T_TRANS_LOSS_KJ]
+    s[S_MC_LOSS_KJ] = tot[T_MC_LOSS_KJ]
+    s[S_ESS_LOSS_KJ] = tot[T_ESS_LOSS_KJ]
+    s[S_AUX_KJ] = tot[T_AUX_KJ]
+    s[S_FC_LOSS_KJ] = tot[T_FC_LOSS_KJ]
     v0 = inp[IN_SPEED_MPS, i0]
-    s[S_KE_KJ] = 0.5 * mass * (v0 * v0 - mps_prev * mps_prev) * _KW_PER_W
+    s[S_KE_KJ] = 0.5 * veh.mass * (v0 * v0 - mps_prev * mps_prev) * _KW_PER_W
 
 
 @njit(cache=True)

@@ -153,3 +153,16 @@ S_FC_LOSS_KJ = 14
 S_KE_KJ = 15
 S_SOC_ITERATIONS = 16
 N_SUMM = 17
+
+# --- energy totals of a run, summed step by step inside the kernel [kJ] (copied into S_*)
+T_FUEL_KJ = 0
+T_DRAG_KJ = 1
+T_ASCENT_KJ = 2
+T_ROLLING_KJ = 3
+T_BRAKE_KJ = 4
+T_TRANS_LOSS_KJ = 5
+T_MC_LOSS_KJ = 6
+T_ESS_LOSS_KJ = 7
+T_AUX_KJ = 8
+T_FC_LOSS_KJ = 9
+N_TOT = 10
