@@ -91,7 +91,7 @@ class SimResult:
             "trace_miss_mps": float(s[L.S_TRACE_MISS_MPS]),
             "soc_iterations": int(s[L.S_SOC_ITERATIONS]),
             "mass_kg": comp.vehicle_mass_kg(veh) + self.conditions.added_mass_kg,
-            # conditions of the run (issue 4: the summary states ambient and initial temperatures)
+            # conditions of the run: ambient and initial temperatures, so a summary says what it was run at
             "thermal": bool(self.conditions.thermal),
             "ambient_temp_c": float(np.mean(self.conditions.ambient_temp_c)),
             "init_temp_c": (None if self.conditions.init_temp_c is None

@@ -1,6 +1,6 @@
 """Per-step thermal hook called by the engine kernel (numba-compiled).
 
-CONTRACT between the engine kernel and the thermal models (see docs/architecture.md).
+Interface between the engine kernel and the thermal models (see docs/architecture.md).
 The kernel keeps a float64 state vector ``state`` (layout below, ``N_STATE`` long) and a float64
 parameter vector ``params`` (layout ``P_*`` owned by :mod:`fastsim_panel.thermal.params`), built by
 ``fastsim_panel.thermal.initial_state(vehicle, conditions)`` and
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from fastsim_panel.thermal.layout import (  # noqa: F401  (re-exported contract names)
+from fastsim_panel.thermal.layout import (  # noqa: F401  (re-exported state layout)
     BATTERY_TEMP_C,
     CABIN_TEMP_C,
     CATALYST_TEMP_C,
@@ -62,7 +62,7 @@ def thermal_demand(state, params, dt_s, speed_mps, ambient_temp_c):
     params : ndarray of float64
         Packed parameters (``pack_params``).
     dt_s : float
-        Step length [s] (unused by the demand; kept for the contract).
+        Step length [s] (unused by the demand; kept for a uniform call signature).
     speed_mps : float
         Vehicle speed at the start of the step [m/s] (convection, eq. 10).
     ambient_temp_c : float
@@ -97,7 +97,7 @@ def thermal_update(state, params, dt_s, speed_mps, ambient_temp_c, fc_fuel_kw, f
         Engine fuel power and shaft output [kW] of the step (0 when off).
     fc_max_kw : float
         Engine rated power [kW] (unused: eq. 18's output fraction enters through the kernel's
-        map; kept for the contract).
+        map; kept for a uniform call signature).
     ess_loss_kw, mc_loss_kw : float
         Battery and motor/inverter loss powers [kW].
     """
