@@ -155,9 +155,6 @@ from .layout import (
     T_TRANS_LOSS_KJ,
 )
 
-# scratch slots of the road-load solution (``rl``)
-_RL_DRAG, _RL_ACCEL, _RL_ASCENT, _RL_RR, _RL_TIRE, _RL_WHL, _RL_REGEN, _RL_FRIC, _RL_TRANS_REQ = range(9)
-_N_RL = 9
 _KW_PER_W = 1.0 / W_PER_KW
 _MPH_PER_MPS = 1.0 / MPS_PER_MPH
 _EPS_KW = 0.01  # FASTSim's margin below rated power in table look-ups [kW]
@@ -221,44 +218,42 @@ def _mc_eff_at_in(mct, mc_max_in_kw, p_kw, sorted_in):
     return mct[MC_EFF, max(1, k - 1)]
 
 
-@njit(cache=True)
-def _road_load(rl, par, mps, mps_prev, cyc_mps, dt, grade, rho, wind, max_mech_mc_in_kw):
-    """Wheel power balance over one step ending at speed ``mps`` [m/s], written into ``rl`` [kW].
+#: road load of one step [kW] (:func:`_road_load`)
+_RoadLoad = namedtuple("_RoadLoad", [
+    "drag", "accel", "ascent", "rr", "tire", "whl", "regen", "fric", "trans_req",
+])
+
+
+@njit(cache=True, inline="always")
+def _road_load(veh, mps, mps_prev, cyc_mps, dt, grade, rho, wind, max_mech_mc_in_kw):
+    """Wheel power balance [kW] over one step ending at speed ``mps`` [m/s], as a :data:`_RoadLoad`.
 
     Drag uses the air speed v_avg + w (w = headwind) and the mean road speed;
     Eq. forms as FASTSim ``set_power_calcs``.
     """
-    mass = par[P_MASS_KG]
-    g = par[P_GRAVITY_MPS2]
+    mass = veh.mass
+    g = veh.gravity
     v_avg = 0.5 * (mps_prev + mps)
     v_air = v_avg + wind
     theta = math.atan(grade)
-    drag = 0.5 * rho * par[P_DRAG_COEF] * par[P_FRONTAL_AREA_M2] * v_air * abs(v_air) * v_avg * _KW_PER_W
+    drag = 0.5 * rho * veh.drag_coef * veh.frontal_area * v_air * abs(v_air) * v_avg * _KW_PER_W
     accel = mass / (2.0 * dt) * (mps * mps - mps_prev * mps_prev) * _KW_PER_W
     ascent = g * math.sin(theta) * mass * v_avg * _KW_PER_W
-    rr = mass * g * par[P_RR_COEF] * math.cos(theta) * v_avg * _KW_PER_W
-    iw = 0.5 * par[P_WHEEL_INERTIA_KG_M2] * par[P_NUM_WHEELS]
-    r_w = par[P_WHEEL_RADIUS_M]
+    rr = mass * g * veh.rr_coef * math.cos(theta) * v_avg * _KW_PER_W
+    iw = 0.5 * veh.wheel_inertia * veh.num_wheels
+    r_w = veh.wheel_radius
     tire = (iw * (mps / r_w) ** 2 / dt - iw * (mps_prev / r_w) ** 2 / dt) * _KW_PER_W
     whl = drag + accel + ascent + rr + tire
     # regenerative share of braking, a function of the mean of target and previous speed [mph]
     mph_mean = 0.5 * (cyc_mps * _MPH_PER_MPS + mps_prev * _MPH_PER_MPS)
-    regen_frac = par[P_MAX_REGEN] / (1.0 + par[P_REGEN_A] * math.exp(-par[P_REGEN_B] * (mph_mean + 1.0)))
-    regen = max(min(max_mech_mc_in_kw * par[P_TRANS_EFF], regen_frac * -whl), 0.0)
+    regen_frac = veh.max_regen / (1.0 + veh.regen_a * math.exp(-veh.regen_b * (mph_mean + 1.0)))
+    regen = max(min(max_mech_mc_in_kw * veh.trans_eff, regen_frac * -whl), 0.0)
     fric = -min(regen + whl, 0.0)
-    rl[_RL_DRAG] = drag
-    rl[_RL_ACCEL] = accel
-    rl[_RL_ASCENT] = ascent
-    rl[_RL_RR] = rr
-    rl[_RL_TIRE] = tire
-    rl[_RL_WHL] = whl
-    rl[_RL_REGEN] = regen
-    rl[_RL_FRIC] = fric
-    rl[_RL_TRANS_REQ] = whl + fric
+    return _RoadLoad(drag, accel, ascent, rr, tire, whl, regen, fric, whl + fric)
 
 
 @njit(cache=True)
-def _achievable_speed(par, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
+def _achievable_speed(veh, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
     """Speed [m/s] at which the wheel power demand equals ``max_trans_out_kw``.
 
     The step's power balance is a cubic in the end speed x (drag with the mean
@@ -266,25 +261,25 @@ def _achievable_speed(par, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
     ascent); solved by FASTSim's damped Newton iteration (gain 0.9, start at
     max(1, v_prev)), keeping the iterate of least residual.
     """
-    mass = par[P_MASS_KG]
-    g = par[P_GRAVITY_MPS2]
-    k = 0.5 * rho * par[P_DRAG_COEF] * par[P_FRONTAL_AREA_M2]
+    mass = veh.mass
+    g = veh.gravity
+    k = 0.5 * rho * veh.drag_coef * veh.frontal_area
     a = mps_prev
     w = wind
     theta = math.atan(grade)
     sin_t = math.sin(theta)
     cos_t = math.cos(theta)
-    iw = 0.5 * par[P_WHEEL_INERTIA_KG_M2] * par[P_NUM_WHEELS] / (dt * par[P_WHEEL_RADIUS_M] ** 2)
-    roll = 0.5 * mass * g * par[P_RR_COEF] * cos_t
+    iw = 0.5 * veh.wheel_inertia * veh.num_wheels / (dt * veh.wheel_radius ** 2)
+    roll = 0.5 * mass * g * veh.rr_coef * cos_t
     asc = 0.5 * g * sin_t * mass
     t3 = k / 8.0 * _KW_PER_W
     t2 = (k * (3.0 * a / 8.0 + w / 2.0) + 0.5 * mass / dt + iw) * _KW_PER_W
     t1 = (k * (3.0 * a * a / 8.0 + w * a + w * w / 2.0) + roll + asc) * _KW_PER_W
     t0 = (k * (a ** 3 / 8.0 + w * a * a / 2.0 + w * w * a / 2.0) - 0.5 * mass * a * a / dt
           + roll * a + asc * a - iw * a * a) * _KW_PER_W - max_trans_out_kw
-    gain = par[P_NEWTON_GAIN]
-    xtol = par[P_NEWTON_XTOL]
-    max_iter = int(par[P_NEWTON_MAX_ITER])
+    gain = veh.newton_gain
+    xtol = veh.newton_xtol
+    max_iter = veh.newton_max_iter
     x = max(1.0, a)
     y = ((t3 * x + t2) * x + t1) * x + t0
     m = (3.0 * t3 * x + 2.0 * t2) * x + t1
@@ -317,6 +312,8 @@ _Veh = namedtuple("_Veh", [
     "trac_force", "max_trac_mps2", "high_acc_buf_frac", "fc_time_to_peak_s", "mc_time_to_peak_s",
     "mc_peak_eff", "max_regen", "accel_buf_frac", "max_regen_kwh", "fc_on_speed_mps", "fc_on_kw",
     "min_fc_time_on_s", "idle_fc_kw", "ess_dischg_frac", "ess_chg_frac",
+    "gravity", "drag_coef", "frontal_area", "rr_coef", "wheel_inertia", "num_wheels", "wheel_radius",
+    "regen_a", "regen_b", "newton_gain", "newton_xtol", "newton_max_iter",
 ])
 
 
@@ -351,6 +348,9 @@ def _vehicle_constants(par, mct):
         par[P_FC_TIME_TO_PEAK_S], par[P_MC_TIME_TO_PEAK_S], par[P_MC_PEAK_EFF], par[P_MAX_REGEN],
         par[P_ACCEL_BUF_FRAC], par[P_MAX_REGEN_KWH], par[P_FC_ON_SPEED_MPS], par[P_FC_ON_KW],
         par[P_MIN_FC_TIME_ON_S], par[P_IDLE_FC_KW], par[P_ESS_DISCHG_FRAC], par[P_ESS_CHG_FRAC],
+        par[P_GRAVITY_MPS2], par[P_DRAG_COEF], par[P_FRONTAL_AREA_M2], par[P_RR_COEF],
+        par[P_WHEEL_INERTIA_KG_M2], par[P_NUM_WHEELS], par[P_WHEEL_RADIUS_M], par[P_REGEN_A],
+        par[P_REGEN_B], par[P_NEWTON_GAIN], par[P_NEWTON_XTOL], int(par[P_NEWTON_MAX_ITER]),
     )
 
 
@@ -374,28 +374,19 @@ def _mc_eff_for_in(veh, mct, p_kw):
 
 # ------------------------------------------------------------------ the phases of one step
 @njit(cache=True, inline="always")
-def set_misc_calcs(veh, th_state, th_par, dt, mps_prev, ambient_c, aux_extra_kw, soc_prev,
-                   high_acc_prev):
+def set_misc_calcs(veh, dt, mps_prev, hvac_kw, aux_extra_kw, soc_prev, high_acc_prev):
     """Step phase (1), FASTSim ``set_misc_calcs``: aux load, SOC flags, traction-limited speed.
 
-    Returns the engine efficiency factor [-] of the thermal model, the aux load [kW] before and
-    after the alternator, the high-acceleration flag, the traction-limited speed [m/s] and
-    whether the cabin asks for the engine (thermal model).
+    ``hvac_kw`` is the thermal model's HVAC load [kW] (0 without it).  Returns the aux load [kW]
+    before and after the alternator, the high-acceleration flag and the traction-limited
+    speed [m/s].
     """
-    eff_factor = 1.0
-    hvac_kw = 0.0
-    cabin_wants_engine = False
-    if veh.thermal:
-        eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, mps_prev, ambient_c)
-        # PHEV and HEV cabin heating from the engine (FASTSim Hot, report 3.3.3): the engine is
-        # forced on as by its minimum on-time, the motor taking up the difference
-        cabin_wants_engine = veh.hybrid_with_engine and th_state[ENGINE_ON_REQUEST] > 0.5
     aux_total = veh.aux_kw_veh + aux_extra_kw + hvac_kw
     aux = aux_total / veh.alt_eff if veh.no_elec_aux else aux_total
     reached_buff = not (soc_prev < veh.min_soc + veh.high_acc_buf_frac)
     high_acc = soc_prev < veh.min_soc or (high_acc_prev and not reached_buff)
     max_trac_mps = mps_prev + veh.max_trac_mps2 * dt
-    return eff_factor, aux_total, aux, high_acc, max_trac_mps, cabin_wants_engine
+    return aux_total, aux, high_acc, max_trac_mps
 
 
 @njit(cache=True, inline="always")
@@ -462,16 +453,16 @@ def set_comp_lims(veh, mct, dt, soc_prev, fc_prev, mc_prev, aux, high_acc, max_t
 
 
 @njit(cache=True, inline="always")
-def set_power_calcs(rl, veh, par, mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+def set_power_calcs(veh, mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
                     cur_max_trans_out, cur_max_fc, cur_max_mc_out):
-    """Step phase (3), FASTSim ``set_power_calcs``: road load at end speed ``mps`` [m/s] into ``rl``.
+    """Step phase (3), FASTSim ``set_power_calcs``: road load at end speed ``mps`` [m/s].
 
-    Returns whether the powertrain meets it, the transmission output and input [kW] and the
-    least motor power that helps the engine [kW].
+    Returns the road load (:data:`_RoadLoad`), whether the powertrain meets it, the
+    transmission output and input [kW] and the least motor power that helps the engine [kW].
     """
-    _road_load(rl, par, mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in)
-    cyc_met = rl[_RL_TRANS_REQ] <= cur_max_trans_out
-    trans_out = rl[_RL_TRANS_REQ] if cyc_met else cur_max_trans_out
+    rl = _road_load(veh, mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in)
+    cyc_met = rl.trans_req <= cur_max_trans_out
+    trans_out = rl.trans_req if cyc_met else cur_max_trans_out
     trans_in = trans_out / veh.trans_eff if trans_out > 0 else trans_out * veh.trans_eff
     if cyc_met:
         if veh.h2fc:
@@ -480,19 +471,19 @@ def set_power_calcs(rl, veh, par, mps, mps_prev, cyc_mps, dt, grade, rho, wind, 
             min_mc_2help_fc = max(trans_in - cur_max_fc, -cur_max_mech_mc_in)
     else:
         min_mc_2help_fc = max(cur_max_mc_out, -cur_max_mech_mc_in)
-    return cyc_met, trans_out, trans_in, min_mc_2help_fc
+    return rl, cyc_met, trans_out, trans_in, min_mc_2help_fc
 
 
 @njit(cache=True, inline="always")
-def set_ach_speed(rl, veh, par, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+def set_ach_speed(veh, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
                   cur_max_trans_out, cur_max_fc, cur_max_mc_out):
     """Step phase (4), FASTSim ``set_ach_speed``: after a trace miss, the speed [m/s] the
     powertrain reaches (cubic power balance) and :func:`set_power_calcs` at that speed."""
-    mps_ach = _achievable_speed(par, mps_prev, dt, grade, rho, wind, cur_max_trans_out)
-    cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
-        rl, veh, par, mps_ach, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+    mps_ach = _achievable_speed(veh, mps_prev, dt, grade, rho, wind, cur_max_trans_out)
+    rl, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
+        veh, mps_ach, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
         cur_max_trans_out, cur_max_fc, cur_max_mc_out)
-    return mps_ach, cyc_met, trans_out, trans_in, min_mc_2help_fc
+    return mps_ach, rl, cyc_met, trans_out, trans_in, min_mc_2help_fc
 
 
 @njit(cache=True, inline="always")
@@ -749,10 +740,10 @@ def set_ess_loss(veh, ess_out, ss_loss):
 def add_step_totals(tot, rl, dt, fc_in, fc_out, trans_in, trans_out, mc_elec_in, mc_out, ess_loss, aux):
     """Add the step's energies [kJ] to the run totals ``tot`` (layout ``T_*``)."""
     tot[T_FUEL_KJ] += fc_in * dt
-    tot[T_DRAG_KJ] += rl[_RL_DRAG] * dt
-    tot[T_ASCENT_KJ] += rl[_RL_ASCENT] * dt
-    tot[T_ROLLING_KJ] += rl[_RL_RR] * dt
-    tot[T_BRAKE_KJ] += rl[_RL_FRIC] * dt
+    tot[T_DRAG_KJ] += rl.drag * dt
+    tot[T_ASCENT_KJ] += rl.ascent * dt
+    tot[T_ROLLING_KJ] += rl.rr * dt
+    tot[T_BRAKE_KJ] += rl.fric * dt
     tot[T_TRANS_LOSS_KJ] += (trans_in - trans_out) * dt
     tot[T_MC_LOSS_KJ] += (mc_elec_in - mc_out) * dt
     tot[T_ESS_LOSS_KJ] += ess_loss * dt
@@ -766,13 +757,13 @@ def store_step(hist, k, rl, mps_ach, dist_m, fc_in, fc_out, ess_out, soc, mc_out
     """Write step ``k`` into the per-step history (layout ``H_*``)."""
     hist[H_SPEED_MPS, k] = mps_ach
     hist[H_DIST_M, k] = dist_m
-    hist[H_TRACTIVE_KW, k] = rl[_RL_DRAG] + rl[_RL_ACCEL] + rl[_RL_ASCENT]
-    hist[H_DRAG_KW, k] = rl[_RL_DRAG]
-    hist[H_ROLLING_KW, k] = rl[_RL_RR]
-    hist[H_INERTIAL_KW, k] = rl[_RL_ACCEL]
-    hist[H_ASCENT_KW, k] = rl[_RL_ASCENT]
-    hist[H_BRAKE_KW, k] = rl[_RL_FRIC]
-    hist[H_WHEEL_INERTIA_KW, k] = rl[_RL_TIRE]
+    hist[H_TRACTIVE_KW, k] = rl.drag + rl.accel + rl.ascent
+    hist[H_DRAG_KW, k] = rl.drag
+    hist[H_ROLLING_KW, k] = rl.rr
+    hist[H_INERTIAL_KW, k] = rl.accel
+    hist[H_ASCENT_KW, k] = rl.ascent
+    hist[H_BRAKE_KW, k] = rl.fric
+    hist[H_WHEEL_INERTIA_KW, k] = rl.tire
     hist[H_FUEL_KW, k] = fc_in
     hist[H_FC_OUT_KW, k] = fc_out
     hist[H_FC_ON, k] = 1.0 if fc_out > 0 else 0.0
@@ -784,12 +775,12 @@ def store_step(hist, k, rl, mps_ach, dist_m, fc_in, fc_out, ess_out, soc, mc_out
     hist[H_TRANS_IN_KW, k] = trans_in
     hist[H_TRANS_OUT_KW, k] = trans_out
     hist[H_ESS_LOSS_KW, k] = ess_loss
-    hist[H_REGEN_KW, k] = rl[_RL_REGEN]
+    hist[H_REGEN_KW, k] = rl.regen
     hist[H_TRACE_MET, k] = 1.0 if cyc_met else 0.0
 
 
 @njit(cache=True)
-def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, rl):
+def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s):
     """Drive one cycle once from ``init_soc``; fills the summary row ``s`` (and history if ``store``).
 
     Each step runs FASTSim's phases in order (``set_misc_calcs`` ... ``set_fc_power``), then
@@ -828,19 +819,26 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         rho = inp[IN_AIR_DENSITY, k]
         wind = inp[IN_HEADWIND_MPS, k]
 
-        eff_factor, aux_total, aux, high_acc, max_trac_mps, cabin_wants_engine = set_misc_calcs(
-            veh, th_state, th_par, dt, mps_prev, inp[IN_AMBIENT_C, k], inp[IN_AUX_EXTRA_KW, k],
-            soc_prev, high_acc_prev)
+        eff_factor = 1.0
+        hvac_kw = 0.0
+        cabin_wants_engine = False
+        if veh.thermal:
+            eff_factor, hvac_kw = thermal_demand(th_state, th_par, dt, mps_prev, inp[IN_AMBIENT_C, k])
+            # PHEV and HEV cabin heating from the engine (FASTSim Hot, report 3.3.3): the engine is
+            # forced on as by its minimum on-time, the motor taking up the difference
+            cabin_wants_engine = veh.hybrid_with_engine and th_state[ENGINE_ON_REQUEST] > 0.5
+        aux_total, aux, high_acc, max_trac_mps = set_misc_calcs(
+            veh, dt, mps_prev, hvac_kw, inp[IN_AUX_EXTRA_KW, k], soc_prev, high_acc_prev)
         (cur_max_fc, cur_ess_max_out, cur_max_ess_chg, cur_max_elec, mc_elec_in_lim, cur_max_mc_out,
          cur_max_mc_elec_in, cur_max_mech_mc_in, cur_max_trans_out) = set_comp_lims(
             veh, mct, dt, soc_prev, fc_prev, mc_prev, aux, high_acc, max_trac_mps)
         mps_ach = cyc_mps
-        cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
-            rl, veh, par, cyc_mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+        rl, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
+            veh, cyc_mps, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
             cur_max_trans_out, cur_max_fc, cur_max_mc_out)
         if not cyc_met:
-            mps_ach, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_ach_speed(
-                rl, veh, par, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
+            mps_ach, rl, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_ach_speed(
+                veh, mps_prev, cyc_mps, dt, grade, rho, wind, cur_max_mech_mc_in,
                 cur_max_trans_out, cur_max_fc, cur_max_mc_out)
         (regen_buff_soc, accel_buff_soc, ess_regen_buff_dischg, max_ess_regen_buff_chg, ess_accel_buff_chg,
          max_ess_accel_buff_dischg, ess_accel_regen_dischg, mc_elec_in_for_max_fc_eff,
@@ -848,7 +846,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             veh, mct, dt, cyc_mps, soc_prev, cur_ess_max_out, cur_max_ess_chg, cur_max_mc_out, cur_max_elec,
             trans_out, trans_in, aux)
         fc_forced_on, mc_mech_4forced_fc = set_fc_forced_state(
-            veh, dt, fc_time_on_prev, cabin_wants_engine, can_all_elec, trans_in, rl[_RL_ACCEL])
+            veh, dt, fc_time_on_prev, cabin_wants_engine, can_all_elec, trans_in, rl.accel)
         mc_out, mc_elec_in, ess_out = set_hybrid_cont_decisions(
             veh, mct, dt, trans_out, trans_in, aux, high_acc, cur_max_fc, cur_ess_max_out, cur_max_ess_chg,
             mc_elec_in_lim, cur_max_mc_elec_in, cur_max_mech_mc_in, min_mc_2help_fc, fc_forced_on,
@@ -905,7 +903,6 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
 @njit(cache=True)
 def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s):
     """One run: choose the initial SOC (HEV: iterate to charge balance) and drive the cycle."""
-    rl = np.zeros(_N_RL)
     pt = int(par[P_PT_TYPE])
     min_soc = par[P_MIN_SOC]
     max_soc = par[P_MAX_SOC]
@@ -920,7 +917,7 @@ def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s
             err = 1.0
             while err > par[P_ESS_TO_FUEL_OK] and count < int(par[P_SIM_COUNT_MAX]):
                 count += 1
-                _walk(par, fct, mct, inp, i0, n, init_soc, no_history, hist, th_init, th_par, th_hist, s, rl)
+                _walk(par, fct, mct, inp, i0, n, init_soc, no_history, hist, th_init, th_par, th_hist, s)
                 fuel_kj = s[S_FUEL_KJ]
                 if fuel_kj > 0:
                     err = abs((s[S_SOC_INIT] - s[S_SOC_FINAL]) * par[P_ESS_MAX_KWH] * S_PER_H / fuel_kj)
@@ -931,7 +928,7 @@ def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s
             init_soc = 0.5 * (max_soc + min_soc)
         else:
             init_soc = max_soc
-    _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, rl)
+    _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s)
     s[S_SOC_ITERATIONS] = count
 
 
