@@ -24,19 +24,31 @@ from __future__ import annotations
 import dataclasses
 import itertools
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
+from .._numba_cache import CacheGuard
 from ..conditions import Conditions
 from ..cycle import Cycle
 from ..errors import InputError, Problem
 from ..thermal.step import N_STATE
 from ..vehicle import Vehicle
 from . import layout as L
-from ._cache import invalidate_stale_cache
 from .result import THERMAL_STATE_NAMES, EnergyBalance, SimResult
 
-invalidate_stale_cache()
+_ENGINE_DIR = Path(__file__).resolve().parent
+#: the kernel's numba cache, dropped when the kernel or a source it inlines changes (the layout
+#: constants, units, the thermal step and every numba function it calls)
+KERNEL_CACHE = CacheGuard(
+    stamp_name="kernel.deps-sha256",
+    anchor=_ENGINE_DIR / "kernel.py",
+    modules=("kernel",),
+    dependencies=lambda: [_ENGINE_DIR / "kernel.py", _ENGINE_DIR / "layout.py",
+                          _ENGINE_DIR.parent / "units.py",
+                          *sorted((_ENGINE_DIR.parent / "thermal").glob("*.py"))],
+)
+KERNEL_CACHE.invalidate_stale()
 
 from .kernel import run_batch, run_serial  # noqa: E402  (after the cache check, on purpose)
 from .pack import step_inputs, thermal_vectors, vehicle_params  # noqa: E402

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -72,11 +73,19 @@ from fastsim_panel.thermal.params import (
 from fastsim_panel.thermal.step import engine_on_requested, thermal_demand, thermal_update
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
-from ._cache import invalidate_stale_cache
+from .._numba_cache import CacheGuard
 from .workbook_sets import use_workbook_sets, workbook_param_sets
 
+_THERMAL_DIR = Path(__file__).resolve().parent
+#: the thermal package's numba cache, dropped when any thermal source (or units) changes
+THERMAL_CACHE = CacheGuard(
+    stamp_name="thermal.deps-sha256",
+    anchor=_THERMAL_DIR / "step.py",
+    modules=(*(p.stem for p in sorted(_THERMAL_DIR.glob("*.py"))),),
+    dependencies=lambda: [*sorted(_THERMAL_DIR.glob("*.py")), _THERMAL_DIR.parent / "units.py"],
+)
 # numba compiles lazily: no thermal function has been loaded from the disk cache yet
-invalidate_stale_cache()
+THERMAL_CACHE.invalidate_stale()
 
 __all__ = [
     "N_PARAMS", "N_STATE", "STATE_NAMES", "ThermalParams", "ThermalTrace",
