@@ -32,7 +32,7 @@ from .._numba_cache import CacheGuard
 from ..conditions import Conditions
 from ..cycle import Cycle
 from ..errors import InputError, Problem
-from ..thermal.step import N_STATE
+from ..thermal.layout import N_STATE
 from ..vehicle import Vehicle
 from . import layout as L
 from .result import THERMAL_STATE_NAMES, EnergyBalance, SimResult

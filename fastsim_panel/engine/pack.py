@@ -14,7 +14,9 @@ import numpy as np
 from ..conditions import Conditions
 from ..cycle import Cycle
 from ..errors import InputError, Problem
+from ..thermal import initial_state, pack_params
 from ..thermal.ambient import air_density_kg_per_m3
+from ..thermal.layout import N_STATE
 from ..units import AIR_DENSITY_KG_PER_M3, GRAVITY_MPS2
 from ..vehicle import FcType, Powertrain, Vehicle
 from . import components as comp
@@ -190,19 +192,14 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
 
 
 def thermal_vectors(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarray]:
-    """Initial thermal state and parameter vector from :mod:`fastsim_panel.thermal` (zeros if not available)."""
-    from ..thermal.step import N_STATE
-
+    """Initial thermal state and parameter vector of the run (:mod:`fastsim_panel.thermal`;
+    zeros and a one-element vector when the thermal model is off)."""
     state = np.zeros(N_STATE)
     params = np.zeros(1)
     if not cond.thermal:
         return state, params
-    from .. import thermal
-
-    if hasattr(thermal, "initial_state"):
-        state = np.asarray(thermal.initial_state(veh, cond), dtype=float).reshape(N_STATE)
-    if hasattr(thermal, "pack_params"):
-        params = np.asarray(thermal.pack_params(veh, cond), dtype=float).ravel()
-        if params.size == 0:
-            params = np.zeros(1)
+    state = np.asarray(initial_state(veh, cond), dtype=float).reshape(N_STATE)
+    params = np.asarray(pack_params(veh, cond), dtype=float).ravel()
+    if params.size == 0:
+        params = np.zeros(1)
     return state, params

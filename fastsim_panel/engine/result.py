@@ -8,7 +8,7 @@ import numpy as np
 
 from ..conditions import Conditions
 from ..cycle import Cycle
-from ..thermal.step import STATE_NAMES
+from ..thermal.layout import STATE_NAMES
 from ..units import J_PER_KWH, KWH_PER_GGE, M_PER_MI
 from ..vehicle import Vehicle
 from . import components as comp

@@ -6,6 +6,12 @@ cabin/HVAC, battery and motor lumps (3.3.1-3.3.3).  The engine kernel drives the
 two numba functions of :mod:`.step`; :func:`simulate_on_trace` drives them with prescribed power
 traces (e.g. to turn a warm simulation or recording into a cold-start one).
 
+Layering: the engine calls this package's per-step physics (:mod:`.step`, :mod:`.layout`,
+:mod:`.network`, :mod:`.params`, :mod:`.ambient`) and packs its vectors with
+:func:`initial_state` / :func:`pack_params`, so no module of the package, this one included,
+imports the engine or an analysis; the analyses built on it (:func:`simulate_on_trace`,
+:mod:`.tuning`) run the thermal models on given traces, without the engine.
+
 Public API::
 
     initial_state(vehicle, conditions) -> ndarray[N_STATE]
