@@ -32,7 +32,6 @@ import math
 import os
 import resource
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -41,6 +40,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from fastsim_panel._io import atomic_write, atomic_write_text
 from fastsim_panel.conditions import Conditions
 from fastsim_panel.cycle import Cycle
 from fastsim_panel.errors import InputError, Problem
@@ -637,14 +637,7 @@ def _write_part(out: Path, chunk: Chunk, frame: pd.DataFrame) -> None:
     import pyarrow.parquet as pq
 
     table = pa.Table.from_pandas(frame, schema=_dataset_schema(), preserve_index=False)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".parquet", dir=out)
-    os.close(fd)
-    try:
-        pq.write_table(table, tmp)
-        os.replace(tmp, out / chunk.part_name)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(out / chunk.part_name, lambda tmp: pq.write_table(table, tmp))
 
 
 def _dataset_schema():
@@ -676,10 +669,7 @@ def _write_manifest(out, chunks, vehs, files, cond, scheduler) -> None:
             for c in chunks
         ],
     }
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=out)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        json.dump(manifest, fh, indent=1)
-    os.replace(tmp, out / _MANIFEST)
+    atomic_write_text(out / _MANIFEST, json.dumps(manifest, indent=1))
 
 
 def _file_digest(path: str) -> bytes:

@@ -678,7 +678,7 @@ def clip(cycle: Cycle, t_start_s: float = 0.0, t_end_s: float | None = None) -> 
 def save_cycle(cycle: Cycle, path: str | Path, *, overwrite: bool = False) -> Path:
     """Write a cycle as a FASTSim cycle CSV (``cycSecs,cycMps,cycGrade,cycRoadType``).
 
-    Written atomically (temporary file, then ``os.replace``); an existing file is
+    Written atomically (:func:`fastsim_panel._io.atomic_write_text`); an existing file is
     kept unless ``overwrite``.  :func:`load_cycle` reads the file back unchanged.
 
     Raises
@@ -686,26 +686,14 @@ def save_cycle(cycle: Cycle, path: str | Path, *, overwrite: bool = False) -> Pa
     InputError
         The file exists (and ``overwrite`` is False) or its folder does not.
     """
-    import os
-    import tempfile
+    from fastsim_panel._io import atomic_write_text
 
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise InputError(Problem("file exists; not overwritten", file=str(path)))
-    if not path.parent.is_dir():
-        raise InputError(Problem("folder does not exist", file=str(path.parent)))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".csv", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(["cycSecs", "cycMps", "cycGrade", "cycRoadType"])
-            for row in zip(cycle.time_s, cycle.speed_mps, cycle.grade, cycle.road_type, strict=True):
-                w.writerow([repr(float(x)) for x in row[:3]] + [repr(float(row[3]))])
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    buf = io.StringIO(newline="")
+    w = csv.writer(buf)
+    w.writerow(["cycSecs", "cycMps", "cycGrade", "cycRoadType"])
+    for row in zip(cycle.time_s, cycle.speed_mps, cycle.grade, cycle.road_type, strict=True):
+        w.writerow([repr(float(x)) for x in row[:3]] + [repr(float(row[3]))])
+    return atomic_write_text(path, buf.getvalue(), overwrite=overwrite)
 
 
 def accel_cycle(dt_s: float = 0.1, duration_s: float = 300.0, target_speed_mps: float | None = None) -> Cycle:

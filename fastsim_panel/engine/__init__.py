@@ -127,29 +127,44 @@ def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: b
 
 
 def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, **conditions) -> SimResult:
-    """Drive one vehicle over one cycle.
+    """Drive one vehicle over one cycle (FASTSim 2.1.5 ``sim_drive``).
 
     Parameters
     ----------
     vehicle : Vehicle
+        The vehicle (masses [kg], powers [kW], efficiency maps [-], battery [kWh], ...).
     cycle : Cycle
-        target speed trace; any (strictly increasing) time step.
+        Target speed trace: time [s] (strictly increasing, any step), speed [m/s] and road
+        grade [rise/run].
     init_soc : float, optional
-        initial battery SOC [-]; default as described in the module docstring.
+        Initial battery state of charge [-] (0..1); ``None`` = HEVs iterated to charge
+        balance, PHEVs and BEVs at ``max_soc``, conventional vehicles mid-window.
     **conditions
-        fields of :class:`fastsim_panel.conditions.Conditions` (``grade``,
-        ``added_mass_kg``, ``aux_kw``, ``air_density_kg_per_m3``, ``altitude_m``,
-        ``headwind_mps``, ``rolling_resistance_factor``, ``thermal``, ...); a whole
-        ``conditions=Conditions(...)`` (or dict) is accepted too, other keywords override it.
+        Fields of :class:`fastsim_panel.conditions.Conditions`, each in its unit:
+        ``ambient_temp_c`` [degC], ``init_temp_c`` [degC], ``thermal`` (bool),
+        ``thermal_params`` (set name), ``altitude_m`` [m], ``air_density_kg_per_m3``
+        [kg/m3], ``headwind_mps`` [m/s], ``grade`` [rise/run], ``added_mass_kg`` [kg],
+        ``aux_kw`` [kW], ``rolling_resistance_factor`` [-], ``solar_w_per_m2`` [W/m2];
+        per-second arrays where the field allows.  A whole ``conditions=Conditions(...)``
+        (or dict) is accepted too; other keywords then override its fields.
 
     Returns
     -------
     SimResult
+        ``summary`` (fuel [kJ], distance [m], SOC [-], energy balance [kJ], mpgge,
+        kWh/mi, ...) and per-step ``traces`` (powers [kW], speed [m/s], SOC [-]; thermal
+        states [degC] in ``temps`` when the thermal model is on).
 
     Raises
     ------
     InputError
-        for a vehicle, cycle or condition that cannot be simulated.
+        For a vehicle, cycle or condition that cannot be simulated (naming the field),
+        or an unknown condition name.
+
+    References
+    ----------
+    Brooker, A. et al., "FASTSim: A Model to Estimate Vehicle Efficiency, Cost and
+    Performance", SAE 2015-01-0973; FASTSim 2.1.5 ``simdrive.SimDrive.sim_drive``.
     """
     base = conditions.pop("conditions", None)
     if base is None:
@@ -165,30 +180,43 @@ def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, *
 def simulate_many(vehicles: Sequence[Vehicle] | Vehicle, cycles: Sequence[Cycle] | Cycle,
                   conditions=None, traces: bool = True, pairwise: bool = False,
                   init_soc=None) -> list[SimResult]:
-    """Simulate many runs in one parallel kernel call.
+    """Simulate many runs in one parallel kernel call (runs in parallel over threads).
 
     Parameters
     ----------
-    vehicles, cycles : sequence (or a single object)
-        by default every vehicle on every cycle (cartesian product, vehicle-major:
+    vehicles : sequence of Vehicle, or a Vehicle
+        The vehicles (as in :func:`simulate`).
+    cycles : sequence of Cycle, or a Cycle
+        Target speed traces (time [s], speed [m/s], grade [rise/run]).  By default every
+        vehicle runs on every cycle (cartesian product, vehicle-major:
         ``[(v0, c0), (v0, c1), ..., (v1, c0), ...]``); with ``pairwise=True``
-        ``vehicles[i]`` on ``cycles[i]`` (equal lengths).
+        ``vehicles[i]`` runs on ``cycles[i]``.
     conditions : Conditions, dict, or a sequence of these, optional
-        one set for all runs, or one per run (in the order above).
+        One set for all runs or one per run (in the order above); fields and units as
+        in :func:`simulate` (``ambient_temp_c`` [degC], ``aux_kw`` [kW], ...).
+        ``None`` = the defaults (22 degC, FASTSim's air density 1.2 kg/m3, thermal off).
     traces : bool
-        keep per-step traces; ``False`` keeps only summaries (much less memory
+        Keep the per-step traces; ``False`` keeps only the summaries (much less memory
         for large batches).
     pairwise : bool
-        pair vehicles and cycles element-wise instead of the cartesian product.
-    init_soc : float, sequence of float/None, optional
-        initial SOC [-] for all runs or one per run; ``None`` = the default rule
-        (module docstring).  FASTSim's acceleration test, e.g., starts HEVs at
-        (min_soc + max_soc) / 2 without charge balancing.
+        Pair vehicles and cycles element-wise (equal lengths) instead of the product.
+    init_soc : float or sequence of (float or None), optional
+        Initial battery state of charge [-] (0..1) for all runs or one per run;
+        ``None`` = the default rule of :func:`simulate`.  FASTSim's acceleration test,
+        e.g., starts HEVs at (min_soc + max_soc) / 2 without charge balancing.
 
     Returns
     -------
     list of SimResult
-        in the order described above.
+        One per run, in the order described above.
+
+    Raises
+    ------
+    InputError
+        For any run that cannot be simulated (all problems in one error).
+    ValueError
+        If ``pairwise`` lengths, or per-run ``conditions`` / ``init_soc`` lengths, do
+        not match the number of runs.
     """
     vehicles = [vehicles] if isinstance(vehicles, Vehicle) else list(vehicles)
     cycles = [cycles] if isinstance(cycles, Cycle) else list(cycles)
