@@ -151,9 +151,10 @@ def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, *
     Returns
     -------
     SimResult
-        ``summary`` (fuel [kJ], distance [m], SOC [-], energy balance [kJ], mpgge,
-        kWh/mi, ...) and per-step ``traces`` (powers [kW], speed [m/s], SOC [-]; thermal
-        states [degC] in ``temps`` when the thermal model is on).
+        ``summary`` (``mpgge`` [mi/gal gasoline equivalent], ``kwh_per_mi`` [kWh/mi],
+        ``dist_mi`` [mi], ``fuel_kwh`` and ``battery_kwh`` [kWh], ``soc_init`` /
+        ``soc_final`` [-], ...), the energy balance [kJ] and per-step ``traces`` (powers
+        [kW], speeds [m/s], SOC [-]; thermal states in ``temps`` when the model is on).
 
     Raises
     ------
