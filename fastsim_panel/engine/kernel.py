@@ -27,6 +27,8 @@ from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from ..thermal.step import ENGINE_ON_REQUEST, N_STATE, thermal_demand, thermal_update
 from ..units import MPS_PER_MPH, S_PER_H, W_PER_KW
@@ -164,6 +166,23 @@ _ALL_ELEC_TOL = 1e-6  # FASTSim's tolerance against false all-electric decisions
 # 1.000016 exact mph and would flip the comparison against mph_fc_on = 1 (Kia Optima Hybrid: 0.29 %
 # on UDDS); 1e-4 (0.005 mph at 55 mph) is far above that rounding and far below any speed step.
 _SPEED_THRESHOLD_REL_TOL = 1e-4
+
+
+@intrinsic
+def _borrowed(typingctx, arr):
+    """A view of the array ``arr`` that is not reference-counted (no meminfo).
+
+    Valid only while ``arr`` itself is alive.  numba reference-counts every array variable,
+    and an array passed into an inlined phase becomes a new variable each step; the view
+    makes those counts no-ops (the time loop passes the motor table into three phases).
+    """
+    def codegen(context, builder, signature, args):
+        view = cgutils.create_struct_proxy(arr)(context, builder, value=args[0])
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        view.parent = cgutils.get_null_value(view.parent.type)
+        return view._getvalue()
+
+    return arr(arr), codegen
 
 
 @njit(cache=True)
@@ -787,6 +806,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
     the thermal model's update, the run totals and the history.
     """
     veh = _vehicle_constants(par, mct)
+    mct = _borrowed(mct)  # the caller holds the table for the whole walk: no counting per step
     ess_kwh = veh.ess_kwh
     th_state = th_init.copy()
 
