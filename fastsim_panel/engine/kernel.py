@@ -802,8 +802,10 @@ def store_step(hist, k, rl, mps_ach, dist_m, fc_in, fc_out, ess_out, soc, mc_out
 def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s):
     """Drive one cycle once from ``init_soc``; fills the summary row ``s`` (and history if ``store``).
 
-    Each step runs FASTSim's phases in order (``set_misc_calcs`` ... ``set_fc_power``), then
-    the thermal model's update, the run totals and the history.
+    Each step asks the thermal model for its demand (efficiency factor, HVAC load), runs
+    FASTSim's phases in order (``set_misc_calcs`` ... ``set_fc_power``), then the thermal
+    model's update, the run totals and the history.  The phases take scalars (and the motor
+    table as a borrowed view), so the loop does no reference counting.
     """
     veh = _vehicle_constants(par, mct)
     mct = _borrowed(mct)  # the caller holds the table for the whole walk: no counting per step
