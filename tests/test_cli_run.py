@@ -68,8 +68,9 @@ def test_run_cycle_file_and_case_insensitive_name(tmp_path, reference, capsys):
 def test_run_xlsx(tmp_path, reference):
     out = tmp_path / "r.xlsx"
     assert main(["run", "--vehicles", f"{COROLLA},{LEAF}", "--cycles", "udds", "--out", str(out), "-q"]) == 0
-    ws = openpyxl.load_workbook(out, read_only=True)["Summary"]
-    rows = list(ws.iter_rows(values_only=True))
+    wb = openpyxl.load_workbook(out, read_only=True)  # read-only keeps the file open: close it
+    rows = list(wb["Summary"].iter_rows(values_only=True))
+    wb.close()
     header = rows[0]
     assert tuple(header[: len(SUMMARY_COLUMNS)]) == SUMMARY_COLUMNS  # the CSV's columns first
     data = [dict(zip(header, r, strict=False)) for r in rows[2:]]  # row 2 holds the units
