@@ -52,6 +52,15 @@ def add_vehicle_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def add_adjustment_argument(parser: argparse.ArgumentParser) -> None:
+    """``--adjustment``: the EPA 2-cycle coefficient set (default FASTSim's rule by model year)."""
+    from fastsim_panel.label import ADJUSTMENTS, DEFAULT_ADJUSTMENT
+
+    parser.add_argument("--adjustment", choices=ADJUSTMENTS, default=DEFAULT_ADJUSTMENT,
+                        help="EPA adjustment coefficients (default 'auto': 2008 before model "
+                             "year 2017, else 2017, as FASTSim chooses)")
+
+
 def add_output_arguments(parser: argparse.ArgumentParser, metavar: str) -> None:
     """``--out`` (CSV on stdout when omitted), ``--force`` and ``-q`` for table-writing commands."""
     parser.add_argument("--out", metavar=metavar, type=_out_path, default=None,

@@ -22,6 +22,7 @@ import argparse
 import sys
 
 from fastsim_panel.cli._options import (
+    add_adjustment_argument,
     add_output_arguments,
     add_vehicle_arguments,
     check_out_path,
@@ -35,9 +36,7 @@ from fastsim_panel.errors import InputError, Problem
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     add_vehicle_arguments(parser)
-    parser.add_argument("--adjustment", choices=("auto", "2017", "2008"), default="auto",
-                        help="EPA adjustment coefficients (default 'auto': 2008 before model "
-                             "year 2017, else 2017, as FASTSim chooses)")
+    add_adjustment_argument(parser)
     parser.add_argument("--no-accel", action="store_true", help="skip the acceleration test (accel_0_60_s empty)")
     add_output_arguments(parser, "label.csv|.xlsx")
 

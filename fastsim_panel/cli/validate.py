@@ -20,6 +20,7 @@ import argparse
 import sys
 
 from fastsim_panel.cli._options import (
+    add_adjustment_argument,
     add_output_arguments,
     add_vehicle_arguments,
     check_out_path,
@@ -36,8 +37,7 @@ from fastsim_panel.label import within_shares as shares
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     add_vehicle_arguments(parser)
-    parser.add_argument("--adjustment", choices=("2017", "2008", "auto"), default="auto",
-                        help="EPA adjustment coefficients (default auto: by model year)")
+    add_adjustment_argument(parser)
     add_output_arguments(parser, "validation.csv|.xlsx")
 
 
