@@ -1,0 +1,89 @@
+"""Sphinx configuration of the fastsim_panel documentation.
+
+Build: ``bash scripts/docs.sh`` (``sphinx-build -W --keep-going -b html docs docs/_build/html``).
+The workbook column reference and the command-line help are generated at build time from
+``fastsim_panel.workbook.columns.COLUMNS`` and ``fastsim_panel.cli.build_parser()``
+(extensions in ``docs/_ext``); the gallery in ``examples/gallery`` is executed.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+sys.path.insert(0, str(DOCS / "_ext"))
+sys.path.insert(0, str(ROOT))
+os.environ.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import fastsim_panel  # noqa: E402
+
+project = "fastsim_panel"
+author = "fastsim_panel contributors"
+copyright = "fastsim_panel contributors; vehicle data and cycles from NREL FASTSim (Apache-2.0)"
+release = version = fastsim_panel.__version__
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.autosummary",
+    "sphinx.ext.intersphinx",
+    "sphinx.ext.mathjax",
+    "sphinx.ext.viewcode",
+    "numpydoc",
+    "myst_parser",
+    "sphinx_gallery.gen_gallery",
+    "fp_cli_help",
+    "fp_workbook_columns",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+exclude_patterns = ["_build", "**.ipynb_checkpoints", "sg_execution_times.rst"]
+root_doc = "index"
+
+# --- API reference
+autosummary_generate = True
+autosummary_imported_members = False
+autodoc_default_options = {"members": True, "show-inheritance": False}
+autodoc_typehints = "none"  # numpydoc sections carry the types and units
+autodoc_member_order = "bysource"
+numpydoc_show_class_members = False
+numpydoc_class_members_toctree = False
+numpydoc_xref_param_type = False
+# docstring section check: parameters documented (numpydoc validation, reported as warnings)
+numpydoc_validation_checks = {"PR01", "PR02", "PR06", "GL08"} if os.environ.get("FP_DOCS_STRICT") else set()
+
+# --- markdown pages of the repository (docs/*.md)
+myst_enable_extensions = ["dollarmath", "colon_fence"]
+myst_heading_anchors = 3
+suppress_warnings = ["myst.header"]
+
+# --- executed examples
+sphinx_gallery_conf = {
+    "examples_dirs": [str(ROOT / "examples" / "gallery")],
+    "gallery_dirs": ["auto_examples"],
+    "filename_pattern": r"/plot_",
+    "download_all_examples": False,
+    "remove_config_comments": True,
+    "within_subsection_order": "FileNameSortKey",
+    "abort_on_example_error": True,
+    "matplotlib_animations": False,
+    "show_memory": False,
+    "reference_url": {"fastsim_panel": None},
+}
+
+intersphinx_mapping = {}
+
+# --- HTML
+html_theme = "pydata_sphinx_theme"
+html_title = f"fastsim_panel {version}"
+html_static_path = []
+html_theme_options = {
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+    "secondary_sidebar_items": ["page-toc"],
+}
+html_show_sourcelink = False
+nitpicky = False

@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Build the documentation site (HTML in docs/_build/html); warnings are errors.
+#   Usage: bash scripts/docs.sh [extra sphinx-build args]
+# Needs the docs extras: pip install -e '.[docs]'  (PYTHON=/path/to/python to pick the venv;
+# default: .venv/bin/python when present, else python3).  The gallery in examples/gallery
+# is executed during the build.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYTHON=${PYTHON:-$([ -x .venv/bin/python ] && echo .venv/bin/python || echo python3)}
+export NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$PWD/.numba_cache} MPLBACKEND=Agg PYTHONDONTWRITEBYTECODE=1
+start=$(date +%s)
+"$PYTHON" -m sphinx -W --keep-going -b html docs docs/_build/html "$@"
+echo "docs built in $(( $(date +%s) - start )) s: docs/_build/html/index.html"
