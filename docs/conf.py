@@ -58,7 +58,9 @@ numpydoc_validation_checks = {"PR01", "PR02", "PR06", "GL08"} if os.environ.get(
 # --- markdown pages of the repository (docs/*.md)
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
-suppress_warnings = ["myst.header"]
+# numpydoc "References" sections list sources without citing them in the text; several
+# submodules share a name (engine.layout / thermal.layout) that short cross-references hit.
+suppress_warnings = ["myst.header", "ref.citation", "ref.python"]
 
 # --- executed examples
 sphinx_gallery_conf = {

@@ -1,7 +1,7 @@
 """Calibration: fit chosen vehicle parameters to one or more recordings.
 
 The objective is the Validation Report's eq. 33, the time-averaged absolute error
-of the measured energy channel (fuel power or battery power),
+of the measured energy channel (fuel power or battery power)::
 
     omega = integral |x_model - x_test| dt / t,
 

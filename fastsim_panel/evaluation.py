@@ -9,7 +9,7 @@ advance and the same for every trip:
 effect                                      must be named when                          may be named when
 ==========================================  ==========================================  ==============================
 ``hvac_load``                               mean heater + AC power >= 0.5 kW            0.2 kW <= mean < 0.5 kW
-``road_grade``                              elevation range >= 40 m or |net climb|      20 m <= range < 40 m
+``road_grade``                              elevation range >= 40 m or ``|net climb|``  20 m <= range < 40 m
                                             >= 30 m
 ``added_mass``                              payload >= 100 kg                           60 kg <= payload < 100 kg
 ``cold_start``, ``air_density``,            never                                       mean ambient < 10 degC
