@@ -89,3 +89,47 @@ class WorkbookColumns(SphinxDirective):
 def setup(app):
     app.add_directive("fp-workbook-columns", WorkbookColumns)
     return {"parallel_read_safe": True, "version": "1"}
+
+
+class VehicleFields(SphinxDirective):
+    """``.. fp-vehicle-fields::``: every field of :class:`fastsim_panel.vehicle.Vehicle` with its
+    unit, group, default and description, from the dataclass's field metadata."""
+
+    has_content = False
+
+    def run(self):
+        import dataclasses
+
+        from fastsim_panel.vehicle import Vehicle
+
+        table = nodes.table()
+        group = nodes.tgroup(cols=5)
+        table += group
+        for w in (22, 8, 12, 12, 46):
+            group += nodes.colspec(colwidth=w)
+        head = nodes.thead()
+        head += _row(("field", "unit", "group", "default", "description"))
+        group += head
+        body = nodes.tbody()
+        for f in dataclasses.fields(Vehicle):
+            if f.default is not dataclasses.MISSING:
+                default = repr(getattr(f.default, "value", f.default))
+            elif f.default_factory is not dataclasses.MISSING:
+                default = "(factory)"
+            else:
+                default = "required"
+            name = nodes.paragraph()
+            name += nodes.literal(text=f.name)
+            body += _row((name, f.metadata.get("unit", "-"), f.metadata.get("group", "-"), default,
+                          f.metadata.get("doc", "-")))
+        group += body
+        return [table]
+
+
+_setup_columns = setup
+
+
+def setup(app):  # noqa: F811 - extends the setup above
+    _setup_columns(app)
+    app.add_directive("fp-vehicle-fields", VehicleFields)
+    return {"parallel_read_safe": True, "version": "1"}
