@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     df = epa.read_test_cars(args.csv)
-    fleet = epa.build_fleet(df)
+    fleet = epa.build_fleet(df, sc03=True, electric=True)
     epa.write_fleet_workbook(fleet, out_dir / "fleet.xlsx", overwrite=True)
     vehicles, tests = epa.read_fleet_workbook(out_dir / "fleet.xlsx")  # what users validate
     t_import = time.perf_counter() - t0
@@ -101,6 +101,9 @@ def main(argv: list[str] | None = None) -> int:
 
     n_conv = int((tests.powertrain == "Conv").sum())
     n_hev = int((tests.powertrain == "HEV").sum())
+    n_bev = int((tests.powertrain == "BEV").sum())
+    conv_fit = tests[(tests.split == "fit") & (tests.powertrain == "Conv")]
+    s_ref = float(np.median(conv_fit.rated_hp * epa.KW_PER_HP / conv_fit.displacement_l))
     n_sim = rows.name.nunique()
     # agreement of the refit with the shipped defaults
     dmax = max(abs(fitted[f"map_{g}_{k:g}"] - v) for g, m in epa.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL].items()
@@ -113,14 +116,17 @@ def main(argv: list[str] | None = None) -> int:
          f"({t_import:.0f} s import, {t_run:.0f} s simulation and fitting).",
          "",
          f"* Input: {len(df)} tests of the bundled EPA test-car list (`fastsim_panel/data/epa_test_cars/22-tstcar.csv`).",
-         f"* Vehicles built: **{len(vehicles)}** ({n_conv} conventional, {n_hev} hybrid); "
+         f"* Vehicles built: **{len(vehicles)}** ({n_conv} conventional, {n_hev} hybrid, {n_bev} battery-electric); "
          f"{len(fleet.rejected)} configurations rejected, {len(fleet.skipped_tests)} tests not used "
          "(see the fleet workbook's `EPA rejected` sheet):",
     ]
     for reason, n in fleet.rejected["reason"].str.split(";").str[0].str.split(":").str[0].value_counts().items():
         L.append(f"  * {n} x {reason}")
     L += [f"* Vehicles simulated: **{n_sim}**; the `holdout` half ({int((tests.split == 'holdout').sum())} vehicles, "
-          "split by a hash of the nameplate family, make + first word of the model, so no variant of a holdout nameplate was seen in fitting) was used for no fitting.",
+          "split by a hash of the nameplate family, `epa.family`: make + nameplate with the make not repeated, "
+          "rebadged twins and nameplates sharing a test vehicle joined, so no variant or twin of a holdout "
+          "vehicle was seen in fitting) was used for no fitting. Every share below is marked fit half "
+          "(in-sample for the extended physics) or holdout (out-of-sample).",
           "* Error = fuel-consumption error, 100 (FE measured / FE model - 1): positive = the model uses more fuel "
           "(as the report's Figure 36). Measured values: harmonic mean of a configuration's repeat tests; "
           "diesel mpg converted to mpgge (37.66 kWh/gal).",
@@ -232,6 +238,51 @@ def main(argv: list[str] | None = None) -> int:
             L.append(f"    * {g}: " + ", ".join(f"{f_tm[f'map_{g}_{k:g}']:.4f}" for k in epa.MAP_KNOTS_FRAC))
     L += [f"* Shipped defaults (`epa.DEFAULT_MAPS[{epa.DEFAULT_TRANS_MODEL.name}]`, `DEFAULT_COLD_START_STRENGTH`) differ from this refit by at most "
           f"{dmax:.4f} (map) and {dk:.4f} (k).", ""]
+    # SC03
+    L += ["## SC03 air-conditioning test (40 CFR 1066.835)", "",
+          "35 degC cell, 850 W/m2 solar load, engine and cabin starting at the cell temperature (soaked in the hot "
+          "cell), the cabin HVAC holding 22 degC (`epa.sc03_conditions`). Base physics has no AC (the warm run); "
+          "`sc03_no_ac` = the thermal run with the HVAC off. Extended: friction, maps and k as on the FTP, and one "
+          f"AC COP fitted on the fit half's conventional SC03 tests (median error 0): COP = {fitted.get('sc03_ac_cop', math.nan):.3f} "
+          "(thermal sets' default 2.0). Command: `python benchmarks/fleet_validation.py`.", "",
+          "| powertrain | split | physics | procedure | n | within 5 % | within 10 % | median error % |",
+          "|---|---|---|---|---:|---:|---:|---:|"]
+    for pt in ("Conv", "HEV"):
+        for split in ("fit", "holdout"):
+            for ph in ("base", "thermal", "extended"):
+                for proc in ("sc03", "sc03_no_ac"):
+                    n = _get(s, split, pt, proc, ph, "n")
+                    if math.isnan(n):
+                        continue
+                    L.append(f"| {pt} | {split}{' (in-sample)' if split == 'fit' and ph == 'extended' and proc == 'sc03' else ''} | {ph} | {proc} | {int(n)} | "
+                             f"{_fmt(_get(s, split, pt, proc, ph, 'within_5_pct'))} | {_fmt(_get(s, split, pt, proc, ph, 'within_10_pct'))} | "
+                             f"{_fmt(_get(s, split, pt, proc, ph, 'median_error_pct'))} |")
+    # BEVs
+    unit = fleet.skipped_tests[fleet.skipped_tests.reason.str.startswith("unit error")]
+    L += ["", "## Battery-electric vehicles: charge-depleting UDDS and highway (MPGe from the wall)", "",
+          "Built from the public fields only (`epa.bev_vehicle`: ETW, A/B/C, rated power; aux "
+          f"{epa.BEV_AUX_KW} kW, charger {epa.BEV_CHARGER_EFF}, FASTSim's motor map read in absolute power up to "
+          f"{epa.BEV_MOTOR_MAP_REF_KW:g} kW); nothing is fitted, so both halves are out-of-sample (the defaults were "
+          "chosen from physics after seeing the default result on all rows). Base = FASTSim defaults (aux 0.7 kW, "
+          "charger 0.86, map in fractions of rated power).", "",
+          "| split | physics | procedure | n | within 5 % | within 10 % | median error % |", "|---|---|---|---:|---:|---:|---:|"]
+    for split in ("fit", "holdout", "all"):
+        for ph in ("base", "extended"):
+            for proc in epa.BEV_PROCEDURES:
+                n = _get(s, split, "BEV", proc, ph, "n")
+                if math.isnan(n):
+                    continue
+                L.append(f"| {split} | {ph} | {proc} | {int(n)} | {_fmt(_get(s, split, 'BEV', proc, ph, 'within_5_pct'))} | "
+                         f"{_fmt(_get(s, split, 'BEV', proc, ph, 'within_10_pct'))} | {_fmt(_get(s, split, 'BEV', proc, ph, 'median_error_pct'))} |")
+    L += ["", f"{len(unit)} battery-electric test rows carry a value in kWh/100 mi in the MPGe column "
+          f"(below {epa.BEV_MPGE_RANGE[0]:g}; `epa.kwh_per_100mi_suspect`) and are listed, not compared:", ""]
+    for r in unit.itertuples():
+        L.append(f"* csv row {r.csv_row}: {r.name}: {r.reason}")
+    notes = tests[(tests.powertrain == "BEV") & (tests.note.astype(str).str.len() > 0) & tests.note.notna()]
+    for r in notes.itertuples():
+        L.append(f"* {r.name}: {r.note}")
+    L += ["", f"Friction (`epa.friction_vehicle`): f = {fitted.get('friction_kw_per_l', math.nan):g} kW/L, "
+          f"s_ref = {epa.REFERENCE_SPECIFIC_POWER_KW_PER_L} kW/L (fit-half median of this fleet: {s_ref:.1f} kW/L).", ""]
     L += ["## Conventional vehicles, holdout half", ""] + _share_table(s, "holdout", "Conv")
     L += ["", "## Conventional vehicles, fit half (in-sample for the extended physics)", ""] + _share_table(s, "fit", "Conv")
     L += ["", "## Conventional vehicles, all", ""] + _share_table(s, "all", "Conv")
@@ -261,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
           "kernel's, so at 20 degF the heater load after a key-off soak (cabin cooled) is not fed back; a kernel "
           "key-off flag (engine off, aux off, thermal update with zero fuel over flagged steps) would remove it.",
           ""]
-    Path(args.md).write_text("\n".join(L), encoding="utf-8")
+    write_text_atomic(Path(args.md), "\n".join(L))
     print("\n".join(L))
     print(f"wrote {args.md} and {out_dir}/{{fleet.xlsx,validation.csv,validation.html}}", file=sys.stderr)
     return 0

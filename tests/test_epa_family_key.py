@@ -4,7 +4,7 @@ import hashlib
 
 import pytest
 
-from fastsim_panel.epa_family import family_of, nameplate_key, split_of_family
+from fastsim_panel.epa.family import family_of, nameplate_key, split_of_family
 
 
 @pytest.mark.parametrize(("make", "model", "key"), [

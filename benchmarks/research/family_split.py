@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import pandas as pd
 
-from fastsim_panel import epa, epa_family
+from fastsim_panel import epa
+from fastsim_panel.epa import family as epa_family
 
 
 def records(df: pd.DataFrame, raw: pd.DataFrame):

@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from fastsim_panel import epa, epa_family
+from fastsim_panel import epa
+from fastsim_panel.epa import family as epa_family
 from fastsim_panel.vehicle import fc_eff_map
 
 OUT = Path(tempfile.gettempdir()) / "fr"

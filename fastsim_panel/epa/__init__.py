@@ -19,8 +19,10 @@ Four modules, in the order data flows:
    scaled to the engine's displacement with a fleet-fitted strength
    (:func:`engine_thermal_params`) plus a load-dependent, transmission-group engine-map
    correction (:func:`transmission_map`; :class:`TransModel` selects it or the
-   Vehicle-level gear-count model ``trans_num_gears`` plus a residual), both fitted on
-   the ``fit`` half of the fleet only (split by nameplate family).
+   Vehicle-level gear-count model ``trans_num_gears`` plus a residual), a displacement
+   friction term (:func:`friction_vehicle`) and the SC03's AC COP, fitted on the ``fit``
+   half of the fleet only (split by :mod:`~fastsim_panel.epa.family`: nameplate families
+   with rebadged twins joined).
 4. :mod:`~fastsim_panel.epa.validate` -- **fleet validation** (:func:`validate_fleet`,
    :func:`summarize`): modelled vs measured per vehicle and procedure (FTP and its bags,
    HWFET, US06, and the 20 degF "Cold CO" FTP) with base physics (FASTSim-equivalent:
@@ -42,27 +44,34 @@ U.S. EPA, "Data on Cars used for Testing Fuel Economy" (Test Car List), model ye
 
 from fastsim_panel.epa.corrections import (
     DEFAULT_COLD_START_STRENGTH,
+    DEFAULT_FRICTION_KW_PER_L,
     DEFAULT_GROUP_RESIDUAL_MAPS,
     DEFAULT_MAPS,
     DEFAULT_RESIDUAL_MAPS,
+    DEFAULT_SC03_AC_COP,
     DEFAULT_TRANS_MAPS,
     DEFAULT_TRANS_MODEL,
     MAP_KNOTS_FRAC,
     MAP_PEAK_EFF_MAX,
     REFERENCE_DISPLACEMENT_L,
+    REFERENCE_SPECIFIC_POWER_KW_PER_L,
     RESIDUAL_GROUPS,
     TransModel,
     engine_thermal_params,
     extended_vehicle,
     fit_cold_start_strength,
+    fit_sc03_ac_cop,
     fit_transmission_maps,
+    friction_vehicle,
     gear_count,
     map_features,
     map_group,
     map_groups,
     residual_group,
+    sc03_conditions,
     transmission_map,
 )
+from fastsim_panel.epa.family import family_of, nameplate_key, split_of_family
 from fastsim_panel.epa.ftp import (
     COLD_FTP_TEMP_C,
     FTP_BAG1_END_S,
@@ -70,6 +79,8 @@ from fastsim_panel.epa.ftp import (
     FTP_COLD_WEIGHT,
     FTP_HOT_WEIGHT,
     FTP_SOAK_S,
+    SC03_CELL_TEMP_C,
+    SC03_SOLAR_W_PER_M2,
     FtpResult,
     ProcedureCycles,
     ftp75_cycle,
@@ -81,6 +92,10 @@ from fastsim_panel.epa.ftp import (
     run_ftp75,
 )
 from fastsim_panel.epa.testcars import (
+    BEV_AUX_KW,
+    BEV_CHARGER_EFF,
+    BEV_MOTOR_MAP_REF_KW,
+    BEV_MPGE_RANGE,
     BUNDLED_TEST_CARS,
     FIT_SPEED_MAX_MPH,
     FRONTAL_AREA_M2_BY_CLASS,
@@ -95,8 +110,11 @@ from fastsim_panel.epa.testcars import (
     VARIABLE_MAP,
     EpaFleet,
     Procedure,
+    bev_vehicle,
     build_fleet,
     classify_powertrain,
+    family_split,
+    kwh_per_100mi_suspect,
     nameplate_family,
     read_fleet_workbook,
     read_test_cars,
@@ -105,9 +123,11 @@ from fastsim_panel.epa.testcars import (
     write_fleet_workbook,
 )
 from fastsim_panel.epa.validate import (
+    BEV_PROCEDURES,
     PROCEDURE_COLUMNS,
     Physics,
     cold_start_penalty,
+    fastsim_default_bev,
     fleet_points,
     per_nameplate,
     summarize,
@@ -115,6 +135,11 @@ from fastsim_panel.epa.validate import (
 )
 
 __all__ = [
+    "BEV_AUX_KW", "BEV_CHARGER_EFF", "BEV_MOTOR_MAP_REF_KW", "BEV_MPGE_RANGE", "BEV_PROCEDURES",
+    "DEFAULT_FRICTION_KW_PER_L", "DEFAULT_SC03_AC_COP", "REFERENCE_SPECIFIC_POWER_KW_PER_L",
+    "SC03_CELL_TEMP_C", "SC03_SOLAR_W_PER_M2", "bev_vehicle", "family_of", "family_split",
+    "fastsim_default_bev", "fit_sc03_ac_cop", "friction_vehicle", "kwh_per_100mi_suspect",
+    "nameplate_key", "sc03_conditions", "split_of_family",
     "BUNDLED_TEST_CARS", "COLD_FTP_TEMP_C", "DEFAULT_COLD_START_STRENGTH", "DEFAULT_GROUP_RESIDUAL_MAPS",
     "DEFAULT_MAPS", "DEFAULT_RESIDUAL_MAPS", "DEFAULT_TRANS_MAPS", "DEFAULT_TRANS_MODEL",
     "FIT_SPEED_MAX_MPH", "FRONTAL_AREA_M2_BY_CLASS", "FTP_BAG1_END_S", "FTP_CELL_TEMP_C",

@@ -100,8 +100,63 @@ def map_groups(trans_model: TransModel) -> tuple[str, ...]:
     return RESIDUAL_GROUPS if trans_model is TransModel.GEARS_POOLED else TRANS_GROUPS
 
 
+#: Engine friction per litre of displacement beyond what the rated power implies [kW of fuel
+#: per L] (:func:`friction_vehicle`).  Chosen on the ``fit`` half (family split) among 0, 1.5
+#: and 3 kW/L with the maps and cold-start strength refitted on top: 1.5 gave the best fit-half
+#: FTP, HWFET and 20 degF shares (benchmarks/research/proto_friction.py, docs/fleet_research.md).
+DEFAULT_FRICTION_KW_PER_L = 1.5
+#: Reference specific power [kW/L]: the ``fit`` half's median rated power per litre (conventional
+#: vehicles of the bundled 2022 list); an engine at it gets no friction correction.
+REFERENCE_SPECIFIC_POWER_KW_PER_L = 78.7
+_FRICTION_GRID = np.union1d(np.linspace(0.0, 0.2, 81), np.linspace(0.2, 1.0, 33))
+
+
+def friction_vehicle(vehicle: Vehicle, displacement_l: float,
+                     friction_kw_per_l: float = DEFAULT_FRICTION_KW_PER_L,
+                     ref_specific_power_kw_per_l: float = REFERENCE_SPECIFIC_POWER_KW_PER_L) -> Vehicle:
+    """The vehicle with engine friction scaled to its displacement (a Willans-line offset).
+
+    FASTSim's engine map is efficiency vs fraction of *rated power*, so two engines of equal
+    rated power burn the same part-load fuel whatever their swept volume; friction power,
+    however, scales with swept volume x speed (FMEP Vd n / 2; Heywood, "Internal Combustion
+    Engine Fundamentals", 1988, section 13.1).  The fuel power at output ``P`` becomes
+    ``P / eff(P) + f (Vd - P_rated / s_ref)``: an engine larger than its power needs
+    (low kW/L, naturally aspirated) burns more at part load, a small turbocharged one less.
+    The new fuel is bounded below by half the map's, the efficiency by
+    :data:`MAP_PEAK_EFF_MAX`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        A conventional vehicle.
+    displacement_l : float
+        Engine displacement ``Vd`` [L].
+    friction_kw_per_l : float
+        ``f`` [kW of fuel per L]; 0 returns the vehicle unchanged.
+    ref_specific_power_kw_per_l : float
+        ``s_ref`` [kW/L].
+    """
+    from fastsim_panel.vehicle import fc_eff_map
+
+    if not friction_kw_per_l or not math.isfinite(float(displacement_l)):
+        return vehicle
+    frac0, eff0 = fc_eff_map(vehicle)
+    p_kw = _FRICTION_GRID * vehicle.fc_max_power_kw
+    eff = np.interp(_FRICTION_GRID, frac0, eff0)
+    d_fuel_kw = friction_kw_per_l * (float(displacement_l) - vehicle.fc_max_power_kw / ref_specific_power_kw_per_l)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fuel = np.where(eff > 0, p_kw / eff, 0.0)
+        fuel_new = np.maximum(fuel + d_fuel_kw, 0.5 * fuel)
+        eff_new = np.where(fuel_new > 0, p_kw / fuel_new, eff[0])
+    eff_new[0] = eff[0] if d_fuel_kw <= 0 else eff[0] * 0.5
+    eff_new = np.minimum(eff_new, MAP_PEAK_EFF_MAX)
+    return vehicle.replace(fc_eff_map=tuple(float(e) for e in eff_new),
+                           fc_power_out_frac=tuple(float(g) for g in _FRICTION_GRID))
+
+
 def extended_vehicle(vehicle: Vehicle, trans_group_name: str, gears: float,
-                     maps: dict[str, Sequence[float]], trans_model: TransModel) -> Vehicle:
+                     maps: dict[str, Sequence[float]], trans_model: TransModel,
+                     displacement_l: float | None = None, friction_kw_per_l: float = 0.0) -> Vehicle:
     """The vehicle as EXTENDED physics runs it (conventional vehicles): with the gear count
     (``trans_num_gears``, :func:`gear_count`) unless ``trans_model`` is GROUP_MAPS, and the
     fitted map (:func:`transmission_map`) of its :func:`map_group` from ``maps``.
@@ -118,8 +173,14 @@ def extended_vehicle(vehicle: Vehicle, trans_group_name: str, gears: float,
         Map key -> efficiency multipliers [-] at :data:`MAP_KNOTS_FRAC`.
     trans_model : TransModel
         How the transmission is modelled.
+    displacement_l : float, optional
+        Engine displacement [L] for :func:`friction_vehicle` (applied before the map).
+    friction_kw_per_l : float
+        Friction coefficient of :func:`friction_vehicle` [kW/L]; 0 = none.
     """
     v = vehicle
+    if displacement_l is not None and friction_kw_per_l:
+        v = friction_vehicle(v, displacement_l, friction_kw_per_l)
     if trans_model is not TransModel.GROUP_MAPS:
         v = v.replace(trans_num_gears=gear_count(trans_group_name, gears))
     grp = map_group(trans_model, trans_group_name)
@@ -309,6 +370,7 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
 def fit_transmission_maps(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", smoothness: float = 0.003,
     min_rows: int = 40, progress: bool = False, trans_model: TransModel | None = None,
+    friction_kw_per_l: float = 0.0,
 ) -> dict[str, tuple[float, ...]]:
     """Engine-map multipliers per transmission group, fitted on the ``fit`` half.
 
@@ -358,6 +420,7 @@ def fit_transmission_maps(
         grp = map_group(trans_model, row["trans_group"])
         if trans_model is not TransModel.GROUP_MAPS:
             veh = veh.replace(trans_num_gears=gear_count(row["trans_group"], row["gears"]))
+        veh = friction_vehicle(veh, row["displacement_l"], friction_kw_per_l)
         if any(math.isfinite(row[c]) for c in ("meas_bag2", "meas_bag3")):
             res = simulate(veh, cycles.ftp75)
             win = ftp_bag_windows(res.time_s, cycles.udds_end_s)
@@ -396,7 +459,7 @@ def fit_cold_start_strength(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", cell_temp_c: float = FTP_CELL_TEMP_C,
     cycles: ProcedureCycles | None = None, max_vehicles: int = 150,
     trans_maps: dict[str, Sequence[float]] | None = None, progress: bool = False,
-    trans_model: TransModel | None = None,
+    trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
 ) -> tuple[float, float]:
     """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
 
@@ -446,7 +509,8 @@ def fit_cold_start_strength(
     idx = idx[np.linspace(0, len(idx) - 1, min(max_vehicles, len(idx))).round().astype(int)]
     target = float(np.median(t.loc[idx, "meas_bag3"] / t.loc[idx, "meas_bag1"]))
 
-    fleet = {i: (extended_vehicle(vehicles[i], t.loc[i, "trans_group"], t.loc[i, "gears"], trans_maps, trans_model)
+    fleet = {i: (extended_vehicle(vehicles[i], t.loc[i, "trans_group"], t.loc[i, "gears"], trans_maps, trans_model,
+                                  t.loc[i, "displacement_l"], friction_kw_per_l)
                  if trans_maps is not None else vehicles[i]) for i in idx}
 
     def median_ratio(k: float) -> float:
@@ -466,3 +530,80 @@ def fit_cold_start_strength(
         else:
             lo = mid
     return 0.5 * (lo + hi), target
+
+
+#: AC coefficient of performance of EXTENDED physics on the SC03 (:func:`fit_sc03_ac_cop`,
+#: ``fit`` half).  The thermal sets' default is 2.0.
+DEFAULT_SC03_AC_COP = 2.0
+
+
+def sc03_conditions(vehicle: Vehicle, thermal_params=None, ac: bool = True, ac_cop: float | None = None) -> dict:
+    """``simulate`` conditions of the SC03 (40 CFR 1066.835): 35 degC cell, 850 W/m2 solar
+    load, engine and cabin starting at the cell temperature (preconditioned and soaked in the
+    hot cell with the sun on), cabin HVAC holding the set-point (``ac``) or off.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    thermal_params : ThermalParams, optional
+        The thermal set (default the vehicle class's bundled set).
+    ac : bool
+        Air conditioning on.
+    ac_cop : float, optional
+        AC coefficient of performance [-]; default the set's.
+    """
+    import dataclasses
+
+    from fastsim_panel import thermal
+    from fastsim_panel.conditions import Conditions
+    from fastsim_panel.epa.ftp import SC03_CELL_TEMP_C, SC03_SOLAR_W_PER_M2
+
+    p = thermal_params if thermal_params is not None else thermal.resolve_param_set(vehicle, Conditions(thermal=True))
+    p = dataclasses.replace(p, hvac_enabled=1.0 if ac else 0.0,
+                            ac_cop=p.ac_cop if ac_cop is None else float(ac_cop))
+    return dict(thermal=True, ambient_temp_c=SC03_CELL_TEMP_C, init_temp_c=SC03_CELL_TEMP_C,
+                solar_w_per_m2=SC03_SOLAR_W_PER_M2, thermal_params=p)
+
+
+def fit_sc03_ac_cop(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
+    cold_start_strength: float, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+    cycles: ProcedureCycles | None = None,
+) -> float:
+    """Fleet-wide AC COP that zeroes the median SC03 fuel-consumption error of the
+    conventional ``fit`` vehicles run as EXTENDED physics runs them (bisection on
+    ``log COP`` in [0.5, 6]; a larger COP means less AC fuel)."""
+    from fastsim_panel.engine import simulate
+
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
+    t = tests.reset_index(drop=True)
+    if "meas_sc03" not in t.columns:
+        raise ValueError("no SC03 measurements (build the fleet with sc03=True)")
+    idx = np.flatnonzero(((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)
+                          & np.isfinite(t["meas_sc03"].astype(float))).to_numpy())
+    if len(idx) == 0:
+        raise ValueError("no conventional 'fit' vehicle with a measured SC03")
+    runs = []
+    for i in idx:
+        row = t.loc[i]
+        v = extended_vehicle(vehicles[i], row["trans_group"], row["gears"], trans_maps, trans_model,
+                             row["displacement_l"], friction_kw_per_l)
+        runs.append((v, engine_thermal_params(vehicles[i], row["displacement_l"], cold_start_strength),
+                     float(row["meas_sc03"])))
+
+    def median_error(cop: float) -> float:
+        errs = []
+        for v, p, meas in runs:
+            mpg = simulate(v, cycles.sc03, **sc03_conditions(v, p, ac=True, ac_cop=cop)).summary.get("mpgge")
+            errs.append(100.0 * (meas / mpg - 1.0) if mpg else math.nan)
+        return float(np.nanmedian(errs))
+
+    lo, hi = math.log(0.5), math.log(6.0)
+    for _ in range(8):
+        mid = 0.5 * (lo + hi)
+        if median_error(math.exp(mid)) < 0.0:  # model uses too little fuel: less efficient AC
+            hi = mid
+        else:
+            lo = mid
+    return float(math.exp(0.5 * (lo + hi)))

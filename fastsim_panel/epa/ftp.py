@@ -39,6 +39,13 @@ FTP_HOT_WEIGHT = 0.57
 FTP_CELL_TEMP_C = 22.0
 
 
+#: SC03 air-conditioning test (40 CFR 1066.835): cell temperature [degC] (95 degF), solar
+#: load on the vehicle [W/m2]; the vehicle is preconditioned and soaked in the hot cell, so
+#: the run starts with engine and cabin at the cell temperature.
+SC03_CELL_TEMP_C = 35.0
+SC03_SOLAR_W_PER_M2 = 850.0
+
+
 #: Ambient of the cold FTP ("Cold CO", 40 CFR 86.230 / 1066.710: 20 degF) [degC].
 COLD_FTP_TEMP_C = units.f_to_c(20.0)
 
@@ -183,14 +190,17 @@ class ProcedureCycles:
     udds_end_s: float
     hwfet: "Cycle"
     us06: "Cycle"
+    udds: "Cycle | None" = None
+    sc03: "Cycle | None" = None
 
 
 def load_procedure_cycles() -> ProcedureCycles:
-    """The bundled cycles of the validated procedures: FTP-75, HWFET and US06."""
+    """The bundled cycles of the validated procedures: FTP-75, HWFET, US06, UDDS, SC03."""
     from fastsim_panel.cycle import load_cycle
 
     udds = load_cycle("udds")
-    return ProcedureCycles(ftp75_cycle(udds), float(udds.time_s[-1]), load_cycle("hwfet"), load_cycle("us06"))
+    return ProcedureCycles(ftp75_cycle(udds), float(udds.time_s[-1]), load_cycle("hwfet"), load_cycle("us06"),
+                           udds=udds, sc03=load_cycle("sc03"))
 
 
 def run_ftp75(vehicle: Vehicle, cycles: ProcedureCycles | None = None, key_off: bool = True,

@@ -20,7 +20,6 @@ U.S. EPA, "Data on Cars used for Testing Fuel Economy" (Test Car List), model ye
 from __future__ import annotations
 
 import enum
-import hashlib
 import math
 import re
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ import numpy as np
 
 from fastsim_panel import units
 from fastsim_panel._io import check_output_path
+from fastsim_panel.epa.family import family_of, nameplate_key, split_of_family
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
 
@@ -116,6 +116,9 @@ class Procedure(enum.IntEnum):
     HWFET = 1
     US06 = 2
     COLD_FTP = 3
+    SC03 = 4
+    CD_UDDS = 5
+    CD_HWY = 6
 
 
 #: Test Category -> procedure (SC03 and charge-depleting tests are not modelled).
@@ -285,6 +288,9 @@ class EpaFleet:
 _MEASURED = {"meas_ftp": None, "meas_bag1": None, "meas_bag2": None, "meas_bag3": None,
              "meas_hwfet": None, "meas_us06": None, "meas_cold_ftp": None, "meas_cold_bag1": None,
              "meas_cold_bag2": None, "meas_cold_bag3": None}
+#: Measured columns of the optional procedures (SC03, battery-electric charge-depleting tests):
+#: NaN when a fleet was built without them or a workbook predates them.
+_MEASURED_OPTIONAL = {"meas_sc03": None, "meas_cd_udds": None, "meas_cd_hwy": None}
 _CONFIG_KEY = ["make", "model", "test_vehicle_id", "config", "etw_lb", "rated_hp", "a_lbf",
                "b_lbf_per_mph", "c_lbf_per_mph2", "gears", "trans_code", "drive_code"]
 
@@ -302,21 +308,61 @@ def nameplate_family(make: str, model: str) -> str:
     return f"{make.strip().upper()} {words[0] if words else ''}".strip()
 
 
-def _split_of(make: str, model: str) -> str:
-    """Stable pseudo-random half split by nameplate family (:func:`nameplate_family`), so
-    that variants of one nameplate (2WD / 4WD, trims, repeat test vehicles) never sit on both
-    sides of the fit / holdout split."""
-    digest = hashlib.sha256(nameplate_family(make, model).encode("utf-8")).digest()
-    return "fit" if digest[0] % 2 == 0 else "holdout"
+def family_split(df: "pd.DataFrame") -> dict[str, tuple[str, str]]:
+    """Family and fit / holdout half of every nameplate of a test-car list.
+
+    Families are :func:`~fastsim_panel.epa.family.family_of` over all rows of the list
+    (make repeated in the model dropped, rebadged twins and nameplates sharing a test
+    vehicle joined), so that no variant or twin of a held-out vehicle is seen in fitting;
+    the half is :func:`~fastsim_panel.epa.family.split_of_family` of the family key.
+
+    Returns
+    -------
+    dict
+        :func:`~fastsim_panel.epa.family.nameplate_key` -> (family key, ``"fit"`` or
+        ``"holdout"``).
+    """
+    cols = [c for c in ("make", "model", "test_vehicle_id") if c in df.columns]
+    fam = family_of(df[cols].astype(str).to_dict("records"))
+    return {k: (f, split_of_family(f)) for k, f in fam.items()}
 
 
 def _fe_ok(v: float) -> bool:
     return v is not None and math.isfinite(v) and _FE_RANGE_MPG[0] <= v <= _FE_RANGE_MPG[1]
 
 
-def _test_usable(row) -> str | None:
-    """None if the test is used, else the reason it is skipped."""
-    if row.category not in _CATEGORY:
+#: Charge-depleting tests of battery-electric vehicles and the procedure each is compared as.
+_CD_PROCEDURE = {"Charge Depleting UDDS": Procedure.CD_UDDS, "Charge Depleting Highway": Procedure.CD_HWY}
+#: Plausible range of a battery-electric test's MPGe [mi per 33.7 kWh].  A value below it on a
+#: charge-depleting test is a consumption in kWh/100 mi filed as MPGe (e.g. Hyundai Ioniq 5:
+#: UDDS 22.4, highway 27.4 -- in MPGe a BEV is *better* on the UDDS than on the highway, so the
+#: order shows the unit); such rows are listed and not compared.
+BEV_MPGE_RANGE = (60.0, 250.0)
+
+
+def kwh_per_100mi_suspect(value_mpge: float) -> bool:
+    """True if a battery-electric "MPGe" value is really kWh/100 mi (below :data:`BEV_MPGE_RANGE`:
+    no 2022 BEV reaches less than 60 MPGe = 56 kWh/100 mi, and 15-56 kWh/100 mi is the range of
+    real consumptions)."""
+    return math.isfinite(value_mpge) and 10.0 <= value_mpge < BEV_MPGE_RANGE[0]
+
+
+def _test_usable(row, sc03: bool = False, bev: bool = False) -> str | None:
+    """None if the test is used, else the reason it is skipped (``unit error: ...`` for a
+    battery-electric row whose value is kWh/100 mi)."""
+    if bev:
+        if row.fuel != "Electricity" or row.procedure_desc not in _CD_PROCEDURE:
+            return (f"test {row.category!r} / {row.procedure_desc!r} on {row.fuel!r}: only the "
+                    "charge-depleting UDDS and highway tests of a battery-electric vehicle are compared")
+        if kwh_per_100mi_suspect(row.fe_mpg):
+            return (f"unit error: {row.fe_mpg} listed as MPGe is a consumption in kWh/100 mi "
+                    f"(below {BEV_MPGE_RANGE[0]:g} MPGe); not compared")
+        if not (row.fe_mpg is not None and BEV_MPGE_RANGE[0] <= row.fe_mpg <= BEV_MPGE_RANGE[1]):
+            return f"fuel economy {row.fe_mpg} MPGe outside the plausible {BEV_MPGE_RANGE} range"
+        return None
+    if sc03 and row.category == "SC03":
+        pass
+    elif row.category not in _CATEGORY:
         return f"test category {row.category!r} not modelled (only FTP, HWY, US06)"
     unit = str(getattr(row, "fe_unit", "MPG") or "MPG").strip().upper()
     if unit != "MPG":
@@ -407,7 +453,64 @@ def _make_vehicle(name: str, c, powertrain: Powertrain, fuel_kind: str, drag_coe
     return veh.replace(glider_mass_kg=round(glider, 1))
 
 
-def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
+#: Battery-electric defaults (the list has rated power, ETW and road load only).  Dyno
+#: auxiliary load [kW]: lights and controllers, no HVAC on the charge-depleting tests
+#: (FASTSim's 0.7 kW default includes climate control).
+BEV_AUX_KW = 0.3
+#: Wall-to-battery efficiency of a level-2 AC charger [-] (SAE J1634 measures the recharge
+#: energy from the wall; level-2 on-board chargers 0.88-0.93).
+BEV_CHARGER_EFF = 0.90
+#: Battery capacity [kWh] (not in the list; large enough that no cycle depletes it).
+BEV_ESS_KWH = 100.0
+#: Motor power at which FASTSim's motor map (efficiency vs fraction of rated power) is read
+#: in absolute power [kW]: a large (or multi-) motor at light load is as efficient as a
+#: 100 kW motor at the same power, instead of sitting at the map's inefficient low fractions.
+BEV_MOTOR_MAP_REF_KW = 100.0
+#: Rated power below which a BEV's listed power is implausible [hp] (the list gives a 2022
+#: Kia Niro Electric 38 hp) and the replacement used then [kW].
+BEV_MIN_RATED_HP = 60.0
+BEV_FALLBACK_KW = 150.0
+
+
+def bev_vehicle(name: str, c, drag_coef: float, rr_coef: float, frontal_area_m2: float) -> tuple[Vehicle, str]:
+    """A battery-electric vehicle from the list's public fields.
+
+    Test mass = ETW, road load from A/B/C (:func:`road_load_to_drag_rr`), motor and battery
+    power = rated power, :data:`BEV_ESS_KWH`, :data:`BEV_AUX_KW`, :data:`BEV_CHARGER_EFF`
+    (``chg_eff``: modelled wall energy = battery energy / ``chg_eff``), and FASTSim's motor
+    map read in absolute power up to :data:`BEV_MOTOR_MAP_REF_KW`.  None of these values is
+    fitted.
+
+    Returns
+    -------
+    vehicle : Vehicle
+    note : str
+        Empty, or what was substituted (an implausible rated power).
+    """
+    from fastsim_panel.vehicle import mc_eff_map
+
+    note = ""
+    rated_kw = float(c.rated_hp) * KW_PER_HP
+    if not float(c.rated_hp) >= BEV_MIN_RATED_HP:
+        note = f"rated power {c.rated_hp} hp implausible for a BEV; {BEV_FALLBACK_KW:g} kW used"
+        rated_kw = BEV_FALLBACK_KW
+    mass_kg = float(c.etw_lb) * units.KG_PER_LB
+    v = Vehicle(name=name, year=int(c.year), powertrain=Powertrain.BEV, fc_max_power_kw=0.0,
+                mc_max_power_kw=rated_kw, ess_max_power_kw=rated_kw, ess_max_energy_kwh=BEV_ESS_KWH,
+                drag_coef=drag_coef, frontal_area_m2=frontal_area_m2, wheel_rr_coef=rr_coef,
+                mass_override_kg=mass_kg, glider_mass_kg=round(0.6 * mass_kg, 1),
+                drive_axle_weight_frac=_DRIVE_AXLE_FRAC.get(c.drive_code, _DRIVE_AXLE_FRAC["F"]),
+                chg_eff=BEV_CHARGER_EFF, aux_power_kw=BEV_AUX_KW)
+    frac, eff = mc_eff_map(v)
+    scale = min(rated_kw, BEV_MOTOR_MAP_REF_KW) / rated_kw
+    grid = np.union1d(frac, np.linspace(0.0, 1.0, 101))
+    v = v.replace(mc_power_out_frac=tuple(float(x) for x in grid),
+                  mc_eff_map=tuple(float(e) for e in np.interp(np.minimum(grid / scale, 1.0), frac, eff)))
+    return v, note
+
+
+def build_fleet(df: "pd.DataFrame", min_tests: int = 1, sc03: bool = False,
+                electric: bool = False) -> EpaFleet:
     """Build one base vehicle per tested configuration of a test-car list.
 
     Parameters
@@ -416,6 +519,13 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
         Output of :func:`read_test_cars`.
     min_tests : int
         Minimum number of usable tests for a configuration to become a vehicle.
+    sc03 : bool
+        Keep the SC03 air-conditioning tests (``meas_sc03``) instead of skipping them.
+    electric : bool
+        Build battery-electric vehicles (:func:`bev_vehicle`) with their charge-depleting
+        UDDS and highway tests (``meas_cd_udds``, ``meas_cd_hwy`` [MPGe from the wall]);
+        rows whose value is kWh/100 mi (:func:`kwh_per_100mi_suspect`) are skipped with a
+        ``unit error`` reason.  Otherwise battery-electric configurations are rejected.
 
     Returns
     -------
@@ -425,6 +535,7 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
     import pandas as pd
 
     df = df.copy()
+    families = family_split(df)
     df["_key"] = list(zip(*[df[k].astype(str) for k in _CONFIG_KEY], strict=True))
     # Deterministic order: make, model, then as in the file.
     order = df.groupby("_key", sort=False)["csv_row"].min().sort_values()
@@ -443,6 +554,9 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
         name = base if n == 1 else f"{base} #{n}"
         csv_rows = ",".join(str(r) for r in g["csv_row"])
         pt = classify_powertrain(c.model, list(g["fuel"]), list(g["category"]))
+        if electric and isinstance(pt, str) and pt.startswith("battery-electric"):
+            pt = Powertrain.BEV
+        bev = pt is Powertrain.BEV
         if isinstance(pt, str):
             rejected.append({"name": name, "csv_rows": csv_rows, "reason": pt})
             continue
@@ -451,7 +565,7 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
             reasons.append(f"equivalent test weight {c.etw_lb} lb must be > 0")
         if not (c.rated_hp >= 20):
             reasons.append(f"rated power {c.rated_hp} hp must be >= 20")
-        if not (0.5 <= c.displacement_l <= 9.0):
+        if not bev and not (0.5 <= c.displacement_l <= 9.0):
             reasons.append(f"engine displacement {c.displacement_l} L outside 0.5-9 L")
         frontal = FRONTAL_AREA_M2_BY_CLASS.get(c.vehicle_class, 2.8)
         drag, rr = (math.nan, math.nan)
@@ -466,25 +580,32 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
                                f"(A={c.a_lbf} lbf at {c.etw_lb} lb)")
         usable = []
         for r in g.itertuples():
-            why = _test_usable(r)
+            why = _test_usable(r, sc03=sc03, bev=bev)
             if why is None:
                 usable.append(r)
             else:
                 skipped.append({"csv_row": r.csv_row, "name": name, "reason": why})
-        fuels = {("diesel" if r.fuel in _FUEL_DIESEL else "gasoline") for r in usable}
+        fuels = {("electricity" if bev else "diesel" if r.fuel in _FUEL_DIESEL else "gasoline")
+                 for r in usable}
         if len(fuels) > 1:
             reasons.append("tested on both gasoline and diesel")
         if len(usable) < min_tests:
-            reasons.append(f"{len(usable)} usable FTP/HWY/US06 gasoline or diesel tests (< {min_tests})")
+            reasons.append(f"{len(usable)} usable charge-depleting UDDS / highway tests (< {min_tests})" if bev else
+                           f"{len(usable)} usable FTP/HWY/US06 gasoline or diesel tests (< {min_tests})")
         if reasons:
             rejected.append({"name": name, "csv_rows": csv_rows, "reason": "; ".join(reasons)})
             continue
         fuel_kind = fuels.pop()
         to_gge = 1.0 if fuel_kind == "gasoline" else units.KWH_PER_GGE / KWH_PER_GAL_DIESEL
-        meas = dict(_MEASURED)
+        meas = dict(_MEASURED) | dict(_MEASURED_OPTIONAL)
         by_proc: dict[Procedure, list] = {}
         for r in usable:
-            proc = Procedure.COLD_FTP if r.procedure_desc == "Cold CO" else _CATEGORY[r.category]
+            if bev:
+                proc = _CD_PROCEDURE[r.procedure_desc]
+            elif r.category == "SC03":
+                proc = Procedure.SC03
+            else:
+                proc = Procedure.COLD_FTP if r.procedure_desc == "Cold CO" else _CATEGORY[r.category]
             by_proc.setdefault(proc, []).append(r)
         for proc, prefix in ((Procedure.FTP, "meas_"), (Procedure.COLD_FTP, "meas_cold_")):
             if proc in by_proc:
@@ -495,10 +616,17 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
                     meas[f"{prefix}bag{b}"] = _harmonic_mean(v for v in vals if _fe_ok(v))
         if Procedure.HWFET in by_proc:
             meas["meas_hwfet"] = _harmonic_mean(r.fe_mpg for r in by_proc[Procedure.HWFET])
-        if Procedure.US06 in by_proc:
-            meas["meas_us06"] = _harmonic_mean(r.fe_mpg for r in by_proc[Procedure.US06])
+        for proc, col in ((Procedure.US06, "meas_us06"), (Procedure.SC03, "meas_sc03"),
+                          (Procedure.CD_UDDS, "meas_cd_udds"), (Procedure.CD_HWY, "meas_cd_hwy")):
+            if proc in by_proc:
+                meas[col] = _harmonic_mean(r.fe_mpg for r in by_proc[proc])
         meas = {k: (v * to_gge if v is not None and math.isfinite(v) else math.nan) for k, v in meas.items()}
-        veh = _make_vehicle(name, c, pt, fuel_kind, drag, rr, frontal)
+        note = ""
+        if bev:
+            veh, note = bev_vehicle(name, c, drag, rr, frontal)
+        else:
+            veh = _make_vehicle(name, c, pt, fuel_kind, drag, rr, frontal)
+        family, split = families[nameplate_key(c.make, c.model)]
         vehicles.append(veh)
         rows.append({
             "name": name, "make": c.make, "model": c.model, "year": int(c.year),
@@ -511,7 +639,7 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1) -> EpaFleet:
             "a_lbf": float(c.a_lbf),
             "b_lbf_per_mph": float(c.b_lbf_per_mph), "c_lbf_per_mph2": float(c.c_lbf_per_mph2),
             "drag_coef": drag, "frontal_area_m2": frontal, "rr_coef": rr,
-            "split": _split_of(c.make, c.model), "n_tests": len(usable),
+            "family": family, "split": split, "note": note, "n_tests": len(usable),
             "csv_rows": ",".join(str(r.csv_row) for r in usable), **meas,
         })
     tests = pd.DataFrame(rows, columns=None if rows else ["name"])
@@ -611,7 +739,10 @@ def read_fleet_workbook(path: str | Path) -> tuple[list[Vehicle], "pd.DataFrame"
         raise InputError([Problem("column missing", file=str(path), sheet=TESTS_SHEET, column=c)
                           for c in missing])
     tests = pd.DataFrame([list(r) for r in rows[1:] if any(v is not None for v in r)], columns=header)
-    for c in [*_MEASURED, "displacement_l", "gears"]:
+    for c in _MEASURED_OPTIONAL:
+        if c not in tests.columns:
+            tests[c] = math.nan
+    for c in [*_MEASURED, *_MEASURED_OPTIONAL, "displacement_l", "gears"]:
         tests[c] = pd.to_numeric(tests[c], errors="coerce")
     unknown = [n for n in tests["name"] if n not in wbk.vehicles]
     if unknown:

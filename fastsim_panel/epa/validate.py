@@ -23,6 +23,10 @@ import numpy as np
 
 from fastsim_panel.epa.corrections import (
     DEFAULT_COLD_START_STRENGTH,
+    DEFAULT_FRICTION_KW_PER_L,
+    DEFAULT_SC03_AC_COP,
+    fit_sc03_ac_cop,
+    sc03_conditions,
     DEFAULT_MAPS,
     DEFAULT_TRANS_MODEL,
     MAP_KNOTS_FRAC,
@@ -74,7 +78,33 @@ class Physics(enum.IntEnum):
 PROCEDURE_COLUMNS = {"ftp": "meas_ftp", "bag1": "meas_bag1", "bag2": "meas_bag2",
                      "bag3": "meas_bag3", "hwfet": "meas_hwfet", "us06": "meas_us06",
                      "cold_ftp": "meas_cold_ftp", "cold_bag1": "meas_cold_bag1",
-                     "cold_bag2": "meas_cold_bag2", "cold_bag3": "meas_cold_bag3"}
+                     "cold_bag2": "meas_cold_bag2", "cold_bag3": "meas_cold_bag3",
+                     "sc03": "meas_sc03", "sc03_no_ac": "meas_sc03",
+                     "cd_udds": "meas_cd_udds", "cd_hwy": "meas_cd_hwy"}
+#: Battery-electric procedures (charge-depleting UDDS and highway, energy from the wall).
+BEV_PROCEDURES = ("cd_udds", "cd_hwy")
+
+
+def _bev_results(vehicle: Vehicle, cycles: ProcedureCycles, procedures: Iterable[str]) -> dict[str, tuple[float, float]]:
+    """Modelled MPGe from the wall (33.7 kWh per gallon equivalent; battery energy /
+    ``chg_eff``) and trace miss per charge-depleting procedure."""
+    from fastsim_panel import units
+    from fastsim_panel.engine import simulate
+
+    out = {}
+    for name, cyc in (("cd_udds", cycles.udds), ("cd_hwy", cycles.hwfet)):
+        if name in procedures:
+            r = simulate(vehicle, cyc)
+            kwh = r.summary.get("kwh_per_mi")
+            mod = units.KWH_PER_GGE / (kwh / vehicle.chg_eff) if kwh else math.nan
+            out[name] = (mod, float(r.summary.get("trace_miss_mps") or 0.0))
+    return out
+
+
+def fastsim_default_bev(vehicle: Vehicle) -> Vehicle:
+    """A battery-electric vehicle with FASTSim's defaults for what the list does not give
+    (motor map in fractions of rated power, 0.7 kW auxiliary load, charger 0.86): BASE physics."""
+    return vehicle.replace(mc_power_out_frac=None, mc_eff_map=None, aux_power_kw=0.7, chg_eff=0.86)
 
 
 _META = ["make", "model", "powertrain", "trans_group", "trans_code", "gears", "drive_code",
@@ -130,6 +160,8 @@ def validate_fleet(
     refit: bool = False,
     progress: bool = True,
     trans_model: TransModel | None = None,
+    friction_kw_per_l: float | None = None,
+    sc03_ac_cop: float | None = None,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
 
@@ -157,6 +189,12 @@ def validate_fleet(
     trans_model : TransModel, optional
         How EXTENDED models the transmission (:class:`TransModel`); default
         :data:`DEFAULT_TRANS_MODEL`.
+    friction_kw_per_l : float, optional
+        EXTENDED's displacement friction (:func:`friction_vehicle`) [kW/L]; default
+        :data:`DEFAULT_FRICTION_KW_PER_L` (0 = none).
+    sc03_ac_cop : float, optional
+        EXTENDED's AC COP on the SC03; default :data:`DEFAULT_SC03_AC_COP`, or
+        :func:`fit_sc03_ac_cop` on this fleet with ``refit``.
 
     Returns
     -------
@@ -165,7 +203,10 @@ def validate_fleet(
         descriptive columns, ``physics`` (lower-case name), ``procedure`` (ftp, bag1, bag2,
         bag3, hwfet, us06, and cold_ftp, cold_bag1..3 for the 20 degF FTP: the thermal
         variants soak and run it at :data:`COLD_FTP_TEMP_C` with the cabin heater on and the
-        road load at the cold air density, as 40 CFR 1066.710 runs it), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``
+        road load at the cold air density, as 40 CFR 1066.710 runs it; ``sc03`` with the AC on
+        and ``sc03_no_ac`` without, :func:`sc03_conditions` -- base physics has no AC, so its
+        ``sc03`` row is the warm run; ``cd_udds`` / ``cd_hwy`` for battery-electric vehicles,
+        MPGe from the wall, base = :func:`fastsim_default_bev`), ``modelled_mpgge``, ``measured_mpgge``, ``error_pct``
         (fuel-consumption error, positive = model uses more fuel), ``trace_miss_mps``.
         HEV bag rows are left out: a hybrid's bags shift charge between each other (EPA
         corrects only the whole test for the battery's net charge).
@@ -176,6 +217,8 @@ def validate_fleet(
     import pandas as pd
     from tqdm import tqdm
 
+    from fastsim_panel.engine import simulate
+
     if len(vehicles) != len(tests):
         raise ValueError(f"{len(vehicles)} vehicles but {len(tests)} test rows")
     tests = tests.reset_index(drop=True)
@@ -185,26 +228,37 @@ def validate_fleet(
     records: list[dict] = []
     fitted: dict[str, float] = {}
     test_rows = tests.to_dict("records")
+    friction = DEFAULT_FRICTION_KW_PER_L if friction_kw_per_l is None else float(friction_kw_per_l)
+    has_sc03 = "meas_sc03" in tests.columns and bool(np.isfinite(tests["meas_sc03"].astype(float)).any())
     if Physics.EXTENDED in physics:
         if trans_maps is None:
-            trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=trans_model)
+            trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=trans_model,
+                                                friction_kw_per_l=friction)
                           if refit else dict(DEFAULT_MAPS[trans_model]))
         if cold_start_strength is None:
             if refit:
                 cold_start_strength, target = fit_cold_start_strength(
                     vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps, progress=progress,
-                    trans_model=trans_model)
+                    trans_model=trans_model, friction_kw_per_l=friction)
                 fitted["measured_bag3_over_bag1_fit"] = target
             else:
                 cold_start_strength = DEFAULT_COLD_START_STRENGTH
         for g, m in trans_maps.items():
             fitted.update({f"map_{g}_{k:g}": float(v) for k, v in zip(MAP_KNOTS_FRAC, m, strict=True)})
         fitted["cold_start_strength"] = float(cold_start_strength)
+        fitted["friction_kw_per_l"] = friction
+        if sc03_ac_cop is None:
+            conv_fit_sc03 = has_sc03 and bool(((tests["split"] == "fit") & (tests["powertrain"] == Powertrain.CONV.value)
+                                               & np.isfinite(tests["meas_sc03"].astype(float))).any())
+            sc03_ac_cop = (fit_sc03_ac_cop(vehicles, tests, trans_maps, cold_start_strength, trans_model,
+                                           friction, cycles)
+                           if refit and conv_fit_sc03 else DEFAULT_SC03_AC_COP)
+        fitted["sc03_ac_cop"] = float(sc03_ac_cop)
 
     def add(trow: dict, ph: Physics, results: dict):
         hev = trow["powertrain"] == Powertrain.HEV.value
         for proc, col in PROCEDURE_COLUMNS.items():
-            meas = trow[col]
+            meas = trow.get(col, math.nan)
             if proc not in results or meas is None or not math.isfinite(meas):
                 continue
             if hev and proc.startswith("bag"):
@@ -223,20 +277,33 @@ def validate_fleet(
                    disable=not progress)
         for i, (veh, trow) in enumerate(zip(vehicles, test_rows, strict=True)):
             procs = [p for p, c in PROCEDURE_COLUMNS.items()
-                     if trow[c] is not None and math.isfinite(trow[c])]
+                     if trow.get(c) is not None and math.isfinite(trow.get(c))]
+            if trow["powertrain"] == Powertrain.BEV.value:
+                v = fastsim_default_bev(veh) if ph is Physics.BASE else veh
+                add(trow, ph, _bev_results(v, cycles, procs))
+                bar.update(1)
+                continue
+            sc03 = [p for p in procs if p.startswith("sc03")]
+            procs = [p for p in procs if not p.startswith("sc03")]
             cool = [p for p in procs if p not in warm_procs]
             warm = [p for p in procs if p in warm_procs]
             if ph is Physics.BASE:
                 res = _simulate_procedures(veh, cycles, {}, procs)
+                if sc03:  # FASTSim has no AC: the warm run
+                    r = simulate(veh, cycles.sc03)
+                    res["sc03"] = (float(r.summary.get("mpgge") or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
                 base_results[i] = res
                 add(trow, ph, res)
                 bar.update(1)
                 continue
             v, p = veh, None
+            cop = None
             if ph is Physics.EXTENDED:
                 if trow["powertrain"] == Powertrain.CONV.value:
-                    v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model)
+                    v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model,
+                                         trow["displacement_l"], friction)
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
+                cop = sc03_ac_cop
             cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
             cold = dict(cond, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C)
             res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold)
@@ -244,6 +311,9 @@ def validate_fleet(
                 res.update({q: base_results[i][q] for q in warm})
             else:
                 res.update(_simulate_procedures(v, cycles, None, warm))
+            for name in sc03:
+                r = simulate(v, cycles.sc03, **sc03_conditions(v, p, ac=name == "sc03", ac_cop=cop))
+                res[name] = (float(r.summary.get("mpgge") or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
             add(trow, ph, res)
             bar.update(1)
         bar.close()
