@@ -20,6 +20,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", required=True, help="new workbook to write (.xlsx)")
     parser.add_argument("--force", "--overwrite", dest="overwrite", action="store_true",
                         help="replace --out if it exists")
+    parser.add_argument("--sc03", action="store_true",
+                        help="keep the SC03 air-conditioning tests (validate-fleet models them: 35 degC, "
+                             "850 W/m2, AC on, 40 CFR 1066.835)")
+    parser.add_argument("--electric", action="store_true",
+                        help="build battery-electric vehicles and keep their charge-depleting UDDS / highway "
+                             "tests (rows whose MPGe is really kWh/100 mi are listed as unit errors)")
     parser.add_argument("--rejected-csv", default=None,
                         help="also write the rejected configurations to this CSV")
 
@@ -28,7 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from fastsim_panel import epa
 
     df = epa.read_test_cars(args.file)
-    fleet = epa.build_fleet(df)
+    fleet = epa.build_fleet(df, sc03=args.sc03, electric=args.electric)
     if not fleet.vehicles:
         print("error: no configuration of the list could make a vehicle", file=sys.stderr)
         return 1
@@ -40,6 +46,9 @@ def run(args: argparse.Namespace) -> int:
     if len(fleet.rejected):
         for reason, n in fleet.rejected["reason"].str.split(";").str[0].value_counts().items():
             print(f"  rejected x{n}: {reason}")
+    unit = fleet.skipped_tests[fleet.skipped_tests["reason"].str.startswith("unit error")]
+    for r in unit.itertuples():
+        print(f"  csv row {r.csv_row} ({r.name}): {r.reason}")
     if args.rejected_csv:
         from fastsim_panel._io import atomic_write
 

@@ -140,8 +140,8 @@ def format_summary(summary: dict, fitted: dict, n_vehicles: int) -> str:
         lines.append("extended physics uses: " + ", ".join(f"{k} = {v:.3f}" for k, v in fitted.items()))
     cols = ["split", "powertrain", "physics", "procedure", "n", "within_5_pct", "within_10_pct",
             "median_error_pct", "median_abs_error_pct", "p5_error_pct", "p95_error_pct"]
-    shown = s[s.split.isin(["all", "holdout"]) & s.procedure.isin(["ftp", "hwfet", "us06", "cold_ftp"])]
-    order = {"ftp": 0, "hwfet": 1, "us06": 2, "cold_ftp": 3}
+    shown = s[s.split.isin(["all", "holdout"]) & s.procedure.isin(["ftp", "hwfet", "us06", "cold_ftp", "sc03", "sc03_no_ac", "cd_udds", "cd_hwy"])]
+    order = {"ftp": 0, "hwfet": 1, "us06": 2, "cold_ftp": 3, "sc03": 4, "sc03_no_ac": 5, "cd_udds": 6, "cd_hwy": 7}
     shown = shown.sort_values(["split", "powertrain", "procedure", "physics"],
                               key=lambda c: c.map(order) if c.name == "procedure" else c)
     lines.append(shown[cols].to_string(index=False, float_format=lambda x: f"{x:.1f}"))

@@ -194,26 +194,26 @@ def extended_vehicle(vehicle: Vehicle, trans_group_name: str, gears: float,
 #: (:func:`fit_cold_start_strength`).  ``validate_fleet(refit=True)`` fits them again on the
 #: fleet given.
 DEFAULT_TRANS_MAPS: dict[str, tuple[float, ...]] = {
-    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
-    "<=6": (0.6758, 0.7893, 1.0863, 1.0728, 0.8782, 0.8772, 0.8774),
-    "7-8": (0.8166, 0.9483, 1.2414, 1.1182, 0.9209, 0.9014, 0.9024),
-    "9-10": (0.7294, 0.8611, 1.3056, 1.0701, 0.8784, 0.9195, 0.9242),
+    "CVT": (1.1493, 1.1023, 1.1974, 1.1770, 1.0139, 1.0737, 1.0974),
+    "<=6": (0.7536, 0.8287, 1.0837, 1.1010, 0.9270, 0.9569, 0.9617),
+    "7-8": (0.8274, 0.9327, 1.2754, 1.1260, 0.9219, 0.9012, 0.9018),
+    "9-10": (0.7308, 0.8576, 1.2732, 1.0876, 0.9013, 0.9308, 0.9343),
 }
 #: EXTENDED's residual engine-map multipliers on top of the Vehicle-level gear-count model
 #: (:func:`extended_vehicle`), per :data:`RESIDUAL_GROUPS`, fitted on the ``fit`` half as
 #: above (``fit_transmission_maps(trans_model=TransModel.GEARS_POOLED)``).  ``DEFAULT_TRANS_MAPS`` (one map per
 #: transmission group, no gear count) is the earlier approach, kept for the comparison.
 DEFAULT_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
-    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
-    "stepped": (0.7747, 0.9136, 1.2511, 1.0924, 0.8841, 0.8804, 0.8820),
+    "CVT": (1.1493, 1.1023, 1.1974, 1.1770, 1.0139, 1.0737, 1.0974),
+    "stepped": (0.7793, 0.9077, 1.2723, 1.1001, 0.9027, 0.8965, 0.8978),
 }
 #: GEARS_GROUP's residual maps (gear-count model plus one residual per transmission group),
 #: fitted the same way.
 DEFAULT_GROUP_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
-    "CVT": (1.3136, 1.1797, 1.1976, 1.1765, 0.9715, 1.0182, 1.0419),
-    "<=6": (0.6756, 0.7893, 1.0865, 1.0721, 0.8798, 0.8816, 0.8820),
-    "7-8": (0.8168, 0.9483, 1.2410, 1.1195, 0.9162, 0.8926, 0.8932),
-    "9-10": (0.7300, 0.8610, 1.3045, 1.0734, 0.8663, 0.8908, 0.8940),
+    "CVT": (1.1493, 1.1023, 1.1974, 1.1770, 1.0139, 1.0737, 1.0974),
+    "<=6": (0.7535, 0.8288, 1.0837, 1.1009, 0.9276, 0.9578, 0.9626),
+    "7-8": (0.8276, 0.9327, 1.2751, 1.1271, 0.9174, 0.8934, 0.8937),
+    "9-10": (0.7315, 0.8575, 1.2719, 1.0913, 0.8885, 0.8997, 0.9015),
 }
 #: Shipped map sets per transmission model.
 DEFAULT_MAPS = {TransModel.GROUP_MAPS: DEFAULT_TRANS_MAPS, TransModel.GEARS_POOLED: DEFAULT_RESIDUAL_MAPS,
@@ -225,9 +225,10 @@ DEFAULT_MAPS = {TransModel.GROUP_MAPS: DEFAULT_TRANS_MAPS, TransModel.GEARS_POOL
 #: monotone in the gear count.  GEARS_GROUP ties GROUP_MAPS (FTP equal; HWFET within 5 % +0.5,
 #: within 10 % -0.3 points, i.e. one or two vehicles), so the existing approach stays the default.
 DEFAULT_TRANS_MODEL = TransModel.GROUP_MAPS
-#: Eq. 20 cold-penalty strength fitted with the default transmission model and the key-off soak
-#: (GEARS_GROUP: the same; GEARS_POOLED: 0.5173, within the fit's 0.006 resolution).
-DEFAULT_COLD_START_STRENGTH = 0.5229
+#: Eq. 20 cold-penalty strength fitted with the default transmission model, the key-off soak and
+#: the displacement friction, on the family-split fit half (GEARS_GROUP: the same; GEARS_POOLED:
+#: 0.5060, within the fit's 0.006 resolution).
+DEFAULT_COLD_START_STRENGTH = 0.5116
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
@@ -532,9 +533,10 @@ def fit_cold_start_strength(
     return 0.5 * (lo + hi), target
 
 
-#: AC coefficient of performance of EXTENDED physics on the SC03 (:func:`fit_sc03_ac_cop`,
-#: ``fit`` half).  The thermal sets' default is 2.0.
-DEFAULT_SC03_AC_COP = 2.0
+#: AC coefficient of performance of EXTENDED physics on the SC03 (:func:`fit_sc03_ac_cop` on the
+#: ``fit`` half's conventional SC03 tests of the bundled 2022 list, python
+#: benchmarks/fleet_validation.py).  The thermal sets' default is 2.0.
+DEFAULT_SC03_AC_COP = 2.694
 
 
 def sc03_conditions(vehicle: Vehicle, thermal_params=None, ac: bool = True, ac_cop: float | None = None) -> dict:

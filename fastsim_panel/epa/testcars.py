@@ -596,7 +596,8 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1, sc03: bool = False,
             rejected.append({"name": name, "csv_rows": csv_rows, "reason": "; ".join(reasons)})
             continue
         fuel_kind = fuels.pop()
-        to_gge = 1.0 if fuel_kind == "gasoline" else units.KWH_PER_GGE / KWH_PER_GAL_DIESEL
+        # diesel per gallon of diesel -> per gge; MPGe is already per 33.7 kWh
+        to_gge = units.KWH_PER_GGE / KWH_PER_GAL_DIESEL if fuel_kind == "diesel" else 1.0
         meas = dict(_MEASURED) | dict(_MEASURED_OPTIONAL)
         by_proc: dict[Procedure, list] = {}
         for r in usable:

@@ -24,17 +24,17 @@ import numpy as np
 from fastsim_panel.epa.corrections import (
     DEFAULT_COLD_START_STRENGTH,
     DEFAULT_FRICTION_KW_PER_L,
-    DEFAULT_SC03_AC_COP,
-    fit_sc03_ac_cop,
-    sc03_conditions,
     DEFAULT_MAPS,
+    DEFAULT_SC03_AC_COP,
     DEFAULT_TRANS_MODEL,
     MAP_KNOTS_FRAC,
     TransModel,
     engine_thermal_params,
     extended_vehicle,
     fit_cold_start_strength,
+    fit_sc03_ac_cop,
     fit_transmission_maps,
+    sc03_conditions,
 )
 from fastsim_panel.epa.ftp import (
     COLD_FTP_TEMP_C,

@@ -178,7 +178,9 @@ class ValidationState(param.Parameterized):
 FLEET_COLUMNS = ("name", "make", "model", "powertrain", "gears", "trans_group", "drive_code",
                  "physics", "procedure", "modelled_mpgge", "measured_mpgge", "error_pct")
 #: procedures offered in the fleet view (label: EPA test)
-FLEET_PROCEDURES = {"ftp": "FTP-75 (city)", "hwfet": "HWFET (highway)"}
+FLEET_PROCEDURES = {"ftp": "FTP-75 (city)", "hwfet": "HWFET (highway)", "us06": "US06",
+                    "cold_ftp": "FTP at 20 degF", "sc03": "SC03 (AC, 35 degC)",
+                    "sc03_no_ac": "SC03 without AC", "cd_udds": "BEV UDDS (MPGe)", "cd_hwy": "BEV highway (MPGe)"}
 #: physics variants offered, in this order, when the rows have them
 FLEET_PHYSICS = ("base", "thermal", "extended")
 #: vehicles simulated per call of ``epa.validate_fleet`` (one progress step each)
