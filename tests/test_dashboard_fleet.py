@@ -161,3 +161,19 @@ def test_a_second_table_with_other_variants_replaces_the_choices():
     f.load_csv_bytes(_csv([ext]), "two.csv")
     assert f.param.physics.objects == ["extended"] and f.physics == "extended"
     assert f.powertrains == ["HEV"] and f.drives == ["R"] and f.points()["name"].tolist() == ["b"]
+
+
+def test_sc03_and_bev_rows_are_offered():
+    # a validation.csv with an SC03 (AC) row and a battery-electric charge-depleting row: both
+    # procedures are choices and the BEV powertrain is a filter value.  Errors 100 (meas/mod - 1):
+    # 20 / 19 - 1 = 5.26 % (outside 5 %), 110 / 100 - 1 = 10 % (within 10 %).
+    rows = [["a", "M", "A", "Conv", 6, "<=6", "F", "extended", "sc03", 19.0, 20.0, 100 * (20 / 19 - 1)],
+            ["b", "L", "B", "BEV", 1, "CVT", "A", "extended", "cd_udds", 100.0, 110.0, 10.0]]
+    f = st.FleetValidationState()
+    f.load_csv_bytes(_csv(rows), "validation.csv")
+    assert {"sc03", "sc03_no_ac", "cd_udds", "cd_hwy"} <= set(f.param.procedure.objects)
+    assert f.param.powertrains.objects == ["BEV", "Conv"]
+    f.procedure = "sc03"
+    assert f.points()["name"].tolist() == ["a"] and f.shares() == {"n": 1, "within_5": 0.0, "within_10": 1.0}
+    f.procedure = "cd_udds"
+    assert f.points()["powertrain"].tolist() == ["BEV"] and f.shares()["within_10"] == 1.0
