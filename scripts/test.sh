@@ -2,9 +2,9 @@
 # Install everything the tests need and run them.  Usage: bash scripts/test.sh [pytest args]
 #   - Debian's chromium for the browser tests (apt, needs root; skipped if present)
 #   - a virtual environment (.venv, or $VENV) with the package and its test extras
-#   - pytest over tests/
-#   - then the documentation site (the docs extras into the same venv; warnings are errors,
+#   - the documentation site (the docs extras into the same venv; warnings are errors,
 #     so a broken docs build fails CI); SKIP_DOCS=1 skips it
+#   - pytest over tests/, last
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export DEBIAN_FRONTEND=noninteractive PYTHONDONTWRITEBYTECODE=1
@@ -20,13 +20,13 @@ VENV=${VENV:-.venv}
 "$VENV/bin/pip" install -q --upgrade pip >/dev/null
 "$VENV/bin/pip" install -q -e ".[test]"
 export NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$PWD/.numba_cache}
-"$VENV/bin/python" -m pytest "$@"
 if [ "${SKIP_DOCS:-0}" != 1 ]; then
   "$VENV/bin/pip" install -q -e ".[docs]"
-  # output kept aside (shown on failure) so that pytest's summary stays the last result line
+  # output kept aside (shown on failure); the tests run last so that pytest's summary closes the log
   docs_log=$(mktemp)
   if ! PYTHON="$VENV/bin/python" bash scripts/docs.sh -q >"$docs_log" 2>&1; then
     cat "$docs_log" >&2; echo "error: documentation build failed (bash scripts/docs.sh)" >&2; exit 1
   fi
   tail -n 1 "$docs_log" >&2; rm -f "$docs_log"
 fi
+"$VENV/bin/python" -m pytest "$@"

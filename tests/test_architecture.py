@@ -21,7 +21,7 @@ LAYERS = {
     "inputs": ["recordings", "workbook"],
     "engine": ["engine"],
     "analyses": ["performance", "label", "batch", "compare", "calibration", "diagnosis",
-                 "evaluation", "epa", "epa_family"],
+                 "evaluation", "epa"],
     "faces": ["excel_export", "dashboard", "cli", "__main__"],
 }
 RANK = {name: (i, j) for i, names in enumerate(LAYERS.values()) for j, name in enumerate(names)}
