@@ -177,7 +177,8 @@ def main(argv=None) -> int:
 
             for k in range(1, cores + 1):
                 with LocalCluster(n_workers=k, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, Client(cluster) as client:
+                                  dashboard_address="127.0.0.1:0",
+                                  scheduler_kwargs={"dashboard": False}) as cluster, Client(cluster) as client:
                     client.run(lambda: __import__("fastsim_panel.engine"))  # worker warm-up
                     run_dataset(five, dask_trips[:10], tmp / f"warm{k}", scheduler=cluster.scheduler_address,
                                 chunk_runs=25)

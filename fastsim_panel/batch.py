@@ -563,10 +563,11 @@ def _run_dask(kind, address, n_workers, vehs, todo, cond, finished) -> dict[str,
     cluster = None
     if kind is Scheduler.PROCESSES:
         n = n_workers or os.cpu_count() or 1
-        # dashboard_address=None: no Bokeh dashboard (the CLI never loads Bokeh)
+        # no Bokeh dashboard (the CLI never loads Bokeh); the scheduler's small HTTP server
+        # (health, metrics) on a free port: the default 8787 may be taken by another cluster
         cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-            host="127.0.0.1",
+            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+            dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
         )
         client = Client(cluster)
     else:
