@@ -7,7 +7,7 @@ when the diagnosis gets worse on any of them, and should be raised when it gets 
 
 Tolerance: the counts (effects named, false findings, clean trips) are integers and held
 exactly: one effect more or less is a real change of the diagnosis, not numerical noise.  The
-median energy-error gain is held to 2 percentage points below the measured 89 %: a trip's gain
+median energy-error gain is held to 2 percentage points below the measured figure: a trip's gain
 follows the bounded scalar minimisation of each fitted parameter, which stops at 0.5 % of its
 bracket (fastsim_panel's diagnosis effects, ``_refine``), so the final energy error can move by
 a few tenths of a percent with floating-point summation order across platforms.
@@ -21,12 +21,15 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "tests" / "data" / "diagnosis_corpus"
 
-# measured on the corpus as bundled (development set, in-sample)
-FLOOR_MUST_NAMED = 10           # of 21 must-name effects
-FLOOR_BY_EFFECT = {"hvac_load": 7, "road_grade": 3, "added_mass": 0}
-CEIL_FALSE = 3                  # false findings in 15 trips (20 per 100)
-FLOOR_CLEAN = 4                 # of 15 trips
-FLOOR_MEDIAN_GAIN_PCT = 89.0 - 2.0
+# measured on the corpus as bundled (development set, in-sample; benchmarks/diagnosis_corpus.md)
+FLOOR_MUST_NAMED = 13           # of 21 must-name effects
+FLOOR_BY_EFFECT = {"hvac_load": 10, "road_grade": 3, "added_mass": 0}
+CEIL_FALSE = 2                  # false findings in 15 trips (13 per 100)
+FLOOR_CLEAN = 7                 # of 15 trips
+# 82 % since fits on the bound of their search range are no evidence: the 89 % measured before
+# came partly from wrong effects at their bounds (air density 1.55 kg/m3, a 10 m/s headwind)
+# absorbing the energy excess (docs/diagnosis_corpus_baseline.md, cause 1)
+FLOOR_MEDIAN_GAIN_PCT = 82.0 - 2.0
 
 
 @pytest.fixture(scope="module")

@@ -32,6 +32,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hide", default="", metavar="CH,CH",
                         help="channels to hide before diagnosing (conceal an effect)")
     parser.add_argument("--effects", default="", metavar="E,E", help="restrict the candidate effects")
+    parser.add_argument("--context", choices=("road", "dyno"), default=None,
+                        help="test context (default: dyno for an Argonne D3 file, else road); a dynamometer "
+                             "test gets no grade, wind, air-density or HVAC candidates")
+    parser.add_argument("--ambient-c", type=float, default=None, metavar="DEGC",
+                        help="known ambient temperature of a road recording [degC] (fixes the air density)")
+    parser.add_argument("--altitude-m", type=float, default=None, metavar="M",
+                        help="known altitude of a road recording [m] (with --ambient-c)")
     parser.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the JSON report")
     parser.add_argument("--html", type=Path, default=None, metavar="OUT.html", help="write the HTML report")
     parser.add_argument("--force", action="store_true", help="replace existing output files")
@@ -63,9 +70,11 @@ def run(args: argparse.Namespace) -> int:
     if hide:
         rec = rec.without(*hide)
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] or None
-    report = diagnose(rec, args.vehicle, workbook=args.workbook, channel=args.channel, effects=effects)
+    report = diagnose(rec, args.vehicle, workbook=args.workbook, channel=args.channel, effects=effects,
+                      context=args.context, ambient_c=args.ambient_c, altitude_m=args.altitude_m)
     b, f = report.baseline, report.final
-    print(f"vehicle: {report.vehicle}   channel: {report.channel}   sensor delay: {report.lag_s} s")
+    print(f"vehicle: {report.vehicle}   channel: {report.channel}   sensor delay: {report.lag_s} s   "
+          f"context: {report.context.get('kind', 'road')}")
     print(f"before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %")
     for w in report.mismatch:
         print(f"  mismatch {w.t_start_s:.0f}-{w.t_end_s:.0f} s: {w.excess_kwh:+.3f} kWh")
@@ -74,8 +83,12 @@ def run(args: argparse.Namespace) -> int:
     for i, fd in enumerate(report.findings, 1):
         params = {k: v for k, v in fd.parameters.items() if k != "grade"}
         print(f"{i}. {fd.effect} {json.dumps(params)}")
+        if fd.interval:
+            print("   95 % interval: " + ", ".join(f"{k} {lo:g} to {hi:g}" for k, (lo, hi) in fd.interval.items()))
         print(f"   {fd.explanation}")
         print(f"   -> RMSE {fd.rmse_kw:.2f} kW, energy error {fd.energy_error_pct:+.1f} %")
+    for pf in report.possible:
+        print(f"possible (too weak to count as found): {pf['effect']} {json.dumps(pf['parameters'])}")
     print(f"after: RMSE {f['rmse_kw']:.2f} kW, energy error {f['energy_error_pct']:+.1f} %")
     print(f"unexplained: {str(report.unexplained).lower()}")
     if args.json:

@@ -85,6 +85,9 @@ class FitContext:
     sensor_tau_s : float
         First-order time constant of the measured channel's sensor [s] (standstill seconds
         within a few time constants of driving still carry its smeared traction power).
+    n_eff : float
+        Effective number of independent samples of the smoothed residual [-] (the diagnosis
+        sets it, :func:`fastsim_panel.diagnosis.search.effective_n`).
     """
 
     time_s: np.ndarray
@@ -102,6 +105,7 @@ class FitContext:
     score_window_s: int = 15
     thermal_base: object = None
     sensor_tau_s: float = 0.0
+    n_eff: float = 0.0
 
     def lowpass(self, x: np.ndarray) -> np.ndarray:
         """The residual scale that fits and scores use: a ``score_window_s`` moving mean.
@@ -132,6 +136,15 @@ class EffectFit:
         Held-out SSE per fold [kW^2 s].
     detail : dict
         Effect-specific evidence used in the explanation.
+    heldout_sq : ndarray, optional
+        Squared held-out error of the smoothed residual per second (each valid second is held
+        out in exactly one fold; 0 elsewhere) [kW^2].
+    fold_params : ndarray, optional
+        The scalar parameter fitted on each fold's training seconds (its spread gives the
+        interval of the parameter).
+    at_edge : bool
+        The fitted parameter lies on a bound of its search range: the fit was stopped by the
+        bound, not by the data, so it is no evidence for the effect.
     """
 
     effect: str
@@ -141,6 +154,9 @@ class EffectFit:
     cv_sse: float
     fold_sse: np.ndarray
     detail: dict = field(default_factory=dict)
+    heldout_sq: np.ndarray | None = None
+    fold_params: np.ndarray | None = None
+    at_edge: bool = False
 
 
 def merge_conditions(base: dict, extra: dict) -> dict:
@@ -188,30 +204,48 @@ def _best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np
     return float(grid[g])
 
 
+@dataclass
+class ScalarFit:
+    """Result of :func:`fit_scalar` (see there)."""
+
+    best: float
+    predicted_kw: np.ndarray
+    cv_sse: float
+    fold_sse: np.ndarray
+    heldout_sq: np.ndarray
+    fold_params: np.ndarray
+    at_edge: bool
+
+    def __iter__(self):  # ``best, pred, cv, folds = fit_scalar(...)``
+        return iter((self.best, self.predicted_kw, self.cv_sse, self.fold_sse))
+
+
 def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Callable[[float], dict],
-               current: dict, select: np.ndarray | None = None) -> tuple[float, np.ndarray, float, np.ndarray]:
+               current: dict, select: np.ndarray | None = None, null: float | None = None) -> ScalarFit:
     """Fit one scalar parameter by simulated grid + parabola, with fold-wise held-out scores.
 
     ``select`` (optional boolean mask): choose the parameter by the per-second SSE over these
     seconds only (e.g. standstill for an HVAC load) instead of the smoothed SSE over all valid
     seconds; the held-out scores are still taken over all valid seconds of the test folds.
 
+    The grid is the parameter's search range: a parameter fitted on its first or last grid
+    point (other than ``null``, the value of "no effect") is flagged ``at_edge``.
+
     Returns
     -------
-    best : float
-        Parameter fitted on all valid seconds.
-    predicted_kw : ndarray
-        Re-simulated channel at ``best`` [kW].
-    cv_sse : float
-        Held-out SSE summed over folds [kW^2 s].
-    fold_sse : ndarray
-        Held-out SSE per fold.
+    ScalarFit
+        ``best`` (parameter fitted on all valid seconds), ``predicted_kw`` (re-simulated channel
+        at ``best`` [kW]), ``cv_sse`` (held-out SSE summed over folds [kW^2 s]), ``fold_sse``
+        (per fold), ``heldout_sq`` (per-second squared held-out error [kW^2]), ``fold_params``
+        (parameter fitted per fold), ``at_edge``.  Unpacks as ``best, predicted, cv, folds``.
     """
     grid_arr = np.asarray(sorted(grid), float)
     raw = np.array([ctx.run(merge_conditions(current, to_conditions(p))) for p in grid_arr])
     preds = np.array([ctx.lowpass(r) for r in raw])
     meas = ctx.lowpass(ctx.measured_kw)
     fold_sse = np.zeros(ctx.n_folds)
+    fold_params = np.zeros(ctx.n_folds)
+    heldout_sq = np.zeros(len(meas))
     for k in range(ctx.n_folds):
         train = ctx.valid & (ctx.folds != k)
         test = ctx.valid & (ctx.folds == k)
@@ -220,13 +254,18 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         else:
             p_k = _best_on(grid_arr, preds, meas, train)
         pred_k = _interp_pred(grid_arr, preds, p_k)
-        fold_sse[k] = np.sum((meas[test] - pred_k[test]) ** 2)
+        heldout_sq[test] = (meas[test] - pred_k[test]) ** 2
+        fold_sse[k] = np.sum(heldout_sq[test])
+        fold_params[k] = p_k
     if select is not None:
         best = _best_on(grid_arr, raw, ctx.measured_kw, select & ctx.valid)
     else:
         best = _refine(ctx, grid_arr, preds, to_conditions, current)
     predicted = ctx.run(merge_conditions(current, to_conditions(best)))
-    return best, predicted, float(fold_sse.sum()), fold_sse
+    # within 5 % of the outermost grid step of a bound (that is not the null value)
+    edges = ((grid_arr[0], 0.05 * (grid_arr[1] - grid_arr[0])), (grid_arr[-1], 0.05 * (grid_arr[-1] - grid_arr[-2])))
+    at_edge = any(abs(best - e) <= tol and (null is None or abs(e - null) > tol) for e, tol in edges)
+    return ScalarFit(best, predicted, float(fold_sse.sum()), fold_sse, heldout_sq, fold_params, bool(at_edge))
 
 
 def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict) -> float:
@@ -327,26 +366,43 @@ def band_signature(ctx: FitContext, delta_kw: np.ndarray, residual_kw: np.ndarra
     return True, ""
 
 
+def edge_or_range(fit: EffectFit, param: str, physical: tuple[float, float] | None) -> tuple[bool, str]:
+    """A fit on a bound of its search range, or outside the physical range, is no evidence."""
+    value = float(fit.parameters[param])
+    if fit.at_edge:
+        return False, f"{param} = {value:g} lies on the bound of its search range: stopped by the bound, not the data"
+    if physical is not None and not (physical[0] <= value <= physical[1]):
+        return False, f"{param} = {value:g} is outside its physical range {physical[0]:g}-{physical[1]:g}"
+    return True, ""
+
+
 class _Scalar(Effect):
-    """An effect with one scalar parameter mapped to one run condition."""
+    """An effect with one scalar parameter mapped to one run condition.
+
+    ``grid`` is the search range (its end points are the bounds: a fit stopped there is
+    rejected), ``physical`` the range of values the effect can physically take.
+    """
 
     def plausible(self, fit, ctx=None, residual_kw=None):
-        if ctx is None or residual_kw is None:
-            return True, ""
+        ok, why = edge_or_range(fit, self.param, self.physical)
+        if not ok or ctx is None or residual_kw is None:
+            return ok, why
         return band_signature(ctx, fit.detail["delta_kw"], residual_kw)
 
     param: str = ""
     unit: str = ""
     grid: tuple[float, ...] = ()
     null: float = 0.0
+    physical: tuple[float, float] | None = None
 
     def conditions_for(self, value: float) -> dict:
         return {self.param: float(value)}
 
     def fit(self, ctx, current, current_pred):
-        best, pred, cv, folds = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current)
-        return EffectFit(self.name, {self.param: round(best, 4)}, self.conditions_for(best), pred, cv,
-                         folds, {"delta_kw": pred - current_pred})
+        sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current, null=self.null)
+        return EffectFit(self.name, {self.param: round(sf.best, 4)}, self.conditions_for(sf.best), sf.predicted_kw,
+                         sf.cv_sse, sf.fold_sse, {"delta_kw": sf.predicted_kw - current_pred},
+                         heldout_sq=sf.heldout_sq, fold_params=sf.fold_params, at_edge=sf.at_edge)
 
 
 #: standstill seconds (with the neighbouring +-``STANDSTILL_MARGIN_S`` also stopped) from which
@@ -395,14 +451,17 @@ class HvacLoad(_Scalar):
         # battery power only: an idling engine's fuel also carries the calibrated idle fuel rate
         # and its idle efficiency, which the standstill residual cannot tell from an HVAC load
         select = stop if (not ctx.has_engine and int(stop.sum()) >= MIN_STANDSTILL_S) else None
-        best, pred, cv, folds = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
-                                           select=select)
-        return EffectFit(self.name, {self.param: round(best, 4)}, self.conditions_for(best), pred, cv,
-                         folds, {"delta_kw": pred - current_pred, "from_standstill": select is not None})
+        sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current, select=select,
+                        null=self.null)
+        return EffectFit(self.name, {self.param: round(sf.best, 4)}, self.conditions_for(sf.best), sf.predicted_kw,
+                         sf.cv_sse, sf.fold_sse, {"delta_kw": sf.predicted_kw - current_pred,
+                                                  "from_standstill": select is not None},
+                         heldout_sq=sf.heldout_sq, fold_params=sf.fold_params, at_edge=sf.at_edge)
 
     def plausible(self, fit, ctx=None, residual_kw=None):
-        if ctx is None or residual_kw is None:
-            return True, ""
+        ok, why = edge_or_range(fit, self.param, self.physical)
+        if not ok or ctx is None or residual_kw is None:
+            return ok, why
         # a load the same at every speed: only its standstill presence is a distinct signature
         return band_signature(ctx, fit.detail["delta_kw"], residual_kw, required=("standstill",),
                               check_top=False)
@@ -440,6 +499,8 @@ class AirDensity(_Scalar):
     param = "air_density_kg_per_m3"
     grid = (0.85, 0.95, 1.05, 1.13, AIR_DENSITY_KG_PER_M3, 1.27, 1.35, 1.45, 1.55)
     null = AIR_DENSITY_KG_PER_M3
+    #: dry air p / (R T): 1.39 kg/m3 at -20 degC at sea level, 0.90 kg/m3 at 35 degC and 1500 m
+    physical = (0.90, 1.40)
 
     def explain(self, fit, ctx, residual_kw):
         bands = _speed_bands(ctx, residual_kw)
@@ -455,6 +516,9 @@ class Wind(_Scalar):
     name = "wind"
     param = "headwind_mps"
     grid = (-10.0, -6.0, -3.0, -1.5, 0.0, 1.5, 3.0, 6.0, 10.0)
+    #: a trip-mean head- or tailwind component: along a route that turns, the mean component of
+    #: even a strong wind (10 m/s, Beaufort 5) is a fraction of it; the 10 m/s bounds of the grid
+    physical = (-8.0, 8.0)
 
     def explain(self, fit, ctx, residual_kw):
         bands = _speed_bands(ctx, residual_kw)
@@ -519,16 +583,17 @@ class ColdStart(Effect):
 
             def cond(t0, extra=extra):
                 return {"thermal": True, "init_temp_c": float(t0), "ambient_temp_c": ctx.ambient_temp_c, **extra}
-            t0, pred, cv, folds = fit_scalar(ctx, self.name, list(self.temps_c), cond, current)
-            if best is None or cv < best[3]:
-                best = (scale, t0, pred, cv, folds, cond(t0))
-        scale, t0, pred, cv, folds, cnd = best
+            sf = fit_scalar(ctx, self.name, list(self.temps_c), cond, current)
+            if best is None or sf.cv_sse < best[3]:
+                best = (scale, sf.best, sf.predicted_kw, sf.cv_sse, sf.fold_sse, cond(sf.best), sf)
+        scale, t0, pred, cv, folds, cnd, sf = best
         params = {"init_temp_c": round(t0, 1), "ambient_temp_c": ctx.ambient_temp_c,
                   "model": "engine thermal model (Validation Report eqs. 29-32)"}
         if base is not None:
             params["engine_thermal_mass_kj_per_k"] = round(base.fc_thermal_mass_kj_per_k * scale, 2)
             params["thermal_params"] = base.name
-        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred})
+        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred},
+                         heldout_sq=sf.heldout_sq, fold_params=sf.fold_params)
 
     def _fit_fallback(self, ctx, current, current_pred):
         cum_kwh = np.concatenate([[0.0], np.cumsum(np.maximum(current_pred, 0.0))[:-1]]) / S_PER_H
@@ -538,13 +603,14 @@ class ColdStart(Effect):
 
             def cond(p0, shape=shape):
                 return {"aux_kw": float(p0) * shape}
-            p0, pred, cv, folds = fit_scalar(ctx, self.name, list(self.p0_grid), cond, current)
-            if best is None or cv < best[3]:
-                best = (e0, p0, pred, cv, folds, cond(p0))
-        e0, p0, pred, cv, folds, cnd = best
+            sf = fit_scalar(ctx, self.name, list(self.p0_grid), cond, current)
+            if best is None or sf.cv_sse < best[3]:
+                best = (e0, sf.best, sf.predicted_kw, sf.cv_sse, sf.fold_sse, cond(sf.best), sf)
+        e0, p0, pred, cv, folds, cnd, sf = best
         params = {"warmup_extra_load_kw": round(p0, 3), "warmup_decay_fuel_kwh": e0,
                   "model": "fallback: engine load decaying with cumulative fuel (no warm-up model in the engine)"}
-        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred})
+        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred},
+                         heldout_sq=sf.heldout_sq, fold_params=sf.fold_params)
 
     def explain(self, fit, ctx, residual_kw):
         r = residual_kw.copy()
@@ -610,25 +676,46 @@ class RoadGrade(Effect):
         a_unit = asc_p / self.probe
         return p0, s_up, s_dn, a_unit
 
-    def _solve(self, r, a_unit, sens, seg, n_seg, mask):
-        x = np.zeros((len(r), n_seg))
+    def _solve(self, r, a_unit, sens, seg, n_seg, mask, zero_mean=True):
+        """Segment grades [-] by ridge least squares, jointly with nuisance terms.
+
+        Nuisance terms (fitted, not part of the grade effect, not simulated): an offset [kW],
+        which takes a constant excess (an auxiliary load), and a constant grade over the whole
+        trip, which is power ~ m g v at every speed, the signature of rolling resistance (or of
+        a drivetrain loss) as much as of a steady climb.  The profile is the part the
+        battery power alone attributes to grade: power ~ v * grade changing along the distance
+        (design notes, "Diagnosing a mismatch"); its time-weighted mean is held at zero.  That
+        is the evidence (the held-out scores).  ``zero_mean=False`` (the profile reported and
+        simulated once grade is chosen): only the offset is a nuisance, the mean grade is
+        fitted too, so a real net climb or descent is kept.
+        """
+        x = np.zeros((len(r), n_seg + 2))
         cols = a_unit * sens
         x[np.arange(len(r)), seg] = cols
+        x[:, n_seg] = 1.0
+        x[:, n_seg + 1] = cols if zero_mean else 0.0
         xm = x[mask]
         rm = r[mask]
         scale = float(np.mean(cols[mask] ** 2)) if mask.any() else 1.0
         d = np.diff(np.eye(n_seg), axis=0)
-        lam = self.smooth * scale * max(mask.sum() / n_seg, 1.0) * 0.05
-        a = xm.T @ xm + lam * d.T @ d + 1e-6 * scale * np.eye(n_seg)
-        g = np.linalg.solve(a, xm.T @ rm)
-        return np.clip(g, -self.max_grade, self.max_grade)
+        n_fit = max(mask.sum() / n_seg, 1.0)
+        lam = self.smooth * scale * n_fit * 0.05
+        w = np.bincount(seg, minlength=n_seg).astype(float)
+        w /= w.sum()
+        pen = np.zeros((n_seg + 2, n_seg + 2))
+        pen[:n_seg, :n_seg] = (lam * d.T @ d + 1e-6 * scale * np.eye(n_seg)
+                               + (1e3 * scale * mask.sum() if zero_mean else 0.0) * np.outer(w, w))
+        pen[n_seg, n_seg] = 1e-9
+        pen[n_seg + 1, n_seg + 1] = 1e-9 * scale if zero_mean else 1.0
+        sol = np.linalg.solve(xm.T @ xm + pen, xm.T @ rm)
+        return np.clip(sol[:n_seg], -self.max_grade, self.max_grade)
 
-    def _fit_mask(self, r, a_unit, s_up, s_dn, seg, n_seg, mask):
+    def _fit_mask(self, r, a_unit, s_up, s_dn, seg, n_seg, mask, zero_mean=True):
         sens = 0.5 * (s_up + s_dn)
-        g = self._solve(r, a_unit, sens, seg, n_seg, mask)
+        g = self._solve(r, a_unit, sens, seg, n_seg, mask, zero_mean)
         for _ in range(2):  # up- and downhill sensitivities differ (regen); pick by sign
             sens = np.where(g[seg] >= 0, s_up, s_dn)
-            g = self._solve(r, a_unit, sens, seg, n_seg, mask)
+            g = self._solve(r, a_unit, sens, seg, n_seg, mask, zero_mean)
         return g, sens
 
     def fit(self, ctx, current, current_pred):
@@ -638,19 +725,22 @@ class RoadGrade(Effect):
         n_seg = int(seg.max()) + 1
         r = ctx.measured_kw - p0
         fold_sse = np.zeros(ctx.n_folds)
+        heldout_sq = np.zeros(len(r))
         for k in range(ctx.n_folds):
             train = ctx.valid & (ctx.folds != k)
             test = ctx.valid & (ctx.folds == k)
             g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, train)
             lin = a_unit * sens * g[seg]
             e = ctx.lowpass(r - lin)
-            fold_sse[k] = np.sum(e[test] ** 2)
-        g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, ctx.valid)
+            heldout_sq[test] = e[test] ** 2
+            fold_sse[k] = np.sum(heldout_sq[test])
+        g, sens = self._fit_mask(r, a_unit, s_up, s_dn, seg, n_seg, ctx.valid, zero_mean=False)
         grade_s = g[seg]
         pred = ctx.run(merge_conditions(current, {"grade": grade_s}))
         for _ in range(2):  # Gauss-Newton refinement around the fitted profile, re-simulated
             lin = a_unit * sens * grade_s
-            g_new, sens = self._fit_mask(ctx.measured_kw - pred + lin, a_unit, s_up, s_dn, seg, n_seg, ctx.valid)
+            g_new, sens = self._fit_mask(ctx.measured_kw - pred + lin, a_unit, s_up, s_dn, seg, n_seg, ctx.valid,
+                                         zero_mean=False)
             pred_new = ctx.run(merge_conditions(current, {"grade": g_new[seg]}))
             if np.sum((ctx.measured_kw - pred_new)[ctx.valid] ** 2) >= np.sum((ctx.measured_kw - pred)[ctx.valid] ** 2):
                 break
@@ -661,16 +751,28 @@ class RoadGrade(Effect):
                   "net_elevation_change_m": round(float(elev[-1]), 1),
                   "segment_m": self.segment_m}
         return EffectFit(self.name, params, {"grade": grade_s}, pred, float(fold_sse.sum()), fold_sse,
-                         {"delta_kw": pred - current_pred, "elevation_m": elev})
+                         {"delta_kw": pred - current_pred, "elevation_m": elev, "distance_m": float(dist[-1])},
+                         heldout_sq=heldout_sq)
+
+    #: largest net climb or descent of a plausible profile, per distance driven [-]
+    max_net_grade = 0.015
 
     def plausible(self, fit: EffectFit, ctx: FitContext | None = None,
                   residual_kw: np.ndarray | None = None) -> tuple[bool, str]:
-        """A grade profile must go both up and down (the signature), else it is an offset."""
+        """A profile fitted jointly with an offset may climb one way, within a mean grade bound.
+
+        The offset of :meth:`_solve` takes a constant excess, so a one-way climb is a real net
+        climb (a trip up a valley); a net climb steeper than ``max_net_grade`` on average over
+        the whole trip is still a constant excess in disguise.
+        """
         elev = fit.detail["elevation_m"]
         d = np.diff(elev)
         up, down = float(d[d > 0].sum()), float(-d[d < 0].sum())
-        ok = min(up, down) >= 0.25 * max(up, down) and max(up, down) > 0
-        return ok, f"fitted profile climbs {up:.0f} m and descends {down:.0f} m"
+        net = float(elev[-1])
+        dist = max(fit.detail.get("distance_m", 0.0), 1.0)
+        ok = max(up, down) > 0 and abs(net) <= self.max_net_grade * dist
+        return ok, (f"fitted profile climbs {up:.0f} m and descends {down:.0f} m, net {net:+.0f} m over "
+                    f"{dist / 1000:.1f} km")
 
     def explain(self, fit, ctx, residual_kw):
         g = np.asarray(fit.parameters["grade"])

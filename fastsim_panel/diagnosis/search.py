@@ -10,9 +10,16 @@ The search, step by step (the layout of its JSON report is :meth:`DiagnosisRepor
 4. greedy forward selection over the effect library: each candidate is fitted by
    re-simulating with the effect modelled through the engine's run conditions,
    scored on held-out time blocks (k-fold cross-validation over interleaved
-   blocks); the best candidate is kept only if it cuts the held-out error by at
-   least ``min_gain`` and in most folds; repeat while a significant mismatch remains;
+   blocks) by its held-out log-likelihood gain (Gaussian, AR(1)-effective sample
+   size, :func:`heldout_evidence`); a fit on a bound of its search range or outside
+   its physical range, or without its physical signature, is no evidence; the best
+   candidate is found when its gain is "strong" (``min_evidence``), listed as
+   possible when only "positive" (``possible_evidence``); every earlier finding is
+   refitted jointly with it; repeat while a significant mismatch remains;
 5. ``unexplained`` when a significant mismatch remains that no effect explains.
+
+The context restricts the candidates: a dynamometer test (Argonne D3, or ``context="dyno"``)
+has no grade, wind, outside air or cabin climate to miss.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from fastsim_panel import compare
 from fastsim_panel.calibration import find_vehicle
 from fastsim_panel.compare import CHANNELS, pick_channel
 from fastsim_panel.diagnosis import locate
-from fastsim_panel.diagnosis.effects import (
+from fastsim_panel.diagnosis.effects import (  # noqa: F401 (FitContext in annotations)
     EFFECT_NAMES,
     EffectFit,
     FitContext,
@@ -38,7 +45,30 @@ from fastsim_panel.errors import InputError, Problem
 
 @dataclass
 class Finding:
-    """One effect kept by the diagnosis."""
+    """One effect kept by the diagnosis.
+
+    Attributes
+    ----------
+    effect, explanation : str
+    parameters : dict
+        Fitted parameters (units in the names).
+    rmse_kw : float
+        RMSE after this finding [kW].
+    energy_error_pct : float
+        Whole-recording energy error after this finding [%].
+    heldout_gain_pct : float
+        Cut of the held-out squared error of the smoothed residual [%].
+    evidence : dict
+        ``signature`` (the physical signature the effect was tested for), ``heldout_loglik_gain``
+        (held-out log-likelihood gain [-], Gaussian with an AR(1)-effective sample size),
+        ``n_eff`` [-].
+    interval : dict
+        Approximate 95 % interval ``[low, high]`` of each scalar parameter, from the spread of
+        the parameter fitted on the cross-validation folds (jackknife over folds).
+    level : str
+        ``"trip"`` (an effect of this recording) or ``"vehicle"`` (a correction of the vehicle,
+        shared by every recording of it).
+    """
 
     effect: str
     explanation: str
@@ -46,11 +76,118 @@ class Finding:
     rmse_kw: float
     energy_error_pct: float
     heldout_gain_pct: float
+    evidence: dict = field(default_factory=dict)
+    interval: dict = field(default_factory=dict)
+    level: str = "trip"
 
     def to_dict(self) -> dict:
-        return {"effect": self.effect, "explanation": self.explanation, "parameters": self.parameters,
+        return {"effect": self.effect, "level": self.level, "explanation": self.explanation,
+                "parameters": self.parameters, "interval": self.interval, "evidence": self.evidence,
                 "rmse_kw": self.rmse_kw, "energy_error_pct": self.energy_error_pct,
                 "heldout_gain_pct": self.heldout_gain_pct}
+
+
+#: the physical signature each effect is tested for (design notes, "Diagnosing a mismatch")
+SIGNATURES = {
+    "cold_start": "excess largest at the start, decaying with cumulative fuel",
+    "hvac_load": "constant offset, present at standstill (standstill power)",
+    "road_grade": "power ~ v * grade, changing sign along the distance",
+    "added_mass": "power ~ acceleration (m a v), concentrated in accelerations",
+    "air_density": "power ~ v^3, growing at high speed, absent at standstill",
+    "wind": "power ~ v^2 * w, aerodynamic, absent at standstill",
+    "rolling_resistance": "power ~ v at all speeds, absent at standstill",
+    "powertrain_efficiency": "power ~ traction power (a scale of the engine or motor map)",
+    "base_load": "constant accessory power in every recording of the vehicle",
+}
+
+
+def ar1_effective_n(err: np.ndarray) -> float:
+    """Effective number of independent samples of a serially correlated series [-].
+
+    ``n (1 - phi) / (1 + phi)`` with ``phi`` the lag-1 autocorrelation (an AR(1) noise model;
+    Bayley & Hammersley 1946; von Storch & Zwiers, "Statistical Analysis in Climate Research",
+    1999, sec. 17.1).
+    """
+    e = np.asarray(err, float)
+    e = e - e.mean()
+    n = len(e)
+    if n < 3:
+        return float(n)
+    den = float(np.dot(e, e))
+    phi = float(np.dot(e[:-1], e[1:]) / den) if den > 0 else 0.0
+    phi = min(max(phi, 0.0), 0.99)
+    return max(n * (1.0 - phi) / (1.0 + phi), 2.0)
+
+
+def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> float:
+    """Effective number of independent samples of a ``window_s``-smoothed residual [-].
+
+    A ``window_s`` moving mean has an integrated autocorrelation time of ``window_s``; the
+    second-to-second noise left under it (sensor lag, unmodelled dynamics) is correlated
+    too, by the AR(1) factor of :func:`ar1_effective_n` of the residual's fast part (residual
+    minus its moving mean).  One value per recording, so every candidate is measured alike.
+    """
+    from fastsim_panel.compare import moving_mean
+
+    r = np.where(valid, np.asarray(residual_kw, float), 0.0)
+    fast = (r - moving_mean(r, window_s))[valid]
+    n = int(np.sum(valid))
+    return max(ar1_effective_n(fast) / max(window_s, 1), 2.0) if n else 2.0
+
+
+def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext) -> dict:
+    """Held-out log-likelihood gain of a candidate over the current model.
+
+    Gaussian residuals: ``(n_eff / 2) ln(SSE_current / SSE_heldout)``, with the candidate's
+    cross-validated (held-out) squared error of the smoothed residual and ``n_eff`` the
+    recording's effective sample size (:func:`effective_n`, ``ctx.n_eff``).
+    Cross-validation charges the candidate for its parameters (a grade profile's many), so the
+    gain is compared with a fixed evidence scale (Kass & Raftery 1995: 1 "positive",
+    3 "strong" on the log scale of the likelihood ratio), not with a gain threshold.
+    """
+    valid = ctx.valid
+    new_sse = float(np.sum(fit.heldout_sq[valid])) if fit.heldout_sq is not None else fit.cv_sse
+    n_eff = float(ctx.n_eff)
+    if cur_sse <= 0 or new_sse <= 0:
+        return {"loglik_gain": 0.0, "n_eff": n_eff}
+    return {"loglik_gain": 0.5 * n_eff * float(np.log(cur_sse / new_sse)), "n_eff": n_eff}
+
+
+def parameter_interval(fit: EffectFit, z: float = 1.96) -> dict:
+    """Approximate 95 % interval of a scalar fit's parameter from its fold fits (jackknife)."""
+    if fit.fold_params is None or len(fit.fold_params) < 2:
+        return {}
+    p = np.asarray(fit.fold_params, float)
+    k = len(p)
+    se = float(np.sqrt((k - 1) / k * np.sum((p - p.mean()) ** 2)))
+    out = {}
+    for name, val in fit.parameters.items():
+        if isinstance(val, (int, float)) and not isinstance(val, bool) and name not in ("ambient_temp_c",):
+            out[name] = [round(float(val) - z * se, 4), round(float(val) + z * se, 4)]
+            break
+    return out
+
+
+def _evidence(eff, ev: dict) -> dict:
+    return {"signature": SIGNATURES.get(eff.name, ""), "heldout_loglik_gain": round(ev["loglik_gain"], 2),
+            "n_eff": round(ev["n_eff"], 1)}
+
+
+def _possible(eff, fit: EffectFit, ev: dict, gain: float, ctx: FitContext, resid) -> dict:
+    return {"effect": fit.effect, "parameters": {k: v for k, v in fit.parameters.items() if k != "grade"},
+            "interval": parameter_interval(fit), "evidence": _evidence(eff, ev),
+            "heldout_gain_pct": round(100 * gain, 2),
+            "note": "some held-out support, too weak to count as found"}
+
+
+#: effects a dynamometer test cannot have: no road, no wind, lab air, lab climate
+DYNO_EXCLUDED = ("road_grade", "wind", "air_density", "hvac_load")
+
+
+def air_density_kg_per_m3(ambient_c: float, altitude_m: float = 0.0) -> float:
+    """Dry-air density [kg/m3] from temperature [degC] and altitude [m] (ISA pressure, ideal gas)."""
+    p_pa = 101325.0 * (1.0 - 2.25577e-5 * altitude_m) ** 5.25588
+    return float(p_pa / (287.05 * (ambient_c + 273.15)))
 
 
 @dataclass
@@ -80,6 +217,11 @@ class DiagnosisReport:
         Seconds of key-off soak excluded from the comparison (fuel channel).
     candidates : list of dict
         Held-out gain of every candidate tried at each step (for the report).
+    possible : list of dict
+        Effects with some held-out support, too weak to be found (not in ``findings``).
+    context : dict
+        ``kind`` (``"road"`` or ``"dyno"``), the ambient / altitude used and the candidates
+        excluded by the context.
     time_s, measured_kw, baseline_kw, final_kw : ndarray
         Traces for plotting (measured after delay removal).
     """
@@ -96,6 +238,8 @@ class DiagnosisReport:
     findings: list
     unexplained: bool
     candidates: list = field(default_factory=list)
+    possible: list = field(default_factory=list)
+    context: dict = field(default_factory=dict)
     key_off_s: int = 0
     time_s: np.ndarray = field(default=None, repr=False)
     measured_kw: np.ndarray = field(default=None, repr=False)
@@ -116,7 +260,8 @@ class DiagnosisReport:
         ``energy_error_pct`` [%]); ``mismatch`` and ``remaining_mismatch`` (windows with
         ``t_start_s``, ``t_end_s`` [s] and ``excess_kwh`` [kWh]); ``findings`` (see
         :meth:`Finding.to_dict`); ``unexplained`` (bool); ``key_off_excluded_s`` [s];
-        ``candidates`` (every effect tried at each step, with its held-out gain [%]).
+        ``candidates`` (every effect tried at each step, with its held-out gain [%]);
+        ``possible`` (weakly supported effects, not findings); ``context``.
         """
         return {
             "vehicle": self.vehicle,
@@ -132,6 +277,8 @@ class DiagnosisReport:
             "unexplained": self.unexplained,
             "key_off_excluded_s": self.key_off_s,
             "candidates": self.candidates,
+            "possible": self.possible,
+            "context": self.context,
         }
 
     def to_json(self, path) -> None:
@@ -206,10 +353,11 @@ def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_at
 def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
              simulate_fn: Callable | None = None, conditions: dict | None = None,
              effects: list[str] | None = None, max_lag_s: int = 10, n_folds: int = 5,
-             block_s: int = 60, min_gain: float = 0.08, window_s: int = 120,
+             block_s: int = 60, min_evidence: float = 3.0, window_s: int = 120,
              rel_floor: float = 0.06, max_scatter_rel: float = 0.06,
-             max_energy_worsening_pct: float = 1.0, strong_gain: float = 0.25,
-             max_findings: int = 3) -> DiagnosisReport:
+             max_energy_worsening_pct: float = 1.0, strong_evidence: float = 6.0,
+             possible_evidence: float = 1.0, max_findings: int = 3, context: str | None = None,
+             ambient_c: float | None = None, altitude_m: float | None = None) -> DiagnosisReport:
     """Diagnose which physics is missing from the model of a recording.
 
     Parameters
@@ -237,8 +385,9 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         Largest sensor delay searched [s].
     n_folds, block_s : int
         Cross-validation: interleaved time blocks of ``block_s`` [s] in ``n_folds`` [-] folds.
-    min_gain : float
-        Smallest relative reduction of the held-out squared error for an effect to be kept [-].
+    min_evidence : float
+        Smallest held-out log-likelihood gain for an effect to be found [-]
+        (:func:`heldout_evidence`; 3 = "strong" on Kass & Raftery's scale).
     window_s, rel_floor : float
         Mismatch windows: moving-average length [s] and practical significance floor as a
         fraction of the mean absolute measured power [-] (see :func:`locate.locate_mismatch`).
@@ -248,11 +397,21 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     max_energy_worsening_pct : float
         A candidate that makes the whole-recording energy error worse by more than this many
         percentage points is rejected (it trades energy for shape, explaining nothing) [%],
-        unless its held-out gain reaches ``strong_gain``.
-    strong_gain : float
-        Held-out gain an additional effect needs once no significant mismatch remains [-].
+        unless its held-out evidence reaches ``strong_evidence``.
+    strong_evidence : float
+        Held-out log-likelihood gain an additional effect needs once no significant mismatch
+        remains [-].
+    possible_evidence : float
+        Held-out log-likelihood gain from which an effect not found is listed as possible [-].
     max_findings : int
         Most effects reported [-].
+    context : str, optional
+        ``"road"`` or ``"dyno"``; default ``"dyno"`` for an Argonne D3 (chassis dynamometer)
+        recording, else ``"road"``.  A dynamometer test has no road grade, no wind, laboratory
+        air and a controlled cell climate: those candidates are never tried.
+    ambient_c, altitude_m : float, optional
+        Known ambient temperature [degC] and altitude [m] of a road recording: the air density
+        follows (:func:`air_density_kg_per_m3`) and is not fitted.
 
     Returns
     -------
@@ -275,6 +434,22 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         unknown = sorted(set(effects) - set(EFFECT_NAMES))
         if unknown:
             raise InputError(Problem(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}"))
+    kind = context or ("dyno" if getattr(recording, "source_format", "") == "anl_d3" else "road")
+    if kind not in ("road", "dyno"):
+        raise InputError(Problem(f"unknown context {kind!r}; one of road, dyno"))
+    excluded = list(DYNO_EXCLUDED) if kind == "dyno" else []
+    ctx_info: dict = {"kind": kind}
+    base_extra: dict = {}
+    if kind == "road" and ambient_c is not None:
+        rho = air_density_kg_per_m3(float(ambient_c), float(altitude_m or 0.0))
+        base_extra["air_density_kg_per_m3"] = rho
+        excluded.append("air_density")
+        ctx_info.update(ambient_c=float(ambient_c), altitude_m=float(altitude_m or 0.0),
+                        air_density_kg_per_m3=round(rho, 4))
+    elif kind == "road" and altitude_m is not None:
+        ctx_info["altitude_m"] = float(altitude_m)
+    ctx_info["excluded_effects"] = excluded
+    context = ctx_info
     chan = pick_channel(recording, vehicle, channel)
     attr = CHANNELS[chan]
     cycle = recording.to_cycle()
@@ -288,10 +463,10 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
                                  f"{n_folds * block_s} s ({n_folds} cross-validation folds of {block_s} s blocks)",
                                  file=str(getattr(recording, "path", "") or "recording"), column=chan))
     measured_raw = np.where(finite, measured_raw, 0.0)
-    base = dict(conditions or {})
+    base = merge_conditions(base_extra, dict(conditions or {}))
     chans = recording.channels
-    ambient = 22.0
-    if "ambient_temp_c" in chans and np.isfinite(np.asarray(chans["ambient_temp_c"], float)).any():
+    ambient = 22.0 if ambient_c is None else float(ambient_c)
+    if ambient_c is None and "ambient_temp_c" in chans and np.isfinite(np.asarray(chans["ambient_temp_c"], float)).any():
         ambient = float(np.nanmean(np.asarray(chans["ambient_temp_c"], float)))
 
     def run_result(extra: dict):
@@ -330,7 +505,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
     mismatch = windows_of(baseline_kw)
     has_engine = vehicle.fc_max_power_kw > 0 and chan == "fuel_power_kw"
     names = list(effects) if effects is not None else list(EFFECT_NAMES)
-    lib = [e for e in library() if e.name in names]
+    lib = [e for e in library() if e.name in names and e.name not in excluded]
     thermal_ok = False
     thermal_base = None
     if has_engine and any(e.name == "cold_start" for e in lib):
@@ -348,6 +523,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
                      run=run, run_result=run_result, channel_of=channel_of, has_engine=has_engine,
                      ambient_temp_c=ambient, thermal_available=thermal_ok, thermal_base=thermal_base,
                      sensor_tau_s=float(tau))
+    ctx.n_eff = effective_n(meas_v - baseline_kw, valid, ctx.score_window_s)
 
     findings: list[Finding] = []
     candidates: list[dict] = []
@@ -383,10 +559,11 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         new = eff.fit(ctx, cur, pred_cur)
         return new, refit, meas_v - pred_cur
 
+    possible: list[dict] = []
     while (remaining or findings) and len(findings) < max_findings:
         # after a finding, the search goes on while a significant mismatch remains; once none
-        # does, a further effect must clear the stricter ``strong_gain`` to be kept
-        need = min_gain if remaining else strong_gain
+        # does, a further effect must clear the stricter ``strong_evidence`` to be kept
+        need = min_evidence if remaining else strong_evidence
         cur_err = meas_v - current_pred
         cur_lp = ctx.lowpass(cur_err)
         cur_fold = np.array([np.sum(cur_lp[valid & (ctx.folds == k)] ** 2) for k in range(n_folds)])
@@ -399,34 +576,40 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
             fit, refit, resid_others = fit_jointly(eff, accepted)
             gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
             n_better = int(np.sum(fit.fold_sse < cur_fold))
+            ev = heldout_evidence(cur_sse, fit, ctx)
             ok, why = eff.plausible(fit, ctx, resid_others)
             e_after = compare.energy_error_pct(meas_v[valid], fit.predicted_kw[valid])
-            # a strong held-out gain is itself the evidence: after a joint refit an earlier effect
+            # strong held-out evidence is itself the evidence: after a joint refit an earlier effect
             # (a grade profile's net climb) may give back energy it had absorbed from this one
-            if ok and gain < strong_gain and abs(e_after) > abs(e_before) + max_energy_worsening_pct:
+            if (ok and ev["loglik_gain"] < strong_evidence
+                    and abs(e_after) > abs(e_before) + max_energy_worsening_pct):
                 ok, why = False, (f"would worsen the energy error from {e_before:+.1f} % to {e_after:+.1f} %: "
                                   "it does not explain the mismatch")
             candidates.append({"step": len(findings) + 1, "effect": eff.name,
                                "heldout_gain_pct": round(100 * gain, 2), "folds_improved": n_better,
+                               "heldout_loglik_gain": round(ev["loglik_gain"], 2), "n_eff": round(ev["n_eff"], 1),
                                "signature_ok": ok, "note": why,
                                "parameters": {k: v for k, v in fit.parameters.items() if k != "grade"}})
             if ok:
-                step.append((gain * eff.rank_weight, gain, fit, n_better, refit, resid_others))
-        if not step:
-            break
+                step.append((ev["loglik_gain"], gain, fit, ev, refit, resid_others))
         step.sort(key=lambda s: -s[0])
-        _, gain, fit, n_better, refit, resid_others = step[0]
-        if gain < need or n_better < int(np.ceil(0.6 * n_folds)):
+        if not step or step[0][0] < need:
+            # what has some held-out support but not enough: reported as possible, not found
+            possible = [_possible(by_name[s[2].effect], s[2], s[3], s[1], ctx, s[5]) for s in step
+                        if s[0] >= possible_evidence]
             break
+        _, gain, fit, ev, refit, resid_others = step[0]
         explanation = by_name[fit.effect].explain(fit, ctx, resid_others)
         for finding, updated in zip(findings, refit, strict=True):  # parameters after the joint refit
             finding.parameters = updated.parameters
+            finding.interval = parameter_interval(updated)
         accepted = refit + [fit]
         current = combined(accepted)
         current_pred = fit.predicted_kw
         m = _metrics(meas_v, current_pred, valid)
         findings.append(Finding(fit.effect, explanation, fit.parameters, m["rmse_kw"], m["energy_error_pct"],
-                                round(100 * gain, 2)))
+                                round(100 * gain, 2), evidence=_evidence(by_name[fit.effect], ev),
+                                interval=parameter_interval(fit)))
         remaining = windows_of(current_pred)
     unexplained = bool(remaining)
     return DiagnosisReport(
@@ -434,5 +617,5 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         baseline=_metrics(meas_v, baseline_kw, valid), final=_metrics(meas_v, current_pred, valid),
         mismatch=mismatch, remaining=remaining, findings=findings, unexplained=unexplained,
         key_off_s=int(key_off.sum()),
-        candidates=candidates, time_s=t, measured_kw=meas_v, baseline_kw=baseline_kw,
+        candidates=candidates, possible=possible, context=context, time_s=t, measured_kw=meas_v, baseline_kw=baseline_kw,
         final_kw=current_pred, final_conditions=current)
