@@ -135,3 +135,21 @@ def test_label_many_equals_label_fe():
         for k, x in one.as_dict().items():
             y = m.as_dict()[k]
             assert x == y or (isinstance(x, float) and math.isnan(x) and math.isnan(y)), (v.name, k)
+
+
+def test_readme_figures_adjusted_combined_within_0_15pct_for_every_vehicle(results):
+    # README "Accuracy": EPA-adjusted combined label within 0.15 % of FASTSim 2.1.5 for all
+    # 99 vehicles (regression floor of that claim; measured worst 0.04 %: the 1609.344 vs
+    # 1609.00 m/mi constant is 0.021 %)
+    errs = {r.vehicle_source: _err_pct(*_main_metric(r, out)) for r, out in results}
+    assert len(errs) == 99
+    assert max(errs.values()) <= 0.15, {k: e for k, e in errs.items() if e > 0.15}
+
+
+def test_readme_figures_0_60_within_0_01pct(results):
+    # README "Accuracy": 0-60 mph within 0.01 % of FASTSim 2.1.5 (97 vehicles; the two 100 cc
+    # motorcycles never reach 60 mph); measured worst 0.008 % (0.1 s steps, interpolated)
+    errs = {r.vehicle_source: _err_pct(out.accel_0_60_s, r.accel_0_60_s)
+            for r, out in results if (r.vehicle_source, "accel_0_60_s") not in BEYOND}
+    assert len(errs) == 97
+    assert max(errs.values()) <= 0.01, {k: e for k, e in errs.items() if e > 0.01}
