@@ -33,10 +33,12 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from fastsim_panel import units
+from fastsim_panel._data import bundled_cycles_dir
 from fastsim_panel.errors import InputError, Problem
 
-#: folder of the bundled cycle CSV files (repository root / cycles)
-CYCLES_DIR = Path(__file__).resolve().parents[1] / "cycles"
+#: folder of the bundled cycle CSV files (package data ``fastsim_panel/data/cycles``; the
+#: repository's top-level ``cycles/`` holds the same files)
+CYCLES_DIR = bundled_cycles_dir()
 
 #: default distance window over which an elevation profile is differentiated [m]
 DEFAULT_GRADE_WINDOW_M = 50.0

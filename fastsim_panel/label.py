@@ -43,14 +43,14 @@ import json
 import math
 import re
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from fastsim_panel import units
+from fastsim_panel._data import data_path
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
-EPA_DIR = Path(__file__).resolve().parent / "data" / "epa"
+EPA_DIR = data_path("epa")
 
 #: city share of the combined value [-]
 CITY_WEIGHT = 0.55

@@ -1,10 +1,14 @@
-"""Build the bundled vehicle workbook ``workbooks/vehicles.xlsx`` from FASTSim's vehicle database.
+"""Build the bundled vehicle workbook from FASTSim's vehicle database.
 
 Usage::
 
     python scripts/build_workbook.py            # refuses to overwrite an existing workbook
     python scripts/build_workbook.py --force    # rebuild in place (atomic replace)
     python scripts/build_workbook.py --out other.xlsx
+
+By default it writes the package's copy ``fastsim_panel/data/workbooks/vehicles.xlsx`` (what
+the installed package reads) and then the same bytes to the repository's
+``workbooks/vehicles.xlsx`` (the copy users browse and start from); tests check they are identical.
 
 The source is the committed copy ``fastsim_panel/data/fastsim2/FASTSim_py_veh_db.csv``
 (FASTSim 2.1.5, Apache-2.0; see SOURCE.txt there), followed by the two calibrated vehicles of
@@ -24,9 +28,9 @@ import dataclasses
 import sys
 from pathlib import Path
 
+from fastsim_panel._io import atomic_write_bytes
 from fastsim_panel.errors import InputError
 from fastsim_panel.workbook import (
-    REPO_ROOT,
     THERMAL_SHEET,
     Table,
     TableColumn,
@@ -35,6 +39,9 @@ from fastsim_panel.workbook import (
     write_workbook,
 )
 
+REPO_ROOT = Path(__file__).resolve().parents[1]
+#: the repository's user-facing copy of the bundled workbook (same bytes as the package's)
+TOP_LEVEL_COPY = REPO_ROOT / "workbooks" / "vehicles.xlsx"
 SOURCE_CSV = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
 #: vehicles calibrated on real recordings (scripts/calibrate_camry.py, scripts/calibrate_i3.py),
 #: appended after the FASTSim database rows
@@ -105,6 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         n = build(args.out, overwrite=args.force)
+        if args.out.resolve() == bundled_workbook_path().resolve():
+            atomic_write_bytes(TOP_LEVEL_COPY, args.out.read_bytes())
+            print(f"copied to {TOP_LEVEL_COPY}")
     except InputError as exc:
         for problem in exc.problems:
             print(f"error: {problem}", file=sys.stderr)

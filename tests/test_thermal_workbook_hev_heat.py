@@ -1,13 +1,15 @@
 """Small model fixes: FASTSim's acceleration-buffer default and HEV cabin heating from the engine."""
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
 
 import fastsim_panel as fp
 from fastsim_panel.vehicle import Vehicle
-from fastsim_panel.workbook import REPO_ROOT
 
+REPO_ROOT = Path(__file__).resolve().parents[1]
 DB = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
 
 

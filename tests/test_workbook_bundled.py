@@ -17,12 +17,12 @@ import pytest
 
 from fastsim_panel.vehicle import FcType, Powertrain
 from fastsim_panel.workbook import (
-    REPO_ROOT,
     bundled_workbook_path,
     load_workbook,
     sheet_content,
 )
 
+REPO_ROOT = Path(__file__).resolve().parents[1]
 DB_CSV = REPO_ROOT / "fastsim_panel" / "data" / "fastsim2" / "FASTSim_py_veh_db.csv"
 CALIBRATED_CSV = REPO_ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv"
 FASTSIM_PARSED = Path(__file__).parent / "data" / "workbooks" / "fastsim215_vehdb_parsed.json"

@@ -52,7 +52,6 @@ from fastsim_panel.workbook.columns import (
 from fastsim_panel.workbook.fastsim_csv import read_fastsim_csv
 from fastsim_panel.workbook.parse import Record, parse_records
 from fastsim_panel.workbook.read import (
-    REPO_ROOT,
     VehicleWorkbook,
     bundled_workbook_path,
     load_workbook,
@@ -84,7 +83,6 @@ __all__ = [
     "HEADER_ALIASES",
     "Kind",
     "NAME_COLUMN",
-    "REPO_ROOT",
     "Range",
     "Record",
     "THERMAL_SHEET",

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from fastsim_panel import _data
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.vehicle import Vehicle
 from fastsim_panel.workbook.columns import DEFAULT_SHEET, HEADER_ALIASES, NAME_COLUMN
@@ -33,8 +34,6 @@ from fastsim_panel.workbook.tables import (
 )
 from fastsim_panel.workbook.xlsx import evaluate_formulas, formula_text, open_xlsx
 
-#: The repository folder (holds ``workbooks/vehicles.xlsx``).
-REPO_ROOT = Path(__file__).resolve().parents[2]
 
 @dataclass
 class VehicleWorkbook:
@@ -108,8 +107,10 @@ def _shortlist(names: Iterable[str], n: int = 5) -> str:
 
 
 def bundled_workbook_path() -> Path:
-    """Path of the bundled ``workbooks/vehicles.xlsx`` (the 70 FASTSim vehicles)."""
-    return REPO_ROOT / "workbooks" / "vehicles.xlsx"
+    """Path of the bundled vehicle workbook (package data ``fastsim_panel/data/workbooks/vehicles.xlsx``:
+    the 70 FASTSim vehicles and two calibrated ones; the repository's ``workbooks/vehicles.xlsx``
+    is the same file)."""
+    return _data.bundled_workbook_path()
 
 
 
