@@ -37,14 +37,17 @@ import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from fastsim_panel.conditions import Conditions
 from fastsim_panel.cycle import Cycle
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.vehicle import Vehicle
+
+if TYPE_CHECKING:  # pandas is imported where a frame is built: `fastsim-panel run` needs none
+    import pandas as pd
 
 #: columns of :func:`simulate_batch`, in order
 SUMMARY_COLUMNS: tuple[str, ...] = (
@@ -198,6 +201,8 @@ def _summary_row(vehicle: Vehicle, cycle: Cycle, summary: Mapping) -> dict:
 
 def _rows_frame(rows: list[dict], columns: Sequence[str]) -> pd.DataFrame:
     """Row dicts -> DataFrame, built column-wise (float64 for the summary values)."""
+    import pandas as pd
+
     data = {}
     for key in columns:
         values = [row[key] for row in rows]

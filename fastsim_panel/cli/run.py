@@ -20,6 +20,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from fastsim_panel._io import atomic_write_text
 from fastsim_panel.cli._options import (  # noqa: F401  (close_names: public here before)
     _out_path,
     add_common_arguments,
@@ -47,7 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fastsim_panel.batch import simulate_batch, simulate_batch_results
+    from fastsim_panel.batch import simulate_batch_results
 
     if args.out is not None:
         cycle_files = [Path(s.strip()) for s in args.cycles.split(",") if s.strip()]
@@ -56,20 +57,39 @@ def run(args: argparse.Namespace) -> int:
     vehicles = select_vehicles(load_vehicles(args.workbook), args.vehicles, source)
     cycles = load_cycles(args.cycles)
     conditions = conditions_from_args(args)
+    results = simulate_batch_results(vehicles, cycles, progress_bar=not args.quiet, **conditions)
     if args.out is not None and args.out.suffix.lower() == ".xlsx":
-        results = simulate_batch_results(vehicles, cycles, progress_bar=not args.quiet, **conditions)
         write_xlsx(results, args.out, overwrite=args.force, source=source)
-        n_rows = len(results)
+    elif args.out is None:
+        sys.stdout.write(summary_csv(results))
     else:
-        frame = simulate_batch(vehicles, cycles, progress_bar=not args.quiet, **conditions)
-        n_rows = len(frame)
-        if args.out is None:
-            frame.to_csv(sys.stdout, index=False)
-        else:
-            write_table(frame, args.out)
+        atomic_write_text(args.out, summary_csv(results))
     if args.out is not None:
-        print(f"wrote {n_rows} rows to {args.out}", file=sys.stderr)
+        print(f"wrote {len(results)} rows to {args.out}", file=sys.stderr)
     return 0
+
+
+def summary_csv(results: list) -> str:
+    """The summary rows of ``results`` as CSV text, as ``simulate_batch(...).to_csv(index=False)``.
+
+    Written with the standard :mod:`csv` module so that a run needs no pandas import:
+    floats in their shortest round-trip form (``repr``, as pandas writes float64), NaN as
+    an empty field, minimal quoting and ``\n`` line ends.
+    """
+    import csv
+    import io
+    import math
+
+    from fastsim_panel.batch import SUMMARY_COLUMNS, _summary_row
+
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(SUMMARY_COLUMNS)
+    for r in results:
+        row = _summary_row(r.vehicle, r.cycle, r.summary)
+        writer.writerow(["" if isinstance(v, float) and math.isnan(v) else v
+                         for v in (row[c] for c in SUMMARY_COLUMNS)])
+    return buf.getvalue()
 
 
 def write_xlsx(results: list, out: Path, *, overwrite: bool, source: str) -> None:

@@ -23,6 +23,7 @@ from typing import Iterable, Mapping
 from fastsim_panel import _data
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.vehicle import Vehicle
+from fastsim_panel.workbook import cache as wbcache
 from fastsim_panel.workbook.columns import DEFAULT_SHEET, HEADER_ALIASES, NAME_COLUMN
 from fastsim_panel.workbook.parse import Record, is_empty, parse_records
 from fastsim_panel.workbook.tables import (
@@ -30,6 +31,7 @@ from fastsim_panel.workbook.tables import (
     TableRow,
     bundled_thermal_set_names,
     read_table,
+    read_table_from,
     thermal_sheet_names,
 )
 from fastsim_panel.workbook.xlsx import evaluate_formulas, formula_text, open_xlsx
@@ -67,6 +69,9 @@ class VehicleWorkbook:
     columns: dict[str, str] = dataclasses.field(default_factory=dict)
     extra_columns: list[str] = dataclasses.field(default_factory=list)
     sheets: list[str] = dataclasses.field(default_factory=list)
+    #: sheet name -> its rows as read with the workbook (the Thermal sheet), so that
+    #: :meth:`table` needs no second pass over the file
+    _tables: dict[str, list[TableRow]] = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def __getitem__(self, name: str) -> Vehicle:
         try:
@@ -92,6 +97,8 @@ class VehicleWorkbook:
         empty when the sheet does not exist (e.g. no ``Thermal`` sheet)."""
         if sheet_name not in self.sheets:
             return []
+        if sheet_name in self._tables:
+            return list(self._tables[sheet_name])
         return read_table(self.path, sheet_name)
 
     def thermal_table(self) -> list[TableRow]:
@@ -123,7 +130,8 @@ def _find_header(ws) -> int | None:
 
 
 
-def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None = None) -> VehicleWorkbook:
+def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None = None, *,
+                  cache: bool = True) -> VehicleWorkbook:
     """Read and check the vehicles of a workbook.
 
     Parameters
@@ -133,6 +141,9 @@ def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None 
     sheet_name : str, optional
         The vehicle sheet; default ``"Vehicles"``, or the only sheet that has a
         ``Scenario name`` header.
+    cache : bool
+        Reuse the parsed form of a workbook with the same bytes read before (by this
+        package version; see :mod:`fastsim_panel.workbook.cache`), and keep this one.
 
     Returns
     -------
@@ -148,6 +159,28 @@ def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None 
         missing, corrupt or non-xlsx file.
     """
     path = Path(path) if path is not None else bundled_workbook_path()
+    key = None
+    if cache and path.suffix.lower() == ".xlsx":
+        try:
+            key = wbcache.cache_key(path.read_bytes(), sheet_name)
+        except OSError:  # missing / unreadable: open_xlsx reports it
+            key = None
+        cached = wbcache.load(key) if key is not None else None
+        if isinstance(cached, VehicleWorkbook):
+            cached.path = path
+            return cached
+    result = _parse_workbook(path, sheet_name)
+    if key is not None:
+        try:
+            unchanged = wbcache.cache_key(path.read_bytes(), sheet_name) == key
+        except OSError:
+            unchanged = False
+        if unchanged:  # not edited while it was being read
+            wbcache.store(key, result)
+    return result
+
+
+def _parse_workbook(path: Path, sheet_name: str | None) -> VehicleWorkbook:
     wb = open_xlsx(path)
     file = str(path)
     if sheet_name is None:
@@ -221,10 +254,16 @@ def load_workbook(path: str | os.PathLike | None = None, sheet_name: str | None 
         problems.append(Problem("the sheet has no vehicle rows", file=file, sheet=sheet_name))
     if problems:
         raise InputError(problems)
+    tables = {}
+    if THERMAL_SHEET in wb.sheetnames:
+        try:
+            tables[THERMAL_SHEET] = read_table_from(wb, path, THERMAL_SHEET)
+        except InputError:  # reported when the sheet is used (VehicleWorkbook.table reads it again)
+            pass
     return VehicleWorkbook(
         vehicles=vehicles, path=path, sheet_name=sheet_name, rows={k: int(v) for k, v in rows.items()},
         header_row=header_row, columns={n: get_column_letter(c) for n, c in col_of.items()},
-        extra_columns=extra, sheets=list(wb.sheetnames),
+        extra_columns=extra, sheets=list(wb.sheetnames), _tables=tables,
     )
 
 

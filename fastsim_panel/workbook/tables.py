@@ -104,10 +104,14 @@ def read_table(path: str | os.PathLike, sheet_name: str) -> list[TableRow]:
     list of TableRow
         Non-empty rows below the header (and units row).
     """
+    path = Path(path)
+    return read_table_from(open_xlsx(path), path, sheet_name)
+
+
+def read_table_from(wb, path: Path, sheet_name: str) -> list[TableRow]:
+    """:func:`read_table` of an open openpyxl workbook ``wb`` (``path`` names it in problems)."""
     from openpyxl.utils import get_column_letter
 
-    path = Path(path)
-    wb = open_xlsx(path)
     if sheet_name not in wb.sheetnames:
         raise InputError(Problem(f"no sheet named '{sheet_name}' (sheets: {', '.join(wb.sheetnames)})",
                                  file=str(path)))
