@@ -2,6 +2,8 @@
 # Install everything the tests need and run them.  Usage: bash scripts/test.sh [pytest args]
 #   - Debian's chromium for the browser tests (apt, needs root; skipped if present)
 #   - a virtual environment (.venv, or $VENV) with the package and its test extras
+#   - the wheel check (scripts/check_wheel.sh: build, install in a fresh venv, run from elsewhere;
+#     about 2 min with a warm pip cache; SKIP_WHEEL_CHECK=1 skips it)
 #   - pytest over tests/
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,5 +19,8 @@ VENV=${VENV:-.venv}
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
 "$VENV/bin/pip" install -q --upgrade pip >/dev/null
 "$VENV/bin/pip" install -q -e ".[test]"
+if [ "${SKIP_WHEEL_CHECK:-0}" != 1 ]; then
+  PYTHON=python3 bash scripts/check_wheel.sh
+fi
 export NUMBA_CACHE_DIR=${NUMBA_CACHE_DIR:-$PWD/.numba_cache}
 "$VENV/bin/python" -m pytest "$@"
