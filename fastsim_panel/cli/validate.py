@@ -28,9 +28,18 @@ from fastsim_panel.cli._options import (
     write_table,
 )
 
-# the comparison itself lives in label.py (the dashboard's Validation page uses it too)
-from fastsim_panel.label import VALIDATION_COLUMNS, validation_row  # noqa: F401  (public here before)
-from fastsim_panel.label import within_shares as shares
+#: names kept importable from here; the comparison itself lives in label.py (the dashboard's
+#: Validation page uses it too), imported on first use so that ``--help`` does not load numpy
+_FROM_LABEL = {"VALIDATION_COLUMNS": "VALIDATION_COLUMNS", "validation_row": "validation_row",
+               "shares": "within_shares"}
+
+
+def __getattr__(name: str):
+    if name in _FROM_LABEL:
+        from fastsim_panel import label
+
+        return getattr(label, _FROM_LABEL[name])
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -45,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from fastsim_panel.cli.label import label_results
+    from fastsim_panel.label import VALIDATION_COLUMNS, validation_row
+    from fastsim_panel.label import within_shares as shares
 
     if args.out is not None:
         check_out_path(args.out, args.force, [args.workbook])
