@@ -8,7 +8,7 @@ the parsed-workbook cache and the numba cache load are all inside the measured t
     run             fastsim-panel run --vehicles "2012 Ford Fusion" --cycles udds --out r.csv -q
     load cold       fp.load_workbook() with an empty workbook cache folder
     load warm       fp.load_workbook() a second time with the same cache folder
-    import+load     the time of the load_workbook() call alone, in-process (cold / warm)
+    in-process      import fastsim_panel + load_workbook() timed inside the process (cold / warm)
 
 The numba cache (``NUMBA_CACHE_DIR``, default ``.numba_cache`` here) is warmed by one run
 before timing.  Every case is repeated ``--repeat`` times; the median, min and max are printed
@@ -16,12 +16,15 @@ with the 1-minute load average before and after (the machine is shared: read med
 
 Usage (from the repository root)::
 
-    python benchmarks/startup.py [--repeat 7] [--label after] [--json benchmarks/startup.json]
+    python benchmarks/startup.py [--repeat 7] [--json benchmarks/startup.json]
+    # before/after, alternating so that both see the same load:
+    git archive BASE | tar -x -C /tmp/before && python benchmarks/startup.py --compare /tmp/before
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import statistics
@@ -49,58 +52,79 @@ def _wall(cmd: list[str], env: dict, cwd: Path) -> tuple[float, str]:
     return dt, proc.stdout
 
 
+def _cases(root: Path, tmp: Path, repeat_index: int) -> list[tuple[str, list[str], dict]]:
+    """(name, command, environment) of each case for the source tree ``root``."""
+    env = dict(os.environ)
+    env["NUMBA_CACHE_DIR"] = str(root / ".numba_cache") if root != ROOT else env.get(
+        "NUMBA_CACHE_DIR", str(root / ".numba_cache"))
+    env["PYTHONPATH"] = str(root)
+    tag = hashlib.sha1(str(root).encode()).hexdigest()[:8]
+    warm = tmp / f"cache-warm-{tag}"
+    env_warm = dict(env, FASTSIM_PANEL_CACHE_DIR=str(warm), XDG_CACHE_HOME=str(warm))
+    cold = tmp / f"cache-cold-{tag}-{repeat_index}"
+    env_cold = dict(env, FASTSIM_PANEL_CACHE_DIR=str(cold), XDG_CACHE_HOME=str(cold))
+    py = sys.executable
+    cli = [py, "-m", "fastsim_panel"]
+    run_cmd = cli + ["run", "--vehicles", "2012 Ford Fusion", "--cycles", "udds",
+                     "--out", str(tmp / f"r-{tag}.csv"), "--force", "-q"]
+    return [
+        ("fastsim-panel --help", cli + ["--help"], env_warm),
+        ("import fastsim_panel", [py, "-c", "import fastsim_panel"], env_warm),
+        ("run: 1 vehicle x udds", run_cmd, env_warm),
+        ("load_workbook() cold", [py, "-c", LOAD_SNIPPET], env_cold),
+        ("load_workbook() warm", [py, "-c", LOAD_SNIPPET], env_cold),  # same folder, second time
+    ]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--label", default="", help="name of this measurement (e.g. before / after)")
-    ap.add_argument("--json", type=Path, default=None, help="append the result to this JSON file")
+    ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
+                    help="another source tree (e.g. an export of an older commit), measured "
+                         "alternately with this one so that both see the same machine load")
+    ap.add_argument("--json", type=Path, default=None, help="add the result to this JSON file")
     args = ap.parse_args()
 
-    env = dict(os.environ)
-    env.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".numba_cache"))
-    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-    py = sys.executable
-    cli = [py, "-m", "fastsim_panel"]
-    times: dict[str, list[float]] = {}
-
+    trees = {args.label or "this tree": ROOT}
+    if args.compare is not None:
+        trees = {"before": args.compare.resolve(), "after": ROOT}
+    times: dict[str, dict[str, list[float]]] = {k: {} for k in trees}
+    loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory(prefix="fsp-startup-") as tmp:
         tmp = Path(tmp)
-        out = tmp / "r.csv"
-        run_cmd = cli + ["run", "--vehicles", "2012 Ford Fusion", "--cycles", "udds",
-                         "--out", str(out), "--force", "-q"]
-        warm_cache = tmp / "cache-warm"
-        env_warm = dict(env, FASTSIM_PANEL_CACHE_DIR=str(warm_cache), XDG_CACHE_HOME=str(warm_cache))
-        _wall(run_cmd, env_warm, tmp)  # numba cache + workbook cache warm
-        print(f"load average before: {os.getloadavg()[0]:.2f}", file=sys.stderr)
+        for root in trees.values():  # warm the numba cache and the workbook cache of each tree
+            _wall(_cases(root, tmp, -1)[2][1], _cases(root, tmp, -1)[2][2], tmp)
         for i in range(args.repeat):
-            for name, cmd, e in [
-                ("fastsim-panel --help", cli + ["--help"], env_warm),
-                ("import fastsim_panel", [py, "-c", "import fastsim_panel"], env_warm),
-                ("run: 1 vehicle x udds", run_cmd, env_warm),
-            ]:
-                dt, _ = _wall(cmd, e, tmp)
-                times.setdefault(name, []).append(dt)
-            cold = tmp / f"cache-cold-{i}"
-            env_cold = dict(env, FASTSIM_PANEL_CACHE_DIR=str(cold), XDG_CACHE_HOME=str(cold))
-            for name in ("load_workbook() cold", "load_workbook() warm"):
-                dt, stdout = _wall([py, "-c", LOAD_SNIPPET], env_cold, tmp)
-                times.setdefault(f"process: {name}", []).append(dt)
-                times.setdefault(f"in-process: import + {name}", []).append(float(stdout.strip()))
-    load = os.getloadavg()[0]
-    print(f"load average after: {load:.2f}", file=sys.stderr)
-
-    rows = {k: {"median_s": statistics.median(v), "min_s": min(v), "max_s": max(v), "n": len(v)}
-            for k, v in times.items()}
-    label = f" ({args.label})" if args.label else ""
-    print(f"\nstart-up{label}: {os.cpu_count()} cores, 1-min load average {load:.2f}, "
-          f"{args.repeat} repeats, wall seconds\n")
-    print("| case | median | min | max |")
-    print("|---|---:|---:|---:|")
-    for k, r in rows.items():
-        print(f"| {k} | {r['median_s']:.2f} | {r['min_s']:.2f} | {r['max_s']:.2f} |")
+            per_tree = {k: _cases(root, tmp, i) for k, root in trees.items()}
+            for c in range(len(next(iter(per_tree.values())))):
+                for k, cases in per_tree.items():  # alternate trees within each case
+                    name, cmd, env = cases[c]
+                    dt, stdout = _wall(cmd, env, tmp)
+                    times[k].setdefault(name, []).append(dt)
+                    if name.startswith("load_workbook"):
+                        times[k].setdefault(f"{name}: in-process import + load", []).append(
+                            float(stdout.strip()))
+            loads.append(os.getloadavg()[0])
+    result = {}
+    for k, cases in times.items():
+        result[k] = {name: {"median_s": statistics.median(v), "min_s": min(v), "max_s": max(v),
+                            "n": len(v)} for name, v in cases.items()}
+    load_text = (f"1-min load average {statistics.median(loads):.1f} (median; "
+                 f"{min(loads):.1f}-{max(loads):.1f})")
+    print(f"\nstart-up: {os.cpu_count()} cores, {load_text}, {args.repeat} repeats, "
+          "median wall seconds [min-max]\n")
+    labels = list(result)
+    print("| case | " + " | ".join(labels) + " |")
+    print("|---|" + "---:|" * len(labels))
+    for name in result[labels[0]]:
+        cells = [f"{result[k][name]['median_s']:.2f} [{result[k][name]['min_s']:.2f}-"
+                 f"{result[k][name]['max_s']:.2f}]" for k in labels]
+        print(f"| {name} | " + " | ".join(cells) + " |")
     if args.json is not None:
         data = json.loads(args.json.read_text()) if args.json.exists() else {}
-        data[args.label or "run"] = {"load_average_1min": load, "cores": os.cpu_count(), "cases": rows}
+        data.update({k: {"load_average_1min": loads, "cores": os.cpu_count(), "cases": v}
+                     for k, v in result.items()})
         from fastsim_panel._io import atomic_write_text
 
         atomic_write_text(args.json, json.dumps(data, indent=2) + "\n")
