@@ -11,8 +11,9 @@ the parsed-workbook cache and the numba cache load are all inside the measured t
     in-process      import fastsim_panel + load_workbook() timed inside the process (cold / warm)
 
 The numba cache (``NUMBA_CACHE_DIR``, default ``.numba_cache`` here) is warmed by one run
-before timing.  Every case is repeated ``--repeat`` times; the median, min and max are printed
-with the 1-minute load average before and after (the machine is shared: read medians).
+before timing.  Every case is repeated ``--repeat`` times; the median, min and max wall time
+and the child process's CPU time (user + system, less sensitive to other load than wall time)
+are printed with the 1-minute load average over the run (the machine is shared: read medians).
 
 Usage (from the repository root)::
 
@@ -27,6 +28,7 @@ import argparse
 import hashlib
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -43,13 +45,21 @@ LOAD_SNIPPET = (
 )
 
 
-def _wall(cmd: list[str], env: dict, cwd: Path) -> tuple[float, str]:
+def _cpu_children() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _wall(cmd: list[str], env: dict, cwd: Path) -> tuple[float, str, float]:
+    """Wall seconds, stdout and CPU seconds (user + system) of one run of ``cmd``."""
+    c0 = _cpu_children()
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True, timeout=600)
     dt = time.perf_counter() - t0
+    cpu = _cpu_children() - c0
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
-    return dt, proc.stdout
+    return dt, proc.stdout, cpu
 
 
 def _cases(root: Path, tmp: Path, repeat_index: int) -> list[tuple[str, list[str], dict]]:
@@ -100,8 +110,9 @@ def main() -> int:
             for c in range(len(next(iter(per_tree.values())))):
                 for k, cases in per_tree.items():  # alternate trees within each case
                     name, cmd, env = cases[c]
-                    dt, stdout = _wall(cmd, env, tmp)
+                    dt, stdout, cpu = _wall(cmd, env, tmp)
                     times[k].setdefault(name, []).append(dt)
+                    times[k].setdefault(f"{name} [CPU s]", []).append(cpu)
                     if name.startswith("load_workbook"):
                         times[k].setdefault(f"{name}: in-process import + load", []).append(
                             float(stdout.strip()))
