@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parents[1] / "fastsim_panel"
 
 #: layer name -> its subsystems, in the order they may import each other
 LAYERS = {
-    "base": ["units", "errors", "_io", "_numba_cache"],
+    "base": ["units", "errors", "_io", "_numba_cache", "_data"],
     "model": ["vehicle", "conditions", "cycle", "thermal"],
     "inputs": ["recordings", "workbook"],
     "engine": ["engine"],

@@ -1,0 +1,146 @@
+"""Start-up time of the command line and of the first workbook load (wall clock, fresh processes).
+
+Each case runs in a new Python process (``sys.executable``), so interpreter start, imports,
+the parsed-workbook cache and the numba cache load are all inside the measured time:
+
+    help            fastsim-panel --help
+    import          python -c "import fastsim_panel"
+    run             fastsim-panel run --vehicles "2012 Ford Fusion" --cycles udds --out r.csv -q
+    load cold       fp.load_workbook() with an empty workbook cache folder
+    load warm       fp.load_workbook() a second time with the same cache folder
+    in-process      import fastsim_panel + load_workbook() timed inside the process (cold / warm)
+
+The numba cache (``NUMBA_CACHE_DIR``, default ``.numba_cache`` here) is warmed by one run
+before timing.  Every case is repeated ``--repeat`` times; the median, min and max wall time
+and the child process's CPU time (user + system, less sensitive to other load than wall time)
+are printed with the 1-minute load average over the run (the machine is shared: read medians).
+
+Usage (from the repository root)::
+
+    python benchmarks/startup.py [--repeat 7] [--json benchmarks/startup.json]
+    # before/after, alternating so that both see the same load:
+    git archive BASE | tar -x -C /tmp/before && python benchmarks/startup.py --compare /tmp/before
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+LOAD_SNIPPET = (
+    "import time; t0 = time.perf_counter(); import fastsim_panel as fp; "
+    "wb = fp.load_workbook(); t1 = time.perf_counter(); "
+    "assert len(wb) == 72, len(wb); print(t1 - t0)"
+)
+
+
+def _cpu_children() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
+def _wall(cmd: list[str], env: dict, cwd: Path) -> tuple[float, str, float]:
+    """Wall seconds, stdout and CPU seconds (user + system) of one run of ``cmd``."""
+    c0 = _cpu_children()
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, cwd=cwd, capture_output=True, text=True, timeout=600)
+    dt = time.perf_counter() - t0
+    cpu = _cpu_children() - c0
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
+    return dt, proc.stdout, cpu
+
+
+def _cases(root: Path, tmp: Path, repeat_index: int) -> list[tuple[str, list[str], dict]]:
+    """(name, command, environment) of each case for the source tree ``root``."""
+    env = dict(os.environ)
+    env["NUMBA_CACHE_DIR"] = str(root / ".numba_cache") if root != ROOT else env.get(
+        "NUMBA_CACHE_DIR", str(root / ".numba_cache"))
+    env["PYTHONPATH"] = str(root)
+    tag = hashlib.sha1(str(root).encode()).hexdigest()[:8]
+    warm = tmp / f"cache-warm-{tag}"
+    env_warm = dict(env, FASTSIM_PANEL_CACHE_DIR=str(warm), XDG_CACHE_HOME=str(warm))
+    cold = tmp / f"cache-cold-{tag}-{repeat_index}"
+    env_cold = dict(env, FASTSIM_PANEL_CACHE_DIR=str(cold), XDG_CACHE_HOME=str(cold))
+    py = sys.executable
+    cli = [py, "-m", "fastsim_panel"]
+    run_cmd = cli + ["run", "--vehicles", "2012 Ford Fusion", "--cycles", "udds",
+                     "--out", str(tmp / f"r-{tag}.csv"), "--force", "-q"]
+    return [
+        ("fastsim-panel --help", cli + ["--help"], env_warm),
+        ("import fastsim_panel", [py, "-c", "import fastsim_panel"], env_warm),
+        ("run: 1 vehicle x udds", run_cmd, env_warm),
+        ("load_workbook() cold", [py, "-c", LOAD_SNIPPET], env_cold),
+        ("load_workbook() warm", [py, "-c", LOAD_SNIPPET], env_cold),  # same folder, second time
+    ]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--label", default="", help="name of this measurement (e.g. before / after)")
+    ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
+                    help="another source tree (e.g. an export of an older commit), measured "
+                         "alternately with this one so that both see the same machine load")
+    ap.add_argument("--json", type=Path, default=None, help="add the result to this JSON file")
+    args = ap.parse_args()
+
+    trees = {args.label or "this tree": ROOT}
+    if args.compare is not None:
+        trees = {"before": args.compare.resolve(), "after": ROOT}
+    times: dict[str, dict[str, list[float]]] = {k: {} for k in trees}
+    loads = [os.getloadavg()[0]]
+    with tempfile.TemporaryDirectory(prefix="fsp-startup-") as tmp:
+        tmp = Path(tmp)
+        for root in trees.values():  # warm the numba cache and the workbook cache of each tree
+            _wall(_cases(root, tmp, -1)[2][1], _cases(root, tmp, -1)[2][2], tmp)
+        for i in range(args.repeat):
+            per_tree = {k: _cases(root, tmp, i) for k, root in trees.items()}
+            for c in range(len(next(iter(per_tree.values())))):
+                for k, cases in per_tree.items():  # alternate trees within each case
+                    name, cmd, env = cases[c]
+                    dt, stdout, cpu = _wall(cmd, env, tmp)
+                    times[k].setdefault(name, []).append(dt)
+                    times[k].setdefault(f"{name} [CPU s]", []).append(cpu)
+                    if name.startswith("load_workbook"):
+                        times[k].setdefault(f"{name}: in-process import + load", []).append(
+                            float(stdout.strip()))
+            loads.append(os.getloadavg()[0])
+    result = {}
+    for k, cases in times.items():
+        result[k] = {name: {"median_s": statistics.median(v), "min_s": min(v), "max_s": max(v),
+                            "n": len(v)} for name, v in cases.items()}
+    load_text = (f"1-min load average {statistics.median(loads):.1f} (median; "
+                 f"{min(loads):.1f}-{max(loads):.1f})")
+    print(f"\nstart-up: {os.cpu_count()} cores, {load_text}, {args.repeat} repeats, "
+          "median wall seconds [min-max]\n")
+    labels = list(result)
+    print("| case | " + " | ".join(labels) + " |")
+    print("|---|" + "---:|" * len(labels))
+    for name in result[labels[0]]:
+        cells = [f"{result[k][name]['median_s']:.2f} [{result[k][name]['min_s']:.2f}-"
+                 f"{result[k][name]['max_s']:.2f}]" for k in labels]
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    if args.json is not None:
+        data = json.loads(args.json.read_text()) if args.json.exists() else {}
+        data.update({k: {"load_average_1min": loads, "cores": os.cpu_count(), "cases": v}
+                     for k, v in result.items()})
+        from fastsim_panel._io import atomic_write_text
+
+        atomic_write_text(args.json, json.dumps(data, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
