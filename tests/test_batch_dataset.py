@@ -28,7 +28,6 @@ from fastsim_panel.batch import (
 from fastsim_panel.conditions import Conditions
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.errors import InputError
-from fastsim_panel.workbook import load_workbook
 
 REF_DIR = Path(__file__).parent / "data" / "reference"
 NAMES = ["2016 TOYOTA Corolla 4cyl 2WD", "2016 Toyota Prius Two FWD", "2016 Leaf 24 kWh"]
@@ -55,8 +54,8 @@ def _micro_trips(name: str) -> list[tuple[np.ndarray, np.ndarray]]:
 
 
 @pytest.fixture(scope="module")
-def vehicles():
-    wb = load_workbook()
+def vehicles(bundled_workbook):
+    wb = bundled_workbook
     return [wb.vehicles[n] for n in NAMES]
 
 
@@ -102,6 +101,7 @@ def test_enough_trips(trip_files):
     assert len(trip_files) > 20  # UDDS has 17 micro-trips, US06 a few more
 
 
+@pytest.mark.slow
 def test_dataset_equals_in_memory_batch(local_run, expected):
     out, report = local_run
     got = read_dataset(out)

@@ -17,10 +17,8 @@ import pandas as pd
 import pytest
 
 from fastsim_panel.batch import SUMMARY_COLUMNS, simulate_batch, simulate_batch_results
-from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
 from fastsim_panel.errors import InputError
-from fastsim_panel.workbook import load_workbook
 
 REF = Path(__file__).parent / "data" / "reference" / "fastsim_2_1_5_cycles.csv"
 NAMES = [  # one of each powertrain, all in the bundled workbook and in the reference table
@@ -33,8 +31,8 @@ CYCLES = ["udds", "hwfet", "us06"]
 
 
 @pytest.fixture(scope="module")
-def vehicles():
-    wb = load_workbook()
+def vehicles(bundled_workbook):
+    wb = bundled_workbook
     return [wb.vehicles[n] for n in NAMES]
 
 
@@ -89,9 +87,9 @@ def test_values_match_fastsim_2_1_5(table, reference):
         assert row.trace_miss_mps == pytest.approx(ref.max_speed_shortfall_mps, abs=0.05), where
 
 
-def test_batch_equals_single_runs(vehicles, table):
+def test_batch_equals_single_runs(vehicles, table, bundled_cycles):
     """The batched path and ``simulate`` run the same kernel code: the same numbers."""
-    cycles = {c: load_cycle(c) for c in CYCLES}
+    cycles = {c: bundled_cycles[c] for c in CYCLES}
     for row in table.itertuples(index=False):
         veh = next(v for v in vehicles if v.name == row.vehicle_name)
         single = simulate(veh, cycles[row.cycle]).summary
@@ -115,10 +113,10 @@ def test_progress_callback_and_chunks(vehicles, table):
     pd.testing.assert_frame_equal(frame, table)
 
 
-def test_accepts_mapping_cycle_objects_and_returns_results(vehicles):
-    wb = load_workbook()
+def test_accepts_mapping_cycle_objects_and_returns_results(vehicles, bundled_workbook, bundled_cycles):
+    wb = bundled_workbook
     one = {NAMES[0]: wb.vehicles[NAMES[0]]}
-    cyc = load_cycle("hwfet")
+    cyc = bundled_cycles["hwfet"]
     frame = simulate_batch(one, [cyc])
     assert list(frame.vehicle_name) == [NAMES[0]] and list(frame.cycle) == [cyc.name]
     results = simulate_batch_results(one, [cyc])

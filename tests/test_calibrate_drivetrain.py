@@ -19,7 +19,6 @@ from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import Powertrain, Vehicle, mc_eff_curve
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data" / "recordings" / "bmw_i3"
 
 
 def _bev(**kw) -> Vehicle:
@@ -91,12 +90,13 @@ def test_drivetrain_losses_bad_input():
         fit_drivetrain_losses(v + 1.0, shaft, batt, hvac)  # never stops: no base load to measure
 
 
-@pytest.mark.skipif(not SHARED.exists(), reason="shared recordings not available")
-def test_script_reproduces_bundled_i3_row(tmp_path):
+@pytest.mark.slow
+def test_script_reproduces_bundled_i3_row(tmp_path, i3_recordings):
     bundled = ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv"
     out = tmp_path / "calibrated_vehicles.csv"
     shutil.copy(bundled, out)
-    subprocess.run([sys.executable, str(ROOT / "scripts" / "calibrate_i3.py"), "--out", str(out)], check=True,
+    subprocess.run([sys.executable, str(ROOT / "scripts" / "calibrate_i3.py"), "--out", str(out),
+                    "--recordings", str(i3_recordings)], check=True,
                    capture_output=True, cwd=ROOT)
 
     def row(path):

@@ -19,12 +19,11 @@ from fastsim_panel.recordings import load_recording
 from fastsim_panel.workbook import load_workbook, read_fastsim_csv
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data" / "recordings"
 
 
 @pytest.fixture(scope="module")
-def camry16():
-    return load_workbook()["2016 TOYOTA Camry 4cyl 2WD"]
+def camry16(bundled_workbook):
+    return bundled_workbook["2016 TOYOTA Camry 4cyl 2WD"]
 
 
 def _recording(tmp_path, vehicle, cycle_name, seed):
@@ -64,7 +63,7 @@ def test_nsga2_multi_objective_recovers_parameters(tmp_path, camry16):
     assert res.parameters["aux_power_kw"] == pytest.approx(1.3, abs=0.1)
 
 
-def test_rows_written_as_new_files(tmp_path, camry16):
+def test_rows_written_as_new_files(tmp_path, camry16, bundled_workbook):
     v = apply_parameters(camry16, {"fc_eff_scale": 0.9}).replace(name="Calibrated Camry")
     csv_path = write_vehicle_csv([v], tmp_path / "cal.csv")
     back, problems = read_fastsim_csv(csv_path)
@@ -73,7 +72,7 @@ def test_rows_written_as_new_files(tmp_path, camry16):
         write_vehicle_csv([v], csv_path)
     wb_path = write_calibrated_workbook(v, tmp_path / "wb.xlsx")
     wb = load_workbook(wb_path)
-    assert "Calibrated Camry" in wb.vehicles and len(wb) == len(load_workbook()) + 1
+    assert "Calibrated Camry" in wb.vehicles and len(wb) == len(bundled_workbook) + 1
 
 
 def test_bundled_rows_readable():
@@ -82,14 +81,13 @@ def test_bundled_rows_readable():
     assert set(vs) == {"2018 Toyota Camry XLE", "2014 BMW i3 60Ah"}
 
 
-@pytest.mark.skipif(not SHARED.exists(), reason="shared recordings not available")
-def test_camry_calibration_improves_holdout():
+def test_camry_calibration_improves_holdout(camry_recordings):
     import sys
 
     sys.path.insert(0, str(ROOT / "scripts"))
     from calibrate_camry import public_spec_vehicle
 
-    d = SHARED / "anl_d3_2018_toyota_camry"
+    d = camry_recordings
     res = calibrate(public_spec_vehicle(), [d / "61811012 Test Data.txt", d / "61811013 Test Data.txt"],
                     ["fc_eff_scale", "aux_power_kw"], holdout=[d / "61811014 Test Data.txt"], objective="rmse")
     h = res.holdout[0]
@@ -100,16 +98,15 @@ def test_camry_calibration_improves_holdout():
     assert h["after"]["rmse_kw"] < h["before"]["rmse_kw"]
 
 
-@pytest.mark.skipif(not SHARED.exists(), reason="shared recordings not available")
-def test_thermal_parameters_calibrated_on_cold_start():
+def test_thermal_parameters_calibrated_on_cold_start(calibrated_vehicles, camry_recordings):
     """Warm-up model parameters fitted to the cold-start FTP with the known soak temperature.
 
     The D3 test cell runs at ~22-25 degC (SOURCE.txt), so the engine starts soaked at 22 degC;
     the default thermal set is not tuned to this engine, and fitting its thermal mass and
     efficiency offset (Table 3 quantities) must improve the fit of the fuel trace.
     """
-    vs, _ = read_fastsim_csv(ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv")
-    d = SHARED / "anl_d3_2018_toyota_camry"
+    vs = calibrated_vehicles
+    d = camry_recordings
     res = calibrate(vs["2018 Toyota Camry XLE"], [d / "61811011 Test Data.txt"],
                     ["thermal.fc_thermal_mass_kj_per_k", "thermal.fc_temp_eff_offset"], objective="rmse",
                     conditions={"thermal": True, "init_temp_c": 22.0, "ambient_temp_c": 22.0}, maxiter=20)

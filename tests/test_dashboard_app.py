@@ -7,12 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bokeh.document import Document
 
-pn = pytest.importorskip("panel")
-from bokeh.document import Document  # noqa: E402
-
-from fastsim_panel.dashboard.app import Dashboard  # noqa: E402
-from fastsim_panel.units import MPS_PER_MPH  # noqa: E402
+from fastsim_panel.dashboard.app import Dashboard
+from fastsim_panel.units import MPS_PER_MPH
 
 REPO = Path(__file__).resolve().parents[1]
 COROLLA = "2016 TOYOTA Corolla 4cyl 2WD"
@@ -61,8 +59,9 @@ def test_refused_edit_reverts_the_cell_and_shows_the_reason(dash):
 
 @pytest.mark.slow
 def test_example_notebook_runs(tmp_path):
-    nbformat = pytest.importorskip("nbformat")
-    nbclient = pytest.importorskip("nbclient")
+    import nbclient
+    import nbformat
+
     nb = nbformat.read(REPO / "examples" / "dashboard.ipynb", as_version=4)
     nbclient.NotebookClient(nb, timeout=600, kernel_name="python3",
                             resources={"metadata": {"path": str(tmp_path)}}).execute()

@@ -1,7 +1,6 @@
 """``fastsim-panel diagnose`` / ``calibrate`` end to end on real recordings."""
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -9,20 +8,15 @@ from fastsim_panel.calibration import write_calibrated_workbook
 from fastsim_panel.cli import main
 from fastsim_panel.workbook import read_fastsim_csv
 
-ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data" / "recordings"
-pytestmark = pytest.mark.skipif(not SHARED.exists(), reason="shared recordings not available")
-
 
 @pytest.fixture(scope="module")
-def workbook(tmp_path_factory):
-    vs, _ = read_fastsim_csv(ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv")
+def workbook(tmp_path_factory, calibrated_vehicles):
     path = tmp_path_factory.mktemp("wb") / "with_calibrated.xlsx"
-    return write_calibrated_workbook(vs["2014 BMW i3 60Ah"], path)
+    return write_calibrated_workbook(calibrated_vehicles["2014 BMW i3 60Ah"], path)
 
 
-def test_diagnose_cli_json_html(tmp_path, workbook, capsys):
-    rec = SHARED / "bmw_i3" / "TripB16.csv"
+def test_diagnose_cli_json_html(tmp_path, workbook, capsys, i3_recordings):
+    rec = i3_recordings / "TripB16.csv"
     out_json, out_html = tmp_path / "d.json", tmp_path / "d.html"
     code = main(["diagnose", str(rec), "--vehicle", "2014 BMW i3 60Ah", "--workbook", str(workbook),
                  "--hide", "heating_power_kw,ambient_temp_c,cabin_temp_c,battery_temp_c,elevation_m",
@@ -38,8 +32,8 @@ def test_diagnose_cli_json_html(tmp_path, workbook, capsys):
     assert "<html" in out_html.read_text().lower()
 
 
-def test_calibrate_cli_writes_new_csv(tmp_path, capsys):
-    d = SHARED / "anl_d3_2018_toyota_camry"
+def test_calibrate_cli_writes_new_csv(tmp_path, capsys, camry_recordings):
+    d = camry_recordings
     out = tmp_path / "cal.csv"
     code = main(["calibrate", "--vehicle", "2016 TOYOTA Camry 4cyl 2WD", "--tune", str(d / "61811012 Test Data.txt"),
                  "--holdout", str(d / "61811013 Test Data.txt"), "--params", "fc_eff_scale",
@@ -49,8 +43,8 @@ def test_calibrate_cli_writes_new_csv(tmp_path, capsys):
     assert problems == [] and list(vs) == ["Camry (cal)"]
 
 
-def test_bundled_calibrated_name_resolves_and_typo_hints(capsys):
-    rec = SHARED / "anl_d3_2018_toyota_camry" / "61811012 Test Data.txt"
+def test_bundled_calibrated_name_resolves_and_typo_hints(capsys, camry_recordings):
+    rec = camry_recordings / "61811012 Test Data.txt"
     assert main(["diagnose", str(rec), "--vehicle", "2018 Toyota Camry XLE"]) == 0
     assert "findings: none" in capsys.readouterr().out  # the hot repeat matches the calibrated model
     assert main(["diagnose", str(rec), "--vehicle", "2018 Toyota Camri"]) == 1

@@ -2,7 +2,7 @@
 
 Vehicles: the bundled calibrated rows (fastsim_panel/data/calibrated_vehicles.csv, reproduced by
 scripts/calibrate_camry.py and scripts/calibrate_i3.py).  Expected behaviour comes from the data's
-own documentation (../shared/data/recordings/*/SOURCE.txt: 61811011 is a cold-start FTP, bag 1
+own documentation (tests/data/recordings/SOURCE.txt, bmw_i3/SOURCE.txt: 61811011 is a cold-start FTP, bag 1
 uses ~12 % more fuel than the same trace hot; TripB16 ran the heater, mean 1.45 kW recorded).
 """
 
@@ -13,22 +13,14 @@ import pytest
 
 from fastsim_panel.diagnosis import diagnose
 from fastsim_panel.recordings import load_recording
-from fastsim_panel.workbook import read_fastsim_csv
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared" / "data" / "recordings"
-pytestmark = pytest.mark.skipif(not SHARED.exists(), reason="shared recordings not available")
 
 
-@pytest.fixture(scope="module")
-def vehicles():
-    vs, problems = read_fastsim_csv(ROOT / "fastsim_panel" / "data" / "calibrated_vehicles.csv")
-    assert problems == []
-    return vs
-
-
-def test_camry_cold_start(vehicles):
-    rec = load_recording(SHARED / "anl_d3_2018_toyota_camry" / "61811011 Test Data.txt")
+@pytest.mark.slow
+def test_camry_cold_start(calibrated_vehicles, camry_recordings):
+    vehicles = calibrated_vehicles
+    rec = load_recording(camry_recordings / "61811011 Test Data.txt")
     rep = diagnose(rec, vehicles["2018 Toyota Camry XLE"])
     # the excess is located at the start of the cold UDDS
     first = rep.mismatch[0]
@@ -46,14 +38,16 @@ def test_camry_cold_start(vehicles):
     assert abs(after) < 0.5 * abs(before)
 
 
-def test_camry_hot_repeat_matches(vehicles):
-    rec = load_recording(SHARED / "anl_d3_2018_toyota_camry" / "61811012 Test Data.txt")
+def test_camry_hot_repeat_matches(calibrated_vehicles, camry_recordings):
+    vehicles = calibrated_vehicles
+    rec = load_recording(camry_recordings / "61811012 Test Data.txt")
     rep = diagnose(rec, vehicles["2018 Toyota Camry XLE"])
     assert rep.findings == [] and not rep.unexplained
 
 
-def test_i3_winter_heating(vehicles):
-    rec = load_recording(SHARED / "bmw_i3" / "TripB16.csv")
+def test_i3_winter_heating(calibrated_vehicles, i3_recordings):
+    vehicles = calibrated_vehicles
+    rec = load_recording(i3_recordings / "TripB16.csv")
     heating_kw = float(np.nanmean(rec.channels["heating_power_kw"]))
     hidden = [c for c in ("heating_power_kw", "ambient_temp_c", "cabin_temp_c", "battery_temp_c",
                           "elevation_m") if c in rec.channels]
@@ -71,7 +65,8 @@ def test_i3_winter_heating(vehicles):
     assert abs(rep.final["energy_error_pct"]) < 5.0  # the two explain the trip's energy
 
 
-def test_i3_winter_excess_is_road_load_in_shaft_power(vehicles):
+def test_i3_winter_excess_is_road_load_in_shaft_power(calibrated_vehicles, i3_recordings):
+    vehicles = calibrated_vehicles
     # independent evidence for the rolling_resistance finding above: the recorded motor torque x
     # shaft speed (not used by the diagnosis) exceeds the summer-calibrated model's shaft power
     # while cruising, which no electrical (heating) load can do
@@ -82,7 +77,7 @@ def test_i3_winter_excess_is_road_load_in_shaft_power(vehicles):
 
     from fastsim_panel.engine import simulate
 
-    rec = load_recording(SHARED / "bmw_i3" / "TripB16.csv")
+    rec = load_recording(i3_recordings / "TripB16.csv")
     res = simulate(vehicles["2014 BMW i3 60Ah"], rec.to_cycle())
     v = rec.speed_mps
     cruise = (v > 10.0) & (np.abs(np.gradient(v)) < 0.15)
@@ -93,8 +88,9 @@ def test_i3_winter_excess_is_road_load_in_shaft_power(vehicles):
     assert recorded > 1.2 * model
 
 
-def test_i3_summer_ac(vehicles):
-    rec = load_recording(SHARED / "bmw_i3" / "TripA01.csv")
+def test_i3_summer_ac(calibrated_vehicles, i3_recordings):
+    vehicles = calibrated_vehicles
+    rec = load_recording(i3_recordings / "TripA01.csv")
     ac_kw = float(np.nanmean(rec.channels["ac_power_kw"]))
     rep = diagnose(rec.without("ac_power_kw"), vehicles["2014 BMW i3 60Ah"])
     assert rep.effects[0] == "hvac_load"
@@ -102,8 +98,9 @@ def test_i3_summer_ac(vehicles):
     assert 0.7 * ac_kw <= rep.findings[0].parameters["aux_kw"] <= 1.3 * ac_kw
 
 
-def test_i3_summer_grade(vehicles):
-    rec = load_recording(SHARED / "bmw_i3" / "TripA06.csv")
+def test_i3_summer_grade(calibrated_vehicles, i3_recordings):
+    vehicles = calibrated_vehicles
+    rec = load_recording(i3_recordings / "TripA06.csv")
     rep = diagnose(rec.without("elevation_m"), vehicles["2014 BMW i3 60Ah"])
     assert rep.effects[0] == "road_grade"
     assert rep.final["rmse_kw"] < rep.baseline["rmse_kw"]

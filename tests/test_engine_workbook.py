@@ -14,15 +14,13 @@ import pytest
 
 from fastsim_panel.engine import simulate_many
 
-workbook = pytest.importorskip("fastsim_panel.workbook")
-
 
 @pytest.fixture(scope="module")
-def wb_vehicles():
+def wb_vehicles(bundled_workbook):
     """The bundled workbook's FASTSim database vehicles (it then adds two calibrated vehicles,
     which FASTSim 2.1.5 never ran)."""
     names = {v.name for v in fc.db_vehicles().values()}
-    return {n: v for n, v in workbook.load_workbook().vehicles.items() if n in names}
+    return {n: v for n, v in bundled_workbook.vehicles.items() if n in names}
 
 
 def test_workbook_vehicles_equal_csv_vehicles(wb_vehicles):

@@ -70,6 +70,7 @@ def test_weighting_is_the_cold_hot_split():
     assert epa.ftp_weighted_fe(20, 30, 30, 3.59, 3.86) == pytest.approx(1 / (0.43 * fc_cold + 0.57 * fc_hot))
 
 
+@pytest.mark.slow
 def test_measured_cold_start_penalty_of_the_list():
     # Issue text: the measured median bag3/bag1 FE ratio is about 1.16.
     f = epa.build_fleet(epa.read_test_cars())

@@ -168,12 +168,11 @@ def test_template_copy_keeps_input_sheets_cell_by_cell(tmp_path):
         write_results(template, [fake()], template=template, overwrite=True)
 
 
-def test_real_simulation_results(tmp_path):
-    fp = pytest.importorskip("fastsim_panel.engine")
-    from fastsim_panel.cycle import load_cycle
+def test_real_simulation_results(tmp_path, bundled_workbook, bundled_cycles):
+    from fastsim_panel import engine as fp
 
-    vehicle = load_workbook().vehicles["2012 Ford Fusion"]
-    cycle = load_cycle("udds")
+    vehicle = bundled_workbook.vehicles["2012 Ford Fusion"]
+    cycle = bundled_cycles["udds"]
     res = fp.simulate(vehicle, cycle)
     out = write_results(tmp_path / "real.xlsx", [res])
     wb = openpyxl.load_workbook(out)
@@ -188,7 +187,6 @@ def test_real_simulation_results(tmp_path):
 
 
 def test_export_command(tmp_path, capsys):
-    pytest.importorskip("fastsim_panel.engine")
     out = tmp_path / "cli.xlsx"
     argv = ["export", "--vehicles", "2012 Ford Fusion", "--cycles", "udds", "--out", str(out), "-q"]
     assert main(argv) == 0
@@ -202,7 +200,6 @@ def test_export_command(tmp_path, capsys):
 
 def test_export_command_with_label_and_template(tmp_path):
     """--label adds the EPA label beside the published values (FASTSim database: Fusion 25.6 mpgge combined)."""
-    pytest.importorskip("fastsim_panel.label")
     template = _user_workbook(tmp_path / "user.xlsx")
     out = tmp_path / "lab.xlsx"
     assert main(["export", "--vehicles", "2012 Ford Fusion", "--cycles", "hwfet", "--label", "--template",

@@ -105,12 +105,10 @@ def test_default_adjustment_is_fastsims_rule():
     assert math.isnan(out17.accel_0_60_s)
 
 
-def test_bundled_workbook_vehicles_match_fastsim():
+def test_bundled_workbook_vehicles_match_fastsim(bundled_workbook):
     # the label command reads the bundled workbook: its 70 vehicles (FASTSim_py_veh_db.csv) must give
     # FASTSim's label too (1 %, as above); 60 mph never reached only for the 100 cc motorcycle
-    from fastsim_panel.workbook import load_workbook
-
-    vehicles = load_workbook().vehicles
+    vehicles = bundled_workbook.vehicles
     rows = REF[REF.vehicle_source.str.startswith("FASTSim_py_veh_db.csv#")]
     assert len(rows) == 70
     bad = {}

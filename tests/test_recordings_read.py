@@ -11,7 +11,6 @@ from fastsim_panel.errors import InputError
 from fastsim_panel.recordings import GASOLINE_LHV_KJ_PER_KG, detect_format, load_recording
 
 DATA = Path(__file__).parent / "data" / "recordings"
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data" / "recordings"
 CAMRY_HOT_UDDS = DATA / "61811012 Test Data.txt"
 I3_EXCERPT = DATA / "TripA01_first_300s.csv"
 
@@ -70,11 +69,10 @@ def test_i3_excerpt_discharge_positive_and_resampled():
     assert "elevation_m" in rec.channels and "ambient_temp_c" in rec.channels
 
 
-@pytest.mark.skipif(not (SHARED / "bmw_i3" / "TripA01.csv").exists(), reason="shared data not present")
-def test_i3_full_trips_plausible():
+def test_i3_full_trips_plausible(i3_recordings):
     # trip list of the dataset (Overview.xlsx): A01 7.4 km, B16 19.2 km
     for trip, km in (("TripA01", 7.4), ("TripB16", 19.2)):
-        rec = load_recording(SHARED / "bmw_i3" / f"{trip}.csv")
+        rec = load_recording(i3_recordings / f"{trip}.csv")
         s = rec.summary()
         # odometer km are given to 0.1 km; speed integration differs by wheel slip / rounding: 3 %
         assert s["dist_mi"] * units.M_PER_MI / 1000 == pytest.approx(km, rel=0.03)
@@ -196,11 +194,10 @@ def test_detect_format():
     assert detect_format(["time_s", "speed_mps", "fuel_power_kw"]) == "generic"
 
 
-@pytest.mark.skipif(not (SHARED / "anl_d3_2018_toyota_camry").exists(), reason="shared data not present")
-def test_camry_cold_start_costs_fuel():
+def test_camry_cold_start_costs_fuel(camry_recordings):
     # 61811011: cold-start UDDS, key-off soak, the same UDDS hot.  Bag 1 (first 505 s) cold vs the same
     # 505 s hot: published FTP cold-start penalties of gasoline cars are ~5-20 % more fuel on bag 1
-    rec = load_recording(SHARED / "anl_d3_2018_toyota_camry" / "61811011 Test Data.txt")
+    rec = load_recording(camry_recordings / "61811011 Test Data.txt")
     v = rec.speed_mps
     # locate the hot repeat: the lag at which the speed trace best matches bag 1 (dyno idle speed is
     # not exactly zero, so standstill detection alone is fragile)

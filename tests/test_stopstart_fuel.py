@@ -31,8 +31,8 @@ COROLLA = "2016 TOYOTA Corolla 4cyl 2WD"
 
 
 @pytest.fixture(scope="module")
-def wb():
-    return fp.load_workbook()
+def wb(bundled_workbook):
+    return bundled_workbook
 
 
 def _reference_fuel_kj(name: str, cycle: str) -> float:

@@ -15,13 +15,13 @@ CAMRY_COLD = Path(__file__).parent / "data" / "thermal" / "61811011 Test Data.tx
 
 
 @pytest.fixture(scope="module")
-def wb():
-    return fp.load_workbook()
+def wb(bundled_workbook):
+    return bundled_workbook
 
 
 @pytest.fixture(scope="module")
-def udds():
-    return fp.load_cycle("udds")
+def udds(bundled_cycles):
+    return bundled_cycles["udds"]
 
 
 @pytest.mark.parametrize("name, rel", [

@@ -32,6 +32,7 @@ def _fusion_runs():
     return base, cold, hot
 
 
+@pytest.mark.slow
 def test_cold_start_penalty_same_sign_and_order_as_fastsim2():
     """FASTSim 2.1.5 (thermal Fusion, UDDS): -7 degC cold start uses 37.6 % more fuel than its 22 degC
     hot start.  Different model and parameters (its yaml vs Table 3), so only sign and order of

@@ -21,13 +21,13 @@ def test_accel_buffer_default_is_fastsims_60_mph():
 
 
 @pytest.fixture(scope="module")
-def wb():
-    return fp.load_workbook()
+def wb(bundled_workbook):
+    return bundled_workbook
 
 
 @pytest.fixture(scope="module")
-def udds():
-    return fp.load_cycle("udds")
+def udds(bundled_cycles):
+    return bundled_cycles["udds"]
 
 
 def _fe_loss(veh, cyc, cold_c=-6.7, warm_c=25.0):

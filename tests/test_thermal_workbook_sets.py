@@ -26,8 +26,8 @@ def _restore_registry():
 
 
 @pytest.fixture(scope="module")
-def udds():
-    return fp.load_cycle("udds")
+def udds(bundled_cycles):
+    return bundled_cycles["udds"]
 
 
 def _edit(tmp_path, name, thermal=None, vehicles=None, add_row=None):
@@ -56,13 +56,13 @@ def _edit(tmp_path, name, thermal=None, vehicles=None, add_row=None):
     return path, wb
 
 
-def test_bundled_sheet_changes_nothing():
-    wb = load_workbook()
+def test_bundled_sheet_changes_nothing(bundled_workbook):
+    wb = bundled_workbook
     assert use_workbook_sets(wb) is wb
     assert all(v.thermal_param_set is None for v in wb.vehicles.values())
 
 
-def test_edited_bundled_set_changes_cold_start_fuel_for_that_workbook_only(tmp_path, udds):
+def test_edited_bundled_set_changes_cold_start_fuel_for_that_workbook_only(tmp_path, udds, bundled_workbook):
     """Doubling the engine's thermal mass in the workbook's car_si row slows the warm-up: more
     fuel from a -7 degC cold start (eq. 20 penalty lasts longer); the bundled car_si is untouched."""
     base_set = get_param_set("car_si")
@@ -76,14 +76,14 @@ def test_edited_bundled_set_changes_cold_start_fuel_for_that_workbook_only(tmp_p
     edited = fp.simulate(veh, udds, **COLD).summary["fuel_kwh"]
     assert edited > ref * 1.005  # at least 0.5 % more: the cold penalty is ~10 % of UDDS fuel
     assert get_param_set("car_si") == base_set
-    assert fp.simulate(load_workbook().vehicles[FUSION], udds, **COLD).summary["fuel_kwh"] == ref
+    assert fp.simulate(bundled_workbook.vehicles[FUSION], udds, **COLD).summary["fuel_kwh"] == ref
     # hot runs (thermal off) do not depend on the set
     assert fp.simulate(veh, udds).summary["fuel_kwh"] == fp.simulate(plain.vehicles[FUSION], udds).summary["fuel_kwh"]
     # the command line loads the same vehicles
     assert load_vehicles(path)[FUSION].thermal_param_set == veh.thermal_param_set
 
 
-def test_new_set_referenced_per_vehicle_and_overridden_by_conditions(tmp_path, udds):
+def test_new_set_referenced_per_vehicle_and_overridden_by_conditions(tmp_path, udds, bundled_workbook):
     base_set = get_param_set("car_si")
     path, _ = _edit(tmp_path, "new.xlsx",
                     add_row=("car_si", "fusion_heavy", {"fc_thermal_mass_kj_per_k": 3 * base_set.fc_thermal_mass_kj_per_k}),
@@ -95,7 +95,7 @@ def test_new_set_referenced_per_vehicle_and_overridden_by_conditions(tmp_path, u
     heavy = fp.simulate(veh, udds, **COLD).summary["fuel_kwh"]
     default = fp.simulate(veh, udds, thermal_params="car_si", **COLD).summary["fuel_kwh"]
     assert heavy > default * 1.005
-    assert default == fp.simulate(load_workbook().vehicles[FUSION], udds, **COLD).summary["fuel_kwh"]
+    assert default == fp.simulate(bundled_workbook.vehicles[FUSION], udds, **COLD).summary["fuel_kwh"]
 
 
 def test_unknown_set_name_names_the_cell(tmp_path):

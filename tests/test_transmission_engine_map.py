@@ -20,8 +20,8 @@ from fastsim_panel.workbook import load_workbook, write_workbook
 
 
 @pytest.fixture(scope="module")
-def corolla():
-    return fp.load_workbook().vehicles["2016 TOYOTA Corolla 4cyl 2WD"]
+def corolla(bundled_workbook):
+    return bundled_workbook.vehicles["2016 TOYOTA Corolla 4cyl 2WD"]
 
 
 def _steady(speed_mph: float, grade: float, n: int = 300) -> Cycle:

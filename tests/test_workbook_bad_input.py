@@ -19,9 +19,9 @@ PRIUS = "2016 Toyota Prius Two FWD"
 
 
 @pytest.fixture(scope="module")
-def layout():
+def layout(bundled_workbook):
     """Column letters and vehicle rows of the bundled workbook."""
-    wb = load_workbook()
+    wb = bundled_workbook
     return wb.columns, wb.rows
 
 
@@ -218,9 +218,9 @@ def test_extra_sheets_and_columns_are_tolerated_without_warnings(tmp_path, layou
     assert wb.sheets == ["Vehicles", "Thermal", "Read me", "My notes"]
 
 
-def test_minimal_hand_made_sheet_with_legacy_names_and_no_units_row(tmp_path):
+def test_minimal_hand_made_sheet_with_legacy_names_and_no_units_row(tmp_path, bundled_workbook):
     """A user's own sheet: header in row 1, no units row, FASTSim legacy camelCase names."""
-    ref = load_workbook().vehicles[FUSION]
+    ref = bundled_workbook.vehicles[FUSION]
     from fastsim_panel.workbook import COLUMNS, vehicle_to_row
 
     row = vehicle_to_row(ref)

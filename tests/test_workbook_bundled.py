@@ -19,7 +19,6 @@ from fastsim_panel.vehicle import FcType, Powertrain
 from fastsim_panel.workbook import (
     REPO_ROOT,
     bundled_workbook_path,
-    load_workbook,
     sheet_content,
 )
 
@@ -58,8 +57,8 @@ SCALARS = {
 
 
 @pytest.fixture(scope="module")
-def wb():
-    return load_workbook()
+def wb(bundled_workbook):
+    return bundled_workbook
 
 
 @pytest.fixture(scope="module")
@@ -148,6 +147,7 @@ def test_validation_targets(wb, csv_rows):
     assert wb.vehicles["2012 Ford Fusion"].validation.comb_mpgge == 25.6
 
 
+@pytest.mark.slow
 def test_rebuild_reproduces_committed_workbook(tmp_path):
     import subprocess
     import sys

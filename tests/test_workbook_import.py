@@ -12,9 +12,8 @@ import pytest
 from fastsim_panel.cli import main
 from fastsim_panel.workbook import bundled_workbook_path, load_workbook, read_fastsim_csv
 
-# ../shared beside the checkout (as laid for sessions and CI)
-VEHDB = Path(__file__).resolve().parents[2] / "shared" / "data" / "fastsim2" / "vehdb"
-needs_vehdb = pytest.mark.skipif(not VEHDB.is_dir(), reason="FASTSim vehdb files not available")
+# FASTSim 2.1.5's vehdb folder of single-vehicle files (SOURCE.txt in tests/data/reference)
+VEHDB = Path(__file__).resolve().parent / "data" / "reference" / "vehdb"
 
 SINGLE = """,Param Name,Param Value,Param Source / Comments
 Category,Scenario name,{name},
@@ -159,12 +158,11 @@ def test_missing_and_non_csv_inputs(tmp_path, capsys):
     assert "not a FASTSim vehicle file" in capsys.readouterr().err
 
 
-@needs_vehdb
-def test_fastsim_vehdb_files(tmp_path):
+def test_fastsim_vehdb_files(tmp_path, bundled_workbook):
     """FASTSim's own single-vehicle files, current and legacy camelCase names."""
     v, problems = read_fastsim_csv(VEHDB / "2012_Ford_Fusion.csv")
     assert not problems and list(v) == ["2012 Ford Fusion"]
-    assert v["2012 Ford Fusion"] == load_workbook().vehicles["2012 Ford Fusion"]  # same as the database row
+    assert v["2012 Ford Fusion"] == bundled_workbook.vehicles["2012 Ford Fusion"]  # same as the database row
     legacy, problems = read_fastsim_csv(VEHDB / "2021_Cupra_Born.csv")  # camelCase names
     assert not problems and legacy["2021 Cupra Born"].powertrain.value == "BEV"
     # test_overrides.csv: fcPeakEffOverride 0.9 scales the given map to a 0.9 peak (FASTSim's rule)

@@ -12,8 +12,8 @@ from fastsim_panel.vehicle import FcType, Powertrain, ValidationTargets, Vehicle
 from fastsim_panel.workbook import COLUMNS, load_workbook, vehicle_to_row, write_workbook
 
 
-def test_round_trip_all_bundled_vehicles(tmp_path):
-    original = load_workbook().vehicles
+def test_round_trip_all_bundled_vehicles(tmp_path, bundled_workbook):
+    original = bundled_workbook.vehicles
     out = write_workbook(original, tmp_path / "copy.xlsx")
     again = load_workbook(out).vehicles
     assert list(again) == list(original)
@@ -63,8 +63,8 @@ def test_vehicle_to_row_uses_workbook_units_and_names():
     assert row["veh_override_kg"] is None and row["fc_eff_map"] is None
 
 
-def test_existing_file_is_never_silently_overwritten(tmp_path):
-    vehicles = list(load_workbook().vehicles.values())[:2]
+def test_existing_file_is_never_silently_overwritten(tmp_path, bundled_workbook):
+    vehicles = list(bundled_workbook.vehicles.values())[:2]
     path = tmp_path / "v.xlsx"
     path.write_bytes(b"user data")
     with pytest.raises(InputError, match="already exists"):
@@ -82,9 +82,9 @@ def test_duplicate_names_refused_on_write(tmp_path):
     assert not (tmp_path / "d.xlsx").exists()
 
 
-def test_template_keeps_other_sheets(tmp_path):
+def test_template_keeps_other_sheets(tmp_path, bundled_workbook):
     template = tmp_path / "user.xlsx"
-    vehicles = list(load_workbook().vehicles.values())
+    vehicles = list(bundled_workbook.vehicles.values())
     write_workbook(vehicles[:3], template)
     book = openpyxl.load_workbook(template)
     notes = book.create_sheet("Thermal")
@@ -100,12 +100,12 @@ def test_template_keeps_other_sheets(tmp_path):
     assert list(load_workbook(template).vehicles) == [v.name for v in vehicles[:3]]  # template untouched
 
 
-def test_parameter_tables_written_read_with_formulas_and_replaced_in_templates(tmp_path):
+def test_parameter_tables_written_read_with_formulas_and_replaced_in_templates(tmp_path, bundled_workbook):
     from fastsim_panel.workbook import Table, TableColumn, read_table
 
     table = Table((TableColumn("name"), TableColumn("mass_kg", "kg", "a mass")),
                   ({"name": "a", "mass_kg": 12.5}, {"name": "b", "mass_kg": None}))
-    vehicles = list(load_workbook().vehicles.values())[:1]
+    vehicles = list(bundled_workbook.vehicles.values())[:1]
     path = write_workbook(vehicles, tmp_path / "t.xlsx", tables={"Params": table})
     book = openpyxl.load_workbook(path)
     assert book.sheetnames == ["Vehicles", "Params"]
@@ -176,6 +176,7 @@ def _same(a, b, rel=6.2e-16):
             assert y == x, f.name
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(v=vehicles())
 def test_property_any_valid_vehicle_round_trips(tmp_path, v):
