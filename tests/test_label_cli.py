@@ -123,3 +123,18 @@ def test_label_all_matches_fastsim_2_1_5_by_default(tmp_path):
             if not abs(m[col] / want - 1.0) <= 0.01:
                 bad[(r.vehicle_name, col)] = (m[col], want)
     assert compared > 140 and not bad, bad
+
+
+@pytest.mark.slow
+def test_validate_window_sticker_shares_readme_floors(tmp_path):
+    """README "Accuracy" window-sticker table, held as regression floors: ``fastsim-panel validate``
+    on the bundled workbook against the EPA values in its val_* columns (EPA's published label and
+    0-60 figures, independent of this code).  Counts, not rounded shares: 31 vehicles with a
+    published fuel economy (10 within 5 %, 22 within 10 %), 35 with a 0-60 time (12 / 18)."""
+    out = tmp_path / "validation.csv"
+    assert main(["validate", "--out", str(out), "-q"]) == 0
+    df = pd.read_csv(out)
+    fe, acc = df.fe_err_pct.dropna().abs(), df.accel_err_pct.dropna().abs()
+    assert len(fe) == 31 and len(acc) == 35
+    assert (fe <= 5).sum() >= 10 and (fe <= 10).sum() >= 22
+    assert (acc <= 5).sum() >= 12 and (acc <= 10).sum() >= 18
