@@ -35,7 +35,7 @@ from ..errors import InputError, Problem
 from ..thermal.layout import N_STATE
 from ..vehicle import Vehicle
 from . import layout as L
-from .result import THERMAL_STATE_NAMES, EnergyBalance, SimResult
+from .result import EnergyBalance, SimResult
 
 _ENGINE_DIR = Path(__file__).resolve().parent
 #: the kernel's numba cache, dropped when the kernel or a source it inlines changes (the layout
@@ -51,14 +51,20 @@ KERNEL_CACHE = CacheGuard(
 KERNEL_CACHE.invalidate_stale()
 
 from .kernel import run_batch, run_serial  # noqa: E402  (after the cache check, on purpose)
-from .pack import step_inputs, thermal_vectors, vehicle_params  # noqa: E402
+from .pack import packed_cycle, packed_thermal, packed_vehicle  # noqa: E402
 
 __all__ = ["simulate", "simulate_many", "SimResult", "EnergyBalance"]
 
 
+_DEFAULT_CONDITIONS = Conditions()
+_EMPTY_TH_HIST = np.zeros((N_STATE, 0))
+_EMPTY_HIST = np.zeros((L.N_HIST, 0))
+_OFF_CACHE: dict[int, np.ndarray] = {}
+
+
 def _as_conditions(conditions) -> Conditions:
     if conditions is None:
-        return Conditions()
+        return _DEFAULT_CONDITIONS
     if isinstance(conditions, Conditions):
         return conditions
     if isinstance(conditions, dict):
@@ -66,25 +72,41 @@ def _as_conditions(conditions) -> Conditions:
     raise TypeError(f"conditions must be a Conditions, a dict or None, got {type(conditions).__name__}")
 
 
+def _run_single(veh: Vehicle, cyc: Cycle, cond: Conditions, init_soc: float | None) -> SimResult:
+    """One run through ``run_serial``, with no per-call packing beyond the output arrays."""
+    p, fc, mc = packed_vehicle(veh, cond, init_soc)
+    inp = packed_cycle(cyc, cond)
+    th0, thp = packed_thermal(veh, cond)
+    n = inp.shape[1]
+    off = _OFF_CACHE.get(n)
+    if off is None:
+        off = _OFF_CACHE.setdefault(n, np.array([0, n], dtype=np.int64))
+    hist = np.empty((L.N_HIST, n))  # every column of the run is written by the kernel
+    th_hist = np.zeros((N_STATE, n)) if cond.thermal else _EMPTY_TH_HIST
+    summ = np.zeros((1, L.N_SUMM))
+    run_serial(p[None], fc[None], mc[None], inp, off, True, hist, th0[None], thp[None], th_hist, summ)
+    return SimResult._from_kernel(veh, cyc, cond, summ[0], hist, inp, None,
+                                  th_hist if cond.thermal else None, p[L.P_MASS_KG])
+
+
 def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: bool) -> list[SimResult]:
     """Pack runs, call the kernel once, unpack results."""
     if not pairs:
         return []
+    if len(pairs) == 1 and traces:
+        veh, cyc, cond, init_soc = pairs[0]
+        try:
+            return [_run_single(veh, cyc, cond, init_soc)]
+        except InputError as exc:
+            raise InputError(list(dict.fromkeys(exc.problems))) from None
     n_runs = len(pairs)
     pars, fcs, mcs, inps, th0, thp = [], [], [], [], [], []
     problems: list[Problem] = []
-    veh_memo: dict = {}  # packing is per (vehicle, conditions) and (cycle, conditions), not per run
-    cyc_memo: dict = {}
     for veh, cyc, cond, init_soc in pairs:
         try:
-            key_v = (id(veh), id(cond), init_soc)
-            if key_v not in veh_memo:
-                veh_memo[key_v] = vehicle_params(veh, cond, init_soc) + thermal_vectors(veh, cond)
-            p, fc, mc, s0, sp = veh_memo[key_v]
-            key_c = (id(cyc), id(cond))
-            if key_c not in cyc_memo:
-                cyc_memo[key_c] = step_inputs(cyc, cond)
-            inp = cyc_memo[key_c]
+            p, fc, mc = packed_vehicle(veh, cond, init_soc)
+            s0, sp = packed_thermal(veh, cond)
+            inp = packed_cycle(cyc, cond)
         except InputError as exc:
             problems.extend(exc.problems)
             continue
@@ -99,30 +121,30 @@ def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: b
     lens = np.array([x.shape[1] for x in inps], dtype=np.int64)
     off = np.zeros(n_runs + 1, dtype=np.int64)
     off[1:] = np.cumsum(lens)
-    inp_all = np.ascontiguousarray(np.concatenate(inps, axis=1))
+    inp_all = np.concatenate(inps, axis=1)
     n_thp = max(x.size for x in thp)
-    th_par = np.zeros((n_runs, n_thp))
-    for r, x in enumerate(thp):
-        th_par[r, :x.size] = x
+    if n_thp == 1:
+        th_par = np.stack(thp)
+    else:
+        th_par = np.zeros((n_runs, n_thp))
+        for r, x in enumerate(thp):
+            th_par[r, :x.size] = x
     any_thermal = any(c.thermal for _, _, c, _ in pairs)
-    hist = np.zeros((L.N_HIST, off[-1] if traces else 0))
-    th_hist = np.zeros((N_STATE, off[-1] if (traces and any_thermal) else 0))
+    hist = np.empty((L.N_HIST, off[-1])) if traces else _EMPTY_HIST  # every column is written
+    th_hist = np.zeros((N_STATE, off[-1])) if (traces and any_thermal) else _EMPTY_TH_HIST
     summ = np.zeros((n_runs, L.N_SUMM))
     kernel = run_serial if n_runs == 1 else run_batch  # same per-run code; threads only pay off for batches
     kernel(np.stack(pars), np.stack(fcs), np.stack(mcs), inp_all, off, bool(traces),
            hist, np.stack(th0), th_par, th_hist, summ)
+    from_kernel = SimResult._from_kernel
     results = []
     for r, (veh, cyc, cond, _) in enumerate(pairs):
-        tr = temps = None
         if traces:
             sl = slice(off[r], off[r + 1])
-            tr = {name: hist[c, sl].copy() for c, name in enumerate(L.HIST_NAMES)}
-            tr["time_s"] = inp_all[L.IN_TIME_S, sl].copy()
-            tr["cyc_speed_mps"] = inp_all[L.IN_SPEED_MPS, sl].copy()
-            tr["grade"] = inp_all[L.IN_GRADE, sl].copy()
-            if cond.thermal:
-                temps = {name: th_hist[c, sl].copy() for c, name in enumerate(THERMAL_STATE_NAMES[:N_STATE])}
-        results.append(SimResult(veh, cyc, cond, summ[r].copy(), tr, temps))
+            results.append(from_kernel(veh, cyc, cond, summ[r], hist, inp_all, sl,
+                                       th_hist if cond.thermal else None, pars[r][L.P_MASS_KG]))
+        else:
+            results.append(from_kernel(veh, cyc, cond, summ[r], None, None, None, None, pars[r][L.P_MASS_KG]))
     return results
 
 
@@ -169,7 +191,7 @@ def simulate(vehicle: Vehicle, cycle: Cycle, *, init_soc: float | None = None, *
     """
     base = conditions.pop("conditions", None)
     if base is None:
-        cond = Conditions.from_kwargs(**conditions)
+        cond = Conditions.from_kwargs(**conditions) if conditions else _DEFAULT_CONDITIONS
     else:
         cond = _as_conditions(base)
         if conditions:

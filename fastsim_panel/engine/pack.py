@@ -3,11 +3,20 @@
 The only place where the model objects (:class:`~fastsim_panel.vehicle.Vehicle`,
 :class:`~fastsim_panel.cycle.Cycle`, :class:`~fastsim_panel.conditions.Conditions`)
 meet the numeric layout of :mod:`.layout`.
+
+Packing is cached (:func:`packed_vehicle`, :func:`packed_cycle`): a vehicle is packed once per
+set of the conditions that enter its parameters, a cycle once per set of scalar conditions, so a
+repeated ``simulate`` costs little more than the kernel.  The caches are keyed on the object's
+identity and hold it weakly (an entry goes when its object is garbage-collected); a vehicle is
+only cached when it is hashable (a frozen dataclass of numbers, tuples and enums, hence
+immutable), a cycle's entry is checked against the bytes of its arrays on every hit (a
+``Cycle`` is frozen but its arrays are writable).
 """
 
 from __future__ import annotations
 
 import math
+import weakref
 
 import numpy as np
 
@@ -203,3 +212,132 @@ def thermal_vectors(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndar
     if params.size == 0:
         params = np.zeros(1)
     return state, params
+
+
+# --------------------------------------------------------------------------- packing caches
+
+#: entries kept per vehicle or cycle (distinct condition sets); the oldest go first
+_MAX_ENTRIES_PER_OBJECT = 16
+
+
+class _IdentityCache:
+    """Values per object, keyed by ``id(obj)`` and dropped when ``obj`` is garbage-collected."""
+
+    def __init__(self):
+        self._entries: dict[int, tuple[weakref.ref, dict]] = {}
+
+    def slot(self, obj) -> dict | None:
+        """The dict of values of ``obj`` (created on first use); ``None`` if ``obj`` cannot be
+        weakly referenced."""
+        entry = self._entries.get(id(obj))
+        if entry is not None and entry[0]() is obj:
+            return entry[1]
+        entries = self._entries
+        key = id(obj)
+
+        def drop(ref, key=key, entries=entries):
+            current = entries.get(key)
+            if current is not None and current[0] is ref:
+                del entries[key]
+
+        try:
+            ref = weakref.ref(obj, drop)
+        except TypeError:
+            return None
+        values: dict = {}
+        entries[key] = (ref, values)
+        return values
+
+    def clear(self) -> None:
+        self._entries.clear()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+_VEHICLE_CACHE = _IdentityCache()
+_CYCLE_CACHE = _IdentityCache()
+_THERMAL_OFF = (np.zeros(N_STATE), np.zeros(1))
+
+
+def _remember(values: dict, key, value) -> None:
+    if len(values) >= _MAX_ENTRIES_PER_OBJECT:
+        del values[next(iter(values))]
+    values[key] = value
+
+
+def clear_caches() -> None:
+    """Forget every packed vehicle and cycle (e.g. after changing a module constant in a test)."""
+    _VEHICLE_CACHE.clear()
+    _CYCLE_CACHE.clear()
+
+
+def _hashable(veh: Vehicle) -> bool:
+    try:
+        hash(veh)
+    except TypeError:
+        return False
+    return True
+
+
+def packed_vehicle(veh: Vehicle, cond: Conditions, init_soc: float | None = None):
+    """:func:`vehicle_params` of the run, packed once per vehicle and condition set.
+
+    Returns the same ``(p, fc_tab, mc_tab)`` arrays as :func:`vehicle_params`, shared between
+    runs: the caller must not write into them.  Only ``added_mass_kg``,
+    ``rolling_resistance_factor``, ``altitude_m`` (checked), ``thermal`` and ``init_soc``
+    enter the parameters, so they are the key; a vehicle or condition that fails the checks
+    is never cached (the error comes again on every call).
+    """
+    key = (cond.added_mass_kg, cond.rolling_resistance_factor, cond.altitude_m, bool(cond.thermal), init_soc)
+    try:
+        hash(key)
+    except TypeError:
+        return vehicle_params(veh, cond, init_soc)
+    values = _VEHICLE_CACHE.slot(veh)
+    if values is None:
+        return vehicle_params(veh, cond, init_soc)
+    got = values.get(key)
+    if got is not None:
+        return got
+    packed = vehicle_params(veh, cond, init_soc)
+    if not values and not _hashable(veh):  # a field holds something mutable (a list, an array)
+        return packed
+    _remember(values, key, packed)
+    return packed
+
+
+def packed_thermal(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`thermal_vectors`; with the thermal model off, shared zero vectors (not to be written)."""
+    return _THERMAL_OFF if not cond.thermal else thermal_vectors(veh, cond)
+
+
+def packed_cycle(cycle: Cycle, cond: Conditions) -> np.ndarray:
+    """:func:`step_inputs` of the run, packed once per cycle and set of scalar conditions.
+
+    The array is shared between runs: the caller must not write into it.  Conditions given as
+    per-step arrays are packed anew on every call.  A hit is checked against the bytes of the
+    cycle's time, speed and grade arrays, so a cycle whose arrays were changed in place is
+    packed again.
+    """
+    key = (cond.grade, cond.ambient_temp_c, cond.air_density_kg_per_m3, cond.altitude_m,
+           bool(cond.thermal), cond.headwind_mps, cond.aux_kw)
+    try:
+        hash(key)
+    except TypeError:
+        return step_inputs(cycle, cond)
+    values = _CYCLE_CACHE.slot(cycle)
+    if values is None:
+        return step_inputs(cycle, cond)
+    got = values.get(key)
+    content = None
+    if got is not None:
+        inp, content = got
+        if (cycle.time_s.tobytes() == content[0] and cycle.speed_mps.tobytes() == content[1]
+                and cycle.grade.tobytes() == content[2]):
+            return inp
+        values.clear()  # changed in place: every entry of this cycle is stale
+    inp = step_inputs(cycle, cond)
+    content = (cycle.time_s.tobytes(), cycle.speed_mps.tobytes(), cycle.grade.tobytes())
+    _remember(values, key, (inp, content))
+    return inp
