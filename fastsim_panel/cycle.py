@@ -286,6 +286,16 @@ def parse_numeric_columns(
     problems: list[Problem] = []
     out: dict[str, np.ndarray] = {}
     for key, j in columns.items():
+        # fast path: every cell a finite number (float() in C over the column); the cell-by-cell
+        # loop below runs only for a column with a bad cell, to name each one
+        try:
+            vals = np.array(list(map(float, [row[j] for row in rows])), dtype=float)
+        except (ValueError, IndexError):
+            pass
+        else:
+            if np.isfinite(vals).all():
+                out[key] = vals
+                continue
         vals = np.empty(len(rows))
         bad = 0
         for k, row in enumerate(rows):
@@ -396,7 +406,29 @@ def load_cycle(
         cyc_name = name or path.stem
     else:
         cyc_name = name or path.stem.lower()
+        key = (str(path), dt_s, speed_unit, use_elevation, grade_window_m, cyc_name)
+        try:
+            stat = path.stat()
+            stamp = (stat.st_mtime_ns, stat.st_size)
+            hash(key)
+        except (OSError, TypeError):
+            return _load_cycle_file(path, cyc_name, dt_s, speed_unit, use_elevation, grade_window_m)
+        got = _BUNDLED_CACHE.get(key)
+        if got is None or got[0] != stamp:
+            got = _BUNDLED_CACHE[key] = (stamp, _load_cycle_file(path, cyc_name, dt_s, speed_unit,
+                                                                  use_elevation, grade_window_m))
+        cyc = got[1]
+        # a new Cycle (its own copies of the arrays), so changing one never changes the cache
+        return Cycle(cyc.name, cyc.time_s, cyc.speed_mps, cyc.grade, cyc.road_type)
+    return _load_cycle_file(path, cyc_name, dt_s, speed_unit, use_elevation, grade_window_m)
 
+
+#: bundled cycles already read: (path, options, name) -> ((mtime_ns, size), Cycle)
+_BUNDLED_CACHE: dict[tuple, tuple[tuple[int, int], Cycle]] = {}
+
+
+def _load_cycle_file(path: Path, cyc_name: str, dt_s, speed_unit, use_elevation, grade_window_m) -> Cycle:
+    """Read, check and resample one cycle CSV file (see :func:`load_cycle`)."""
     header, rows = read_table(path)
     canon = [normalize_column_name(h) for h in header]
     problems: list[Problem] = []

@@ -26,6 +26,7 @@ import itertools
 from collections.abc import Sequence
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from .._numba_cache import CacheGuard
@@ -102,11 +103,15 @@ def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: b
     n_runs = len(pairs)
     pars, fcs, mcs, inps, th0, thp = [], [], [], [], [], []
     problems: list[Problem] = []
+    cyc_memo: dict = {}  # a batch repeats its cycles: check each (cycle, conditions) once
     for veh, cyc, cond, init_soc in pairs:
         try:
             p, fc, mc = packed_vehicle(veh, cond, init_soc)
             s0, sp = packed_thermal(veh, cond)
-            inp = packed_cycle(cyc, cond)
+            key_c = (id(cyc), id(cond))
+            inp = cyc_memo.get(key_c)
+            if inp is None:
+                inp = cyc_memo[key_c] = packed_cycle(cyc, cond)
         except InputError as exc:
             problems.extend(exc.problems)
             continue
@@ -133,9 +138,13 @@ def _run(pairs: list[tuple[Vehicle, Cycle, Conditions, float | None]], traces: b
     hist = np.empty((L.N_HIST, off[-1])) if traces else _EMPTY_HIST  # every column is written
     th_hist = np.zeros((N_STATE, off[-1])) if (traces and any_thermal) else _EMPTY_TH_HIST
     summ = np.zeros((n_runs, L.N_SUMM))
-    kernel = run_serial if n_runs == 1 else run_batch  # same per-run code; threads only pay off for batches
-    kernel(np.stack(pars), np.stack(fcs), np.stack(mcs), inp_all, off, bool(traces),
-           hist, np.stack(th0), th_par, th_hist, summ)
+    args = (np.stack(pars), np.stack(fcs), np.stack(mcs), inp_all, off, bool(traces),
+            hist, np.stack(th0), th_par, th_hist, summ)
+    if n_runs == 1:  # same per-run code; threads only pay off for batches
+        run_serial(*args)
+    else:
+        with numba.parallel_chunksize(1):  # runs differ in cost (HEV SOC iterations): hand them out one by one
+            run_batch(*args)
     from_kernel = SimResult._from_kernel
     results = []
     for r, (veh, cyc, cond, _) in enumerate(pairs):
