@@ -9,12 +9,17 @@ What is measured
 ----------------
 * **single run**: one conventional vehicle (2016 Toyota Corolla) on UDDS, ``--single-n``
   runs per repeat; the wall time of one run from vehicle and cycle objects to results.
-  fastsim_panel: ``engine.simulate`` (per-step traces kept, like FASTSim);
+  fastsim_panel: ``engine.simulate(...).summary`` (per-step traces kept, like FASTSim; the
+  summary is computed on first use, so it is read inside the timing).  ``simulate`` packs a
+  vehicle and a cycle once and reuses them; the row "new objects" times runs on a fresh copy of
+  the vehicle and the cycle each time (nothing cached), FASTSim's ``RustSimDrive(cyc, veh)``
+  being its own per-run set-up;
   FASTSim 2.1.5: ``RustSimDrive(cyc, veh)`` + ``sim_drive()``;
   FASTSim 3.1.0: ``SimDrive(veh, cyc, params)`` + ``walk()``.
 * **batch**: every vehicle of the FASTSim 2 vehicle database (70) on UDDS, HWFET and
-  US06 (210 runs).  fastsim_panel: one ``engine.simulate_many(..., traces=False)`` call
-  (numba-parallel over runs) and ``batch.simulate_batch`` (the same plus the table);
+  US06 (216 runs).  fastsim_panel: one ``engine.simulate_many(..., traces=False)`` call
+  (numba-parallel over runs) with every run's ``summary`` read, and ``batch.simulate_batch``
+  (the same plus the table);
   FASTSim 2.1.5: a Python loop over ``RustSimDrive`` and ``SimDriveVec.sim_drive
   (parallelize=True)`` (Rust threads); FASTSim 3.1.0: a loop (no batch API).
 * **JIT**: numba compile time in a fresh process with an empty cache, and the
@@ -58,8 +63,8 @@ CYCLE_DIR = ROOT / "cycles"
 CYCLES = ("udds", "hwfet", "us06")
 SINGLE_VEHICLE = "2016 TOYOTA Corolla 4cyl 2WD"
 SINGLE_CYCLE = "udds"
-TARGET_SINGLE = 10.0  # required speed-up of one UDDS run over FASTSim 2.1.5's Rust core
-TARGET_BATCH = 20.0  # required speed-up of the 70 x 3 batch
+TARGET_SINGLE = 50.0  # required speed-up of one UDDS run over FASTSim 2.1.5's Rust core
+TARGET_BATCH = 200.0  # required speed-up per simulation of the 72 x 3 batch
 
 
 # --------------------------------------------------------------------------- environments
@@ -139,12 +144,17 @@ class Ours:
         from fastsim_panel.engine import simulate
 
         veh, cyc = self.vehicles[SINGLE_VEHICLE], self.cycles[SINGLE_CYCLE]
-        times = []
+        times, cold = [], []
         for _ in range(n):
             t0 = time.perf_counter()
-            res = simulate(veh, cyc)
+            summary = simulate(veh, cyc).summary
             times.append(time.perf_counter() - t0)
-        return {"times_s": times, "summary": res.summary}
+        for _ in range(n):  # a new vehicle and cycle object each run: packed from scratch
+            v2, c2 = veh.replace(name=veh.name), cyc.replace(name=cyc.name)
+            t0 = time.perf_counter()
+            simulate(v2, c2).summary  # noqa: B018
+            cold.append(time.perf_counter() - t0)
+        return {"times_s": times, "cold_times_s": cold, "summary": summary}
 
     def batch(self, how: str) -> dict:
         from fastsim_panel.batch import simulate_batch
@@ -155,8 +165,9 @@ class Ours:
         t0 = time.perf_counter()
         if how == "simulate_many":
             results = simulate_many(vehs, cycs, traces=False)
+            summaries = [r.summary for r in results]
             wall = time.perf_counter() - t0
-            runs = [{"vehicle": r.vehicle.name, "cycle": r.cycle.name, **r.summary} for r in results]
+            runs = [{"vehicle": r.vehicle.name, "cycle": r.cycle.name, **s} for r, s in zip(results, summaries, strict=True)]
         else:
             frame = simulate_batch(vehs, cycs)
             wall = time.perf_counter() - t0
@@ -304,6 +315,7 @@ def main(argv=None) -> int:
 
     single = {name: [] for name in tools}
     sim_only = {name: [] for name in tools if name != "fastsim_panel"}
+    single_cold: list[float] = []
     batch_keys = ["fastsim_panel simulate_many", "fastsim_panel simulate_batch",
                   "FASTSim 2.1.5 loop", "FASTSim 2.1.5 SimDriveVec"]
     if "FASTSim 3.1.0" in tools:
@@ -320,6 +332,7 @@ def main(argv=None) -> int:
             if name == "fastsim_panel":
                 r = tool.single(args.single_n)
                 single[name].append(_median(r["times_s"]))
+                single_cold.append(_median(r["cold_times_s"]))
                 single_summary[name] = r["summary"]
                 for how in ("simulate_many", "simulate_batch"):
                     b = tool.batch(how)
@@ -359,6 +372,7 @@ def main(argv=None) -> int:
         "single_median_s": {k: _median(v) for k, v in single.items()},
         "single_all_s": single,
         "single_sim_call_only_median_s": {k: _median(v) for k, v in sim_only.items()},
+        "single_new_objects_median_s": _median(single_cold),
         "single_summary": single_summary,
         "batch_runs": n_batch,
         "batch_median_s": {k: _median(v) for k, v in batch.items()},
@@ -403,6 +417,10 @@ def render_markdown(res: dict) -> str:
     ]
     for name, t in s.items():
         lines.append(f"| {name} | {t * 1e3:.3f} ms | {1 / t:.0f} | {t / ours_single:.1f}x |")
+    if res.get("single_new_objects_median_s"):
+        t = res["single_new_objects_median_s"]
+        lines.append(f"| fastsim_panel, new vehicle and cycle objects each run (nothing cached) | "
+                     f"{t * 1e3:.3f} ms | {1 / t:.0f} | {t / ours_single:.1f}x |")
     for name, t in res.get("single_sim_call_only_median_s", {}).items():
         call = "sim_drive()" if name.startswith("FASTSim 2") else "walk()"
         lines.append(f"| {name}, `{call}` alone (object built beforehand) | {t * 1e3:.3f} ms | {1 / t:.0f} | "
@@ -410,7 +428,9 @@ def render_markdown(res: dict) -> str:
     verdict = "meets" if f2_single / ours_single >= TARGET_SINGLE else "MISSES"
     lines += [
         "",
-        f"Target >= {TARGET_SINGLE:.0f}x FASTSim 2.1.5's Rust core: {f2_single / ours_single:.1f}x, {verdict} it.",
+        f"Target >= {TARGET_SINGLE:.0f}x FASTSim 2.1.5's Rust core: {f2_single / ours_single:.1f}x, {verdict} it"
+        + (f" (new objects each run: {f2_single / res['single_new_objects_median_s']:.1f}x)."
+           if res.get("single_new_objects_median_s") else "."),
         "",
         f"## Batch: {n // len(CYCLES)} vehicles x UDDS, HWFET, US06 ({n} runs)",
         "",
@@ -422,8 +442,9 @@ def render_markdown(res: dict) -> str:
     verdict = "meets" if f2_batch / ours_batch >= TARGET_BATCH else "MISSES"
     lines += [
         "",
-        f"Speed-up = tool time / `simulate_many` time. Target >= {TARGET_BATCH:.0f}x FASTSim 2.1.5 "
-        f"(its faster batch mode): {f2_batch / ours_batch:.1f}x, {verdict} it.",
+        f"Speed-up = tool time / `simulate_many` time (the same runs, so also the ratio per simulation). "
+        f"Target >= {TARGET_BATCH:.0f}x FASTSim 2.1.5 per simulation (its faster batch mode): "
+        f"{f2_batch / ours_batch:.1f}x, {verdict} it.",
     ]
     if b["FASTSim 2.1.5 SimDriveVec"] > b["FASTSim 2.1.5 loop"]:
         lines += ["", "FASTSim 2.1.5's parallel `SimDriveVec` was slower than its plain loop here: with the "
