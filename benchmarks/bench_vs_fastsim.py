@@ -353,6 +353,11 @@ def main(argv=None) -> int:
         if isinstance(tool, Worker):
             tool.close()
 
+    sys.path.insert(0, str(HERE))
+    import profile_simulate
+
+    prof = profile_simulate.profile(ours.vehicles[SINGLE_VEHICLE], ours.cycles[SINGLE_CYCLE], 300)
+    prof.update(vehicle=SINGLE_VEHICLE, cycle=SINGLE_CYCLE, repeats=300, load_average=os.getloadavg())
     jit = None if args.no_jit else measure_jit()
     n_batch = len(last_runs["fastsim_panel simulate_many"])
     ref = last_runs["FASTSim 2.1.5 loop"]
@@ -378,6 +383,7 @@ def main(argv=None) -> int:
         "batch_median_s": {k: _median(v) for k, v in batch.items()},
         "batch_all_s": batch,
         "jit": jit,
+        "simulate_profile": prof,
         "agreement_vs_fastsim_2_1_5": agreement,
         "fastsim3_vehicles_converted": len(setup.get("FASTSim 3.1.0", {}).get("vehicles", [])),
         "fastsim3_conversion_failures": setup.get("FASTSim 3.1.0", {}).get("failed", []),
@@ -449,6 +455,13 @@ def render_markdown(res: dict) -> str:
     if b["FASTSim 2.1.5 SimDriveVec"] > b["FASTSim 2.1.5 loop"]:
         lines += ["", "FASTSim 2.1.5's parallel `SimDriveVec` was slower than its plain loop here: with the "
                       "machine's cores busy with other work, its Rust threads wait for each other."]
+    if res.get("simulate_profile"):
+        sys.path.insert(0, str(HERE))
+        import profile_simulate
+
+        lines += ["", "## Where the time of one `simulate()` goes", "",
+                  "Measured in this process right after the repeats, with the timers of:", "",
+                  profile_simulate.render(res["simulate_profile"])]
     if res.get("jit"):
         cold, cached = res["jit"]["cold"], res["jit"]["cached"]
         lines += [
