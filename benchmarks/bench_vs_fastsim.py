@@ -162,11 +162,12 @@ class Ours:
 
         vehs = list(self.vehicles.values())
         cycs = [self.cycles[c] for c in CYCLES]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         if how == "simulate_many":
             results = simulate_many(vehs, cycs, traces=False)
             summaries = [r.summary for r in results]
             wall = time.perf_counter() - t0
+            cpu = time.process_time() - c0
             runs = [{"vehicle": r.vehicle.name, "cycle": r.cycle.name, **s} for r, s in zip(results, summaries, strict=True)]
         else:
             frame = simulate_batch(vehs, cycs)
@@ -174,7 +175,10 @@ class Ours:
             runs = [{"vehicle": r.vehicle_name, "cycle": r.cycle,
                      **{k: (None if isinstance(v, float) and math.isnan(v) else v)
                         for k, v in r._asdict().items()}} for r in frame.itertuples(index=False)]
-        return {"wall_s": wall, "n_runs": len(runs), "runs": runs}
+        out = {"wall_s": wall, "n_runs": len(runs), "runs": runs}
+        if how == "simulate_many":
+            out["cpu_s"] = cpu  # both numba threads together
+        return out
 
 
 def measure_jit() -> dict:
@@ -321,6 +325,7 @@ def main(argv=None) -> int:
     if "FASTSim 3.1.0" in tools:
         batch_keys.append("FASTSim 3.1.0 loop")
     batch: dict[str, list] = {k: [] for k in batch_keys}
+    batch_cpu: list[float] = []
     last_runs: dict[str, list] = {}
     single_summary: dict[str, dict] = {}
     names = list(tools)
@@ -337,6 +342,8 @@ def main(argv=None) -> int:
                 for how in ("simulate_many", "simulate_batch"):
                     b = tool.batch(how)
                     batch[f"fastsim_panel {how}"].append(b["wall_s"])
+                    if "cpu_s" in b:
+                        batch_cpu.append(b["cpu_s"])
                     last_runs[f"fastsim_panel {how}"] = b["runs"]
             else:
                 r = tool.call(cmd="single", vehicle=SINGLE_VEHICLE, cycle=SINGLE_CYCLE, n=args.single_n)
@@ -382,6 +389,7 @@ def main(argv=None) -> int:
         "batch_runs": n_batch,
         "batch_median_s": {k: _median(v) for k, v in batch.items()},
         "batch_all_s": batch,
+        "batch_simulate_many_cpu_median_s": _median(batch_cpu),
         "jit": jit,
         "simulate_profile": prof,
         "agreement_vs_fastsim_2_1_5": agreement,
@@ -452,6 +460,12 @@ def render_markdown(res: dict) -> str:
         f"Target >= {TARGET_BATCH:.0f}x FASTSim 2.1.5 per simulation (its faster batch mode): "
         f"{f2_batch / ours_batch:.1f}x, {verdict} it.",
     ]
+    if res.get("batch_simulate_many_cpu_median_s"):
+        cpu = res["batch_simulate_many_cpu_median_s"]
+        lines += ["", f"CPU time of `simulate_many` (both numba threads together): {cpu:.3f} s, "
+                      f"{cpu / n * 1e3:.3f} ms per simulation, {b['FASTSim 2.1.5 loop'] / cpu:.0f}x less than "
+                      f"FASTSim 2.1.5's single-threaded loop; wall time / CPU time = {ours_batch / cpu:.2f} "
+                      "(0.5 would be two cores fully ours)."]
     if b["FASTSim 2.1.5 SimDriveVec"] > b["FASTSim 2.1.5 loop"]:
         lines += ["", "FASTSim 2.1.5's parallel `SimDriveVec` was slower than its plain loop here: with the "
                       "machine's cores busy with other work, its Rust threads wait for each other."]
