@@ -9,12 +9,17 @@ What is measured
 ----------------
 * **single run**: one conventional vehicle (2016 Toyota Corolla) on UDDS, ``--single-n``
   runs per repeat; the wall time of one run from vehicle and cycle objects to results.
-  fastsim_panel: ``engine.simulate`` (per-step traces kept, like FASTSim);
+  fastsim_panel: ``engine.simulate(...).summary`` (per-step traces kept, like FASTSim; the
+  summary is computed on first use, so it is read inside the timing).  ``simulate`` packs a
+  vehicle and a cycle once and reuses them; the row "new objects" times runs on a fresh copy of
+  the vehicle and the cycle each time (nothing cached), FASTSim's ``RustSimDrive(cyc, veh)``
+  being its own per-run set-up;
   FASTSim 2.1.5: ``RustSimDrive(cyc, veh)`` + ``sim_drive()``;
   FASTSim 3.1.0: ``SimDrive(veh, cyc, params)`` + ``walk()``.
 * **batch**: every vehicle of the FASTSim 2 vehicle database (70) on UDDS, HWFET and
-  US06 (210 runs).  fastsim_panel: one ``engine.simulate_many(..., traces=False)`` call
-  (numba-parallel over runs) and ``batch.simulate_batch`` (the same plus the table);
+  US06 (216 runs).  fastsim_panel: one ``engine.simulate_many(..., traces=False)`` call
+  (numba-parallel over runs) with every run's ``summary`` read, and ``batch.simulate_batch``
+  (the same plus the table);
   FASTSim 2.1.5: a Python loop over ``RustSimDrive`` and ``SimDriveVec.sim_drive
   (parallelize=True)`` (Rust threads); FASTSim 3.1.0: a loop (no batch API).
 * **JIT**: numba compile time in a fresh process with an empty cache, and the
@@ -58,8 +63,8 @@ CYCLE_DIR = ROOT / "cycles"
 CYCLES = ("udds", "hwfet", "us06")
 SINGLE_VEHICLE = "2016 TOYOTA Corolla 4cyl 2WD"
 SINGLE_CYCLE = "udds"
-TARGET_SINGLE = 10.0  # required speed-up of one UDDS run over FASTSim 2.1.5's Rust core
-TARGET_BATCH = 20.0  # required speed-up of the 70 x 3 batch
+TARGET_SINGLE = 50.0  # required speed-up of one UDDS run over FASTSim 2.1.5's Rust core
+TARGET_BATCH = 200.0  # required speed-up per simulation of the 72 x 3 batch
 
 
 # --------------------------------------------------------------------------- environments
@@ -139,12 +144,17 @@ class Ours:
         from fastsim_panel.engine import simulate
 
         veh, cyc = self.vehicles[SINGLE_VEHICLE], self.cycles[SINGLE_CYCLE]
-        times = []
+        times, cold = [], []
         for _ in range(n):
             t0 = time.perf_counter()
-            res = simulate(veh, cyc)
+            summary = simulate(veh, cyc).summary
             times.append(time.perf_counter() - t0)
-        return {"times_s": times, "summary": res.summary}
+        for _ in range(n):  # a new vehicle and cycle object each run: packed from scratch
+            v2, c2 = veh.replace(name=veh.name), cyc.replace(name=cyc.name)
+            t0 = time.perf_counter()
+            simulate(v2, c2).summary  # noqa: B018
+            cold.append(time.perf_counter() - t0)
+        return {"times_s": times, "cold_times_s": cold, "summary": summary}
 
     def batch(self, how: str) -> dict:
         from fastsim_panel.batch import simulate_batch
@@ -152,18 +162,23 @@ class Ours:
 
         vehs = list(self.vehicles.values())
         cycs = [self.cycles[c] for c in CYCLES]
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         if how == "simulate_many":
             results = simulate_many(vehs, cycs, traces=False)
+            summaries = [r.summary for r in results]
             wall = time.perf_counter() - t0
-            runs = [{"vehicle": r.vehicle.name, "cycle": r.cycle.name, **r.summary} for r in results]
+            cpu = time.process_time() - c0
+            runs = [{"vehicle": r.vehicle.name, "cycle": r.cycle.name, **s} for r, s in zip(results, summaries, strict=True)]
         else:
             frame = simulate_batch(vehs, cycs)
             wall = time.perf_counter() - t0
             runs = [{"vehicle": r.vehicle_name, "cycle": r.cycle,
                      **{k: (None if isinstance(v, float) and math.isnan(v) else v)
                         for k, v in r._asdict().items()}} for r in frame.itertuples(index=False)]
-        return {"wall_s": wall, "n_runs": len(runs), "runs": runs}
+        out = {"wall_s": wall, "n_runs": len(runs), "runs": runs}
+        if how == "simulate_many":
+            out["cpu_s"] = cpu  # both numba threads together
+        return out
 
 
 def measure_jit() -> dict:
@@ -304,11 +319,13 @@ def main(argv=None) -> int:
 
     single = {name: [] for name in tools}
     sim_only = {name: [] for name in tools if name != "fastsim_panel"}
+    single_cold: list[float] = []
     batch_keys = ["fastsim_panel simulate_many", "fastsim_panel simulate_batch",
                   "FASTSim 2.1.5 loop", "FASTSim 2.1.5 SimDriveVec"]
     if "FASTSim 3.1.0" in tools:
         batch_keys.append("FASTSim 3.1.0 loop")
     batch: dict[str, list] = {k: [] for k in batch_keys}
+    batch_cpu: list[float] = []
     last_runs: dict[str, list] = {}
     single_summary: dict[str, dict] = {}
     names = list(tools)
@@ -320,10 +337,13 @@ def main(argv=None) -> int:
             if name == "fastsim_panel":
                 r = tool.single(args.single_n)
                 single[name].append(_median(r["times_s"]))
+                single_cold.append(_median(r["cold_times_s"]))
                 single_summary[name] = r["summary"]
                 for how in ("simulate_many", "simulate_batch"):
                     b = tool.batch(how)
                     batch[f"fastsim_panel {how}"].append(b["wall_s"])
+                    if "cpu_s" in b:
+                        batch_cpu.append(b["cpu_s"])
                     last_runs[f"fastsim_panel {how}"] = b["runs"]
             else:
                 r = tool.call(cmd="single", vehicle=SINGLE_VEHICLE, cycle=SINGLE_CYCLE, n=args.single_n)
@@ -340,6 +360,11 @@ def main(argv=None) -> int:
         if isinstance(tool, Worker):
             tool.close()
 
+    sys.path.insert(0, str(HERE))
+    import profile_simulate
+
+    prof = profile_simulate.profile(ours.vehicles[SINGLE_VEHICLE], ours.cycles[SINGLE_CYCLE], 300)
+    prof.update(vehicle=SINGLE_VEHICLE, cycle=SINGLE_CYCLE, repeats=300, load_average=os.getloadavg())
     jit = None if args.no_jit else measure_jit()
     n_batch = len(last_runs["fastsim_panel simulate_many"])
     ref = last_runs["FASTSim 2.1.5 loop"]
@@ -359,11 +384,14 @@ def main(argv=None) -> int:
         "single_median_s": {k: _median(v) for k, v in single.items()},
         "single_all_s": single,
         "single_sim_call_only_median_s": {k: _median(v) for k, v in sim_only.items()},
+        "single_new_objects_median_s": _median(single_cold),
         "single_summary": single_summary,
         "batch_runs": n_batch,
         "batch_median_s": {k: _median(v) for k, v in batch.items()},
         "batch_all_s": batch,
+        "batch_simulate_many_cpu_median_s": _median(batch_cpu),
         "jit": jit,
+        "simulate_profile": prof,
         "agreement_vs_fastsim_2_1_5": agreement,
         "fastsim3_vehicles_converted": len(setup.get("FASTSim 3.1.0", {}).get("vehicles", [])),
         "fastsim3_conversion_failures": setup.get("FASTSim 3.1.0", {}).get("failed", []),
@@ -403,6 +431,10 @@ def render_markdown(res: dict) -> str:
     ]
     for name, t in s.items():
         lines.append(f"| {name} | {t * 1e3:.3f} ms | {1 / t:.0f} | {t / ours_single:.1f}x |")
+    if res.get("single_new_objects_median_s"):
+        t = res["single_new_objects_median_s"]
+        lines.append(f"| fastsim_panel, new vehicle and cycle objects each run (nothing cached) | "
+                     f"{t * 1e3:.3f} ms | {1 / t:.0f} | {t / ours_single:.1f}x |")
     for name, t in res.get("single_sim_call_only_median_s", {}).items():
         call = "sim_drive()" if name.startswith("FASTSim 2") else "walk()"
         lines.append(f"| {name}, `{call}` alone (object built beforehand) | {t * 1e3:.3f} ms | {1 / t:.0f} | "
@@ -410,7 +442,9 @@ def render_markdown(res: dict) -> str:
     verdict = "meets" if f2_single / ours_single >= TARGET_SINGLE else "MISSES"
     lines += [
         "",
-        f"Target >= {TARGET_SINGLE:.0f}x FASTSim 2.1.5's Rust core: {f2_single / ours_single:.1f}x, {verdict} it.",
+        f"Target >= {TARGET_SINGLE:.0f}x FASTSim 2.1.5's Rust core: {f2_single / ours_single:.1f}x, {verdict} it"
+        + (f" (new objects each run: {f2_single / res['single_new_objects_median_s']:.1f}x)."
+           if res.get("single_new_objects_median_s") else "."),
         "",
         f"## Batch: {n // len(CYCLES)} vehicles x UDDS, HWFET, US06 ({n} runs)",
         "",
@@ -422,12 +456,26 @@ def render_markdown(res: dict) -> str:
     verdict = "meets" if f2_batch / ours_batch >= TARGET_BATCH else "MISSES"
     lines += [
         "",
-        f"Speed-up = tool time / `simulate_many` time. Target >= {TARGET_BATCH:.0f}x FASTSim 2.1.5 "
-        f"(its faster batch mode): {f2_batch / ours_batch:.1f}x, {verdict} it.",
+        f"Speed-up = tool time / `simulate_many` time (the same runs, so also the ratio per simulation). "
+        f"Target >= {TARGET_BATCH:.0f}x FASTSim 2.1.5 per simulation (its faster batch mode): "
+        f"{f2_batch / ours_batch:.1f}x, {verdict} it.",
     ]
+    if res.get("batch_simulate_many_cpu_median_s"):
+        cpu = res["batch_simulate_many_cpu_median_s"]
+        lines += ["", f"CPU time of `simulate_many` (both numba threads together): {cpu:.3f} s, "
+                      f"{cpu / n * 1e3:.3f} ms per simulation, {b['FASTSim 2.1.5 loop'] / cpu:.0f}x less than "
+                      f"FASTSim 2.1.5's single-threaded loop; wall time / CPU time = {ours_batch / cpu:.2f} "
+                      "(0.5 would be two cores fully ours)."]
     if b["FASTSim 2.1.5 SimDriveVec"] > b["FASTSim 2.1.5 loop"]:
         lines += ["", "FASTSim 2.1.5's parallel `SimDriveVec` was slower than its plain loop here: with the "
                       "machine's cores busy with other work, its Rust threads wait for each other."]
+    if res.get("simulate_profile"):
+        sys.path.insert(0, str(HERE))
+        import profile_simulate
+
+        lines += ["", "## Where the time of one `simulate()` goes", "",
+                  "Measured in this process right after the repeats, with the timers of:", "",
+                  profile_simulate.render(res["simulate_profile"])]
     if res.get("jit"):
         cold, cached = res["jit"]["cold"], res["jit"]["cached"]
         lines += [
