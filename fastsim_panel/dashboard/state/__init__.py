@@ -11,7 +11,8 @@ parameters and draw what the methods return.  One module per page:
 - :mod:`.thermal`: :class:`ThermalState`, cold versus hot start;
 - :mod:`.validation`: :class:`ValidationState` (workbook vs labels) and
   :class:`FleetValidationState` (EPA test cars);
-- :mod:`.diagnose`: :class:`DiagnoseState`, a recording against a vehicle;
+- :mod:`.diagnose`: :class:`DiagnoseState`, recordings (uploaded or bundled examples) against a
+  vehicle, the findings table and each finding's evidence;
 - :mod:`.export`: the results workbook and summary CSV of the last run;
 - :mod:`.session`: :class:`DashboardState`, one browser session's state and messages;
 - :mod:`.common`: error text, upload files, and the caches shared by every session of a
@@ -26,7 +27,19 @@ from fastsim_panel.dashboard.state.common import (
     follow_vehicles,
     problems_text,
 )
-from fastsim_panel.dashboard.state.diagnose import DiagnoseState, findings_frame
+from fastsim_panel.dashboard.state.diagnose import (
+    EXAMPLES,
+    FORMAT_VEHICLES,
+    DiagnoseResult,
+    DiagnoseState,
+    effect_regressor,
+    evidence_data,
+    evidence_for,
+    example_titles,
+    findings_frame,
+    format_vehicle,
+    results_frame,
+)
 from fastsim_panel.dashboard.state.export import results_workbook_bytes, summary_csv_bytes
 from fastsim_panel.dashboard.state.run import (
     LABEL_COLUMNS,
@@ -60,6 +73,8 @@ from fastsim_panel.dashboard.state.vehicles import (
 )
 
 __all__ = [
+    "EXAMPLES", "FORMAT_VEHICLES", "DiagnoseResult", "effect_regressor", "evidence_data", "evidence_for",
+    "example_titles", "format_vehicle", "results_frame",
     "FLEET_CHUNK", "FLEET_COLUMNS", "FLEET_PHYSICS", "FLEET_PROCEDURES", "LABEL_COLUMNS", "SUMMARY_COLUMNS",
     "VALIDATION_CHUNK", "VALIDATION_METRICS", "DashboardState", "DiagnoseState", "FleetValidationState",
     "RunSettings", "RunState", "ThermalState", "ValidationState", "VehicleStore", "bytes_io", "column_title",

@@ -1,7 +1,24 @@
-"""State of the Diagnose page: a measured recording, the vehicle it is compared with, the diagnosis."""
+"""State of the Diagnose page: measured recordings, the vehicle they are compared with, the diagnoses.
+
+Several recordings are diagnosed in one run, each named by its file.  When
+:func:`fastsim_panel.diagnosis.diagnose` takes a list of recordings (a joint fit of the
+vehicle over every recording, returning a result whose ``reports`` hold one
+:class:`DiagnosisReport` per recording), the run uses it; otherwise each recording is
+diagnosed on its own.
+
+The evidence of a finding is the residual (measured - simulated power) against the
+quantity the effect scales with (its regressor, :func:`effect_regressor`), before and
+after the findings are modelled: a missing HVAC load is an offset at standstill, a road
+grade is proportional to ``v * grade``, an added mass to the inertial power ``m a v``, the
+air density (or wind) to ``v^3``, a rolling resistance to ``v``, a cold start decays with
+time (design notes, "Diagnosing a mismatch"; :mod:`fastsim_panel.diagnosis.effects`).
+"""
 
 from __future__ import annotations
 
+import functools
+from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -13,47 +30,292 @@ from fastsim_panel.dashboard.state.common import (
     _as_dict,
     _atomic_bytes_to_file,
     _rename_file,
-    follow_vehicles,
+    problems_text,
 )
 from fastsim_panel.dashboard.state.vehicles import VehicleStore
-from fastsim_panel.errors import InputError
+from fastsim_panel.errors import InputError, Problem
+
+# --------------------------------------------------------------------------- bundled examples
+
+
+@dataclass(frozen=True)
+class Example:
+    """A recording bundled in ``fastsim_panel/data/recordings`` (sources in its SOURCE.txt)."""
+
+    title: str
+    filename: str
+    vehicle: str
+    note: str
+
+
+EXAMPLES: tuple[Example, ...] = (
+    Example("2018 Toyota Camry XLE, hot-start UDDS (Argonne D3 dynamometer test 61811012)",
+            "61811012 Test Data.txt", "2018 Toyota Camry XLE",
+            "Argonne National Laboratory Downloadable Dynamometer Database; fuel flow at 1 Hz"),
+    Example("2014 BMW i3, winter trip B16 (3 degC, heater on; TUM)", "TripB16.csv", "2014 BMW i3 60Ah",
+            "TUM 'Battery and Heating Data in Real Driving Cycles', doi:10.21227/6jr9-5235; 1 s means"),
+    Example("2014 BMW i3, summer trip A01 (31 degC, air conditioning on; TUM)", "TripA01.csv",
+            "2014 BMW i3 60Ah",
+            "TUM 'Battery and Heating Data in Real Driving Cycles', doi:10.21227/6jr9-5235; 1 s means"),
+)
+
+#: the vehicle a recognised recording format names (the formats of :mod:`fastsim_panel.recordings`)
+FORMAT_VEHICLES = {
+    "anl_d3": "2018 Toyota Camry XLE",  # the Argonne D3 test calibrated and bundled
+    "tum_bmw_i3": "2014 BMW i3 60Ah",
+}
+
+
+def example_titles() -> list[str]:
+    """Titles of the bundled example recordings, in the order offered."""
+    return [e.title for e in EXAMPLES]
+
+
+def example_recording(title: str):
+    """Read a bundled example recording (``importlib.resources``; the file keeps its name)."""
+    ex = next((e for e in EXAMPLES if e.title == title), None)
+    if ex is None:
+        raise InputError(Problem(f"unknown example recording {title!r}; one of: {', '.join(example_titles())}"))
+    ref = resources.files("fastsim_panel") / "data" / "recordings" / ex.filename
+    with resources.as_file(ref) as path:
+        rec = recordings.load_recording(path)
+    return ex, rec
+
+
+def format_vehicle(recording) -> str | None:
+    """The vehicle a recognised format names (``None`` for a generic file)."""
+    return FORMAT_VEHICLES.get(getattr(recording, "source_format", ""))
+
+
+@functools.lru_cache(maxsize=1)
+def _calibrated() -> dict:
+    from fastsim_panel.calibration import bundled_calibrated_vehicles
+
+    return bundled_calibrated_vehicles()
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass
+class LoadedRecording:
+    """One recording to diagnose: the file name shown, the recording, the vehicle its format names."""
+
+    name: str
+    recording: object
+    suggested_vehicle: str | None = None
+
+
+@dataclass
+class DiagnoseResult:
+    """The diagnosis of one recording (``report`` is ``None`` when it failed: ``error`` says why)."""
+
+    name: str
+    recording: object
+    vehicle: str
+    report: object = None
+    error: str = ""
+    vehicle_findings: list = field(default_factory=list)
+
+    @property
+    def findings(self) -> list:
+        return list(getattr(self.report, "findings", None) or [])
 
 
 class DiagnoseState(param.Parameterized):
-    """A measured recording, the vehicle it is compared with, and the diagnosis."""
+    """Measured recordings, the vehicle they are compared with, and their diagnoses."""
 
     vehicle = param.Selector(default=None, objects=[], allow_None=True)
-    recording_name = param.String(default="")
-    report = param.Parameter(default=None, doc="diagnosis report of the last run")
+    recording_name = param.String(default="", doc="names of the loaded recordings, comma separated")
+    shown = param.Selector(default=None, objects=[], allow_None=True, doc="recording whose plots are shown")
+    report = param.Parameter(default=None, doc="diagnosis report of the recording shown")
+    results = param.List(default=[], doc="one DiagnoseResult per recording of the last run")
+    joint = param.Boolean(default=False, doc="the last run fitted the recordings jointly")
 
     def __init__(self, store: VehicleStore, **params):
         super().__init__(**params)
         self.store = store
-        self.recording = None
-        follow_vehicles(store, self, "vehicle")
+        self.loaded: list[LoadedRecording] = []
+        self.last_joint = False  # whether the last steps() used the list call
+        store.param.watch(self._update_vehicles, "vehicles")
+        self._update_vehicles()
+
+    # ------------------------------------------------------------------ vehicles
+    def vehicle_names(self) -> list[str]:
+        """The store's vehicles, then the bundled calibrated vehicles it does not hold."""
+        names = list(self.store.names())
+        return names + [n for n in _calibrated() if n not in names]
+
+    def _update_vehicles(self, *_):
+        names = self.vehicle_names()
+        self.param.vehicle.objects = names
+        if self.vehicle not in names:
+            self.vehicle = names[0] if names else None
+
+    def vehicle_object(self, name: str):
+        if name in self.store.vehicles:
+            return self.store.vehicles[name]
+        if name in _calibrated():
+            return _calibrated()[name]
+        raise InputError(Problem(f"vehicle {name!r} is neither in the workbook nor a bundled calibrated vehicle"))
+
+    @property
+    def recording(self):
+        """The first loaded recording (``None`` before any)."""
+        return self.loaded[0].recording if self.loaded else None
+
+    # ------------------------------------------------------------------ loading
+    def _set_loaded(self, loaded: list[LoadedRecording]) -> None:
+        self.loaded = loaded
+        picked = next((x.suggested_vehicle for x in loaded
+                       if x.suggested_vehicle and x.suggested_vehicle in self.param.vehicle.objects), None)
+        updates = {"recording_name": ", ".join(x.name for x in loaded), "results": [], "report": None,
+                   "joint": False}
+        if picked is not None:
+            updates["vehicle"] = picked
+        self.param.shown.objects = []
+        self.param.update(shown=None, **updates)
+
+    def load_files(self, files) -> None:
+        """Read uploaded recordings, ``files`` a sequence of ``(bytes, file name)``.
+
+        Every file is read (``recordings.load_recording``) before any replaces the loaded
+        ones; the problems of every unreadable file are raised together, naming the file.
+        """
+        loaded, problems = [], []
+        names = [name for _, name in files]
+        for data, filename in files:
+            path = _atomic_bytes_to_file(data, Path(filename).suffix or ".csv")
+            try:
+                rec = recordings.load_recording(path, name=Path(filename).stem)
+            except InputError as exc:
+                problems += _rename_file(exc, filename).problems
+                continue
+            finally:
+                path.unlink(missing_ok=True)
+            name = filename if names.count(filename) == 1 else f"{filename} ({len(loaded) + 1})"
+            loaded.append(LoadedRecording(name, rec, format_vehicle(rec)))
+        if problems:
+            raise InputError(problems)
+        if not loaded:
+            raise InputError(Problem("no recording uploaded"))
+        self._set_loaded(loaded)
 
     def load_bytes(self, data: bytes, filename: str) -> None:
-        """Read an uploaded recording with ``recordings.load_recording``."""
-        path = _atomic_bytes_to_file(data, Path(filename).suffix or ".csv")
-        try:
-            rec = recordings.load_recording(path)
-        except InputError as exc:
-            raise _rename_file(exc, filename) from None
-        finally:
-            path.unlink(missing_ok=True)
-        self.recording = rec
-        self.param.update(recording_name=filename, report=None)
+        """Read one uploaded recording (see :meth:`load_files`)."""
+        self.load_files([(data, filename)])
 
-    def run(self):
-        """Diagnose the loaded recording against the chosen vehicle."""
-        if self.recording is None:
-            raise InputError("upload a recording first")
+    def load_example(self, title: str) -> None:
+        """Load a bundled example recording and choose the vehicle it was recorded with."""
+        ex, rec = example_recording(title)
+        self._set_loaded([LoadedRecording(ex.filename, rec, ex.vehicle)])
+
+    # ------------------------------------------------------------------ running
+    def _check(self) -> None:
+        if not self.loaded:
+            raise InputError(Problem("upload a recording or choose an example first"))
         if self.vehicle is None:
-            raise InputError("choose a vehicle")
+            raise InputError(Problem("choose a vehicle"))
+
+    def steps(self):
+        """Diagnose every loaded recording; yields ``(done, total, result or None)``.
+
+        The list call of :func:`~fastsim_panel.diagnosis.diagnose` (a joint fit) is used when
+        it is available and more than one recording is loaded; it yields once, with every
+        result.  Otherwise each recording is diagnosed in turn, one yield per recording; a
+        recording that cannot be diagnosed gives a result carrying its error, the others go on.
+        Call :meth:`finish` with the results collected.
+        """
+        self._check()
         from fastsim_panel.diagnosis import diagnose
 
-        self.report = diagnose(self.recording, self.store.vehicles[self.vehicle])
-        return self.report
+        vehicle = self.vehicle_object(self.vehicle)
+        total = len(self.loaded)
+        self.last_joint = False
+        yield 0, total, None
+        if total > 1:
+            joint = _joint_reports(diagnose, [x.recording for x in self.loaded], vehicle)
+            if joint is not None:
+                self.last_joint = True
+                reports, vehicle_findings = joint
+                for i, (item, rep) in enumerate(zip(self.loaded, reports, strict=True)):
+                    yield i + 1, total, DiagnoseResult(item.name, item.recording, self.vehicle, rep,
+                                                       vehicle_findings=vehicle_findings)
+                return
+        for i, item in enumerate(self.loaded):
+            try:
+                rep = diagnose(item.recording, vehicle)
+            except InputError as exc:
+                res = DiagnoseResult(item.name, item.recording, self.vehicle, error=problems_text(exc))
+            else:
+                res = DiagnoseResult(item.name, item.recording, self.vehicle, rep)
+            yield i + 1, total, res
+
+    def finish(self, results: list[DiagnoseResult], joint: bool = False) -> list[DiagnoseResult]:
+        """Keep the results of a run and show the first recording's."""
+        names = [r.name for r in results]
+        self.param.shown.objects = names
+        first = names[0] if names else None
+        self.param.update(results=list(results), joint=joint, shown=first, report=self._report_of(first))
+        return self.results
+
+    def run(self) -> list[DiagnoseResult]:
+        """Diagnose every loaded recording against the chosen vehicle (see :meth:`steps`)."""
+        results = [res for _, _, res in self.steps() if res is not None]
+        return self.finish(results, self.last_joint)
+
+    def _report_of(self, name):
+        return next((r.report for r in self.results if r.name == name), None)
+
+    @param.depends("shown", watch=True)
+    def _on_shown(self):
+        self.report = self._report_of(self.shown)
+
+    def result(self, name: str | None = None) -> DiagnoseResult | None:
+        """The result of recording ``name`` (default: the one shown)."""
+        name = self.shown if name is None else name
+        return next((r for r in self.results if r.name == name), None)
+
+
+def _joint_reports(diagnose, recs: list, vehicle):
+    """``(reports, vehicle_findings)`` from the list call of ``diagnose``, ``None`` when it has none.
+
+    A diagnosis that takes a list returns a result with ``reports`` (one per recording, in
+    order); its vehicle-level findings are read from ``vehicle_findings`` or the ``findings``
+    whose ``level`` is ``"vehicle"``.  A diagnosis of one recording only rejects a list
+    (``TypeError`` / ``AttributeError`` / ``InputError``): then ``None``.
+    """
+    try:
+        out = diagnose(recs, vehicle)
+    except (TypeError, AttributeError, InputError):
+        return None
+    reports = getattr(out, "reports", None)
+    if reports is None or len(reports) != len(recs):
+        return None
+    vf = getattr(out, "vehicle_findings", None)
+    if vf is None:
+        vf = [f for f in getattr(out, "findings", None) or [] if _get(f, "level") == "vehicle"]
+    return list(reports), list(vf)
+
+
+def _get(obj, key, default=None):
+    return obj.get(key, default) if isinstance(obj, dict) else getattr(obj, key, default)
+
+
+# --------------------------------------------------------------------------- tables
+
+
+def _params_text(params) -> str:
+    if not isinstance(params, dict):
+        return ""
+    return ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                     for k, v in params.items() if np.ndim(v) == 0)
+
+
+def _interval_text(interval) -> str:
+    if not isinstance(interval, dict):
+        return ""
+    return ", ".join(f"{k} in [{lo:.4g}, {hi:.4g}]" for k, (lo, hi) in interval.items())
 
 
 def findings_frame(report) -> pd.DataFrame:
@@ -69,7 +331,174 @@ def findings_frame(report) -> pd.DataFrame:
         row = {k: v for k, v in d.items() if isinstance(v, (str, int, float, bool, type(None)))}
         params = d.get("parameters")
         if isinstance(params, dict):  # fitted parameters as text; per-second arrays left out
-            row["parameters"] = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
-                                          for k, v in params.items() if np.ndim(v) == 0)
+            row["parameters"] = _params_text(params)
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+#: columns of :func:`results_frame`
+RESULT_COLUMNS = ["recording", "status", "effect", "level", "parameters", "interval", "loglik_gain",
+                  "signature", "rmse_kw", "energy_error_pct", "explanation"]
+
+
+def results_frame(results: list[DiagnoseResult]) -> pd.DataFrame:
+    """One table of every recording's diagnosis: a row per finding, possible finding and verdict.
+
+    ``status`` is ``found``, ``possible`` (some held-out support, too weak to be found),
+    ``unexplained`` (a significant mismatch remains that no effect explains), ``no finding``
+    (the recording matches the model) or ``error``.  ``loglik_gain`` is the held-out
+    log-likelihood gain [-] of the finding; ``rmse_kw`` [kW] and ``energy_error_pct`` [%]
+    are after the finding (after all findings for the verdict rows).
+    """
+    rows = []
+    for res in results:
+        base = {"recording": res.name}
+        if res.report is None:
+            rows.append({**base, "status": "error", "explanation": res.error})
+            continue
+        rep = res.report
+        findings = list(res.findings) + [f for f in res.vehicle_findings
+                                         if _get(f, "effect") not in {x.effect for x in res.findings}]
+        for f in findings:
+            ev = _get(f, "evidence", {}) or {}
+            rows.append({**base, "status": "found", "effect": _get(f, "effect"), "level": _get(f, "level", "trip"),
+                         "parameters": _params_text(_get(f, "parameters")),
+                         "interval": _interval_text(_get(f, "interval")),
+                         "loglik_gain": ev.get("heldout_loglik_gain"), "signature": ev.get("signature", ""),
+                         "rmse_kw": _get(f, "rmse_kw"), "energy_error_pct": _get(f, "energy_error_pct"),
+                         "explanation": _get(f, "explanation", "")})
+        for p in getattr(rep, "possible", None) or []:
+            ev = p.get("evidence", {}) or {}
+            rows.append({**base, "status": "possible", "effect": p.get("effect"), "level": p.get("level", "trip"),
+                         "parameters": _params_text(p.get("parameters")),
+                         "interval": _interval_text(p.get("interval")),
+                         "loglik_gain": ev.get("heldout_loglik_gain"), "signature": ev.get("signature", ""),
+                         "explanation": p.get("note", "")})
+        final = getattr(rep, "final", {}) or {}
+        if getattr(rep, "unexplained", False):
+            rows.append({**base, "status": "unexplained", "rmse_kw": final.get("rmse_kw"),
+                         "energy_error_pct": final.get("energy_error_pct"),
+                         "explanation": "a significant mismatch remains that no effect of the library explains"})
+        elif not findings:
+            rows.append({**base, "status": "no finding", "rmse_kw": final.get("rmse_kw"),
+                         "energy_error_pct": final.get("energy_error_pct"),
+                         "explanation": "the recording matches the model within its noise"})
+    frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
+    for c in ("loglik_gain", "rmse_kw", "energy_error_pct"):
+        frame[c] = pd.to_numeric(frame[c], errors="coerce").astype(float)
+    return frame.fillna({c: "" for c in RESULT_COLUMNS if c not in ("loglik_gain", "rmse_kw", "energy_error_pct")})
+
+
+# --------------------------------------------------------------------------- evidence
+
+
+#: standstill: speed below this [m/s]
+STANDSTILL_MPS = 0.1
+#: bins of the binned-mean residual curves [-]
+EVIDENCE_BINS = 12
+
+
+def effect_regressor(effect: str, time_s, speed_mps, parameters: dict | None = None, mass_kg: float = 0.0,
+                     simulated_kw=None) -> tuple[np.ndarray, np.ndarray, str]:
+    """The quantity an effect's missing power scales with, per second.
+
+    Parameters
+    ----------
+    effect : str
+        Effect name (:data:`fastsim_panel.diagnosis.effects.EFFECT_NAMES`).
+    time_s, speed_mps : array
+        Time [s] and speed [m/s] of the recording.
+    parameters : dict, optional
+        The finding's fitted parameters (``grade`` [-] per second for ``road_grade``).
+    mass_kg : float
+        Vehicle test mass [kg] (``added_mass``).
+    simulated_kw : array, optional
+        Simulated power [kW] (``powertrain_efficiency``).
+
+    Returns
+    -------
+    x : ndarray
+        The regressor (unit in ``label``).
+    mask : ndarray of bool
+        Seconds where the regressor is shown (standstill only for ``hvac_load``).
+    label : str
+        Axis label with unit.
+    """
+    t = np.asarray(time_s, float)
+    v = np.asarray(speed_mps, float)
+    everywhere = np.ones(len(t), bool)
+    if effect == "hvac_load":  # an auxiliary load is the power drawn at standstill
+        return t, v < STANDSTILL_MPS, "time at standstill [s] (standstill power)"
+    if effect == "road_grade":
+        g = np.asarray((parameters or {}).get("grade", np.zeros(len(v))), float)
+        if g.shape != v.shape:
+            g = np.resize(g, v.shape) if g.size else np.zeros(len(v))
+        return v * g, everywhere, "v * grade [m/s]"
+    if effect == "added_mass":  # inertial power of the vehicle's own mass, accelerations only
+        a = np.gradient(v, t) if len(v) > 1 else np.zeros(len(v))
+        p_kw = mass_kg * a * v / 1000.0
+        return p_kw, a > 0, "inertial power m a v [kW]"
+    if effect in ("air_density", "wind"):
+        return v ** 3, everywhere, "v^3 [m^3/s^3]"
+    if effect == "rolling_resistance":
+        return v, everywhere, "speed v [m/s]"
+    if effect == "powertrain_efficiency" and simulated_kw is not None:
+        return np.asarray(simulated_kw, float), everywhere, "simulated power [kW]"
+    return t, everywhere, "time [s]"  # cold_start: decays with time; base_load and others: along the trip
+
+
+def _binned(x: np.ndarray, ys: list[np.ndarray], bins: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Means of ``ys`` in ``bins`` equal-count bins of ``x`` (bins with one value or more)."""
+    if len(x) == 0:
+        return np.array([]), [np.array([]) for _ in ys]
+    order = np.argsort(x, kind="stable")
+    parts = [p for p in np.array_split(order, min(bins, len(x))) if len(p)]
+    return (np.array([x[p].mean() for p in parts]),
+            [np.array([y[p].mean() for p in parts]) for y in ys])
+
+
+def evidence_data(result: DiagnoseResult, finding, vehicle=None) -> dict:
+    """Plot data of a finding's evidence: residual before / after the findings against its regressor.
+
+    Returns ``effect``, ``label`` (x axis), ``x`` and ``before`` / ``after`` residuals [kW] on
+    the seconds the regressor is shown for, and their means in :data:`EVIDENCE_BINS` equal-count
+    bins of ``x`` (``x_bin``, ``before_bin``, ``after_bin``).  The residuals come from the
+    report's traces (``measured_kw - baseline_kw`` and ``measured_kw - final_kw``).
+    """
+    rep = result.report
+    effect = _get(finding, "effect")
+    t = np.asarray(rep.time_s, float)
+    meas = np.asarray(rep.measured_kw, float)
+    before = meas - np.asarray(rep.baseline_kw, float)
+    after = meas - np.asarray(rep.final_kw, float)
+    speed = np.asarray(getattr(result.recording, "speed_mps", np.zeros(len(t))), float)
+    n = min(len(t), len(speed))
+    mass = 0.0
+    if vehicle is not None:
+        from fastsim_panel.vehicle import vehicle_mass_kg
+
+        mass = vehicle_mass_kg(vehicle)
+    x, mask, label = effect_regressor(effect, t[:n], speed[:n], _get(finding, "parameters") or {}, mass,
+                                      np.asarray(rep.baseline_kw, float)[:n])
+    mask = mask & np.isfinite(x) & np.isfinite(before[:n]) & np.isfinite(after[:n])
+    x, b, a = x[mask], before[:n][mask], after[:n][mask]
+    xb, (bb, ab) = _binned(x, [b, a], EVIDENCE_BINS)
+    return {"effect": effect, "label": label, "x": x, "before": b, "after": a,
+            "x_bin": xb, "before_bin": bb, "after_bin": ab}
+
+
+def evidence_for(state: DiagnoseState, name: str | None = None) -> list[dict]:
+    """Evidence plot data of every finding (then every possible finding) of a recording."""
+    res = state.result(name)
+    if res is None or res.report is None or getattr(res.report, "time_s", None) is None:
+        return []
+    try:
+        veh = state.vehicle_object(res.vehicle)
+    except InputError:
+        veh = None
+    out = []
+    for f in res.findings:
+        out.append({**evidence_data(res, f, veh), "status": "found"})
+    for p in getattr(res.report, "possible", None) or []:
+        out.append({**evidence_data(res, p, veh), "status": "possible"})
+    return out
