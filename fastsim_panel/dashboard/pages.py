@@ -24,8 +24,10 @@ from fastsim_panel.dashboard.state import (
     DashboardState,
     bytes_io,
     column_title,
-    findings_frame,
+    evidence_for,
+    example_titles,
     problems_text,
+    results_frame,
     summary_csv_bytes,
     table_columns,
     thermal_channels,
@@ -678,63 +680,142 @@ class ValidationPage(Page):
 class DiagnosePage(Page):
     title = "Diagnose"
 
+    #: first entry of the examples menu (no example chosen)
+    NO_EXAMPLE = "(choose a bundled example recording)"
+
     def __init__(self, app: DashboardState):
         super().__init__(app)
         d = app.diagnose
-        self.upload = pn.widgets.FileInput(accept=".csv,.xlsx,.txt", css_classes=["rec-upload"])
+        self.upload = pn.widgets.FileInput(accept=".csv,.xlsx,.txt", multiple=True, css_classes=["rec-upload"])
         self.upload.param.watch(self._on_upload, "value")
+        self.example = pn.widgets.Select(label="Example recording", options=[self.NO_EXAMPLE, *example_titles()],
+                                         value=self.NO_EXAMPLE, width=460, css_classes=["diag-example"])
+        self.example.param.watch(self._on_example, "value")
         self.vehicle = pn.widgets.Select.from_param(d.param.vehicle, label="Vehicle", width=320,
                                                     css_classes=["diag-vehicle"])
         self.run_btn = pn.widgets.Button(label="Diagnose", color="primary", css_classes=["diagnose-btn"])
         self.run_btn.on_click(self._on_run)
-        self.status = pn.pane.Markdown("*Upload a recording (Argonne D3, BMW i3 trip, or generic CSV).*")
+        self.status = pn.pane.Markdown("*Upload one or more recordings (Argonne D3, BMW i3 trip, or generic CSV) "
+                                       "or choose a bundled example.*", css_classes=["diag-status"])
+        self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
+                                               css_classes=["diag-progress"])
+        self.shown = pn.widgets.Select.from_param(d.param.shown, label="Recording shown", width=460,
+                                                  css_classes=["diag-shown"])
         self.plot = plots.DiagnosePlot()  # built once, updated in place
         self.pane = pn.pane.Bokeh(self.plot.figure, sizing_mode="stretch_width")
+        self.evidence = plots.EvidencePlots()
+        self.evidence_panes = [pn.pane.Bokeh(f, sizing_mode="stretch_width", visible=False)
+                               for f in self.evidence.figures]
+        self.verdict = pn.Column(sizing_mode="stretch_width")
         self.findings = pn.Column(sizing_mode="stretch_width")
-        self.busy = pn.indicators.Progress(active=True, visible=False, sizing_mode="stretch_width")
+        self.summary = pn.pane.Markdown("", css_classes=["diag-summary"])
+        d.param.watch(self._draw, "shown")
 
     def _on_upload(self, event):
         if not self.upload.value:
             return
-        filename = self.upload.filename or "recording.csv"
-        ok = self.app.attempt(lambda: self.app.diagnose.load_bytes(self.upload.value, filename) or True)
-        if ok:
-            rec = self.app.diagnose.recording
-            n = len(getattr(rec, "time_s", []))
-            self.status.object = f"Loaded **{filename}** ({n} s). Choose the vehicle and press Diagnose."
+        values, names = self.upload.value, self.upload.filename
+        if not isinstance(values, list):
+            values, names = [values], [names]
+        files = [(v, n or f"recording_{i + 1}.csv") for i, (v, n) in enumerate(zip(values, names, strict=False))]
+        if self.app.attempt(lambda: self.app.diagnose.load_files(files) or True):
+            self._loaded_text()
+
+    def _on_example(self, event):
+        if event.new == self.NO_EXAMPLE:
+            return
+        if self.app.attempt(lambda: self.app.diagnose.load_example(event.new) or True):
+            self._loaded_text()
+
+    def _loaded_text(self):
+        d = self.app.diagnose
+        items = ", ".join(f"**{x.name}** ({len(getattr(x.recording, 'time_s', []))} s"
+                          + (f", {x.recording.source_format}" if getattr(x.recording, "source_format", "")
+                             not in ("", "generic") else "") + ")" for x in d.loaded)
+        suggested = {x.suggested_vehicle for x in d.loaded if x.suggested_vehicle}
+        note = ""
+        if len(suggested) > 1:
+            note = (" The recordings name different vehicles (" + ", ".join(sorted(suggested)) +
+                    "): every recording of a run is compared with the one vehicle chosen.")
+        self.status.object = f"Loaded {items}. Vehicle: **{d.vehicle}** (change it if needed), then press Diagnose.{note}"
+        self.findings[:] = []
+        self.verdict[:] = []
 
     async def _on_run(self, event=None):
+        d = self.app.diagnose
         self.run_btn.disabled = True
+        self.progress.param.update(value=0, max=max(len(d.loaded), 1), visible=True)
         self.status.object = "Diagnosing (simulating candidate effects)..."
-        self.busy.visible = True
-        await asyncio.sleep(0)
+        results = []
         try:
-            report = self.app.diagnose.run()
+            steps = d.steps()
+            while True:
+                step = await asyncio.to_thread(next, steps, None)  # the server stays responsive
+                if step is None:
+                    break
+                done, total, res = step
+                if res is not None:
+                    results.append(res)
+                self.progress.max = max(total, 1)
+                self.progress.value = done
+                following = d.loaded[done].name if done < total else ""
+                self.status.object = (f"Diagnosed {done} / {total} recordings"
+                                      + (f"; now **{following}**..." if following else "."))
         except Exception as exc:
             self.fail(exc)
             self.status.object = ""
         else:
-            self._show(report)
+            d.finish(results, d.last_joint)
+            self._show()
         finally:
             self.run_btn.disabled = False
-            self.busy.visible = False
+            self.progress.visible = False
 
-    def _show(self, report):
-        table = findings_frame(report)
-        self.status.object = diagnose_summary(report)
-        self.findings[:] = [pn.pane.Markdown("### Findings"),
+    def _show(self):
+        d = self.app.diagnose
+        table = results_frame(d.results)
+        n_ok = sum(r.report is not None for r in d.results)
+        lines = [f"{len(d.results)} recording(s) diagnosed against **{d.vehicle}**"
+                 + (" (vehicle fitted jointly over every recording)" if d.joint else "") + "."]
+        for r in d.results:
+            if r.report is None:
+                lines.append(f"- **{r.name}**: could not be diagnosed: {r.error}")
+        self.status.object = "\n\n".join(lines) if n_ok else "\n".join(lines)
+        unexplained = [r.name for r in d.results if r.report is not None and r.report.unexplained]
+        self.verdict[:] = [_note("**Unexplained mismatch** in " + ", ".join(unexplained) +
+                                 ": a significant mismatch remains that no effect of the library explains.",
+                                 "danger")] if unexplained else []
+        self.findings[:] = [pn.pane.Markdown("### Findings (found, possible, unexplained)"),
                             _fmt_table(table, css_classes=["findings-table"]) if not table.empty
-                            else pn.pane.Markdown("*No finding: the recording matches the model.*")]
-        series = diagnose_series(report)
-        if series is not None:
-            with pn.io.unlocked():  # raw Bokeh models are updated in place
-                self.plot.update(**series, title=f"Measured vs simulated: {report.vehicle}")
+                            else pn.pane.Markdown("*No result.*")]
+        self._draw()
+
+    def _draw(self, *_):
+        d = self.app.diagnose
+        res = d.result()
+        report = res.report if res is not None else None
+        series = diagnose_series(report) if report is not None else None
+        items = evidence_for(d) if report is not None else []
+        with pn.io.unlocked():  # raw Bokeh models are updated in place
+            if series is not None:
+                self.plot.update(**series, title=f"Measured vs simulated: {res.name}, {report.vehicle}")
+            self.evidence.update(items, res.name if res is not None else "")
+        for pane, fig in zip(self.evidence_panes, self.evidence.figures, strict=True):
+            pane.visible = fig.visible
+        if report is not None:
+            self.summary.object = diagnose_summary(report)
 
     def view(self):
-        return pn.Column(pn.Row(pn.Column(pn.pane.Markdown("**Recording**", margin=(0, 5)), self.upload),
-                                       self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
-                         self.busy, self.status, self.pane, self.findings, sizing_mode="stretch_width",
-                         css_classes=["page-diagnose"])
+        return pn.Column(
+            pn.Row(pn.Column(pn.pane.Markdown("**Recordings** (one or more files)", margin=(0, 5)), self.upload),
+                   self.example, self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
+            self.progress, self.status, self.verdict, self.findings,
+            pn.pane.Markdown("### Recording shown"), self.shown, self.summary, self.pane,
+            pn.pane.Markdown("### Evidence of each finding\n\nResidual (measured - simulated power) against "
+                             "the quantity the effect scales with, before (red) and after (green) the findings "
+                             "are modelled: the effect is there when the red points follow the regressor and "
+                             "the green ones lie on zero."),
+            *self.evidence_panes, sizing_mode="stretch_width", css_classes=["page-diagnose"])
 
 
 def diagnose_series(report) -> dict | None:

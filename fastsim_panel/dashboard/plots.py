@@ -8,7 +8,8 @@ carries a ``name`` so tests (and the browser tests through
 - ``thermal_cold`` / ``thermal_hot`` (Thermal page),
 - ``validation_<metric>`` (Validation page, one row per vehicle),
 - ``fleet_points`` (Validation page, EPA fleet: one row per tested configuration),
-- ``diagnose_trace`` and ``diagnose_windows`` (Diagnose page).
+- ``diagnose_trace`` and ``diagnose_windows`` (Diagnose page), ``diagnose_evidence_<i>`` and
+  ``diagnose_evidence_<i>_bin``: residual against the regressor of finding *i* (per second, binned).
 
 Speeds are shown in mph and energies in kWh, as FASTSim users read them; the
 conversion happens here, at the edge, with :mod:`fastsim_panel.units`.
@@ -479,6 +480,55 @@ class DiagnosePlot:
         self.figure.title.text = title
 
 
+class EvidencePlots:
+    """Residual (measured - simulated) against each finding's regressor, before and after the findings.
+
+    A fixed pool of ``n`` figures built once; :meth:`update` fills one per finding (data as
+    :func:`fastsim_panel.dashboard.state.evidence_data` returns it) and hides the others.
+    Sources ``diagnose_evidence_<i>`` (``x, before, after`` per second) and
+    ``diagnose_evidence_<i>_bin`` (their means in equal-count bins of ``x``).  Under a Panel
+    server call :meth:`update` inside ``pn.io.unlocked()``.
+    """
+
+    def __init__(self, n: int = 4):
+        self.sources, self.binned, self.figures = [], [], []
+        for i in range(n):
+            src = ColumnDataSource({"x": [], "before": [], "after": []}, name=f"diagnose_evidence_{i}")
+            binned = ColumnDataSource({"x": [], "before": [], "after": []}, name=f"diagnose_evidence_{i}_bin")
+            fig = _fig("Evidence", "residual measured - simulated [kW]", height=300, x_label="regressor")
+            fig.scatter("x", "before", source=src, color=PALETTE[3], alpha=0.25, size=3,
+                        legend_label="before the findings")
+            fig.scatter("x", "after", source=src, color=PALETTE[2], alpha=0.25, size=3,
+                        legend_label="after the findings")
+            fig.line("x", "before", source=binned, color=PALETTE[3], line_width=3, legend_label="before, binned mean")
+            fig.line("x", "after", source=binned, color=PALETTE[2], line_width=3, legend_label="after, binned mean")
+            fig.hspan(y=[0.0], line_color="#555555", line_dash="dashed", line_width=1)
+            fig.legend.location = "top_left"
+            fig.legend.click_policy = "hide"
+            fig.visible = False
+            self.sources.append(src)
+            self.binned.append(binned)
+            self.figures.append(fig)
+
+    def update(self, items: Sequence[dict], recording: str = "") -> None:
+        """Show the evidence of up to ``n`` findings; hide the figures left over."""
+        for i, fig in enumerate(self.figures):
+            if i >= len(items):
+                self.sources[i].data = {"x": [], "before": [], "after": []}
+                self.binned[i].data = {"x": [], "before": [], "after": []}
+                fig.visible = False
+                continue
+            it = items[i]
+            self.sources[i].data = {"x": np.asarray(it["x"], float), "before": np.asarray(it["before"], float),
+                                    "after": np.asarray(it["after"], float)}
+            self.binned[i].data = {"x": np.asarray(it["x_bin"], float), "before": np.asarray(it["before_bin"], float),
+                                   "after": np.asarray(it["after_bin"], float)}
+            kind = "possible: " if it.get("status") == "possible" else ""
+            fig.title.text = f"{kind}{it['effect']}: residual against {it['label']}" + (f" ({recording})" if recording else "")
+            fig.xaxis.axis_label = it["label"]
+            fig.visible = True
+
+
 def diagnose_figure(time_s, measured_kw, simulated_kw, improved_kw=None, windows=(), speed_mps=None,
                     channel: str = "power [kW]"):
     """Measured versus simulated energy channel with mismatch windows shaded.
@@ -528,5 +578,5 @@ def diagnose_figure(time_s, measured_kw, simulated_kw, improved_kw=None, windows
     return gridplot([[sp], [fig]], sizing_mode="stretch_width", toolbar_location="right")
 
 
-__all__ = ["TracePlots", "ThermalPlots", "DiagnosePlot", "FleetPlot", "ValidationPlot", "trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
+__all__ = ["TracePlots", "ThermalPlots", "DiagnosePlot", "EvidencePlots", "FleetPlot", "ValidationPlot", "trace_figures", "trace_data", "thermal_figures", "validation_figure", "diagnose_figure",
            "empty_figure"]

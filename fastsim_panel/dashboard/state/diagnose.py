@@ -256,7 +256,9 @@ class DiagnoseState(param.Parameterized):
         names = [r.name for r in results]
         self.param.shown.objects = names
         first = names[0] if names else None
-        self.param.update(results=list(results), joint=joint, shown=first, report=self._report_of(first))
+        self.param.update(results=list(results), joint=joint, report=None)
+        self.report = self._report_of(first)
+        self.shown = first
         return self.results
 
     def run(self) -> list[DiagnoseResult]:
@@ -383,10 +385,13 @@ def results_frame(results: list[DiagnoseResult]) -> pd.DataFrame:
             rows.append({**base, "status": "no finding", "rmse_kw": final.get("rmse_kw"),
                          "energy_error_pct": final.get("energy_error_pct"),
                          "explanation": "the recording matches the model within its noise"})
+    numeric = ("loglik_gain", "rmse_kw", "energy_error_pct")
+    blank = {c: (float("nan") if c in numeric else "") for c in RESULT_COLUMNS}
+    rows = [{**blank, **{k: v for k, v in r.items() if v is not None}} for r in rows]
     frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
-    for c in ("loglik_gain", "rmse_kw", "energy_error_pct"):
+    for c in numeric:
         frame[c] = pd.to_numeric(frame[c], errors="coerce").astype(float)
-    return frame.fillna({c: "" for c in RESULT_COLUMNS if c not in ("loglik_gain", "rmse_kw", "energy_error_pct")})
+    return frame
 
 
 # --------------------------------------------------------------------------- evidence
