@@ -43,6 +43,8 @@ U.S. EPA, "Data on Cars used for Testing Fuel Economy" (Test Car List), model ye
 """
 
 from fastsim_panel.epa.corrections import (
+    DEFAULT_COLD_DRIVETRAIN,
+    DEFAULT_COLD_ENGINE_KW_PER_L,
     DEFAULT_COLD_START_STRENGTH,
     DEFAULT_FRICTION_KW_PER_L,
     DEFAULT_GROUP_RESIDUAL_MAPS,
@@ -51,14 +53,18 @@ from fastsim_panel.epa.corrections import (
     DEFAULT_SC03_AC_COP,
     DEFAULT_TRANS_MAPS,
     DEFAULT_TRANS_MODEL,
+    DEFROST_BLOWER_KW,
     MAP_KNOTS_FRAC,
     MAP_PEAK_EFF_MAX,
     REFERENCE_DISPLACEMENT_L,
     REFERENCE_SPECIFIC_POWER_KW_PER_L,
     RESIDUAL_GROUPS,
     TransModel,
+    cold_ftp_conditions,
     engine_thermal_params,
     extended_vehicle,
+    fit_cold_losses,
+    fit_cold_model,
     fit_cold_start_strength,
     fit_sc03_ac_cop,
     fit_transmission_maps,
@@ -81,12 +87,15 @@ from fastsim_panel.epa.ftp import (
     FTP_SOAK_S,
     SC03_CELL_TEMP_C,
     SC03_SOLAR_W_PER_M2,
+    ColdLosses,
     FtpResult,
     ProcedureCycles,
+    ftp75_cold_terms,
     ftp75_cycle,
     ftp_bag_windows,
     ftp_from_trace,
     ftp_weighted_fe,
+    ftp_with_cold_losses,
     key_off_fuel_kw,
     load_procedure_cycles,
     run_ftp75,
@@ -135,6 +144,8 @@ from fastsim_panel.epa.validate import (
 )
 
 __all__ = [
+    "ColdLosses", "DEFAULT_COLD_DRIVETRAIN", "DEFAULT_COLD_ENGINE_KW_PER_L", "DEFROST_BLOWER_KW",
+    "cold_ftp_conditions", "fit_cold_losses", "fit_cold_model", "ftp75_cold_terms", "ftp_with_cold_losses",
     "BEV_AUX_KW", "BEV_CHARGER_EFF", "BEV_MOTOR_MAP_REF_KW", "BEV_MPGE_RANGE", "BEV_PROCEDURES",
     "DEFAULT_FRICTION_KW_PER_L", "DEFAULT_SC03_AC_COP", "REFERENCE_SPECIFIC_POWER_KW_PER_L",
     "SC03_CELL_TEMP_C", "SC03_SOLAR_W_PER_M2", "bev_vehicle", "family_of", "family_split",

@@ -7,7 +7,11 @@
   (:func:`extended_vehicle`).
 * Cold start: :func:`engine_thermal_params` resizes the bundled thermal set to the
   engine's displacement and scales its eq. 20 cold penalty by a fleet-fitted strength
-  (:func:`fit_cold_start_strength`).
+  (:func:`fit_cold_start_strength`); on top, the oil-viscosity engine friction and the cold
+  drivetrain of :mod:`fastsim_panel.thermal.cold_losses` (:class:`~fastsim_panel.epa.ftp.ColdLosses`),
+  whose two amplitudes are fitted with the strength on the ``fit`` half's 22 degC and
+  20 degF FTPs (:func:`fit_cold_model`); the 20 degF FTP runs with the defroster blower on
+  (:func:`cold_ftp_conditions`).
 
 The shipped fitted values (:data:`DEFAULT_MAPS`, :data:`DEFAULT_COLD_START_STRENGTH`) come
 from ``benchmarks/fleet_validation.py``.
@@ -28,8 +32,11 @@ import numpy as np
 
 from fastsim_panel import units
 from fastsim_panel.epa.ftp import (
+    COLD_FTP_TEMP_C,
     FTP_CELL_TEMP_C,
+    ColdLosses,
     ProcedureCycles,
+    ftp75_cold_terms,
     ftp_bag_windows,
     load_procedure_cycles,
     run_ftp75,
@@ -225,10 +232,10 @@ DEFAULT_MAPS = {TransModel.GROUP_MAPS: DEFAULT_TRANS_MAPS, TransModel.GEARS_POOL
 #: monotone in the gear count.  GEARS_GROUP ties GROUP_MAPS (FTP equal; HWFET within 5 % +0.5,
 #: within 10 % -0.3 points, i.e. one or two vehicles), so the existing approach stays the default.
 DEFAULT_TRANS_MODEL = TransModel.GROUP_MAPS
-#: Eq. 20 cold-penalty strength fitted with the default transmission model, the key-off soak and
-#: the displacement friction, on the family-split fit half (GEARS_GROUP: the same; GEARS_POOLED:
-#: 0.5060, within the fit's 0.006 resolution).
-DEFAULT_COLD_START_STRENGTH = 0.5116
+#: Eq. 20 cold-penalty strength fitted with the default transmission model, the key-off soak,
+#: the displacement friction and the cold losses (:func:`fit_cold_model`), on the family-split
+#: fit half (0.5116 without the cold losses, which carry part of the 22 degC cold start).
+DEFAULT_COLD_START_STRENGTH = 0.3474
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
@@ -461,6 +468,7 @@ def fit_cold_start_strength(
     cycles: ProcedureCycles | None = None, max_vehicles: int = 150,
     trans_maps: dict[str, Sequence[float]] | None = None, progress: bool = False,
     trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+    cold_losses: tuple[float, float] | None = None,
 ) -> tuple[float, float]:
     """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
 
@@ -489,6 +497,11 @@ def fit_cold_start_strength(
         Show tqdm progress bars.
     trans_model : TransModel, optional
         How the transmission is modelled.
+    friction_kw_per_l : float
+        Displacement friction of :func:`friction_vehicle` [kW/L].
+    cold_losses : (float, float), optional
+        ``(engine_kw_per_l, drivetrain)`` amplitudes of :class:`~fastsim_panel.epa.ftp.ColdLosses`
+        run on top of eq. 20 (each vehicle with its displacement); ``None`` = none.
 
     Returns
     -------
@@ -518,8 +531,10 @@ def fit_cold_start_strength(
         ratios = []
         for i in tqdm(idx, desc=f"cold-start fit k={k:.3f}", disable=not progress, leave=False):
             p = engine_thermal_params(vehicles[i], t.loc[i, "displacement_l"], k)
+            cl = (None if cold_losses is None
+                  else ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(t.loc[i, "displacement_l"])))
             ftp = run_ftp75(fleet[i], cycles, thermal=True, ambient_temp_c=cell_temp_c,
-                            init_temp_c=cell_temp_c, thermal_params=p)
+                            init_temp_c=cell_temp_c, thermal_params=p, cold_losses=cl)
             ratios.append(ftp.hot_over_cold)
         return float(np.median(ratios))
 
@@ -531,6 +546,108 @@ def fit_cold_start_strength(
         else:
             lo = mid
     return 0.5 * (lo + hi), target
+
+
+#: Heater blower in defrost mode during the 20 degF FTP [kW, electrical, through the
+#: alternator]: 40 CFR 1066.710 runs the test with the heater and defroster on; a blower
+#: at its high setting draws ~20 A at 14 V (~0.3 kW).  Applied to every thermal variant.
+DEFROST_BLOWER_KW = 0.3
+#: EXTENDED's cold-loss amplitudes (:class:`~fastsim_panel.epa.ftp.ColdLosses`: oil-viscosity
+#: engine friction [kW of fuel per L at idle speed], cold drivetrain / tyres [-]), fitted with
+#: :func:`fit_cold_model` on the ``fit`` half (python benchmarks/fleet_validation.py).
+DEFAULT_COLD_ENGINE_KW_PER_L = 0.2419
+DEFAULT_COLD_DRIVETRAIN = 0.0888
+
+
+def cold_ftp_conditions(thermal_params=None, blower_kw: float = DEFROST_BLOWER_KW) -> dict:
+    """``simulate`` conditions of the 20 degF FTP (40 CFR 86.230 / 1066.710): soak and cell at
+    :data:`~fastsim_panel.epa.ftp.COLD_FTP_TEMP_C`, thermal model on (cabin heater), the
+    defroster blower's electrical load ``blower_kw`` [kW]."""
+    return dict(thermal=True, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C,
+                thermal_params=thermal_params, aux_kw=float(blower_kw))
+
+
+def fit_cold_losses(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
+    cold_start_strength: float, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+    cycles: ProcedureCycles | None = None,
+) -> tuple[float, float]:
+    """Cold-loss amplitudes ``(engine_kw_per_l, drivetrain)`` from the ``fit`` half's 20 degF FTPs.
+
+    Every conventional ``fit`` vehicle with measured 20 degF bags is run as EXTENDED runs it
+    (:func:`cold_ftp_conditions`, eq. 20 strength ``cold_start_strength``); its bag fuel is
+    ``F + f E + a D`` (:func:`~fastsim_panel.epa.ftp.ftp75_cold_terms`), linear in the
+    amplitudes, so ``(f, a) >= 0`` minimise the squared relative bag fuel error
+    ``sum ((F + f E + a D) / M - 1)^2`` (non-negative least squares, bags 1-3 alike).
+    """
+    from scipy.optimize import nnls
+
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
+    t = tests.reset_index(drop=True)
+    cols = ("meas_cold_bag1", "meas_cold_bag2", "meas_cold_bag3")
+    if not set(cols) <= set(t.columns):
+        raise ValueError("no 20 degF FTP bags in the tests")
+    ok = (t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)
+    for c in cols:
+        ok &= np.isfinite(t[c].astype(float))
+    idx = np.flatnonzero(ok.to_numpy())
+    if len(idx) == 0:
+        raise ValueError("no conventional 'fit' vehicle with measured 20 degF bags")
+    a_rows, b_rows = [], []
+    for i in idx:
+        row = t.loc[i]
+        v = extended_vehicle(vehicles[i], row["trans_group"], row["gears"], trans_maps, trans_model,
+                             row["displacement_l"], friction_kw_per_l)
+        p = engine_thermal_params(vehicles[i], row["displacement_l"], cold_start_strength)
+        base, eng, drv = ftp75_cold_terms(v, cycles, float(row["displacement_l"]), **cold_ftp_conditions(p))
+        for b, c in enumerate(cols):
+            meas_kwh = base.bag_dist_mi[b] / float(row[c]) * units.KWH_PER_GGE
+            a_rows.append((eng[b] / meas_kwh, drv[b] / meas_kwh))
+            b_rows.append(1.0 - base.bag_fuel_kwh[b] / meas_kwh)
+    x, _ = nnls(np.array(a_rows), np.array(b_rows))
+    return float(x[0]), float(x[1])
+
+
+def fit_cold_model(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
+    trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+    cell_temp_c: float = FTP_CELL_TEMP_C, cycles: ProcedureCycles | None = None,
+    rounds: int = 2, progress: bool = False,
+) -> tuple[float, tuple[float, float], float]:
+    """Eq. 20 strength and cold-loss amplitudes fitted together on the ``fit`` half.
+
+    Alternates :func:`fit_cold_start_strength` (22 degC bag 3 / bag 1 median, with the cold
+    losses on) and :func:`fit_cold_losses` (20 degF bags, with that strength) ``rounds``
+    times, from no cold losses.  Without 20 degF tests only the strength is fitted.
+
+    Returns
+    -------
+    k : float
+        Eq. 20 strength [-].
+    amplitudes : (float, float)
+        ``(engine_kw_per_l, drivetrain)``.
+    measured_median : float
+        Measured median bag 3 / bag 1 ratio of the strength fit [-].
+    """
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    amps: tuple[float, float] = (0.0, 0.0)
+    k = target = math.nan
+    has_cold = "meas_cold_bag1" in tests.columns and bool(
+        ((tests["split"] == "fit") & np.isfinite(tests["meas_cold_bag1"].astype(float))).any())
+    for r in range(max(1, int(rounds))):
+        k, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
+                                            progress=progress, trans_model=trans_model,
+                                            friction_kw_per_l=friction_kw_per_l,
+                                            cold_losses=amps if r else None)
+        if not has_cold:
+            break
+        amps = fit_cold_losses(vehicles, tests, trans_maps, k, trans_model, friction_kw_per_l, cycles)
+    if has_cold:  # the strength that goes with the final amplitudes
+        k, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
+                                            progress=progress, trans_model=trans_model,
+                                            friction_kw_per_l=friction_kw_per_l, cold_losses=amps)
+    return k, amps, target
 
 
 #: AC coefficient of performance of EXTENDED physics on the SC03 (:func:`fit_sc03_ac_cop` on the

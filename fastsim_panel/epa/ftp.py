@@ -203,8 +203,84 @@ def load_procedure_cycles() -> ProcedureCycles:
                            udds=udds, sc03=load_cycle("sc03"))
 
 
+@dataclass(frozen=True)
+class ColdLosses:
+    """Amplitudes of the cold losses outside eq. 20 (:mod:`fastsim_panel.thermal.cold_losses`).
+
+    Attributes
+    ----------
+    engine_kw_per_l : float
+        Warm engine friction fuel power per litre at idle speed ``f`` [kW/L] scaled by the
+        oil-viscosity friction multiplier minus 1.
+    drivetrain : float
+        Drivetrain / tyre loss amplitude ``a`` [-] (times the drivetrain viscosity multiplier
+        minus 1, of the shaft power's fuel).
+    displacement_l : float
+        Engine displacement [L].
+    """
+
+    engine_kw_per_l: float
+    drivetrain: float
+    displacement_l: float
+
+
+def ftp75_cold_terms(vehicle: Vehicle, cycles: ProcedureCycles | None = None, displacement_l: float = 2.5,
+                     key_off: bool = True, **conditions):
+    """An FTP-75 thermal run and its cold-loss terms per bag.
+
+    Returns
+    -------
+    base : FtpResult
+        The run without the cold losses (:func:`run_ftp75`).
+    engine_kwh : ndarray (3,)
+        Extra fuel energy per bag [kWh] per unit ``engine_kw_per_l`` of :class:`ColdLosses`.
+    drivetrain_kwh : ndarray (3,)
+        Extra fuel energy per bag [kWh] per unit ``drivetrain``.
+    """
+    from fastsim_panel.thermal.cold_losses import cold_loss_terms
+
+    res, fuel_kw, oil_c = _ftp75_run(vehicle, cycles, key_off, **conditions)
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    base = ftp_from_trace(res.time_s, fuel_kw, res.dist_m, cycles.udds_end_s,
+                          res.summary.get("trace_miss_mps") or 0.0)
+    if oil_c is None:
+        return base, np.zeros(3), np.zeros(3)
+    soak_c = conditions.get("init_temp_c")
+    soak_c = float(conditions.get("ambient_temp_c", FTP_CELL_TEMP_C) if soak_c is None else soak_c)
+    eng, drv = cold_loss_terms(res.speed_mps, res.dist_m, oil_c, fuel_kw, res.fc_out_kw, displacement_l, soak_c)
+    t = np.asarray(res.time_s, float)
+    dt_h = np.diff(t, prepend=t[0]) / units.S_PER_H
+    wins = ftp_bag_windows(t, cycles.udds_end_s)
+    return (base, np.array([float((eng * dt_h)[m].sum()) for m in wins]),
+            np.array([float((drv * dt_h)[m].sum()) for m in wins]))
+
+
+def ftp_with_cold_losses(base: FtpResult, engine_kwh, drivetrain_kwh, losses: ColdLosses) -> FtpResult:
+    """``base`` with the cold losses' fuel (:func:`ftp75_cold_terms`) added to its bags."""
+    fuel = tuple(float(f + losses.engine_kw_per_l * e + losses.drivetrain * d)
+                 for f, e, d in zip(base.bag_fuel_kwh, engine_kwh, drivetrain_kwh, strict=True))
+    dist = base.bag_dist_mi
+    mpgge = tuple(d / (f / units.KWH_PER_GGE) if f > 0 else math.inf for d, f in zip(dist, fuel, strict=True))
+    return FtpResult(mpgge, dist, fuel, ftp_weighted_fe(*mpgge, *dist), base.trace_miss_mps)
+
+
+def _ftp75_run(vehicle: Vehicle, cycles: ProcedureCycles | None, key_off: bool, **conditions):
+    """The kernel's FTP-75 run, its fuel power with the key-off soak [kW] and the oil
+    temperature [degC] of the thermal state that fuel belongs to (``None`` without thermal)."""
+    from fastsim_panel.engine import simulate
+
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    res = simulate(vehicle, cycles.ftp75, **conditions)
+    if not res.temps:
+        return res, res.fuel_kw, None
+    if key_off:
+        trace = _key_off_trace(vehicle, res, cycles.udds_end_s, **conditions)
+        return res, trace.fuel_kw, np.asarray(trace.oil_temp_c, float)
+    return res, res.fuel_kw, np.asarray(res.temps["oil_temp_c"], float)
+
+
 def run_ftp75(vehicle: Vehicle, cycles: ProcedureCycles | None = None, key_off: bool = True,
-              **conditions) -> FtpResult:
+              cold_losses: ColdLosses | None = None, **conditions) -> FtpResult:
     """Simulate the FTP-75 (:func:`ftp75_cycle`) and return its bags.
 
     ``conditions`` go to :func:`fastsim_panel.engine.simulate`; for a real cold start pass
@@ -233,13 +309,11 @@ def run_ftp75(vehicle: Vehicle, cycles: ProcedureCycles | None = None, key_off: 
     FtpResult
         Bag and weighted fuel economies [mpgge].
     """
-    from fastsim_panel.engine import simulate
-
     cycles = load_procedure_cycles() if cycles is None else cycles
-    res = simulate(vehicle, cycles.ftp75, **conditions)
-    fuel_kw = res.fuel_kw
-    if key_off and res.temps:
-        fuel_kw = key_off_fuel_kw(vehicle, res, cycles.udds_end_s, **conditions)
+    if cold_losses is not None:
+        base, eng, drv = ftp75_cold_terms(vehicle, cycles, cold_losses.displacement_l, key_off, **conditions)
+        return ftp_with_cold_losses(base, eng, drv, cold_losses)
+    res, fuel_kw, _ = _ftp75_run(vehicle, cycles, key_off, **conditions)
     return ftp_from_trace(res.time_s, fuel_kw, res.dist_m, cycles.udds_end_s,
                           res.summary.get("trace_miss_mps") or 0.0)
 
@@ -274,6 +348,11 @@ def key_off_fuel_kw(vehicle: Vehicle, result, udds_end_s: float, **conditions) -
     ndarray
         Fuel power [kW] per step, zero during the soak.
     """
+    return _key_off_trace(vehicle, result, udds_end_s, **conditions).fuel_kw
+
+
+def _key_off_trace(vehicle: Vehicle, result, udds_end_s: float, **conditions):
+    """The :class:`~fastsim_panel.thermal.ThermalTrace` of :func:`key_off_fuel_kw`."""
     from fastsim_panel import thermal
     from fastsim_panel.conditions import Conditions
 
@@ -295,4 +374,4 @@ def key_off_fuel_kw(vehicle: Vehicle, result, udds_end_s: float, **conditions) -
         param_set=thermal.resolve_param_set(vehicle, cond), powertrain=vehicle.powertrain,
         ambient_temp_c=ambient, init_temp_c=cond.init_temp_c, solar_w_per_m2=cond.solar_w_per_m2,
         ess_loss_kw=ess_loss_kw, mc_loss_kw=mc_loss_kw, dt_s=float(dt[0]))
-    return trace.fuel_kw
+    return trace

@@ -22,6 +22,8 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 import numpy as np
 
 from fastsim_panel.epa.corrections import (
+    DEFAULT_COLD_DRIVETRAIN,
+    DEFAULT_COLD_ENGINE_KW_PER_L,
     DEFAULT_COLD_START_STRENGTH,
     DEFAULT_FRICTION_KW_PER_L,
     DEFAULT_MAPS,
@@ -29,16 +31,17 @@ from fastsim_panel.epa.corrections import (
     DEFAULT_TRANS_MODEL,
     MAP_KNOTS_FRAC,
     TransModel,
+    cold_ftp_conditions,
     engine_thermal_params,
     extended_vehicle,
-    fit_cold_start_strength,
+    fit_cold_model,
     fit_sc03_ac_cop,
     fit_transmission_maps,
     sc03_conditions,
 )
 from fastsim_panel.epa.ftp import (
-    COLD_FTP_TEMP_C,
     FTP_CELL_TEMP_C,
+    ColdLosses,
     ProcedureCycles,
     load_procedure_cycles,
     run_ftp75,
@@ -117,11 +120,12 @@ _COLD_NAMES = tuple(f"cold_{n}" for n in _FTP_NAMES)
 
 def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditions: dict | None,
                          procedures: Iterable[str], cold_conditions: dict | None = None,
-                         ) -> dict[str, tuple[float, float]]:
+                         cold_losses: ColdLosses | None = None) -> dict[str, tuple[float, float]]:
     """Modelled mpgge and trace miss [m/s] per procedure for one vehicle.
 
     ``ftp_conditions`` for the FTP at the cell temperature; ``cold_conditions`` for the
-    20 degF FTP (``None``: the model has no temperature, the cold FTP equals the FTP).
+    20 degF FTP (``None``: the model has no temperature, the cold FTP equals the FTP);
+    ``cold_losses`` added to both FTPs (:func:`~fastsim_panel.epa.ftp.run_ftp75`).
     """
     from fastsim_panel.engine import simulate
 
@@ -129,7 +133,7 @@ def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditio
     out: dict[str, tuple[float, float]] = {}
 
     def ftp_into(prefix: str, cond: dict):
-        ftp = run_ftp75(vehicle, cycles, **cond)
+        ftp = run_ftp75(vehicle, cycles, cold_losses=cold_losses, **cond)
         for i, name in enumerate(("bag1", "bag2", "bag3")):
             out[prefix + name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
         out[prefix + "ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
@@ -162,6 +166,7 @@ def validate_fleet(
     trans_model: TransModel | None = None,
     friction_kw_per_l: float | None = None,
     sc03_ac_cop: float | None = None,
+    cold_losses: tuple[float, float] | None = None,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
 
@@ -195,6 +200,11 @@ def validate_fleet(
     sc03_ac_cop : float, optional
         EXTENDED's AC COP on the SC03; default :data:`DEFAULT_SC03_AC_COP`, or
         :func:`fit_sc03_ac_cop` on this fleet with ``refit``.
+    cold_losses : (float, float), optional
+        EXTENDED's cold-loss amplitudes ``(engine_kw_per_l, drivetrain)``
+        (:class:`~fastsim_panel.epa.ftp.ColdLosses`) on both FTPs; default
+        (:data:`DEFAULT_COLD_ENGINE_KW_PER_L`, :data:`DEFAULT_COLD_DRIVETRAIN`), or fitted with
+        the strength (:func:`fit_cold_model`) with ``refit``.
 
     Returns
     -------
@@ -237,12 +247,16 @@ def validate_fleet(
                           if refit else dict(DEFAULT_MAPS[trans_model]))
         if cold_start_strength is None:
             if refit:
-                cold_start_strength, target = fit_cold_start_strength(
-                    vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps, progress=progress,
-                    trans_model=trans_model, friction_kw_per_l=friction)
+                cold_start_strength, fit_amps, target = fit_cold_model(
+                    vehicles, tests, trans_maps, trans_model, friction, cell_temp_c, cycles, progress=progress)
+                cold_losses = fit_amps if cold_losses is None else cold_losses
                 fitted["measured_bag3_over_bag1_fit"] = target
             else:
                 cold_start_strength = DEFAULT_COLD_START_STRENGTH
+        if cold_losses is None:
+            cold_losses = (DEFAULT_COLD_ENGINE_KW_PER_L, DEFAULT_COLD_DRIVETRAIN)
+        fitted["cold_engine_kw_per_l"] = float(cold_losses[0])
+        fitted["cold_drivetrain"] = float(cold_losses[1])
         for g, m in trans_maps.items():
             fitted.update({f"map_{g}_{k:g}": float(v) for k, v in zip(MAP_KNOTS_FRAC, m, strict=True)})
         fitted["cold_start_strength"] = float(cold_start_strength)
@@ -298,15 +312,18 @@ def validate_fleet(
                 continue
             v, p = veh, None
             cop = None
+            losses = None
             if ph is Physics.EXTENDED:
                 if trow["powertrain"] == Powertrain.CONV.value:
                     v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model,
                                          trow["displacement_l"], friction)
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
                 cop = sc03_ac_cop
+                if trow["powertrain"] == Powertrain.CONV.value and any(cold_losses):
+                    losses = ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(trow["displacement_l"]))
             cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
-            cold = dict(cond, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C)
-            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold)
+            cold = cold_ftp_conditions(p)
+            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold, cold_losses=losses)
             if ph is Physics.THERMAL and i in base_results:  # warm procedures: as BASE
                 res.update({q: base_results[i][q] for q in warm})
             else:
