@@ -35,6 +35,7 @@ from fastsim_panel._io import atomic_write_text as write_text_atomic
 from fastsim_panel.cli.validate_fleet import fleet_report_html, report_tables
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
+from fastsim_panel.thermal.cold_losses import OIL_LAG_S
 from fastsim_panel.vehicle import Powertrain
 
 HERE = Path(__file__).resolve().parent
@@ -109,6 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     dmax = max(abs(fitted[f"map_{g}_{k:g}"] - v) for g, m in epa.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL].items()
                for k, v in zip(epa.MAP_KNOTS_FRAC, m, strict=True))
     dk = abs(fitted["cold_start_strength"] - epa.DEFAULT_COLD_START_STRENGTH)
+    dcl = max(abs(fitted["cold_engine_kw_per_l"] - epa.DEFAULT_COLD_ENGINE_KW_PER_L),
+              abs(fitted["cold_drivetrain"] - epa.DEFAULT_COLD_DRIVETRAIN))
 
     L = ["# Fleet validation against EPA 2022 certification tests",
          "",
@@ -174,29 +177,37 @@ def main(argv: list[str] | None = None) -> int:
               f"fleet-wide strength of the eq. 20 cold-efficiency loss on the fit half (k = {fitted['cold_start_strength']:.3f}); "
               f"holdout correlation {corr['extended']:+.2f}.",
               ""]
-    cf = {ph: (_get(s, "all", "Conv", "cold_ftp", ph, "median_error_pct"),
-               _get(s, "all", "Conv", "cold_ftp", ph, "within_5_pct"),
-               _get(s, "all", "Conv", "cold_bag1", ph, "median_error_pct"),
-               _get(s, "all", "Conv", "cold_bag3", ph, "median_error_pct")) for ph in ("base", "thermal", "extended")}
     n_cold = int(tests.meas_cold_ftp.notna().sum())
-    L += ["## The 20 degF FTP (\"Cold CO\" tests): out-of-sample in temperature", "",
-          f"{n_cold} configurations were tested only at 20 degF (-6.7 degC; none of them also at 22 degC). Nothing was "
-          "fitted on them. The thermal variants soak and drive the FTP at -6.7 degC with the cabin heater on "
-          "(40 CFR 1066.710) and the road load at the cold air density. Median fuel-consumption error "
-          "(FTP / bag 1 / bag 3) and share within 5 % (FTP), conventional:", "",
-          "| physics | FTP median % | FTP within 5 % | bag 1 median % | bag 3 median % |", "|---|---:|---:|---:|---:|"]
-    for ph, (m, w, b1, b3) in cf.items():
-        L.append(f"| {ph} | {_fmt(m)} | {_fmt(w)} | {_fmt(b1)} | {_fmt(b3)} |")
+    L += ["## The 20 degF FTP (\"Cold CO\" tests)", "",
+          f"{n_cold} configurations were tested only at 20 degF (-6.7 degC; none of them also at 22 degC). The thermal "
+          "variants soak and drive the FTP at -6.7 degC with the cabin heater and the defroster blower on "
+          f"(40 CFR 1066.710; blower {epa.DEFROST_BLOWER_KW:g} kW electrical, `epa.cold_ftp_conditions`) and the road "
+          "load at the cold air density. The extended physics adds the cold losses of "
+          "`fastsim_panel.thermal.cold_losses` (`epa.ColdLosses`): engine friction growing with the sump oil's "
+          "viscosity (Vogel equation of a 0W-20, friction ~ viscosity^0.24 after Shayler et al., SAE 931153; "
+          "~ displacement x engine speed) and a cold drivetrain / tyres warming with distance, on both FTPs (22 degC and "
+          "20 degF). Their two amplitudes are fitted on the fit half's 20 degF bags (least squares of the relative bag "
+          "fuel) together with the eq. 20 strength on the fit half's 22 degC bag 3 / bag 1 ratio (`epa.fit_cold_model`), "
+          "so the fit half's 20 degF rows are in-sample, the holdout's out-of-sample. "
+          "Conventional vehicles, median fuel-consumption error per bag and share within 5 % (FTP):", "",
+          "| split | physics | n | FTP within 5 % | FTP within 10 % | FTP median % | bag 1 median % | bag 2 median % | bag 3 median % |",
+          "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for sp in ("holdout", "fit"):
+        for ph in ("base", "thermal", "extended"):
+            L.append(f"| {sp} | {ph} | {_fmt(_get(s, sp, 'Conv', 'cold_ftp', ph, 'n'), 0)} | "
+                     f"{_fmt(_get(s, sp, 'Conv', 'cold_ftp', ph, 'within_5_pct'))} | "
+                     f"{_fmt(_get(s, sp, 'Conv', 'cold_ftp', ph, 'within_10_pct'))} | "
+                     f"{_fmt(_get(s, sp, 'Conv', 'cold_ftp', ph, 'median_error_pct'))} | "
+                     + " | ".join(_fmt(_get(s, sp, 'Conv', f'cold_bag{b}', ph, 'median_error_pct')) for b in (1, 2, 3))
+                     + " |")
     L += ["",
-          "Base physics has no temperature and misses the cold test by about a fifth. The extended physics' cold "
-          "loss, fitted at 22 degC, is too weak at -7 degC (bag 1 under-predicted); the bundled generic set, "
-          "too strong at 22 degC, lands nearer here. Bag 3 follows the 10-minute key-off soak, in which engine, "
-          "catalyst and cabin cool towards -7 degC, and is still under-predicted "
-          f"(thermal {_fmt(cf['thermal'][3])} %, extended {_fmt(cf['extended'][3])} %; with the earlier idling soak "
-          "-6.4 / -8.9 %): an effect present in every bag at low ambient that no variant has "
-          "(cold drivetrain oil and tyres, heater blower / defrost electrical load). One linear eq. 20 line "
-          "cannot serve both temperatures: the cold-start loss grows faster than linearly as the soak "
-          "temperature drops.", ""]
+          "Base physics has no temperature and misses the cold test by about a fifth. A linear eq. 20 line "
+          "fitted at 22 degC alone is too weak at -7 degC; with the viscosity-driven friction the cold-start loss "
+          "grows faster than linearly as the soak temperature drops, and the drivetrain term (still cold after the "
+          "10-minute key-off soak) carries bags 2 and 3. Bag 1 at 20 degF stays under-predicted: the sump-oil lag "
+          f"({OIL_LAG_S:g} s), the drivetrain warm-up distance and the friction "
+          "exponent are fixed from the literature, not fitted. The extra fuel of the cold losses does not heat the "
+          "engine in the model (post-processing of the kernel's run).", ""]
     hi20 = []
     for veh in [v for v in vehicles if v.powertrain is Powertrain.CONV][:100]:
         for cyc in ("udds", "hwfet"):
@@ -230,14 +241,18 @@ def main(argv: list[str] | None = None) -> int:
     L += ["", "## Fitted on the fit half (extended physics)", "",
           f"* Eq. 20 cold-loss strength k = {fitted['cold_start_strength']:.4f} "
           f"(target: measured median bag 3 / bag 1 = {fitted.get('measured_bag3_over_bag1_fit', math.nan):.4f}).",
+          f"* Cold losses (`epa.ColdLosses`): engine friction f = {fitted.get('cold_engine_kw_per_l', math.nan):.4f} kW of "
+          f"fuel per L at idle speed, drivetrain a = {fitted.get('cold_drivetrain', math.nan):.4f} "
+          "(with the strength above, `epa.fit_cold_model`).",
           "* Engine-map efficiency multipliers (GEARS_*: residual on top of the gear-count model) at output fractions "
           + ", ".join(f"{k:g}" for k in epa.MAP_KNOTS_FRAC) + ":"]
     for tm, (_tab, f_tm) in sorted(by_model.items()):
         L.append(f"  * {tm.name} (k = {f_tm['cold_start_strength']:.4f}):")
         for g in epa.map_groups(tm):
             L.append(f"    * {g}: " + ", ".join(f"{f_tm[f'map_{g}_{k:g}']:.4f}" for k in epa.MAP_KNOTS_FRAC))
-    L += [f"* Shipped defaults (`epa.DEFAULT_MAPS[{epa.DEFAULT_TRANS_MODEL.name}]`, `DEFAULT_COLD_START_STRENGTH`) differ from this refit by at most "
-          f"{dmax:.4f} (map) and {dk:.4f} (k).", ""]
+    L += [f"* Shipped defaults (`epa.DEFAULT_MAPS[{epa.DEFAULT_TRANS_MODEL.name}]`, `DEFAULT_COLD_START_STRENGTH`, "
+          "`DEFAULT_COLD_ENGINE_KW_PER_L`, `DEFAULT_COLD_DRIVETRAIN`) differ from this refit by at most "
+          f"{dmax:.4f} (map), {dk:.4f} (k) and {dcl:.4f} (cold-loss amplitudes).", ""]
     # SC03
     L += ["## SC03 air-conditioning test (40 CFR 1066.835)", "",
           "35 degC cell, 850 W/m2 solar load, engine and cabin starting at the cell temperature (soaked in the hot "

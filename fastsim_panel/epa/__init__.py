@@ -51,6 +51,8 @@ from fastsim_panel.epa.corrections import (
     DEFAULT_MAPS,
     DEFAULT_RESIDUAL_MAPS,
     DEFAULT_SC03_AC_COP,
+    DEFAULT_TC_SLIP,
+    DEFAULT_TC_SLIP_GRID,
     DEFAULT_TRANS_MAPS,
     DEFAULT_TRANS_MODEL,
     DEFROST_BLOWER_KW,
@@ -67,6 +69,7 @@ from fastsim_panel.epa.corrections import (
     fit_cold_model,
     fit_cold_start_strength,
     fit_sc03_ac_cop,
+    fit_tc_slip,
     fit_transmission_maps,
     friction_vehicle,
     gear_count,
@@ -76,6 +79,12 @@ from fastsim_panel.epa.corrections import (
     residual_group,
     sc03_conditions,
     transmission_map,
+)
+from fastsim_panel.epa.driveline import (
+    LOCKUP_SPEED_MPS,
+    TORQUE_CONVERTER_CODES,
+    has_torque_converter,
+    torque_converter_fuel_kw,
 )
 from fastsim_panel.epa.family import family_of, nameplate_key, split_of_family
 from fastsim_panel.epa.ftp import (
@@ -144,7 +153,8 @@ from fastsim_panel.epa.validate import (
 )
 
 __all__ = [
-    "ColdLosses", "DEFAULT_COLD_DRIVETRAIN", "DEFAULT_COLD_ENGINE_KW_PER_L", "DEFROST_BLOWER_KW",
+    "DEFAULT_TC_SLIP", "DEFAULT_TC_SLIP_GRID", "LOCKUP_SPEED_MPS", "TORQUE_CONVERTER_CODES", "fit_tc_slip",
+    "has_torque_converter", "torque_converter_fuel_kw", "ColdLosses", "DEFAULT_COLD_DRIVETRAIN", "DEFAULT_COLD_ENGINE_KW_PER_L", "DEFROST_BLOWER_KW",
     "cold_ftp_conditions", "fit_cold_losses", "fit_cold_model", "ftp75_cold_terms", "ftp_with_cold_losses",
     "BEV_AUX_KW", "BEV_CHARGER_EFF", "BEV_MOTOR_MAP_REF_KW", "BEV_MPGE_RANGE", "BEV_PROCEDURES",
     "DEFAULT_FRICTION_KW_PER_L", "DEFAULT_SC03_AC_COP", "REFERENCE_SPECIFIC_POWER_KW_PER_L",

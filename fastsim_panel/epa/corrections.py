@@ -194,6 +194,13 @@ def extended_vehicle(vehicle: Vehicle, trans_group_name: str, gears: float,
     return transmission_map(v, maps[grp]) if grp in maps else v
 
 
+#: Slips tried by :func:`fit_tc_slip` [-].
+DEFAULT_TC_SLIP_GRID = (0.0, 0.03, 0.06, 0.09, 0.12, 0.15, 0.2, 0.25)
+#: EXTENDED's torque-converter slip at stall (:mod:`~fastsim_panel.epa.driveline`), fitted with
+#: the maps on the ``fit`` half (:func:`fit_tc_slip`).
+DEFAULT_TC_SLIP = 0.0
+
+
 #: EXTENDED's fitted values, from ``python benchmarks/fleet_validation.py`` on the ``fit`` half
 #: of the bundled 2022 list (conventional vehicles; see benchmarks/fleet_validation.md): the
 #: engine-map multipliers per transmission group at :data:`MAP_KNOTS_FRAC`
@@ -342,7 +349,8 @@ def transmission_map(vehicle: Vehicle, multipliers: float | Sequence[float]) -> 
                            fc_power_out_frac=tuple(float(f) for f in frac))
 
 
-def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np.ndarray:
+def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None,
+                 fuel_kw: np.ndarray | None = None) -> np.ndarray:
     """Fuel per mile [gge/mi] of a run split onto the map-correction knots.
 
     With the map corrected by ``m(x)``, the fuel of each step becomes ``fuel_t / m(x_t)``;
@@ -358,6 +366,8 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
         The run (``time_s`` [s], ``dist_m`` [m], ``fuel_kw`` [kW], ``fc_out_kw`` [kW]).
     mask : ndarray of bool, optional
         Steps to count (a bag); default all.
+    fuel_kw : ndarray, optional
+        Fuel power per step [kW] instead of ``result.fuel_kw`` (e.g. with the converter slip).
 
     Returns
     -------
@@ -367,7 +377,8 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
     t = np.asarray(result.time_s, float)
     dt = np.diff(t, prepend=t[0])
     step_m = np.diff(np.asarray(result.dist_m, float), prepend=0.0)
-    fuel_gge = np.asarray(result.fuel_kw, float) * dt / units.S_PER_H / units.KWH_PER_GGE
+    fuel = result.fuel_kw if fuel_kw is None else fuel_kw
+    fuel_gge = np.asarray(fuel, float) * dt / units.S_PER_H / units.KWH_PER_GGE
     x = np.asarray(result.fc_out_kw, float) / vehicle.fc_max_power_kw
     if mask is None:
         mask = np.ones(len(t), bool)
@@ -378,7 +389,7 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
 def fit_transmission_maps(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", smoothness: float = 0.003,
     min_rows: int = 40, progress: bool = False, trans_model: TransModel | None = None,
-    friction_kw_per_l: float = 0.0,
+    friction_kw_per_l: float = 0.0, tc_slip: float = 0.0,
 ) -> dict[str, tuple[float, ...]]:
     """Engine-map multipliers per transmission group, fitted on the ``fit`` half.
 
@@ -408,24 +419,68 @@ def fit_transmission_maps(
         Show a tqdm progress bar.
     trans_model : TransModel, optional
         How the transmission is modelled.
+    friction_kw_per_l : float
+        Displacement friction (:func:`friction_vehicle`) [kW/L].
+    tc_slip : float
+        Torque-converter slip (:mod:`~fastsim_panel.epa.driveline`) of the vehicles with a
+        converter [-].
 
     Returns
     -------
     dict
         group -> efficiency multipliers at :data:`MAP_KNOTS_FRAC` [-].
     """
+    return _fit_maps(vehicles, tests, smoothness, min_rows, progress, trans_model, friction_kw_per_l,
+                     (float(tc_slip),))[0][0]
+
+
+def fit_tc_slip(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", slips: Sequence[float] = DEFAULT_TC_SLIP_GRID,
+    progress: bool = False, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+) -> tuple[float, dict[str, tuple[float, ...]]]:
+    """Torque-converter slip and the transmission maps fitted together on the ``fit`` half.
+
+    For each slip of ``slips`` the maps are fitted as :func:`fit_transmission_maps` does (the
+    warm procedures' fuel with the slip of the vehicles with a converter); the slip whose
+    maps leave the smallest sum of squared relative fuel errors wins.
+
+    Returns
+    -------
+    slip : float
+        Slip at stall [-].
+    maps : dict
+        Its maps (:func:`fit_transmission_maps`).
+    """
+    fits = _fit_maps(vehicles, tests, 0.003, 40, progress, trans_model, friction_kw_per_l, tuple(slips))
+    best = int(np.argmin([cost for _maps, cost in fits]))
+    return float(slips[best]), fits[best][0]
+
+
+def _fit_maps(vehicles, tests, smoothness, min_rows, progress, trans_model, friction_kw_per_l, slips):
+    """Maps and their cost (sum of squared relative errors of the groups' fits) per slip."""
     from tqdm import tqdm
 
     from fastsim_panel.engine import simulate
+    from fastsim_panel.epa.driveline import has_torque_converter, torque_converter_fuel_kw
 
     trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
     cycles = load_procedure_cycles()
     t = tests.reset_index(drop=True)
-    feats, ys, groups = [], [], []
+    feats: list[list[np.ndarray]] = [[] for _ in slips]
+    ys, groups = [], []
     sel = np.flatnonzero(((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)).to_numpy())
+
+    def add(veh, res, mask, meas, grp, tc):
+        for j, s in enumerate(slips):
+            fuel = torque_converter_fuel_kw(res.speed_mps, res.fuel_kw, res.fc_out_kw, s if tc else 0.0)
+            feats[j].append(map_features(veh, res, mask, fuel_kw=fuel))
+        ys.append(1.0 / meas)
+        groups.append(grp)
+
     for i in tqdm(sel, desc="transmission-map fit", disable=not progress, leave=False):
         veh, row = vehicles[i], t.loc[i]
         grp = map_group(trans_model, row["trans_group"])
+        tc = has_torque_converter(row.get("trans_code", ""))
         if trans_model is not TransModel.GROUP_MAPS:
             veh = veh.replace(trans_num_gears=gear_count(row["trans_group"], row["gears"]))
         veh = friction_vehicle(veh, row["displacement_l"], friction_kw_per_l)
@@ -434,33 +489,42 @@ def fit_transmission_maps(
             win = ftp_bag_windows(res.time_s, cycles.udds_end_s)
             for col, m in (("meas_bag2", win[1]), ("meas_bag3", win[2])):
                 if math.isfinite(row[col]):
-                    feats.append(map_features(veh, res, m))
-                    ys.append(1.0 / row[col])
-                    groups.append(grp)
+                    add(veh, res, m, row[col], grp, tc)
         for col, cyc in (("meas_hwfet", cycles.hwfet), ("meas_us06", cycles.us06)):
             if math.isfinite(row[col]):
-                feats.append(map_features(veh, simulate(veh, cyc)))
-                ys.append(1.0 / row[col])
-                groups.append(grp)
-    if not feats:
+                add(veh, simulate(veh, cyc), None, row[col], grp, tc)
+    if not ys:
         raise ValueError("no conventional 'fit' vehicle with a warm measured procedure")
-    f_all, y_all, g_all = np.array(feats), np.array(ys), np.array(groups)
+    y_all, g_all = np.array(ys), np.array(groups)
     nk = len(MAP_KNOTS_FRAC)
     diff = np.diff(np.eye(nk), axis=0)
+    out = []
+    for j in range(len(slips)):
+        f_all = np.array(feats[j])
 
-    def solve(mask: np.ndarray) -> tuple[float, ...]:
-        a = f_all[mask] / y_all[mask, None]
-        n = int(mask.sum())
-        lhs = np.vstack([a, math.sqrt(smoothness * n) * diff])
-        rhs = np.r_[np.ones(n), np.zeros(nk - 1)]
-        g, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
-        if np.any(g <= 0):
-            raise ValueError(f"map fit gave non-positive fuel multipliers {g}; increase smoothness")
-        return tuple(float(v) for v in 1.0 / g)
+        def solve(mask: np.ndarray, f_all: np.ndarray = f_all) -> tuple[tuple[float, ...], float]:
+            a = f_all[mask] / y_all[mask, None]
+            n = int(mask.sum())
+            lhs = np.vstack([a, math.sqrt(smoothness * n) * diff])
+            rhs = np.r_[np.ones(n), np.zeros(nk - 1)]
+            g, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
+            if np.any(g <= 0):
+                raise ValueError(f"map fit gave non-positive fuel multipliers {g}; increase smoothness")
+            return tuple(float(v) for v in 1.0 / g), float(np.sum((a @ g - 1.0) ** 2))
 
-    pooled = solve(np.ones(len(y_all), bool))
-    return {grp: (solve(g_all == grp) if np.sum(g_all == grp) >= min_rows else pooled)
-            for grp in map_groups(trans_model)}
+        pooled = solve(np.ones(len(y_all), bool))
+        maps, cost = {}, 0.0
+        for grp in map_groups(trans_model):
+            m = g_all == grp
+            if not m.any():
+                maps[grp] = pooled[0]
+                continue
+            fit = solve(m) if m.sum() >= min_rows else pooled
+            maps[grp] = fit[0]
+            g = 1.0 / np.asarray(fit[0])
+            cost += float(np.sum((f_all[m] / y_all[m, None] @ g - 1.0) ** 2))
+        out.append((maps, cost))
+    return out
 
 
 def fit_cold_start_strength(
@@ -468,7 +532,7 @@ def fit_cold_start_strength(
     cycles: ProcedureCycles | None = None, max_vehicles: int = 150,
     trans_maps: dict[str, Sequence[float]] | None = None, progress: bool = False,
     trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
-    cold_losses: tuple[float, float] | None = None,
+    cold_losses: tuple[float, float] | None = None, tc_slip: float = 0.0,
 ) -> tuple[float, float]:
     """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
 
@@ -502,6 +566,8 @@ def fit_cold_start_strength(
     cold_losses : (float, float), optional
         ``(engine_kw_per_l, drivetrain)`` amplitudes of :class:`~fastsim_panel.epa.ftp.ColdLosses`
         run on top of eq. 20 (each vehicle with its displacement); ``None`` = none.
+    tc_slip : float
+        Torque-converter slip of the vehicles with a converter [-] (:mod:`~fastsim_panel.epa.driveline`).
 
     Returns
     -------
@@ -534,7 +600,8 @@ def fit_cold_start_strength(
             cl = (None if cold_losses is None
                   else ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(t.loc[i, "displacement_l"])))
             ftp = run_ftp75(fleet[i], cycles, thermal=True, ambient_temp_c=cell_temp_c,
-                            init_temp_c=cell_temp_c, thermal_params=p, cold_losses=cl)
+                            init_temp_c=cell_temp_c, thermal_params=p, cold_losses=cl,
+                            tc_slip=_vehicle_slip(t.loc[i], tc_slip))
             ratios.append(ftp.hot_over_cold)
         return float(np.median(ratios))
 
@@ -559,6 +626,13 @@ DEFAULT_COLD_ENGINE_KW_PER_L = 0.2419
 DEFAULT_COLD_DRIVETRAIN = 0.0888
 
 
+def _vehicle_slip(row, tc_slip: float) -> float:
+    """``tc_slip`` for a tests row whose transmission has a torque converter, else 0."""
+    from fastsim_panel.epa.driveline import has_torque_converter
+
+    return float(tc_slip) if tc_slip and has_torque_converter(row.get("trans_code", "")) else 0.0
+
+
 def cold_ftp_conditions(thermal_params=None, blower_kw: float = DEFROST_BLOWER_KW) -> dict:
     """``simulate`` conditions of the 20 degF FTP (40 CFR 86.230 / 1066.710): soak and cell at
     :data:`~fastsim_panel.epa.ftp.COLD_FTP_TEMP_C`, thermal model on (cabin heater), the
@@ -570,7 +644,7 @@ def cold_ftp_conditions(thermal_params=None, blower_kw: float = DEFROST_BLOWER_K
 def fit_cold_losses(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
     cold_start_strength: float, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
-    cycles: ProcedureCycles | None = None,
+    cycles: ProcedureCycles | None = None, tc_slip: float = 0.0,
 ) -> tuple[float, float]:
     """Cold-loss amplitudes ``(engine_kw_per_l, drivetrain)`` from the ``fit`` half's 20 degF FTPs.
 
@@ -600,7 +674,8 @@ def fit_cold_losses(
         v = extended_vehicle(vehicles[i], row["trans_group"], row["gears"], trans_maps, trans_model,
                              row["displacement_l"], friction_kw_per_l)
         p = engine_thermal_params(vehicles[i], row["displacement_l"], cold_start_strength)
-        base, eng, drv = ftp75_cold_terms(v, cycles, float(row["displacement_l"]), **cold_ftp_conditions(p))
+        base, eng, drv = ftp75_cold_terms(v, cycles, float(row["displacement_l"]),
+                                          tc_slip=_vehicle_slip(row, tc_slip), **cold_ftp_conditions(p))
         for b, c in enumerate(cols):
             meas_kwh = base.bag_dist_mi[b] / float(row[c]) * units.KWH_PER_GGE
             a_rows.append((eng[b] / meas_kwh, drv[b] / meas_kwh))
@@ -613,13 +688,15 @@ def fit_cold_model(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
     trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
     cell_temp_c: float = FTP_CELL_TEMP_C, cycles: ProcedureCycles | None = None,
-    rounds: int = 2, progress: bool = False,
+    rounds: int = 6, progress: bool = False, tc_slip: float = 0.0,
 ) -> tuple[float, tuple[float, float], float]:
     """Eq. 20 strength and cold-loss amplitudes fitted together on the ``fit`` half.
 
     Alternates :func:`fit_cold_start_strength` (22 degC bag 3 / bag 1 median, with the cold
-    losses on) and :func:`fit_cold_losses` (20 degF bags, with that strength) ``rounds``
-    times, from no cold losses.  Without 20 degF tests only the strength is fitted.
+    losses on) and :func:`fit_cold_losses` (20 degF bags, with that strength), from no cold
+    losses, until the strength moves by less than 0.01 and the amplitudes by less than 2 %
+    (at most ``rounds`` times), then refits the strength with the final amplitudes.  Without
+    20 degF tests only the strength is fitted.
 
     Returns
     -------
@@ -636,17 +713,24 @@ def fit_cold_model(
     has_cold = "meas_cold_bag1" in tests.columns and bool(
         ((tests["split"] == "fit") & np.isfinite(tests["meas_cold_bag1"].astype(float))).any())
     for r in range(max(1, int(rounds))):
-        k, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
-                                            progress=progress, trans_model=trans_model,
-                                            friction_kw_per_l=friction_kw_per_l,
-                                            cold_losses=amps if r else None)
+        k_new, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
+                                                progress=progress, trans_model=trans_model,
+                                                friction_kw_per_l=friction_kw_per_l,
+                                                cold_losses=amps if r else None, tc_slip=tc_slip)
         if not has_cold:
+            return k_new, amps, target
+        amps_new = fit_cold_losses(vehicles, tests, trans_maps, k_new, trans_model, friction_kw_per_l, cycles,
+                                   tc_slip)
+        done = (math.isfinite(k) and abs(k_new - k) < 0.01
+                and all(abs(x - y) <= 0.02 * max(abs(y), 1e-9) for x, y in zip(amps_new, amps, strict=True)))
+        k, amps = k_new, amps_new
+        if done:
             break
-        amps = fit_cold_losses(vehicles, tests, trans_maps, k, trans_model, friction_kw_per_l, cycles)
-    if has_cold:  # the strength that goes with the final amplitudes
-        k, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
-                                            progress=progress, trans_model=trans_model,
-                                            friction_kw_per_l=friction_kw_per_l, cold_losses=amps)
+    # the strength that goes with the final amplitudes
+    k, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
+                                        progress=progress, trans_model=trans_model,
+                                        friction_kw_per_l=friction_kw_per_l, cold_losses=amps,
+                                        tc_slip=tc_slip)
     return k, amps, target
 
 

@@ -225,7 +225,7 @@ class ColdLosses:
 
 
 def ftp75_cold_terms(vehicle: Vehicle, cycles: ProcedureCycles | None = None, displacement_l: float = 2.5,
-                     key_off: bool = True, **conditions):
+                     key_off: bool = True, tc_slip: float = 0.0, **conditions):
     """An FTP-75 thermal run and its cold-loss terms per bag.
 
     Returns
@@ -239,7 +239,7 @@ def ftp75_cold_terms(vehicle: Vehicle, cycles: ProcedureCycles | None = None, di
     """
     from fastsim_panel.thermal.cold_losses import cold_loss_terms
 
-    res, fuel_kw, oil_c = _ftp75_run(vehicle, cycles, key_off, **conditions)
+    res, fuel_kw, oil_c = _ftp75_run(vehicle, cycles, key_off, tc_slip, **conditions)
     cycles = load_procedure_cycles() if cycles is None else cycles
     base = ftp_from_trace(res.time_s, fuel_kw, res.dist_m, cycles.udds_end_s,
                           res.summary.get("trace_miss_mps") or 0.0)
@@ -264,23 +264,29 @@ def ftp_with_cold_losses(base: FtpResult, engine_kwh, drivetrain_kwh, losses: Co
     return FtpResult(mpgge, dist, fuel, ftp_weighted_fe(*mpgge, *dist), base.trace_miss_mps)
 
 
-def _ftp75_run(vehicle: Vehicle, cycles: ProcedureCycles | None, key_off: bool, **conditions):
-    """The kernel's FTP-75 run, its fuel power with the key-off soak [kW] and the oil
-    temperature [degC] of the thermal state that fuel belongs to (``None`` without thermal)."""
+def _ftp75_run(vehicle: Vehicle, cycles: ProcedureCycles | None, key_off: bool, tc_slip: float = 0.0,
+               **conditions):
+    """The kernel's FTP-75 run, its fuel power with the key-off soak and the torque-converter
+    slip ``tc_slip`` (:func:`~fastsim_panel.epa.driveline.torque_converter_fuel_kw`) [kW], and
+    the oil temperature [degC] of the thermal state that fuel belongs to (``None`` without thermal)."""
     from fastsim_panel.engine import simulate
+    from fastsim_panel.epa.driveline import torque_converter_fuel_kw
 
     cycles = load_procedure_cycles() if cycles is None else cycles
     res = simulate(vehicle, cycles.ftp75, **conditions)
-    if not res.temps:
-        return res, res.fuel_kw, None
-    if key_off:
-        trace = _key_off_trace(vehicle, res, cycles.udds_end_s, **conditions)
-        return res, trace.fuel_kw, np.asarray(trace.oil_temp_c, float)
-    return res, res.fuel_kw, np.asarray(res.temps["oil_temp_c"], float)
+    oil_c = None
+    fuel_kw = res.fuel_kw
+    if res.temps:
+        if key_off:
+            trace = _key_off_trace(vehicle, res, cycles.udds_end_s, **conditions)
+            fuel_kw, oil_c = trace.fuel_kw, np.asarray(trace.oil_temp_c, float)
+        else:
+            oil_c = np.asarray(res.temps["oil_temp_c"], float)
+    return res, torque_converter_fuel_kw(res.speed_mps, fuel_kw, res.fc_out_kw, tc_slip), oil_c
 
 
 def run_ftp75(vehicle: Vehicle, cycles: ProcedureCycles | None = None, key_off: bool = True,
-              cold_losses: ColdLosses | None = None, **conditions) -> FtpResult:
+              cold_losses: ColdLosses | None = None, tc_slip: float = 0.0, **conditions) -> FtpResult:
     """Simulate the FTP-75 (:func:`ftp75_cycle`) and return its bags.
 
     ``conditions`` go to :func:`fastsim_panel.engine.simulate`; for a real cold start pass
@@ -301,6 +307,11 @@ def run_ftp75(vehicle: Vehicle, cycles: ProcedureCycles | None = None, key_off: 
         Loaded cycles (:func:`load_procedure_cycles`); loaded when ``None``.
     key_off : bool
         Switch the engine off during the soak (thermal runs only).
+    cold_losses : ColdLosses, optional
+        Cold losses outside eq. 20 added to the bags (thermal runs; :func:`ftp75_cold_terms`).
+    tc_slip : float
+        Torque-converter slip fraction at stall [-]
+        (:func:`~fastsim_panel.epa.driveline.torque_converter_fuel_kw`); 0 = none.
     **conditions
         Passed to :func:`fastsim_panel.engine.simulate` (e.g. ``ambient_temp_c`` [degC]).
 
@@ -311,9 +322,10 @@ def run_ftp75(vehicle: Vehicle, cycles: ProcedureCycles | None = None, key_off: 
     """
     cycles = load_procedure_cycles() if cycles is None else cycles
     if cold_losses is not None:
-        base, eng, drv = ftp75_cold_terms(vehicle, cycles, cold_losses.displacement_l, key_off, **conditions)
+        base, eng, drv = ftp75_cold_terms(vehicle, cycles, cold_losses.displacement_l, key_off, tc_slip,
+                                          **conditions)
         return ftp_with_cold_losses(base, eng, drv, cold_losses)
-    res, fuel_kw, _ = _ftp75_run(vehicle, cycles, key_off, **conditions)
+    res, fuel_kw, _ = _ftp75_run(vehicle, cycles, key_off, tc_slip, **conditions)
     return ftp_from_trace(res.time_s, fuel_kw, res.dist_m, cycles.udds_end_s,
                           res.summary.get("trace_miss_mps") or 0.0)
 

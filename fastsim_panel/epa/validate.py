@@ -28,6 +28,7 @@ from fastsim_panel.epa.corrections import (
     DEFAULT_FRICTION_KW_PER_L,
     DEFAULT_MAPS,
     DEFAULT_SC03_AC_COP,
+    DEFAULT_TC_SLIP,
     DEFAULT_TRANS_MODEL,
     MAP_KNOTS_FRAC,
     TransModel,
@@ -36,9 +37,11 @@ from fastsim_panel.epa.corrections import (
     extended_vehicle,
     fit_cold_model,
     fit_sc03_ac_cop,
+    fit_tc_slip,
     fit_transmission_maps,
     sc03_conditions,
 )
+from fastsim_panel.epa.driveline import has_torque_converter
 from fastsim_panel.epa.ftp import (
     FTP_CELL_TEMP_C,
     ColdLosses,
@@ -120,20 +123,23 @@ _COLD_NAMES = tuple(f"cold_{n}" for n in _FTP_NAMES)
 
 def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditions: dict | None,
                          procedures: Iterable[str], cold_conditions: dict | None = None,
-                         cold_losses: ColdLosses | None = None) -> dict[str, tuple[float, float]]:
+                         cold_losses: ColdLosses | None = None, tc_slip: float = 0.0,
+                         ) -> dict[str, tuple[float, float]]:
     """Modelled mpgge and trace miss [m/s] per procedure for one vehicle.
 
     ``ftp_conditions`` for the FTP at the cell temperature; ``cold_conditions`` for the
     20 degF FTP (``None``: the model has no temperature, the cold FTP equals the FTP);
-    ``cold_losses`` added to both FTPs (:func:`~fastsim_panel.epa.ftp.run_ftp75`).
+    ``cold_losses`` added to both FTPs (:func:`~fastsim_panel.epa.ftp.run_ftp75`); ``tc_slip``
+    the torque-converter slip on every procedure (:mod:`~fastsim_panel.epa.driveline`).
     """
     from fastsim_panel.engine import simulate
+    from fastsim_panel.epa.driveline import torque_converter_fuel_kw
 
     procedures = set(procedures)
     out: dict[str, tuple[float, float]] = {}
 
     def ftp_into(prefix: str, cond: dict):
-        ftp = run_ftp75(vehicle, cycles, cold_losses=cold_losses, **cond)
+        ftp = run_ftp75(vehicle, cycles, cold_losses=cold_losses, tc_slip=tc_slip, **cond)
         for i, name in enumerate(("bag1", "bag2", "bag3")):
             out[prefix + name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
         out[prefix + "ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
@@ -149,8 +155,11 @@ def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditio
     for name in ("hwfet", "us06"):
         if name in procedures:
             r = simulate(vehicle, getattr(cycles, name))
-            mpg = r.summary.get("mpgge")
-            out[name] = (float(mpg) if mpg else math.nan, float(r.summary.get("trace_miss_mps") or 0.0))
+            mpg = float(r.summary.get("mpgge") or math.nan)
+            if tc_slip and math.isfinite(mpg):
+                f0 = float(np.sum(r.fuel_kw))
+                mpg *= f0 / float(np.sum(torque_converter_fuel_kw(r.speed_mps, r.fuel_kw, r.fc_out_kw, tc_slip)))
+            out[name] = (mpg, float(r.summary.get("trace_miss_mps") or 0.0))
     return out
 
 
@@ -167,6 +176,7 @@ def validate_fleet(
     friction_kw_per_l: float | None = None,
     sc03_ac_cop: float | None = None,
     cold_losses: tuple[float, float] | None = None,
+    tc_slip: float | None = None,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
 
@@ -205,6 +215,10 @@ def validate_fleet(
         (:class:`~fastsim_panel.epa.ftp.ColdLosses`) on both FTPs; default
         (:data:`DEFAULT_COLD_ENGINE_KW_PER_L`, :data:`DEFAULT_COLD_DRIVETRAIN`), or fitted with
         the strength (:func:`fit_cold_model`) with ``refit``.
+    tc_slip : float, optional
+        EXTENDED's torque-converter slip at stall (:mod:`~fastsim_panel.epa.driveline`) for
+        the transmissions with a converter; default :data:`DEFAULT_TC_SLIP`, or fitted with the
+        maps (:func:`fit_tc_slip`) with ``refit`` when ``trans_maps`` is not given.
 
     Returns
     -------
@@ -241,20 +255,26 @@ def validate_fleet(
     friction = DEFAULT_FRICTION_KW_PER_L if friction_kw_per_l is None else float(friction_kw_per_l)
     has_sc03 = "meas_sc03" in tests.columns and bool(np.isfinite(tests["meas_sc03"].astype(float)).any())
     if Physics.EXTENDED in physics:
+        if trans_maps is None and refit and tc_slip is None:
+            tc_slip, trans_maps = fit_tc_slip(vehicles, tests, progress=progress, trans_model=trans_model,
+                                              friction_kw_per_l=friction)
+        tc_slip = DEFAULT_TC_SLIP if tc_slip is None else float(tc_slip)
         if trans_maps is None:
             trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=trans_model,
-                                                friction_kw_per_l=friction)
+                                                friction_kw_per_l=friction, tc_slip=tc_slip)
                           if refit else dict(DEFAULT_MAPS[trans_model]))
         if cold_start_strength is None:
             if refit:
                 cold_start_strength, fit_amps, target = fit_cold_model(
-                    vehicles, tests, trans_maps, trans_model, friction, cell_temp_c, cycles, progress=progress)
+                    vehicles, tests, trans_maps, trans_model, friction, cell_temp_c, cycles, progress=progress,
+                    tc_slip=tc_slip)
                 cold_losses = fit_amps if cold_losses is None else cold_losses
                 fitted["measured_bag3_over_bag1_fit"] = target
             else:
                 cold_start_strength = DEFAULT_COLD_START_STRENGTH
         if cold_losses is None:
             cold_losses = (DEFAULT_COLD_ENGINE_KW_PER_L, DEFAULT_COLD_DRIVETRAIN)
+        fitted["tc_slip"] = tc_slip
         fitted["cold_engine_kw_per_l"] = float(cold_losses[0])
         fitted["cold_drivetrain"] = float(cold_losses[1])
         for g, m in trans_maps.items():
@@ -313,6 +333,7 @@ def validate_fleet(
             v, p = veh, None
             cop = None
             losses = None
+            slip = 0.0
             if ph is Physics.EXTENDED:
                 if trow["powertrain"] == Powertrain.CONV.value:
                     v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model,
@@ -321,13 +342,16 @@ def validate_fleet(
                 cop = sc03_ac_cop
                 if trow["powertrain"] == Powertrain.CONV.value and any(cold_losses):
                     losses = ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(trow["displacement_l"]))
+                if trow["powertrain"] == Powertrain.CONV.value and tc_slip and has_torque_converter(trow.get("trans_code")):
+                    slip = tc_slip
             cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
             cold = cold_ftp_conditions(p)
-            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold, cold_losses=losses)
+            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold, cold_losses=losses,
+                                       tc_slip=slip)
             if ph is Physics.THERMAL and i in base_results:  # warm procedures: as BASE
                 res.update({q: base_results[i][q] for q in warm})
             else:
-                res.update(_simulate_procedures(v, cycles, None, warm))
+                res.update(_simulate_procedures(v, cycles, None, warm, tc_slip=slip))
             for name in sc03:
                 r = simulate(v, cycles.sc03, **sc03_conditions(v, p, ac=name == "sc03", ac_cop=cop))
                 res[name] = (float(r.summary.get("mpgge") or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
