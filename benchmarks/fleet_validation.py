@@ -243,7 +243,11 @@ def main(argv: list[str] | None = None) -> int:
           f"(target: measured median bag 3 / bag 1 = {fitted.get('measured_bag3_over_bag1_fit', math.nan):.4f}).",
           f"* Cold losses (`epa.ColdLosses`): engine friction f = {fitted.get('cold_engine_kw_per_l', math.nan):.4f} kW of "
           f"fuel per L at idle speed, drivetrain a = {fitted.get('cold_drivetrain', math.nan):.4f} "
-          "(with the strength above, `epa.fit_cold_model`).",
+          "(with the strength above, `epa.fit_cold_model`); applied to conventional vehicles and hybrids, on the "
+          "FTPs and the SC03.",
+          f"* Torque-converter slip at stall (`epa.driveline`, codes A/SA/CVT/SCV, fitted with the maps, "
+          f"`epa.fit_tc_slip`, grid {', '.join(f'{x:g}' for x in epa.DEFAULT_TC_SLIP_GRID)}): "
+          f"s = {fitted.get('tc_slip', math.nan):g}.",
           "* Engine-map efficiency multipliers (GEARS_*: residual on top of the gear-count model) at output fractions "
           + ", ".join(f"{k:g}" for k in epa.MAP_KNOTS_FRAC) + ":"]
     for tm, (_tab, f_tm) in sorted(by_model.items()):
@@ -311,10 +315,12 @@ def main(argv: list[str] | None = None) -> int:
           "engine cruising at 5-10 % of rated power at low efficiency); the transmission-group map correction "
           "raises efficiency at 4-10 % output (as a downsped engine with more gears runs) and, for the geared "
           "groups, lowers it near idle.",
-          "* After the map correction the hot UDDS bags stay ~3-5 % under-predicted while the HWFET is centred: "
-          "a loss specific to city driving (transients, torque-converter slip, launch enrichment) that a map of "
-          "output fraction alone cannot carry, since the same output fractions occur on both cycles. A "
-          "time-proportional parasitic load per transmission group was tried offline and explained little.",
+          "* Without the cold losses the hot UDDS bags stayed ~3-5 % under-predicted while the HWFET was centred "
+          "(a city-only loss a map of output fraction cannot carry, since the same output fractions occur on both "
+          "cycles). The cold drivetrain term, still cold after the first UDDS and the key-off soak, carries most of "
+          "it; a torque-converter slip below the lock-up speed (`epa.driveline`), fitted with the maps on the warm "
+          f"procedures, came out at s = {fitted.get('tc_slip', math.nan):g}. A time-proportional parasitic load per "
+          "transmission group was tried offline and explained little.",
           "* Hybrid inputs (motor, battery) are not in the list; defaults are documented in `fastsim_panel.epa`.",
           "* US06: FASTSim's 6 s engine power ramp misses the trace by up to ~1.2 m/s in the hardest accelerations.",
           "* FTP soak: key-off. The engine kernel has no key-off (it idles through the 600 s standstill), so "

@@ -98,3 +98,22 @@ def test_cold_losses_hit_the_cold_bag_hardest_and_more_at_20_degf(conv_vehicle):
         extra[temp] = (np.array(with_l.bag_fuel_kwh) / base.bag_fuel_kwh) - 1.0
         assert extra[temp][0] > extra[temp][2] > 0.0  # bag 1 (cold start) > bag 3 (after the soak)
     assert np.all(extra[epa.COLD_FTP_TEMP_C] > extra[22.0])
+
+
+def test_cycle_mpgge_adds_the_cold_loss_fuel(conv_vehicle):
+    from fastsim_panel.cycle import load_cycle
+    from fastsim_panel.engine import simulate
+    from fastsim_panel.epa.ftp import cycle_mpgge
+
+    veh, disp = conv_vehicle
+    cyc = load_cycle("udds")
+    cond = dict(thermal=True, ambient_temp_c=epa.COLD_FTP_TEMP_C, init_temp_c=epa.COLD_FTP_TEMP_C)
+    r = simulate(veh, cyc, **cond)
+    assert cycle_mpgge(veh, cyc, None, **cond)[0] == pytest.approx(r.summary["mpgge"], rel=1e-12)
+    # independent: the terms on the kernel's trace, fuel scaled by F0 / (F0 + f E + a D)
+    eng, drv = cl.cold_loss_terms(r.speed_mps, r.dist_m, r.temps["oil_temp_c"], r.fuel_kw, r.fc_out_kw,
+                                  disp, epa.COLD_FTP_TEMP_C)
+    f0 = r.fuel_kw.sum()
+    want = r.summary["mpgge"] * f0 / (f0 + (0.5 * eng + 0.2 * drv).sum())
+    got = cycle_mpgge(veh, cyc, epa.ColdLosses(0.5, 0.2, disp), **cond)[0]
+    assert got == pytest.approx(want, rel=1e-12) and got < r.summary["mpgge"]

@@ -242,7 +242,7 @@ DEFAULT_TRANS_MODEL = TransModel.GROUP_MAPS
 #: Eq. 20 cold-penalty strength fitted with the default transmission model, the key-off soak,
 #: the displacement friction and the cold losses (:func:`fit_cold_model`), on the family-split
 #: fit half (0.5116 without the cold losses, which carry part of the 22 degC cold start).
-DEFAULT_COLD_START_STRENGTH = 0.3474
+DEFAULT_COLD_START_STRENGTH = 0.2454
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
@@ -621,9 +621,12 @@ def fit_cold_start_strength(
 DEFROST_BLOWER_KW = 0.3
 #: EXTENDED's cold-loss amplitudes (:class:`~fastsim_panel.epa.ftp.ColdLosses`: oil-viscosity
 #: engine friction [kW of fuel per L at idle speed], cold drivetrain / tyres [-]), fitted with
-#: :func:`fit_cold_model` on the ``fit`` half (python benchmarks/fleet_validation.py).
-DEFAULT_COLD_ENGINE_KW_PER_L = 0.2419
-DEFAULT_COLD_DRIVETRAIN = 0.0888
+#: :func:`fit_cold_model` on the ``fit`` half (python benchmarks/fleet_validation.py).  With the
+#: sump oil lagging 900 s the non-negative fit puts the whole cold loss on the drivetrain term
+#: (engine friction 0): on these tests the two terms decay nearly alike and their split is not
+#: well determined (docs/fleet_research.md, section 6).
+DEFAULT_COLD_ENGINE_KW_PER_L = 0.0
+DEFAULT_COLD_DRIVETRAIN = 0.3184
 
 
 def _vehicle_slip(row, tc_slip: float) -> float:
@@ -771,12 +774,13 @@ def sc03_conditions(vehicle: Vehicle, thermal_params=None, ac: bool = True, ac_c
 def fit_sc03_ac_cop(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
     cold_start_strength: float, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
-    cycles: ProcedureCycles | None = None,
+    cycles: ProcedureCycles | None = None, cold_losses: tuple[float, float] | None = None,
 ) -> float:
     """Fleet-wide AC COP that zeroes the median SC03 fuel-consumption error of the
     conventional ``fit`` vehicles run as EXTENDED physics runs them (bisection on
-    ``log COP`` in [0.5, 6]; a larger COP means less AC fuel)."""
-    from fastsim_panel.engine import simulate
+    ``log COP`` in [0.5, 6]; a larger COP means less AC fuel), with the cold losses
+    ``(engine_kw_per_l, drivetrain)`` of :class:`~fastsim_panel.epa.ftp.ColdLosses` when given."""
+    from fastsim_panel.epa.ftp import cycle_mpgge
 
     cycles = load_procedure_cycles() if cycles is None else cycles
     trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
@@ -792,13 +796,15 @@ def fit_sc03_ac_cop(
         row = t.loc[i]
         v = extended_vehicle(vehicles[i], row["trans_group"], row["gears"], trans_maps, trans_model,
                              row["displacement_l"], friction_kw_per_l)
+        cl = (None if cold_losses is None or not any(cold_losses)
+              else ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(row["displacement_l"])))
         runs.append((v, engine_thermal_params(vehicles[i], row["displacement_l"], cold_start_strength),
-                     float(row["meas_sc03"])))
+                     float(row["meas_sc03"]), cl))
 
     def median_error(cop: float) -> float:
         errs = []
-        for v, p, meas in runs:
-            mpg = simulate(v, cycles.sc03, **sc03_conditions(v, p, ac=True, ac_cop=cop)).summary.get("mpgge")
+        for v, p, meas, cl in runs:
+            mpg, _miss = cycle_mpgge(v, cycles.sc03, cl, **sc03_conditions(v, p, ac=True, ac_cop=cop))
             errs.append(100.0 * (meas / mpg - 1.0) if mpg else math.nan)
         return float(np.nanmedian(errs))
 

@@ -264,6 +264,31 @@ def ftp_with_cold_losses(base: FtpResult, engine_kwh, drivetrain_kwh, losses: Co
     return FtpResult(mpgge, dist, fuel, ftp_weighted_fe(*mpgge, *dist), base.trace_miss_mps)
 
 
+def cycle_mpgge(vehicle: Vehicle, cycle: "Cycle", cold_losses: ColdLosses | None = None,
+                **conditions) -> tuple[float, float]:
+    """Fuel economy [mpgge] and trace miss [m/s] of one run with the cold losses added.
+
+    Without the thermal model or ``cold_losses`` this is the run's ``mpgge``; else its fuel
+    plus ``f E + a D`` (:func:`~fastsim_panel.thermal.cold_losses.cold_loss_terms`, drivetrain
+    soaked at ``init_temp_c``, or the ambient).
+    """
+    from fastsim_panel.engine import simulate
+    from fastsim_panel.thermal.cold_losses import cold_loss_terms
+
+    r = simulate(vehicle, cycle, **conditions)
+    mpg = float(r.summary.get("mpgge") or math.nan)
+    miss = float(r.summary.get("trace_miss_mps") or 0.0)
+    if cold_losses is None or not r.temps or not math.isfinite(mpg):
+        return mpg, miss
+    soak_c = conditions.get("init_temp_c")
+    soak_c = float(conditions.get("ambient_temp_c", FTP_CELL_TEMP_C) if soak_c is None else soak_c)
+    eng, drv = cold_loss_terms(r.speed_mps, r.dist_m, r.temps["oil_temp_c"], r.fuel_kw, r.fc_out_kw,
+                               cold_losses.displacement_l, soak_c)
+    f0 = float(np.sum(r.fuel_kw))
+    extra = float(np.sum(cold_losses.engine_kw_per_l * eng + cold_losses.drivetrain * drv))
+    return (mpg * f0 / (f0 + extra) if f0 > 0 else mpg), miss
+
+
 def _ftp75_run(vehicle: Vehicle, cycles: ProcedureCycles | None, key_off: bool, tc_slip: float = 0.0,
                **conditions):
     """The kernel's FTP-75 run, its fuel power with the key-off soak and the torque-converter

@@ -46,6 +46,7 @@ from fastsim_panel.epa.ftp import (
     FTP_CELL_TEMP_C,
     ColdLosses,
     ProcedureCycles,
+    cycle_mpgge,
     load_procedure_cycles,
     run_ftp75,
 )
@@ -285,7 +286,7 @@ def validate_fleet(
             conv_fit_sc03 = has_sc03 and bool(((tests["split"] == "fit") & (tests["powertrain"] == Powertrain.CONV.value)
                                                & np.isfinite(tests["meas_sc03"].astype(float))).any())
             sc03_ac_cop = (fit_sc03_ac_cop(vehicles, tests, trans_maps, cold_start_strength, trans_model,
-                                           friction, cycles)
+                                           friction, cycles, cold_losses=cold_losses)
                            if refit and conv_fit_sc03 else DEFAULT_SC03_AC_COP)
         fitted["sc03_ac_cop"] = float(sc03_ac_cop)
 
@@ -340,7 +341,7 @@ def validate_fleet(
                                          trow["displacement_l"], friction)
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
                 cop = sc03_ac_cop
-                if trow["powertrain"] == Powertrain.CONV.value and any(cold_losses):
+                if any(cold_losses):  # conventional and hybrid: an engine and a drivetrain
                     losses = ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(trow["displacement_l"]))
                 if trow["powertrain"] == Powertrain.CONV.value and tc_slip and has_torque_converter(trow.get("trans_code")):
                     slip = tc_slip
@@ -353,8 +354,7 @@ def validate_fleet(
             else:
                 res.update(_simulate_procedures(v, cycles, None, warm, tc_slip=slip))
             for name in sc03:
-                r = simulate(v, cycles.sc03, **sc03_conditions(v, p, ac=name == "sc03", ac_cop=cop))
-                res[name] = (float(r.summary.get("mpgge") or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
+                res[name] = cycle_mpgge(v, cycles.sc03, losses, **sc03_conditions(v, p, ac=name == "sc03", ac_cop=cop))
             add(trow, ph, res)
             bar.update(1)
         bar.close()

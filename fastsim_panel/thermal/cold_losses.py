@@ -47,8 +47,11 @@ FRICTION_VISCOSITY_EXPONENT = 0.24
 ENGINE_SPEED_REF_MPS = 10.0
 #: Time constant of the oil sump behind the engine lump [s]: the warm-up model's single lump
 #: follows the coolant and metal, the sump oil warms more slowly (it reaches its working
-#: temperature some 10-20 minutes after a cold start, the coolant in 5-8).
-OIL_LAG_S = 300.0
+#: temperature some 10-20 minutes after a cold start, the coolant in 5-8).  Chosen with
+#: :data:`DRIVETRAIN_WARM_DIST_M` on the ``fit`` half of the EPA 2022 list among 0 / 300 / 900 s
+#: and 5 / 10 / 20 km (best mean of the FTP and 20 degF FTP shares within 5 %, amplitudes
+#: refitted for each; docs/fleet_research.md).
+OIL_LAG_S = 900.0
 #: Warm temperature of transmission / axle oil and tyres on a dynamometer drive [degC].
 DRIVETRAIN_WARM_TEMP_C = 60.0
 #: Distance over which the drivetrain closes 1 - 1/e of its gap to the warm temperature [m]
