@@ -740,7 +740,7 @@ def fit_cold_model(
 #: AC coefficient of performance of EXTENDED physics on the SC03 (:func:`fit_sc03_ac_cop` on the
 #: ``fit`` half's conventional SC03 tests of the bundled 2022 list, python
 #: benchmarks/fleet_validation.py).  The thermal sets' default is 2.0.
-DEFAULT_SC03_AC_COP = 2.694
+DEFAULT_SC03_AC_COP = 3.146
 
 
 def sc03_conditions(vehicle: Vehicle, thermal_params=None, ac: bool = True, ac_cop: float | None = None) -> dict:
