@@ -1,0 +1,39 @@
+"""Regression floors of the fleet validation (bundled EPA 2022 list, shipped EXTENDED defaults).
+
+The floors are the shares of ``benchmarks/fleet_validation.md`` (python
+benchmarks/fleet_validation.py, which refits on the fit half and ships the refit as the
+defaults, so a run with the defaults reproduces them); they only ever rise.  0.05 points of
+slack: floating-point noise only (one vehicle of 307 is 0.33 points).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fastsim_panel import epa
+
+pytestmark = pytest.mark.slow
+
+#: (split, procedure) -> share within 5 % [%], conventional, EXTENDED physics.
+FLOORS = {
+    ("holdout", "ftp"): 48.2, ("fit", "ftp"): 53.0,
+    ("holdout", "hwfet"): 63.1, ("fit", "hwfet"): 66.3,
+    ("holdout", "cold_ftp"): 32.1, ("fit", "cold_ftp"): 51.2,
+}
+
+
+@pytest.fixture(scope="module")
+def summary():
+    fleet = epa.build_fleet(epa.read_test_cars(None), sc03=False, electric=False)
+    t = fleet.tests.reset_index(drop=True)
+    sel = np.flatnonzero((t["powertrain"] == "Conv").to_numpy())
+    tests = t.loc[sel].drop(columns=["meas_us06", "meas_sc03"], errors="ignore")
+    rows, _ = epa.validate_fleet([fleet.vehicles[i] for i in sel], tests,
+                                 physics=(epa.Physics.EXTENDED,), progress=False)
+    return epa.summarize(rows, by=("split", "procedure")).set_index(["split", "procedure"])
+
+
+@pytest.mark.parametrize("key", sorted(FLOORS))
+def test_extended_share_within_5_pct_does_not_fall(summary, key):
+    assert summary.loc[key, "within_5_pct"] >= FLOORS[key] - 0.05
