@@ -7,7 +7,11 @@
   (:func:`extended_vehicle`).
 * Cold start: :func:`engine_thermal_params` resizes the bundled thermal set to the
   engine's displacement and scales its eq. 20 cold penalty by a fleet-fitted strength
-  (:func:`fit_cold_start_strength`).
+  (:func:`fit_cold_start_strength`); on top, the oil-viscosity engine friction and the cold
+  drivetrain of :mod:`fastsim_panel.thermal.cold_losses` (:class:`~fastsim_panel.epa.ftp.ColdLosses`),
+  whose two amplitudes are fitted with the strength on the ``fit`` half's 22 degC and
+  20 degF FTPs (:func:`fit_cold_model`); the 20 degF FTP runs with the defroster blower on
+  (:func:`cold_ftp_conditions`).
 
 The shipped fitted values (:data:`DEFAULT_MAPS`, :data:`DEFAULT_COLD_START_STRENGTH`) come
 from ``benchmarks/fleet_validation.py``.
@@ -28,8 +32,11 @@ import numpy as np
 
 from fastsim_panel import units
 from fastsim_panel.epa.ftp import (
+    COLD_FTP_TEMP_C,
     FTP_CELL_TEMP_C,
+    ColdLosses,
     ProcedureCycles,
+    ftp75_cold_terms,
     ftp_bag_windows,
     load_procedure_cycles,
     run_ftp75,
@@ -187,6 +194,13 @@ def extended_vehicle(vehicle: Vehicle, trans_group_name: str, gears: float,
     return transmission_map(v, maps[grp]) if grp in maps else v
 
 
+#: Slips tried by :func:`fit_tc_slip` [-].
+DEFAULT_TC_SLIP_GRID = (0.0, 0.03, 0.06, 0.09, 0.12, 0.15, 0.2, 0.25)
+#: EXTENDED's torque-converter slip at stall (:mod:`~fastsim_panel.epa.driveline`), fitted with
+#: the maps on the ``fit`` half (:func:`fit_tc_slip`).
+DEFAULT_TC_SLIP = 0.0
+
+
 #: EXTENDED's fitted values, from ``python benchmarks/fleet_validation.py`` on the ``fit`` half
 #: of the bundled 2022 list (conventional vehicles; see benchmarks/fleet_validation.md): the
 #: engine-map multipliers per transmission group at :data:`MAP_KNOTS_FRAC`
@@ -225,10 +239,10 @@ DEFAULT_MAPS = {TransModel.GROUP_MAPS: DEFAULT_TRANS_MAPS, TransModel.GEARS_POOL
 #: monotone in the gear count.  GEARS_GROUP ties GROUP_MAPS (FTP equal; HWFET within 5 % +0.5,
 #: within 10 % -0.3 points, i.e. one or two vehicles), so the existing approach stays the default.
 DEFAULT_TRANS_MODEL = TransModel.GROUP_MAPS
-#: Eq. 20 cold-penalty strength fitted with the default transmission model, the key-off soak and
-#: the displacement friction, on the family-split fit half (GEARS_GROUP: the same; GEARS_POOLED:
-#: 0.5060, within the fit's 0.006 resolution).
-DEFAULT_COLD_START_STRENGTH = 0.5116
+#: Eq. 20 cold-penalty strength fitted with the default transmission model, the key-off soak,
+#: the displacement friction and the cold losses (:func:`fit_cold_model`), on the family-split
+#: fit half (0.5116 without the cold losses, which carry part of the 22 degC cold start).
+DEFAULT_COLD_START_STRENGTH = 0.2454
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
@@ -335,7 +349,8 @@ def transmission_map(vehicle: Vehicle, multipliers: float | Sequence[float]) -> 
                            fc_power_out_frac=tuple(float(f) for f in frac))
 
 
-def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np.ndarray:
+def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None,
+                 fuel_kw: np.ndarray | None = None) -> np.ndarray:
     """Fuel per mile [gge/mi] of a run split onto the map-correction knots.
 
     With the map corrected by ``m(x)``, the fuel of each step becomes ``fuel_t / m(x_t)``;
@@ -351,6 +366,8 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
         The run (``time_s`` [s], ``dist_m`` [m], ``fuel_kw`` [kW], ``fc_out_kw`` [kW]).
     mask : ndarray of bool, optional
         Steps to count (a bag); default all.
+    fuel_kw : ndarray, optional
+        Fuel power per step [kW] instead of ``result.fuel_kw`` (e.g. with the converter slip).
 
     Returns
     -------
@@ -360,7 +377,8 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
     t = np.asarray(result.time_s, float)
     dt = np.diff(t, prepend=t[0])
     step_m = np.diff(np.asarray(result.dist_m, float), prepend=0.0)
-    fuel_gge = np.asarray(result.fuel_kw, float) * dt / units.S_PER_H / units.KWH_PER_GGE
+    fuel = result.fuel_kw if fuel_kw is None else fuel_kw
+    fuel_gge = np.asarray(fuel, float) * dt / units.S_PER_H / units.KWH_PER_GGE
     x = np.asarray(result.fc_out_kw, float) / vehicle.fc_max_power_kw
     if mask is None:
         mask = np.ones(len(t), bool)
@@ -371,7 +389,7 @@ def map_features(vehicle: Vehicle, result, mask: np.ndarray | None = None) -> np
 def fit_transmission_maps(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", smoothness: float = 0.003,
     min_rows: int = 40, progress: bool = False, trans_model: TransModel | None = None,
-    friction_kw_per_l: float = 0.0,
+    friction_kw_per_l: float = 0.0, tc_slip: float = 0.0,
 ) -> dict[str, tuple[float, ...]]:
     """Engine-map multipliers per transmission group, fitted on the ``fit`` half.
 
@@ -401,24 +419,68 @@ def fit_transmission_maps(
         Show a tqdm progress bar.
     trans_model : TransModel, optional
         How the transmission is modelled.
+    friction_kw_per_l : float
+        Displacement friction (:func:`friction_vehicle`) [kW/L].
+    tc_slip : float
+        Torque-converter slip (:mod:`~fastsim_panel.epa.driveline`) of the vehicles with a
+        converter [-].
 
     Returns
     -------
     dict
         group -> efficiency multipliers at :data:`MAP_KNOTS_FRAC` [-].
     """
+    return _fit_maps(vehicles, tests, smoothness, min_rows, progress, trans_model, friction_kw_per_l,
+                     (float(tc_slip),))[0][0]
+
+
+def fit_tc_slip(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", slips: Sequence[float] = DEFAULT_TC_SLIP_GRID,
+    progress: bool = False, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+) -> tuple[float, dict[str, tuple[float, ...]]]:
+    """Torque-converter slip and the transmission maps fitted together on the ``fit`` half.
+
+    For each slip of ``slips`` the maps are fitted as :func:`fit_transmission_maps` does (the
+    warm procedures' fuel with the slip of the vehicles with a converter); the slip whose
+    maps leave the smallest sum of squared relative fuel errors wins.
+
+    Returns
+    -------
+    slip : float
+        Slip at stall [-].
+    maps : dict
+        Its maps (:func:`fit_transmission_maps`).
+    """
+    fits = _fit_maps(vehicles, tests, 0.003, 40, progress, trans_model, friction_kw_per_l, tuple(slips))
+    best = int(np.argmin([cost for _maps, cost in fits]))
+    return float(slips[best]), fits[best][0]
+
+
+def _fit_maps(vehicles, tests, smoothness, min_rows, progress, trans_model, friction_kw_per_l, slips):
+    """Maps and their cost (sum of squared relative errors of the groups' fits) per slip."""
     from tqdm import tqdm
 
     from fastsim_panel.engine import simulate
+    from fastsim_panel.epa.driveline import has_torque_converter, torque_converter_fuel_kw
 
     trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
     cycles = load_procedure_cycles()
     t = tests.reset_index(drop=True)
-    feats, ys, groups = [], [], []
+    feats: list[list[np.ndarray]] = [[] for _ in slips]
+    ys, groups = [], []
     sel = np.flatnonzero(((t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)).to_numpy())
+
+    def add(veh, res, mask, meas, grp, tc):
+        for j, s in enumerate(slips):
+            fuel = torque_converter_fuel_kw(res.speed_mps, res.fuel_kw, res.fc_out_kw, s if tc else 0.0)
+            feats[j].append(map_features(veh, res, mask, fuel_kw=fuel))
+        ys.append(1.0 / meas)
+        groups.append(grp)
+
     for i in tqdm(sel, desc="transmission-map fit", disable=not progress, leave=False):
         veh, row = vehicles[i], t.loc[i]
         grp = map_group(trans_model, row["trans_group"])
+        tc = has_torque_converter(row.get("trans_code", ""))
         if trans_model is not TransModel.GROUP_MAPS:
             veh = veh.replace(trans_num_gears=gear_count(row["trans_group"], row["gears"]))
         veh = friction_vehicle(veh, row["displacement_l"], friction_kw_per_l)
@@ -427,33 +489,42 @@ def fit_transmission_maps(
             win = ftp_bag_windows(res.time_s, cycles.udds_end_s)
             for col, m in (("meas_bag2", win[1]), ("meas_bag3", win[2])):
                 if math.isfinite(row[col]):
-                    feats.append(map_features(veh, res, m))
-                    ys.append(1.0 / row[col])
-                    groups.append(grp)
+                    add(veh, res, m, row[col], grp, tc)
         for col, cyc in (("meas_hwfet", cycles.hwfet), ("meas_us06", cycles.us06)):
             if math.isfinite(row[col]):
-                feats.append(map_features(veh, simulate(veh, cyc)))
-                ys.append(1.0 / row[col])
-                groups.append(grp)
-    if not feats:
+                add(veh, simulate(veh, cyc), None, row[col], grp, tc)
+    if not ys:
         raise ValueError("no conventional 'fit' vehicle with a warm measured procedure")
-    f_all, y_all, g_all = np.array(feats), np.array(ys), np.array(groups)
+    y_all, g_all = np.array(ys), np.array(groups)
     nk = len(MAP_KNOTS_FRAC)
     diff = np.diff(np.eye(nk), axis=0)
+    out = []
+    for j in range(len(slips)):
+        f_all = np.array(feats[j])
 
-    def solve(mask: np.ndarray) -> tuple[float, ...]:
-        a = f_all[mask] / y_all[mask, None]
-        n = int(mask.sum())
-        lhs = np.vstack([a, math.sqrt(smoothness * n) * diff])
-        rhs = np.r_[np.ones(n), np.zeros(nk - 1)]
-        g, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
-        if np.any(g <= 0):
-            raise ValueError(f"map fit gave non-positive fuel multipliers {g}; increase smoothness")
-        return tuple(float(v) for v in 1.0 / g)
+        def solve(mask: np.ndarray, f_all: np.ndarray = f_all) -> tuple[tuple[float, ...], float]:
+            a = f_all[mask] / y_all[mask, None]
+            n = int(mask.sum())
+            lhs = np.vstack([a, math.sqrt(smoothness * n) * diff])
+            rhs = np.r_[np.ones(n), np.zeros(nk - 1)]
+            g, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
+            if np.any(g <= 0):
+                raise ValueError(f"map fit gave non-positive fuel multipliers {g}; increase smoothness")
+            return tuple(float(v) for v in 1.0 / g), float(np.sum((a @ g - 1.0) ** 2))
 
-    pooled = solve(np.ones(len(y_all), bool))
-    return {grp: (solve(g_all == grp) if np.sum(g_all == grp) >= min_rows else pooled)
-            for grp in map_groups(trans_model)}
+        pooled = solve(np.ones(len(y_all), bool))
+        maps, cost = {}, 0.0
+        for grp in map_groups(trans_model):
+            m = g_all == grp
+            if not m.any():
+                maps[grp] = pooled[0]
+                continue
+            fit = solve(m) if m.sum() >= min_rows else pooled
+            maps[grp] = fit[0]
+            g = 1.0 / np.asarray(fit[0])
+            cost += float(np.sum((f_all[m] / y_all[m, None] @ g - 1.0) ** 2))
+        out.append((maps, cost))
+    return out
 
 
 def fit_cold_start_strength(
@@ -461,6 +532,7 @@ def fit_cold_start_strength(
     cycles: ProcedureCycles | None = None, max_vehicles: int = 150,
     trans_maps: dict[str, Sequence[float]] | None = None, progress: bool = False,
     trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+    cold_losses: tuple[float, float] | None = None, tc_slip: float = 0.0,
 ) -> tuple[float, float]:
     """Fleet-wide eq. 20 penalty strength ``k`` from the ``fit`` half's bag 3 / bag 1 ratio.
 
@@ -489,6 +561,13 @@ def fit_cold_start_strength(
         Show tqdm progress bars.
     trans_model : TransModel, optional
         How the transmission is modelled.
+    friction_kw_per_l : float
+        Displacement friction of :func:`friction_vehicle` [kW/L].
+    cold_losses : (float, float), optional
+        ``(engine_kw_per_l, drivetrain)`` amplitudes of :class:`~fastsim_panel.epa.ftp.ColdLosses`
+        run on top of eq. 20 (each vehicle with its displacement); ``None`` = none.
+    tc_slip : float
+        Torque-converter slip of the vehicles with a converter [-] (:mod:`~fastsim_panel.epa.driveline`).
 
     Returns
     -------
@@ -518,8 +597,11 @@ def fit_cold_start_strength(
         ratios = []
         for i in tqdm(idx, desc=f"cold-start fit k={k:.3f}", disable=not progress, leave=False):
             p = engine_thermal_params(vehicles[i], t.loc[i, "displacement_l"], k)
+            cl = (None if cold_losses is None
+                  else ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(t.loc[i, "displacement_l"])))
             ftp = run_ftp75(fleet[i], cycles, thermal=True, ambient_temp_c=cell_temp_c,
-                            init_temp_c=cell_temp_c, thermal_params=p)
+                            init_temp_c=cell_temp_c, thermal_params=p, cold_losses=cl,
+                            tc_slip=_vehicle_slip(t.loc[i], tc_slip))
             ratios.append(ftp.hot_over_cold)
         return float(np.median(ratios))
 
@@ -533,10 +615,132 @@ def fit_cold_start_strength(
     return 0.5 * (lo + hi), target
 
 
+#: Heater blower in defrost mode during the 20 degF FTP [kW, electrical, through the
+#: alternator]: 40 CFR 1066.710 runs the test with the heater and defroster on; a blower
+#: at its high setting draws ~20 A at 14 V (~0.3 kW).  Applied to every thermal variant.
+DEFROST_BLOWER_KW = 0.3
+#: EXTENDED's cold-loss amplitudes (:class:`~fastsim_panel.epa.ftp.ColdLosses`: oil-viscosity
+#: engine friction [kW of fuel per L at idle speed], cold drivetrain / tyres [-]), fitted with
+#: :func:`fit_cold_model` on the ``fit`` half (python benchmarks/fleet_validation.py).  With the
+#: sump oil lagging 900 s the non-negative fit puts the whole cold loss on the drivetrain term
+#: (engine friction 0): on these tests the two terms decay nearly alike and their split is not
+#: well determined (docs/fleet_research.md, section 6).
+DEFAULT_COLD_ENGINE_KW_PER_L = 0.0
+DEFAULT_COLD_DRIVETRAIN = 0.3184
+
+
+def _vehicle_slip(row, tc_slip: float) -> float:
+    """``tc_slip`` for a tests row whose transmission has a torque converter, else 0."""
+    from fastsim_panel.epa.driveline import has_torque_converter
+
+    return float(tc_slip) if tc_slip and has_torque_converter(row.get("trans_code", "")) else 0.0
+
+
+def cold_ftp_conditions(thermal_params=None, blower_kw: float = DEFROST_BLOWER_KW) -> dict:
+    """``simulate`` conditions of the 20 degF FTP (40 CFR 86.230 / 1066.710): soak and cell at
+    :data:`~fastsim_panel.epa.ftp.COLD_FTP_TEMP_C`, thermal model on (cabin heater), the
+    defroster blower's electrical load ``blower_kw`` [kW]."""
+    return dict(thermal=True, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C,
+                thermal_params=thermal_params, aux_kw=float(blower_kw))
+
+
+def fit_cold_losses(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
+    cold_start_strength: float, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+    cycles: ProcedureCycles | None = None, tc_slip: float = 0.0,
+) -> tuple[float, float]:
+    """Cold-loss amplitudes ``(engine_kw_per_l, drivetrain)`` from the ``fit`` half's 20 degF FTPs.
+
+    Every conventional ``fit`` vehicle with measured 20 degF bags is run as EXTENDED runs it
+    (:func:`cold_ftp_conditions`, eq. 20 strength ``cold_start_strength``); its bag fuel is
+    ``F + f E + a D`` (:func:`~fastsim_panel.epa.ftp.ftp75_cold_terms`), linear in the
+    amplitudes, so ``(f, a) >= 0`` minimise the squared relative bag fuel error
+    ``sum ((F + f E + a D) / M - 1)^2`` (non-negative least squares, bags 1-3 alike).
+    """
+    from scipy.optimize import nnls
+
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
+    t = tests.reset_index(drop=True)
+    cols = ("meas_cold_bag1", "meas_cold_bag2", "meas_cold_bag3")
+    if not set(cols) <= set(t.columns):
+        raise ValueError("no 20 degF FTP bags in the tests")
+    ok = (t["split"] == "fit") & (t["powertrain"] == Powertrain.CONV.value)
+    for c in cols:
+        ok &= np.isfinite(t[c].astype(float))
+    idx = np.flatnonzero(ok.to_numpy())
+    if len(idx) == 0:
+        raise ValueError("no conventional 'fit' vehicle with measured 20 degF bags")
+    a_rows, b_rows = [], []
+    for i in idx:
+        row = t.loc[i]
+        v = extended_vehicle(vehicles[i], row["trans_group"], row["gears"], trans_maps, trans_model,
+                             row["displacement_l"], friction_kw_per_l)
+        p = engine_thermal_params(vehicles[i], row["displacement_l"], cold_start_strength)
+        base, eng, drv = ftp75_cold_terms(v, cycles, float(row["displacement_l"]),
+                                          tc_slip=_vehicle_slip(row, tc_slip), **cold_ftp_conditions(p))
+        for b, c in enumerate(cols):
+            meas_kwh = base.bag_dist_mi[b] / float(row[c]) * units.KWH_PER_GGE
+            a_rows.append((eng[b] / meas_kwh, drv[b] / meas_kwh))
+            b_rows.append(1.0 - base.bag_fuel_kwh[b] / meas_kwh)
+    x, _ = nnls(np.array(a_rows), np.array(b_rows))
+    return float(x[0]), float(x[1])
+
+
+def fit_cold_model(
+    vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
+    trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
+    cell_temp_c: float = FTP_CELL_TEMP_C, cycles: ProcedureCycles | None = None,
+    rounds: int = 6, progress: bool = False, tc_slip: float = 0.0,
+) -> tuple[float, tuple[float, float], float]:
+    """Eq. 20 strength and cold-loss amplitudes fitted together on the ``fit`` half.
+
+    Alternates :func:`fit_cold_start_strength` (22 degC bag 3 / bag 1 median, with the cold
+    losses on) and :func:`fit_cold_losses` (20 degF bags, with that strength), from no cold
+    losses, until the strength moves by less than 0.01 and the amplitudes by less than 2 %
+    (at most ``rounds`` times), then refits the strength with the final amplitudes.  Without
+    20 degF tests only the strength is fitted.
+
+    Returns
+    -------
+    k : float
+        Eq. 20 strength [-].
+    amplitudes : (float, float)
+        ``(engine_kw_per_l, drivetrain)``.
+    measured_median : float
+        Measured median bag 3 / bag 1 ratio of the strength fit [-].
+    """
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    amps: tuple[float, float] = (0.0, 0.0)
+    k = target = math.nan
+    has_cold = "meas_cold_bag1" in tests.columns and bool(
+        ((tests["split"] == "fit") & np.isfinite(tests["meas_cold_bag1"].astype(float))).any())
+    for r in range(max(1, int(rounds))):
+        k_new, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
+                                                progress=progress, trans_model=trans_model,
+                                                friction_kw_per_l=friction_kw_per_l,
+                                                cold_losses=amps if r else None, tc_slip=tc_slip)
+        if not has_cold:
+            return k_new, amps, target
+        amps_new = fit_cold_losses(vehicles, tests, trans_maps, k_new, trans_model, friction_kw_per_l, cycles,
+                                   tc_slip)
+        done = (math.isfinite(k) and abs(k_new - k) < 0.01
+                and all(abs(x - y) <= 0.02 * max(abs(y), 1e-9) for x, y in zip(amps_new, amps, strict=True)))
+        k, amps = k_new, amps_new
+        if done:
+            break
+    # the strength that goes with the final amplitudes
+    k, target = fit_cold_start_strength(vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps,
+                                        progress=progress, trans_model=trans_model,
+                                        friction_kw_per_l=friction_kw_per_l, cold_losses=amps,
+                                        tc_slip=tc_slip)
+    return k, amps, target
+
+
 #: AC coefficient of performance of EXTENDED physics on the SC03 (:func:`fit_sc03_ac_cop` on the
 #: ``fit`` half's conventional SC03 tests of the bundled 2022 list, python
 #: benchmarks/fleet_validation.py).  The thermal sets' default is 2.0.
-DEFAULT_SC03_AC_COP = 2.694
+DEFAULT_SC03_AC_COP = 3.146
 
 
 def sc03_conditions(vehicle: Vehicle, thermal_params=None, ac: bool = True, ac_cop: float | None = None) -> dict:
@@ -570,12 +774,13 @@ def sc03_conditions(vehicle: Vehicle, thermal_params=None, ac: bool = True, ac_c
 def fit_sc03_ac_cop(
     vehicles: Sequence[Vehicle], tests: "pd.DataFrame", trans_maps: dict[str, Sequence[float]],
     cold_start_strength: float, trans_model: TransModel | None = None, friction_kw_per_l: float = 0.0,
-    cycles: ProcedureCycles | None = None,
+    cycles: ProcedureCycles | None = None, cold_losses: tuple[float, float] | None = None,
 ) -> float:
     """Fleet-wide AC COP that zeroes the median SC03 fuel-consumption error of the
     conventional ``fit`` vehicles run as EXTENDED physics runs them (bisection on
-    ``log COP`` in [0.5, 6]; a larger COP means less AC fuel)."""
-    from fastsim_panel.engine import simulate
+    ``log COP`` in [0.5, 6]; a larger COP means less AC fuel), with the cold losses
+    ``(engine_kw_per_l, drivetrain)`` of :class:`~fastsim_panel.epa.ftp.ColdLosses` when given."""
+    from fastsim_panel.epa.ftp import cycle_mpgge
 
     cycles = load_procedure_cycles() if cycles is None else cycles
     trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
@@ -591,13 +796,15 @@ def fit_sc03_ac_cop(
         row = t.loc[i]
         v = extended_vehicle(vehicles[i], row["trans_group"], row["gears"], trans_maps, trans_model,
                              row["displacement_l"], friction_kw_per_l)
+        cl = (None if cold_losses is None or not any(cold_losses)
+              else ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(row["displacement_l"])))
         runs.append((v, engine_thermal_params(vehicles[i], row["displacement_l"], cold_start_strength),
-                     float(row["meas_sc03"])))
+                     float(row["meas_sc03"]), cl))
 
     def median_error(cop: float) -> float:
         errs = []
-        for v, p, meas in runs:
-            mpg = simulate(v, cycles.sc03, **sc03_conditions(v, p, ac=True, ac_cop=cop)).summary.get("mpgge")
+        for v, p, meas, cl in runs:
+            mpg, _miss = cycle_mpgge(v, cycles.sc03, cl, **sc03_conditions(v, p, ac=True, ac_cop=cop))
             errs.append(100.0 * (meas / mpg - 1.0) if mpg else math.nan)
         return float(np.nanmedian(errs))
 

@@ -22,24 +22,31 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 import numpy as np
 
 from fastsim_panel.epa.corrections import (
+    DEFAULT_COLD_DRIVETRAIN,
+    DEFAULT_COLD_ENGINE_KW_PER_L,
     DEFAULT_COLD_START_STRENGTH,
     DEFAULT_FRICTION_KW_PER_L,
     DEFAULT_MAPS,
     DEFAULT_SC03_AC_COP,
+    DEFAULT_TC_SLIP,
     DEFAULT_TRANS_MODEL,
     MAP_KNOTS_FRAC,
     TransModel,
+    cold_ftp_conditions,
     engine_thermal_params,
     extended_vehicle,
-    fit_cold_start_strength,
+    fit_cold_model,
     fit_sc03_ac_cop,
+    fit_tc_slip,
     fit_transmission_maps,
     sc03_conditions,
 )
+from fastsim_panel.epa.driveline import has_torque_converter
 from fastsim_panel.epa.ftp import (
-    COLD_FTP_TEMP_C,
     FTP_CELL_TEMP_C,
+    ColdLosses,
     ProcedureCycles,
+    cycle_mpgge,
     load_procedure_cycles,
     run_ftp75,
 )
@@ -117,19 +124,23 @@ _COLD_NAMES = tuple(f"cold_{n}" for n in _FTP_NAMES)
 
 def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditions: dict | None,
                          procedures: Iterable[str], cold_conditions: dict | None = None,
+                         cold_losses: ColdLosses | None = None, tc_slip: float = 0.0,
                          ) -> dict[str, tuple[float, float]]:
     """Modelled mpgge and trace miss [m/s] per procedure for one vehicle.
 
     ``ftp_conditions`` for the FTP at the cell temperature; ``cold_conditions`` for the
-    20 degF FTP (``None``: the model has no temperature, the cold FTP equals the FTP).
+    20 degF FTP (``None``: the model has no temperature, the cold FTP equals the FTP);
+    ``cold_losses`` added to both FTPs (:func:`~fastsim_panel.epa.ftp.run_ftp75`); ``tc_slip``
+    the torque-converter slip on every procedure (:mod:`~fastsim_panel.epa.driveline`).
     """
     from fastsim_panel.engine import simulate
+    from fastsim_panel.epa.driveline import torque_converter_fuel_kw
 
     procedures = set(procedures)
     out: dict[str, tuple[float, float]] = {}
 
     def ftp_into(prefix: str, cond: dict):
-        ftp = run_ftp75(vehicle, cycles, **cond)
+        ftp = run_ftp75(vehicle, cycles, cold_losses=cold_losses, tc_slip=tc_slip, **cond)
         for i, name in enumerate(("bag1", "bag2", "bag3")):
             out[prefix + name] = (ftp.bag_mpgge[i], ftp.trace_miss_mps)
         out[prefix + "ftp"] = (ftp.weighted_mpgge, ftp.trace_miss_mps)
@@ -145,8 +156,11 @@ def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditio
     for name in ("hwfet", "us06"):
         if name in procedures:
             r = simulate(vehicle, getattr(cycles, name))
-            mpg = r.summary.get("mpgge")
-            out[name] = (float(mpg) if mpg else math.nan, float(r.summary.get("trace_miss_mps") or 0.0))
+            mpg = float(r.summary.get("mpgge") or math.nan)
+            if tc_slip and math.isfinite(mpg):
+                f0 = float(np.sum(r.fuel_kw))
+                mpg *= f0 / float(np.sum(torque_converter_fuel_kw(r.speed_mps, r.fuel_kw, r.fc_out_kw, tc_slip)))
+            out[name] = (mpg, float(r.summary.get("trace_miss_mps") or 0.0))
     return out
 
 
@@ -162,6 +176,8 @@ def validate_fleet(
     trans_model: TransModel | None = None,
     friction_kw_per_l: float | None = None,
     sc03_ac_cop: float | None = None,
+    cold_losses: tuple[float, float] | None = None,
+    tc_slip: float | None = None,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
 
@@ -195,6 +211,15 @@ def validate_fleet(
     sc03_ac_cop : float, optional
         EXTENDED's AC COP on the SC03; default :data:`DEFAULT_SC03_AC_COP`, or
         :func:`fit_sc03_ac_cop` on this fleet with ``refit``.
+    cold_losses : (float, float), optional
+        EXTENDED's cold-loss amplitudes ``(engine_kw_per_l, drivetrain)``
+        (:class:`~fastsim_panel.epa.ftp.ColdLosses`) on both FTPs; default
+        (:data:`DEFAULT_COLD_ENGINE_KW_PER_L`, :data:`DEFAULT_COLD_DRIVETRAIN`), or fitted with
+        the strength (:func:`fit_cold_model`) with ``refit``.
+    tc_slip : float, optional
+        EXTENDED's torque-converter slip at stall (:mod:`~fastsim_panel.epa.driveline`) for
+        the transmissions with a converter; default :data:`DEFAULT_TC_SLIP`, or fitted with the
+        maps (:func:`fit_tc_slip`) with ``refit`` when ``trans_maps`` is not given.
 
     Returns
     -------
@@ -231,18 +256,28 @@ def validate_fleet(
     friction = DEFAULT_FRICTION_KW_PER_L if friction_kw_per_l is None else float(friction_kw_per_l)
     has_sc03 = "meas_sc03" in tests.columns and bool(np.isfinite(tests["meas_sc03"].astype(float)).any())
     if Physics.EXTENDED in physics:
+        if trans_maps is None and refit and tc_slip is None:
+            tc_slip, trans_maps = fit_tc_slip(vehicles, tests, progress=progress, trans_model=trans_model,
+                                              friction_kw_per_l=friction)
+        tc_slip = DEFAULT_TC_SLIP if tc_slip is None else float(tc_slip)
         if trans_maps is None:
             trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=trans_model,
-                                                friction_kw_per_l=friction)
+                                                friction_kw_per_l=friction, tc_slip=tc_slip)
                           if refit else dict(DEFAULT_MAPS[trans_model]))
         if cold_start_strength is None:
             if refit:
-                cold_start_strength, target = fit_cold_start_strength(
-                    vehicles, tests, cell_temp_c, cycles, trans_maps=trans_maps, progress=progress,
-                    trans_model=trans_model, friction_kw_per_l=friction)
+                cold_start_strength, fit_amps, target = fit_cold_model(
+                    vehicles, tests, trans_maps, trans_model, friction, cell_temp_c, cycles, progress=progress,
+                    tc_slip=tc_slip)
+                cold_losses = fit_amps if cold_losses is None else cold_losses
                 fitted["measured_bag3_over_bag1_fit"] = target
             else:
                 cold_start_strength = DEFAULT_COLD_START_STRENGTH
+        if cold_losses is None:
+            cold_losses = (DEFAULT_COLD_ENGINE_KW_PER_L, DEFAULT_COLD_DRIVETRAIN)
+        fitted["tc_slip"] = tc_slip
+        fitted["cold_engine_kw_per_l"] = float(cold_losses[0])
+        fitted["cold_drivetrain"] = float(cold_losses[1])
         for g, m in trans_maps.items():
             fitted.update({f"map_{g}_{k:g}": float(v) for k, v in zip(MAP_KNOTS_FRAC, m, strict=True)})
         fitted["cold_start_strength"] = float(cold_start_strength)
@@ -251,7 +286,7 @@ def validate_fleet(
             conv_fit_sc03 = has_sc03 and bool(((tests["split"] == "fit") & (tests["powertrain"] == Powertrain.CONV.value)
                                                & np.isfinite(tests["meas_sc03"].astype(float))).any())
             sc03_ac_cop = (fit_sc03_ac_cop(vehicles, tests, trans_maps, cold_start_strength, trans_model,
-                                           friction, cycles)
+                                           friction, cycles, cold_losses=cold_losses)
                            if refit and conv_fit_sc03 else DEFAULT_SC03_AC_COP)
         fitted["sc03_ac_cop"] = float(sc03_ac_cop)
 
@@ -298,22 +333,28 @@ def validate_fleet(
                 continue
             v, p = veh, None
             cop = None
+            losses = None
+            slip = 0.0
             if ph is Physics.EXTENDED:
                 if trow["powertrain"] == Powertrain.CONV.value:
                     v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model,
                                          trow["displacement_l"], friction)
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
                 cop = sc03_ac_cop
+                if any(cold_losses):  # conventional and hybrid: an engine and a drivetrain
+                    losses = ColdLosses(float(cold_losses[0]), float(cold_losses[1]), float(trow["displacement_l"]))
+                if trow["powertrain"] == Powertrain.CONV.value and tc_slip and has_torque_converter(trow.get("trans_code")):
+                    slip = tc_slip
             cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
-            cold = dict(cond, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C)
-            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold)
+            cold = cold_ftp_conditions(p)
+            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold, cold_losses=losses,
+                                       tc_slip=slip)
             if ph is Physics.THERMAL and i in base_results:  # warm procedures: as BASE
                 res.update({q: base_results[i][q] for q in warm})
             else:
-                res.update(_simulate_procedures(v, cycles, None, warm))
+                res.update(_simulate_procedures(v, cycles, None, warm, tc_slip=slip))
             for name in sc03:
-                r = simulate(v, cycles.sc03, **sc03_conditions(v, p, ac=name == "sc03", ac_cop=cop))
-                res[name] = (float(r.summary.get("mpgge") or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
+                res[name] = cycle_mpgge(v, cycles.sc03, losses, **sc03_conditions(v, p, ac=name == "sc03", ac_cop=cop))
             add(trow, ph, res)
             bar.update(1)
         bar.close()
