@@ -37,6 +37,7 @@ extensions = [
     "sphinx_gallery.gen_gallery",
     "fp_cli_help",
     "fp_workbook_columns",
+    "fp_api_docs",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
@@ -52,8 +53,40 @@ autodoc_member_order = "bysource"
 numpydoc_show_class_members = False
 numpydoc_class_members_toctree = False
 numpydoc_xref_param_type = False
-# docstring section check: parameters documented (numpydoc validation, reported as warnings)
-numpydoc_validation_checks = {"PR01", "PR02", "PR06", "GL08"} if os.environ.get("FP_DOCS_STRICT") else set()
+# Docstring check on every object the reference renders (warnings are errors, so the build
+# fails): PR01 every parameter documented, PR02 no unknown parameter, PR06 type names spelled
+# out, GL08 a docstring at all.  FP_DOCS_LAX=1 turns it off for a quick local build.
+numpydoc_validation_checks = set() if os.environ.get("FP_DOCS_LAX") else {"PR01", "PR02", "PR06", "GL08"}
+
+
+def _enum_class_names() -> set[str]:
+    """Exact names of the Enum classes: numpydoc checks their parameters against Enum's functional
+    API (value, names, module, qualname, type, start, boundary), which no docstring documents."""
+    import enum
+    import importlib
+    import pkgutil
+    import re
+
+    names = set()
+    for info in pkgutil.walk_packages(fastsim_panel.__path__, "fastsim_panel."):
+        if info.name.split(".")[1] in {"dashboard", "cli", "__main__"}:
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if isinstance(obj, type) and issubclass(obj, enum.Enum) and obj.__module__ == info.name:
+                names.add(re.escape(f"{info.name}.{name}") + "$")
+                if "." in info.name[len("fastsim_panel."):]:  # re-exported by the parent package
+                    names.add(re.escape(f"{info.name.rsplit('.', 1)[0]}.{name}") + "$")
+    return names
+
+
+numpydoc_validation_exclude = {
+    r"\._[^.]+$",  # private names
+    *_enum_class_names(),
+    # docstrings pending: these subpackages are being reworked separately (by name, not with
+    # numpydoc_validation_exclude_files, which also skips the numpydoc rendering of the docstring)
+    r"^fastsim_panel\.(diagnosis|epa|dashboard)\.",
+}
 
 # --- markdown pages of the repository (docs/*.md)
 myst_enable_extensions = ["dollarmath", "colon_fence"]
