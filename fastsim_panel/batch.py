@@ -149,6 +149,21 @@ def simulate_batch_results(
 
     For writers that take results (e.g. :func:`fastsim_panel.excel_export.write_results`
     with ``traces=False``).  Same order as the rows of :func:`simulate_batch`.
+
+    Parameters
+    ----------
+    vehicles : iterable of Vehicle or mapping of str to Vehicle
+        Vehicles to simulate.
+    cycles : iterable of Cycle, str or os.PathLike
+        Cycles, or names / files of cycles.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each chunk.
+    progress_bar : bool, default False
+        Show a text progress bar.
+    chunk_runs : int, default 256
+        Runs per chunk given to the engine at once.
+    **conditions
+        Fields of :class:`~fastsim_panel.conditions.Conditions` (units as the fields).
     """
     if chunk_runs < 1:
         raise ValueError(f"chunk_runs must be >= 1, got {chunk_runs}")
@@ -261,7 +276,14 @@ class Scheduler(enum.Enum):
 
 
 def parse_scheduler(text: str) -> tuple[Scheduler, str | None]:
-    """Parse ``local``, ``processes`` or ``tcp://HOST:PORT`` (also ``tls://``, ``inproc://``)."""
+    """Parse ``local``, ``processes`` or ``tcp://HOST:PORT`` (also ``tls://``, ``inproc://``).
+
+    Parameters
+    ----------
+    text : str
+        ``local``, ``processes`` or a scheduler address (``tcp://HOST:PORT``, ``tls://``,
+        ``inproc://``).
+    """
     if text == Scheduler.LOCAL.value:
         return Scheduler.LOCAL, None
     if text == Scheduler.PROCESSES.value:
@@ -273,7 +295,17 @@ def parse_scheduler(text: str) -> tuple[Scheduler, str | None]:
 
 @dataclass(frozen=True)
 class Chunk:
-    """A block of consecutive trips, each run with every vehicle."""
+    """A block of consecutive trips, each run with every vehicle.
+
+    Parameters
+    ----------
+    key : str
+        Name of the chunk's part file (stable across runs: it encodes the trips and vehicles).
+    first_run : int
+        Run number of the chunk's first run in the whole dataset.
+    trip_files : tuple of str
+        Trip (cycle) files of the chunk.
+    """
 
     key: str  #: hex digest identifying the chunk's inputs
     first_run: int  #: run index of the chunk's first row
@@ -286,7 +318,35 @@ class Chunk:
 
 @dataclass
 class DatasetReport:
-    """What :func:`run_dataset` did."""
+    """What :func:`run_dataset` did.
+
+    Parameters
+    ----------
+    out_dir : pathlib.Path
+        Dataset directory.
+    n_vehicles : int
+        Number of vehicles.
+    n_trips : int
+        Number of trips.
+    n_runs : int
+        Number of runs (trips x vehicles).
+    n_chunks : int
+        Number of chunks.
+    chunks_skipped : int
+        Chunks already present from an earlier run.
+    chunks_run : int
+        Chunks computed by this call.
+    runs_computed : int
+        Runs computed by this call.
+    wall_s : float
+        Wall-clock time of the call [s].
+    peak_rss_mb : float
+        Peak resident memory of this process [MB].
+    worker_peak_rss_mb : dict of str to float, optional
+        Peak resident memory per Dask worker [MB].
+    scheduler : str, default "local"
+        Scheduler the chunks ran on (see :func:`parse_scheduler`).
+    """
 
     out_dir: Path
     n_vehicles: int
@@ -335,6 +395,17 @@ def plan_chunks(
     ``i % n_vehicles``.  Each chunk's key hashes the package version and model code
     (:func:`model_code_digest`), the conditions, user thermal parameter sets, every
     vehicle's inputs and each trip's file name and bytes.
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        Vehicles; each trip is run with every one.
+    trip_files : sequence of str or os.PathLike
+        Trip (cycle) files, in run order.
+    conditions : Conditions
+        Conditions of every run (part of the chunk key).
+    chunk_runs : int
+        Target number of runs per chunk.
     """
     from fastsim_panel import __version__
 
@@ -480,6 +551,21 @@ def run_chunk(
     threads in a worker (one thread per worker process avoids oversubscription);
     ``thermal_sets`` are user thermal parameter sets to register in the worker first.
     A trip given as ``(path, None)`` is read here (a worker on the same file system).
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        Vehicles; each trip is run with every one.
+    trips : sequence of (str, Cycle or None)
+        Trip file and its cycle (``None``: read from the file).
+    conditions : Conditions
+        Conditions of every run.
+    first_run : int
+        Run number of the chunk's first run in the whole dataset.
+    num_threads : int, optional
+        Numba threads for the chunk; ``None`` keeps the current setting.
+    thermal_sets : sequence, optional
+        Thermal parameter sets to register in the worker before running (workbook sets).
     """
     if thermal_sets:
         _register_thermal_sets(thermal_sets)
@@ -503,7 +589,13 @@ def run_chunk(
 
 
 def read_dataset(out_dir: str | os.PathLike) -> pd.DataFrame:
-    """Read a :func:`run_dataset` directory, rows in run order."""
+    """Read a :func:`run_dataset` directory, rows in run order.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        Directory written by :func:`run_dataset`.
+    """
     import pyarrow.dataset as ds
 
     out = Path(out_dir)

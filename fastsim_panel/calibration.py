@@ -44,7 +44,7 @@ from fastsim_panel.vehicle import Powertrain, Vehicle
 class Parameter:
     """A calibratable vehicle parameter.
 
-    Attributes
+    Parameters
     ----------
     name : str
         Parameter name (the Vehicle field, or a derived scale such as ``fc_eff_scale``).
@@ -126,7 +126,7 @@ def motor_map_with_no_load_loss(veh: Vehicle, no_load_loss_kw: float,
 class DrivetrainLosses:
     """Electric drivetrain losses measured from recorded shaft and battery power.
 
-    Attributes
+    Parameters
     ----------
     base_load_kw : float
         Battery power at standstill beyond the recorded HVAC loads (12 V DC-DC converter,
@@ -270,6 +270,15 @@ def apply_parameters(vehicle: Vehicle, values: dict[str, float], base: Vehicle |
 
     Scales (``fc_eff_scale``, ``mc_eff_scale``) multiply the maps of ``base`` (default:
     ``vehicle``), so repeated application does not compound.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Vehicle to change.
+    values : dict of str to float
+        Parameter name -> value (units of :data:`PARAMETERS`; scales are [-]).
+    base : Vehicle, optional
+        Vehicle the scale parameters multiply (default: ``vehicle``).
     """
     base = vehicle if base is None else base
     out = vehicle
@@ -291,7 +300,15 @@ def apply_parameters(vehicle: Vehicle, values: dict[str, float], base: Vehicle |
 
 
 def current_value(vehicle: Vehicle, name: str) -> float:
-    """Starting value of a parameter (1 for scales; the vehicle's mass for ``mass_override_kg``)."""
+    """Starting value of a parameter (1 for scales; the vehicle's mass for ``mass_override_kg``).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    name : str
+        Parameter name (see :data:`PARAMETERS`).
+    """
     if name in ("fc_eff_scale", "mc_eff_scale"):
         return 1.0
     if name == "mc_no_load_loss_kw":
@@ -319,7 +336,7 @@ class _Prepared:
 class CalibrationResult:
     """Outcome of :func:`calibrate`.
 
-    Attributes
+    Parameters
     ----------
     vehicle : Vehicle
         The calibrated vehicle (renamed when ``name`` was given).
@@ -611,6 +628,15 @@ def write_vehicle_csv(vehicles: Sequence[Vehicle], path, overwrite: bool = False
 
     Readable by :func:`fastsim_panel.workbook.read_fastsim_csv`.  Refuses to replace an
     existing file unless ``overwrite``.
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        Vehicles to write, one row each.
+    path : str or os.PathLike
+        Output CSV file.
+    overwrite : bool, default False
+        Replace an existing file.
     """
     from fastsim_panel.workbook import vehicle_to_row
 
@@ -636,6 +662,15 @@ def write_calibrated_workbook(vehicle: Vehicle, out_path, workbook=None) -> Path
 
     A vehicle of the same name is replaced by the calibrated one; the input workbook is
     never modified (``out_path`` must not exist).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The calibrated vehicle.
+    out_path : str or os.PathLike
+        Output ``.xlsx`` file.
+    workbook : str, os.PathLike or VehicleWorkbook, optional
+        Workbook whose vehicles are copied; default: the bundled workbook.
     """
     from fastsim_panel.workbook import load_workbook, write_workbook
 
@@ -669,6 +704,13 @@ def bundled_calibrated_vehicles() -> dict[str, Vehicle]:
 
 def find_vehicle(name: str, workbook=None) -> Vehicle:
     """A vehicle by name from ``workbook`` (default: bundled), else from the bundled calibrated rows.
+
+    Parameters
+    ----------
+    name : str
+        Vehicle name (``Scenario name``).
+    workbook : str, os.PathLike or VehicleWorkbook, optional
+        Workbook to look in; default: the bundled workbook.
 
     Raises
     ------

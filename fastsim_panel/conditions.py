@@ -67,7 +67,13 @@ class Conditions:
 
     @classmethod
     def from_kwargs(cls, **kwargs) -> "Conditions":
-        """Build from keyword arguments, rejecting unknown names with a clear message."""
+        """Build from keyword arguments, rejecting unknown names with a clear message.
+
+        Parameters
+        ----------
+        **kwargs
+            Field names of :class:`Conditions` and their values (units as the fields).
+        """
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(kwargs) - names)
         if unknown:

@@ -147,7 +147,13 @@ class Cycle:
         }
 
     def replace(self, **changes) -> "Cycle":
-        """Return a copy with some fields changed (``name``, ``grade``, ...)."""
+        """Return a copy with some fields changed (``name``, ``grade``, ...).
+
+        Parameters
+        ----------
+        **changes
+            Field names of :class:`Cycle` and their new values (units as the fields).
+        """
         return replace(self, **changes)
 
 
@@ -181,6 +187,11 @@ def normalize_column_name(name: str) -> str:
 
     ``"Velocity [km/h]"`` -> ``"velocity_kmh"``, ``"Time [s]"`` -> ``"time_s"``,
     ``"cycMps"`` -> ``"cycmps"``, ``"speed (mph)"`` -> ``"speed_mph"``.
+
+    Parameters
+    ----------
+    name : str
+        Column header as written in the file.
     """
     s = str(name).replace("\ufeff", "").strip().lower()
     s = s.replace("km/h", "kmh").replace("m/s^2", "mps2").replace("m/s", "mps").replace("%", "pct")
@@ -324,7 +335,17 @@ def parse_numeric_columns(
 
 
 def check_time_axis(path: str | Path, time_s: np.ndarray, column: str) -> list[Problem]:
-    """Problems with a time column: it must be strictly increasing (rows named)."""
+    """Problems with a time column: it must be strictly increasing (rows named).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        File the column was read from (named in the problems).
+    time_s : numpy.ndarray
+        The time column [s].
+    column : str
+        Header of the time column (named in the problems).
+    """
     problems = []
     dt = np.diff(time_s)
     for k in np.flatnonzero(~(dt > 0))[:_MAX_PROBLEMS_PER_COLUMN]:
@@ -692,7 +713,17 @@ def concat(cycles: Iterable[Cycle], soak_s: float = 0.0, name: str | None = None
 
 
 def repeat(cycle: Cycle, n: int, soak_s: float = 0.0) -> Cycle:
-    """The cycle driven ``n`` times in a row (see :func:`concat`), named ``"<name>x<n>"``."""
+    """The cycle driven ``n`` times in a row (see :func:`concat`), named ``"<name>x<n>"``.
+
+    Parameters
+    ----------
+    cycle : Cycle
+        The cycle to repeat.
+    n : int
+        Number of repetitions (at least 1).
+    soak_s : float, default 0
+        Standstill time between repetitions [s].
+    """
     if int(n) != n or n < 1:
         raise InputError(Problem(f"repeat count must be a whole number >= 1, got {n!r}"))
     n = int(n)
@@ -700,7 +731,17 @@ def repeat(cycle: Cycle, n: int, soak_s: float = 0.0) -> Cycle:
 
 
 def clip(cycle: Cycle, t_start_s: float = 0.0, t_end_s: float | None = None) -> Cycle:
-    """The part of a cycle with ``t_start_s <= time_s <= t_end_s``, time restarted at 0."""
+    """The part of a cycle with ``t_start_s <= time_s <= t_end_s``, time restarted at 0.
+
+    Parameters
+    ----------
+    cycle : Cycle
+        The cycle to cut.
+    t_start_s : float, default 0
+        Start of the kept part [s].
+    t_end_s : float, optional
+        End of the kept part [s]; ``None`` keeps the rest of the cycle.
+    """
     t_end_s = cycle.time_s[-1] if t_end_s is None else t_end_s
     m = (cycle.time_s >= t_start_s) & (cycle.time_s <= t_end_s)
     if m.sum() < 2:
@@ -714,6 +755,15 @@ def save_cycle(cycle: Cycle, path: str | Path, *, overwrite: bool = False) -> Pa
 
     Written atomically (:func:`fastsim_panel._io.atomic_write_text`); an existing file is
     kept unless ``overwrite``.  :func:`load_cycle` reads the file back unchanged.
+
+    Parameters
+    ----------
+    cycle : Cycle
+        The cycle to write.
+    path : str or pathlib.Path
+        Output CSV file.
+    overwrite : bool, default False
+        Replace an existing file.
 
     Raises
     ------

@@ -54,7 +54,14 @@ class Problem:
 
 
 class InputError(ValueError):
-    """Bad user input; carries every :class:`Problem` found."""
+    """Bad user input; carries every :class:`Problem` found.
+
+    Parameters
+    ----------
+    problems : list of Problem, Problem or str
+        What is wrong, with where it is (file, sheet, cell, column); a plain string becomes one
+        :class:`Problem` without location.
+    """
 
     def __init__(self, problems: list[Problem] | Problem | str):
         if isinstance(problems, (Problem, str)):

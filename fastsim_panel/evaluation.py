@@ -82,7 +82,7 @@ NONE_LABEL = "(none)"
 class CaseTruth:
     """What a diagnosis of one trip must, may and need not name.
 
-    Attributes
+    Parameters
     ----------
     must : frozenset of str
         Effects that must be named.
@@ -204,7 +204,7 @@ def energy_error_gain_pct(baseline_error_pct: float | None, final_error_pct: flo
 class CaseScore:
     """One trip's diagnosis against its truth.
 
-    Attributes
+    Parameters
     ----------
     name : str
     truth : CaseTruth
@@ -270,7 +270,7 @@ def score_case(truth: CaseTruth | Mapping, findings: Iterable, baseline_error_pc
 class CorpusScore:
     """Figures of a diagnosis over a corpus of trips.
 
-    Attributes
+    Parameters
     ----------
     n_cases : int
     must_total, must_named : int

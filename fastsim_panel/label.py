@@ -196,7 +196,7 @@ def combine_kwh_per_mi(city: float, hwy: float, city_weight: float = CITY_WEIGHT
 class CycleRun:
     """What the label needs from one simulated test.
 
-    Attributes
+    Parameters
     ----------
     dist_mi : float
         Achieved distance [mi].
@@ -363,7 +363,7 @@ LABEL_COLUMNS = (
 class LabelResult:
     """EPA label values of one vehicle.  NaN where a value does not apply (mpgge of a BEV).
 
-    Attributes
+    Parameters
     ----------
     lab_*_mpgge, adj_*_mpgge : float
         Unadjusted / adjusted fuel economy, city (UDDS), highway (HWFET), combined [mpgge].

@@ -34,7 +34,7 @@ QUARTER_MILE_M = 0.25 * units.M_PER_MI
 class AccelResult:
     """Result of :func:`accel_test`.  Times [s] are NaN when the speed or distance is never reached.
 
-    Attributes
+    Parameters
     ----------
     accel_0_60_s, accel_0_30_s : float
         Time from standstill to 60 / 30 mph [s].

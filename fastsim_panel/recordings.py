@@ -148,7 +148,7 @@ VARIABLE_MAPS = {
 class Recording:
     """A measured drive on a 1 s grid, channels in SI-with-unit names.
 
-    Attributes
+    Parameters
     ----------
     name : str
         File stem unless given.

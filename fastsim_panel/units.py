@@ -23,15 +23,33 @@ ZERO_C_IN_K = 273.15
 
 
 def mph_to_mps(mph):
-    """Convert [mph] to [m/s]."""
+    """Convert [mph] to [m/s].
+
+    Parameters
+    ----------
+    mph : float or numpy.ndarray
+        Speed [mph].
+    """
     return mph * MPS_PER_MPH
 
 
 def mps_to_mph(mps):
-    """Convert [m/s] to [mph]."""
+    """Convert [m/s] to [mph].
+
+    Parameters
+    ----------
+    mps : float or numpy.ndarray
+        Speed [m/s].
+    """
     return mps / MPS_PER_MPH
 
 
 def f_to_c(temp_f):
-    """Convert [degF] to [degC]."""
+    """Convert [degF] to [degC].
+
+    Parameters
+    ----------
+    temp_f : float or numpy.ndarray
+        Temperature [°F].
+    """
     return (temp_f - 32.0) * 5.0 / 9.0

@@ -172,7 +172,13 @@ class Vehicle:
     validation: ValidationTargets = field(default_factory=ValidationTargets, metadata={"unit": "-", "doc": "published values", "group": "validation"})
 
     def replace(self, **changes) -> "Vehicle":
-        """Return a copy with some inputs changed (``dataclasses.replace``)."""
+        """Return a copy with some inputs changed (``dataclasses.replace``).
+
+        Parameters
+        ----------
+        **changes
+            Field names of :class:`Vehicle` and their new values (SI units, as the fields).
+        """
         return dataclasses.replace(self, **changes)
 
 
@@ -289,7 +295,23 @@ STOP_START_BATTERY_USABLE_KJ = 360.0
 
 @dataclass(frozen=True)
 class ComponentMasses:
-    """Masses making up the vehicle [kg] (each already times the component multiplier)."""
+    """Masses making up the vehicle [kg] (each already times the component multiplier).
+
+    Parameters
+    ----------
+    ess_kg : float
+        Battery mass [kg].
+    mc_kg : float
+        Motor and power electronics mass [kg].
+    fc_kg : float
+        Fuel converter mass [kg].
+    fs_kg : float
+        Fuel storage mass [kg].
+    trans_kg : float
+        Transmission mass [kg].
+    total_kg : float
+        Total vehicle test mass [kg].
+    """
 
     ess_kg: float
     mc_kg: float
@@ -340,7 +362,13 @@ def component_masses(veh: Vehicle) -> ComponentMasses:
 
 
 def vehicle_mass_kg(veh: Vehicle) -> float:
-    """Total vehicle test mass [kg]; see :func:`component_masses`."""
+    """Total vehicle test mass [kg]; see :func:`component_masses`.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle.
+    """
     return component_masses(veh).total_kg
 
 
@@ -349,6 +377,12 @@ def max_traction_accel_mps2(veh: Vehicle) -> float:
 
     a_max = mu x f_drive x g / (1 + h_cg x mu / L)  (weight transfer to the rear
     under acceleration reduces the front-axle normal load; FASTSim ``max_trac_mps2``).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle (friction coefficient, drive-axle weight fraction, centre-of-gravity height,
+        wheel base).
     """
     mu = veh.wheel_friction_coef
     return mu * veh.drive_axle_weight_frac * GRAVITY_MPS2 / (1.0 + veh.cg_height_m * mu / veh.wheel_base_m)
@@ -359,6 +393,11 @@ def fc_eff_map(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
 
     The vehicle's own ``fc_eff_map`` / ``fc_power_out_frac`` when given, else
     FASTSim's default for ``fc_eff_type``.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle (its fuel-converter map or the default map of its type).
     """
     frac = FC_POWER_OUT_FRAC_DEFAULT if veh.fc_power_out_frac is None else np.asarray(veh.fc_power_out_frac, float)
     eff = FC_EFF_MAP_DEFAULT[veh.fc_eff_type] if veh.fc_eff_map is None else np.asarray(veh.fc_eff_map, float)
@@ -372,6 +411,11 @@ def fc_eff_curve(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
 
     With ``trans_num_gears`` set, the interpolated map is multiplied by the
     transmission-dependent correction (:func:`transmission_eff_multiplier`, report 3.2).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle (its fuel-converter map or the default map of its type).
 
     Returns
     -------
@@ -393,6 +437,11 @@ def mc_eff_map(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     Default (no ``mc_eff_map`` given): the large-motor baseline shifted up so its peak
     is 0.95, blended with the small-motor baseline by rated power (weight of the large
     curve = (P - 7.5 kW) / (75 kW - 7.5 kW), clipped to [0, 1]); FASTSim ``set_derived``.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle (its motor map or the size-blended default).
     """
     frac = MC_POWER_OUT_FRAC_DEFAULT if veh.mc_power_out_frac is None else np.asarray(veh.mc_power_out_frac, float)
     if veh.mc_eff_map is not None:
@@ -408,6 +457,11 @@ def mc_eff_map(veh: Vehicle) -> tuple[np.ndarray, np.ndarray]:
 
 def mc_eff_curve(veh: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Motor efficiency on the 101-point simulation grid.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle (its motor map or the size-blended default).
 
     Returns
     -------
@@ -429,27 +483,57 @@ def mc_eff_curve(veh: Vehicle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def has_electric_drive(veh: Vehicle) -> bool:
-    """True when the vehicle has a battery with power and energy and a motor (FASTSim ``not no_elec_sys``)."""
+    """True when the vehicle has a battery with power and energy and a motor (FASTSim ``not no_elec_sys``).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle.
+    """
     return not (veh.ess_max_energy_kwh == 0 or veh.ess_max_power_kw == 0 or veh.mc_max_power_kw == 0)
 
 
 def aux_on_engine(veh: Vehicle) -> bool:
-    """True when the auxiliary load is carried by the engine through the alternator (FASTSim ``no_elec_aux``)."""
+    """True when the auxiliary load is carried by the engine through the alternator (FASTSim ``no_elec_aux``).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle.
+    """
     return (not has_electric_drive(veh)) or veh.mc_max_power_kw <= veh.aux_power_kw or veh.force_aux_on_fc
 
 
 def is_plug_in(veh: Vehicle) -> bool:
-    """True for vehicles charged from the grid (BEV, PHEV)."""
+    """True for vehicles charged from the grid (BEV, PHEV).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle.
+    """
     return veh.powertrain in (Powertrain.BEV, Powertrain.PHEV)
 
 
 def max_regen_kwh(mass_kg: float) -> float:
-    """Kinetic energy at 27 m/s, the regeneration reference of the SOC buffers [kWh]."""
+    """Kinetic energy at 27 m/s, the regeneration reference of the SOC buffers [kWh].
+
+    Parameters
+    ----------
+    mass_kg : float
+        Vehicle test mass [kg].
+    """
     return 0.5 * mass_kg * MAX_REGEN_SPEED_MPS ** 2 / 3.6e6
 
 
 def check_vehicle(veh: Vehicle) -> list[str]:
-    """Physical consistency rules for simulation; returns a list of broken rules (empty = fine)."""
+    """Physical consistency rules for simulation; returns a list of broken rules (empty = fine).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle to check.
+    """
     out = []
     for f in input_fields():
         x = getattr(veh, f.name)

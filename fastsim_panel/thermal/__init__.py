@@ -181,7 +181,7 @@ def pack_params(vehicle: Vehicle, conditions: Conditions | None = None) -> np.nd
 class ThermalTrace:
     """Result of :func:`simulate_on_trace`: per-step state history and the cold fuel power.
 
-    Attributes
+    Parameters
     ----------
     history : ndarray, shape (n, N_STATE)
         State at the end of each step (row 0 = initial state); columns named by ``STATE_NAMES``.

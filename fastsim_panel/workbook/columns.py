@@ -92,7 +92,7 @@ YEAR = Range(0, 2100)  # 0 = not known (FASTSim's template); stored as None
 class Column:
     """One workbook column and the model field it maps onto.
 
-    Attributes
+    Parameters
     ----------
     name : str
         Header text (FASTSim 2 snake_case column name).

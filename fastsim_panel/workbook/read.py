@@ -41,7 +41,7 @@ from fastsim_panel.workbook.xlsx import evaluate_formulas, formula_text, open_xl
 class VehicleWorkbook:
     """Vehicles read from a workbook.
 
-    Attributes
+    Parameters
     ----------
     vehicles : dict
         Vehicle name -> :class:`Vehicle`, in row order.
