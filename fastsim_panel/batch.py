@@ -300,7 +300,8 @@ class Chunk:
     Parameters
     ----------
     key : str
-        Name of the chunk's part file (stable across runs: it encodes the trips and vehicles).
+        Hash of the chunk's trip files (names and contents), vehicles and conditions; names its
+        part file, so an unchanged chunk is skipped on a rerun.
     first_run : int
         Run number of the chunk's first run in the whole dataset.
     trip_files : tuple of str

@@ -107,7 +107,13 @@ class CaseTruth:
 
     @classmethod
     def from_dict(cls, d: Mapping) -> "CaseTruth":
-        """Read the truth.json keys ``effects`` (must), ``allowed`` (may) and ``neutral``."""
+        """Read the truth.json keys ``effects`` (must), ``allowed`` (may) and ``neutral``.
+
+        Parameters
+        ----------
+        d : mapping
+            Parsed ``truth.json`` of one trip.
+        """
         return cls(frozenset(d.get("effects") or ()), frozenset(d.get("allowed") or ()),
                    frozenset(d.get("neutral", NEUTRAL_EFFECTS) or ()))
 
@@ -143,7 +149,13 @@ def heater_power_kw(mean_can_kw: float | None, mean_lin_w: float | None,
 
 
 def payload_from_note(note: str | None) -> int:
-    """Extra payload [kg] written in a trip note as ``+80 kg`` / ``+ 160 kg`` (0 when none)."""
+    """Extra payload [kg] written in a trip note as ``+80 kg`` / ``+ 160 kg`` (0 when none).
+
+    Parameters
+    ----------
+    note : str or None
+        Trip note text.
+    """
     m = re.search(r"\+\s*(\d+)\s*kg", str(note or "").replace("'", ""), flags=re.IGNORECASE)
     return int(m.group(1)) if m else 0
 
@@ -194,7 +206,15 @@ def truth_from_channels(mean_hvac_kw: float | None, elevation_range_m: float | N
 
 
 def energy_error_gain_pct(baseline_error_pct: float | None, final_error_pct: float | None) -> float:
-    """``100 * (1 - |final| / |baseline|)`` [%]; 0 when either error is missing or the baseline is 0."""
+    """``100 * (1 - |final| / |baseline|)`` [%]; 0 when either error is missing or the baseline is 0.
+
+    Parameters
+    ----------
+    baseline_error_pct : float or None
+        Energy error before the diagnosis [%].
+    final_error_pct : float or None
+        Energy error after applying the diagnosis [%].
+    """
     if not baseline_error_pct or final_error_pct is None:
         return 0.0
     return 100.0 * (1.0 - abs(final_error_pct) / abs(baseline_error_pct))
@@ -325,7 +345,13 @@ class CorpusScore:
 
 
 def upper_median(values: Sequence[float]) -> float:
-    """The middle value, the upper of the two for an even count (0 for none)."""
+    """The middle value, the upper of the two for an even count (0 for none).
+
+    Parameters
+    ----------
+    values : sequence of float
+        The values.
+    """
     xs = sorted(values)
     return float(xs[len(xs) // 2]) if xs else 0.0
 

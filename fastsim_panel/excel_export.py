@@ -62,7 +62,13 @@ _SUFFIX_UNITS = (
 
 
 def unit_of(name: str) -> str:
-    """Unit of a result column from its name suffix (``speed_mps`` -> ``m/s``); ``-`` otherwise."""
+    """Unit of a result column from its name suffix (``speed_mps`` -> ``m/s``); ``-`` otherwise.
+
+    Parameters
+    ----------
+    name : str
+        Result column name (``speed_mps``, ``fuel_kw``, ...).
+    """
     if name in SUMMARY_UNITS:
         return SUMMARY_UNITS[name]
     for suffix, unit in _SUFFIX_UNITS:
@@ -105,7 +111,15 @@ def _sheet_name(text: str, taken: set[str]) -> str:
 
 
 def trace_sheet_names(results: Sequence[Any], taken: Iterable[str] = ()) -> list[str]:
-    """The trace-sheet name of each run: ``"<n> <vehicle> <cycle>"``, Excel-safe and unique."""
+    """The trace-sheet name of each run: ``"<n> <vehicle> <cycle>"``, Excel-safe and unique.
+
+    Parameters
+    ----------
+    results : sequence of SimResult
+        The runs, in sheet order.
+    taken : iterable of str, optional
+        Sheet names already used in the workbook.
+    """
     used = set(taken)
     width = len(str(len(results)))
     names = []

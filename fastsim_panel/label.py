@@ -77,7 +77,21 @@ DEFAULT_ADJUSTMENT = "auto"
 
 @dataclass(frozen=True)
 class AdjustmentCoefficients:
-    """EPA derived 5-cycle coefficients: ``1 / adjusted = intercept + slope / lab`` [gal/mi, -]."""
+    """EPA derived 5-cycle coefficients: ``1 / adjusted = intercept + slope / lab`` [gal/mi, -].
+
+    Parameters
+    ----------
+    name : str
+        Name of the coefficient set.
+    city_intercept : float
+        City intercept [gal/mi].
+    city_slope : float
+        City slope [-].
+    hwy_intercept : float
+        Highway intercept [gal/mi].
+    hwy_slope : float
+        Highway slope [-].
+    """
 
     name: str
     city_intercept: float
@@ -94,7 +108,13 @@ def _epa_params() -> dict:
 
 def model_year(vehicle: Vehicle) -> int:
     """Model year as FASTSim 2.1.5 takes it: ``vehicle.year``, else the 4 digits the name
-    starts with (``"2016 Leaf 24 kWh"`` -> 2016), else 0."""
+    starts with (``"2016 Leaf 24 kWh"`` -> 2016), else 0.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (``year`` field and name).
+    """
     if vehicle.year:
         return int(vehicle.year)
     m = re.match(r"\d{4}", str(vehicle.name))
@@ -154,12 +174,34 @@ def utility_factor(miles):
 
 
 def adjust_mpgge(lab_mpgge: float, intercept: float, slope: float) -> float:
-    """EPA-adjusted fuel economy, ``1 / (intercept + slope / lab_mpgge)`` [mpgge]."""
+    """EPA-adjusted fuel economy, ``1 / (intercept + slope / lab_mpgge)`` [mpgge].
+
+    Parameters
+    ----------
+    lab_mpgge : float
+        Unadjusted (laboratory) fuel economy [mpgge].
+    intercept : float
+        Adjustment intercept [gal/mi].
+    slope : float
+        Adjustment slope [-].
+    """
     return 1.0 / (intercept + slope / lab_mpgge)
 
 
 def adjust_mpgge_capped(lab_mpgge: float, intercept: float, slope: float, max_adj: float = MAX_EPA_ADJ) -> float:
-    """Adjusted fuel economy, not lower than ``(1 - max_adj) * lab_mpgge`` [mpgge] (electric / PHEV)."""
+    """Adjusted fuel economy, not lower than ``(1 - max_adj) * lab_mpgge`` [mpgge] (electric / PHEV).
+
+    Parameters
+    ----------
+    lab_mpgge : float
+        Unadjusted (laboratory) fuel economy [mpgge].
+    intercept : float
+        Adjustment intercept [gal/mi].
+    slope : float
+        Adjustment slope [-].
+    max_adj : float, default 0.3
+        Largest allowed adjustment, as a fraction of the laboratory value [-].
+    """
     return max(adjust_mpgge(lab_mpgge, intercept, slope), (1.0 - max_adj) * lab_mpgge)
 
 
@@ -170,6 +212,17 @@ def adjust_kwh_per_mi(lab_kwh_per_mi: float, intercept: float, slope: float, max
     ``33.7 / lab_kwh_per_mi`` [mpgge], adjusted with the cap of
     :func:`adjust_mpgge_capped`, and converted back.  Divide by the charger
     efficiency for energy from the wall.
+
+    Parameters
+    ----------
+    lab_kwh_per_mi : float
+        Unadjusted (laboratory) consumption [kWh/mi].
+    intercept : float
+        Adjustment intercept [gal/mi].
+    slope : float
+        Adjustment slope [-].
+    max_adj : float, default 0.3
+        Largest allowed adjustment, as a fraction of the laboratory value [-].
     """
     if lab_kwh_per_mi == 0:
         return 0.0
@@ -178,12 +231,32 @@ def adjust_kwh_per_mi(lab_kwh_per_mi: float, intercept: float, slope: float, max
 
 
 def combine_mpgge(city: float, hwy: float, city_weight: float = CITY_WEIGHT) -> float:
-    """Combined fuel economy, fuel-weighted (harmonic) 55/45 [mpgge]."""
+    """Combined fuel economy, fuel-weighted (harmonic) 55/45 [mpgge].
+
+    Parameters
+    ----------
+    city : float
+        City fuel economy [mpgge].
+    hwy : float
+        Highway fuel economy [mpgge].
+    city_weight : float, default 0.55
+        Weight of the city value [-].
+    """
     return 1.0 / (city_weight / city + (1.0 - city_weight) / hwy)
 
 
 def combine_kwh_per_mi(city: float, hwy: float, city_weight: float = CITY_WEIGHT) -> float:
-    """Combined consumption, 55/45 [kWh/mi]."""
+    """Combined consumption, 55/45 [kWh/mi].
+
+    Parameters
+    ----------
+    city : float
+        City consumption [kWh/mi].
+    hwy : float
+        Highway consumption [kWh/mi].
+    city_weight : float, default 0.55
+        Weight of the city value [-].
+    """
     return city_weight * city + (1.0 - city_weight) * hwy
 
 
@@ -228,7 +301,35 @@ class CycleRun:
 
 @dataclass(frozen=True)
 class PhevCycleLabel:
-    """PHEV label values for one test (city or highway); see :func:`phev_cycle_label`."""
+    """PHEV label values for one test (city or highway); see :func:`phev_cycle_label`.
+
+    Parameters
+    ----------
+    lab_mpgge : float
+        Unadjusted (laboratory) fuel economy, utility-factor weighted [mpgge].
+    lab_kwh_per_mi : float
+        Unadjusted electricity consumption at the battery, utility-factor weighted [kWh/mi].
+    adj_mpgge : float
+        Adjusted fuel economy, utility-factor weighted [mpgge].
+    adj_kwh_per_mi : float
+        Adjusted electricity consumption from the wall [kWh/mi].
+    adj_ess_kwh_per_mi : float
+        Adjusted electricity consumption at the battery [kWh/mi].
+    adj_cd_mpgge : float
+        Adjusted charge-depleting fuel economy [mpgge].
+    adj_cs_mpgge : float
+        Adjusted charge-sustaining fuel economy [mpgge].
+    cd_miles : float
+        Unadjusted charge-depleting distance [mi].
+    adj_cd_miles : float
+        Adjusted charge-depleting distance [mi].
+    cd_cycles : float
+        Number of test cycles in charge-depleting mode (fractional) [-].
+    lab_uf : float
+        Utility factor at the unadjusted charge-depleting distance [-].
+    adj_uf : float
+        Utility factor at the adjusted charge-depleting distance [-].
+    """
 
     lab_mpgge: float
     lab_kwh_per_mi: float
@@ -246,7 +347,23 @@ class PhevCycleLabel:
 
 def phev_regen_soc_buffer(mass_kg: float, max_regen: float, mc_peak_eff: float, ess_kwh: float,
                           min_soc: float, max_soc: float) -> float:
-    """SOC kept free for regeneration from 60 mph, at most half the usable window [-]."""
+    """SOC kept free for regeneration from 60 mph, at most half the usable window [-].
+
+    Parameters
+    ----------
+    mass_kg : float
+        Vehicle test mass [kg].
+    max_regen : float
+        Share of braking energy recoverable [-].
+    mc_peak_eff : float
+        Peak motor efficiency [-].
+    ess_kwh : float
+        Battery energy capacity [kWh].
+    min_soc : float
+        Minimum state of charge [-].
+    max_soc : float
+        Maximum state of charge [-].
+    """
     ke_kwh = 0.5 * mass_kg * _REGEN_BUFFER_SPEED_MPS**2 / units.J_PER_KWH
     return min(ke_kwh * max_regen * mc_peak_eff / ess_kwh, (max_soc - min_soc) / 2.0)
 
@@ -655,6 +772,11 @@ def within_shares(errors_pct) -> tuple[int, float, float]:
 
     The bands of the FASTSim Validation Report (Gonder et al. 2021, section 3.2); NaN
     shares when no error is finite.
+
+    Parameters
+    ----------
+    errors_pct : array_like
+        Relative errors [%]; non-finite values are ignored.
     """
     e = [abs(x) for x in errors_pct if x is not None and math.isfinite(x)]
     if not e:

@@ -96,7 +96,13 @@ def first_crossing_time(time_s: np.ndarray, values: np.ndarray, threshold: float
 
 
 def accel_init_soc(vehicle: Vehicle) -> float:
-    """Initial SOC of the acceleration test (FASTSim ``run_simdrive_for_accel_test``) [-]."""
+    """Initial SOC of the acceleration test (FASTSim ``run_simdrive_for_accel_test``) [-].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The tested vehicle (its SOC window and powertrain).
+    """
     if vehicle.powertrain in (Powertrain.CONV, Powertrain.HEV):
         return 0.5 * (vehicle.min_soc + vehicle.max_soc)
     return vehicle.max_soc
@@ -134,6 +140,13 @@ def accel_from_result(vehicle: Vehicle, res) -> AccelResult:
 
     Used by :func:`accel_test` and by batched label runs
     (:func:`fastsim_panel.label.label_many`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The tested vehicle (named in the result).
+    res : SimResult
+        Full-demand run with traces.
     """
     t = np.asarray(res.time_s, float)
     v = np.asarray(res.speed_mps, float)

@@ -209,7 +209,13 @@ class Recording:
         return None
 
     def energy_kwh(self, channel: str) -> float:
-        """Time integral of a power channel [kWh] (``sum(p * dt_s)`` over 1 s means)."""
+        """Time integral of a power channel [kWh] (``sum(p * dt_s)`` over 1 s means).
+
+        Parameters
+        ----------
+        channel : str
+            Name of a power channel (``..._kw``).
+        """
         return float(np.sum(self.channels[channel] * self.dt_s) / units.S_PER_H)
 
     def summary(self) -> dict[str, float]:
@@ -234,6 +240,16 @@ class Recording:
         Grade comes from a ``grade`` channel, else from ``elevation_m``
         (:func:`fastsim_panel.cycle.grade_from_elevation`), unless ``use_grade``
         is False or the channel is hidden.
+
+        Parameters
+        ----------
+        use_grade : bool, default True
+            Take the road grade from the recording (``grade`` or ``elevation_m`` channel);
+            False drives the cycle flat.
+        grade_window_m : float, default 50
+            Distance window of the grade derived from ``elevation_m`` [m].
+        name : str, optional
+            Cycle name; default: the recording's name.
         """
         cyc = Cycle(name or self.name, self.time_s, self.speed_mps)
         if use_grade and "grade" in self.channels:
@@ -245,6 +261,11 @@ class Recording:
 
     def without(self, *channels: str) -> "Recording":
         """A copy with channels hidden (to conceal an effect from a diagnosis).
+
+        Parameters
+        ----------
+        *channels : str
+            Names of the channels to hide.
 
         Raises
         ------
@@ -261,7 +282,15 @@ class Recording:
                                    notes=self.notes + (f"hidden: {', '.join(channels)}",))
 
     def clip(self, t_start_s: float = 0.0, t_end_s: float | None = None) -> "Recording":
-        """The part with ``t_start_s <= time_s <= t_end_s``, time restarted at 0 (e.g. one test bag)."""
+        """The part with ``t_start_s <= time_s <= t_end_s``, time restarted at 0 (e.g. one test bag).
+
+        Parameters
+        ----------
+        t_start_s : float, default 0
+            Start of the kept part [s].
+        t_end_s : float, optional
+            End of the kept part [s]; ``None`` keeps the rest of the recording.
+        """
         t_end_s = self.time_s[-1] if t_end_s is None else t_end_s
         m = (self.time_s >= t_start_s) & (self.time_s <= t_end_s)
         if m.sum() < 2:
@@ -421,7 +450,13 @@ def _merge_units_row(table: _Table, notes: list[str]) -> None:
 
 
 def detect_format(header: list[str]) -> str:
-    """The recording format of a header: ``"tum_bmw_i3"``, ``"anl_d3"`` or ``"generic"``."""
+    """The recording format of a header: ``"tum_bmw_i3"``, ``"anl_d3"`` or ``"generic"``.
+
+    Parameters
+    ----------
+    header : list of str
+        Column headers of the recording file.
+    """
     canon = {normalize_column_name(h) for h in header}
     if {"velocity_kmh", "battery_current_a", "battery_voltage_v"} <= canon and "soc_pct" in canon:
         return "tum_bmw_i3"

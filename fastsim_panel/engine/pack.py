@@ -67,6 +67,13 @@ def step_inputs(cycle: Cycle, cond: Conditions) -> np.ndarray:
     or when the thermal model is on and the ambient differs from 22 degC; else FASTSim's
     1.2 kg/m3 (so that default conditions reproduce FASTSim exactly).
 
+    Parameters
+    ----------
+    cycle : Cycle
+        The cycle of the run.
+    cond : Conditions
+        Conditions of the run (air density, wind, auxiliary load, ambient temperature).
+
     Raises
     ------
     InputError
@@ -111,6 +118,15 @@ def step_inputs(cycle: Cycle, cond: Conditions) -> np.ndarray:
 
 def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None):
     """Scalar parameter vector (N_PAR,) and efficiency tables of one run.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle of the run.
+    cond : Conditions
+        Conditions of the run.
+    init_soc : float, optional
+        Initial battery state of charge [-]; ``None`` uses FASTSim's default for the powertrain.
 
     Raises
     ------
@@ -202,7 +218,15 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
 
 def thermal_vectors(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarray]:
     """Initial thermal state and parameter vector of the run (:mod:`fastsim_panel.thermal`;
-    zeros and a one-element vector when the thermal model is off)."""
+    zeros and a one-element vector when the thermal model is off).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle of the run.
+    cond : Conditions
+        Conditions of the run (thermal model on/off, parameter set, temperatures).
+    """
     state = np.zeros(N_STATE)
     params = np.zeros(1)
     if not cond.thermal:
@@ -288,6 +312,15 @@ def packed_vehicle(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     ``rolling_resistance_factor``, ``altitude_m`` (checked), ``thermal`` and ``init_soc``
     enter the parameters, so they are the key; a vehicle or condition that fails the checks
     is never cached (the error comes again on every call).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle of the run.
+    cond : Conditions
+        Conditions of the run.
+    init_soc : float, optional
+        Initial battery state of charge [-]; ``None`` uses FASTSim's default for the powertrain.
     """
     key = (cond.added_mass_kg, cond.rolling_resistance_factor, cond.altitude_m, bool(cond.thermal), init_soc)
     try:
@@ -308,7 +341,15 @@ def packed_vehicle(veh: Vehicle, cond: Conditions, init_soc: float | None = None
 
 
 def packed_thermal(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`thermal_vectors`; with the thermal model off, shared zero vectors (not to be written)."""
+    """:func:`thermal_vectors`; with the thermal model off, shared zero vectors (not to be written).
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle of the run.
+    cond : Conditions
+        Conditions of the run (thermal model on/off, parameter set, temperatures).
+    """
     return _THERMAL_OFF if not cond.thermal else thermal_vectors(veh, cond)
 
 
@@ -319,6 +360,13 @@ def packed_cycle(cycle: Cycle, cond: Conditions) -> np.ndarray:
     per-step arrays are packed anew on every call.  A hit is checked against the bytes of the
     cycle's time, speed and grade arrays, so a cycle whose arrays were changed in place is
     packed again.
+
+    Parameters
+    ----------
+    cycle : Cycle
+        The cycle of the run.
+    cond : Conditions
+        Conditions of the run (air density, wind, auxiliary load, ambient temperature).
     """
     key = (cond.grade, cond.ambient_temp_c, cond.air_density_kg_per_m3, cond.altitude_m,
            bool(cond.thermal), cond.headwind_mps, cond.aux_kw)

@@ -30,6 +30,17 @@ class EnergyBalance:
     sources = fuel + battery (chemical) + kinetic energy at start minus end;
     sinks = drag + rolling + ascent + friction brakes + transmission, motor,
     battery and engine losses + auxiliaries (FASTSim ``set_post_scalars`` audit).
+
+    Parameters
+    ----------
+    sources_kwh : float
+        Energy given by the sources: fuel, battery discharge and the kinetic-energy change
+        [kWh].
+    sinks_kwh : float
+        Sum of ``terms_kwh`` [kWh].
+    terms_kwh : dict
+        Where the energy went, by name (``drag_kwh``, ``rolling_kwh``, ``ascent_kwh``,
+        ``brake_kwh``, transmission / motor / battery / converter losses, ``aux_kwh``) [kWh].
     """
 
     sources_kwh: float
@@ -58,6 +69,22 @@ class SimResult:
     built on first use as views of its rows (``time_s``, ``cyc_speed_mps`` and ``grade`` as
     copies of the packed inputs, which are shared between runs), and ``summary`` is computed on
     first use; the values are those the engine computed either way.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The simulated vehicle.
+    cycle : Cycle
+        The driven cycle.
+    conditions : Conditions
+        Conditions of the run.
+    raw_summary : numpy.ndarray
+        The kernel's summary vector of the run (:mod:`fastsim_panel.engine.layout`, SI / kWh).
+    traces : dict, optional
+        Per-step arrays by name (units in the names); ``None`` when run without traces or built
+        lazily from the kernel history.
+    temps : dict, optional
+        Thermal state arrays by name [°C]; ``None`` without the thermal model.
     """
 
     def __init__(self, vehicle: Vehicle, cycle: Cycle, conditions: Conditions, raw_summary: np.ndarray,
