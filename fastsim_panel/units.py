@@ -50,6 +50,6 @@ def f_to_c(temp_f):
     Parameters
     ----------
     temp_f : float or numpy.ndarray
-        Temperature [°F].
+        Temperature [degF].
     """
     return (temp_f - 32.0) * 5.0 / 9.0

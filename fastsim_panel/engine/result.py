@@ -84,7 +84,7 @@ class SimResult:
         Per-step arrays by name (units in the names); ``None`` when run without traces or built
         lazily from the kernel history.
     temps : dict, optional
-        Thermal state arrays by name [°C]; ``None`` without the thermal model.
+        Thermal state arrays by name [degC]; ``None`` without the thermal model.
     """
 
     def __init__(self, vehicle: Vehicle, cycle: Cycle, conditions: Conditions, raw_summary: np.ndarray,

@@ -115,7 +115,15 @@ def _first_value(x) -> float:
 def resolve_param_set(vehicle: Vehicle, conditions: Conditions | None = None) -> ThermalParams:
     """The parameter set a run uses: ``conditions.thermal_params`` by name (or a
     :class:`ThermalParams` instance, used as given), else the vehicle's ``thermal_param_set``,
-    else the default for the vehicle class (:func:`fastsim_panel.thermal.params.default_set_name`)."""
+    else the default for the vehicle class (:func:`fastsim_panel.thermal.params.default_set_name`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (``thermal_param_set``, powertrain and fuel-converter type).
+    conditions : Conditions, optional
+        Conditions of the run (``thermal_params``).
+    """
     name = conditions.thermal_params if conditions is not None else None
     if isinstance(name, ThermalParams):  # a per-run set, e.g. scaled to the engine's size
         validate_param_set(name)
@@ -159,6 +167,14 @@ def initial_state(vehicle: Vehicle, conditions: Conditions | None = None) -> np.
     ``conditions.init_temp_c`` given: every lump soaked at that temperature (cold start);
     ``None``: hot start (engine at the fully-open thermostat temperature, catalyst lit, cabin at
     the set-point, battery and motor at ambient).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (parameter set and whether it has an engine).
+    conditions : Conditions, optional
+        Conditions of the run (``init_temp_c``, ``ambient_temp_c`` [degC], ``thermal_params``);
+        default: ``Conditions(thermal=True)``.
     """
     c = conditions if conditions is not None else Conditions(thermal=True)
     p = resolve_param_set(vehicle, c)
@@ -170,6 +186,14 @@ def pack_params(vehicle: Vehicle, conditions: Conditions | None = None) -> np.nd
     """Packed float64 parameter vector for the kernel hook (layout ``params.P_*``).
 
     With ``conditions.thermal`` false the vector switches the hook off exactly.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (parameter set and powertrain).
+    conditions : Conditions, optional
+        Conditions of the run (``thermal``, ``thermal_params``, ``solar_w_per_m2`` [W/m2]);
+        default: ``Conditions(thermal=True)``.
     """
     c = conditions if conditions is not None else Conditions(thermal=True)
     p = resolve_param_set(vehicle, c)
@@ -201,7 +225,13 @@ class ThermalTrace:
         raise AttributeError(name)
 
     def to_dataframe(self, dt_s: float = 1.0):
-        """Per-step table: ``time_s``, ``fuel_kw`` and one column per state entry (pandas)."""
+        """Per-step table: ``time_s``, ``fuel_kw`` and one column per state entry (pandas).
+
+        Parameters
+        ----------
+        dt_s : float, default 1
+            Step length of the trace [s] (``time_s`` column).
+        """
         import pandas as pd  # the thermal package itself never needs pandas
 
         df = pd.DataFrame(self.history, columns=list(STATE_NAMES))

@@ -98,20 +98,40 @@ def air_density_kg_per_m3(temp_c=15.0, altitude_m=0.0, pressure_pa=None):
 
 @njit(cache=True)
 def air_density_nb(temp_c, pressure_pa):
-    """Ideal-gas density of dry air [kg/m3] from [degC] and [Pa] (scalar, numba)."""
+    """Ideal-gas density of dry air [kg/m3] from [degC] and [Pa] (scalar, numba).
+
+    Parameters
+    ----------
+    temp_c : float
+        Air temperature [degC].
+    pressure_pa : float
+        Static pressure [Pa].
+    """
     return pressure_pa / (AIR_GAS_CONSTANT_J_PER_KG_K * (temp_c + ZERO_C_IN_K))
 
 
 @njit(cache=True)
 def air_viscosity_pa_s_nb(temp_c):
-    """Dynamic viscosity of air [Pa s], Sutherland's law ([3] eq. 1-36)."""
+    """Dynamic viscosity of air [Pa s], Sutherland's law ([3] eq. 1-36).
+
+    Parameters
+    ----------
+    temp_c : float
+        Air temperature [degC].
+    """
     r = (temp_c + ZERO_C_IN_K) / _SUTH_T0_K
     return _SUTH_MU0_PA_S * r * math.sqrt(r) * (_SUTH_T0_K + _SUTH_S_MU_K) / (r * _SUTH_T0_K + _SUTH_S_MU_K)
 
 
 @njit(cache=True)
 def air_conductivity_w_per_m_k_nb(temp_c):
-    """Thermal conductivity of air [W/(m K)], Sutherland's law ([3] eq. 1-42)."""
+    """Thermal conductivity of air [W/(m K)], Sutherland's law ([3] eq. 1-42).
+
+    Parameters
+    ----------
+    temp_c : float
+        Air temperature [degC].
+    """
     r = (temp_c + ZERO_C_IN_K) / _SUTH_T0_K
     return _SUTH_K0_W_PER_M_K * r * math.sqrt(r) * (_SUTH_T0_K + _SUTH_S_K_K) / (r * _SUTH_T0_K + _SUTH_S_K_K)
 
@@ -153,6 +173,11 @@ def sky_temp_c_nb(ambient_temp_c):
 
     Swinbank, W. C., "Long-wave radiation from clear skies", Q. J. R. Meteorol. Soc. 89 (1963)
     339-348, doi:10.1002/qj.49708938105.  About 20 K below ambient at 10 degC.
+
+    Parameters
+    ----------
+    ambient_temp_c : float
+        Ambient air temperature [degC].
     """
     t_k = ambient_temp_c + ZERO_C_IN_K
     return 0.0552 * t_k * math.sqrt(t_k) - ZERO_C_IN_K

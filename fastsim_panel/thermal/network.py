@@ -124,7 +124,15 @@ _BEV = 3  # PowertrainCode.BEV
 
 @njit(cache=True)
 def thermostat_opening(temp_c, params):
-    """Fraction of thermostat opening x_stat [-]: 0 below start-to-open, 1 above fully open."""
+    """Fraction of thermostat opening x_stat [-]: 0 below start-to-open, 1 above fully open.
+
+    Parameters
+    ----------
+    temp_c : float
+        Engine (coolant) temperature [degC].
+    params : numpy.ndarray
+        Packed parameter vector (thermostat start-to-open and fully-open temperatures).
+    """
     t0 = params[P_TSTAT_START_C]
     t1 = params[P_TSTAT_FULL_C]
     x = (temp_c - t0) / (t1 - t0)
@@ -138,6 +146,13 @@ def fc_temp_eff_factor(temp_c, params):
     ``max(min, alpha T + beta)`` divided by its value at the thermostat start-to-open
     temperature and capped at 1, so an engine held in its thermostat band runs on the base
     FASTSim map (ratios cold / warm, which Table 3 was tuned to, are unchanged).
+
+    Parameters
+    ----------
+    temp_c : float
+        Engine temperature (oil temperature in the oil + coolant model) [degC].
+    params : numpy.ndarray
+        Packed parameter vector (eq. 20 offset and slope).
     """
     coef = params[P_EFF_OFFSET] + params[P_EFF_SLOPE] * temp_c
     coef = max(params[P_EFF_MIN], coef)
@@ -151,6 +166,17 @@ def engine_htc_w_per_k(temp_c, speed_mps, ambient_temp_c, params):
     Closed thermostat: ``h_stop`` at rest (mode 1), Hilpert forced convection over a body of the
     tuned diameter when moving (mode 2).  Open: the same times the radiator fin effectiveness
     (modes 3-4).  In between: linear blend on the opening (modes 5-6).
+
+    Parameters
+    ----------
+    temp_c : float
+        Engine temperature [degC].
+    speed_mps : float
+        Vehicle speed [m/s].
+    ambient_temp_c : float
+        Ambient temperature [degC].
+    params : numpy.ndarray
+        Packed parameter vector (layout ``P_*`` in :mod:`fastsim_panel.thermal.params`).
     """
     if speed_mps < params[P_STOP_SPEED_MPS]:
         h = params[P_FC_HTC_STOP]
@@ -163,7 +189,17 @@ def engine_htc_w_per_k(temp_c, speed_mps, ambient_temp_c, params):
 
 @njit(cache=True)
 def coolant_htc_w_per_k(temp_c, speed_mps, params):
-    """Coolant-to-ambient conductance [W/K], eq. 4, blended on the thermostat opening."""
+    """Coolant-to-ambient conductance [W/K], eq. 4, blended on the thermostat opening.
+
+    Parameters
+    ----------
+    temp_c : float
+        Coolant temperature [degC].
+    speed_mps : float
+        Vehicle speed [m/s].
+    params : numpy.ndarray
+        Packed parameter vector (layout ``P_*`` in :mod:`fastsim_panel.thermal.params`).
+    """
     x = thermostat_opening(temp_c, params)
     closed = params[P_COOL_H_CLOSED_A1] * speed_mps + params[P_COOL_H_CLOSED_A2]
     opened = params[P_COOL_H_OPEN_A3] * speed_mps + params[P_COOL_H_OPEN_A4]
@@ -172,7 +208,17 @@ def coolant_htc_w_per_k(temp_c, speed_mps, params):
 
 @njit(cache=True)
 def sky_radiation_w(cabin_temp_c, ambient_temp_c, params):
-    """Long-wave exchange of the cabin with the sky [W], eq. 15 (positive = into the cabin)."""
+    """Long-wave exchange of the cabin with the sky [W], eq. 15 (positive = into the cabin).
+
+    Parameters
+    ----------
+    cabin_temp_c : float
+        Cabin temperature [degC].
+    ambient_temp_c : float
+        Ambient temperature [degC].
+    params : numpy.ndarray
+        Packed parameter vector (cabin emissivity and area).
+    """
     if params[P_CAB_SKY_AREA_M2] == 0.0:
         return 0.0
     t_sky_k = sky_temp_c_nb(ambient_temp_c) + ZERO_C_IN_K
@@ -182,7 +228,15 @@ def sky_radiation_w(cabin_temp_c, ambient_temp_c, params):
 
 @njit(cache=True)
 def cabin_htc_w_per_k(speed_mps, params):
-    """Cabin-to-ambient conductance h1_cab [W/K], eq. 10."""
+    """Cabin-to-ambient conductance h1_cab [W/K], eq. 10.
+
+    Parameters
+    ----------
+    speed_mps : float
+        Vehicle speed [m/s].
+    params : numpy.ndarray
+        Packed parameter vector (layout ``P_*`` in :mod:`fastsim_panel.thermal.params`).
+    """
     return params[P_CAB_H_A1] * speed_mps + params[P_CAB_H_A2]
 
 
@@ -199,6 +253,17 @@ def hvac_request(state, params, speed_mps, ambient_temp_c):
     between ``heater_coolant_start_c`` and ``heater_coolant_full_c`` (cold-engine lockout);
     cooling by ``ac_max_kw``
     (aux = Q / COP_AC, eq. 17).
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        Thermal state vector (layout in :mod:`fastsim_panel.thermal.layout`; temperatures [degC]).
+    params : numpy.ndarray
+        Packed parameter vector (layout ``P_*`` in :mod:`fastsim_panel.thermal.params`).
+    speed_mps : float
+        Vehicle speed [m/s].
+    ambient_temp_c : float
+        Ambient temperature [degC].
     """
     if params[P_HVAC_ON] == 0.0:
         return 0.0, 0.0, 0.0
@@ -235,7 +300,20 @@ def hvac_request(state, params, speed_mps, ambient_temp_c):
 
 @njit(cache=True)
 def demand(state, params, speed_mps, ambient_temp_c):
-    """Efficiency factor and HVAC aux [kW] for the coming step; records them in ``state``."""
+    """Efficiency factor and HVAC aux [kW] for the coming step; records them in ``state``.
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        Thermal state vector (layout in :mod:`fastsim_panel.thermal.layout`), updated in place
+        with the efficiency factor, the HVAC heat and aux power and the engine request.
+    params : numpy.ndarray
+        Packed parameter vector (layout ``P_*`` in :mod:`fastsim_panel.thermal.params`).
+    speed_mps : float
+        Vehicle speed [m/s].
+    ambient_temp_c : float
+        Ambient temperature [degC].
+    """
     if int(params[P_ENGINE_MODEL]) == _NETWORK:
         f = fc_temp_eff_factor(state[OIL_TEMP_C], params)
     else:
@@ -257,6 +335,17 @@ def advance(state, params, dt_s, speed_mps, ambient_temp_c, fc_fuel_kw, fc_out_k
 
     Parameters
     ----------
+    state : numpy.ndarray
+        Thermal state vector (layout in :mod:`fastsim_panel.thermal.layout`; temperatures [degC]),
+        updated in place.
+    params : numpy.ndarray
+        Packed parameter vector (layout ``P_*`` in :mod:`fastsim_panel.thermal.params`).
+    dt_s : float
+        Step length [s].
+    speed_mps : float
+        Vehicle speed of the step [m/s].
+    ambient_temp_c : float
+        Ambient temperature [degC].
     fc_fuel_kw, fc_out_kw : float
         Engine fuel power and shaft power of the step [kW]; ``fc_fuel_kw - fc_out_kw`` is the
         waste heat shared by the engine lumps and the catalyst (eqs. 1, 3, 6, 30).

@@ -132,7 +132,13 @@ class ThermalParams:
     mc_heat_frac: float = _p("-", "fraction alpha_mot of motor loss heating the motor lump (eq. 23)", 1.0, "motor")
 
     def replace(self, **changes) -> "ThermalParams":
-        """Copy with some values changed, validated."""
+        """Copy with some values changed, validated.
+
+        Parameters
+        ----------
+        **changes
+            Field names of :class:`ThermalParams` and their new values (units of the fields).
+        """
         new = dataclasses.replace(self, **changes)
         validate_param_set(new)
         return new
@@ -185,6 +191,17 @@ def validate_param_set(p: ThermalParams, sheet: str | None = "Thermal", file: st
 
     Problems name the set in the message, the field as ``column`` and, when given, the file,
     sheet and 1-based ``row`` it came from.
+
+    Parameters
+    ----------
+    p : ThermalParams
+        The parameter set to check.
+    sheet : str, optional
+        Sheet the set came from (named in the problems).
+    file : str, optional
+        File the set came from (named in the problems).
+    row : int, optional
+        1-based sheet row the set came from (named in the problems).
     """
     probs: list[Problem] = []
 
@@ -236,6 +253,17 @@ def param_set_from_mapping(values: Mapping[str, object], *, file: str | None = N
     Missing or empty values take the defaults; numbers may be given as text.  Unknown field
     names, unparsable numbers and broken rules are all reported at once.
 
+    Parameters
+    ----------
+    values : mapping of str to object
+        Field name -> value (numbers or their text; empty takes the default).
+    file : str, optional
+        File the values came from (named in the problems).
+    sheet : str, optional
+        Sheet the values came from (named in the problems).
+    row : int, optional
+        1-based sheet row the values came from (named in the problems).
+
     Raises
     ------
     InputError
@@ -279,6 +307,11 @@ def register_param_set(p: ThermalParams) -> None:
 
     A bundled name cannot be redefined.  The registry lives in this process only: for
     distributed runs pass the :class:`ThermalParams` object itself as ``thermal_params``.
+
+    Parameters
+    ----------
+    p : ThermalParams
+        The parameter set; it is validated first.
     """
     validate_param_set(p)
     if p.name in _bundled_sets():
@@ -313,6 +346,11 @@ def list_param_sets() -> list[str]:
 def get_param_set(name: str) -> ThermalParams:
     """A bundled or registered parameter set by name.
 
+    Parameters
+    ----------
+    name : str
+        Name of a bundled or registered set.
+
     Raises
     ------
     InputError
@@ -326,7 +364,15 @@ def get_param_set(name: str) -> ThermalParams:
 
 
 def default_set_name(powertrain: Powertrain, fc_eff_type: FcType = FcType.SI) -> str:
-    """The default set for a vehicle class: ``car_si``, ``car_diesel``, ``hybrid``, ``phev``, ``bev``."""
+    """The default set for a vehicle class: ``car_si``, ``car_diesel``, ``hybrid``, ``phev``, ``bev``.
+
+    Parameters
+    ----------
+    powertrain : Powertrain
+        Powertrain of the vehicle.
+    fc_eff_type : FcType, default FcType.SI
+        Fuel-converter type (spark or compression ignition for conventional cars).
+    """
     if powertrain is Powertrain.BEV:
         return "bev"
     if powertrain is Powertrain.PHEV:
@@ -415,6 +461,11 @@ def stable_substep_s(p: ThermalParams) -> float:
 
     Half the shortest time constant ``C / G`` over the lumps, with each conductance ``G`` at its
     largest (thermostat open, ``STABILITY_SPEED_MPS``, HVAC pull), capped at ``MAX_SUBSTEP_S``.
+
+    Parameters
+    ----------
+    p : ThermalParams
+        The parameter set.
     """
     from fastsim_panel.thermal.ambient import AIR_CP_J_PER_KG_K, forced_convection_htc_w_per_m2_k_nb
 
@@ -526,5 +577,11 @@ def pack_param_set(p: ThermalParams, powertrain: PowertrainCode, solar_w_per_m2:
 
 
 def powertrain_code(powertrain: Powertrain) -> PowertrainCode:
-    """Thermal architecture code of a vehicle powertrain."""
+    """Thermal architecture code of a vehicle powertrain.
+
+    Parameters
+    ----------
+    powertrain : Powertrain
+        Powertrain of the vehicle.
+    """
     return _POWERTRAIN_CODE[powertrain]

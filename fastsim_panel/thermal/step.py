@@ -87,6 +87,11 @@ def thermal_update(state, params, dt_s, speed_mps, ambient_temp_c, fc_fuel_kw, f
 
     Parameters
     ----------
+    state : numpy.ndarray
+        Thermal state vector (layout in :mod:`fastsim_panel.thermal.layout`; temperatures [degC]),
+        updated in place.
+    params : numpy.ndarray
+        Packed parameter vector (layout ``P_*`` in :mod:`fastsim_panel.thermal.params`).
     dt_s : float
         Step length [s].
     speed_mps : float
@@ -110,5 +115,11 @@ def thermal_update(state, params, dt_s, speed_mps, ambient_temp_c, fc_fuel_kw, f
 
 @njit(cache=True)
 def engine_on_requested(state):
-    """True when the thermal model asks for the engine (PHEV cabin heat, report 3.3.3)."""
+    """True when the thermal model asks for the engine (PHEV cabin heat, report 3.3.3).
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        Thermal state vector (layout in :mod:`fastsim_panel.thermal.layout`).
+    """
     return state[ENGINE_ON_REQUEST] > 0.5

@@ -32,7 +32,17 @@ DEFAULT_BOUNDS = {
 
 @dataclass(frozen=True)
 class TuningResult:
-    """Tuned parameter set and the eq. 33 objective it reached [kWh]."""
+    """Tuned parameter set and the eq. 33 objective it reached [kWh].
+
+    Parameters
+    ----------
+    params : ThermalParams
+        The tuned parameter set.
+    objective_kwh : float
+        Time mean of ``|E_model(t) - E_test(t)|`` on cumulative fuel energy (eq. 33) [kWh].
+    n_evaluations : int
+        Number of model evaluations of the search.
+    """
 
     params: ThermalParams
     objective_kwh: float
@@ -57,8 +67,12 @@ def tune_warmup(speed_mps, fc_out_kw, fc_fuel_warm_kw, fc_fuel_measured_kw, *,
         Parameter set providing every value not tuned.
     bounds : dict, optional
         ``{field: (low, high)}`` of the fields to tune; default thermal mass and eq. 20 offset.
+    dt_s : float, default 1
+        Step length of the trace [s].
     seed : int
         Seed of the differential evolution (results are deterministic).
+    max_generations : int, default 60
+        Generation limit of the differential evolution.
 
     Returns
     -------
