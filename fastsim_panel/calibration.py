@@ -349,6 +349,8 @@ class CalibrationResult:
         ``energy_error_pct``.
     start : dict
         Starting parameter values.
+    n_evaluations : int
+        Number of model evaluations of the search.
     thermal_params : ThermalParams or None
         The calibrated thermal parameter set when ``thermal.*`` parameters were fitted (pass it
         as the ``thermal_params`` run condition).

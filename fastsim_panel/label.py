@@ -482,12 +482,19 @@ class LabelResult:
 
     Parameters
     ----------
-    lab_*_mpgge, adj_*_mpgge : float
-        Unadjusted / adjusted fuel economy, city (UDDS), highway (HWFET), combined [mpgge].
-    lab_*_kwh_per_mi : float
-        Unadjusted battery electricity consumption [kWh/mi].
-    adj_*_kwh_per_mi : float
-        Adjusted consumption from the wall (battery / charger efficiency) [kWh/mi].
+    vehicle_name : str
+        Name of the vehicle.
+    powertrain : str
+        Powertrain code (``Conv``, ``HEV``, ``PHEV``, ``BEV``).
+    lab_udds_mpgge, lab_hwy_mpgge, lab_comb_mpgge : float
+        Unadjusted fuel economy, city (UDDS), highway (HWFET), combined [mpgge].
+    adj_udds_mpgge, adj_hwy_mpgge, adj_comb_mpgge : float
+        Adjusted fuel economy, city, highway, combined [mpgge].
+    lab_udds_kwh_per_mi, lab_hwy_kwh_per_mi, lab_comb_kwh_per_mi : float
+        Unadjusted battery electricity consumption, city, highway, combined [kWh/mi].
+    adj_udds_kwh_per_mi, adj_hwy_kwh_per_mi, adj_comb_kwh_per_mi : float
+        Adjusted consumption from the wall (battery / charger efficiency), city, highway,
+        combined [kWh/mi].
     range_mi : float
         BEV: usable battery energy / adjusted combined battery consumption.  PHEV:
         total range, charge-depleting plus the rest of the tank at the
@@ -498,6 +505,13 @@ class LabelResult:
         PHEV utility factor at ``cd_range_mi`` [-].
     accel_0_60_s : float
         0-60 mph time of the acceleration test [s] (NaN if 60 mph is never reached).
+    adj_cs_comb_mpgge, adj_cd_comb_mpgge : float
+        PHEV adjusted combined fuel economy, charge-sustaining and charge-depleting [mpgge].
+    adj_comb_ess_kwh_per_mi : float
+        Adjusted combined consumption at the battery [kWh/mi].
+    udds_trace_miss_mps, hwy_trace_miss_mps : float
+        Largest difference between the achieved and the cycle speed on the city and highway
+        tests [m/s] (the simulation's ``trace_miss_mps``).
     adjustment : str
         Coefficient set used ("2017" or "2008").
     """

@@ -36,6 +36,8 @@ class AccelResult:
 
     Parameters
     ----------
+    vehicle_name : str
+        Name of the tested vehicle.
     accel_0_60_s, accel_0_30_s : float
         Time from standstill to 60 / 30 mph [s].
     accel_30_60_s : float

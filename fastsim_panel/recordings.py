@@ -166,7 +166,9 @@ class Recording:
     path : str
         The file read.
     fuel_density_kg_per_l, fuel_lhv_kj_per_kg : float
-        Fuel properties used for fuel power.
+        Fuel density [kg/l] and lower heating value [kJ/kg] used for fuel power.
+    hidden : tuple of str
+        Channels hidden by :meth:`without` (kept, but not used by the model).
     """
 
     name: str

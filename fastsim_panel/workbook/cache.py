@@ -68,7 +68,15 @@ def code_digest() -> str:
 
 
 def cache_key(content: bytes, sheet_name: str | None) -> str:
-    """Key of a workbook's parsed form: its bytes, the sheet asked for and :func:`code_digest`."""
+    """Key of a workbook's parsed form: its bytes, the sheet asked for and :func:`code_digest`.
+
+    Parameters
+    ----------
+    content : bytes
+        The workbook file's bytes.
+    sheet_name : str or None
+        The vehicle sheet asked for (``None``: the default).
+    """
     h = hashlib.sha256(code_digest().encode())
     h.update(b"\0" + repr(sheet_name).encode() + b"\0")
     h.update(content)
@@ -81,7 +89,13 @@ def _entry(key: str) -> Path | None:
 
 
 def load(key: str):
-    """The cached workbook of ``key``, or ``None`` (no entry, cache off, or an unreadable entry)."""
+    """The cached workbook of ``key``, or ``None`` (no entry, cache off, or an unreadable entry).
+
+    Parameters
+    ----------
+    key : str
+        Key from :func:`cache_key`.
+    """
     path = _entry(key)
     if path is None:
         return None
@@ -99,7 +113,15 @@ def load(key: str):
 
 
 def store(key: str, workbook) -> Path | None:
-    """Write ``workbook`` under ``key``; ``None`` when the cache is off or cannot be written."""
+    """Write ``workbook`` under ``key``; ``None`` when the cache is off or cannot be written.
+
+    Parameters
+    ----------
+    key : str
+        Key from :func:`cache_key`.
+    workbook : VehicleWorkbook
+        The parsed workbook.
+    """
     from fastsim_panel._io import atomic_write_bytes
 
     path = _entry(key)

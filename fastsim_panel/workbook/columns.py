@@ -56,7 +56,19 @@ class Kind(enum.IntEnum):
 
 @dataclass(frozen=True)
 class Range:
-    """Allowed interval of a numeric value; ``lo_open`` / ``hi_open`` exclude the end."""
+    """Allowed interval of a numeric value; ``lo_open`` / ``hi_open`` exclude the end.
+
+    Parameters
+    ----------
+    lo : float, default -inf
+        Lower end, in the unit of the value.
+    hi : float, default inf
+        Upper end, in the unit of the value.
+    lo_open : bool, default False
+        Exclude the lower end.
+    hi_open : bool, default False
+        Exclude the upper end.
+    """
 
     lo: float = -math.inf
     hi: float = math.inf

@@ -41,7 +41,13 @@ class BadValue(Exception):
 
 
 def as_number(value: Any) -> float:
-    """A finite number from a cell value (``"83%"`` reads as 0.83, as FASTSim), or raise :class:`BadValue`."""
+    """A finite number from a cell value (``"83%"`` reads as 0.83, as FASTSim), or raise :class:`BadValue`.
+
+    Parameters
+    ----------
+    value : object
+        Cell value (number or text).
+    """
     if isinstance(value, bool) or isinstance(value, (_dt.date, _dt.datetime, _dt.time)):
         raise BadValue(f"must be a number, got {value!r}")
     if isinstance(value, (int, float)):
@@ -67,7 +73,15 @@ def _check_range(x: float, col: Column, what: str = "") -> None:
 
 
 def parse_array(value: Any, col: Column) -> tuple[float, ...]:
-    """At least two numbers from a list cell (``"[0.1, 0.2]"``, brackets optional), each in ``col.rule``."""
+    """At least two numbers from a list cell (``"[0.1, 0.2]"``, brackets optional), each in ``col.rule``.
+
+    Parameters
+    ----------
+    value : object
+        Cell value (list text or a single number).
+    col : Column
+        The column (its ``rule`` checks each element).
+    """
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         items: list[Any] = [value]
     elif isinstance(value, str):
@@ -95,7 +109,15 @@ def parse_array(value: Any, col: Column) -> tuple[float, ...]:
 
 
 def parse_cell(value: Any, col: Column) -> Any:
-    """Parse one workbook value (not empty) into the model's value (SI), or raise BadValue."""
+    """Parse one workbook value (not empty) into the model's value (SI), or raise BadValue.
+
+    Parameters
+    ----------
+    value : object
+        Cell value, not empty.
+    col : Column
+        The column: kind, allowed range and unit factor ``to_si``.
+    """
     if col.kind is Kind.TEXT:
         if not isinstance(value, str):
             value = f"{value:g}" if isinstance(value, float) else str(value)
@@ -130,7 +152,13 @@ def parse_cell(value: Any, col: Column) -> Any:
 
 
 def is_empty(value: Any) -> bool:
-    """Whether a cell value counts as empty (None, NaN, blank text, ``"nan"``, ``"None"``)."""
+    """Whether a cell value counts as empty (None, NaN, blank text, ``"nan"``, ``"None"``).
+
+    Parameters
+    ----------
+    value : object
+        Cell value.
+    """
     if value is None:
         return True
     if isinstance(value, float) and math.isnan(value):
@@ -149,6 +177,19 @@ class Record:
 
     ``values`` maps column name -> raw value; ``cells`` maps column name -> location
     (cell reference such as ``"F7"`` for workbooks); ``row`` is the 1-based row.
+
+    Parameters
+    ----------
+    values : dict of str to object
+        Column name -> raw value.
+    cells : dict of str to str
+        Column name -> location (cell reference such as ``"F7"`` for workbooks).
+    row : int, optional
+        1-based row of the vehicle (``None`` when the file has one column per vehicle).
+    column_rows : dict of str to int, optional
+        Column name -> 1-based row, for files with one row per column (FASTSim CSV).
+    labels : dict of str to str, optional
+        Column name -> header text in the source.
     """
 
     values: dict[str, Any]
@@ -304,6 +345,12 @@ def _cross_checks(kw: Mapping[str, Any]) -> list[tuple[str, str]]:
 
 
 def format_array(values: Iterable[float]) -> str:
-    """List-cell text of numbers that :func:`parse_array` reads back exactly."""
+    """List-cell text of numbers that :func:`parse_array` reads back exactly.
+
+    Parameters
+    ----------
+    values : iterable of float
+        The numbers.
+    """
     return "[" + ", ".join(repr(float(x)) for x in values) + "]"  # shortest exact round trip
 

@@ -59,6 +59,9 @@ class VehicleWorkbook:
         Header cells not known to the model (kept by the user, ignored here).
     sheets : list of str
         All sheet names in the workbook (other parts may read their own sheets).
+    _tables : dict, optional
+        Sheet name -> its rows as read with the workbook (the ``Thermal`` sheet); filled by
+        the reader, not by callers.
     """
 
     vehicles: dict[str, Vehicle]
@@ -89,12 +92,26 @@ class VehicleWorkbook:
         return list(self.vehicles)
 
     def cell_of(self, name: str, column: str) -> str:
-        """Cell reference (e.g. ``"F7"``) of a vehicle's value in a column."""
+        """Cell reference (e.g. ``"F7"``) of a vehicle's value in a column.
+
+        Parameters
+        ----------
+        name : str
+            Vehicle name.
+        column : str
+            Column name (canonical FASTSim name).
+        """
         return f"{self.columns[column]}{self.rows[name]}"
 
     def table(self, sheet_name: str) -> list[TableRow]:
         """Rows of another sheet of this workbook read as a parameter table (see :func:`read_table`);
-        empty when the sheet does not exist (e.g. no ``Thermal`` sheet)."""
+        empty when the sheet does not exist (e.g. no ``Thermal`` sheet).
+
+        Parameters
+        ----------
+        sheet_name : str
+            Name of the sheet.
+        """
         if sheet_name not in self.sheets:
             return []
         if sheet_name in self._tables:

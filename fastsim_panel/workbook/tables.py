@@ -28,7 +28,17 @@ THERMAL_SHEET = "Thermal"
 
 @dataclass(frozen=True)
 class TableColumn:
-    """A column of a parameter table: header name, unit (units row) and description (comment)."""
+    """A column of a parameter table: header name, unit (units row) and description (comment).
+
+    Parameters
+    ----------
+    name : str
+        Header name (row 1).
+    unit : str, default "-"
+        Unit of the values (units row).
+    doc : str, optional
+        Description (written as the header's comment).
+    """
 
     name: str
     unit: str = "-"
@@ -37,7 +47,17 @@ class TableColumn:
 
 @dataclass(frozen=True)
 class Table:
-    """A parameter table to write: columns and one mapping (column name -> value) per row."""
+    """A parameter table to write: columns and one mapping (column name -> value) per row.
+
+    Parameters
+    ----------
+    columns : tuple of TableColumn
+        The columns, in sheet order.
+    rows : tuple of mapping
+        One mapping (column name -> value) per row.
+    title : str, optional
+        Title of the table.
+    """
 
     columns: tuple[TableColumn, ...]
     rows: tuple[Mapping[str, Any], ...]
@@ -50,6 +70,15 @@ class TableRow:
 
     ``values`` maps header -> value (formulas evaluated, empty cells ``None``);
     ``cells`` maps header -> cell reference; ``row`` is the 1-based sheet row.
+
+    Parameters
+    ----------
+    row : int
+        1-based sheet row.
+    values : dict of str to object
+        Column name -> raw value.
+    cells : dict of str to str
+        Column name -> cell reference.
     """
 
     row: int
@@ -58,7 +87,15 @@ class TableRow:
 
 
 def write_table_sheet(ws, table: Table) -> None:
-    """Fill an empty worksheet with a parameter table: names row 1, units row 2, rows from 3."""
+    """Fill an empty worksheet with a parameter table: names row 1, units row 2, rows from 3.
+
+    Parameters
+    ----------
+    ws : openpyxl.worksheet.worksheet.Worksheet
+        Empty worksheet to fill.
+    table : Table
+        The table to write.
+    """
     from openpyxl.comments import Comment
     from openpyxl.styles import Font, PatternFill
     from openpyxl.utils import get_column_letter
@@ -109,7 +146,17 @@ def read_table(path: str | os.PathLike, sheet_name: str) -> list[TableRow]:
 
 
 def read_table_from(wb, path: Path, sheet_name: str) -> list[TableRow]:
-    """:func:`read_table` of an open openpyxl workbook ``wb`` (``path`` names it in problems)."""
+    """:func:`read_table` of an open openpyxl workbook ``wb`` (``path`` names it in problems).
+
+    Parameters
+    ----------
+    wb : openpyxl.Workbook
+        The open workbook.
+    path : pathlib.Path
+        Its file (named in the problems).
+    sheet_name : str
+        Sheet to read.
+    """
     from openpyxl.utils import get_column_letter
 
     if sheet_name not in wb.sheetnames:
@@ -161,7 +208,13 @@ def bundled_thermal_set_names() -> list[str]:
 
 
 def thermal_sheet_names(wb) -> dict[str, str]:
-    """Set names defined in a workbook's Thermal sheet -> their cell (column ``name``, header row 1)."""
+    """Set names defined in a workbook's Thermal sheet -> their cell (column ``name``, header row 1).
+
+    Parameters
+    ----------
+    wb : openpyxl.Workbook
+        The open workbook.
+    """
     if THERMAL_SHEET not in wb.sheetnames:
         return {}
     ws = wb[THERMAL_SHEET]

@@ -141,7 +141,15 @@ def _add_validation(ws, col: Column, letter: str, first: int, last: int) -> None
 
 
 def write_vehicle_sheet(ws, vehicles: Iterable[Vehicle]) -> None:
-    """Fill an empty worksheet with the styled vehicle table (group row, header, units, rows)."""
+    """Fill an empty worksheet with the styled vehicle table (group row, header, units, rows).
+
+    Parameters
+    ----------
+    ws : openpyxl.worksheet.worksheet.Worksheet
+        Empty worksheet to fill.
+    vehicles : iterable of Vehicle
+        Vehicles, one row each (workbook units, see the column reference).
+    """
     from openpyxl.comments import Comment
     from openpyxl.styles import Alignment, Border, Font, PatternFill, Side
     from openpyxl.utils import get_column_letter

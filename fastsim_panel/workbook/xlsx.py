@@ -26,7 +26,13 @@ from fastsim_panel.workbook.parse import BadValue
 
 
 def open_xlsx(path: Path):
-    """openpyxl workbook with formulas as text, or InputError for missing / corrupt files."""
+    """openpyxl workbook with formulas as text, or InputError for missing / corrupt files.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The ``.xlsx`` file.
+    """
     import openpyxl
     from openpyxl.utils.exceptions import InvalidFileException
 
@@ -49,7 +55,13 @@ def open_xlsx(path: Path):
 
 
 def formula_text(value: Any) -> str | None:
-    """Formula text of a cell value, or None if it is not a formula."""
+    """Formula text of a cell value, or None if it is not a formula.
+
+    Parameters
+    ----------
+    value : object
+        Cell value.
+    """
     if isinstance(value, str) and value.startswith("=") and len(value) > 1:
         return value
     text = getattr(value, "text", None)  # openpyxl ArrayFormula
@@ -64,6 +76,15 @@ def evaluate_formulas(wb, sheet: str, cells: list[str]) -> dict[str, Any]:
     Returns cell -> value, or cell -> :class:`BadValue` naming why it cannot be evaluated.
     Formulas with a syntax error are blanked in a temporary copy so the rest still
     evaluates.
+
+    Parameters
+    ----------
+    wb : openpyxl.Workbook
+        The open workbook (formulas as text).
+    sheet : str
+        Name of the sheet.
+    cells : list of str
+        Cell references of the formula cells.
     """
     import formulas
 
@@ -130,6 +151,14 @@ def evaluate_formulas(wb, sheet: str, cells: list[str]) -> dict[str, Any]:
 
 
 def sheet_content(path: str | os.PathLike, sheet_name: str = DEFAULT_SHEET) -> list[list[Any]]:
-    """All cell values of a sheet as lists (for comparing workbooks by content)."""
+    """All cell values of a sheet as lists (for comparing workbooks by content).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.xlsx`` file.
+    sheet_name : str, default "Vehicles"
+        Name of the sheet.
+    """
     wb = open_xlsx(Path(path))
     return [list(r) for r in wb[sheet_name].iter_rows(values_only=True)]
