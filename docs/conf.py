@@ -47,6 +47,9 @@ root_doc = "index"
 # --- API reference
 autosummary_generate = True
 autosummary_imported_members = False
+# the module pages' summary tables list what automodule renders: ``__all__`` where a module has
+# one (the engine kernel's step phases and other internals stay off the reference)
+autosummary_ignore_module_all = False
 autodoc_default_options = {"members": True, "show-inheritance": False}
 autodoc_typehints = "none"  # numpydoc sections carry the types and units
 autodoc_member_order = "bysource"

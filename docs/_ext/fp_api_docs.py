@@ -4,10 +4,11 @@
   :class:`~fastsim_panel.vehicle.ValidationTargets`, :class:`~fastsim_panel.thermal.ThermalParams`)
   get their ``Parameters`` section generated from that metadata, so the constructor parameters
   and their units are listed once, next to the field definitions, and cannot drift.
-* Names a module merely imports (``dataclass``, ``Path``, a class of a sibling module) are not
-  rendered on that module's page (autodoc checks ``__module__`` for modules without ``__all__``),
-  but Sphinx 9 processes their docstrings before that check; they are skipped here so that the
-  numpydoc validation only sees the objects the reference renders.
+* Names a module merely imports (``dataclass``, ``Path``, a class of a sibling module) and names
+  left out of a module's ``__all__`` are not rendered on that module's page (autodoc checks
+  ``__module__`` for modules without ``__all__``, and ``__all__`` otherwise), but Sphinx 9
+  processes their docstrings before that check; they are skipped here so that the numpydoc
+  validation only sees the objects the reference renders.
 """
 
 from __future__ import annotations
@@ -72,8 +73,11 @@ def _skip_member(app, what, name, obj, skip, options):
     import sys
 
     parent = sys.modules.get(_current_module[0])
-    if parent is None or getattr(parent, "__all__", None) is not None:
+    if parent is None:
         return None
+    public = getattr(parent, "__all__", None)
+    if public is not None:
+        return True if name not in public else None  # autodoc renders only __all__
     if owner != parent.__name__:
         return True  # imported, not rendered on this page
     return None

@@ -990,7 +990,31 @@ def run_batch(par, fc_tab, mc_tab, inp, off, store, hist, th_init, th_par, th_hi
 
 @njit(cache=True)
 def run_serial(par, fc_tab, mc_tab, inp, off, store, hist, th_init, th_par, th_hist, summ):
-    """Same as :func:`run_batch` without threads (no thread-pool start-up for a single run)."""
+    """Same as :func:`run_batch` without threads (no thread-pool start-up for a single run).
+
+    Parameters
+    ----------
+    par : ndarray (R, N_PAR)
+        packed scalar parameters per run (:mod:`.layout` ``P_*``).
+    fc_tab : ndarray (R, 2, 100)
+        fuel-converter output grid [kW] and efficiency [-].
+    mc_tab : ndarray (R, 3, 101)
+        motor output grid [kW], electrical input [kW], efficiency [-].
+    inp : ndarray (N_IN, K)
+        per-step inputs of all runs, run r in columns ``off[r]:off[r+1]``.
+    off : ndarray of int64 (R + 1,)
+        column offsets.
+    store : bool
+        write the per-step history.
+    hist : ndarray (N_HIST, K) or (N_HIST, 0)
+        per-step history (output).
+    th_init, th_par : ndarray (R, N_STATE), (R, n_thermal_params)
+        initial thermal state [degC entries] and thermal parameters.
+    th_hist : ndarray (N_STATE, K) or (N_STATE, 0)
+        thermal state history (output).
+    summ : ndarray (R, N_SUMM)
+        run summaries (output).
+    """
     for r in range(par.shape[0]):
         i0 = off[r]
         n = off[r + 1] - off[r]
