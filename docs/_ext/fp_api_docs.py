@@ -45,7 +45,9 @@ def _metadata_parameters(obj) -> list[str] | None:
         unit = f.metadata["unit"]
         doc = f.metadata["doc"].rstrip(".")
         doc = doc[:1].upper() + doc[1:]
-        lines += [f"{f.name} : {tp}{default}", f"    {doc}{'' if unit in ('-', '') else f' [{unit}]'}."]
+        if unit in ("-", ""):  # dimensionless numbers get [-], names and codes nothing
+            unit = "-" if tp.startswith(("float", "tuple[float")) else ""
+        lines += [f"{f.name} : {tp}{default}", f"    {doc}{f' [{unit}]' if unit else ''}."]
     return lines
 
 
