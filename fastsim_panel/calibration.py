@@ -671,7 +671,7 @@ def write_calibrated_workbook(vehicle: Vehicle, out_path, workbook=None) -> Path
         The calibrated vehicle.
     out_path : str or os.PathLike
         Output ``.xlsx`` file.
-    workbook : str, os.PathLike or VehicleWorkbook, optional
+    workbook : str or os.PathLike, optional
         Workbook whose vehicles are copied; default: the bundled workbook.
     """
     from fastsim_panel.workbook import load_workbook, write_workbook
@@ -711,7 +711,7 @@ def find_vehicle(name: str, workbook=None) -> Vehicle:
     ----------
     name : str
         Vehicle name (``Scenario name``).
-    workbook : str, os.PathLike or VehicleWorkbook, optional
+    workbook : str or os.PathLike, optional
         Workbook to look in; default: the bundled workbook.
 
     Raises
