@@ -34,8 +34,10 @@ QUARTER_MILE_M = 0.25 * units.M_PER_MI
 class AccelResult:
     """Result of :func:`accel_test`.  Times [s] are NaN when the speed or distance is never reached.
 
-    Attributes
+    Parameters
     ----------
+    vehicle_name : str
+        Name of the tested vehicle.
     accel_0_60_s, accel_0_30_s : float
         Time from standstill to 60 / 30 mph [s].
     accel_30_60_s : float
@@ -96,7 +98,13 @@ def first_crossing_time(time_s: np.ndarray, values: np.ndarray, threshold: float
 
 
 def accel_init_soc(vehicle: Vehicle) -> float:
-    """Initial SOC of the acceleration test (FASTSim ``run_simdrive_for_accel_test``) [-]."""
+    """Initial SOC of the acceleration test (FASTSim ``run_simdrive_for_accel_test``) [-].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The tested vehicle (its SOC window and powertrain).
+    """
     if vehicle.powertrain in (Powertrain.CONV, Powertrain.HEV):
         return 0.5 * (vehicle.min_soc + vehicle.max_soc)
     return vehicle.max_soc
@@ -134,6 +142,13 @@ def accel_from_result(vehicle: Vehicle, res) -> AccelResult:
 
     Used by :func:`accel_test` and by batched label runs
     (:func:`fastsim_panel.label.label_many`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The tested vehicle (named in the result).
+    res : SimResult
+        Full-demand run with traces.
     """
     t = np.asarray(res.time_s, float)
     v = np.asarray(res.speed_mps, float)
