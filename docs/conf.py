@@ -88,7 +88,7 @@ numpydoc_validation_exclude = {
     *_enum_class_names(),
     # docstrings pending: these subpackages are being reworked separately (by name, not with
     # numpydoc_validation_exclude_files, which also skips the numpydoc rendering of the docstring)
-    r"^fastsim_panel\.(diagnosis|epa|dashboard)\.",
+    r"^fastsim_panel\.(diagnosis|dashboard)\.",
 }
 
 # --- markdown pages of the repository (docs/*.md)

@@ -74,7 +74,18 @@ def gear_count(trans_group_name: str, gears: float) -> int | None:
 
 
 def residual_group(trans_group_name: str) -> str:
-    """Residual-map group (:data:`RESIDUAL_GROUPS`) of a transmission group."""
+    """Residual-map group (:data:`RESIDUAL_GROUPS`) of a transmission group.
+
+    Parameters
+    ----------
+    trans_group_name : str
+        :func:`~fastsim_panel.epa.testcars.trans_group` of the transmission.
+
+    Returns
+    -------
+    str
+        ``"CVT"`` for the CVT group, ``"stepped"`` for every other.
+    """
     return "CVT" if trans_group_name == "CVT" else "stepped"
 
 
@@ -98,12 +109,37 @@ class TransModel(enum.IntEnum):
 
 
 def map_group(trans_model: TransModel, trans_group_name: str) -> str:
-    """Key of the fitted map a transmission group uses under ``trans_model``."""
+    """Key of the fitted map a transmission group uses under ``trans_model``.
+
+    Parameters
+    ----------
+    trans_model : TransModel
+        How the transmission is modelled.
+    trans_group_name : str
+        :func:`~fastsim_panel.epa.testcars.trans_group` of the transmission.
+
+    Returns
+    -------
+    str
+        :func:`residual_group` under GEARS_POOLED, else ``trans_group_name``.
+    """
     return residual_group(trans_group_name) if trans_model is TransModel.GEARS_POOLED else trans_group_name
 
 
 def map_groups(trans_model: TransModel) -> tuple[str, ...]:
-    """All map keys of ``trans_model``."""
+    """All map keys of ``trans_model``.
+
+    Parameters
+    ----------
+    trans_model : TransModel
+        How the transmission is modelled.
+
+    Returns
+    -------
+    tuple of str
+        :data:`RESIDUAL_GROUPS` under GEARS_POOLED, else
+        :data:`~fastsim_panel.epa.testcars.TRANS_GROUPS`.
+    """
     return RESIDUAL_GROUPS if trans_model is TransModel.GEARS_POOLED else TRANS_GROUPS
 
 
@@ -444,6 +480,21 @@ def fit_tc_slip(
     warm procedures' fuel with the slip of the vehicles with a converter); the slip whose
     maps leave the smallest sum of squared relative fuel errors wins.
 
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (measured values [mpgge]).
+    slips : sequence of float
+        Candidate slip fractions at stall [-] (default :data:`DEFAULT_TC_SLIP_GRID`).
+    progress : bool
+        Show a tqdm progress bar.
+    trans_model : TransModel, optional
+        How the transmission is modelled; default :data:`DEFAULT_TRANS_MODEL`.
+    friction_kw_per_l : float
+        Displacement friction of :func:`friction_vehicle` [kW/L]; 0 = none.
+
     Returns
     -------
     slip : float
@@ -639,7 +690,21 @@ def _vehicle_slip(row, tc_slip: float) -> float:
 def cold_ftp_conditions(thermal_params=None, blower_kw: float = DEFROST_BLOWER_KW) -> dict:
     """``simulate`` conditions of the 20 degF FTP (40 CFR 86.230 / 1066.710): soak and cell at
     :data:`~fastsim_panel.epa.ftp.COLD_FTP_TEMP_C`, thermal model on (cabin heater), the
-    defroster blower's electrical load ``blower_kw`` [kW]."""
+    defroster blower's electrical load ``blower_kw`` [kW].
+
+    Parameters
+    ----------
+    thermal_params : ThermalParams, optional
+        The thermal set (:func:`engine_thermal_params`); ``None`` = the vehicle class's
+        bundled set.
+    blower_kw : float
+        Electrical auxiliary load of the defroster blower [kW].
+
+    Returns
+    -------
+    dict
+        Keyword arguments of :func:`fastsim_panel.engine.simulate`.
+    """
     return dict(thermal=True, ambient_temp_c=COLD_FTP_TEMP_C, init_temp_c=COLD_FTP_TEMP_C,
                 thermal_params=thermal_params, aux_kw=float(blower_kw))
 
@@ -656,6 +721,33 @@ def fit_cold_losses(
     ``F + f E + a D`` (:func:`~fastsim_panel.epa.ftp.ftp75_cold_terms`), linear in the
     amplitudes, so ``(f, a) >= 0`` minimise the squared relative bag fuel error
     ``sum ((F + f E + a D) / M - 1)^2`` (non-negative least squares, bags 1-3 alike).
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (measured values [mpgge]).
+    trans_maps : dict
+        Map key (:func:`map_groups`) -> engine-map efficiency multipliers [-]
+        (:func:`fit_transmission_maps`).
+    cold_start_strength : float
+        Eq. 20 penalty strength ``k`` [-] (:func:`fit_cold_start_strength`).
+    trans_model : TransModel, optional
+        How the transmission is modelled; default :data:`DEFAULT_TRANS_MODEL`.
+    friction_kw_per_l : float
+        Displacement friction of :func:`friction_vehicle` [kW/L]; 0 = none.
+    cycles : ProcedureCycles, optional
+        Loaded cycles; loaded when ``None``.
+    tc_slip : float
+        Torque-converter slip of the vehicles with a converter [-] (:mod:`~fastsim_panel.epa.driveline`).
+
+    Returns
+    -------
+    engine_kw_per_l : float
+        Oil-viscosity engine friction amplitude [kW/L].
+    drivetrain : float
+        Cold drivetrain / tyre amplitude [-].
     """
     from scipy.optimize import nnls
 
@@ -700,6 +792,30 @@ def fit_cold_model(
     losses, until the strength moves by less than 0.01 and the amplitudes by less than 2 %
     (at most ``rounds`` times), then refits the strength with the final amplitudes.  Without
     20 degF tests only the strength is fitted.
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (measured values [mpgge]).
+    trans_maps : dict
+        Map key (:func:`map_groups`) -> engine-map efficiency multipliers [-]
+        (:func:`fit_transmission_maps`).
+    trans_model : TransModel, optional
+        How the transmission is modelled; default :data:`DEFAULT_TRANS_MODEL`.
+    friction_kw_per_l : float
+        Displacement friction of :func:`friction_vehicle` [kW/L]; 0 = none.
+    cell_temp_c : float
+        Test-cell and soak temperature of the 22 degC FTP [degC].
+    cycles : ProcedureCycles, optional
+        Loaded cycles; loaded when ``None``.
+    rounds : int
+        Most alternations of the two fits.
+    progress : bool
+        Show tqdm progress bars.
+    tc_slip : float
+        Torque-converter slip of the vehicles with a converter [-] (:mod:`~fastsim_panel.epa.driveline`).
 
     Returns
     -------
@@ -751,6 +867,7 @@ def sc03_conditions(vehicle: Vehicle, thermal_params=None, ac: bool = True, ac_c
     Parameters
     ----------
     vehicle : Vehicle
+        The vehicle (its class picks the default thermal set).
     thermal_params : ThermalParams, optional
         The thermal set (default the vehicle class's bundled set).
     ac : bool
@@ -779,7 +896,37 @@ def fit_sc03_ac_cop(
     """Fleet-wide AC COP that zeroes the median SC03 fuel-consumption error of the
     conventional ``fit`` vehicles run as EXTENDED physics runs them (bisection on
     ``log COP`` in [0.5, 6]; a larger COP means less AC fuel), with the cold losses
-    ``(engine_kw_per_l, drivetrain)`` of :class:`~fastsim_panel.epa.ftp.ColdLosses` when given."""
+    ``(engine_kw_per_l, drivetrain)`` of :class:`~fastsim_panel.epa.ftp.ColdLosses` when given.
+
+    The SC03 runs in its 35 degC, 850 W/m2 cell with the AC on (:func:`sc03_conditions`,
+    40 CFR 1066.835).
+
+    Parameters
+    ----------
+    vehicles : sequence of Vehicle
+        The fleet (same order as ``tests``).
+    tests : pandas.DataFrame
+        :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (measured values [mpgge]).
+    trans_maps : dict
+        Map key (:func:`map_groups`) -> engine-map efficiency multipliers [-]
+        (:func:`fit_transmission_maps`).
+    cold_start_strength : float
+        Eq. 20 penalty strength ``k`` [-] of the thermal sets (:func:`engine_thermal_params`).
+    trans_model : TransModel, optional
+        How the transmission is modelled; default :data:`DEFAULT_TRANS_MODEL`.
+    friction_kw_per_l : float
+        Displacement friction of :func:`friction_vehicle` [kW/L]; 0 = none.
+    cycles : ProcedureCycles, optional
+        Loaded cycles; loaded when ``None``.
+    cold_losses : (float, float), optional
+        ``(engine_kw_per_l, drivetrain)`` cold-loss amplitudes [kW/L], [-]; ``None`` or
+        zeros = none.
+
+    Returns
+    -------
+    float
+        AC coefficient of performance [-].
+    """
     from fastsim_panel.epa.ftp import cycle_mpgge
 
     cycles = load_procedure_cycles() if cycles is None else cycles

@@ -32,12 +32,39 @@ LOCKUP_SPEED_MPS = 7.0
 
 
 def has_torque_converter(trans_code) -> bool:
-    """True when the list's ``Tested Transmission Type Code`` launches through a converter."""
+    """True when the list's ``Tested Transmission Type Code`` launches through a converter.
+
+    Parameters
+    ----------
+    trans_code : str
+        Transmission type code of the EPA test-car list (``A``, ``SA``, ``CVT``, ``SCV``,
+        ``M``, ``AM``, ``AMS``, ...); case and surrounding blanks are ignored.
+
+    Returns
+    -------
+    bool
+        Whether the code is in :data:`TORQUE_CONVERTER_CODES`.
+    """
     return str(trans_code).strip().upper() in TORQUE_CONVERTER_CODES
 
 
 def slip_weight(speed_mps, fc_out_kw, lockup_mps: float = LOCKUP_SPEED_MPS) -> np.ndarray:
-    """Per-step slip weight ``max(0, 1 - v / v_lock)`` where the engine drives (``fc_out > 0``), else 0 [-]."""
+    """Per-step slip weight ``max(0, 1 - v / v_lock)`` where the engine drives (``fc_out > 0``), else 0 [-].
+
+    Parameters
+    ----------
+    speed_mps : array_like
+        Vehicle speed per step [m/s].
+    fc_out_kw : array_like
+        Engine shaft power per step [kW].
+    lockup_mps : float
+        Lock-up speed ``v_lock`` [m/s].
+
+    Returns
+    -------
+    ndarray
+        Slip weight per step, between 0 and 1 [-].
+    """
     v = np.asarray(speed_mps, float)
     out = np.asarray(fc_out_kw, float)
     return np.where(out > 0.0, np.clip(1.0 - v / lockup_mps, 0.0, 1.0), 0.0)
@@ -55,6 +82,11 @@ def torque_converter_fuel_kw(speed_mps, fuel_kw, fc_out_kw, slip: float,
         Slip loss fraction at stall ``s`` [-]; 0 returns ``fuel_kw`` unchanged.
     lockup_mps : float
         Lock-up speed [m/s].
+
+    Returns
+    -------
+    ndarray
+        Fuel power with the slip loss per step [kW].
     """
     fuel = np.asarray(fuel_kw, float)
     if not slip:

@@ -196,6 +196,17 @@ def family_of(records: Iterable[Mapping], twins: Iterable[Iterable[str]] = REBAD
 
 def split_of_family(family_key: str) -> str:
     """``"fit"`` or ``"holdout"``: first byte of the SHA-256 of the family key, even = fit
-    (the rule the package has used for the old make + first-word key)."""
+    (the rule the package has used for the old make + first-word key).
+
+    Parameters
+    ----------
+    family_key : str
+        Family key (:func:`family_of`, a normalised :func:`nameplate_key`).
+
+    Returns
+    -------
+    str
+        ``"fit"`` or ``"holdout"``; the same key always gets the same half.
+    """
     digest = hashlib.sha256(family_key.encode("utf-8")).digest()
     return "fit" if digest[0] % 2 == 0 else "holdout"

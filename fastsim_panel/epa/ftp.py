@@ -58,14 +58,17 @@ def ftp_weighted_fe(
 
     ``FC = 0.43 (F1 + F2) / (D1 + D2) + 0.57 (F3 + F2) / (D3 + D2)`` with bag fuel
     ``F_i = D_i / FE_i`` (40 CFR 600.113: the cold-start UDDS = bags 1+2, the hot UDDS =
-    bags 3+2, bag 2 counted in both); ``FE = 1 / FC``.
+    bags 3+2, bag 2 counted in both; the same 0.43 / 0.57 bag weighting as the weighted
+    mass emissions of 40 CFR 86.144); ``FE = 1 / FC``.
 
     Parameters
     ----------
     fe_bag1, fe_bag2, fe_bag3 : float
         Bag fuel economies [mi per gallon or per gge].
     dist_bag1_mi, dist_bag2_mi : float
-        Bag distances [mi]; bag 3 drives the bag-1 trace (``dist_bag3_mi`` = bag 1 if None).
+        Bag 1 and bag 2 distances [mi].
+    dist_bag3_mi : float, optional
+        Bag 3 distance [mi]; bag 3 drives the bag-1 trace, so ``None`` takes ``dist_bag1_mi``.
 
     Returns
     -------
@@ -83,7 +86,7 @@ def ftp_weighted_fe(
 class FtpResult:
     """Bag results of one FTP-75 simulation.
 
-    Attributes
+    Parameters
     ----------
     bag_mpgge : tuple of float
         Bags 1 (cold transient), 2 (stabilised), 3 (hot transient) [mpgge].
@@ -168,6 +171,14 @@ def ftp_from_trace(time_s: np.ndarray, fuel_kw: np.ndarray, dist_m: np.ndarray,
         Cumulative achieved distance [m].
     udds_end_s : float
         End time of the first UDDS [s] (1369 for the EPA trace).
+    trace_miss_mps : float
+        Largest shortfall of achieved vs target speed of the run [m/s], stored in the result.
+
+    Returns
+    -------
+    FtpResult
+        Bag fuel [kWh], distances [mi], fuel economies [mpgge] and the weighted value
+        (:func:`ftp_weighted_fe`); a bag without fuel has an infinite fuel economy.
     """
     t = np.asarray(time_s, float)
     dt = np.diff(t, prepend=t[0])
@@ -184,7 +195,23 @@ def ftp_from_trace(time_s: np.ndarray, fuel_kw: np.ndarray, dist_m: np.ndarray,
 
 @dataclass(frozen=True)
 class ProcedureCycles:
-    """Cycles of the validated procedures; ``udds_end_s`` [s] ends the FTP's first UDDS."""
+    """Cycles of the validated procedures (:func:`load_procedure_cycles`).
+
+    Parameters
+    ----------
+    ftp75 : Cycle
+        The FTP-75 schedule (:func:`ftp75_cycle`: UDDS, 10-minute soak, bag-1 trace).
+    udds_end_s : float
+        End time of the FTP's first UDDS [s] (bag 2 ends, the soak starts).
+    hwfet : Cycle
+        Highway fuel economy test cycle (40 CFR 600 subpart B, appendix I).
+    us06 : Cycle
+        US06 high-speed, high-acceleration cycle of the supplemental FTP.
+    udds : Cycle, optional
+        The UDDS alone (the FTP's first 1369 s), for procedures run on the bare UDDS.
+    sc03 : Cycle, optional
+        SC03 air-conditioning cycle (40 CFR 1066.835).
+    """
 
     ftp75: "Cycle"
     udds_end_s: float
@@ -207,7 +234,7 @@ def load_procedure_cycles() -> ProcedureCycles:
 class ColdLosses:
     """Amplitudes of the cold losses outside eq. 20 (:mod:`fastsim_panel.thermal.cold_losses`).
 
-    Attributes
+    Parameters
     ----------
     engine_kw_per_l : float
         Warm engine friction fuel power per litre at idle speed ``f`` [kW/L] scaled by the
@@ -227,6 +254,27 @@ class ColdLosses:
 def ftp75_cold_terms(vehicle: Vehicle, cycles: ProcedureCycles | None = None, displacement_l: float = 2.5,
                      key_off: bool = True, tc_slip: float = 0.0, **conditions):
     """An FTP-75 thermal run and its cold-loss terms per bag.
+
+    The terms are linear in the :class:`ColdLosses` amplitudes, so a fit can scale them
+    without re-running (:func:`ftp_with_cold_losses`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    cycles : ProcedureCycles, optional
+        Loaded cycles (:func:`load_procedure_cycles`); loaded when ``None``.
+    displacement_l : float
+        Engine displacement [L] that scales the engine friction term.
+    key_off : bool
+        Switch the engine off during the soak (thermal runs only; :func:`run_ftp75`).
+    tc_slip : float
+        Torque-converter slip fraction at stall [-]
+        (:func:`~fastsim_panel.epa.driveline.torque_converter_fuel_kw`); 0 = none.
+    **conditions
+        Passed to :func:`fastsim_panel.engine.simulate` (e.g. ``thermal=True``,
+        ``ambient_temp_c`` [degC], ``init_temp_c`` [degC], the soak temperature of the
+        drivetrain).
 
     Returns
     -------
@@ -256,7 +304,25 @@ def ftp75_cold_terms(vehicle: Vehicle, cycles: ProcedureCycles | None = None, di
 
 
 def ftp_with_cold_losses(base: FtpResult, engine_kwh, drivetrain_kwh, losses: ColdLosses) -> FtpResult:
-    """``base`` with the cold losses' fuel (:func:`ftp75_cold_terms`) added to its bags."""
+    """``base`` with the cold losses' fuel (:func:`ftp75_cold_terms`) added to its bags.
+
+    Parameters
+    ----------
+    base : FtpResult
+        The run without the cold losses.
+    engine_kwh : array_like
+        Extra fuel energy per bag per unit ``engine_kw_per_l`` [kWh per kW/L], shape (3,).
+    drivetrain_kwh : array_like
+        Extra fuel energy per bag per unit ``drivetrain`` amplitude [kWh], shape (3,).
+    losses : ColdLosses
+        The amplitudes that scale the two terms.
+
+    Returns
+    -------
+    FtpResult
+        Bags with the added fuel [kWh], their fuel economies and weighted value [mpgge];
+        distances and trace miss of ``base``.
+    """
     fuel = tuple(float(f + losses.engine_kw_per_l * e + losses.drivetrain * d)
                  for f, e, d in zip(base.bag_fuel_kwh, engine_kwh, drivetrain_kwh, strict=True))
     dist = base.bag_dist_mi
@@ -271,6 +337,25 @@ def cycle_mpgge(vehicle: Vehicle, cycle: "Cycle", cold_losses: ColdLosses | None
     Without the thermal model or ``cold_losses`` this is the run's ``mpgge``; else its fuel
     plus ``f E + a D`` (:func:`~fastsim_panel.thermal.cold_losses.cold_loss_terms`, drivetrain
     soaked at ``init_temp_c``, or the ambient).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    cycle : Cycle
+        The drive cycle.
+    cold_losses : ColdLosses, optional
+        Cold-loss amplitudes; ``None`` = the plain run.
+    **conditions
+        Passed to :func:`fastsim_panel.engine.simulate` (e.g. ``thermal=True``,
+        ``ambient_temp_c`` [degC], ``init_temp_c`` [degC]).
+
+    Returns
+    -------
+    mpgge : float
+        Fuel economy [mpgge] (NaN when the run has none).
+    trace_miss_mps : float
+        Largest shortfall of achieved vs target speed [m/s].
     """
     from fastsim_panel.engine import simulate
     from fastsim_panel.thermal.cold_losses import cold_loss_terms

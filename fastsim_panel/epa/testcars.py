@@ -260,7 +260,7 @@ def road_load_to_drag_rr(
 class EpaFleet:
     """Result of :func:`build_fleet`.
 
-    Attributes
+    Parameters
     ----------
     vehicles : list of Vehicle
         One base vehicle per tested configuration, in the order of ``tests``.
@@ -303,7 +303,23 @@ def _harmonic_mean(values: Iterable[float]) -> float:
 
 
 def nameplate_family(make: str, model: str) -> str:
-    """Make + first word of the model, upper case: ``"TOYOTA CAMRY"`` for "CAMRY HYBRID LE"."""
+    """Make + first word of the model, upper case: ``"TOYOTA CAMRY"`` for "CAMRY HYBRID LE".
+
+    The older, coarser family key; the fit / holdout split uses
+    :func:`~fastsim_panel.epa.family.family_of` (:func:`family_split`).
+
+    Parameters
+    ----------
+    make : str
+        The list's "Represented Test Veh Make".
+    model : str
+        The list's "Represented Test Veh Model".
+
+    Returns
+    -------
+    str
+        Make and first model word, upper case (words split at blanks, ``/``, ``_``, ``-``).
+    """
     words = re.split(r"[\s/_-]+", model.strip().upper())
     return f"{make.strip().upper()} {words[0] if words else ''}".strip()
 
@@ -315,6 +331,12 @@ def family_split(df: "pd.DataFrame") -> dict[str, tuple[str, str]]:
     (make repeated in the model dropped, rebadged twins and nameplates sharing a test
     vehicle joined), so that no variant or twin of a held-out vehicle is seen in fitting;
     the half is :func:`~fastsim_panel.epa.family.split_of_family` of the family key.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Test-car list with internal column names (:func:`read_test_cars`): ``make``,
+        ``model`` and, when present, ``test_vehicle_id``.
 
     Returns
     -------
@@ -343,7 +365,18 @@ BEV_MPGE_RANGE = (60.0, 250.0)
 def kwh_per_100mi_suspect(value_mpge: float) -> bool:
     """True if a battery-electric "MPGe" value is really kWh/100 mi (below :data:`BEV_MPGE_RANGE`:
     no 2022 BEV reaches less than 60 MPGe = 56 kWh/100 mi, and 15-56 kWh/100 mi is the range of
-    real consumptions)."""
+    real consumptions).
+
+    Parameters
+    ----------
+    value_mpge : float
+        The list's fuel economy of a charge-depleting test [MPGe, mi per 33.7 kWh].
+
+    Returns
+    -------
+    bool
+        True for a value in [10, 60) (then a consumption [kWh/100 mi]); False for NaN.
+    """
     return math.isfinite(value_mpge) and 10.0 <= value_mpge < BEV_MPGE_RANGE[0]
 
 
@@ -383,6 +416,23 @@ def classify_powertrain(model: str, fuels: Sequence[str], categories: Sequence[s
     hybrid-only nameplate (Prius, Ioniq, Niro, Insight, Venza, Sienna; Lexus "300h"-style
     names; "450h+" is a plug-in) = HEV;
     otherwise conventional.
+
+    Parameters
+    ----------
+    model : str
+        The list's "Represented Test Veh Model".
+    fuels : sequence of str
+        "Test Fuel Type Description" of every test of the configuration.
+    categories : sequence of str
+        "Test Category" of every test of the configuration (``FTP``, ``HWY``, ``US06``,
+        ``SC03``, ``CD``, ...).
+
+    Returns
+    -------
+    Powertrain or str
+        :attr:`~fastsim_panel.vehicle.Powertrain.CONV` or ``HEV``; for a powertrain the
+        list cannot describe (battery-electric, plug-in hybrid, fuel cell) the rejection
+        reason, starting with the powertrain's name.
     """
     if any(f == "Electricity" for f in fuels):
         return "battery-electric: battery capacity and motor map are not in the test-car list"
@@ -481,9 +531,24 @@ def bev_vehicle(name: str, c, drag_coef: float, rr_coef: float, frontal_area_m2:
     map read in absolute power up to :data:`BEV_MOTOR_MAP_REF_KW`.  None of these values is
     fitted.
 
+    Parameters
+    ----------
+    name : str
+        Vehicle name.
+    c : pandas.Series or namedtuple
+        First test row of the configuration (internal names of :func:`read_test_cars`):
+        ``year``, ``rated_hp`` [hp], ``etw_lb`` [lb], ``drive_code``.
+    drag_coef : float
+        Aerodynamic drag coefficient fitted from A/B/C [-].
+    rr_coef : float
+        Rolling-resistance coefficient fitted from A/B/C [-].
+    frontal_area_m2 : float
+        Frontal area that goes with ``drag_coef`` [m2] (:data:`FRONTAL_AREA_M2_BY_CLASS`).
+
     Returns
     -------
     vehicle : Vehicle
+        The battery-electric vehicle.
     note : str
         Empty, or what was substituted (an implausible rated power).
     """
@@ -701,6 +766,11 @@ def write_fleet_workbook(fleet: EpaFleet, path: str | Path, overwrite: bool = Fa
 
 def read_fleet_workbook(path: str | Path) -> tuple[list[Vehicle], "pd.DataFrame"]:
     """Read a fleet workbook written by :func:`write_fleet_workbook`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.xlsx`` fleet workbook.
 
     Returns
     -------

@@ -110,7 +110,19 @@ def _bev_results(vehicle: Vehicle, cycles: ProcedureCycles, procedures: Iterable
 
 def fastsim_default_bev(vehicle: Vehicle) -> Vehicle:
     """A battery-electric vehicle with FASTSim's defaults for what the list does not give
-    (motor map in fractions of rated power, 0.7 kW auxiliary load, charger 0.86): BASE physics."""
+    (motor map in fractions of rated power, 0.7 kW auxiliary load, charger 0.86): BASE physics.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        A battery-electric vehicle of the fleet (:func:`~fastsim_panel.epa.testcars.bev_vehicle`).
+
+    Returns
+    -------
+    Vehicle
+        The same vehicle with FASTSim's default motor map, ``aux_power_kw`` = 0.7 [kW] and
+        ``chg_eff`` = 0.86 [-].
+    """
     return vehicle.replace(mc_power_out_frac=None, mc_eff_map=None, aux_power_kw=0.7, chg_eff=0.86)
 
 
@@ -364,9 +376,23 @@ def validate_fleet(
 def summarize(rows: "pd.DataFrame", by: Sequence[str] = ("physics", "procedure")) -> "pd.DataFrame":
     """Share within 5 % / 10 % and error percentiles per group of validation rows.
 
-    Returns one row per group: ``n``, ``within_5_pct``, ``within_10_pct`` (shares of
-    ``|error_pct| <= 5`` / ``<= 10``, in %), ``median_error_pct``, ``median_abs_error_pct``,
-    ``p5_error_pct``, ``p25_error_pct``, ``p75_error_pct``, ``p95_error_pct``.
+    Rows whose ``error_pct`` is not finite (not tested, or no modelled value) are left out.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        :func:`validate_fleet` rows (or the ``validation.csv`` that ``validate-fleet``
+        writes), with ``error_pct`` [%] and the ``by`` columns.
+    by : sequence of str
+        Columns to group by.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per group: the ``by`` columns, ``n``, ``within_5_pct``, ``within_10_pct``
+        (shares of ``|error_pct| <= 5`` / ``<= 10`` [%]), ``median_error_pct``,
+        ``median_abs_error_pct``, ``p5_error_pct``, ``p25_error_pct``, ``p75_error_pct``,
+        ``p95_error_pct`` [%].
     """
     import pandas as pd
 
@@ -387,6 +413,12 @@ def summarize(rows: "pd.DataFrame", by: Sequence[str] = ("physics", "procedure")
 
 def cold_start_penalty(rows: "pd.DataFrame") -> "pd.DataFrame":
     """Bag 3 / bag 1 fuel-economy ratio per vehicle, modelled vs measured, per physics.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        :func:`validate_fleet` rows with the ``bag1`` and ``bag3`` procedures
+        (``modelled_mpgge``, ``measured_mpgge`` [mpgge]).
 
     Returns
     -------
@@ -412,7 +444,19 @@ def cold_start_penalty(rows: "pd.DataFrame") -> "pd.DataFrame":
 
 def per_nameplate(rows: "pd.DataFrame") -> "pd.DataFrame":
     """Median error per make + model (all its tested configurations) per physics and
-    procedure: a histogram that counts each nameplate once, however often it was tested."""
+    procedure: a histogram that counts each nameplate once, however often it was tested.
+
+    Parameters
+    ----------
+    rows : pandas.DataFrame
+        :func:`validate_fleet` rows (``make``, ``model``, ``physics``, ``procedure``,
+        ``error_pct`` [%]); rows with a non-finite error are left out.
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``make``, ``model``, ``physics``, ``procedure`` and the median ``error_pct`` [%].
+    """
     r = rows[np.isfinite(rows["error_pct"])]
     return (r.groupby(["make", "model", "physics", "procedure"], sort=False)["error_pct"]
             .median().reset_index())

@@ -75,7 +75,22 @@ def oil_viscosity_ratio(temp_c, ref_temp_c: float = OIL_WARM_TEMP_C):
 
 def friction_multiplier(temp_c, ref_temp_c: float = OIL_WARM_TEMP_C,
                         exponent: float = FRICTION_VISCOSITY_EXPONENT):
-    """Friction relative to the warm value, ``(nu(T) / nu(T_w))^n`` [-]; 1 at and above ``ref_temp_c``."""
+    """Friction relative to the warm value, ``(nu(T) / nu(T_w))^n`` [-]; 1 at and above ``ref_temp_c``.
+
+    Parameters
+    ----------
+    temp_c : float or array_like
+        Oil temperature [degC].
+    ref_temp_c : float
+        Warm reference oil temperature ``T_w`` [degC].
+    exponent : float
+        Exponent ``n`` of friction on kinematic viscosity [-] (Shayler et al. 1993).
+
+    Returns
+    -------
+    float or ndarray
+        Friction multiplier ``m(T)`` >= 1 [-].
+    """
     return np.maximum(oil_viscosity_ratio(temp_c, ref_temp_c), 1.0) ** exponent
 
 
@@ -84,6 +99,20 @@ def lagged_temp_c(temp_c, lag_s: float = OIL_LAG_S, dt_s: float = 1.0):
 
     ``T_oil[i] = T_oil[i-1] + (dt / (tau + dt)) (T[i] - T_oil[i-1])`` (implicit Euler);
     ``lag_s = 0`` returns the trace.
+
+    Parameters
+    ----------
+    temp_c : array_like
+        Temperature trace being followed [degC].
+    lag_s : float
+        Time constant ``tau`` [s]; 0 or less = no lag.
+    dt_s : float
+        Time step of the trace [s].
+
+    Returns
+    -------
+    ndarray
+        Lagged temperature [degC], same shape as ``temp_c``.
     """
     from scipy.signal import lfilter
 
