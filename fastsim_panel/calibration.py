@@ -631,18 +631,18 @@ def write_vehicle_csv(vehicles: Sequence[Vehicle], path, overwrite: bool = False
     return atomic_write(path, write, overwrite=overwrite)
 
 
-def write_calibrated_workbook(vehicle: Vehicle, out_path, workbook=None) -> Path:
+def write_calibrated_workbook(vehicle: Vehicle, out_path, workbook=None, overwrite: bool = False) -> Path:
     """A new workbook: every vehicle of ``workbook`` (default: bundled) plus the calibrated one.
 
     A vehicle of the same name is replaced by the calibrated one; the input workbook is
-    never modified (``out_path`` must not exist).
+    never modified (``out_path`` must not exist unless ``overwrite``).
     """
     from fastsim_panel.workbook import load_workbook, write_workbook
 
     wb = load_workbook(workbook) if workbook is not None else load_workbook()
     vehicles = dict(wb.vehicles)
     vehicles[vehicle.name] = vehicle
-    return write_workbook(list(vehicles.values()), out_path, template=wb.path)
+    return write_workbook(list(vehicles.values()), out_path, template=wb.path, overwrite=overwrite)
 
 
 def calibrated_vehicles_path() -> Path:

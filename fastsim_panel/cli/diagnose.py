@@ -1,4 +1,4 @@
-"""Diagnose which physics is missing from the model of a recording.
+"""Diagnose which physics is missing from the model of a recording (or of several of one vehicle).
 
 Simulates the recording's speed trace with the vehicle, removes the sensor delay,
 locates where the measured energy channel departs from the model, and names the
@@ -10,8 +10,16 @@ Examples:
   fastsim-panel diagnose TripB16.csv --vehicle "2014 BMW i3 60Ah" --hide heating_power_kw,elevation_m \\
       --json out.json --html out.html
 
-The summary is printed; --json / --html write the full report (new files, atomically;
-an existing file is refused unless --force).
+  fastsim-panel diagnose "61811012 Test Data.txt" "61811013 Test Data.txt" "61811014 Test Data.txt" \\
+      --vehicle "2016 TOYOTA Camry 4cyl 2WD" --calibrated-out camry_calibrated.xlsx
+
+With several recordings of one vehicle, the vehicle-level corrections (powertrain_efficiency:
+engine or motor map scale; base_load: constant accessory power) are fitted once across all of
+them, and each recording is diagnosed for its trip-level effects with the corrected vehicle;
+--calibrated-out writes the corrected vehicle as a row "NAME (calibrated)" of a new workbook.
+
+The summary is printed; --json / --html / --calibrated-out write new files atomically (an
+existing file is refused unless --force).  --html needs a single recording.
 """
 
 from __future__ import annotations
@@ -24,7 +32,8 @@ from fastsim_panel.errors import InputError, Problem
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("recording", type=Path, help="recording file (generic CSV/xlsx, Argonne D3, BMW i3 trip)")
+    parser.add_argument("recording", type=Path, nargs="+",
+                        help="recording file(s) (generic CSV/xlsx, Argonne D3, BMW i3 trip); several = one vehicle")
     parser.add_argument("--vehicle", required=True, help="vehicle name as in the workbook")
     parser.add_argument("--workbook", type=Path, default=None, help="vehicle workbook (default: bundled)")
     parser.add_argument("--channel", choices=("fuel_power_kw", "battery_power_kw"), default=None,
@@ -41,6 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="known altitude of a road recording [m] (with --ambient-c)")
     parser.add_argument("--json", type=Path, default=None, metavar="OUT.json", help="write the JSON report")
     parser.add_argument("--html", type=Path, default=None, metavar="OUT.html", help="write the HTML report")
+    parser.add_argument("--calibrated-out", type=Path, default=None, metavar="NEW.xlsx",
+                        help="write the vehicle with its vehicle-level corrections as a row of a new workbook")
     parser.add_argument("--force", action="store_true", help="replace existing output files")
 
 
@@ -57,21 +68,7 @@ def _check_out(path: Path | None, suffix: str, force: bool, inputs: list[Path]) 
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    from fastsim_panel.diagnosis import diagnose
-    from fastsim_panel.recordings import load_recording
-
-    problems = _check_out(args.json, ".json", args.force, [args.recording, args.workbook])
-    problems += _check_out(args.html, ".html", args.force, [args.recording, args.workbook])
-    if problems:
-        raise InputError(problems)
-    rec = load_recording(args.recording)
-    hide = [c.strip() for c in args.hide.split(",") if c.strip()]
-    if hide:
-        rec = rec.without(*hide)
-    effects = [e.strip() for e in args.effects.split(",") if e.strip()] or None
-    report = diagnose(rec, args.vehicle, workbook=args.workbook, channel=args.channel, effects=effects,
-                      context=args.context, ambient_c=args.ambient_c, altitude_m=args.altitude_m)
+def _print_report(report) -> None:
     b, f = report.baseline, report.final
     print(f"vehicle: {report.vehicle}   channel: {report.channel}   sensor delay: {report.lag_s} s   "
           f"context: {report.context.get('kind', 'road')}")
@@ -81,20 +78,74 @@ def run(args: argparse.Namespace) -> int:
     if not report.findings:
         print("findings: none" + ("" if report.unexplained else " (matches the model within its noise)"))
     for i, fd in enumerate(report.findings, 1):
-        params = {k: v for k, v in fd.parameters.items() if k != "grade"}
-        print(f"{i}. {fd.effect} {json.dumps(params)}")
-        if fd.interval:
-            print("   95 % interval: " + ", ".join(f"{k} {lo:g} to {hi:g}" for k, (lo, hi) in fd.interval.items()))
-        print(f"   {fd.explanation}")
-        print(f"   -> RMSE {fd.rmse_kw:.2f} kW, energy error {fd.energy_error_pct:+.1f} %")
+        _print_finding(i, fd)
     for pf in report.possible:
-        print(f"possible (too weak to count as found): {pf['effect']} {json.dumps(pf['parameters'])}")
+        level = " (vehicle-level)" if pf.get("level") == "vehicle" else ""
+        print(f"possible{level} (too weak to count as found): {pf['effect']} {json.dumps(pf['parameters'])}")
+        if pf.get("level") == "vehicle":
+            print(f"   {pf['note']}")
     print(f"after: RMSE {f['rmse_kw']:.2f} kW, energy error {f['energy_error_pct']:+.1f} %")
     print(f"unexplained: {str(report.unexplained).lower()}")
+
+
+def _print_finding(i: int, fd) -> None:
+    params = {k: v for k, v in fd.parameters.items() if k != "grade"}
+    print(f"{i}. {fd.effect} {json.dumps(params)}")
+    if fd.interval:
+        print("   95 % interval: " + ", ".join(f"{k} {lo:g} to {hi:g}" for k, (lo, hi) in fd.interval.items()))
+    print(f"   {fd.explanation}")
+    print(f"   -> RMSE {fd.rmse_kw:.2f} kW, energy error {fd.energy_error_pct:+.1f} %")
+
+
+def run(args: argparse.Namespace) -> int:
+    from fastsim_panel.diagnosis import diagnose
+    from fastsim_panel.recordings import load_recording
+
+    inputs = list(args.recording) + [args.workbook]
+    problems = _check_out(args.json, ".json", args.force, inputs)
+    problems += _check_out(args.html, ".html", args.force, inputs)
+    problems += _check_out(args.calibrated_out, ".xlsx", args.force, inputs)
+    if args.html is not None and len(args.recording) > 1:
+        problems.append(Problem("--html needs a single recording (use --json for several)", file=str(args.html)))
+    if problems:
+        raise InputError(problems)
+    hide = [c.strip() for c in args.hide.split(",") if c.strip()]
+    recs = []
+    for path in args.recording:
+        rec = load_recording(path)
+        recs.append(rec.without(*hide) if hide else rec)
+    effects = [e.strip() for e in args.effects.split(",") if e.strip()] or None
+    opts = dict(workbook=args.workbook, channel=args.channel, effects=effects, context=args.context,
+                ambient_c=args.ambient_c, altitude_m=args.altitude_m)
+    multi = len(recs) > 1 or args.calibrated_out is not None
+    report = diagnose(recs if multi else recs[0], args.vehicle, **opts)
+    if multi:
+        fit = report.fit
+        print(f"vehicle: {report.vehicle_name}   recordings: {len(recs)}   energy error of all recordings "
+              f"{fit['energy_error_pct_before']:+.1f} % -> {fit['energy_error_pct_after']:+.1f} % "
+              "(vehicle-level corrections)")
+        if not report.findings:
+            print("vehicle-level findings: none")
+        for i, fd in enumerate(report.findings, 1):
+            _print_finding(i, fd)
+        for pf in report.possible:
+            print(f"possible vehicle-level (too weak to count as found): {pf['effect']} "
+                  f"{json.dumps(pf['parameters'])}: {pf['note']}")
+        for path, rep in zip(args.recording, report.reports, strict=True):
+            print(f"\n== {path.name} (vehicle '{report.vehicle.name}')")
+            _print_report(rep)
+    else:
+        _print_report(report)
     if args.json:
         report.to_json(args.json)
         print(f"wrote {args.json}")
     if args.html:
         report.to_html(args.html)
         print(f"wrote {args.html}")
+    if args.calibrated_out is not None:
+        from fastsim_panel.calibration import write_calibrated_workbook
+
+        write_calibrated_workbook(report.vehicle, args.calibrated_out, workbook=args.workbook,
+                                  overwrite=args.force)
+        print(f"wrote {args.calibrated_out} (row '{report.vehicle.name}')")
     return 0

@@ -350,7 +350,7 @@ def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_at
     return e_cold > e_hot * 1.005
 
 
-def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
+def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = None,
              simulate_fn: Callable | None = None, conditions: dict | None = None,
              effects: list[str] | None = None, max_lag_s: int = 10, n_folds: int = 5,
              block_s: int = 60, min_evidence: float = 3.0, window_s: int = 120,
@@ -423,10 +423,7 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         Unknown effect or vehicle, no usable measured channel, a recording too short for the
         cross-validation, or units that cannot be right (:func:`check_units`).
     """
-    if isinstance(recording, (str, bytes)) or hasattr(recording, "__fspath__"):
-        from fastsim_panel.recordings import load_recording
-
-        recording = load_recording(recording)
+    recording = _load(recording)
     vehicle = _resolve_vehicle(vehicle, workbook)
     if simulate_fn is None:
         from fastsim_panel.engine import simulate as simulate_fn
@@ -619,3 +616,267 @@ def diagnose(recording, vehicle, *, workbook=None, channel: str | None = None,
         key_off_s=int(key_off.sum()),
         candidates=candidates, possible=possible, context=context, time_s=t, measured_kw=meas_v, baseline_kw=baseline_kw,
         final_kw=current_pred, final_conditions=current)
+
+
+# ----------------------------------------------------------------------------- several recordings
+
+def _load(recording):
+    if isinstance(recording, (str, bytes)) or hasattr(recording, "__fspath__"):
+        from fastsim_panel.recordings import load_recording
+
+        return load_recording(recording)
+    return recording
+
+
+def _kind_of(recording, context: str | None) -> str:
+    return context or ("dyno" if getattr(recording, "source_format", "") == "anl_d3" else "road")
+
+
+def _simulate_many_fn(simulate_fn):
+    """A ``simulate_many``-like callable: the engine's batch kernel, or ``simulate_fn`` run after run."""
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate_many
+
+        return simulate_many
+
+    def many(vehicles, cycles, conditions=None, pairwise=True):
+        return [simulate_fn(v, c, **dict(k or {})) for v, c, k in zip(vehicles, cycles, conditions, strict=True)]
+
+    return many
+
+
+def prepare_trip(recording, vehicle, *, channel: str | None = None, simulate_fn: Callable | None = None,
+                 conditions: dict | None = None, max_lag_s: int = 10, n_folds: int = 5, block_s: int = 60,
+                 context: str | None = None, ambient_c: float | None = None,
+                 altitude_m: float | None = None, score_window_s: int = 15):
+    """One recording made ready for the vehicle-level fit (:class:`vehicle_level.TripData`).
+
+    The same steps as the trip search: measured channel, sensor delay and time constant,
+    aligned valid seconds, cross-validation folds, effective sample size of the smoothed residual.
+    """
+    from fastsim_panel.diagnosis.vehicle_level import TripData
+
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate as simulate_fn
+    kind = _kind_of(recording, context)
+    base: dict = {}
+    if kind == "road" and ambient_c is not None:
+        base["air_density_kg_per_m3"] = air_density_kg_per_m3(float(ambient_c), float(altitude_m or 0.0))
+    base = merge_conditions(base, dict(conditions or {}))
+    chan = pick_channel(recording, vehicle, channel)
+    attr = CHANNELS[chan]
+    cycle = recording.to_cycle()
+    raw = np.asarray(recording.channels[chan], float)
+    finite = np.isfinite(raw)
+    raw = np.where(finite, raw, 0.0)
+    sim0 = np.asarray(getattr(simulate_fn(vehicle, cycle, **base), attr), float)
+    lag, tau = compare.estimate_sensor(raw, sim0, max_lag_s)
+    sim0 = compare.first_order_lag(sim0, tau)
+    measured, valid, _ = compare.align_measured(raw, finite, lag, cycle.speed_mps, chan)
+    meas_v = np.where(valid, measured, sim0)
+    n = len(cycle.time_s)
+    from pathlib import Path
+
+    path = getattr(recording, "path", None)
+    name = str(getattr(recording, "name", "") or "")
+    if path and name in ("", "recording"):  # a case folder's recording.csv: name it by its folder
+        p = Path(path)
+        name = p.parent.name if p.stem == "recording" else p.stem
+    name = name or "recording"
+    return TripData(name=name, cycle=cycle, measured_kw=meas_v, valid=valid, tau_s=float(tau), attr=attr,
+                    conditions=base, folds=locate.time_blocks(n, n_folds, block_s),
+                    n_eff=effective_n(meas_v - sim0, valid, score_window_s), hvac_possible=(kind == "road"))
+
+
+#: what a vehicle-level correction cannot be told from on one recording
+ONE_RECORDING_NOTE = ("one recording cannot tell a vehicle-level correction from trip-level physics "
+                      "(an efficiency error from a trip load): diagnose several recordings of this vehicle together")
+
+
+def corrected_vehicle(vehicle, vfit, found: set[str], name: str | None = None):
+    """The vehicle with the found vehicle-level corrections applied (``vehicle.replace``)."""
+    from fastsim_panel.calibration import apply_parameters
+
+    out = vehicle
+    if "powertrain_efficiency" in found:
+        out = apply_parameters(vehicle, {vfit.scale_name: vfit.scale})
+    if "base_load" in found:
+        out = out.replace(aux_power_kw=float(vehicle.aux_power_kw) + float(vfit.base_load_kw))
+    return out.replace(name=name or f"{vehicle.name} (calibrated)")
+
+
+def _vehicle_findings(vehicle, vfit, min_evidence: float, possible_evidence: float, n_rec: int):
+    """Vehicle-level findings (and possible ones) from a :class:`vehicle_level.VehicleFit`."""
+    found, possible = [], []
+    scale_ok = not vfit.scale_at_edge
+    new_aux = float(vehicle.aux_power_kw) + vfit.base_load_kw
+    base_ok = new_aux >= 0.0 and abs(vfit.base_load_kw) < 3.0
+    items = (
+        ("powertrain_efficiency", {vfit.scale_name: vfit.scale}, {vfit.scale_name: vfit.scale_interval},
+         vfit.scale_evidence, scale_ok and abs(vfit.scale - 1.0) >= 0.005,
+         f"the {'engine' if vfit.scale_name == 'fc_eff_scale' else 'motor'} efficiency map x{vfit.scale:.3f} "
+         f"fits all {n_rec} recording(s): residual proportional to the modelled source power"),
+        ("base_load", {"base_load_kw": vfit.base_load_kw, "aux_power_kw": round(new_aux, 3)},
+         {"base_load_kw": vfit.base_load_interval}, vfit.base_load_evidence, base_ok,
+         f"accessory power {vfit.base_load_kw:+.2f} kW in every recording (aux_power_kw "
+         f"{vehicle.aux_power_kw:.2f} -> {new_aux:.2f} kW)"),
+    )
+    nulls = {"powertrain_efficiency": 1.0, "base_load": 0.0}
+    for eff, params, interval, ev, ok, text in items:
+        lo, hi = next(iter(interval.values()))
+        consistent = not (lo <= nulls[eff] <= hi)
+        evidence = {"signature": SIGNATURES[eff], "heldout_loglik_gain": ev, "recordings": n_rec,
+                    "interval_excludes_null": consistent}
+        # several recordings: strong held-out evidence, or positive evidence with a fold interval
+        # that excludes "no correction" (the same correction on every part of every recording)
+        if ok and n_rec > 1 and (ev >= min_evidence or (ev >= possible_evidence and consistent)):
+            found.append((eff, params, interval, evidence, text))
+        elif ok and ev >= possible_evidence:
+            possible.append({"effect": eff, "level": "vehicle", "parameters": params, "interval": interval,
+                             "evidence": evidence, "note": ONE_RECORDING_NOTE if n_rec == 1 else
+                             "some held-out support across the recordings, too weak to count as found"})
+    return found, possible
+
+
+@dataclass
+class VehicleDiagnosisReport:
+    """Result of :func:`diagnose` on several recordings of one vehicle (see :meth:`to_dict`).
+
+    Attributes
+    ----------
+    vehicle_name : str
+        The vehicle as given.
+    vehicle : Vehicle
+        The corrected vehicle (the vehicle-level findings applied; named ``"<name> (calibrated)"``).
+    findings : list of Finding
+        Vehicle-level findings (``level="vehicle"``), fitted once across all recordings.
+    possible : list of dict
+        Vehicle-level corrections with some support, too weak to be found.
+    reports : list of DiagnosisReport
+        One per recording: the trip-level diagnosis with the corrected vehicle.
+    fit : dict
+        The shared fit: map scale and base load with intervals and evidence, per-recording offsets
+        and gains, energy errors before / after the vehicle-level correction.
+    """
+
+    vehicle_name: str
+    vehicle: object
+    findings: list
+    possible: list
+    reports: list
+    fit: dict = field(default_factory=dict)
+
+    @property
+    def effects(self) -> list[str]:
+        """Names of the vehicle-level findings."""
+        return [f.effect for f in self.findings]
+
+    def to_dict(self) -> dict:
+        """JSON layout: ``vehicle`` (name given), ``corrected_vehicle`` (name), ``vehicle_findings``
+        (:meth:`Finding.to_dict`), ``possible``, ``vehicle_fit``, ``recordings`` (per recording
+        :meth:`DiagnosisReport.to_dict` plus ``name``)."""
+        recs = []
+        for rep, trip in zip(self.reports, self.fit.get("per_recording", [{}] * len(self.reports)), strict=False):
+            recs.append({"name": trip.get("name", ""), **rep.to_dict()})
+        return {"vehicle": self.vehicle_name, "corrected_vehicle": self.vehicle.name,
+                "vehicle_findings": [f.to_dict() for f in self.findings], "possible": self.possible,
+                "vehicle_fit": self.fit, "recordings": recs}
+
+    def to_json(self, path) -> None:
+        """Write :meth:`to_dict` as JSON atomically (a new file)."""
+        import json
+
+        from fastsim_panel._io import atomic_write_text
+
+        atomic_write_text(path, json.dumps(self.to_dict(), indent=2, default=_json_default))
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    raise TypeError(type(o).__name__)
+
+
+def diagnose(recording, vehicle, *, workbook=None, simulate_fn: Callable | None = None,
+             min_evidence: float = 3.0, possible_evidence: float = 1.0, **options):
+    """Diagnose which physics is missing from the model of one recording, or of several of one vehicle.
+
+    With one recording (not a list) this is :func:`_diagnose_one` (all its parameters), and a
+    vehicle-level correction the recording supports is listed in ``possible`` with
+    ``level="vehicle"``: one recording cannot tell an efficiency error from a trip load.
+
+    With a list of recordings of one vehicle, the vehicle-level parameters (``powertrain_efficiency``:
+    the engine or motor map scale; ``base_load``: constant accessory power [kW]) are fitted once,
+    jointly across all of them (shared parameters, per-recording offsets;
+    :func:`vehicle_level.fit_vehicle_level`), the found ones applied to the vehicle, and each
+    recording diagnosed with the corrected vehicle for its trip-level effects.
+
+    Parameters
+    ----------
+    recording : Recording, path, or list of these
+    vehicle : Vehicle or str
+    workbook, simulate_fn, min_evidence, possible_evidence, **options
+        As in :func:`_diagnose_one` (``channel``, ``conditions``, ``effects``, ``context``,
+        ``ambient_c``, ``altitude_m``, ...).
+
+    Returns
+    -------
+    DiagnosisReport
+        For one recording.
+    VehicleDiagnosisReport
+        For a list of recordings.
+    """
+    from fastsim_panel.diagnosis.vehicle_level import fit_vehicle_level
+
+    vehicle = _resolve_vehicle(vehicle, workbook)
+    prep_keys = ("channel", "conditions", "max_lag_s", "n_folds", "block_s", "context", "ambient_c", "altitude_m")
+    prep_opts = {k: options[k] for k in prep_keys if k in options}
+    n_folds = int(options.get("n_folds", 5))
+    if not isinstance(recording, (list, tuple)):
+        rec = _load(recording)
+        report = _diagnose_one(rec, vehicle, simulate_fn=simulate_fn, min_evidence=min_evidence,
+                               possible_evidence=possible_evidence, **options)
+        try:
+            trip = prepare_trip(rec, vehicle, simulate_fn=simulate_fn, **prep_opts)
+            vfit = fit_vehicle_level(vehicle, [trip], _simulate_many_fn(simulate_fn), n_folds=n_folds)
+        except (InputError, ValueError):
+            return report
+        _, possible = _vehicle_findings(vehicle, vfit, min_evidence, possible_evidence, 1)
+        report.possible = list(report.possible) + possible
+        return report
+    if not recording:
+        raise InputError(Problem("no recordings to diagnose"))
+    recs = [_load(r) for r in recording]
+    trips = [prepare_trip(r, vehicle, simulate_fn=simulate_fn, **prep_opts) for r in recs]
+    vfit = fit_vehicle_level(vehicle, trips, _simulate_many_fn(simulate_fn), n_folds=n_folds)
+    found, possible = _vehicle_findings(vehicle, vfit, min_evidence, possible_evidence, len(trips))
+    names = {f[0] for f in found}
+    fixed = corrected_vehicle(vehicle, vfit, names)
+    reports = [_diagnose_one(r, fixed, simulate_fn=simulate_fn, min_evidence=min_evidence,
+                             possible_evidence=possible_evidence, **options) for r in recs]
+    pooled_before = _pooled_energy_error(trips, vfit)
+    meas = sum(float(np.sum(r.measured_kw)) for r in reports)
+    sim = sum(float(np.sum(r.baseline_kw)) for r in reports)
+    pooled_after = 100.0 * (meas - sim) / abs(meas) if meas else 0.0
+    rmse_after = float(np.sqrt(np.mean(np.concatenate([(r.measured_kw - r.baseline_kw) ** 2 for r in reports]))))
+    findings = [Finding(eff, text, params, round(rmse_after, 4), round(pooled_after, 3), 0.0,
+                        evidence=evidence, interval=interval, level="vehicle")
+                for eff, params, interval, evidence, text in found]
+    if len(recs) == 1:
+        possible = [dict(p, note=ONE_RECORDING_NOTE) for p in possible]
+    fit = {"scale_name": vfit.scale_name, "scale": vfit.scale, "scale_interval": vfit.scale_interval,
+           "scale_loglik_gain": vfit.scale_evidence, "scale_at_edge": vfit.scale_at_edge,
+           "base_load_kw": vfit.base_load_kw, "base_load_interval": vfit.base_load_interval,
+           "base_load_loglik_gain": vfit.base_load_evidence,
+           "energy_error_pct_before": round(pooled_before, 3), "energy_error_pct_after": round(pooled_after, 3),
+           "per_recording": [dict(pt, energy_error_pct_after=r.baseline["energy_error_pct"])
+                             for pt, r in zip(vfit.per_trip, reports, strict=True)]}
+    return VehicleDiagnosisReport(vehicle.name, fixed, findings, possible, reports, fit)
+
+
+def _pooled_energy_error(trips, vfit) -> float:
+    """Energy error [%] of all recordings together with the original vehicle (positive = model too low)."""
+    meas = sum(float(np.sum(t.measured_kw[t.valid])) for t in trips)
+    return 100.0 * sum(float(e) for e in vfit.meas_minus_sim_kws) / abs(meas) if meas else 0.0

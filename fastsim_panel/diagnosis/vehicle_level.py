@@ -1,0 +1,262 @@
+"""Vehicle-level corrections shared by every recording of one vehicle (a mixed model).
+
+Two corrections describe the vehicle, not a trip (design notes, "Diagnosing a mismatch"):
+
+============================  ==========================================  ==============================
+finding                       physics                                     signature in r(t)
+============================  ==========================================  ==============================
+powertrain_efficiency         engine or motor map off by a factor         ~ the modelled source power, at
+                              (``fc_eff_scale`` / ``mc_eff_scale``)       every speed, in every trip
+base_load                     accessory power the vehicle always draws    constant offset, also at
+                              (``aux_power_kw`` [kW])                     standstill, in every trip
+============================  ==========================================  ==============================
+
+The model of recording ``i`` at second ``t`` is ``P_i(t; s) + o_i d_i(t)``: the re-simulated source
+power with the map scaled by ``s`` (shared by all recordings) plus a per-recording offset ``o_i`` [kW] of
+accessory power (``d_i`` the source power of 1 kW of auxiliary load, simulated).  ``s`` maximises the
+profile log-likelihood ``-sum_i (n_i / 2) ln SSE_i(s)`` (each recording with its own noise level and its
+offset fitted); the shared base load is the smallest recording offset on the road, where an HVAC load
+of one trip only adds power, and the pooled offset on a dynamometer, where the cell climate leaves no
+trip load.  Both are scored on held-out time blocks of every recording (the same folds as the trip
+search), as held-out log-likelihood gains summed over the recordings.  One recording cannot tell a
+10 % efficiency error from a 10 % extra load of that trip; several can.
+
+All runs of one fit go through one :func:`fastsim_panel.engine.simulate_many` call.
+
+References
+----------
+Kass, R. E. and Raftery, A. E., "Bayes Factors", J. Am. Stat. Assoc. 90 (1995) 773-795 (evidence scale).
+Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (efficiency-map scaling).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fastsim_panel.compare import first_order_lag, moving_mean
+
+VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load")
+
+#: search grids of the map scale [-] (ends are bounds: a fit stopped there is rejected)
+FC_SCALE_GRID = (0.70, 0.78, 0.86, 0.94, 1.0, 1.08, 1.16, 1.24, 1.32, 1.40, 1.48)
+MC_SCALE_GRID = (0.85, 0.89, 0.93, 0.97, 1.0, 1.03, 1.06, 1.09)
+#: largest base-load correction [kW] either way
+MAX_BASE_LOAD_KW = 3.0
+
+
+@dataclass
+class TripData:
+    """One recording prepared for the vehicle-level fit (aligned measured channel, folds)."""
+
+    name: str
+    cycle: object
+    measured_kw: np.ndarray
+    valid: np.ndarray
+    tau_s: float
+    attr: str
+    conditions: dict
+    folds: np.ndarray
+    n_eff: float
+    hvac_possible: bool = True
+
+
+@dataclass
+class VehicleFit:
+    """Result of :func:`fit_vehicle_level`.
+
+    Attributes
+    ----------
+    scale_name : str
+        ``fc_eff_scale`` or ``mc_eff_scale``.
+    scale : float
+        Fitted map scale [-] (1 = no change).
+    scale_interval : list of float
+        Approximate 95 % interval of ``scale`` from the fold fits (jackknife).
+    scale_evidence : float
+        Held-out log-likelihood gain of the scale over no scale, offsets fitted in both [-].
+    scale_at_edge : bool
+    base_load_kw : float
+        Shared accessory-power correction [kW].
+    base_load_interval : list of float
+    base_load_evidence : float
+        Held-out log-likelihood gain of the shared offset over none (with the scale) [-].
+    offsets_kw : list of float
+        Per-recording offset at the fitted scale [kW].
+    per_trip : list of dict
+        Per recording: ``name``, ``offset_kw``, ``scale_loglik_gain``, ``base_load_loglik_gain``.
+    """
+
+    scale_name: str
+    scale: float
+    scale_interval: list
+    scale_evidence: float
+    scale_at_edge: bool
+    base_load_kw: float
+    base_load_interval: list
+    base_load_evidence: float
+    offsets_kw: list
+    per_trip: list = field(default_factory=list)
+    meas_minus_sim_kws: list = field(default_factory=list)
+
+
+def scale_name_for(vehicle, attr: str) -> str:
+    """The map a powertrain-efficiency correction scales: the engine's for a fuel channel, else the motor's."""
+    return "fc_eff_scale" if attr == "fuel_kw" and vehicle.fc_max_power_kw > 0 else "mc_eff_scale"
+
+
+def _simulate_grid(vehicle, trips: list[TripData], scale_name: str, grid, simulate_many_fn):
+    """Source power of every trip at every grid scale, plus 1 kW of auxiliary load at scale 1.
+
+    Returns ``preds[g][i]`` and ``aux1[i]`` [kW], sensor lag applied (one kernel call).
+    """
+    from fastsim_panel.calibration import apply_parameters
+
+    vehicles, cycles, conds = [], [], []
+    scaled = [apply_parameters(vehicle, {scale_name: float(g)}) for g in grid]
+    for v in scaled:
+        for tr in trips:
+            vehicles.append(v)
+            cycles.append(tr.cycle)
+            conds.append(dict(tr.conditions))
+    for tr in trips:
+        vehicles.append(vehicle)
+        cycles.append(tr.cycle)
+        c = dict(tr.conditions)
+        c["aux_kw"] = np.asarray(c.get("aux_kw", 0.0), float) + 1.0
+        if np.ndim(c["aux_kw"]) == 0:
+            c["aux_kw"] = float(c["aux_kw"])
+        conds.append(c)
+    res = simulate_many_fn(vehicles, cycles, conditions=conds, pairwise=True)
+    traces = [first_order_lag(np.asarray(getattr(r, trips[k % len(trips)].attr), float),
+                              trips[k % len(trips)].tau_s) for k, r in enumerate(res)]
+    nt = len(trips)
+    preds = [traces[g * nt:(g + 1) * nt] for g in range(len(grid))]
+    aux1 = traces[len(grid) * nt:]
+    return preds, aux1
+
+
+def _parabola_argmin(x: np.ndarray, y: np.ndarray) -> float:
+    g = int(np.argmin(y))
+    if 0 < g < len(x) - 1:
+        x0, x1, x2 = x[g - 1:g + 2]
+        y0, y1, y2 = y[g - 1:g + 2]
+        den = (x0 - x1) * (x0 - x2) * (x1 - x2)
+        a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den if den else 0.0
+        b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den if den else 0.0
+        if a > 0:
+            return float(np.clip(-b / (2 * a), x0, x2))
+    return float(x[g])
+
+
+def _interp(grid: np.ndarray, stack: np.ndarray, p: float) -> np.ndarray:
+    j = int(np.clip(np.searchsorted(grid, p) - 1, 0, len(grid) - 2))
+    w = (p - grid[j]) / (grid[j + 1] - grid[j])
+    return (1 - w) * stack[j] + w * stack[j + 1]
+
+
+def _offset(resid: np.ndarray, d: np.ndarray, mask: np.ndarray) -> float:
+    den = float(np.dot(d[mask], d[mask]))
+    return float(np.dot(resid[mask], d[mask]) / den) if den > 0 else 0.0
+
+
+def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s: int = 15,
+                      n_folds: int = 5) -> VehicleFit:
+    """Fit the shared map scale and base load across ``trips`` (see the module notes).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    trips : list of TripData
+        The prepared recordings (all of one vehicle).
+    simulate_many_fn : callable
+        :func:`fastsim_panel.engine.simulate_many` (or a drop-in).
+    window_s : int
+        Moving-mean length of the residual in fits and scores [s] (the trip search's).
+    n_folds : int
+        Cross-validation folds [-] (``TripData.folds`` holds each second's fold).
+
+    Returns
+    -------
+    VehicleFit
+    """
+    scale_name = scale_name_for(vehicle, trips[0].attr)
+    grid = np.asarray(FC_SCALE_GRID if scale_name == "fc_eff_scale" else MC_SCALE_GRID, float)
+    preds, aux1 = _simulate_grid(vehicle, trips, scale_name, grid, simulate_many_fn)
+    g1 = int(np.argmin(np.abs(grid - 1.0)))
+    lp = [moving_mean(np.asarray(tr.measured_kw, float), window_s) for tr in trips]
+    stacks = [np.array([moving_mean(preds[g][i], window_s) for g in range(len(grid))]) for i in range(len(trips))]
+    dvec = [moving_mean(aux1[i] - preds[g1][i], window_s) for i in range(len(trips))]
+    n_eff = np.array([tr.n_eff for tr in trips], float)
+
+    def sse_at(i: int, s: float, mask: np.ndarray, offset: float | None = None, test=None):
+        """SSE of trip i at scale s, offset fitted on ``mask`` (or given), scored on ``test``."""
+        p = _interp(grid, stacks[i], s)
+        r = lp[i] - p
+        o = _offset(r, dvec[i], mask) if offset is None else offset
+        sc = mask if test is None else test
+        return float(np.sum((r[sc] - o * dvec[i][sc]) ** 2)), o
+
+    def best_scale(masks) -> float:
+        obj = np.array([sum(0.5 * n_eff[i] * np.log(max(sse_at(i, float(s), masks[i])[0], 1e-12))
+                            for i in range(len(trips))) for s in grid])
+        return _parabola_argmin(grid, obj)
+
+    full = [tr.valid for tr in trips]
+    s_hat = best_scale(full)
+    offsets = [sse_at(i, s_hat, full[i])[1] for i in range(len(trips))]
+    on_dyno = not any(tr.hvac_possible for tr in trips)
+
+    def shared_offset(offs, masks) -> float:
+        if on_dyno:
+            w = np.array([float(np.sum(m)) for m in masks])
+            return float(np.dot(w, offs) / w.sum()) if w.sum() > 0 else 0.0
+        return float(min(offs))
+
+    b_hat = float(np.clip(shared_offset(offsets, full), -MAX_BASE_LOAD_KW, MAX_BASE_LOAD_KW))
+    # held-out: scale (offsets fitted on the training seconds in both models) and base load
+    ho_null = np.zeros(len(trips))
+    ho_scale = np.zeros(len(trips))
+    ho_zero = np.zeros(len(trips))
+    ho_base = np.zeros(len(trips))
+    s_folds, b_folds = [], []
+    for k in range(n_folds):
+        train = [tr.valid & (tr.folds != k) for tr in trips]
+        test = [tr.valid & (tr.folds == k) for tr in trips]
+        s_k = best_scale(train)
+        s_folds.append(s_k)
+        offs_k = []
+        for i in range(len(trips)):
+            ho_null[i] += sse_at(i, 1.0, train[i], test=test[i])[0]
+            e, o = sse_at(i, s_k, train[i], test=test[i])
+            ho_scale[i] += e
+            offs_k.append(o)
+        b_k = float(np.clip(shared_offset(offs_k, train), -MAX_BASE_LOAD_KW, MAX_BASE_LOAD_KW))
+        b_folds.append(b_k)
+        for i in range(len(trips)):
+            ho_zero[i] += sse_at(i, s_hat, train[i], offset=0.0, test=test[i])[0]
+            ho_base[i] += sse_at(i, s_hat, train[i], offset=b_k, test=test[i])[0]
+
+    def gain(cur, new):
+        return 0.5 * n_eff * np.log(np.maximum(cur, 1e-12) / np.maximum(new, 1e-12))
+
+    g_scale = gain(ho_null, ho_scale)
+    g_base = gain(ho_zero, ho_base)
+
+    def interval(val, folds):
+        p = np.asarray(folds, float)
+        kf = len(p)
+        se = float(np.sqrt((kf - 1) / kf * np.sum((p - p.mean()) ** 2)))
+        return [round(val - 1.96 * se, 4), round(val + 1.96 * se, 4)]
+
+    step = grid[1] - grid[0], grid[-1] - grid[-2]
+    at_edge = bool(abs(s_hat - grid[0]) <= 0.05 * step[0] or abs(s_hat - grid[-1]) <= 0.05 * step[1])
+    diff = [float(np.sum(tr.measured_kw[tr.valid] - preds[g1][i][tr.valid])) for i, tr in enumerate(trips)]
+    per_trip = [{"name": tr.name, "offset_kw": round(offsets[i], 3),
+                 "energy_error_pct_before": round(100.0 * diff[i] / float(np.sum(tr.measured_kw[tr.valid])), 3),
+                 "scale_loglik_gain": round(float(g_scale[i]), 2),
+                 "base_load_loglik_gain": round(float(g_base[i]), 2)} for i, tr in enumerate(trips)]
+    return VehicleFit(scale_name, round(s_hat, 4), interval(s_hat, s_folds), round(float(g_scale.sum()), 2),
+                      at_edge, round(b_hat, 3), interval(b_hat, b_folds), round(float(g_base.sum()), 2),
+                      [round(o, 3) for o in offsets], per_trip, diff)
