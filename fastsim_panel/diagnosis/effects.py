@@ -88,6 +88,9 @@ class FitContext:
     n_eff : float
         Effective number of independent samples of the smoothed residual [-] (the diagnosis
         sets it, :func:`fastsim_panel.diagnosis.search.effective_n`).
+    run_result_many : callable, optional
+        ``run_result_many(list of conditions) -> list of SimResult``: several runs in one batch
+        (the engine's ``simulate_many``); default: ``run_result`` one after the other.
     """
 
     time_s: np.ndarray
@@ -106,6 +109,17 @@ class FitContext:
     thermal_base: object = None
     sensor_tau_s: float = 0.0
     n_eff: float = 0.0
+    run_result_many: Callable[[list], list] | None = None
+
+    def results_all(self, conditions: list[dict]) -> list:
+        """Simulate several run-condition sets (one batch when ``run_result_many`` is set)."""
+        if self.run_result_many is not None and len(conditions) > 1:
+            return list(self.run_result_many(conditions))
+        return [self.run_result(c) for c in conditions]
+
+    def run_all(self, conditions: list[dict]) -> list[np.ndarray]:
+        """The simulated channel [kW] of several run-condition sets (see :meth:`results_all`)."""
+        return [self.channel_of(r) for r in self.results_all(conditions)]
 
     def lowpass(self, x: np.ndarray) -> np.ndarray:
         """The residual scale that fits and scores use: a ``score_window_s`` moving mean.
@@ -240,7 +254,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         (parameter fitted per fold), ``at_edge``.  Unpacks as ``best, predicted, cv, folds``.
     """
     grid_arr = np.asarray(sorted(grid), float)
-    raw = np.array([ctx.run(merge_conditions(current, to_conditions(p))) for p in grid_arr])
+    raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in grid_arr]))
     preds = np.array([ctx.lowpass(r) for r in raw])
     meas = ctx.lowpass(ctx.measured_kw)
     fold_sse = np.zeros(ctx.n_folds)
@@ -662,9 +676,9 @@ class RoadGrade(Effect):
         return float(np.sum(ctx.speed_mps)) > 3 * self.segment_m
 
     def _design(self, ctx, current):
-        plus = ctx.run_result(merge_conditions(current, {"grade": self.probe}))
-        minus = ctx.run_result(merge_conditions(current, {"grade": -self.probe}))
-        p0 = ctx.run(current)
+        plus, minus, r0 = ctx.results_all([merge_conditions(current, {"grade": self.probe}),
+                                           merge_conditions(current, {"grade": -self.probe}), dict(current)])
+        p0 = ctx.channel_of(r0)
         asc_p = np.asarray(plus.ascent_kw, float)
         asc_m = np.asarray(minus.ascent_kw, float)
         ch_p = ctx.channel_of(plus)

@@ -294,6 +294,34 @@ class DiagnosisReport:
         write_html(self, path)
 
 
+#: simulated runs remembered per recording (the same conditions recur across candidates and refits)
+RUN_CACHE_SIZE = 48
+
+
+def _conditions_key(extra: dict):
+    """A hashable key of a run-condition dict (arrays by their bytes); ``None`` if not hashable."""
+    items = []
+    for k in sorted(extra):
+        v = extra[k]
+        if isinstance(v, np.ndarray):
+            items.append((k, "nd", v.shape, str(v.dtype), v.tobytes()))
+        else:
+            try:
+                hash(v)
+            except TypeError:
+                return None
+            items.append((k, v))
+    return tuple(items)
+
+
+def _remember(cache: dict, key, res) -> None:
+    if key is None:
+        return
+    if len(cache) >= RUN_CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    cache[key] = res
+
+
 def _metrics(measured, simulated, valid) -> dict:
     m = compare.fit_metrics(measured, simulated, valid)
     return {"rmse_kw": m["rmse_kw"], "energy_error_pct": m["energy_error_pct"]}
@@ -425,8 +453,10 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
     """
     recording = _load(recording)
     vehicle = _resolve_vehicle(vehicle, workbook)
-    if simulate_fn is None:
+    batch_many = None
+    if simulate_fn is None:  # the engine: candidate grids go through its batch kernel
         from fastsim_panel.engine import simulate as simulate_fn
+        from fastsim_panel.engine import simulate_many as batch_many
     if effects is not None:
         unknown = sorted(set(effects) - set(EFFECT_NAMES))
         if unknown:
@@ -466,8 +496,29 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
     if ambient_c is None and "ambient_temp_c" in chans and np.isfinite(np.asarray(chans["ambient_temp_c"], float)).any():
         ambient = float(np.nanmean(np.asarray(chans["ambient_temp_c"], float)))
 
+    cache: dict = {}
+
     def run_result(extra: dict):
-        return simulate_fn(vehicle, cycle, **merge_conditions(base, extra))
+        key = _conditions_key(extra)
+        if key is not None and key in cache:
+            return cache[key]
+        res = simulate_fn(vehicle, cycle, **merge_conditions(base, extra))
+        _remember(cache, key, res)
+        return res
+
+    run_result_many = None
+    if batch_many is not None:
+        def run_result_many(extras: list) -> list:
+            keys = [_conditions_key(e) for e in extras]
+            todo = [i for i, k in enumerate(keys) if k is None or k not in cache]
+            out = [cache.get(k) if k is not None else None for k in keys]
+            if todo:
+                res = batch_many([vehicle] * len(todo), [cycle] * len(todo),
+                                 conditions=[merge_conditions(base, extras[i]) for i in todo], pairwise=True)
+                for i, r in zip(todo, res, strict=True):
+                    out[i] = r
+                    _remember(cache, keys[i], r)
+            return out
 
     tau = 0.0
 
@@ -519,7 +570,7 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
                      valid=valid, folds=locate.time_blocks(n, n_folds, block_s), n_folds=n_folds,
                      run=run, run_result=run_result, channel_of=channel_of, has_engine=has_engine,
                      ambient_temp_c=ambient, thermal_available=thermal_ok, thermal_base=thermal_base,
-                     sensor_tau_s=float(tau))
+                     sensor_tau_s=float(tau), run_result_many=run_result_many)
     ctx.n_eff = effective_n(meas_v - baseline_kw, valid, ctx.score_window_s)
 
     findings: list[Finding] = []
