@@ -8,7 +8,7 @@ Independent expected values:
   ``powertrain_efficiency`` finding with ``fc_eff_scale`` above 1.1 (tolerance: the cycles' own
   errors span 1.15-1.29); a dynamometer test can have no wind, grade, air density or HVAC load.
 * BMW i3 summer trips (TripA* of the diagnosis corpus) with the bundled row's motor map multiplied
-  by 0.94: the diagnosis must find the map too pessimistic, ``mc_eff_scale x 0.94`` back within
+  by 0.90: the diagnosis must find the map too pessimistic, ``mc_eff_scale x 0.90`` back within
   0.93-1.03 of the bundled row (the bundled row itself is right to a few percent on these trips,
   in-sample), an AC load on trips whose removed AC channel says AC, none on the others.
 """
@@ -66,11 +66,11 @@ def test_i3_summer_trips_vehicle_correction_and_ac_loads(tmp_path):
 
     truths = [json.loads((c / "truth.json").read_text()) for c in cases]
     recs = [fp.load_recording(c / "recording.csv") for c in cases]
-    wrong = apply_parameters(find_vehicle("2014 BMW i3 60Ah"), {"mc_eff_scale": 0.94}).replace(name="i3 test row")
+    wrong = apply_parameters(find_vehicle("2014 BMW i3 60Ah"), {"mc_eff_scale": 0.90}).replace(name="i3 test row")
     rep = fp.diagnose(recs, wrong)
     assert rep.effects == ["powertrain_efficiency"]
     scale = rep.findings[0].parameters["mc_eff_scale"]
-    assert 0.93 <= scale * 0.94 <= 1.03
+    assert 0.93 <= scale * 0.90 <= 1.03
     ac = [i for i, t in enumerate(truths) if "hvac_load" in t["effects"]]
     no_ac = [i for i, t in enumerate(truths) if "hvac_load" not in t["effects"] + t.get("allowed", [])]
     assert sum("hvac_load" in rep.reports[i].effects for i in ac) >= 2

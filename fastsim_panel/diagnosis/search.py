@@ -778,9 +778,10 @@ def _vehicle_findings(vehicle, vfit, min_evidence: float, possible_evidence: flo
         consistent = not (lo <= nulls[eff] <= hi)
         evidence = {"signature": SIGNATURES[eff], "heldout_loglik_gain": ev, "recordings": n_rec,
                     "interval_excludes_null": consistent}
-        # several recordings: strong held-out evidence, or positive evidence with a fold interval
-        # that excludes "no correction" (the same correction on every part of every recording)
-        if ok and n_rec > 1 and (ev >= min_evidence or (ev >= possible_evidence and consistent)):
+        # several recordings: strong held-out evidence summed over them, as a trip-level finding needs
+        # (a fold interval excluding "no correction" with weaker evidence is only possible: on the
+        # summer i3 trips such a motor-map scale took part of the AC loads from the trip diagnoses)
+        if ok and n_rec > 1 and ev >= min_evidence:
             found.append((eff, params, interval, evidence, text))
         elif ok and ev >= possible_evidence:
             possible.append({"effect": eff, "level": "vehicle", "parameters": params, "interval": interval,

@@ -41,7 +41,7 @@ VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load")
 
 #: search grids of the map scale [-] (ends are bounds: a fit stopped there is rejected)
 FC_SCALE_GRID = (0.70, 0.78, 0.86, 0.94, 1.0, 1.08, 1.16, 1.24, 1.32, 1.40, 1.48)
-MC_SCALE_GRID = (0.85, 0.89, 0.93, 0.97, 1.0, 1.03, 1.06, 1.09)
+MC_SCALE_GRID = (0.82, 0.86, 0.90, 0.94, 0.97, 1.0, 1.03, 1.06, 1.10, 1.14, 1.18)
 #: largest base-load correction [kW] either way
 MAX_BASE_LOAD_KW = 3.0
 
