@@ -119,6 +119,7 @@ def test_the_list_call_is_used_when_the_diagnosis_takes_one(diag, monkeypatch):
 
     monkeypatch.setattr(dmod, "diagnose", joint)
     diag.load_files([(TUM.read_bytes(), "one.csv"), (TUM.read_bytes(), "two.csv")])
+    diag.fit_vehicle = True  # off by default: each recording on its own
     results = diag.run()
     assert len(calls) == 1 and len(calls[0]) == 2 and diag.joint
     assert [r.report.name for r in results] == [r.recording.name for r in results]
@@ -201,3 +202,21 @@ def test_page_draws_the_findings_table_and_evidence_plots():
     n_items = len(report.findings) + len(report.possible)
     assert [f.visible for f in page.evidence.figures] == [i < n_items for i in range(4)]
     assert len(doc.get_model_by_name("diagnose_trace").data["time_s"]) == 1009  # truth.json duration
+
+
+def test_several_recordings_are_diagnosed_one_by_one_unless_the_vehicle_fit_is_asked(diag, monkeypatch):
+    # a shared vehicle-level fit over trips of different seasons absorbs what differs between
+    # them (tests/data/diagnose/RESULTS.md): the page fits the vehicle jointly only on request
+    import fastsim_panel.diagnosis as dmod
+
+    calls = []
+    real = dmod.diagnose
+
+    def spy(recordings, vehicle, **kw):
+        calls.append(recordings)
+        return real(recordings, vehicle, **kw)
+
+    monkeypatch.setattr(dmod, "diagnose", spy)
+    diag.load_files([(TUM.read_bytes(), "one.csv"), (TUM.read_bytes(), "two.csv")])
+    diag.run()
+    assert len(calls) == 2 and not any(isinstance(c, list) for c in calls) and not diag.joint

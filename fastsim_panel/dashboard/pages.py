@@ -695,6 +695,9 @@ class DiagnosePage(Page):
                                                     css_classes=["diag-vehicle"])
         self.run_btn = pn.widgets.Button(label="Diagnose", color="primary", css_classes=["diagnose-btn"])
         self.run_btn.on_click(self._on_run)
+        self.fit_vehicle = pn.widgets.Checkbox.from_param(
+            d.param.fit_vehicle, name="Fit the vehicle once across the recordings (similar conditions only)",
+            css_classes=["diag-fit-vehicle"])
         self.status = pn.pane.Markdown("*Upload one or more recordings (Argonne D3, BMW i3 trip, or generic CSV) "
                                        "or choose a bundled example.*", css_classes=["diag-status"])
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
@@ -809,7 +812,7 @@ class DiagnosePage(Page):
         return pn.Column(
             pn.Row(pn.Column(pn.pane.Markdown("**Recordings** (one or more files)", margin=(0, 5)), self.upload),
                    self.example, self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
-            self.progress, self.status, self.verdict, self.findings,
+            self.fit_vehicle, self.progress, self.status, self.verdict, self.findings,
             pn.pane.Markdown("### Recording shown"), self.shown, self.summary, self.pane,
             pn.pane.Markdown("### Evidence of each finding\n\nResidual (measured - simulated power) against "
                              "the quantity the effect scales with, before (red) and after (green) the findings "

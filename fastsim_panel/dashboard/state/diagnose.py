@@ -131,6 +131,10 @@ class DiagnoseState(param.Parameterized):
     report = param.Parameter(default=None, doc="diagnosis report of the recording shown")
     results = param.List(default=[], doc="one DiagnoseResult per recording of the last run")
     joint = param.Boolean(default=False, doc="the last run fitted the recordings jointly")
+    fit_vehicle = param.Boolean(default=False, doc=(
+        "fit the vehicle's own parameters once across all the recordings (only for recordings "
+        "driven in similar conditions: a shared efficiency scale otherwise absorbs what differs "
+        "between trips, e.g. winter road load); off: each recording is diagnosed on its own"))
 
     def __init__(self, store: VehicleStore, **params):
         super().__init__(**params)
@@ -220,9 +224,9 @@ class DiagnoseState(param.Parameterized):
     def steps(self):
         """Diagnose every loaded recording; yields ``(done, total, result or None)``.
 
-        The list call of :func:`~fastsim_panel.diagnosis.diagnose` (a joint fit) is used when
-        it is available and more than one recording is loaded; it yields once, with every
-        result.  Otherwise each recording is diagnosed in turn, one yield per recording; a
+        With :attr:`fit_vehicle` on and more than one recording loaded, the list call of
+        :func:`~fastsim_panel.diagnosis.diagnose` (a joint fit of the vehicle-level parameters)
+        is used; it yields once, with every result.  Otherwise each recording is diagnosed in turn, one yield per recording; a
         recording that cannot be diagnosed gives a result carrying its error, the others go on.
         Call :meth:`finish` with the results collected.
         """
@@ -233,7 +237,7 @@ class DiagnoseState(param.Parameterized):
         total = len(self.loaded)
         self.last_joint = False
         yield 0, total, None
-        if total > 1:
+        if total > 1 and self.fit_vehicle:
             joint = _joint_reports(diagnose, [x.recording for x in self.loaded], vehicle)
             if joint is not None:
                 self.last_joint = True
