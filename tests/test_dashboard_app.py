@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from bokeh.document import Document
 
@@ -111,6 +112,37 @@ def test_column_group_buttons_hide_and_show_workbook_groups(dash):
     assert "fc_max_kw" in hidden and "val_comb_mpgge" in hidden
     page.show_groups.value = list(groups)
     assert page.table.hidden_columns == []
+
+
+def test_vehicles_table_opens_on_the_first_group_and_brings_in_the_others():
+    """Only the shown groups' columns are in the session's table; the values are the workbook's."""
+    from fastsim_panel import workbook
+
+    dash = Dashboard()
+    page = dash.pages["Vehicles"]
+    first_group = workbook.COLUMNS[0].group  # the workbook's first column group
+    expected = [c.name for c in workbook.COLUMNS if c.field is not None and c.group == first_group]
+    assert "glider_kg" in expected and "fc_max_kw" not in expected
+    assert list(page.table.value.columns) == expected
+    assert page.show_groups.value == [first_group] and "fc_max_kw" in page.table.hidden_columns
+    assert len(page.table.value) == len(dash.state.store.vehicles)
+
+    page.show_groups.value = [first_group, "fuel converter"]
+    assert "fc_max_kw" in page.table.value.columns and "ess_max_kwh" not in page.table.value.columns
+    full = dash.state.store.frame()
+    pd.testing.assert_series_equal(page.table.value["fc_max_kw"], full["fc_max_kw"])
+    # an edit of a brought-in column goes through the workbook rules like any other
+    page.table.value.loc[0, "fc_max_kw"] = -3.0
+
+    class Edit:
+        column, row, value, old = "fc_max_kw", 0, -3.0, full.loc[0, "fc_max_kw"]
+
+    page._on_edit(Edit)
+    assert page.table.value.loc[0, "fc_max_kw"] == Edit.old and dash.state.message_kind == "danger"
+
+    page.all_groups_btn.clicks += 1
+    assert list(page.table.value.columns) == list(full.columns) and page.table.hidden_columns == []
+    assert len(full.columns) == sum(1 for c in workbook.COLUMNS if c.field is not None)
 
 
 def test_validation_button_fills_the_scatter_and_the_validate_count():

@@ -11,6 +11,8 @@ the browser document, zoom kept).  Every error is shown as a message in the page
 from __future__ import annotations
 
 import asyncio
+import dataclasses
+import functools
 import time
 
 import numpy as np
@@ -105,72 +107,127 @@ class Page:
 # --------------------------------------------------------------------------- Vehicles
 
 
+@dataclasses.dataclass(frozen=True)
+class VehicleTableConfig:
+    """What the Vehicles table shows of the workbook columns; the same for every session.
+
+    Built once per process (:func:`vehicle_table_config`): each session's table is given
+    (copies of) these dicts instead of rebuilding them from ``workbook.COLUMNS``.
+    """
+
+    name_column: str
+    columns: tuple[str, ...]                 #: every table column, workbook order
+    groups: dict[str, list[str]]             #: workbook group -> its columns (name column apart)
+    titles: dict[str, str]                   #: column -> header (name [unit])
+    tooltips: dict[str, str]                 #: column -> meaning (header tooltip)
+    editors: dict[str, dict]                 #: column -> Tabulator editor
+    int_columns: tuple[str, ...]             #: columns shown as integers
+
+    def shown_columns(self, groups) -> list[str]:
+        """The name column, then the columns of ``groups``, in workbook order."""
+        keep = {c for g in groups for c in self.groups.get(g, [])}
+        return [self.name_column] + [c for c in self.columns if c in keep]
+
+    def hidden_columns(self, groups) -> list[str]:
+        """The columns of the groups not in ``groups`` (the name column is always shown)."""
+        return [c for g, cols in self.groups.items() if g not in groups for c in cols]
+
+
+def _editor(col) -> dict:
+    kind = col.kind.name
+    if col.choices and kind != "BOOL":
+        return {"type": "list", "values": list(col.choices)}
+    if kind == "BOOL":
+        return {"type": "tickCross"}
+    if kind in ("FLOAT", "INT"):
+        return {"type": "number"}
+    return {"type": "input"}
+
+
+@functools.cache
+def vehicle_table_config() -> VehicleTableConfig:
+    """The Vehicles table's column configuration, built once per process."""
+    columns = table_columns()
+    name_column = next((c.name for c in columns if c.field == "name"), "name")
+    groups: dict[str, list[str]] = {}
+    for c in columns:
+        if c.name != name_column:
+            groups.setdefault(c.group, []).append(c.name)
+    return VehicleTableConfig(
+        name_column=name_column, columns=tuple(c.name for c in columns), groups=groups,
+        titles={c.name: column_title(c) for c in columns}, tooltips={c.name: c.doc for c in columns},
+        editors={c.name: _editor(c) for c in columns},
+        int_columns=tuple(c.name for c in columns if c.kind.name == "INT"))
+
+
 class VehiclesPage(Page):
+    """The vehicles of the workbook in an editable table, with add / duplicate / remove / save.
+
+    The table opens on the workbook's first column group (:data:`FIRST_GROUPS`); the group
+    buttons (or *All columns*) bring in the others.  Only the columns of the groups shown are
+    sent to the browser: building the table's column models is most of what a new session
+    costs, about 3 ms per column, and the workbook has 82.
+    """
+
     title = "Vehicles"
+    #: column groups shown when the page opens (``None``: the workbook's first group)
+    FIRST_GROUPS: list[str] | None = None
 
     def __init__(self, app: DashboardState):
         super().__init__(app)
         store = app.store
-        self.upload = pn.widgets.FileInput(accept=".xlsx,.xlsm", multiple=False, css_classes=["wb-upload"])
+        self.upload = pn.widgets.FileInput(label="Open a workbook (.xlsx)", accept=".xlsx,.xlsm", multiple=False,
+                                          css_classes=["wb-upload"], align="end")
         self.upload.param.watch(self._on_upload, "value")
         self.new_powertrain = pn.widgets.Select(label="Powertrain of a new vehicle",
-                                                options=[p.value for p in Powertrain], value="Conv", width=170)
-        self.add_btn = pn.widgets.Button(label="Add vehicle", color="primary", css_classes=["add-btn"])
-        self.dup_btn = pn.widgets.Button(label="Duplicate selected", css_classes=["dup-btn"])
-        self.del_btn = pn.widgets.Button(label="Remove selected", color="danger", css_classes=["del-btn"])
+                                                options=[p.value for p in Powertrain], value="Conv", width=170, align="end")
+        self.add_btn = pn.widgets.Button(label="Add vehicle", color="primary", css_classes=["add-btn"], align="end")
+        self.dup_btn = pn.widgets.Button(label="Duplicate selected", css_classes=["dup-btn"], align="end")
+        self.del_btn = pn.widgets.Button(label="Remove selected", color="danger", css_classes=["del-btn"],
+                                         align="end")
         self.add_btn.on_click(self._on_add)
         self.dup_btn.on_click(self._on_duplicate)
         self.del_btn.on_click(self._on_remove)
         self.download = pn.widgets.FileDownload(callback=self._workbook_bytes, filename="vehicles_edited.xlsx",
                                                 label="Download edited workbook", css_classes=["wb-download"],
-                                                stylesheets=[DOWNLOAD_CSS])
+                                                stylesheets=[DOWNLOAD_CSS], align="end")
         self.info = pn.pane.Markdown("", margin=(0, 10))
+        self.config = cfg = vehicle_table_config()
         self.columns = table_columns()
-        self.name_column = next((c.name for c in self.columns if c.field == "name"), "name")
-        self.table = pn.widgets.Tabulator(
-            store.frame(), show_index=False, frozen_columns=[self.name_column], layout="fit_data_table",
-            titles={c.name: column_title(c) for c in self.columns}, groups=self._groups(),
-            editors=self._editors(), header_tooltips={c.name: c.doc for c in self.columns},
-            formatters=self._formatters(), selectable="checkbox", pagination="local", page_size=15, sizing_mode="stretch_width",
-            height=560, css_classes=["vehicles-table"], stylesheets=[TABLE_CSS])
-        self.table.on_edit(self._on_edit)
-        groups = list(self._groups())
-        self.show_groups = pn.widgets.CheckButtonGroup(options=groups, value=groups, label="Column groups shown",
+        self.name_column = cfg.name_column
+        groups = list(cfg.groups)
+        first = [g for g in (self.FIRST_GROUPS or groups[:1]) if g in cfg.groups]
+        self.show_groups = pn.widgets.CheckButtonGroup(options=groups, value=first, label="Column groups shown",
                                                        css_classes=["group-filter"], color="primary", variant="outline")
+        self.all_groups_btn = pn.widgets.Button(label="All columns", css_classes=["all-groups-btn"])
+        self.all_groups_btn.on_click(lambda _: setattr(self.show_groups, "value", list(cfg.groups)))
+        self.table = pn.widgets.Tabulator(
+            self._shown_frame(), show_index=False, frozen_columns=[self.name_column], layout="fit_data_table",
+            titles=dict(cfg.titles), groups=dict(cfg.groups), editors=dict(cfg.editors),
+            header_tooltips=dict(cfg.tooltips), formatters=self._formatters(),
+            hidden_columns=cfg.hidden_columns(first), selectable="checkbox", pagination="local",
+            page_size=15, sizing_mode="stretch_width", height=560, css_classes=["vehicles-table"],
+            stylesheets=[TABLE_CSS])
+        self.table.on_edit(self._on_edit)
         self.show_groups.param.watch(self._on_groups, "value")
         store.param.watch(self._refresh, "revision")
         self._suppress = False
         self._update_info()
 
     def _groups(self) -> dict[str, list[str]]:
-        groups: dict[str, list[str]] = {}
-        for c in self.columns:
-            if c.name != self.name_column:
-                groups.setdefault(c.group, []).append(c.name)
-        return groups
+        return self.config.groups
+
+    def _shown_frame(self) -> pd.DataFrame:
+        """The session's table: the shared vehicles frame cut to the groups shown (a copy, edited in place)."""
+        return self.app.store.frame(self.config.shown_columns(self.show_groups.value))
 
     def _on_groups(self, event):
-        hidden = [c for g, cols in self._groups().items() if g not in event.new for c in cols]
-        self.table.hidden_columns = hidden
+        self.table.param.update(value=self._shown_frame(), hidden_columns=self.config.hidden_columns(event.new))
 
     def _formatters(self) -> dict:
         from bokeh.models.widgets.tables import NumberFormatter
 
-        return {c.name: NumberFormatter(format="0", nan_format="") for c in self.columns if c.kind.name == "INT"}
-
-    def _editors(self) -> dict:
-        editors = {}
-        for c in self.columns:
-            kind = c.kind.name
-            if c.choices and kind != "BOOL":
-                editors[c.name] = {"type": "list", "values": list(c.choices)}
-            elif kind == "BOOL":
-                editors[c.name] = {"type": "tickCross"}
-            elif kind in ("FLOAT", "INT"):
-                editors[c.name] = {"type": "number"}
-            else:
-                editors[c.name] = {"type": "input"}
-        return editors
+        return {c: NumberFormatter(format="0", nan_format="") for c in self.config.int_columns}
 
     def _update_info(self):
         s = self.app.store
@@ -181,7 +238,7 @@ class VehiclesPage(Page):
     def _refresh(self, *_):
         if self._suppress:
             return
-        self.table.value = self.app.store.frame()
+        self.table.value = self._shown_frame()
         self.table.selection = []
         self._update_info()
 
@@ -244,13 +301,12 @@ class VehiclesPage(Page):
         head = []
         if self.app.load_error:
             head.append(_note(f"The workbook could not be loaded:\n{self.app.load_error}", "danger"))
-        controls = pn.Row(
-            pn.Column(pn.pane.Markdown("**Open a workbook** (.xlsx)", margin=(0, 5)), self.upload),
-            pn.Column(self.new_powertrain, self.add_btn), pn.Column(pn.Spacer(height=20), self.dup_btn),
-            pn.Column(pn.Spacer(height=20), self.del_btn), pn.Column(pn.Spacer(height=20), self.download),
-            sizing_mode="stretch_width")
+        # one row of widgets aligned on their bottom edge (few layout models: each costs every session)
+        controls = pn.Row(self.upload, self.new_powertrain, self.add_btn, self.dup_btn, self.del_btn,
+                          self.download, sizing_mode="stretch_width")
         return pn.Column(*head, self.info, controls,
-                         pn.Row(pn.pane.Markdown("**Column groups**", margin=(12, 5)), self.show_groups),
+                         pn.Row(pn.pane.Markdown("**Column groups**", margin=(12, 5)), self.show_groups,
+                                self.all_groups_btn),
                          self.table, sizing_mode="stretch_width", css_classes=["page-vehicles"])
 
 

@@ -122,10 +122,15 @@ class VehicleStore(param.Parameterized):
         self.source = filename
 
     # ---- table
-    def frame(self) -> pd.DataFrame:
-        """The vehicles as a table: one row per vehicle, columns as :func:`table_columns`."""
+    def frame(self, columns: list[str] | None = None) -> pd.DataFrame:
+        """The vehicles as a table: one row per vehicle, columns as :func:`table_columns`.
+
+        ``columns`` keeps only those (in that order).  The full frame is built once per
+        process for a set of vehicles and shared; the caller gets its own copy to edit.
+        """
         vehicles = tuple(self.vehicles.values())
-        return FRAMES.get(vehicles, lambda: vehicles_frame(vehicles)).copy()
+        shared = FRAMES.get(vehicles, lambda: vehicles_frame(vehicles))
+        return shared.copy() if columns is None else shared.loc[:, list(columns)].copy()
 
     def names(self) -> list[str]:
         """Vehicle names in workbook order."""
