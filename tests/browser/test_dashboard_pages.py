@@ -49,3 +49,19 @@ def test_bad_uploads_are_messages_and_the_app_keeps_working(page, app_url, conso
     page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('trace_0')?.data.time_s.length > 0",
                            timeout=120_000)
     assert console.errors == [], "\n".join(console.errors)
+
+
+def test_column_groups_bring_their_columns_into_the_vehicles_table(page, app_url, console):
+    open_app(page, app_url)
+    table = page.locator(".vehicles-table")
+    table.locator(".tabulator-col-title", has_text="glider_kg [kg]").first.wait_for(timeout=60_000)
+    # the table opens on the workbook's first column group: no fuel converter column yet
+    assert table.locator(".tabulator-col[tabulator-field='fc_max_kw']").count() == 0
+    page.locator(".group-filter button", has_text="fuel converter").first.click()
+    table.locator(".tabulator-col-title", has_text="fc_max_kw [kW]").first.wait_for(timeout=30_000)
+    assert table.locator(".tabulator-col[tabulator-field='ess_max_kwh']").count() == 0
+    page.locator(".all-groups-btn button").click()
+    table.locator(".tabulator-col-title", has_text="ess_max_kwh [kWh]").first.wait_for(timeout=30_000)
+    assert table.locator(".tabulator-row").count() == 15  # still one page of 15 rows
+    screenshot(page, "vehicles_all_columns")
+    assert console.errors == [], "\n".join(console.errors)
