@@ -74,6 +74,19 @@ def test_bundled_workbook_table_has_every_database_vehicle(store):
     assert titles["glider_kg"] == "glider_kg [kg]" and titles["mph_fc_on"] == "mph_fc_on [mph]"
 
 
+def test_frame_of_some_columns_is_a_private_copy_of_the_shared_table(store):
+    """Sessions edit their table in place: a cut frame must not change the process-wide one."""
+    full = store.frame()
+    part = store.frame(["Scenario name", "glider_kg"])
+    assert list(part.columns) == ["Scenario name", "glider_kg"] and len(part) == len(full)
+    assert list(part["glider_kg"]) == list(full["glider_kg"])
+    part.loc[0, "glider_kg"] = -123.0
+    full.loc[0, "drag_coef"] = -9.0
+    again = store.frame()
+    assert again.loc[0, "glider_kg"] == full.loc[0, "glider_kg"] != -123.0
+    assert again.loc[0, "drag_coef"] != -9.0
+
+
 @pytest.mark.parametrize("column, value, reason", [
     ("glider_kg", -5, "must be >= 0"),
     ("glider_kg", "heavy", "must be a number"),
