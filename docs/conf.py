@@ -86,9 +86,9 @@ def _enum_class_names() -> set[str]:
 numpydoc_validation_exclude = {
     r"\._[^.]+$",  # private names
     *_enum_class_names(),
-    # docstrings pending: these subpackages are being reworked separately (by name, not with
+    # docstrings pending: this subpackage is being reworked separately (by name, not with
     # numpydoc_validation_exclude_files, which also skips the numpydoc rendering of the docstring)
-    r"^fastsim_panel\.(diagnosis|dashboard)\.",
+    r"^fastsim_panel\.dashboard\.",
 }
 
 # --- markdown pages of the repository (docs/*.md)

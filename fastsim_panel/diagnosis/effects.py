@@ -54,10 +54,12 @@ EFFECT_NAMES = ("cold_start", "hvac_load", "road_grade", "added_mass", "air_dens
 class FitContext:
     """What every effect needs to fit itself to one recording.
 
-    Attributes
+    Parameters
     ----------
-    time_s, speed_mps : ndarray
-        The recording's 1 Hz time [s] and speed [m/s].
+    time_s : ndarray
+        The recording's 1 Hz time [s].
+    speed_mps : ndarray
+        The recording's speed [m/s].
     measured_kw : ndarray
         The measured channel after removing the sensor delay [kW].
     valid : ndarray of bool
@@ -65,6 +67,7 @@ class FitContext:
     folds : ndarray of int
         Cross-validation fold of each second (interleaved time blocks).
     n_folds : int
+        Number of cross-validation folds [-].
     run : callable
         ``run(conditions: dict) -> ndarray``: simulate the recording's trace with these
         run conditions (merged onto the base conditions) and return the simulated channel [kW].
@@ -74,18 +77,18 @@ class FitContext:
         ``channel_of(result) -> ndarray``: the simulated channel [kW] of a result.
     has_engine : bool
         The vehicle has a fuel converter and the channel is fuel power.
-    ambient_temp_c : float
+    ambient_temp_c : float, optional
         Ambient temperature of the test [degC] (recording channel, or 22 degC dyno default).
-    thermal_available : bool
+    thermal_available : bool, optional
         The engine applies a warm-up model when ``thermal=True`` and ``init_temp_c`` is cold.
-    score_window_s : int
+    score_window_s : int, optional
         Moving-mean length of the residual used in fits and scores [s].
     thermal_base : ThermalParams, optional
         The vehicle's thermal parameter set (cold_start scales its engine thermal mass).
-    sensor_tau_s : float
+    sensor_tau_s : float, optional
         First-order time constant of the measured channel's sensor [s] (standstill seconds
         within a few time constants of driving still carry its smeared traction power).
-    n_eff : float
+    n_eff : float, optional
         Effective number of independent samples of the smoothed residual [-] (the diagnosis
         sets it, :func:`fastsim_panel.diagnosis.search.effective_n`).
     run_result_many : callable, optional
@@ -112,13 +115,35 @@ class FitContext:
     run_result_many: Callable[[list], list] | None = None
 
     def results_all(self, conditions: list[dict]) -> list:
-        """Simulate several run-condition sets (one batch when ``run_result_many`` is set)."""
+        """Simulate several run-condition sets (one batch when ``run_result_many`` is set).
+
+        Parameters
+        ----------
+        conditions : list of dict
+            Run conditions of each simulation (merged onto the base conditions).
+
+        Returns
+        -------
+        list of SimResult
+            One result per entry of ``conditions``, in order.
+        """
         if self.run_result_many is not None and len(conditions) > 1:
             return list(self.run_result_many(conditions))
         return [self.run_result(c) for c in conditions]
 
     def run_all(self, conditions: list[dict]) -> list[np.ndarray]:
-        """The simulated channel [kW] of several run-condition sets (see :meth:`results_all`)."""
+        """The simulated channel [kW] of several run-condition sets (see :meth:`results_all`).
+
+        Parameters
+        ----------
+        conditions : list of dict
+            Run conditions of each simulation (merged onto the base conditions).
+
+        Returns
+        -------
+        list of ndarray
+            The simulated channel as the sensor sees it, one per entry of ``conditions`` [kW].
+        """
         return [self.channel_of(r) for r in self.results_all(conditions)]
 
     def lowpass(self, x: np.ndarray) -> np.ndarray:
@@ -127,6 +152,16 @@ class FitContext:
         Fits and held-out scores compare energy over short windows rather than single
         seconds, so unmodelled second-to-second scatter (fuel-flow spikes, gear shifts)
         does not drown a slow effect such as a warm-up excess.
+
+        Parameters
+        ----------
+        x : ndarray
+            A 1 Hz series (residual or power) [kW].
+
+        Returns
+        -------
+        ndarray
+            Its centred ``score_window_s`` moving mean [kW] (edge-normalised).
         """
         return moving_mean(x, self.score_window_s)
 
@@ -135,9 +170,10 @@ class FitContext:
 class EffectFit:
     """Result of fitting one effect on top of the current model.
 
-    Attributes
+    Parameters
     ----------
     effect : str
+        Name of the effect (one of ``EFFECT_NAMES``).
     parameters : dict
         Fitted parameters, names carrying their units (``aux_kw``, ``added_mass_kg``, ...).
     conditions : dict
@@ -148,15 +184,16 @@ class EffectFit:
         Sum of squared held-out errors over all folds [kW^2 s].
     fold_sse : ndarray
         Held-out SSE per fold [kW^2 s].
-    detail : dict
-        Effect-specific evidence used in the explanation.
+    detail : dict, optional
+        Effect-specific evidence used in the explanation (``delta_kw``: the re-simulated
+        change of the channel [kW]).
     heldout_sq : ndarray, optional
         Squared held-out error of the smoothed residual per second (each valid second is held
         out in exactly one fold; 0 elsewhere) [kW^2].
     fold_params : ndarray, optional
         The scalar parameter fitted on each fold's training seconds (its spread gives the
-        interval of the parameter).
-    at_edge : bool
+        interval of the parameter), in the parameter's unit.
+    at_edge : bool, optional
         The fitted parameter lies on a bound of its search range: the fit was stopped by the
         bound, not by the data, so it is no evidence for the effect.
     """
@@ -174,7 +211,21 @@ class EffectFit:
 
 
 def merge_conditions(base: dict, extra: dict) -> dict:
-    """Merge run-condition dicts; auxiliary loads add, other keys of ``extra`` win."""
+    """Merge run-condition dicts; auxiliary loads add, other keys of ``extra`` win.
+
+    Parameters
+    ----------
+    base : dict
+        Run conditions (keyword arguments of :func:`fastsim_panel.engine.simulate`).
+    extra : dict
+        Run conditions to add; an ``aux_kw`` [kW] (scalar or per-second array) is added to
+        the base one, every other key replaces the base value.
+
+    Returns
+    -------
+    dict
+        A new dict; ``base`` and ``extra`` are not changed.
+    """
     out = dict(base)
     for key, val in extra.items():
         if key == "aux_kw" and key in out:
@@ -220,7 +271,25 @@ def _best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np
 
 @dataclass
 class ScalarFit:
-    """Result of :func:`fit_scalar` (see there)."""
+    """Result of :func:`fit_scalar` (see there).
+
+    Parameters
+    ----------
+    best : float
+        Parameter fitted on all valid seconds, in the parameter's unit.
+    predicted_kw : ndarray
+        Channel re-simulated at ``best`` [kW].
+    cv_sse : float
+        Held-out squared error of the smoothed residual summed over folds [kW^2 s].
+    fold_sse : ndarray
+        Held-out squared error per fold [kW^2 s].
+    heldout_sq : ndarray
+        Squared held-out error per second (each valid second held out once; 0 elsewhere) [kW^2].
+    fold_params : ndarray
+        Parameter fitted on each fold's training seconds, in the parameter's unit.
+    at_edge : bool
+        ``best`` lies on a bound of the grid that is not the "no effect" value.
+    """
 
     best: float
     predicted_kw: np.ndarray
@@ -244,6 +313,24 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
 
     The grid is the parameter's search range: a parameter fitted on its first or last grid
     point (other than ``null``, the value of "no effect") is flagged ``at_edge``.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording.
+    name : str
+        Name of the effect being fitted (for messages).
+    grid : list of float
+        Search grid of the parameter, in its unit (sorted here; its end points are the bounds).
+    to_conditions : callable
+        ``to_conditions(value) -> dict``: the run conditions that model the effect at this
+        parameter value.
+    current : dict
+        Run conditions of the current model (earlier findings), merged under the effect's.
+    select : ndarray of bool, optional
+        Seconds that choose the parameter (see above); default: all valid seconds, smoothed.
+    null : float, optional
+        The parameter value of "no effect" (a fit there is not flagged ``at_edge``).
 
     Returns
     -------
@@ -345,7 +432,27 @@ class Effect:
 
     def plausible(self, fit: EffectFit, ctx: FitContext | None = None,
                   residual_kw: np.ndarray | None = None) -> tuple[bool, str]:
-        """Whether the fitted effect shows its physical signature (and why not)."""
+        """Whether the fitted effect shows its physical signature (and why not).
+
+        The base class accepts every fit.
+
+        Parameters
+        ----------
+        fit : EffectFit
+            The effect fitted on top of the current model.
+        ctx : FitContext, optional
+            The recording; without it (or ``residual_kw``) only the parameter checks apply.
+        residual_kw : ndarray, optional
+            Residual measured - simulated of the current model with the other accepted effects
+            refitted [kW], which this effect is to explain.
+
+        Returns
+        -------
+        ok : bool
+            The fit shows the signature.
+        why : str
+            What was checked (or why it failed), for the candidate table.
+        """
         return True, ""
 
     def explain(self, fit: EffectFit, ctx: FitContext, residual_kw: np.ndarray) -> str:
@@ -362,6 +469,30 @@ def band_signature(ctx: FitContext, delta_kw: np.ndarray, residual_kw: np.ndarra
     standstill for an HVAC load, whose signature is to be present there), the residual must
     have the effect's sign and at least ``ratio`` of its size: an effect that lives at
     standstill cannot explain a residual that vanishes there.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording (speed [m/s] and valid seconds).
+    delta_kw : ndarray
+        Change of the simulated channel the fitted effect makes [kW].
+    residual_kw : ndarray
+        Residual the effect is to explain [kW].
+    min_seconds : int, optional
+        Valid seconds a speed band needs to be checked [s].
+    ratio : float, optional
+        Smallest fraction of the effect's band mean the residual's band mean must reach [-].
+    required : tuple of str, optional
+        Bands always checked (``"standstill"``, ``"urban"``, ``"highway"``).
+    check_top : bool, optional
+        Also check the band where the effect is largest.
+
+    Returns
+    -------
+    ok : bool
+        The residual shows the signature (``True`` when no band has enough seconds).
+    why : str
+        The mismatching band, or ``""``.
     """
     d_b = _speed_bands(ctx, delta_kw)
     r_b = _speed_bands(ctx, residual_kw)
@@ -381,7 +512,25 @@ def band_signature(ctx: FitContext, delta_kw: np.ndarray, residual_kw: np.ndarra
 
 
 def edge_or_range(fit: EffectFit, param: str, physical: tuple[float, float] | None) -> tuple[bool, str]:
-    """A fit on a bound of its search range, or outside the physical range, is no evidence."""
+    """A fit on a bound of its search range, or outside the physical range, is no evidence.
+
+    Parameters
+    ----------
+    fit : EffectFit
+        The fitted effect (its ``at_edge`` flag and ``parameters``).
+    param : str
+        Name of the scalar parameter checked (a key of ``fit.parameters``; unit in the name).
+    physical : tuple of float or None
+        ``(low, high)`` physically possible range of the parameter, in its unit; ``None``: no
+        range check.
+
+    Returns
+    -------
+    ok : bool
+        The parameter is inside its search range and its physical range.
+    why : str
+        Why not, or ``""``.
+    """
     value = float(fit.parameters[param])
     if fit.at_edge:
         return False, f"{param} = {value:g} lies on the bound of its search range: stopped by the bound, not the data"
@@ -434,12 +583,33 @@ def standstill_margin_s(sensor_tau_s: float) -> int:
     At least ``STANDSTILL_MARGIN_S``, and ``STANDSTILL_TAU_MULT`` sensor time constants: within
     them the measured channel still carries the smeared power of the driving before the stop
     (where the model's regeneration, not its base load, decides the residual).
+
+    Parameters
+    ----------
+    sensor_tau_s : float
+        First-order time constant of the measured channel's sensor [s].
+
+    Returns
+    -------
+    int
+        The margin [s].
     """
     return max(STANDSTILL_MARGIN_S, int(np.ceil(STANDSTILL_TAU_MULT * max(float(sensor_tau_s), 0.0))))
 
 
 def standstill_core(ctx: FitContext) -> np.ndarray:
-    """Valid seconds stopped with :func:`standstill_margin_s` stopped seconds either side [bool]."""
+    """Valid seconds stopped with :func:`standstill_margin_s` stopped seconds either side [bool].
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording (speed [m/s], valid seconds, sensor time constant [s]).
+
+    Returns
+    -------
+    ndarray of bool
+        Per second: valid, and speed below 0.1 m/s over the whole margin around it.
+    """
     from scipy.ndimage import maximum_filter1d
 
     width = 2 * standstill_margin_s(ctx.sensor_tau_s) + 1
@@ -473,6 +643,28 @@ class HvacLoad(_Scalar):
                          heldout_sq=sf.heldout_sq, fold_params=sf.fold_params, at_edge=sf.at_edge)
 
     def plausible(self, fit, ctx=None, residual_kw=None):
+        """A load inside its search range that is present at standstill, as in the residual.
+
+        :func:`edge_or_range`, then :func:`band_signature` with the standstill band required
+        (a load the same at every speed has no other distinct band).
+
+        Parameters
+        ----------
+        fit : EffectFit
+            The effect fitted on top of the current model.
+        ctx : FitContext, optional
+            The recording; without it (or ``residual_kw``) only the parameter checks apply.
+        residual_kw : ndarray, optional
+            Residual measured - simulated of the current model with the other accepted effects
+            refitted [kW], which this effect is to explain.
+
+        Returns
+        -------
+        ok : bool
+            The fit shows the signature.
+        why : str
+            What was checked (or why it failed), for the candidate table.
+        """
         ok, why = edge_or_range(fit, self.param, self.physical)
         if not ok or ctx is None or residual_kw is None:
             return ok, why
@@ -491,6 +683,11 @@ class HvacLoad(_Scalar):
 
 
 class AddedMass(_Scalar):
+    """Extra mass (passengers, cargo): ``added_mass_kg`` [kg] on top of the vehicle's test mass.
+
+    Signature: power ~ m (a + g Crr) v, concentrated in accelerations.
+    """
+
     name = "added_mass"
     param = "added_mass_kg"
     grid = (0.0, 100.0, 200.0, 350.0, 500.0, 700.0, 1000.0)
@@ -509,6 +706,11 @@ class AddedMass(_Scalar):
 
 
 class AirDensity(_Scalar):
+    """Air density other than the model's 1.2 kg/m3: ``air_density_kg_per_m3`` [kg/m3].
+
+    Signature: aerodynamic power 1/2 rho Cd A v^3, growing at high speed, absent at standstill.
+    """
+
     name = "air_density"
     param = "air_density_kg_per_m3"
     grid = (0.85, 0.95, 1.05, 1.13, AIR_DENSITY_KG_PER_M3, 1.27, 1.35, 1.45, 1.55)
@@ -527,6 +729,11 @@ class AirDensity(_Scalar):
 
 
 class Wind(_Scalar):
+    """A trip-mean head- (positive) or tailwind (negative) component: ``headwind_mps`` [m/s].
+
+    Signature: 1/2 rho Cd A ((v + w)^2 - v^2) v ~ v^2 w, aerodynamic, absent at standstill.
+    """
+
     name = "wind"
     param = "headwind_mps"
     grid = (-10.0, -6.0, -3.0, -1.5, 0.0, 1.5, 3.0, 6.0, 10.0)
@@ -545,6 +752,11 @@ class Wind(_Scalar):
 
 
 class RollingResistance(_Scalar):
+    """Rolling resistance off by a factor: ``rolling_resistance_factor`` [-] x the vehicle's Crr.
+
+    Signature: power Crr m g v, proportional to speed at all speeds, absent at standstill.
+    """
+
     name = "rolling_resistance"
     param = "rolling_resistance_factor"
     grid = (0.6, 0.8, 0.9, 1.0, 1.1, 1.25, 1.5, 1.8, 2.2)
@@ -778,6 +990,23 @@ class RoadGrade(Effect):
         The offset of :meth:`_solve` takes a constant excess, so a one-way climb is a real net
         climb (a trip up a valley); a net climb steeper than ``max_net_grade`` on average over
         the whole trip is still a constant excess in disguise.
+
+        Parameters
+        ----------
+        fit : EffectFit
+            The fitted grade profile (``detail``: ``elevation_m`` [m], ``distance_m`` [m]).
+        ctx : FitContext, optional
+            Unused (the check needs the profile only).
+        residual_kw : ndarray, optional
+            Residual measured - simulated of the current model with the other accepted effects
+            refitted [kW]; unused.
+
+        Returns
+        -------
+        ok : bool
+            The fit shows the signature.
+        why : str
+            What was checked (or why it failed), for the candidate table.
         """
         elev = fit.detail["elevation_m"]
         d = np.diff(elev)

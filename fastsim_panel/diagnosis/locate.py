@@ -24,6 +24,16 @@ def noise_sigma_kw(residual_kw: np.ndarray) -> float:
     From the median absolute deviation of first differences (a difference of two
     independent samples has variance 2 sigma^2), so slow structure in the residual
     (a missing effect) does not inflate the estimate.
+
+    Parameters
+    ----------
+    residual_kw : ndarray
+        Residual measured - simulated, 1 Hz [kW].
+
+    Returns
+    -------
+    float
+        Standard deviation of the residual's white noise [kW] (0 for fewer than two samples).
     """
     d = np.diff(np.asarray(residual_kw, float))
     if len(d) == 0:
@@ -36,10 +46,12 @@ def noise_sigma_kw(residual_kw: np.ndarray) -> float:
 class MismatchWindow:
     """A time window where the residual is significant.
 
-    Attributes
+    Parameters
     ----------
-    t_start_s, t_end_s : float
-        Window bounds [s].
+    t_start_s : float
+        Start of the window (first significant second) [s].
+    t_end_s : float
+        End of the window (last significant second) [s].
     excess_kwh : float
         Integral of the residual over the window [kWh] (positive = more measured than modelled).
     """
@@ -62,6 +74,26 @@ def significance_threshold_kw(measured_kw: np.ndarray, sigma_kw: float, window_s
     and a practical bound (``rel_floor`` of the recording's mean absolute power: the
     accuracy a calibrated 1-D efficiency-map model can claim, cf. the Validation
     Report's 2.4-5.6 % RMSE on calibrated vehicles).
+
+    Parameters
+    ----------
+    measured_kw : ndarray
+        Measured power of the recording [kW] (its mean absolute value scales ``rel_floor``).
+    sigma_kw : float
+        White-noise level of the residual [kW] (:func:`noise_sigma_kw`).
+    window_s : int
+        Length of the moving mean the threshold applies to [s].
+    z : float, optional
+        Number of standard errors of the windowed mean [-].
+    rel_floor : float, optional
+        Practical floor as a fraction of the mean absolute measured power [-].
+    abs_floor_kw : float, optional
+        Absolute floor [kW] (a recording near zero power still needs a visible mismatch).
+
+    Returns
+    -------
+    float
+        The threshold [kW].
     """
     stat = z * 2.0 * sigma_kw / np.sqrt(max(window_s, 1))
     practical = rel_floor * float(np.mean(np.abs(measured_kw)))
@@ -75,6 +107,20 @@ def window_scale_kw(residual_kw: np.ndarray, window_s: int = 120, valid: np.ndar
     It measures how far a calibrated model wanders from a recording over minutes when
     nothing is missing (structural model error plus noise); being a median statistic it
     ignores a localised excess (cold start) and a common offset (HVAC) alike.
+
+    Parameters
+    ----------
+    residual_kw : ndarray
+        Residual measured - simulated, 1 Hz [kW].
+    window_s : int, optional
+        Length of the non-overlapping windows [s].
+    valid : ndarray of bool, optional
+        Seconds to use (default: all); a window counts when more than half its seconds are valid.
+
+    Returns
+    -------
+    float
+        The scatter of the window means [kW]; 0 with fewer than three windows.
     """
     r = np.asarray(residual_kw, float)
     ok = np.ones(len(r), bool) if valid is None else np.asarray(valid, bool)
@@ -94,6 +140,29 @@ def global_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
     Significant = the mean residual exceeds ``z`` standard errors of a mean of independent
     ``window_s`` windows of scatter ``scale_kw`` and ``rel_floor`` of the mean absolute
     measured power (the few-percent accuracy of a calibrated model).
+
+    Parameters
+    ----------
+    time_s : ndarray
+        Time [s], 1 Hz.
+    measured_kw, simulated_kw : ndarray
+        Measured and simulated power [kW].
+    valid : ndarray of bool
+        Seconds compared (the others carry no residual).
+    scale_kw : float
+        Window-mean scatter of the model without missing physics [kW] (:func:`window_scale_kw`).
+    window_s : int, optional
+        Length of the windows the scatter ``scale_kw`` was measured on [s].
+    z : float, optional
+        Number of standard errors the mean residual must exceed [-].
+    rel_floor : float, optional
+        Practical floor as a fraction of the mean absolute measured power [-].
+
+    Returns
+    -------
+    MismatchWindow or None
+        The whole recording (first to last second, excess energy of the valid seconds [kWh]),
+        or ``None`` when the mean residual is not significant.
     """
     t = np.asarray(time_s, float)
     r = (np.asarray(measured_kw, float) - np.asarray(simulated_kw, float))[valid]
@@ -172,5 +241,20 @@ def locate_mismatch(time_s: np.ndarray, measured_kw: np.ndarray, simulated_kw: n
 
 
 def time_blocks(n: int, n_folds: int = 5, block_s: int = 60) -> np.ndarray:
-    """Fold index of each second: interleaved contiguous blocks of ``block_s`` seconds."""
+    """Fold index of each second: interleaved contiguous blocks of ``block_s`` seconds.
+
+    Parameters
+    ----------
+    n : int
+        Number of seconds of the recording [-].
+    n_folds : int, optional
+        Number of cross-validation folds [-].
+    block_s : int, optional
+        Length of one contiguous block [s].
+
+    Returns
+    -------
+    ndarray of int
+        Fold ``0 .. n_folds - 1`` of each second: block ``b`` belongs to fold ``b % n_folds``.
+    """
     return (np.arange(n) // max(block_s, 1)) % max(n_folds, 1)

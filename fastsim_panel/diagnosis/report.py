@@ -40,17 +40,49 @@ def _jsonable(obj):
 
 
 def to_json_text(report) -> str:
-    """The report as JSON text (layout of :meth:`DiagnosisReport.to_dict`)."""
+    """The report as JSON text (layout of :meth:`DiagnosisReport.to_dict`).
+
+    Parameters
+    ----------
+    report : DiagnosisReport
+        The result of :func:`fastsim_panel.diagnosis.diagnose` on one recording.
+
+    Returns
+    -------
+    str
+        Indented JSON; numpy arrays and scalars converted to lists and numbers.
+    """
     return json.dumps(_jsonable(report.to_dict()), indent=2)
 
 
 def write_json(report, path) -> None:
-    """Write the JSON report to ``path`` atomically."""
+    """Write the JSON report to ``path`` atomically.
+
+    Parameters
+    ----------
+    report : DiagnosisReport
+        The result of :func:`fastsim_panel.diagnosis.diagnose` on one recording.
+    path : str or path-like
+        The JSON file to write; its folder is created when missing.
+    """
     _write_text(path, to_json_text(report))
 
 
 def build_layout(report):
-    """Bokeh layout: measured vs simulated before/after, residual with mismatch windows, findings."""
+    """Bokeh layout: measured vs simulated before/after, residual with mismatch windows, findings.
+
+    Parameters
+    ----------
+    report : DiagnosisReport
+        The result of :func:`fastsim_panel.diagnosis.diagnose` on one recording.
+        Its traces (``time_s`` [s], ``measured_kw``, ``baseline_kw``, ``final_kw`` [kW]) are plotted.
+
+    Returns
+    -------
+    bokeh.models.Column
+        Header text, power plot, residual plot (2-minute moving means, mismatch windows
+        shaded) and the table of findings.
+    """
     from bokeh.layouts import column
     from bokeh.models import BoxAnnotation, ColumnDataSource, DataTable, Div, TableColumn
     from bokeh.plotting import figure
@@ -100,7 +132,15 @@ def build_layout(report):
 
 
 def write_html(report, path) -> None:
-    """Write the self-contained Bokeh HTML report to ``path`` atomically."""
+    """Write the self-contained Bokeh HTML report to ``path`` atomically.
+
+    Parameters
+    ----------
+    report : DiagnosisReport
+        The result of :func:`fastsim_panel.diagnosis.diagnose` on one recording.
+    path : str or path-like
+        The HTML file to write (Bokeh resources inlined); its folder is created when missing.
+    """
     from bokeh.embed import file_html
     from bokeh.resources import INLINE
 

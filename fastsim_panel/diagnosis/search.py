@@ -47,9 +47,12 @@ from fastsim_panel.errors import InputError, Problem
 class Finding:
     """One effect kept by the diagnosis.
 
-    Attributes
+    Parameters
     ----------
-    effect, explanation : str
+    effect : str
+        Name of the effect (``EFFECT_NAMES``, or ``VEHICLE_EFFECT_NAMES`` for a vehicle-level one).
+    explanation : str
+        Plain-words explanation: what was left out and the evidence for it in the residual.
     parameters : dict
         Fitted parameters (units in the names).
     rmse_kw : float
@@ -58,14 +61,15 @@ class Finding:
         Whole-recording energy error after this finding [%].
     heldout_gain_pct : float
         Cut of the held-out squared error of the smoothed residual [%].
-    evidence : dict
+    evidence : dict, optional
         ``signature`` (the physical signature the effect was tested for), ``heldout_loglik_gain``
         (held-out log-likelihood gain [-], Gaussian with an AR(1)-effective sample size),
         ``n_eff`` [-].
-    interval : dict
+    interval : dict, optional
         Approximate 95 % interval ``[low, high]`` of each scalar parameter, from the spread of
-        the parameter fitted on the cross-validation folds (jackknife over folds).
-    level : str
+        the parameter fitted on the cross-validation folds (jackknife over folds), in the
+        parameter's unit.
+    level : str, optional
         ``"trip"`` (an effect of this recording) or ``"vehicle"`` (a correction of the vehicle,
         shared by every recording of it).
     """
@@ -107,6 +111,17 @@ def ar1_effective_n(err: np.ndarray) -> float:
     ``n (1 - phi) / (1 + phi)`` with ``phi`` the lag-1 autocorrelation (an AR(1) noise model;
     Bayley & Hammersley 1946; von Storch & Zwiers, "Statistical Analysis in Climate Research",
     1999, sec. 17.1).
+
+    Parameters
+    ----------
+    err : ndarray
+        The series (a residual [kW], any unit).
+
+    Returns
+    -------
+    float
+        The effective sample size [-]: at least 2 (``n`` itself below three samples), with
+        ``phi`` clipped to 0 .. 0.99.
     """
     e = np.asarray(err, float)
     e = e - e.mean()
@@ -126,6 +141,20 @@ def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> fl
     second-to-second noise left under it (sensor lag, unmodelled dynamics) is correlated
     too, by the AR(1) factor of :func:`ar1_effective_n` of the residual's fast part (residual
     minus its moving mean).  One value per recording, so every candidate is measured alike.
+
+    Parameters
+    ----------
+    residual_kw : ndarray
+        Residual measured - simulated of the base model, 1 Hz [kW].
+    valid : ndarray of bool
+        Seconds compared.
+    window_s : int
+        Moving-mean length of the smoothed residual [s].
+
+    Returns
+    -------
+    float
+        The effective sample size [-], at least 2.
     """
     from fastsim_panel.compare import moving_mean
 
@@ -144,6 +173,20 @@ def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext) -> dict:
     Cross-validation charges the candidate for its parameters (a grade profile's many), so the
     gain is compared with a fixed evidence scale (Kass & Raftery 1995: 1 "positive",
     3 "strong" on the log scale of the likelihood ratio), not with a gain threshold.
+
+    Parameters
+    ----------
+    cur_sse : float
+        Held-out squared error of the smoothed residual of the current model [kW^2 s].
+    fit : EffectFit
+        The candidate (its ``heldout_sq`` [kW^2], else its ``cv_sse`` [kW^2 s]).
+    ctx : FitContext
+        The recording (valid seconds, ``n_eff`` [-]).
+
+    Returns
+    -------
+    dict
+        ``loglik_gain`` [-] (0 when either error is zero) and ``n_eff`` [-].
     """
     valid = ctx.valid
     new_sse = float(np.sum(fit.heldout_sq[valid])) if fit.heldout_sq is not None else fit.cv_sse
@@ -154,7 +197,23 @@ def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext) -> dict:
 
 
 def parameter_interval(fit: EffectFit, z: float = 1.96) -> dict:
-    """Approximate 95 % interval of a scalar fit's parameter from its fold fits (jackknife)."""
+    """Approximate 95 % interval of a scalar fit's parameter from its fold fits (jackknife).
+
+    ``value +- z se`` with the jackknife standard error ``se = sqrt((k - 1) / k sum (p_k - mean)^2)``
+    of the ``k`` fold fits ``p_k``.
+
+    Parameters
+    ----------
+    fit : EffectFit
+        The fit (its ``fold_params`` and its first numeric parameter).
+    z : float, optional
+        Normal quantile of the interval [-] (1.96: 95 %).
+
+    Returns
+    -------
+    dict
+        ``{parameter name: [low, high]}`` in the parameter's unit; empty without fold fits.
+    """
     if fit.fold_params is None or len(fit.fold_params) < 2:
         return {}
     p = np.asarray(fit.fold_params, float)
@@ -185,7 +244,23 @@ DYNO_EXCLUDED = ("road_grade", "wind", "air_density", "hvac_load")
 
 
 def air_density_kg_per_m3(ambient_c: float, altitude_m: float = 0.0) -> float:
-    """Dry-air density [kg/m3] from temperature [degC] and altitude [m] (ISA pressure, ideal gas)."""
+    """Dry-air density [kg/m3] from temperature [degC] and altitude [m] (ISA pressure, ideal gas).
+
+    ``rho = p / (R T)`` with ``p = 101325 (1 - 2.25577e-5 h)^5.25588`` [Pa] (the International
+    Standard Atmosphere's troposphere, ISO 2533) and ``R = 287.05`` J/(kg K).
+
+    Parameters
+    ----------
+    ambient_c : float
+        Air temperature [degC].
+    altitude_m : float, optional
+        Altitude above sea level [m].
+
+    Returns
+    -------
+    float
+        Air density [kg/m3].
+    """
     p_pa = 101325.0 * (1.0 - 2.25577e-5 * altitude_m) ** 5.25588
     return float(p_pa / (287.05 * (ambient_c + 273.15)))
 
@@ -194,9 +269,12 @@ def air_density_kg_per_m3(ambient_c: float, altitude_m: float = 0.0) -> float:
 class DiagnosisReport:
     """Result of :func:`diagnose` (see :meth:`to_dict` for the JSON layout).
 
-    Attributes
+    Parameters
     ----------
-    vehicle, channel : str
+    vehicle : str
+        Name of the vehicle diagnosed.
+    channel : str
+        The measured channel compared (``"fuel_power_kw"`` or ``"battery_power_kw"``) [kW].
     lag_s : int
         Sensor delay removed from the measured channel [s].
     sensor_tau_s : float
@@ -204,8 +282,10 @@ class DiagnosisReport:
         simulated trace before comparison.
     noise_kw : float
         Noise level of the residual [kW].
-    baseline, final : dict
-        ``rmse_kw`` [kW] and ``energy_error_pct`` [%] before and after the findings.
+    baseline : dict
+        ``rmse_kw`` [kW] and ``energy_error_pct`` [%] before the findings.
+    final : dict
+        ``rmse_kw`` [kW] and ``energy_error_pct`` [%] after the findings.
     mismatch : list of MismatchWindow
         Significant windows of the baseline residual.
     remaining : list of MismatchWindow
@@ -213,17 +293,27 @@ class DiagnosisReport:
     findings : list of Finding
         Ordered by how much each explains (the greedy order).
     unexplained : bool
-    key_off_s : int
-        Seconds of key-off soak excluded from the comparison (fuel channel).
-    candidates : list of dict
-        Held-out gain of every candidate tried at each step (for the report).
-    possible : list of dict
+        A significant mismatch remains that no effect explains.
+    candidates : list of dict, optional
+        Held-out gain [%] and log-likelihood gain [-] of every candidate tried at each step
+        (for the report).
+    possible : list of dict, optional
         Effects with some held-out support, too weak to be found (not in ``findings``).
-    context : dict
-        ``kind`` (``"road"`` or ``"dyno"``), the ambient / altitude used and the candidates
-        excluded by the context.
-    time_s, measured_kw, baseline_kw, final_kw : ndarray
-        Traces for plotting (measured after delay removal).
+    context : dict, optional
+        ``kind`` (``"road"`` or ``"dyno"``), the ambient [degC] / altitude [m] used and the
+        candidates excluded by the context.
+    key_off_s : int, optional
+        Seconds of key-off soak excluded from the comparison (fuel channel) [s].
+    time_s : ndarray, optional
+        Time of the traces [s].
+    measured_kw : ndarray, optional
+        Measured channel after delay removal (invalid seconds: the baseline) [kW].
+    baseline_kw : ndarray, optional
+        Simulated channel of the vehicle as given [kW].
+    final_kw : ndarray, optional
+        Simulated channel with the findings modelled [kW].
+    final_conditions : dict, optional
+        Run conditions that model the findings (merged onto the base conditions).
     """
 
     vehicle: str
@@ -282,13 +372,25 @@ class DiagnosisReport:
         }
 
     def to_json(self, path) -> None:
-        """Write the JSON report atomically (temp file + rename)."""
+        """Write the JSON report atomically (:func:`report.write_json`).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The JSON file to write; its folder is created when missing.
+        """
         from fastsim_panel.diagnosis.report import write_json
 
         write_json(self, path)
 
     def to_html(self, path) -> None:
-        """Write the Bokeh HTML report atomically."""
+        """Write the self-contained Bokeh HTML report atomically (:func:`report.write_html`).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The HTML file to write; its folder is created when missing.
+        """
         from fastsim_panel.diagnosis.report import write_html
 
         write_html(self, path)
@@ -341,6 +443,21 @@ def check_units(recording, channel: str, measured_kw: np.ndarray, simulated_kw: 
                 speed_mps: np.ndarray, vehicle_name: str) -> None:
     """Reject recordings whose units cannot be right before diagnosing them.
 
+    Parameters
+    ----------
+    recording : Recording
+        The recording (its ``path`` names the file in the messages).
+    channel : str
+        Name of the measured channel (the column named in the messages).
+    measured_kw : ndarray
+        Measured channel [kW].
+    simulated_kw : ndarray
+        The vehicle's simulated channel on the recording's speed trace [kW].
+    speed_mps : ndarray
+        The recording's speed [m/s].
+    vehicle_name : str
+        Name of the vehicle (for the messages).
+
     Raises
     ------
     InputError
@@ -366,7 +483,29 @@ def check_units(recording, channel: str, measured_kw: np.ndarray, simulated_kw: 
 
 
 def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_attr: str) -> bool:
-    """Whether the engine applies a warm-up penalty: a cold start must use more fuel than a hot one."""
+    """Whether the engine applies a warm-up penalty: a cold start must use more fuel than a hot one.
+
+    Simulates the trace with ``thermal=True`` hot and from -5 degC (engine and ambient); the
+    cold run must use more than 0.5 % more energy on the channel.
+
+    Parameters
+    ----------
+    simulate_fn : callable
+        ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``.
+    vehicle : Vehicle
+        The vehicle.
+    cycle : Cycle
+        The recording's speed trace.
+    base : dict
+        Base run conditions of the recording.
+    channel_attr : str
+        The compared ``SimResult`` attribute (``"fuel_kw"``) [kW].
+
+    Returns
+    -------
+    bool
+        ``False`` also when the engine rejects the thermal conditions.
+    """
     try:
         hot = simulate_fn(vehicle, cycle, **merge_conditions(base, {"thermal": True}))
         cold = simulate_fn(vehicle, cycle, **merge_conditions(base, {"thermal": True, "init_temp_c": -5.0,
@@ -704,6 +843,38 @@ def prepare_trip(recording, vehicle, *, channel: str | None = None, simulate_fn:
 
     The same steps as the trip search: measured channel, sensor delay and time constant,
     aligned valid seconds, cross-validation folds, effective sample size of the smoothed residual.
+
+    Parameters
+    ----------
+    recording : Recording
+        A loaded recording (1 Hz speed [m/s] and measured channel [kW]).
+    vehicle : Vehicle
+        The vehicle as given (before any vehicle-level correction).
+    channel : str, optional
+        ``"fuel_power_kw"`` or ``"battery_power_kw"`` [kW]; default from the powertrain.
+    simulate_fn : callable, optional
+        ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``; default
+        :func:`fastsim_panel.engine.simulate`.
+    conditions : dict, optional
+        Known run conditions applied to every simulation.
+    max_lag_s : int, optional
+        Largest sensor delay searched [s].
+    n_folds : int, optional
+        Cross-validation folds [-].
+    block_s : int, optional
+        Length of the interleaved cross-validation blocks [s].
+    context : str, optional
+        ``"road"`` or ``"dyno"`` (default: ``"dyno"`` for an Argonne D3 recording).
+    ambient_c : float, optional
+        Known ambient temperature of a road recording [degC] (sets the air density).
+    altitude_m : float, optional
+        Known altitude of a road recording [m].
+    score_window_s : int, optional
+        Moving-mean length of the smoothed residual [s].
+
+    Returns
+    -------
+    TripData
     """
     from fastsim_panel.diagnosis.vehicle_level import TripData
 
@@ -745,7 +916,24 @@ ONE_RECORDING_NOTE = ("one recording cannot tell a vehicle-level correction from
 
 
 def corrected_vehicle(vehicle, vfit, found: set[str], name: str | None = None):
-    """The vehicle with the found vehicle-level corrections applied (``vehicle.replace``)."""
+    """The vehicle with the found vehicle-level corrections applied (``vehicle.replace``).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle as given.
+    vfit : VehicleFit
+        The shared fit (:func:`vehicle_level.fit_vehicle_level`): map scale [-], base load [kW].
+    found : set of str
+        The vehicle-level findings to apply (``"powertrain_efficiency"``, ``"base_load"``).
+    name : str, optional
+        Name of the corrected vehicle (default ``"<name> (calibrated)"``).
+
+    Returns
+    -------
+    Vehicle
+        The map scaled and / or ``aux_power_kw`` [kW] raised by the base load.
+    """
     from fastsim_panel.calibration import apply_parameters
 
     out = vehicle
@@ -794,7 +982,7 @@ def _vehicle_findings(vehicle, vfit, min_evidence: float, possible_evidence: flo
 class VehicleDiagnosisReport:
     """Result of :func:`diagnose` on several recordings of one vehicle (see :meth:`to_dict`).
 
-    Attributes
+    Parameters
     ----------
     vehicle_name : str
         The vehicle as given.
@@ -806,9 +994,10 @@ class VehicleDiagnosisReport:
         Vehicle-level corrections with some support, too weak to be found.
     reports : list of DiagnosisReport
         One per recording: the trip-level diagnosis with the corrected vehicle.
-    fit : dict
-        The shared fit: map scale and base load with intervals and evidence, per-recording offsets
-        and gains, energy errors before / after the vehicle-level correction.
+    fit : dict, optional
+        The shared fit: map scale [-] and base load [kW] with intervals and evidence [-],
+        per-recording offsets [kW] and gains [-], energy errors [%] before / after the
+        vehicle-level correction.
     """
 
     vehicle_name: str
@@ -835,7 +1024,13 @@ class VehicleDiagnosisReport:
                 "vehicle_fit": self.fit, "recordings": recs}
 
     def to_json(self, path) -> None:
-        """Write :meth:`to_dict` as JSON atomically (a new file)."""
+        """Write :meth:`to_dict` as JSON atomically (a new file).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The JSON file to write.
+        """
         import json
 
         from fastsim_panel._io import atomic_write_text

@@ -48,7 +48,38 @@ MAX_BASE_LOAD_KW = 3.0
 
 @dataclass
 class TripData:
-    """One recording prepared for the vehicle-level fit (aligned measured channel, folds)."""
+    """One recording prepared for the vehicle-level fit (aligned measured channel, folds).
+
+    Built by :func:`fastsim_panel.diagnosis.search.prepare_trip`.
+
+    Parameters
+    ----------
+    name : str
+        Name of the recording (its file stem, or its case folder for a ``recording.csv``).
+    cycle : Cycle
+        The recording's speed trace (:meth:`Recording.to_cycle`).
+    measured_kw : ndarray
+        Measured channel after removing the sensor delay [kW]; invalid seconds carry the
+        simulated value (no residual).
+    valid : ndarray of bool
+        Seconds used in fits and scores.
+    tau_s : float
+        First-order time constant of the measured channel's sensor [s], applied to every
+        simulated trace.
+    attr : str
+        The :class:`~fastsim_panel.engine.SimResult` attribute compared (``"fuel_kw"`` or
+        ``"ess_kw"``, :data:`fastsim_panel.compare.CHANNELS`).
+    conditions : dict
+        Base run conditions of every simulation of this recording (known air density, given
+        conditions).
+    folds : ndarray of int
+        Cross-validation fold of each second (:func:`fastsim_panel.diagnosis.locate.time_blocks`).
+    n_eff : float
+        Effective number of independent samples of the smoothed residual [-]
+        (:func:`fastsim_panel.diagnosis.search.effective_n`).
+    hvac_possible : bool, optional
+        A road recording (a trip HVAC load possible); ``False`` on a dynamometer.
+    """
 
     name: str
     cycle: object
@@ -66,7 +97,7 @@ class TripData:
 class VehicleFit:
     """Result of :func:`fit_vehicle_level`.
 
-    Attributes
+    Parameters
     ----------
     scale_name : str
         ``fc_eff_scale`` or ``mc_eff_scale``.
@@ -77,15 +108,21 @@ class VehicleFit:
     scale_evidence : float
         Held-out log-likelihood gain of the scale over no scale, offsets fitted in both [-].
     scale_at_edge : bool
+        ``scale`` lies on a bound of its search grid (stopped by the bound, no evidence).
     base_load_kw : float
         Shared accessory-power correction [kW].
     base_load_interval : list of float
+        Approximate 95 % interval ``[low, high]`` of ``base_load_kw`` from the fold fits [kW].
     base_load_evidence : float
         Held-out log-likelihood gain of the shared offset over none (with the scale) [-].
     offsets_kw : list of float
         Per-recording offset at the fitted scale [kW].
     per_trip : list of dict
-        Per recording: ``name``, ``offset_kw``, ``scale_loglik_gain``, ``base_load_loglik_gain``.
+        Per recording: ``name``, ``offset_kw`` [kW], ``energy_error_pct_before`` [%],
+        ``scale_loglik_gain`` [-], ``base_load_loglik_gain`` [-].
+    meas_minus_sim_kws : list of float
+        Per recording: sum over its valid seconds of measured - simulated power with the
+        original vehicle [kW s].
     """
 
     scale_name: str
@@ -102,7 +139,21 @@ class VehicleFit:
 
 
 def scale_name_for(vehicle, attr: str) -> str:
-    """The map a powertrain-efficiency correction scales: the engine's for a fuel channel, else the motor's."""
+    """The map a powertrain-efficiency correction scales: the engine's for a fuel channel, else the motor's.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (its ``fc_max_power_kw`` [kW] tells whether it has an engine).
+    attr : str
+        The compared :class:`~fastsim_panel.engine.SimResult` attribute (``"fuel_kw"``,
+        ``"ess_kw"``, ...).
+
+    Returns
+    -------
+    str
+        ``"fc_eff_scale"`` or ``"mc_eff_scale"``.
+    """
     return "fc_eff_scale" if attr == "fuel_kw" and vehicle.fc_max_power_kw > 0 else "mc_eff_scale"
 
 
