@@ -129,17 +129,24 @@ def confusion(rows: list[dict]) -> tuple[list[str], dict]:
     return cols, table
 
 
+def is_exactly_right(r: dict) -> bool:
+    """The concealed library effects named and nothing else; an effect outside the library unexplained."""
+    known = set(r["truth"]) & set(EFFECT_NAMES)
+    unknown = bool(set(r["truth"]) - known)
+    return set(r["found"]) == known and (r["unexplained"] or not unknown)
+
+
+def exactly_right(rows: list[dict]) -> int:
+    """Number of cases diagnosed exactly right (:func:`is_exactly_right`)."""
+    return sum(is_exactly_right(r) for r in rows)
+
+
 def markdown(rows: list[dict]) -> str:
     cols, table = confusion(rows)
     head = "| true effect | n | " + " | ".join(cols) + " |\n|---|---|" + "---|" * len(cols) + "\n"
     body = "".join(f"| {t} | {c['n']} | " + " | ".join(str(c.get(k, 0)) for k in cols) + " |\n"
                    for t, c in table.items())
-    def right(r):
-        known = set(r["truth"]) & set(EFFECT_NAMES)
-        unknown = bool(set(r["truth"]) - known)
-        return set(r["found"]) == known and (r["unexplained"] or not unknown)
-
-    exact = sum(right(r) for r in rows)
+    exact = exactly_right(rows)
     return head + body + (f"\nexactly right (the concealed library effects named, nothing else; an effect "
                           f"outside the library reported unexplained) in {exact} of {len(rows)} cases\n")
 
