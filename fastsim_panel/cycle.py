@@ -730,6 +730,38 @@ def repeat(cycle: Cycle, n: int, soak_s: float = 0.0) -> Cycle:
     return concat([cycle] * n, soak_s=soak_s, name=cycle.name if n == 1 else f"{cycle.name}x{n}")
 
 
+def clip_mask(time_s: np.ndarray, t_start_s: float = 0.0, t_end_s: float | None = None,
+              file: str | None = None) -> np.ndarray:
+    """Boolean mask of the samples with ``t_start_s <= time_s <= t_end_s`` (cycles and recordings).
+
+    Parameters
+    ----------
+    time_s : numpy.ndarray
+        Sample times [s].
+    t_start_s : float, default 0
+        Start of the kept part [s].
+    t_end_s : float, optional
+        End of the kept part [s]; ``None`` keeps the rest.
+    file : str, optional
+        File named in the error.
+
+    Returns
+    -------
+    numpy.ndarray
+        The mask (at least two samples true).
+
+    Raises
+    ------
+    InputError
+        Fewer than two samples in the window.
+    """
+    t_end_s = time_s[-1] if t_end_s is None else t_end_s
+    m = (time_s >= t_start_s) & (time_s <= t_end_s)
+    if m.sum() < 2:
+        raise InputError(Problem(f"clip {t_start_s:g}..{t_end_s:g} s leaves fewer than 2 samples", file=file))
+    return m
+
+
 def clip(cycle: Cycle, t_start_s: float = 0.0, t_end_s: float | None = None) -> Cycle:
     """The part of a cycle with ``t_start_s <= time_s <= t_end_s``, time restarted at 0.
 
@@ -742,10 +774,7 @@ def clip(cycle: Cycle, t_start_s: float = 0.0, t_end_s: float | None = None) -> 
     t_end_s : float, optional
         End of the kept part [s]; ``None`` keeps the rest of the cycle.
     """
-    t_end_s = cycle.time_s[-1] if t_end_s is None else t_end_s
-    m = (cycle.time_s >= t_start_s) & (cycle.time_s <= t_end_s)
-    if m.sum() < 2:
-        raise InputError(Problem(f"clip {t_start_s:g}..{t_end_s:g} s leaves fewer than 2 samples"))
+    m = clip_mask(cycle.time_s, t_start_s, t_end_s)
     return Cycle(cycle.name, cycle.time_s[m] - cycle.time_s[m][0], cycle.speed_mps[m],
                  cycle.grade[m], cycle.road_type[m])
 

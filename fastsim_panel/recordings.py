@@ -47,6 +47,7 @@ from fastsim_panel import units
 from fastsim_panel.cycle import (
     DEFAULT_GRADE_WINDOW_M,
     Cycle,
+    clip_mask,
     grade_from_elevation,
     interval_mean,
     normalize_column_name,
@@ -293,11 +294,8 @@ class Recording:
         t_end_s : float, optional
             End of the kept part [s]; ``None`` keeps the rest of the recording.
         """
+        m = clip_mask(self.time_s, t_start_s, t_end_s, file=self.path)
         t_end_s = self.time_s[-1] if t_end_s is None else t_end_s
-        m = (self.time_s >= t_start_s) & (self.time_s <= t_end_s)
-        if m.sum() < 2:
-            raise InputError(Problem(f"clip {t_start_s:g}..{t_end_s:g} s leaves fewer than 2 samples",
-                                     file=self.path))
         return dataclasses.replace(
             self, time_s=self.time_s[m] - self.time_s[m][0], speed_mps=self.speed_mps[m],
             channels={k: v[m] for k, v in self.channels.items()},
