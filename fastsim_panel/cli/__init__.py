@@ -30,6 +30,7 @@ COMMANDS: dict[str, str] = {
     "export": "export",
     "batch": "batch",
     "diagnose": "diagnose",
+    "diagnose-many": "diagnose_many",
     "calibrate": "calibrate",
     "import-epa": "import_epa",
     "validate-fleet": "validate_fleet",
