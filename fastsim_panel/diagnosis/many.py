@@ -166,8 +166,14 @@ def _run_pool(todo, vehicle, kwargs, n_workers, done) -> None:
     with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_init_worker,
                              initargs=(vehicle,)) as pool:
         futures = {pool.submit(_pool_task, path, kwargs): i for i, path in todo}
+        labels = dict(todo)
         for fut in as_completed(futures):
-            done(futures[fut], fut.result())
+            i = futures[fut]
+            try:
+                result = fut.result()
+            except Exception as exc:  # noqa: BLE001 - a worker that died is an error row too
+                result = (labels[i], None, _error_text(exc), float("nan"))
+            done(i, result)
 
 
 def _load_or_error(path: str):
