@@ -24,6 +24,7 @@ others (it has no JSON, so the next run tries it again).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
@@ -156,6 +157,28 @@ def _run_serial(todo, vehicle, kwargs, done) -> None:
         done(i, _diagnose_one(path, vehicle, kwargs))
 
 
+#: thread-pool sizes of numpy's BLAS / OpenMP libraries, read when a worker imports numpy
+_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _single_threaded_children():
+    """One BLAS / OpenMP thread in the worker processes started inside this block.
+
+    The pool already runs one worker per core; a multi-threaded BLAS in each worker
+    oversubscribes the cores (Dask's nanny sets the same variables for its workers).
+    Variables the user has set are kept; the parent's environment is restored on exit.
+    """
+    added = [name for name in _THREAD_ENV if name not in os.environ]
+    for name in added:
+        os.environ[name] = "1"
+    try:
+        yield
+    finally:
+        for name in added:
+            os.environ.pop(name, None)
+
+
 def _run_pool(todo, vehicle, kwargs, n_workers, done) -> None:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -163,8 +186,8 @@ def _run_pool(todo, vehicle, kwargs, n_workers, done) -> None:
     # spawn, not fork: the parent may hold numba / tqdm threads; a forked copy of a
     # multi-threaded process can deadlock
     ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(vehicle,)) as pool:
+    with _single_threaded_children(), ProcessPoolExecutor(
+            max_workers=n_workers, mp_context=ctx, initializer=_init_worker, initargs=(vehicle,)) as pool:
         futures = {pool.submit(_pool_task, path, kwargs): i for i, path in todo}
         labels = dict(todo)
         for fut in as_completed(futures):
