@@ -1075,6 +1075,18 @@ def diagnose(recording, vehicle, *, workbook=None, simulate_fn: Callable | None 
     VehicleDiagnosisReport
         For a list of recordings.
     """
+    from threadpoolctl import threadpool_limits
+
+    # the fits are many small linear-algebra calls: one BLAS thread is several times faster than
+    # BLAS's own threads competing with numba's and other processes (benchmarks/diagnose_many.md)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _diagnose(recording, vehicle, workbook=workbook, simulate_fn=simulate_fn,
+                         min_evidence=min_evidence, possible_evidence=possible_evidence, **options)
+
+
+def _diagnose(recording, vehicle, *, workbook=None, simulate_fn: Callable | None = None,
+              min_evidence: float = 3.0, possible_evidence: float = 1.0, **options):
+    """:func:`diagnose` with the thread limits in place."""
     from fastsim_panel.diagnosis.vehicle_level import fit_vehicle_level
 
     vehicle = _resolve_vehicle(vehicle, workbook)
