@@ -39,6 +39,7 @@ _API = {
     "load_recording": "fastsim_panel.recordings",
     "calibrate": "fastsim_panel.calibration",
     "diagnose": "fastsim_panel.diagnosis",
+    "diagnose_each": "fastsim_panel.diagnosis.many",
 }
 
 __all__ = sorted(_API) + ["__version__"]

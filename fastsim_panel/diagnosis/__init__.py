@@ -12,11 +12,12 @@ unexplained.  ``report.to_json(path)`` / ``report.to_html(path)`` write it.
 
 Modules: :mod:`.locate` (noise level, mismatch windows, cross-validation folds),
 :mod:`.effects` (the effect library), :mod:`.vehicle_level` (the shared fit), :mod:`.search` (the greedy search and the
-report), :mod:`.report` (JSON + Bokeh HTML).  The sensor alignment and fit metrics
+report), :mod:`.report` (JSON + Bokeh HTML), :mod:`.many` (many recordings, each on its own, in parallel).  The sensor alignment and fit metrics
 shared with calibration are in :mod:`fastsim_panel.compare`.
 """
 
 from fastsim_panel.diagnosis.effects import EFFECT_NAMES
+from fastsim_panel.diagnosis.many import diagnose_each
 from fastsim_panel.diagnosis.search import (
            DiagnosisReport,
            Finding,
@@ -25,5 +26,5 @@ from fastsim_panel.diagnosis.search import (
 )
 from fastsim_panel.diagnosis.vehicle_level import VEHICLE_EFFECT_NAMES
 
-__all__ = ["diagnose", "DiagnosisReport", "VehicleDiagnosisReport", "Finding", "EFFECT_NAMES",
+__all__ = ["diagnose", "diagnose_each", "DiagnosisReport", "VehicleDiagnosisReport", "Finding", "EFFECT_NAMES",
            "VEHICLE_EFFECT_NAMES"]
