@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Build the wheel, install it in a fresh virtual environment outside the checkout and use it from
 # another folder: the installed package must find its bundled workbook, cycles and EPA tables
-# without a source tree.  Usage: bash scripts/check_wheel.sh   (PYTHON=python3.X to pick one)
+# without a source tree, and serve the dashboard (the main job) on its bundled workbook.  Usage: bash scripts/check_wheel.sh   (PYTHON=python3.X to pick one)
 #   - the wheel is built from the checkout's tracked and new (not ignored) files, so stale
 #     build/ or egg-info folders cannot hide a missing package-data entry
 #   - dependencies come from the package index through pip's cache (fast after the first time)
@@ -77,4 +77,27 @@ lab = fp.label_fe(wb["2012 Ford Fusion"])  # EPA label: data/epa/longparams.json
 print(f"check_wheel: ok -- {pkg}: 72 vehicles, {len(list_cycles())} cycles, "
       f"UDDS {float(rows[0]['mpgge']):.2f} mi/gge, label {type(lab).__name__}")
 EOF
+# 4. the main job: the dashboard, served by the installed package on its bundled workbook
+PORT=$("$VPY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+"$TMP/venv/bin/fastsim-panel" serve --port "$PORT" --address 127.0.0.1 >"$TMP/serve.log" 2>&1 &
+SERVE_PID=$!
+served=0
+for _ in $(seq 1 120); do  # first page within 2 minutes (numba loads, the workbook is parsed)
+  if "$VPY" - "$PORT" 2>/dev/null <<'EOF'
+import sys
+import urllib.request
+
+body = urllib.request.urlopen(f"http://127.0.0.1:{sys.argv[1]}/app", timeout=30).read().decode()
+assert "bokeh" in body.lower(), body[:200]
+EOF
+  then served=1; break; fi
+  kill -0 "$SERVE_PID" 2>/dev/null || break
+  sleep 1
+done
+kill "$SERVE_PID" 2>/dev/null || true
+wait "$SERVE_PID" 2>/dev/null || true
+if [ "$served" != 1 ]; then
+  cat "$TMP/serve.log" >&2; echo "check_wheel: the installed package's dashboard did not answer" >&2; exit 1
+fi
+echo "check_wheel: the installed package serves the dashboard on its bundled workbook"
 echo "check_wheel: passed in $((SECONDS - t0)) s"
