@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Build the wheel, install it in a fresh virtual environment outside the checkout and use it from
 # another folder: the installed package must find its bundled workbook, cycles and EPA tables
-# without a source tree, and serve the dashboard (the main job) on its bundled workbook.  Usage: bash scripts/check_wheel.sh   (PYTHON=python3.X to pick one)
+# without a source tree, and serve the dashboard (the main job) on its bundled workbook.
+# Usage: bash scripts/check_wheel.sh   (PYTHON=python3.X to pick one)
 #   - the wheel is built from the checkout's tracked and new (not ignored) files, so stale
 #     build/ or egg-info folders cannot hide a missing package-data entry
 #   - dependencies come from the package index through pip's cache (fast after the first time)
