@@ -52,6 +52,28 @@ def add_vehicle_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def positive_int(text: str) -> int:
+    """argparse type: a whole number >= 1 (``--workers``, ``--chunk-size``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def scheduler_text(text: str) -> str:
+    """argparse type: a ``--scheduler`` value :func:`fastsim_panel.batch.parse_scheduler` accepts."""
+    from fastsim_panel.batch import parse_scheduler
+
+    try:
+        parse_scheduler(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def add_adjustment_argument(parser: argparse.ArgumentParser) -> None:
     """``--adjustment``: the EPA 2-cycle coefficient set (default FASTSim's rule by model year)."""
     from fastsim_panel.label import ADJUSTMENTS, DEFAULT_ADJUSTMENT

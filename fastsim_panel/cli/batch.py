@@ -31,29 +31,11 @@ from fastsim_panel.cli._options import (
     bundled_workbook,
     conditions_from_args,
     load_vehicles,
+    positive_int,
+    scheduler_text,
     select_vehicles,
 )
 from fastsim_panel.errors import InputError, Problem
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _scheduler(text: str) -> str:
-    from fastsim_panel.batch import parse_scheduler
-
-    try:
-        parse_scheduler(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -67,10 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="results.parquet", type=Path, required=True,
                         help="Parquet dataset directory (created; resumed if it exists)")
     parser.add_argument("--scheduler", metavar="local|processes|tcp://HOST:PORT",
-                        type=_scheduler, default="local", help="where to run (default local)")
-    parser.add_argument("--workers", metavar="N", type=_positive_int, default=None,
+                        type=scheduler_text, default="local", help="where to run (default local)")
+    parser.add_argument("--workers", metavar="N", type=positive_int, default=None,
                         help="worker processes for --scheduler processes (default: CPU count)")
-    parser.add_argument("--chunk-size", metavar="N", type=_positive_int, default=1024,
+    parser.add_argument("--chunk-size", metavar="N", type=positive_int, default=1024,
                         help="runs per chunk, rounded to whole trips (default 1024); memory grows "
                              "with it, throughput levels off above a few hundred")
     parser.add_argument("--force", action="store_true",

@@ -25,30 +25,11 @@ import glob
 import sys
 from pathlib import Path
 
+from fastsim_panel.cli._options import positive_int, scheduler_text
 from fastsim_panel.errors import InputError, Problem
 
 #: file endings read from a folder argument (formats of fastsim_panel.recordings)
 RECORDING_SUFFIXES = (".csv", ".txt", ".xlsx")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _scheduler(text: str) -> str:
-    from fastsim_panel.batch import parse_scheduler
-
-    try:
-        parse_scheduler(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -63,8 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out-dir", metavar="DIR", type=Path, required=True,
                         help="folder for <name>.json per recording and summary.csv (created)")
     parser.add_argument("--scheduler", metavar="local|processes|tcp://HOST:PORT",
-                        type=_scheduler, default="local", help="where to run (default local)")
-    parser.add_argument("--workers", metavar="N", type=_positive_int, default=None,
+                        type=scheduler_text, default="local", help="where to run (default local)")
+    parser.add_argument("--workers", metavar="N", type=positive_int, default=None,
                         help="worker processes for local and processes (default: CPU count)")
     parser.add_argument("--force", action="store_true", help="replace an existing summary.csv")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress bar on stderr")
