@@ -23,6 +23,7 @@ proportional to the number of runs in flight, not to the length of the trips.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import enum
 import hashlib
@@ -654,23 +655,46 @@ def _load_trips(chunk: Chunk) -> list[tuple[str, Cycle]]:
     return [(path, load_cycle(path)) for path in chunk.trip_files]
 
 
-def _run_dask(kind, address, n_workers, vehs, todo, cond, finished) -> dict[str, float]:
-    """Run chunks on Dask, at most two per worker in flight; returns worker peak RSS [MB]."""
-    from distributed import Client, LocalCluster, as_completed
+@contextlib.contextmanager
+def dask_client(kind: Scheduler, address: str | None = None, n_workers: int | None = None):
+    """A Dask client for a run, closed (with its cluster) afterwards.
+
+    Parameters
+    ----------
+    kind : Scheduler
+        ``Scheduler.PROCESSES``: a LocalCluster of ``n_workers`` single-threaded worker
+        processes started for the run; otherwise the existing scheduler at ``address``.
+    address : str, optional
+        ``tcp://HOST:PORT`` of an existing scheduler.
+    n_workers : int, optional
+        Worker processes of the LocalCluster [-] (default :func:`os.cpu_count`).
+    """
+    from distributed import Client, LocalCluster
 
     cluster = None
     if kind is Scheduler.PROCESSES:
-        n = n_workers or os.cpu_count() or 1
         # no Bokeh dashboard (the CLI never loads Bokeh); the scheduler's small HTTP server
         # (health, metrics) on a free port: the default 8787 may be taken by another cluster
         cluster = LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+            n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+            host="127.0.0.1", dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
         )
         client = Client(cluster)
     else:
         client = Client(address)
     try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _run_dask(kind, address, n_workers, vehs, todo, cond, finished) -> dict[str, float]:
+    """Run chunks on Dask, at most two per worker in flight; returns worker peak RSS [MB]."""
+    from distributed import as_completed
+
+    with dask_client(kind, address, n_workers) as client:
         n_slots = max(1, len(client.scheduler_info().get("workers", {})) or 1)
         threads = 1 if kind is Scheduler.PROCESSES else None
         vehs_future = client.scatter(list(vehs), broadcast=True)
@@ -699,10 +723,6 @@ def _run_dask(kind, address, n_workers, vehs, todo, cond, finished) -> dict[str,
             if nxt is not None:
                 queue.add(submit(nxt))
         return {str(k): float(v) for k, v in client.run(peak_rss_mb).items()}
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def _prepare_out_dir(out: Path, chunks: list[Chunk], force: bool) -> None:

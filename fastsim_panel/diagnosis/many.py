@@ -214,22 +214,11 @@ def _load_or_error(path: str):
 
 
 def _run_dask(kind, address, todo, vehicle, kwargs, n_workers, done) -> None:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import as_completed
 
-    from fastsim_panel.batch import Scheduler
+    from fastsim_panel.batch import Scheduler, dask_client
 
-    cluster = None
-    if kind is Scheduler.PROCESSES:
-        # no Bokeh dashboard (the CLI never loads Bokeh); a free port for the scheduler's
-        # small HTTP server, as fastsim_panel.batch does
-        cluster = LocalCluster(
-            n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-            dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
-        )
-        client = Client(cluster)
-    else:
-        client = Client(address)
-    try:
+    with dask_client(kind, address, n_workers) as client:
         n_slots = max(1, len(client.scheduler_info().get("workers", {})) or 1)
         veh_future = client.scatter(vehicle, broadcast=True)
         pending = iter(todo)
@@ -258,10 +247,6 @@ def _run_dask(kind, address, todo, vehicle, kwargs, n_workers, done) -> None:
             nxt = next(pending, None)
             if nxt is not None:
                 queue.add(submit(nxt))
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 def _take(it, n):
