@@ -124,7 +124,8 @@ def study(trip: str, veh) -> dict:
     b0, s0 = run(cyc_0)
     bg, sg = run(cyc_g)
     bm, sm = run(cyc_g, added_mass_kg=MASS_KG)
-    b0m, _ = run(cyc_0, added_mass_kg=MASS_KG)
+    brr, _ = run(cyc_0, rolling_resistance_factor=1.5)
+    rr = brr - b0  # the cold-tyre / wet-road nuisance (winter trips: rolling_resistance may be named)
     batt = np.nan_to_num(rec.channels["battery_power_kw"])
     shaft = np.nan_to_num(shaft_power_kw(rec))
     out = {"trip": trip, "n_s": n, "rho": rho, "aux_mean_kw": float(aux.mean()),
@@ -138,6 +139,23 @@ def study(trip: str, veh) -> dict:
     sse_g, ho_g, c = fit(r0, [g], folds)
     out.update(n_eff=n_eff, grade_in_pct=100 * (1 - sse_g / sse_off), grade_ho_pct=100 * (1 - ho_g / ho_off),
                grade_dll=0.5 * n_eff * np.log(ho_off / ho_g), grade_scale=c[-1], grade_se=boot_se(r0, [g]))
+    _, ho_g1, _ = fit(r0 - g, [], folds)  # the recorded grade at its physical scale 1
+    out.update(grade1_ho_pct=100 * (1 - ho_g1 / ho_off), grade1_dll=0.5 * n_eff * np.log(ho_off / ho_g1))
+    _, ho_rr, _ = fit(r0, [rr], folds)  # the same with a free rolling-resistance column beside
+    _, ho_rrg, c_rr = fit(r0, [rr, g], folds)
+    _, ho_rrg1, _ = fit(r0 - g, [rr], folds)
+    # the same in the shaft power (recorded torque x speed against the simulated motor output):
+    # is the recorded grade in the road load at all?
+    shaft_all = np.nan_to_num(shaft_power_kw(rec))
+    rs0, gs = shaft_all - s0, sg - s0
+    n_eff_s = effective_n(rs0, np.ones(n, bool), WINDOW_S)
+    _, ho_s, _ = fit(rs0, [], folds)
+    _, ho_sg, c_s = fit(rs0, [gs], folds)
+    out.update(shaft_grade_dll=0.5 * n_eff_s * np.log(ho_s / ho_sg), shaft_grade_scale=c_s[-1],
+               shaft_grade_se=boot_se(rs0, [gs]),
+               shaft_grade1_dll=0.5 * n_eff_s * np.log(ho_s / fit(rs0 - gs, [], folds)[1]))
+    out.update(grade_rr_dll=0.5 * n_eff * np.log(ho_rr / ho_rrg), grade_rr_scale=c_rr[-1],
+               grade1_rr_dll=0.5 * n_eff * np.log(ho_rr / ho_rrg1))
     # same with a free mass beside (does the grade survive the inertia nuisance?)
     m_b = bm - bg
     sse_gm, ho_gm, c2 = fit(r0, [m_b, g], folds)
@@ -149,7 +167,12 @@ def study(trip: str, veh) -> dict:
     sse_m, ho_m, c = fit(rg, [m_b], folds)
     out.update(mass_in_pct=100 * (1 - sse_m / sse_off), mass_ho_pct=100 * (1 - ho_m / ho_off),
                mass_dll=0.5 * n_eff * np.log(ho_off / ho_m),
+               mass1_dll=0.5 * n_eff * np.log(ho_off / fit(rg - m_b, [], folds)[1]),
                mass_batt_kg=MASS_KG * c[-1], mass_batt_se_kg=MASS_KG * boot_se(rg, [m_b]))
+    _, ho_mrr, _ = fit(rg, [rr], folds)
+    _, ho_mrr2, c_mrr = fit(rg, [rr, m_b], folds)
+    out.update(mass_rr_dll=0.5 * n_eff * np.log(ho_mrr / ho_mrr2), mass_rr_kg=MASS_KG * c_mrr[-1],
+               mass1_rr_dll=0.5 * n_eff * np.log(ho_mrr / fit(rg - m_b, [rr], folds)[1]))
     rs = shaft - sg
     m_s = sm - sg
     _, _, cs = fit(rs, [m_s], folds)
@@ -183,8 +206,17 @@ def main(argv=None) -> int:
     p.add_argument("--vehicle", default="2014 BMW i3 60Ah")
     p.add_argument("--csv", type=Path, default=None)
     p.add_argument("--trips", nargs="*", default=list(TRIPS))
+    p.add_argument("--drivetrain", action="store_true", help="only the battery-vs-shaft study")
     args = p.parse_args(argv)
     veh = find_vehicle(args.vehicle)
+    pd.set_option("display.width", 250)
+    if args.drivetrain:
+        dt = drivetrain_study(veh, args.trips)
+        print(dt.round(3).to_string(index=False))
+        sm = smoothed_map_vehicle(veh)
+        dt = drivetrain_study(sm, args.trips)
+        print(dt[dt.model == "map"].round(3).to_string(index=False))
+        return 0
     rows = [study(t, veh) for t in args.trips]
     df = pd.DataFrame(rows)
     pd.set_option("display.width", 250)
@@ -197,6 +229,103 @@ def main(argv=None) -> int:
         print("no grade known:  ", diagnosis_oracle(t, veh, ["road_grade", "added_mass"], with_grade=False))
         print("grade known:     ", diagnosis_oracle(t, veh, ["added_mass"], with_grade=True))
     return 0
+
+
+
+# ---------------------------------------------------------------- drivetrain: battery vs shaft
+def _map_in_kw(p_out_kw, frac, eff, p_max_kw):
+    """Electrical input [kW] of the power-fraction motor map (FASTSim's 'entry just below' look-up;
+    regeneration: output x efficiency)."""
+    frac = np.asarray(frac)
+    eff = np.asarray(eff)
+    x = np.minimum(np.abs(p_out_kw) / p_max_kw, 1.0 - 1e-9)
+    k = np.maximum(np.searchsorted(frac, x, side="right") - 1, 1)
+    e = eff[k]
+    return np.where(p_out_kw >= 0, p_out_kw / e, p_out_kw * e)
+
+
+def drivetrain_inputs(trip: str, veh):
+    from calibrate_i3 import FINAL_DRIVE_RATIO, TYRE_RADIUS_M
+
+    rec, aux, rho = oracle_inputs(trip)
+    v = np.asarray(rec.speed_mps, float)
+    torque = np.nan_to_num(rec.channels["motor_torque_nm"])
+    shaft = np.nan_to_num(shaft_power_kw(rec))
+    batt = np.nan_to_num(rec.channels["battery_power_kw"]) - aux - veh.aux_power_kw
+    w = v / TYRE_RADIUS_M * FINAL_DRIVE_RATIO
+    return dict(rec=rec, aux=aux, rho=rho, v=v, torque=torque, shaft=shaft, batt=batt, w=w)
+
+
+def drivetrain_design(d, veh, kind: str):
+    """Columns of the battery power (after HVAC and base load) given the recorded shaft power."""
+    m0 = _map_in_kw(d["shaft"], veh.mc_power_out_frac, veh.mc_eff_map, veh.mc_max_power_kw)
+    moving = d["v"] > 0.1
+    t2 = (d["torque"] / 100.0) ** 2 * moving  # copper loss ~ I^2 ~ T^2 [kW per (100 Nm)^2]
+    if kind == "map":
+        return m0, []
+    if kind == "map+T2":
+        return m0, [t2]
+    if kind == "lin+T2":  # free two-term model + copper loss, no map
+        pos = np.maximum(d["shaft"], 0.0)
+        neg = np.minimum(d["shaft"], 0.0)
+        return np.zeros_like(m0), [pos, neg, moving.astype(float), t2]
+    raise ValueError(kind)
+
+
+def drivetrain_study(veh, trips=TRIPS, tune=("A01", "A06")):
+    """Fit each drivetrain model's free coefficients on the calibration trips, then on every trip:
+    rms of the 15 s-smoothed battery residual and the apparent mass [kg] of that residual (the
+    +160 kg battery-power column of the oracle simulation, fitted with an offset)."""
+    data = {t: drivetrain_inputs(t, veh) for t in trips}
+    rows = []
+    for kind in ("map", "map+T2", "lin+T2"):
+        fixed = {t: drivetrain_design(data[t], veh, kind) for t in trips}
+        k_cols = len(fixed[tune[0]][1])
+        coef = np.zeros(k_cols)
+        if k_cols:
+            X = np.vstack([np.column_stack(fixed[t][1]) for t in tune])
+            y = np.concatenate([data[t]["batt"] - fixed[t][0] for t in tune])
+            coef = np.linalg.lstsq(X, y, rcond=None)[0]
+        for t in trips:
+            d = data[t]
+            pred = fixed[t][0] + (np.column_stack(fixed[t][1]) @ coef if k_cols else 0.0)
+            res = d["batt"] - pred
+            cyc = d["rec"].to_cycle(use_grade=True, grade_window_m=200.0)
+            base = dict(aux_kw=d["aux"], air_density_kg_per_m3=d["rho"])
+            bg = np.asarray(simulate(veh, cyc, **base).traces["ess_kw"], float)
+            bm = np.asarray(simulate(veh, cyc, **base, added_mass_kg=MASS_KG).traces["ess_kw"], float)
+            _, _, c = fit(res, [bm - bg], (np.arange(len(res)) // BLOCK_S) % 5)
+            rows.append({"model": kind, "trip": t, "coef": np.round(coef, 4).tolist(),
+                         "rms15_kw": float(np.sqrt(np.mean(moving_mean(res - res.mean(), WINDOW_S) ** 2))),
+                         "rms1_kw": float(np.sqrt(np.mean((res - res.mean()) ** 2))),
+                         "mean_kw": float(res.mean()),
+                         "apparent_kg": MASS_KG * c[-1], "se_kg": MASS_KG * boot_se(res, [bm - bg])})
+    return pd.DataFrame(rows)
+
+
+def smoothed_map_vehicle(veh, tune=("A01", "A06")):
+    """The vehicle with its motor map (no-load loss + high-load efficiency,
+    ``calibration.motor_map_with_no_load_loss``) refitted to the battery power given the
+    recorded shaft power on ``WINDOW_S`` moving means of the calibration trips instead of single
+    seconds (the bundled row's fit, ``calibration.fit_drivetrain_losses``, is on single seconds,
+    where the jitter between the torque and battery channels flattens the slope)."""
+    from scipy.optimize import least_squares
+
+    from fastsim_panel.calibration import motor_map_with_no_load_loss
+
+    start = veh.replace(mc_eff_map=None, mc_power_out_frac=None)
+    trips = [drivetrain_inputs(t, veh) for t in tune]
+
+    def resid(x):
+        frac, eff = motor_map_with_no_load_loss(start, x[0], eff_inf=x[1])
+        return np.concatenate([moving_mean(_map_in_kw(d["shaft"], frac, eff, veh.mc_max_power_kw) - d["batt"], WINDOW_S)
+                               for d in trips])
+
+    fit_ = least_squares(resid, [0.7, 0.97], bounds=([0.0, 0.6], [5.0, 1.0]))
+    frac, eff = motor_map_with_no_load_loss(start, fit_.x[0], eff_inf=fit_.x[1])
+    print(f"15 s map fit on {tune}: no-load loss {fit_.x[0]:.3f} kW, eta_inf {fit_.x[1]:.4f}, "
+          f"rms {np.sqrt(np.mean(fit_.fun ** 2)):.3f} kW")
+    return veh.replace(mc_eff_map=eff, mc_power_out_frac=frac)
 
 
 if __name__ == "__main__":
