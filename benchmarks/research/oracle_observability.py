@@ -82,15 +82,17 @@ def oracle_inputs(trip: str):
 
 def fit(res, cols, folds):
     """Least squares of the 15 s-smoothed res on [1, smoothed cols] (the diagnosis' score scale):
-    in-sample SSE, held-out SSE (60 s blocks, 5 folds), coefficients."""
+    in-sample SSE, held-out SSE (60 s blocks, 5 folds), coefficients.  Seconds of fold -1 (a
+    logging gap bridged by straight lines, ``diagnosis.gaps``) are left out of fit and score."""
     res = moving_mean(res, WINDOW_S)
     X = np.column_stack([np.ones_like(res)] + [moving_mean(c, WINDOW_S) for c in cols])
-    coef = np.linalg.lstsq(X, res, rcond=None)[0]
-    sse = float(np.sum((res - X @ coef) ** 2))
+    use = folds >= 0
+    coef = np.linalg.lstsq(X[use], res[use], rcond=None)[0]
+    sse = float(np.sum((res[use] - X[use] @ coef) ** 2))
     ho = 0.0
     for k in range(5):
         te = folds == k
-        c = np.linalg.lstsq(X[~te], res[~te], rcond=None)[0]
+        c = np.linalg.lstsq(X[use & ~te], res[use & ~te], rcond=None)[0]
         ho += float(np.sum((res[te] - X[te] @ c) ** 2))
     return sse, ho, coef
 
@@ -113,6 +115,10 @@ def study(trip: str, veh) -> dict:
     rec, aux, rho = oracle_inputs(trip)
     n = len(rec.time_s)
     folds = (np.arange(n) // BLOCK_S) % 5
+    from fastsim_panel.diagnosis.gaps import bridged_seconds
+
+    bridged = bridged_seconds(rec.speed_mps, np.nan_to_num(rec.channels["battery_power_kw"]))
+    folds[bridged] = -1
     cyc_g = rec.to_cycle(use_grade=True, grade_window_m=200.0)
     cyc_0 = rec.to_cycle(use_grade=False)
     base = dict(aux_kw=aux, air_density_kg_per_m3=rho)
@@ -128,7 +134,7 @@ def study(trip: str, veh) -> dict:
     rr = brr - b0  # the cold-tyre / wet-road nuisance (winter trips: rolling_resistance may be named)
     batt = np.nan_to_num(rec.channels["battery_power_kw"])
     shaft = np.nan_to_num(shaft_power_kw(rec))
-    out = {"trip": trip, "n_s": n, "rho": rho, "aux_mean_kw": float(aux.mean()),
+    out = {"trip": trip, "n_s": n, "bridged_s": int(bridged.sum()), "rho": rho, "aux_mean_kw": float(aux.mean()),
            "elev_range_m": float(np.ptp(rec.channels["elevation_m"])),
            "err0_pct": 100 * (b0.sum() / batt.sum() - 1), "errg_pct": 100 * (bg.sum() / batt.sum() - 1)}
     # grade on top of the no-grade oracle (battery)
