@@ -182,10 +182,12 @@ def test_fleet_mode_draws_the_loaded_points_and_follows_filters(tmp_path):
     rows, _ = epa.validate_fleet(vehicles.vehicles, vehicles.tests, physics=[epa.Physics.BASE], progress=False)
     fleet.load_csv_bytes(rows.to_csv(index=False).encode(), "validation.csv")
     src = doc.get_model_by_name("fleet_points")
-    assert len(src.data["name"]) == 20  # SOURCE.txt: 20 configurations with a warm FTP
+    # SOURCE.txt: 20 configurations with a warm FTP, 2 of them (Ford Bronco, Mustang) with analytically
+    # derived tests only, which the default import (measured tests) rejects
+    assert len(src.data["name"]) == 18
     page.fleet_filters["powertrains"].value = ["HEV"]
     assert set(src.data["powertrain"]) == {"HEV"} and len(src.data["name"]) == 3  # SOURCE.txt: 3 hybrids
-    assert "**3** of 20" in page.fleet_shares.object
+    assert "**3** of 18" in page.fleet_shares.object
 
 
 def test_thermal_runs_update_the_same_figures_in_place():

@@ -1,7 +1,9 @@
 """Validation page, EPA fleet mode: the state behind it (no Panel, no browser).
 
 Expected counts come from the committed EPA test-car subset itself (tests/data/epa/SOURCE.txt:
-20 configurations make vehicles, one plug-in hybrid is rejected) read with the csv module, and
+20 configurations make vehicles, one plug-in hybrid is rejected; the default import takes measured
+tests only, so two configurations whose rows are all analytically derived drop out) read with the
+csv module, and
 shares from a hand-made table with known errors.
 """
 
@@ -34,6 +36,8 @@ def _ftp_configurations(drive: str | None = None) -> int:
                 continue
             if row["Represented Test Veh Model"] == REJECTED_MODEL:
                 continue
+            if row["Analytically Derived FE?"].strip() == "Yes":  # measured tests only (the default)
+                continue
             if drive is not None and row["Drive System Code"] != drive:
                 continue
             keys.add((row["Represented Test Veh Make"], row["Represented Test Veh Model"], row["Test Vehicle ID"],
@@ -54,16 +58,16 @@ def fleet_bytes(tmp_path_factory) -> bytes:
 def computed(fleet_bytes) -> st.FleetValidationState:
     f = st.FleetValidationState()
     done = list(f.fleet_steps(fleet_bytes, "fleet.xlsx"))
-    # 20 configurations with warm tests + 2 tested only on the 20 degF FTP (SOURCE.txt) make vehicles;
-    # progress is reported per chunk of 10
-    assert done[-1][0] == done[-1][1] == 22 and len(done) == 3
+    # 18 configurations with measured warm tests + 2 tested only on the 20 degF FTP (SOURCE.txt) make
+    # vehicles; progress is reported per chunk of 10
+    assert done[-1][0] == done[-1][1] == _ftp_configurations() + 2 == 20 and len(done) == 2
     return f
 
 
 def test_fleet_workbook_gives_one_ftp_point_per_configuration(computed):
-    assert _ftp_configurations() == 20  # as SOURCE.txt says
+    assert _ftp_configurations() == 18  # SOURCE.txt: 20, of which 2 with analytically derived tests only
     pts = computed.points()
-    assert len(pts) == 20 and pts["name"].is_unique
+    assert len(pts) == _ftp_configurations() and pts["name"].is_unique
     assert set(computed.param.physics.objects) == {"base", "extended"} and computed.physics == "extended"
     assert sorted(computed.powertrains) == ["Conv", "HEV"]
     assert computed.trans_groups == ["CVT", "<=6", "7-8", "9-10"]  # ordered by gears
@@ -86,7 +90,7 @@ def test_filters_reduce_the_points_to_the_chosen_ones(computed):
     finally:
         computed.param.update(**{k: list(computed.param[k].objects)
                                  for k in ("powertrains", "trans_groups", "gears", "drives")})
-    assert len(computed.points()) == 20
+    assert len(computed.points()) == _ftp_configurations()
 
 
 def test_switching_physics_and_procedure(computed):
@@ -94,7 +98,7 @@ def test_switching_physics_and_procedure(computed):
     try:
         pts = computed.points()
         # every configuration with an FTP in this subset also has an HWFET (SOURCE.txt)
-        assert len(pts) == 20
+        assert len(pts) == _ftp_configurations()
         rows = computed.rows
         sel = rows[(rows.physics == "base") & (rows.procedure == "hwfet")]
         assert pts["modelled_mpgge"].tolist() == sel["modelled_mpgge"].tolist()

@@ -86,14 +86,17 @@ def test_build_fleet_corrects_each_repeat_before_the_harmonic_mean(tmp_path):
     assert bool(t["adfe"]) is False
     assert fl.skipped_tests["reason"].str.contains("analytically derived").sum() == 1
     # without the correction: the plain harmonic mean of the two measured tests
-    raw = epa.build_fleet(df, adfe="exclude").tests.iloc[0]
+    raw = epa.build_fleet(df, adfe="exclude", eer_correction=False).tests.iloc[0]
     assert float(raw["meas_ftp"]) == pytest.approx(2.0 / (1 / 30.0 + 1 / 31.0), rel=1e-12)
     assert float(t["eer_factor_ftp"]) == pytest.approx(expected / float(raw["meas_ftp"]), rel=1e-12)
     # the analytically derived test alone
     only = epa.build_fleet(df, adfe="only", eer_correction=True).tests.iloc[0]
     assert float(only["meas_ftp"]) == pytest.approx(20.0) and bool(only["adfe"]) is True
-    both = epa.build_fleet(df).tests.iloc[0]  # the defaults: the list as it is
+    both = epa.build_fleet(df, adfe="include", eer_correction=False).tests.iloc[0]  # the list as it is
     assert float(both["meas_ftp"]) == pytest.approx(3.0 / (1 / 30.0 + 1 / 31.0 + 1 / 20.0), rel=1e-12)
+    # the defaults are the fleet validation's: measured tests, EER-corrected
+    default = epa.build_fleet(df).tests.iloc[0]
+    assert float(default["meas_ftp"]) == pytest.approx(expected, rel=1e-12)
 
 
 def test_bad_adfe_flag_names_the_column(tmp_path):
@@ -116,4 +119,5 @@ def test_configuration_with_only_derived_values_is_rejected_with_the_reason(tmp_
     fl = epa.build_fleet(epa.read_test_cars(path), **epa.MEASURED_VALUES)
     assert fl.vehicles == []
     assert "analytically derived" in fl.rejected["reason"].iloc[0]
-    assert len(epa.build_fleet(epa.read_test_cars(path)).vehicles) == 1  # the list as it is
+    assert epa.build_fleet(epa.read_test_cars(path)).vehicles == []  # the default: measured tests only
+    assert len(epa.build_fleet(epa.read_test_cars(path), adfe="include").vehicles) == 1  # the list as it is

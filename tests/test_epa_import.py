@@ -12,11 +12,28 @@ from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import FcType, Powertrain
 
 SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
+#: build_fleet options that keep the list's values as they are (all tests, no EER correction):
+#: the tests below compare with the CSV's own rows
+AS_LISTED = {"adfe": "include", "eer_correction": False}
 
 
 @pytest.fixture(scope="module")
 def fleet():
     return epa.build_fleet(epa.read_test_cars(SUBSET))
+
+
+@pytest.fixture(scope="module")
+def listed():
+    return epa.build_fleet(epa.read_test_cars(SUBSET), **AS_LISTED)
+
+
+def _all_derived_test_vehicles() -> int:
+    """Test vehicles of the subset whose every row is analytically derived (from the CSV)."""
+    import pandas as pd
+
+    raw = pd.read_csv(SUBSET, dtype=str, keep_default_na=False)
+    flags = raw.groupby("Test Vehicle ID")["Analytically Derived FE?"].agg(lambda s: set(s.str.strip()))
+    return int(sum(f == {"Yes"} for f in flags))
 
 
 # ------------------------------------------------------------------ road load
@@ -81,14 +98,29 @@ def test_measured_cold_start_penalty_of_the_list():
 
 
 # ------------------------------------------------------------------ fleet building
-def test_fleet_from_subset(fleet):
-    assert len(fleet.vehicles) == 22
-    assert len({v.name for v in fleet.vehicles}) == 22
+def test_fleet_from_subset(fleet, listed):
+    # SOURCE.txt: 22 configurations make vehicles from the list as it is; the default (measured
+    # tests only) rejects those whose every test is analytically derived (2, counted in the CSV)
+    assert len(listed.vehicles) == 22
+    n_derived = _all_derived_test_vehicles()
+    assert n_derived == 2
+    assert len(fleet.vehicles) == 22 - n_derived
+    assert len({v.name for v in fleet.vehicles}) == 22 - n_derived
+    assert fleet.rejected.reason.str.contains("analytically derived").sum() == n_derived
     assert fleet.tests.meas_cold_ftp.notna().sum() == 2  # the two "Cold CO" (20 degF) configurations
     assert (fleet.tests.powertrain == "HEV").sum() == 3
     reasons = " | ".join(fleet.rejected.reason)
     assert "battery-electric" in reasons and "plug-in" in reasons
-    assert set(fleet.skipped_tests.reason.str.startswith("test category 'SC03'")) == {True}
+    assert set(listed.skipped_tests.reason.str.startswith("test category 'SC03'")) == {True}
+    # the default also skips the analytically derived tests: every "Yes" row of the CSV but the SC03 one
+    # (skipped as SC03 first)
+    import pandas as pd
+
+    raw = pd.read_csv(SUBSET, dtype=str, keep_default_na=False)
+    derived = raw[raw["Analytically Derived FE?"].str.strip() == "Yes"]
+    skipped = fleet.skipped_tests.reason
+    assert skipped.str.startswith("analytically derived").sum() == (derived["Test Category"] != "SC03").sum() == 20
+    assert (skipped.str.startswith("test category 'SC03'") | skipped.str.startswith("analytically derived")).all()
 
 
 def test_vehicle_fields_from_public_data(fleet):
@@ -115,7 +147,8 @@ def test_vehicle_fields_from_public_data(fleet):
         assert np.sum(f_fit * v) == pytest.approx(np.sum(f_abc * v), rel=0.05)
 
 
-def test_measured_values_are_harmonic_means(fleet):
+def test_measured_values_are_harmonic_means(listed):
+    fleet = listed
     df = epa.read_test_cars(SUBSET)
     for row in fleet.tests.itertuples():
         rows = df[df.csv_row.isin([int(x) for x in row.csv_rows.split(",")])]

@@ -34,14 +34,15 @@ def _subset_rows(model: str) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def fleet():
-    return epa.build_fleet(epa.read_test_cars(SUBSET), sc03=True, plugin=True)
+    # the list's values as they are (no EER correction): the tests compare with its rows
+    return epa.build_fleet(epa.read_test_cars(SUBSET), sc03=True, plugin=True, eer_correction=False)
 
 
 @pytest.fixture(scope="module")
 def fuel_cells():
     df = epa.read_test_cars()  # the bundled 2022 list: Toyota Mirai and Hyundai NEXO
     df = df[df.fuel.str.startswith("Hydrogen")]
-    return epa.build_fleet(df, fuel_cell=True)
+    return epa.build_fleet(df, fuel_cell=True, eer_correction=False)
 
 
 def _phev(fleet):
@@ -220,6 +221,9 @@ def test_cli_import_with_plugin_builds_the_phev(tmp_path, capsys):
     assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--plugin", "--rejected-csv", str(rej)]) == 0
     capsys.readouterr()
     _vehicles, tests = epa.read_fleet_workbook(xlsx)
-    # the subset's 22 vehicles plus its plug-in hybrid; only the battery-electric car is rejected
-    assert len(tests) == 23 and tests.powertrain.tolist().count("PHEV") == 1
-    assert pd.read_csv(rej).reason.str.startswith("battery-electric").tolist() == [True]
+    # the subset's 20 vehicles of measured tests (SOURCE.txt) plus its plug-in hybrid; rejected: the
+    # battery-electric car and the two configurations with analytically derived tests only
+    assert len(tests) == 21 and tests.powertrain.tolist().count("PHEV") == 1
+    reasons = pd.read_csv(rej).reason
+    assert reasons.str.startswith("battery-electric").sum() == 1
+    assert reasons.str.contains("analytically derived").sum() == 2 and len(reasons) == 3

@@ -23,7 +23,8 @@ SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
 
 @pytest.fixture(scope="module")
 def fleet():
-    return epa.build_fleet(epa.read_test_cars(SUBSET), sc03=True, electric=True)
+    # the list's values as they are (no EER correction): the tests compare with its rows
+    return epa.build_fleet(epa.read_test_cars(SUBSET), sc03=True, electric=True, eer_correction=False)
 
 
 def test_sc03_cycle_bundled():

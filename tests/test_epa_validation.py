@@ -148,16 +148,17 @@ def test_validation_rows(fleet, rows):
 def test_cold_start_penalty_against_measured(rows):
     # Measured (EPA): bag 3 / bag 1 FE median ~1.15 over the 2022 list.  Base physics has no
     # cold start (ratio 1 exactly); the extended physics' median lies within 0.03 of the
-    # measured median of the subset (17 vehicles, per-vehicle IQR of the measured ratio
-    # ~0.06: 0.03 is about two standard errors of a median of 17).
+    # measured median of the subset (15 vehicles: SOURCE.txt's 17 conventional ones with bags less
+    # the 2 with analytically derived tests only; per-vehicle IQR of the measured ratio ~0.06:
+    # 0.03 is about two standard errors of a median of 15).
     r, _ = rows
     cs = epa.cold_start_penalty(r)
     base = cs[cs.physics == "base"]
     assert np.allclose(base.modelled_ratio, 1.0, atol=1e-9)
     ext = cs[cs.physics == "extended"]
-    assert len(ext) >= 15
+    assert len(ext) >= 13
     assert ext.modelled_ratio.median() == pytest.approx(ext.measured_ratio.median(), abs=0.03)
-    assert len(ext) == 17
+    assert len(ext) == 15
     assert 1.10 < ext.measured_ratio.median() < 1.20
 
 
@@ -191,8 +192,10 @@ def test_cli_import_and_validate(tmp_path, capsys):
     xlsx = tmp_path / "fleet.xlsx"
     assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--rejected-csv", str(tmp_path / "rej.csv")]) == 0
     out = capsys.readouterr().out
-    assert "22 vehicles" in out and "battery-electric" in out
-    assert len(pd.read_csv(tmp_path / "rej.csv")) == 2
+    # SOURCE.txt: 20 vehicles from the measured tests; rejected the BEV, the PHEV and the two
+    # configurations with analytically derived tests only
+    assert "20 vehicles" in out and "battery-electric" in out
+    assert len(pd.read_csv(tmp_path / "rej.csv")) == 4
     csv = tmp_path / "val.csv"
     html = tmp_path / "report.html"
     code = main(["validate-fleet", "--fleet", str(xlsx), "--out", str(csv), "--html", str(html),

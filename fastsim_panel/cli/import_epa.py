@@ -32,15 +32,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "depleting rows carry no value in the 2022 list and are listed as skipped)")
     parser.add_argument("--fuel-cell", dest="fuel_cell", action="store_true",
                         help="build fuel-cell vehicles and keep their hydrogen FTP / highway tests (mi/kg)")
-    parser.add_argument("--adfe", choices=("include", "exclude", "only"), default="include",
+    parser.add_argument("--adfe", choices=("include", "exclude", "only"), default="exclude",
                         help="tests whose value is analytically derived from another configuration "
-                             "('Analytically Derived FE?' = Yes, 40 CFR 600.006): keep them with the measured "
-                             "ones (default), drop them (validate against measurements only, as "
-                             "benchmarks/fleet_validation.py does), or keep only them")
-    parser.add_argument("--eer-correction", dest="eer_correction", action="store_true",
+                             "('Analytically Derived FE?' = Yes, 40 CFR 600.006): drop them (default: "
+                             "validate against measurements only, as benchmarks/fleet_validation.py does), "
+                             "keep them with the measured ones, or keep only them")
+    parser.add_argument("--eer-correction", dest="eer_correction", action=argparse.BooleanOptionalAction,
+                        default=True,
                         help="correct each measured value to the schedule by its drive-quality rating "
                              "(SAE J2951 energy economy rating, tractive share of the fuel only) before the "
-                             "mean of repeats, as benchmarks/fleet_validation.py does")
+                             "mean of repeats, as benchmarks/fleet_validation.py does (default; "
+                             "--no-eer-correction keeps the list's values)")
     parser.add_argument("--rejected-csv", default=None,
                         help="also write the rejected configurations to this CSV")
 

@@ -879,8 +879,9 @@ def absolute_motor_map(vehicle: Vehicle, ref_kw: float = BEV_MOTOR_MAP_REF_KW) -
                            mc_eff_map=tuple(float(e) for e in np.interp(np.minimum(grid / scale, 1.0), frac, eff)))
 
 
-#: :func:`build_fleet` options of the fleet validation (``benchmarks/fleet_validation.py``):
-#: measured tests only, each corrected to its schedule by its drive quality.
+#: :func:`build_fleet` options of the fleet validation (``benchmarks/fleet_validation.py``) and
+#: its defaults (also of ``fastsim-panel import-epa``): measured tests only, each corrected to its
+#: schedule by its drive quality.
 MEASURED_VALUES = {"adfe": "exclude", "eer_correction": True}
 
 
@@ -920,7 +921,8 @@ def _schedules() -> dict:
 
 def build_fleet(df: "pd.DataFrame", min_tests: int = 1, sc03: bool = False,
                 electric: bool = False, plugin: bool = False, fuel_cell: bool = False,
-                adfe: str = "include", eer_correction: bool = False) -> EpaFleet:
+                adfe: str = MEASURED_VALUES["adfe"],
+                eer_correction: bool = MEASURED_VALUES["eer_correction"]) -> EpaFleet:
     """Build one base vehicle per tested configuration of a test-car list.
 
     Parameters
@@ -949,15 +951,16 @@ def build_fleet(df: "pd.DataFrame", min_tests: int = 1, sc03: bool = False,
         Tests whose value is analytically derived (``Analytically Derived FE?`` = Yes: computed
         from another tested configuration, 40 CFR 600.006, not measured): ``exclude`` (skipped
         with the reason), ``only`` (the measured tests are skipped: a fleet to report them
-        separately) or ``include`` (the default, as the list is read).  The fleet validation
-        uses :data:`MEASURED_VALUES`.
+        separately) or ``include`` (all tests, as the list is read).  The default is that of
+        :data:`MEASURED_VALUES` (``exclude``), as the fleet validation uses.
     eer_correction : bool
         Correct each test's value (and bags) to the schedule it should have driven from its
         SAE J2951 Energy Economy Rating (:func:`eer_corrected_fe`, tractive share
         :func:`tractive_share`) before the harmonic mean of repeats.  The columns ``eer_<col>``
         (mean EER of the tests behind ``meas_<col>`` [%]), ``tractive_share_<col>`` (their mean
         :func:`tractive_share` [-]) and ``eer_factor_<col>`` (corrected over uncorrected
-        harmonic mean [-]) are written either way.
+        harmonic mean [-]) are written either way.  The default is that of
+        :data:`MEASURED_VALUES` (True).
 
     Returns
     -------

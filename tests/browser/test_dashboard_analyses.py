@@ -85,13 +85,14 @@ def test_fleet_workbook_upload_shows_every_configuration_and_filters(page, app_u
     page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('fleet_points').data.name.length > 0",
                            timeout=170_000)
     names = page.evaluate(model_data_js("fleet_points", "name"))
-    # tests/data/epa/SOURCE.txt: 20 configurations with a warm FTP make vehicles (one point each);
-    # the 2 tested only on the 20 degF FTP have no FTP point, the plug-in hybrid is rejected
-    assert len(names) == len(set(names)) == 20
+    # tests/data/epa/SOURCE.txt: 20 configurations with a warm FTP, 18 of them with measured tests
+    # (the default import drops 2 whose tests are all analytically derived) make vehicles (one point
+    # each); the 2 tested only on the 20 degF FTP have no FTP point, the plug-in hybrid is rejected
+    assert len(names) == len(set(names)) == 18
     drives = page.evaluate(model_data_js("fleet_points", "drive_code"))
     n_front = drives.count("F")
-    assert 0 < n_front < 20
-    page.locator(".page-validation").filter(has_text="of 20 tested configurations shown").first.wait_for(timeout=10_000)
+    assert 0 < n_front < 18
+    page.locator(".page-validation").filter(has_text="of 18 tested configurations shown").first.wait_for(timeout=10_000)
     # the computed variants are offered, extended physics chosen
     group = page.evaluate("() => { const m = Array.from(Bokeh.documents[0]._all_models.values()).find("
                           "x => x.css_classes && x.css_classes.includes('fleet-physics'));"
@@ -100,10 +101,10 @@ def test_fleet_workbook_upload_shows_every_configuration_and_filters(page, app_u
     screenshot(page, "validation_fleet")
     # filter: switch front-wheel drive off; only the others stay
     page.locator(".fleet-filter-drives button", has_text="F").first.click()
-    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('fleet_points').data.name.length < 20",
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('fleet_points').data.name.length < 18",
                            timeout=30_000)
     left = page.evaluate(model_data_js("fleet_points", "drive_code"))
-    assert len(left) == 20 - n_front and "F" not in left
+    assert len(left) == 18 - n_front and "F" not in left
     assert console.errors == [], "\n".join(console.errors)
 
 
