@@ -515,7 +515,11 @@ def main(argv: list[str] | None = None) -> int:
           "* Base vehicles are built from the list's public fields only (ETW, rated power, road-load A/B/C, fuel, "
           "transmission, drive; FASTSim defaults for the rest), as the report's ~700 partially vetted vehicles. "
           "The road-load fit drops the linear B term (FASTSim has none): over the HWFET it changes road-load work "
-          "by -4 % to +4 % (median -1 %).",
+          "by -4 % to +4 % (median -1 %). The extended physics runs the conventional vehicles with the two-term "
+          "road load that does the polynomial's positive tractive work on the UDDS and the HWFET exactly "
+          "(`epa.matched_road_load_vehicle`, nothing fitted; on by default, `validate_fleet(matched_road_load=False)` "
+          "for the uniform fit): fit half, maps and cold values refitted, FTP within 5 % 54.5 -> 54.0, HWFET "
+          "66.4 -> 69.7 (holdout, not used to choose: 48.1 -> 48.8, 61.6 -> 62.7).",
           "* The HWFET error of base physics grows with rated power (FASTSim's one map per engine type puts a large "
           "engine cruising at 5-10 % of rated power at low efficiency); the transmission-group map correction "
           "raises efficiency at 4-10 % output (as a downsped engine with more gears runs) and, for the geared "
@@ -525,7 +529,11 @@ def main(argv: list[str] | None = None) -> int:
           "cycles). The cold drivetrain term, still cold after the first UDDS and the key-off soak, carries most of "
           "it; a torque-converter slip below the lock-up speed (`epa.driveline`), fitted with the maps on the warm "
           f"procedures, came out at s = {fitted.get('tc_slip', math.nan):g}. A time-proportional parasitic load per "
-          "transmission group was tried offline and explained little.",
+          "transmission group was tried offline and explained little. On the fit half the converter vehicles are "
+          "now the ones with too much modelled city fuel (regression of FTP minus HWFET error on converter, CVT, "
+          "log power-to-weight, log hp/L, displacement, drive, class, gears, N/V, ETW: converter +0.84 +- 0.36 "
+          "points per standard deviation), so a slip loss, which only adds city fuel to them, cannot help "
+          "(docs/fleet_research.md, section 7).",
           "* Hybrid inputs (motor, battery) are not in the list; defaults are documented in `fastsim_panel.epa`.",
           "* US06: FASTSim's 6 s engine power ramp misses the trace by up to ~1.2 m/s in the hardest accelerations.",
           "* FTP soak: key-off. The engine kernel has no key-off (it idles through the 600 s standstill), so "

@@ -26,10 +26,13 @@ pytestmark = pytest.mark.slow
 #: and no correction held 48.2 / 53.0, 63.1 / 66.3, 32.1 / 51.2): without the analytically
 #: derived tests the holdout shares are FTP 47.4, HWFET 62.3, 20 degF 30.8 (the excluded rows
 #: were on average a little easier to match) and fit 20 degF 48.7; the drive-quality correction
-#: then gives FTP 48.1 and HWFET 61.6 (two vehicles of 284 cross 5 %).
+#: then gives FTP 48.1 and HWFET 61.6 (two vehicles of 284 cross 5 %).  EXTENDED's road load
+#: matched to the polynomial's tractive work on the UDDS and HWFET (epa.matched_road_load_vehicle,
+#: maps and cold values refitted) moved the fit half's FTP from 54.5 to 54.0 (two vehicles of 448)
+#: and HWFET from 66.4 to 69.7, the holdout's FTP from 48.1 to 48.8 and HWFET from 61.6 to 62.7.
 FLOORS = {
-    ("holdout", "ftp"): 48.1, ("fit", "ftp"): 54.5,
-    ("holdout", "hwfet"): 61.6, ("fit", "hwfet"): 66.4,
+    ("holdout", "ftp"): 48.8, ("fit", "ftp"): 54.0,
+    ("holdout", "hwfet"): 62.7, ("fit", "hwfet"): 69.7,
     ("holdout", "cold_ftp"): 30.8, ("fit", "cold_ftp"): 48.7,
 }
 

@@ -168,6 +168,7 @@ from fastsim_panel.epa.testcars import (
     read_fleet_workbook,
     read_test_cars,
     road_load_to_drag_rr,
+    schedule_matched_drag_rr,
     schedule_tractive_energy_kwh_per_mi,
     tractive_share,
     trans_group,
@@ -176,6 +177,7 @@ from fastsim_panel.epa.testcars import (
 from fastsim_panel.epa.validate import (
     BEV_PROCEDURES,
     DEFAULT_FCEV_FC_EFF_MULT,
+    DEFAULT_MATCHED_ROAD_LOAD,
     HYBRID_POWERTRAINS,
     PROCEDURE_COLUMNS,
     Physics,
@@ -185,6 +187,7 @@ from fastsim_panel.epa.validate import (
     fcev_extended,
     fit_fcev_fc_eff,
     fleet_points,
+    matched_road_load_vehicle,
     per_nameplate,
     summarize,
     validate_fleet,
@@ -222,4 +225,5 @@ __all__ = [
     "transmission_map", "validate_fleet", "write_fleet_workbook",
     "DT_MISSING_PCT", "EER_PLAUSIBLE_PCT", "MARGINAL_WHEEL_EFF", "MEASURED_VALUES", "eer_corrected_fe",
     "schedule_tractive_energy_kwh_per_mi", "tractive_share",
+    "DEFAULT_MATCHED_ROAD_LOAD", "matched_road_load_vehicle", "schedule_matched_drag_rr",
 ]

@@ -252,26 +252,26 @@ DEFAULT_TC_SLIP = 0.0
 #: (:func:`fit_cold_start_strength`).  ``validate_fleet(refit=True)`` fits them again on the
 #: fleet given.
 DEFAULT_TRANS_MAPS: dict[str, tuple[float, ...]] = {
-    "CVT": (1.1533, 1.1012, 1.1932, 1.1792, 1.0109, 1.0555, 1.0774),
-    "<=6": (0.7662, 0.8303, 1.0745, 1.1083, 0.9280, 0.9393, 0.9429),
-    "7-8": (0.8303, 0.9122, 1.2776, 1.1301, 0.9099, 0.8832, 0.8835),
-    "9-10": (0.7489, 0.8632, 1.2491, 1.0981, 0.8948, 0.9085, 0.9111),
+    "CVT": (1.1646, 1.1079, 1.1870, 1.1717, 1.0167, 1.0578, 1.0796),
+    "<=6": (0.7601, 0.8281, 1.0829, 1.1184, 0.9347, 0.9506, 0.9546),
+    "7-8": (0.8269, 0.9141, 1.2830, 1.1314, 0.9170, 0.8931, 0.8936),
+    "9-10": (0.7475, 0.8619, 1.2480, 1.1115, 0.9028, 0.9162, 0.9190),
 }
 #: EXTENDED's residual engine-map multipliers on top of the Vehicle-level gear-count model
 #: (:func:`extended_vehicle`), per :data:`RESIDUAL_GROUPS`, fitted on the ``fit`` half as
 #: above (``fit_transmission_maps(trans_model=TransModel.GEARS_POOLED)``).  ``DEFAULT_TRANS_MAPS`` (one map per
 #: transmission group, no gear count) is the earlier approach, kept for the comparison.
 DEFAULT_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
-    "CVT": (1.1533, 1.1012, 1.1932, 1.1792, 1.0109, 1.0555, 1.0774),
-    "stepped": (0.7898, 0.8957, 1.2667, 1.1065, 0.8964, 0.8797, 0.8805),
+    "CVT": (1.1646, 1.1079, 1.1870, 1.1717, 1.0167, 1.0578, 1.0796),
+    "stepped": (0.7868, 0.8967, 1.2706, 1.1126, 0.9041, 0.8893, 0.8902),
 }
 #: GEARS_GROUP's residual maps (gear-count model plus one residual per transmission group),
 #: fitted the same way.
 DEFAULT_GROUP_RESIDUAL_MAPS: dict[str, tuple[float, ...]] = {
-    "CVT": (1.1533, 1.1012, 1.1932, 1.1792, 1.0109, 1.0555, 1.0774),
-    "<=6": (0.7661, 0.8305, 1.0745, 1.1081, 0.9287, 0.9402, 0.9438),
-    "7-8": (0.8304, 0.9122, 1.2774, 1.1312, 0.9055, 0.8756, 0.8757),
-    "9-10": (0.7495, 0.8631, 1.2482, 1.1015, 0.8824, 0.8801, 0.8813),
+    "CVT": (1.1646, 1.1079, 1.1870, 1.1717, 1.0167, 1.0578, 1.0796),
+    "<=6": (0.7600, 0.8282, 1.0828, 1.1182, 0.9354, 0.9516, 0.9556),
+    "7-8": (0.8271, 0.9141, 1.2827, 1.1325, 0.9126, 0.8852, 0.8855),
+    "9-10": (0.7482, 0.8619, 1.2469, 1.1152, 0.8904, 0.8870, 0.8883),
 }
 #: Shipped map sets per transmission model.
 DEFAULT_MAPS = {TransModel.GROUP_MAPS: DEFAULT_TRANS_MAPS, TransModel.GEARS_POOLED: DEFAULT_RESIDUAL_MAPS,
@@ -286,7 +286,7 @@ DEFAULT_TRANS_MODEL = TransModel.GROUP_MAPS
 #: Eq. 20 cold-penalty strength fitted with the default transmission model, the key-off soak,
 #: the displacement friction and the cold losses (:func:`fit_cold_model`), on the family-split
 #: fit half (0.5116 without the cold losses, which carry part of the 22 degC cold start).
-DEFAULT_COLD_START_STRENGTH = 0.2228
+DEFAULT_COLD_START_STRENGTH = 0.2284
 #: Displacement of the engine the bundled warm-up set was tuned on [L] (report Table 3:
 #: 2011 Ford Fusion, 2.5 L).
 REFERENCE_DISPLACEMENT_L = 2.5
@@ -685,7 +685,7 @@ DEFROST_BLOWER_KW = 0.3
 #: (engine friction 0): on these tests the two terms decay nearly alike and their split is not
 #: well determined (docs/fleet_research.md, section 6).
 DEFAULT_COLD_ENGINE_KW_PER_L = 0.0
-DEFAULT_COLD_DRIVETRAIN = 0.3356
+DEFAULT_COLD_DRIVETRAIN = 0.3298
 
 
 #: EXTENDED's cold-loss amplitudes for hybrids (engine friction [kW/L], drivetrain [-]), fitted
@@ -697,7 +697,7 @@ DEFAULT_COLD_DRIVETRAIN = 0.3356
 #: clutch packs, so the conventional vehicles' amplitudes (fitted on their 20 degF bags) do not
 #: carry over: with them the hybrids' 22 degC FTP came out ~4 % too high on the fit half.
 DEFAULT_HEV_COLD_ENGINE_KW_PER_L = 0.0
-DEFAULT_HEV_COLD_DRIVETRAIN = 0.2455
+DEFAULT_HEV_COLD_DRIVETRAIN = 0.2402
 
 
 def fit_hybrid_cold_losses(
@@ -946,7 +946,7 @@ def fit_cold_model(
 #: ``fit`` half's conventional SC03 tests of the bundled 2022 list, run as EPA runs them --
 #: :func:`sc03_mpgge`: preconditioning, key-off soak under the sun, hot-start SC03 -- python
 #: benchmarks/fleet_validation.py).  The thermal sets' default is 2.0.
-DEFAULT_SC03_AC_COP = 1.757
+DEFAULT_SC03_AC_COP = 1.7405
 
 
 #: Preconditioning drive of the SC03 sequence [s]: the UDDS's first 505 s (bag-1 trace), one

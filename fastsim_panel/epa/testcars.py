@@ -422,6 +422,75 @@ def road_load_to_drag_rr(
     return float(drag_coef), float(rr_coef)
 
 
+def schedule_matched_drag_rr(
+    a_lbf: float,
+    b_lbf_per_mph: float,
+    c_lbf_per_mph2: float,
+    etw_lb: float,
+    frontal_area_m2: float,
+    schedules: Sequence | None = None,
+    air_density_kg_per_m3: float = units.AIR_DENSITY_KG_PER_M3,
+) -> tuple[float, float]:
+    """Drag and rolling-resistance coefficients whose road load does the coast-down polynomial's
+    tractive work on two schedules exactly.
+
+    :func:`road_load_to_drag_rr` projects ``A + B v + C v^2`` on FASTSim's ``{1, v^2}`` with
+    uniform weight over 0-80 mph; over the UDDS and the HWFET its positive tractive energy
+    (SAE J2951 cycle energy, :func:`schedule_tractive_energy_kwh_per_mi`) then differs from the
+    polynomial's by up to about 3 % either way (median -0.5 % on the hot UDDS bag, -0.8 % on the
+    HWFET over the 2022 list).  Here ``A'`` and ``C'`` solve the two linear equations
+    ``sum (A' + C' v^2) ds = sum (A + B v + C v^2) ds`` over the steps of each schedule where the
+    polynomial's road load plus the inertia force ``ETW a`` is positive (where the engine has to
+    supply the road load), so the two-term road load does the polynomial's tractive work on both
+    schedules.  Falls back to :func:`road_load_to_drag_rr` when the solution is not positive.
+
+    Parameters
+    ----------
+    a_lbf, b_lbf_per_mph, c_lbf_per_mph2 : float
+        Target coefficients [lbf], [lbf/mph], [lbf/mph^2].
+    etw_lb : float
+        Equivalent test weight [lb]: the inertia of the tractive-work steps and the test mass of
+        the rolling-resistance coefficient.
+    frontal_area_m2 : float
+        Frontal area [m2] used to split C_d*A.
+    schedules : sequence of two Cycle, optional
+        The schedules to match; default the UDDS (the FTP's trace) and the HWFET.
+    air_density_kg_per_m3 : float
+        Air density [kg/m3] of the model (FASTSim's 1.2).
+
+    Returns
+    -------
+    drag_coef, rr_coef : float
+        Aerodynamic drag coefficient [-] and rolling-resistance coefficient [-].
+    """
+    from fastsim_panel.cycle import load_cycle
+
+    if schedules is None:
+        schedules = (load_cycle("udds"), load_cycle("hwfet"))
+    mass_kg = etw_lb * units.KG_PER_LB
+    rows, rhs = [], []
+    for cyc in schedules:
+        t = np.asarray(cyc.time_s, float)
+        v = np.asarray(cyc.speed_mps, float)
+        dt = np.diff(t)
+        v_mid = 0.5 * (v[1:] + v[:-1])
+        acc = np.diff(v) / dt
+        mph = v_mid / units.MPS_PER_MPH
+        road_n = (a_lbf + b_lbf_per_mph * mph + c_lbf_per_mph2 * mph ** 2) * units.N_PER_LBF
+        drive = road_n + mass_kg * acc > 0.0
+        ds = (v_mid * dt)[drive]
+        rows.append((float(ds.sum()), float((v_mid[drive] ** 2 * ds).sum())))
+        rhs.append(float((road_n[drive] * ds).sum()))
+    mat = np.array(rows)
+    if abs(np.linalg.det(mat)) > 1e-9 * float(np.abs(mat).max()) ** 2:
+        alpha, gamma = np.linalg.solve(mat, np.array(rhs))
+        if alpha > 0.0 and gamma > 0.0:
+            return (float(2.0 * gamma / (air_density_kg_per_m3 * frontal_area_m2)),
+                    float(alpha / (mass_kg * units.GRAVITY_MPS2)))
+    return road_load_to_drag_rr(a_lbf, b_lbf_per_mph, c_lbf_per_mph2, mass_kg, frontal_area_m2,
+                                air_density_kg_per_m3)
+
+
 @dataclass(frozen=True)
 class EpaFleet:
     """Result of :func:`build_fleet`.

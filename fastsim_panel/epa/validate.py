@@ -52,7 +52,7 @@ from fastsim_panel.epa.ftp import (
     load_procedure_cycles,
     run_ftp75,
 )
-from fastsim_panel.epa.testcars import FCEV
+from fastsim_panel.epa.testcars import FCEV, schedule_matched_drag_rr
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -300,6 +300,40 @@ def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditio
     return out
 
 
+#: Whether EXTENDED gives conventional vehicles the schedule-matched road load
+#: (:func:`matched_road_load_vehicle`) by default.
+DEFAULT_MATCHED_ROAD_LOAD = True
+
+
+def matched_road_load_vehicle(vehicle: Vehicle, test_row, cycles: ProcedureCycles | None = None) -> Vehicle:
+    """The vehicle with the two-term road load that does its coast-down polynomial's tractive work on
+    the UDDS and the HWFET (:func:`~fastsim_panel.epa.testcars.schedule_matched_drag_rr`).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        A vehicle of :func:`~fastsim_panel.epa.testcars.build_fleet` (its ``frontal_area_m2``).
+    test_row : mapping
+        Its row of :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (``a_lbf``,
+        ``b_lbf_per_mph``, ``c_lbf_per_mph2`` [lbf, lbf/mph, lbf/mph^2], ``etw_lb`` [lb]).
+    cycles : ProcedureCycles, optional
+        Loaded cycles (their ``udds`` and ``hwfet``); loaded when ``None``.
+
+    Returns
+    -------
+    Vehicle
+        ``vehicle`` with the new ``drag_coef`` and ``wheel_rr_coef``; unchanged when a coefficient
+        is missing.
+    """
+    cycles = load_procedure_cycles() if cycles is None else cycles
+    vals = [test_row.get(k) for k in ("a_lbf", "b_lbf_per_mph", "c_lbf_per_mph2", "etw_lb")]
+    if any(x is None or not math.isfinite(float(x)) for x in vals) or cycles.udds is None:
+        return vehicle
+    drag, rr = schedule_matched_drag_rr(*(float(x) for x in vals), vehicle.frontal_area_m2,
+                                        (cycles.udds, cycles.hwfet))
+    return vehicle.replace(drag_coef=drag, wheel_rr_coef=rr)
+
+
 def validate_fleet(
     vehicles: Sequence[Vehicle],
     tests: "pd.DataFrame",
@@ -316,6 +350,7 @@ def validate_fleet(
     tc_slip: float | None = None,
     hybrid_cold_losses: tuple[float, float] | None = None,
     fcev_fc_eff_mult: float | None = None,
+    matched_road_load: bool | None = None,
 ) -> tuple["pd.DataFrame", dict[str, float]]:
     """Simulate every vehicle on the procedures it was tested on, per physics variant.
 
@@ -364,6 +399,11 @@ def validate_fleet(
     fcev_fc_eff_mult : float, optional
         EXTENDED's fuel-cell map multiplier (:func:`fcev_extended`); default
         :data:`DEFAULT_FCEV_FC_EFF_MULT`, or :func:`fit_fcev_fc_eff` on the ``fit`` half with ``refit``.
+    matched_road_load : bool, optional
+        EXTENDED runs the conventional vehicles with the road load that does the coast-down
+        polynomial's tractive work on the UDDS and the HWFET (:func:`matched_road_load_vehicle`)
+        instead of the uniform 0-80 mph fit of the base vehicle; default
+        :data:`DEFAULT_MATCHED_ROAD_LOAD`.  The fits of ``refit`` use the same vehicles.
 
     Returns
     -------
@@ -403,7 +443,13 @@ def validate_fleet(
     test_rows = tests.to_dict("records")
     friction = DEFAULT_FRICTION_KW_PER_L if friction_kw_per_l is None else float(friction_kw_per_l)
     has_sc03 = "meas_sc03" in tests.columns and bool(np.isfinite(tests["meas_sc03"].astype(float)).any())
+    matched = DEFAULT_MATCHED_ROAD_LOAD if matched_road_load is None else bool(matched_road_load)
+    ext_vehicles = list(vehicles)
+    if Physics.EXTENDED in physics and matched:
+        ext_vehicles = [matched_road_load_vehicle(v, r, cycles) if r["powertrain"] == Powertrain.CONV.value else v
+                        for v, r in zip(vehicles, test_rows, strict=True)]
     if Physics.EXTENDED in physics:
+        vehicles_all, vehicles = vehicles, ext_vehicles  # the fits below see EXTENDED's vehicles
         if trans_maps is None and refit and tc_slip is None:
             tc_slip, trans_maps = fit_tc_slip(vehicles, tests, progress=progress, trans_model=trans_model,
                                               friction_kw_per_l=friction)
@@ -449,6 +495,7 @@ def validate_fleet(
             fcev_fc_eff_mult = (fit_fcev_fc_eff(vehicles, tests, cycles) if refit and fcev_fit
                                 else DEFAULT_FCEV_FC_EFF_MULT)
         fitted["fcev_fc_eff_mult"] = float(fcev_fc_eff_mult)
+        vehicles = vehicles_all
     fcev_mult = DEFAULT_FCEV_FC_EFF_MULT if fcev_fc_eff_mult is None else float(fcev_fc_eff_mult)
 
     def add(trow: dict, ph: Physics, results: dict):
@@ -510,7 +557,7 @@ def validate_fleet(
             slip = 0.0
             if ph is Physics.EXTENDED:
                 if trow["powertrain"] == Powertrain.CONV.value:
-                    v = extended_vehicle(veh, trow["trans_group"], trow["gears"], trans_maps, trans_model,
+                    v = extended_vehicle(ext_vehicles[i], trow["trans_group"], trow["gears"], trans_maps, trans_model,
                                          trow["displacement_l"], friction)
                 p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
                 cop = sc03_ac_cop
