@@ -22,7 +22,9 @@ Four modules, in the order data flows:
    Vehicle-level gear-count model ``trans_num_gears`` plus a residual), a displacement
    friction term (:func:`friction_vehicle`) and the SC03's AC COP, fitted on the ``fit``
    half of the fleet only (split by :mod:`~fastsim_panel.epa.family`: nameplate families
-   with rebadged twins joined).
+   with rebadged twins joined); EXTENDED also gives conventional vehicles the two-term road
+   load that does the coast-down polynomial's tractive work on the UDDS and the HWFET
+   (:func:`schedule_matched_drag_rr`, :func:`matched_road_load_vehicle`; nothing fitted).
 4. :mod:`~fastsim_panel.epa.validate` -- **fleet validation** (:func:`validate_fleet`,
    :func:`summarize`): modelled vs measured per vehicle and procedure (FTP and its bags,
    HWFET, US06, the 20 degF "Cold CO" FTP, the SC03 as 40 CFR 1066.835 runs it -- preconditioning,
