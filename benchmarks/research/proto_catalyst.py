@@ -91,7 +91,7 @@ def evaluate():
 
 
 if __name__ == "__main__":
-    if sys.argv[1] == "joint":
+    if sys.argv[1] in ("joint", "start"):
         pass
     elif sys.argv[1] == "run":
         run(float(sys.argv[2]), float(sys.argv[3]))
@@ -214,3 +214,62 @@ def amps_nocat(k, F_0, K, D, M, fit):
 
 if __name__ == "__main__" and sys.argv[1] == "joint":
     joint()
+
+
+def start_fuel():
+    """Variant: a start fuel ~ rated power in bag 1 (cold) and in bag 3 (hot start after the
+    10-minute soak), kappa1 and kappa3 [kWh per kW rated]; k refitted to the 22 degC median
+    ratio, a as shipped; fit-half shares (linear combination of the cached runs)."""
+    from scipy.optimize import brentq
+
+    load = lambda tag: pickle.load(open(OUT / f"cat_{tag}.pkl", "rb"))  # noqa: E731
+    d_full, d_k, d_0 = load("0.2228_0.3356"), load("0.2228_0"), load("1e-06_0")
+    k1, a1 = 0.2228, 0.3356
+    tests = d_full["tests"].set_index("name")
+    F_full, F_k, F_0 = _bag_fuel(d_full["rows"]), _bag_fuel(d_k["rows"]), _bag_fuel(d_0["rows"])
+    D, K = (F_full - F_k) / a1, (F_k - F_0) / k1
+    conv = d_full["rows"][d_full["rows"].powertrain == "Conv"]
+    meas = conv.pivot_table(index="name", columns="procedure", values="measured_mpgge", aggfunc="first")
+    M = pd.DataFrame({c: BAG_MI[int(c[-1]) - 1] / meas[c] for c in F_full.columns})
+    kw_gge = tests.loc[F_full.index, "rated_hp"].astype(float) * 0.745699872 / units.KWH_PER_GGE
+    split = tests.loc[F_full.index, "split"]
+    fit = split == "fit"
+
+    def bags(k, k1_, k3_):
+        F = F_0 + k * K + a1 * D
+        F["bag1"] += k1_ * kw_gge
+        F["bag3"] += k3_ * kw_gge
+        F["cold_bag1"] += k1_ * kw_gge * (T_LO_C + 6.7) / (T_LO_C - 22.0)
+        F["cold_bag3"] += k3_ * kw_gge
+        return F
+
+    ok = fit & M.bag1.notna() & M.bag3.notna() & F_0.bag1.notna()
+    target = float((M.bag1[ok] / M.bag3[ok]).median())
+    print("| kappa1 | kappa3 | k | fit FTP | fit bag1 | fit bag2 | fit bag3 | fit 20F | holdout FTP | holdout 20F |")
+    for kap1 in (0.0, 0.0005, 0.001):
+        for kap3 in (0.0, 0.0003, 0.0006, 0.001):
+            g = lambda k: float((bags(k, kap1, kap3).bag1[ok] / bags(k, kap1, kap3).bag3[ok]).median()) - target  # noqa: E731
+            try:
+                k = brentq(g, 1e-6, 1.5)
+            except ValueError:
+                k = 1e-6
+            F = bags(k, kap1, kap3)
+            cells = []
+            for sp in ("fit", "holdout"):
+                sel = split == sp
+                res = {}
+                for pre in ("", "cold_"):
+                    mpg = {j: BAG_MI[j - 1] / F[f"{pre}bag{j}"] for j in (1, 2, 3)}
+                    ftp = pd.Series([epa.ftp_weighted_fe(x, y, z, BAG_MI[0], BAG_MI[1])
+                                     for x, y, z in zip(mpg[1], mpg[2], mpg[3], strict=True)], index=F.index)
+                    res[pre + "ftp"] = 100 * (meas[pre + "ftp"].reindex(F.index) / ftp - 1)
+                    for j in (1, 2, 3):
+                        res[f"{pre}bag{j}"] = 100 * (F[f"{pre}bag{j}"] / M[f"{pre}bag{j}"] - 1)
+                df = pd.DataFrame(res)[sel]
+                cols = ("ftp", "bag1", "bag2", "bag3", "cold_ftp") if sp == "fit" else ("ftp", "cold_ftp")
+                cells += [f"{share(df[c]):.1f}" for c in cols]
+            print(f"| {kap1:g} | {kap3:g} | {k:.3f} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__" and sys.argv[1] == "start":
+    start_fuel()
