@@ -22,7 +22,9 @@ Four modules, in the order data flows:
    Vehicle-level gear-count model ``trans_num_gears`` plus a residual), a displacement
    friction term (:func:`friction_vehicle`) and the SC03's AC COP, fitted on the ``fit``
    half of the fleet only (split by :mod:`~fastsim_panel.epa.family`: nameplate families
-   with rebadged twins joined).
+   with rebadged twins joined); EXTENDED also gives conventional vehicles the two-term road
+   load that does the coast-down polynomial's tractive work on the UDDS and the HWFET
+   (:func:`schedule_matched_drag_rr`, :func:`matched_road_load_vehicle`; nothing fitted).
 4. :mod:`~fastsim_panel.epa.validate` -- **fleet validation** (:func:`validate_fleet`,
    :func:`summarize`): modelled vs measured per vehicle and procedure (FTP and its bags,
    HWFET, US06, the 20 degF "Cold CO" FTP, the SC03 as 40 CFR 1066.835 runs it -- preconditioning,
@@ -168,6 +170,7 @@ from fastsim_panel.epa.testcars import (
     read_fleet_workbook,
     read_test_cars,
     road_load_to_drag_rr,
+    schedule_matched_drag_rr,
     schedule_tractive_energy_kwh_per_mi,
     tractive_share,
     trans_group,
@@ -176,6 +179,7 @@ from fastsim_panel.epa.testcars import (
 from fastsim_panel.epa.validate import (
     BEV_PROCEDURES,
     DEFAULT_FCEV_FC_EFF_MULT,
+    DEFAULT_MATCHED_ROAD_LOAD,
     HYBRID_POWERTRAINS,
     PROCEDURE_COLUMNS,
     Physics,
@@ -185,6 +189,7 @@ from fastsim_panel.epa.validate import (
     fcev_extended,
     fit_fcev_fc_eff,
     fleet_points,
+    matched_road_load_vehicle,
     per_nameplate,
     summarize,
     validate_fleet,
@@ -222,4 +227,5 @@ __all__ = [
     "transmission_map", "validate_fleet", "write_fleet_workbook",
     "DT_MISSING_PCT", "EER_PLAUSIBLE_PCT", "MARGINAL_WHEEL_EFF", "MEASURED_VALUES", "eer_corrected_fe",
     "schedule_tractive_energy_kwh_per_mi", "tractive_share",
+    "DEFAULT_MATCHED_ROAD_LOAD", "matched_road_load_vehicle", "schedule_matched_drag_rr",
 ]
