@@ -4,6 +4,7 @@ Usage (from the repository root, with the project installed)::
 
     python3 benchmarks/bench_vs_fastsim.py                # 5 repeats, writes benchmarks/results.md
     python3 benchmarks/bench_vs_fastsim.py --repeats 3 --no-fastsim3
+    python3 benchmarks/bench_vs_fastsim.py --repeats 5 --with-diagnosis   # + issue #15's diagnosis figures
 
 What is measured
 ----------------
@@ -287,6 +288,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-jit", action="store_true", help="skip the fresh-process JIT measurement")
     ap.add_argument("--out", type=Path, default=HERE / "results.md")
     ap.add_argument("--render-only", action="store_true", help="rewrite --out from its .json, no runs")
+    ap.add_argument("--with-diagnosis", action="store_true",
+                    help="after the runs, in the same invocation: benchmarks/diagnosis_cost.py (one diagnosis in "
+                         "FASTSim-run equivalents) and benchmarks/diagnose_many.py --n 1000 --no-serial (1,000 "
+                         "trips); their figures go into --out as issue #15's table")
     args = ap.parse_args(argv)
     if args.render_only:
         args.out.write_text(render_markdown(json.loads(args.out.with_suffix(".json").read_text())))
@@ -410,11 +415,88 @@ def main(argv=None) -> int:
         "fastsim3_run_errors": [{"vehicle": r["vehicle"], "cycle": r["cycle"], "error": r["error"][:200]}
                                 for r in f3_errors],
     }
+    if args.with_diagnosis:
+        results["diagnosis"] = run_diagnosis_benchmarks(args.repeats, f2_python)
     json_path = args.out.with_suffix(".json")
     json_path.write_text(json.dumps(results, indent=1, default=str))
     args.out.write_text(render_markdown(results))
     print(args.out.read_text())
     return 0
+
+
+TARGET_DIAGNOSIS_EQUIV = 20.0  # one diagnosis of a ~25-minute trip, in FASTSim 2.1.5 runs of its trace
+TARGET_THOUSAND_TRIPS_S = 600.0  # 1,000 trips diagnosed on this machine [s]
+
+
+def run_diagnosis_benchmarks(repeats: int, f2_python: Path) -> dict:
+    """Run the diagnosis benchmarks right after the simulation runs (each in its own process).
+
+    ``diagnosis_cost.py`` (its FASTSim 2.1.5 from ``f2_python``) and ``diagnose_many.py --n 1000
+    --no-serial`` write their own ``.md`` / ``.json`` next to this script; the summary of both
+    is returned for ``results.json`` and the target table of ``results.md``.
+    """
+    import subprocess
+
+    out: dict = {}
+    cost = subprocess.run([sys.executable, str(HERE / "diagnosis_cost.py"), "--repeats", str(repeats),
+                           "--fastsim2-python", str(f2_python)], capture_output=True, text=True)
+    if cost.returncode == 0:
+        d = json.loads((HERE / "diagnosis_cost.json").read_text())
+        out["cost"] = {"date_utc": d["date_utc"], "load_before": d["load_before"], "load_after": d["load_after"],
+                       "rows": [{k: r[k] for k in ("trip", "duration_s", "engine_runs", "diagnose_s",
+                                                   "fastsim_equivalents", "fastsim_equivalents_cpu")}
+                                for r in d["rows"]]}
+    else:
+        out["cost_error"] = cost.stderr[-2000:]
+    many = subprocess.run([sys.executable, str(HERE / "diagnose_many.py"), "--n", "1000", "--no-serial",
+                           "--out", str(HERE / "diagnose_many_1000")], capture_output=True, text=True)
+    if many.returncode == 0:
+        e = json.loads((HERE / "diagnose_many_1000.json").read_text())
+        out["thousand_trips"] = {"when_utc": e["when_utc"], **{k: e["runs"][0][k] for k in
+                                                                ("run", "trips", "ok", "wall_s", "load_before",
+                                                                 "load_after")}}
+    else:
+        out["thousand_trips_error"] = many.stderr[-2000:]
+    return out
+
+
+def _issue15_lines(res: dict) -> list[str]:
+    """The table of issue #15's four figures (when ``--with-diagnosis`` ran)."""
+    diag = res.get("diagnosis")
+    if not diag:
+        return []
+    s, b = res["single_median_s"], res["batch_median_s"]
+    single = s["FASTSim 2.1.5"] / s["fastsim_panel"]
+    batch = min(b["FASTSim 2.1.5 loop"], b["FASTSim 2.1.5 SimDriveVec"]) / b["fastsim_panel simulate_many"]
+
+    def ok(flag: bool) -> str:
+        return "met" if flag else "NOT met"
+
+    lines = ["## Issue #15's figures, this invocation", "",
+             "| figure | target | measured | |", "|---|---|---:|---|",
+             f"| one UDDS run, speed-up vs FASTSim 2.1.5 | >= {TARGET_SINGLE:.0f}x | {single:.0f}x | "
+             f"{ok(single >= TARGET_SINGLE)} |",
+             f"| 72 x 3 batch, speed-up per simulation | >= {TARGET_BATCH:.0f}x | {batch:.0f}x | "
+             f"{ok(batch >= TARGET_BATCH)} |"]
+    if "cost" in diag:
+        rows = diag["cost"]["rows"]
+        worst = max(rows, key=lambda r: r["fastsim_equivalents"])
+        worst_cpu = max(r["fastsim_equivalents_cpu"] for r in rows)
+        lines.append(f"| one diagnosis of a 20-30 min real trip, FASTSim 2.1.5 runs of its trace (worst of "
+                     f"{len(rows)} trips; `diagnosis_cost.md`) | <= {TARGET_DIAGNOSIS_EQUIV:.0f} | "
+                     f"{worst['fastsim_equivalents']:.1f} ({worst['trip']}; by CPU {worst_cpu:.1f}) | "
+                     f"{ok(worst['fastsim_equivalents'] <= TARGET_DIAGNOSIS_EQUIV)} |")
+    else:
+        lines.append(f"| one diagnosis | <= {TARGET_DIAGNOSIS_EQUIV:.0f} | failed to run | NOT met |")
+    if "thousand_trips" in diag:
+        t = diag["thousand_trips"]
+        lines.append(f"| 1,000 trips diagnosed ({t['run']}; `diagnose_many_1000.md`) | <= "
+                     f"{TARGET_THOUSAND_TRIPS_S / 60:.0f} min | {t['wall_s']:.0f} s ({t['ok']} of {t['trips']} ok; "
+                     f"load {t['load_before']:.1f} -> {t['load_after']:.1f}) | "
+                     f"{ok(t['wall_s'] <= TARGET_THOUSAND_TRIPS_S and t['ok'] == t['trips'])} |")
+    else:
+        lines.append("| 1,000 trips | <= 10 min | failed to run | NOT met |")
+    return lines + [""]
 
 
 def render_markdown(res: dict) -> str:
@@ -436,6 +518,7 @@ def render_markdown(res: dict) -> str:
         "",
         "Versions: " + ", ".join(f"{k} {v}" for k, v in res["versions"].items()) + ".",
         "",
+        *_issue15_lines(res),
         f"## Single run: {SINGLE_VEHICLE} on UDDS",
         "",
         "| tool | median wall time per run | runs/s | fastsim_panel speed-up |",
