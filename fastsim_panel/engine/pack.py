@@ -353,11 +353,60 @@ def packed_thermal(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarr
     return _THERMAL_OFF if not cond.thermal else thermal_vectors(veh, cond)
 
 
+#: the default conditions, whose packing of a cycle is the base of every other (:func:`packed_cycle`)
+_DEFAULT_CONDITIONS = Conditions()
+
+
+def _is_scalar(value, default: float) -> bool:
+    """``value`` is the Python number ``default`` (also its sign: -0.0 is not 0.0)."""
+    return (type(value) in (float, int) and value == default
+            and (value != 0 or math.copysign(1.0, value) == math.copysign(1.0, default)))
+
+
+def _with_conditions(base: np.ndarray, cycle: Cycle, cond: Conditions) -> np.ndarray:
+    """:func:`step_inputs` of ``cond`` from the cycle's packing under the default conditions.
+
+    ``base`` (that packing, its cycle checked) is copied, and only the rows of the conditions
+    that differ from the defaults are packed again, with the checks and in the order of
+    :func:`step_inputs` (the same values, bit for bit, and the same first error).
+    """
+    d = _DEFAULT_CONDITIONS
+    out = base.copy()
+    n = out.shape[1]
+    if cond.grade is not None:
+        out[L.IN_GRADE] = _per_step(cond.grade, n, "grade", cycle)
+    if _is_scalar(cond.ambient_temp_c, d.ambient_temp_c):
+        ambient = out[L.IN_AMBIENT_C]
+    else:
+        ambient = out[L.IN_AMBIENT_C] = _per_step(cond.ambient_temp_c, n, "ambient_temp_c", cycle)
+    if cond.air_density_kg_per_m3 is not None or cond.altitude_m != 0.0 or cond.thermal:
+        if cond.air_density_kg_per_m3 is not None:
+            rho = _per_step(cond.air_density_kg_per_m3, n, "air_density_kg_per_m3", cycle)
+        elif cond.altitude_m != 0.0 or np.any(ambient != 22.0):
+            try:
+                rho = np.broadcast_to(air_density_kg_per_m3(temp_c=ambient, altitude_m=cond.altitude_m), (n,)).copy()
+            except ValueError as exc:
+                raise InputError(Problem(f"air density from altitude and temperature: {exc}",
+                                         column="altitude_m")) from None
+        else:
+            rho = np.full(n, AIR_DENSITY_KG_PER_M3)
+        if np.any(rho <= 0):
+            raise InputError(Problem("air density must be > 0", column="air_density_kg_per_m3"))
+        out[L.IN_AIR_DENSITY] = rho
+    if not _is_scalar(cond.headwind_mps, d.headwind_mps):
+        out[L.IN_HEADWIND_MPS] = _per_step(cond.headwind_mps, n, "headwind_mps", cycle)
+    if not _is_scalar(cond.aux_kw, d.aux_kw):
+        out[L.IN_AUX_EXTRA_KW] = _per_step(cond.aux_kw, n, "aux_kw", cycle)
+    return out
+
+
 def packed_cycle(cycle: Cycle, cond: Conditions) -> np.ndarray:
     """:func:`step_inputs` of the run, packed once per cycle and set of scalar conditions.
 
-    The array is shared between runs: the caller must not write into it.  Conditions given as
-    per-step arrays are packed anew on every call.  A hit is checked against the bytes of the
+    The array is shared between runs: the caller must not write into it.  The cycle itself is
+    checked and packed once (under the default conditions); a run then packs only the rows of
+    the conditions that differ from the defaults, so conditions given as per-step arrays (not
+    cached) cost a copy and their own checks.  Every call is checked against the bytes of the
     cycle's time, speed and grade arrays, so a cycle whose arrays were changed in place is
     packed again.
 
@@ -373,19 +422,24 @@ def packed_cycle(cycle: Cycle, cond: Conditions) -> np.ndarray:
     try:
         hash(key)
     except TypeError:
-        return step_inputs(cycle, cond)
+        key = None
     values = _CYCLE_CACHE.slot(cycle)
     if values is None:
         return step_inputs(cycle, cond)
-    got = values.get(key)
-    content = None
-    if got is not None:
-        inp, content = got
-        if (cycle.time_s.tobytes() == content[0] and cycle.speed_mps.tobytes() == content[1]
-                and cycle.grade.tobytes() == content[2]):
-            return inp
-        values.clear()  # changed in place: every entry of this cycle is stale
-    inp = step_inputs(cycle, cond)
     content = (cycle.time_s.tobytes(), cycle.speed_mps.tobytes(), cycle.grade.tobytes())
-    _remember(values, key, (inp, content))
+    if values and values.get("content") != content:
+        values.clear()  # changed in place: every entry of this cycle is stale
+    runs = values.get("runs")
+    if runs is not None and key is not None:
+        got = runs.get(key)
+        if got is not None:
+            return got
+    base = values.get("base")
+    if base is None:
+        base = step_inputs(cycle, _DEFAULT_CONDITIONS)  # checks the cycle: raises before caching
+        values.update(content=content, base=base, runs={})
+        runs = values["runs"]
+    inp = _with_conditions(base, cycle, cond)
+    if key is not None:
+        _remember(runs, key, inp)
     return inp
