@@ -317,7 +317,8 @@ class ScalarFit:
 
 
 def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Callable[[float], dict],
-               current: dict, select: np.ndarray | None = None, null: float | None = None) -> ScalarFit:
+               current: dict, select: np.ndarray | None = None, null: float | None = None,
+               traces: Callable[[np.ndarray], list] | None = None) -> ScalarFit:
     """Fit one scalar parameter by simulated grid + parabola, with fold-wise held-out scores.
 
     ``select`` (optional boolean mask): choose the parameter by the per-second SSE over these
@@ -344,6 +345,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         Seconds that choose the parameter (see above); default: all valid seconds, smoothed.
     null : float, optional
         The parameter value of "no effect" (a fit there is not flagged ``at_edge``).
+    traces : callable, optional
+        ``traces(values) -> list of ndarray``: the channel [kW] at these parameter values in
+        place of their simulations (a channel known to be linear in the parameter,
+        :meth:`HvacLoad.fit`); the channel at the fitted value is still simulated.
 
     Returns
     -------
@@ -354,7 +359,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         (parameter fitted per fold), ``at_edge``.  Unpacks as ``best, predicted, cv, folds``.
     """
     grid_arr = np.asarray(sorted(grid), float)
-    raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in grid_arr]))
+    if traces is not None:
+        raw = np.array(traces(grid_arr))
+    else:
+        raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in grid_arr]))
     preds = ctx.lowpass(raw)
     meas = ctx.lowpass(ctx.measured_kw)
     fold_sse = np.zeros(ctx.n_folds)
@@ -374,7 +382,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     if select is not None:
         best = _best_on(grid_arr, raw, ctx.measured_kw, select & ctx.valid)
     else:
-        best = _refine(ctx, grid_arr, preds, to_conditions, current)
+        best = _refine(ctx, grid_arr, preds, to_conditions, current, traces=traces)
     predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # _refine's last run: no new one
     # within 5 % of the outermost grid step of a bound (that is not the null value)
     edges = ((grid_arr[0], 0.05 * (grid_arr[1] - grid_arr[0])), (grid_arr[-1], 0.05 * (grid_arr[-1] - grid_arr[-2])))
@@ -382,7 +390,8 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     return ScalarFit(best, predicted, float(fold_sse.sum()), fold_sse, heldout_sq, fold_params, bool(at_edge))
 
 
-def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict) -> float:
+def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict,
+            traces: Callable[[np.ndarray], list] | None = None) -> float:
     """Minimiser of the full-data SSE inside the best grid bracket, from two more runs.
 
     The midpoint between the best grid point (by the SSE of the smoothed residual over all
@@ -407,6 +416,9 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
         ``to_conditions(value) -> dict``: run conditions of the effect at a parameter value.
     current : dict
         Run conditions of the current model, merged under the effect's.
+    traces : callable, optional
+        ``traces(values) -> list of ndarray``: the channel [kW] at the midpoint in place of its
+        simulation (see :func:`fit_scalar`).
 
     Returns
     -------
@@ -422,7 +434,10 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
         mids = [0.5 * (grid[g] + grid[g + 1])]
     else:
         mids = [0.5 * (grid[g - 1] + grid[g])]
-    runs = ctx.lowpass(np.array(ctx.run_all([merge_conditions(current, to_conditions(float(p))) for p in mids])))
+    if traces is not None:
+        runs = ctx.lowpass(np.array(traces(np.asarray(mids, float))))
+    else:
+        runs = ctx.lowpass(np.array(ctx.run_all([merge_conditions(current, to_conditions(float(p))) for p in mids])))
     x = np.concatenate([grid, mids])
     traces = np.concatenate([np.asarray(preds), runs])
     y = np.concatenate([sse, _sse_on(runs, meas, valid)])
@@ -804,15 +819,18 @@ class HvacLoad(_Scalar):
         # battery power only: an idling engine's fuel also carries the calibrated idle fuel rate
         # and its idle efficiency, which the standstill residual cannot tell from an HVAC load
         use_stop = not ctx.has_engine and int(stop.sum()) >= MIN_STANDSTILL_S
+        linear = None
+        if not ctx.has_engine:  # the battery's response to a 1 kW auxiliary load [kW per kW]
+            unit = ctx.run(merge_conditions(current, {"aux_kw": 1.0})) - current_pred
+            linear = self._linear_grid(ctx, current, current_pred, unit)
         sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
-                        select=stop if use_stop else None, null=self.null)
+                        select=stop if use_stop else None, null=self.null, traces=linear)
         const = EffectFit(self.name, {self.param: round(sf.best, 4)}, self.conditions_for(sf.best),
                           sf.predicted_kw, sf.cv_sse, sf.fold_sse,
                           {"delta_kw": sf.predicted_kw - current_pred, "from_standstill": use_stop},
                           heldout_sq=sf.heldout_sq, fold_params=sf.fold_params, at_edge=sf.at_edge)
         if ctx.has_engine:  # an engine's cabin heat comes from its coolant, not from an electric load
             return const
-        unit = ctx.run(merge_conditions(current, {"aux_kw": 1.0})) - current_pred  # [kW per kW]
         r = ctx.measured_kw - current_pred
         const.detail["standstill_loglik_gain"] = standstill_evidence(
             ctx, r, stop, [p * unit for p in const.fold_params])
@@ -886,6 +904,47 @@ class HvacLoad(_Scalar):
                          {"delta_kw": pred - current_pred, "from_standstill": use_stop,
                           "standstill_loglik_gain": standstill_evidence(ctx, r, stop, fold_delta)},
                          heldout_sq=heldout_sq, fold_params=fold_params, at_edge=False)
+
+    #: largest departure [kW] of the simulated battery power at the top of the grid from the line
+    #: through the current model and its 1 kW response for the grid to be taken as linear (float
+    #: rounding leaves 1e-14 kW on the BMW i3 corpus trips; a limit the load reaches, far more)
+    LINEAR_TOL_KW = 1e-9
+
+    def _linear_grid(self, ctx, current, current_pred, unit):
+        """The battery channel on the load grid, ``current_pred + aux * unit``, when it is linear.
+
+        An auxiliary load is drawn from the battery on top of the drive (FASTSim's
+        ``ess_kw_out = mc_elec_kw_in + aux_kw``), so the battery power is linear in the load
+        unless the load reaches a limit (the battery's discharge power, its charge acceptance
+        full, the regenerative braking it takes).  The top of the grid is simulated; when it
+        lies on the line through the current model and its 1 kW response (``unit``, within
+        ``LINEAR_TOL_KW`` at every second), the grid's other loads are that line instead of
+        simulations; else ``None`` (every load simulated).
+
+        Parameters
+        ----------
+        ctx : FitContext
+            The recording.
+        current : dict
+            Run conditions of the current model.
+        current_pred : ndarray
+            Its simulated channel [kW].
+        unit : ndarray
+            Simulated channel with 1 kW more auxiliary load, minus ``current_pred`` [kW per kW].
+
+        Returns
+        -------
+        callable or None
+            ``traces(values) -> list of ndarray`` [kW] for :func:`fit_scalar`, or ``None``.
+        """
+        top = float(max(self.grid))
+        exact = {0.0: current_pred, top: ctx.run(merge_conditions(current, self.conditions_for(top)))}
+        if not np.max(np.abs(exact[top] - (current_pred + top * unit))) <= self.LINEAR_TOL_KW:
+            return None
+
+        def traces(values):
+            return [exact[float(p)] if float(p) in exact else current_pred + float(p) * unit for p in values]
+        return traces
 
     def _refine_tau(self, at_tau, best):
         """The warm-up time constant refined between the grid neighbours of the grid's best.
