@@ -133,26 +133,10 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     InputError
         when the vehicle breaks a rule the simulation relies on.
     """
-    bad_cond = [Problem(f"condition '{name}' must be a finite number, got {getattr(cond, name)!r}", column=name)
-                for name in ("added_mass_kg", "rolling_resistance_factor", "altitude_m")
-                if not (isinstance(getattr(cond, name), (int, float)) and math.isfinite(getattr(cond, name)))]
-    if bad_cond:
-        raise InputError(bad_cond)
-    broken = comp.check_vehicle(veh)
-    if cond.rolling_resistance_factor < 0:
-        broken.append(f"rolling_resistance_factor must be >= 0, got {cond.rolling_resistance_factor}")
-    if init_soc is not None and comp.has_electric_drive(veh) and not (veh.min_soc <= init_soc <= veh.max_soc):
-        broken.append(f"init_soc {init_soc} outside [min_soc, max_soc] = [{veh.min_soc}, {veh.max_soc}]")
-    if broken:
-        raise InputError([Problem(f"vehicle '{veh.name}': {b}") for b in broken])
-    mass = comp.vehicle_mass_kg(veh) + cond.added_mass_kg
-    if not mass > 0:
-        raise InputError(Problem(f"vehicle '{veh.name}': total mass must be > 0, got {mass}"))
+    mass = _checked_mass_kg(veh, cond, init_soc, comp.check_vehicle(veh), comp.vehicle_mass_kg(veh))
     fc_kw_out, fc_eff = comp.fc_eff_curve(veh)
     mc_kw_out, mc_kw_in, mc_eff = comp.mc_eff_curve(veh)
     p = np.zeros(L.N_PAR)
-    mu = veh.wheel_friction_coef
-    p[L.P_MASS_KG] = mass
     p[L.P_DRAG_COEF] = veh.drag_coef
     p[L.P_FRONTAL_AREA_M2] = veh.frontal_area_m2
     p[L.P_FS_MAX_KW] = veh.fs_max_power_kw
@@ -170,7 +154,6 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     p[L.P_MAX_SOC] = veh.max_soc
     p[L.P_WHEEL_INERTIA_KG_M2] = veh.wheel_inertia_kg_m2
     p[L.P_NUM_WHEELS] = veh.num_wheels
-    p[L.P_RR_COEF] = veh.wheel_rr_coef * cond.rolling_resistance_factor
     p[L.P_WHEEL_RADIUS_M] = veh.wheel_radius_m
     p[L.P_ESS_DISCHG_FRAC] = veh.ess_dischg_to_fc_max_eff_frac
     p[L.P_ESS_CHG_FRAC] = veh.ess_chg_to_fc_max_eff_frac
@@ -190,30 +173,63 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     p[L.P_NO_ELEC_SYS] = float(not comp.has_electric_drive(veh))
     p[L.P_NO_ELEC_AUX] = float(comp.aux_on_engine(veh))
     p[L.P_MAX_TRAC_MPS2] = comp.max_traction_accel_mps2(veh)
-    p[L.P_MAX_TRAC_FORCE_KN] = (mu * veh.drive_axle_weight_frac * mass * GRAVITY_MPS2
-                                / (1.0 + veh.cg_height_m * mu / veh.wheel_base_m) / 1000.0)
     p[L.P_MAX_FC_EFF_KW] = fc_kw_out[int(np.argmax(fc_eff))]
     p[L.P_MC_PEAK_EFF] = float(mc_eff.max())
     p[L.P_MC_MAX_ELEC_IN_KW] = float(mc_kw_in.max())
-    p[L.P_MAX_REGEN_KWH] = comp.max_regen_kwh(mass)
     p[L.P_REGEN_A] = comp.REGEN_A
     p[L.P_REGEN_B] = comp.REGEN_B
     p[L.P_GRAVITY_MPS2] = GRAVITY_MPS2
-    p[L.P_INIT_SOC] = math.nan if init_soc is None else float(init_soc)
     p[L.P_SIM_COUNT_MAX] = SIM_COUNT_MAX
     p[L.P_NEWTON_GAIN] = NEWTON_GAIN
     p[L.P_NEWTON_MAX_ITER] = NEWTON_MAX_ITER
     p[L.P_NEWTON_XTOL] = NEWTON_XTOL
-    p[L.P_THERMAL_ON] = float(bool(cond.thermal))
     p[L.P_MC_IN_MONOTONIC] = float(bool(np.all(np.diff(mc_kw_in) >= 0)))
     p[L.P_SS_AUX_BATT] = float(bool(veh.stop_start and veh.stop_start_aux_battery
                                     and veh.powertrain is Powertrain.CONV and not comp.has_electric_drive(veh)))
     p[L.P_SS_BATT_RTE] = comp.STOP_START_BATTERY_RTE
     p[L.P_SS_RECHARGE_MAX_KW] = comp.STOP_START_RECHARGE_MAX_KW
     p[L.P_SS_USABLE_KJ] = comp.STOP_START_BATTERY_USABLE_KJ
+    _set_run_entries(p, veh, cond, init_soc, mass)
     fc_tab = np.stack([fc_kw_out, fc_eff])
     mc_tab = np.stack([mc_kw_out, mc_kw_in, mc_eff])
     return p, fc_tab, mc_tab
+
+
+def _checked_mass_kg(veh: Vehicle, cond: Conditions, init_soc: float | None, broken_vehicle: list[str],
+                     vehicle_mass_kg: float) -> float:
+    """The run's total mass [kg] after the checks of :func:`vehicle_params` (raising its errors).
+
+    ``broken_vehicle`` is ``check_vehicle(veh)`` (not changed here), ``vehicle_mass_kg`` the
+    vehicle's own mass [kg].
+    """
+    bad_cond = [Problem(f"condition '{name}' must be a finite number, got {getattr(cond, name)!r}", column=name)
+                for name in ("added_mass_kg", "rolling_resistance_factor", "altitude_m")
+                if not (isinstance(getattr(cond, name), (int, float)) and math.isfinite(getattr(cond, name)))]
+    if bad_cond:
+        raise InputError(bad_cond)
+    broken = list(broken_vehicle)
+    if cond.rolling_resistance_factor < 0:
+        broken.append(f"rolling_resistance_factor must be >= 0, got {cond.rolling_resistance_factor}")
+    if init_soc is not None and comp.has_electric_drive(veh) and not (veh.min_soc <= init_soc <= veh.max_soc):
+        broken.append(f"init_soc {init_soc} outside [min_soc, max_soc] = [{veh.min_soc}, {veh.max_soc}]")
+    if broken:
+        raise InputError([Problem(f"vehicle '{veh.name}': {b}") for b in broken])
+    mass = vehicle_mass_kg + cond.added_mass_kg
+    if not mass > 0:
+        raise InputError(Problem(f"vehicle '{veh.name}': total mass must be > 0, got {mass}"))
+    return mass
+
+
+def _set_run_entries(p: np.ndarray, veh: Vehicle, cond: Conditions, init_soc: float | None, mass: float) -> None:
+    """The entries of the parameter vector ``p`` that depend on the run's conditions (in place)."""
+    mu = veh.wheel_friction_coef
+    p[L.P_MASS_KG] = mass
+    p[L.P_RR_COEF] = veh.wheel_rr_coef * cond.rolling_resistance_factor
+    p[L.P_MAX_TRAC_FORCE_KN] = (mu * veh.drive_axle_weight_frac * mass * GRAVITY_MPS2
+                                / (1.0 + veh.cg_height_m * mu / veh.wheel_base_m) / 1000.0)
+    p[L.P_MAX_REGEN_KWH] = comp.max_regen_kwh(mass)
+    p[L.P_INIT_SOC] = math.nan if init_soc is None else float(init_soc)
+    p[L.P_THERMAL_ON] = float(bool(cond.thermal))
 
 
 def thermal_vectors(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarray]:
@@ -333,9 +349,19 @@ def packed_vehicle(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     got = values.get(key)
     if got is not None:
         return got
-    packed = vehicle_params(veh, cond, init_soc)
     if not values and not _hashable(veh):  # a field holds something mutable (a list, an array)
-        return packed
+        return vehicle_params(veh, cond, init_soc)
+    base = values.get("base")
+    if base is None:  # the vehicle's checks and its condition-free entries, once
+        broken, veh_mass = comp.check_vehicle(veh), comp.vehicle_mass_kg(veh)
+        if broken or not veh_mass > 0:
+            return vehicle_params(veh, cond, init_soc)  # its errors (never cached)
+        base = values["base"] = (broken, veh_mass, *vehicle_params(veh, _DEFAULT_CONDITIONS, None))
+    broken, veh_mass, p0, fc_tab, mc_tab = base
+    mass = _checked_mass_kg(veh, cond, init_soc, broken, veh_mass)
+    p = p0.copy()
+    _set_run_entries(p, veh, cond, init_soc, mass)
+    packed = (p, fc_tab, mc_tab)
     _remember(values, key, packed)
     return packed
 
