@@ -774,6 +774,45 @@ def standstill_evidence(ctx: FitContext, residual_kw: np.ndarray, stop: np.ndarr
     return 0.5 * ar1_effective_n(residual_kw[stop]) * float(np.log(sse0 / sse1))
 
 
+def _nnls_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Non-negative least squares of one or two columns from their normal equations.
+
+    Minimises ``|A x - b|^2`` over ``x >= 0`` given ``gram = A^T A`` and ``rhs = A^T b``: the
+    unconstrained solution when it is non-negative, else the best of the one-column solutions
+    (clipped at zero) and zero, the only other candidates of the convex problem (its KKT points).
+
+    Parameters
+    ----------
+    gram : ndarray (k, k)
+        ``A^T A`` of the columns (k = 1 or 2), in their units squared.
+    rhs : ndarray (k,)
+        ``A^T b``.
+
+    Returns
+    -------
+    ndarray (k,)
+        The non-negative coefficients.
+    """
+    k = len(rhs)
+    if k == 2:
+        det = gram[0, 0] * gram[1, 1] - gram[0, 1] * gram[1, 0]
+        if det > 0:
+            x0 = (gram[1, 1] * rhs[0] - gram[0, 1] * rhs[1]) / det
+            x1 = (gram[0, 0] * rhs[1] - gram[1, 0] * rhs[0]) / det
+            if x0 >= 0 and x1 >= 0:
+                return np.array([x0, x1])
+    elif k != 1:
+        raise ValueError(f"_nnls_normal solves one or two columns, got {k}")
+    best, best_obj = np.zeros(k), 0.0
+    for j in range(k):
+        if gram[j, j] > 0 and rhs[j] > 0:
+            obj = -0.5 * rhs[j] * rhs[j] / gram[j, j]  # 1/2 x^T G x - h^T x at x_j = h_j / G_jj
+            if obj < best_obj:
+                best, best_obj = np.zeros(k), obj
+                best[j] = rhs[j] / gram[j, j]
+    return best
+
+
 class HvacLoad(_Scalar):
     """An auxiliary (heating / air-conditioning) load: constant, or decaying after a cold start.
 
@@ -813,8 +852,6 @@ class HvacLoad(_Scalar):
     physical = (0.0, 7.0)
 
     def fit(self, ctx, current, current_pred):
-        from scipy.optimize import nnls
-
         stop = standstill_core(ctx)
         # battery power only: an idling engine's fuel also carries the calibrated idle fuel rate
         # and its idle efficiency, which the standstill residual cannot tell from an HVAC load
@@ -838,31 +875,54 @@ class HvacLoad(_Scalar):
         valid = ctx.valid
         t = np.asarray(ctx.time_s, float) - float(ctx.time_s[0])
 
-        def solve(cols, cols_lp, mask):
-            m = (stop & mask) if use_stop else mask
-            a, b = (cols[m], r[m]) if use_stop else (cols_lp[m], r_lp[m])
-            return nnls(a, b)[0] if len(b) >= a.shape[1] else np.zeros(a.shape[1])
+        # the rows that fit a shape (the stops, or all seconds smoothed), their fold, the valid and
+        # the stopped valid seconds with their folds: fixed for every shape tried
+        n_folds = ctx.n_folds
+        fit_rows = (stop & valid) if use_stop else valid
+        fit_fold = ctx.folds[fit_rows]
+        b_fit = (r if use_stop else r_lp)[fit_rows]
+        n_train = len(b_fit) - np.bincount(fit_fold, minlength=n_folds)[:n_folds]
+        i_valid = np.flatnonzero(valid)
+        f_valid = ctx.folds[i_valid]
+        i_stop = np.flatnonzero(valid & stop)
+        f_stop = ctx.folds[i_stop]
+        r_lp_valid, r_stop = r_lp[i_valid], r[i_stop]
+
+        def fold_sums(x):  # sum of x per fold over the fitting rows
+            return np.bincount(fit_fold, weights=x, minlength=n_folds)[:n_folds]
 
         def scored(shape):
-            """Held-out errors of a shape: the smoothed residual, and the standstill seconds."""
+            """Held-out errors of a shape: the smoothed residual, and the standstill seconds.
+
+            Each fold's amplitudes are the non-negative least squares of the fold's training
+            rows, from their normal equations (:func:`_nnls_normal`: one or two columns; each
+            fold's sums are the fitting rows' sums less the fold's own).
+            """
             cols = shape * unit[:, None]
-            cols_lp = np.column_stack([ctx.lowpass(c) for c in cols.T])
+            cols_lp = ctx.lowpass(cols.T).T  # one moving mean of every column
+            a_fit = (cols if use_stop else cols_lp)[fit_rows]
+            n_col = a_fit.shape[1]
+            gram = a_fit.T @ a_fit
+            rhs = a_fit.T @ b_fit
+            g_fold = np.empty((n_folds, n_col, n_col))
+            for i in range(n_col):
+                for j in range(i, n_col):
+                    g_fold[:, i, j] = g_fold[:, j, i] = fold_sums(a_fit[:, i] * a_fit[:, j])
+            h_fold = np.column_stack([fold_sums(a_fit[:, i] * b_fit) for i in range(n_col)])
+            coef = np.zeros((n_folds, n_col))
+            for k in range(n_folds):
+                if n_train[k] >= n_col:
+                    coef[k] = _nnls_normal(gram - g_fold[k], rhs - h_fold[k])
+            pred_lp = cols_lp[i_valid] @ coef.T  # each fold's smoothed load on the valid seconds
+            e = r_lp_valid - pred_lp[np.arange(len(i_valid)), f_valid]  # held out: its own fold's
             heldout_sq = np.zeros(len(r))
-            fold_sse = np.zeros(ctx.n_folds)
-            fold_params = np.zeros(ctx.n_folds)
-            fold_delta = []
-            stop_sse = 0.0
-            for k in range(ctx.n_folds):
-                train = valid & (ctx.folds != k)
-                test = valid & (ctx.folds == k)
-                c = solve(cols, cols_lp, train)
-                e = r_lp - cols_lp @ c
-                heldout_sq[test] = e[test] ** 2
-                fold_sse[k] = float(np.sum(heldout_sq[test]))
-                fold_params[k] = float(np.mean((shape @ c)[valid]))
-                fold_delta.append(cols @ c)
-                st = test & stop
-                stop_sse += float(np.sum((r[st] - cols[st] @ c) ** 2))
+            heldout_sq[i_valid] = e * e
+            fold_sse = np.bincount(f_valid, weights=e * e, minlength=n_folds)[:n_folds]
+            fold_load = cols @ coef.T
+            d = r_stop - fold_load[i_stop, f_stop]
+            stop_sse = float(d @ d)
+            fold_params = np.mean((shape[i_valid] @ coef.T), axis=0)
+            fold_delta = list(fold_load.T)
             # the shape is chosen on the seconds that fit it (held-out stops), or, fitted on all
             # seconds, by its held-out log-likelihood on all seconds and on the stops together
             if use_stop:
@@ -870,7 +930,8 @@ class HvacLoad(_Scalar):
             else:
                 score = -(_loglik_gain(ctx, cur_sse, float(fold_sse.sum()))
                           + standstill_evidence(ctx, r, stop, fold_delta))
-            return score, solve(cols, cols_lp, valid), fold_sse, heldout_sq, fold_params, fold_delta
+            coef_all = _nnls_normal(gram, rhs) if len(b_fit) >= n_col else np.zeros(n_col)
+            return score, coef_all, fold_sse, heldout_sq, fold_params, fold_delta
 
         cur_sse = float(np.sum(r_lp[valid] ** 2))
         const_score = scored(np.ones((len(t), 1)))[0]
