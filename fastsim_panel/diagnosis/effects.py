@@ -120,6 +120,20 @@ class FitContext:
     sensor_tau_s: float = 0.0
     n_eff: float = 0.0
     run_result_many: Callable[[list], list] | None = None
+    _measured_lp: tuple | None = field(default=None, init=False, repr=False, compare=False)
+
+    def measured_lp(self) -> np.ndarray:
+        """:meth:`lowpass` of ``measured_kw`` [kW], computed once (not to be written into).
+
+        Returns
+        -------
+        ndarray
+            The smoothed measured channel [kW].
+        """
+        got = self._measured_lp
+        if got is None or got[0] is not self.measured_kw:
+            got = self._measured_lp = (self.measured_kw, self.lowpass(self.measured_kw))
+        return got[1]
 
     def results_all(self, conditions: list[dict]) -> list:
         """Simulate several run-condition sets (one batch when ``run_result_many`` is set).
@@ -275,7 +289,11 @@ def _sse_on(preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> np.nda
 
 def _best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> float:
     """Grid-and-parabola minimiser of the SSE over ``mask``."""
-    sse = _sse_on(preds, measured, mask)
+    return _best_of(grid, _sse_on(preds, measured, mask))
+
+
+def _best_of(grid: np.ndarray, sse: np.ndarray) -> float:
+    """Grid-and-parabola minimiser of the SSE ``sse`` of each grid point."""
     g = int(np.argmin(sse))
     if 0 < g < len(grid) - 1:
         return _parabola_min(grid[g - 1 : g + 2], sse[g - 1 : g + 2])
@@ -364,7 +382,14 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     else:
         raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in grid_arr]))
     preds = ctx.lowpass(raw)
-    meas = ctx.lowpass(ctx.measured_kw)
+    meas = ctx.measured_lp()
+    # squared error of every grid trace at every second, smoothed (and raw, to choose on
+    # ``select``): each fold's SSE per grid point is one product with its training mask
+    sq = preds - meas
+    sq *= sq
+    if select is not None:
+        sq_sel = raw - ctx.measured_kw
+        sq_sel *= sq_sel
     fold_sse = np.zeros(ctx.n_folds)
     fold_params = np.zeros(ctx.n_folds)
     heldout_sq = np.zeros(len(meas))
@@ -372,15 +397,15 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         train = ctx.valid & (ctx.folds != k)
         test = ctx.valid & (ctx.folds == k)
         if select is not None and np.any(select & train):
-            p_k = _best_on(grid_arr, raw, ctx.measured_kw, select & train)
+            p_k = _best_of(grid_arr, sq_sel @ (select & train))
         else:
-            p_k = _best_on(grid_arr, preds, meas, train)
+            p_k = _best_of(grid_arr, sq @ train)
         pred_k = _interp_pred(grid_arr, preds, p_k)
         heldout_sq[test] = (meas[test] - pred_k[test]) ** 2
         fold_sse[k] = np.sum(heldout_sq[test])
         fold_params[k] = p_k
     if select is not None:
-        best = _best_on(grid_arr, raw, ctx.measured_kw, select & ctx.valid)
+        best = _best_of(grid_arr, sq_sel @ (select & ctx.valid))
     else:
         best = _refine(ctx, grid_arr, preds, to_conditions, current, traces=traces)
     predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # _refine's last run: no new one

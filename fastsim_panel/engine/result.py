@@ -21,6 +21,7 @@ THERMAL_STATE_NAMES = list(STATE_NAMES)
 
 #: names of the per-step arrays of a result that are read through ``traces``
 _CHANNELS = frozenset([*L.HIST_NAMES, "time_s", "cyc_speed_mps", "grade"])
+_HIST_ROW = {name: c for c, name in enumerate(L.HIST_NAMES)}
 
 
 @dataclass(frozen=True)
@@ -167,6 +168,10 @@ class SimResult:
     def __getattr__(self, name):
         # only called for names that are not attributes: the per-step channels
         if name in _CHANNELS:
+            row = _HIST_ROW.get(name)
+            if row is not None and self._traces is None and self._kernel is not None:
+                hist, _, sl, _ = self._kernel  # one channel: its row of the history, as in traces
+                return hist[row] if sl is None else hist[row, sl]
             traces = self.traces
             return None if traces is None else traces[name]
         raise AttributeError(f"'SimResult' has no attribute '{name}'")
