@@ -912,6 +912,7 @@ class HvacLoad(_Scalar):
         i_stop = np.flatnonzero(valid & stop)
         f_stop = ctx.folds[i_stop]
         r_lp_valid, r_stop = r_lp[i_valid], r[i_stop]
+        unit_lp = ctx.lowpass(unit)
 
         def fold_sums(x):  # sum of x per fold over the fitting rows
             return np.bincount(fit_fold, weights=x, minlength=n_folds)[:n_folds]
@@ -924,7 +925,12 @@ class HvacLoad(_Scalar):
             fold's sums are the fitting rows' sums less the fold's own).
             """
             cols = shape * unit[:, None]
-            cols_lp = ctx.lowpass(cols.T).T  # one moving mean of every column
+            if shape.shape[1] == 2:  # [1, exp(-t / tau)]: the constant column's smoothing is unit_lp
+                cols_lp = np.empty_like(cols)
+                cols_lp[:, 0] = unit_lp
+                cols_lp[:, 1] = ctx.lowpass(cols[:, 1])
+            else:
+                cols_lp = ctx.lowpass(cols.T).T  # one moving mean of every column
             a_fit = (cols if use_stop else cols_lp)[fit_rows]
             n_col = a_fit.shape[1]
             gram = a_fit.T @ a_fit
@@ -962,10 +968,15 @@ class HvacLoad(_Scalar):
         const_score = scored(np.ones((len(t), 1)))[0]
         if not use_stop:  # the constant as fitted (simulated grid), scored the same way
             const_score = -(_loglik_gain(ctx, cur_sse, const.cv_sse) + const.detail["standstill_loglik_gain"])
+        t_stop = np.sort(t[stop])
+
         def at_tau(tau):
-            if use_stop and min(np.sum(stop & (t < tau)), np.sum(stop & (t >= tau))) < MIN_STANDSTILL_S // 4:
+            n_before = int(np.searchsorted(t_stop, tau))  # stopped seconds with t < tau
+            if use_stop and min(n_before, len(t_stop) - n_before) < MIN_STANDSTILL_S // 4:
                 return None  # the stops cannot tell a decay of this time constant from a constant
-            shape = np.column_stack([np.ones(len(t)), np.exp(-t / tau)])
+            shape = np.empty((len(t), 2))
+            shape[:, 0] = 1.0
+            np.exp(-t / tau, out=shape[:, 1])
             score, *rest = scored(shape)
             return (score, tau, shape, *rest)
 
