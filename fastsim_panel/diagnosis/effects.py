@@ -365,8 +365,8 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         The parameter value of "no effect" (a fit there is not flagged ``at_edge``).
     traces : callable, optional
         ``traces(values) -> list of ndarray``: the channel [kW] at these parameter values in
-        place of their simulations (a channel known to be linear in the parameter,
-        :meth:`HvacLoad.fit`); the channel at the fitted value is still simulated.
+        place of their simulations, the fitted value's too (a channel known to be linear in the
+        parameter, :meth:`HvacLoad.fit`).
 
     Returns
     -------
@@ -408,7 +408,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         best = _best_of(grid_arr, sq_sel @ (select & ctx.valid))
     else:
         best = _refine(ctx, grid_arr, preds, to_conditions, current, traces=traces)
-    predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # _refine's last run: no new one
+    if traces is not None:
+        predicted = np.asarray(traces(np.array([best]))[0], float)
+    else:
+        predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # _refine's last run: no new one
     # within 5 % of the outermost grid step of a bound (that is not the null value)
     edges = ((grid_arr[0], 0.05 * (grid_arr[1] - grid_arr[0])), (grid_arr[-1], 0.05 * (grid_arr[-1] - grid_arr[-2])))
     at_edge = any(abs(best - e) <= tol and (null is None or abs(e - null) > tol) for e, tol in edges)
@@ -442,15 +445,15 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
     current : dict
         Run conditions of the current model, merged under the effect's.
     traces : callable, optional
-        ``traces(values) -> list of ndarray``: the channel [kW] at the midpoint in place of its
-        simulation (see :func:`fit_scalar`).
+        ``traces(values) -> list of ndarray``: the channel [kW] at the midpoint and at the
+        located minimum in place of their simulations (see :func:`fit_scalar`).
 
     Returns
     -------
     float
         The fitted parameter, in its unit.
     """
-    meas, valid = ctx.lowpass(ctx.measured_kw), ctx.valid
+    linear, meas, valid = traces, ctx.lowpass(ctx.measured_kw), ctx.valid
     sse = _sse_on(preds, meas, valid)
     g = int(np.argmin(sse))
     if len(grid) < 2:
@@ -459,8 +462,8 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
         mids = [0.5 * (grid[g] + grid[g + 1])]
     else:
         mids = [0.5 * (grid[g - 1] + grid[g])]
-    if traces is not None:
-        runs = ctx.lowpass(np.array(traces(np.asarray(mids, float))))
+    if linear is not None:
+        runs = ctx.lowpass(np.array(linear(np.asarray(mids, float))))
     else:
         runs = ctx.lowpass(np.array(ctx.run_all([merge_conditions(current, to_conditions(float(p))) for p in mids])))
     x = np.concatenate([grid, mids])
@@ -474,7 +477,10 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
     p = _quartic_min(x[c - 1 : c + 2], traces[c - 1 : c + 2][:, valid], meas[valid], lo, hi)
     if p == x[b]:
         return float(p)
-    pred = ctx.lowpass(ctx.run(merge_conditions(current, to_conditions(p))))
+    if linear is not None:
+        pred = ctx.lowpass(np.asarray(linear(np.array([p]))[0], float))
+    else:
+        pred = ctx.lowpass(ctx.run(merge_conditions(current, to_conditions(p))))
     return float(p) if float(np.sum((meas[valid] - pred[valid]) ** 2)) <= sse[g] else float(grid[g])
 
 
@@ -1015,8 +1021,9 @@ class HvacLoad(_Scalar):
         unless the load reaches a limit (the battery's discharge power, its charge acceptance
         full, the regenerative braking it takes).  The top of the grid is simulated; when it
         lies on the line through the current model and its 1 kW response (``unit``, within
-        ``LINEAR_TOL_KW`` at every second), the grid's other loads are that line instead of
-        simulations; else ``None`` (every load simulated).
+        ``LINEAR_TOL_KW`` at every second), the other loads of the search range (the grid, the
+        refinement, the fitted load) are that line instead of simulations; else ``None`` (every
+        load simulated).
 
         Parameters
         ----------
