@@ -155,3 +155,45 @@ def test_linear_grid_refused_when_a_limit_is_reached():
     assert E.HvacLoad()._linear_grid(ctx, {}, p0, unit) is None
     lin = _RunCtx(lambda aux: p0 + aux)
     assert E.HvacLoad()._linear_grid(lin, {}, p0, np.ones(n)) is not None
+
+
+def _synthetic_ctx(p_true, seed):
+    """A FitContext whose "engine" is a trace smooth in the parameter p (runs counted)."""
+    rng = np.random.default_rng(seed)
+    n = 900
+    t = np.arange(n, dtype=float)
+    base = 5.0 + 3.0 * np.sin(t / 40.0)
+    shape = 0.5 + np.abs(np.sin(t / 17.0))
+
+    def trace(p):
+        return base + p * shape + 0.02 * p * p * shape
+
+    counter = {"runs": 0}
+
+    def run_result(cond):
+        counter["runs"] += 1
+        return trace(float(cond.get("p", 0.0)))
+
+    measured = trace(p_true) + rng.normal(0.0, 0.3, n)
+    folds = (np.arange(n) // 60) % 5
+    ctx = E.FitContext(time_s=t, speed_mps=np.ones(n), measured_kw=measured, valid=np.ones(n, bool),
+                       folds=folds, n_folds=5, run=lambda c: trace(float(c.get("p", 0.0))), run_result=run_result,
+                       channel_of=lambda r: np.asarray(r, float), has_engine=False)
+    return ctx, counter
+
+
+@pytest.mark.parametrize("p_true", [0.3, 2.7, 7.9, -0.5])
+def test_walked_grid_fits_as_the_whole_grid(p_true):
+    grid = [0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0, 6.5, 8.0]
+    ctx, counter = _synthetic_ctx(p_true, seed=3)
+    whole = E.fit_scalar(ctx, "p", grid, lambda p: {"p": float(p)}, {}, null=None)
+    runs_whole = counter["runs"]
+    ctx, counter = _synthetic_ctx(p_true, seed=3)
+    walked = E.fit_scalar(ctx, "p", grid, lambda p: {"p": float(p)}, {}, null=0.0)
+    # the same minima from the simulated part of the grid (rounding of the sums only)
+    assert walked.best == pytest.approx(whole.best, rel=1e-12, abs=1e-12)
+    np.testing.assert_allclose(walked.fold_params, whole.fold_params, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(walked.fold_sse, whole.fold_sse, rtol=1e-10)
+    np.testing.assert_allclose(walked.predicted_kw, whole.predicted_kw, rtol=1e-12)
+    if p_true < 5.0:  # a minimum short of the far end leaves grid points unsimulated
+        assert counter["runs"] < runs_whole

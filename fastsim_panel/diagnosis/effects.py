@@ -344,7 +344,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     seconds; the held-out scores are still taken over all valid seconds of the test folds.
 
     The grid is the parameter's search range: a parameter fitted on its first or last grid
-    point (other than ``null``, the value of "no effect") is flagged ``at_edge``.
+    point (other than ``null``, the value of "no effect") is flagged ``at_edge``.  With ``null``
+    on the grid, the grid is simulated outwards from it (:func:`_walk_grid`) only as far as the
+    minima of the full-data and the folds' SSEs need: the grid minimum nearest "no effect", the
+    grid's minimum for an SSE unimodal along the grid (one smooth parameter).
 
     Parameters
     ----------
@@ -376,11 +379,13 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         (per fold), ``heldout_sq`` (per-second squared held-out error [kW^2]), ``fold_params``
         (parameter fitted per fold), ``at_edge``.  Unpacks as ``best, predicted, cv, folds``.
     """
-    grid_arr = np.asarray(sorted(grid), float)
+    full = np.asarray(sorted(grid), float)
     if traces is not None:
-        raw = np.array(traces(grid_arr))
+        grid_arr, raw = full, np.array(traces(full))
+    elif null is None or len(full) < 3 or not np.any(full == null):
+        grid_arr, raw = full, np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in full]))
     else:
-        raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in grid_arr]))
+        grid_arr, raw = _walk_grid(ctx, full, int(np.flatnonzero(full == null)[0]), to_conditions, current, select)
     preds = ctx.lowpass(raw)
     meas = ctx.measured_lp()
     # squared error of every grid trace at every second, smoothed (and raw, to choose on
@@ -413,9 +418,79 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     else:
         predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # _refine's last run: no new one
     # within 5 % of the outermost grid step of a bound (that is not the null value)
-    edges = ((grid_arr[0], 0.05 * (grid_arr[1] - grid_arr[0])), (grid_arr[-1], 0.05 * (grid_arr[-1] - grid_arr[-2])))
+    edges = ((full[0], 0.05 * (full[1] - full[0])), (full[-1], 0.05 * (full[-1] - full[-2])))
     at_edge = any(abs(best - e) <= tol and (null is None or abs(e - null) > tol) for e, tol in edges)
     return ScalarFit(best, predicted, float(fold_sse.sum()), fold_sse, heldout_sq, fold_params, bool(at_edge))
+
+
+def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, current: dict,
+               select: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The grid points :func:`fit_scalar` needs, simulated outwards from ``grid[start]``.
+
+    Starting with ``start`` and its neighbours, one more grid point is simulated beyond an end
+    of the simulated run of points while the full-data SSE (smoothed, or over ``select``) or a
+    fold's training SSE (as :func:`fit_scalar` chooses them) is smallest at that end: every
+    minimum :func:`fit_scalar` then takes (a grid point with both neighbours, or an end of the
+    grid) lies inside the simulated points, with the same SSEs as on the whole grid.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording.
+    grid : ndarray
+        The sorted grid, in the parameter's unit.
+    start : int
+        Index of the first grid point (the "no effect" value).
+    to_conditions : callable
+        ``to_conditions(value) -> dict``: run conditions of the effect at a parameter value.
+    current : dict
+        Run conditions of the current model, merged under the effect's.
+    select : ndarray of bool, optional
+        Seconds that choose the parameter (see :func:`fit_scalar`).
+
+    Returns
+    -------
+    grid : ndarray
+        The simulated grid points (a contiguous part of ``grid``), in the parameter's unit.
+    raw : ndarray
+        The simulated channel at each of them [kW].
+    """
+    meas = ctx.measured_lp()
+    trains = [ctx.valid & (ctx.folds != k) for k in range(ctx.n_folds)]
+    rows: dict = {}  # grid index -> (simulated channel, its SSEs: full data, then each fold's training)
+
+    def simulate(idx):
+        raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(float(grid[j]))) for j in idx]))
+        preds = ctx.lowpass(raw)
+        sq = preds - meas
+        sq *= sq
+        if select is not None:
+            sq_sel = raw - ctx.measured_kw
+            sq_sel *= sq_sel
+            curves = [sq_sel @ (select & ctx.valid)]
+        else:
+            curves = [_sse_on(preds, meas, ctx.valid)]
+        for train in trains:
+            curves.append(sq_sel @ (select & train) if select is not None and np.any(select & train)
+                          else sq @ train)
+        sse = np.column_stack(curves)
+        for i, j in enumerate(idx):
+            rows[j] = (raw[i], sse[i])
+
+    lo, hi = max(start - 1, 0), min(start + 1, len(grid) - 1)
+    simulate(list(range(lo, hi + 1)))
+    while True:
+        sse = np.array([rows[j][1] for j in range(lo, hi + 1)])
+        at = set(np.argmin(sse, axis=0).tolist())  # indices into the simulated points
+        new = []
+        if hi - lo in at and hi < len(grid) - 1:
+            new.append(hi + 1)
+        if 0 in at and lo > 0:
+            new.append(lo - 1)
+        if not new:
+            return grid[lo:hi + 1], np.array([rows[j][0] for j in range(lo, hi + 1)])
+        simulate(new)
+        lo, hi = min([lo, *new]), max([hi, *new])
 
 
 def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict,
