@@ -994,9 +994,50 @@ class HvacLoad(_Scalar):
         f_stop = ctx.folds[i_stop]
         r_lp_valid, r_stop = r_lp[i_valid], r[i_stop]
         unit_lp = ctx.lowpass(unit)
+        # the constant column's share of every warm-up shape [1, exp(-t / tau)], once per fit:
+        # its fitting rows, its sums per fold (one-hot product) and its values where scored
+        one_hot = (fit_fold[None, :] == np.arange(n_folds)[:, None]).astype(float)
+        a0_fit = (unit if use_stop else unit_lp)[fit_rows]
+        g00, h0 = float(a0_fit @ a0_fit), float(a0_fit @ b_fit)
+        g00_fold, h0_fold = one_hot @ (a0_fit * a0_fit), one_hot @ (a0_fit * b_fit)
+        unit_lp_valid, unit_stop = unit_lp[i_valid], unit[i_stop]
+        n_train_ok = n_train >= 2
 
         def fold_sums(x):  # sum of x per fold over the fitting rows
             return np.bincount(fit_fold, weights=x, minlength=n_folds)[:n_folds]
+
+        def scored_warmup(shape):
+            """:func:`scored` of a shape ``[1, exp(-t / tau)]``: only the decay column is new."""
+            e1 = shape[:, 1] * unit
+            e1_lp = ctx.lowpass(e1)
+            a1_fit = (e1 if use_stop else e1_lp)[fit_rows]
+            prods = np.stack([a0_fit * a1_fit, a1_fit * a1_fit, a1_fit * b_fit])
+            g01, g11, h1 = prods.sum(axis=1)
+            g01_f, g11_f, h1_f = prods @ one_hot.T  # (3, n_folds): each fold's own sums
+            coef = np.zeros((n_folds, 2))
+            for k in range(n_folds):
+                if n_train_ok[k]:
+                    a = g01 - g01_f[k]
+                    coef[k] = _nnls_normal(np.array([[g00 - g00_fold[k], a], [a, g11 - g11_f[k]]]),
+                                           np.array([h0 - h0_fold[k], h1 - h1_f[k]]))
+            c0, c1 = coef[:, 0], coef[:, 1]
+            e = r_lp_valid - (unit_lp_valid * c0[f_valid] + e1_lp[i_valid] * c1[f_valid])
+            heldout_sq = np.zeros(len(r))
+            heldout_sq[i_valid] = e * e
+            fold_sse = np.bincount(f_valid, weights=e * e, minlength=n_folds)[:n_folds]
+            d = r_stop - (unit_stop * c0[f_stop] + e1[i_stop] * c1[f_stop])
+            stop_sse = float(d @ d)
+            fold_params = c0 + float(np.mean(shape[i_valid, 1])) * c1
+            fold_load = np.column_stack([unit, e1]) @ coef.T
+            fold_delta = list(fold_load.T)
+            if use_stop:
+                score = stop_sse
+            else:
+                score = -(_loglik_gain(ctx, cur_sse, float(fold_sse.sum()))
+                          + standstill_evidence(ctx, r, stop, fold_delta))
+            coef_all = (_nnls_normal(np.array([[g00, g01], [g01, g11]]), np.array([h0, h1]))
+                        if len(b_fit) >= 2 else np.zeros(2))
+            return score, coef_all, fold_sse, heldout_sq, fold_params, fold_delta
 
         def scored(shape):
             """Held-out errors of a shape: the smoothed residual, and the standstill seconds.
@@ -1005,13 +1046,10 @@ class HvacLoad(_Scalar):
             rows, from their normal equations (:func:`_nnls_normal`: one or two columns; each
             fold's sums are the fitting rows' sums less the fold's own).
             """
+            if shape.shape[1] == 2:
+                return scored_warmup(shape)
             cols = shape * unit[:, None]
-            if shape.shape[1] == 2:  # [1, exp(-t / tau)]: the constant column's smoothing is unit_lp
-                cols_lp = np.empty_like(cols)
-                cols_lp[:, 0] = unit_lp
-                cols_lp[:, 1] = ctx.lowpass(cols[:, 1])
-            else:
-                cols_lp = ctx.lowpass(cols.T).T  # one moving mean of every column
+            cols_lp = ctx.lowpass(cols.T).T  # one moving mean of every column
             a_fit = (cols if use_stop else cols_lp)[fit_rows]
             n_col = a_fit.shape[1]
             gram = a_fit.T @ a_fit
