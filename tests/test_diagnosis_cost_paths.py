@@ -197,3 +197,15 @@ def test_walked_grid_fits_as_the_whole_grid(p_true):
     np.testing.assert_allclose(walked.predicted_kw, whole.predicted_kw, rtol=1e-12)
     if p_true < 5.0:  # a minimum short of the far end leaves grid points unsimulated
         assert counter["runs"] < runs_whole
+
+
+@pytest.mark.parametrize("p_true", [2.7, 6.0])
+def test_refit_walks_from_the_last_fit(p_true):
+    grid = [0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0, 6.5, 8.0]
+    ctx, counter = _synthetic_ctx(p_true, seed=5)
+    first = E.fit_scalar(ctx, "p", grid, lambda p: {"p": float(p)}, {}, null=0.0)
+    runs_first = counter["runs"]
+    again = E.fit_scalar(ctx, "p", grid, lambda p: {"p": float(p)}, {}, null=0.0)
+    assert again.best == pytest.approx(first.best, rel=1e-12)
+    np.testing.assert_allclose(again.fold_sse, first.fold_sse, rtol=1e-10)
+    assert counter["runs"] - runs_first < runs_first  # started next to the minimum

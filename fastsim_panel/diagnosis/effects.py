@@ -121,6 +121,8 @@ class FitContext:
     n_eff: float = 0.0
     run_result_many: Callable[[list], list] | None = None
     _measured_lp: tuple | None = field(default=None, init=False, repr=False, compare=False)
+    #: the last value :func:`fit_scalar` fitted per effect name (where its next grid walk starts)
+    _last_fit: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def measured_lp(self) -> np.ndarray:
         """:meth:`lowpass` of ``measured_kw`` [kW], computed once (not to be written into).
@@ -345,9 +347,11 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
 
     The grid is the parameter's search range: a parameter fitted on its first or last grid
     point (other than ``null``, the value of "no effect") is flagged ``at_edge``.  With ``null``
-    on the grid, the grid is simulated outwards from it (:func:`_walk_grid`) only as far as the
-    minima of the full-data and the folds' SSEs need: the grid minimum nearest "no effect", the
-    grid's minimum for an SSE unimodal along the grid (one smooth parameter).
+    on the grid, the grid is simulated outwards (:func:`_walk_grid`) from the grid point nearest
+    the effect's last fit on this recording (a refit on a changed model lands near it), or from
+    ``null``, only as far as the minima of the full-data and the folds' SSEs need: the grid
+    minimum nearest the start, the grid's minimum for an SSE unimodal along the grid (one
+    smooth parameter).
 
     Parameters
     ----------
@@ -384,8 +388,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         grid_arr, raw = full, np.array(traces(full))
     elif null is None or len(full) < 3 or not np.any(full == null):
         grid_arr, raw = full, np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in full]))
-    else:
-        grid_arr, raw = _walk_grid(ctx, full, int(np.flatnonzero(full == null)[0]), to_conditions, current, select)
+    else:  # from the effect's last fit (a refit lands near it), else from "no effect"
+        last = ctx._last_fit.get(name)
+        start = int(np.argmin(np.abs(full - last))) if last is not None else int(np.flatnonzero(full == null)[0])
+        grid_arr, raw = _walk_grid(ctx, full, start, to_conditions, current, select)
     preds = ctx.lowpass(raw)
     meas = ctx.measured_lp()
     # squared error of every grid trace at every second, smoothed (and raw, to choose on
@@ -420,6 +426,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     # within 5 % of the outermost grid step of a bound (that is not the null value)
     edges = ((full[0], 0.05 * (full[1] - full[0])), (full[-1], 0.05 * (full[-1] - full[-2])))
     at_edge = any(abs(best - e) <= tol and (null is None or abs(e - null) > tol) for e, tol in edges)
+    ctx._last_fit[name] = best
     return ScalarFit(best, predicted, float(fold_sse.sum()), fold_sse, heldout_sq, fold_params, bool(at_edge))
 
 
