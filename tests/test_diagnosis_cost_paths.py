@@ -209,3 +209,16 @@ def test_refit_walks_from_the_last_fit(p_true):
     assert again.best == pytest.approx(first.best, rel=1e-12)
     np.testing.assert_allclose(again.fold_sse, first.fold_sse, rtol=1e-10)
     assert counter["runs"] - runs_first < runs_first  # started next to the minimum
+
+
+def test_walked_grid_on_selected_seconds_fits_as_the_whole_grid():
+    grid = [0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0, 6.5, 8.0]
+    ctx, _ = _synthetic_ctx(3.1, seed=11)
+    select = (np.arange(len(ctx.time_s)) % 7) < 2  # e.g. the standstill seconds of an HVAC fit
+    whole = E.fit_scalar(ctx, "p", grid, lambda p: {"p": float(p)}, {}, select=select, null=None)
+    ctx, counter = _synthetic_ctx(3.1, seed=11)
+    walked = E.fit_scalar(ctx, "p", grid, lambda p: {"p": float(p)}, {}, select=select, null=0.0)
+    assert walked.best == pytest.approx(whole.best, rel=1e-12)
+    np.testing.assert_allclose(walked.fold_params, whole.fold_params, rtol=1e-12)
+    np.testing.assert_allclose(walked.fold_sse, whole.fold_sse, rtol=1e-10)
+    assert counter["runs"] < len(grid) + 1
