@@ -120,6 +120,22 @@ class FitContext:
     sensor_tau_s: float = 0.0
     n_eff: float = 0.0
     run_result_many: Callable[[list], list] | None = None
+    _measured_lp: tuple | None = field(default=None, init=False, repr=False, compare=False)
+    #: the last value :func:`fit_scalar` fitted per effect name (where its next grid walk starts)
+    _last_fit: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def measured_lp(self) -> np.ndarray:
+        """:meth:`lowpass` of ``measured_kw`` [kW], computed once (not to be written into).
+
+        Returns
+        -------
+        ndarray
+            The smoothed measured channel [kW].
+        """
+        got = self._measured_lp
+        if got is None or got[0] is not self.measured_kw:
+            got = self._measured_lp = (self.measured_kw, self.lowpass(self.measured_kw))
+        return got[1]
 
     def results_all(self, conditions: list[dict]) -> list:
         """Simulate several run-condition sets (one batch when ``run_result_many`` is set).
@@ -275,7 +291,11 @@ def _sse_on(preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> np.nda
 
 def _best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> float:
     """Grid-and-parabola minimiser of the SSE over ``mask``."""
-    sse = _sse_on(preds, measured, mask)
+    return _best_of(grid, _sse_on(preds, measured, mask))
+
+
+def _best_of(grid: np.ndarray, sse: np.ndarray) -> float:
+    """Grid-and-parabola minimiser of the SSE ``sse`` of each grid point."""
     g = int(np.argmin(sse))
     if 0 < g < len(grid) - 1:
         return _parabola_min(grid[g - 1 : g + 2], sse[g - 1 : g + 2])
@@ -317,7 +337,8 @@ class ScalarFit:
 
 
 def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Callable[[float], dict],
-               current: dict, select: np.ndarray | None = None, null: float | None = None) -> ScalarFit:
+               current: dict, select: np.ndarray | None = None, null: float | None = None,
+               traces: Callable[[np.ndarray], list] | None = None) -> ScalarFit:
     """Fit one scalar parameter by simulated grid + parabola, with fold-wise held-out scores.
 
     ``select`` (optional boolean mask): choose the parameter by the per-second SSE over these
@@ -325,7 +346,12 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     seconds; the held-out scores are still taken over all valid seconds of the test folds.
 
     The grid is the parameter's search range: a parameter fitted on its first or last grid
-    point (other than ``null``, the value of "no effect") is flagged ``at_edge``.
+    point (other than ``null``, the value of "no effect") is flagged ``at_edge``.  With ``null``
+    on the grid, the grid is simulated outwards (:func:`_walk_grid`) from the grid point nearest
+    the effect's last fit on this recording (a refit on a changed model lands near it), or from
+    ``null``, only as far as the minima of the full-data and the folds' SSEs need: the grid
+    minimum nearest the start, the grid's minimum for an SSE unimodal along the grid (one
+    smooth parameter).
 
     Parameters
     ----------
@@ -344,6 +370,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         Seconds that choose the parameter (see above); default: all valid seconds, smoothed.
     null : float, optional
         The parameter value of "no effect" (a fit there is not flagged ``at_edge``).
+    traces : callable, optional
+        ``traces(values) -> list of ndarray``: the channel [kW] at these parameter values in
+        place of their simulations, the fitted value's too (a channel known to be linear in the
+        parameter, :meth:`HvacLoad.fit`).
 
     Returns
     -------
@@ -353,10 +383,24 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         (per fold), ``heldout_sq`` (per-second squared held-out error [kW^2]), ``fold_params``
         (parameter fitted per fold), ``at_edge``.  Unpacks as ``best, predicted, cv, folds``.
     """
-    grid_arr = np.asarray(sorted(grid), float)
-    raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in grid_arr]))
+    full = np.asarray(sorted(grid), float)
+    if traces is not None:
+        grid_arr, raw = full, np.array(traces(full))
+    elif null is None or len(full) < 3 or not np.any(full == null):
+        grid_arr, raw = full, np.array(ctx.run_all([merge_conditions(current, to_conditions(p)) for p in full]))
+    else:  # from the effect's last fit (a refit lands near it), else from "no effect"
+        last = ctx._last_fit.get(name)
+        start = int(np.argmin(np.abs(full - last))) if last is not None else int(np.flatnonzero(full == null)[0])
+        grid_arr, raw = _walk_grid(ctx, full, start, to_conditions, current, select)
     preds = ctx.lowpass(raw)
-    meas = ctx.lowpass(ctx.measured_kw)
+    meas = ctx.measured_lp()
+    # squared error of every grid trace at every second, smoothed (and raw, to choose on
+    # ``select``): each fold's SSE per grid point is one product with its training mask
+    sq = preds - meas
+    sq *= sq
+    if select is not None:
+        sq_sel = raw - ctx.measured_kw
+        sq_sel *= sq_sel
     fold_sse = np.zeros(ctx.n_folds)
     fold_params = np.zeros(ctx.n_folds)
     heldout_sq = np.zeros(len(meas))
@@ -364,25 +408,100 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         train = ctx.valid & (ctx.folds != k)
         test = ctx.valid & (ctx.folds == k)
         if select is not None and np.any(select & train):
-            p_k = _best_on(grid_arr, raw, ctx.measured_kw, select & train)
+            p_k = _best_of(grid_arr, sq_sel @ (select & train))
         else:
-            p_k = _best_on(grid_arr, preds, meas, train)
+            p_k = _best_of(grid_arr, sq @ train)
         pred_k = _interp_pred(grid_arr, preds, p_k)
         heldout_sq[test] = (meas[test] - pred_k[test]) ** 2
         fold_sse[k] = np.sum(heldout_sq[test])
         fold_params[k] = p_k
     if select is not None:
-        best = _best_on(grid_arr, raw, ctx.measured_kw, select & ctx.valid)
+        best = _best_of(grid_arr, sq_sel @ (select & ctx.valid))
     else:
-        best = _refine(ctx, grid_arr, preds, to_conditions, current)
-    predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # _refine's last run: no new one
+        best = _refine(ctx, grid_arr, preds, to_conditions, current, traces=traces)
+    if traces is not None:
+        predicted = np.asarray(traces(np.array([best]))[0], float)
+    else:
+        predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # _refine's last run: no new one
     # within 5 % of the outermost grid step of a bound (that is not the null value)
-    edges = ((grid_arr[0], 0.05 * (grid_arr[1] - grid_arr[0])), (grid_arr[-1], 0.05 * (grid_arr[-1] - grid_arr[-2])))
+    edges = ((full[0], 0.05 * (full[1] - full[0])), (full[-1], 0.05 * (full[-1] - full[-2])))
     at_edge = any(abs(best - e) <= tol and (null is None or abs(e - null) > tol) for e, tol in edges)
+    ctx._last_fit[name] = best
     return ScalarFit(best, predicted, float(fold_sse.sum()), fold_sse, heldout_sq, fold_params, bool(at_edge))
 
 
-def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict) -> float:
+def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, current: dict,
+               select: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The grid points :func:`fit_scalar` needs, simulated outwards from ``grid[start]``.
+
+    Starting with ``start`` and its neighbours, one more grid point is simulated beyond an end
+    of the simulated run of points while the full-data SSE (smoothed, or over ``select``) or a
+    fold's training SSE (as :func:`fit_scalar` chooses them) is smallest at that end: every
+    minimum :func:`fit_scalar` then takes (a grid point with both neighbours, or an end of the
+    grid) lies inside the simulated points, with the same SSEs as on the whole grid.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording.
+    grid : ndarray
+        The sorted grid, in the parameter's unit.
+    start : int
+        Index of the first grid point (the "no effect" value).
+    to_conditions : callable
+        ``to_conditions(value) -> dict``: run conditions of the effect at a parameter value.
+    current : dict
+        Run conditions of the current model, merged under the effect's.
+    select : ndarray of bool, optional
+        Seconds that choose the parameter (see :func:`fit_scalar`).
+
+    Returns
+    -------
+    grid : ndarray
+        The simulated grid points (a contiguous part of ``grid``), in the parameter's unit.
+    raw : ndarray
+        The simulated channel at each of them [kW].
+    """
+    meas = ctx.measured_lp()
+    trains = [ctx.valid & (ctx.folds != k) for k in range(ctx.n_folds)]
+    rows: dict = {}  # grid index -> (simulated channel, its SSEs: full data, then each fold's training)
+
+    def simulate(idx):
+        raw = np.array(ctx.run_all([merge_conditions(current, to_conditions(float(grid[j]))) for j in idx]))
+        preds = ctx.lowpass(raw)
+        sq = preds - meas
+        sq *= sq
+        if select is not None:
+            sq_sel = raw - ctx.measured_kw
+            sq_sel *= sq_sel
+            curves = [sq_sel @ (select & ctx.valid)]
+        else:
+            curves = [_sse_on(preds, meas, ctx.valid)]
+        for train in trains:
+            curves.append(sq_sel @ (select & train) if select is not None and np.any(select & train)
+                          else sq @ train)
+        sse = np.column_stack(curves)
+        for i, j in enumerate(idx):
+            rows[j] = (raw[i], sse[i])
+
+    lo, hi = max(start - 1, 0), min(start + 1, len(grid) - 1)
+    simulate(list(range(lo, hi + 1)))
+    while True:
+        sse = np.array([rows[j][1] for j in range(lo, hi + 1)])
+        at = set(np.argmin(sse, axis=0).tolist())  # indices into the simulated points
+        new = []
+        if hi - lo in at and hi < len(grid) - 1:
+            new.append(hi + 1)
+        if 0 in at and lo > 0:
+            new.append(lo - 1)
+        if not new:
+            return grid[lo:hi + 1], np.array([rows[j][0] for j in range(lo, hi + 1)])
+        simulate(new)
+        lo, hi = min([lo, *new]), max([hi, *new])
+
+
+def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict,
+            traces: Callable[[np.ndarray], list] | None = None) -> float:
     """Minimiser of the full-data SSE inside the best grid bracket, from two more runs.
 
     The midpoint between the best grid point (by the SSE of the smoothed residual over all
@@ -407,13 +526,16 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
         ``to_conditions(value) -> dict``: run conditions of the effect at a parameter value.
     current : dict
         Run conditions of the current model, merged under the effect's.
+    traces : callable, optional
+        ``traces(values) -> list of ndarray``: the channel [kW] at the midpoint and at the
+        located minimum in place of their simulations (see :func:`fit_scalar`).
 
     Returns
     -------
     float
         The fitted parameter, in its unit.
     """
-    meas, valid = ctx.lowpass(ctx.measured_kw), ctx.valid
+    linear, meas, valid = traces, ctx.lowpass(ctx.measured_kw), ctx.valid
     sse = _sse_on(preds, meas, valid)
     g = int(np.argmin(sse))
     if len(grid) < 2:
@@ -422,7 +544,10 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
         mids = [0.5 * (grid[g] + grid[g + 1])]
     else:
         mids = [0.5 * (grid[g - 1] + grid[g])]
-    runs = ctx.lowpass(np.array(ctx.run_all([merge_conditions(current, to_conditions(float(p))) for p in mids])))
+    if linear is not None:
+        runs = ctx.lowpass(np.array(linear(np.asarray(mids, float))))
+    else:
+        runs = ctx.lowpass(np.array(ctx.run_all([merge_conditions(current, to_conditions(float(p))) for p in mids])))
     x = np.concatenate([grid, mids])
     traces = np.concatenate([np.asarray(preds), runs])
     y = np.concatenate([sse, _sse_on(runs, meas, valid)])
@@ -434,7 +559,10 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
     p = _quartic_min(x[c - 1 : c + 2], traces[c - 1 : c + 2][:, valid], meas[valid], lo, hi)
     if p == x[b]:
         return float(p)
-    pred = ctx.lowpass(ctx.run(merge_conditions(current, to_conditions(p))))
+    if linear is not None:
+        pred = ctx.lowpass(np.asarray(linear(np.array([p]))[0], float))
+    else:
+        pred = ctx.lowpass(ctx.run(merge_conditions(current, to_conditions(p))))
     return float(p) if float(np.sum((meas[valid] - pred[valid]) ** 2)) <= sse[g] else float(grid[g])
 
 
@@ -759,6 +887,45 @@ def standstill_evidence(ctx: FitContext, residual_kw: np.ndarray, stop: np.ndarr
     return 0.5 * ar1_effective_n(residual_kw[stop]) * float(np.log(sse0 / sse1))
 
 
+def _nnls_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Non-negative least squares of one or two columns from their normal equations.
+
+    Minimises ``|A x - b|^2`` over ``x >= 0`` given ``gram = A^T A`` and ``rhs = A^T b``: the
+    unconstrained solution when it is non-negative, else the best of the one-column solutions
+    (clipped at zero) and zero, the only other candidates of the convex problem (its KKT points).
+
+    Parameters
+    ----------
+    gram : ndarray (k, k)
+        ``A^T A`` of the columns (k = 1 or 2), in their units squared.
+    rhs : ndarray (k,)
+        ``A^T b``.
+
+    Returns
+    -------
+    ndarray (k,)
+        The non-negative coefficients.
+    """
+    k = len(rhs)
+    if k == 2:
+        det = gram[0, 0] * gram[1, 1] - gram[0, 1] * gram[1, 0]
+        if det > 0:
+            x0 = (gram[1, 1] * rhs[0] - gram[0, 1] * rhs[1]) / det
+            x1 = (gram[0, 0] * rhs[1] - gram[1, 0] * rhs[0]) / det
+            if x0 >= 0 and x1 >= 0:
+                return np.array([x0, x1])
+    elif k != 1:
+        raise ValueError(f"_nnls_normal solves one or two columns, got {k}")
+    best, best_obj = np.zeros(k), 0.0
+    for j in range(k):
+        if gram[j, j] > 0 and rhs[j] > 0:
+            obj = -0.5 * rhs[j] * rhs[j] / gram[j, j]  # 1/2 x^T G x - h^T x at x_j = h_j / G_jj
+            if obj < best_obj:
+                best, best_obj = np.zeros(k), obj
+                best[j] = rhs[j] / gram[j, j]
+    return best
+
+
 class HvacLoad(_Scalar):
     """An auxiliary (heating / air-conditioning) load: constant, or decaying after a cold start.
 
@@ -798,21 +965,22 @@ class HvacLoad(_Scalar):
     physical = (0.0, 7.0)
 
     def fit(self, ctx, current, current_pred):
-        from scipy.optimize import nnls
-
         stop = standstill_core(ctx)
         # battery power only: an idling engine's fuel also carries the calibrated idle fuel rate
         # and its idle efficiency, which the standstill residual cannot tell from an HVAC load
         use_stop = not ctx.has_engine and int(stop.sum()) >= MIN_STANDSTILL_S
+        linear = None
+        if not ctx.has_engine:  # the battery's response to a 1 kW auxiliary load [kW per kW]
+            unit = ctx.run(merge_conditions(current, {"aux_kw": 1.0})) - current_pred
+            linear = self._linear_grid(ctx, current, current_pred, unit)
         sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
-                        select=stop if use_stop else None, null=self.null)
+                        select=stop if use_stop else None, null=self.null, traces=linear)
         const = EffectFit(self.name, {self.param: round(sf.best, 4)}, self.conditions_for(sf.best),
                           sf.predicted_kw, sf.cv_sse, sf.fold_sse,
                           {"delta_kw": sf.predicted_kw - current_pred, "from_standstill": use_stop},
                           heldout_sq=sf.heldout_sq, fold_params=sf.fold_params, at_edge=sf.at_edge)
         if ctx.has_engine:  # an engine's cabin heat comes from its coolant, not from an electric load
             return const
-        unit = ctx.run(merge_conditions(current, {"aux_kw": 1.0})) - current_pred  # [kW per kW]
         r = ctx.measured_kw - current_pred
         const.detail["standstill_loglik_gain"] = standstill_evidence(
             ctx, r, stop, [p * unit for p in const.fold_params])
@@ -820,31 +988,98 @@ class HvacLoad(_Scalar):
         valid = ctx.valid
         t = np.asarray(ctx.time_s, float) - float(ctx.time_s[0])
 
-        def solve(cols, cols_lp, mask):
-            m = (stop & mask) if use_stop else mask
-            a, b = (cols[m], r[m]) if use_stop else (cols_lp[m], r_lp[m])
-            return nnls(a, b)[0] if len(b) >= a.shape[1] else np.zeros(a.shape[1])
+        # the rows that fit a shape (the stops, or all seconds smoothed), their fold, the valid and
+        # the stopped valid seconds with their folds: fixed for every shape tried
+        n_folds = ctx.n_folds
+        fit_rows = (stop & valid) if use_stop else valid
+        fit_fold = ctx.folds[fit_rows]
+        b_fit = (r if use_stop else r_lp)[fit_rows]
+        n_train = len(b_fit) - np.bincount(fit_fold, minlength=n_folds)[:n_folds]
+        i_valid = np.flatnonzero(valid)
+        f_valid = ctx.folds[i_valid]
+        i_stop = np.flatnonzero(valid & stop)
+        f_stop = ctx.folds[i_stop]
+        r_lp_valid, r_stop = r_lp[i_valid], r[i_stop]
+        unit_lp = ctx.lowpass(unit)
+        # the constant column's share of every warm-up shape [1, exp(-t / tau)], once per fit:
+        # its fitting rows, its sums per fold (one-hot product) and its values where scored
+        one_hot = (fit_fold[None, :] == np.arange(n_folds)[:, None]).astype(float)
+        a0_fit = (unit if use_stop else unit_lp)[fit_rows]
+        g00, h0 = float(a0_fit @ a0_fit), float(a0_fit @ b_fit)
+        g00_fold, h0_fold = one_hot @ (a0_fit * a0_fit), one_hot @ (a0_fit * b_fit)
+        unit_lp_valid, unit_stop = unit_lp[i_valid], unit[i_stop]
+        n_train_ok = n_train >= 2
+
+        def fold_sums(x):  # sum of x per fold over the fitting rows
+            return np.bincount(fit_fold, weights=x, minlength=n_folds)[:n_folds]
+
+        def scored_warmup(shape):
+            """:func:`scored` of a shape ``[1, exp(-t / tau)]``: only the decay column is new."""
+            e1 = shape[:, 1] * unit
+            e1_lp = ctx.lowpass(e1)
+            a1_fit = (e1 if use_stop else e1_lp)[fit_rows]
+            prods = np.stack([a0_fit * a1_fit, a1_fit * a1_fit, a1_fit * b_fit])
+            g01, g11, h1 = prods.sum(axis=1)
+            g01_f, g11_f, h1_f = prods @ one_hot.T  # (3, n_folds): each fold's own sums
+            coef = np.zeros((n_folds, 2))
+            for k in range(n_folds):
+                if n_train_ok[k]:
+                    a = g01 - g01_f[k]
+                    coef[k] = _nnls_normal(np.array([[g00 - g00_fold[k], a], [a, g11 - g11_f[k]]]),
+                                           np.array([h0 - h0_fold[k], h1 - h1_f[k]]))
+            c0, c1 = coef[:, 0], coef[:, 1]
+            e = r_lp_valid - (unit_lp_valid * c0[f_valid] + e1_lp[i_valid] * c1[f_valid])
+            heldout_sq = np.zeros(len(r))
+            heldout_sq[i_valid] = e * e
+            fold_sse = np.bincount(f_valid, weights=e * e, minlength=n_folds)[:n_folds]
+            d = r_stop - (unit_stop * c0[f_stop] + e1[i_stop] * c1[f_stop])
+            stop_sse = float(d @ d)
+            fold_params = c0 + float(np.mean(shape[i_valid, 1])) * c1
+            fold_load = np.column_stack([unit, e1]) @ coef.T
+            fold_delta = list(fold_load.T)
+            if use_stop:
+                score = stop_sse
+            else:
+                score = -(_loglik_gain(ctx, cur_sse, float(fold_sse.sum()))
+                          + standstill_evidence(ctx, r, stop, fold_delta))
+            coef_all = (_nnls_normal(np.array([[g00, g01], [g01, g11]]), np.array([h0, h1]))
+                        if len(b_fit) >= 2 else np.zeros(2))
+            return score, coef_all, fold_sse, heldout_sq, fold_params, fold_delta
 
         def scored(shape):
-            """Held-out errors of a shape: the smoothed residual, and the standstill seconds."""
+            """Held-out errors of a shape: the smoothed residual, and the standstill seconds.
+
+            Each fold's amplitudes are the non-negative least squares of the fold's training
+            rows, from their normal equations (:func:`_nnls_normal`: one or two columns; each
+            fold's sums are the fitting rows' sums less the fold's own).
+            """
+            if shape.shape[1] == 2:
+                return scored_warmup(shape)
             cols = shape * unit[:, None]
-            cols_lp = np.column_stack([ctx.lowpass(c) for c in cols.T])
+            cols_lp = ctx.lowpass(cols.T).T  # one moving mean of every column
+            a_fit = (cols if use_stop else cols_lp)[fit_rows]
+            n_col = a_fit.shape[1]
+            gram = a_fit.T @ a_fit
+            rhs = a_fit.T @ b_fit
+            g_fold = np.empty((n_folds, n_col, n_col))
+            for i in range(n_col):
+                for j in range(i, n_col):
+                    g_fold[:, i, j] = g_fold[:, j, i] = fold_sums(a_fit[:, i] * a_fit[:, j])
+            h_fold = np.column_stack([fold_sums(a_fit[:, i] * b_fit) for i in range(n_col)])
+            coef = np.zeros((n_folds, n_col))
+            for k in range(n_folds):
+                if n_train[k] >= n_col:
+                    coef[k] = _nnls_normal(gram - g_fold[k], rhs - h_fold[k])
+            pred_lp = cols_lp[i_valid] @ coef.T  # each fold's smoothed load on the valid seconds
+            e = r_lp_valid - pred_lp[np.arange(len(i_valid)), f_valid]  # held out: its own fold's
             heldout_sq = np.zeros(len(r))
-            fold_sse = np.zeros(ctx.n_folds)
-            fold_params = np.zeros(ctx.n_folds)
-            fold_delta = []
-            stop_sse = 0.0
-            for k in range(ctx.n_folds):
-                train = valid & (ctx.folds != k)
-                test = valid & (ctx.folds == k)
-                c = solve(cols, cols_lp, train)
-                e = r_lp - cols_lp @ c
-                heldout_sq[test] = e[test] ** 2
-                fold_sse[k] = float(np.sum(heldout_sq[test]))
-                fold_params[k] = float(np.mean((shape @ c)[valid]))
-                fold_delta.append(cols @ c)
-                st = test & stop
-                stop_sse += float(np.sum((r[st] - cols[st] @ c) ** 2))
+            heldout_sq[i_valid] = e * e
+            fold_sse = np.bincount(f_valid, weights=e * e, minlength=n_folds)[:n_folds]
+            fold_load = cols @ coef.T
+            d = r_stop - fold_load[i_stop, f_stop]
+            stop_sse = float(d @ d)
+            fold_params = np.mean((shape[i_valid] @ coef.T), axis=0)
+            fold_delta = list(fold_load.T)
             # the shape is chosen on the seconds that fit it (held-out stops), or, fitted on all
             # seconds, by its held-out log-likelihood on all seconds and on the stops together
             if use_stop:
@@ -852,16 +1087,22 @@ class HvacLoad(_Scalar):
             else:
                 score = -(_loglik_gain(ctx, cur_sse, float(fold_sse.sum()))
                           + standstill_evidence(ctx, r, stop, fold_delta))
-            return score, solve(cols, cols_lp, valid), fold_sse, heldout_sq, fold_params, fold_delta
+            coef_all = _nnls_normal(gram, rhs) if len(b_fit) >= n_col else np.zeros(n_col)
+            return score, coef_all, fold_sse, heldout_sq, fold_params, fold_delta
 
         cur_sse = float(np.sum(r_lp[valid] ** 2))
         const_score = scored(np.ones((len(t), 1)))[0]
         if not use_stop:  # the constant as fitted (simulated grid), scored the same way
             const_score = -(_loglik_gain(ctx, cur_sse, const.cv_sse) + const.detail["standstill_loglik_gain"])
+        t_stop = np.sort(t[stop])
+
         def at_tau(tau):
-            if use_stop and min(np.sum(stop & (t < tau)), np.sum(stop & (t >= tau))) < MIN_STANDSTILL_S // 4:
+            n_before = int(np.searchsorted(t_stop, tau))  # stopped seconds with t < tau
+            if use_stop and min(n_before, len(t_stop) - n_before) < MIN_STANDSTILL_S // 4:
                 return None  # the stops cannot tell a decay of this time constant from a constant
-            shape = np.column_stack([np.ones(len(t)), np.exp(-t / tau)])
+            shape = np.empty((len(t), 2))
+            shape[:, 0] = 1.0
+            np.exp(-t / tau, out=shape[:, 1])
             score, *rest = scored(shape)
             return (score, tau, shape, *rest)
 
@@ -886,6 +1127,48 @@ class HvacLoad(_Scalar):
                          {"delta_kw": pred - current_pred, "from_standstill": use_stop,
                           "standstill_loglik_gain": standstill_evidence(ctx, r, stop, fold_delta)},
                          heldout_sq=heldout_sq, fold_params=fold_params, at_edge=False)
+
+    #: largest departure [kW] of the simulated battery power at the top of the grid from the line
+    #: through the current model and its 1 kW response for the grid to be taken as linear (float
+    #: rounding leaves 1e-14 kW on the BMW i3 corpus trips; a limit the load reaches, far more)
+    LINEAR_TOL_KW = 1e-9
+
+    def _linear_grid(self, ctx, current, current_pred, unit):
+        """The battery channel on the load grid, ``current_pred + aux * unit``, when it is linear.
+
+        An auxiliary load is drawn from the battery on top of the drive (FASTSim's
+        ``ess_kw_out = mc_elec_kw_in + aux_kw``), so the battery power is linear in the load
+        unless the load reaches a limit (the battery's discharge power, its charge acceptance
+        full, the regenerative braking it takes).  The top of the grid is simulated; when it
+        lies on the line through the current model and its 1 kW response (``unit``, within
+        ``LINEAR_TOL_KW`` at every second), the other loads of the search range (the grid, the
+        refinement, the fitted load) are that line instead of simulations; else ``None`` (every
+        load simulated).
+
+        Parameters
+        ----------
+        ctx : FitContext
+            The recording.
+        current : dict
+            Run conditions of the current model.
+        current_pred : ndarray
+            Its simulated channel [kW].
+        unit : ndarray
+            Simulated channel with 1 kW more auxiliary load, minus ``current_pred`` [kW per kW].
+
+        Returns
+        -------
+        callable or None
+            ``traces(values) -> list of ndarray`` [kW] for :func:`fit_scalar`, or ``None``.
+        """
+        top = float(max(self.grid))
+        exact = {0.0: current_pred, top: ctx.run(merge_conditions(current, self.conditions_for(top)))}
+        if not np.max(np.abs(exact[top] - (current_pred + top * unit))) <= self.LINEAR_TOL_KW:
+            return None
+
+        def traces(values):
+            return [exact[float(p)] if float(p) in exact else current_pred + float(p) * unit for p in values]
+        return traces
 
     def _refine_tau(self, at_tau, best):
         """The warm-up time constant refined between the grid neighbours of the grid's best.

@@ -133,26 +133,10 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     InputError
         when the vehicle breaks a rule the simulation relies on.
     """
-    bad_cond = [Problem(f"condition '{name}' must be a finite number, got {getattr(cond, name)!r}", column=name)
-                for name in ("added_mass_kg", "rolling_resistance_factor", "altitude_m")
-                if not (isinstance(getattr(cond, name), (int, float)) and math.isfinite(getattr(cond, name)))]
-    if bad_cond:
-        raise InputError(bad_cond)
-    broken = comp.check_vehicle(veh)
-    if cond.rolling_resistance_factor < 0:
-        broken.append(f"rolling_resistance_factor must be >= 0, got {cond.rolling_resistance_factor}")
-    if init_soc is not None and comp.has_electric_drive(veh) and not (veh.min_soc <= init_soc <= veh.max_soc):
-        broken.append(f"init_soc {init_soc} outside [min_soc, max_soc] = [{veh.min_soc}, {veh.max_soc}]")
-    if broken:
-        raise InputError([Problem(f"vehicle '{veh.name}': {b}") for b in broken])
-    mass = comp.vehicle_mass_kg(veh) + cond.added_mass_kg
-    if not mass > 0:
-        raise InputError(Problem(f"vehicle '{veh.name}': total mass must be > 0, got {mass}"))
+    mass = _checked_mass_kg(veh, cond, init_soc, comp.check_vehicle(veh), comp.vehicle_mass_kg(veh))
     fc_kw_out, fc_eff = comp.fc_eff_curve(veh)
     mc_kw_out, mc_kw_in, mc_eff = comp.mc_eff_curve(veh)
     p = np.zeros(L.N_PAR)
-    mu = veh.wheel_friction_coef
-    p[L.P_MASS_KG] = mass
     p[L.P_DRAG_COEF] = veh.drag_coef
     p[L.P_FRONTAL_AREA_M2] = veh.frontal_area_m2
     p[L.P_FS_MAX_KW] = veh.fs_max_power_kw
@@ -170,7 +154,6 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     p[L.P_MAX_SOC] = veh.max_soc
     p[L.P_WHEEL_INERTIA_KG_M2] = veh.wheel_inertia_kg_m2
     p[L.P_NUM_WHEELS] = veh.num_wheels
-    p[L.P_RR_COEF] = veh.wheel_rr_coef * cond.rolling_resistance_factor
     p[L.P_WHEEL_RADIUS_M] = veh.wheel_radius_m
     p[L.P_ESS_DISCHG_FRAC] = veh.ess_dischg_to_fc_max_eff_frac
     p[L.P_ESS_CHG_FRAC] = veh.ess_chg_to_fc_max_eff_frac
@@ -190,30 +173,63 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     p[L.P_NO_ELEC_SYS] = float(not comp.has_electric_drive(veh))
     p[L.P_NO_ELEC_AUX] = float(comp.aux_on_engine(veh))
     p[L.P_MAX_TRAC_MPS2] = comp.max_traction_accel_mps2(veh)
-    p[L.P_MAX_TRAC_FORCE_KN] = (mu * veh.drive_axle_weight_frac * mass * GRAVITY_MPS2
-                                / (1.0 + veh.cg_height_m * mu / veh.wheel_base_m) / 1000.0)
     p[L.P_MAX_FC_EFF_KW] = fc_kw_out[int(np.argmax(fc_eff))]
     p[L.P_MC_PEAK_EFF] = float(mc_eff.max())
     p[L.P_MC_MAX_ELEC_IN_KW] = float(mc_kw_in.max())
-    p[L.P_MAX_REGEN_KWH] = comp.max_regen_kwh(mass)
     p[L.P_REGEN_A] = comp.REGEN_A
     p[L.P_REGEN_B] = comp.REGEN_B
     p[L.P_GRAVITY_MPS2] = GRAVITY_MPS2
-    p[L.P_INIT_SOC] = math.nan if init_soc is None else float(init_soc)
     p[L.P_SIM_COUNT_MAX] = SIM_COUNT_MAX
     p[L.P_NEWTON_GAIN] = NEWTON_GAIN
     p[L.P_NEWTON_MAX_ITER] = NEWTON_MAX_ITER
     p[L.P_NEWTON_XTOL] = NEWTON_XTOL
-    p[L.P_THERMAL_ON] = float(bool(cond.thermal))
     p[L.P_MC_IN_MONOTONIC] = float(bool(np.all(np.diff(mc_kw_in) >= 0)))
     p[L.P_SS_AUX_BATT] = float(bool(veh.stop_start and veh.stop_start_aux_battery
                                     and veh.powertrain is Powertrain.CONV and not comp.has_electric_drive(veh)))
     p[L.P_SS_BATT_RTE] = comp.STOP_START_BATTERY_RTE
     p[L.P_SS_RECHARGE_MAX_KW] = comp.STOP_START_RECHARGE_MAX_KW
     p[L.P_SS_USABLE_KJ] = comp.STOP_START_BATTERY_USABLE_KJ
+    _set_run_entries(p, veh, cond, init_soc, mass)
     fc_tab = np.stack([fc_kw_out, fc_eff])
     mc_tab = np.stack([mc_kw_out, mc_kw_in, mc_eff])
     return p, fc_tab, mc_tab
+
+
+def _checked_mass_kg(veh: Vehicle, cond: Conditions, init_soc: float | None, broken_vehicle: list[str],
+                     vehicle_mass_kg: float) -> float:
+    """The run's total mass [kg] after the checks of :func:`vehicle_params` (raising its errors).
+
+    ``broken_vehicle`` is ``check_vehicle(veh)`` (not changed here), ``vehicle_mass_kg`` the
+    vehicle's own mass [kg].
+    """
+    bad_cond = [Problem(f"condition '{name}' must be a finite number, got {getattr(cond, name)!r}", column=name)
+                for name in ("added_mass_kg", "rolling_resistance_factor", "altitude_m")
+                if not (isinstance(getattr(cond, name), (int, float)) and math.isfinite(getattr(cond, name)))]
+    if bad_cond:
+        raise InputError(bad_cond)
+    broken = list(broken_vehicle)
+    if cond.rolling_resistance_factor < 0:
+        broken.append(f"rolling_resistance_factor must be >= 0, got {cond.rolling_resistance_factor}")
+    if init_soc is not None and comp.has_electric_drive(veh) and not (veh.min_soc <= init_soc <= veh.max_soc):
+        broken.append(f"init_soc {init_soc} outside [min_soc, max_soc] = [{veh.min_soc}, {veh.max_soc}]")
+    if broken:
+        raise InputError([Problem(f"vehicle '{veh.name}': {b}") for b in broken])
+    mass = vehicle_mass_kg + cond.added_mass_kg
+    if not mass > 0:
+        raise InputError(Problem(f"vehicle '{veh.name}': total mass must be > 0, got {mass}"))
+    return mass
+
+
+def _set_run_entries(p: np.ndarray, veh: Vehicle, cond: Conditions, init_soc: float | None, mass: float) -> None:
+    """The entries of the parameter vector ``p`` that depend on the run's conditions (in place)."""
+    mu = veh.wheel_friction_coef
+    p[L.P_MASS_KG] = mass
+    p[L.P_RR_COEF] = veh.wheel_rr_coef * cond.rolling_resistance_factor
+    p[L.P_MAX_TRAC_FORCE_KN] = (mu * veh.drive_axle_weight_frac * mass * GRAVITY_MPS2
+                                / (1.0 + veh.cg_height_m * mu / veh.wheel_base_m) / 1000.0)
+    p[L.P_MAX_REGEN_KWH] = comp.max_regen_kwh(mass)
+    p[L.P_INIT_SOC] = math.nan if init_soc is None else float(init_soc)
+    p[L.P_THERMAL_ON] = float(bool(cond.thermal))
 
 
 def thermal_vectors(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarray]:
@@ -333,9 +349,19 @@ def packed_vehicle(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     got = values.get(key)
     if got is not None:
         return got
-    packed = vehicle_params(veh, cond, init_soc)
     if not values and not _hashable(veh):  # a field holds something mutable (a list, an array)
-        return packed
+        return vehicle_params(veh, cond, init_soc)
+    base = values.get("base")
+    if base is None:  # the vehicle's checks and its condition-free entries, once
+        broken, veh_mass = comp.check_vehicle(veh), comp.vehicle_mass_kg(veh)
+        if broken or not veh_mass > 0:
+            return vehicle_params(veh, cond, init_soc)  # its errors (never cached)
+        base = values["base"] = (broken, veh_mass, *vehicle_params(veh, _DEFAULT_CONDITIONS, None))
+    broken, veh_mass, p0, fc_tab, mc_tab = base
+    mass = _checked_mass_kg(veh, cond, init_soc, broken, veh_mass)
+    p = p0.copy()
+    _set_run_entries(p, veh, cond, init_soc, mass)
+    packed = (p, fc_tab, mc_tab)
     _remember(values, key, packed)
     return packed
 
@@ -353,11 +379,60 @@ def packed_thermal(veh: Vehicle, cond: Conditions) -> tuple[np.ndarray, np.ndarr
     return _THERMAL_OFF if not cond.thermal else thermal_vectors(veh, cond)
 
 
+#: the default conditions, whose packing of a cycle is the base of every other (:func:`packed_cycle`)
+_DEFAULT_CONDITIONS = Conditions()
+
+
+def _is_scalar(value, default: float) -> bool:
+    """``value`` is the Python number ``default`` (also its sign: -0.0 is not 0.0)."""
+    return (type(value) in (float, int) and value == default
+            and (value != 0 or math.copysign(1.0, value) == math.copysign(1.0, default)))
+
+
+def _with_conditions(base: np.ndarray, cycle: Cycle, cond: Conditions) -> np.ndarray:
+    """:func:`step_inputs` of ``cond`` from the cycle's packing under the default conditions.
+
+    ``base`` (that packing, its cycle checked) is copied, and only the rows of the conditions
+    that differ from the defaults are packed again, with the checks and in the order of
+    :func:`step_inputs` (the same values, bit for bit, and the same first error).
+    """
+    d = _DEFAULT_CONDITIONS
+    out = base.copy()
+    n = out.shape[1]
+    if cond.grade is not None:
+        out[L.IN_GRADE] = _per_step(cond.grade, n, "grade", cycle)
+    if _is_scalar(cond.ambient_temp_c, d.ambient_temp_c):
+        ambient = out[L.IN_AMBIENT_C]
+    else:
+        ambient = out[L.IN_AMBIENT_C] = _per_step(cond.ambient_temp_c, n, "ambient_temp_c", cycle)
+    if cond.air_density_kg_per_m3 is not None or cond.altitude_m != 0.0 or cond.thermal:
+        if cond.air_density_kg_per_m3 is not None:
+            rho = _per_step(cond.air_density_kg_per_m3, n, "air_density_kg_per_m3", cycle)
+        elif cond.altitude_m != 0.0 or np.any(ambient != 22.0):
+            try:
+                rho = np.broadcast_to(air_density_kg_per_m3(temp_c=ambient, altitude_m=cond.altitude_m), (n,)).copy()
+            except ValueError as exc:
+                raise InputError(Problem(f"air density from altitude and temperature: {exc}",
+                                         column="altitude_m")) from None
+        else:
+            rho = np.full(n, AIR_DENSITY_KG_PER_M3)
+        if np.any(rho <= 0):
+            raise InputError(Problem("air density must be > 0", column="air_density_kg_per_m3"))
+        out[L.IN_AIR_DENSITY] = rho
+    if not _is_scalar(cond.headwind_mps, d.headwind_mps):
+        out[L.IN_HEADWIND_MPS] = _per_step(cond.headwind_mps, n, "headwind_mps", cycle)
+    if not _is_scalar(cond.aux_kw, d.aux_kw):
+        out[L.IN_AUX_EXTRA_KW] = _per_step(cond.aux_kw, n, "aux_kw", cycle)
+    return out
+
+
 def packed_cycle(cycle: Cycle, cond: Conditions) -> np.ndarray:
     """:func:`step_inputs` of the run, packed once per cycle and set of scalar conditions.
 
-    The array is shared between runs: the caller must not write into it.  Conditions given as
-    per-step arrays are packed anew on every call.  A hit is checked against the bytes of the
+    The array is shared between runs: the caller must not write into it.  The cycle itself is
+    checked and packed once (under the default conditions); a run then packs only the rows of
+    the conditions that differ from the defaults, so conditions given as per-step arrays (not
+    cached) cost a copy and their own checks.  Every call is checked against the bytes of the
     cycle's time, speed and grade arrays, so a cycle whose arrays were changed in place is
     packed again.
 
@@ -373,19 +448,24 @@ def packed_cycle(cycle: Cycle, cond: Conditions) -> np.ndarray:
     try:
         hash(key)
     except TypeError:
-        return step_inputs(cycle, cond)
+        key = None
     values = _CYCLE_CACHE.slot(cycle)
     if values is None:
         return step_inputs(cycle, cond)
-    got = values.get(key)
-    content = None
-    if got is not None:
-        inp, content = got
-        if (cycle.time_s.tobytes() == content[0] and cycle.speed_mps.tobytes() == content[1]
-                and cycle.grade.tobytes() == content[2]):
-            return inp
-        values.clear()  # changed in place: every entry of this cycle is stale
-    inp = step_inputs(cycle, cond)
     content = (cycle.time_s.tobytes(), cycle.speed_mps.tobytes(), cycle.grade.tobytes())
-    _remember(values, key, (inp, content))
+    if values and values.get("content") != content:
+        values.clear()  # changed in place: every entry of this cycle is stale
+    runs = values.get("runs")
+    if runs is not None and key is not None:
+        got = runs.get(key)
+        if got is not None:
+            return got
+    base = values.get("base")
+    if base is None:
+        base = step_inputs(cycle, _DEFAULT_CONDITIONS)  # checks the cycle: raises before caching
+        values.update(content=content, base=base, runs={})
+        runs = values["runs"]
+    inp = _with_conditions(base, cycle, cond)
+    if key is not None:
+        _remember(runs, key, inp)
     return inp
