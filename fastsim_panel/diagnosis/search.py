@@ -589,6 +589,66 @@ def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_at
     return e_cold > e_hot * 1.005
 
 
+#: refit the simulated grade profile's net climb on the simulated residual (:func:`refit_net_climb`)
+NET_CLIMB_REFIT = True
+#: constant grades added to a fitted profile when its net climb is refitted [-]
+NET_CLIMB_GRID = (-0.012, -0.006, -0.003, 0.0, 0.003, 0.006, 0.012)
+
+
+def refit_net_climb(fit: EffectFit, ctx: FitContext, current: dict, current_pred: np.ndarray) -> EffectFit:
+    """The grade profile with its net climb refitted on the residual its simulation leaves.
+
+    A profile's mean grade is power ~ m g v at every speed: rolling resistance, and part of an
+    added mass (m g Crr v), have the same signature.  The profile fit chooses that mean jointly
+    with nuisance terms that are not simulated (an offset, a cabin warm-up), so the simulated
+    profile can carry a net climb or descent that fits only together with them, and a second
+    effect with the m g v signature is then "found" where it merely hands the mean back.  Here a
+    constant grade is added to the profile's shape and fitted like a scalar effect on the smoothed
+    residual of the simulation (the other effects in ``current``): the profile's mean is then the
+    one the simulated model needs, and a further candidate has held-out evidence only for what a
+    net climb cannot give (the acceleration power of a mass, a load at standstill).  The profile's
+    evidence (its shape, held out) is unchanged.
+
+    Parameters
+    ----------
+    fit : EffectFit
+        The fitted profile (:class:`fastsim_panel.diagnosis.effects.RoadGrade`; its ``grade``
+        condition per second [-]).
+    ctx : FitContext
+        The recording.
+    current : dict
+        Run conditions of the other effects (the profile is fitted on top of them).
+    current_pred : ndarray
+        The channel simulated with ``current`` [kW].
+
+    Returns
+    -------
+    EffectFit
+        The profile shifted by the fitted constant grade, re-simulated; ``fit`` itself when the
+        shift is zero or does not lower the smoothed squared error.
+    """
+    from fastsim_panel.diagnosis.effects import fit_scalar
+
+    grade_s = np.asarray(fit.conditions["grade"], float)
+    sf = fit_scalar(ctx, "road_grade net climb", list(NET_CLIMB_GRID),
+                    lambda p: {"grade": grade_s + float(p)}, current, null=0.0)
+    meas = ctx.lowpass(ctx.measured_kw)
+    sse_old = float(np.sum((meas - ctx.lowpass(fit.predicted_kw))[ctx.valid] ** 2))
+    sse_new = float(np.sum((meas - ctx.lowpass(sf.predicted_kw))[ctx.valid] ** 2))
+    if sf.best == 0.0 or sse_new >= sse_old:
+        return fit
+    shifted = grade_s + float(sf.best)
+    dist = np.concatenate([[0.0], np.cumsum(0.5 * (ctx.speed_mps[1:] + ctx.speed_mps[:-1]))])
+    elev = np.concatenate([[0.0], np.cumsum(shifted[1:] * np.diff(dist))])
+    params = dict(fit.parameters, grade=[round(float(x), 5) for x in shifted],
+                  elevation_range_m=round(float(elev.max() - elev.min()), 1),
+                  net_elevation_change_m=round(float(elev[-1]), 1))
+    detail = dict(fit.detail, delta_kw=sf.predicted_kw - current_pred, elevation_m=elev)
+    return EffectFit(fit.effect, params, dict(fit.conditions, grade=shifted), sf.predicted_kw, fit.cv_sse,
+                     fit.fold_sse, detail, heldout_sq=fit.heldout_sq, fold_params=fit.fold_params,
+                     at_edge=fit.at_edge)
+
+
 def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = None,
              simulate_fn: Callable | None = None, conditions: dict | None = None,
              effects: list[str] | None = None, max_lag_s: int = 10, n_folds: int = 5,
@@ -815,6 +875,12 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
             out = merge_conditions(out, f.conditions)
         return out
 
+    def fit_effect(eff, cur: dict, pred_cur: np.ndarray) -> EffectFit:
+        fit = eff.fit(ctx, cur, pred_cur)
+        if fit.effect == "road_grade" and NET_CLIMB_REFIT:
+            fit = refit_net_climb(fit, ctx, cur, pred_cur)
+        return fit
+
     def fit_jointly(eff, fits: list[EffectFit]) -> tuple[EffectFit, list[EffectFit], np.ndarray]:
         """Fit ``eff`` on top of ``fits``, refit each earlier effect given the others, refit ``eff``.
 
@@ -823,16 +889,16 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
         """
         cur = combined(fits)
         pred_cur = run(cur) if fits else baseline_kw
-        new = eff.fit(ctx, cur, pred_cur)
+        new = fit_effect(eff, cur, pred_cur)
         if not fits:
             return new, [], meas_v - pred_cur
         refit = list(fits)
         for i, old in enumerate(refit):
             others = combined([f for j, f in enumerate(refit) if j != i] + [new])
-            refit[i] = by_name[old.effect].fit(ctx, others, run(others))
+            refit[i] = fit_effect(by_name[old.effect], others, run(others))
         cur = combined(refit)
         pred_cur = run(cur)
-        new = eff.fit(ctx, cur, pred_cur)
+        new = fit_effect(eff, cur, pred_cur)
         return new, refit, meas_v - pred_cur
 
     def evaluate(fits: list[EffectFit], pred, step_no: int, rows: list | None):
