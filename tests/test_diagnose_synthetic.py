@@ -53,7 +53,7 @@ def test_findings_reduce_error(rows):
 
 
 def test_exactly_right_regression_floor(rows):
-    # README / tests/data/diagnose/RESULTS.md: 21 of the 30 cases exactly right with this
+    # tests/data/diagnose/RESULTS.md: 24 of the 30 cases exactly right with this
     # diagnosis (the synthetic generator is independent of the engine); a regression floor
     assert len(rows) == 30
-    assert E.exactly_right(rows) >= 21
+    assert E.exactly_right(rows) >= 24

@@ -20,7 +20,8 @@ The search, step by step (the layout of its JSON report is :meth:`DiagnosisRepor
    "strong" (``min_evidence``), listed as possible when only "positive"
    (``possible_evidence``); of the found ones the best on the evidence all share
    (the smoothed residual) is kept; every earlier finding is refitted jointly with
-   it; repeat while a significant mismatch remains;
+   it (a grade profile's net climb refitted on the simulated residual each time,
+   :func:`refit_net_climb`); repeat while a significant mismatch remains;
 5. ``unexplained`` when a significant mismatch remains that no effect explains.
 
 The context restricts the candidates: a dynamometer test (Argonne D3, or ``context="dyno"``)
