@@ -35,7 +35,9 @@ FLOOR_BY_EFFECT = {"hvac_load": 12, "road_grade": 3, "added_mass": 0}
 # on for A13's last two minutes, B02's warm-up pulse): a finding's held-out evidence must stay
 # positive without the block that supports it most (diagnosis.search.one_block_evidence)
 CEIL_FALSE = 0
-FLOOR_CLEAN = 8                 # of 15 trips
+# of 15 trips; 9 since a grade profile's net climb is refitted on the simulated residual
+# (diagnosis.search.refit_net_climb: TripA06's energy error after the findings -3.0 -> -0.5 %)
+FLOOR_CLEAN = 9
 # 94 % since the HVAC load may decay after a cold start and is tested at standstill (TripA03,
 # TripA06 found; the winter loads no longer over-fitted); 82 % before, when fits on the bound of
 # their search range stopped being evidence (docs/diagnosis_corpus_baseline.md, cause 1)
