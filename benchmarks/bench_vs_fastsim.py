@@ -417,6 +417,7 @@ def main(argv=None) -> int:
     }
     if args.with_diagnosis:
         results["diagnosis"] = run_diagnosis_benchmarks(args.repeats, f2_python)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     json_path = args.out.with_suffix(".json")
     json_path.write_text(json.dumps(results, indent=1, default=str))
     args.out.write_text(render_markdown(results))
