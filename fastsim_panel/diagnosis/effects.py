@@ -1534,7 +1534,8 @@ class RoadGrade(Effect):
                 break
             g, grade_s, pred = g_new, g_new[seg], pred_new
         elev = np.concatenate([[0.0], np.cumsum(grade_s[1:] * np.diff(dist))])
-        params = {"grade": [round(float(x), 5) for x in grade_s],
+        g_round = [round(float(x), 5) for x in g]  # grade_s is g[seg]: each segment's grade rounded once
+        params = {"grade": [g_round[j] for j in seg.tolist()],
                   "elevation_range_m": round(float(elev.max() - elev.min()), 1),
                   "net_elevation_change_m": round(float(elev[-1]), 1),
                   "segment_m": self.segment_m}

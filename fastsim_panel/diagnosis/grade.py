@@ -302,6 +302,130 @@ def _fit_many(r_kw, a_unit_kw, s_up, s_dn, seg, n_seg, masks, smooth, max_grade,
     return g, sens, nuis
 
 
+def _fit_folds(design: "ProfileDesign", r_kw: np.ndarray, train: np.ndarray, cols: np.ndarray | None,
+               zero_mean: bool = True) -> tuple:
+    """:func:`_fit_many` of every (warm-up column, training mask) pair, from per-segment sums.
+
+    The rows are column-major, mask-minor (``cols[i]`` with each row of ``train``), as
+    :func:`choose_warmup` batches them; ``cols`` ``(n_col, n, 1)`` or ``None`` (no column
+    besides the offset and, with ``zero_mean``, the constant grade).  Every row's normal
+    equations are sums over its training seconds of products of the same per-second columns:
+    the sensitivity of each segment is one of three (the mean, the up- or the downhill one),
+    the warm-up column one of ``n_col``.  So the per-segment sums of all those products are
+    taken once per training mask (one :func:`numpy.add.reduceat` over the seconds zeroed
+    outside the mask: the same additions as :func:`_solve_many` makes), and each of the up to
+    three solves of a row picks its segments' sums instead of summing its seconds again.  Needs
+    consecutive segments (``design._starts``); returns as :func:`_fit_many`.
+    """
+    starts = design._starts
+    n_seg, seg = design.n_seg, design.seg
+    a = np.asarray(design.a_unit_kw, float)
+    s_up, s_dn = np.asarray(design.s_up, float), np.asarray(design.s_dn, float)
+    r = np.asarray(r_kw, float)
+    n = len(r)
+    m = np.asarray(train, bool)
+    n_fold = len(m)
+    has_e = cols is not None and np.size(cols) > 0
+    e = np.asarray(cols, float)[..., 0] if has_e else np.zeros((1, n))  # (n_col, n)
+    n_tau = len(e)
+    s3 = np.stack([0.5 * (s_up + s_dn), s_up, s_dn])  # the three sensitivities, (3, n)
+    c3 = a * s3  # the grade column with each, (3, n)
+    # per-second products: [c c, c, c r] (3 each), [c e] (3 x n_col, x-major), [e, e e, e r]
+    # (n_col each), [1, r]
+    q_cc, q_c, q_cr, q_ce = 0, 3, 6, 9
+    q_e = q_ce + 3 * n_tau
+    q_ee, q_er = q_e + n_tau, q_e + 2 * n_tau
+    q_1 = q_e + 3 * n_tau
+    prod = np.empty((q_1 + 2, n))
+    prod[q_cc:q_cc + 3] = c3 * c3
+    prod[q_c:q_c + 3] = c3
+    prod[q_cr:q_cr + 3] = c3 * r
+    prod[q_ce:q_e] = (c3[:, None, :] * e[None, :, :]).reshape(3 * n_tau, n)
+    prod[q_e:q_ee] = e
+    prod[q_ee:q_er] = e * e
+    prod[q_er:q_1] = e * r
+    prod[q_1] = 1.0
+    prod[q_1 + 1] = r
+    # (n_mask, Q, n_seg): each training mask's segment sums of every product
+    ssum = np.add.reduceat(prod[None] * m[:, None, :], starts, axis=2)
+    n_b = n_tau * n_fold
+    fold_of = np.tile(np.arange(n_fold), n_tau)
+    tau_of = np.repeat(np.arange(n_tau), n_fold)
+    tot = ssum.sum(axis=2)  # (n_mask, Q): over all segments
+    ar_b = np.arange(n_b)
+    tot_cnt = tot[fold_of, q_1]
+    tot_r = tot[fold_of, q_1 + 1]
+    tot_e, tot_ee, tot_er = (tot[fold_of, q + tau_of] for q in (q_e, q_ee, q_er))
+    n_m = m.sum(axis=1)[fold_of].astype(float)
+    w = np.diff(np.append(starts, n)).astype(float)
+    w /= w.sum()
+    wout = np.outer(w, w)
+    # the nuisance columns among [offset, constant grade, warm-up] (the order of _solve_many)
+    active = [0] + ([1] if zero_mean else []) + ([2] if has_e else [])
+    k = len(active)
+    p = n_seg + k
+    dtd = np.full(n_seg, 2.0)
+    dtd[[0, -1]] = 1.0 if n_seg > 1 else 0.0
+    smooth, max_grade = design.smooth, design.max_grade
+    jseg = np.arange(n_seg)[None, None, :]
+    q_x = np.array([q_cc, q_c, q_cr, q_ce])[None, :, None]
+    q_step = np.array([1, 1, 1, n_tau])[None, :, None]
+    act = np.array(active)
+
+    def solve_rows(idx, x):
+        """Grades and nuisance coefficients of rows ``idx``, segment sensitivities ``x`` (0 mean, 1 up, 2 down)."""
+        qi = q_x + x[:, None, :] * q_step
+        qi[:, 3] += tau_of[idx][:, None]
+        picked = ssum[fold_of[idx][:, None, None], qi, jseg]  # (B', 4, n_seg): c c, c, c r, c e per segment
+        cc, c1, cr, ce = picked[:, 0], picked[:, 1], picked[:, 2], picked[:, 3]
+        nb = len(idx)
+        s_c, s_cc, s_ce, s_cr = c1.sum(axis=1), cc.sum(axis=1), ce.sum(axis=1), cr.sum(axis=1)
+        cross = np.stack([c1, cc, ce], axis=1)[:, act]  # (B', k, n_seg): segments x nuisance
+        nnb = np.empty((nb, 3, 3))
+        nnb[:, 0, 0], nnb[:, 0, 1], nnb[:, 0, 2] = tot_cnt[idx], s_c, tot_e[idx]
+        nnb[:, 1, 1], nnb[:, 1, 2], nnb[:, 2, 2] = s_cc, s_ce, tot_ee[idx]
+        nnb[:, 1, 0], nnb[:, 2, 0], nnb[:, 2, 1] = s_c, tot_e[idx], s_ce
+        nr = np.stack([tot_r[idx], s_cr, tot_er[idx]], axis=1)
+        am = np.empty((nb, p, p))
+        b = np.empty((nb, p))
+        am[:, :n_seg, n_seg:] = cross.transpose(0, 2, 1)
+        am[:, n_seg:, :n_seg] = cross
+        am[:, n_seg:, n_seg:] = nnb[:, act][:, :, act]
+        b[:, :n_seg] = cr
+        b[:, n_seg:] = nr[:, act]
+        nmi = n_m[idx]
+        scale = np.where(nmi > 0, s_cc / np.maximum(nmi, 1), 1.0)
+        lam = smooth * scale * np.maximum(nmi / n_seg, 1.0) * 0.05
+        if zero_mean:
+            am[:, :n_seg, :n_seg] = (1e3 * scale * nmi)[:, None, None] * wout
+        else:
+            am[:, :n_seg, :n_seg] = 0.0
+        flat = am.reshape(nb, -1)
+        flat[:, 0:n_seg * (p + 1):p + 1] += cc + (lam[:, None] * dtd + 1e-6 * scale[:, None])
+        if n_seg > 1:
+            flat[:, 1:(n_seg - 1) * (p + 1):p + 1] -= lam[:, None]
+            flat[:, p:(n_seg - 1) * (p + 1) + p:p + 1] -= lam[:, None]
+        dn = flat[:, n_seg * (p + 1)::p + 1]
+        dn += 1e-9 * np.maximum(dn, 1.0)
+        sol = np.linalg.solve(am, b[..., None])[..., 0]
+        beta = np.zeros((nb, 3))
+        beta[:, act] = sol[:, n_seg:]
+        return np.clip(sol[:, :n_seg], -max_grade, max_grade), beta
+
+    g, _ = solve_rows(ar_b, np.zeros((n_b, n_seg), int))
+    up = g >= 0
+    x = np.where(up, 1, 2)
+    g, beta = solve_rows(ar_b, x)
+    redo = np.flatnonzero(np.any((g >= 0) != up, axis=1))
+    if len(redo):
+        x[redo] = np.where(g[redo] >= 0, 1, 2)
+        g[redo], beta[redo] = solve_rows(redo, x[redo])
+    sens = np.where(x[:, seg] == 1, s_up, s_dn)  # (B, n)
+    nuis = beta[:, :1] + (beta[:, 1:2] * (a * sens) if zero_mean else 0.0)
+    if has_e:
+        nuis = nuis + beta[:, 2:3] * e[tau_of]
+    return g, sens, nuis
+
 @dataclass
 class ProfileDesign:
     """The linear grade model of one recording (see the module notes).
@@ -355,6 +479,11 @@ class ProfileDesign:
         tuple
             ``(segment grades [-], sensitivity [-], nuisance [kW])``.
         """
+        extra = None if self.extra_kw is None else np.asarray(self.extra_kw, float)
+        if self._starts is not None and (extra is None or extra.ndim == 2 and extra.shape[1] <= 1):
+            g, sens, nuis = _fit_folds(self, r_kw, np.asarray(mask, bool)[None],
+                                       None if extra is None or extra.size == 0 else extra.T[:, :, None], zero_mean)
+            return g[0], sens[0], nuis[0]
         return fit_profile(r_kw, self.a_unit_kw, self.s_up, self.s_dn, self.seg, self.n_seg, mask,
                            self.smooth, self.max_grade, zero_mean, self.extra_kw, self._starts)
 
@@ -456,10 +585,13 @@ def choose_warmup(design: ProfileDesign, r_kw: np.ndarray, time_s: np.ndarray, v
     # every (tau, fold) fit in one batch: rows tau-major, fold-minor
     train = np.array([valid & (folds != k) for k in range(n_folds)])
     cols = np.array([warmup_column(time_s, tau) for tau in taus])  # (n_tau, n, 1)
-    masks = np.tile(train, (len(taus), 1))
-    extra = np.repeat(cols, n_folds, axis=0)
-    g, sens, nuis = _fit_many(r_kw, design.a_unit_kw, design.s_up, design.s_dn, design.seg, design.n_seg, masks,
-                              design.smooth, design.max_grade, True, extra, design._starts)
+    if design._starts is not None:
+        g, sens, nuis = _fit_folds(design, r_kw, train, cols)
+    else:
+        masks = np.tile(train, (len(taus), 1))
+        extra = np.repeat(cols, n_folds, axis=0)
+        g, sens, nuis = _fit_many(r_kw, design.a_unit_kw, design.s_up, design.s_dn, design.seg, design.n_seg, masks,
+                                  design.smooth, design.max_grade, True, extra, design._starts)
     e = lowpass(r_kw - design.a_unit_kw * sens * g[:, design.seg] - nuis)
     for i, tau in enumerate(taus):
         sse = 0.0
