@@ -1013,21 +1013,35 @@ class HvacLoad(_Scalar):
         def fold_sums(x):  # sum of x per fold over the fitting rows
             return np.bincount(fit_fold, weights=x, minlength=n_folds)[:n_folds]
 
-        def scored_warmup(shape):
-            """:func:`scored` of a shape ``[1, exp(-t / tau)]``: only the decay column is new."""
+        def scored_warmup(shape, full=True):
+            """:func:`scored` of a shape ``[1, exp(-t / tau)]``: only the decay column is new.
+
+            Without ``full``, fitted on the stops, the score only (the held-out stops' error:
+            the smoothed columns and the held-out errors of all seconds are not needed for it).
+            """
             e1 = shape[:, 1] * unit
-            e1_lp = ctx.lowpass(e1)
+            e1_lp = ctx.lowpass(e1) if full or not use_stop else None
             a1_fit = (e1 if use_stop else e1_lp)[fit_rows]
             prods = np.stack([a0_fit * a1_fit, a1_fit * a1_fit, a1_fit * b_fit])
             g01, g11, h1 = prods.sum(axis=1)
             g01_f, g11_f, h1_f = prods @ one_hot.T  # (3, n_folds): each fold's own sums
+            # each fold's 2 x 2 normal equations solved at once (_nnls_normal's interior solution,
+            # the same operations); a fold whose solution leaves the bounds goes through it
+            g00_k, a_k, g11_k = g00 - g00_fold, g01 - g01_f, g11 - g11_f
+            h0_k, h1_k = h0 - h0_fold, h1 - h1_f
+            det = g00_k * g11_k - a_k * a_k
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x0 = (g11_k * h0_k - a_k * h1_k) / det
+                x1 = (g00_k * h1_k - a_k * h0_k) / det
+            inside = n_train_ok & (det > 0) & (x0 >= 0) & (x1 >= 0)
             coef = np.zeros((n_folds, 2))
-            for k in range(n_folds):
-                if n_train_ok[k]:
-                    a = g01 - g01_f[k]
-                    coef[k] = _nnls_normal(np.array([[g00 - g00_fold[k], a], [a, g11 - g11_f[k]]]),
-                                           np.array([h0 - h0_fold[k], h1 - h1_f[k]]))
+            coef[inside, 0], coef[inside, 1] = x0[inside], x1[inside]
+            for k in np.flatnonzero(n_train_ok & ~inside):
+                coef[k] = _nnls_normal(np.array([[g00_k[k], a_k[k]], [a_k[k], g11_k[k]]]), np.array([h0_k[k], h1_k[k]]))
             c0, c1 = coef[:, 0], coef[:, 1]
+            if not full and use_stop:
+                d = r_stop - (unit_stop * c0[f_stop] + e1[i_stop] * c1[f_stop])
+                return float(d @ d), None, None, None, None, None
             e = r_lp_valid - (unit_lp_valid * c0[f_valid] + e1_lp[i_valid] * c1[f_valid])
             heldout_sq = np.zeros(len(r))
             heldout_sq[i_valid] = e * e
@@ -1046,7 +1060,7 @@ class HvacLoad(_Scalar):
                         if len(b_fit) >= 2 else np.zeros(2))
             return score, coef_all, fold_sse, heldout_sq, fold_params, fold_delta
 
-        def scored(shape):
+        def scored(shape, full=True):
             """Held-out errors of a shape: the smoothed residual, and the standstill seconds.
 
             Each fold's amplitudes are the non-negative least squares of the fold's training
@@ -1054,7 +1068,7 @@ class HvacLoad(_Scalar):
             fold's sums are the fitting rows' sums less the fold's own).
             """
             if shape.shape[1] == 2:
-                return scored_warmup(shape)
+                return scored_warmup(shape, full)
             cols = shape * unit[:, None]
             cols_lp = ctx.lowpass(cols.T).T  # one moving mean of every column
             a_fit = (cols if use_stop else cols_lp)[fit_rows]
@@ -1096,14 +1110,14 @@ class HvacLoad(_Scalar):
             const_score = -(_loglik_gain(ctx, cur_sse, const.cv_sse) + const.detail["standstill_loglik_gain"])
         t_stop = np.sort(t[stop])
 
-        def at_tau(tau):
+        def at_tau(tau, full=False):
             n_before = int(np.searchsorted(t_stop, tau))  # stopped seconds with t < tau
             if use_stop and min(n_before, len(t_stop) - n_before) < MIN_STANDSTILL_S // 4:
                 return None  # the stops cannot tell a decay of this time constant from a constant
             shape = np.empty((len(t), 2))
             shape[:, 0] = 1.0
             np.exp(-t / tau, out=shape[:, 1])
-            score, *rest = scored(shape)
+            score, *rest = scored(shape, full)
             return (score, tau, shape, *rest)
 
         best = None
@@ -1114,6 +1128,8 @@ class HvacLoad(_Scalar):
         if best is None or best[0] >= const_score:
             return const
         best = self._refine_tau(at_tau, best)
+        if best[3] is None:  # scored only: the rest of the chosen tau's fit (the same numbers)
+            best = at_tau(best[1], full=True)
         _, tau, shape, coef, fold_sse, heldout_sq, fold_params, fold_delta = best
         cv = float(fold_sse.sum())
         load = shape @ coef

@@ -293,10 +293,31 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
         e = r[sc] - o * dvec[i][sc] - (c * qvec[i][sc] if qvec[i] is not None else 0.0)
         return float(np.sum(e ** 2)), o
 
+    def sse_grid(i: int, mask: np.ndarray) -> np.ndarray:
+        """``sse_at(i, s, mask)[0]`` at every grid scale ``s`` at once [kW^2 s] (the same fits)."""
+        r = lp[i][None, :] - stacks[i]  # at a grid scale the interpolation is that scale's trace
+        rm, dm = r[:, mask], dvec[i][mask]
+        q = qvec[i]
+        dd = float(np.dot(dm, dm))
+        h_d = rm @ dm
+        o_only = h_d / dd if dd > 0 else np.zeros(len(grid))
+        if q is None:
+            return np.sum((rm - o_only[:, None] * dm) ** 2, axis=1)
+        if int(np.sum(mask)) < 2:
+            return np.sum(rm ** 2, axis=1)
+        qm = q[mask]
+        gram = np.array([[dd, float(np.dot(dm, qm))], [float(np.dot(dm, qm)), float(np.dot(qm, qm))]])
+        if not np.linalg.cond(gram) < 1e8:  # nearly collinear columns: lstsq's minimum-norm answer
+            return np.array([sse_at(i, float(s), mask)[0] for s in grid])
+        coef = np.linalg.solve(gram, np.stack([h_d, rm @ qm]))  # (2, n_grid): offset, road load
+        neg = coef[1] < 0  # the road-load coefficient on its bound: the offset alone
+        o = np.where(neg, o_only, coef[0])
+        c = np.where(neg, 0.0, coef[1])
+        return np.sum((rm - o[:, None] * dm - c[:, None] * qm) ** 2, axis=1)
+
     def best_scale(masks) -> float:
-        obj = np.array([sum(0.5 * n_eff[i] * np.log(max(sse_at(i, float(s), masks[i])[0], 1e-12))
-                            for i in range(len(trips))) for s in grid])
-        return _parabola_argmin(grid, obj)
+        obj = sum(0.5 * n_eff[i] * np.log(np.maximum(sse_grid(i, masks[i]), 1e-12)) for i in range(len(trips)))
+        return _parabola_argmin(grid, np.asarray(obj, float))
 
     full = [tr.valid for tr in trips]
     s_hat = best_scale(full)
