@@ -479,11 +479,6 @@ class ProfileDesign:
         tuple
             ``(segment grades [-], sensitivity [-], nuisance [kW])``.
         """
-        extra = None if self.extra_kw is None else np.asarray(self.extra_kw, float)
-        if self._starts is not None and (extra is None or extra.ndim == 2 and extra.shape[1] <= 1):
-            g, sens, nuis = _fit_folds(self, r_kw, np.asarray(mask, bool)[None],
-                                       None if extra is None or extra.size == 0 else extra.T[:, :, None], zero_mean)
-            return g[0], sens[0], nuis[0]
         return fit_profile(r_kw, self.a_unit_kw, self.s_up, self.s_dn, self.seg, self.n_seg, mask,
                            self.smooth, self.max_grade, zero_mean, self.extra_kw, self._starts)
 
