@@ -588,11 +588,11 @@ def choose_warmup(design: ProfileDesign, r_kw: np.ndarray, time_s: np.ndarray, v
         g, sens, nuis = _fit_many(r_kw, design.a_unit_kw, design.s_up, design.s_dn, design.seg, design.n_seg, masks,
                                   design.smooth, design.max_grade, True, extra, design._starts)
     e = lowpass(r_kw - design.a_unit_kw * sens * g[:, design.seg] - nuis)
+    tests = [np.flatnonzero(valid & (folds == k)) for k in range(n_folds)]  # each fold's held-out seconds
     for i, tau in enumerate(taus):
         sse = 0.0
         for k in range(n_folds):
-            test = valid & (folds == k)
-            sse += float(np.sum(e[i * n_folds + k][test] ** 2))
+            sse += float(np.sum(e[i * n_folds + k][tests[k]] ** 2))
         if sse < best[0]:
             fits = [(g[j], sens[j], nuis[j]) for j in range(i * n_folds, (i + 1) * n_folds)]
             best = (sse, tau, dataclasses.replace(design, extra_kw=cols[i]), fits)
