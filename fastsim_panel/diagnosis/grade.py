@@ -426,6 +426,93 @@ def _fit_folds(design: "ProfileDesign", r_kw: np.ndarray, train: np.ndarray, col
         nuis = nuis + beta[:, 2:3] * e[tau_of]
     return g, sens, nuis
 
+
+def _fit_one(design: "ProfileDesign", r_kw: np.ndarray, mask: np.ndarray, zero_mean: bool) -> tuple:
+    """:func:`fit_profile` of one mask with ``design`` (at most one extra column), from segment sums.
+
+    The one-problem case of :func:`_fit_folds` with plain 2-D arrays: the per-segment sums of
+    the products of the grade column under each of the three sensitivities (the mean, the up-
+    and the downhill one), the extra column and the residual are taken once (one
+    :func:`numpy.add.reduceat`, the additions of :func:`_solve_many`), and each of the up to
+    three solves picks its segments' sums.  Needs consecutive segments (``design._starts``).
+    """
+    starts, n_seg, seg = design._starts, design.n_seg, design.seg
+    a = np.asarray(design.a_unit_kw, float)
+    s_up, s_dn = np.asarray(design.s_up, float), np.asarray(design.s_dn, float)
+    r = np.asarray(r_kw, float)
+    m = np.asarray(mask, bool)
+    n = len(r)
+    extra = design.extra_kw
+    has_e = extra is not None and np.size(extra) > 0
+    e = np.asarray(extra, float)[:, 0] if has_e else np.zeros(n)
+    c3 = a * np.stack([0.5 * (s_up + s_dn), s_up, s_dn])  # the grade column under each sensitivity
+    # rows: c c (3), c (3), c r (3), c e (3), e, e e, e r, 1, r
+    prod = np.empty((17, n))
+    prod[0:3] = c3 * c3
+    prod[3:6] = c3
+    prod[6:9] = c3 * r
+    prod[9:12] = c3 * e
+    prod[12] = e
+    prod[13] = e * e
+    prod[14] = e * r
+    prod[15] = 1.0
+    prod[16] = r
+    ssum = np.add.reduceat(prod * m, starts, axis=1)  # (17, n_seg)
+    tot = ssum.sum(axis=1)
+    n_m = float(m.sum())
+    active = [0] + ([1] if zero_mean else []) + ([2] if has_e else [])
+    act = np.array(active)
+    p = n_seg + len(active)
+    dtd = np.full(n_seg, 2.0)
+    dtd[[0, -1]] = 1.0 if n_seg > 1 else 0.0
+    if zero_mean:
+        w = np.diff(np.append(starts, n)).astype(float)
+        w /= w.sum()
+        wout = np.outer(w, w)
+    jseg = np.arange(n_seg)
+    diag = np.arange(n_seg)
+
+    def solve(x):
+        cc, c1, cr, ce = ssum[x, jseg], ssum[3 + x, jseg], ssum[6 + x, jseg], ssum[9 + x, jseg]
+        s_c, s_cc, s_ce = c1.sum(), cc.sum(), ce.sum()
+        nnb = np.array([[tot[15], s_c, tot[12]], [s_c, s_cc, s_ce], [tot[12], s_ce, tot[13]]])
+        nr = np.array([tot[16], cr.sum(), tot[14]])
+        cross = np.stack([c1, cc, ce])[act]  # (k, n_seg)
+        scale = s_cc / max(n_m, 1) if n_m > 0 else 1.0
+        lam = design.smooth * scale * max(n_m / n_seg, 1.0) * 0.05
+        am = np.empty((p, p))
+        if zero_mean:
+            am[:n_seg, :n_seg] = (1e3 * scale * n_m) * wout
+        else:
+            am[:n_seg, :n_seg] = 0.0
+        am[:n_seg, n_seg:] = cross.T
+        am[n_seg:, :n_seg] = cross
+        am[n_seg:, n_seg:] = nnb[act][:, act]
+        am[diag, diag] += cc + (lam * dtd + 1e-6 * scale)
+        if n_seg > 1:
+            am[diag[:-1], diag[1:]] -= lam
+            am[diag[1:], diag[:-1]] -= lam
+        dn = np.arange(n_seg, p)
+        am[dn, dn] += 1e-9 * np.maximum(am[dn, dn], 1.0)
+        b = np.concatenate([cr, nr[act]])
+        sol = np.linalg.solve(am, b)
+        beta = np.zeros(3)
+        beta[act] = sol[n_seg:]
+        return np.clip(sol[:n_seg], -design.max_grade, design.max_grade), beta
+
+    g, _ = solve(np.zeros(n_seg, int))
+    up = g >= 0
+    x = np.where(up, 1, 2)
+    g, beta = solve(x)
+    if np.any((g >= 0) != up):
+        x = np.where(g >= 0, 1, 2)
+        g, beta = solve(x)
+    sens = np.where(x[seg] == 1, s_up, s_dn)
+    nuis = beta[0] + (beta[1] * (a * sens) if zero_mean else 0.0)
+    if has_e:
+        nuis = nuis + beta[2] * e
+    return g, sens, nuis
+
 @dataclass
 class ProfileDesign:
     """The linear grade model of one recording (see the module notes).
@@ -479,6 +566,9 @@ class ProfileDesign:
         tuple
             ``(segment grades [-], sensitivity [-], nuisance [kW])``.
         """
+        extra = self.extra_kw
+        if self._starts is not None and (extra is None or np.ndim(extra) == 2 and np.shape(extra)[1] <= 1):
+            return _fit_one(self, r_kw, mask, zero_mean)
         return fit_profile(r_kw, self.a_unit_kw, self.s_up, self.s_dn, self.seg, self.n_seg, mask,
                            self.smooth, self.max_grade, zero_mean, self.extra_kw, self._starts)
 
