@@ -48,7 +48,7 @@ def test_fold_fits_match_the_dense_path(seed):
     new = G._fit_folds(design, r, train, cols)
     old = G._fit_many(r, a_unit, s_up, s_dn, seg, n_seg, np.tile(train, (len(cols), 1)), 1.0, 0.15, True,
                       np.repeat(cols, 5, axis=0), design._starts)
-    for x_new, x_old in zip(new, old):
+    for x_new, x_old in zip(new, old, strict=True):
         assert x_new.shape == x_old.shape
         assert _rel(x_new, x_old) < 1e-9
 
@@ -61,7 +61,7 @@ def test_single_fit_matches_fit_profile(zero_mean, with_warmup):
     design = G.ProfileDesign(a_unit, s_up, s_dn, seg, n_seg, 1.0, 0.15, extra)
     new = design.fit(r, valid, zero_mean=zero_mean)
     old = G.fit_profile(r, a_unit, s_up, s_dn, seg, n_seg, valid, 1.0, 0.15, zero_mean, extra, design._starts)
-    for x_new, x_old in zip(new, old):
+    for x_new, x_old in zip(new, old, strict=True):
         assert _rel(x_new, x_old) < 1e-9
     # the fit is a fit: a real profile comes back with both signs
     assert new[0].max() > 0.005 and new[0].min() < -0.005
