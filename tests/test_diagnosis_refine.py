@@ -86,6 +86,9 @@ class _Ctx:
     def lowpass(self, x):
         return np.asarray(x, float)
 
+    def measured_lp(self):
+        return self.lowpass(self.measured_kw)
+
     def run_all(self, conditions):
         self.batches.append(len(conditions))
         return [self.trace(c["p"]) for c in conditions]

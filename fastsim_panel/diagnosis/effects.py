@@ -338,7 +338,7 @@ class ScalarFit:
 
 def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Callable[[float], dict],
                current: dict, select: np.ndarray | None = None, null: float | None = None,
-               traces: Callable[[np.ndarray], list] | None = None) -> ScalarFit:
+               traces: Callable[[np.ndarray], list] | None = None, heldout: bool = True) -> ScalarFit:
     """Fit one scalar parameter by simulated grid + parabola, with fold-wise held-out scores.
 
     ``select`` (optional boolean mask): choose the parameter by the per-second SSE over these
@@ -374,6 +374,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         ``traces(values) -> list of ndarray``: the channel [kW] at these parameter values in
         place of their simulations, the fitted value's too (a channel known to be linear in the
         parameter, :meth:`HvacLoad.fit`).
+    heldout : bool, optional
+        ``False``: only ``best`` and ``predicted_kw`` are wanted (a refit whose held-out evidence
+        is taken elsewhere, :func:`fastsim_panel.diagnosis.search.refit_net_climb`): the grid
+        walk follows the full-data SSE only (fewer runs) and the fold scores are left at zero.
 
     Returns
     -------
@@ -384,6 +388,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         (parameter fitted per fold), ``at_edge``.  Unpacks as ``best, predicted, cv, folds``.
     """
     full = np.asarray(sorted(grid), float)
+    preds = sse_full = None
     if traces is not None:
         grid_arr, raw = full, np.array(traces(full))
     elif null is None or len(full) < 3 or not np.any(full == null):
@@ -391,8 +396,10 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     else:  # from the effect's last fit (a refit lands near it), else from "no effect"
         last = ctx._last_fit.get(name)
         start = int(np.argmin(np.abs(full - last))) if last is not None else int(np.flatnonzero(full == null)[0])
-        grid_arr, raw = _walk_grid(ctx, full, start, to_conditions, current, select)
-    preds = ctx.lowpass(raw)
+        grid_arr, raw, preds, sse_full = _walk_grid(ctx, full, start, to_conditions, current, select,
+                                                    folds=heldout)
+    if preds is None:
+        preds = ctx.lowpass(raw)
     meas = ctx.measured_lp()
     # squared error of every grid trace at every second, smoothed (and raw, to choose on
     # ``select``): each fold's SSE per grid point is one product with its training mask
@@ -404,7 +411,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     fold_sse = np.zeros(ctx.n_folds)
     fold_params = np.zeros(ctx.n_folds)
     heldout_sq = np.zeros(len(meas))
-    for k in range(ctx.n_folds):
+    for k in range(ctx.n_folds if heldout else 0):
         train = ctx.valid & (ctx.folds != k)
         test = ctx.valid & (ctx.folds == k)
         if select is not None and np.any(select & train):
@@ -418,7 +425,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     if select is not None:
         best = _best_of(grid_arr, sq_sel @ (select & ctx.valid))
     else:
-        best = _refine(ctx, grid_arr, preds, to_conditions, current, traces=traces)
+        best = _refine(ctx, grid_arr, preds, to_conditions, current, traces=traces, sse=sse_full)
     if traces is not None:
         predicted = np.asarray(traces(np.array([best]))[0], float)
     else:
@@ -431,7 +438,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
 
 
 def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, current: dict,
-               select: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+               select: np.ndarray | None, folds: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """The grid points :func:`fit_scalar` needs, simulated outwards from ``grid[start]``.
 
     Starting with ``start`` and its neighbours, one more grid point is simulated beyond an end
@@ -454,6 +461,8 @@ def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, cur
         Run conditions of the current model, merged under the effect's.
     select : ndarray of bool, optional
         Seconds that choose the parameter (see :func:`fit_scalar`).
+    folds : bool, optional
+        ``False``: walk as far as the full-data SSE needs only (the folds' fits are not wanted).
 
     Returns
     -------
@@ -461,9 +470,14 @@ def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, cur
         The simulated grid points (a contiguous part of ``grid``), in the parameter's unit.
     raw : ndarray
         The simulated channel at each of them [kW].
+    preds : ndarray
+        ``raw`` smoothed (:meth:`FitContext.lowpass`) [kW].
+    sse : ndarray or None
+        Full-data SSE of each row of ``preds`` over the valid seconds [kW^2 s] (``None`` with
+        ``select``).
     """
     meas = ctx.measured_lp()
-    trains = [ctx.valid & (ctx.folds != k) for k in range(ctx.n_folds)]
+    trains = [ctx.valid & (ctx.folds != k) for k in range(ctx.n_folds)] if folds else []
     rows: dict = {}  # grid index -> (simulated channel, its SSEs: full data, then each fold's training)
 
     def simulate(idx):
@@ -482,7 +496,7 @@ def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, cur
                           else sq @ train)
         sse = np.column_stack(curves)
         for i, j in enumerate(idx):
-            rows[j] = (raw[i], sse[i])
+            rows[j] = (raw[i], sse[i], preds[i])
 
     lo, hi = max(start - 1, 0), min(start + 1, len(grid) - 1)
     simulate(list(range(lo, hi + 1)))
@@ -495,13 +509,16 @@ def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, cur
         if 0 in at and lo > 0:
             new.append(lo - 1)
         if not new:
-            return grid[lo:hi + 1], np.array([rows[j][0] for j in range(lo, hi + 1)])
+            span = range(lo, hi + 1)
+            sse_full = None if select is not None else np.array([rows[j][1][0] for j in span])
+            return (grid[lo:hi + 1], np.array([rows[j][0] for j in span]), np.array([rows[j][2] for j in span]),
+                    sse_full)
         simulate(new)
         lo, hi = min([lo, *new]), max([hi, *new])
 
 
 def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions, current: dict,
-            traces: Callable[[np.ndarray], list] | None = None) -> float:
+            traces: Callable[[np.ndarray], list] | None = None, sse: np.ndarray | None = None) -> float:
     """Minimiser of the full-data SSE inside the best grid bracket, from two more runs.
 
     The midpoint between the best grid point (by the SSE of the smoothed residual over all
@@ -529,14 +546,17 @@ def _refine(ctx: FitContext, grid: np.ndarray, preds: np.ndarray, to_conditions,
     traces : callable, optional
         ``traces(values) -> list of ndarray``: the channel [kW] at the midpoint and at the
         located minimum in place of their simulations (see :func:`fit_scalar`).
+    sse : ndarray, optional
+        The full-data SSE of each row of ``preds`` when already known (:func:`_walk_grid`) [kW^2 s].
 
     Returns
     -------
     float
         The fitted parameter, in its unit.
     """
-    linear, meas, valid = traces, ctx.lowpass(ctx.measured_kw), ctx.valid
-    sse = _sse_on(preds, meas, valid)
+    linear, meas, valid = traces, ctx.measured_lp(), ctx.valid
+    if sse is None:
+        sse = _sse_on(preds, meas, valid)
     g = int(np.argmin(sse))
     if len(grid) < 2:
         return float(grid[g])

@@ -632,8 +632,8 @@ def refit_net_climb(fit: EffectFit, ctx: FitContext, current: dict, current_pred
 
     grade_s = np.asarray(fit.conditions["grade"], float)
     sf = fit_scalar(ctx, "road_grade net climb", list(NET_CLIMB_GRID),
-                    lambda p: {"grade": grade_s + float(p)}, current, null=0.0)
-    meas = ctx.lowpass(ctx.measured_kw)
+                    lambda p: {"grade": grade_s + float(p)}, current, null=0.0, heldout=False)
+    meas = ctx.measured_lp()
     sse_old = float(np.sum((meas - ctx.lowpass(fit.predicted_kw))[ctx.valid] ** 2))
     sse_new = float(np.sum((meas - ctx.lowpass(sf.predicted_kw))[ctx.valid] ** 2))
     if sf.best == 0.0 or sse_new >= sse_old:
