@@ -123,6 +123,24 @@ class FitContext:
     _measured_lp: tuple | None = field(default=None, init=False, repr=False, compare=False)
     #: the last value :func:`fit_scalar` fitted per effect name (where its next grid walk starts)
     _last_fit: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    _fold_masks: tuple | None = field(default=None, init=False, repr=False, compare=False)
+
+    def fold_masks(self) -> tuple[list, list]:
+        """Each fold's training and test masks over the valid seconds, computed once.
+
+        Returns
+        -------
+        trains : list of ndarray of bool
+            ``valid & (folds != k)`` for each fold ``k`` (not to be written into).
+        tests : list of ndarray of int
+            Indices of ``valid & (folds == k)`` for each fold ``k`` (not to be written into).
+        """
+        got = self._fold_masks
+        if got is None or got[0] is not self.valid or got[1] is not self.folds or got[2] != self.n_folds:
+            trains = [self.valid & (self.folds != k) for k in range(self.n_folds)]
+            tests = [np.flatnonzero(self.valid & (self.folds == k)) for k in range(self.n_folds)]
+            got = self._fold_masks = (self.valid, self.folds, self.n_folds, trains, tests)
+        return got[3], got[4]
 
     def measured_lp(self) -> np.ndarray:
         """:meth:`lowpass` of ``measured_kw`` [kW], computed once (not to be written into).
@@ -411,16 +429,15 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
     fold_sse = np.zeros(ctx.n_folds)
     fold_params = np.zeros(ctx.n_folds)
     heldout_sq = np.zeros(len(meas))
-    for k in range(ctx.n_folds if heldout else 0):
-        train = ctx.valid & (ctx.folds != k)
-        test = ctx.valid & (ctx.folds == k)
+    trains, tests = ctx.fold_masks() if heldout else ([], [])
+    for k, (train, test) in enumerate(zip(trains, tests, strict=True)):
         if select is not None and np.any(select & train):
             p_k = _best_of(grid_arr, sq_sel @ (select & train))
         else:
             p_k = _best_of(grid_arr, sq @ train)
-        pred_k = _interp_pred(grid_arr, preds, p_k)
-        heldout_sq[test] = (meas[test] - pred_k[test]) ** 2
-        fold_sse[k] = np.sum(heldout_sq[test])
+        sq_k = (meas[test] - _interp_pred(grid_arr, preds[:, test], p_k)) ** 2  # the test seconds only
+        heldout_sq[test] = sq_k
+        fold_sse[k] = np.sum(sq_k)
         fold_params[k] = p_k
     if select is not None:
         best = _best_of(grid_arr, sq_sel @ (select & ctx.valid))
@@ -477,7 +494,7 @@ def _walk_grid(ctx: FitContext, grid: np.ndarray, start: int, to_conditions, cur
         ``select``).
     """
     meas = ctx.measured_lp()
-    trains = [ctx.valid & (ctx.folds != k) for k in range(ctx.n_folds)] if folds else []
+    trains = ctx.fold_masks()[0] if folds else []
     rows: dict = {}  # grid index -> (simulated channel, its SSEs: full data, then each fold's training)
 
     def simulate(idx):
