@@ -1,0 +1,61 @@
+"""fit_scalar without held-out scores (the net-climb refit's path) and the cached fold masks."""
+
+import numpy as np
+import pytest
+
+from fastsim_panel.diagnosis import effects as E
+
+
+def _ctx(p_true, seed):
+    """A FitContext whose "engine" is a trace smooth in the parameter p (runs counted)."""
+    rng = np.random.default_rng(seed)
+    n = 900
+    t = np.arange(n, dtype=float)
+    base = 5.0 + 3.0 * np.sin(t / 40.0)
+    shape = 0.5 + np.abs(np.sin(t / 17.0))
+
+    def trace(p):
+        return base + p * shape + 0.02 * p * p * shape
+
+    counter = {"runs": 0}
+
+    def run_result(cond):
+        counter["runs"] += 1
+        return trace(float(cond.get("p", 0.0)))
+
+    measured = trace(p_true) + rng.normal(0.0, 0.3, n)
+    valid = np.ones(n, bool)
+    valid[100:160] = False
+    ctx = E.FitContext(time_s=t, speed_mps=np.ones(n), measured_kw=measured, valid=valid,
+                       folds=(np.arange(n) // 60) % 5, n_folds=5, run=lambda c: trace(float(c.get("p", 0.0))),
+                       run_result=run_result, channel_of=lambda r: np.asarray(r, float), has_engine=False)
+    return ctx, counter
+
+
+GRID = [-1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0]
+
+
+@pytest.mark.parametrize("p_true", [0.3, 1.2, 4.4, -0.8])
+def test_without_heldout_the_same_fit_from_no_more_runs(p_true):
+    ctx, counter = _ctx(p_true, seed=7)
+    full = E.fit_scalar(ctx, "p", GRID, lambda p: {"p": float(p)}, {}, null=0.0)
+    runs_full = counter["runs"]
+    ctx, counter = _ctx(p_true, seed=7)
+    lean = E.fit_scalar(ctx, "p", GRID, lambda p: {"p": float(p)}, {}, null=0.0, heldout=False)
+    # one smooth parameter: the full-data minimum needs no grid point the folds add
+    assert lean.best == full.best
+    np.testing.assert_array_equal(lean.predicted_kw, full.predicted_kw)
+    assert counter["runs"] <= runs_full
+    assert lean.cv_sse == 0.0 and not np.any(lean.fold_sse) and not np.any(lean.heldout_sq)
+    assert abs(full.best - p_true) < 0.3  # noise 0.3 kW on 840 s: the fit is near the truth
+
+
+def test_fold_masks_match_the_folds_and_are_computed_once():
+    ctx, _ = _ctx(1.0, seed=1)
+    trains, tests = ctx.fold_masks()
+    for k in range(ctx.n_folds):
+        np.testing.assert_array_equal(trains[k], ctx.valid & (ctx.folds != k))
+        np.testing.assert_array_equal(tests[k], np.flatnonzero(ctx.valid & (ctx.folds == k)))
+    assert ctx.fold_masks()[0] is trains
+    ctx.valid = np.ones(len(ctx.valid), bool)  # a new mask: new fold masks
+    assert ctx.fold_masks()[1][0].size == int(np.sum(ctx.folds == 0))
