@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scalar_ctx import smooth_trace_ctx
 from scipy.optimize import nnls
 
 import fastsim_panel as fp
@@ -158,28 +159,7 @@ def test_linear_grid_refused_when_a_limit_is_reached():
 
 
 def _synthetic_ctx(p_true, seed):
-    """A FitContext whose "engine" is a trace smooth in the parameter p (runs counted)."""
-    rng = np.random.default_rng(seed)
-    n = 900
-    t = np.arange(n, dtype=float)
-    base = 5.0 + 3.0 * np.sin(t / 40.0)
-    shape = 0.5 + np.abs(np.sin(t / 17.0))
-
-    def trace(p):
-        return base + p * shape + 0.02 * p * p * shape
-
-    counter = {"runs": 0}
-
-    def run_result(cond):
-        counter["runs"] += 1
-        return trace(float(cond.get("p", 0.0)))
-
-    measured = trace(p_true) + rng.normal(0.0, 0.3, n)
-    folds = (np.arange(n) // 60) % 5
-    ctx = E.FitContext(time_s=t, speed_mps=np.ones(n), measured_kw=measured, valid=np.ones(n, bool),
-                       folds=folds, n_folds=5, run=lambda c: trace(float(c.get("p", 0.0))), run_result=run_result,
-                       channel_of=lambda r: np.asarray(r, float), has_engine=False)
-    return ctx, counter
+    return smooth_trace_ctx(p_true, seed)
 
 
 @pytest.mark.parametrize("p_true", [0.3, 2.7, 7.9, -0.5])

@@ -2,34 +2,13 @@
 
 import numpy as np
 import pytest
+from scalar_ctx import smooth_trace_ctx
 
 from fastsim_panel.diagnosis import effects as E
 
 
 def _ctx(p_true, seed):
-    """A FitContext whose "engine" is a trace smooth in the parameter p (runs counted)."""
-    rng = np.random.default_rng(seed)
-    n = 900
-    t = np.arange(n, dtype=float)
-    base = 5.0 + 3.0 * np.sin(t / 40.0)
-    shape = 0.5 + np.abs(np.sin(t / 17.0))
-
-    def trace(p):
-        return base + p * shape + 0.02 * p * p * shape
-
-    counter = {"runs": 0}
-
-    def run_result(cond):
-        counter["runs"] += 1
-        return trace(float(cond.get("p", 0.0)))
-
-    measured = trace(p_true) + rng.normal(0.0, 0.3, n)
-    valid = np.ones(n, bool)
-    valid[100:160] = False
-    ctx = E.FitContext(time_s=t, speed_mps=np.ones(n), measured_kw=measured, valid=valid,
-                       folds=(np.arange(n) // 60) % 5, n_folds=5, run=lambda c: trace(float(c.get("p", 0.0))),
-                       run_result=run_result, channel_of=lambda r: np.asarray(r, float), has_engine=False)
-    return ctx, counter
+    return smooth_trace_ctx(p_true, seed, invalid=slice(100, 160))
 
 
 GRID = [-1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.5, 3.5, 5.0]
