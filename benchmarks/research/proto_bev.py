@@ -19,9 +19,10 @@ import numpy as np
 import pandas as pd
 
 from fastsim_panel import epa
-from fastsim_panel.epa import family as epa_family, units
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
+from fastsim_panel.epa import family as epa_family
+from fastsim_panel.epa import units
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
 KWH_PER_GAL_EQ = 33.705

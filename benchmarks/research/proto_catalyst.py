@@ -195,7 +195,7 @@ def joint():
         report(k, a, kappa, "refit, with catalyst" if with_cat else "refit, no catalyst")
     for kappa in (0.0005, 0.001, 0.0015, 0.002):
         k = k_for(a1, kappa)
-        report(k, a1, kappa, f"kappa fixed, k refit, a shipped")
+        report(k, a1, kappa, "kappa fixed, k refit, a shipped")
 
 
 def amps_nocat(k, F_0, K, D, M, fit):
@@ -248,7 +248,7 @@ def start_fuel():
     print("| kappa1 | kappa3 | k | fit FTP | fit bag1 | fit bag2 | fit bag3 | fit 20F | holdout FTP | holdout 20F |")
     for kap1 in (0.0, 0.0005, 0.001):
         for kap3 in (0.0, 0.0003, 0.0006, 0.001):
-            g = lambda k: float((bags(k, kap1, kap3).bag1[ok] / bags(k, kap1, kap3).bag3[ok]).median()) - target  # noqa: E731
+            g = lambda k, kap1=kap1, kap3=kap3: float((bags(k, kap1, kap3).bag1[ok] / bags(k, kap1, kap3).bag3[ok]).median()) - target  # noqa: E731
             try:
                 k = brentq(g, 1e-6, 1.5)
             except ValueError:

@@ -19,7 +19,8 @@ import numpy as np
 import pandas as pd
 
 from fastsim_panel import epa
-from fastsim_panel.epa.testcars import _schedules, schedule_tractive_energy_kwh_per_mi as ce
+from fastsim_panel.epa.testcars import _schedules
+from fastsim_panel.epa.testcars import schedule_tractive_energy_kwh_per_mi as ce
 
 OUT = Path(tempfile.gettempdir()) / "fr"
 BAG_MI = (3.591, 3.859, 3.591)
