@@ -172,6 +172,25 @@ def solve_profile(r_kw: np.ndarray, cols_kw: np.ndarray, seg: np.ndarray, n_seg:
     return g[0], nuis[0]
 
 
+def _penalised_solve(a: np.ndarray, b: np.ndarray, cc: np.ndarray, lam: np.ndarray, dtd: np.ndarray,
+                     scale: np.ndarray, n_seg: int) -> np.ndarray:
+    """Solve the batched normal equations ``a x = b`` after adding, in place, the segments' own
+    squares ``cc``, the smoothness penalty ``lam D'D`` (``dtd`` its diagonal, ``-lam`` beside it),
+    a ridge ``1e-6 scale`` on the segments and ``1e-9`` on the nuisance diagonal.
+
+    ``a`` shape ``(B, p, p)`` with the ``n_seg`` segment unknowns first; returns ``(B, p)``.
+    """
+    n_b, p = a.shape[0], a.shape[1]
+    flat = a.reshape(n_b, -1)  # a view: the diagonals by stride
+    flat[:, 0:n_seg * (p + 1):p + 1] += cc + (lam[:, None] * dtd + 1e-6 * scale[:, None])
+    if n_seg > 1:
+        flat[:, 1:(n_seg - 1) * (p + 1):p + 1] -= lam[:, None]
+        flat[:, p:(n_seg - 1) * (p + 1) + p:p + 1] -= lam[:, None]
+    dn = flat[:, n_seg * (p + 1)::p + 1]
+    dn += 1e-9 * np.maximum(dn, 1.0)
+    return np.linalg.solve(a, b[..., None])[..., 0]
+
+
 def _solve_many(r_kw: np.ndarray, cols_kw: np.ndarray, seg: np.ndarray, n_seg: int, mask: np.ndarray,
                 smooth: float, max_grade: float, zero_mean: bool, extra_kw: np.ndarray | None,
                 starts: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
@@ -229,14 +248,7 @@ def _solve_many(r_kw: np.ndarray, cols_kw: np.ndarray, seg: np.ndarray, n_seg: i
             w = np.bincount(seg, minlength=n_seg).astype(float)
         w /= w.sum()
         a[:, :n_seg, :n_seg] = (1e3 * scale * n_m)[:, None, None] * np.outer(w, w)
-    flat = a.reshape(n_b, -1)  # a view: the diagonals by stride
-    flat[:, 0:n_seg * (p + 1):p + 1] += cc + (lam[:, None] * dtd + 1e-6 * scale[:, None])
-    if n_seg > 1:
-        flat[:, 1:(n_seg - 1) * (p + 1):p + 1] -= lam[:, None]
-        flat[:, p:(n_seg - 1) * (p + 1) + p:p + 1] -= lam[:, None]
-    dn = flat[:, n_seg * (p + 1)::p + 1]
-    dn += 1e-9 * np.maximum(dn, 1.0)
-    sol = np.linalg.solve(a, b[..., None])[..., 0]
+    sol = _penalised_solve(a, b, cc, lam, dtd, scale, n_seg)
     return np.clip(sol[:, :n_seg], -max_grade, max_grade), (nn @ sol[:, n_seg:, None])[..., 0]
 
 
@@ -400,14 +412,7 @@ def _fit_folds(design: "ProfileDesign", r_kw: np.ndarray, train: np.ndarray, col
             am[:, :n_seg, :n_seg] = (1e3 * scale * nmi)[:, None, None] * wout
         else:
             am[:, :n_seg, :n_seg] = 0.0
-        flat = am.reshape(nb, -1)
-        flat[:, 0:n_seg * (p + 1):p + 1] += cc + (lam[:, None] * dtd + 1e-6 * scale[:, None])
-        if n_seg > 1:
-            flat[:, 1:(n_seg - 1) * (p + 1):p + 1] -= lam[:, None]
-            flat[:, p:(n_seg - 1) * (p + 1) + p:p + 1] -= lam[:, None]
-        dn = flat[:, n_seg * (p + 1)::p + 1]
-        dn += 1e-9 * np.maximum(dn, 1.0)
-        sol = np.linalg.solve(am, b[..., None])[..., 0]
+        sol = _penalised_solve(am, b, cc, lam, dtd, scale, n_seg)
         beta = np.zeros((nb, 3))
         beta[:, act] = sol[:, n_seg:]
         return np.clip(sol[:, :n_seg], -max_grade, max_grade), beta
