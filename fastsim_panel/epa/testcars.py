@@ -273,6 +273,19 @@ def read_test_cars(path: str | Path | None = None) -> "pd.DataFrame":
     return df
 
 
+def _schedule_road_load_steps(cycle, a_lbf: float, b_lbf_per_mph: float, c_lbf_per_mph2: float):
+    """Per step of a schedule: length [s], mid-step speed [m/s], acceleration [m/s2] and the
+    coast-down polynomial's road load ``A + B v + C v^2`` at the mid-step speed [N]."""
+    t = np.asarray(cycle.time_s, float)
+    v = np.asarray(cycle.speed_mps, float)
+    dt = np.diff(t)
+    v_mid = 0.5 * (v[1:] + v[:-1])
+    acc = np.diff(v) / dt
+    mph = v_mid / units.MPS_PER_MPH
+    road_n = (a_lbf + b_lbf_per_mph * mph + c_lbf_per_mph2 * mph ** 2) * units.N_PER_LBF
+    return dt, v_mid, acc, road_n
+
+
 def schedule_tractive_energy_kwh_per_mi(cycle, a_lbf: float, b_lbf_per_mph: float, c_lbf_per_mph2: float,
                                         etw_lb: float) -> float:
     """Positive tractive energy per distance of a speed schedule: SAE J2951's cycle energy (road
@@ -297,14 +310,8 @@ def schedule_tractive_energy_kwh_per_mi(cycle, a_lbf: float, b_lbf_per_mph: floa
     ----------
     SAE J2951, "Drive Quality Evaluation for Chassis Dynamometer Testing", 2014 (cycle energy).
     """
-    t = np.asarray(cycle.time_s, float)
-    v = np.asarray(cycle.speed_mps, float)
-    dt = np.diff(t)
-    v_mid = 0.5 * (v[1:] + v[:-1])
-    acc = np.diff(v) / dt
-    mph = v_mid / units.MPS_PER_MPH
-    force_n = (a_lbf + b_lbf_per_mph * mph + c_lbf_per_mph2 * mph ** 2) * units.N_PER_LBF \
-        + etw_lb * units.KG_PER_LB * acc
+    dt, v_mid, acc, road_n = _schedule_road_load_steps(cycle, a_lbf, b_lbf_per_mph, c_lbf_per_mph2)
+    force_n = road_n + etw_lb * units.KG_PER_LB * acc
     dist_m = v_mid * dt
     energy_j = float(np.sum(np.maximum(force_n, 0.0) * dist_m))
     return energy_j / units.J_PER_KWH / (float(dist_m.sum()) / units.M_PER_MI)
@@ -470,13 +477,7 @@ def schedule_matched_drag_rr(
     mass_kg = etw_lb * units.KG_PER_LB
     rows, rhs = [], []
     for cyc in schedules:
-        t = np.asarray(cyc.time_s, float)
-        v = np.asarray(cyc.speed_mps, float)
-        dt = np.diff(t)
-        v_mid = 0.5 * (v[1:] + v[:-1])
-        acc = np.diff(v) / dt
-        mph = v_mid / units.MPS_PER_MPH
-        road_n = (a_lbf + b_lbf_per_mph * mph + c_lbf_per_mph2 * mph ** 2) * units.N_PER_LBF
+        dt, v_mid, acc, road_n = _schedule_road_load_steps(cyc, a_lbf, b_lbf_per_mph, c_lbf_per_mph2)
         drive = road_n + mass_kg * acc > 0.0
         ds = (v_mid * dt)[drive]
         rows.append((float(ds.sum()), float((v_mid[drive] ** 2 * ds).sum())))
