@@ -61,6 +61,26 @@ def test_road_load_terms_at_steady_speed():
     assert res.summary["mass_kg"] == pytest.approx(m)
 
 
+def test_piecewise_grade_profile_gives_each_step_its_own_road_angle():
+    # the kernel takes sin/cos of the road angle once per run of equal grades (a diagnosis's
+    # segment profile): every step must still see its own grade, a -0.0 grade its own sign
+    veh = fc.vehicle_for_source(ZOE)
+    cyc = _steady_cycle(20.0)
+    n = len(cyc.time_s)
+    grade = np.zeros(n)
+    pattern = [0.03, 0.03, -0.02, -0.02, -0.0, 0.0, 0.05, 0.05, 0.05, -0.0]
+    grade[45:45 + len(pattern)] = pattern  # inside the hold at 20 m/s
+    res = simulate(veh, cyc, grade=grade)
+    m = comp.vehicle_mass_kg(veh)
+    for k in range(44, 46 + len(pattern)):
+        g = grade[k]
+        sin_t = math.sin(math.atan(g)) if g != 0 else g
+        cos_t = math.cos(math.atan(g)) if g != 0 else 1.0
+        assert res.ascent_kw[k] == pytest.approx(m * GRAVITY_MPS2 * sin_t * 20.0 / 1e3, rel=1e-12, abs=0.0)
+        assert math.copysign(1.0, res.ascent_kw[k]) == math.copysign(1.0, sin_t)
+        assert res.rolling_kw[k] == pytest.approx(veh.wheel_rr_coef * m * GRAVITY_MPS2 * cos_t * 20.0 / 1e3, rel=1e-12)
+
+
 def test_ascent_energy_is_m_g_h(udds):
     veh = fc.vehicle_for_source(FUSION)
     res = simulate(veh, udds, grade=0.01)

@@ -286,17 +286,17 @@ def _regen_frac(veh, cyc_mps, mps_prev):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _road_load(veh, mps, mps_prev, regen_frac, dt, grade, rho, wind, max_mech_mc_in_kw):
+def _road_load(veh, mps, mps_prev, regen_frac, dt, sin_t, cos_t, rho, wind, max_mech_mc_in_kw):
     """Wheel power balance [kW] over one step ending at speed ``mps`` [m/s], as a :data:`_RoadLoad`.
 
-    Drag uses the air speed v_avg + w (w = headwind) and the mean road speed;
-    ``regen_frac`` is the step's :func:`_regen_frac`.  Eq. forms as FASTSim ``set_power_calcs``.
+    Drag uses the air speed v_avg + w (w = headwind) and the mean road speed; ``sin_t``,
+    ``cos_t`` are the road angle's (:func:`_grade_sin_cos`); ``regen_frac`` is the step's
+    :func:`_regen_frac`.  Eq. forms as FASTSim ``set_power_calcs``.
     """
     mass = veh.mass
     g = veh.gravity
     v_avg = 0.5 * (mps_prev + mps)
     v_air = v_avg + wind
-    sin_t, cos_t = _grade_sin_cos(grade)
     drag = 0.5 * rho * veh.drag_coef * veh.frontal_area * v_air * abs(v_air) * v_avg * _KW_PER_W
     accel = mass / (2.0 * dt) * (mps * mps - mps_prev * mps_prev) * _KW_PER_W
     ascent = g * sin_t * mass * v_avg * _KW_PER_W
@@ -311,7 +311,7 @@ def _road_load(veh, mps, mps_prev, regen_frac, dt, grade, rho, wind, max_mech_mc
 
 
 @njit(cache=True, error_model="numpy")
-def _achievable_speed(veh, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
+def _achievable_speed(veh, mps_prev, dt, sin_t, cos_t, rho, wind, max_trans_out_kw):
     """Speed [m/s] at which the wheel power demand equals ``max_trans_out_kw``.
 
     The step's power balance is a cubic in the end speed x (drag with the mean
@@ -324,7 +324,6 @@ def _achievable_speed(veh, mps_prev, dt, grade, rho, wind, max_trans_out_kw):
     k = 0.5 * rho * veh.drag_coef * veh.frontal_area
     a = mps_prev
     w = wind
-    sin_t, cos_t = _grade_sin_cos(grade)
     iw = 0.5 * veh.wheel_inertia * veh.num_wheels / (dt * veh.wheel_radius ** 2)
     roll = 0.5 * mass * g * veh.rr_coef * cos_t
     asc = 0.5 * g * sin_t * mass
@@ -509,14 +508,14 @@ def set_comp_lims(veh, mct, dt, soc_prev, fc_prev, mc_prev, aux, high_acc, max_t
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def set_power_calcs(veh, mps, mps_prev, regen_frac, dt, grade, rho, wind, cur_max_mech_mc_in,
+def set_power_calcs(veh, mps, mps_prev, regen_frac, dt, sin_t, cos_t, rho, wind, cur_max_mech_mc_in,
                     cur_max_trans_out, cur_max_fc, cur_max_mc_out):
     """Step phase (3), FASTSim ``set_power_calcs``: road load at end speed ``mps`` [m/s].
 
     Returns the road load (:data:`_RoadLoad`), whether the powertrain meets it, the
     transmission output and input [kW] and the least motor power that helps the engine [kW].
     """
-    rl = _road_load(veh, mps, mps_prev, regen_frac, dt, grade, rho, wind, cur_max_mech_mc_in)
+    rl = _road_load(veh, mps, mps_prev, regen_frac, dt, sin_t, cos_t, rho, wind, cur_max_mech_mc_in)
     cyc_met = rl.trans_req <= cur_max_trans_out
     trans_out = rl.trans_req if cyc_met else cur_max_trans_out
     trans_in = trans_out / veh.trans_eff if trans_out > 0 else trans_out * veh.trans_eff
@@ -531,13 +530,13 @@ def set_power_calcs(veh, mps, mps_prev, regen_frac, dt, grade, rho, wind, cur_ma
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def set_ach_speed(veh, mps_prev, regen_frac, dt, grade, rho, wind, cur_max_mech_mc_in,
+def set_ach_speed(veh, mps_prev, regen_frac, dt, sin_t, cos_t, rho, wind, cur_max_mech_mc_in,
                   cur_max_trans_out, cur_max_fc, cur_max_mc_out):
     """Step phase (4), FASTSim ``set_ach_speed``: after a trace miss, the speed [m/s] the
     powertrain reaches (cubic power balance) and :func:`set_power_calcs` at that speed."""
-    mps_ach = _achievable_speed(veh, mps_prev, dt, grade, rho, wind, cur_max_trans_out)
+    mps_ach = _achievable_speed(veh, mps_prev, dt, sin_t, cos_t, rho, wind, cur_max_trans_out)
     rl, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
-        veh, mps_ach, mps_prev, regen_frac, dt, grade, rho, wind, cur_max_mech_mc_in,
+        veh, mps_ach, mps_prev, regen_frac, dt, sin_t, cos_t, rho, wind, cur_max_mech_mc_in,
         cur_max_trans_out, cur_max_fc, cur_max_mc_out)
     return mps_ach, rl, cyc_met, trans_out, trans_in, min_mc_2help_fc
 
@@ -877,6 +876,8 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
     th_state = th_init.copy()
 
     mps_prev = inp[IN_SPEED_MPS, i0]
+    grade_prev = 0.0
+    sin_t, cos_t = _grade_sin_cos(grade_prev)
     soc_prev = init_soc
     ess_cur_kwh = init_soc * ess_kwh
     fc_prev = 0.0
@@ -902,6 +903,11 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         dt = inp[IN_TIME_S, k] - inp[IN_TIME_S, k - 1]
         cyc_mps = inp[IN_SPEED_MPS, k]
         grade = inp[IN_GRADE, k]
+        # a piecewise-constant profile (the diagnosis's segment grades): libm once per segment;
+        # the same bits as before (a -0.0 grade keeps its sign in sin)
+        if grade != grade_prev or math.copysign(1.0, grade) != math.copysign(1.0, grade_prev):
+            sin_t, cos_t = _grade_sin_cos(grade)
+            grade_prev = grade
         rho = inp[IN_AIR_DENSITY, k]
         wind = inp[IN_HEADWIND_MPS, k]
 
@@ -924,11 +930,11 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         else:
             regen_frac = _regen_frac(veh, cyc_mps, mps_prev)
         rl, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_power_calcs(
-            veh, cyc_mps, mps_prev, regen_frac, dt, grade, rho, wind, cur_max_mech_mc_in,
+            veh, cyc_mps, mps_prev, regen_frac, dt, sin_t, cos_t, rho, wind, cur_max_mech_mc_in,
             cur_max_trans_out, cur_max_fc, cur_max_mc_out)
         if not cyc_met:
             mps_ach, rl, cyc_met, trans_out, trans_in, min_mc_2help_fc = set_ach_speed(
-                veh, mps_prev, regen_frac, dt, grade, rho, wind, cur_max_mech_mc_in,
+                veh, mps_prev, regen_frac, dt, sin_t, cos_t, rho, wind, cur_max_mech_mc_in,
                 cur_max_trans_out, cur_max_fc, cur_max_mc_out)
         (regen_buff_soc, accel_buff_soc, ess_regen_buff_dischg, max_ess_regen_buff_chg, ess_accel_buff_chg,
          max_ess_accel_buff_dischg, ess_accel_regen_dischg, mc_elec_in_for_max_fc_eff,
