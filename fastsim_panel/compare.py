@@ -164,11 +164,37 @@ def first_order_lag(x: np.ndarray, tau_s: float) -> np.ndarray:
     x = np.asarray(x, float)
     if tau_s <= 0 or x.size == 0:
         return x.copy()
-    from scipy.signal import lfilter
-
     a = 1.0 / (1.0 + tau_s)
-    y, _ = lfilter([a], [1.0, -(1.0 - a)], x, axis=-1, zi=(1.0 - a) * x[..., :1])
-    return y
+    rows = np.ascontiguousarray(x.reshape(-1, x.shape[-1]))
+    y = np.empty_like(rows)
+    _lag_kernel()(rows, a, 1.0 - a, y)
+    return y.reshape(x.shape)
+
+
+_LAG: list = []
+
+
+def _lag_kernel():
+    """The compiled recursion of :func:`first_order_lag` (numba, imported and compiled on first use).
+
+    ``y[0] = a x[0] + (1 - a) x[0]``, ``y[k] = a x[k] + (1 - a) y[k - 1]``: the operations of
+    ``scipy.signal.lfilter([a], [1, -(1 - a)], x, zi=(1 - a) x[0])`` in its order (bit for bit,
+    tests/test_compare_lag.py), without its per-call overhead (~20 us of a 1,200 s series: a
+    diagnosis filters a few hundred).
+    """
+    if not _LAG:
+        from numba import njit
+
+        @njit(cache=True, error_model="numpy")
+        def lag_rows(x, a, b, y):  # pragma: no cover - compiled
+            for r in range(x.shape[0]):
+                z = b * x[r, 0]
+                for k in range(x.shape[1]):
+                    yk = z + a * x[r, k]
+                    y[r, k] = yk
+                    z = b * yk
+        _LAG.append(lag_rows)
+    return _LAG[0]
 
 
 def estimate_sensor(measured: np.ndarray, simulated: np.ndarray, max_lag_s: int = 10,

@@ -641,7 +641,9 @@ def refit_net_climb(fit: EffectFit, ctx: FitContext, current: dict, current_pred
     shifted = grade_s + float(sf.best)
     dist = np.concatenate([[0.0], np.cumsum(0.5 * (ctx.speed_mps[1:] + ctx.speed_mps[:-1]))])
     elev = np.concatenate([[0.0], np.cumsum(shifted[1:] * np.diff(dist))])
-    params = dict(fit.parameters, grade=[round(float(x), 5) for x in shifted],
+    levels, at = np.unique(shifted, return_inverse=True)  # a segment profile: few distinct grades
+    rounded = [round(float(x), 5) for x in levels]
+    params = dict(fit.parameters, grade=[rounded[j] for j in at.tolist()],
                   elevation_range_m=round(float(elev.max() - elev.min()), 1),
                   net_elevation_change_m=round(float(elev[-1]), 1))
     detail = dict(fit.detail, delta_kw=sf.predicted_kw - current_pred, elevation_m=elev)

@@ -35,6 +35,8 @@ Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (effici
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -164,16 +166,27 @@ def scale_name_for(vehicle, attr: str) -> str:
     return "fc_eff_scale" if attr == "fuel_kw" and vehicle.fc_max_power_kw > 0 else "mc_eff_scale"
 
 
+@functools.lru_cache(maxsize=8)
+def _scaled_vehicles(vehicle, scale_name: str, grid: tuple[float, ...]) -> tuple:
+    """The vehicle at every grid scale (the same objects for the same vehicle: the engine's
+    packing cache, keyed on them, then packs each once per process, not once per diagnosis)."""
+    from fastsim_panel.calibration import apply_parameters
+
+    return tuple(apply_parameters(vehicle, {scale_name: g}) for g in grid)
+
+
 def _simulate_grid(vehicle, trips: list[TripData], scale_name: str, grid, simulate_many_fn):
     """Source power of every trip at every grid scale, plus 1 kW of auxiliary load and the
     rolling resistance raised by ``RR_PROBE`` at scale 1.
 
     Returns ``preds[g][i]``, ``aux1[i]`` and ``rr1[i]`` [kW], sensor lag applied (one kernel call).
     """
-    from fastsim_panel.calibration import apply_parameters
-
     vehicles, cycles, conds = [], [], []
-    scaled = [apply_parameters(vehicle, {scale_name: float(g)}) for g in grid]
+    grid_t = tuple(float(g) for g in grid)
+    try:
+        scaled = _scaled_vehicles(vehicle, scale_name, grid_t)
+    except TypeError:  # a vehicle that cannot be hashed (a drop-in object): built every time
+        scaled = _scaled_vehicles.__wrapped__(vehicle, scale_name, grid_t)
     for v in scaled:
         for tr in trips:
             vehicles.append(v)
