@@ -38,3 +38,24 @@ def test_fold_masks_match_the_folds_and_are_computed_once():
     assert ctx.fold_masks()[0] is trains
     ctx.valid = np.ones(len(ctx.valid), bool)  # a new mask: new fold masks
     assert ctx.fold_masks()[1][0].size == int(np.sum(ctx.folds == 0))
+
+
+@pytest.mark.parametrize("p_true", [0.3, 1.2, 4.4])
+def test_a_coarse_fit_keeps_its_heldout_scores_and_saves_runs(p_true):
+    # FitContext.coarse_above_sse: a candidate too weak to be found keeps the grid's parabola
+    # (no bracket refinement runs); its held-out scores, which decide that, are the same
+    ctx, counter = _ctx(p_true, seed=3)
+    fine = E.fit_scalar(ctx, "p", GRID, lambda p: {"p": float(p)}, {}, null=0.0)
+    runs_fine = counter["runs"]
+    ctx, counter = _ctx(p_true, seed=3)
+    ctx.coarse_above_sse = 0.0  # every fit counts as hopeless
+    coarse = E.fit_scalar(ctx, "p", GRID, lambda p: {"p": float(p)}, {}, null=0.0)
+    assert coarse.cv_sse == fine.cv_sse
+    np.testing.assert_array_equal(coarse.heldout_sq, fine.heldout_sq)
+    np.testing.assert_array_equal(coarse.fold_params, fine.fold_params)
+    assert counter["runs"] < runs_fine
+    # the grid's parabola (at an end: the end point), within half the widest grid step (1.5 / 2)
+    assert abs(coarse.best - fine.best) <= 0.75
+    ctx, _ = _ctx(p_true, seed=3)
+    ctx.coarse_above_sse = 10 * float(np.sum(fine.heldout_sq))  # far above: refined as usual
+    assert E.fit_scalar(ctx, "p", GRID, lambda p: {"p": float(p)}, {}, null=0.0).best == fine.best

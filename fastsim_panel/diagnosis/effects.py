@@ -101,6 +101,13 @@ class FitContext:
     run_result_many : callable, optional
         ``run_result_many(list of conditions) -> list of SimResult``: several runs in one batch
         (the engine's ``simulate_many``); default: ``run_result`` one after the other.
+    coarse_above_sse : float, optional
+        Set by the search around a candidate's last fit: a fit whose held-out squared error of
+        the smoothed residual (summed over the valid seconds) is above it has too little
+        evidence to be found or listed as possible, so its point estimate is not refined
+        (:func:`fit_scalar`'s bracket refinement, a grade profile's Gauss-Newton steps and net
+        climb): its held-out scores, which the refinement does not change, are final [kW^2 s].
+        ``None``: every fit is refined.
     """
 
     time_s: np.ndarray
@@ -120,10 +127,27 @@ class FitContext:
     sensor_tau_s: float = 0.0
     n_eff: float = 0.0
     run_result_many: Callable[[list], list] | None = None
+    coarse_above_sse: float | None = None
     _measured_lp: tuple | None = field(default=None, init=False, repr=False, compare=False)
     #: the last value :func:`fit_scalar` fitted per effect name (where its next grid walk starts)
     _last_fit: dict = field(default_factory=dict, init=False, repr=False, compare=False)
     _fold_masks: tuple | None = field(default=None, init=False, repr=False, compare=False)
+
+    def is_coarse(self, heldout_sq: np.ndarray) -> bool:
+        """Whether a fit with these held-out squared errors is left unrefined (``coarse_above_sse``).
+
+        Parameters
+        ----------
+        heldout_sq : ndarray
+            The fit's squared held-out error per second [kW^2].
+
+        Returns
+        -------
+        bool
+            Its sum over the valid seconds is above ``coarse_above_sse`` (never when unset).
+        """
+        cut = self.coarse_above_sse
+        return cut is not None and float(np.sum(heldout_sq[self.valid])) > cut
 
     def fold_masks(self) -> tuple[list, list]:
         """Each fold's training and test masks over the valid seconds, computed once.
@@ -441,6 +465,8 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         fold_params[k] = p_k
     if select is not None:
         best = _best_of(grid_arr, sq_sel @ (select & ctx.valid))
+    elif heldout and ctx.is_coarse(heldout_sq):  # too little evidence to matter: the grid's parabola
+        best = _best_of(grid_arr, sse_full if sse_full is not None else _sse_on(preds, meas, ctx.valid))
     else:
         best = _refine(ctx, grid_arr, preds, to_conditions, current, traces=traces, sse=sse_full)
     if traces is not None:
@@ -1579,7 +1605,8 @@ class RoadGrade(Effect):
         g, sens, _ = design.fit(r, ctx.valid, zero_mean=False)
         grade_s = g[seg]
         pred = ctx.run(merge_conditions(current, {"grade": grade_s}))
-        for _ in range(2):  # Gauss-Newton refinement around the fitted profile, re-simulated
+        coarse = ctx.is_coarse(heldout_sq)
+        for _ in range(0 if coarse else 2):  # Gauss-Newton refinement around the fitted profile, re-simulated
             lin = a_unit * sens * grade_s
             g_new, sens, _ = design.fit(ctx.measured_kw - pred + lin, ctx.valid, zero_mean=False)
             pred_new = ctx.run(merge_conditions(current, {"grade": g_new[seg]}))
@@ -1593,7 +1620,8 @@ class RoadGrade(Effect):
                   "net_elevation_change_m": round(float(elev[-1]), 1),
                   "segment_m": self.segment_m}
         return EffectFit(self.name, params, {"grade": grade_s}, pred, float(fold_sse.sum()), fold_sse,
-                         {"delta_kw": pred - current_pred, "elevation_m": elev, "distance_m": float(dist[-1])},
+                         {"delta_kw": pred - current_pred, "elevation_m": elev, "distance_m": float(dist[-1]),
+                          "coarse": coarse},
                          heldout_sq=heldout_sq)
 
     #: largest net climb or descent of a plausible profile, per distance driven [-]

@@ -878,21 +878,33 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
             out = merge_conditions(out, f.conditions)
         return out
 
-    def fit_effect(eff, cur: dict, pred_cur: np.ndarray) -> EffectFit:
-        fit = eff.fit(ctx, cur, pred_cur)
-        if fit.effect == "road_grade" and NET_CLIMB_REFIT:
+    # a candidate's last fit is left coarse (unrefined point estimate, FitContext.coarse_above_sse)
+    # when its held-out evidence is below every threshold that could use it: found, or possible
+    least_evidence = min(min_evidence, possible_evidence, strong_evidence)
+
+    def fit_effect(eff, cur: dict, pred_cur: np.ndarray, cur_sse: float | None = None) -> EffectFit:
+        """Fit ``eff`` on top of ``cur``; with ``cur_sse`` (the candidate's last fit), coarse when hopeless."""
+        if cur_sse is not None and cur_sse > 0 and ctx.n_eff > 0:
+            ctx.coarse_above_sse = cur_sse * float(np.exp(-2.0 * least_evidence / ctx.n_eff)) * (1.0 + 1e-9)
+        try:
+            fit = eff.fit(ctx, cur, pred_cur)
+        finally:
+            ctx.coarse_above_sse = None
+        if fit.effect == "road_grade" and NET_CLIMB_REFIT and not fit.detail.get("coarse"):
             fit = refit_net_climb(fit, ctx, cur, pred_cur)
         return fit
 
-    def fit_jointly(eff, fits: list[EffectFit]) -> tuple[EffectFit, list[EffectFit], np.ndarray]:
+    def fit_jointly(eff, fits: list[EffectFit], cur_sse: float) -> tuple[EffectFit, list[EffectFit], np.ndarray]:
         """Fit ``eff`` on top of ``fits``, refit each earlier effect given the others, refit ``eff``.
 
         One backfitting pass: an effect found first (e.g. an HVAC offset) may have absorbed part
         of the one found now (e.g. a headwind); refitting lets the pair share the residual.
+        ``cur_sse``: the current model's held-out SSE, against which the last fit of ``eff`` is
+        scored (left coarse when hopeless).
         """
         cur = combined(fits)
         pred_cur = run(cur) if fits else baseline_kw
-        new = fit_effect(eff, cur, pred_cur)
+        new = fit_effect(eff, cur, pred_cur, cur_sse if not fits else None)
         if not fits:
             return new, [], meas_v - pred_cur
         refit = list(fits)
@@ -901,7 +913,7 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
             refit[i] = fit_effect(by_name[old.effect], others, run(others))
         cur = combined(refit)
         pred_cur = run(cur)
-        new = fit_effect(eff, cur, pred_cur)
+        new = fit_effect(eff, cur, pred_cur, cur_sse)
         return new, refit, meas_v - pred_cur
 
     def evaluate(fits: list[EffectFit], pred, step_no: int, rows: list | None):
@@ -919,7 +931,7 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
         for eff in lib:
             if any(f.effect == eff.name for f in fits) or not eff.applicable(ctx):
                 continue
-            fit, refit, resid_others = fit_jointly(eff, fits)
+            fit, refit, resid_others = fit_jointly(eff, fits, cur_sse)
             gain = 1.0 - fit.cv_sse / cur_sse if cur_sse > 0 else 0.0
             n_better = int(np.sum(fit.fold_sse < cur_fold))
             ev = heldout_evidence(cur_sse, fit, ctx)
