@@ -336,7 +336,8 @@ class DiagnosisReport:
         A significant mismatch remains that no effect explains.
     candidates : list of dict, optional
         Held-out gain [%] and log-likelihood gain [-] of every candidate tried at each step
-        (for the report).
+        (for the report); a candidate too weak to be found or listed as possible shows its
+        unrefined fit (parameters and signature check; its held-out scores are final).
     possible : list of dict, optional
         Effects with some held-out support, too weak to be found (not in ``findings``).
     context : dict, optional
