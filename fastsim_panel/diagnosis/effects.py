@@ -132,6 +132,7 @@ class FitContext:
     #: the last value :func:`fit_scalar` fitted per effect name (where its next grid walk starts)
     _last_fit: dict = field(default_factory=dict, init=False, repr=False, compare=False)
     _fold_masks: tuple | None = field(default=None, init=False, repr=False, compare=False)
+    _standstill: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def is_coarse(self, heldout_sq: np.ndarray) -> bool:
         """Whether a fit with these held-out squared errors is left unrefined (``coarse_above_sse``).
@@ -897,7 +898,11 @@ def standstill_core(ctx: FitContext) -> np.ndarray:
     from scipy.ndimage import maximum_filter1d
 
     width = 2 * standstill_margin_s(ctx.sensor_tau_s) + 1
-    return ctx.valid & (maximum_filter1d(np.asarray(ctx.speed_mps, float), width, mode="nearest") < 0.1)
+    got = ctx._standstill
+    if got is None or got[0] is not ctx.valid or got[1] is not ctx.speed_mps or got[2] != width:
+        stop = ctx.valid & (maximum_filter1d(np.asarray(ctx.speed_mps, float), width, mode="nearest") < 0.1)
+        got = ctx._standstill = (ctx.valid, ctx.speed_mps, width, stop)
+    return got[3].copy()
 
 
 def _loglik_gain(ctx: FitContext, cur_sse: float, new_sse: float) -> float:
