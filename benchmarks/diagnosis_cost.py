@@ -102,6 +102,83 @@ class _RunCounter:
         self.engine.simulate, self.engine.simulate_many = self._orig
 
 
+class _Profile:
+    """Where one diagnosis spends its time: per effect (fits, engine runs, wall time, the kernel
+    inside them), the net-climb refit, the vehicle-level fit, and the kernel's share of the whole.
+
+    Wrappers around the effects' ``fit`` methods, the engine's kernel calls and the vehicle-level
+    fit; a wrapper costs about a microsecond, so the figures are those of a normal diagnosis to a
+    few percent.  The nesting is kept apart: an effect's time excludes a net-climb refit it calls.
+    """
+
+    def __init__(self):
+        import fastsim_panel.engine as engine
+        from fastsim_panel.diagnosis import effects, search, vehicle_level
+
+        self.engine, self.search, self.effects, self.vehicle_level = engine, search, effects, vehicle_level
+        self.rows: dict = {}
+        self.kernel_s = 0.0
+        self.stack: list = []
+
+    def _timed(self, label, fn):
+        prof = self
+
+        def wrapper(*args, **kwargs):
+            k0, t0 = prof.kernel_s, time.perf_counter()
+            prof.stack.append(label)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                prof.stack.pop()
+                dt, dk = time.perf_counter() - t0, prof.kernel_s - k0
+                row = prof.rows.setdefault(label, [0, 0.0, 0.0])
+                row[0] += 1
+                row[1] += dt
+                row[2] += dk
+                for outer in prof.stack[-1:]:  # the caller's own time excludes this call
+                    o = prof.rows.setdefault(outer, [0, 0.0, 0.0])
+                    o[1] -= dt
+                    o[2] -= dk
+        return wrapper
+
+    def _kernel(self, fn):
+        prof = self
+
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                prof.kernel_s += time.perf_counter() - t0
+        return wrapper
+
+    def run(self, diagnose, recording, vehicle) -> dict:
+        saved = []
+        for cls in {type(e) for e in self.effects.library()}:
+            saved.append((cls, "fit", cls.__dict__.get("fit")))
+        try:
+            for cls, _, own in saved:
+                cls.fit = self._timed(cls.name, cls.fit)
+            orig = (self.search.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
+                    self.vehicle_level.fit_vehicle_level)
+            self.search.refit_net_climb = self._timed("road_grade net climb refit", orig[0])
+            self.engine.run_serial, self.engine.run_batch = self._kernel(orig[1]), self._kernel(orig[2])
+            self.vehicle_level.fit_vehicle_level = self._timed("vehicle-level fit", orig[3])
+            t0 = time.perf_counter()
+            diagnose(recording, vehicle)
+            total = time.perf_counter() - t0
+        finally:
+            for cls, _, own in saved:
+                if own is None:
+                    del cls.fit
+                else:
+                    cls.fit = own
+            (self.search.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
+             self.vehicle_level.fit_vehicle_level) = orig
+        return {"total_s": total, "kernel_s": self.kernel_s,
+                "rows": {k: {"calls": v[0], "wall_s": v[1], "kernel_s": v[2]} for k, v in self.rows.items()}}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--trips", nargs="*", default=None, help="corpus trip folders (default: 20-30 min trips)")
@@ -166,9 +243,14 @@ def main(argv=None) -> int:
                   f"{wall / denom:.1f} runs ({cpu / denom_cpu:.1f} by CPU)", file=sys.stderr)
     finally:
         f2.close()
+    worst = max(rows, key=lambda r: r["fastsim_equivalents"])["trip"] if rows else None
+    profile = None
+    if worst is not None:
+        profile = dict(_Profile().run(fp.diagnose, recs[worst], vehicle), trip=worst)
     res = {"date_utc": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M"), "load_before": load0,
            "load_after": os.getloadavg(), "machine": f"{os.cpu_count()} cores, {platform.machine()}",
-           "fastsim_version": setup.get("version"), "vehicle": VEHICLE, "repeats": args.repeats, "rows": rows}
+           "fastsim_version": setup.get("version"), "vehicle": VEHICLE, "repeats": args.repeats, "rows": rows,
+           "profile": profile}
     args.out.with_suffix(".json").write_text(json.dumps(res, indent=1))
     args.out.with_suffix(".md").write_text(render_markdown(res))
     print(render_markdown(res))
@@ -206,6 +288,24 @@ def render_markdown(res: dict) -> str:
     verdict_cpu = "meets it" if worst_cpu <= TARGET else "MISSES it"
     lines += ["", f"Target: one diagnosis of a 25-minute trip <= {TARGET:.0f} FASTSim-run equivalents; "
               f"worst trip here {worst:.1f} by wall time: {verdict}; {worst_cpu:.1f} by CPU time: {verdict_cpu}.", ""]
+    prof = res.get("profile")
+    if prof:
+        total, kern = prof["total_s"], prof["kernel_s"]
+        lines += [f"## Where the time goes: {prof['trip']}, one instrumented diagnosis", "",
+                  f"{total * 1e3:.0f} ms in all, of which the engine's compiled kernel {kern * 1e3:.0f} ms "
+                  f"({100 * kern / total:.0f} %); the rest is Python and numpy: packing and unpacking runs, "
+                  "the sensor filter, moving means, fold scores, the grade profile's least squares.  Each "
+                  "row's time excludes the rows it calls (a net-climb refit inside a grade fit).", "",
+                  "| part | calls | wall [ms] | share | kernel inside [ms] |", "|---|---:|---:|---:|---:|"]
+        rows_p = sorted(prof["rows"].items(), key=lambda kv: -kv[1]["wall_s"])
+        inside = 0.0
+        for name, r in rows_p:
+            inside += r["wall_s"]
+            lines.append(f"| {name} | {r['calls']} | {r['wall_s'] * 1e3:.1f} | {100 * r['wall_s'] / total:.0f} % | "
+                         f"{r['kernel_s'] * 1e3:.1f} |")
+        lines.append(f"| rest (baseline, sensor lag, mismatch windows, scoring, report) | | "
+                     f"{(total - inside) * 1e3:.1f} | {100 * (total - inside) / total:.0f} % | |")
+        lines.append("")
     return "\n".join(lines)
 
 
