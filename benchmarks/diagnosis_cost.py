@@ -157,7 +157,7 @@ class _Profile:
         for cls in {type(e) for e in self.effects.library()}:
             saved.append((cls, "fit", cls.__dict__.get("fit")))
         try:
-            for cls, _, own in saved:
+            for cls, _, _own in saved:
                 cls.fit = self._timed(cls.name, cls.fit)
             orig = (self.search.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
                     self.vehicle_level.fit_vehicle_level)

@@ -30,6 +30,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 from fastsim_panel import units
 from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.workbook.xlsx import append_literal, literal
 
 __all__ = ["write_results", "trace_sheet_names", "SUMMARY_SHEET", "LABEL_SHEET", "VEHICLE_SHEET", "ABOUT_SHEET"]
 
@@ -144,11 +145,11 @@ def _style_header(ws, row: int, ncols: int, fill: str = "DDEBF7") -> None:
 
 def _write_table(ws, columns: Sequence[str], rows: Iterable[Sequence[Any]], units_row: Sequence[str]) -> int:
     """Names row 1, units row 2, data from row 3; returns the last data row."""
-    ws.append(list(columns))
-    ws.append(list(units_row))
+    append_literal(ws, list(columns))
+    append_literal(ws, list(units_row))
     last = 2
     for row in rows:
-        ws.append([_cell_value(v) for v in row])
+        append_literal(ws, [_cell_value(v) for v in row])
         last += 1
     _style_header(ws, 1, len(columns))
     ws.freeze_panes = "A3"
@@ -205,7 +206,7 @@ def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]
     link_col = len(columns)
     for r, name in enumerate(trace_names, start=3):
         if name:
-            cell = ws.cell(r, link_col, name)
+            cell = literal(ws.cell(r, link_col, name))
             cell.hyperlink = Hyperlink(ref=cell.coordinate, location=f"'{name}'!A1", display=name)  # in-book link
             cell.font = Font(color="0563C1", underline="single")
     ws.column_dimensions["A"].width = 38
@@ -341,9 +342,9 @@ def _about_sheet(ws, results: Sequence[Any], metadata: Mapping[str, Any] | None,
     ]
     for key, value in (metadata or {}).items():
         info.append((str(key), value))
-    ws.append(["item", "value"])
+    append_literal(ws, ["item", "value"])
     for key, value in info:
-        ws.append([key, _cell_value(value)])
+        append_literal(ws, [key, _cell_value(value)])
     ws["A1"].font = ws["B1"].font = Font(bold=True)
     ws.column_dimensions["A"].width = 18
     ws.column_dimensions["B"].width = 90

@@ -186,6 +186,31 @@ def test_property_any_valid_vehicle_round_trips(tmp_path, v):
     _same(v, back)
 
 
+@pytest.mark.parametrize("name", ["=0", "=:", '=HYPERLINK("http://x","y")', "=SUM(A1:A3)"])
+def test_vehicle_named_like_a_formula_round_trips_as_text(tmp_path, name):
+    # found by the property test above: openpyxl writes any text starting with "=" as a formula,
+    # which came back as its evaluation (or a formula error) instead of the name
+    path = tmp_path / "f.xlsx"
+    write_workbook([Vehicle(name=name, powertrain=Powertrain.CONV)], path)
+    assert list(load_workbook(path).vehicles) == [name]
+    ws = openpyxl.load_workbook(path)["Vehicles"]
+    names = [c for c in ws["B"] if c.value == name]
+    assert names and all(c.data_type == "s" for c in names)  # stored as text, not a live formula
+
+
+def test_a_formula_typed_in_the_sheet_is_still_evaluated(tmp_path, bundled_workbook):
+    # the other side: a user's formula (type "f") is evaluated as before
+    path = tmp_path / "g.xlsx"
+    v = next(iter(bundled_workbook.vehicles.values()))
+    write_workbook([v], path)
+    wb = openpyxl.load_workbook(path)
+    ws = wb["Vehicles"]
+    col = next(c.column for c in ws[2] if c.value == "cargo_kg")
+    ws.cell(4, col).value = "=100+36"
+    wb.save(path)
+    assert load_workbook(path).vehicles[v.name].cargo_mass_kg == pytest.approx(136.0)
+
+
 @pytest.mark.parametrize("name", ["NaN", "None", "nan"])
 def test_vehicle_named_like_a_missing_value_round_trips(tmp_path, name):
     # found by the property test above: the reader took the text "NaN" for an empty name cell
@@ -199,3 +224,18 @@ def test_control_characters_are_an_input_error_not_a_traceback(tmp_path):
     with pytest.raises(InputError, match="control characters"):
         write_workbook([v], tmp_path / "c.xlsx")
     assert not (tmp_path / "c.xlsx").exists()
+
+
+def test_results_rows_keep_formula_like_text_as_text(tmp_path):
+    # the results writers (excel_export, the CLI's xlsx, the fleet workbook) append rows with
+    # append_literal: a name such as "=1+1" stays text in the file (no formula injection)
+    from fastsim_panel.workbook.xlsx import append_literal
+
+    wb = openpyxl.Workbook()
+    ws = wb.active
+    append_literal(ws, ["=1+1", 2.5, None, "plain"])
+    path = tmp_path / "r.xlsx"
+    wb.save(path)
+    back = openpyxl.load_workbook(path).active
+    assert [c.value for c in back[1]] == ["=1+1", 2.5, None, "plain"]
+    assert back["A1"].data_type == "s"

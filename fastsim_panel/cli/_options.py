@@ -266,12 +266,14 @@ def _write_xlsx(frame, path: Path) -> None:
 
     from openpyxl import Workbook
 
+    from fastsim_panel.workbook.xlsx import append_literal
+
     wb = Workbook()
     ws = wb.active
     ws.title = "Results"
-    ws.append(list(frame.columns))
+    append_literal(ws, list(frame.columns))
     for row in frame.itertuples(index=False):
-        ws.append([None if isinstance(v, float) and _math.isnan(v) else v for v in row])
+        append_literal(ws, [None if isinstance(v, float) and _math.isnan(v) else v for v in row])
     ws.freeze_panes = "A2"
     for col, width in zip("ABC", (38, 10, 12), strict=True):
         ws.column_dimensions[col].width = width

@@ -36,7 +36,6 @@ Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (effici
 from __future__ import annotations
 
 import functools
-
 from dataclasses import dataclass, field
 
 import numpy as np

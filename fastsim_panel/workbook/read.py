@@ -34,7 +34,7 @@ from fastsim_panel.workbook.tables import (
     read_table_from,
     thermal_sheet_names,
 )
-from fastsim_panel.workbook.xlsx import evaluate_formulas, formula_text, open_xlsx
+from fastsim_panel.workbook.xlsx import evaluate_formulas, is_formula_cell, open_xlsx
 
 
 @dataclass
@@ -251,7 +251,7 @@ def _parse_workbook(path: Path, sheet_name: str | None) -> VehicleWorkbook:
     data_rows = [r for r in range(first, ws.max_row + 1)
                  if any(not is_empty(ws.cell(r, c).value) for c in col_of.values())]
     formula_cells = [ws.cell(r, c).coordinate for r in data_rows for c in col_of.values()
-                     if formula_text(ws.cell(r, c).value) is not None]
+                     if is_formula_cell(ws.cell(r, c))]
     evaluated = evaluate_formulas(wb, sheet_name, formula_cells) if formula_cells else {}
 
     records = []

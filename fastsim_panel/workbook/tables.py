@@ -21,7 +21,7 @@ from typing import Any, Mapping
 
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.workbook.parse import BadValue, is_empty
-from fastsim_panel.workbook.xlsx import evaluate_formulas, formula_text, open_xlsx
+from fastsim_panel.workbook.xlsx import evaluate_formulas, is_formula_cell, literal, open_xlsx
 
 THERMAL_SHEET = "Thermal"
 
@@ -118,7 +118,7 @@ def write_table_sheet(ws, table: Table) -> None:
             value = values.get(col.name)
             if isinstance(value, float) and not math.isfinite(value):
                 value = None
-            ws.cell(r, i, value.value if isinstance(value, enum.Enum) else value)
+            literal(ws.cell(r, i, value.value if isinstance(value, enum.Enum) else value))
     ws.freeze_panes = "B3"
 
 
@@ -177,7 +177,7 @@ def read_table_from(wb, path: Path, sheet_name: str) -> list[TableRow]:
     data_rows = [r for r in range(first, ws.max_row + 1)
                  if any(not is_empty(ws.cell(r, c).value) for c in headers)]
     formula_cells = [ws.cell(r, c).coordinate for r in data_rows for c in headers
-                     if formula_text(ws.cell(r, c).value) is not None]
+                     if is_formula_cell(ws.cell(r, c))]
     evaluated = evaluate_formulas(wb, sheet_name, formula_cells) if formula_cells else {}
     problems = [Problem(str(v), file=str(path), sheet=sheet_name, cell=ref,
                         column=headers[ws[ref].column])

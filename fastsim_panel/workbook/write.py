@@ -23,7 +23,7 @@ from fastsim_panel.vehicle import Vehicle
 from fastsim_panel.workbook.columns import ANY, COLUMNS, DEFAULT_SHEET, NAME_COLUMN, Column, Kind
 from fastsim_panel.workbook.parse import format_array
 from fastsim_panel.workbook.tables import Table, write_table_sheet
-from fastsim_panel.workbook.xlsx import open_xlsx
+from fastsim_panel.workbook.xlsx import literal, open_xlsx
 
 
 def _from_si(x: float, to_si: float) -> float | int:
@@ -200,7 +200,7 @@ def write_vehicle_sheet(ws, vehicles: Iterable[Vehicle]) -> None:
         r = 3 + n
         for i, col in enumerate(COLUMNS, start=1):
             try:
-                ws.cell(r, i, row[col.name])
+                literal(ws.cell(r, i, row[col.name]))
             except IllegalCharacterError:
                 bad.append(Problem(f"vehicle {vehicle.name!r}: text contains control characters that Excel "
                                    "cannot store", sheet=ws.title, cell=f"{get_column_letter(i)}{r}",

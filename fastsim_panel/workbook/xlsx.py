@@ -70,6 +70,53 @@ def formula_text(value: Any) -> str | None:
     return None
 
 
+def is_formula_cell(cell) -> bool:
+    """Whether an openpyxl cell holds a formula (type ``"f"``), not text that starts with ``=``.
+
+    Parameters
+    ----------
+    cell : openpyxl.cell.Cell
+        The cell.
+    """
+    return cell.data_type == "f" and formula_text(cell.value) is not None
+
+
+def literal(cell):
+    """Keep a written value as text: openpyxl takes any string starting with ``=`` for a formula.
+
+    A vehicle or cycle name such as ``"=0"`` (or ``"=HYPERLINK(...)"``) must come back as the
+    same text, and must not become a live formula in a results file (formula injection).
+
+    Parameters
+    ----------
+    cell : openpyxl.cell.Cell
+        A cell just written with one of the package's values.
+
+    Returns
+    -------
+    openpyxl.cell.Cell
+        The same cell, typed as text when its value was taken for a formula.
+    """
+    if cell.data_type == "f" and isinstance(cell.value, str):
+        cell.data_type = "s"
+    return cell
+
+
+def append_literal(ws, values) -> None:
+    """``ws.append(values)`` with every text value kept as text (:func:`literal`).
+
+    Parameters
+    ----------
+    ws : openpyxl.worksheet.worksheet.Worksheet
+        The sheet.
+    values : sequence
+        The row's values.
+    """
+    ws.append(values)
+    for cell in ws[ws.max_row]:
+        literal(cell)
+
+
 def evaluate_formulas(wb, sheet: str, cells: list[str]) -> dict[str, Any]:
     """Evaluate formula cells of one sheet with the ``formulas`` package.
 
