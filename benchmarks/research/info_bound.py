@@ -160,7 +160,8 @@ def cv():
 
     d = pickle.load(open(OUT / "info_bound.pkl", "rb"))
     f, rep = d["features"], d["repeats"]
-    groups_all = f.family.to_numpy()
+    # city residual: the FTP error left after a perfect vehicle-level term (the vehicle's own HWFET error)
+    f["err_city"] = f.err_ftp - f.err_hwfet
 
     def within(e):
         e = np.asarray(e, float)
@@ -198,10 +199,13 @@ def cv():
         return HistGradientBoostingRegressor(loss="squared_error", learning_rate=0.03, max_iter=150, max_depth=2,
                                              min_samples_leaf=25, l2_regularization=10.0, random_state=0)
 
+    if "--robust" in sys.argv:
+        robust(f, cv_predict, within)
+        return
     lines = []
     print("| target | n | families | as is | CV shift only (median) | ridge, physical | ridge, + make | boosting (abs) | boosting (sq) | ridge in-sample | ridge on HWFET error (CV) | oracle: minus own HWFET error |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for tgt in ("ftp", "cold_ftp", "hwfet", "bag2", "bag3", "cold_bag1"):
+    for tgt in ("ftp", "cold_ftp", "hwfet", "city", "bag2", "bag3", "cold_bag1"):
         ok = f[f"err_{tgt}"].notna().to_numpy()
         ff = f[ok].reset_index(drop=True)
         y = ff[f"err_{tgt}"].to_numpy(float)
@@ -233,7 +237,7 @@ def cv():
         alpha = m.best_params_["ridge__alpha"]
         # the same vehicle's own HWFET error as the predictor (vehicle-level term)
         yh = (ff.sib_err_ftp if tgt.startswith("cold") else ff.err_hwfet).to_numpy(float)
-        if tgt != "hwfet":
+        if tgt not in ("hwfet", "city"):
             okh = np.isfinite(yh)
             ph = cv_predict(lambda _g: make_pipeline(StandardScaler(), Ridge(alpha=1.0)), np.c_[yh[okh]], y[okh], g[okh],
                             min(nsp, len(np.unique(g[okh]))))
@@ -255,6 +259,33 @@ def cv():
             lines.append(f"{tgt}: CV R2 (ridge, physical) {r2:.2f}; sd of error {np.std(y):.2f} -> residual {np.std(y - pcv):.2f}")
     print("\n".join(lines))
     noise(rep, f)
+
+
+def robust(f, cv_predict, within):
+    """Huber regression (a robust loss, closer to the within-5 % objective than least squares)."""
+    from sklearn.impute import SimpleImputer
+    from sklearn.linear_model import HuberRegressor
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    print("| target | epsilon | alpha | as is | Huber, physical (CV) | Huber, + make (CV) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for tgt in ("ftp", "cold_ftp", "hwfet"):
+        ff = f[f[f"err_{tgt}"].notna()].reset_index(drop=True)
+        y = ff[f"err_{tgt}"].to_numpy(float)
+        g = ff.family.to_numpy()
+        xs = {m: design(ff, with_make=m) for m in (False, True)}
+        if tgt.startswith("cold"):
+            for x in xs.values():
+                x["cold_premium"] = ff.cold_premium.fillna(0).astype(float)
+        for eps in (1.1, 1.35):
+            for alpha in ((10.0, 100.0) if tgt.startswith("cold") else (1.0, 10.0, 100.0, 300.0, 1000.0)):
+                def mk(_g, eps=eps, alpha=alpha):
+                    return make_pipeline(SimpleImputer(strategy="median"), StandardScaler(),
+                                         HuberRegressor(epsilon=eps, alpha=alpha, max_iter=2000))
+                r = [np.mean([within(y - q) for q in cv_predict(mk, xs[m].to_numpy(), y, g, min(10, len(np.unique(g))), seeds=(0, 1, 2))])
+                     for m in (False, True)]
+                print(f"| {tgt} | {eps} | {alpha:g} | {within(y):.1f} | {r[0]:.1f} | {r[1]:.1f} |", flush=True)
 
 
 def noise(rep: pd.DataFrame, f: pd.DataFrame):
@@ -295,6 +326,11 @@ def noise(rep: pd.DataFrame, f: pd.DataFrame):
         sd = math.sqrt(float((dev ** 2).sum()) / dof)
         print(f"identical-input twins: {len(tw)} vehicles in {gi.ngroups} groups; pooled sd of the FTP error within a group "
               f"{sd:.2f} %-points ({dof} dof); |difference| median {gi.agg(lambda s: s.max() - s.min()).median():.2f}")
+        # a model of these fields predicts one value per group: at best the group's centre; a member
+        # is within 5 % of it when |e - centre| <= 5 (centre = the midrange, the best one value for pairs)
+        mid = gi.transform(lambda s: (s.max() + s.min()) / 2)
+        print(f"  best one value per group (midrange): {100 * np.mean(np.abs(tw.err_ftp - mid) <= 5):.1f} % of the twins within 5 %; "
+              f"groups whose spread exceeds 10 points: {int((gi.agg(lambda s: s.max() - s.min()) > 10).sum())}")
 
 
 if __name__ == "__main__":
