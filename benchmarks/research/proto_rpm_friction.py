@@ -65,7 +65,8 @@ def run():
         v = epa.extended_vehicle(v0, row.trans_group, row.gears, epa.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL,
                                  row.displacement_l, epa.DEFAULT_FRICTION_KW_PER_L)
         p = epa.engine_thermal_params(veh, row.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
-        losses = epa.ColdLosses(epa.DEFAULT_COLD_ENGINE_KW_PER_L, epa.DEFAULT_COLD_DRIVETRAIN, float(row.displacement_l))
+        # cold losses: the drivetrain amplitude only (the engine amplitude is shipped at 0)
+        assert epa.DEFAULT_COLD_ENGINE_KW_PER_L == 0.0
         rr = raw.loc[[int(x) for x in str(row.csv_rows).split(",")]]
         nv = pd.to_numeric(rr["N/V Ratio"], errors="coerce").median()
         rec = {"name": row["name"], "split": row.split, "vd": float(row.displacement_l),
