@@ -221,7 +221,9 @@ def _first_gt(tab, row, x):
 
 @njit(cache=True, error_model="numpy")
 def _first_gt_sorted(tab, row, x):
-    """As :func:`_first_gt` for a non-decreasing ``tab[row]``, by bisection."""
+    """As :func:`_first_gt` for a non-decreasing ``tab[row]``, by bisection (the reference the
+    kernel's faster look-ups, :func:`_first_gt_guessed` and :func:`_first_gt_bucketed`, are
+    tested against: tests/test_kernel_lookup.py)."""
     lo = 0
     hi = tab.shape[1]
     while lo < hi:
@@ -231,6 +233,84 @@ def _first_gt_sorted(tab, row, x):
         else:
             lo = mid + 1
     return lo if lo < tab.shape[1] else 0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _first_gt_guessed(tab, row, x, inv_step):
+    """As :func:`_first_gt_sorted`, starting from the entry a uniform grid would give.
+
+    ``inv_step`` is (entries - 1) / last entry of a grid that starts at 0 (the motor's output
+    grid is FASTSim's ``linspace(0, 1, 101) x mc_max_kw``; its input grid nearly so).  From
+    that guess the index is walked to the exact answer (the same as the bisection's for any
+    non-decreasing row: a few predictable steps instead of seven unpredictable ones, ~35 ns
+    a look-up on random powers).  NaN gives 0, as the bisection does.
+    """
+    n = tab.shape[1]
+    g = x * inv_step
+    if not (g == g):
+        return 0
+    if g < 0.0:
+        k = 0
+    elif g >= n - 1:
+        k = n
+    else:
+        k = int(g) + 1
+    while k > 0 and tab[row, k - 1] > x:
+        k -= 1
+    while k < n and not (tab[row, k] > x):
+        k += 1
+    return k if k < n else 0
+
+
+#: buckets of the engine's output grid for its efficiency look-up (:func:`_first_gt_bucketed`)
+_FC_BUCKETS = 256
+
+
+@njit(cache=True, error_model="numpy")
+def _bucket_starts(tab, row, nb):
+    """``out[b]``: the first index of ``tab[row]`` above the lower edge of bucket ``b``.
+
+    The buckets split ``[0, last entry]`` into ``nb`` equal parts (``out[nb]``: above the last
+    entry).  A start for :func:`_first_gt_bucketed`; any start gives its exact answer, a good
+    one in a step or two.
+    """
+    n = tab.shape[1]
+    last = tab[row, n - 1]
+    out = np.empty(nb + 1, dtype=np.int64)
+    k = 0
+    for b in range(nb + 1):
+        edge = last * b / nb
+        while k < n and not (tab[row, k] > edge):
+            k += 1
+        out[b] = k
+    return out
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _first_gt_bucketed(tab, row, x, starts, inv_width):
+    """As :func:`_first_gt_sorted`, from the start of the bucket of ``x`` (:func:`_bucket_starts`).
+
+    ``inv_width`` is buckets / last entry.  The engine's output grid is FASTSim's non-uniform
+    one (0.1 % steps at low load, 5 % near full load): a bucket holds at most a few entries,
+    and the walk to the exact answer is a step or two, where a bisection makes seven
+    unpredictable ones.  NaN gives 0, as the bisection does.
+    """
+    n = tab.shape[1]
+    g = x * inv_width
+    if not (g == g):
+        return 0
+    nb = starts.shape[0] - 1
+    if g < 0.0:
+        k = 0
+    elif g >= nb:
+        k = starts[nb]
+    else:
+        k = starts[int(g)]
+    while k > 0 and tab[row, k - 1] > x:
+        k -= 1
+    while k < n and not (tab[row, k] > x):
+        k += 1
+    return k if k < n else 0
 
 
 @njit(cache=True, error_model="numpy")
@@ -249,25 +329,17 @@ def _grade_sin_cos(grade):
     return math.sin(theta), math.cos(theta)
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _table_row(tab, grid_row, x, grid_sorted):
-    """Index into a look-up table for the value x: the last entry of the grid ``tab[grid_row]``
-    not above x (FASTSim's ``np.argmax(grid > x) - 1``, where -1 wraps to the last entry)."""
-    k = _first_gt_sorted(tab, grid_row, x) if grid_sorted else _first_gt(tab, grid_row, x)
-    return _wrap(k - 1, tab.shape[1])
-
-
 @njit(cache=True, error_model="numpy")
-def _mc_eff_at_out(mct, mc_max_kw, p_kw):
+def _mc_eff_at_out(mct, mc_max_kw, p_kw, inv_step):
     """Motor efficiency tabulated just below mechanical output p_kw [kW] (index >= 1)."""
-    return mct[MC_EFF, max(1, _first_gt_sorted(mct, MC_KW_OUT, min(mc_max_kw - _EPS_KW, p_kw)) - 1)]
+    return mct[MC_EFF, max(1, _first_gt_guessed(mct, MC_KW_OUT, min(mc_max_kw - _EPS_KW, p_kw), inv_step) - 1)]
 
 
 @njit(cache=True, error_model="numpy")
-def _mc_eff_at_in(mct, mc_max_in_kw, p_kw, sorted_in):
+def _mc_eff_at_in(mct, mc_max_in_kw, p_kw, sorted_in, inv_step):
     """Motor efficiency tabulated just below electrical input p_kw [kW] (index >= 1)."""
     x = min(mc_max_in_kw - _EPS_KW, p_kw)
-    k = _first_gt_sorted(mct, MC_KW_IN, x) if sorted_in else _first_gt(mct, MC_KW_IN, x)
+    k = _first_gt_guessed(mct, MC_KW_IN, x, inv_step) if sorted_in else _first_gt(mct, MC_KW_IN, x)
     return mct[MC_EFF, max(1, k - 1)]
 
 
@@ -363,7 +435,7 @@ _Veh = namedtuple("_Veh", [
     "sqrt_rte", "h2fc", "no_elec_sys", "no_elec_aux", "stop_start", "ss_aux_batt", "ss_rte",
     "ss_recharge_max", "ss_usable_kj", "hybrid_with_engine", "thermal", "max_fc_eff_kw",
     "mc_max_in", "aux_kw_veh", "alt_eff", "accel_buf_mps", "mc_eff_last", "sorted_in",
-    "mc_kw_out_last", "mc_kw_in_last",
+    "mc_kw_out_last", "mc_kw_in_last", "mc_out_inv_step", "mc_in_inv_step",
     "trac_force", "max_trac_mps2", "high_acc_buf_frac", "fc_time_to_peak_s", "mc_time_to_peak_s",
     "mc_peak_eff", "max_regen", "accel_buf_frac", "max_regen_kwh", "fc_on_speed_mps", "fc_on_kw",
     "min_fc_time_on_s", "idle_fc_kw", "ess_dischg_frac", "ess_chg_frac",
@@ -392,13 +464,16 @@ def _vehicle_constants(par, mct):
     mc_eff_last = mct[MC_EFF, nmc - 1]
     mc_kw_out_last = mct[MC_KW_OUT, nmc - 1]
     mc_kw_in_last = mct[MC_KW_IN, nmc - 1]
+    # look-up guesses: a grid from 0 to its last entry in equal steps (_first_gt_guessed)
+    mc_out_inv_step = (nmc - 1) / mc_kw_out_last if mc_kw_out_last > 0 else 0.0
+    mc_in_inv_step = (nmc - 1) / mc_kw_in_last if mc_kw_in_last > 0 else 0.0
     return _Veh(
         par[P_MASS_KG], par[P_FC_MAX_KW], par[P_MC_MAX_KW], par[P_ESS_MAX_KW], par[P_ESS_MAX_KWH],
         par[P_MIN_SOC], par[P_MAX_SOC], par[P_TRANS_EFF], sqrt_rte, h2fc, no_elec_sys, no_elec_aux,
         stop_start, ss_aux_batt, par[P_SS_BATT_RTE], par[P_SS_RECHARGE_MAX_KW], par[P_SS_USABLE_KJ],
         hybrid_with_engine, thermal, par[P_MAX_FC_EFF_KW], par[P_MC_MAX_ELEC_IN_KW], par[P_AUX_KW],
         par[P_ALT_EFF], par[P_ACCEL_BUF_SPEED_MPS], mc_eff_last, sorted_in, mc_kw_out_last,
-        mc_kw_in_last,
+        mc_kw_in_last, mc_out_inv_step, mc_in_inv_step,
         par[P_MAX_TRAC_FORCE_KN], par[P_MAX_TRAC_MPS2], par[P_HIGH_ACC_BUF_FRAC],
         par[P_FC_TIME_TO_PEAK_S], par[P_MC_TIME_TO_PEAK_S], par[P_MC_PEAK_EFF], par[P_MAX_REGEN],
         par[P_ACCEL_BUF_FRAC], par[P_MAX_REGEN_KWH], par[P_FC_ON_SPEED_MPS], par[P_FC_ON_KW],
@@ -416,7 +491,7 @@ def _mc_eff_for_out(veh, mct, p_kw):
     power, else the entry just below ``p_kw`` (FASTSim's look-up, repeated in every phase)."""
     if p_kw == veh.mc_max:
         return veh.mc_eff_last
-    return _mc_eff_at_out(mct, veh.mc_max, p_kw)
+    return _mc_eff_at_out(mct, veh.mc_max, p_kw, veh.mc_out_inv_step)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -424,7 +499,7 @@ def _mc_eff_for_in(veh, mct, p_kw):
     """Motor efficiency [-] at electrical input ``p_kw`` [kW] (as :func:`_mc_eff_for_out`)."""
     if p_kw == veh.mc_max_in:
         return veh.mc_eff_last
-    return _mc_eff_at_in(mct, veh.mc_max_in, p_kw, veh.sorted_in)
+    return _mc_eff_at_in(mct, veh.mc_max_in, p_kw, veh.sorted_in, veh.mc_in_inv_step)
 
 
 # ------------------------------------------------------------------ the phases of one step
@@ -477,7 +552,9 @@ def set_comp_lims(veh, mct, dt, soc_prev, fc_prev, mc_prev, aux, high_acc, max_t
         if cur_max_avail_elec == mc_max_in:
             mc_elec_in_lim = min(veh.mc_kw_out_last, mc_max)
         else:
-            j = _table_row(mct, MC_KW_IN, min(mc_max_in - _EPS_KW, cur_max_avail_elec), veh.sorted_in)
+            x = min(mc_max_in - _EPS_KW, cur_max_avail_elec)
+            k = _first_gt_guessed(mct, MC_KW_IN, x, veh.mc_in_inv_step) if veh.sorted_in else _first_gt(mct, MC_KW_IN, x)
+            j = _wrap(k - 1, mct.shape[1])  # the entry not above x (FASTSim's argmax(grid > x) - 1)
             mc_elec_in_lim = min(mct[MC_KW_OUT, j], mc_max)
     else:
         mc_elec_in_lim = 0.0
@@ -624,7 +701,8 @@ def set_hybrid_cont_calcs(veh, mct, dt, cyc_mps, soc_prev, cur_ess_max_out, cur_
         if fc_gap_fr_eff == mc_max:
             mc_elec_in_for_max_fc_eff = veh.mc_kw_in_last
         else:
-            j = _table_row(mct, MC_KW_OUT, min(mc_max - _EPS_KW, fc_gap_fr_eff), True)
+            j = _wrap(_first_gt_guessed(mct, MC_KW_OUT, min(mc_max - _EPS_KW, fc_gap_fr_eff), veh.mc_out_inv_step) - 1,
+                      mct.shape[1])  # the entry not above x (-1 wraps, as in FASTSim)
             mc_elec_in_for_max_fc_eff = mct[MC_KW_IN, j]
 
     if veh.no_elec_sys or trans_in <= 0:
@@ -760,8 +838,8 @@ def set_ess_energy(veh, dt, ess_cur_kwh, ess_out):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def set_fc_power(veh, fct, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux, cur_max_fc, high_acc,
-                 eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj):
+def set_fc_power(veh, fct, fc_starts, fc_inv_width, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux,
+                 cur_max_fc, high_acc, eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj):
     """Step phase (6), FASTSim ``set_fc_power``: engine output and fuel power [kW].
 
     Also the engine's time on [s] and, for stop/start on the 12 V battery, the aux load
@@ -802,7 +880,8 @@ def set_fc_power(veh, fct, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total,
     if fc_out == 0:
         fc_in = 0.0
     else:
-        e = fct[FC_EFF, _table_row(fct, FC_KW_OUT, min(fc_out, fc_max), True)] * eff_factor
+        k = _first_gt_bucketed(fct, FC_KW_OUT, min(fc_out, fc_max), fc_starts, fc_inv_width)
+        e = fct[FC_EFF, _wrap(k - 1, fct.shape[1])] * eff_factor  # the entry not above the output
         fc_in = fc_out / e if e != 0 else 0.0
     return fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss
 
@@ -861,7 +940,7 @@ def store_step(hist, k, rl, mps_ach, dist_m, fc_in, fc_out, ess_out, soc, mc_out
 
 
 @njit(cache=True, error_model="numpy")
-def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, buff_soc):
+def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, buff_soc, fc_starts):
     """Drive one cycle once from ``init_soc``; fills the summary row ``s`` (and history if ``store``).
 
     Each step asks the thermal model for its demand (efficiency factor, HVAC load), runs
@@ -872,6 +951,10 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
     veh = _vehicle_constants(par, mct)
     mct = _borrowed(mct)  # the caller holds the table for the whole walk: no counting per step
     buff_soc = _borrowed(buff_soc)
+    fc_last = fct[FC_KW_OUT, fct.shape[1] - 1]
+    fc_inv_width = (fc_starts.shape[0] - 1) / fc_last if fc_last > 0 else 0.0
+    fct = _borrowed(fct)
+    fc_starts = _borrowed(fc_starts)
     ess_kwh = veh.ess_kwh
     th_state = th_init.copy()
 
@@ -951,7 +1034,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
             mc_elec_in_for_max_fc_eff)
         ess_cur_kwh, soc = set_ess_energy(veh, dt, ess_cur_kwh, ess_out)
         fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss = set_fc_power(
-            veh, fct, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux, cur_max_fc, high_acc,
+            veh, fct, fc_starts, fc_inv_width, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux, cur_max_fc, high_acc,
             eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj)
         ess_loss = set_ess_loss(veh, ess_out, ss_loss)
         if veh.thermal:
@@ -1005,6 +1088,7 @@ def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s
     init_soc = par[P_INIT_SOC]
     count = 0
     buff_soc = np.zeros((3, 0))  # nothing computed for the run: each walk computes its own
+    fc_starts = _bucket_starts(fct, FC_KW_OUT, _FC_BUCKETS)  # the engine map's look-up starts
     if math.isnan(init_soc):
         if pt == PT_HEV:
             # charge balance (FASTSim sim_drive with init_soc=None): repeat until the SOC change
@@ -1018,7 +1102,7 @@ def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s
             while err > par[P_ESS_TO_FUEL_OK] and count < int(par[P_SIM_COUNT_MAX]):
                 count += 1
                 _walk(par, fct, mct, inp, i0, n, init_soc, no_history, hist, th_init, th_par, th_hist, s,
-                      buff_soc)
+                      buff_soc, fc_starts)
                 fuel_kj = s[S_FUEL_KJ]
                 if fuel_kj > 0:
                     err = abs((s[S_SOC_INIT] - s[S_SOC_FINAL]) * par[P_ESS_MAX_KWH] * S_PER_H / fuel_kj)
@@ -1029,7 +1113,7 @@ def _run_one(par, fct, mct, inp, i0, n, store, hist, th_init, th_par, th_hist, s
             init_soc = 0.5 * (max_soc + min_soc)
         else:
             init_soc = max_soc
-    _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, buff_soc)
+    _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_hist, s, buff_soc, fc_starts)
     s[S_SOC_ITERATIONS] = count
 
 
