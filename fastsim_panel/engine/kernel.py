@@ -246,6 +246,8 @@ def _first_gt_guessed(tab, row, x, inv_step):
     a look-up on random powers).  NaN gives 0, as the bisection does.
     """
     n = tab.shape[1]
+    if not (inv_step > 0.0):  # a grid of zeros (no motor): nothing to guess from
+        return _first_gt_sorted(tab, row, x)
     g = x * inv_step
     if not (g == g):
         return 0
