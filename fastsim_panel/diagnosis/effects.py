@@ -1041,8 +1041,14 @@ class HvacLoad(_Scalar):
         if not ctx.has_engine:  # the battery's response to a 1 kW auxiliary load [kW per kW]
             unit = ctx.run(merge_conditions(current, {"aux_kw": 1.0})) - current_pred
             linear = self._linear_grid(ctx, current, current_pred, unit)
-        sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
-                        select=stop if use_stop else None, null=self.null, traces=linear)
+        # never coarse: the load's evidence adds its standstill gain to the held-out SSE's, so the
+        # search's SSE bound (FitContext.coarse_above_sse) cannot tell a hopeless load
+        cut, ctx.coarse_above_sse = ctx.coarse_above_sse, None
+        try:
+            sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
+                            select=stop if use_stop else None, null=self.null, traces=linear)
+        finally:
+            ctx.coarse_above_sse = cut
         const = EffectFit(self.name, {self.param: round(sf.best, 4)}, self.conditions_for(sf.best),
                           sf.predicted_kw, sf.cv_sse, sf.fold_sse,
                           {"delta_kw": sf.predicted_kw - current_pred, "from_standstill": use_stop},
