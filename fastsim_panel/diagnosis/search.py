@@ -591,6 +591,9 @@ def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_at
     return e_cold > e_hot * 1.005
 
 
+#: leave a candidate's last fit unrefined when its held-out evidence cannot make it found or possible
+#: (:attr:`fastsim_panel.diagnosis.effects.FitContext.coarse_above_sse`; findings are the same either way)
+COARSE_WEAK_CANDIDATES = True
 #: refit the simulated grade profile's net climb on the simulated residual (:func:`refit_net_climb`)
 NET_CLIMB_REFIT = True
 #: constant grades added to a fitted profile when its net climb is refitted [-]
@@ -885,7 +888,7 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
 
     def fit_effect(eff, cur: dict, pred_cur: np.ndarray, cur_sse: float | None = None) -> EffectFit:
         """Fit ``eff`` on top of ``cur``; with ``cur_sse`` (the candidate's last fit), coarse when hopeless."""
-        if cur_sse is not None and cur_sse > 0 and ctx.n_eff > 0:
+        if COARSE_WEAK_CANDIDATES and cur_sse is not None and cur_sse > 0 and ctx.n_eff > 0:
             ctx.coarse_above_sse = cur_sse * float(np.exp(-2.0 * least_evidence / ctx.n_eff)) * (1.0 + 1e-9)
         try:
             fit = eff.fit(ctx, cur, pred_cur)
