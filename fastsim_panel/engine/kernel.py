@@ -257,6 +257,13 @@ def _first_gt_guessed(tab, row, x, inv_step):
         k = n
     else:
         k = int(g) + 1
+    return _first_gt_from(tab, row, x, k)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _first_gt_from(tab, row, x, k):
+    """:func:`_first_gt_sorted`'s answer, walked to from the start index ``k`` (any 0..n)."""
+    n = tab.shape[1]
     while k > 0 and tab[row, k - 1] > x:
         k -= 1
     while k < n and not (tab[row, k] > x):
@@ -297,7 +304,6 @@ def _first_gt_bucketed(tab, row, x, starts, inv_width):
     and the walk to the exact answer is a step or two, where a bisection makes seven
     unpredictable ones.  NaN gives 0, as the bisection does.
     """
-    n = tab.shape[1]
     g = x * inv_width
     if not (g == g):
         return 0
@@ -308,11 +314,7 @@ def _first_gt_bucketed(tab, row, x, starts, inv_width):
         k = starts[nb]
     else:
         k = starts[int(g)]
-    while k > 0 and tab[row, k - 1] > x:
-        k -= 1
-    while k < n and not (tab[row, k] > x):
-        k += 1
-    return k if k < n else 0
+    return _first_gt_from(tab, row, x, k)
 
 
 @njit(cache=True, error_model="numpy")
@@ -337,11 +339,16 @@ def _mc_eff_at_out(mct, mc_max_kw, p_kw, inv_step):
     return mct[MC_EFF, max(1, _first_gt_guessed(mct, MC_KW_OUT, min(mc_max_kw - _EPS_KW, p_kw), inv_step) - 1)]
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _first_gt_in(mct, x, sorted_in, inv_step):
+    """First entry of the motor's electrical-input grid above ``x`` [kW] (a scan when not sorted)."""
+    return _first_gt_guessed(mct, MC_KW_IN, x, inv_step) if sorted_in else _first_gt(mct, MC_KW_IN, x)
+
+
 @njit(cache=True, error_model="numpy")
 def _mc_eff_at_in(mct, mc_max_in_kw, p_kw, sorted_in, inv_step):
     """Motor efficiency tabulated just below electrical input p_kw [kW] (index >= 1)."""
-    x = min(mc_max_in_kw - _EPS_KW, p_kw)
-    k = _first_gt_guessed(mct, MC_KW_IN, x, inv_step) if sorted_in else _first_gt(mct, MC_KW_IN, x)
+    k = _first_gt_in(mct, min(mc_max_in_kw - _EPS_KW, p_kw), sorted_in, inv_step)
     return mct[MC_EFF, max(1, k - 1)]
 
 
@@ -554,8 +561,7 @@ def set_comp_lims(veh, mct, dt, soc_prev, fc_prev, mc_prev, aux, high_acc, max_t
         if cur_max_avail_elec == mc_max_in:
             mc_elec_in_lim = min(veh.mc_kw_out_last, mc_max)
         else:
-            x = min(mc_max_in - _EPS_KW, cur_max_avail_elec)
-            k = _first_gt_guessed(mct, MC_KW_IN, x, veh.mc_in_inv_step) if veh.sorted_in else _first_gt(mct, MC_KW_IN, x)
+            k = _first_gt_in(mct, min(mc_max_in - _EPS_KW, cur_max_avail_elec), veh.sorted_in, veh.mc_in_inv_step)
             j = _wrap(k - 1, mct.shape[1])  # the entry not above x (FASTSim's argmax(grid > x) - 1)
             mc_elec_in_lim = min(mct[MC_KW_OUT, j], mc_max)
     else:
