@@ -704,10 +704,13 @@ class Effect:
 
     ``rank_weight`` scales the held-out gain when candidates are ranked: effects
     with many parameters (a grade profile) must beat one-parameter effects clearly.
+    ``evidence_is_heldout_sse``: the effect's evidence is its held-out squared error alone, so
+    the search may leave a hopeless fit unrefined (:attr:`FitContext.coarse_above_sse`).
     """
 
     name: str = ""
     rank_weight: float = 1.0
+    evidence_is_heldout_sse: bool = True
 
     def applicable(self, ctx: FitContext) -> bool:
         return True
@@ -1026,6 +1029,8 @@ class HvacLoad(_Scalar):
 
     name = "hvac_load"
     param = "aux_kw"
+    #: its evidence adds the standstill gain to the held-out SSE's: never left unrefined
+    evidence_is_heldout_sse = False
     grid = (0.0, 0.4, 0.8, 1.2, 1.8, 2.5, 3.5, 5.0, 7.0)
     #: warm-up time constants tried [s]: 1/4 .. 2 x the thermal model's cabin pull time (600 s)
     TAU_GRID_S = (150.0, 300.0, 600.0, 1200.0)
@@ -1041,14 +1046,8 @@ class HvacLoad(_Scalar):
         if not ctx.has_engine:  # the battery's response to a 1 kW auxiliary load [kW per kW]
             unit = ctx.run(merge_conditions(current, {"aux_kw": 1.0})) - current_pred
             linear = self._linear_grid(ctx, current, current_pred, unit)
-        # never coarse: the load's evidence adds its standstill gain to the held-out SSE's, so the
-        # search's SSE bound (FitContext.coarse_above_sse) cannot tell a hopeless load
-        cut, ctx.coarse_above_sse = ctx.coarse_above_sse, None
-        try:
-            sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
-                            select=stop if use_stop else None, null=self.null, traces=linear)
-        finally:
-            ctx.coarse_above_sse = cut
+        sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
+                        select=stop if use_stop else None, null=self.null, traces=linear)
         const = EffectFit(self.name, {self.param: round(sf.best, 4)}, self.conditions_for(sf.best),
                           sf.predicted_kw, sf.cv_sse, sf.fold_sse,
                           {"delta_kw": sf.predicted_kw - current_pred, "from_standstill": use_stop},

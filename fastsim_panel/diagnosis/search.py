@@ -888,7 +888,8 @@ def _diagnose_one(recording, vehicle, *, workbook=None, channel: str | None = No
 
     def fit_effect(eff, cur: dict, pred_cur: np.ndarray, cur_sse: float | None = None) -> EffectFit:
         """Fit ``eff`` on top of ``cur``; with ``cur_sse`` (the candidate's last fit), coarse when hopeless."""
-        if COARSE_WEAK_CANDIDATES and cur_sse is not None and cur_sse > 0 and ctx.n_eff > 0:
+        if (COARSE_WEAK_CANDIDATES and eff.evidence_is_heldout_sse and cur_sse is not None and cur_sse > 0
+                and ctx.n_eff > 0):
             ctx.coarse_above_sse = cur_sse * float(np.exp(-2.0 * least_evidence / ctx.n_eff)) * (1.0 + 1e-9)
         try:
             fit = eff.fit(ctx, cur, pred_cur)
