@@ -155,9 +155,9 @@ class _Profile:
     def run(self, diagnose, recording, vehicle) -> dict:
         saved = []
         for cls in {type(e) for e in self.effects.library()}:
-            saved.append((cls, "fit", cls.__dict__.get("fit")))
+            saved.append((cls, cls.__dict__.get("fit")))
         try:
-            for cls, _, _own in saved:
+            for cls, _ in saved:
                 cls.fit = self._timed(cls.name, cls.fit)
             orig = (self.search.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
                     self.vehicle_level.fit_vehicle_level)
@@ -168,7 +168,7 @@ class _Profile:
             diagnose(recording, vehicle)
             total = time.perf_counter() - t0
         finally:
-            for cls, _, own in saved:
+            for cls, own in saved:
                 if own is None:
                     del cls.fit
                 else:
