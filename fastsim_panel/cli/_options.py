@@ -262,18 +262,14 @@ def write_table(frame, out: Path) -> None:
 
 def _write_xlsx(frame, path: Path) -> None:
     """One sheet 'Results', header row = column names, empty cells for NaN."""
-    import math as _math
-
     from openpyxl import Workbook
 
-    from fastsim_panel.workbook.xlsx import append_literal
+    from fastsim_panel.workbook.xlsx import append_frame
 
     wb = Workbook()
     ws = wb.active
     ws.title = "Results"
-    append_literal(ws, list(frame.columns))
-    for row in frame.itertuples(index=False):
-        append_literal(ws, [None if isinstance(v, float) and _math.isnan(v) else v for v in row])
+    append_frame(ws, frame)
     ws.freeze_panes = "A2"
     for col, width in zip("ABC", (38, 10, 12), strict=True):
         ws.column_dimensions[col].width = width

@@ -1225,16 +1225,13 @@ def write_fleet_workbook(fleet: EpaFleet, path: str | Path, overwrite: bool = Fa
     import openpyxl
 
     from fastsim_panel.workbook import build_workbook, save_atomic
-    from fastsim_panel.workbook.xlsx import append_literal
+    from fastsim_panel.workbook.xlsx import append_frame
 
     path = check_output_path(path, overwrite=overwrite)
     wb = build_workbook(fleet.vehicles)
     for title, frame in ((TESTS_SHEET, fleet.tests), (REJECTED_SHEET, fleet.rejected)):
         ws = wb.create_sheet(title)
-        append_literal(ws, list(frame.columns))
-        for row in frame.itertuples(index=False):
-            append_literal(ws, [None if isinstance(v, float) and math.isnan(v) else
-                       (v.item() if hasattr(v, "item") else v) for v in row])
+        append_frame(ws, frame)
         ws.freeze_panes = "B2"
         for i, col in enumerate(frame.columns, start=1):
             ws.column_dimensions[openpyxl.utils.get_column_letter(i)].width = (

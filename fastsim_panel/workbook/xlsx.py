@@ -117,6 +117,24 @@ def append_literal(ws, values) -> None:
         literal(cell)
 
 
+def append_frame(ws, frame) -> None:
+    """A table's header and rows appended to a sheet: text kept as text, NaN as an empty cell.
+
+    Parameters
+    ----------
+    ws : openpyxl.worksheet.worksheet.Worksheet
+        The sheet.
+    frame : pandas.DataFrame
+        The table (numpy scalars are written as the Python numbers they hold).
+    """
+    import math
+
+    append_literal(ws, list(frame.columns))
+    for row in frame.itertuples(index=False):
+        append_literal(ws, [None if isinstance(v, float) and math.isnan(v) else
+                            (v.item() if hasattr(v, "item") else v) for v in row])
+
+
 def evaluate_formulas(wb, sheet: str, cells: list[str]) -> dict[str, Any]:
     """Evaluate formula cells of one sheet with the ``formulas`` package.
 
