@@ -3,7 +3,8 @@
 Build: ``bash scripts/docs.sh`` (``sphinx-build -W --keep-going -b html docs docs/_build/html``).
 The workbook column reference and the command-line help are generated at build time from
 ``fastsim_panel.workbook.columns.COLUMNS`` and ``fastsim_panel.cli.build_parser()``
-(extensions in ``docs/_ext``); the gallery in ``examples/gallery`` is executed.
+(extensions in ``docs/_ext``); the gallery in ``examples/gallery`` is executed.  MathJax is
+bundled into the site (``sphinx-mathjax-offline``), so equations render offline.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.intersphinx",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax 3 copied into _static/mathjax (no CDN)
     "sphinx.ext.viewcode",
     "numpydoc",
     "myst_parser",
@@ -38,7 +40,12 @@ extensions = [
     "fp_cli_help",
     "fp_workbook_columns",
     "fp_api_docs",
+    "fp_offline_math",
 ]
+
+# the equations render without a network connection: MathJax from the sphinx-mathjax-offline
+# package (docs extras), checked after the build by docs/_ext/fp_offline_math.py
+mathjax_path = "mathjax/tex-chtml.js"
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "**.ipynb_checkpoints", "sg_execution_times.rst"]
@@ -109,6 +116,8 @@ sphinx_gallery_conf = {
     "abort_on_example_error": True,
     "matplotlib_animations": False,
     "show_memory": False,
+    # the computation-times page loads its table scripts from a CDN: not written (offline site)
+    "write_computation_times": False,
     "reference_url": {"fastsim_panel": None},
 }
 
