@@ -465,10 +465,29 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         Unknown parameter, method or objective, no tuning recording, a parameter the
         powertrain lacks, or a recording without a usable energy channel.
     """
-    from scipy.optimize import minimize
-
     if simulate_fn is None:
         from fastsim_panel.engine import simulate as simulate_fn
+    _check_calibrate_arguments(vehicle, recordings, parameters, method, objective)
+    cond = conditions if callable(conditions) else dict(conditions or {})
+    tune = _prepare(recordings, vehicle, channel, simulate_fn, cond, max_lag_s)
+    hold = _prepare(holdout, vehicle, channel, simulate_fn, cond, max_lag_s)
+    space = _SearchSpace.build(vehicle, list(parameters), cond if isinstance(cond, dict) else {}, bounds)
+    obj = _Objective(space, tune, simulate_fn, compare.mae_kw if objective == "mae" else compare.rmse_kw)
+    u_best = _optimise(obj, space.x0, method, maxiter, pop_size, seed)
+    fitted = dict(zip(space.names, space.values(u_best).tolist(), strict=True))
+    calibrated, extra = space.split(fitted)
+    if name:
+        calibrated = calibrated.replace(name=name)
+
+    return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
+                             _score(vehicle, calibrated, extra, tune, simulate_fn),
+                             _score(vehicle, calibrated, extra, hold, simulate_fn),
+                             space.start, obj.n_eval, extra.get("thermal_params"))
+
+
+def _check_calibrate_arguments(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str],
+                               method: str, objective: str) -> None:
+    """Every problem of :func:`calibrate`'s arguments at once, as one :class:`InputError`."""
     problems = [Problem(f"unknown calibration parameter '{p}'; known: {', '.join(PARAMETERS)}, or "
                         f"'{THERMAL_PREFIX}<field>' for a numeric thermal parameter")
                 for p in parameters if p not in PARAMETERS and not (p.startswith(THERMAL_PREFIX) and _thermal_field(p))]
@@ -482,76 +501,102 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         problems.append(Problem(f"'fc_eff_scale' does not apply: vehicle '{vehicle.name}' has no fuel converter"))
     if problems:
         raise InputError(problems)
-    cond = conditions if callable(conditions) else dict(conditions or {})
-    tune = _prepare(recordings, vehicle, channel, simulate_fn, cond, max_lag_s)
-    hold = _prepare(holdout, vehicle, channel, simulate_fn, cond, max_lag_s)
-    names = list(parameters)
-    thermal_names = [p for p in names if p.startswith(THERMAL_PREFIX)]
-    base_cond = cond if isinstance(cond, dict) else {}
-    th_base = _thermal_base(vehicle, base_cond) if thermal_names else None
-    bnd, start = {}, {}
-    for p in names:
-        if p in thermal_names:
-            field_name = p[len(THERMAL_PREFIX):]
-            start[p] = float(getattr(th_base, field_name))
-            default = THERMAL_BOUNDS.get(field_name, (0.25 * start[p], 4.0 * start[p]))
-        else:
-            start[p] = current_value(vehicle, p)
-            default = PARAMETERS[p].bounds
-        bnd[p] = (bounds or {}).get(p, default)
-    lo = np.array([bnd[p][0] for p in names])
-    hi = np.array([bnd[p][1] for p in names])
-    x0 = np.clip((np.array([start[p] for p in names]) - lo) / (hi - lo), 0.0, 1.0)
-    meas_all = np.concatenate([p.measured_kw for p in tune])
-    valid_all = np.concatenate([p.valid for p in tune])
-    n_eval = 0
 
-    def split(vals: dict) -> tuple[Vehicle, dict]:
-        veh_vals = {k: v for k, v in vals.items() if k not in thermal_names}
+
+@dataclass
+class _SearchSpace:
+    """The fitted parameters on the unit cube: each parameter ``p`` is ``lo + u (hi - lo)``.
+
+    ``names`` in the caller's order, ``thermal_names`` those of the thermal parameter set
+    (``th_base`` their starting set), ``start`` the starting values in each parameter's unit,
+    ``x0`` the start on the unit cube (clipped into it).
+    """
+
+    vehicle: Vehicle
+    names: list[str]
+    thermal_names: list[str]
+    th_base: object
+    start: dict[str, float]
+    lo: np.ndarray
+    hi: np.ndarray
+    x0: np.ndarray
+
+    @classmethod
+    def build(cls, vehicle: Vehicle, names: list[str], base_cond: dict, bounds: dict | None) -> "_SearchSpace":
+        thermal_names = [p for p in names if p.startswith(THERMAL_PREFIX)]
+        th_base = _thermal_base(vehicle, base_cond) if thermal_names else None
+        bnd, start = {}, {}
+        for p in names:
+            if p in thermal_names:
+                field_name = p[len(THERMAL_PREFIX):]
+                start[p] = float(getattr(th_base, field_name))
+                default = THERMAL_BOUNDS.get(field_name, (0.25 * start[p], 4.0 * start[p]))
+            else:
+                start[p] = current_value(vehicle, p)
+                default = PARAMETERS[p].bounds
+            bnd[p] = (bounds or {}).get(p, default)
+        lo = np.array([bnd[p][0] for p in names])
+        hi = np.array([bnd[p][1] for p in names])
+        x0 = np.clip((np.array([start[p] for p in names]) - lo) / (hi - lo), 0.0, 1.0)
+        return cls(vehicle, names, thermal_names, th_base, start, lo, hi, x0)
+
+    def values(self, u: np.ndarray) -> np.ndarray:
+        """Parameter values (each in its unit) of a point ``u`` of the unit cube, clipped into it."""
+        return self.lo + np.clip(u, 0.0, 1.0) * (self.hi - self.lo)
+
+    def split(self, vals: dict) -> tuple[Vehicle, dict]:
+        """The vehicle with the vehicle parameters applied, and the run conditions of the thermal ones."""
+        veh_vals = {k: v for k, v in vals.items() if k not in self.thermal_names}
         extra = {}
-        if thermal_names:
+        if self.thermal_names:
             extra["thermal_params"] = dataclasses.replace(
-                th_base, **{k[len(THERMAL_PREFIX):]: float(vals[k]) for k in thermal_names})
-        return apply_parameters(vehicle, veh_vals), extra
+                self.th_base, **{k[len(THERMAL_PREFIX):]: float(vals[k]) for k in self.thermal_names})
+        return apply_parameters(self.vehicle, veh_vals), extra
 
-    def trial(u: np.ndarray) -> tuple[Vehicle, dict]:
-        return split(dict(zip(names, lo + np.clip(u, 0.0, 1.0) * (hi - lo), strict=True)))
+    def trial(self, u: np.ndarray) -> tuple[Vehicle, dict]:
+        """:meth:`split` of the point ``u`` of the unit cube."""
+        return self.split(dict(zip(self.names, self.values(u), strict=True)))
 
-    err = compare.mae_kw if objective == "mae" else compare.rmse_kw
 
-    def loss(u: np.ndarray) -> float:
-        nonlocal n_eval
-        n_eval += 1
+class _Objective:
+    """The calibration error of a point of the search space, pooled or per tuning recording.
+
+    A trial vehicle the engine refuses (:class:`InputError`) scores 1e9.  ``n_eval`` counts the
+    evaluations of either form.
+    """
+
+    def __init__(self, space: _SearchSpace, tune: list, simulate_fn: Callable, err: Callable):
+        self.space, self.tune, self.simulate_fn, self.err = space, tune, simulate_fn, err
+        self.meas_all = np.concatenate([p.measured_kw for p in tune])
+        self.valid_all = np.concatenate([p.valid for p in tune])
+        self.n_eval = 0
+
+    def pooled(self, u: np.ndarray) -> float:
+        self.n_eval += 1
         try:
-            sims = _simulate_all(*trial(u), tune, simulate_fn)
+            sims = _simulate_all(*self.space.trial(u), self.tune, self.simulate_fn)
         except InputError:
             return 1e9
-        return err(meas_all, np.concatenate(sims), valid_all)
+        return self.err(self.meas_all, np.concatenate(sims), self.valid_all)
 
-    def per_recording(u: np.ndarray) -> list[float]:
-        nonlocal n_eval
-        n_eval += 1
+    def per_recording(self, u: np.ndarray) -> list[float]:
+        self.n_eval += 1
         try:
-            sims = _simulate_all(*trial(u), tune, simulate_fn)
+            sims = _simulate_all(*self.space.trial(u), self.tune, self.simulate_fn)
         except InputError:
-            return [1e9] * len(tune)
-        return [err(p.measured_kw, sim, p.valid) for p, sim in zip(tune, sims, strict=True)]
+            return [1e9] * len(self.tune)
+        return [self.err(p.measured_kw, sim, p.valid) for p, sim in zip(self.tune, sims, strict=True)]
 
+
+def _optimise(obj: _Objective, x0: np.ndarray, method: str, maxiter: int, pop_size: int, seed: int) -> np.ndarray:
+    """The best point of the unit cube: bounded Powell on the pooled error, or NSGA-II."""
     if method == "powell":
-        res = minimize(loss, x0, method="Powell", bounds=[(0.0, 1.0)] * len(names),
-                       options={"maxiter": maxiter, "xtol": 1e-3, "ftol": 1e-5})
-        u_best = res.x
-    else:
-        u_best = _nsga2(per_recording, loss, len(names), x0, maxiter, pop_size, seed)
-    fitted = dict(zip(names, (lo + np.clip(u_best, 0.0, 1.0) * (hi - lo)).tolist(), strict=True))
-    calibrated, extra = split(fitted)
-    if name:
-        calibrated = calibrated.replace(name=name)
+        from scipy.optimize import minimize
 
-    return CalibrationResult(calibrated, {k: round(v, 6) for k, v in fitted.items()}, objective,
-                             _score(vehicle, calibrated, extra, tune, simulate_fn),
-                             _score(vehicle, calibrated, extra, hold, simulate_fn),
-                             start, n_eval, extra.get("thermal_params"))
+        res = minimize(obj.pooled, x0, method="Powell", bounds=[(0.0, 1.0)] * len(x0),
+                       options={"maxiter": maxiter, "xtol": 1e-3, "ftol": 1e-5})
+        return res.x
+    return _nsga2(obj.per_recording, obj.pooled, len(x0), x0, maxiter, pop_size, seed)
 
 
 def _score(before_vehicle: Vehicle, after_vehicle: Vehicle, after_extra: dict, prepared,

@@ -1,7 +1,7 @@
 """Regression floors of the diagnosis on the bundled BMW i3 corpus (tests/data/diagnosis_corpus).
 
 The 15 trips are the TUM dataset's development set: the figures are in-sample development
-figures (docs/diagnosis_corpus_baseline.md analyses them), not an evaluation.  The floors are
+figures (docs/diagnosis_corpus_baseline.md and docs/decisions/ explain them), not an evaluation.  The floors are
 the figures measured when the corpus was added (benchmarks/diagnosis_corpus.md): the test fails
 when the diagnosis gets worse on any of them, and should be raised when it gets better.
 
@@ -40,7 +40,7 @@ CEIL_FALSE = 0
 FLOOR_CLEAN = 9
 # 94 % since the HVAC load may decay after a cold start and is tested at standstill (TripA03,
 # TripA06 found; the winter loads no longer over-fitted); 82 % before, when fits on the bound of
-# their search range stopped being evidence (docs/diagnosis_corpus_baseline.md, cause 1)
+# their search range stopped being evidence (docs/decisions/diagnosis-scalar-plausibility.md)
 FLOOR_MEDIAN_GAIN_PCT = 94.0 - 2.0
 
 
