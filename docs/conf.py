@@ -48,7 +48,7 @@ extensions = [
 mathjax_path = "mathjax/tex-chtml.js"
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
-exclude_patterns = ["_build", "**.ipynb_checkpoints", "sg_execution_times.rst"]
+exclude_patterns = ["_build", "**.ipynb_checkpoints", "sg_execution_times.rst", "auto_examples/sg_execution_times.rst"]
 root_doc = "index"
 
 # --- API reference

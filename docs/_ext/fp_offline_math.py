@@ -74,13 +74,15 @@ def page_problems(page: Path, html_root: Path) -> list[str]:
     return problems
 
 
-def site_problems(html_root: Path) -> list[str]:
-    """:func:`page_problems` of every page of a built site.
+def site_problems(html_root: Path, pages=None) -> list[str]:
+    """:func:`page_problems` of the pages of a built site.
 
     Parameters
     ----------
     html_root : pathlib.Path
         The built site's folder.
+    pages : iterable of pathlib.Path, optional
+        The pages to check (default: every ``.html`` file under ``html_root``).
 
     Returns
     -------
@@ -88,7 +90,7 @@ def site_problems(html_root: Path) -> list[str]:
         Every problem found, pages in sorted order.
     """
     problems = []
-    for page in sorted(html_root.rglob("*.html")):
+    for page in sorted(html_root.rglob("*.html") if pages is None else pages):
         problems.extend(page_problems(page, html_root))
     return problems
 
@@ -96,7 +98,10 @@ def site_problems(html_root: Path) -> list[str]:
 def _check_site(app, exception) -> None:
     if exception is not None or app.builder.format != "html":
         return
-    problems = site_problems(Path(app.outdir))
+    # the pages of this build's documents (a page left in the output folder by an older build
+    # whose source is gone is not part of the site)
+    pages = [Path(app.builder.get_outfilename(doc)) for doc in sorted(app.env.found_docs)]
+    problems = site_problems(Path(app.outdir), [p for p in pages if p.is_file()])
     if problems:
         raise ExtensionError("offline math check failed:\n  " + "\n  ".join(problems))
 
