@@ -113,9 +113,11 @@ class _Profile:
 
     def __init__(self):
         import fastsim_panel.engine as engine
-        from fastsim_panel.diagnosis import effects, search, vehicle_level
+        from fastsim_panel.diagnosis import registry, search
+        from fastsim_panel.diagnosis.effects import road_grade
 
-        self.engine, self.search, self.effects, self.vehicle_level = engine, search, effects, vehicle_level
+        # the net-climb refit is looked up in its effect's module, the vehicle-level fit in the search's
+        self.engine, self.search, self.registry, self.road_grade = engine, search, registry, road_grade
         self.rows: dict = {}
         self.kernel_s = 0.0
         self.stack: list = []
@@ -154,16 +156,16 @@ class _Profile:
 
     def run(self, diagnose, recording, vehicle) -> dict:
         saved = []
-        for cls in {type(e) for e in self.effects.library()}:
+        for cls in {type(e) for e in self.registry.registered()}:
             saved.append((cls, cls.__dict__.get("fit")))
         try:
             for cls, _ in saved:
                 cls.fit = self._timed(cls.name, cls.fit)
-            orig = (self.search.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
-                    self.vehicle_level.fit_vehicle_level)
-            self.search.refit_net_climb = self._timed("road_grade net climb refit", orig[0])
+            orig = (self.road_grade.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
+                    self.search.fit_vehicle_level)
+            self.road_grade.refit_net_climb = self._timed("road_grade net climb refit", orig[0])
             self.engine.run_serial, self.engine.run_batch = self._kernel(orig[1]), self._kernel(orig[2])
-            self.vehicle_level.fit_vehicle_level = self._timed("vehicle-level fit", orig[3])
+            self.search.fit_vehicle_level = self._timed("vehicle-level fit", orig[3])
             t0 = time.perf_counter()
             diagnose(recording, vehicle)
             total = time.perf_counter() - t0
@@ -173,8 +175,8 @@ class _Profile:
                     del cls.fit
                 else:
                     cls.fit = own
-            (self.search.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
-             self.vehicle_level.fit_vehicle_level) = orig
+            (self.road_grade.refit_net_climb, self.engine.run_serial, self.engine.run_batch,
+             self.search.fit_vehicle_level) = orig
         return {"total_s": total, "kernel_s": self.kernel_s,
                 "rows": {k: {"calls": v[0], "wall_s": v[1], "kernel_s": v[2]} for k, v in self.rows.items()}}
 

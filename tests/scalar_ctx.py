@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from fastsim_panel.diagnosis import effects as E
+from fastsim_panel.diagnosis import context as E
 
 
 def smooth_trace_ctx(p_true: float, seed: int, invalid: slice | None = None):

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from fastsim_panel.diagnosis import diagnose
-from fastsim_panel.diagnosis.search import DYNO_EXCLUDED, air_density_kg_per_m3
+from fastsim_panel.diagnosis.prepare import air_density_kg_per_m3
 from fastsim_panel.recordings import load_recording
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,6 +32,7 @@ def test_d3_recording_is_dyno_context(dyno_report):
 
 
 def test_dyno_never_names_road_or_climate_effects(dyno_report):
+    DYNO_EXCLUDED = {"road_grade", "wind", "air_density", "hvac_load"}  # no road, wind, outside air, cabin
     assert not set(dyno_report.effects) & set(DYNO_EXCLUDED)
     assert not {c["effect"] for c in dyno_report.candidates} & set(DYNO_EXCLUDED)
     assert not {p["effect"] for p in dyno_report.possible} & set(DYNO_EXCLUDED)

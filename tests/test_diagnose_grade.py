@@ -20,7 +20,7 @@ from synthetic import model as M
 from fastsim_panel.calibration import find_vehicle
 from fastsim_panel.compare import moving_mean
 from fastsim_panel.cycle import Cycle
-from fastsim_panel.diagnosis import diagnose
+from fastsim_panel.diagnosis import DiagnosisSettings, diagnose
 from fastsim_panel.diagnosis.grade import (
     ProfileDesign,
     choose_warmup,
@@ -111,7 +111,8 @@ def test_warmup_choice_fold_fits_are_the_chosen_designs_own_fits():
     folds = (np.arange(len(t)) // 60) % 5
     s_dn = np.full(len(t), 0.7)
     design, tau, fits = choose_warmup(ProfileDesign(cols, np.ones(len(t)), s_dn, seg, n_seg, 1.0, 0.15), r, t,
-                                      valid, folds, 5, lambda x: moving_mean(x, 15), return_fold_fits=True)
+                                      valid, folds, 5, lambda x: moving_mean(x, 15),
+                                          DiagnosisSettings().grade_warmup_taus_s, return_fold_fits=True)
     assert tau == 600.0  # the generating time constant
     # the fits of all (tau, fold) pairs are solved together: each fold's must be the one the chosen
     # design gives on that fold's training seconds alone
@@ -137,7 +138,7 @@ def test_profile_recovered_beside_an_offset_and_a_warmup():
     ones = np.ones(len(t))
     folds = (np.arange(len(t)) // 60) % 5
     design, tau = choose_warmup(ProfileDesign(cols, ones, ones, seg, n_seg, 1.0, 0.15), r, t, mask, folds, 5,
-                                lambda x: moving_mean(x, 15))
+                                lambda x: moving_mean(x, 15), DiagnosisSettings().grade_warmup_taus_s)
     assert tau == 300.0  # the generating time constant, one of the candidates
     g, _, nuis = design.fit(r, mask, zero_mean=False)
     moving = np.bincount(seg, weights=(v > 1).astype(float), minlength=n_seg) > 20

@@ -14,7 +14,8 @@ from synthetic import model as M
 from synthetic.standin import make_simulate
 
 from fastsim_panel.diagnosis import diagnose
-from fastsim_panel.diagnosis.effects import FitContext, standstill_evidence
+from fastsim_panel.diagnosis.context import FitContext
+from fastsim_panel.diagnosis.evidence import standstill_evidence
 from fastsim_panel.recordings import load_recording
 from fastsim_panel.vehicle import Powertrain, Vehicle
 

@@ -8,8 +8,8 @@ kept), not by the code under test.
 import numpy as np
 import pytest
 
-from fastsim_panel.diagnosis.effects import EffectFit, FitContext
-from fastsim_panel.diagnosis.search import one_block_evidence
+from fastsim_panel.diagnosis.context import EffectFit, FitContext
+from fastsim_panel.diagnosis.evidence import one_block_evidence
 
 N, BLOCK = 600, 60  # ten blocks of 60 s
 N_EFF = 40.0
@@ -43,4 +43,5 @@ def test_evidence_spread_over_the_trip_survives_and_standstill_gain_is_added():
     ev = {"loglik_gain": 1.0, "n_eff": N_EFF, "standstill_loglik_gain": 2.5}
     # without block 0: 540 -> 270 over 9 of 10 blocks, plus the standstill gain unchanged
     expected = 0.5 * N_EFF * 0.9 * np.log(540.0 / 270.0) + 2.5
-    assert one_block_evidence(cur, _fit(new), ev, _ctx(), BLOCK) == pytest.approx(expected, rel=1e-9)
+    assert one_block_evidence(cur, _fit(new), ev, _ctx(), BLOCK, ("standstill_loglik_gain",)) == pytest.approx(
+        expected, rel=1e-9)

@@ -105,7 +105,7 @@ def test_bev_hvac_and_rolling_resistance_split(tmp_path):
 
 
 def test_run_cache_key_leaves_out_conditions_at_the_engines_default():
-    from fastsim_panel.diagnosis.search import _conditions_key
+    from fastsim_panel.diagnosis.prepare import conditions_key as _conditions_key
 
     grade = np.linspace(0.0, 0.01, 5)
     plain = _conditions_key({"grade": grade}, {})

@@ -10,7 +10,7 @@ from synthetic import evaluate as E
 from synthetic import model as M
 
 from fastsim_panel import compare
-from fastsim_panel.diagnosis.effects import STANDSTILL_MARGIN_S, standstill_margin_s
+from fastsim_panel.diagnosis.evidence import STANDSTILL_MARGIN_S, standstill_margin_s
 
 
 def test_margin_covers_three_sensor_time_constants():

@@ -22,7 +22,9 @@ from scipy.optimize import nnls
 import fastsim_panel as fp
 from fastsim_panel.conditions import Conditions
 from fastsim_panel.cycle import Cycle
-from fastsim_panel.diagnosis import effects as E
+from fastsim_panel.diagnosis import fitting as E
+from fastsim_panel.diagnosis.context import merge_conditions
+from fastsim_panel.diagnosis.effects.hvac_load import HvacLoad
 from fastsim_panel.engine import pack, simulate
 from fastsim_panel.errors import InputError
 from fastsim_panel.recordings import load_recording
@@ -109,7 +111,7 @@ def test_nnls_normal_matches_scipy_nnls():
             a[:, 1] = a[:, 0] + 0.3 * rng.normal(size=40)  # correlated columns
         b = rng.normal(size=40) + (a @ rng.normal(size=k) if trial % 3 else 0.0)
         ref = nnls(a, b)[0]
-        got = E._nnls_normal(a.T @ a, a.T @ b)
+        got = E.nnls_normal(a.T @ a, a.T @ b)
         # the same minimiser to rounding (normal equations vs scipy's QR: ~1e-14 of the scale)
         np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
 
@@ -130,12 +132,12 @@ def test_linear_grid_is_the_engine_on_a_corpus_trip(i3, trip_cycle):
     base = {"added_mass_kg": 120.0}
 
     def battery(extra):
-        return np.asarray(simulate(i3, trip_cycle, **E.merge_conditions(base, extra)).ess_kw, float)
+        return np.asarray(simulate(i3, trip_cycle, **merge_conditions(base, extra)).ess_kw, float)
 
     ctx = _RunCtx(lambda aux: battery({"aux_kw": aux}))
     p0 = battery({})
     unit = battery({"aux_kw": 1.0}) - p0
-    hvac = E.HvacLoad()
+    hvac = HvacLoad()
     traces = hvac._linear_grid(ctx, base, p0, unit)
     assert traces is not None and ctx.runs == 1  # the grid's top only
     loads = np.array([0.4, 1.8, 3.5, 5.0])
@@ -153,9 +155,9 @@ def test_linear_grid_refused_when_a_limit_is_reached():
 
     ctx = _RunCtx(capped)
     unit = capped(1.0) - p0
-    assert E.HvacLoad()._linear_grid(ctx, {}, p0, unit) is None
+    assert HvacLoad()._linear_grid(ctx, {}, p0, unit) is None
     lin = _RunCtx(lambda aux: p0 + aux)
-    assert E.HvacLoad()._linear_grid(lin, {}, p0, np.ones(n)) is not None
+    assert HvacLoad()._linear_grid(lin, {}, p0, np.ones(n)) is not None
 
 
 def _synthetic_ctx(p_true, seed):

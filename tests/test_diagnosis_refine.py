@@ -22,7 +22,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from fastsim_panel.compare import first_order_lag, moving_mean
-from fastsim_panel.diagnosis import effects as E
+from fastsim_panel.diagnosis import fitting as E
 from fastsim_panel.vehicle import check_vehicle
 
 
@@ -69,10 +69,10 @@ def test_quartic_min_is_the_bounded_minimum():
     traces = np.array([trace(p) for p in x3])
     for lo, hi in ((0.8, 1.5), (1.0, 1.5), (0.8, 1.0)):
         ref = minimize_scalar(sse, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10}).x
-        got = E._quartic_min(x3, traces, measured, lo, hi)
+        got = E.quartic_min(x3, traces, measured, lo, hi)
         assert lo <= got <= hi
         assert got == pytest.approx(ref, abs=1e-6 * (hi - lo))
-    assert E._quartic_min(x3, traces, measured, 0.8, 1.0) == 1.0  # minimum beyond hi: hi exactly
+    assert E.quartic_min(x3, traces, measured, 0.8, 1.0) == 1.0  # minimum beyond hi: hi exactly
 
 
 class _Ctx:
@@ -103,7 +103,7 @@ def test_refine_finds_the_minimum_in_one_batch():
     ctx = _Ctx(trace, measured)
     grid = np.array([0.0, 0.5, 1.0, 1.5, 2.0, 3.0])
     preds = np.array([trace(p) for p in grid])
-    got = E._refine(ctx, grid, preds, lambda p: {"p": p}, {})
+    got = E.refine(ctx, grid, preds, lambda p: {"p": p}, {})
     ref = minimize_scalar(lambda p: float(np.sum((measured - trace(p)) ** 2)), bounds=(1.0, 2.0),
                           method="bounded", options={"xatol": 1e-10}).x
     assert got == pytest.approx(ref, abs=1e-6 * 0.5)
@@ -115,7 +115,7 @@ def test_refine_at_the_grid_bound_stays_there():
     ctx = _Ctx(trace, measured)
     grid = np.array([-1.0, -0.5, 0.0, 0.5])
     preds = np.array([trace(p) for p in grid])
-    assert E._refine(ctx, grid, preds, lambda p: {"p": p}, {}) == 0.5
+    assert E.refine(ctx, grid, preds, lambda p: {"p": p}, {}) == 0.5
     assert ctx.batches == [1] and ctx.singles == 0
 
 

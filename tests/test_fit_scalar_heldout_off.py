@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scalar_ctx import smooth_trace_ctx
 
-from fastsim_panel.diagnosis import effects as E
+from fastsim_panel.diagnosis import fitting as E
 
 
 def _ctx(p_true, seed):

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from fastsim_panel.diagnosis import grade as G
+from fastsim_panel.diagnosis.settings import DiagnosisSettings
 
 
 def _problem(seed=0, n=1500):
@@ -44,7 +45,7 @@ def test_fold_fits_match_the_dense_path(seed):
     design = G.ProfileDesign(a_unit, s_up, s_dn, seg, n_seg, 1.0, 0.15)
     assert design._starts is not None
     train = np.array([valid & (folds != k) for k in range(5)])
-    cols = np.array([G.warmup_column(t, tau) for tau in G.WARMUP_TAUS_S])
+    cols = np.array([G.warmup_column(t, tau) for tau in DiagnosisSettings().grade_warmup_taus_s])
     new = G._fit_folds(design, r, train, cols)
     old = G._fit_many(r, a_unit, s_up, s_dn, seg, n_seg, np.tile(train, (len(cols), 1)), 1.0, 0.15, True,
                       np.repeat(cols, 5, axis=0), design._starts)

@@ -33,12 +33,6 @@ from typing import Callable
 
 import numpy as np
 
-#: candidate time constants of the cabin warm-up decay among the nuisance terms [s]: the span of
-#: the recorded heater power's warm-up on the development trips (120-300 s), and twice its top
-#: for a slower cabin (larger thermal mass, weaker heater); one is chosen per recording
-#: (:func:`choose_warmup`)
-WARMUP_TAUS_S = (120.0, 300.0, 600.0)
-
 
 def warmup_column(time_s: np.ndarray, tau_s: float) -> np.ndarray:
     """Cabin warm-up shape ``exp(-(t - t0) / tau)`` [-] (unit power at key-on).
@@ -625,7 +619,7 @@ class ProfileDesign:
 
 def choose_warmup(design: ProfileDesign, r_kw: np.ndarray, time_s: np.ndarray, valid: np.ndarray,
                   folds: np.ndarray, n_folds: int, lowpass: Callable[[np.ndarray], np.ndarray],
-                  taus_s=WARMUP_TAUS_S, return_fold_fits: bool = False) -> tuple:
+                  taus_s=(), return_fold_fits: bool = False) -> tuple:
     """The design with the cabin warm-up decay whose time constant predicts held-out seconds best.
 
     For each candidate ``tau`` the zero-mean profile is fitted on each fold's training seconds
@@ -652,7 +646,8 @@ def choose_warmup(design: ProfileDesign, r_kw: np.ndarray, time_s: np.ndarray, v
     lowpass : callable
         Smoothing of the scored residual (``FitContext.lowpass``).
     taus_s : sequence of float, optional
-        Candidate time constants [s]; empty: no warm-up term.
+        Candidate time constants [s] (the search's ``DiagnosisSettings.grade_warmup_taus_s``);
+        empty: no warm-up term.
     return_fold_fits : bool, optional
         Also return the chosen design's fold fits (for :meth:`ProfileDesign.heldout`).
 

@@ -1,6 +1,8 @@
-"""Writing a diagnosis: JSON and a self-contained Bokeh HTML page.
+"""What a diagnosis reports, and its writers: JSON and a self-contained Bokeh HTML page.
 
-Bokeh is imported only when an HTML report is written (the command line and
+:class:`Finding` (one effect kept), :class:`DiagnosisReport` (one recording) and
+:class:`VehicleDiagnosisReport` (several recordings of one vehicle), with their JSON layouts
+(``to_dict``).  Bokeh is imported only when an HTML report is written (the command line and
 ``import fastsim_panel`` never load it).  Files are written atomically through
 :func:`fastsim_panel._io.atomic_write_text`.
 """
@@ -9,12 +11,247 @@ from __future__ import annotations
 
 import html
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from fastsim_panel._io import atomic_write_text
 from fastsim_panel.compare import moving_mean
+from fastsim_panel.diagnosis.effects.base import Effect
+
+
+@dataclass
+class Finding:
+    """One effect kept by the diagnosis.
+
+    Parameters
+    ----------
+    effect : str
+        Name of the effect (a registered one, :mod:`.registry`, or a ``VEHICLE_EFFECT_NAMES`` one).
+    explanation : str
+        Plain-words explanation: what was left out and the evidence for it in the residual.
+    parameters : dict
+        Fitted parameters (units in the names).
+    rmse_kw : float
+        RMSE after this finding [kW].
+    energy_error_pct : float
+        Whole-recording energy error after this finding [%].
+    heldout_gain_pct : float
+        Cut of the held-out squared error of the smoothed residual [%].
+    evidence : dict, optional
+        ``signature`` (the physical signature the effect was tested for), ``heldout_loglik_gain``
+        (held-out log-likelihood gain [-], Gaussian with an AR(1)-effective sample size),
+        ``n_eff`` [-].
+    interval : dict, optional
+        Approximate 95 % interval ``[low, high]`` of each scalar parameter, from the spread of
+        the parameter fitted on the cross-validation folds (jackknife over folds), in the
+        parameter's unit.
+    level : str, optional
+        ``"trip"`` (an effect of this recording) or ``"vehicle"`` (a correction of the vehicle,
+        shared by every recording of it).
+    """
+
+    effect: str
+    explanation: str
+    parameters: dict
+    rmse_kw: float
+    energy_error_pct: float
+    heldout_gain_pct: float
+    evidence: dict = field(default_factory=dict)
+    interval: dict = field(default_factory=dict)
+    level: str = "trip"
+
+    def to_dict(self) -> dict:
+        return {"effect": self.effect, "level": self.level, "explanation": self.explanation,
+                "parameters": self.parameters, "interval": self.interval, "evidence": self.evidence,
+                "rmse_kw": self.rmse_kw, "energy_error_pct": self.energy_error_pct,
+                "heldout_gain_pct": self.heldout_gain_pct}
+
+
+
+@dataclass
+class DiagnosisReport:
+    """Result of :func:`diagnose` (see :meth:`to_dict` for the JSON layout).
+
+    Parameters
+    ----------
+    vehicle : str
+        Name of the vehicle diagnosed.
+    channel : str
+        The measured channel compared (``"fuel_power_kw"`` or ``"battery_power_kw"``) [kW].
+    lag_s : int
+        Sensor delay removed from the measured channel [s].
+    sensor_tau_s : float
+        First-order time constant of the measured channel's sensor [s]; applied to every
+        simulated trace before comparison.
+    noise_kw : float
+        Noise level of the residual [kW].
+    baseline : dict
+        ``rmse_kw`` [kW] and ``energy_error_pct`` [%] before the findings.
+    final : dict
+        ``rmse_kw`` [kW] and ``energy_error_pct`` [%] after the findings.
+    mismatch : list of MismatchWindow
+        Significant windows of the baseline residual.
+    remaining : list of MismatchWindow
+        Significant windows left after the findings.
+    findings : list of Finding
+        Ordered by how much each explains (the greedy order).
+    unexplained : bool
+        A significant mismatch remains that no effect explains.
+    candidates : list of dict, optional
+        Held-out gain [%] and log-likelihood gain [-] of every candidate tried at each step
+        (for the report); a candidate too weak to be found or listed as possible shows its
+        unrefined fit (parameters and signature check; its held-out scores are final).
+    possible : list of dict, optional
+        Effects with some held-out support, too weak to be found (not in ``findings``).
+    context : dict, optional
+        ``kind`` (``"road"`` or ``"dyno"``), the ambient [degC] / altitude [m] used and the
+        candidates excluded by the context.
+    key_off_s : int, optional
+        Seconds of key-off soak excluded from the comparison (fuel channel) [s].
+    time_s : ndarray, optional
+        Time of the traces [s].
+    measured_kw : ndarray, optional
+        Measured channel after delay removal (invalid seconds: the baseline) [kW].
+    baseline_kw : ndarray, optional
+        Simulated channel of the vehicle as given [kW].
+    final_kw : ndarray, optional
+        Simulated channel with the findings modelled [kW].
+    final_conditions : dict, optional
+        Run conditions that model the findings (merged onto the base conditions).
+    """
+
+    vehicle: str
+    channel: str
+    lag_s: int
+    sensor_tau_s: float
+    noise_kw: float
+    baseline: dict
+    final: dict
+    mismatch: list
+    remaining: list
+    findings: list
+    unexplained: bool
+    candidates: list = field(default_factory=list)
+    possible: list = field(default_factory=list)
+    context: dict = field(default_factory=dict)
+    key_off_s: int = 0
+    time_s: np.ndarray = field(default=None, repr=False)
+    measured_kw: np.ndarray = field(default=None, repr=False)
+    baseline_kw: np.ndarray = field(default=None, repr=False)
+    final_kw: np.ndarray = field(default=None, repr=False)
+    final_conditions: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def effects(self) -> list[str]:
+        """Names of the effects found, in order."""
+        return [f.effect for f in self.findings]
+
+    def to_dict(self) -> dict:
+        """The JSON report (what :meth:`to_json` writes).
+
+        Keys: ``vehicle``, ``channel`` (str); ``lag_s`` [s]; ``sensor_tau_s`` [s];
+        ``noise_kw`` [kW]; ``baseline`` and ``final`` (``rmse_kw`` [kW],
+        ``energy_error_pct`` [%]); ``mismatch`` and ``remaining_mismatch`` (windows with
+        ``t_start_s``, ``t_end_s`` [s] and ``excess_kwh`` [kWh]); ``findings`` (see
+        :meth:`Finding.to_dict`); ``unexplained`` (bool); ``key_off_excluded_s`` [s];
+        ``candidates`` (every effect tried at each step, with its held-out gain [%]);
+        ``possible`` (weakly supported effects, not findings); ``context``.
+        """
+        return {
+            "vehicle": self.vehicle,
+            "channel": self.channel,
+            "lag_s": self.lag_s,
+            "sensor_tau_s": self.sensor_tau_s,
+            "noise_kw": self.noise_kw,
+            "baseline": self.baseline,
+            "mismatch": [w.to_dict() for w in self.mismatch],
+            "findings": [f.to_dict() for f in self.findings],
+            "final": self.final,
+            "remaining_mismatch": [w.to_dict() for w in self.remaining],
+            "unexplained": self.unexplained,
+            "key_off_excluded_s": self.key_off_s,
+            "candidates": self.candidates,
+            "possible": self.possible,
+            "context": self.context,
+        }
+
+    def to_json(self, path) -> None:
+        """Write the JSON report atomically (:func:`report.write_json`).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The JSON file to write; its folder is created when missing.
+        """
+        write_json(self, path)
+
+    def to_html(self, path) -> None:
+        """Write the self-contained Bokeh HTML report atomically (:func:`report.write_html`).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The HTML file to write; its folder is created when missing.
+        """
+        write_html(self, path)
+
+
+@dataclass
+class VehicleDiagnosisReport:
+    """Result of :func:`diagnose` on several recordings of one vehicle (see :meth:`to_dict`).
+
+    Parameters
+    ----------
+    vehicle_name : str
+        The vehicle as given.
+    vehicle : Vehicle
+        The corrected vehicle (the vehicle-level findings applied; named ``"<name> (calibrated)"``).
+    findings : list of Finding
+        Vehicle-level findings (``level="vehicle"``), fitted once across all recordings.
+    possible : list of dict
+        Vehicle-level corrections with some support, too weak to be found.
+    reports : list of DiagnosisReport
+        One per recording: the trip-level diagnosis with the corrected vehicle.
+    fit : dict, optional
+        The shared fit: map scale [-] and base load [kW] with intervals and evidence [-],
+        per-recording offsets [kW] and gains [-], energy errors [%] before / after the
+        vehicle-level correction.
+    """
+
+    vehicle_name: str
+    vehicle: object
+    findings: list
+    possible: list
+    reports: list
+    fit: dict = field(default_factory=dict)
+
+    @property
+    def effects(self) -> list[str]:
+        """Names of the vehicle-level findings."""
+        return [f.effect for f in self.findings]
+
+    def to_dict(self) -> dict:
+        """JSON layout: ``vehicle`` (name given), ``corrected_vehicle`` (name), ``vehicle_findings``
+        (:meth:`Finding.to_dict`), ``possible``, ``vehicle_fit``, ``recordings`` (per recording
+        :meth:`DiagnosisReport.to_dict` plus ``name``)."""
+        recs = []
+        for rep, trip in zip(self.reports, self.fit.get("per_recording", [{}] * len(self.reports)), strict=False):
+            recs.append({"name": trip.get("name", ""), **rep.to_dict()})
+        return {"vehicle": self.vehicle_name, "corrected_vehicle": self.vehicle.name,
+                "vehicle_findings": [f.to_dict() for f in self.findings], "possible": self.possible,
+                "vehicle_fit": self.fit, "recordings": recs}
+
+    def to_json(self, path) -> None:
+        """Write :meth:`to_dict` as JSON atomically (a new file).
+
+        Parameters
+        ----------
+        path : str or path-like
+            The JSON file to write.
+        """
+        atomic_write_text(path, json.dumps(_jsonable(self.to_dict()), indent=2))
 
 
 def _write_text(path, text: str) -> None:
@@ -112,7 +349,7 @@ def build_layout(report):
     rows = {"effect": [], "parameters": [], "rmse_kw": [], "energy_error_pct": [], "explanation": []}
     for f in report.findings:
         rows["effect"].append(f.effect)
-        rows["parameters"].append(", ".join(f"{k}={v}" for k, v in f.parameters.items() if k != "grade"))
+        rows["parameters"].append(", ".join(f"{k}={v}" for k, v in Effect.reported_parameters(f.parameters).items()))
         rows["rmse_kw"].append(f.rmse_kw)
         rows["energy_error_pct"].append(f.energy_error_pct)
         rows["explanation"].append(f.explanation)

@@ -16,9 +16,7 @@ power with the map scaled by ``s`` (shared by all recordings) plus a per-recordi
 accessory power (``d_i`` the source power of 1 kW of auxiliary load, simulated), and on the road
 ``+ c_i q_i(t)``, a per-recording road load (``q_i`` the response to the rolling resistance raised by
 ``RR_PROBE``, ``c_i >= 0``): a winter trip's cold tyres or a wet road add road load to that trip only,
-and without its own term the shared scale takes it (on the BMW i3 development trips, summer and winter
-diagnosed together, a motor map x0.96 was found that moved the trip without any effect, TripA30, from
-+1 % to -7 %).  ``s`` maximises the profile log-likelihood ``-sum_i (n_i / 2) ln SSE_i(s)`` (each
+and without its own term the shared scale takes it (and moves the trips without any effect).  ``s`` maximises the profile log-likelihood ``-sum_i (n_i / 2) ln SSE_i(s)`` (each
 recording with its own noise level and its nuisance terms fitted); the shared base load is the smallest recording offset on the road, where an HVAC load
 of one trip only adds power, and the pooled offset on a dynamometer, where the cell climate leaves no
 trip load.  Both are scored on held-out time blocks of every recording (the same folds as the trip
@@ -41,8 +39,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fastsim_panel.compare import first_order_lag, moving_mean
+from fastsim_panel.diagnosis.fitting import best_of, interp_trace
 
 VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load")
+#: the physical signature each vehicle-level correction is tested for
+VEHICLE_SIGNATURES = {
+    "powertrain_efficiency": "power ~ traction power (a scale of the engine or motor map)",
+    "base_load": "constant accessory power in every recording of the vehicle",
+}
+#: the value of "no correction" of each
+VEHICLE_NULLS = {"powertrain_efficiency": 1.0, "base_load": 0.0}
+#: smallest map-scale change reported [-]
+MIN_SCALE_CHANGE = 0.005
 
 #: search grids of the map scale [-] (ends are bounds: a fit stopped there is rejected)
 FC_SCALE_GRID = (0.70, 0.78, 0.86, 0.94, 1.0, 1.08, 1.16, 1.24, 1.32, 1.40, 1.48)
@@ -58,7 +66,7 @@ RR_PROBE = 0.5
 class TripData:
     """One recording prepared for the vehicle-level fit (aligned measured channel, folds).
 
-    Built by :func:`fastsim_panel.diagnosis.search.prepare_trip`.
+    Built by :meth:`fastsim_panel.diagnosis.prepare.PreparedTrip.trip_data`.
 
     Parameters
     ----------
@@ -84,7 +92,7 @@ class TripData:
         Cross-validation fold of each second (:func:`fastsim_panel.diagnosis.locate.time_blocks`).
     n_eff : float
         Effective number of independent samples of the smoothed residual [-]
-        (:func:`fastsim_panel.diagnosis.search.effective_n`).
+        (:func:`fastsim_panel.diagnosis.evidence.effective_n`).
     hvac_possible : bool, optional
         A road recording (a trip HVAC load possible); ``False`` on a dynamometer.
     """
@@ -215,25 +223,6 @@ def _simulate_grid(vehicle, trips: list[TripData], scale_name: str, grid, simula
     return preds, aux1, rr1
 
 
-def _parabola_argmin(x: np.ndarray, y: np.ndarray) -> float:
-    g = int(np.argmin(y))
-    if 0 < g < len(x) - 1:
-        x0, x1, x2 = x[g - 1:g + 2]
-        y0, y1, y2 = y[g - 1:g + 2]
-        den = (x0 - x1) * (x0 - x2) * (x1 - x2)
-        a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den if den else 0.0
-        b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den if den else 0.0
-        if a > 0:
-            return float(np.clip(-b / (2 * a), x0, x2))
-    return float(x[g])
-
-
-def _interp(grid: np.ndarray, stack: np.ndarray, p: float) -> np.ndarray:
-    j = int(np.clip(np.searchsorted(grid, p) - 1, 0, len(grid) - 2))
-    w = (p - grid[j]) / (grid[j + 1] - grid[j])
-    return (1 - w) * stack[j] + w * stack[j + 1]
-
-
 def _offset(resid: np.ndarray, d: np.ndarray, mask: np.ndarray) -> float:
     den = float(np.dot(d[mask], d[mask]))
     return float(np.dot(resid[mask], d[mask]) / den) if den > 0 else 0.0
@@ -298,7 +287,7 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
 
     def sse_at(i: int, s: float, mask: np.ndarray, offset: float | None = None, test=None):
         """SSE of trip i at scale s, offset (and road load) fitted on ``mask`` (or offset given), on ``test``."""
-        p = _interp(grid, stacks[i], s)
+        p = interp_trace(grid, stacks[i], s)
         r = lp[i] - p
         o, c = _nuisance(r, dvec[i], qvec[i], mask, offset)
         sc = mask if test is None else test
@@ -329,7 +318,7 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
 
     def best_scale(masks) -> float:
         obj = sum(0.5 * n_eff[i] * np.log(np.maximum(sse_grid(i, masks[i]), 1e-12)) for i in range(len(trips)))
-        return _parabola_argmin(grid, np.asarray(obj, float))
+        return best_of(grid, np.asarray(obj, float))
 
     full = [tr.valid for tr in trips]
     s_hat = best_scale(full)
@@ -388,3 +377,92 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
     return VehicleFit(scale_name, round(s_hat, 4), interval(s_hat, s_folds), round(float(g_scale.sum()), 2),
                       at_edge, round(b_hat, 3), interval(b_hat, b_folds), round(float(g_base.sum()), 2),
                       [round(o, 3) for o in offsets], per_trip, diff)
+
+
+#: what a vehicle-level correction cannot be told from on one recording
+ONE_RECORDING_NOTE = ("one recording cannot tell a vehicle-level correction from trip-level physics "
+                      "(an efficiency error from a trip load): diagnose several recordings of this vehicle together")
+
+
+def corrected_vehicle(vehicle, vfit, found: set[str], name: str | None = None):
+    """The vehicle with the found vehicle-level corrections applied (``vehicle.replace``).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle as given.
+    vfit : VehicleFit
+        The shared fit (:func:`vehicle_level.fit_vehicle_level`): map scale [-], base load [kW].
+    found : set of str
+        The vehicle-level findings to apply (``"powertrain_efficiency"``, ``"base_load"``).
+    name : str, optional
+        Name of the corrected vehicle (default ``"<name> (calibrated)"``).
+
+    Returns
+    -------
+    Vehicle
+        The map scaled and / or ``aux_power_kw`` [kW] raised by the base load.
+    """
+    from fastsim_panel.calibration import apply_parameters
+
+    out = vehicle
+    if "powertrain_efficiency" in found:
+        out = apply_parameters(vehicle, {vfit.scale_name: vfit.scale})
+    if "base_load" in found:
+        out = out.replace(aux_power_kw=float(vehicle.aux_power_kw) + float(vfit.base_load_kw))
+    return out.replace(name=name or f"{vehicle.name} (calibrated)")
+
+
+def vehicle_findings(vehicle, vfit: VehicleFit, min_evidence: float, possible_evidence: float,
+                     n_rec: int) -> tuple[list, list]:
+    """Vehicle-level findings (and possible ones) from a :class:`VehicleFit`.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle as given.
+    vfit : VehicleFit
+        The shared fit.
+    min_evidence, possible_evidence : float
+        Held-out log-likelihood gains summed over the recordings for a correction to be found
+        (with several recordings) or listed as possible [-].
+    n_rec : int
+        Number of recordings [-].
+
+    Returns
+    -------
+    found : list of tuple
+        ``(effect, parameters, interval, evidence, explanation)`` of each correction found.
+    possible : list of dict
+        The corrections with some support, too weak to be found.
+    """
+    found, possible = [], []
+    scale_ok = not vfit.scale_at_edge
+    new_aux = float(vehicle.aux_power_kw) + vfit.base_load_kw
+    base_ok = new_aux >= 0.0 and abs(vfit.base_load_kw) < MAX_BASE_LOAD_KW
+    items = (
+        ("powertrain_efficiency", {vfit.scale_name: vfit.scale}, {vfit.scale_name: vfit.scale_interval},
+         vfit.scale_evidence, scale_ok and abs(vfit.scale - 1.0) >= MIN_SCALE_CHANGE,
+         f"the {'engine' if vfit.scale_name == 'fc_eff_scale' else 'motor'} efficiency map x{vfit.scale:.3f} "
+         f"fits all {n_rec} recording(s): residual proportional to the modelled source power"),
+        ("base_load", {"base_load_kw": vfit.base_load_kw, "aux_power_kw": round(new_aux, 3)},
+         {"base_load_kw": vfit.base_load_interval}, vfit.base_load_evidence, base_ok,
+         f"accessory power {vfit.base_load_kw:+.2f} kW in every recording (aux_power_kw "
+         f"{vehicle.aux_power_kw:.2f} -> {new_aux:.2f} kW)"),
+    )
+    for eff, params, interval, ev, ok, text in items:
+        lo, hi = next(iter(interval.values()))
+        consistent = not (lo <= VEHICLE_NULLS[eff] <= hi)
+        evidence = {"signature": VEHICLE_SIGNATURES[eff], "heldout_loglik_gain": ev, "recordings": n_rec,
+                    "interval_excludes_null": consistent}
+        # several recordings: strong held-out evidence summed over them, as a trip-level finding needs
+        # (a fold interval excluding "no correction" with weaker evidence is only possible: such a
+        # map scale can take part of the trips' own loads from their diagnoses)
+        if ok and n_rec > 1 and ev >= min_evidence:
+            found.append((eff, params, interval, evidence, text))
+        elif ok and ev >= possible_evidence:
+            possible.append({"effect": eff, "level": "vehicle", "parameters": params, "interval": interval,
+                             "evidence": evidence, "note": ONE_RECORDING_NOTE if n_rec == 1 else
+                             "some held-out support across the recordings, too weak to count as found"})
+    return found, possible
+

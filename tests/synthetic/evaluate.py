@@ -43,7 +43,7 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
     Stopped, the battery supplies nothing but the accessories, so the base load is fitted on the
     standstill seconds alone (as :func:`fastsim_panel.calibration.fit_drivetrain_losses` does for the
     i3; stopped seconds either side as the diagnosis requires,
-    :func:`fastsim_panel.diagnosis.effects.standstill_margin_s`): the simulated battery
+    :func:`fastsim_panel.diagnosis.evidence.standstill_margin_s`): the simulated battery
     power there, with the recording's own sensor delay and lag applied, is linear in
     ``aux_power_kw``, so two simulations give the value matching the measured standstill mean.
     A battery-power RMSE fit of base load and motor efficiency together would trade one against
@@ -52,7 +52,7 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
     from scipy.ndimage import maximum_filter1d
 
     from fastsim_panel import compare
-    from fastsim_panel.diagnosis.effects import standstill_margin_s
+    from fastsim_panel.diagnosis.evidence import standstill_margin_s
     from fastsim_panel.engine import simulate
 
     probes = (0.0, 1.0)

@@ -1,0 +1,439 @@
+"""Step 1 of a diagnosis: one recording made ready, once, for the trip search and the vehicle-level fit.
+
+:func:`prepare_trip` checks the recording, picks the measured channel, simulates the vehicle as
+given, estimates and removes the sensor delay and time constant, and keeps the seconds that can be
+compared (finite, inside the delay-shifted record, outside key-off soaks and outside logging gaps
+bridged by straight lines, :mod:`.gaps`).  The result, a :class:`PreparedTrip`, carries the
+recording's simulations (:class:`Simulations`: a cache, batched runs through the engine's
+``simulate_many``) into the search, and gives the vehicle-level fit its
+:class:`~fastsim_panel.diagnosis.vehicle_level.TripData`.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from fastsim_panel import compare
+from fastsim_panel.compare import CHANNELS, pick_channel
+from fastsim_panel.diagnosis import gaps, locate, registry
+from fastsim_panel.diagnosis.context import ADDITIVE_CONDITIONS, merge_conditions
+from fastsim_panel.diagnosis.evidence import effective_n
+from fastsim_panel.diagnosis.settings import DiagnosisSettings
+from fastsim_panel.diagnosis.vehicle_level import TripData
+from fastsim_panel.errors import InputError, Problem
+
+#: simulated runs remembered per recording (the same conditions recur across candidates and refits)
+RUN_CACHE_SIZE = 48
+#: largest plausible road speed [m/s] (270 km/h); above it the speed unit is wrong
+MAX_PLAUSIBLE_SPEED_MPS = 75.0
+#: measured vs simulated mean power ratio beyond which units (or the vehicle) must be wrong
+MAX_POWER_RATIO = 5.0
+#: ambient temperature of a recording without one [degC] (a dynamometer cell's)
+DEFAULT_AMBIENT_C = 22.0
+CONTEXTS = ("road", "dyno")
+
+
+def load(recording):
+    """A recording, loaded when given as a path (:func:`fastsim_panel.recordings.load_recording`)."""
+    if isinstance(recording, (str, bytes)) or hasattr(recording, "__fspath__"):
+        from fastsim_panel.recordings import load_recording
+
+        return load_recording(recording)
+    return recording
+
+
+def kind_of(recording, context: str | None) -> str:
+    """``context``, or ``"dyno"`` for an Argonne D3 (chassis dynamometer) recording, else ``"road"``."""
+    return context or ("dyno" if getattr(recording, "source_format", "") == "anl_d3" else "road")
+
+
+def air_density_kg_per_m3(ambient_c: float, altitude_m: float = 0.0) -> float:
+    """Dry-air density [kg/m3] from temperature [degC] and altitude [m] (ISA pressure, ideal gas).
+
+    ``rho = p / (R T)`` with ``p = 101325 (1 - 2.25577e-5 h)^5.25588`` [Pa] (the International
+    Standard Atmosphere's troposphere, ISO 2533) and ``R = 287.05`` J/(kg K).
+
+    Parameters
+    ----------
+    ambient_c : float
+        Air temperature [degC].
+    altitude_m : float, optional
+        Altitude above sea level [m].
+
+    Returns
+    -------
+    float
+        Air density [kg/m3].
+    """
+    p_pa = 101325.0 * (1.0 - 2.25577e-5 * altitude_m) ** 5.25588
+    return float(p_pa / (287.05 * (ambient_c + 273.15)))
+
+
+def conditions_key(extra: dict, base: dict | None = None, neutral: dict | None = None):
+    """A hashable key of a run-condition dict (arrays by their bytes); ``None`` if not hashable.
+
+    A scalar condition at its neutral value (``neutral``, default the registered effects'
+    :func:`.registry.neutral_conditions`: the engine's own defaults, given or left out the same
+    run) that the base conditions do not set (an additive one, ``aux_kw``: whatever they set) is
+    left out of the key: a grid's "no effect" point is the run of the current model, simulated once.
+    """
+    neutral = registry.neutral_conditions() if neutral is None else neutral
+    items = []
+    for k in sorted(extra):
+        v = extra[k]
+        if (k in neutral and (k in ADDITIVE_CONDITIONS or base is None or k not in base)
+                and isinstance(v, (int, float)) and not isinstance(v, bool) and v == neutral[k]):
+            continue
+        if isinstance(v, np.ndarray):
+            items.append((k, "nd", v.shape, v.dtype.str, v.tobytes()))
+        else:
+            try:
+                hash(v)
+            except TypeError:
+                return None
+            items.append((k, v))
+    return tuple(items)
+
+
+def _remember(cache: dict, key, res) -> None:
+    if key is None:
+        return
+    if len(cache) >= RUN_CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    cache[key] = res
+
+
+def on_one_kernel_thread(batch_many, *args, **kwargs):
+    """``batch_many(*args, **kwargs)`` with the engine's batch kernel on one thread.
+
+    A diagnosis simulates its candidate grids in batches of 1 to 9 runs (12 per recording for
+    the vehicle-level fit) of a fraction of a millisecond each: too few for the kernel's thread
+    pool to pay for its start-up and synchronisation (benchmarks/diagnose_many.md).
+    """
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return batch_many(*args, **kwargs)
+    finally:
+        numba.set_num_threads(before)
+
+
+def simulate_many_fn(simulate_fn):
+    """A ``simulate_many``-like callable: the engine's batch kernel (on one thread, see
+    :func:`on_one_kernel_thread`), or ``simulate_fn`` run after run."""
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate_many
+
+        return functools.partial(on_one_kernel_thread, simulate_many)
+
+    def many(vehicles, cycles, conditions=None, pairwise=True):
+        return [simulate_fn(v, c, **dict(k or {})) for v, c, k in zip(vehicles, cycles, conditions, strict=True)]
+
+    return many
+
+
+class Simulations:
+    """The simulations of one recording, remembered (the same conditions recur across candidates).
+
+    Parameters
+    ----------
+    simulate_fn : callable
+        ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``.
+    batch_many : callable or None
+        The engine's ``simulate_many`` (candidate grids in one batch), or ``None``.
+    vehicle, cycle
+        The vehicle and the recording's speed trace.
+    base : dict
+        Base run conditions merged under every simulation.
+    attr : str
+        The compared :class:`SimResult` attribute.
+    """
+
+    def __init__(self, simulate_fn, batch_many, vehicle, cycle, base: dict, attr: str):
+        self.simulate_fn, self.batch_many = simulate_fn, batch_many
+        self.vehicle, self.cycle, self.base, self.attr = vehicle, cycle, base, attr
+        self.neutral = registry.neutral_conditions()
+        self.tau = 0.0  # the sensor time constant [s], set once estimated
+        self.cache: dict = {}
+        self.channels: dict = {}  # (id(result), tau) -> (result, channel): each result is filtered once
+
+    def result(self, extra: dict):
+        """The :class:`SimResult` with ``extra`` merged onto the base conditions."""
+        key = conditions_key(extra, self.base, self.neutral)
+        if key is not None and key in self.cache:
+            return self.cache[key]
+        res = self.simulate_fn(self.vehicle, self.cycle, **merge_conditions(self.base, extra))
+        _remember(self.cache, key, res)
+        return res
+
+    def results_many(self, extras: list) -> list:
+        """Several results in one batch of the engine's kernel (those not remembered)."""
+        keys = [conditions_key(e, self.base, self.neutral) for e in extras]
+        todo = [i for i, k in enumerate(keys) if k is None or k not in self.cache]
+        out = [self.cache.get(k) if k is not None else None for k in keys]
+        if todo:
+            res = on_one_kernel_thread(self.batch_many, [self.vehicle] * len(todo), [self.cycle] * len(todo),
+                                       conditions=[merge_conditions(self.base, extras[i]) for i in todo],
+                                       pairwise=True)
+            for i, r in zip(todo, res, strict=True):
+                out[i] = r
+                _remember(self.cache, keys[i], r)
+            # the batch's sensor-filtered channels in one filter call (channel_of reads them)
+            rows = compare.first_order_lag(np.array([np.asarray(getattr(r, self.attr), float) for r in res]),
+                                           self.tau)
+            for r, row in zip(res, rows, strict=True):
+                _remember(self.channels, (id(r), self.tau), (r, row))
+        return out
+
+    def channel_of(self, res) -> np.ndarray:
+        """The simulated channel as the sensor sees it [kW] (a copy)."""
+        key = (id(res), self.tau)
+        got = self.channels.get(key)
+        if got is None or got[0] is not res:
+            got = (res, compare.first_order_lag(np.asarray(getattr(res, self.attr), float), self.tau))
+            _remember(self.channels, key, got)
+        return got[1].copy()
+
+    def run(self, extra: dict) -> np.ndarray:
+        """The simulated channel [kW] with ``extra`` merged onto the base conditions."""
+        return self.channel_of(self.result(extra))
+
+
+def check_units(recording, channel: str, measured_kw: np.ndarray, simulated_kw: np.ndarray,
+                speed_mps: np.ndarray, vehicle_name: str) -> None:
+    """Reject recordings whose units cannot be right before diagnosing them.
+
+    Parameters
+    ----------
+    recording : Recording
+        The recording (its ``path`` names the file in the messages).
+    channel : str
+        Name of the measured channel (the column named in the messages).
+    measured_kw : ndarray
+        Measured channel [kW].
+    simulated_kw : ndarray
+        The vehicle's simulated channel on the recording's speed trace [kW].
+    speed_mps : ndarray
+        The recording's speed [m/s].
+    vehicle_name : str
+        Name of the vehicle (for the messages).
+
+    Raises
+    ------
+    InputError
+        Speed above 270 km/h (e.g. km/h read as m/s), or a measured channel whose mean
+        absolute power differs from the simulated one by more than a factor of five (W read
+        as kW, cc/s as g/s, the wrong vehicle).
+    """
+    source = str(getattr(recording, "path", "") or "recording")
+    problems = []
+    vmax = float(np.nanmax(speed_mps)) if len(speed_mps) else 0.0
+    if vmax > MAX_PLAUSIBLE_SPEED_MPS:
+        problems.append(Problem(f"speed reaches {vmax:.0f} m/s ({vmax * 3.6:.0f} km/h): not a road vehicle speed; "
+                                "check the speed column's unit (speed_mps / speed_kmh / speed_mph)",
+                                file=source, column="speed"))
+    m = float(np.mean(np.abs(measured_kw)))
+    s = float(np.mean(np.abs(simulated_kw)))
+    if s > 0 and m > 0 and not (1.0 / MAX_POWER_RATIO <= m / s <= MAX_POWER_RATIO):
+        problems.append(Problem(f"measured {channel} averages {m:.3g} kW but vehicle '{vehicle_name}' needs "
+                                f"{s:.3g} kW on this speed trace (factor {m / s:.3g}): mismatched units "
+                                "(W vs kW? cc/s vs g/s?) or the wrong vehicle", file=source, column=channel))
+    if problems:
+        raise InputError(problems)
+
+
+@dataclass
+class PreparedTrip:
+    """One recording ready for the search (:func:`prepare_trip`).
+
+    Parameters
+    ----------
+    recording, vehicle
+        The loaded recording and the vehicle diagnosed.
+    settings : DiagnosisSettings
+        The diagnosis's settings.
+    kind : str
+        ``"road"`` or ``"dyno"``.
+    context : dict
+        ``kind``, the ambient [degC] / altitude [m] used and the effects the context excludes.
+    channel, attr : str
+        The measured channel and the compared :class:`SimResult` attribute.
+    cycle : Cycle
+        The recording's speed trace.
+    base : dict
+        Base run conditions of every simulation.
+    sims : Simulations
+        The recording's simulations (sensor time constant set).
+    lag_s : int
+        Sensor delay removed [s].
+    tau_s : float
+        Sensor time constant applied to every simulated trace [s].
+    baseline_kw : ndarray
+        Simulated channel of the vehicle as given [kW].
+    measured_kw : ndarray
+        Measured channel after the delay removal; invalid seconds carry the baseline [kW].
+    valid : ndarray of bool
+        Seconds compared.
+    key_off : ndarray of bool
+        Key-off soak seconds excluded (fuel channel).
+    ambient_c : float
+        Ambient temperature the effects use [degC] (given, the recording's mean, or 22 degC).
+    """
+
+    recording: object
+    vehicle: object
+    settings: DiagnosisSettings
+    kind: str
+    context: dict
+    channel: str
+    attr: str
+    cycle: object
+    base: dict
+    sims: Simulations
+    lag_s: int
+    tau_s: float
+    baseline_kw: np.ndarray
+    measured_kw: np.ndarray
+    valid: np.ndarray
+    key_off: np.ndarray
+    ambient_c: float
+    _aligned: tuple = field(default=(), repr=False)
+
+    @property
+    def name(self) -> str:
+        """The recording's name (its file stem, or its case folder for a ``recording.csv``)."""
+        path = getattr(self.recording, "path", None)
+        name = str(getattr(self.recording, "name", "") or "")
+        if path and name in ("", "recording"):
+            p = Path(path)
+            name = p.parent.name if p.stem == "recording" else p.stem
+        return name or "recording"
+
+    def trip_data(self) -> TripData:
+        """The recording as the vehicle-level fit needs it (:class:`~.vehicle_level.TripData`).
+
+        The seconds compared are the delay-aligned ones before the exclusion of bridged logging
+        gaps (the vehicle-level fit's seconds).
+        """
+        measured, valid = self._aligned
+        meas_v = np.where(valid, measured, self.baseline_kw)
+        s = self.settings
+        return TripData(name=self.name, cycle=self.cycle, measured_kw=meas_v, valid=valid, tau_s=float(self.tau_s),
+                        attr=self.attr, conditions=self.base,
+                        folds=locate.time_blocks(len(self.cycle.time_s), s.n_folds, s.block_s),
+                        n_eff=effective_n(meas_v - self.baseline_kw, valid, s.score_window_s),
+                        hvac_possible=(self.kind == "road"))
+
+
+def _context(recording, context: str | None, ambient_c, altitude_m) -> tuple[str, dict, dict]:
+    """The kind of test, its report (``kind``, ambient, altitude, excluded effects) and the base conditions."""
+    kind = kind_of(recording, context)
+    if kind not in CONTEXTS:
+        raise InputError(Problem(f"unknown context {kind!r}; one of road, dyno"))
+    excluded = registry.excluded_in(kind)
+    info: dict = {"kind": kind}
+    base: dict = {}
+    if kind == "road" and ambient_c is not None:
+        rho = air_density_kg_per_m3(float(ambient_c), float(altitude_m or 0.0))
+        base["air_density_kg_per_m3"] = rho
+        excluded.append("air_density")
+        info.update(ambient_c=float(ambient_c), altitude_m=float(altitude_m or 0.0),
+                    air_density_kg_per_m3=round(rho, 4))
+    elif kind == "road" and altitude_m is not None:
+        info["altitude_m"] = float(altitude_m)
+    info["excluded_effects"] = excluded
+    return kind, info, base
+
+
+def _measured_channel(recording, vehicle, channel, n: int, settings):
+    """The measured channel's name, its ``n`` values (non-finite as 0) and where they are finite."""
+    chan = pick_channel(recording, vehicle, channel)
+    raw = np.asarray(recording.channels[chan], float)
+    if len(raw) != n:
+        raise InputError(Problem(f"channel '{chan}' has {len(raw)} samples but the speed trace has {n}"))
+    finite = np.isfinite(raw)
+    need = settings.n_folds * settings.block_s
+    if int(finite.sum()) < need:
+        raise InputError(Problem(f"only {int(finite.sum())} s of measured '{chan}': a diagnosis needs at least "
+                                 f"{need} s ({settings.n_folds} cross-validation folds of {settings.block_s} s blocks)",
+                                 file=str(getattr(recording, "path", "") or "recording"), column=chan))
+    return chan, np.where(finite, raw, 0.0), finite
+
+
+def _ambient_c(recording, ambient_c) -> float:
+    """The ambient temperature the effects use [degC]: given, else the recording's mean, else 22 degC."""
+    chans = recording.channels
+    ambient = DEFAULT_AMBIENT_C if ambient_c is None else float(ambient_c)
+    if ambient_c is None and "ambient_temp_c" in chans and np.isfinite(np.asarray(chans["ambient_temp_c"], float)).any():
+        ambient = float(np.nanmean(np.asarray(chans["ambient_temp_c"], float)))
+    return ambient
+
+
+def prepare_trip(recording, vehicle, settings: DiagnosisSettings, *, simulate_fn: Callable | None = None,
+                 channel: str | None = None, conditions: dict | None = None, context: str | None = None,
+                 ambient_c: float | None = None, altitude_m: float | None = None) -> PreparedTrip:
+    """Check, simulate and align one recording (step 1 of a diagnosis; see the module notes).
+
+    Parameters
+    ----------
+    recording : Recording
+        A loaded recording (1 Hz speed [m/s] and measured channel [kW]).
+    vehicle : Vehicle
+        The vehicle.
+    settings : DiagnosisSettings
+        Sensor delay searched, fold design, smoothing.
+    simulate_fn : callable, optional
+        ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``; default the engine (whose
+        candidate grids then go through its batch kernel).
+    channel : str, optional
+        ``"fuel_power_kw"`` or ``"battery_power_kw"`` [kW]; default from the powertrain.
+    conditions : dict, optional
+        Known run conditions applied to every simulation.
+    context : str, optional
+        ``"road"`` or ``"dyno"`` (default: ``"dyno"`` for an Argonne D3 recording).
+    ambient_c, altitude_m : float, optional
+        Known ambient temperature [degC] and altitude [m] of a road recording (set the air density).
+
+    Returns
+    -------
+    PreparedTrip
+
+    Raises
+    ------
+    InputError
+        Unknown context, no usable measured channel, too few valid seconds for the
+        cross-validation, or units that cannot be right (:func:`check_units`).
+    """
+    batch_many = None
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate as simulate_fn
+        from fastsim_panel.engine import simulate_many as batch_many
+    kind, info, base_extra = _context(recording, context, ambient_c, altitude_m)
+    cycle = recording.to_cycle()
+    chan, measured_raw, finite = _measured_channel(recording, vehicle, channel, len(cycle.time_s), settings)
+    base = merge_conditions(base_extra, dict(conditions or {}))
+    sims = Simulations(simulate_fn, batch_many, vehicle, cycle, base, CHANNELS[chan])
+    lag, tau = compare.estimate_sensor(measured_raw, sims.run({}), settings.max_lag_s)
+    sims.tau = tau
+    baseline_kw = sims.run({})
+    check_units(recording, chan, measured_raw, baseline_kw, np.asarray(cycle.speed_mps, float), vehicle.name)
+    measured, aligned, key_off = compare.align_measured(measured_raw, finite, lag, cycle.speed_mps, chan)
+    bridged = gaps.bridged_seconds(cycle.speed_mps, measured_raw)  # a gap filled by straight lines
+    valid = aligned & ~(bridged | (compare.shift_series(bridged.astype(float), lag) > 0.5))
+    need = settings.n_folds * settings.block_s
+    if int(valid.sum()) < need:
+        raise InputError(Problem(f"only {int(valid.sum())} s of measured '{chan}' outside gaps bridged by straight "
+                                 f"lines ({int(bridged.sum())} s): a diagnosis needs at least {need} s",
+                                 file=str(getattr(recording, "path", "") or "recording"), column=chan))
+    return PreparedTrip(recording=recording, vehicle=vehicle, settings=settings, kind=kind, context=info,
+                        channel=chan, attr=CHANNELS[chan], cycle=cycle, base=base, sims=sims, lag_s=int(lag),
+                        tau_s=tau, baseline_kw=baseline_kw, measured_kw=np.where(valid, measured, baseline_kw),
+                        valid=valid, key_off=key_off, ambient_c=_ambient_c(recording, ambient_c),
+                        _aligned=(measured, aligned))
