@@ -3,7 +3,8 @@
 A trip's truth comes from the channels taken out of the recording before the
 diagnosis saw it (heater and air-conditioning power, elevation, ambient
 temperature) and from the dataset's notes (payload).  The rules are fixed in
-advance and the same for every trip:
+advance and the same for every trip; each is its effect's own (``Effect.truth`` in
+:mod:`fastsim_panel.diagnosis.effects`, thresholds there), for the built-in effects:
 
 ==========================================  ==========================================  ==============================
 effect                                      must be named when                          may be named when
@@ -47,28 +48,20 @@ import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-#: mean HVAC power from which ``hvac_load`` must be named [kW]
-HVAC_MUST_KW = 0.5
-#: mean HVAC power from which ``hvac_load`` may be named [kW]
-HVAC_MAY_KW = 0.2
-#: elevation range from which ``road_grade`` must be named [m]
-GRADE_RANGE_MUST_M = 40.0
-#: absolute net climb from which ``road_grade`` must be named [m]
-GRADE_NET_MUST_M = 30.0
-#: elevation range from which ``road_grade`` may be named [m]
-GRADE_RANGE_MAY_M = 20.0
-#: payload from which ``added_mass`` must be named [kg]
-PAYLOAD_MUST_KG = 100.0
-#: payload from which ``added_mass`` may be named [kg]
-PAYLOAD_MAY_KG = 60.0
+from fastsim_panel.diagnosis import registry
+from fastsim_panel.diagnosis.effects.added_mass import PAYLOAD_MAY_KG, PAYLOAD_MUST_KG  # noqa: F401
+from fastsim_panel.diagnosis.effects.hvac_load import HVAC_MAY_KW, HVAC_MUST_KW  # noqa: F401
+from fastsim_panel.diagnosis.effects.road_grade import (  # noqa: F401
+    GRADE_NET_MUST_M,
+    GRADE_RANGE_MAY_M,
+    GRADE_RANGE_MUST_M,
+)
+from fastsim_panel.diagnosis.vehicle_level import VEHICLE_EFFECT_NAMES
+
 #: mean ambient below which the cold-weather effects may be named [degC]
 COLD_AMBIENT_C = 10.0
-#: effects a cold trip may name (cold battery, dense air, cold tyres)
-COLD_EFFECTS = ("cold_start", "air_density", "rolling_resistance")
-#: effects neither credited nor counted false on any trip (no wind data)
-NEUTRAL_EFFECTS = ("wind",)
 #: effects of the vehicle, not of a trip: never false findings
-VEHICLE_LEVEL_EFFECTS = ("powertrain_efficiency", "base_load")
+VEHICLE_LEVEL_EFFECTS = VEHICLE_EFFECT_NAMES
 #: a heater channel whose trip mean exceeds this fraction of the mean battery power is stuck [-]
 HEATER_FAULT_FRACTION = 0.6
 #: cut of the absolute energy error a clean trip needs [%]
@@ -76,6 +69,49 @@ MIN_CLEAN_GAIN_PCT = 30.0
 
 #: row / column label of the confusion table for "no must-name effect" / "nothing named"
 NONE_LABEL = "(none)"
+
+
+@dataclass(frozen=True)
+class TripChannels:
+    """What was taken out of one trip's recording, from which its truth follows.
+
+    Parameters
+    ----------
+    mean_hvac_kw : float, optional
+        Mean heater + air-conditioning power over the trip [kW] (None: unknown, as 0).
+    elevation_range_m : float, optional
+        Highest minus lowest elevation [m] (None: unknown, as 0).
+    net_climb_m : float, optional
+        Last minus first elevation [m] (None: unknown, as 0).
+    payload_kg : float, optional
+        Extra payload from the trip notes [kg] (None: as 0).
+    mean_ambient_c : float, optional
+        Mean ambient temperature [degC] (None: unknown, no cold-weather allowance).
+    """
+
+    mean_hvac_kw: float | None = None
+    elevation_range_m: float | None = None
+    net_climb_m: float | None = None
+    payload_kg: float | None = None
+    mean_ambient_c: float | None = None
+
+    @property
+    def cold(self) -> bool:
+        """The mean ambient is known and below ``COLD_AMBIENT_C``."""
+        amb = self.mean_ambient_c
+        return amb is not None and math.isfinite(amb) and amb < COLD_AMBIENT_C
+
+
+def _verdicts(trip: TripChannels) -> dict[str, str | None]:
+    """Each registered effect's truth on a trip (:meth:`Effect.truth`)."""
+    return {e.name: e.truth(trip) for e in registry.registered()}
+
+
+#: effects neither credited nor counted false on any trip (no wind data)
+NEUTRAL_EFFECTS = tuple(k for k, v in _verdicts(TripChannels()).items() if v == "neutral")
+#: effects a cold trip may name (cold battery, dense air, cold tyres)
+COLD_EFFECTS = tuple(k for k, v in _verdicts(TripChannels(mean_ambient_c=COLD_AMBIENT_C - 1.0)).items()
+                     if v == "may" and _verdicts(TripChannels())[k] is None)
 
 
 @dataclass(frozen=True)
@@ -165,6 +201,9 @@ def truth_from_channels(mean_hvac_kw: float | None, elevation_range_m: float | N
                         mean_ambient_c: float | None) -> CaseTruth:
     """Must / may / neutral effect sets of one trip from its removed channels.
 
+    Each registered effect's own rule decides (:meth:`fastsim_panel.diagnosis.effects.base.Effect.truth`,
+    the table of the module notes for the built-in ones).
+
     Parameters
     ----------
     mean_hvac_kw : float or None
@@ -182,27 +221,12 @@ def truth_from_channels(mean_hvac_kw: float | None, elevation_range_m: float | N
     -------
     CaseTruth
     """
-    hvac = mean_hvac_kw or 0.0
-    rng = elevation_range_m or 0.0
-    net = abs(net_climb_m or 0.0)
-    kg = payload_kg or 0.0
-    must: set[str] = set()
-    may: set[str] = set()
-    if hvac >= HVAC_MUST_KW:
-        must.add("hvac_load")
-    elif hvac >= HVAC_MAY_KW:
-        may.add("hvac_load")
-    if rng >= GRADE_RANGE_MUST_M or net >= GRADE_NET_MUST_M:
-        must.add("road_grade")
-    elif rng >= GRADE_RANGE_MAY_M:
-        may.add("road_grade")
-    if kg >= PAYLOAD_MUST_KG:
-        must.add("added_mass")
-    elif kg >= PAYLOAD_MAY_KG:
-        may.add("added_mass")
-    if mean_ambient_c is not None and math.isfinite(mean_ambient_c) and mean_ambient_c < COLD_AMBIENT_C:
-        may.update(COLD_EFFECTS)
-    return CaseTruth(frozenset(must), frozenset(may - must), frozenset(NEUTRAL_EFFECTS))
+    trip = TripChannels(mean_hvac_kw, elevation_range_m, net_climb_m, payload_kg, mean_ambient_c)
+    sets: dict[str, set[str]] = {"must": set(), "may": set(), "neutral": set()}
+    for name, verdict in _verdicts(trip).items():
+        if verdict is not None:
+            sets[verdict].add(name)
+    return CaseTruth(frozenset(sets["must"]), frozenset(sets["may"] - sets["must"]), frozenset(sets["neutral"]))
 
 
 def energy_error_gain_pct(baseline_error_pct: float | None, final_error_pct: float | None) -> float:

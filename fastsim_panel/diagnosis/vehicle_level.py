@@ -154,6 +154,34 @@ class VehicleFit:
     meas_minus_sim_kws: list = field(default_factory=list)
 
 
+def vehicle_regressor(effect: str, time_s: np.ndarray, simulated_kw=None) -> tuple[np.ndarray, np.ndarray, str]:
+    """The quantity a vehicle-level correction's missing power scales with, per second.
+
+    Parameters
+    ----------
+    effect : str
+        ``"powertrain_efficiency"`` (the simulated source power) or another (time along the trip).
+    time_s : ndarray
+        Time [s].
+    simulated_kw : ndarray, optional
+        Simulated source power [kW].
+
+    Returns
+    -------
+    x : ndarray
+        The regressor (unit in ``label``).
+    mask : ndarray of bool
+        Seconds shown (all).
+    label : str
+        Axis label with unit.
+    """
+    t = np.asarray(time_s, float)
+    everywhere = np.ones(len(t), bool)
+    if effect == "powertrain_efficiency" and simulated_kw is not None:
+        return np.asarray(simulated_kw, float), everywhere, "simulated power [kW]"
+    return t, everywhere, "time [s]"  # base_load: along the trip
+
+
 def scale_name_for(vehicle, attr: str) -> str:
     """The map a powertrain-efficiency correction scales: the engine's for a fuel channel, else the motor's.
 

@@ -398,8 +398,6 @@ def results_frame(results: list[DiagnoseResult]) -> pd.DataFrame:
 # --------------------------------------------------------------------------- evidence
 
 
-#: standstill: speed below this [m/s]
-STANDSTILL_MPS = 0.1
 #: bins of the binned-mean residual curves [-]
 EVIDENCE_BINS = 12
 
@@ -411,7 +409,7 @@ def effect_regressor(effect: str, time_s, speed_mps, parameters: dict | None = N
     Parameters
     ----------
     effect : str
-        Effect name (:data:`fastsim_panel.diagnosis.effects.EFFECT_NAMES`).
+        Effect name (a registered one, :func:`fastsim_panel.diagnosis.registry.names`, or a vehicle-level one).
     time_s, speed_mps : array
         Time [s] and speed [m/s] of the recording.
     parameters : dict, optional
@@ -430,27 +428,13 @@ def effect_regressor(effect: str, time_s, speed_mps, parameters: dict | None = N
     label : str
         Axis label with unit.
     """
+    from fastsim_panel.diagnosis import registry
+    from fastsim_panel.diagnosis.vehicle_level import vehicle_regressor
+
     t = np.asarray(time_s, float)
-    v = np.asarray(speed_mps, float)
-    everywhere = np.ones(len(t), bool)
-    if effect == "hvac_load":  # an auxiliary load is the power drawn at standstill
-        return t, v < STANDSTILL_MPS, "time at standstill [s] (standstill power)"
-    if effect == "road_grade":
-        g = np.asarray((parameters or {}).get("grade", np.zeros(len(v))), float)
-        if g.shape != v.shape:
-            g = np.resize(g, v.shape) if g.size else np.zeros(len(v))
-        return v * g, everywhere, "v * grade [m/s]"
-    if effect == "added_mass":  # inertial power of the vehicle's own mass, accelerations only
-        a = np.gradient(v, t) if len(v) > 1 else np.zeros(len(v))
-        p_kw = mass_kg * a * v / 1000.0
-        return p_kw, a > 0, "inertial power m a v [kW]"
-    if effect in ("air_density", "wind"):
-        return v ** 3, everywhere, "v^3 [m^3/s^3]"
-    if effect == "rolling_resistance":
-        return v, everywhere, "speed v [m/s]"
-    if effect == "powertrain_efficiency" and simulated_kw is not None:
-        return np.asarray(simulated_kw, float), everywhere, "simulated power [kW]"
-    return t, everywhere, "time [s]"  # cold_start: decays with time; base_load and others: along the trip
+    if effect in registry.names():  # each effect declares its regressor (Effect.regressor)
+        return registry.get(effect).regressor(t, np.asarray(speed_mps, float), parameters or {}, mass_kg)
+    return vehicle_regressor(effect, t, simulated_kw)
 
 
 def _binned(x: np.ndarray, ys: list[np.ndarray], bins: int) -> tuple[np.ndarray, list[np.ndarray]]:
