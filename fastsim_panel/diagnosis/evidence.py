@@ -176,15 +176,37 @@ def parameter_interval(fit: EffectFit, z: float = 1.96) -> dict:
     """
     if fit.fold_params is None or len(fit.fold_params) < 2:
         return {}
-    p = np.asarray(fit.fold_params, float)
-    k = len(p)
-    se = float(np.sqrt((k - 1) / k * np.sum((p - p.mean()) ** 2)))
     out = {}
     for name, val in fit.parameters.items():
         if isinstance(val, (int, float)) and not isinstance(val, bool) and name not in ("ambient_temp_c",):
-            out[name] = [round(float(val) - z * se, 4), round(float(val) + z * se, 4)]
+            out[name] = jackknife_interval(float(val), fit.fold_params, z)
             break
     return out
+
+
+def jackknife_interval(value: float, fold_values, z: float = 1.96) -> list:
+    """``[value - z se, value + z se]`` with the jackknife standard error of the fold fits, rounded to 4 digits.
+
+    ``se = sqrt((k - 1) / k sum (p_k - mean)^2)`` of the ``k`` fold fits ``p_k``.
+
+    Parameters
+    ----------
+    value : float
+        The parameter fitted on all data, in its unit.
+    fold_values : sequence of float
+        The parameter fitted on each fold's training data, in its unit.
+    z : float, optional
+        Normal quantile of the interval [-] (1.96: 95 %).
+
+    Returns
+    -------
+    list of float
+        ``[low, high]`` in the parameter's unit.
+    """
+    p = np.asarray(fold_values, float)
+    k = len(p)
+    se = float(np.sqrt((k - 1) / k * np.sum((p - p.mean()) ** 2)))
+    return [round(value - z * se, 4), round(value + z * se, 4)]
 
 
 

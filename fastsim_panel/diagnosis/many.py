@@ -331,20 +331,7 @@ def diagnose_each(recordings, vehicle, *, workbook=None, scheduler: str = "local
         vehicle = find_vehicle(vehicle, workbook)
     paths = list({os.path.abspath(p): str(p) for p in map(str, recordings)}.values())  # each once
     out = None if out_dir is None else Path(out_dir)
-    if out is not None:
-        if out.exists() and not out.is_dir():
-            raise InputError(Problem("output folder is a file", file=str(out)))
-        out.mkdir(parents=True, exist_ok=True)
-    json_paths = [None if out is None else out / f"{name}.json" for name in report_names(paths)]
-
-    rows: list[dict | None] = [None] * len(paths)
-    todo = []
-    for i, (path, jp) in enumerate(zip(paths, json_paths, strict=True)):
-        if jp is not None and jp.is_file():
-            rows[i] = _resumed_row(path, jp, vehicle.name)
-            if rows[i] is not None:
-                continue
-        todo.append((i, path))
+    json_paths, rows, todo = _plan(paths, out, vehicle.name)
 
     bar = None
     if progress:
@@ -383,6 +370,34 @@ def diagnose_each(recordings, vehicle, *, workbook=None, scheduler: str = "local
     if out is not None:
         atomic_write(out / SUMMARY_NAME, lambda tmp: frame.to_csv(tmp, index=False))
     return frame
+
+
+def _plan(paths: list[str], out: Path | None, vehicle_name: str):
+    """The JSON file of each recording, the rows resumed from those already written, and what is left to do.
+
+    Returns
+    -------
+    json_paths : list of Path or None
+        ``<out>/<name>.json`` per recording (``None`` without ``out``).
+    rows : list of dict or None
+        The resumed rows, ``None`` where a recording is to be diagnosed.
+    todo : list of (int, str)
+        Index and path of each recording to diagnose.
+    """
+    if out is not None:
+        if out.exists() and not out.is_dir():
+            raise InputError(Problem("output folder is a file", file=str(out)))
+        out.mkdir(parents=True, exist_ok=True)
+    json_paths = [None if out is None else out / f"{name}.json" for name in report_names(paths)]
+    rows: list[dict | None] = [None] * len(paths)
+    todo = []
+    for i, (path, jp) in enumerate(zip(paths, json_paths, strict=True)):
+        if jp is not None and jp.is_file():
+            rows[i] = _resumed_row(path, jp, vehicle_name)
+            if rows[i] is not None:
+                continue
+        todo.append((i, path))
+    return json_paths, rows, todo
 
 
 def _resumed_row(path: str, json_path: Path, vehicle_name: str) -> dict | None:

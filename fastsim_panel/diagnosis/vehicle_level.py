@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fastsim_panel.compare import first_order_lag, moving_mean
+from fastsim_panel.diagnosis.evidence import jackknife_interval
 from fastsim_panel.diagnosis.fitting import best_of, interp_trace
 
 VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load")
@@ -360,7 +361,32 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
         return float(min(offs))
 
     b_hat = float(np.clip(shared_offset(offsets, full), -MAX_BASE_LOAD_KW, MAX_BASE_LOAD_KW))
-    # held-out: scale (offsets fitted on the training seconds in both models) and base load
+    g_scale, g_base, s_folds, b_folds = _heldout_gains(trips, n_folds, s_hat, n_eff, sse_at, best_scale,
+                                                       shared_offset)
+    step = grid[1] - grid[0], grid[-1] - grid[-2]
+    at_edge = bool(abs(s_hat - grid[0]) <= 0.05 * step[0] or abs(s_hat - grid[-1]) <= 0.05 * step[1])
+    diff = [float(np.sum(tr.measured_kw[tr.valid] - preds[g1][i][tr.valid])) for i, tr in enumerate(trips)]
+    per_trip = [{"name": tr.name, "offset_kw": round(offsets[i], 3),
+                 "energy_error_pct_before": round(100.0 * diff[i] / float(np.sum(tr.measured_kw[tr.valid])), 3),
+                 "scale_loglik_gain": round(float(g_scale[i]), 2),
+                 "base_load_loglik_gain": round(float(g_base[i]), 2)} for i, tr in enumerate(trips)]
+    return VehicleFit(scale_name, round(s_hat, 4), jackknife_interval(s_hat, s_folds), round(float(g_scale.sum()), 2),
+                      at_edge, round(b_hat, 3), jackknife_interval(b_hat, b_folds), round(float(g_base.sum()), 2),
+                      [round(o, 3) for o in offsets], per_trip, diff)
+
+
+def _heldout_gains(trips, n_folds: int, s_hat: float, n_eff: np.ndarray, sse_at, best_scale, shared_offset):
+    """Held-out log-likelihood gains per recording of the scale and of the base load, and their fold fits.
+
+    The scale against none (offsets fitted on the training seconds in both models), the base load
+    against none (at the fitted scale); ``sse_at``, ``best_scale`` and ``shared_offset`` are the
+    fit's (:func:`fit_vehicle_level`).
+
+    Returns
+    -------
+    tuple
+        ``(scale gains [-], base-load gains [-], fold scales [-], fold base loads [kW])``.
+    """
     ho_null = np.zeros(len(trips))
     ho_scale = np.zeros(len(trips))
     ho_zero = np.zeros(len(trips))
@@ -386,25 +412,7 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
     def gain(cur, new):
         return 0.5 * n_eff * np.log(np.maximum(cur, 1e-12) / np.maximum(new, 1e-12))
 
-    g_scale = gain(ho_null, ho_scale)
-    g_base = gain(ho_zero, ho_base)
-
-    def interval(val, folds):
-        p = np.asarray(folds, float)
-        kf = len(p)
-        se = float(np.sqrt((kf - 1) / kf * np.sum((p - p.mean()) ** 2)))
-        return [round(val - 1.96 * se, 4), round(val + 1.96 * se, 4)]
-
-    step = grid[1] - grid[0], grid[-1] - grid[-2]
-    at_edge = bool(abs(s_hat - grid[0]) <= 0.05 * step[0] or abs(s_hat - grid[-1]) <= 0.05 * step[1])
-    diff = [float(np.sum(tr.measured_kw[tr.valid] - preds[g1][i][tr.valid])) for i, tr in enumerate(trips)]
-    per_trip = [{"name": tr.name, "offset_kw": round(offsets[i], 3),
-                 "energy_error_pct_before": round(100.0 * diff[i] / float(np.sum(tr.measured_kw[tr.valid])), 3),
-                 "scale_loglik_gain": round(float(g_scale[i]), 2),
-                 "base_load_loglik_gain": round(float(g_base[i]), 2)} for i, tr in enumerate(trips)]
-    return VehicleFit(scale_name, round(s_hat, 4), interval(s_hat, s_folds), round(float(g_scale.sum()), 2),
-                      at_edge, round(b_hat, 3), interval(b_hat, b_folds), round(float(g_base.sum()), 2),
-                      [round(o, 3) for o in offsets], per_trip, diff)
+    return gain(ho_null, ho_scale), gain(ho_zero, ho_base), s_folds, b_folds
 
 
 #: what a vehicle-level correction cannot be told from on one recording

@@ -129,7 +129,7 @@ class HvacLoad(ScalarEffect):
 
     #: largest departure [kW] of the simulated battery power at the top of the grid from the line
     #: through the current model and its 1 kW response for the grid to be taken as linear (float
-    #: rounding leaves 1e-14 kW on the BMW i3 corpus trips; a limit the load reaches, far more)
+    #: rounding of a sum of powers of order 10 kW leaves about 1e-14 kW; a limit the load reaches, far more)
     LINEAR_TOL_KW = 1e-9
 
     def _linear_grid(self, ctx, current, current_pred, unit):
