@@ -12,7 +12,7 @@ recording's simulations (:class:`Simulations`: a cache, batched runs through the
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
@@ -304,7 +304,6 @@ class PreparedTrip:
     valid: np.ndarray
     key_off: np.ndarray
     ambient_c: float
-    _aligned: tuple = field(default=(), repr=False)
 
     @property
     def name(self) -> str:
@@ -319,11 +318,9 @@ class PreparedTrip:
     def trip_data(self) -> TripData:
         """The recording as the vehicle-level fit needs it (:class:`~.vehicle_level.TripData`).
 
-        The seconds compared are the delay-aligned ones before the exclusion of bridged logging
-        gaps (the vehicle-level fit's seconds).
+        The same seconds as the trip search (logging gaps bridged by straight lines left out).
         """
-        measured, valid = self._aligned
-        meas_v = np.where(valid, measured, self.baseline_kw)
+        meas_v, valid = self.measured_kw, self.valid
         s = self.settings
         return TripData(name=self.name, cycle=self.cycle, measured_kw=meas_v, valid=valid, tau_s=float(self.tau_s),
                         attr=self.attr, conditions=self.base,
@@ -435,5 +432,4 @@ def prepare_trip(recording, vehicle, settings: DiagnosisSettings, *, simulate_fn
     return PreparedTrip(recording=recording, vehicle=vehicle, settings=settings, kind=kind, context=info,
                         channel=chan, attr=CHANNELS[chan], cycle=cycle, base=base, sims=sims, lag_s=int(lag),
                         tau_s=tau, baseline_kw=baseline_kw, measured_kw=np.where(valid, measured, baseline_kw),
-                        valid=valid, key_off=key_off, ambient_c=_ambient_c(recording, ambient_c),
-                        _aligned=(measured, aligned))
+                        valid=valid, key_off=key_off, ambient_c=_ambient_c(recording, ambient_c))
