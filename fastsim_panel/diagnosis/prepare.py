@@ -26,6 +26,7 @@ from fastsim_panel.diagnosis.evidence import effective_n
 from fastsim_panel.diagnosis.settings import DiagnosisSettings
 from fastsim_panel.diagnosis.vehicle_level import TripData
 from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.thermal.ambient import air_density_kg_per_m3
 
 #: simulated runs remembered per recording (the same conditions recur across candidates and refits)
 RUN_CACHE_SIZE = 48
@@ -50,28 +51,6 @@ def load(recording):
 def kind_of(recording, context: str | None) -> str:
     """``context``, or ``"dyno"`` for an Argonne D3 (chassis dynamometer) recording, else ``"road"``."""
     return context or ("dyno" if getattr(recording, "source_format", "") == "anl_d3" else "road")
-
-
-def air_density_kg_per_m3(ambient_c: float, altitude_m: float = 0.0) -> float:
-    """Dry-air density [kg/m3] from temperature [degC] and altitude [m] (ISA pressure, ideal gas).
-
-    ``rho = p / (R T)`` with ``p = 101325 (1 - 2.25577e-5 h)^5.25588`` [Pa] (the International
-    Standard Atmosphere's troposphere, ISO 2533) and ``R = 287.05`` J/(kg K).
-
-    Parameters
-    ----------
-    ambient_c : float
-        Air temperature [degC].
-    altitude_m : float, optional
-        Altitude above sea level [m].
-
-    Returns
-    -------
-    float
-        Air density [kg/m3].
-    """
-    p_pa = 101325.0 * (1.0 - 2.25577e-5 * altitude_m) ** 5.25588
-    return float(p_pa / (287.05 * (ambient_c + 273.15)))
 
 
 def conditions_key(extra: dict, base: dict | None = None, neutral: dict | None = None):
@@ -338,7 +317,10 @@ def _context(recording, context: str | None, ambient_c, altitude_m) -> tuple[str
     info: dict = {"kind": kind}
     base: dict = {}
     if kind == "road" and ambient_c is not None:
-        rho = air_density_kg_per_m3(float(ambient_c), float(altitude_m or 0.0))
+        try:  # dry air at the ISA pressure of the altitude (thermal.ambient)
+            rho = air_density_kg_per_m3(float(ambient_c), float(altitude_m or 0.0))
+        except ValueError as exc:
+            raise InputError(Problem(f"ambient_c={ambient_c!r}, altitude_m={altitude_m!r}: {exc}")) from None
         base["air_density_kg_per_m3"] = rho
         excluded.append("air_density")
         info.update(ambient_c=float(ambient_c), altitude_m=float(altitude_m or 0.0),

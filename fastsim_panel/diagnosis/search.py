@@ -462,7 +462,7 @@ def diagnose(recording, vehicle, *, workbook=None, simulate_fn: Callable | None 
         air and a controlled cell climate: those candidates (each effect's ``contexts``) are never tried.
     ambient_c, altitude_m : float, optional
         Known ambient temperature [degC] and altitude [m] of a road recording: the air density
-        follows (:func:`.prepare.air_density_kg_per_m3`) and is not fitted.
+        follows (:func:`fastsim_panel.thermal.ambient.air_density_kg_per_m3`) and is not fitted.
     **options
         Fields of :class:`DiagnosisSettings` replacing those of ``settings`` (``min_evidence``,
         ``n_folds``, ...).
