@@ -46,3 +46,6 @@ def test_package_data_is_declared_for_the_wheel():
 
     cfg = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     assert "data/**/*" in cfg["tool"]["setuptools"]["package-data"]["fastsim_panel"]
+    # the recording readers' channel table lives beside them (fastsim_panel/recordings/channels.toml)
+    assert "recordings/*.toml" in cfg["tool"]["setuptools"]["package-data"]["fastsim_panel"]
+    assert (PACKAGE / "recordings" / "channels.toml").is_file()
