@@ -33,8 +33,12 @@ from fastsim_panel.errors import InputError, Problem
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("recording", type=Path, nargs="+",
-                        help="recording file(s) (generic CSV/xlsx, Argonne D3, BMW i3 trip); several = one vehicle")
+                        help="recording file(s) (generic CSV/xlsx, Argonne D3, BMW i3 trip, Car Scanner, LeafSpy, "
+                             "Torque Pro, OBD-II log); several = one vehicle")
     parser.add_argument("--vehicle", required=True, help="vehicle name as in the workbook")
+    parser.add_argument("--drive", type=int, default=None, metavar="N",
+                        help="which drive (1, 2, ...) of a logger file holding several, split at key-off "
+                             "(a file with several refuses to be read without it and lists them)")
     parser.add_argument("--workbook", type=Path, default=None, help="vehicle workbook (default: bundled)")
     parser.add_argument("--channel", choices=("fuel_power_kw", "battery_power_kw"), default=None,
                         help="measured channel (default: from the powertrain)")
@@ -112,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     hide = [c.strip() for c in args.hide.split(",") if c.strip()]
     recs = []
     for path in args.recording:
-        rec = load_recording(path)
+        rec = load_recording(path, drive=args.drive)
         recs.append(rec.without(*hide) if hide else rec)
     effects = [e.strip() for e in args.effects.split(",") if e.strip()] or None
     opts = dict(workbook=args.workbook, channel=args.channel, effects=effects, context=args.context,

@@ -44,7 +44,6 @@ class ReadOptions:
     cutoff_min_rpm: float = maf.CUTOFF_MIN_RPM
     drive: int | None = None
     keyoff_gap_s: float = 60.0
-    battery_current_sign: float | None = None
 
 
 @dataclass

@@ -115,6 +115,7 @@ def select(p: Parsed, drive: int | None, keyoff_gap_s: float) -> Parsed:
         return p
     q = dataclasses.replace(p, notes=list(p.notes), drive=k, breaks=())
     q.take(idx)
-    q.notes.append(f"drive {k} of {len(found)} (data rows {info.rows[0] + 1}-{info.rows[1] + 1}; {rule}; "
-                   f"{n_parts - len(found)} part(s) without motion left out)")
+    left = n_parts - len(found)
+    q.notes.append(f"drive {k} of {len(found)} (data rows {info.rows[0] + 1}-{info.rows[1] + 1}; {rule}"
+                   + (f"; {left} part(s) without motion left out)" if left else ")"))
     return q

@@ -218,9 +218,9 @@ def parse_rows(table: Table, spec: FormatSpec, time_s: np.ndarray, chosen: dict[
         for k in np.flatnonzero(bad)[:10]:
             problems.append(Problem(f"not a number: {col.iloc[k]!r}", **table.where(c.j, int(k))))
         raw[ch] = vals * c.factor + c.offset
-        if c.unit_from_table:
-            notes.append(f"column '{table.header[c.j]}' read in {c.unit} (no unit in its name: the unit "
-                         f"{spec.title} writes it in)")
+    implied = [f"{table.header[c.j]} [{c.unit}]" for c in chosen.values() if c.unit_from_table]
+    if implied:
+        notes.append(f"units of {spec.title} for names without one: {', '.join(implied)}")
     if problems:
         raise InputError(problems)
     index = {ch: c.j for ch, c in chosen.items()}
