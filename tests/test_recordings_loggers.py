@@ -11,7 +11,14 @@ import numpy as np
 import pytest
 
 from fastsim_panel.errors import InputError
-from fastsim_panel.recordings import channels, detect_format, list_drives, load_drives, load_recording, maf
+from fastsim_panel.recordings import (
+    channels,
+    detect_format,
+    list_drives,
+    load_drives,
+    load_recording,
+    maf,
+)
 
 DATA = Path(__file__).parent / "data" / "recordings"
 LOGGERS = DATA / "loggers"
@@ -276,3 +283,22 @@ def test_single_recording_formats_have_one_drive():
 def test_unknown_option_refused():
     with pytest.raises(TypeError, match="air_fuel_ratio"):
         load_recording(CARSCANNER, air_fuel=14.7)
+
+
+def test_leafspy_reversing_and_added_columns(tmp_path):
+    lines = (LOGGERS / "leafspy_layout_sample.csv").read_text(encoding="utf-8").splitlines()
+    j = lines[0].split(",").index("Speed")
+    rows = [r.split(",") for r in lines[1:61]]  # drive 1 only (t < 600 s)
+    rows[10][j] = "-3.6"  # LeafSpy writes the speed negative when reversing
+    rows[30] += ["0.0", "0.0", "1"]  # the app added columns (Speed1, Speed2, Wiper Status) mid-file
+    p = tmp_path / "Log_X_170101_AAAAA.csv"
+    p.write_text("\n".join([lines[0]] + [",".join(r) for r in rows]) + "\n", encoding="utf-8")
+    rec = load_recording(p)
+    assert rec.speed_mps.min() >= 0
+    assert any("1 negative readings (reversing)" in n for n in rec.notes)
+    assert any("extra cells are ignored" in n for n in rec.notes)
+    # the reversing row counts as 1 m/s forward: the 1 s mean ending at its time is the mean of a
+    # ramp from the previous row (>= 0, 5-7 s earlier) to 1 m/s, so at least 0.8 m/s
+    epoch = lines[0].split(",").index("epoch time")
+    t_row = int(rows[10][epoch]) - int(rows[0][epoch])
+    assert rec.speed_mps[t_row] >= 0.8 - 1e-9

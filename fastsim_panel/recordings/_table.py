@@ -87,17 +87,37 @@ def read_text(path: Path, text: str | None = None, header: list[str] | None = No
     if not first.strip():
         raise InputError(Problem("file is empty or has no header line", file=str(path), row=1))
     sep = sniff_separator(first)
-    names = header if header is not None else split_line(first, sep)
+    names = list(header) if header is not None else split_line(first, sep)
+    skip = 0 if header is not None else 1
+    notes = [] if header is None else [f"no header line: read with the known layout of {len(names)} columns"]
     try:
-        df = pd.read_csv(io.StringIO(text), sep=sep, header=None, skiprows=0 if header is not None else 1,
-                         names=range(len(names)), index_col=False, na_values=_NA_VALUES,
-                         keep_default_na=False, skip_blank_lines=True, skipinitialspace=True,
-                         low_memory=False)
-    except (pd.errors.ParserError, UnicodeDecodeError, ValueError) as exc:
-        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
-        raise InputError(Problem(f"cannot parse as a delimited table: {msg}", file=str(path))) from None
-    note = None if header is None else f"no header line: read with the known layout of {len(names)} columns"
-    return Table(str(path), [str(h) for h in names], df, first_row=1 if header is not None else 2, note=note)
+        df = _read_csv(text, sep, skip, len(names))
+    except pd.errors.ParserError as exc:
+        wider = _widest_row(text, sep)
+        if "Expected" not in str(exc) or wider <= len(names):
+            raise InputError(Problem(f"cannot parse as a delimited table: {_last_line(exc)}", file=str(path))) from None
+        # a logger that added columns during the file (an app update): the extra cells have no name
+        notes.append(f"some rows have {wider} fields, the header {len(names)}: the extra cells are ignored")
+        names += [""] * (wider - len(names))
+        df = _read_csv(text, sep, skip, len(names))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise InputError(Problem(f"cannot parse as a delimited table: {_last_line(exc)}", file=str(path))) from None
+    return Table(str(path), [str(h) for h in names], df, first_row=1 if header is not None else 2,
+                 note="; ".join(notes) or None)
+
+
+def _read_csv(text: str, sep: str, skip: int, n_names: int) -> pd.DataFrame:
+    return pd.read_csv(io.StringIO(text), sep=sep, header=None, skiprows=skip, names=range(n_names),
+                       index_col=False, na_values=_NA_VALUES, keep_default_na=False, skip_blank_lines=True,
+                       skipinitialspace=True, low_memory=False)
+
+
+def _widest_row(text: str, sep: str) -> int:
+    return max((len(r) for r in csv.reader(io.StringIO(text), delimiter=sep)), default=0)
+
+
+def _last_line(exc: Exception) -> str:
+    return str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
 
 
 def read_xlsx(path: Path, sheet: str | None) -> Table:

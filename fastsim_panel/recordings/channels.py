@@ -91,6 +91,7 @@ class NameEntry:
     unit: str | None = None  # unit when the header has none
     sign: float = 1.0
     factor: float = 1.0
+    reverse_negative: bool = False  # a speed written negative when reversing
 
 
 @dataclass(frozen=True)
@@ -117,7 +118,7 @@ def _entry(value, quantities: dict) -> NameEntry:
     spec = {"q": value} if isinstance(value, str) else dict(value)
     q = quantities[spec["q"]]
     return NameEntry(spec["q"], q["channel"], q["kind"], spec.get("unit"), float(spec.get("sign", 1)),
-                     float(spec.get("factor", 1.0)))
+                     float(spec.get("factor", 1.0)), bool(spec.get("reverse_negative", False)))
 
 
 @functools.cache

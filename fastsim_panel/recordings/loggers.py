@@ -16,7 +16,14 @@ import pandas as pd
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.recordings._pipeline import Parsed
 from fastsim_panel.recordings._table import Table, to_float
-from fastsim_panel.recordings.channels import FormatSpec, NameEntry, fold, formats, split_name_unit, unit_factor
+from fastsim_panel.recordings.channels import (
+    FormatSpec,
+    NameEntry,
+    fold,
+    formats,
+    split_name_unit,
+    unit_factor,
+)
 
 _S_PER_DAY = 86400.0
 
@@ -218,6 +225,10 @@ def parse_rows(table: Table, spec: FormatSpec, time_s: np.ndarray, chosen: dict[
         for k in np.flatnonzero(bad)[:10]:
             problems.append(Problem(f"not a number: {col.iloc[k]!r}", **table.where(c.j, int(k))))
         raw[ch] = vals * c.factor + c.offset
+        if c.entry.reverse_negative and (raw[ch] < 0).any():
+            notes.append(f"column '{table.header[c.j]}': {int((raw[ch] < 0).sum())} negative readings "
+                         "(reversing) taken as their magnitude")
+            raw[ch] = np.abs(raw[ch])
     implied = [f"{table.header[c.j]} [{c.unit}]" for c in chosen.values() if c.unit_from_table]
     if implied:
         notes.append(f"units of {spec.title} for names without one: {', '.join(implied)}")

@@ -17,7 +17,13 @@ from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.recordings._pipeline import Parsed
 from fastsim_panel.recordings._table import Table
 from fastsim_panel.recordings.channels import FormatSpec, fold
-from fastsim_panel.recordings.loggers import datetime_seconds, match_header, parse_rows, require, time_column
+from fastsim_panel.recordings.loggers import (
+    datetime_seconds,
+    match_header,
+    parse_rows,
+    require,
+    time_column,
+)
 
 #: Torque's ``Device Time`` stamps
 DEVICE_TIME_FORMAT = "%d-%b-%Y %H:%M:%S.%f"
