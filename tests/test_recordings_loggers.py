@@ -302,3 +302,38 @@ def test_leafspy_reversing_and_added_columns(tmp_path):
     epoch = lines[0].split(",").index("epoch time")
     t_row = int(rows[10][epoch]) - int(rows[0][epoch])
     assert rec.speed_mps[t_row] >= 0.8 - 1e-9
+
+
+# ---- end to end: each format diagnosed as it comes -------------------------------------------
+
+
+@pytest.mark.parametrize("path, vehicle, drive", [
+    (LOGGERS / "carscanner_drive_midnight.csv", "2017 CHEVROLET Bolt", None),
+    (LOGGERS / "leafspy_layout_sample.csv", "2016 Leaf 24 kWh", 1),
+    (LOGGERS / "torque_layout_sample.csv", "2020 VW Golf 1.5TSI", 1),
+    (KIT, "2020 VW Golf 1.5TSI", None),
+])
+def test_logger_files_get_a_baseline(path, vehicle, drive):
+    import fastsim_panel as fp
+
+    rec = load_recording(path, drive=drive)
+    rep = fp.diagnose(rec, vehicle, effects=[])  # the baseline only: model vs the recorded energy
+    assert np.isfinite(rep.baseline["energy_error_pct"]) and rep.baseline["rmse_kw"] > 0
+
+
+def test_midnight_crossing_diagnosed_like_daytime():
+    import fastsim_panel as fp
+
+    night = fp.diagnose(load_recording(LOGGERS / "carscanner_drive_midnight.csv"), "2017 CHEVROLET Bolt", effects=[])
+    day = fp.diagnose(load_recording(LOGGERS / "carscanner_drive_daytime.csv"), "2017 CHEVROLET Bolt", effects=[])
+    assert night.baseline["energy_error_pct"] == pytest.approx(day.baseline["energy_error_pct"], abs=1e-6)
+
+
+def test_cli_diagnose_picks_a_drive(capsys):
+    from fastsim_panel.cli import main
+
+    path = str(LOGGERS / "leafspy_layout_sample.csv")
+    assert main(["diagnose", path, "--vehicle", "2016 Leaf 24 kWh", "--drive", "1", "--effects", "hvac_load"]) == 0
+    assert "energy error" in capsys.readouterr().out
+    assert main(["diagnose", path, "--vehicle", "2016 Leaf 24 kWh"]) != 0
+    assert "holds 2 drives" in capsys.readouterr().err
