@@ -337,3 +337,18 @@ def test_cli_diagnose_picks_a_drive(capsys):
     assert "energy error" in capsys.readouterr().out
     assert main(["diagnose", path, "--vehicle", "2016 Leaf 24 kWh"]) != 0
     assert "holds 2 drives" in capsys.readouterr().err
+
+
+def test_logger_clock_jitter_dropped_but_a_real_step_back_refused(tmp_path):
+    head = "Time,Vehicle Speed Sensor [km/h],Air Flow Rate from Mass Flow Sensor [g/s]\n"
+    rows = [f"12:00:{k:02d}.000,36,5" for k in range(20)]
+    rows.insert(11, "12:00:09.600,36,5")  # 0.4 s before the row above it (12:00:10): clock jitter
+    p = tmp_path / "j.csv"
+    p.write_text(head + "\n".join(rows) + "\n", encoding="utf-8")
+    rec = load_recording(p)
+    assert rec.time_s[-1] == 19 and any("clock jitter" in n for n in rec.notes)
+    rows[11] = "12:00:04.000,36,5"  # 6 s back: not jitter
+    p.write_text(head + "\n".join(rows) + "\n", encoding="utf-8")
+    with pytest.raises(InputError, match="time goes backwards") as exc:
+        load_recording(p)
+    assert exc.value.problems[0].row == 13  # file line of the row stamped 12:00:04

@@ -60,6 +60,7 @@ class Parsed:
     rows: np.ndarray | None = None  # file row index of each row (for messages)
     drive: int | None = None
     breaks: tuple[int, ...] = ()  # row positions where the logger started a new log (a key-off)
+    clock_jitter_s: float = 0.0  # rows this much earlier than a row before them are dropped, not refused
 
     def __post_init__(self):
         if self.rows is None:
@@ -83,6 +84,8 @@ def _time_axis(p: Parsed) -> float:
         keep = ~np.isnan(p.t)
         p.notes.append(f"{int((~keep).sum())} rows without a time dropped")
         p.take(keep)
+    if p.clock_jitter_s > 0:
+        _drop_clock_jitter(p)
     dt = np.diff(p.t)
     back = np.flatnonzero(dt < 0)
     if back.size:
@@ -106,6 +109,18 @@ def _time_axis(p: Parsed) -> float:
     if gaps.size > 10:
         p.notes.append(f"{gaps.size - 10} more gaps")
     return med
+
+
+def _drop_clock_jitter(p: Parsed) -> None:
+    """Rows stamped at most ``clock_jitter_s`` earlier than a row before them are dropped (a logger's
+    clock stepping back a fraction of a second); a larger step back stays an error."""
+    latest = np.maximum.accumulate(p.t)
+    behind = latest - p.t
+    late = (behind > 0) & (behind <= p.clock_jitter_s)
+    if late.any():
+        p.notes.append(f"{int(late.sum())} row(s) stamped up to {float(behind[late].max()):.3g} s earlier than a "
+                       f"row before them (logger clock jitter, <= {p.clock_jitter_s:g} s) dropped")
+        p.take(~late)
 
 
 def _merge_repeated_times(p: Parsed, dup: np.ndarray) -> None:

@@ -4,8 +4,8 @@ A phone logger records only while the car answers on the OBD-II port, so a key-o
 time without readings.  A file of a logger format (``split_drives`` in ``channels.toml``) is cut
 wherever no row comes for more than ``keyoff_gap_s`` (default 60 s; the loggers here write a row
 every 0.1-7 s), and where the logger itself started a new log (Torque's repeated header).  A part
-in which the car does not move (top speed below 0.5 m/s: parked, charging) is not a drive; the
-others are numbered 1, 2, ... in time order.
+in which the car does not move (top speed below 0.5 m/s: parked, charging), or of a single time
+stamp, is not a drive; the others are numbered 1, 2, ... in time order.
 """
 
 from __future__ import annotations
@@ -79,10 +79,9 @@ def drives(p: Parsed, keyoff_gap_s: float) -> list[tuple[DriveInfo, np.ndarray]]
     t0 = float(np.nanmin(p.t)) if np.isfinite(p.t).any() else 0.0
     out = []
     for idx in _parts(p, keyoff_gap_s):
-        v = p.raw["speed_mps"][idx]
-        if not np.isfinite(v).any() or np.nanmax(v) < MOVING_MPS:
+        v, t = p.raw["speed_mps"][idx], p.t[idx]
+        if not np.isfinite(v).any() or np.nanmax(v) < MOVING_MPS or not np.nanmax(t) > np.nanmin(t):
             continue
-        t = p.t[idx]
         info = DriveInfo(len(out) + 1, float(np.nanmin(t) - t0), float(np.nanmax(t) - np.nanmin(t)),
                          _distance_km(t, v), (int(p.rows[idx[0]]), int(p.rows[idx[-1]])))
         out.append((info, idx))
@@ -117,5 +116,5 @@ def select(p: Parsed, drive: int | None, keyoff_gap_s: float) -> Parsed:
     q.take(idx)
     left = n_parts - len(found)
     q.notes.append(f"drive {k} of {len(found)} (data rows {info.rows[0] + 1}-{info.rows[1] + 1}; {rule}"
-                   + (f"; {left} part(s) without motion left out)" if left else ")"))
+                   + (f"; {left} other part(s) left out: no motion or a single reading)" if left else ")"))
     return q

@@ -77,4 +77,4 @@ def parse(table: Table, spec: FormatSpec, notes: list[str]) -> Parsed:
             raise InputError(Problem(f"not a number: {table.column(tj).iloc[k]!r}", **table.where(tj, k)))
     else:
         t = datetime_seconds(table.column(tj), table, tj, DATE_TIME_FORMAT)
-    return parse_rows(table, spec, t, chosen, notes)
+    return parse_rows(table, spec, t, chosen, notes, time_j=tj)

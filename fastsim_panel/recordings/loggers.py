@@ -26,6 +26,8 @@ from fastsim_panel.recordings.channels import (
 )
 
 _S_PER_DAY = 86400.0
+#: a phone or logger clock may step back this much between rows [s]: such rows are dropped with a note
+CLOCK_JITTER_S = 2.0
 
 #: channel sets that make a measured energy channel (any one set suffices)
 ENERGY_SETS = (("battery_power_kw",), ("battery_voltage_v", "battery_current_a"), ("fuel_flow_cc_per_s",),
@@ -212,7 +214,7 @@ def datetime_seconds(col: pd.Series, table: Table, j: int, fmt: str | None = Non
 
 
 def parse_rows(table: Table, spec: FormatSpec, time_s: np.ndarray, chosen: dict[str, Column],
-               notes: list[str], *, sparse: bool = False) -> Parsed:
+               notes: list[str], *, time_j: int, sparse: bool = False) -> Parsed:
     """Channel values per row (unit factors applied; text in a numeric column is an error)."""
     problems: list[Problem] = []
     raw: dict[str, np.ndarray] = {}
@@ -234,12 +236,12 @@ def parse_rows(table: Table, spec: FormatSpec, time_s: np.ndarray, chosen: dict[
         notes.append(f"units of {spec.title} for names without one: {', '.join(implied)}")
     if problems:
         raise InputError(problems)
-    index = {ch: c.j for ch, c in chosen.items()}
+    index = {ch: c.j for ch, c in chosen.items()} | {"time_s": time_j}
 
     def locate(ch: str, k: int | None) -> dict:
         return table.where(index[ch], k) if ch in index else dict(file=table.path)
 
-    return Parsed(table.path, spec.name, time_s, raw, locate, notes, sparse=sparse)
+    return Parsed(table.path, spec.name, time_s, raw, locate, notes, sparse=sparse, clock_jitter_s=CLOCK_JITTER_S)
 
 
 def degrees_minutes(col: pd.Series) -> np.ndarray:
@@ -263,4 +265,4 @@ def parse_clock_log(table: Table, spec: FormatSpec, notes: list[str], *, sparse:
     if problems:
         raise InputError(problems)
     t = clock_seconds(table.column(tj), table, tj, notes)
-    return parse_rows(table, spec, t, chosen, notes, sparse=sparse)
+    return parse_rows(table, spec, t, chosen, notes, time_j=tj, sparse=sparse)

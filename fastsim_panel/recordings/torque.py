@@ -58,7 +58,7 @@ def parse(table: Table, spec: FormatSpec, notes: list[str]) -> Parsed:
         notes.append(f"the header is repeated {again.size} time(s): Torque restarted logging there")
     fmt = DEVICE_TIME_FORMAT if fold(table.header[tj]) == "device time" else None
     t = datetime_seconds(table.column(tj), table, tj, fmt)
-    p = parse_rows(table, spec, t, chosen, notes)
+    p = parse_rows(table, spec, t, chosen, notes, time_j=tj)
     if again.size:
         p.rows = rows
         p.breaks = tuple(int(b) for b in np.searchsorted(rows, again))
