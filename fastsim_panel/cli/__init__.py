@@ -32,6 +32,7 @@ COMMANDS: dict[str, str] = {
     "diagnose": "diagnose",
     "diagnose-many": "diagnose_many",
     "calibrate": "calibrate",
+    "new-vehicle": "new_vehicle",
     "import-epa": "import_epa",
     "validate-fleet": "validate_fleet",
     "serve": "serve",

@@ -166,22 +166,16 @@ def select_vehicles(available: dict, spec: str, source: str) -> list:
         raise InputError(Problem("the workbook has no vehicles", file=source))
     if spec.strip().lower() == "all":
         return list(available.values())
-    by_lower = {name.lower(): name for name in available}
+    from fastsim_panel.workbook.new_vehicle import find_like
+
     chosen, problems = [], []
     for raw in spec.split(","):
-        name = raw.strip()
-        if not name:
+        if not raw.strip():
             continue
-        key = name if name in available else by_lower.get(name.lower())
-        if key is not None:
-            chosen.append(available[key])
-            continue
-        close = close_names(name, list(available))
-        hint = ("; closest: " + "; ".join(repr(c) for c in close)) if close else (
-            f"; the workbook's {len(available)} vehicles include "
-            + "; ".join(repr(n) for n in list(available)[:3])
-        )
-        problems.append(Problem(f"--vehicles: unknown vehicle {name!r}{hint}", file=source))
+        try:
+            chosen.append(find_like(available, raw, source, option="--vehicles"))
+        except InputError as exc:
+            problems.extend(exc.problems)
     if problems:
         raise InputError(problems)
     if not chosen:
@@ -190,22 +184,10 @@ def select_vehicles(available: dict, spec: str, source: str) -> list:
 
 
 def close_names(query: str, names: list[str], n: int = 5, cutoff: float = 0.6) -> list[str]:
-    """Names closest to ``query``: whole-name similarity, or of any run of as many words.
+    """Names closest to ``query`` (:func:`fastsim_panel.workbook.new_vehicle.close_names`)."""
+    from fastsim_panel.workbook.new_vehicle import close_names as closest
 
-    So ``"corola"`` finds ``"2016 TOYOTA Corolla 4cyl 2WD"`` and ``"prius two"`` the Prius.
-    """
-    q = query.lower().strip()
-    k = max(1, len(q.split()))
-    scored = []
-    for name in names:
-        low = name.lower()
-        words = low.split()
-        windows = [" ".join(words[i:i + k]) for i in range(max(1, len(words) - k + 1))]
-        score = max([difflib.SequenceMatcher(None, q, low).ratio()]
-                    + [difflib.SequenceMatcher(None, q, w).ratio() for w in windows])
-        if score >= cutoff:
-            scored.append((-score, name))
-    return [name for _, name in sorted(scored)[:n]]
+    return closest(query, names, n=n, cutoff=cutoff)
 
 
 def load_cycles(spec: str) -> list:
