@@ -69,3 +69,47 @@ def test_cli_runs_do_not_import_panel_or_bokeh(tmp_path):
 def test_cli_dask_batch_does_not_import_panel_or_bokeh(tmp_path):
     # a LocalCluster's scheduler runs in this process: its Bokeh dashboard must stay off
     _check(RUN, tmp_path, _trips(tmp_path), "--scheduler", "processes", "--workers", "1")
+
+
+LOADED = r"""
+import sys
+from fastsim_panel.cli import main
+try:
+    code = main(sys.argv[1:])
+except SystemExit as exc:
+    code = exc.code
+assert code == 0, code
+heavy = ("panel", "bokeh", "pandas", "scipy", "numba", "numpy", "openpyxl", "dask", "formulas", "pyarrow")
+print("LOADED", sorted({m.split(".")[0] for m in sys.modules if m.split(".")[0] in heavy}))
+"""
+
+
+def _loaded(*argv) -> list[str]:
+    proc = subprocess.run([sys.executable, "-c", LOADED, *map(str, argv)], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr[-3000:]
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("LOADED"))
+    return eval(line.removeprefix("LOADED"))  # a list literal printed above
+
+
+@pytest.mark.parametrize("argv", [["--help"], ["diagnose", "--help"], ["new-vehicle", "--help"],
+                                  ["serve", "--help"]])
+def test_help_imports_no_library(argv):
+    # help texts need only the command modules: numpy, pandas, numba, Panel ... load in run()
+    assert _loaded(*argv) == []
+
+
+def test_run_to_csv_loads_only_the_engine(tmp_path):
+    # a CSV run needs the numba engine (numba imports scipy.linalg for its BLAS check) and the
+    # cached workbook: no dashboard, no pandas, no openpyxl
+    loaded = _loaded("run", "--vehicles", "2016 TOYOTA Corolla 4cyl 2WD", "--cycles", "udds", "-q",
+                     "--out", tmp_path / "r.csv")
+    assert not {"panel", "bokeh", "pandas", "openpyxl", "dask"} & set(loaded), loaded
+    assert "numba" in loaded  # the run did simulate
+
+
+def test_new_vehicle_loads_no_engine_or_dashboard(tmp_path):
+    loaded = _loaded("new-vehicle", "--like", "2016 TOYOTA Corolla 4cyl 2WD", "--name", "X",
+                     "--set", "drag_coef=0.3", "--out", tmp_path / "n.xlsx")
+    assert not {"panel", "bokeh", "numba", "dask", "pandas"} & set(loaded), loaded
+    assert (tmp_path / "n.xlsx").is_file()

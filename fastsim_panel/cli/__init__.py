@@ -44,7 +44,17 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``fastsim-panel`` parser.
+
+    Parameters
+    ----------
+    only : str, optional
+        Define the options of this command alone (``""``: of none); every command is still
+        listed with its help line.  ``None`` (default) defines every command's options.  The
+        command line builds only what it parses: a command's options may import a module
+        for their choices (``label``'s ``--adjustment``), which ``--help`` does not need.
+    """
     from fastsim_panel import __version__
 
     parser = _Parser(prog="fastsim-panel", description="FASTSim-compatible vehicle energy simulator")
@@ -55,13 +65,21 @@ def build_parser() -> argparse.ArgumentParser:
         mod = importlib.import_module(f"fastsim_panel.cli.{modname}")
         help_line = (mod.__doc__ or name).strip().splitlines()[0]
         p = sub.add_parser(name, help=help_line, description=(mod.__doc__ or "").strip())
-        mod.add_arguments(p)
+        if only is None or only == name:
+            mod.add_arguments(p)
         p.set_defaults(_run=mod.run)
     return parser
 
 
+def _command_of(argv: list[str]) -> str:
+    """The command named in ``argv`` (the first word not starting with ``-``), or ``""``."""
+    first = next((a for a in argv if not a.startswith("-")), "")
+    return first if first in COMMANDS else ""
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_command_of(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
