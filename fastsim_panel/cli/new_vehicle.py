@@ -49,6 +49,8 @@ def run(args: argparse.Namespace) -> int:
                                              overwrite=args.force)
     for line in result.summary_lines():
         print(line)
+    if len(result.changes) > len(result.set_columns):
+        print("  (give the new car's published figures with --set val_comb_mpgge=... val0_to60_mph=...)")
     print(f"wrote {out}: the source's vehicles unchanged plus '{result.vehicle.name}'")
     if not settings:
         print("note: nothing was set (--set COLUMN=VALUE ...): the new vehicle is a renamed copy", file=sys.stderr)

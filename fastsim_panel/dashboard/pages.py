@@ -213,7 +213,57 @@ class VehiclesPage(Page):
         self.show_groups.param.watch(self._on_groups, "value")
         store.param.watch(self._refresh, "revision")
         self._suppress = False
+        self._new_from_widgets()
         self._update_info()
+
+    # ---- new from a similar vehicle
+    def _new_from_widgets(self) -> None:
+        """The "new from a similar vehicle" form: pick a vehicle, enter the spec-sheet figures, create."""
+        from fastsim_panel.dashboard.state.vehicles import SPEC_SHEET_COLUMNS
+        from fastsim_panel.workbook import COLUMN_BY_NAME
+
+        names = self.app.store.names()
+        self.like = pn.widgets.Select(label="Similar vehicle (copied)", options=names, value=names[0] if names else None,
+                                      css_classes=["like-select"], width=330)
+        self.new_name = pn.widgets.TextInput(label="New vehicle's name", placeholder="e.g. My hatchback",
+                                             css_classes=["new-name"], width=260)
+        self.figures = {c: pn.widgets.FloatInput(label=column_title(COLUMN_BY_NAME[c]), width=150,
+                                                 css_classes=[f"fig-{c}"]) for c in SPEC_SHEET_COLUMNS}
+        self.other_figures = pn.widgets.TextAreaInput(
+            label="Other workbook columns (one 'column = value' per line)", placeholder="fc_eff_type = Atkinson\n"
+            "val_comb_mpgge = 41", height=90, width=330, css_classes=["new-other"])
+        self.create_btn = pn.widgets.Button(label="Create vehicle", color="primary", css_classes=["create-btn"],
+                                            align="end")
+        self.create_btn.on_click(self._on_create)
+        self.like.param.watch(self._fill_figures, "value")
+        self._fill_figures()
+
+    def _fill_figures(self, *_):
+        """The form's figures start at the similar vehicle's (empty veh_override_kg: component mass sum)."""
+        like = self.app.store.vehicles.get(self.like.value)
+        if like is None:
+            return
+        from fastsim_panel.workbook import vehicle_to_row
+
+        row = vehicle_to_row(like)
+        for column, widget in self.figures.items():
+            widget.value = row.get(column)
+
+    def _on_create(self, event):
+        from fastsim_panel.dashboard.state.vehicles import spec_settings
+
+        store, like = self.app.store, self.like.value
+        if like not in store.vehicles:
+            self.app.notify("Pick the similar vehicle to start from.", "warning")
+            return
+        result = self.app.attempt(lambda: store.new_from(like, self.new_name.value, spec_settings(
+            store.vehicles[like], {c: w.value for c, w in self.figures.items()}, self.other_figures.value)))
+        if result is None:
+            return
+        runs = self.app.runs.settings
+        runs.vehicles = [*runs.vehicles, result.vehicle.name]  # chosen on the Run page: runnable at once
+        lines = [line.strip() for line in result.summary_lines()] + ["It is chosen on the Run page."]
+        self.app.notify("  \n".join(lines), "success")  # Markdown line breaks
 
     def _groups(self) -> dict[str, list[str]]:
         return self.config.groups
@@ -237,6 +287,10 @@ class VehiclesPage(Page):
                             "for its meaning). Invalid values are refused with the reason.")
 
     def _refresh(self, *_):
+        names = self.app.store.names()
+        if self.like.options != names:
+            self.like.param.update(options=names, value=self.like.value if self.like.value in names else
+                                   (names[0] if names else None))
         if self._suppress:
             return
         self.table.value = self._shown_frame()
@@ -305,7 +359,15 @@ class VehiclesPage(Page):
         # one row of widgets aligned on their bottom edge (few layout models: each costs every session)
         controls = pn.Row(self.upload, self.new_powertrain, self.add_btn, self.dup_btn, self.del_btn,
                           self.download, sizing_mode="stretch_width")
-        return pn.Column(*head, self.info, controls,
+        new_from = pn.Card(
+            pn.pane.Markdown("A car that is not in the workbook: copy the most similar one and enter the "
+                             "figures its spec sheet gives (workbook units; an empty mass uses the component "
+                             "sum). Every value is checked as the workbook reader checks it.", margin=(0, 5)),
+            pn.Row(self.like, self.new_name, self.other_figures),
+            pn.FlexBox(*self.figures.values()), self.create_btn,
+            title="New from a similar vehicle", collapsed=True, sizing_mode="stretch_width",
+            css_classes=["new-from-card"])
+        return pn.Column(*head, self.info, controls, new_from,
                          pn.Row(pn.pane.Markdown("**Column groups**", margin=(12, 5)), self.show_groups,
                                 self.all_groups_btn),
                          self.table, sizing_mode="stretch_width", css_classes=["page-vehicles"])

@@ -92,7 +92,7 @@ class NewVehicle:
         lines += [f"  set {c.describe()}" for c in set_]
         if cleared:
             lines.append(f"  cleared {len(cleared)} validation figures of '{self.like}' "
-                         f"({', '.join(cleared)}); give the new car's with --set val_...=X")
+                         f"({', '.join(cleared)}): they are not the new car's")
         lines += [f"  note: {n}" for n in self.notes]
         return lines
 
@@ -228,7 +228,7 @@ def derive_vehicle(like: Vehicle, name: str, settings: Mapping[str, Any]) -> New
 def _setting_problem(p: Problem, settings: Mapping[str, Any]) -> Problem:
     """A reader problem of the new row, told as the ``--set`` (or name) that caused it."""
     if p.column in settings:
-        return Problem(f"{p.column}={settings[p.column]!s}: {p.message}")
+        return Problem(f"{p.column}={_show(settings[p.column])}: {p.message}")
     if p.column == NAME_COLUMN:
         return Problem(f"new vehicle name: {p.message}")
     return Problem(f"{p.message} (value copied from the similar vehicle; set {p.column} too)", column=p.column)

@@ -19,6 +19,33 @@ from fastsim_panel.dashboard.state.common import (
 )
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.vehicle import Powertrain, ValidationTargets, Vehicle
+from fastsim_panel.workbook.new_vehicle import NewVehicle
+
+#: the spec-sheet figures the "new from a similar vehicle" form asks for (workbook columns)
+SPEC_SHEET_COLUMNS = ("veh_override_kg", "drag_coef", "frontal_area_m2", "fc_max_kw", "mc_max_kw",
+                      "ess_max_kwh", "ess_max_kw", "wheel_radius_m", "wheel_rr_coef", "aux_kw")
+
+
+def spec_settings(like: Vehicle, figures: dict, other_text: str = "") -> dict:
+    """The ``settings`` of :meth:`VehicleStore.new_from` from the form's inputs.
+
+    ``figures`` maps spec-sheet columns to the numbers entered (``None`` = empty); only those
+    that differ from ``like``'s are set.  ``other_text`` holds more ``COLUMN = VALUE`` lines
+    (any workbook column; ``#`` starts a comment).  Raises :class:`InputError` for a line
+    that is not ``COLUMN = VALUE``.
+    """
+    from fastsim_panel.workbook.new_vehicle import parse_settings
+
+    old = workbook.vehicle_to_row(like)
+    settings = {}
+    for column, value in figures.items():
+        value = _clean_cell(value)
+        if value != old.get(column) and not (value is None and old.get(column) is None):
+            settings[column] = "" if value is None else value
+    lines = [ln.split("#", 1)[0].strip() for ln in (other_text or "").splitlines()]
+    items = ["=".join(part.strip() for part in ln.split("=", 1)) for ln in lines if ln]
+    settings.update(parse_settings(items))
+    return settings
 
 
 def table_columns() -> list:
@@ -176,6 +203,31 @@ class VehicleStore(param.Parameterized):
         vehicles[new_name] = template.replace(name=new_name, validation=ValidationTargets())
         self.param.update(vehicles=vehicles, revision=self.revision + 1)
         return new_name
+
+    def new_from(self, like: str, name: str, settings: dict) -> NewVehicle:
+        """Add a vehicle made from ``like`` with workbook columns set (its spec-sheet figures).
+
+        As ``fastsim-panel new-vehicle``
+        (:func:`fastsim_panel.workbook.new_vehicle.derive_vehicle`): ``like``'s row with
+        ``settings`` (workbook column -> value in workbook units; text as typed in a cell,
+        ``""`` empties the cell) and ``like``'s validation figures cleared, checked by the
+        workbook reader's rules.  Returns what was copied and set; raises
+        :class:`InputError` for a bad value, an unknown column or a name already used.
+        """
+        from fastsim_panel.workbook.new_vehicle import derive_vehicle
+
+        if like not in self.vehicles:
+            raise InputError(f"no vehicle named {like!r} to start from")
+        new_name = (name or "").strip()
+        if not new_name:
+            raise InputError("give the new vehicle a name")
+        if new_name in self.vehicles:
+            raise InputError(f"a vehicle named {new_name!r} already exists; choose another name")
+        result = derive_vehicle(self.vehicles[like], new_name, settings)
+        vehicles = dict(self.vehicles)
+        vehicles[result.vehicle.name] = result.vehicle
+        self.param.update(vehicles=vehicles, revision=self.revision + 1)
+        return result
 
     def remove(self, name: str) -> None:
         """Delete vehicle ``name`` from the working set."""
