@@ -23,9 +23,12 @@ from fastsim_panel.dashboard import plots
 from fastsim_panel.dashboard.state import (
     FLEET_POWERTRAIN_NOTES,
     FLEET_PROCEDURES,
+    MAX_TRACE_RUNS,
+    TRACE_MISS_TOL_MPS,
     VALIDATION_METRICS,
     DashboardState,
     bytes_io,
+    cold_start_penalty_pct,
     column_title,
     evidence_for,
     example_titles,
@@ -34,6 +37,7 @@ from fastsim_panel.dashboard.state import (
     summary_csv_bytes,
     table_columns,
     thermal_channels,
+    thermal_components,
 )
 from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import Powertrain
@@ -51,6 +55,16 @@ DOWNLOAD_CSS = """
 .bk-btn:hover, .bk-btn.bk-btn-default:hover {background-color: #0b3d2e !important;}
 """
 
+class Download(pn.widgets.FileDownload):
+    """A FileDownload whose callback may return ``None``: nothing is sent (the callback has shown
+    why in the message area) instead of Panel's ValueError for an unknown object."""
+
+    def _sync_data(self, fileobj):
+        if fileobj is None:
+            return
+        super()._sync_data(fileobj)
+
+
 #: least time between progress-bar updates sent to the browser [s]
 PROGRESS_INTERVAL_S = 0.25
 
@@ -61,7 +75,8 @@ def _note(text: str, kind: str = "warning") -> pn.pane.Alert:
 
 #: result column -> header shown (unit in brackets)
 TITLES = {
-    "vehicle": "vehicle", "powertrain": "powertrain", "cycle": "cycle", "dist_mi": "distance [mi]",
+    "vehicle": "vehicle", "powertrain": "powertrain", "cycle": "cycle", "charge_mode": "PHEV mode (CD/CS)",
+    "dist_mi": "distance [mi]",
     "mpgge": "fuel economy [mpgge]", "kwh_per_mi": "electricity [kWh/mi]", "fuel_kwh": "fuel [kWh]",
     "battery_kwh": "battery [kWh]", "soc_init": "SOC start", "soc_final": "SOC end",
     "trace_miss_mps": "trace miss [m/s]", "adj_udds_mpgge": "city [mpgge]", "adj_hwy_mpgge": "highway [mpgge]",
@@ -322,6 +337,9 @@ class RunPage(Page):
         s = app.runs.settings
         self.vehicles = pn.widgets.MultiChoice.from_param(s.param.vehicles, label="Vehicles",
                                                           sizing_mode="stretch_width", css_classes=["run-vehicles"])
+        self.all_vehicles_btn = pn.widgets.Button(label="All vehicles", css_classes=["run-all-vehicles"],
+                                                  width=120, align="end")
+        self.all_vehicles_btn.on_click(lambda _: setattr(s, "vehicles", list(s.param.vehicles.objects)))
         self.cycles = pn.widgets.MultiChoice.from_param(s.param.cycles, label="Cycles",
                                                         sizing_mode="stretch_width", css_classes=["run-cycles"])
         self.cycle_upload = pn.widgets.FileInput(accept=".csv", css_classes=["cycle-upload"])
@@ -379,7 +397,7 @@ class RunPage(Page):
             self.fail(exc)
         else:
             self.status.object = f"Done: {len(runs.results)} run(s). See **Traces** and **Export**."
-            self.app.notify(runs.message, "success")
+            self.app.notify(runs.message, "warning" if runs.trace_misses() else "success")
         finally:
             self.run_btn.disabled = False
             self.progress.visible = False
@@ -390,8 +408,21 @@ class RunPage(Page):
             self.summary[:] = [pn.pane.Markdown("*No results yet: choose vehicles and cycles and press Run.*")]
             return
         metric = runs.settings.metric_units
-        parts = [pn.pane.Markdown("### Cycle results"),
-                 _fmt_table(runs.summary_frame(metric), css_classes=["summary-table"])]
+        frame = runs.summary_frame(metric)
+        parts = [pn.pane.Markdown("### Cycle results"), _fmt_table(frame, css_classes=["summary-table"])]
+        notes = []
+        if (frame["charge_mode"] == "CD").any():
+            notes.append("**CD** = charge-depleting: the battery supplied part of the energy, so the fuel economy "
+                         "counts the fuel only and the electricity column the rest; **CS** = charge-sustaining.")
+        misses = runs.trace_misses()
+        if misses:
+            notes.append(f"**{len(misses)} run(s) miss their trace** (largest speed miss above "
+                         f"{TRACE_MISS_TOL_MPS:g} m/s, FASTSim's tolerance): "
+                         + ", ".join(f"{n} ({m:.1f} m/s)" for n, m in misses[:8])
+                         + (" and more" if len(misses) > 8 else "") + ". The vehicle cannot follow the cycle: "
+                         "its results are for the speeds it reached.")
+        if notes:
+            parts.insert(1, _note("  \n".join(notes), "warning" if misses else "info"))
         if runs.label_rows:
             parts += [pn.pane.Markdown("### EPA label (adjusted) values, range and acceleration"),
                       _fmt_table(runs.label_frame(metric), css_classes=["label-table"])]
@@ -399,7 +430,8 @@ class RunPage(Page):
 
     def view(self):
         inputs = pn.Card(
-            pn.Row(pn.Column(self.vehicles, self.cycles, sizing_mode="stretch_width"),
+            pn.Row(pn.Column(pn.Row(self.vehicles, self.all_vehicles_btn, sizing_mode="stretch_width"), self.cycles,
+                             sizing_mode="stretch_width"),
                    pn.Column(pn.pane.Markdown("**Upload a cycle** (CSV: time and speed columns)", margin=(0, 5)),
                              self.cycle_upload, width=320)),
             pn.Row(self.ambient, self.hot, self.init_temp, self.altitude, self.wind,
@@ -413,28 +445,47 @@ class RunPage(Page):
 
 
 class TracesPage(Page):
+    """The per-second channels of the chosen runs overlaid, and their CSV download."""
+
     title = "Traces"
 
     def __init__(self, app: DashboardState):
         super().__init__(app)
         self.plots = plots.TracePlots()
         self.pane = pn.pane.Bokeh(self.plots.layout, sizing_mode="stretch_width")
-        self.caption = pn.pane.Markdown("*Run a simulation on the Run page to see its traces here.*")
-        app.runs.param.watch(self._redraw, "results")
+        self.caption = pn.pane.Markdown("*Run a simulation on the Run page to see its traces here.*",
+                                        css_classes=["traces-caption"])
+        self.choose = pn.widgets.MultiChoice.from_param(
+            app.traces.param.runs, label=f"Runs drawn (up to {MAX_TRACE_RUNS})", max_items=MAX_TRACE_RUNS,
+            sizing_mode="stretch_width", css_classes=["traces-runs"])
+        self.download = Download(callback=self._csv, filename="fastsim_panel_traces.csv",
+                                                label="Download drawn traces (.csv)", css_classes=["traces-download"],
+                                                stylesheets=[DOWNLOAD_CSS], width=260, align="end")
+        app.traces.param.watch(self._redraw, "runs")
         self._redraw()
 
+    def _csv(self):
+        data = self.app.attempt(self.app.traces.csv_bytes)
+        return bytes_io(data) if data is not None else None
+
     def _redraw(self, *_):
-        results = self.app.runs.results
+        results, labels = self.app.traces.chosen()
         # raw Bokeh models are mutated here: callbacks run without the document lock
         with pn.io.unlocked():
-            shown = self.plots.update(results)
-        if results:
-            more = f" (the first {shown} of {len(results)} are drawn)" if shown < len(results) else ""
-            self.caption.object = (f"**{len(results)} run(s)** overlaid{more}. Zoom one plot and the others "
-                                   "follow; hover for values; click a legend entry to hide it.")
+            shown = self.plots.update(results, labels)
+        total = len(self.app.runs.results)
+        self.download.disabled = shown == 0
+        if not total:
+            self.caption.object = "*Run a simulation on the Run page to see its traces here.*"
+            return
+        self.caption.object = (
+            f"**{shown} of {total} run(s)** drawn (choose them above, up to {MAX_TRACE_RUNS}). Dashed dark line: "
+            "the cycle's target speed. Zoom one plot and the others follow; hover for values; click a legend "
+            "entry to hide it." if shown else f"*No run chosen: pick up to {MAX_TRACE_RUNS} of the {total} runs above.*")
 
     def view(self):
-        return pn.Column(self.caption, self.pane, sizing_mode="stretch_width", css_classes=["page-traces"])
+        return pn.Column(pn.Row(self.choose, self.download, sizing_mode="stretch_width"), self.caption, self.pane,
+                         sizing_mode="stretch_width", css_classes=["page-traces"])
 
 
 # --------------------------------------------------------------------------- Thermal
@@ -458,7 +509,8 @@ class ThermalPage(Page):
         self.run_btn.on_click(self._on_run)
         self.plots = plots.ThermalPlots()  # built once, updated in place (one model per name in the browser)
         self.pane = pn.pane.Bokeh(self.plots.layout, sizing_mode="stretch_width")
-        self.summary = pn.pane.Markdown("*Choose a vehicle and press 'Run cold vs hot' to compare starts.*")
+        self.summary = pn.pane.Markdown("*Choose a vehicle and press 'Run cold vs hot' to compare starts.*",
+                                       css_classes=["thermal-summary"])
         self.busy = pn.indicators.Progress(active=True, visible=False, sizing_mode="stretch_width")
         app.runs.param.watch(self._on_cycles, "cycle_names")
 
@@ -477,20 +529,11 @@ class ThermalPage(Page):
             self.fail(exc)
         else:
             th = self.app.thermal
-            rows = []
-            for tag, r in (("cold", th.cold), ("hot", th.hot)):
-                s = r.summary
-                mpg, kwh = s.get("mpgge"), s.get("kwh_per_mi")
-                rows.append(f"| {tag} start | {'–' if mpg is None else f'{mpg:.2f}'} | "
-                            f"{'–' if kwh is None else f'{kwh:.3f}'} |")
-            if not thermal_channels(th.cold):
-                rows.append("\n*The engine returned no temperature channels for this run.*")
-            self.summary.object = (f"**{th.vehicle}** on **{th.cycle}** at {th.ambient_temp_c:g} °C: cold start "
-                                   "(soaked at ambient) vs hot start (fully warm).\n\n"
-                                   "| start | fuel economy [mpgge] | electricity [kWh/mi] |\n|---|---|---|\n"
-                                   + "\n".join(rows))
+            self.app.clear_error()
+            self.summary.object = thermal_summary(th)
+            components = thermal_components(th.cold.vehicle.powertrain)
             with pn.io.unlocked():  # raw Bokeh models are updated in place
-                self.plots.update(th.cold, th.hot, thermal_channels)
+                self.plots.update(th.cold, th.hot, thermal_channels, components)
         finally:
             self.run_btn.disabled = False
             self.busy.visible = False
@@ -502,6 +545,27 @@ class ThermalPage(Page):
                          css_classes=["page-thermal"])
 
 
+def thermal_summary(th) -> str:
+    """Markdown of a cold-versus-hot comparison: consumption of each start and the penalty [%]."""
+    def fmt(x, spec):
+        return "–" if x is None or not np.isfinite(float(x)) else format(float(x), spec)
+
+    rows = []
+    for tag, r in (("cold", th.cold), ("hot", th.hot)):
+        s = r.summary
+        rows.append(f"| {tag} start | {fmt(s.get('mpgge'), '.2f')} | {fmt(s.get('kwh_per_mi'), '.3f')} | "
+                    f"{fmt(s.get('fuel_kwh'), '.3f')} | {fmt(s.get('battery_kwh'), '.3f')} |")
+    penalty = cold_start_penalty_pct(th.cold, th.hot)
+    text = ", ".join(f"{name} **{pct:+.1f} %**" for name, pct in penalty.items()) or "–"
+    note = "" if thermal_channels(th.cold) else "\n\n*The engine returned no temperature channels for this run.*"
+    return (f"**{th.vehicle}** ({th.cold.vehicle.powertrain.value}) on **{th.cycle}** at {th.ambient_temp_c:g} °C: "
+            "cold start (every component soaked at the ambient) vs hot start (fully warm: engine at the open "
+            "thermostat, catalyst lit, cabin at the set-point, battery and motor warm).\n\n"
+            f"**Cold-start penalty** (extra energy of the cold start over the hot start): {text}.\n\n"
+            "| start | fuel economy [mpgge] | electricity [kWh/mi] | fuel [kWh] | battery [kWh] |\n"
+            "|---|---|---|---|---|\n" + "\n".join(rows) + note)
+
+
 # --------------------------------------------------------------------------- Validation
 
 
@@ -510,7 +574,7 @@ class ValidationPage(Page):
 
     def __init__(self, app: DashboardState):
         super().__init__(app)
-        self.run_btn = pn.widgets.Button(label="Compute fleet validation", color="primary",
+        self.run_btn = pn.widgets.Button(label="Recompute model vs labels", color="primary",
                                          css_classes=["validation-btn"])
         self.run_btn.on_click(self._on_run)
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
@@ -575,10 +639,17 @@ class ValidationPage(Page):
                                                            value=f.procedure, color="primary",
                                                            variant="outline", css_classes=["fleet-procedure"])
         self.fleet_procedure.param.watch(lambda e: setattr(f, "procedure", e.new), "value")
+        # not from_param: a ListSelector with no choices yet gives Panel the options [[]], drawn as a
+        # button reading "[]"; the buttons follow the choices of the rows loaded instead
         self.fleet_filters = {
-            name: pn.widgets.CheckButtonGroup.from_param(f.param[name], color="primary", variant="outline",
-                                                         css_classes=[f"fleet-filter-{name}"])
+            name: pn.widgets.CheckButtonGroup(options=list(f.param[name].objects), value=list(getattr(f, name)),
+                                              color="primary", variant="outline",
+                                              css_classes=[f"fleet-filter-{name}"])
             for name in ("powertrains", "trans_groups", "gears", "drives")}
+        for name, w in self.fleet_filters.items():
+            w.param.watch(lambda e, name=name: setattr(f, name, list(e.new)), "value")
+            f.param.watch(lambda e, w=w, name=name: w.param.update(options=list(f.param[name].objects),
+                                                                  value=list(e.new)), name)
         self.fleet_plot = plots.FleetPlot()
         self.fleet_pane = pn.pane.Bokeh(self.fleet_plot.figure, sizing_mode="stretch_width")
         self.fleet_shares = pn.pane.Markdown("", css_classes=["fleet-shares"])
@@ -586,7 +657,7 @@ class ValidationPage(Page):
                                                   sizing_mode="stretch_width", visible=False,
                                                   css_classes=["fleet-summary"])
         self.fleet_notes = pn.pane.Markdown("", css_classes=["fleet-notes"], margin=(0, 10))
-        self.fleet_download = pn.widgets.FileDownload(callback=self._fleet_csv, filename="validation.csv",
+        self.fleet_download = Download(callback=self._fleet_csv, filename="validation.csv",
                                                       label="Download validation.csv", css_classes=["fleet-download"],
                                                       stylesheets=[DOWNLOAD_CSS], visible=False)
         f.param.watch(self._draw_fleet, ["rows", "physics", "procedure", "powertrains", "trans_groups", "gears",
@@ -594,7 +665,8 @@ class ValidationPage(Page):
         self._draw_fleet()
 
     def _fleet_csv(self):
-        return bytes_io(self.app.fleet.csv_bytes())
+        data = self.app.attempt(self.app.fleet.csv_bytes)
+        return bytes_io(data) if data is not None else None
 
     def _draw_fleet(self, *_):
         f = self.app.fleet
@@ -604,6 +676,8 @@ class ValidationPage(Page):
             self.fleet_physics.param.update(options=physics, value=None)
             self.fleet_physics.value = f.physics
         pts = f.points()
+        if hasattr(self, "fleet_controls"):
+            self.fleet_controls.visible = f.rows is not None
         with pn.io.unlocked():  # raw Bokeh sources are updated in place
             n = self.fleet_plot.update(pts)
         if pts is None:
@@ -651,6 +725,7 @@ class ValidationPage(Page):
             self.fail(exc)
             self.fleet_status.object = f"*Could not load {filename}.*"
         else:
+            self.app.clear_error()
             n = f.rows["name"].nunique()
             notes = "".join(f"  \nCould not validate {r}" for r in f.rejected)
             self.fleet_status.object = f"Loaded **{filename}**: {n} vehicles, {len(f.rows)} rows.{notes}"
@@ -674,8 +749,11 @@ class ValidationPage(Page):
                                              margin=(0, 10)))
         choose = pn.Row(pn.pane.Markdown("**Physics**", margin=(12, 5)), self.fleet_physics,
                         pn.pane.Markdown("**Test**", margin=(12, 5)), self.fleet_procedure)
+        # the choices only once a fleet is loaded (no empty button groups before)
+        self.fleet_controls = pn.Column(choose, filters, sizing_mode="stretch_width",
+                                        visible=self.app.fleet.rows is not None)
         return pn.Column(intro, pn.Row(self.fleet_upload, self.fleet_download), self.fleet_progress,
-                         self.fleet_status, choose, filters, self.fleet_shares, self.legend_fleet(), self.fleet_pane,
+                         self.fleet_status, self.fleet_controls, self.fleet_shares, self.legend_fleet(), self.fleet_pane,
                          self.fleet_notes, self.fleet_summary,
                          sizing_mode="stretch_width", css_classes=["validation-fleet"], visible=False)
 
@@ -724,6 +802,7 @@ class ValidationPage(Page):
             self.fail(exc)
             self.status.object = ""
         else:
+            self.app.clear_error()
             self.status.object = f"{len(self.app.validation.frame)} vehicles: model (EPA-adjusted) vs published label."
             self._draw()
         finally:
@@ -773,7 +852,7 @@ class DiagnosePage(Page):
                                        "or choose a bundled example.*", css_classes=["diag-status"])
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
                                                css_classes=["diag-progress"])
-        self.shown = pn.widgets.Select.from_param(d.param.shown, label="Recording shown", width=460,
+        self.shown_select = pn.widgets.Select.from_param(d.param.shown, label="Recording shown", width=460,
                                                   css_classes=["diag-shown"])
         self.plot = plots.DiagnosePlot()  # built once, updated in place
         self.pane = pn.pane.Bokeh(self.plot.figure, sizing_mode="stretch_width")
@@ -884,7 +963,7 @@ class DiagnosePage(Page):
             pn.Row(pn.Column(pn.pane.Markdown("**Recordings** (one or more files)", margin=(0, 5)), self.upload),
                    self.example, self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
             self.fit_vehicle, self.progress, self.status, self.verdict, self.findings,
-            pn.pane.Markdown("### Recording shown"), self.shown, self.summary, self.pane,
+            pn.pane.Markdown("### Recording shown"), self.shown_select, self.summary, self.pane,
             pn.pane.Markdown("### Evidence of each finding\n\nResidual (measured - simulated power) against "
                              "the quantity the effect scales with, before (red) and after (green) the findings "
                              "are modelled: the effect is there when the red points follow the regressor and "
@@ -932,10 +1011,10 @@ class ExportPage(Page):
 
     def __init__(self, app: DashboardState):
         super().__init__(app)
-        self.download = pn.widgets.FileDownload(callback=self._xlsx, filename="fastsim_panel_results.xlsx",
+        self.download = Download(callback=self._xlsx, filename="fastsim_panel_results.xlsx",
                                                 label="Download results workbook (.xlsx)",
                                                 css_classes=["export-download"], width=320, stylesheets=[DOWNLOAD_CSS])
-        self.csv = pn.widgets.FileDownload(callback=self._csv, filename="fastsim_panel_summary.csv",
+        self.csv = Download(callback=self._csv, filename="fastsim_panel_summary.csv",
                                            label="Download summary (.csv)", css_classes=["csv-download"], width=240,
                                            stylesheets=[DOWNLOAD_CSS])
         self.info = pn.pane.Markdown("")
@@ -946,6 +1025,8 @@ class ExportPage(Page):
     def _update(self, *_):
         runs = self.app.runs
         n = len(runs.results)
+        # nothing to export before a run: the buttons say so instead of failing when clicked
+        self.download.disabled = self.csv.disabled = not n
         if not n:
             self.info.object = "*Nothing to export yet: run a simulation on the Run page first.*"
             self.preview[:] = []
@@ -965,10 +1046,8 @@ class ExportPage(Page):
         return bytes_io(data) if data is not None else None
 
     def _csv(self):
-        if not self.app.runs.results:
-            self.app.notify("Run a simulation first (Run page).", "warning")
-            return None
-        return bytes_io(summary_csv_bytes(self.app.runs))
+        data = self.app.attempt(lambda: summary_csv_bytes(self.app.runs))
+        return bytes_io(data) if data is not None else None
 
     def view(self):
         return pn.Column(self.info, pn.Row(self.download, self.csv), self.preview,

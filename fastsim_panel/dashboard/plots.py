@@ -35,18 +35,18 @@ from bokeh.models import (
 from bokeh.palettes import Category10_10
 from bokeh.plotting import figure
 
-from fastsim_panel.units import MPS_PER_MPH, S_PER_H
+from fastsim_panel.dashboard.state import traces as traces_state
+from fastsim_panel.units import MPS_PER_MPH
 
 PALETTE = Category10_10
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
+#: line style of each power channel on the power plot (the colour is the run's)
+POWER_DASH = {"tractive_kw": "solid", "fc_out_kw": "dashed", "mc_out_kw": "dotdash", "ess_kw": "dotted",
+              "brake_kw": "dashdot"}
 #: per-second channels drawn on the power plot: (SimResult attribute, legend text, dash)
-POWER_CHANNELS = [
-    ("tractive_kw", "tractive", "solid"),
-    ("fc_out_kw", "engine out", "dashed"),
-    ("mc_out_kw", "motor out", "dotdash"),
-    ("ess_kw", "battery", "dotted"),
-    ("brake_kw", "brake", "dashdot"),
-]
+POWER_CHANNELS = [(attr, text, POWER_DASH[attr]) for attr, text in traces_state.POWER_CHANNELS]
+#: the cycle's target speed: drawn dark and dashed under every run's achieved speed
+TARGET_COLOR, TARGET_DASH, TARGET_WIDTH = "#212121", "dashed", 1.6
 
 
 def _legend(text: str, first: bool) -> dict:
@@ -75,35 +75,8 @@ def empty_figure(text: str, height: int = 220):
     return fig
 
 
-def _channel(result, name: str, n: int) -> np.ndarray:
-    values = getattr(result, name, None)
-    if values is None:
-        return np.full(n, np.nan)
-    return np.asarray(values, dtype=float)
-
-
-def trace_data(result) -> dict[str, np.ndarray]:
-    """Columns drawn on the Traces page for one SimResult (speeds in mph, energy in kWh)."""
-    t = np.asarray(result.time_s, dtype=float)
-    n = len(t)
-    has_battery = result.summary.get("soc_init") is not None
-    dt_s = np.diff(t, prepend=t[0])
-    data = {
-        "time_s": t,
-        "cyc_speed_mph": _channel(result, "cyc_speed_mps", n) / MPS_PER_MPH,
-        "speed_mph": _channel(result, "speed_mps", n) / MPS_PER_MPH,
-        "soc": _channel(result, "soc", n) if has_battery else np.full(n, np.nan),
-        "fuel_kw": _channel(result, "fuel_kw", n),
-    }
-    for attr, _, _ in POWER_CHANNELS:
-        data[attr] = _channel(result, attr, n)
-    data["fuel_cum_kwh"] = np.nancumsum(data["fuel_kw"] * dt_s) / S_PER_H
-    data["ess_cum_kwh"] = np.nancumsum(data["ess_kw"] * dt_s) / S_PER_H
-    return data
-
-
-#: how many runs the Traces page overlays (further runs are listed but not drawn)
-MAX_TRACE_RUNS = 8
+trace_data = traces_state.trace_data
+MAX_TRACE_RUNS = traces_state.MAX_TRACE_RUNS
 
 
 def _empty_trace_data() -> dict[str, list]:
@@ -120,27 +93,31 @@ class TracePlots:
     the user's zoom.  Under a Panel server call :meth:`update` inside
     ``pn.io.unlocked()`` (it mutates raw Bokeh models).
 
-    Plots: speed (target thin grey, achieved in the run's colour) [mph]; powers
+    Plots: speed (target dark dashed, achieved in the run's colour) [mph]; powers
     (line style = component: tractive, engine out, motor out, battery, brake) [kW];
     battery SOC [-]; fuel power [kW] with cumulative fuel and battery energy [kWh].
     """
 
     def __init__(self, n_slots: int = MAX_TRACE_RUNS):
-        self.speed = _fig("Speed: target (grey) and achieved", "speed [mph]")
+        self.speed = _fig("Speed: target of the cycle (dark, dashed) and achieved (colour of the run)",
+                          "speed [mph]")
         self.power = _fig("Powers (line style = component, colour = run)", "power [kW]", x_range=self.speed.x_range)
         self.soc = _fig("Battery state of charge", "SOC [-]", x_range=self.speed.x_range, height=180)
         self.fuel = _fig("Fuel power (into the fuel converter)", "fuel power [kW]", x_range=self.speed.x_range,
                          height=200)
         self.energy = _fig("Cumulative energy from the tank and the battery", "energy [kWh]",
                            x_range=self.speed.x_range, height=200)
-        self.sources, self.renderers, self.items = [], [], []
+        self.sources, self.renderers, self.items, self.targets = [], [], [], []
         for i in range(n_slots):
             color = PALETTE[i % len(PALETTE)]
             src = ColumnDataSource(_empty_trace_data(), name=f"trace_{i}")
             first = i == 0
-            rs = [self.speed.line("time_s", "cyc_speed_mph", source=src, color="#9e9e9e", line_width=1)]
-            r_speed = self.speed.line("time_s", "speed_mph", source=src, color=color, line_width=2, alpha=0.85)
-            rs.append(r_speed)
+            r_speed = self.speed.line("time_s", "speed_mph", source=src, color=color, line_width=2.5, alpha=0.6)
+            # the target on top: dashed, so the achieved speed shows through where they agree
+            r_target = self.speed.line("time_s", "cyc_speed_mph", source=src, color=TARGET_COLOR,
+                                       line_dash=TARGET_DASH, line_width=TARGET_WIDTH, name=f"trace_target_{i}")
+            rs = [r_speed, r_target]
+            self.targets.append(r_target)
             self.speed.add_tools(HoverTool(renderers=[r_speed], mode="vline", tooltips=[
                 ("run", "@run"), ("t [s]", "@time_s{0}"), ("target [mph]", "@cyc_speed_mph{0.0}"),
                 ("achieved [mph]", "@speed_mph{0.0}")]))
@@ -172,8 +149,10 @@ class TracePlots:
             self.sources.append(src)
             self.renderers.append(rs)
             self.items.append(LegendItem(label=value(f"run {i + 1}"), renderers=[r_speed], visible=False))
-        self.speed.add_layout(Legend(items=self.items, location="top_left", click_policy="hide",
-                                     label_text_font_size="11px"), "right")
+        self.target_item = LegendItem(label=value("target (cycle), dashed"), renderers=list(self.targets),
+                                      visible=False)
+        self.speed.add_layout(Legend(items=[self.target_item, *self.items], location="top_left",
+                                     click_policy="hide", label_text_font_size="11px"), "right")
         for fig in (self.power, self.energy):
             fig.legend.location = "top_left"
             fig.legend.click_policy = "hide"
@@ -182,7 +161,7 @@ class TracePlots:
 
     def update(self, results: Sequence, labels: Sequence[str] | None = None) -> int:
         """Show ``results`` (the first :data:`MAX_TRACE_RUNS`); return how many are drawn."""
-        labels = list(labels or [f"{r.vehicle.name} | {r.cycle.name}" for r in results])
+        labels = list(labels or traces_state.result_labels(results))
         n = min(len(results), len(self.sources))
         for i, src in enumerate(self.sources):
             if i < n:
@@ -195,6 +174,7 @@ class TracePlots:
             self.items[i].visible = i < n
             for r in self.renderers[i]:
                 r.visible = i < n
+        self.target_item.visible = n > 0
         # the SOC plot only when a shown run has a battery
         self.soc.visible = any(r.summary.get("soc_init") is not None for r in results[:n])
         return n
@@ -271,9 +251,14 @@ class ThermalPlots:
         data.update({k: v for k, v in chans.items() if len(v) == len(t)})
         return data
 
-    def update(self, cold, hot, channels_of) -> None:
+    def update(self, cold, hot, channels_of, components: Sequence[str] | None = None) -> None:
         """Show the cold and hot SimResults (``None``, ``None`` = empty); ``channels_of`` as in
-        :func:`thermal_figures`."""
+        :func:`thermal_figures`.
+
+        ``components``: the channels of the components the vehicle has (engine lumps,
+        battery, motor, cabin; ``state.thermal_components``); a plot or line of another
+        component is hidden.  ``None``: the temperatures that change in either run.
+        """
         chans = {"cold": channels_of(cold) if cold is not None else {},
                  "hot": channels_of(hot) if hot is not None else {}}
         for tag, res in (("cold", cold), ("hot", hot)):
@@ -283,7 +268,13 @@ class ThermalPlots:
             return any(name in c and np.size(c[name]) and np.nanmax(c[name]) - np.nanmin(c[name]) > 1e-6
                        for c in chans.values())
 
-        shown = [n for n in THERMAL_TEMPS if varies(n)]
+        def present(name):
+            return any(name in c for c in chans.values())
+
+        if components is None:
+            shown = [n for n in THERMAL_TEMPS if varies(n)]
+        else:
+            shown = [n for n in THERMAL_TEMPS if n in components and present(n)]
         for tag in ("cold", "hot"):
             for name in THERMAL_TEMPS:
                 self.temp_lines[tag][name].visible = name in shown
@@ -292,8 +283,7 @@ class ThermalPlots:
             self.temp_hover[tag].tooltips = [("t [s]", "@time_s{0}")] + [
                 (_nice(n) + " [°C]", f"@{n}{{0.0}}") for n in shown]
         for key, fig in self.overlays.items():
-            fig.visible = any(key in c for c in chans.values()) or cold is None
-
+            fig.visible = cold is None or (present(key) and (components is None or key in components))
 
 
 def thermal_figures(cold, hot, channels_of) -> object:

@@ -138,17 +138,22 @@ def resolve_param_set(vehicle: Vehicle, conditions: Conditions | None = None) ->
 def _initial_from(p: ThermalParams, ambient0_c: float, init_temp_c: float | None,
                   has_engine: bool = True) -> np.ndarray:
     state = np.zeros(N_STATE)
-    if init_temp_c is None and not has_engine:  # hot start of a BEV: only the cabin is conditioned
+    # a hot start is a warm vehicle (just driven, or preconditioned): battery and motor at least
+    # at the cabin set-point, warmer only when the ambient is
+    warm_electric = max(p.cab_setpoint_c, ambient0_c)
+    if init_temp_c is None and not has_engine:  # hot start of a BEV: no engine or catalyst
         state[ENGINE_TEMP_C:MOTOR_TEMP_C + 1] = ambient0_c
         state[CABIN_TEMP_C] = p.cab_setpoint_c if p.hvac_enabled else ambient0_c
+        state[BATTERY_TEMP_C] = warm_electric
+        state[MOTOR_TEMP_C] = warm_electric
     elif init_temp_c is None:  # hot start: engine and catalyst warm, cabin at set-point
         warm = max(p.tstat_open_full_c, ambient0_c)
         state[ENGINE_TEMP_C] = warm
         state[OIL_TEMP_C] = warm
         state[CATALYST_TEMP_C] = max(p.cat_lightoff_c + HOT_START_CATALYST_MARGIN_K, ambient0_c)
         state[CABIN_TEMP_C] = p.cab_setpoint_c if p.hvac_enabled else ambient0_c
-        state[BATTERY_TEMP_C] = ambient0_c
-        state[MOTOR_TEMP_C] = ambient0_c
+        state[BATTERY_TEMP_C] = warm_electric
+        state[MOTOR_TEMP_C] = warm_electric
     else:  # soaked at init_temp_c
         t0 = float(init_temp_c)
         if not (math.isfinite(t0) and -60.0 <= t0 <= 80.0):
@@ -166,7 +171,7 @@ def initial_state(vehicle: Vehicle, conditions: Conditions | None = None) -> np.
 
     ``conditions.init_temp_c`` given: every lump soaked at that temperature (cold start);
     ``None``: hot start (engine at the fully-open thermostat temperature, catalyst lit, cabin at
-    the set-point, battery and motor at ambient).
+    the set-point, battery and motor at the cabin set-point or the ambient, whichever is warmer).
 
     Parameters
     ----------

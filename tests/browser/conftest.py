@@ -9,6 +9,7 @@ free port.  Without chromium every browser test is skipped with the reason.
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -72,6 +73,57 @@ def _wait_http(url: str, port: int, proc: subprocess.Popen, timeout: float = 240
             raise RuntimeError(f"{url} answered HTTP {r.status}")
 
 
+#: a server-log line that reports a failure: a traceback, a logged error or an exception
+SERVER_PROBLEM = re.compile(r"Traceback \(most recent call last\)|\bERROR\b|^\w*(Error|Exception)\b|"
+                            r"\b\w+(Error|Exception): ")
+
+
+class ServerLog:
+    """The ``panel serve`` log (its stdout and stderr); :meth:`problems` lists the failure lines
+    written since the last :meth:`mark`."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.offset = 0
+
+    def mark(self) -> None:
+        self.offset = self.path.stat().st_size
+
+    def text(self) -> str:
+        with open(self.path, encoding="utf-8", errors="replace") as fh:
+            fh.seek(self.offset)
+            return fh.read()
+
+    def problems(self) -> list[str]:
+        return [line for line in self.text().splitlines() if SERVER_PROBLEM.search(line)]
+
+
+@pytest.fixture(scope="session")
+def server_log(app_url) -> ServerLog:
+    return app_url.log
+
+
+class _AppUrl(str):
+    """The app's URL (a str), carrying the server's :class:`ServerLog`."""
+
+    log: ServerLog
+
+
+@pytest.fixture(autouse=True)
+def _server_log_stays_clean(request):
+    """Every test that uses the served app fails if the server logged a traceback or an error
+    while it ran (a callback's exception never reaches the browser: only the log shows it)."""
+    if "app_url" not in request.fixturenames:
+        yield
+        return
+    log = request.getfixturevalue("server_log")
+    log.mark()
+    yield
+    time.sleep(0.5)  # let the server finish writing what the test's last actions caused
+    problems = log.problems()
+    assert not problems, "server log:\n" + log.text()[-6000:]
+
+
 @pytest.fixture(scope="session")
 def app_url():
     if not os.access(CHROMIUM, os.X_OK):
@@ -85,7 +137,8 @@ def app_url():
         [sys.executable, "-m", "panel", "serve", str(REPO / "app.py"), "--port", str(port),
          "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
         stdout=log, stderr=subprocess.STDOUT, cwd=REPO, env=env)
-    url = f"http://127.0.0.1:{port}/app"
+    url = _AppUrl(f"http://127.0.0.1:{port}/app")
+    url.log = ServerLog(ARTIFACTS / "panel-serve.log")
     try:
         _wait_http(url, port, proc)
         yield url

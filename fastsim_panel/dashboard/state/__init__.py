@@ -7,7 +7,7 @@ parameters and draw what the methods return.  One module per page:
 
 - :mod:`.vehicles`: :class:`VehicleStore`, the vehicles loaded from a workbook and edited;
 - :mod:`.run`: :class:`RunSettings` and :class:`RunState`, vehicles x cycles and results;
-- :mod:`.traces`: legend names of the runs overlaid on the Traces page;
+- :mod:`.traces`: :class:`TraceSelection`, the runs overlaid on the Traces page and their CSV;
 - :mod:`.thermal`: :class:`ThermalState`, cold versus hot start;
 - :mod:`.validation`: :class:`ValidationState` (workbook vs labels) and
   :class:`FleetValidationState` (EPA test cars);
@@ -44,13 +44,20 @@ from fastsim_panel.dashboard.state.export import results_workbook_bytes, summary
 from fastsim_panel.dashboard.state.run import (
     LABEL_COLUMNS,
     SUMMARY_COLUMNS,
+    TRACE_MISS_TOL_MPS,
     RunSettings,
     RunState,
+    charge_mode,
     to_metric,
 )
 from fastsim_panel.dashboard.state.session import DashboardState
-from fastsim_panel.dashboard.state.thermal import ThermalState, thermal_channels
-from fastsim_panel.dashboard.state.traces import result_label
+from fastsim_panel.dashboard.state.thermal import (
+    ThermalState,
+    cold_start_penalty_pct,
+    thermal_channels,
+    thermal_components,
+)
+from fastsim_panel.dashboard.state.traces import MAX_TRACE_RUNS, TraceSelection, result_label
 from fastsim_panel.dashboard.state.validation import (
     FLEET_CHUNK,
     FLEET_COLUMNS,
@@ -78,8 +85,9 @@ __all__ = [
     "example_titles", "format_vehicle", "results_frame",
     "FLEET_CHUNK", "FLEET_COLUMNS", "FLEET_PHYSICS", "FLEET_POWERTRAIN_NOTES", "FLEET_PROCEDURES", "LABEL_COLUMNS", "SUMMARY_COLUMNS",
     "VALIDATION_CHUNK", "VALIDATION_METRICS", "DashboardState", "DiagnoseState", "FleetValidationState",
-    "RunSettings", "RunState", "ThermalState", "ValidationState", "VehicleStore", "bytes_io", "column_title",
+    "MAX_TRACE_RUNS", "TRACE_MISS_TOL_MPS", "charge_mode", "RunSettings", "RunState", "TraceSelection", "ThermalState", "ValidationState", "VehicleStore", "bytes_io", "column_title",
     "edited_vehicle", "findings_frame", "follow_vehicles", "problems_text", "result_label",
-    "results_workbook_bytes", "summary_csv_bytes", "table_columns", "thermal_channels", "to_metric",
+    "results_workbook_bytes", "summary_csv_bytes", "table_columns", "thermal_channels", "thermal_components",
+    "cold_start_penalty_pct", "to_metric",
     "validation_frame_row", "vehicle_record", "vehicles_frame", "within_share",
 ]

@@ -24,4 +24,6 @@ def results_workbook_bytes(runs) -> bytes:
 
 def summary_csv_bytes(runs) -> bytes:
     """The summary table of ``runs``' last run as CSV (one row per vehicle x cycle)."""
+    if not runs.results:
+        raise InputError("run a simulation first (Run page)")
     return runs.summary_frame().to_csv(index=False).encode()

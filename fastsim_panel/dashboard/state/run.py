@@ -24,8 +24,35 @@ from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.units import L_PER_GAL, M_PER_MI
 from fastsim_panel.vehicle import Vehicle
 
-SUMMARY_COLUMNS = ["vehicle", "powertrain", "cycle", "dist_mi", "mpgge", "kwh_per_mi",
+SUMMARY_COLUMNS = ["vehicle", "powertrain", "cycle", "charge_mode", "dist_mi", "mpgge", "kwh_per_mi",
                    "fuel_kwh", "battery_kwh", "soc_init", "soc_final", "trace_miss_mps"]
+#: first numeric column of :data:`SUMMARY_COLUMNS`
+_FIRST_VALUE = SUMMARY_COLUMNS.index("dist_mi")
+
+#: largest speed miss [m/s] of a run that still follows its trace: FASTSim's default
+#: ``SimDriveParams.trace_miss_speed_mps_tol``, above which FASTSim warns of a trace miss
+TRACE_MISS_TOL_MPS = 1.0
+#: a plug-in's run is charge-sustaining when its battery's net discharge is at most this share
+#: of its fuel energy (SAE J1711's net-energy-change criterion for a charge-sustaining test)
+CS_NET_ENERGY_SHARE = 0.01
+
+
+def charge_mode(result) -> str:
+    """``"CD"`` (charge-depleting: the battery supplies part of the energy, so the run's mpgge
+    counts the fuel only) or ``"CS"`` (charge-sustaining) for a PHEV run; ``""`` for another powertrain.
+
+    CS when the battery's net discharge [kWh] is at most :data:`CS_NET_ENERGY_SHARE` of the
+    fuel energy [kWh].
+    """
+    from fastsim_panel.vehicle import Powertrain
+
+    if result.vehicle.powertrain is not Powertrain.PHEV:
+        return ""
+    fuel, battery = _num(result.summary.get("fuel_kwh")), _num(result.summary.get("battery_kwh"))
+    if not math.isfinite(battery):
+        return ""
+    fuel = fuel if math.isfinite(fuel) else 0.0
+    return "CS" if battery <= CS_NET_ENERGY_SHARE * fuel else "CD"
 LABEL_COLUMNS = ["vehicle", "powertrain", "adj_udds_mpgge", "adj_hwy_mpgge", "adj_comb_mpgge",
                  "adj_comb_kwh_per_mi", "range_mi", "accel_0_60_s"]
 
@@ -164,8 +191,28 @@ class RunState(param.Parameterized):
                     yield self.progress, total
         finally:
             self.running = False
-        self.param.update(results=results, label_rows=labels,
-                          message=f"Ran {len(results)} simulation(s).")
+        self.param.update(results=results, label_rows=labels, message=self._run_message(results))
+
+    def trace_misses(self, results=None) -> list[tuple[str, float]]:
+        """Runs that do not follow their trace: ``(vehicle | cycle, max speed miss [m/s])`` of each run
+        whose ``trace_miss_mps`` exceeds :data:`TRACE_MISS_TOL_MPS`."""
+        out = []
+        for r in self.results if results is None else results:
+            miss = _num(r.summary.get("trace_miss_mps"))
+            if math.isfinite(miss) and miss > TRACE_MISS_TOL_MPS:
+                out.append((f"{r.vehicle.name} | {r.cycle.name}", miss))
+        return out
+
+    def _run_message(self, results) -> str:
+        text = f"Ran {len(results)} simulation(s)."
+        misses = self.trace_misses(results)
+        if misses:
+            shown = "; ".join(f"{name}: {miss:.1f} m/s" for name, miss in misses[:6])
+            more = f"; and {len(misses) - 6} more" if len(misses) > 6 else ""
+            text += (f" {len(misses)} run(s) could not follow the cycle's speed trace (largest speed miss above "
+                     f"{TRACE_MISS_TOL_MPS:g} m/s, FASTSim's trace-miss tolerance): {shown}{more}. Their "
+                     "energy results are for the speeds the vehicle reached, not the cycle's.")
+        return text
 
     def run(self) -> list:
         """Run to completion (no progress reporting); return the results."""
@@ -191,8 +238,9 @@ class RunState(param.Parameterized):
         rows = []
         for r in self.results:
             s = r.summary
-            row = {"vehicle": r.vehicle.name, "powertrain": r.vehicle.powertrain.value, "cycle": r.cycle.name}
-            row.update({k: _num(s.get(k)) for k in SUMMARY_COLUMNS[3:]})
+            row = {"vehicle": r.vehicle.name, "powertrain": r.vehicle.powertrain.value, "cycle": r.cycle.name,
+                   "charge_mode": charge_mode(r)}
+            row.update({k: _num(s.get(k)) for k in SUMMARY_COLUMNS[_FIRST_VALUE:]})
             rows.append(row)
         frame = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
         return to_metric(frame) if metric else frame

@@ -10,6 +10,43 @@ from fastsim_panel.dashboard.state.common import follow_vehicles
 from fastsim_panel.dashboard.state.run import RunState
 from fastsim_panel.dashboard.state.vehicles import VehicleStore
 from fastsim_panel.errors import InputError
+from fastsim_panel.vehicle import Powertrain
+
+_ENGINE = ("engine_temp_c", "oil_temp_c", "catalyst_temp_c", "fc_eff_factor")
+_ELECTRIC = ("battery_temp_c", "motor_temp_c")
+_CABIN = ("cabin_temp_c", "hvac_kw")
+#: the thermal channels (``thermal_channels`` names) of the components each powertrain has
+COMPONENTS = {
+    Powertrain.CONV: _ENGINE + _CABIN,
+    Powertrain.HEV: _ENGINE + _ELECTRIC + _CABIN,
+    Powertrain.PHEV: _ENGINE + _ELECTRIC + _CABIN,
+    Powertrain.BEV: _ELECTRIC + _CABIN,
+}
+
+
+def thermal_components(powertrain: Powertrain) -> tuple[str, ...]:
+    """Thermal channels of the components ``powertrain`` has: no engine lumps for a BEV, no
+    battery or motor for a conventional car."""
+    return COMPONENTS.get(powertrain, _ENGINE + _ELECTRIC + _CABIN)
+
+
+def cold_start_penalty_pct(cold, hot) -> dict[str, float]:
+    """Extra energy of the cold start over the hot start [%], per energy source the vehicle uses.
+
+    ``fuel``: ``100 (fuel_cold / fuel_hot - 1)`` of the fuel energy [kWh] (vehicles with an
+    engine); ``electricity``: the same of the battery's net discharge [kWh] (vehicles with a
+    plug: PHEV, BEV).  A source with no use in the hot start is left out.
+    """
+    out: dict[str, float] = {}
+    pt = cold.vehicle.powertrain
+    keys = {"fuel": "fuel_kwh", "electricity": "battery_kwh"}
+    wanted = {Powertrain.CONV: ("fuel",), Powertrain.HEV: ("fuel",), Powertrain.BEV: ("electricity",)}.get(
+        pt, ("fuel", "electricity"))
+    for name in wanted:
+        c, h = cold.summary.get(keys[name]), hot.summary.get(keys[name])
+        if c is not None and h is not None and float(h) > 0.0:
+            out[name] = 100.0 * (float(c) / float(h) - 1.0)
+    return out
 
 
 class ThermalState(param.Parameterized):
@@ -27,7 +64,12 @@ class ThermalState(param.Parameterized):
         follow_vehicles(store, self, "vehicle", prefer="Fusion")  # a vehicle with a thermal set first
 
     def run(self) -> None:
-        """Simulate cold start (soaked at ambient) and hot start at the same ambient."""
+        """Simulate cold start (soaked at ambient) and hot start (fully warm) at the same ambient.
+
+        The hot start is the thermal model's warm start (``init_temp_c=None``): engine at the
+        open thermostat, catalyst lit, cabin at the set-point, battery and motor warm
+        (:func:`fastsim_panel.thermal.initial_state`).
+        """
         if self.vehicle is None:
             raise InputError("choose a vehicle")
         v, c = self.store.vehicles[self.vehicle], self.runs.cycle(self.cycle)

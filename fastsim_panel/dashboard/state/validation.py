@@ -178,7 +178,7 @@ FLEET_COLUMNS = ("name", "make", "model", "powertrain", "gears", "trans_group", 
                  "physics", "procedure", "modelled_mpgge", "measured_mpgge", "error_pct")
 #: procedures offered in the fleet view (label: EPA test)
 FLEET_PROCEDURES = {"ftp": "FTP-75 (city)", "hwfet": "HWFET (highway)", "us06": "US06",
-                    "cold_ftp": "FTP at 20 degF", "sc03": "SC03 (AC, 35 degC, after the soak)",
+                    "cold_ftp": "FTP at 20 °F", "sc03": "SC03 (AC, 35 °C, after the soak)",
                     "sc03_no_ac": "SC03 without AC", "cd_udds": "BEV UDDS (MPGe)", "cd_hwy": "BEV highway (MPGe)"}
 #: what each powertrain's rows are (the fleet view's notes), in the order the filters show them
 FLEET_POWERTRAIN_NOTES = {
