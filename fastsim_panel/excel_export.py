@@ -54,12 +54,41 @@ LABEL_TARGETS = (
     ("adj_comb_kwh_per_mi", "comb_kwh_per_mi"), ("range_mi", "range_mi"), ("accel_0_60_s", "accel_0_60_s"),
 )
 SPEED_CHANNELS = ("cyc_speed_mps", "speed_mps")
+#: speed channels added to each trace sheet in mph, the unit of the dashboard's speed plot and of
+#: the US drive cycles' definitions; the speed chart draws them
+MPH_CHANNELS = {"cyc_speed_mps": "cyc_speed_mph", "speed_mps": "speed_mph"}
+#: chart colours (RGB hex): the label chart's markers and the 1:1 line
+MARKER_FILL, MARKER_LINE, ONE_TO_ONE_LINE = "1F77B4", "0B3D5E", "404040"
 POWER_CHANNELS = ("tractive_kw", "fuel_kw", "fc_out_kw", "mc_out_kw", "ess_kw", "brake_kw", "aux_kw")
 
 _SUFFIX_UNITS = (
-    ("_mpgge", "mpgge"), ("_kwh_per_mi", "kWh/mi"), ("_mps", "m/s"), ("_kwh", "kWh"), ("_kw", "kW"), ("_kj", "kJ"),
+    ("_mpgge", "mpgge"), ("_kwh_per_mi", "kWh/mi"), ("_mps", "m/s"), ("_mph", "mph"), ("_kwh", "kWh"),
+    ("_kw", "kW"), ("_kj", "kJ"), ("_pct", "%"),
     ("_mi", "mi"), ("_kg", "kg"), ("_m", "m"), ("_s", "s"), ("_c", "degC"), ("_usd", "USD"),
 )
+
+
+#: Excel number format of each unit (the precision a reader of that quantity uses)
+UNIT_FORMATS = {
+    "mpgge": "0.0", "kWh/mi": "0.000", "mi": "0.00", "kWh": "0.000", "kW": "0.0", "kJ": "0", "m/s": "0.00",
+    "mph": "0.0", "kg": "0", "m": "0.0", "s": "0.0", "degC": "0.0", "USD": "#,##0", "-": "0.000", "%": "0.0",
+}
+#: columns whose format is not their unit's
+COLUMN_FORMATS = {"time_s": "0", "soc_iterations": "0", "mass_kg": "0", "trace_miss_mps": "0.00"}
+
+
+def number_format_of(name: str) -> str:
+    """Excel number format of a result column: by column (:data:`COLUMN_FORMATS`), else by unit
+    (:data:`UNIT_FORMATS`, :func:`unit_of`); ``General`` for a unit without one.
+
+    Parameters
+    ----------
+    name : str
+        Result column name (``mpgge``, ``speed_mps``, ...).
+    """
+    if name in COLUMN_FORMATS:
+        return COLUMN_FORMATS[name]
+    return UNIT_FORMATS.get(unit_of(name), "General")
 
 
 def unit_of(name: str) -> str:
@@ -143,14 +172,23 @@ def _style_header(ws, row: int, ncols: int, fill: str = "DDEBF7") -> None:
         unit.font = Font(italic=True, color="595959")
 
 
-def _write_table(ws, columns: Sequence[str], rows: Iterable[Sequence[Any]], units_row: Sequence[str]) -> int:
-    """Names row 1, units row 2, data from row 3; returns the last data row."""
+def _write_table(ws, columns: Sequence[str], rows: Iterable[Sequence[Any]], units_row: Sequence[str],
+                 formats: Sequence[str] | None = None) -> int:
+    """Names row 1, units row 2, data from row 3; returns the last data row.
+
+    Numbers get the number format of their column (``formats``, default
+    :func:`number_format_of` of each column name).
+    """
     append_literal(ws, list(columns))
     append_literal(ws, list(units_row))
+    formats = list(formats) if formats is not None else [number_format_of(str(c)) for c in columns]
     last = 2
     for row in rows:
         append_literal(ws, [_cell_value(v) for v in row])
         last += 1
+        for cell, fmt in zip(ws[last], formats, strict=False):
+            if fmt != "General" and isinstance(cell.value, (int, float)) and not isinstance(cell.value, bool):
+                cell.number_format = fmt
     _style_header(ws, 1, len(columns))
     ws.freeze_panes = "A3"
     for i, name in enumerate(columns, start=1):
@@ -215,6 +253,7 @@ def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]
 def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[str, Any]) -> None:
     """Label values as given, then the published values (``val_*``) and a model-vs-label chart."""
     from openpyxl.chart import Reference, ScatterChart, Series
+    from openpyxl.chart.shapes import GraphicalProperties
 
     columns: list[str] = []
     for row in label_rows:
@@ -230,7 +269,8 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
         published = [getattr(getattr(vehicle, "validation", None), field, None) for _, field in targets]
         data.append([row.get(c) for c in columns] + published)
     all_columns = columns + val_columns
-    last = _write_table(ws, all_columns, data, [unit_of(c.removeprefix("val_")) for c in all_columns])
+    last = _write_table(ws, all_columns, data, [unit_of(c.removeprefix("val_")) for c in all_columns],
+                        [number_format_of(c.removeprefix("val_")) for c in all_columns])
     ws.column_dimensions["A"].width = 38
     if last < 3:
         return
@@ -250,13 +290,15 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
         chart.style = 13
         chart.x_axis.title = f"published (EPA label) [{unit_of(field)}]"
         chart.y_axis.title = f"model [{unit_of(field)}]"
-        chart.x_axis.delete = False
-        chart.y_axis.delete = False
+        _axes_low(chart)
         xs = Reference(ws, min_col=vcol, min_row=3, max_row=last)
         ys = Reference(ws, min_col=mcol, min_row=3, max_row=last)
         points = Series(ys, xs, title="vehicles")
         points.marker.symbol = "circle"
         points.marker.size = 7
+        # explicit colours: without them LibreOffice draws the markers white (invisible)
+        points.marker.graphicalProperties = GraphicalProperties(solidFill=MARKER_FILL)
+        points.marker.graphicalProperties.line.solidFill = MARKER_LINE
         points.graphicalProperties.line.noFill = True
         chart.series.append(points)
         # 1:1 line from two helper cells below the table
@@ -271,6 +313,8 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
         one = Series(Reference(ws, min_col=mcol, min_row=helper_row, max_row=helper_row + 1),
                      Reference(ws, min_col=vcol, min_row=helper_row, max_row=helper_row + 1), title="1:1")
         one.marker.symbol = "none"
+        one.graphicalProperties.line.solidFill = ONE_TO_ONE_LINE
+        one.graphicalProperties.line.prstDash = "dash"
         chart.series.append(one)
         chart.height, chart.width = 9, 14
         ws.add_chart(chart, f"{anchor_col}{chart_row}")
@@ -278,15 +322,28 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
         n_charts += 1
 
 
+def _axes_low(chart) -> None:
+    """Show both axes with their tick labels at the low end of the other axis (below the plot),
+    not where it crosses zero: a power-flow chart has negative values and its time labels would
+    sit over the data."""
+    for axis in (chart.x_axis, chart.y_axis):
+        axis.delete = False
+        axis.tickLblPos = "low"
+
+
 def _trace_sheet(ws, res: Any) -> None:
-    """Per-second channels (names, units, data) and two line charts."""
+    """Per-second channels (names, units, data), the speeds again in mph, and two line charts."""
     from openpyxl.chart import LineChart, Reference, Series
 
     frame = res.to_dataframe()
     columns = [str(c) for c in frame.columns]
-    first_data = 3  # row 1 names, row 2 units
     # column-wise conversion to Python values once (much faster than per cell through pandas)
     arrays = [frame[c].to_numpy().tolist() for c in frame.columns]
+    for mps, mph in MPH_CHANNELS.items():
+        if mps in columns and mph not in columns:
+            columns.append(mph)
+            arrays.append([None if v is None else v / units.MPS_PER_MPH for v in arrays[columns.index(mps)]])
+    first_data = 3  # row 1 names, row 2 units
     n = len(frame)
     rows = ([a[i] for a in arrays] for i in range(n))
     last = _write_table(ws, columns, rows, [unit_of(c) for c in columns])
@@ -294,8 +351,10 @@ def _trace_sheet(ws, res: Any) -> None:
         return
     anchor = _letter(len(columns) + 2)
     x_col = columns.index("time_s") + 1 if "time_s" in columns else None
+    speeds = tuple(MPH_CHANNELS.values()) if any(c in columns for c in MPH_CHANNELS.values()) else SPEED_CHANNELS
+    speed_unit = unit_of(speeds[0])
     for title, channels, y_title, row in (
-        (f"Speed: {res.vehicle.name} on {getattr(res.cycle, 'name', '')}", SPEED_CHANNELS, "speed [m/s]", 1),
+        (f"Speed: {res.vehicle.name} on {getattr(res.cycle, 'name', '')}", speeds, f"speed [{speed_unit}]", 1),
         ("Power flows", POWER_CHANNELS, "power [kW]", 20),
     ):
         present = [c for c in channels if c in columns]
@@ -305,8 +364,7 @@ def _trace_sheet(ws, res: Any) -> None:
         chart.title = title
         chart.y_axis.title = y_title
         chart.x_axis.title = "time [s]"
-        chart.x_axis.delete = False
-        chart.y_axis.delete = False
+        _axes_low(chart)
         chart.height, chart.width = 9, 22
         for name in present:
             c = columns.index(name) + 1
@@ -320,6 +378,28 @@ def _trace_sheet(ws, res: Any) -> None:
             chart.x_axis.tickLblSkip = max(1, n // 10)
             chart.x_axis.tickMarkSkip = max(1, n // 10)
         ws.add_chart(chart, f"{anchor}{row}")
+
+
+#: columns a chart anchored right of a table spans (22 cm at the default ~1.7 cm column width)
+_CHART_COLUMNS = 14
+
+
+def _page_setup(ws, *, title_rows: str | None = "1:2") -> None:
+    """Print layout of a result sheet: landscape, fit to one page wide, the used range (and any
+    chart beside it) as print area, names and units rows repeated on each page."""
+    from openpyxl.worksheet.properties import PageSetupProperties
+
+    max_col = ws.max_column + (_CHART_COLUMNS + 1 if ws._charts else 0)
+    ws.print_area = f"A1:{_letter(max(max_col, 1))}{max(ws.max_row, 1)}"
+    ws.page_setup.orientation = "landscape"
+    ws.page_setup.paperSize = ws.PAPERSIZE_A4
+    ws.page_setup.fitToWidth = 1
+    ws.page_setup.fitToHeight = 0  # as many pages down as needed
+    ws.sheet_properties.pageSetUpPr = PageSetupProperties(fitToPage=True)
+    if title_rows and ws.max_row > 2:
+        ws.print_title_rows = title_rows
+    ws.print_options.gridLines = False
+    ws.oddFooter.center.text = "&A, page &P of &N"
 
 
 def _about_sheet(ws, results: Sequence[Any], metadata: Mapping[str, Any] | None, n_traces: int) -> None:
@@ -457,5 +537,7 @@ def write_results(
     if vehicles_name:
         write_vehicle_sheet(wb.create_sheet(vehicles_name), vehicle_list)
     _about_sheet(wb.create_sheet(about_name), results, metadata, len(names))
+    for ws in wb.worksheets[first_new:]:  # the new sheets only: a template's sheets stay as they were
+        _page_setup(ws, title_rows={about_name: None, vehicles_name: "1:3"}.get(ws.title, "1:2"))
     wb.active = first_new
     return save_atomic(wb, path, overwrite=overwrite)

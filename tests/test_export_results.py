@@ -72,7 +72,12 @@ def test_sheets_units_values_and_charts(tmp_path):
     charts = tr._charts
     assert len(charts) == 2 and all(isinstance(c, LineChart) for c in charts)
     speed_refs = [s.val.numRef.f for s in charts[0].series]
-    assert speed_refs == [f"'{names[1]}'!$B$3:$B$9", f"'{names[1]}'!$C$3:$C$9"]  # data rows only, no units row
+    # the speeds again in mph after the channels (G, H), charted as the dashboard plots them;
+    # data rows only, no units row
+    assert speed_refs == [f"'{names[1]}'!$G$3:$G$9", f"'{names[1]}'!$H$3:$H$9"]
+    head = [c.value for c in tr[1]]
+    assert head[6:8] == ["cyc_speed_mph", "speed_mph"] and [c.value for c in tr[2]][6:8] == ["mph", "mph"]
+    assert tr.cell(3 + 5, 7).value == pytest.approx(10.0 / 0.44704, rel=1e-12)  # 10 m/s; 1 mph = 0.44704 m/s exactly
 
     about = {r[0]: r[1] for r in wb["About"].iter_rows(min_row=2, values_only=True)}
     assert about["tool"].startswith("fastsim_panel ") and about["cycles"] == "udds, hwfet"

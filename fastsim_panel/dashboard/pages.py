@@ -351,7 +351,8 @@ class RunPage(Page):
         self.altitude = pn.widgets.FloatInput.from_param(s.param.altitude_m, label="Altitude [m]", step=100, **num)
         self.wind = pn.widgets.FloatInput.from_param(s.param.headwind_mps, label="Headwind [m/s]", step=1, **num)
         self.thermal = pn.widgets.Switch.from_param(s.param.thermal, label="Thermal model")
-        self.with_label = pn.widgets.Checkbox.from_param(s.param.with_label, label="EPA label values and 0-60 mph")
+        self.with_label = pn.widgets.Checkbox.from_param(s.param.with_label, label="EPA label values and 0-60 mph",
+                                                         css_classes=["run-with-label"])
         self.run_btn = pn.widgets.Button(label="Run", color="primary", css_classes=["run-btn"], width=140)
         self.run_btn.on_click(self._on_run)
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
@@ -497,7 +498,8 @@ class ThermalPage(Page):
     def __init__(self, app: DashboardState):
         super().__init__(app)
         th = app.thermal
-        self.vehicle = pn.widgets.Select.from_param(th.param.vehicle, label="Vehicle", width=320)
+        self.vehicle = pn.widgets.Select.from_param(th.param.vehicle, label="Vehicle", width=320,
+                                                    css_classes=["thermal-vehicle"])
         cycles = list(app.runs.settings.param.cycles.objects) or ["udds"]
         self.cycle = pn.widgets.Select(label="Cycle", options=cycles, value="udds" if "udds" in cycles else cycles[0],
                                        width=160)
@@ -546,24 +548,28 @@ class ThermalPage(Page):
 
 
 def thermal_summary(th) -> str:
-    """Markdown of a cold-versus-hot comparison: consumption of each start and the penalty [%]."""
+    """Markdown of a cold-versus-hot comparison: what each start is, the penalty [%] and the
+    consumption of each start, for the components and energy sources the vehicle has."""
     def fmt(x, spec):
         return "–" if x is None or not np.isfinite(float(x)) else format(float(x), spec)
 
-    rows = []
-    for tag, r in (("cold", th.cold), ("hot", th.hot)):
-        s = r.summary
-        rows.append(f"| {tag} start | {fmt(s.get('mpgge'), '.2f')} | {fmt(s.get('kwh_per_mi'), '.3f')} | "
-                    f"{fmt(s.get('fuel_kwh'), '.3f')} | {fmt(s.get('battery_kwh'), '.3f')} |")
+    comps = thermal_components(th.cold.vehicle.powertrain)
+    engine, electric = "engine_temp_c" in comps, "battery_temp_c" in comps
+    columns = ([("mpgge", "fuel economy [mpgge]", ".2f"), ("fuel_kwh", "fuel [kWh]", ".3f")] if engine else []) + (
+        [("kwh_per_mi", "electricity [kWh/mi]", ".3f"), ("battery_kwh", "battery net discharge [kWh]", ".3f")]
+        if electric else [])
+    rows = [f"| {tag} start | " + " | ".join(fmt(r.summary.get(k), spec) for k, _, spec in columns) + " |"
+            for tag, r in (("cold", th.cold), ("hot", th.hot))]
+    warm = (["engine at the open thermostat, catalyst lit"] if engine else []) + ["cabin at the set-point"] + (
+        ["battery and motor warm (the cabin set-point)"] if electric else [])
     penalty = cold_start_penalty_pct(th.cold, th.hot)
     text = ", ".join(f"{name} **{pct:+.1f} %**" for name, pct in penalty.items()) or "–"
     note = "" if thermal_channels(th.cold) else "\n\n*The engine returned no temperature channels for this run.*"
     return (f"**{th.vehicle}** ({th.cold.vehicle.powertrain.value}) on **{th.cycle}** at {th.ambient_temp_c:g} °C: "
-            "cold start (every component soaked at the ambient) vs hot start (fully warm: engine at the open "
-            "thermostat, catalyst lit, cabin at the set-point, battery and motor warm).\n\n"
+            f"cold start (soaked at the ambient) vs hot start (fully warm: {', '.join(warm)}).\n\n"
             f"**Cold-start penalty** (extra energy of the cold start over the hot start): {text}.\n\n"
-            "| start | fuel economy [mpgge] | electricity [kWh/mi] | fuel [kWh] | battery [kWh] |\n"
-            "|---|---|---|---|---|\n" + "\n".join(rows) + note)
+            "| start | " + " | ".join(title for _, title, _ in columns) + " |\n"
+            "|---|" + "---|" * len(columns) + "\n" + "\n".join(rows) + note)
 
 
 # --------------------------------------------------------------------------- Validation

@@ -175,6 +175,8 @@ class TracePlots:
             for r in self.renderers[i]:
                 r.visible = i < n
         self.target_item.visible = n > 0
+        # the entry is drawn muted unless all its renderers are visible: those of the runs shown
+        self.target_item.renderers = self.targets[:max(n, 1)]
         # the SOC plot only when a shown run has a battery
         self.soc.visible = any(r.summary.get("soc_init") is not None for r in results[:n])
         return n
