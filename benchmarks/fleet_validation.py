@@ -112,7 +112,7 @@ _MQ_ROWS = (("Conv", ("ftp", "hwfet", "us06", "cold_ftp", "sc03")), ("HEV", ("ft
 
 def _fitted_args(fitted: dict) -> dict:
     """validate_fleet keywords that reproduce a refit's extended physics without refitting."""
-    maps = {g: [fitted[f"map_{g}_{k:g}"] for k in epa.MAP_KNOTS_FRAC] for g in epa.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL]}
+    maps = {g: [fitted[f"map_{g}_{k:g}"] for k in epa.trans_model.MAP_KNOTS_FRAC] for g in epa.fitted.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL]}
     return dict(trans_maps=maps, cold_start_strength=fitted["cold_start_strength"],
                 cold_losses=(fitted["cold_engine_kw_per_l"], fitted["cold_drivetrain"]), tc_slip=fitted["tc_slip"],
                 hybrid_cold_losses=(fitted["hev_cold_engine_kw_per_l"], fitted["hev_cold_drivetrain"]),
@@ -162,9 +162,9 @@ def _measurement_section(variants: dict, n_adfe_vehicles: int, n_adfe_tests: int
          "needed more tractive energy per mile than the schedule. Only the tractive share s of the measured fuel "
          "scales with it (the Willans-line intercept -- idle, accessories, zero-load friction -- is "
          "time-proportional): s = CE_schedule / (eta E_measured), E the measured energy per mile, eta the marginal "
-         "efficiency to the wheels (`epa.MARGINAL_WHEEL_EFF`: 0.36 fuel, 0.5 hydrogen, 0.73 from the wall), "
+         "efficiency to the wheels (`epa.drive_quality.MARGINAL_WHEEL_EFF`: 0.36 fuel, 0.5 hydrogen, 0.73 from the wall), "
          "clipped to [0, 1] (about 0.55 on a conventional FTP, 0.8 on the HWFET and US06; hybrids and "
-         "battery-electric vehicles, with no idle fuel and regenerative braking, reach the clip); per test FE_schedule = FE / (1 - s EER / 100) (`epa.eer_corrected_fe`), then the "
+         "battery-electric vehicles, with no idle fuel and regenerative braking, reach the clip); per test FE_schedule = FE / (1 - s EER / 100) (`epa.drive_quality.eer_corrected_fe`), then the "
          "harmonic mean of repeats (`epa.build_fleet(eer_correction=True)`). It corrects the measurement, so both "
          "physics variants compare with the same corrected values. Nothing in it is fitted.", "",
          "Check on the fit half (measured tests, uncorrected values): regression of the fuel-consumption error on "
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     df = epa.read_test_cars(args.csv)
-    fleet = epa.build_fleet(df, sc03=True, electric=True, plugin=True, fuel_cell=True, **epa.MEASURED_VALUES)
+    fleet = epa.build_fleet(df, **epa.MEASURED_VALUES)
     epa.write_fleet_workbook(fleet, out_dir / "fleet.xlsx", overwrite=True)
     vehicles, tests = epa.read_fleet_workbook(out_dir / "fleet.xlsx")  # what users validate
     t_import = time.perf_counter() - t0
@@ -221,13 +221,13 @@ def main(argv: list[str] | None = None) -> int:
     variants = {}
     for label, kw in (("all tests, uncorrected", dict(adfe="include", eer_correction=False)),
                       ("measured, uncorrected", dict(adfe="exclude", eer_correction=False))):
-        fl = epa.build_fleet(df, sc03=True, electric=True, plugin=True, fuel_cell=True, **kw)
+        fl = epa.build_fleet(df, **kw)
         r_v, _f = epa.validate_fleet(fl.vehicles, fl.tests, physics=base_ext, refit=True, progress=True)
         variants[label] = report_tables(r_v)["by_split"]
         if label == "measured, uncorrected":
             regression = _eer_regression(r_v, fl.tests)
     variants["measured, EER-corrected (headline)"] = report_tables(rows)["by_split"]
-    adfe_fleet = epa.build_fleet(df, sc03=True, electric=True, plugin=True, fuel_cell=True, adfe="only",
+    adfe_fleet = epa.build_fleet(df, adfe="only",
                                  eer_correction=True)
     r_adfe, _f = epa.validate_fleet(adfe_fleet.vehicles, adfe_fleet.tests, physics=base_ext, progress=True,
                                     **_fitted_args(fitted))
@@ -242,18 +242,18 @@ def main(argv: list[str] | None = None) -> int:
     n_hev = int((tests.powertrain == "HEV").sum())
     n_bev = int((tests.powertrain == "BEV").sum())
     n_phev = int((tests.powertrain == "PHEV").sum())
-    n_fcev = int((tests.powertrain == epa.FCEV).sum())
+    n_fcev = int((tests.powertrain == epa.base_vehicles.FCEV).sum())
     conv_fit = tests[(tests.split == "fit") & (tests.powertrain == "Conv")]
-    s_ref = float(np.median(conv_fit.rated_hp * epa.KW_PER_HP / conv_fit.displacement_l))
+    s_ref = float(np.median(conv_fit.rated_hp * epa.base_vehicles.KW_PER_HP / conv_fit.displacement_l))
     n_sim = rows.name.nunique()
     # agreement of the refit with the shipped defaults
-    dmax = max(abs(fitted[f"map_{g}_{k:g}"] - v) for g, m in epa.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL].items()
-               for k, v in zip(epa.MAP_KNOTS_FRAC, m, strict=True))
-    dk = abs(fitted["cold_start_strength"] - epa.DEFAULT_COLD_START_STRENGTH)
-    dcl = max(abs(fitted["cold_engine_kw_per_l"] - epa.DEFAULT_COLD_ENGINE_KW_PER_L),
-              abs(fitted["cold_drivetrain"] - epa.DEFAULT_COLD_DRIVETRAIN),
-              abs(fitted["hev_cold_engine_kw_per_l"] - epa.DEFAULT_HEV_COLD_ENGINE_KW_PER_L),
-              abs(fitted["hev_cold_drivetrain"] - epa.DEFAULT_HEV_COLD_DRIVETRAIN))
+    dmax = max(abs(fitted[f"map_{g}_{k:g}"] - v) for g, m in epa.fitted.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL].items()
+               for k, v in zip(epa.trans_model.MAP_KNOTS_FRAC, m, strict=True))
+    dk = abs(fitted["cold_start_strength"] - epa.fitted.DEFAULT_COLD_START_STRENGTH)
+    dcl = max(abs(fitted["cold_engine_kw_per_l"] - epa.fitted.DEFAULT_COLD_ENGINE_KW_PER_L),
+              abs(fitted["cold_drivetrain"] - epa.fitted.DEFAULT_COLD_DRIVETRAIN),
+              abs(fitted["hev_cold_engine_kw_per_l"] - epa.fitted.DEFAULT_HEV_COLD_ENGINE_KW_PER_L),
+              abs(fitted["hev_cold_drivetrain"] - epa.fitted.DEFAULT_HEV_COLD_DRIVETRAIN))
 
     L = ["# Fleet validation against EPA 2022 certification tests",
          "",
@@ -325,13 +325,13 @@ def main(argv: list[str] | None = None) -> int:
     L += ["## The 20 degF FTP (\"Cold CO\" tests)", "",
           f"{n_cold} configurations were tested only at 20 degF (-6.7 degC; none of them also at 22 degC). The thermal "
           "variants soak and drive the FTP at -6.7 degC with the cabin heater and the defroster blower on "
-          f"(40 CFR 1066.710; blower {epa.DEFROST_BLOWER_KW:g} kW electrical, `epa.cold_ftp_conditions`) and the road "
+          f"(40 CFR 1066.710; blower {epa.cold_start.DEFROST_BLOWER_KW:g} kW electrical, `epa.cold_start.cold_ftp_conditions`) and the road "
           "load at the cold air density. The extended physics adds the cold losses of "
           "`fastsim_panel.thermal.cold_losses` (`epa.ColdLosses`): engine friction growing with the sump oil's "
           "viscosity (Vogel equation of a 0W-20, friction ~ viscosity^0.24 after Shayler et al., SAE 931153; "
           "~ displacement x engine speed) and a cold drivetrain / tyres warming with distance, on both FTPs (22 degC and "
           "20 degF). Their two amplitudes are fitted on the fit half's 20 degF bags (least squares of the relative bag "
-          "fuel) together with the eq. 20 strength on the fit half's 22 degC bag 3 / bag 1 ratio (`epa.fit_cold_model`), "
+          "fuel) together with the eq. 20 strength on the fit half's 22 degC bag 3 / bag 1 ratio (`epa.cold_start.fit_cold_model`), "
           "so the fit half's 20 degF rows are in-sample, the holdout's out-of-sample. "
           "Conventional vehicles, median fuel-consumption error per bag and share within 5 % (FTP):", "",
           "| split | physics | n | FTP within 5 % | FTP within 10 % | FTP median % | bag 1 median % | bag 2 median % | bag 3 median % |",
@@ -352,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
           "engine in the model (post-processing of the kernel's run).", "",
           "Sump-oil lag, drivetrain warm-up distance and friction-viscosity exponent fitted on the fit half "
           "(`python benchmarks/research/cold_loss_designs.py`: each design's amplitudes and eq. 20 strength refitted "
-          "as `epa.fit_cold_model` does, fit half only): over lags 0 / 300 / 900 / 1800 s x warm-up distances 5 / 10 "
+          "as `epa.cold_start.fit_cold_model` does, fit half only): over lags 0 / 300 / 900 / 1800 s x warm-up distances 5 / 10 "
           "/ 20 km x exponents 0.24 / 0.35 / 0.5 the best mean of the fit half's 22 degC and 20 degF FTP shares "
           f"within 5 % is the literature set ({OIL_LAG_S:g} s, 10 km, 0.24: 53.5 / 51.2 %; 1800 s ties, since the "
           "engine term fits to 0 either way; exponent 0.5 gives 53.2 / 51.2 % with 20 degF bag medians nearer 0, "
@@ -397,28 +397,28 @@ def main(argv: list[str] | None = None) -> int:
           f"(target: measured median bag 3 / bag 1 = {fitted.get('measured_bag3_over_bag1_fit', math.nan):.4f}).",
           f"* Cold losses (`epa.ColdLosses`): engine friction f = {fitted.get('cold_engine_kw_per_l', math.nan):.4f} kW of "
           f"fuel per L at idle speed, drivetrain a = {fitted.get('cold_drivetrain', math.nan):.4f} "
-          "(with the strength above, `epa.fit_cold_model`); conventional vehicles, on the FTPs and the SC03.",
-          f"* Cold losses of the hybrids (`epa.fit_hybrid_cold_losses`, the fit half's hybrid FTPs at 22 degC and "
+          "(with the strength above, `epa.cold_start.fit_cold_model`); conventional vehicles, on the FTPs and the SC03.",
+          f"* Cold losses of the hybrids (`epa.cold_start.fit_hybrid_cold_losses`, the fit half's hybrid FTPs at 22 degC and "
           f"20 degF, weighted values): f = {fitted.get('hev_cold_engine_kw_per_l', math.nan):.4f} kW/L, "
           f"a = {fitted.get('hev_cold_drivetrain', math.nan):.4f}; on the hybrids' FTPs and SC03.",
           f"* Torque-converter slip at stall (`epa.driveline`, codes A/SA/CVT/SCV, fitted with the maps, "
-          f"`epa.fit_tc_slip`, grid {', '.join(f'{x:g}' for x in epa.DEFAULT_TC_SLIP_GRID)}): "
+          f"`epa.engine_map.fit_tc_slip`, grid {', '.join(f'{x:g}' for x in epa.engine_map.DEFAULT_TC_SLIP_GRID)}): "
           f"s = {fitted.get('tc_slip', math.nan):g}.",
           "* Engine-map efficiency multipliers (GEARS_*: residual on top of the gear-count model) at output fractions "
-          + ", ".join(f"{k:g}" for k in epa.MAP_KNOTS_FRAC) + ":"]
+          + ", ".join(f"{k:g}" for k in epa.trans_model.MAP_KNOTS_FRAC) + ":"]
     for tm, (_tab, f_tm) in sorted(by_model.items()):
         L.append(f"  * {tm.name} (k = {f_tm['cold_start_strength']:.4f}):")
-        for g in epa.map_groups(tm):
-            L.append(f"    * {g}: " + ", ".join(f"{f_tm[f'map_{g}_{k:g}']:.4f}" for k in epa.MAP_KNOTS_FRAC))
-    L += [f"* Shipped defaults (`epa.DEFAULT_MAPS[{epa.DEFAULT_TRANS_MODEL.name}]`, `DEFAULT_COLD_START_STRENGTH`, "
+        for g in epa.trans_model.map_groups(tm):
+            L.append(f"    * {g}: " + ", ".join(f"{f_tm[f'map_{g}_{k:g}']:.4f}" for k in epa.trans_model.MAP_KNOTS_FRAC))
+    L += [f"* Shipped defaults (`epa.fitted.DEFAULT_MAPS[{epa.DEFAULT_TRANS_MODEL.name}]`, `DEFAULT_COLD_START_STRENGTH`, "
           "`DEFAULT_COLD_ENGINE_KW_PER_L`, `DEFAULT_COLD_DRIVETRAIN`, `DEFAULT_HEV_COLD_*`) differ from this refit by at most "
           f"{dmax:.4f} (map), {dk:.4f} (k) and {dcl:.4f} (cold-loss amplitudes).", ""]
     # SC03
     L += ["## SC03 air-conditioning test (40 CFR 1066.835)", "",
-          "As EPA runs it (`epa.sc03_mpgge`): 35 degC cell, 850 W/m2 solar load; the vehicle soaked at 35 degC drives "
-          f"a {epa.SC03_PRECONDITION_S:g} s preconditioning drive (UDDS bag-1 trace) with the AC on, then a "
-          f"{epa.SC03_SOAK_S:g} s key-off soak (engine off: no fuel, no heat, as the FTP's; AC off, the cabin heating "
-          "under the sun: `epa.sc03_cabin`, the cabin model of `fastsim_panel.thermal`), then the SC03 with the AC "
+          "As EPA runs it (`epa.sc03.sc03_mpgge`): 35 degC cell, 850 W/m2 solar load; the vehicle soaked at 35 degC drives "
+          f"a {epa.sc03.SC03_PRECONDITION_S:g} s preconditioning drive (UDDS bag-1 trace) with the AC on, then a "
+          f"{epa.sc03.SC03_SOAK_S:g} s key-off soak (engine off: no fuel, no heat, as the FTP's; AC off, the cabin heating "
+          "under the sun: `epa.sc03.sc03_cabin`, the cabin model of `fastsim_panel.thermal`), then the SC03 with the AC "
           "holding 22 degC from the hot cabin and the engine warm from the preconditioning (the AC load reaches the "
           "kernel as an auxiliary load; only the SC03's fuel counts). Base physics has no AC (the warm SC03 alone); "
           "`sc03_no_ac` = the same sequence with the AC off. Extended: friction, maps and k as on the FTP, and one "
@@ -439,22 +439,22 @@ def main(argv: list[str] | None = None) -> int:
     # BEVs
     unit = fleet.skipped_tests[fleet.skipped_tests.reason.str.startswith("unit error")]
     L += ["", "## Battery-electric vehicles: charge-depleting UDDS and highway (MPGe from the wall)", "",
-          "Built from the public fields only (`epa.bev_vehicle`: ETW, A/B/C, rated power; aux "
-          f"{epa.BEV_AUX_KW} kW, charger {epa.BEV_CHARGER_EFF}, FASTSim's motor map read in absolute power up to "
-          f"{epa.BEV_MOTOR_MAP_REF_KW:g} kW); nothing is fitted, so both halves are out-of-sample (the defaults were "
+          "Built from the public fields only (`epa.base_vehicles.bev_vehicle`: ETW, A/B/C, rated power; aux "
+          f"{epa.base_vehicles.BEV_AUX_KW} kW, charger {epa.base_vehicles.BEV_CHARGER_EFF}, FASTSim's motor map read in absolute power up to "
+          f"{epa.base_vehicles.BEV_MOTOR_MAP_REF_KW:g} kW); nothing is fitted, so both halves are out-of-sample (the defaults were "
           "chosen from physics after seeing the default result on all rows). Base = FASTSim defaults (aux 0.7 kW, "
           "charger 0.86, map in fractions of rated power).", "",
           "| split | physics | procedure | n | within 5 % | within 10 % | median error % |", "|---|---|---|---:|---:|---:|---:|"]
     for split in ("fit", "holdout", "all"):
         for ph in ("base", "extended"):
-            for proc in epa.BEV_PROCEDURES:
+            for proc in epa.validate.BEV_PROCEDURES:
                 n = _get(s, split, "BEV", proc, ph, "n")
                 if math.isnan(n):
                     continue
                 L.append(f"| {split} | {ph} | {proc} | {int(n)} | {_fmt(_get(s, split, 'BEV', proc, ph, 'within_5_pct'))} | "
                          f"{_fmt(_get(s, split, 'BEV', proc, ph, 'within_10_pct'))} | {_fmt(_get(s, split, 'BEV', proc, ph, 'median_error_pct'))} |")
     L += ["", f"{len(unit)} battery-electric test rows carry a value in kWh/100 mi in the MPGe column "
-          f"(below {epa.BEV_MPGE_RANGE[0]:g}; `epa.kwh_per_100mi_suspect`) and are listed, not compared:", ""]
+          f"(below {epa.fleet.BEV_MPGE_RANGE[0]:g}; `epa.fleet.kwh_per_100mi_suspect`) and are listed, not compared:", ""]
     for r in unit.itertuples():
         L.append(f"* csv row {r.csv_row}: {r.name}: {r.reason}")
     notes = tests[(tests.powertrain == "BEV") & (tests.note.astype(str).str.len() > 0) & tests.note.notna()]
@@ -463,19 +463,19 @@ def main(argv: list[str] | None = None) -> int:
     # plug-in hybrids and fuel-cell vehicles
     cd_blank = fleet.skipped_tests[fleet.skipped_tests.reason.str.startswith("charge-depleting test with no value")]
     L += ["", "## Plug-in hybrids (charge-sustaining) and fuel-cell vehicles", "",
-          f"Plug-in hybrids (`epa.phev_vehicle`): engine = rated power, motor {epa.PHEV_MC_FRAC_OF_FC} x engine, "
-          f"battery {epa.PHEV_ESS_KWH:g} kWh in SOC {epa.PHEV_MIN_SOC}-{epa.PHEV_MAX_SOC} (not in the list), the Atkinson "
+          f"Plug-in hybrids (`epa.base_vehicles.phev_vehicle`): engine = rated power, motor {epa.base_vehicles.PHEV_MC_FRAC_OF_FC} x engine, "
+          f"battery {epa.base_vehicles.PHEV_ESS_KWH:g} kWh in SOC {epa.base_vehicles.PHEV_MIN_SOC}-{epa.base_vehicles.PHEV_MAX_SOC} (not in the list), the Atkinson "
           "map for a power-split (e-CVT) and the SI map for a parallel (P2, stepped gearbox) hybrid "
-          "(`epa.phev_architecture`); run charge-sustaining with zero net battery charge "
-          "(`epa.charge_sustaining_vehicle`, as EPA corrects the CS tests, SAE J1711); extended = the hybrids' "
+          "(`epa.base_vehicles.phev_architecture`); run charge-sustaining with zero net battery charge "
+          "(`epa.validate.charge_sustaining_vehicle`, as EPA corrects the CS tests, SAE J1711); extended = the hybrids' "
           "extended physics (displacement-scaled cold start, cold losses; no map correction). "
           f"The list's {len(cd_blank)} charge-depleting rows of plug-in hybrids carry no value (RND_ADJ_FE, CO2 and "
           "bags blank), so no charge-depleting comparison and no battery sizing from them is possible; "
           "none of them holds a kWh/100 mi value (the unit errors are all battery-electric rows, above). "
-          "Fuel-cell vehicles (`epa.fcev_vehicle`, FASTSim's H2FC hybrid; the list's hydrogen 'MPG' is mi/kg, "
-          f"converted with {epa.KWH_PER_KG_H2:.2f} kWh/kg) have no thermal model: base = FASTSim's warm run; extended "
-          "(`epa.fcev_extended`) = the BEV dyno defaults (0.3 kW auxiliary load, motor map in absolute power) and "
-          "FASTSim's H2FC map times one multiplier fitted on the fit half's fuel-cell FTP and HWFET (`epa.fit_fcev_fc_eff`, "
+          "Fuel-cell vehicles (`epa.base_vehicles.fcev_vehicle`, FASTSim's H2FC hybrid; the list's hydrogen 'MPG' is mi/kg, "
+          f"converted with {epa.base_vehicles.KWH_PER_KG_H2:.2f} kWh/kg) have no thermal model: base = FASTSim's warm run; extended "
+          "(`epa.validate.fcev_extended`) = the BEV dyno defaults (0.3 kW auxiliary load, motor map in absolute power) and "
+          "FASTSim's H2FC map times one multiplier fitted on the fit half's fuel-cell FTP and HWFET (`epa.validate.fit_fcev_fc_eff`, "
           f"median error 0): m = {fitted.get('fcev_fc_eff_mult', math.nan):.3f} (peak map efficiency "
           f"{0.60 * fitted.get('fcev_fc_eff_mult', math.nan):.2f}, above the ~0.6 of a PEM fuel-cell system: the "
           "multiplier also carries what else the base model misses at light load). Fit-half FCEV extended rows are "
@@ -483,20 +483,20 @@ def main(argv: list[str] | None = None) -> int:
           "so both halves are out-of-sample there.", "",
           "| powertrain | split | physics | procedure | n | within 5 % | within 10 % | median error % |",
           "|---|---|---|---|---:|---:|---:|---:|"]
-    for pt in ("PHEV", epa.FCEV):
+    for pt in ("PHEV", epa.base_vehicles.FCEV):
         for split in ("fit", "holdout", "all"):
             for ph in ("base", "extended"):
                 for proc in ("ftp", "hwfet", "us06", "cold_ftp"):
                     n = _get(s, split, pt, proc, ph, "n")
                     if math.isnan(n):
                         continue
-                    tag = " (in-sample)" if pt == epa.FCEV and split == "fit" and ph == "extended" else ""
+                    tag = " (in-sample)" if pt == epa.base_vehicles.FCEV and split == "fit" and ph == "extended" else ""
                     L.append(f"| {pt} | {split}{tag} | {ph} | {proc} | {int(n)} | {_fmt(_get(s, split, pt, proc, ph, 'within_5_pct'))} | "
                              f"{_fmt(_get(s, split, pt, proc, ph, 'within_10_pct'))} | {_fmt(_get(s, split, pt, proc, ph, 'median_error_pct'))} |")
-    notes = tests[(tests.powertrain == epa.FCEV) & (tests.note.astype(str).str.len() > 0) & tests.note.notna()]
+    notes = tests[(tests.powertrain == epa.base_vehicles.FCEV) & (tests.note.astype(str).str.len() > 0) & tests.note.notna()]
     L += [""] + [f"* {r.name}: {r.note}" for r in notes.itertuples()]
-    L += ["", f"Friction (`epa.friction_vehicle`): f = {fitted.get('friction_kw_per_l', math.nan):g} kW/L, "
-          f"s_ref = {epa.REFERENCE_SPECIFIC_POWER_KW_PER_L} kW/L (fit-half median of this fleet: {s_ref:.1f} kW/L).", ""]
+    L += ["", f"Friction (`epa.engine_map.friction_vehicle`): f = {fitted.get('friction_kw_per_l', math.nan):g} kW/L, "
+          f"s_ref = {epa.fitted.REFERENCE_SPECIFIC_POWER_KW_PER_L} kW/L (fit-half median of this fleet: {s_ref:.1f} kW/L).", ""]
     L += ["## Conventional vehicles, holdout half", ""] + _share_table(s, "holdout", "Conv")
     L += ["", "## Conventional vehicles, fit half (in-sample for the extended physics)", ""] + _share_table(s, "fit", "Conv")
     L += ["", "## Conventional vehicles, all", ""] + _share_table(s, "all", "Conv")
@@ -506,7 +506,7 @@ def main(argv: list[str] | None = None) -> int:
           "cold transaxle, and a power-split transaxle has no torque converter or clutch packs: the conventional "
           f"amplitudes (a = {fitted.get('cold_drivetrain', math.nan):.3f}, fitted on conventional 20 degF bags) made the "
           "fit half's hybrid 22 degC FTP ~4 % too thirsty. The hybrids' own amplitudes are fitted on the fit "
-          "half's hybrid FTPs at both temperatures (`epa.fit_hybrid_cold_losses`, above); fit-half rows of the "
+          "half's hybrid FTPs at both temperatures (`epa.cold_start.fit_hybrid_cold_losses`, above); fit-half rows of the "
           "extended physics are in-sample, the holdout's out-of-sample.", ""]
     for sp, label in (("holdout", "holdout half"), ("fit", "fit half"), ("all", "all")):
         L += [f"### Hybrids, {label}", ""] + _share_table(s, sp, "HEV", ("ftp", "hwfet", "us06", "cold_ftp")) + [""]
@@ -517,7 +517,7 @@ def main(argv: list[str] | None = None) -> int:
           "The road-load fit drops the linear B term (FASTSim has none): over the HWFET it changes road-load work "
           "by -4 % to +4 % (median -1 %). The extended physics runs the conventional vehicles with the two-term "
           "road load that does the polynomial's positive tractive work on the UDDS and the HWFET exactly "
-          "(`epa.matched_road_load_vehicle`, nothing fitted; on by default, `validate_fleet(matched_road_load=False)` "
+          "(`epa.road_load.matched_road_load_vehicle`, nothing fitted; on by default, `validate_fleet(matched_road_load=False)` "
           "for the uniform fit): fit half, maps and cold values refitted, FTP within 5 % 54.5 -> 54.0, HWFET "
           "66.4 -> 69.7 (holdout, not used to choose: 48.1 -> 48.8, 61.6 -> 62.7).",
           "* The HWFET error of base physics grows with rated power (FASTSim's one map per engine type puts a large "
@@ -538,7 +538,7 @@ def main(argv: list[str] | None = None) -> int:
           "* US06: FASTSim's 6 s engine power ramp misses the trace by up to ~1.2 m/s in the hardest accelerations.",
           "* FTP soak: key-off. The engine kernel has no key-off (it idles through the 600 s standstill), so "
           "`epa.run_ftp75` re-drives the run's thermal state with the engine off during the soak "
-          "(`epa.key_off_fuel_kw`: no fuel, no heat; engine and catalyst cool towards the cell) and takes bag 3's "
+          "(`epa.ftp.key_off_fuel_kw`: no fuel, no heat; engine and catalyst cool towards the cell) and takes bag 3's "
           "fuel from that; soak fuel is in no bag. Base physics has no temperature, so key-off changes nothing "
           "there. Over 10 min the modelled engine cools only a few kelvin (e.g. 90.1 -> 87.6 degC, catalyst "
           "498 -> 236 degC for the first vehicle), so at 22 degC bag 3 is nearly as warm as after an idle soak "

@@ -1,7 +1,8 @@
 """Validation page, EPA fleet mode: the state behind it (no Panel, no browser).
 
 Expected counts come from the committed EPA test-car subset itself (tests/data/epa/SOURCE.txt:
-20 configurations make vehicles, one plug-in hybrid is rejected; the default import takes measured
+20 conventional and hybrid configurations make vehicles (the fleet leaves out the
+battery-electric and plug-in vehicles and the SC03); the default import takes measured
 tests only, so two configurations whose rows are all analytically derived drop out) read with the
 csv module, and
 shares from a hand-made table with known errors.
@@ -23,8 +24,10 @@ SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
 #: FTP test procedures of the EPA test-car list (its "Test Procedure Description" values)
 FTP_PROCEDURES = {"Federal fuel 2-day exhaust (w/can load)", "CVS 75 and later (w/o can. load)",
                   "Federal fuel 3-day exhaust"}
-#: the plug-in hybrid the import rejects (SOURCE.txt)
+#: the plug-in hybrid the fleet leaves out (SOURCE.txt)
 REJECTED_MODEL = "A7 55 TFSIe quattro"
+#: parts of the list the fleet leaves out: conventional vehicles and hybrids only
+CONV_AND_HEV = ("sc03", "bev", "phev", "fcev")
 
 
 def _ftp_configurations(drive: str | None = None) -> int:
@@ -47,8 +50,8 @@ def _ftp_configurations(drive: str | None = None) -> int:
 
 @pytest.fixture(scope="module")
 def fleet_bytes(tmp_path_factory) -> bytes:
-    """The subset as an `import-epa` fleet workbook."""
-    fleet = epa.build_fleet(epa.read_test_cars(SUBSET))
+    """The subset as an `import-epa --exclude sc03 bev phev fcev` fleet workbook."""
+    fleet = epa.build_fleet(epa.read_test_cars(SUBSET), exclude=CONV_AND_HEV)
     path = tmp_path_factory.mktemp("fleet") / "fleet.xlsx"
     epa.write_fleet_workbook(fleet, path)
     return path.read_bytes()

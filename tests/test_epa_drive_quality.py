@@ -21,14 +21,14 @@ SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
 def test_eer_correction_of_a_hand_made_test():
     # EER = +2 %: the driven trace needed 1 / 0.98 of the schedule's tractive energy per mile;
     # half the fuel is tractive, so the schedule would have used 1 - 0.5 * 0.02 = 0.99 of it.
-    assert epa.eer_corrected_fe(30.0, 2.0, 0.5) == pytest.approx(30.0 / 0.99, rel=1e-12)
+    assert epa.drive_quality.eer_corrected_fe(30.0, 2.0, 0.5) == pytest.approx(30.0 / 0.99, rel=1e-12)
     # A gentler drive than the schedule (EER < 0) lowers the value; all fuel tractive:
-    assert epa.eer_corrected_fe(40.0, -1.0, 1.0) == pytest.approx(40.0 / 1.01, rel=1e-12)
+    assert epa.drive_quality.eer_corrected_fe(40.0, -1.0, 1.0) == pytest.approx(40.0 / 1.01, rel=1e-12)
 
 
 @pytest.mark.parametrize("eer", [math.nan, 10.5, -17.8, 99.0])
 def test_missing_or_implausible_rating_leaves_the_value(eer):
-    assert epa.eer_corrected_fe(25.0, eer, 0.6) == 25.0
+    assert epa.drive_quality.eer_corrected_fe(25.0, eer, 0.6) == 25.0
 
 
 def test_schedule_energy_counts_positive_tractive_work_only():
@@ -36,18 +36,18 @@ def test_schedule_energy_counts_positive_tractive_work_only():
     # over 5 m = 1/2 m v^2 = 50 kJ), 1 s at 10 m/s, a 1-s stop (negative force: not counted).
     # Distance 5 + 10 + 5 = 20 m.
     cyc = SimpleNamespace(time_s=np.array([0.0, 1.0, 2.0, 3.0]), speed_mps=np.array([0.0, 10.0, 10.0, 0.0]))
-    ce = epa.schedule_tractive_energy_kwh_per_mi(cyc, 0.0, 0.0, 0.0, 1000.0 / 0.45359237)
+    ce = epa.drive_quality.schedule_tractive_energy_kwh_per_mi(cyc, 0.0, 0.0, 0.0, 1000.0 / 0.45359237)
     assert ce == pytest.approx(50e3 / 3.6e6 / (20.0 / 1609.344), rel=1e-9)
     # Constant speed, A only: A x distance.
     cyc = SimpleNamespace(time_s=np.arange(0.0, 101.0), speed_mps=np.full(101, 20.0))
-    ce = epa.schedule_tractive_energy_kwh_per_mi(cyc, 30.0, 0.0, 0.0, 3000.0)
+    ce = epa.drive_quality.schedule_tractive_energy_kwh_per_mi(cyc, 30.0, 0.0, 0.0, 3000.0)
     assert ce == pytest.approx(30.0 * 4.4482216152605 * 1609.344 / 3.6e6, rel=1e-12)
 
 
 def test_tractive_share_is_the_willans_slope_part():
     # 0.2 kWh/mi at the wheels, 25 mpgge = 33.7 / 25 kWh/mi of fuel, marginal efficiency 0.36.
-    assert epa.tractive_share(0.2, 25.0) == pytest.approx(0.2 / (0.36 * 33.7 / 25.0), rel=1e-12)
-    assert epa.tractive_share(0.5, 100.0, "electricity") == 1.0  # clipped
+    assert epa.drive_quality.tractive_share(0.2, 25.0) == pytest.approx(0.2 / (0.36 * 33.7 / 25.0), rel=1e-12)
+    assert epa.drive_quality.tractive_share(0.5, 100.0, "electricity") == 1.0  # clipped
 
 
 # ------------------------------------------------------------------ reading and building
@@ -74,14 +74,14 @@ def test_build_fleet_corrects_each_repeat_before_the_harmonic_mean(tmp_path):
     t = fl.tests.iloc[0]
     share = float(t["tractive_share_ftp"])
     # the tractive share of each repeat from the schedule's energy (checked above) and its value
-    ce = epa.schedule_tractive_energy_kwh_per_mi(epa.load_procedure_cycles().udds, float(df.a_lbf[0]),
+    ce = epa.drive_quality.schedule_tractive_energy_kwh_per_mi(epa.ftp.load_procedure_cycles().udds, float(df.a_lbf[0]),
                                                  float(df.b_lbf_per_mph[0]), float(df.c_lbf_per_mph2[0]),
                                                  float(df.etw_lb[0]))
-    s1 = epa.tractive_share(ce, 30.0)
+    s1 = epa.drive_quality.tractive_share(ce, 30.0)
     assert 0.3 < s1 < 0.8
     expected = 2.0 / (1.0 / (30.0 / (1.0 - s1 / 100.0)) + 1.0 / 31.0)  # T2 uncorrected, T3 not measured
     assert float(t["meas_ftp"]) == pytest.approx(expected, rel=1e-12)
-    assert share == pytest.approx(0.5 * (s1 + epa.tractive_share(ce, 31.0)), rel=1e-12)
+    assert share == pytest.approx(0.5 * (s1 + epa.drive_quality.tractive_share(ce, 31.0)), rel=1e-12)
     assert float(t["eer_ftp"]) == pytest.approx(1.0)
     assert bool(t["adfe"]) is False
     assert fl.skipped_tests["reason"].str.contains("analytically derived").sum() == 1

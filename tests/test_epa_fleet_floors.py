@@ -27,7 +27,7 @@ pytestmark = pytest.mark.slow
 #: derived tests the holdout shares are FTP 47.4, HWFET 62.3, 20 degF 30.8 (the excluded rows
 #: were on average a little easier to match) and fit 20 degF 48.7; the drive-quality correction
 #: then gives FTP 48.1 and HWFET 61.6 (two vehicles of 284 cross 5 %).  EXTENDED's road load
-#: matched to the polynomial's tractive work on the UDDS and HWFET (epa.matched_road_load_vehicle,
+#: matched to the polynomial's tractive work on the UDDS and HWFET (epa.road_load.matched_road_load_vehicle,
 #: maps and cold values refitted) moved the fit half's FTP from 54.5 to 54.0 (two vehicles of 448)
 #: and HWFET from 66.4 to 69.7, the holdout's FTP from 48.1 to 48.8 and HWFET from 61.6 to 62.7.
 FLOORS = {
@@ -39,7 +39,7 @@ FLOORS = {
 
 @pytest.fixture(scope="module")
 def fleet():
-    return epa.build_fleet(epa.read_test_cars(None), sc03=False, electric=False, **epa.MEASURED_VALUES)
+    return epa.build_fleet(epa.read_test_cars(None), exclude=tuple(epa.FLEET_PARTS), **epa.MEASURED_VALUES)
 
 
 @pytest.fixture(scope="module")

@@ -15,16 +15,26 @@ SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
 #: build_fleet options that keep the list's values as they are (all tests, no EER correction):
 #: the tests below compare with the CSV's own rows
 AS_LISTED = {"adfe": "include", "eer_correction": False}
+#: Conventional vehicles and hybrids only: the other parts are checked in
+#: test_epa_electrified.py and test_epa_sc03.py
+CONV_AND_HEV = ("sc03", "bev", "phev", "fcev")
 
 
 @pytest.fixture(scope="module")
 def fleet():
-    return epa.build_fleet(epa.read_test_cars(SUBSET))
+    return epa.build_fleet(epa.read_test_cars(SUBSET), exclude=CONV_AND_HEV)
 
 
 @pytest.fixture(scope="module")
 def listed():
-    return epa.build_fleet(epa.read_test_cars(SUBSET), **AS_LISTED)
+    return epa.build_fleet(epa.read_test_cars(SUBSET), exclude=CONV_AND_HEV, **AS_LISTED)
+
+
+def _subset_rows() -> list[dict]:
+    import csv
+
+    with open(SUBSET, newline="", encoding="utf-8-sig") as fh:
+        return list(csv.DictReader(fh))
 
 
 def _all_derived_test_vehicles() -> int:
@@ -41,7 +51,7 @@ def test_road_load_without_linear_term_is_exact():
     # F = A + C v^2 is exactly FASTSim's form: Crr = A / (m g), Cd = 2 C / (rho A_f).
     a_lbf, c_lbf = 30.0, 0.02
     m = 1800.0
-    drag, rr = epa.road_load_to_drag_rr(a_lbf, 0.0, c_lbf, m, 2.5)
+    drag, rr = epa.road_load.road_load_to_drag_rr(a_lbf, 0.0, c_lbf, m, 2.5)
     assert rr == pytest.approx(a_lbf * units.N_PER_LBF / (m * units.GRAVITY_MPS2), rel=1e-12)
     c_si = c_lbf * units.N_PER_LBF / units.MPS_PER_MPH**2
     assert drag == pytest.approx(2 * c_si / (1.2 * 2.5), rel=1e-12)
@@ -50,7 +60,7 @@ def test_road_load_without_linear_term_is_exact():
 def test_road_load_fit_matches_numerical_least_squares():
     # Independent method: numpy lstsq on a dense uniform speed grid over 0-80 mph.
     a, b, c, m, af = 38.0, 0.35, 0.021, 2000.0, 3.0
-    drag, rr = epa.road_load_to_drag_rr(a, b, c, m, af)
+    drag, rr = epa.road_load.road_load_to_drag_rr(a, b, c, m, af)
     v_mph = np.linspace(0, 80, 20001)
     f_n = (a + b * v_mph + c * v_mph**2) * units.N_PER_LBF
     v = v_mph * units.MPS_PER_MPH
@@ -110,7 +120,7 @@ def test_fleet_from_subset(fleet, listed):
     assert fleet.tests.meas_cold_ftp.notna().sum() == 2  # the two "Cold CO" (20 degF) configurations
     assert (fleet.tests.powertrain == "HEV").sum() == 3
     reasons = " | ".join(fleet.rejected.reason)
-    assert "battery-electric" in reasons and "plug-in" in reasons
+    assert "battery-electric vehicle: left out" in reasons and "plug-in hybrid: left out" in reasons
     assert set(listed.skipped_tests.reason.str.startswith("test category 'SC03'")) == {True}
     # the default also skips the analytically derived tests: every "Yes" row of the CSV but the SC03 one
     # (skipped as SC03 first)
@@ -121,6 +131,37 @@ def test_fleet_from_subset(fleet, listed):
     skipped = fleet.skipped_tests.reason
     assert skipped.str.startswith("analytically derived").sum() == (derived["Test Category"] != "SC03").sum() == 20
     assert (skipped.str.startswith("test category 'SC03'") | skipped.str.startswith("analytically derived")).all()
+
+
+def test_default_builds_every_part_of_the_list():
+    # SOURCE.txt: the subset holds one battery-electric and one plug-in hybrid configuration
+    # and SC03 tests (of three conventional and hybrid configurations and the plug-in hybrid);
+    # the default builds them all
+    full = epa.build_fleet(epa.read_test_cars(SUBSET))
+    assert sorted(full.tests.powertrain.unique()) == ["BEV", "Conv", "HEV", "PHEV"]
+    sc03_models = {r["Represented Test Veh Model"] for r in _subset_rows() if r["Test Category"] == "SC03"}
+    assert set(full.tests.model[full.tests.meas_sc03.notna()]) == sc03_models and len(sc03_models) == 4
+    assert not full.rejected.reason.str.contains("left out").any()
+    assert not full.skipped_tests.reason.str.startswith("test category 'SC03'").any()
+    # the conventional and hybrid vehicles are the same with or without the other parts
+    conv_hev = epa.build_fleet(epa.read_test_cars(SUBSET), exclude=CONV_AND_HEV)
+    same = full.tests[full.tests.powertrain.isin(["Conv", "HEV"])].reset_index(drop=True)
+    assert same.name.tolist() == conv_hev.tests.name.tolist()
+    assert np.array_equal(same.meas_ftp.to_numpy(float), conv_hev.tests.meas_ftp.to_numpy(float), equal_nan=True)
+
+
+@pytest.mark.parametrize("exclude, message", [
+    (["sc03", "diesel"], "cannot exclude 'diesel'"),
+    ("bev", "a list of part names"),
+])
+def test_exclude_names_are_checked(exclude, message):
+    with pytest.raises(ValueError, match=message):
+        epa.build_fleet(epa.read_test_cars(SUBSET), exclude=exclude)
+
+
+def test_exclude_is_case_insensitive():
+    f = epa.build_fleet(epa.read_test_cars(SUBSET), exclude=["BEV", "Phev"])
+    assert not f.tests.powertrain.isin(["BEV", "PHEV"]).any()
 
 
 def test_vehicle_fields_from_public_data(fleet):
@@ -161,12 +202,13 @@ def test_measured_values_are_harmonic_means(listed):
 
 
 def test_classify_powertrain():
-    assert epa.classify_powertrain("CAMRY HYBRID LE", ["Tier 2 Cert Gasoline"], ["FTP"]) is Powertrain.HEV
-    assert epa.classify_powertrain("ES 300h", ["Tier 2 Cert Gasoline"], ["FTP"]) is Powertrain.HEV
-    assert epa.classify_powertrain("E-PACE MHEV", ["Tier 2 Cert Gasoline"], ["FTP"]) is Powertrain.CONV
-    assert "plug-in" in epa.classify_powertrain("NX 450h+ AWD", ["Tier 2 Cert Gasoline"], ["FTP"])
-    assert "plug-in" in epa.classify_powertrain("X5", ["Tier 2 Cert Gasoline"], ["CD", "FTP"])
-    assert "battery" in epa.classify_powertrain("i4", ["Electricity"], ["CD"])
+    assert epa.base_vehicles.classify_powertrain("CAMRY HYBRID LE", ["Tier 2 Cert Gasoline"], ["FTP"]) is Powertrain.HEV
+    assert epa.base_vehicles.classify_powertrain("ES 300h", ["Tier 2 Cert Gasoline"], ["FTP"]) is Powertrain.HEV
+    assert epa.base_vehicles.classify_powertrain("E-PACE MHEV", ["Tier 2 Cert Gasoline"], ["FTP"]) is Powertrain.CONV
+    assert epa.base_vehicles.classify_powertrain("NX 450h+ AWD", ["Tier 2 Cert Gasoline"], ["FTP"]) is Powertrain.PHEV
+    assert epa.base_vehicles.classify_powertrain("X5", ["Tier 2 Cert Gasoline"], ["CD", "FTP"]) is Powertrain.PHEV
+    assert epa.base_vehicles.classify_powertrain("i4", ["Electricity"], ["CD"]) is Powertrain.BEV
+    assert epa.base_vehicles.classify_powertrain("MIRAI", ["Hydrogen 5"], ["FTP"]) == "FCEV"
 
 
 # ------------------------------------------------------------------ bad input

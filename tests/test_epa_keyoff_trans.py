@@ -28,7 +28,7 @@ def conv(fleet):
 
 @pytest.fixture(scope="module")
 def cycles():
-    return epa.load_procedure_cycles()
+    return epa.ftp.load_procedure_cycles()
 
 
 # ------------------------------------------------------------------ key-off soak
@@ -37,10 +37,10 @@ def test_key_off_redrive_reproduces_the_kernel_before_the_soak(conv, cycles):
     # fuel must agree to rounding (1e-9 relative: floating point only).
     veh = conv[0]
     res = simulate(veh, cycles.ftp75, **CELL)
-    fuel = epa.key_off_fuel_kw(veh, res, cycles.udds_end_s, **CELL)
+    fuel = epa.ftp.key_off_fuel_kw(veh, res, cycles.udds_end_s, **CELL)
     before = res.time_s <= cycles.udds_end_s + 1e-9
     np.testing.assert_allclose(fuel[before], res.fuel_kw[before], rtol=1e-9, atol=1e-12)
-    soak = (res.time_s > cycles.udds_end_s + 1e-9) & (res.time_s <= cycles.udds_end_s + epa.FTP_SOAK_S + 1e-9)
+    soak = (res.time_s > cycles.udds_end_s + 1e-9) & (res.time_s <= cycles.udds_end_s + epa.ftp.FTP_SOAK_S + 1e-9)
     assert np.all(fuel[soak] == 0.0)  # key-off: no fuel at all
     assert res.fuel_kw[soak].sum() > 0.0  # while the kernel idles through it
 
@@ -56,7 +56,7 @@ def test_key_off_engine_cools_towards_the_cell(conv, cycles):
     for veh in conv[:3]:
         res = simulate(veh, cycles.ftp75, **CELL)
         t = res.time_s
-        soak = (t > cycles.udds_end_s + 1e-9) & (t <= cycles.udds_end_s + epa.FTP_SOAK_S + 1e-9)
+        soak = (t > cycles.udds_end_s + 1e-9) & (t <= cycles.udds_end_s + epa.ftp.FTP_SOAK_S + 1e-9)
         on = ~soak
         tr = thermal.simulate_on_trace(
             res.speed_mps, res.fc_out_kw * on, res.fuel_kw * res.temps["fc_eff_factor"] * on,
@@ -81,14 +81,14 @@ def test_key_off_changes_nothing_without_temperature(conv, cycles):
 
 # ------------------------------------------------------------------ transmission models
 def test_gear_count():
-    assert epa.gear_count("CVT", 1) is None
-    assert epa.gear_count("7-8", 8) == 8
-    assert epa.gear_count("<=6", 3) == TRANS_GEARS_MIN
-    assert epa.gear_count("9-10", 12) == TRANS_GEARS_MAX
-    assert epa.residual_group("CVT") == "CVT" and epa.residual_group("9-10") == "stepped"
-    assert set(epa.map_groups(epa.TransModel.GEARS_POOLED)) == set(epa.DEFAULT_RESIDUAL_MAPS)
+    assert epa.trans_model.gear_count("CVT", 1) is None
+    assert epa.trans_model.gear_count("7-8", 8) == 8
+    assert epa.trans_model.gear_count("<=6", 3) == TRANS_GEARS_MIN
+    assert epa.trans_model.gear_count("9-10", 12) == TRANS_GEARS_MAX
+    assert epa.trans_model.residual_group("CVT") == "CVT" and epa.trans_model.residual_group("9-10") == "stepped"
+    assert set(epa.trans_model.map_groups(epa.TransModel.GEARS_POOLED)) == set(epa.fitted.DEFAULT_RESIDUAL_MAPS)
     for tm in epa.TransModel:  # every model ships a map for each of its groups
-        assert set(epa.DEFAULT_MAPS[tm]) == set(epa.map_groups(tm))
+        assert set(epa.fitted.DEFAULT_MAPS[tm]) == set(epa.trans_model.map_groups(tm))
 
 
 def test_extended_vehicle_uses_the_vehicle_level_gear_model(conv):
@@ -97,14 +97,14 @@ def test_extended_vehicle_uses_the_vehicle_level_gear_model(conv):
     # linear interpolation of a piecewise-linear map on more points is the same map).
     veh = conv[0]
     hwfet = load_cycle("hwfet")
-    ones = {g: (1.0,) * len(epa.MAP_KNOTS_FRAC) for g in epa.TRANS_GROUPS + epa.RESIDUAL_GROUPS}
+    ones = {g: (1.0,) * len(epa.trans_model.MAP_KNOTS_FRAC) for g in epa.base_vehicles.TRANS_GROUPS + epa.trans_model.RESIDUAL_GROUPS}
     for tm in (epa.TransModel.GEARS_POOLED, epa.TransModel.GEARS_GROUP):
-        v = epa.extended_vehicle(veh, "7-8", 8, ones, tm)
+        v = epa.engine_map.extended_vehicle(veh, "7-8", 8, ones, tm)
         assert v.trans_num_gears == 8
         ref = simulate(veh.replace(trans_num_gears=8), hwfet).summary["fuel_kwh"]
         assert simulate(v, hwfet).summary["fuel_kwh"] == pytest.approx(ref, rel=1e-6)
-    assert epa.extended_vehicle(veh, "CVT", 1, ones, epa.TransModel.GEARS_POOLED).trans_num_gears is None
-    assert epa.extended_vehicle(veh, "7-8", 8, ones, epa.TransModel.GROUP_MAPS).trans_num_gears is None
+    assert epa.engine_map.extended_vehicle(veh, "CVT", 1, ones, epa.TransModel.GEARS_POOLED).trans_num_gears is None
+    assert epa.engine_map.extended_vehicle(veh, "7-8", 8, ones, epa.TransModel.GROUP_MAPS).trans_num_gears is None
     # The gear-count model acts only above 20 % of rated output (report 3.2): the HWFET never
     # gets there with a ~150 kW engine (fuel unchanged), the US06 does (8 gears: less fuel).
     assert ref == pytest.approx(simulate(veh, hwfet).summary["fuel_kwh"], rel=1e-12)
@@ -126,11 +126,11 @@ def test_residual_fit_recovers_a_known_correction(fleet):
     for col in ("meas_bag2", "meas_bag3", "meas_us06"):
         t[col] = np.nan
     for i in np.flatnonzero(keep):
-        v = epa.extended_vehicle(veh[i], t.loc[i, "trans_group"], t.loc[i, "gears"],
+        v = epa.engine_map.extended_vehicle(veh[i], t.loc[i, "trans_group"], t.loc[i, "gears"],
                                  {"CVT": 1.1, "stepped": 1.1}, epa.TransModel.GEARS_POOLED)
         s = simulate(v, cyc).summary
         t.loc[i, "meas_hwfet"] = s["dist_mi"] / (s["fuel_kwh"] / units.KWH_PER_GGE)
-    maps = epa.fit_transmission_maps(veh, t, min_rows=1, trans_model=epa.TransModel.GEARS_POOLED)
+    maps = epa.engine_map.fit_transmission_maps(veh, t, min_rows=1, trans_model=epa.TransModel.GEARS_POOLED)
     stepped = np.array(maps["stepped"])
     # the knots where the HWFET burns its fuel (4 % and 10 % output) are well determined; the
     # 20 % / 40 % knots get almost no HWFET fuel and follow the smoothness penalty
@@ -139,7 +139,7 @@ def test_residual_fit_recovers_a_known_correction(fleet):
     for i in np.flatnonzero(keep):
         if t.loc[i, "trans_group"] == "CVT":
             continue
-        v = epa.extended_vehicle(veh[i], t.loc[i, "trans_group"], t.loc[i, "gears"], maps,
+        v = epa.engine_map.extended_vehicle(veh[i], t.loc[i, "trans_group"], t.loc[i, "gears"], maps,
                                  epa.TransModel.GEARS_POOLED)
         assert simulate(v, cyc).summary["mpgge"] == pytest.approx(t.loc[i, "meas_hwfet"], rel=0.015)
 

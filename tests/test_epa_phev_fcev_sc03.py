@@ -35,14 +35,14 @@ def _subset_rows(model: str) -> list[dict]:
 @pytest.fixture(scope="module")
 def fleet():
     # the list's values as they are (no EER correction): the tests compare with its rows
-    return epa.build_fleet(epa.read_test_cars(SUBSET), sc03=True, plugin=True, eer_correction=False)
+    return epa.build_fleet(epa.read_test_cars(SUBSET), exclude=("bev", "fcev"), eer_correction=False)
 
 
 @pytest.fixture(scope="module")
 def fuel_cells():
     df = epa.read_test_cars()  # the bundled 2022 list: Toyota Mirai and Hyundai NEXO
     df = df[df.fuel.str.startswith("Hydrogen")]
-    return epa.build_fleet(df, fuel_cell=True, eer_correction=False)
+    return epa.build_fleet(df, eer_correction=False)
 
 
 def _phev(fleet):
@@ -78,17 +78,18 @@ def _all_subset() -> list[dict]:
         return list(csv.DictReader(fh))
 
 
-def test_phev_rejected_without_the_flag():
-    plain = epa.build_fleet(epa.read_test_cars(SUBSET))
+def test_phev_built_by_default_and_left_out_on_request():
+    assert PHEV_MODEL in set(epa.build_fleet(epa.read_test_cars(SUBSET)).tests.model)
+    plain = epa.build_fleet(epa.read_test_cars(SUBSET), exclude=["phev"])
     assert PHEV_MODEL not in set(plain.tests.model)
-    assert any(r.startswith("plug-in hybrid") for r in plain.rejected.reason)
+    assert any(r.startswith("plug-in hybrid: left out") for r in plain.rejected.reason)
 
 
 def test_phev_charge_depleting_value_in_kwh_per_100mi_is_a_unit_error():
     df = epa.read_test_cars(SUBSET)
     j = df.index[(df.model == PHEV_MODEL) & (df.category == "CD")][0]
     df.loc[j, "fe_mpg"] = 31.0  # a consumption [kWh/100 mi] filed as MPGe
-    f = epa.build_fleet(df, plugin=True)
+    f = epa.build_fleet(df)
     flagged = f.skipped_tests[f.skipped_tests.csv_row == int(df.loc[j, "csv_row"])]
     assert flagged.reason.iloc[0].startswith("unit error") and "kWh/100 mi" in flagged.reason.iloc[0]
 
@@ -96,7 +97,7 @@ def test_phev_charge_depleting_value_in_kwh_per_100mi_is_a_unit_error():
 def test_charge_sustaining_run_ends_at_its_start_soc(fleet):
     veh, _, _ = _phev(fleet)
     udds = load_cycle("udds")
-    cs = simulate(epa.charge_sustaining_vehicle(veh), udds).summary
+    cs = simulate(epa.validate.charge_sustaining_vehicle(veh), udds).summary
     # charge balance: net battery energy within 0.5 % of the 12 kWh battery
     assert abs(cs["soc_final"] - cs["soc_init"]) < 0.005
     # the same PHEV starting full runs charge-depleting on the battery: less fuel
@@ -113,7 +114,7 @@ def test_phev_rows_in_validation(fleet):
     assert set(rows.procedure) == {"ftp", "hwfet", "us06", "sc03", "sc03_no_ac"} - (
         {"hwfet"} if not math.isfinite(row.meas_hwfet) else set())
     base = rows[(rows.physics == "base") & (rows.procedure == "ftp")].iloc[0]
-    ftp = epa.run_ftp75(epa.charge_sustaining_vehicle(fleet.vehicles[i]))
+    ftp = epa.run_ftp75(epa.validate.charge_sustaining_vehicle(fleet.vehicles[i]))
     assert base.modelled_mpgge == pytest.approx(ftp.weighted_mpgge, rel=1e-9)
     assert base.error_pct == pytest.approx(100.0 * (row.meas_ftp / ftp.weighted_mpgge - 1.0), rel=1e-9)
 
@@ -130,9 +131,9 @@ def test_fuel_cell_vehicles_built_and_converted(fuel_cells):
         expect = len(mi_per_kg) / (1.0 / mi_per_kg).sum() * 33.7 / kwh_per_kg
         assert row.meas_ftp == pytest.approx(expect, rel=1e-9)
         if row.model.upper().startswith("MIRAI"):  # the list gives the Mirai 1 hp
-            assert "implausible" in row.note and veh.fc_max_power_kw == epa.FCEV_FALLBACK_KW
-    plain = epa.build_fleet(df[df.fuel.str.startswith("Hydrogen")])
-    assert len(plain.vehicles) == 0 and plain.rejected.reason.str.startswith("fuel-cell").all()
+            assert "implausible" in row.note and veh.fc_max_power_kw == epa.base_vehicles.FCEV_FALLBACK_KW
+    plain = epa.build_fleet(df[df.fuel.str.startswith("Hydrogen")], exclude=["fcev"])
+    assert len(plain.vehicles) == 0 and plain.rejected.reason.str.startswith("fuel-cell vehicle: left out").all()
 
 
 def test_fuel_cell_variants(fuel_cells):
@@ -144,19 +145,19 @@ def test_fuel_cell_variants(fuel_cells):
     np.testing.assert_allclose(w["thermal"], w["base"], rtol=0)
     assert w.loc["hwfet", "base"] == pytest.approx(simulate(veh, load_cycle("hwfet")).summary["mpgge"], rel=1e-12)
     # extended: 0.3 kW dyno auxiliary load and the map scaled by the shipped multiplier
-    assert fitted["fcev_fc_eff_mult"] == epa.DEFAULT_FCEV_FC_EFF_MULT
-    ext = epa.fcev_extended(veh)
+    assert fitted["fcev_fc_eff_mult"] == epa.fitted.DEFAULT_FCEV_FC_EFF_MULT
+    ext = epa.validate.fcev_extended(veh)
     assert ext.aux_power_kw == 0.3
     from fastsim_panel.vehicle import fc_eff_map
 
-    np.testing.assert_allclose(fc_eff_map(ext)[1], fc_eff_map(veh)[1] * epa.DEFAULT_FCEV_FC_EFF_MULT, rtol=1e-12)
+    np.testing.assert_allclose(fc_eff_map(ext)[1], fc_eff_map(veh)[1] * epa.fitted.DEFAULT_FCEV_FC_EFF_MULT, rtol=1e-12)
     assert w.loc["hwfet", "extended"] == pytest.approx(simulate(ext, load_cycle("hwfet")).summary["mpgge"], rel=1e-12)
     assert w.loc["hwfet", "extended"] > w.loc["hwfet", "base"]
 
 
 def test_fuel_cell_multiplier_fitted_on_the_fit_half_only(fuel_cells):
     t = fuel_cells.tests
-    m = epa.fit_fcev_fc_eff(fuel_cells.vehicles, t)
+    m = epa.validate.fit_fcev_fc_eff(fuel_cells.vehicles, t)
     fit = [i for i in range(len(t)) if t.split.iloc[i] == "fit"]
     assert fit and len(fit) < len(t)  # holdout vehicles exist and are not used
     rows, _ = epa.validate_fleet([fuel_cells.vehicles[i] for i in fit], t.iloc[fit],
@@ -166,13 +167,13 @@ def test_fuel_cell_multiplier_fitted_on_the_fit_half_only(fuel_cells):
     # changing the holdout's measurements does not change the fit
     t2 = t.copy()
     t2.loc[t2.split == "holdout", "meas_ftp"] *= 2.0
-    assert epa.fit_fcev_fc_eff(fuel_cells.vehicles, t2) == m
+    assert epa.validate.fit_fcev_fc_eff(fuel_cells.vehicles, t2) == m
 
 
 def test_sc03_sequence_windows():
-    cycles = epa.load_procedure_cycles()
-    seq = epa.sc03_sequence(cycles)
-    soak, test = epa.sc03_windows(seq.time_s)
+    cycles = epa.ftp.load_procedure_cycles()
+    seq = epa.sc03.sc03_sequence(cycles)
+    soak, test = epa.sc03.sc03_windows(seq.time_s)
     # 600 s key-off soak standing still, then the whole SC03 (its 600 s, 3.58 mi)
     assert soak.sum() == 600 and np.all(seq.speed_mps[soak] == 0.0)
     assert test.sum() == len(cycles.sc03.time_s) - 1
@@ -182,11 +183,11 @@ def test_sc03_sequence_windows():
 
 def test_soak_heats_the_cabin_and_the_ac_then_works_harder(fleet):
     veh, row, _ = _phev(fleet)
-    veh = epa.charge_sustaining_vehicle(veh)
-    p = epa.engine_thermal_params(veh, row.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
-    seq = epa.sc03_sequence()
-    soak, test = epa.sc03_windows(seq.time_s)
-    cab, ac_kw = epa.sc03_cabin(veh, p, seq.speed_mps, seq.time_s, ac=True)
+    veh = epa.validate.charge_sustaining_vehicle(veh)
+    p = epa.cold_start.engine_thermal_params(veh, row.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
+    seq = epa.sc03.sc03_sequence()
+    soak, test = epa.sc03.sc03_windows(seq.time_s)
+    cab, ac_kw = epa.sc03.sc03_cabin(veh, p, seq.speed_mps, seq.time_s, ac=True)
     assert cab[0] == pytest.approx(35.0)  # soaked in the 35 degC cell
     i0, i1 = int(np.argmax(soak)) - 1, int(np.flatnonzero(soak)[-1])
     assert np.all(ac_kw[soak] == 0.0)  # AC off with the key
@@ -203,8 +204,8 @@ def test_preconditioned_engine_uses_less_fuel_than_one_soaked_at_35c(fleet):
     # conventional vehicle of the subset with an SC03 (Chevrolet Colorado ZR2)
     i = int(fleet.tests.index[(fleet.tests.powertrain == "Conv") & np.isfinite(fleet.tests.meas_sc03)][0])
     veh, row = fleet.vehicles[i], fleet.tests.loc[i]
-    p = epa.engine_thermal_params(veh, row.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
-    seq_mpg = epa.sc03_mpgge(veh, None, None, p, ac=False)[0]
+    p = epa.cold_start.engine_thermal_params(veh, row.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
+    seq_mpg = epa.sc03.sc03_mpgge(veh, None, None, p, ac=False)[0]
     cold = simulate(veh, load_cycle("sc03"), thermal=True, ambient_temp_c=35.0, init_temp_c=35.0,
                     solar_w_per_m2=850.0, thermal_params=dataclasses.replace(p, hvac_enabled=0.0)).summary["mpgge"]
     warm = simulate(veh, load_cycle("sc03")).summary["mpgge"]
@@ -213,17 +214,34 @@ def test_preconditioned_engine_uses_less_fuel_than_one_soaked_at_35c(fleet):
     assert seq_mpg == pytest.approx(warm, rel=0.03)
 
 
-def test_cli_import_with_plugin_builds_the_phev(tmp_path, capsys):
+def test_cli_import_builds_every_part_by_default(tmp_path, capsys):
     from fastsim_panel.cli import main
 
     xlsx = tmp_path / "fleet.xlsx"
     rej = tmp_path / "rej.csv"
-    assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--plugin", "--rejected-csv", str(rej)]) == 0
+    assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--rejected-csv", str(rej)]) == 0
     capsys.readouterr()
     _vehicles, tests = epa.read_fleet_workbook(xlsx)
-    # the subset's 20 vehicles of measured tests (SOURCE.txt) plus its plug-in hybrid; rejected: the
-    # battery-electric car and the two configurations with analytically derived tests only
-    assert len(tests) == 21 and tests.powertrain.tolist().count("PHEV") == 1
+    # the subset's 20 vehicles of measured tests (SOURCE.txt) plus its plug-in hybrid and its
+    # battery-electric car, with the SC03 tests; rejected: the two configurations with
+    # analytically derived tests only
+    assert len(tests) == 22 and tests.powertrain.tolist().count("PHEV") == 1
+    assert tests.powertrain.tolist().count("BEV") == 1 and tests.meas_sc03.notna().any()
     reasons = pd.read_csv(rej).reason
-    assert reasons.str.startswith("battery-electric").sum() == 1
-    assert reasons.str.contains("analytically derived").sum() == 2 and len(reasons) == 3
+    assert reasons.str.contains("analytically derived").sum() == 2 and len(reasons) == 2
+    # --exclude leaves parts out; an unknown part is a usage error naming the choices
+    assert main(["import-epa", str(SUBSET), "--out", str(tmp_path / "x.xlsx"), "--exclude", "phev", "sc03"]) == 0
+    _vehicles, tests = epa.read_fleet_workbook(tmp_path / "x.xlsx")
+    assert "PHEV" not in set(tests.powertrain) and tests.meas_sc03.isna().all() and "BEV" in set(tests.powertrain)
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        main(["import-epa", str(SUBSET), "--out", str(tmp_path / "y.xlsx"), "--exclude", "diesel"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'diesel'" in err and "fcev" in err and not (tmp_path / "y.xlsx").exists()
+
+
+def test_cli_exclude_choices_are_the_fleet_parts():
+    from fastsim_panel.cli.import_epa import EXCLUDE_CHOICES
+
+    assert list(EXCLUDE_CHOICES) == list(epa.FLEET_PARTS)

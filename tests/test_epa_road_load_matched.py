@@ -1,4 +1,4 @@
-"""Schedule-matched two-term road load of EXTENDED (epa.schedule_matched_drag_rr)."""
+"""Schedule-matched two-term road load of EXTENDED (epa.road_load.schedule_matched_drag_rr)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def _positive_work_j(cycle, a, b, c, etw_lb):
 def test_polynomial_without_linear_term_is_returned_exactly():
     # F = A + C v^2 is FASTSim's own form: the matched fit must give back A and C.
     a, c, etw = 30.0, 0.02, 4000.0
-    drag, rr = epa.schedule_matched_drag_rr(a, 0.0, c, etw, AF)
+    drag, rr = epa.road_load.schedule_matched_drag_rr(a, 0.0, c, etw, AF)
     a2, c2 = _as_lbf(drag, rr, etw)
     assert a2 == pytest.approx(a, rel=1e-9) and c2 == pytest.approx(c, rel=1e-9)
 
@@ -44,10 +44,10 @@ def test_polynomial_without_linear_term_is_returned_exactly():
 def test_matched_road_load_does_the_polynomial_work_on_udds_and_hwfet(abc):
     a, b, c = abc
     etw = 4500.0
-    drag, rr = epa.schedule_matched_drag_rr(a, b, c, etw, AF)
+    drag, rr = epa.road_load.schedule_matched_drag_rr(a, b, c, etw, AF)
     a2, c2 = _as_lbf(drag, rr, etw)
     m = etw * units.KG_PER_LB
-    d_u, r_u = epa.road_load_to_drag_rr(a, b, c, m, AF)
+    d_u, r_u = epa.road_load.road_load_to_drag_rr(a, b, c, m, AF)
     a_u, c_u = _as_lbf(d_u, r_u, etw)
     for name in ("udds", "hwfet"):
         cyc = load_cycle(name)
@@ -65,8 +65,8 @@ def test_extended_physics_uses_the_matched_road_load_for_conventional_vehicles()
     fleet = epa.build_fleet(epa.read_test_cars(SUBSET))
     t = fleet.tests.reset_index(drop=True)
     i = int(t.index[(t.powertrain == "Conv") & t.meas_hwfet.notna()][0])
-    v = epa.matched_road_load_vehicle(fleet.vehicles[i], t.loc[i].to_dict())
-    drag, rr = epa.schedule_matched_drag_rr(t.a_lbf[i], t.b_lbf_per_mph[i], t.c_lbf_per_mph2[i], t.etw_lb[i],
+    v = epa.road_load.matched_road_load_vehicle(fleet.vehicles[i], t.loc[i].to_dict())
+    drag, rr = epa.road_load.schedule_matched_drag_rr(t.a_lbf[i], t.b_lbf_per_mph[i], t.c_lbf_per_mph2[i], t.etw_lb[i],
                                             fleet.vehicles[i].frontal_area_m2)
     assert (v.drag_coef, v.wheel_rr_coef) == (drag, rr)
     assert fleet.vehicles[i].powertrain is Powertrain.CONV

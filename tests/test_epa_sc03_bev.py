@@ -24,7 +24,7 @@ SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
 @pytest.fixture(scope="module")
 def fleet():
     # the list's values as they are (no EER correction): the tests compare with its rows
-    return epa.build_fleet(epa.read_test_cars(SUBSET), sc03=True, electric=True, eer_correction=False)
+    return epa.build_fleet(epa.read_test_cars(SUBSET), exclude=("phev", "fcev"), eer_correction=False)
 
 
 def test_sc03_cycle_bundled():
@@ -35,8 +35,8 @@ def test_sc03_cycle_bundled():
     assert cyc.speed_mps.max() / units.MPS_PER_MPH == pytest.approx(54.8, abs=0.1)
 
 
-def test_sc03_measured_kept_only_on_request(fleet):
-    plain = epa.build_fleet(epa.read_test_cars(SUBSET))
+def test_sc03_measured_kept_unless_left_out(fleet):
+    plain = epa.build_fleet(epa.read_test_cars(SUBSET), exclude=["sc03"])
     assert "meas_sc03" not in plain.tests.columns or plain.tests.meas_sc03.isna().all()
     have = fleet.tests[fleet.tests.meas_sc03.notna()]
     assert sorted(have.model) == ["COLORADO ZR2 4WD", "ES 300h", "RC F"]
@@ -52,16 +52,16 @@ def test_sc03_ac_costs_fuel(fleet):
     # The AC on a 35 degC, 850 W/m2 SC03 costs fuel: the FASTSim Validation Report's 2011 Ford
     # Fusion gives 26.0 mpg without and 19.6 mpg with AC (a 25 % fuel increase).  The model must
     # go the same direction with an AC share of 5-40 % of the fuel on every SC03 vehicle.
-    cycles = epa.load_procedure_cycles()
+    cycles = epa.ftp.load_procedure_cycles()
     for veh, row in zip(fleet.vehicles, fleet.tests.itertuples(), strict=True):
         if not math.isfinite(row.meas_sc03) or row.powertrain != "Conv":
             continue
-        p = epa.engine_thermal_params(veh, row.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
-        on = epa.sc03_mpgge(veh, cycles, None, p, ac=True)[0]
-        off = epa.sc03_mpgge(veh, cycles, None, p, ac=False)[0]
+        p = epa.cold_start.engine_thermal_params(veh, row.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
+        on = epa.sc03.sc03_mpgge(veh, cycles, None, p, ac=True)[0]
+        off = epa.sc03.sc03_mpgge(veh, cycles, None, p, ac=False)[0]
         assert 0.05 < 1.0 - on / off < 0.40, (row.name, on, off)
         # a lower COP costs more fuel
-        worse = epa.sc03_mpgge(veh, cycles, None, p, ac=True, ac_cop=1.0)[0]
+        worse = epa.sc03.sc03_mpgge(veh, cycles, None, p, ac=True, ac_cop=1.0)[0]
         assert worse < on
 
 
@@ -72,7 +72,7 @@ def test_sc03_rows_in_validation(fleet):
     assert sc[sc.physics == "base"].procedure.unique().tolist() == ["sc03"]  # FASTSim has no AC
     w = sc[sc.physics == "extended"].pivot_table(index="name", columns="procedure", values="modelled_mpgge")
     assert len(w) == 3 and (w["sc03"] < w["sc03_no_ac"]).all()
-    assert fitted["sc03_ac_cop"] == epa.DEFAULT_SC03_AC_COP and fitted["friction_kw_per_l"] == epa.DEFAULT_FRICTION_KW_PER_L
+    assert fitted["sc03_ac_cop"] == epa.fitted.DEFAULT_SC03_AC_COP and fitted["friction_kw_per_l"] == epa.fitted.DEFAULT_FRICTION_KW_PER_L
 
 
 def test_bev_built_from_public_fields(fleet):
@@ -89,9 +89,10 @@ def test_bev_built_from_public_fields(fleet):
     cd = df[(df.fuel == "Electricity") & (df.procedure_desc == "Charge Depleting UDDS")
             & (df.model == src.model)].fe_mpg
     assert row.meas_cd_udds == pytest.approx(len(cd) / (1.0 / cd).sum(), rel=1e-9)
-    # without electric=True the configuration is rejected as before
-    plain = epa.build_fleet(df)
-    assert "battery-electric" in " | ".join(plain.rejected.reason)
+    # left out on request: the configuration is rejected with the reason
+    plain = epa.build_fleet(df, exclude=["bev"])
+    assert "battery-electric vehicle: left out" in " | ".join(plain.rejected.reason)
+    assert "BEV" not in set(plain.tests.powertrain)
 
 
 def test_bev_mpge_from_the_wall(fleet):
@@ -109,12 +110,12 @@ def test_bev_mpge_from_the_wall(fleet):
 
 def test_unit_error_rows_flagged():
     # kWh/100 mi filed as MPGe (the 2022 list's Ioniq 5: UDDS 22.4, highway 27.4)
-    assert epa.kwh_per_100mi_suspect(22.4) and epa.kwh_per_100mi_suspect(27.4)
-    assert not epa.kwh_per_100mi_suspect(120.0) and not epa.kwh_per_100mi_suspect(math.nan)
+    assert epa.fleet.kwh_per_100mi_suspect(22.4) and epa.fleet.kwh_per_100mi_suspect(27.4)
+    assert not epa.fleet.kwh_per_100mi_suspect(120.0) and not epa.fleet.kwh_per_100mi_suspect(math.nan)
     df = epa.read_test_cars(SUBSET)
     j = df.index[(df.fuel == "Electricity") & (df.procedure_desc == "Charge Depleting UDDS")][0]
     df.loc[j, "fe_mpg"] = 22.4
-    f = epa.build_fleet(df, electric=True)
+    f = epa.build_fleet(df)
     flagged = f.skipped_tests[f.skipped_tests.reason.str.startswith("unit error")]
     assert flagged.csv_row.tolist() == [int(df.loc[j, "csv_row"])]
     assert "kWh/100 mi" in flagged.reason.iloc[0]
@@ -124,7 +125,7 @@ def test_family_split_joins_twins():
     df = pd.DataFrame({"make": ["Chevrolet", "GMC", "Ford", "Lincoln"],
                        "model": ["Tahoe 4WD", "Yukon 2WD", "Ford Explorer", "Aviator AWD"],
                        "test_vehicle_id": ["a", "b", "c", "d"]})
-    fs = epa.family_split(df)
+    fs = epa.fleet.family_split(df)
     assert fs["CHEVROLET TAHOE"] == fs["GMC YUKON"]
     assert fs["FORD EXPLORER"][0] == fs["LINCOLN AVIATOR"][0] == "FORD EXPLORER"
-    assert fs["FORD EXPLORER"][1] == epa.split_of_family("FORD EXPLORER")
+    assert fs["FORD EXPLORER"][1] == epa.family.split_of_family("FORD EXPLORER")

@@ -16,11 +16,13 @@ from fastsim_panel.engine import simulate
 from fastsim_panel.vehicle import Powertrain
 
 SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
+#: Conventional vehicles and hybrids only (the other parts: test_epa_electrified.py, test_epa_sc03.py)
+CONV_AND_HEV = ("sc03", "bev", "phev", "fcev")
 
 
 @pytest.fixture(scope="module")
 def fleet():
-    return epa.build_fleet(epa.read_test_cars(SUBSET))
+    return epa.build_fleet(epa.read_test_cars(SUBSET), exclude=CONV_AND_HEV)
 
 
 @pytest.fixture(scope="module")
@@ -38,10 +40,10 @@ def rows(fleet):
 def test_ftp75_schedule_matches_epa():
     # EPA: FTP-75 = 11.04 mi in 1874 s of driving (bag 1 505 s, bag 2 864 s, bag 3 505 s),
     # plus the 10-minute hot soak between bag 2 and bag 3.
-    cyc = epa.ftp75_cycle()
+    cyc = epa.ftp.ftp75_cycle()
     assert cyc.time_s[-1] == pytest.approx(1369 + 600 + 505)
     udds = load_cycle("udds")
-    windows = epa.ftp_bag_windows(cyc.time_s, float(udds.time_s[-1]))
+    windows = epa.ftp.ftp_bag_windows(cyc.time_s, float(udds.time_s[-1]))
     assert [int(w.sum()) for w in windows] == [505, 864, 505]
     v = cyc.speed_mps
     soak = ~(windows[0] | windows[1] | windows[2])
@@ -63,9 +65,9 @@ def test_base_ftp_weighting_is_the_udds_value(conv):
 def test_bag_accounting_closes(conv):
     # The three bags plus the soak account for all the fuel and distance of the run.
     veh = conv[0]
-    cyc = epa.ftp75_cycle()
+    cyc = epa.ftp.ftp75_cycle()
     res = simulate(veh, cyc, thermal=True, ambient_temp_c=22.0, init_temp_c=22.0)
-    ftp = epa.ftp_from_trace(res.time_s, res.fuel_kw, res.dist_m, 1369.0)
+    ftp = epa.ftp.ftp_from_trace(res.time_s, res.fuel_kw, res.dist_m, 1369.0)
     soak = (res.time_s > 1369) & (res.time_s <= 1969)
     soak_kwh = float(np.sum(res.fuel_kw[soak] * 1.0) / units.S_PER_H)
     assert sum(ftp.bag_fuel_kwh) + soak_kwh == pytest.approx(res.summary["fuel_kwh"], rel=1e-9)
@@ -91,11 +93,11 @@ def test_engine_thermal_params_scaling(conv):
     from fastsim_panel.conditions import Conditions
 
     ref = thermal.resolve_param_set(veh, Conditions(thermal=True))
-    same = epa.engine_thermal_params(veh, epa.REFERENCE_DISPLACEMENT_L, 1.0)
+    same = epa.cold_start.engine_thermal_params(veh, epa.cold_start.REFERENCE_DISPLACEMENT_L, 1.0)
     assert same.fc_thermal_mass_kj_per_k == pytest.approx(ref.fc_thermal_mass_kj_per_k)
     assert same.fc_temp_eff_offset == pytest.approx(ref.fc_temp_eff_offset)
     k = 0.4
-    p = epa.engine_thermal_params(veh, 5.0, k)
+    p = epa.cold_start.engine_thermal_params(veh, 5.0, k)
     assert p.fc_thermal_mass_kj_per_k == pytest.approx(2 * ref.fc_thermal_mass_kj_per_k)
     assert p.fc_diameter_m == pytest.approx(ref.fc_diameter_m * 2 ** (1 / 3))
 
@@ -106,7 +108,7 @@ def test_engine_thermal_params_scaling(conv):
     assert f(p, p.tstat_open_start_c) == pytest.approx(1.0)
     assert 1 - f(p, 22.0) == pytest.approx(k * (1 - f(ref, 22.0)))
     with pytest.raises(ValueError):
-        epa.engine_thermal_params(veh, 2.0, 0.0)
+        epa.cold_start.engine_thermal_params(veh, 2.0, 0.0)
 
 
 def test_transmission_map_scale_divides_fuel(conv):
@@ -121,7 +123,7 @@ def test_transmission_map_scale_divides_fuel(conv):
     diesel = next(v for v in conv if v.fc_eff_type is FcType.DIESEL)
     for veh, effective in ((si, 1.08), (diesel, 0.45 / 0.42)):
         base = simulate(veh, hwfet).summary
-        scaled = simulate(epa.transmission_map(veh, 1.08), hwfet).summary
+        scaled = simulate(epa.engine_map.transmission_map(veh, 1.08), hwfet).summary
         assert scaled["fuel_kwh"] == pytest.approx(base["fuel_kwh"] / effective, rel=1e-6)
 
 
@@ -129,7 +131,7 @@ def test_transmission_map_scale_divides_fuel(conv):
 def test_validation_rows(fleet, rows):
     r, fitted = rows
     assert set(r.physics) == {"base", "thermal", "extended"}
-    assert fitted["cold_start_strength"] == epa.DEFAULT_COLD_START_STRENGTH
+    assert fitted["cold_start_strength"] == epa.fitted.DEFAULT_COLD_START_STRENGTH
     # measured values are those of the fleet table, the error is the fuel-consumption error
     t = fleet.tests.set_index("name")
     for row in r.sample(40, random_state=0).itertuples():
@@ -190,11 +192,12 @@ def test_fleet_workbook_round_trip(fleet, tmp_path):
 
 def test_cli_import_and_validate(tmp_path, capsys):
     xlsx = tmp_path / "fleet.xlsx"
-    assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--rejected-csv", str(tmp_path / "rej.csv")]) == 0
+    assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--rejected-csv", str(tmp_path / "rej.csv"),
+                 "--exclude", "bev", "phev"]) == 0
     out = capsys.readouterr().out
-    # SOURCE.txt: 20 vehicles from the measured tests; rejected the BEV, the PHEV and the two
-    # configurations with analytically derived tests only
-    assert "20 vehicles" in out and "battery-electric" in out
+    # SOURCE.txt: 20 vehicles from the measured tests; rejected the BEV and the PHEV (left out)
+    # and the two configurations with analytically derived tests only
+    assert "20 vehicles" in out and "battery-electric vehicle: left out" in out
     assert len(pd.read_csv(tmp_path / "rej.csv")) == 4
     csv = tmp_path / "val.csv"
     html = tmp_path / "report.html"
@@ -213,7 +216,8 @@ def test_cli_import_and_validate(tmp_path, capsys):
     assert "already exists" in err and "warm" in err
     from fastsim_panel.workbook import write_workbook
 
-    plain = write_workbook(epa.build_fleet(epa.read_test_cars(SUBSET)).vehicles[:2], tmp_path / "plain.xlsx")
+    plain = write_workbook(epa.build_fleet(epa.read_test_cars(SUBSET), exclude=CONV_AND_HEV).vehicles[:2],
+                           tmp_path / "plain.xlsx")
     assert main(["validate-fleet", "--fleet", str(plain), "--out", str(tmp_path / "y.csv")]) == 1
     assert "EPA tests" in capsys.readouterr().err
 
@@ -230,13 +234,13 @@ def test_map_features_predict_the_corrected_map(conv):
     # 3 and 7 %, where the multiplier has its kink at the 4 % knot) and interpolates
     # efficiency, not 1/efficiency; steps near that knot deviate up to ~4 %, a cycle ~1 %.
     hwfet = load_cycle("hwfet")
-    m = np.array(epa.DEFAULT_TRANS_MAPS["7-8"])
+    m = np.array(epa.fitted.DEFAULT_TRANS_MAPS["7-8"])
     for veh in conv[:3]:
         res = simulate(veh, hwfet)
-        feats = epa.map_features(veh, res)
+        feats = epa.engine_map.map_features(veh, res)
         fuel_per_mi = res.summary["fuel_kwh"] / units.KWH_PER_GGE / res.summary["dist_mi"]
         assert feats.sum() == pytest.approx(fuel_per_mi, rel=1e-9)
-        corrected = simulate(epa.transmission_map(veh, m), hwfet).summary
+        corrected = simulate(epa.engine_map.transmission_map(veh, m), hwfet).summary
         assert corrected["fuel_kwh"] / units.KWH_PER_GGE / corrected["dist_mi"] == pytest.approx(
             float(feats @ (1 / m)), rel=0.015)
 
@@ -260,7 +264,7 @@ def test_cold_ftp_at_20_degf(fleet, rows):
     assert cold[cold.physics == "base"].set_index("name").loc[veh.name, "modelled_mpgge"] == pytest.approx(
         base.weighted_mpgge, rel=1e-9)
     trow = fleet.tests.set_index("name").loc[veh.name]
-    p = epa.engine_thermal_params(veh, trow.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
+    p = epa.cold_start.engine_thermal_params(veh, trow.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
     at22 = epa.run_ftp75(veh, thermal=True, ambient_temp_c=22.0, init_temp_c=22.0, thermal_params=p)
     atm7 = epa.run_ftp75(veh, thermal=True, ambient_temp_c=epa.COLD_FTP_TEMP_C,
                          init_temp_c=epa.COLD_FTP_TEMP_C, thermal_params=p)
@@ -275,7 +279,7 @@ def test_fleet_workbook_errors_are_named(fleet, tmp_path):
 
     path = epa.write_fleet_workbook(fleet, tmp_path / "fleet.xlsx")
     wb = openpyxl.load_workbook(path)
-    ws = wb[epa.TESTS_SHEET]
+    ws = wb[epa.fleet_workbook.TESTS_SHEET]
     header = [c.value for c in ws[1]]
     ws.cell(row=2, column=header.index("name") + 1, value="no such car")
     ws.cell(row=1, column=header.index("meas_hwfet") + 1, value="hwfet?")
@@ -284,7 +288,7 @@ def test_fleet_workbook_errors_are_named(fleet, tmp_path):
     with pytest.raises(InputError) as exc:
         epa.read_fleet_workbook(bad)
     probs = exc.value.problems
-    assert any(p.sheet == epa.TESTS_SHEET and p.column == "meas_hwfet" for p in probs)
+    assert any(p.sheet == epa.fleet_workbook.TESTS_SHEET and p.column == "meas_hwfet" for p in probs)
     ws.cell(row=1, column=header.index("meas_hwfet") + 1, value="meas_hwfet")
     wb.save(bad)
     with pytest.raises(InputError) as exc:
@@ -294,8 +298,8 @@ def test_fleet_workbook_errors_are_named(fleet, tmp_path):
 
 # ------------------------------------------------------------------ hybrid cold losses
 def _hev_ftp(veh, trow, amps, cold: bool) -> float:
-    p = epa.engine_thermal_params(veh, trow.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
-    cond = (epa.cold_ftp_conditions(p) if cold else
+    p = epa.cold_start.engine_thermal_params(veh, trow.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
+    cond = (epa.cold_start.cold_ftp_conditions(p) if cold else
             dict(thermal=True, ambient_temp_c=epa.FTP_CELL_TEMP_C, init_temp_c=epa.FTP_CELL_TEMP_C, thermal_params=p))
     losses = epa.ColdLosses(amps[0], amps[1], float(trow.displacement_l)) if any(amps) else None
     return epa.run_ftp75(veh, cold_losses=losses, **cond).weighted_mpgge
@@ -314,12 +318,12 @@ def test_fit_hybrid_cold_losses_recovers_known_amplitudes(fleet):
         t.loc[i, "split"] = "fit"
         t.loc[i, "meas_ftp"] = _hev_ftp(fleet.vehicles[i], t.loc[i], true, cold=False)
         t.loc[i, "meas_cold_ftp"] = _hev_ftp(fleet.vehicles[i], t.loc[i], true, cold=True)
-    f, a = epa.fit_hybrid_cold_losses(fleet.vehicles, t, epa.DEFAULT_COLD_START_STRENGTH)
+    f, a = epa.cold_start.fit_hybrid_cold_losses(fleet.vehicles, t, epa.fitted.DEFAULT_COLD_START_STRENGTH)
     assert f == pytest.approx(true[0], abs=1e-4)
     assert a == pytest.approx(true[1], abs=1e-4)
     t["split"] = "holdout"
     with pytest.raises(ValueError, match="no hybrid 'fit' vehicle"):
-        epa.fit_hybrid_cold_losses(fleet.vehicles, t, epa.DEFAULT_COLD_START_STRENGTH)
+        epa.cold_start.fit_hybrid_cold_losses(fleet.vehicles, t, epa.fitted.DEFAULT_COLD_START_STRENGTH)
 
 
 def test_hybrids_get_their_own_cold_losses(fleet):
@@ -329,7 +333,7 @@ def test_hybrids_get_their_own_cold_losses(fleet):
     kw = dict(physics=(epa.Physics.EXTENDED,), progress=False)
     r0, fit0 = epa.validate_fleet(fleet.vehicles, fleet.tests, hybrid_cold_losses=(0.0, 0.0), **kw)
     r1, fit1 = epa.validate_fleet(fleet.vehicles, fleet.tests, **kw)
-    assert fit1["hev_cold_drivetrain"] == epa.DEFAULT_HEV_COLD_DRIVETRAIN
+    assert fit1["hev_cold_drivetrain"] == epa.fitted.DEFAULT_HEV_COLD_DRIVETRAIN
     assert fit0["hev_cold_drivetrain"] == 0.0
     key = ["name", "procedure"]
     m = r0.merge(r1, on=key, suffixes=("_0", "_1"))
@@ -350,7 +354,8 @@ def test_cli_import_measured_tests_only(tmp_path, capsys):
     names = {}
     for choice in ("exclude", "only"):
         xlsx = tmp_path / f"{choice}.xlsx"
-        assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--adfe", choice, "--eer-correction"]) == 0
+        assert main(["import-epa", str(SUBSET), "--out", str(xlsx), "--adfe", choice, "--eer-correction",
+                     "--exclude", *CONV_AND_HEV]) == 0
         names[choice] = set(epa.read_fleet_workbook(xlsx)[0])
     capsys.readouterr()
     full = set(epa.read_fleet_workbook(tmp_path / "exclude.xlsx")[0]) | names["only"]

@@ -90,7 +90,7 @@ def test_cold_losses_hit_the_cold_bag_hardest_and_more_at_20_degf(conv_vehicle):
     extra = {}
     for temp in (22.0, epa.COLD_FTP_TEMP_C):
         cond = dict(thermal=True, ambient_temp_c=temp, init_temp_c=temp)
-        base, eng, drv = epa.ftp75_cold_terms(veh, None, disp, **cond)
+        base, eng, drv = epa.ftp.ftp75_cold_terms(veh, None, disp, **cond)
         with_l = epa.run_ftp75(veh, cold_losses=losses, **cond)
         # the bags' fuel grows by exactly f E + a D (the terms are linear in the amplitudes)
         np.testing.assert_allclose(np.array(with_l.bag_fuel_kwh) - base.bag_fuel_kwh, 1.0 * eng + 0.05 * drv,

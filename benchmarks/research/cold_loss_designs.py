@@ -5,9 +5,9 @@
 Every conventional vehicle's FTP is run once per eq. 20 strength ``k`` of a grid (EXTENDED
 physics with the shipped maps and friction, key-off soak, no cold losses); the cold-loss terms
 of each design are then computed on those traces, their amplitudes fitted as
-``epa.fit_cold_losses`` fits them (non-negative least squares of the fit half's relative
+``epa.cold_start.fit_cold_losses`` fits them (non-negative least squares of the fit half's relative
 20 degF bag fuel), and ``k`` interpolated to the measured fit-half median bag 3 / bag 1 ratio
-with those amplitudes on (as ``epa.fit_cold_model`` alternates the two).  Printed: the fit
+with those amplitudes on (as ``epa.cold_start.fit_cold_model`` alternates the two).  Printed: the fit
 half's shares within 5 % of the 22 degC and 20 degF FTP and the median bag errors, per design.
 The holdout half is not read.  Designs:
 
@@ -35,21 +35,21 @@ KS = (0.1, 0.15, 0.2, 0.3, 0.35, 0.45)
 
 def collect(vehicles, tests, cycles):
     """Per k: list of per-run dicts (traces, base bag fuel, measured bags) for the conventional fit half."""
-    maps = dict(epa.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL])
+    maps = dict(epa.fitted.DEFAULT_MAPS[epa.DEFAULT_TRANS_MODEL])
     runs = {k: [] for k in KS}
     for i, row in tests.iterrows():
         if row.powertrain != "Conv" or row.split != "fit":
             continue
-        v = epa.extended_vehicle(vehicles[i], row.trans_group, row.gears, maps, epa.DEFAULT_TRANS_MODEL,
-                                 row.displacement_l, epa.DEFAULT_FRICTION_KW_PER_L)
+        v = epa.engine_map.extended_vehicle(vehicles[i], row.trans_group, row.gears, maps, epa.DEFAULT_TRANS_MODEL,
+                                 row.displacement_l, epa.fitted.DEFAULT_FRICTION_KW_PER_L)
         for tag, temp, prefix in (("warm", epa.FTP_CELL_TEMP_C, "meas_"), ("cold", epa.COLD_FTP_TEMP_C, "meas_cold_")):
             if not np.isfinite(row[prefix + "ftp"]) and not np.isfinite(row[prefix + "bag1"]):
                 continue
             bags = np.array([row[f"{prefix}bag{b}"] for b in (1, 2, 3)], float)
             for k in KS:
-                p = epa.engine_thermal_params(vehicles[i], row.displacement_l, k)
+                p = epa.cold_start.engine_thermal_params(vehicles[i], row.displacement_l, k)
                 cond = (dict(thermal=True, ambient_temp_c=temp, init_temp_c=temp, thermal_params=p) if tag == "warm"
-                        else epa.cold_ftp_conditions(p))
+                        else epa.cold_start.cold_ftp_conditions(p))
                 res, fuel, oil = _ftp75_run(v, cycles, True, 0.0, **cond)
                 base = ftp_from_trace(res.time_s, fuel, res.dist_m, cycles.udds_end_s)
                 runs[k].append(dict(tag=tag, T=temp, base=np.array(base.bag_fuel_kwh), dist=np.array(base.bag_dist_mi),
@@ -57,7 +57,7 @@ def collect(vehicles, tests, cycles):
                                     speed=np.asarray(res.speed_mps, float), d=np.asarray(res.dist_m, float),
                                     oil=np.asarray(oil, float), fuel=np.asarray(fuel, float),
                                     out=np.asarray(res.fc_out_kw, float), vd=float(row.displacement_l),
-                                    a_n=float(row.a_lbf) * 4.448, p_kw=float(row.rated_hp) * epa.KW_PER_HP))
+                                    a_n=float(row.a_lbf) * 4.448, p_kw=float(row.rated_hp) * epa.base_vehicles.KW_PER_HP))
     return runs
 
 
@@ -140,11 +140,11 @@ def evaluate(runs, target, **design):
 
 
 def main() -> None:
-    fleet = epa.build_fleet(epa.read_test_cars(None))
+    fleet = epa.build_fleet(epa.read_test_cars(None), exclude=tuple(epa.FLEET_PARTS))
     tests = fleet.tests.reset_index(drop=True)
     conv = tests[(tests.split == "fit") & (tests.powertrain == "Conv")]
     target = float(np.nanmedian(conv.meas_bag3 / conv.meas_bag1))
-    runs = collect(fleet.vehicles, tests, epa.load_procedure_cycles())
+    runs = collect(fleet.vehicles, tests, epa.ftp.load_procedure_cycles())
     designs = [dict(lag=lag, d0=d0, expo=ex) for lag, d0, ex in
                itertools.product((0.0, 300.0, 900.0, 1800.0), (5000.0, 10000.0, 20000.0), (0.24, 0.35, 0.5))]
     designs += [dict(lag=900.0, d0=10000.0, expo=0.24, tyre_d=td) for td in (5000.0, 10000.0)]

@@ -17,7 +17,7 @@ OUT = Path(tempfile.gettempdir()) / "fr"
 
 
 def features(tests: pd.DataFrame) -> pd.DataFrame:
-    raw = pd.read_csv(epa.BUNDLED_TEST_CARS, encoding="utf-8-sig", dtype=str, keep_default_na=False)
+    raw = pd.read_csv(epa.testlist.BUNDLED_TEST_CARS, encoding="utf-8-sig", dtype=str, keep_default_na=False)
     raw.columns = [c.strip() for c in raw.columns]
     first = tests.csv_rows.astype(str).str.split(",").str[0].astype(int) - 2
     f = tests[["name", "split", "powertrain", "trans_code", "gears", "trans_group", "drive_code", "etw_lb",

@@ -22,12 +22,12 @@ def new_split(tests: pd.DataFrame, fam: dict) -> pd.Series:
 
 def main():
     df = epa.read_test_cars()
-    raw = pd.read_csv(epa.BUNDLED_TEST_CARS, encoding="utf-8-sig", dtype=str, keep_default_na=False)
+    raw = pd.read_csv(epa.testlist.BUNDLED_TEST_CARS, encoding="utf-8-sig", dtype=str, keep_default_na=False)
     raw.columns = [c.strip() for c in raw.columns]
     fam = epa_family.family_of(records(df, raw))
-    fleet = epa.build_fleet(df)
+    fleet = epa.build_fleet(df, exclude=tuple(epa.FLEET_PARTS))
     t = fleet.tests
-    t["old_fam"] = [epa.nameplate_family(m, d) for m, d in zip(t.make, t.model, strict=True)]
+    t["old_fam"] = [epa.fleet.nameplate_family(m, d) for m, d in zip(t.make, t.model, strict=True)]
     t["new_key"] = [epa_family.nameplate_key(m, d) for m, d in zip(t.make, t.model, strict=True)]
     t["new_fam"] = t.new_key.map(fam)
     t["new_split"] = new_split(t, fam)

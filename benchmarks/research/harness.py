@@ -21,8 +21,8 @@ OUT = Path(tempfile.gettempdir()) / "fr"
 
 
 def raw_extra() -> pd.DataFrame:
-    """Extra columns of the list not in epa.VARIABLE_MAP, indexed by csv_row."""
-    raw = pd.read_csv(epa.BUNDLED_TEST_CARS, encoding="utf-8-sig", dtype=str, keep_default_na=False)
+    """Extra columns of the list not in epa.testlist.VARIABLE_MAP, indexed by csv_row."""
+    raw = pd.read_csv(epa.testlist.BUNDLED_TEST_CARS, encoding="utf-8-sig", dtype=str, keep_default_na=False)
     raw.columns = [c.strip() for c in raw.columns]
     raw["csv_row"] = np.arange(2, len(raw) + 2)
     return raw.set_index("csv_row")
@@ -30,7 +30,7 @@ def raw_extra() -> pd.DataFrame:
 
 def build():
     df = epa.read_test_cars()
-    fleet = epa.build_fleet(df)
+    fleet = epa.build_fleet(df, exclude=tuple(epa.FLEET_PARTS))
     return df, fleet
 
 

@@ -44,7 +44,8 @@ def export():
     from harness import raw_extra
 
     from fastsim_panel import epa
-    from fastsim_panel.epa.testcars import _FUEL_DIESEL, _FUEL_GASOLINE, eer_corrected_fe
+    from fastsim_panel.epa.testlist import _FUEL_DIESEL, _FUEL_GASOLINE
+    from fastsim_panel.epa.drive_quality import eer_corrected_fe
 
     d = pickle.load(open(OUT / "base.pkl", "rb"))
     rows, t = d["rows"], d["tests"].set_index("name")
@@ -56,7 +57,7 @@ def export():
         c = t.loc[name]
         rr = raw.loc[[int(x) for x in str(c.csv_rows).split(",")]]
         first = rr.iloc[0]
-        kw = float(c.rated_hp) * epa.KW_PER_HP
+        kw = float(c.rated_hp) * epa.base_vehicles.KW_PER_HP
         m = float(c.etw_lb) * LB_TO_KG
         v50 = 50.0
         f50 = (c.a_lbf + c.b_lbf_per_mph * v50 + c.c_lbf_per_mph2 * v50 ** 2) * LBF_TO_N

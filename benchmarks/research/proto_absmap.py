@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from fastsim_panel import epa
-from fastsim_panel.epa import corrections as C
+from fastsim_panel.epa import engine_map as C
 
 OUT = Path(tempfile.gettempdir()) / "fr"
 
@@ -70,7 +70,7 @@ def main():
     gamma = float(sys.argv[4]) if len(sys.argv) > 4 else None
     C.friction_vehicle = abs_friction_vehicle(p_ref, f, gamma)
     t0 = time.perf_counter()
-    fleet = epa.build_fleet(epa.read_test_cars())
+    fleet = epa.build_fleet(epa.read_test_cars(), exclude=tuple(epa.FLEET_PARTS))
     rows, fitted = epa.validate_fleet(fleet.vehicles, fleet.tests, physics=(epa.Physics.EXTENDED,), refit=True,
                                       progress=False, friction_kw_per_l=f if f else 1e-12)
     conv = rows[rows.powertrain == "Conv"]

@@ -1,6 +1,6 @@
 """Prototype: battery-electric vehicles from the list's public fields, charge-depleting tests.
 
-Vehicle: test mass = ETW, road load from target A/B/C (epa.road_load_to_drag_rr), motor =
+Vehicle: test mass = ETW, road load from target A/B/C (epa.road_load.road_load_to_drag_rr), motor =
 rated power (a rated power below 60 hp is implausible for a BEV and replaced by 150 kW,
 listed), battery 100 kWh (capacity not in the list; big enough for any cycle), battery
 power = motor power, FASTSim defaults for the rest.  Energy from the wall =
@@ -33,17 +33,17 @@ KEY = ["make", "model", "test_vehicle_id", "config", "etw_lb", "rated_hp", "a_lb
 
 def bev_vehicle(c, chg_eff=CHG_EFF) -> tuple[Vehicle, str]:
     note = ""
-    rated_kw = float(c.rated_hp) * epa.KW_PER_HP
-    if not rated_kw >= 60 * epa.KW_PER_HP:
+    rated_kw = float(c.rated_hp) * epa.base_vehicles.KW_PER_HP
+    if not rated_kw >= 60 * epa.base_vehicles.KW_PER_HP:
         note = f"rated {c.rated_hp} hp implausible, 150 kW used"
         rated_kw = 150.0
-    frontal = epa.FRONTAL_AREA_M2_BY_CLASS.get(c.vehicle_class, 2.8)
+    frontal = epa.base_vehicles.FRONTAL_AREA_M2_BY_CLASS.get(c.vehicle_class, 2.8)
     mass = float(c.etw_lb) * units.KG_PER_LB
-    drag, rr = epa.road_load_to_drag_rr(c.a_lbf, c.b_lbf_per_mph, c.c_lbf_per_mph2, mass, frontal)
+    drag, rr = epa.road_load.road_load_to_drag_rr(c.a_lbf, c.b_lbf_per_mph, c.c_lbf_per_mph2, mass, frontal)
     v = Vehicle(name=f"{c.make} {c.model}", year=2022, powertrain=Powertrain.BEV, fc_max_power_kw=0.0,
                 mc_max_power_kw=rated_kw, ess_max_power_kw=rated_kw, ess_max_energy_kwh=100.0,
                 drag_coef=drag, frontal_area_m2=frontal, wheel_rr_coef=rr, mass_override_kg=mass,
-                drive_axle_weight_frac=epa._DRIVE_AXLE_FRAC.get(c.drive_code, 0.61), glider_mass_kg=1.0,
+                drive_axle_weight_frac=epa.base_vehicles._DRIVE_AXLE_FRAC.get(c.drive_code, 0.61), glider_mass_kg=1.0,
                 chg_eff=chg_eff)
     return v, note
 

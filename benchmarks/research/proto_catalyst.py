@@ -30,7 +30,7 @@ BAG_MI = (3.591, 3.859, 3.591)
 
 
 def run(k: float, a: float):
-    fleet = epa.build_fleet(epa.read_test_cars())
+    fleet = epa.build_fleet(epa.read_test_cars(), exclude=tuple(epa.FLEET_PARTS))
     rows, _ = epa.validate_fleet(fleet.vehicles, fleet.tests, physics=(epa.Physics.EXTENDED,), progress=False,
                                  cold_start_strength=k, cold_losses=(0.0, a))
     OUT.mkdir(exist_ok=True)

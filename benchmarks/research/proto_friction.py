@@ -41,7 +41,7 @@ def friction_vehicle(v, displacement_l: float, s_ref_kw_per_l: float, f_kw_per_l
         fuel_new = np.maximum(fuel + d_fuel, 0.5 * fuel)
         eff_new = np.where(fuel_new > 0, p / fuel_new, eff0[0])
     eff_new[0] = eff[0] if d_fuel <= 0 else eff[0] * 0.5
-    eff_new = np.minimum(eff_new, epa.MAP_PEAK_EFF_MAX)
+    eff_new = np.minimum(eff_new, epa.engine_map.MAP_PEAK_EFF_MAX)
     return v.replace(fc_eff_map=tuple(float(e) for e in eff_new), fc_power_out_frac=tuple(float(g) for g in GRID))
 
 
@@ -66,10 +66,10 @@ def shares(rows: pd.DataFrame) -> dict:
 def main(argv):
     fs = [float(a) for a in argv] or [0.0, 1.0, 2.0]
     df = epa.read_test_cars()
-    fleet = epa.build_fleet(df)
+    fleet = epa.build_fleet(df, exclude=tuple(epa.FLEET_PARTS))
     tests = new_split_tests(fleet.tests)
     conv_fit = tests[(tests.split == "fit") & (tests.powertrain == "Conv")]
-    s_ref = float(np.median(conv_fit.rated_hp * epa.KW_PER_HP / conv_fit.displacement_l))
+    s_ref = float(np.median(conv_fit.rated_hp * epa.base_vehicles.KW_PER_HP / conv_fit.displacement_l))
     print(f"s_ref = {s_ref:.1f} kW/L (fit half median)", flush=True)
     results = {}
     for f in fs:

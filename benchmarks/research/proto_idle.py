@@ -34,25 +34,25 @@ OUT = Path(tempfile.gettempdir()) / "fr"
 
 
 def run():
-    fleet = epa.build_fleet(epa.read_test_cars())
-    cycles = epa.load_procedure_cycles()
+    fleet = epa.build_fleet(epa.read_test_cars(), exclude=tuple(epa.FLEET_PARTS))
+    cycles = epa.ftp.load_procedure_cycles()
     t = fleet.tests.reset_index(drop=True)
     recs = []
     for i, row in t.iterrows():
         if row.powertrain != "Conv" or not (math.isfinite(row.meas_ftp) or math.isfinite(row.get("meas_cold_ftp", math.nan))):
             continue
         veh = fleet.vehicles[i]
-        v0 = epa.matched_road_load_vehicle(veh, row.to_dict(), cycles)
-        v = epa.extended_vehicle(v0, row.trans_group, row.gears, epa.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL,
-                                 row.displacement_l, epa.DEFAULT_FRICTION_KW_PER_L)
-        p = epa.engine_thermal_params(veh, row.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
-        losses = epa.ColdLosses(epa.DEFAULT_COLD_ENGINE_KW_PER_L, epa.DEFAULT_COLD_DRIVETRAIN, float(row.displacement_l))
+        v0 = epa.road_load.matched_road_load_vehicle(veh, row.to_dict(), cycles)
+        v = epa.engine_map.extended_vehicle(v0, row.trans_group, row.gears, epa.fitted.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL,
+                                 row.displacement_l, epa.fitted.DEFAULT_FRICTION_KW_PER_L)
+        p = epa.cold_start.engine_thermal_params(veh, row.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
+        losses = epa.ColdLosses(epa.fitted.DEFAULT_COLD_ENGINE_KW_PER_L, epa.fitted.DEFAULT_COLD_DRIVETRAIN, float(row.displacement_l))
         rec = {"name": row["name"], "split": row.split, "vd": float(row.displacement_l)}
         for pre, cond in (("", dict(thermal=True, ambient_temp_c=22.0, init_temp_c=22.0, thermal_params=p)),
-                          ("cold_", epa.cold_ftp_conditions(p))):
+                          ("cold_", epa.cold_start.cold_ftp_conditions(p))):
             if not math.isfinite(row.get(f"meas_{pre}ftp", math.nan)):
                 continue
-            base, eng, drv = epa.ftp75_cold_terms(v, cycles, float(row.displacement_l), **cond)
+            base, eng, drv = epa.ftp.ftp75_cold_terms(v, cycles, float(row.displacement_l), **cond)
             res, fuel_kw, _ = _ftp75_run(v, cycles, True, 0.0, **cond)
             tt = np.asarray(res.time_s, float)
             dt_h = np.diff(tt, prepend=tt[0]) / units.S_PER_H

@@ -2,7 +2,7 @@
 
     PYTHONPATH=. python benchmarks/research/proto_roadload.py      # needs $TMPDIR/fr/base.pkl (harness.py)
 
-FASTSim's road load has no linear term; ``epa.road_load_to_drag_rr`` projects A + B v + C v^2 on
+FASTSim's road load has no linear term; ``epa.road_load.road_load_to_drag_rr`` projects A + B v + C v^2 on
 {1, v^2} with uniform weight over 0-80 mph.  Over the UDDS hot bag / bag 2 / HWFET the tractive
 energy (road load + inertia, positive part, ETW) of that fit differs from the polynomial's by
 -2.9 .. +1.9 %.  Offline estimate: each vehicle's modelled fuel per bag scaled by
@@ -19,8 +19,8 @@ import numpy as np
 import pandas as pd
 
 from fastsim_panel import epa
-from fastsim_panel.epa.testcars import _schedules
-from fastsim_panel.epa.testcars import schedule_tractive_energy_kwh_per_mi as ce
+from fastsim_panel.epa.drive_quality import _schedules
+from fastsim_panel.epa.drive_quality import schedule_tractive_energy_kwh_per_mi as ce
 
 OUT = Path(tempfile.gettempdir()) / "fr"
 BAG_MI = (3.591, 3.859, 3.591)
@@ -59,12 +59,12 @@ def main():
             if not np.isfinite(mpg):
                 new[proc] = np.nan
                 continue
-            s = epa.tractive_share(r[key][1], mpg)
+            s = epa.drive_quality.tractive_share(r[key][1], mpg)
             new[proc] = mpg * (1.0 + s * r[key][0])  # less fuel where the fit did too much work
         ftp = epa.ftp_weighted_fe(new["bag1"], new["bag2"], new["bag3"], BAG_MI[0], BAG_MI[1])
         if not np.isfinite(ftp):  # no bags: the whole FTP as a UDDS
             mpg = mod.loc[n, "ftp"]
-            ftp = mpg * (1.0 + epa.tractive_share(r["udds"][1], mpg) * r["udds"][0])
+            ftp = mpg * (1.0 + epa.drive_quality.tractive_share(r["udds"][1], mpg) * r["udds"][0])
         new["ftp"] = ftp
         out.append({"name": n, "split": t.loc[n, "split"],
                     **{f"old_{p}": 100 * (meas.loc[n, p] / mod.loc[n, p] - 1) for p in ("ftp", "hwfet", "bag2", "bag3")},

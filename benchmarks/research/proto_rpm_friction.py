@@ -49,8 +49,8 @@ MPS_PER_MPH = 0.44704
 
 
 def run():
-    fleet = epa.build_fleet(epa.read_test_cars())
-    cycles = epa.load_procedure_cycles()
+    fleet = epa.build_fleet(epa.read_test_cars(), exclude=tuple(epa.FLEET_PARTS))
+    cycles = epa.ftp.load_procedure_cycles()
     raw = raw_extra()
     t = fleet.tests.reset_index(drop=True)
     recs = []
@@ -61,22 +61,22 @@ def run():
         if not any(have.values()):
             continue
         veh = fleet.vehicles[i]
-        v0 = epa.matched_road_load_vehicle(veh, row.to_dict(), cycles)
-        v = epa.extended_vehicle(v0, row.trans_group, row.gears, epa.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL,
-                                 row.displacement_l, epa.DEFAULT_FRICTION_KW_PER_L)
-        p = epa.engine_thermal_params(veh, row.displacement_l, epa.DEFAULT_COLD_START_STRENGTH)
+        v0 = epa.road_load.matched_road_load_vehicle(veh, row.to_dict(), cycles)
+        v = epa.engine_map.extended_vehicle(v0, row.trans_group, row.gears, epa.fitted.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL,
+                                 row.displacement_l, epa.fitted.DEFAULT_FRICTION_KW_PER_L)
+        p = epa.cold_start.engine_thermal_params(veh, row.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
         # cold losses: the drivetrain amplitude only (the engine amplitude is shipped at 0)
-        assert epa.DEFAULT_COLD_ENGINE_KW_PER_L == 0.0
+        assert epa.fitted.DEFAULT_COLD_ENGINE_KW_PER_L == 0.0
         rr = raw.loc[[int(x) for x in str(row.csv_rows).split(",")]]
         nv = pd.to_numeric(rr["N/V Ratio"], errors="coerce").median()
         rec = {"name": row["name"], "split": row.split, "vd": float(row.displacement_l),
-               "p_kw": float(row.rated_hp) * epa.KW_PER_HP, "gears": float(row.gears), "trans_code": row.trans_code,
+               "p_kw": float(row.rated_hp) * epa.base_vehicles.KW_PER_HP, "gears": float(row.gears), "trans_code": row.trans_code,
                "trans_group": row.trans_group, "n_v": float(nv), "fc_max_kw": float(v.fc_max_power_kw)}
         for pre, cond in (("", dict(thermal=True, ambient_temp_c=22.0, init_temp_c=22.0, thermal_params=p)),
-                          ("cold_", epa.cold_ftp_conditions(p))):
+                          ("cold_", epa.cold_start.cold_ftp_conditions(p))):
             if not have[f"{pre}ftp"]:
                 continue
-            base, eng, drv = epa.ftp75_cold_terms(v, cycles, float(row.displacement_l), **cond)
+            base, eng, drv = epa.ftp.ftp75_cold_terms(v, cycles, float(row.displacement_l), **cond)
             res, fuel_kw, _ = _ftp75_run(v, cycles, True, 0.0, **cond)
             tt = np.asarray(res.time_s, float)
             wins = ftp_bag_windows(tt, cycles.udds_end_s)
@@ -135,7 +135,7 @@ def delta_fuel(r, trace, lam, mode, nv_ref, s_ref):
     n = engine_rpm(v, tt, nv, r["gears"], cvt)
     n_ref = engine_rpm(v, tt, nv_ref, r["gears"], cvt)
     vd_ref = r["p_kw"] / s_ref
-    d_ship = epa.DEFAULT_FRICTION_KW_PER_L * (r["vd"] - r["p_kw"] / epa.REFERENCE_SPECIFIC_POWER_KW_PER_L)
+    d_ship = epa.fitted.DEFAULT_FRICTION_KW_PER_L * (r["vd"] - r["p_kw"] / epa.fitted.REFERENCE_SPECIFIC_POWER_KW_PER_L)
     if mode == "replace":
         d = lam / ETA_I * (pf_kw(n, r["vd"]) - pf_kw(n_ref, vd_ref)) - d_ship
     else:
@@ -150,7 +150,7 @@ def evaluate():
     recs, t = d["recs"], d["tests"].set_index("name")
     fit_recs = [r for r in recs if r["split"] == "fit"]
     nv_ref = float(np.nanmedian([r["n_v"] for r in fit_recs]))
-    s_ref = epa.REFERENCE_SPECIFIC_POWER_KW_PER_L
+    s_ref = epa.fitted.REFERENCE_SPECIFIC_POWER_KW_PER_L
     print(f"N/V_ref {nv_ref:.1f} rpm/mph (fit half median); eta_i {ETA_I}; s_ref {s_ref}")
     # median rpm per bag (fit half), for the record
     nb = [[], [], [], []]
@@ -175,7 +175,7 @@ def evaluate():
                     continue
                 dfl, _ = delta_fuel(r, r[f"{pre}trace"], lam, mode, nv_ref, s_ref)
                 bagc = np.asarray(r[f"{pre}trace"][3])
-                a = epa.DEFAULT_COLD_DRIVETRAIN if a_drv is None else a_drv
+                a = epa.fitted.DEFAULT_COLD_DRIVETRAIN if a_drv is None else a_drv
                 fuel = [sc * (r[f"{pre}fuel0"][b] + float(dfl[bagc == b].sum()) + a * r[f"{pre}drv"][b]) for b in range(3)]
                 o[f"{pre}parts"] = (r[f"{pre}fuel0"], [float(dfl[bagc == b].sum()) for b in range(3)], r[f"{pre}drv"], r[f"{pre}dist"])
                 mpg = [dd / (f / units.KWH_PER_GGE) for dd, f in zip(r[f"{pre}dist"], fuel, strict=True)]
@@ -207,7 +207,7 @@ def evaluate():
                 g = drv[b] / meas
                 num -= res0 * g
                 den += g * g
-        return max(num / den, 0.0) if den else epa.DEFAULT_COLD_DRIVETRAIN
+        return max(num / den, 0.0) if den else epa.fitted.DEFAULT_COLD_DRIVETRAIN
 
     ship = errors(0.0, "add_nv")
     fit0 = ship[ship.split == "fit"]
@@ -235,7 +235,7 @@ def evaluate():
     out = {}
     for lab, lam, mode in grid:
         if lab == "shipped":
-            a, sc = epa.DEFAULT_COLD_DRIVETRAIN, None
+            a, sc = epa.fitted.DEFAULT_COLD_DRIVETRAIN, None
         else:
             a = refit_a(errors(lam, mode))
             sc = refit_scales(lam, mode, a)

@@ -27,11 +27,11 @@ SC03 = "/work/shared/data/cycles/sc03.csv"
 
 def main():
     df = epa.read_test_cars()
-    fleet = epa.build_fleet(df)
+    fleet = epa.build_fleet(df, exclude=tuple(epa.FLEET_PARTS))
     t = fleet.tests
-    sc = df[(df.category == "SC03") & df.fuel.isin(epa._FUEL_GASOLINE + epa._FUEL_DIESEL)]
+    sc = df[(df.category == "SC03") & df.fuel.isin(epa.testlist._FUEL_GASOLINE + epa.testlist._FUEL_DIESEL)]
     # SC03 rows are skipped tests of built vehicles: map them through the config key
-    key_cols = epa._CONFIG_KEY
+    key_cols = epa.fleet._CONFIG_KEY
     tk = {tuple(str(x) for x in df.loc[df.csv_row == int(str(t.csv_rows[i]).split(",")[0]), key_cols].iloc[0]): i
           for i in range(len(t))}
     cyc = load_cycle(SC03)
@@ -40,8 +40,8 @@ def main():
         i = tk.get(tuple(str(getattr(r, k)) for k in key_cols))
         if i is None or t.powertrain[i] != "Conv":
             continue
-        veh = epa.extended_vehicle(fleet.vehicles[i], t.trans_group[i], t.gears[i], epa.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL)
-        p = epa.engine_thermal_params(fleet.vehicles[i], t.displacement_l[i], epa.DEFAULT_COLD_START_STRENGTH)
+        veh = epa.engine_map.extended_vehicle(fleet.vehicles[i], t.trans_group[i], t.gears[i], epa.fitted.DEFAULT_TRANS_MAPS, epa.DEFAULT_TRANS_MODEL)
+        p = epa.cold_start.engine_thermal_params(fleet.vehicles[i], t.displacement_l[i], epa.fitted.DEFAULT_COLD_START_STRENGTH)
         out = {"name": t.name[i], "split": t.split[i], "meas": r.fe_mpg, "fuel": t.fuel_kind[i]}
         out["no_ac"] = simulate(veh, cyc).summary["mpgge"]
         warm = simulate(veh, cyc, thermal=True, ambient_temp_c=35.0, solar_w_per_m2=850.0, thermal_params=p)

@@ -3,7 +3,8 @@
 Reads EPA's "Test Car List" CSV (e.g. 22-tstcar.csv; the bundled 2022 list when FILE is
 omitted), converts road-load coefficients A/B/C to drag and rolling resistance, takes test
 weight, rated power, fuel, transmission and drive from the list and documented defaults for
-the rest (see fastsim_panel.epa).  Writes a normal vehicle workbook plus the sheets
+the rest (see fastsim_panel.epa).  Every powertrain and procedure of the list is built
+unless --exclude leaves it out.  Writes a normal vehicle workbook plus the sheets
 'EPA tests' (measured fuel economy per procedure and FTP bag) and 'EPA rejected'
 (configurations that could not make a vehicle, with the reason).
 """
@@ -14,24 +15,29 @@ import argparse
 import sys
 
 
+#: ``--exclude`` choices: the parts of ``fastsim_panel.epa.FLEET_PARTS`` (named here so that
+#: building the parser does not import the epa package; a test keeps the two equal).
+EXCLUDE_CHOICES = {
+    "sc03": "the SC03 air-conditioning tests",
+    "bev": "battery-electric vehicles",
+    "phev": "plug-in hybrids",
+    "fcev": "fuel-cell vehicles",
+}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", nargs="?", default=None,
                         help="EPA test-car list CSV (default: the bundled 2022 list)")
     parser.add_argument("--out", required=True, help="new workbook to write (.xlsx)")
     parser.add_argument("--force", "--overwrite", dest="overwrite", action="store_true",
                         help="replace --out if it exists")
-    parser.add_argument("--sc03", action="store_true",
-                        help="keep the SC03 air-conditioning tests (validate-fleet models them as 40 CFR "
-                             "1066.835 runs them: preconditioning drive, 10-minute key-off soak under "
-                             "850 W/m2, SC03 at 35 degC with the AC on)")
-    parser.add_argument("--electric", action="store_true",
-                        help="build battery-electric vehicles and keep their charge-depleting UDDS / highway "
-                             "tests (rows whose MPGe is really kWh/100 mi are listed as unit errors)")
-    parser.add_argument("--plugin", action="store_true",
-                        help="build plug-in hybrids and keep their charge-sustaining tests (their charge-"
-                             "depleting rows carry no value in the 2022 list and are listed as skipped)")
-    parser.add_argument("--fuel-cell", dest="fuel_cell", action="store_true",
-                        help="build fuel-cell vehicles and keep their hydrogen FTP / highway tests (mi/kg)")
+    parser.add_argument("--exclude", nargs="+", action="extend", default=[], metavar="PART",
+                        choices=list(EXCLUDE_CHOICES),
+                        help="leave parts of the list out (default: build all of it): "
+                             + "; ".join(f"{k} = {v}" for k, v in EXCLUDE_CHOICES.items())
+                             + ".  SC03 tests are modelled as 40 CFR 1066.835 runs them; battery-electric rows "
+                               "whose MPGe is really kWh/100 mi are listed as unit errors; the plug-in hybrids' "
+                               "charge-depleting rows carry no value in the 2022 list and are listed as skipped")
     parser.add_argument("--adfe", choices=("include", "exclude", "only"), default="exclude",
                         help="tests whose value is analytically derived from another configuration "
                              "('Analytically Derived FE?' = Yes, 40 CFR 600.006): drop them (default: "
@@ -51,8 +57,7 @@ def run(args: argparse.Namespace) -> int:
     from fastsim_panel import epa
 
     df = epa.read_test_cars(args.file)
-    fleet = epa.build_fleet(df, sc03=args.sc03, electric=args.electric, plugin=args.plugin,
-                            fuel_cell=args.fuel_cell, adfe=args.adfe, eer_correction=args.eer_correction)
+    fleet = epa.build_fleet(df, exclude=args.exclude, adfe=args.adfe, eer_correction=args.eer_correction)
     if not fleet.vehicles:
         print("error: no configuration of the list could make a vehicle", file=sys.stderr)
         return 1

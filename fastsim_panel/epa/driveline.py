@@ -7,7 +7,7 @@ fractions occur on the highway, where the converter is locked, so a map cannot c
 city-only loss.  :func:`torque_converter_fuel_kw` adds ``s (1 - v / v_lock)`` of the fuel
 while the engine drives (positive shaft power) below ``v_lock``: the slip fraction falls
 from ``s`` at stall to 0 at lock-up.  ``s`` is fitted on the ``fit`` half together with the
-transmission maps (:func:`~fastsim_panel.epa.corrections.fit_transmission_maps`).
+transmission maps (:func:`~fastsim_panel.epa.engine_map.fit_transmission_maps`).
 
 Transmissions with a converter (:func:`has_torque_converter`): the list's codes ``A``
 (automatic), ``SA`` (select-shift automatic), ``CVT`` / ``SCV`` (CVTs launch through a

@@ -15,36 +15,35 @@ Gonder, J. et al., "FASTSim Validation Report", NREL/TP-5400-81097, 2021 (Figure
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 
-from fastsim_panel.epa.corrections import (
+from fastsim_panel.epa.base_vehicles import BEV_AUX_KW, FCEV, absolute_motor_map
+from fastsim_panel.epa.cold_start import (
+    cold_ftp_conditions,
+    engine_thermal_params,
+    fit_cold_model,
+    fit_hybrid_cold_losses,
+)
+from fastsim_panel.epa.driveline import has_torque_converter, torque_converter_fuel_kw
+from fastsim_panel.epa.engine_map import extended_vehicle, fit_tc_slip, fit_transmission_maps
+from fastsim_panel.epa.fitted import (
     DEFAULT_COLD_DRIVETRAIN,
     DEFAULT_COLD_ENGINE_KW_PER_L,
     DEFAULT_COLD_START_STRENGTH,
+    DEFAULT_FCEV_FC_EFF_MULT,
     DEFAULT_FRICTION_KW_PER_L,
     DEFAULT_HEV_COLD_DRIVETRAIN,
     DEFAULT_HEV_COLD_ENGINE_KW_PER_L,
     DEFAULT_MAPS,
     DEFAULT_SC03_AC_COP,
     DEFAULT_TC_SLIP,
-    DEFAULT_TRANS_MODEL,
-    MAP_KNOTS_FRAC,
-    TransModel,
-    cold_ftp_conditions,
-    engine_thermal_params,
-    extended_vehicle,
-    fit_cold_model,
-    fit_hybrid_cold_losses,
-    fit_sc03_ac_cop,
-    fit_tc_slip,
-    fit_transmission_maps,
-    sc03_mpgge,
 )
-from fastsim_panel.epa.driveline import has_torque_converter
 from fastsim_panel.epa.ftp import (
     FTP_CELL_TEMP_C,
     ColdLosses,
@@ -52,7 +51,9 @@ from fastsim_panel.epa.ftp import (
     load_procedure_cycles,
     run_ftp75,
 )
-from fastsim_panel.epa.testcars import FCEV, schedule_matched_drag_rr
+from fastsim_panel.epa.road_load import matched_road_load_vehicle
+from fastsim_panel.epa.sc03 import fit_sc03_ac_cop, sc03_mpgge
+from fastsim_panel.epa.trans_model import DEFAULT_TRANS_MODEL, MAP_KNOTS_FRAC, TransModel
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -129,7 +130,7 @@ def charge_sustaining_vehicle(vehicle: Vehicle) -> Vehicle:
     Parameters
     ----------
     vehicle : Vehicle
-        A plug-in hybrid (:func:`~fastsim_panel.epa.testcars.phev_vehicle`).
+        A plug-in hybrid (:func:`~fastsim_panel.epa.base_vehicles.phev_vehicle`).
 
     Returns
     -------
@@ -139,25 +140,21 @@ def charge_sustaining_vehicle(vehicle: Vehicle) -> Vehicle:
     return vehicle.replace(powertrain=Powertrain.HEV) if vehicle.powertrain is Powertrain.PHEV else vehicle
 
 
-#: Fuel-cell map efficiency multiplier of EXTENDED physics (:func:`fit_fcev_fc_eff` on the
-#: ``fit`` half's fuel-cell tests of the bundled 2022 list -- the two Hyundai NEXO
-#: configurations; the three Toyota Mirai are holdout -- python benchmarks/fleet_validation.py).
-DEFAULT_FCEV_FC_EFF_MULT = 1.179
 #: Bounds of :func:`fit_fcev_fc_eff` [-].
 _FCEV_MULT_RANGE = (0.8, 1.6)
 
 
 def fcev_extended(vehicle: Vehicle, fc_eff_mult: float = DEFAULT_FCEV_FC_EFF_MULT) -> Vehicle:
     """A fuel-cell vehicle as EXTENDED physics runs it: the battery-electric dyno defaults for
-    what the list does not give (auxiliary load :data:`~fastsim_panel.epa.testcars.BEV_AUX_KW`,
+    what the list does not give (auxiliary load :data:`~fastsim_panel.epa.base_vehicles.BEV_AUX_KW`,
     no HVAC on these tests; motor map read in absolute power,
-    :func:`~fastsim_panel.epa.testcars.absolute_motor_map`) and FASTSim's H2FC map times one
+    :func:`~fastsim_panel.epa.base_vehicles.absolute_motor_map`) and FASTSim's H2FC map times one
     fleet-wide multiplier (:func:`fit_fcev_fc_eff`).
 
     Parameters
     ----------
     vehicle : Vehicle
-        A fuel-cell vehicle of the fleet (:func:`~fastsim_panel.epa.testcars.fcev_vehicle`).
+        A fuel-cell vehicle of the fleet (:func:`~fastsim_panel.epa.base_vehicles.fcev_vehicle`).
     fc_eff_mult : float
         Multiplier on every point of the fuel-cell efficiency map [-] (values kept below 1).
 
@@ -166,7 +163,6 @@ def fcev_extended(vehicle: Vehicle, fc_eff_mult: float = DEFAULT_FCEV_FC_EFF_MUL
     Vehicle
         The vehicle with ``aux_power_kw``, ``mc_eff_map`` and ``fc_eff_map`` set.
     """
-    from fastsim_panel.epa.testcars import BEV_AUX_KW, absolute_motor_map
     from fastsim_panel.vehicle import fc_eff_map
 
     frac, eff = fc_eff_map(vehicle)
@@ -190,7 +186,7 @@ def fit_fcev_fc_eff(vehicles: Sequence[Vehicle], tests: "pd.DataFrame", cycles: 
     vehicles : sequence of Vehicle
         The fleet (same order as ``tests``).
     tests : pandas.DataFrame
-        :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (``powertrain`` ``FCEV`` rows).
+        :attr:`~fastsim_panel.epa.fleet.EpaFleet.tests` (``powertrain`` ``FCEV`` rows).
     cycles : ProcedureCycles, optional
         Loaded cycles; loaded when ``None``.
 
@@ -239,7 +235,7 @@ def fastsim_default_bev(vehicle: Vehicle) -> Vehicle:
     Parameters
     ----------
     vehicle : Vehicle
-        A battery-electric vehicle of the fleet (:func:`~fastsim_panel.epa.testcars.bev_vehicle`).
+        A battery-electric vehicle of the fleet (:func:`~fastsim_panel.epa.base_vehicles.bev_vehicle`).
 
     Returns
     -------
@@ -270,7 +266,6 @@ def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditio
     the torque-converter slip on every procedure (:mod:`~fastsim_panel.epa.driveline`).
     """
     from fastsim_panel.engine import simulate
-    from fastsim_panel.epa.driveline import torque_converter_fuel_kw
 
     procedures = set(procedures)
     out: dict[str, tuple[float, float]] = {}
@@ -303,35 +298,6 @@ def _simulate_procedures(vehicle: Vehicle, cycles: ProcedureCycles, ftp_conditio
 #: Whether EXTENDED gives conventional vehicles the schedule-matched road load
 #: (:func:`matched_road_load_vehicle`) by default.
 DEFAULT_MATCHED_ROAD_LOAD = True
-
-
-def matched_road_load_vehicle(vehicle: Vehicle, test_row, cycles: ProcedureCycles | None = None) -> Vehicle:
-    """The vehicle with the two-term road load that does its coast-down polynomial's tractive work on
-    the UDDS and the HWFET (:func:`~fastsim_panel.epa.testcars.schedule_matched_drag_rr`).
-
-    Parameters
-    ----------
-    vehicle : Vehicle
-        A vehicle of :func:`~fastsim_panel.epa.testcars.build_fleet` (its ``frontal_area_m2``).
-    test_row : mapping
-        Its row of :attr:`~fastsim_panel.epa.testcars.EpaFleet.tests` (``a_lbf``,
-        ``b_lbf_per_mph``, ``c_lbf_per_mph2`` [lbf, lbf/mph, lbf/mph^2], ``etw_lb`` [lb]).
-    cycles : ProcedureCycles, optional
-        Loaded cycles (their ``udds`` and ``hwfet``); loaded when ``None``.
-
-    Returns
-    -------
-    Vehicle
-        ``vehicle`` with the new ``drag_coef`` and ``wheel_rr_coef``; unchanged when a coefficient
-        is missing.
-    """
-    cycles = load_procedure_cycles() if cycles is None else cycles
-    vals = [test_row.get(k) for k in ("a_lbf", "b_lbf_per_mph", "c_lbf_per_mph2", "etw_lb")]
-    if any(x is None or not math.isfinite(float(x)) for x in vals) or cycles.udds is None:
-        return vehicle
-    drag, rr = schedule_matched_drag_rr(*(float(x) for x in vals), vehicle.frontal_area_m2,
-                                        (cycles.udds, cycles.hwfet))
-    return vehicle.replace(drag_coef=drag, wheel_rr_coef=rr)
 
 
 def validate_fleet(
@@ -430,158 +396,215 @@ def validate_fleet(
     import pandas as pd
     from tqdm import tqdm
 
-    from fastsim_panel.engine import simulate
-
     if len(vehicles) != len(tests):
         raise ValueError(f"{len(vehicles)} vehicles but {len(tests)} test rows")
     tests = tests.reset_index(drop=True)
     cycles = load_procedure_cycles()
     physics = sorted(set(physics))
-    trans_model = DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model)
-    records: list[dict] = []
-    fitted: dict[str, float] = {}
     test_rows = tests.to_dict("records")
-    friction = DEFAULT_FRICTION_KW_PER_L if friction_kw_per_l is None else float(friction_kw_per_l)
-    has_sc03 = "meas_sc03" in tests.columns and bool(np.isfinite(tests["meas_sc03"].astype(float)).any())
-    matched = DEFAULT_MATCHED_ROAD_LOAD if matched_road_load is None else bool(matched_road_load)
-    ext_vehicles = list(vehicles)
-    if Physics.EXTENDED in physics and matched:
-        ext_vehicles = [matched_road_load_vehicle(v, r, cycles) if r["powertrain"] == Powertrain.CONV.value else v
-                        for v, r in zip(vehicles, test_rows, strict=True)]
-    if Physics.EXTENDED in physics:
-        vehicles_all, vehicles = vehicles, ext_vehicles  # the fits below see EXTENDED's vehicles
-        if trans_maps is None and refit and tc_slip is None:
-            tc_slip, trans_maps = fit_tc_slip(vehicles, tests, progress=progress, trans_model=trans_model,
-                                              friction_kw_per_l=friction)
-        tc_slip = DEFAULT_TC_SLIP if tc_slip is None else float(tc_slip)
-        if trans_maps is None:
-            trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=trans_model,
-                                                friction_kw_per_l=friction, tc_slip=tc_slip)
-                          if refit else dict(DEFAULT_MAPS[trans_model]))
-        if cold_start_strength is None:
-            if refit:
-                cold_start_strength, fit_amps, target = fit_cold_model(
-                    vehicles, tests, trans_maps, trans_model, friction, cell_temp_c, cycles, progress=progress,
-                    tc_slip=tc_slip)
-                cold_losses = fit_amps if cold_losses is None else cold_losses
-                fitted["measured_bag3_over_bag1_fit"] = target
-            else:
-                cold_start_strength = DEFAULT_COLD_START_STRENGTH
-        if cold_losses is None:
-            cold_losses = (DEFAULT_COLD_ENGINE_KW_PER_L, DEFAULT_COLD_DRIVETRAIN)
-        if hybrid_cold_losses is None:
-            hev_fit = (tests["split"] == "fit") & (tests["powertrain"] == Powertrain.HEV.value)
-            hybrid_cold_losses = (fit_hybrid_cold_losses(vehicles, tests, cold_start_strength, cell_temp_c, cycles)
-                                  if refit and bool((hev_fit & np.isfinite(tests["meas_ftp"].astype(float))).any())
-                                  else (DEFAULT_HEV_COLD_ENGINE_KW_PER_L, DEFAULT_HEV_COLD_DRIVETRAIN))
-        fitted["hev_cold_engine_kw_per_l"] = float(hybrid_cold_losses[0])
-        fitted["hev_cold_drivetrain"] = float(hybrid_cold_losses[1])
-        fitted["tc_slip"] = tc_slip
-        fitted["cold_engine_kw_per_l"] = float(cold_losses[0])
-        fitted["cold_drivetrain"] = float(cold_losses[1])
-        for g, m in trans_maps.items():
-            fitted.update({f"map_{g}_{k:g}": float(v) for k, v in zip(MAP_KNOTS_FRAC, m, strict=True)})
-        fitted["cold_start_strength"] = float(cold_start_strength)
-        fitted["friction_kw_per_l"] = friction
-        if sc03_ac_cop is None:
-            conv_fit_sc03 = has_sc03 and bool(((tests["split"] == "fit") & (tests["powertrain"] == Powertrain.CONV.value)
-                                               & np.isfinite(tests["meas_sc03"].astype(float))).any())
-            sc03_ac_cop = (fit_sc03_ac_cop(vehicles, tests, trans_maps, cold_start_strength, trans_model,
-                                           friction, cycles, cold_losses=cold_losses)
-                           if refit and conv_fit_sc03 else DEFAULT_SC03_AC_COP)
-        fitted["sc03_ac_cop"] = float(sc03_ac_cop)
-        if fcev_fc_eff_mult is None:
-            fcev_fit = bool(((tests["powertrain"] == FCEV) & (tests["split"] == "fit")).any())
-            fcev_fc_eff_mult = (fit_fcev_fc_eff(vehicles, tests, cycles) if refit and fcev_fit
-                                else DEFAULT_FCEV_FC_EFF_MULT)
-        fitted["fcev_fc_eff_mult"] = float(fcev_fc_eff_mult)
-        vehicles = vehicles_all
-    fcev_mult = DEFAULT_FCEV_FC_EFF_MULT if fcev_fc_eff_mult is None else float(fcev_fc_eff_mult)
-
-    def add(trow: dict, ph: Physics, results: dict):
-        hev = trow["powertrain"] in HYBRID_POWERTRAINS
-        for proc, col in PROCEDURE_COLUMNS.items():
-            meas = trow.get(col, math.nan)
-            if proc not in results or meas is None or not math.isfinite(meas):
-                continue
-            if hev and proc.startswith("bag"):
-                continue
-            mod, miss = results[proc]
-            err = 100.0 * (meas / mod - 1.0) if math.isfinite(mod) and mod > 0 else math.nan
-            records.append({"name": trow["name"], **{k: trow.get(k) for k in _META},
-                            "physics": ph.name.lower(), "procedure": proc,
-                            "modelled_mpgge": mod, "measured_mpgge": meas, "error_pct": err,
-                            "trace_miss_mps": miss})
-
-    warm_procs = ("hwfet", "us06")
+    ext_vehicles = _extended_road_load(vehicles, test_rows, cycles, Physics.EXTENDED in physics, matched_road_load)
+    given = _ExtendedValues(
+        trans_model=DEFAULT_TRANS_MODEL if trans_model is None else TransModel(trans_model),
+        friction_kw_per_l=DEFAULT_FRICTION_KW_PER_L if friction_kw_per_l is None else float(friction_kw_per_l),
+        trans_maps=trans_maps, tc_slip=tc_slip, cold_start_strength=cold_start_strength, cold_losses=cold_losses,
+        hybrid_cold_losses=hybrid_cold_losses, sc03_ac_cop=sc03_ac_cop, fcev_fc_eff_mult=fcev_fc_eff_mult)
+    ext, fitted = (_extended_values(ext_vehicles, tests, given, refit, cell_temp_c, cycles, progress)
+                   if Physics.EXTENDED in physics else (given, {}))
+    records: list[dict] = []
     base_results: dict[int, dict] = {}
     for ph in physics:
-        bar = tqdm(total=len(vehicles), desc=f"{ph.name.lower()} physics", unit="vehicle",
-                   disable=not progress)
+        bar = tqdm(total=len(vehicles), desc=f"{ph.name.lower()} physics", unit="vehicle", disable=not progress)
         for i, (veh, trow) in enumerate(zip(vehicles, test_rows, strict=True)):
-            procs = [p for p, c in PROCEDURE_COLUMNS.items()
-                     if trow.get(c) is not None and math.isfinite(trow.get(c))]
-            if trow["powertrain"] == Powertrain.BEV.value:
-                v = fastsim_default_bev(veh) if ph is Physics.BASE else veh
-                add(trow, ph, _bev_results(v, cycles, procs))
-                bar.update(1)
-                continue
-            veh = charge_sustaining_vehicle(veh)
-            sc03 = [p for p in procs if p.startswith("sc03")]
-            procs = [p for p in procs if not p.startswith("sc03")]
-            cool = [p for p in procs if p not in warm_procs]
-            warm = [p for p in procs if p in warm_procs]
-            if trow["powertrain"] == FCEV:
-                # no fuel-cell thermal model: base and thermal are FASTSim's warm run, extended
-                # the dyno defaults and the fitted map multiplier (fcev_extended)
-                v = fcev_extended(veh, fcev_mult) if ph is Physics.EXTENDED else veh
-                res = base_results.get(i) if ph is Physics.THERMAL else None
-                res = res if res is not None else _fcev_results(v, cycles, procs)
-                if ph is Physics.BASE:
-                    base_results[i] = res
-                add(trow, ph, res)
-                bar.update(1)
-                continue
-            if ph is Physics.BASE:
-                res = _simulate_procedures(veh, cycles, {}, procs)
-                if sc03:  # FASTSim has no AC: the warm run
-                    r = simulate(veh, cycles.sc03)
-                    res["sc03"] = (float(r.summary.get("mpgge") or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
-                base_results[i] = res
-                add(trow, ph, res)
-                bar.update(1)
-                continue
-            v, p = veh, None
-            cop = None
-            losses = None
-            slip = 0.0
-            if ph is Physics.EXTENDED:
-                if trow["powertrain"] == Powertrain.CONV.value:
-                    v = extended_vehicle(ext_vehicles[i], trow["trans_group"], trow["gears"], trans_maps, trans_model,
-                                         trow["displacement_l"], friction)
-                p = engine_thermal_params(veh, trow["displacement_l"], cold_start_strength)
-                cop = sc03_ac_cop
-                # a plug-in hybrid's charge-sustaining test runs it as a hybrid: the hybrids' amplitudes
-                hybrid_like = trow["powertrain"] in (Powertrain.HEV.value, Powertrain.PHEV.value)
-                amps = hybrid_cold_losses if hybrid_like else cold_losses
-                if any(amps):  # conventional and hybrid: an engine and a drivetrain
-                    losses = ColdLosses(float(amps[0]), float(amps[1]), float(trow["displacement_l"]))
-                if trow["powertrain"] == Powertrain.CONV.value and tc_slip and has_torque_converter(trow.get("trans_code")):
-                    slip = tc_slip
-            cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
-            cold = cold_ftp_conditions(p)
-            res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold, cold_losses=losses,
-                                       tc_slip=slip)
-            if ph is Physics.THERMAL and i in base_results:  # warm procedures: as BASE
-                res.update({q: base_results[i][q] for q in warm})
-            else:
-                res.update(_simulate_procedures(v, cycles, None, warm, tc_slip=slip))
-            for name in sc03:
-                res[name] = sc03_mpgge(v, cycles, losses, p, ac=name == "sc03", ac_cop=cop)
-            add(trow, ph, res)
+            res = _vehicle_results(ph, i, veh, ext_vehicles[i], trow, cycles, ext, cell_temp_c, base_results)
+            records.extend(_result_rows(trow, ph, res))
             bar.update(1)
         bar.close()
     return pd.DataFrame.from_records(records), fitted
+
+
+def _extended_road_load(vehicles: Sequence[Vehicle], test_rows: list[dict], cycles: ProcedureCycles, extended: bool,
+                        matched_road_load: bool | None) -> list[Vehicle]:
+    """EXTENDED's vehicles before their corrections: the conventional ones with the matched road
+    load (:func:`matched_road_load_vehicle`) when ``matched_road_load`` (default
+    :data:`DEFAULT_MATCHED_ROAD_LOAD`), the others as given."""
+    matched = DEFAULT_MATCHED_ROAD_LOAD if matched_road_load is None else bool(matched_road_load)
+    if not (extended and matched):
+        return list(vehicles)
+    return [matched_road_load_vehicle(v, r, cycles) if r["powertrain"] == Powertrain.CONV.value else v
+            for v, r in zip(vehicles, test_rows, strict=True)]
+
+
+@dataclass(frozen=True)
+class _ExtendedValues:
+    """EXTENDED's values: given by the caller (``None`` = the shipped value, or fitted with
+    ``refit``), then resolved by :func:`_extended_values`."""
+
+    trans_model: TransModel
+    friction_kw_per_l: float
+    trans_maps: dict | None = None
+    tc_slip: float | None = None
+    cold_start_strength: float | None = None
+    cold_losses: tuple[float, float] | None = None
+    hybrid_cold_losses: tuple[float, float] | None = None
+    sc03_ac_cop: float | None = None
+    fcev_fc_eff_mult: float | None = None
+
+
+def _fit_half_has(tests: "pd.DataFrame", powertrain: str, column: str | None = None) -> bool:
+    """Whether the ``fit`` half has a vehicle of ``powertrain`` (with a finite ``column``)."""
+    sel = (tests["split"] == "fit") & (tests["powertrain"] == powertrain)
+    if column is not None:
+        sel &= np.isfinite(tests[column].astype(float))
+    return bool(sel.any())
+
+
+def _extended_values(vehicles: Sequence[Vehicle], tests: "pd.DataFrame", given: _ExtendedValues, refit: bool,
+                     cell_temp_c: float, cycles: ProcedureCycles,
+                     progress: bool) -> tuple[_ExtendedValues, dict[str, float]]:
+    """EXTENDED's values: those given, else fitted on the ``fit`` half of ``vehicles`` (EXTENDED's
+    vehicles) with ``refit``, else the shipped ones; and the ``fitted`` report of :func:`validate_fleet`."""
+    fitted: dict[str, float] = {}
+    tm, friction = given.trans_model, given.friction_kw_per_l
+    trans_maps, tc_slip = given.trans_maps, given.tc_slip
+    if trans_maps is None and refit and tc_slip is None:
+        tc_slip, trans_maps = fit_tc_slip(vehicles, tests, progress=progress, trans_model=tm,
+                                          friction_kw_per_l=friction)
+    tc_slip = DEFAULT_TC_SLIP if tc_slip is None else float(tc_slip)
+    if trans_maps is None:
+        trans_maps = (fit_transmission_maps(vehicles, tests, progress=progress, trans_model=tm,
+                                            friction_kw_per_l=friction, tc_slip=tc_slip)
+                      if refit else dict(DEFAULT_MAPS[tm]))
+    strength, cold_losses = given.cold_start_strength, given.cold_losses
+    if strength is None:
+        if refit:
+            strength, fit_amps, target = fit_cold_model(vehicles, tests, trans_maps, tm, friction, cell_temp_c,
+                                                        cycles, progress=progress, tc_slip=tc_slip)
+            cold_losses = fit_amps if cold_losses is None else cold_losses
+            fitted["measured_bag3_over_bag1_fit"] = target
+        else:
+            strength = DEFAULT_COLD_START_STRENGTH
+    if cold_losses is None:
+        cold_losses = (DEFAULT_COLD_ENGINE_KW_PER_L, DEFAULT_COLD_DRIVETRAIN)
+    hybrid = given.hybrid_cold_losses
+    if hybrid is None:
+        hybrid = (fit_hybrid_cold_losses(vehicles, tests, strength, cell_temp_c, cycles)
+                  if refit and _fit_half_has(tests, Powertrain.HEV.value, "meas_ftp")
+                  else (DEFAULT_HEV_COLD_ENGINE_KW_PER_L, DEFAULT_HEV_COLD_DRIVETRAIN))
+    fitted["hev_cold_engine_kw_per_l"] = float(hybrid[0])
+    fitted["hev_cold_drivetrain"] = float(hybrid[1])
+    fitted["tc_slip"] = tc_slip
+    fitted["cold_engine_kw_per_l"] = float(cold_losses[0])
+    fitted["cold_drivetrain"] = float(cold_losses[1])
+    for g, m in trans_maps.items():
+        fitted.update({f"map_{g}_{k:g}": float(v) for k, v in zip(MAP_KNOTS_FRAC, m, strict=True)})
+    fitted["cold_start_strength"] = float(strength)
+    fitted["friction_kw_per_l"] = friction
+    cop = given.sc03_ac_cop
+    if cop is None:
+        has_sc03 = "meas_sc03" in tests.columns and bool(np.isfinite(tests["meas_sc03"].astype(float)).any())
+        cop = (fit_sc03_ac_cop(vehicles, tests, trans_maps, strength, tm, friction, cycles, cold_losses=cold_losses)
+               if refit and has_sc03 and _fit_half_has(tests, Powertrain.CONV.value, "meas_sc03")
+               else DEFAULT_SC03_AC_COP)
+    fitted["sc03_ac_cop"] = float(cop)
+    fcev_mult = given.fcev_fc_eff_mult
+    if fcev_mult is None:
+        fcev_mult = (fit_fcev_fc_eff(vehicles, tests, cycles) if refit and _fit_half_has(tests, FCEV)
+                     else DEFAULT_FCEV_FC_EFF_MULT)
+    fitted["fcev_fc_eff_mult"] = float(fcev_mult)
+    return dataclasses.replace(given, trans_maps=trans_maps, tc_slip=tc_slip, cold_start_strength=strength,
+                               cold_losses=cold_losses, hybrid_cold_losses=hybrid, sc03_ac_cop=cop,
+                               fcev_fc_eff_mult=fcev_mult), fitted
+
+
+def _result_rows(trow: dict, ph: Physics, results: dict) -> list[dict]:
+    """Rows of :func:`validate_fleet` of one vehicle and physics: one per procedure with a measured
+    value (no bag rows for :data:`HYBRID_POWERTRAINS`)."""
+    hev = trow["powertrain"] in HYBRID_POWERTRAINS
+    out = []
+    for proc, col in PROCEDURE_COLUMNS.items():
+        meas = trow.get(col, math.nan)
+        if proc not in results or meas is None or not math.isfinite(meas):
+            continue
+        if hev and proc.startswith("bag"):
+            continue
+        mod, miss = results[proc]
+        err = 100.0 * (meas / mod - 1.0) if math.isfinite(mod) and mod > 0 else math.nan
+        out.append({"name": trow["name"], **{k: trow.get(k) for k in _META},
+                    "physics": ph.name.lower(), "procedure": proc,
+                    "modelled_mpgge": mod, "measured_mpgge": meas, "error_pct": err,
+                    "trace_miss_mps": miss})
+    return out
+
+
+_WARM_PROCEDURES = ("hwfet", "us06")
+
+
+def _vehicle_results(ph: Physics, i: int, veh: Vehicle, ext_veh: Vehicle, trow: dict, cycles: ProcedureCycles,
+                     ext: _ExtendedValues, cell_temp_c: float, base_results: dict) -> dict:
+    """Modelled (mpgge, trace miss) per measured procedure of vehicle ``i`` with physics ``ph``.
+
+    ``veh`` is the base vehicle, ``ext_veh`` EXTENDED's (the matched road load); ``base_results``
+    holds the BASE results by vehicle index, which THERMAL reuses for the warm procedures (and
+    fuel-cell vehicles, which have no thermal model, for all)."""
+    from fastsim_panel.engine import simulate
+
+    procs = [p for p, c in PROCEDURE_COLUMNS.items() if trow.get(c) is not None and math.isfinite(trow.get(c))]
+    if trow["powertrain"] == Powertrain.BEV.value:
+        return _bev_results(fastsim_default_bev(veh) if ph is Physics.BASE else veh, cycles, procs)
+    veh = charge_sustaining_vehicle(veh)
+    sc03 = [p for p in procs if p.startswith("sc03")]
+    procs = [p for p in procs if not p.startswith("sc03")]
+    cool = [p for p in procs if p not in _WARM_PROCEDURES]
+    warm = [p for p in procs if p in _WARM_PROCEDURES]
+    if trow["powertrain"] == FCEV:
+        # no fuel-cell thermal model: base and thermal are FASTSim's warm run, extended
+        # the dyno defaults and the fitted map multiplier (fcev_extended)
+        v = fcev_extended(veh, ext.fcev_fc_eff_mult) if ph is Physics.EXTENDED else veh
+        res = base_results.get(i) if ph is Physics.THERMAL else None
+        res = res if res is not None else _fcev_results(v, cycles, procs)
+        if ph is Physics.BASE:
+            base_results[i] = res
+        return res
+    if ph is Physics.BASE:
+        res = _simulate_procedures(veh, cycles, {}, procs)
+        if sc03:  # FASTSim has no AC: the warm run
+            r = simulate(veh, cycles.sc03)
+            res["sc03"] = (float(r.summary.get("mpgge") or math.nan), float(r.summary.get("trace_miss_mps") or 0.0))
+        base_results[i] = res
+        return res
+    v, p, cop, losses, slip = veh, None, None, None, 0.0
+    if ph is Physics.EXTENDED:
+        v, p, cop, losses, slip = _extended_run(veh, ext_veh, trow, ext)
+    cond = dict(thermal=True, ambient_temp_c=cell_temp_c, init_temp_c=cell_temp_c, thermal_params=p)
+    res = _simulate_procedures(v, cycles, cond, cool, cold_conditions=cold_ftp_conditions(p), cold_losses=losses,
+                               tc_slip=slip)
+    if ph is Physics.THERMAL and i in base_results:  # warm procedures: as BASE
+        res.update({q: base_results[i][q] for q in warm})
+    else:
+        res.update(_simulate_procedures(v, cycles, None, warm, tc_slip=slip))
+    for name in sc03:
+        res[name] = sc03_mpgge(v, cycles, losses, p, ac=name == "sc03", ac_cop=cop)
+    return res
+
+
+def _extended_run(veh: Vehicle, ext_veh: Vehicle, trow: dict, ext: _ExtendedValues):
+    """EXTENDED's vehicle, thermal set, AC COP, cold losses and torque-converter slip for one
+    conventional or hybrid vehicle (``veh`` its charge-sustaining base vehicle)."""
+    v = veh
+    if trow["powertrain"] == Powertrain.CONV.value:
+        v = extended_vehicle(ext_veh, trow["trans_group"], trow["gears"], ext.trans_maps, ext.trans_model,
+                             trow["displacement_l"], ext.friction_kw_per_l)
+    p = engine_thermal_params(veh, trow["displacement_l"], ext.cold_start_strength)
+    # a plug-in hybrid's charge-sustaining test runs it as a hybrid: the hybrids' amplitudes
+    hybrid_like = trow["powertrain"] in (Powertrain.HEV.value, Powertrain.PHEV.value)
+    amps = ext.hybrid_cold_losses if hybrid_like else ext.cold_losses
+    losses = None
+    if any(amps):  # conventional and hybrid: an engine and a drivetrain
+        losses = ColdLosses(float(amps[0]), float(amps[1]), float(trow["displacement_l"]))
+    slip = 0.0
+    if trow["powertrain"] == Powertrain.CONV.value and ext.tc_slip and has_torque_converter(trow.get("trans_code")):
+        slip = ext.tc_slip
+    return v, p, ext.sc03_ac_cop, losses, slip
 
 
 def summarize(rows: "pd.DataFrame", by: Sequence[str] = ("physics", "procedure")) -> "pd.DataFrame":

@@ -14,9 +14,9 @@ PHEV_MODEL = "A7 55 TFSIe quattro"  # the subset's plug-in hybrid (tests/data/ep
 def test_phev_rows_appear_and_filter(page, app_url, console, tmp_path):
     from fastsim_panel import epa
 
-    # what `fastsim-panel import-epa --plugin` + `validate-fleet` give for the subset's plug-in
+    # what `fastsim-panel import-epa` + `validate-fleet` give for the subset's plug-in
     # hybrid and one conventional car (a validation.csv, so the browser does not simulate)
-    fleet = epa.build_fleet(epa.read_test_cars(EPA_SUBSET), plugin=True)
+    fleet = epa.build_fleet(epa.read_test_cars(EPA_SUBSET))
     t = fleet.tests
     pick = [int(t.index[t.model == PHEV_MODEL][0]), int(t.index[(t.powertrain == "Conv") & t.meas_ftp.notna()][0])]
     rows, _ = epa.validate_fleet([fleet.vehicles[i] for i in pick], t.iloc[pick],
