@@ -56,7 +56,7 @@ def test_mathjax_missing_from_the_site_is_a_problem(check, tmp_path):
 
 def test_equations_without_mathjax_are_a_problem(check, tmp_path):
     root = _site(tmp_path, f"<html><head></head>{MATH}</html>")
-    assert check.site_problems(root) == ["guide/page.html: page has equations but loads no MathJax"]
+    assert check.site_problems(root) == ["guide/page.html: page has equations but loads no MathJax from the site"]
 
 
 def test_page_without_equations_needs_no_mathjax(check, tmp_path):

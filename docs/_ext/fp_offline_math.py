@@ -3,9 +3,10 @@
 Sphinx's ``sphinx.ext.mathjax`` loads MathJax from a CDN by default, so a site built or read
 without a network connection shows raw ``\\(r(t)\\)`` text.  The ``sphinx-mathjax-offline``
 package (docs extras) ships MathJax 3.2.2 and copies it to ``_static/mathjax`` at the end of the
-build; ``conf.py`` points ``mathjax_path`` at it.  This extension then reads every built page
-and fails the build when a page loads a script from another host or when a page with equations
-references a MathJax file that is not in the built site.
+build; ``conf.py`` points ``mathjax_path`` at it.  This extension then reads every page of the
+build and warns (an error under ``-W``, as ``scripts/docs.sh`` builds) when a page loads a script
+from another host, or when a page with equations loads no MathJax from the site or references a
+MathJax file that the site lacks.
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from sphinx.errors import ExtensionError
+from sphinx.util import logging
+
+logger = logging.getLogger(__name__)
 
 #: the MathJax entry point inside the built site (``mathjax_path`` relative to ``_static``)
 MATHJAX_PATH = "mathjax/tex-chtml.js"
@@ -53,8 +56,8 @@ def page_problems(page: Path, html_root: Path) -> list[str]:
     -------
     list of str
         One line per problem naming the page: a script loaded from another host, a page with
-        equations (an element of class ``math``) that loads no MathJax, a MathJax script that is
-        missing from the site.  Empty when the page is fine.
+        equations (an element of class ``math``) that loads no MathJax from the site, a MathJax
+        script that is missing from the site.  Empty when the page is fine.
     """
     html = page.read_text(encoding="utf-8", errors="replace")
     name = page.relative_to(html_root).as_posix()
@@ -70,7 +73,7 @@ def page_problems(page: Path, html_root: Path) -> list[str]:
             if not local.is_file():
                 problems.append(f"{name}: MathJax script {src} is not in the built site ({local})")
     if _MATH.search(html) and not mathjax_seen:
-        problems.append(f"{name}: page has equations but loads no MathJax")
+        problems.append(f"{name}: page has equations but loads no MathJax from the site")
     return problems
 
 
@@ -101,9 +104,9 @@ def _check_site(app, exception) -> None:
     # the pages of this build's documents (a page left in the output folder by an older build
     # whose source is gone is not part of the site)
     pages = [Path(app.builder.get_outfilename(doc)) for doc in sorted(app.env.found_docs)]
-    problems = site_problems(Path(app.outdir), [p for p in pages if p.is_file()])
-    if problems:
-        raise ExtensionError("offline math check failed:\n  " + "\n  ".join(problems))
+    for problem in site_problems(Path(app.outdir), [p for p in pages if p.is_file()]):
+        # a warning each: scripts/docs.sh builds with -W, so any of them fails the build
+        logger.warning("offline math: %s", problem, type="fp_offline_math")
 
 
 def setup(app):
