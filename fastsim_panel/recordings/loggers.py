@@ -231,6 +231,11 @@ def parse_rows(table: Table, spec: FormatSpec, time_s: np.ndarray, chosen: dict[
             notes.append(f"column '{table.header[c.j]}': {int((raw[ch] < 0).sum())} negative readings "
                          "(reversing) taken as their magnitude")
             raw[ch] = np.abs(raw[ch])
+    used = {c.j for c in chosen.values()} | {time_j}
+    unread = [h.strip() for j, h in enumerate(table.header) if j not in used and h.strip()]
+    if unread:
+        shown = ", ".join(unread[:12]) + (f", ... ({len(unread) - 12} more)" if len(unread) > 12 else "")
+        notes.append(f"{len(unread)} column(s) not in the channel table of {spec.title}, not read: {shown}")
     implied = [f"{table.header[c.j]} [{c.unit}]" for c in chosen.values() if c.unit_from_table]
     if implied:
         notes.append(f"units of {spec.title} for names without one: {', '.join(implied)}")
