@@ -352,3 +352,20 @@ def test_logger_clock_jitter_dropped_but_a_real_step_back_refused(tmp_path):
     with pytest.raises(InputError, match="time goes backwards") as exc:
         load_recording(p)
     assert exc.value.problems[0].row == 13  # file line of the row stamped 12:00:04
+
+
+def test_torque_gps_time_when_no_device_time(tmp_path):
+    # a log without 'Device Time': Java Date.toString() stamps with the phone's zone
+    head = "GPS Time,Longitude,Latitude,Speed (OBD)(km/h),Mass Air Flow Rate(g/s),Engine RPM(rpm)\n"
+    rows = [f"Tue Sep 03 23:59:{50 + k:02d} GMT+02:00 2019,8.4,49.0,36,5,900" for k in range(10)]
+    rows += [f"Wed Sep 04 00:00:{k:02d} GMT+02:00 2019,8.4,49.0,36,5,900" for k in range(10)]
+    p = tmp_path / "trackLog.csv"
+    p.write_text(head + "\n".join(rows) + "\n", encoding="utf-8")
+    rec = load_recording(p)
+    assert rec.source_format == "torque" and rec.time_s[-1] == 19 and np.all(np.diff(rec.time_s) == 1)
+    assert rec.fuel_is_maf_proxy  # no fuel-flow PID: fuel from the MAF
+    from fastsim_panel.recordings.torque import gps_time_seconds
+    from fastsim_panel.recordings._table import read_text
+
+    t = gps_time_seconds(read_text(p), 0)
+    assert t[0] == 1567547990.0  # 2019-09-03 21:59:50 UTC

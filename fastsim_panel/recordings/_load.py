@@ -59,7 +59,8 @@ def unknown_layout(table: Table, problems: list[Problem]) -> InputError:
              "fuel_rate_g_per_s / fuel_flow_cc_per_s / battery_power_kw / battery_voltage_v + battery_current_a"]
     for spec in formats().values():
         speed = " / ".join(f"'{n}'" for n in spec.display_names(("speed",)))
-        takes.append(f"{spec.name} ({spec.title}): time '{spec.time[0]}', speed {speed}, energy "
+        time_names = " / ".join(f"'{n}'" for n in spec.time)
+        takes.append(f"{spec.name} ({spec.title}): time {time_names}, speed {speed}, energy "
                      f"{loggers.energy_names(spec)}")
     what = "; ".join(p.message for p in problems)
     where = next((p for p in problems if p.column), None)

@@ -12,6 +12,7 @@ boundary).  Known names: ``channels.toml`` ``[formats.torque.names]``.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.recordings._pipeline import Parsed
@@ -27,6 +28,23 @@ from fastsim_panel.recordings.loggers import (
 
 #: Torque's ``Device Time`` stamps
 DEVICE_TIME_FORMAT = "%d-%b-%Y %H:%M:%S.%f"
+
+
+def gps_time_seconds(table: Table, j: int) -> np.ndarray:
+    """Seconds since 1970 (UTC) of Torque's ``GPS Time`` stamps, ``Tue Sep 03 17:13:06 GMT+02:00 2019``
+    (Java's ``Date.toString()``: 1 s resolution, the phone's zone written as ``GMT+hh:mm``)."""
+    text = table.column(j).astype("string").str.strip()
+    parts = text.str.extract(r"^\w{3} (\w{3} \d{1,2} \d{2}:\d{2}:\d{2}) (?:GMT|UTC)?([+-]\d{2}):?(\d{2})? (\d{4})$")
+    stamps = pd.to_datetime(parts[0] + " " + parts[3], format="%b %d %H:%M:%S %Y", errors="coerce")
+    hours = pd.to_numeric(parts[1], errors="coerce").fillna(0.0)
+    minutes = pd.to_numeric(parts[2], errors="coerce").fillna(0.0) * np.sign(hours.where(hours != 0, 1.0))
+    t = ((stamps - pd.Timestamp(0)).dt.total_seconds() - 3600.0 * hours - 60.0 * minutes).to_numpy(
+        dtype=float, na_value=np.nan)
+    bad = np.flatnonzero(np.isnan(t) & (text.fillna("") != "").to_numpy())
+    if bad.size:
+        raise InputError([Problem(f"not a Torque GPS time (e.g. 'Tue Sep 03 17:13:06 GMT+02:00 2019'): "
+                                  f"{table.column(j).iloc[k]!r}", **table.where(j, int(k))) for k in bad[:10]])
+    return t
 
 
 def _repeated_headers(table: Table) -> np.ndarray:
@@ -56,8 +74,10 @@ def parse(table: Table, spec: FormatSpec, notes: list[str]) -> Parsed:
         rows = np.flatnonzero(keep)
         table.frame = table.frame.iloc[rows].reset_index(drop=True)
         notes.append(f"the header is repeated {again.size} time(s): Torque restarted logging there")
-    fmt = DEVICE_TIME_FORMAT if fold(table.header[tj]) == "device time" else None
-    t = datetime_seconds(table.column(tj), table, tj, fmt)
+    if fold(table.header[tj]) == "device time":
+        t = datetime_seconds(table.column(tj), table, tj, DEVICE_TIME_FORMAT)
+    else:
+        t = gps_time_seconds(table, tj)
     p = parse_rows(table, spec, t, chosen, notes, time_j=tj)
     if again.size:
         p.rows = rows
