@@ -364,8 +364,8 @@ def test_torque_gps_time_when_no_device_time(tmp_path):
     rec = load_recording(p)
     assert rec.source_format == "torque" and rec.time_s[-1] == 19 and np.all(np.diff(rec.time_s) == 1)
     assert rec.fuel_is_maf_proxy  # no fuel-flow PID: fuel from the MAF
-    from fastsim_panel.recordings.torque import gps_time_seconds
     from fastsim_panel.recordings._table import read_text
+    from fastsim_panel.recordings.torque import gps_time_seconds
 
     t = gps_time_seconds(read_text(p), 0)
     assert t[0] == 1567547990.0  # 2019-09-03 21:59:50 UTC
