@@ -369,3 +369,13 @@ def test_torque_gps_time_when_no_device_time(tmp_path):
 
     t = gps_time_seconds(read_text(p), 0)
     assert t[0] == 1567547990.0  # 2019-09-03 21:59:50 UTC
+
+
+def test_obd_fuel_rate_pid_preferred_to_maf(tmp_path):
+    head = "Time,Vehicle Speed [km/h],Engine Fuel Rate [L/h],Mass Air Flow Rate [g/s]\n"
+    rows = [f"08:00:{k:02d}.000,50,3.6,20" for k in range(30)]  # 3.6 L/h = 1 mL/s
+    p = tmp_path / "obd.csv"
+    p.write_text(head + "\n".join(rows) + "\n", encoding="utf-8")
+    rec = load_recording(p)
+    assert rec.source_format == "obd" and not rec.fuel_is_maf_proxy
+    np.testing.assert_allclose(rec.channels["fuel_power_kw"], 1.0 * 0.743 * LHV / 1000)  # mL/s x kg/L x kJ/kg
