@@ -50,6 +50,9 @@ class Finding:
     level : str, optional
         ``"trip"`` (an effect of this recording) or ``"vehicle"`` (a correction of the vehicle,
         shared by every recording of it).
+    energy_kwh : float, optional
+        Energy the effect adds to the measured channel over the trip [kWh] (``None``: not given,
+        a vehicle-level correction).
     """
 
     effect: str
@@ -61,12 +64,13 @@ class Finding:
     evidence: dict = field(default_factory=dict)
     interval: dict = field(default_factory=dict)
     level: str = "trip"
+    energy_kwh: float | None = None
 
     def to_dict(self) -> dict:
         return {"effect": self.effect, "level": self.level, "explanation": self.explanation,
                 "parameters": self.parameters, "interval": self.interval, "evidence": self.evidence,
                 "rmse_kw": self.rmse_kw, "energy_error_pct": self.energy_error_pct,
-                "heldout_gain_pct": self.heldout_gain_pct}
+                "heldout_gain_pct": self.heldout_gain_pct, "energy_kwh": self.energy_kwh}
 
 
 

@@ -350,7 +350,8 @@ class TripSearch:
     def accept(self, cand: Candidate) -> None:
         """Keep ``cand`` as a finding; the earlier findings take their jointly refitted parameters."""
         fit = cand.fit
-        explanation = cand.effect.explain(fit, self.ctx, cand.residual_kw)
+        explanation = cand.effect.finding_text(fit, self.ctx, cand.residual_kw)
+        energy_kwh = cand.effect.energy_kwh(fit, self.ctx)
         for finding, updated in zip(self.findings, cand.refit, strict=True):
             finding.parameters = updated.parameters
             finding.interval = parameter_interval(updated)
@@ -360,7 +361,8 @@ class TripSearch:
         m = _metrics(self.prep.measured_kw, self.current_pred, self.prep.valid)
         self.findings.append(Finding(fit.effect, explanation, fit.parameters, m["rmse_kw"], m["energy_error_pct"],
                                      round(100 * cand.gain, 2), evidence=evidence_summary(cand.effect, cand.evidence),
-                                     interval=parameter_interval(fit)))
+                                     interval=parameter_interval(fit),
+                                     energy_kwh=round(energy_kwh, 3) if np.isfinite(energy_kwh) else None))
 
     def run(self) -> DiagnosisReport:
         """Search while a significant mismatch remains (steps 4 and 5), then report (step 6)."""

@@ -14,7 +14,8 @@ An effect declares, in its own module and nowhere else:
 * :meth:`Effect.fit` (and the hook :meth:`Effect.after_fit`), ``separate_evidence`` (keys of
   ``EffectFit.detail`` holding held-out gains on data of its own, added to the shape score) and
   :meth:`Effect.plausible` (its signature checks);
-* :meth:`Effect.explain`: the plain-words finding, with units;
+* :meth:`Effect.explain`: the plain-words finding, with units (:meth:`Effect.finding_text` adds
+  its energy over the trip in kWh, :meth:`Effect.energy_kwh`);
 * :meth:`Effect.truth`: when an evaluation trip must or may name it (:mod:`fastsim_panel.evaluation`).
 
 :func:`fastsim_panel.diagnosis.registry.register` adds an effect to the search, the reports,
@@ -28,6 +29,7 @@ import numpy as np
 from fastsim_panel.diagnosis.context import EffectFit, FitContext
 from fastsim_panel.diagnosis.evidence import band_signature, edge_or_range
 from fastsim_panel.diagnosis.fitting import fit_scalar
+from fastsim_panel.units import S_PER_H
 
 #: an effect's ``contexts``: every recording
 ROAD_AND_DYNO = ("road", "dyno")
@@ -134,6 +136,20 @@ class Effect:
     def explain(self, fit: EffectFit, ctx: FitContext, residual_kw: np.ndarray) -> str:
         """The finding in plain words: what was left out (with units) and the evidence in the residual."""
         raise NotImplementedError
+
+    def energy_kwh(self, fit: EffectFit, ctx: FitContext) -> float:
+        """Energy the fitted effect adds to the channel over the compared seconds [kWh] (NaN if unknown).
+
+        From ``fit.detail["delta_kw"]``, the re-simulated change of the channel [kW], at 1 Hz.
+        """
+        delta = fit.detail.get("delta_kw")
+        if delta is None:
+            return float("nan")
+        return float(np.sum(np.asarray(delta, float)[ctx.valid])) / S_PER_H
+
+    def finding_text(self, fit: EffectFit, ctx: FitContext, residual_kw: np.ndarray) -> str:
+        """:meth:`explain`, then the effect's energy over the trip [kWh]."""
+        return f"{self.explain(fit, ctx, residual_kw)} Energy: {self.energy_kwh(fit, ctx):+.2f} kWh over the trip."
 
     @staticmethod
     def reported_parameters(parameters: dict) -> dict:
