@@ -1,4 +1,4 @@
-"""A finding's held-out evidence without its most favourable time block (diagnosis.search).
+"""The held-out evidence of a candidate (diagnosis.evidence): without its most favourable time block.
 
 Expected values are the Gaussian log-likelihood gains computed by hand from the squared errors
 the test builds (``(n_eff / 2) ln(SSE_before / SSE_after)``, ``n_eff`` scaled by the seconds
