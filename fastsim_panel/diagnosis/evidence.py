@@ -211,7 +211,20 @@ def jackknife_interval(value: float, fold_values, z: float = 1.96) -> list:
 
 
 def speed_bands(ctx: FitContext, delta: np.ndarray) -> dict:
-    """Mean effect [kW] at standstill, below 50 km/h and above 80 km/h."""
+    """Mean effect [kW] at standstill, below 50 km/h and above 80 km/h.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording (speed [m/s], valid seconds).
+    delta : ndarray
+        A per-second power [kW].
+
+    Returns
+    -------
+    dict
+        ``standstill``, ``urban``, ``highway`` band means [kW] (NaN for an empty band).
+    """
     v = ctx.speed_mps
     out = {}
     for label, m in (("standstill", v < STANDSTILL_MPS), ("urban", (v >= STANDSTILL_MPS) & (v < URBAN_MAX_MPS)),
@@ -356,7 +369,20 @@ def standstill_core(ctx: FitContext) -> np.ndarray:
 
 
 def loglik_gain(ctx: FitContext, cur_sse: float, new_sse: float) -> float:
-    """Held-out log-likelihood gain ``(n_eff / 2) ln(cur / new)`` of the smoothed residual [-]."""
+    """Held-out log-likelihood gain ``(n_eff / 2) ln(cur / new)`` of the smoothed residual [-].
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording (its ``n_eff`` [-]).
+    cur_sse, new_sse : float
+        Held-out squared errors of the current and the new model [kW^2 s].
+
+    Returns
+    -------
+    float
+        The gain [-] (0 when either error is zero).
+    """
     if cur_sse <= 0 or new_sse <= 0:
         return 0.0
     return 0.5 * float(ctx.n_eff) * float(np.log(cur_sse / new_sse))

@@ -21,7 +21,18 @@ from fastsim_panel.diagnosis.context import FitContext, merge_conditions
 
 
 def parabola_min(x3: np.ndarray, y3: np.ndarray) -> float:
-    """Abscissa of the minimum of the parabola through three points (clamped to their span)."""
+    """Abscissa of the minimum of the parabola through three points (clamped to their span).
+
+    Parameters
+    ----------
+    x3, y3 : ndarray
+        Three abscissae (parameter values, any unit) and ordinates.
+
+    Returns
+    -------
+    float
+        The minimising abscissa, clamped to ``[x3[0], x3[2]]`` (the middle one for a parabola open downwards).
+    """
     x0, x1, x2 = x3
     y0, y1, y2 = y3
     denom = (x0 - x1) * (x0 - x2) * (x1 - x2)
@@ -35,25 +46,85 @@ def parabola_min(x3: np.ndarray, y3: np.ndarray) -> float:
 
 
 def interp_trace(grid: np.ndarray, preds: np.ndarray, p: float) -> np.ndarray:
-    """Simulated trace at parameter ``p`` by linear interpolation between grid traces."""
+    """Simulated trace at parameter ``p`` by linear interpolation between grid traces.
+
+    Parameters
+    ----------
+    grid : ndarray
+        Sorted parameter values, in the parameter's unit.
+    preds : ndarray
+        The trace at each of them, one row per value [kW].
+    p : float
+        Parameter value, in its unit.
+
+    Returns
+    -------
+    ndarray
+        The interpolated trace [kW].
+    """
     j = min(max(int(np.searchsorted(grid, p)) - 1, 0), len(grid) - 2)
     w = (p - grid[j]) / (grid[j + 1] - grid[j])
     return (1 - w) * preds[j] + w * preds[j + 1]
 
 
 def sse_rows(preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Squared error over ``mask`` of each row of ``preds`` (one trace per grid value) [kW^2 s]."""
+    """Squared error over ``mask`` of each row of ``preds`` (one trace per grid value) [kW^2 s].
+
+    Parameters
+    ----------
+    preds : ndarray
+        One trace per row [kW].
+    measured : ndarray
+        The measured trace [kW].
+    mask : ndarray of bool
+        Seconds compared.
+
+    Returns
+    -------
+    ndarray
+        The squared error of each row [kW^2 s].
+    """
     d = np.asarray(preds)[:, mask] - measured[mask]
     return np.einsum("ij,ij->i", d, d)
 
 
 def best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> float:
-    """Grid-and-parabola minimiser of the SSE over ``mask``."""
+    """Grid-and-parabola minimiser of the SSE over ``mask``.
+
+    Parameters
+    ----------
+    grid : ndarray
+        Sorted parameter values, in the parameter's unit.
+    preds : ndarray
+        The trace at each of them [kW].
+    measured : ndarray
+        The measured trace [kW].
+    mask : ndarray of bool
+        Seconds compared.
+
+    Returns
+    -------
+    float
+        The minimising parameter, in its unit.
+    """
     return best_of(grid, sse_rows(preds, measured, mask))
 
 
 def best_of(grid: np.ndarray, sse: np.ndarray) -> float:
-    """Grid-and-parabola minimiser of the SSE ``sse`` of each grid point."""
+    """Grid-and-parabola minimiser of the SSE ``sse`` of each grid point.
+
+    Parameters
+    ----------
+    grid : ndarray
+        Sorted parameter values, in the parameter's unit.
+    sse : ndarray
+        The squared error at each of them (any unit).
+
+    Returns
+    -------
+    float
+        The grid point of least ``sse``, refined by the parabola through it and its neighbours.
+    """
     g = int(np.argmin(sse))
     if 0 < g < len(grid) - 1:
         return parabola_min(grid[g - 1 : g + 2], sse[g - 1 : g + 2])

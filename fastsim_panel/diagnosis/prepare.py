@@ -40,7 +40,17 @@ CONTEXTS = ("road", "dyno")
 
 
 def load(recording):
-    """A recording, loaded when given as a path (:func:`fastsim_panel.recordings.load_recording`)."""
+    """A recording, loaded when given as a path (:func:`fastsim_panel.recordings.load_recording`).
+
+    Parameters
+    ----------
+    recording : Recording or path-like
+        A recording or its file.
+
+    Returns
+    -------
+    Recording
+    """
     if isinstance(recording, (str, bytes)) or hasattr(recording, "__fspath__"):
         from fastsim_panel.recordings import load_recording
 
@@ -49,7 +59,19 @@ def load(recording):
 
 
 def kind_of(recording, context: str | None) -> str:
-    """``context``, or ``"dyno"`` for an Argonne D3 (chassis dynamometer) recording, else ``"road"``."""
+    """``context``, or ``"dyno"`` for an Argonne D3 (chassis dynamometer) recording, else ``"road"``.
+
+    Parameters
+    ----------
+    recording : Recording
+        The recording (its ``source_format``).
+    context : str or None
+        ``"road"``, ``"dyno"`` or ``None``.
+
+    Returns
+    -------
+    str
+    """
     return context or ("dyno" if getattr(recording, "source_format", "") == "anl_d3" else "road")
 
 
@@ -60,6 +82,19 @@ def conditions_key(extra: dict, base: dict | None = None, neutral: dict | None =
     :func:`.registry.neutral_conditions`: the engine's own defaults, given or left out the same
     run) that the base conditions do not set (an additive one, ``aux_kw``: whatever they set) is
     left out of the key: a grid's "no effect" point is the run of the current model, simulated once.
+
+    Parameters
+    ----------
+    extra : dict
+        Run conditions merged onto ``base``.
+    base : dict, optional
+        The recording's base run conditions.
+    neutral : dict, optional
+        ``{condition: value}`` of "no effect".
+
+    Returns
+    -------
+    tuple or None
     """
     neutral = registry.neutral_conditions() if neutral is None else neutral
     items = []
@@ -93,6 +128,17 @@ def on_one_kernel_thread(batch_many, *args, **kwargs):
     A diagnosis simulates its candidate grids in batches of 1 to 9 runs (12 per recording for
     the vehicle-level fit) of a fraction of a millisecond each: too few for the kernel's thread
     pool to pay for its start-up and synchronisation (benchmarks/diagnose_many.md).
+
+    Parameters
+    ----------
+    batch_many : callable
+        The engine's ``simulate_many``.
+    *args, **kwargs
+        Its arguments.
+
+    Returns
+    -------
+    list of SimResult
     """
     import numba
 
@@ -106,7 +152,18 @@ def on_one_kernel_thread(batch_many, *args, **kwargs):
 
 def simulate_many_fn(simulate_fn):
     """A ``simulate_many``-like callable: the engine's batch kernel (on one thread, see
-    :func:`on_one_kernel_thread`), or ``simulate_fn`` run after run."""
+    :func:`on_one_kernel_thread`), or ``simulate_fn`` run after run.
+
+    Parameters
+    ----------
+    simulate_fn : callable or None
+        ``simulate_fn(vehicle, cycle, **conditions) -> SimResult``, or ``None`` for the engine.
+
+    Returns
+    -------
+    callable
+        ``many(vehicles, cycles, conditions=None, pairwise=True) -> list of SimResult``.
+    """
     if simulate_fn is None:
         from fastsim_panel.engine import simulate_many
 
@@ -144,7 +201,17 @@ class Simulations:
         self.channels: dict = {}  # (id(result), tau) -> (result, channel): each result is filtered once
 
     def result(self, extra: dict):
-        """The :class:`SimResult` with ``extra`` merged onto the base conditions."""
+        """The :class:`SimResult` with ``extra`` merged onto the base conditions.
+
+        Parameters
+        ----------
+        extra : dict
+            Run conditions of the effect(s) simulated.
+
+        Returns
+        -------
+        SimResult
+        """
         key = conditions_key(extra, self.base, self.neutral)
         if key is not None and key in self.cache:
             return self.cache[key]
@@ -153,7 +220,18 @@ class Simulations:
         return res
 
     def results_many(self, extras: list) -> list:
-        """Several results in one batch of the engine's kernel (those not remembered)."""
+        """Several results in one batch of the engine's kernel (those not remembered).
+
+        Parameters
+        ----------
+        extras : list of dict
+            Run conditions of each simulation.
+
+        Returns
+        -------
+        list of SimResult
+            One per entry of ``extras``, in order.
+        """
         keys = [conditions_key(e, self.base, self.neutral) for e in extras]
         todo = [i for i, k in enumerate(keys) if k is None or k not in self.cache]
         out = [self.cache.get(k) if k is not None else None for k in keys]
@@ -172,7 +250,18 @@ class Simulations:
         return out
 
     def channel_of(self, res) -> np.ndarray:
-        """The simulated channel as the sensor sees it [kW] (a copy)."""
+        """The simulated channel as the sensor sees it [kW] (a copy).
+
+        Parameters
+        ----------
+        res : SimResult
+            A simulation of this recording.
+
+        Returns
+        -------
+        ndarray
+            The channel with the sensor's first-order lag [kW].
+        """
         key = (id(res), self.tau)
         got = self.channels.get(key)
         if got is None or got[0] is not res:
@@ -181,7 +270,18 @@ class Simulations:
         return got[1].copy()
 
     def run(self, extra: dict) -> np.ndarray:
-        """The simulated channel [kW] with ``extra`` merged onto the base conditions."""
+        """The simulated channel [kW] with ``extra`` merged onto the base conditions.
+
+        Parameters
+        ----------
+        extra : dict
+            Run conditions of the effect(s) simulated.
+
+        Returns
+        -------
+        ndarray
+            The channel as the sensor sees it [kW].
+        """
         return self.channel_of(self.result(extra))
 
 

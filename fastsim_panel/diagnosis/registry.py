@@ -47,13 +47,30 @@ def register(effect: Effect, *, replace: bool = False) -> Effect:
 
 
 def unregister(name: str) -> None:
-    """Remove a registered effect (no error when it is not registered)."""
+    """Remove a registered effect (no error when it is not registered).
+
+    Parameters
+    ----------
+    name : str
+        The effect's name.
+    """
     _EFFECTS.pop(name, None)
 
 
 @contextlib.contextmanager
 def registered_while(effect: Effect):
-    """Register ``effect`` for the duration of a ``with`` block (tests, experiments)."""
+    """Register ``effect`` for the duration of a ``with`` block (tests, experiments).
+
+    Parameters
+    ----------
+    effect : Effect
+        The effect (its name must be new).
+
+    Yields
+    ------
+    Effect
+        ``effect``.
+    """
     register(effect)
     try:
         yield effect
@@ -72,7 +89,17 @@ def names() -> tuple[str, ...]:
 
 
 def get(name: str) -> Effect:
-    """The registered effect of this name (``KeyError`` when none)."""
+    """The registered effect of this name (``KeyError`` when none).
+
+    Parameters
+    ----------
+    name : str
+        The effect's name.
+
+    Returns
+    -------
+    Effect
+    """
     return _EFFECTS[name]
 
 
@@ -82,7 +109,17 @@ def signatures() -> dict[str, str]:
 
 
 def excluded_in(kind: str) -> list[str]:
-    """Names of the registered effects that cannot occur in a context (``"road"`` or ``"dyno"``)."""
+    """Names of the registered effects that cannot occur in a context (``"road"`` or ``"dyno"``).
+
+    Parameters
+    ----------
+    kind : str
+        ``"road"`` or ``"dyno"``.
+
+    Returns
+    -------
+    list of str
+    """
     return [e.name for e in _EFFECTS.values() if kind not in e.contexts]
 
 

@@ -107,7 +107,19 @@ class Candidate:
 
 
 def evidence_summary(eff: Effect, ev: dict) -> dict:
-    """A finding's ``evidence``: its signature and held-out gains, rounded for the report."""
+    """A finding's ``evidence``: its signature and held-out gains, rounded for the report.
+
+    Parameters
+    ----------
+    eff : Effect
+        The effect (its signature and separate-evidence keys).
+    ev : dict
+        Its :func:`.evidence.heldout_evidence`.
+
+    Returns
+    -------
+    dict
+    """
     out = {"signature": eff.signature, "heldout_loglik_gain": round(ev["loglik_gain"], 2),
            "n_eff": round(ev["n_eff"], 1)}
     for key in ("shape_loglik_gain", *eff.separate_evidence):
@@ -117,7 +129,18 @@ def evidence_summary(eff: Effect, ev: dict) -> dict:
 
 
 def possible_entry(c: Candidate) -> dict:
-    """A weakly supported candidate as listed in the report's ``possible``."""
+    """A weakly supported candidate as listed in the report's ``possible``.
+
+    Parameters
+    ----------
+    c : Candidate
+        The candidate.
+
+    Returns
+    -------
+    dict
+        ``effect``, ``parameters``, ``interval``, ``evidence``, ``heldout_gain_pct`` [%], ``note``.
+    """
     return {"effect": c.fit.effect, "parameters": Effect.reported_parameters(c.fit.parameters),
             "interval": parameter_interval(c.fit), "evidence": evidence_summary(c.effect, c.evidence),
             "heldout_gain_pct": round(100 * c.gain, 2),
@@ -164,7 +187,17 @@ class Mismatch:
     settings: DiagnosisSettings
 
     def windows(self, predicted_kw: np.ndarray) -> list:
-        """Significant mismatch windows of ``measured - predicted`` (or one for the whole trip)."""
+        """Significant mismatch windows of ``measured - predicted`` (or one for the whole trip).
+
+        Parameters
+        ----------
+        predicted_kw : ndarray
+            The model's channel [kW].
+
+        Returns
+        -------
+        list of MismatchWindow
+        """
         s = self.settings
         local = locate.locate_mismatch(self.time_s, self.measured_kw, predicted_kw, self.sigma_kw, s.window_s,
                                        rel_floor=s.rel_floor, scale_kw=self.scale_kw)
@@ -181,6 +214,15 @@ def locate_mismatch(prep: PreparedTrip) -> Mismatch:
     The model scatter over minutes is estimated from this recording but capped at the accuracy of
     a calibrated model (``max_scatter_rel``): a missing effect that changes sign along the trip
     (grade) must not inflate the yardstick it is measured with.
+
+    Parameters
+    ----------
+    prep : PreparedTrip
+        The prepared recording.
+
+    Returns
+    -------
+    Mismatch
     """
     s = prep.settings
     valid, meas_v = prep.valid, prep.measured_kw
@@ -192,7 +234,18 @@ def locate_mismatch(prep: PreparedTrip) -> Mismatch:
 
 
 def fit_context(prep: PreparedTrip) -> FitContext:
-    """The :class:`FitContext` every effect fits itself in, for one prepared recording."""
+    """The :class:`FitContext` every effect fits itself in, for one prepared recording.
+
+    Parameters
+    ----------
+    prep : PreparedTrip
+        The prepared recording.
+
+    Returns
+    -------
+    FitContext
+        With the recording's effective sample size set.
+    """
     s, sims, cycle = prep.settings, prep.sims, prep.cycle
     ctx = FitContext(time_s=np.asarray(cycle.time_s, float), speed_mps=np.asarray(cycle.speed_mps, float),
                      measured_kw=prep.measured_kw, valid=prep.valid,
@@ -236,7 +289,17 @@ class TripSearch:
 
     def screen(self, effects: list[str] | None) -> list[Effect]:
         """The registered effects this recording may name (``effects``, less the context's
-        exclusions), each prepared once (:meth:`Effect.prepare`)."""
+        exclusions), each prepared once (:meth:`Effect.prepare`).
+
+        Parameters
+        ----------
+        effects : list of str or None
+            Names to restrict the candidates to (``None``: every registered effect).
+
+        Returns
+        -------
+        list of Effect
+        """
         names = list(effects) if effects is not None else list(registry.names())
         excluded = self.prep.context["excluded_effects"]
         lib = [e for e in registry.registered() if e.name in names and e.name not in excluded]
@@ -252,6 +315,21 @@ class TripSearch:
         With ``cur_sse`` (the candidate's last fit, scored against the current model's held-out
         SSE) and ``coarse_weak_candidates``, a fit whose evidence cannot reach any threshold is
         left unrefined (:attr:`FitContext.coarse_above_sse`).
+
+        Parameters
+        ----------
+        eff : Effect
+            The effect.
+        cur : dict
+            Run conditions of the model it is fitted on.
+        pred_cur : ndarray
+            That model's channel [kW].
+        cur_sse : float, optional
+            Held-out squared error of the current model [kW^2 s].
+
+        Returns
+        -------
+        EffectFit
         """
         ctx, s = self.ctx, self.settings
         if (s.coarse_weak_candidates and eff.evidence_is_heldout_sse and cur_sse is not None and cur_sse > 0
@@ -268,6 +346,16 @@ class TripSearch:
 
         One backfitting pass: an effect found first (e.g. an HVAC offset) may have absorbed part
         of the one found now (e.g. a headwind); refitting lets the pair share the residual.
+
+        Parameters
+        ----------
+        eff : Effect
+            The candidate.
+        fits : list of EffectFit
+            The findings so far.
+        cur_sse : float
+            Held-out squared error of the current model [kW^2 s], against which the last fit of
+            ``eff`` is scored.
 
         Returns
         -------
@@ -295,6 +383,23 @@ class TripSearch:
         ``base``: the current model's smoothed squared residual ``cur_sq``, fold SSEs ``cur_fold``,
         their sum ``cur_sse`` and energy error ``e_before`` [%].  Appends the candidate's row to
         ``rows`` (the candidate table) when given.
+
+        Parameters
+        ----------
+        eff : Effect
+            The candidate.
+        fits : list of EffectFit
+            The findings so far.
+        base : dict
+            The current model's scores (see above).
+        step_no : int
+            Step of the search [-] (for the table).
+        rows : list or None
+            The candidate table.
+
+        Returns
+        -------
+        Candidate
         """
         ctx, s = self.ctx, self.settings
         meas_v, valid = self.prep.measured_kw, self.prep.valid
@@ -329,7 +434,23 @@ class TripSearch:
         return Candidate(eff, fit, ev, gain, refit, resid_others, ok, why)
 
     def evaluate(self, fits: list[EffectFit], pred: np.ndarray, step_no: int, rows: list | None) -> list[Candidate]:
-        """Every candidate not yet found, scored against ``pred``; the acceptable ones, best first."""
+        """Every candidate not yet found, scored against ``pred``; the acceptable ones, best first.
+
+        Parameters
+        ----------
+        fits : list of EffectFit
+            The findings so far.
+        pred : ndarray
+            The current model's channel [kW].
+        step_no : int
+            Step of the search [-].
+        rows : list or None
+            The candidate table (rows appended).
+
+        Returns
+        -------
+        list of Candidate
+        """
         ctx, meas_v, valid = self.ctx, self.prep.measured_kw, self.prep.valid
         cur_lp = ctx.lowpass(meas_v - pred)
         cur_fold = np.array([np.sum(cur_lp[valid & (ctx.folds == k)] ** 2) for k in range(ctx.n_folds)])
@@ -348,7 +469,13 @@ class TripSearch:
     # ------------------------------------------------------------------ step 5: accept
 
     def accept(self, cand: Candidate) -> None:
-        """Keep ``cand`` as a finding; the earlier findings take their jointly refitted parameters."""
+        """Keep ``cand`` as a finding; the earlier findings take their jointly refitted parameters.
+
+        Parameters
+        ----------
+        cand : Candidate
+            The candidate kept.
+        """
         fit = cand.fit
         explanation = cand.effect.finding_text(fit, self.ctx, cand.residual_kw)
         energy_kwh = cand.effect.energy_kwh(fit, self.ctx)
@@ -390,7 +517,19 @@ class TripSearch:
     # ------------------------------------------------------------------ step 6: report
 
     def report(self, mismatch: list, remaining: list) -> DiagnosisReport:
-        """The :class:`DiagnosisReport` of the search."""
+        """The :class:`DiagnosisReport` of the search.
+
+        Parameters
+        ----------
+        mismatch : list of MismatchWindow
+            Significant windows of the baseline residual.
+        remaining : list of MismatchWindow
+            Those left after the findings.
+
+        Returns
+        -------
+        DiagnosisReport
+        """
         prep, meas_v, valid = self.prep, self.prep.measured_kw, self.prep.valid
         return DiagnosisReport(
             vehicle=prep.vehicle.name, channel=prep.channel, lag_s=int(prep.lag_s), sensor_tau_s=prep.tau_s,
@@ -411,7 +550,19 @@ def _check_effects(effects) -> None:
 
 
 def diagnose_prepared(prep: PreparedTrip, effects: list[str] | None = None) -> DiagnosisReport:
-    """Steps 2 to 6 on a prepared recording (:class:`TripSearch`)."""
+    """Steps 2 to 6 on a prepared recording (:class:`TripSearch`).
+
+    Parameters
+    ----------
+    prep : PreparedTrip
+        The prepared recording.
+    effects : list of str, optional
+        Restrict the candidates.
+
+    Returns
+    -------
+    DiagnosisReport
+    """
     return TripSearch(prep, effects).run()
 
 

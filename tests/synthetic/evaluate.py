@@ -53,6 +53,7 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
 
     from fastsim_panel import compare
     from fastsim_panel.diagnosis.evidence import standstill_margin_s
+    from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
     from fastsim_panel.engine import simulate
 
     probes = (0.0, 1.0)
@@ -64,7 +65,7 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
         measured = np.asarray(rec.channels["battery_power_kw"], float)
         sims = {a: np.asarray(simulate(vehicle.replace(aux_power_kw=a), cyc).ess_kw, float) for a in probes}
         lag, tau = compare.estimate_sensor(measured, sims[probes[1]], 10)
-        stop = maximum_filter1d(speed, 2 * standstill_margin_s(tau) + 1, mode="nearest") < 0.1
+        stop = maximum_filter1d(speed, 2 * standstill_margin_s(tau) + 1, mode="nearest") < STANDSTILL_MPS
         stop &= compare.shift_series(np.ones_like(speed), lag) > 0.5
         if lag > 0:
             stop[len(speed) - lag:] = False

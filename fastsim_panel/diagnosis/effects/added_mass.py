@@ -10,6 +10,11 @@ from fastsim_panel.diagnosis.effects.base import ScalarEffect, corr, fmt_kw
 PAYLOAD_MUST_KG = 100.0
 #: payload from which an evaluation trip may name ``added_mass`` [kg]
 PAYLOAD_MAY_KG = 60.0
+#: the explanation's accelerating seconds: acceleration above this [m/s2]
+ACCELERATING_MPS2 = 0.3
+#: its steady-speed seconds: acceleration below this [m/s2] at a speed above ``CRUISE_MIN_MPS``
+CRUISE_MAX_MPS2 = 0.1
+CRUISE_MIN_MPS = 5.0
 
 
 class AddedMass(ScalarEffect):
@@ -39,8 +44,8 @@ class AddedMass(ScalarEffect):
 
     def explain(self, fit, ctx, residual_kw):
         accel = np.gradient(ctx.speed_mps)
-        acc = ctx.valid & (accel > 0.3)
-        cruise = ctx.valid & (np.abs(accel) < 0.1) & (ctx.speed_mps > 5)
+        acc = ctx.valid & (accel > ACCELERATING_MPS2)
+        cruise = ctx.valid & (np.abs(accel) < CRUISE_MAX_MPS2) & (ctx.speed_mps > CRUISE_MIN_MPS)
         r_acc = float(residual_kw[acc].mean()) if acc.any() else float("nan")
         r_cru = float(residual_kw[cruise].mean()) if cruise.any() else float("nan")
         c = corr(residual_kw[ctx.valid], fit.detail["delta_kw"][ctx.valid])

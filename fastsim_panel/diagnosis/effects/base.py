@@ -24,6 +24,8 @@ the dashboard and the evaluation.
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 
 from fastsim_panel.diagnosis.context import EffectFit, FitContext
@@ -38,12 +40,34 @@ ROAD_ONLY = ("road",)
 
 
 def fmt_kw(x: float) -> str:
-    """A power [kW] with its sign and unit, ``n/a`` when not finite."""
+    """A power with its sign and unit, ``n/a`` when not finite.
+
+    Parameters
+    ----------
+    x : float
+        Power [kW].
+
+    Returns
+    -------
+    str
+        E.g. ``"+1.25 kW"``.
+    """
     return "n/a" if not np.isfinite(x) else f"{x:+.2f} kW"
 
 
 def corr(a: np.ndarray, b: np.ndarray) -> float:
-    """Pearson correlation of two series [-] (0 when either is constant)."""
+    """Pearson correlation of two series [-] (0 when either is constant).
+
+    Parameters
+    ----------
+    a, b : ndarray
+        Two series of the same length (any unit).
+
+    Returns
+    -------
+    float
+        The correlation [-].
+    """
     a = a - a.mean()
     b = b - b.mean()
     d = np.sqrt(np.dot(a, a) * np.dot(b, b))
@@ -67,8 +91,34 @@ class Effect:
     #: descriptive parameters left out of the candidate table (they are no fitted number)
     descriptive_parameters: tuple[str, ...] = ()
 
+    def __init_subclass__(cls, **kwargs):
+        # an override without its own parameter documentation takes the protocol's (its own first
+        # paragraph kept): the protocol is documented once, here
+        super().__init_subclass__(**kwargs)
+        for name, member in list(vars(cls).items()):
+            if not callable(member) or name.startswith("_"):
+                continue
+            base_doc = next((inspect.getdoc(getattr(b, name)) for b in cls.__mro__[1:]
+                             if getattr(getattr(b, name, None), "__doc__", None)), None)
+            own = inspect.cleandoc(member.__doc__) if member.__doc__ else ""
+            if base_doc and not own:
+                member.__doc__ = base_doc
+            elif base_doc and "Parameters\n" not in own and "Parameters\n" in base_doc:
+                head = own or base_doc.split("\n\n")[0]
+                member.__doc__ = head + "\n\n" + base_doc[base_doc.index("Parameters\n"):]
+
     def applicable(self, ctx: FitContext) -> bool:
-        """Whether the effect can be fitted to this recording (e.g. an engine for a cold start)."""
+        """Whether the effect can be fitted to this recording (e.g. an engine for a cold start).
+
+        Parameters
+        ----------
+        ctx : FitContext
+            The recording.
+
+        Returns
+        -------
+        bool
+        """
         return True
 
     def prepare(self, ctx: FitContext) -> None:
@@ -81,11 +131,32 @@ class Effect:
         """
 
     def neutral_conditions(self) -> dict:
-        """Run conditions of "no effect" that equal the engine's defaults (given or left out, the same run)."""
+        """Run conditions of "no effect" that equal the engine's defaults (given or left out, the same run).
+
+        Returns
+        -------
+        dict
+            ``{condition: value}``; empty by default.
+        """
         return {}
 
     def fit(self, ctx: FitContext, current: dict, current_pred: np.ndarray) -> EffectFit:
-        """Fit the effect on top of the current model (``current`` run conditions, ``current_pred`` [kW])."""
+        """Fit the effect on top of the current model.
+
+        Parameters
+        ----------
+        ctx : FitContext
+            The recording, its folds and the simulation helpers.
+        current : dict
+            Run conditions of the current model (the effects accepted so far).
+        current_pred : ndarray
+            The channel simulated with ``current`` [kW].
+
+        Returns
+        -------
+        EffectFit
+            Parameters, run conditions, re-simulated channel and held-out scores.
+        """
         raise NotImplementedError
 
     def after_fit(self, fit: EffectFit, ctx: FitContext, current: dict, current_pred: np.ndarray) -> EffectFit:
@@ -134,13 +205,39 @@ class Effect:
         return True, ""
 
     def explain(self, fit: EffectFit, ctx: FitContext, residual_kw: np.ndarray) -> str:
-        """The finding in plain words: what was left out (with units) and the evidence in the residual."""
+        """The finding in plain words: what was left out (with units) and the evidence in the residual.
+
+        Parameters
+        ----------
+        fit : EffectFit
+            The accepted fit.
+        ctx : FitContext
+            The recording.
+        residual_kw : ndarray
+            Residual of the current model with the other findings refitted [kW].
+
+        Returns
+        -------
+        str
+        """
         raise NotImplementedError
 
     def energy_kwh(self, fit: EffectFit, ctx: FitContext) -> float:
-        """Energy the fitted effect adds to the channel over the compared seconds [kWh] (NaN if unknown).
+        """Energy the fitted effect adds to the channel over the compared seconds (NaN if unknown).
 
         From ``fit.detail["delta_kw"]``, the re-simulated change of the channel [kW], at 1 Hz.
+
+        Parameters
+        ----------
+        fit : EffectFit
+            The fit.
+        ctx : FitContext
+            The recording (its valid seconds).
+
+        Returns
+        -------
+        float
+            The energy [kWh].
         """
         delta = fit.detail.get("delta_kw")
         if delta is None:
@@ -148,12 +245,36 @@ class Effect:
         return float(np.sum(np.asarray(delta, float)[ctx.valid])) / S_PER_H
 
     def finding_text(self, fit: EffectFit, ctx: FitContext, residual_kw: np.ndarray) -> str:
-        """:meth:`explain`, then the effect's energy over the trip [kWh]."""
+        """:meth:`explain`, then the effect's energy over the trip [kWh].
+
+        Parameters
+        ----------
+        fit : EffectFit
+            The accepted fit.
+        ctx : FitContext
+            The recording.
+        residual_kw : ndarray
+            Residual of the current model with the other findings refitted [kW].
+
+        Returns
+        -------
+        str
+        """
         return f"{self.explain(fit, ctx, residual_kw)} Energy: {self.energy_kwh(fit, ctx):+.2f} kWh over the trip."
 
     @staticmethod
     def reported_parameters(parameters: dict) -> dict:
-        """The parameters shown in tables: the scalars and texts (a per-second series left out)."""
+        """The parameters shown in tables: the scalars and texts (a per-second series left out).
+
+        Parameters
+        ----------
+        parameters : dict
+            A fit's parameters.
+
+        Returns
+        -------
+        dict
+        """
         return {k: v for k, v in parameters.items() if not isinstance(v, (list, np.ndarray))}
 
     def regressor(self, time_s: np.ndarray, speed_mps: np.ndarray, parameters: dict,
@@ -223,7 +344,17 @@ class ScalarEffect(Effect):
         return band_signature(ctx, fit.detail["delta_kw"], residual_kw)
 
     def conditions_for(self, value: float) -> dict:
-        """The run conditions of the effect at a parameter value."""
+        """The run conditions of the effect at a parameter value.
+
+        Parameters
+        ----------
+        value : float
+            The parameter, in its unit.
+
+        Returns
+        -------
+        dict
+        """
         return {self.param: float(value)}
 
     def fit(self, ctx, current, current_pred):
