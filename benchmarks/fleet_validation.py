@@ -533,7 +533,7 @@ def main(argv: list[str] | None = None) -> int:
           "now the ones with too much modelled city fuel (regression of FTP minus HWFET error on converter, CVT, "
           "log power-to-weight, log hp/L, displacement, drive, class, gears, N/V, ETW: converter +0.84 +- 0.36 "
           "points per standard deviation), so a slip loss, which only adds city fuel to them, cannot help "
-          "(docs/fleet_research.md, section 7).",
+          "(docs/decisions/epa-torque-converter.md).",
           "* Hybrid inputs (motor, battery) are not in the list; defaults are documented in `fastsim_panel.epa`.",
           "* US06: FASTSim's 6 s engine power ramp misses the trace by up to ~1.2 m/s in the hardest accelerations.",
           "* FTP soak: key-off. The engine kernel has no key-off (it idles through the 600 s standstill), so "

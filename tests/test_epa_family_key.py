@@ -2,8 +2,10 @@
 
 import hashlib
 
+import pandas as pd
 import pytest
 
+from fastsim_panel import epa
 from fastsim_panel.epa.family import family_of, nameplate_key, split_of_family
 
 
@@ -55,3 +57,13 @@ def test_split_is_first_sha256_byte_parity():
     # every member of a family gets the family's side
     fam = family_of([{"make": "GMC", "model": "SIERRA 4WD"}, {"make": "CHEVROLET", "model": "SILVERADO 2WD"}])
     assert len({split_of_family(v) for v in fam.values()}) == 1
+
+
+def test_family_split_joins_twins():
+    df = pd.DataFrame({"make": ["Chevrolet", "GMC", "Ford", "Lincoln"],
+                       "model": ["Tahoe 4WD", "Yukon 2WD", "Ford Explorer", "Aviator AWD"],
+                       "test_vehicle_id": ["a", "b", "c", "d"]})
+    fs = epa.fleet.family_split(df)
+    assert fs["CHEVROLET TAHOE"] == fs["GMC YUKON"]
+    assert fs["FORD EXPLORER"][0] == fs["LINCOLN AVIATOR"][0] == "FORD EXPLORER"
+    assert fs["FORD EXPLORER"][1] == epa.family.split_of_family("FORD EXPLORER")

@@ -2,7 +2,7 @@
 
     python benchmarks/research/harness.py   # writes $TMPDIR/fr/{tests,rows}.pkl
 
-Scratch code for docs/fleet_research.md (not part of the package).
+Scratch code for the docs/decisions/epa-*.md notes (not part of the package).
 """
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ vehicle (fit half only) for the noise floor.  Holdout vehicles are dropped at ex
 
 Step ``cv`` (a venv with scikit-learn) predicts each vehicle's error from its fields with
 GroupKFold over families (no family is trained on and predicted), subtracts the prediction
-and reports the share within 5 %.  Scratch code for docs/fleet_research.md section 8.
+and reports the share within 5 %.  Scratch code for docs/decisions/epa-prototypes-not-shipped.md.
 """
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ motor map of proto_bev.py), and the displacement friction of ``friction_vehicle`
 relative to that reference engine: ``f (Vd - min(P_rated, P_ref) / s_ref)``.  The maps, the
 cold-start strength and the cold-loss amplitudes are refitted on the fit half
 (``validate_fleet(refit=True)``); shares within 5 % printed per split (the holdout's only for
-the record: nothing is chosen on it).  Scratch code for docs/fleet_research.md.
+the record: nothing is chosen on it).  Scratch code for docs/decisions/epa-prototypes-not-shipped.md.
 """
 from __future__ import annotations
 

@@ -10,7 +10,7 @@ spark / rich running until light-off; its mass scales with the exhaust flow at r
 the extra fuel energy of a cold start is taken as ``E = kappa P_rated (T_lo - T_soak) /
 (T_lo - 22 degC)`` [kWh], all in bag 1 (bag 3 starts with a catalyst still above light-off
 after the 10-minute soak), T_lo = 300 degC.  Post-processing on the bag fuel of cached runs;
-kappa with the eq. 20 strength chosen on the fit half.  Scratch code for docs/fleet_research.md.
+kappa with the eq. 20 strength chosen on the fit half.  Scratch code for docs/decisions/epa-prototypes-not-shipped.md.
 """
 from __future__ import annotations
 

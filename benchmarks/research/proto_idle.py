@@ -14,7 +14,7 @@ gets ``F_idle,i = F_ref (Vd_i / Vd_ref)^beta`` times the model's own cold-to-war
 step (so the cold start keeps its eq. 20 penalty), with ``F_ref`` and ``Vd_ref`` the fit half's
 median model warm idle fuel and displacement (the fleet's mean idle fuel stays, so the maps need
 no refit to first order).  Post-processing of the EXTENDED runs with the shipped values.
-Scratch code for docs/fleet_research.md.
+Scratch code for docs/decisions/epa-prototypes-not-shipped.md.
 """
 from __future__ import annotations
 

@@ -20,7 +20,7 @@ with eta_i = 0.38 (indicated efficiency), N_ref the same shift rule with the fit
 of the EXTENDED runs with the shipped maps; refits on the fit half, in this order: the cold
 drivetrain amplitude a (least squares on the 20 degF bags, relative), then one fuel scale per map
 group (median FTP+HWFET error per group as shipped: the zeroth order of the map refit; the
-shipped maps' shape is kept).  Scratch code for docs/fleet_research.md section 8.
+shipped maps' shape is kept).  Scratch code for docs/decisions/epa-prototypes-not-shipped.md.
 """
 from __future__ import annotations
 

@@ -1,16 +1,14 @@
-"""Plug-in hybrids, fuel-cell vehicles and the SC03 sequence of the EPA fleet validation.
+"""Battery-electric vehicles, plug-in hybrids and fuel-cell vehicles of the EPA fleet.
 
 Expected values come from the test-car rows themselves (read with the csv module or pandas,
 not through the import), from the unit definitions (hydrogen 120 MJ/kg, EPA's 33.7 kWh per
 gallon equivalent) and from physical direction (a charge-balanced run ends at the SOC it
-started with; a soak in the sun heats a cabin; an engine warmed by a preconditioning drive
-uses less fuel than one soaked at the cell temperature).
+started with; FASTSim's defaults use more energy than the dyno defaults).
 """
 
 from __future__ import annotations
 
 import csv
-import dataclasses
 import math
 from pathlib import Path
 
@@ -18,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from fastsim_panel import epa, units
+from fastsim_panel import epa
 from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
 from fastsim_panel.vehicle import FcType, Powertrain
@@ -27,15 +25,16 @@ SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
 PHEV_MODEL = "A7 55 TFSIe quattro"  # the subset's plug-in hybrid (tests/data/epa/SOURCE.txt)
 
 
+@pytest.fixture(scope="module")
+def fleet():
+    # every part of the subset, the list's values as they are (no EER correction): the tests
+    # compare with its rows
+    return epa.build_fleet(epa.read_test_cars(SUBSET), eer_correction=False)
+
+
 def _subset_rows(model: str) -> list[dict]:
     with open(SUBSET, newline="", encoding="utf-8-sig") as fh:
         return [r for r in csv.DictReader(fh) if r["Represented Test Veh Model"] == model]
-
-
-@pytest.fixture(scope="module")
-def fleet():
-    # the list's values as they are (no EER correction): the tests compare with its rows
-    return epa.build_fleet(epa.read_test_cars(SUBSET), exclude=("bev", "fcev"), eer_correction=False)
 
 
 @pytest.fixture(scope="module")
@@ -170,50 +169,6 @@ def test_fuel_cell_multiplier_fitted_on_the_fit_half_only(fuel_cells):
     assert epa.validate.fit_fcev_fc_eff(fuel_cells.vehicles, t2) == m
 
 
-def test_sc03_sequence_windows():
-    cycles = epa.ftp.load_procedure_cycles()
-    seq = epa.sc03.sc03_sequence(cycles)
-    soak, test = epa.sc03.sc03_windows(seq.time_s)
-    # 600 s key-off soak standing still, then the whole SC03 (its 600 s, 3.58 mi)
-    assert soak.sum() == 600 and np.all(seq.speed_mps[soak] == 0.0)
-    assert test.sum() == len(cycles.sc03.time_s) - 1
-    d = np.cumsum(np.r_[0.0, np.diff(seq.time_s) * 0.5 * (seq.speed_mps[1:] + seq.speed_mps[:-1])])
-    assert (d[-1] - d[np.argmax(test) - 1]) / units.M_PER_MI == pytest.approx(3.58, abs=0.03)
-
-
-def test_soak_heats_the_cabin_and_the_ac_then_works_harder(fleet):
-    veh, row, _ = _phev(fleet)
-    veh = epa.validate.charge_sustaining_vehicle(veh)
-    p = epa.cold_start.engine_thermal_params(veh, row.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
-    seq = epa.sc03.sc03_sequence()
-    soak, test = epa.sc03.sc03_windows(seq.time_s)
-    cab, ac_kw = epa.sc03.sc03_cabin(veh, p, seq.speed_mps, seq.time_s, ac=True)
-    assert cab[0] == pytest.approx(35.0)  # soaked in the 35 degC cell
-    i0, i1 = int(np.argmax(soak)) - 1, int(np.flatnonzero(soak)[-1])
-    assert np.all(ac_kw[soak] == 0.0)  # AC off with the key
-    # the sun heats the closed cabin during the soak, monotonically, but not beyond the
-    # steady state of sun against conduction at rest (sky radiation only cools)
-    assert np.all(np.diff(cab[i0:i1 + 1]) > 0.0) and cab[i1] > cab[i0] + 1.0
-    t_ss = 35.0 + 850.0 * p.cab_solar_area_m2 / p.cab_htc_amb_w_per_k
-    assert cab[i1] < t_ss
-    # the AC's first SC03 seconds work against the hotter cabin
-    assert ac_kw[i1 + 1] > ac_kw[i0]
-
-
-def test_preconditioned_engine_uses_less_fuel_than_one_soaked_at_35c(fleet):
-    # conventional vehicle of the subset with an SC03 (Chevrolet Colorado ZR2)
-    i = int(fleet.tests.index[(fleet.tests.powertrain == "Conv") & np.isfinite(fleet.tests.meas_sc03)][0])
-    veh, row = fleet.vehicles[i], fleet.tests.loc[i]
-    p = epa.cold_start.engine_thermal_params(veh, row.displacement_l, epa.fitted.DEFAULT_COLD_START_STRENGTH)
-    seq_mpg = epa.sc03.sc03_mpgge(veh, None, None, p, ac=False)[0]
-    cold = simulate(veh, load_cycle("sc03"), thermal=True, ambient_temp_c=35.0, init_temp_c=35.0,
-                    solar_w_per_m2=850.0, thermal_params=dataclasses.replace(p, hvac_enabled=0.0)).summary["mpgge"]
-    warm = simulate(veh, load_cycle("sc03")).summary["mpgge"]
-    assert cold < seq_mpg
-    # 10 minutes key-off cool a warm engine only a little: within 3 % of the fully warm run
-    assert seq_mpg == pytest.approx(warm, rel=0.03)
-
-
 def test_cli_import_builds_every_part_by_default(tmp_path, capsys):
     from fastsim_panel.cli import main
 
@@ -245,3 +200,49 @@ def test_cli_exclude_choices_are_the_fleet_parts():
     from fastsim_panel.cli.import_epa import EXCLUDE_CHOICES
 
     assert list(EXCLUDE_CHOICES) == list(epa.FLEET_PARTS)
+
+
+def test_bev_built_from_public_fields(fleet):
+    df = epa.read_test_cars(SUBSET)
+    i = fleet.tests.index[fleet.tests.powertrain == "BEV"]
+    assert len(i) == 1
+    veh, row = fleet.vehicles[i[0]], fleet.tests.loc[i[0]]
+    src = df[df.csv_row == int(row.csv_rows.split(",")[0])].iloc[0]
+    assert veh.powertrain is Powertrain.BEV
+    assert veh.mc_max_power_kw == pytest.approx(src.rated_hp * 0.7457, rel=1e-4)
+    assert veh.mass_override_kg == pytest.approx(src.etw_lb * 0.45359237)
+    assert veh.aux_power_kw == 0.3 and veh.chg_eff == 0.90
+    # measured: harmonic mean of the charge-depleting UDDS rows, MPGe
+    cd = df[(df.fuel == "Electricity") & (df.procedure_desc == "Charge Depleting UDDS")
+            & (df.model == src.model)].fe_mpg
+    assert row.meas_cd_udds == pytest.approx(len(cd) / (1.0 / cd).sum(), rel=1e-9)
+    # left out on request: the configuration is rejected with the reason
+    plain = epa.build_fleet(df, exclude=["bev"])
+    assert "battery-electric vehicle: left out" in " | ".join(plain.rejected.reason)
+    assert "BEV" not in set(plain.tests.powertrain)
+
+
+def test_bev_mpge_from_the_wall(fleet):
+    i = int(fleet.tests.index[fleet.tests.powertrain == "BEV"][0])
+    veh = fleet.vehicles[i]
+    r = simulate(veh, load_cycle("udds"))
+    expect = 33.7 / (r.summary["kwh_per_mi"] / 0.90)  # EPA: 33.7 kWh per gallon equivalent
+    rows, _ = epa.validate_fleet([veh], fleet.tests.iloc[[i]], physics=(epa.Physics.EXTENDED,), progress=False)
+    got = rows[rows.procedure == "cd_udds"].modelled_mpgge.iloc[0]
+    assert got == pytest.approx(expect, rel=2e-3)
+    # FASTSim defaults (aux 0.7 kW, charger 0.86) use more energy: lower MPGe
+    base, _ = epa.validate_fleet([veh], fleet.tests.iloc[[i]], physics=(epa.Physics.BASE,), progress=False)
+    assert base[base.procedure == "cd_udds"].modelled_mpgge.iloc[0] < got
+
+
+def test_unit_error_rows_flagged():
+    # kWh/100 mi filed as MPGe (the 2022 list's Ioniq 5: UDDS 22.4, highway 27.4)
+    assert epa.fleet.kwh_per_100mi_suspect(22.4) and epa.fleet.kwh_per_100mi_suspect(27.4)
+    assert not epa.fleet.kwh_per_100mi_suspect(120.0) and not epa.fleet.kwh_per_100mi_suspect(math.nan)
+    df = epa.read_test_cars(SUBSET)
+    j = df.index[(df.fuel == "Electricity") & (df.procedure_desc == "Charge Depleting UDDS")][0]
+    df.loc[j, "fe_mpg"] = 22.4
+    f = epa.build_fleet(df)
+    flagged = f.skipped_tests[f.skipped_tests.reason.str.startswith("unit error")]
+    assert flagged.csv_row.tolist() == [int(df.loc[j, "csv_row"])]
+    assert "kWh/100 mi" in flagged.reason.iloc[0]
