@@ -16,12 +16,9 @@ CELL = dict(thermal=True, ambient_temp_c=22.0, init_temp_c=22.0)
 
 
 @pytest.fixture(scope="module")
-def fleet():
-    return epa.build_fleet(epa.read_test_cars(SUBSET))
-
-
-@pytest.fixture(scope="module")
-def conv(fleet):
+def conv():
+    """The subset's conventional vehicles."""
+    fleet = epa.build_fleet(epa.read_test_cars(SUBSET), exclude=tuple(epa.FLEET_PARTS))
     return [v for v in fleet.vehicles if v.powertrain is Powertrain.CONV]
 
 

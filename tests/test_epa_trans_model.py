@@ -13,7 +13,6 @@ from fastsim_panel.engine import simulate
 from fastsim_panel.vehicle import TRANS_GEARS_MAX, TRANS_GEARS_MIN, Powertrain
 
 SUBSET = Path(__file__).parent / "data" / "epa" / "tstcar_subset.csv"
-CELL = dict(thermal=True, ambient_temp_c=22.0, init_temp_c=22.0)
 
 
 @pytest.fixture(scope="module")
@@ -24,11 +23,6 @@ def fleet():
 @pytest.fixture(scope="module")
 def conv(fleet):
     return [v for v in fleet.vehicles if v.powertrain is Powertrain.CONV]
-
-
-@pytest.fixture(scope="module")
-def cycles():
-    return epa.ftp.load_procedure_cycles()
 
 
 def test_gear_count():

@@ -2,19 +2,22 @@
 
 Reads a fleet workbook written by 'fastsim-panel import-epa' (vehicle sheet + 'EPA tests'),
 simulates every vehicle on the procedures it was tested on -- the FTP-75 as EPA runs it
-(cold-start UDDS bags 1-2, 10-minute soak, hot bag 3; weighted 0.43 / 0.57), HWFET, US06 --
-and the 20 degF "Cold CO" FTP, with base physics (FASTSim-equivalent, warm), thermal (bundled warm-up set) and extended
-physics (cold start with the engine's size and a fleet-fitted penalty strength, plus a
-transmission-dependent engine map fitted on the 'fit' half of the fleet), and writes one
-row per vehicle x physics x procedure with the fuel-consumption error in percent
+(cold-start UDDS bags 1-2, 10-minute key-off soak, hot bag 3; weighted 0.43 / 0.57), HWFET,
+US06, the 20 degF "Cold CO" FTP, the SC03 (preconditioning, key-off soak under the sun, SC03
+with the AC on) and the charge-depleting UDDS / highway tests of battery-electric vehicles --
+with base physics (FASTSim-equivalent, warm), thermal (bundled warm-up set) and extended physics
+(cold start with the engine's size and cold losses, displacement friction, a
+transmission-dependent engine map, the schedule-matched road load, a fitted AC COP), and writes
+one row per vehicle x physics x procedure with the fuel-consumption error in percent
 (100 * (FE_measured / FE_model - 1); positive = the model uses more fuel).
 
 Prints the share within 5 % and 10 %, median and percentiles of the error, and the
 cold-start penalty (bag 3 / bag 1 fuel economy) modelled vs measured; the 'holdout' half
-was not used for any fitting (the extended physics' values were fitted on the 'fit' half
-of the bundled 2022 list, or of this fleet with --refit).  --html writes a Bokeh report with Figure-36-like error
-histograms (per tested configuration and per nameplate), model-vs-measured scatter with
-vehicle names on hover, and the cold-start penalty.
+was not used for any fitting (the extended physics' values are those shipped in
+fastsim_panel/data/epa/fitted_corrections.json, fitted on the 'fit' half of the bundled 2022
+list, or fitted on the 'fit' half of this fleet with --refit).  --html writes a Bokeh report
+with Figure-36-like error histograms (per tested configuration and per nameplate),
+model-vs-measured scatter with vehicle names on hover, and the cold-start penalty.
 
 Examples:
   fastsim-panel import-epa --out fleet.xlsx
@@ -45,8 +48,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cell-temp-c", type=float, default=None,
                         help="FTP test-cell and soak temperature [degC] (default 22)")
     parser.add_argument("--refit", action="store_true",
-                        help="fit the extended physics' engine-map scales and cold-start strength on the "
-                             "'fit' half of this fleet (default: the values fitted on the bundled 2022 list)")
+                        help="fit the extended physics' values (engine maps, cold start, cold losses, AC COP, ...) on the "
+                             "'fit' half of this fleet (default: the values shipped in fitted_corrections.json, fitted on "
+                             "the bundled 2022 list)")
     parser.add_argument("--trans-model", choices=_TRANS_MODEL_NAMES, default=None,
                         help="extended physics' transmission model: group_maps (one fitted map per "
                              "transmission group), gears_pooled / gears_group (Vehicle-level trans_num_gears "
