@@ -56,16 +56,18 @@ class EpaFleet:
     tests : pandas.DataFrame
         One row per vehicle: ``name``, descriptive columns (make, model, powertrain,
         trans_code, gears, drive_code, vehicle_class, fuel_kind, etw_lb, rated_hp, A/B/C,
-        fitted drag_coef / rr_coef), ``split`` ("fit" or "holdout", stable hash of the
-        nameplate family, :func:`nameplate_family`), ``csv_rows`` and the measured fuel economy [mpgge] per procedure:
-        ``meas_ftp``, ``meas_bag1``, ``meas_bag2``, ``meas_bag3``, ``meas_hwfet``, ``meas_us06``,
-        ``meas_cold_ftp``, ``meas_cold_bag1..3`` (the 20 degF "Cold CO" FTP)
-        (NaN where not tested) and the number of tests ``n_tests``.
+        fitted drag_coef / rr_coef), ``family`` and ``split`` ("fit" or "holdout", stable hash
+        of the nameplate family, :func:`family_split`), ``csv_rows`` and the measured fuel
+        economy [mpgge] per procedure: ``meas_ftp``, ``meas_bag1``, ``meas_bag2``, ``meas_bag3``,
+        ``meas_hwfet``, ``meas_us06``, ``meas_cold_ftp``, ``meas_cold_bag1..3`` (the 20 degF
+        "Cold CO" FTP), ``meas_sc03``, ``meas_cd_udds``, ``meas_cd_hwy`` (battery-electric, MPGe)
+        (NaN where not tested), the drive-quality columns ``eer_*``, ``tractive_share_*``,
+        ``eer_factor_*`` and the number of tests ``n_tests``.
     rejected : pandas.DataFrame
         ``name``, ``csv_rows``, ``reason``: configurations that could not make a vehicle.
     skipped_tests : pandas.DataFrame
-        ``csv_row``, ``name``, ``reason``: single tests not used (E85, cold CO, SC03, ...)
-        of configurations that did make a vehicle.
+        ``csv_row``, ``name``, ``reason``: single tests not used (E85, an SC03 left out, an
+        analytically derived value, ...) of configurations that did make a vehicle.
     """
 
     vehicles: list
