@@ -178,7 +178,8 @@ def test_fleet_mode_draws_the_loaded_points_and_follows_filters(tmp_path):
     page.mode.value = page.MODES[1]
     assert page.fleet_section.visible and not page.label_section.visible
     fleet = dash.state.fleet
-    vehicles = epa.build_fleet(epa.read_test_cars(REPO / "tests" / "data" / "epa" / "tstcar_subset.csv"))
+    vehicles = epa.build_fleet(epa.read_test_cars(REPO / "tests" / "data" / "epa" / "tstcar_subset.csv"),
+                               exclude=tuple(epa.FLEET_PARTS))  # conventional vehicles and hybrids
     rows, _ = epa.validate_fleet(vehicles.vehicles, vehicles.tests, physics=[epa.Physics.BASE], progress=False)
     fleet.load_csv_bytes(rows.to_csv(index=False).encode(), "validation.csv")
     src = doc.get_model_by_name("fleet_points")

@@ -1,4 +1,4 @@
-"""Old (make + first model word) vs new (fastsim_panel.epa_family) fit / holdout split."""
+"""Old (make + first model word) vs new (fastsim_panel.epa.family) fit / holdout split."""
 from __future__ import annotations
 
 import pandas as pd

@@ -13,7 +13,7 @@ weighted 0.43 / 0.57, 40 CFR 600.114-12), the HWFET and the US06.
 
 To keep this page fast it validates 60 conventional vehicles of the *holdout* half (vehicles
 whose nameplate family was never used to fit anything); ``fastsim-panel validate-fleet`` runs
-the whole list (about 950 vehicles).
+the whole list (about 1,000 vehicles of every powertrain).
 """
 
 import matplotlib.pyplot as plt
