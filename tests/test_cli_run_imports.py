@@ -92,7 +92,7 @@ def _loaded(*argv) -> list[str]:
     return eval(line.removeprefix("LOADED"))  # a list literal printed above
 
 
-@pytest.mark.parametrize("argv", [["--help"], ["diagnose", "--help"], ["new-vehicle", "--help"],
+@pytest.mark.parametrize("argv", [["--help"], ["diagnose", "--help"], ["new-vehicle", "--help"], ["warm-up", "--help"],
                                   ["serve", "--help"]])
 def test_help_imports_no_library(argv):
     # help texts need only the command modules: numpy, pandas, numba, Panel ... load in run()

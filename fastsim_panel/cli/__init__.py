@@ -36,6 +36,7 @@ COMMANDS: dict[str, str] = {
     "import-epa": "import_epa",
     "validate-fleet": "validate_fleet",
     "serve": "serve",
+    "warm-up": "warm_up",
 }
 
 

@@ -24,6 +24,9 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(Problem(f"--port must be between 1 and 65535, got {args.port}"))
     if args.workbook and not Path(args.workbook).is_file():
         raise InputError(Problem("workbook file not found", file=args.workbook))
+    from fastsim_panel.dashboard.warmup import WARMUP
+
+    WARMUP.start()  # compile the engine (or load numba's cache) while Panel starts and the first page loads
     import panel as pn
 
     from fastsim_panel.dashboard.app import build_app

@@ -14,6 +14,7 @@ import panel as pn
 from fastsim_panel import __version__
 from fastsim_panel.dashboard.pages import PAGES
 from fastsim_panel.dashboard.state import DashboardState
+from fastsim_panel.dashboard.warmup import WARMUP
 
 HEADER_CSS = """
 .fp-header {background: linear-gradient(90deg, #0b3d2e, #14694f); color: white; padding: 12px 20px;
@@ -78,6 +79,18 @@ class Dashboard:
         self.alert = pn.pane.Alert("", alert_type="info", visible=False, sizing_mode="stretch_width",
                                    css_classes=["app-message"], margin=(2, 10), stylesheets=[ALERT_CSS])
         self.state.param.watch(self._on_message, ["message", "message_kind"])
+        self.compile_status = pn.pane.Alert(WARMUP.status(), alert_type="warning", visible=WARMUP.running,
+                                            sizing_mode="stretch_width", css_classes=["compile-status"],
+                                            margin=(2, 10), stylesheets=[ALERT_CSS])
+        self._poll = None
+
+    def _follow_warmup(self) -> None:
+        """While the engine compiles (:data:`WARMUP`), say so in the page, updated every second."""
+        text = WARMUP.status()
+        self.compile_status.param.update(object=text, visible=bool(text))
+        if not text and self._poll is not None:
+            self._poll.stop()
+            self._poll = None
 
     def _on_message(self, *_):
         self.alert.param.update(object=self.state.message, alert_type=self.state.message_kind,
@@ -106,7 +119,10 @@ class Dashboard:
                        css_classes=["app-tabs"], stylesheets=[TABS_CSS])
         tabs.param.watch(self._on_tab, "active")
         self._shown.add(self.titles[tabs.active])
-        layout = pn.Column(header, self.alert, tabs, sizing_mode="stretch_width")
+        if WARMUP.running and pn.state.curdoc is not None and pn.state.curdoc.session_context is not None:
+            self._poll = pn.state.add_periodic_callback(self._follow_warmup, period=1000)
+        messages = pn.Column(self.compile_status, self.alert, sizing_mode="stretch_width", margin=0)
+        layout = pn.Column(header, messages, tabs, sizing_mode="stretch_width")
         layout.dashboard = self  # reach the state from the layout (notebooks, tests)
         return layout
 
@@ -114,6 +130,10 @@ class Dashboard:
 def build_app(workbook: str | os.PathLike | None = None) -> pn.viewable.Viewable:
     """The served dashboard layout for ``workbook`` (``None`` = the bundled vehicle workbook).
 
-    Pages are built when their tab is first shown (see :class:`Dashboard`).
+    Pages are built when their tab is first shown (see :class:`Dashboard`).  The first call
+    starts compiling the engine in the background (:data:`~fastsim_panel.dashboard.warmup.WARMUP`;
+    ``fastsim-panel serve`` starts it before the first session), and the page says so while
+    it runs.
     """
+    WARMUP.start()
     return Dashboard(workbook, lazy=True).view()

@@ -771,11 +771,18 @@ class ValidationPage(Page):
                               "|---|---|---|---|\n" + "\n".join(lines) + "\n\n" + "  \n".join(notes))
 
     async def _on_run(self, event=None):
+        from fastsim_panel.dashboard.warmup import WARMUP
+
         self.run_btn.disabled = True
         self.progress.param.update(value=0, max=1, visible=True)
+        if WARMUP.running:  # the first chunk waits for the engine's compilation
+            self.status.object = "Waiting for the simulation engine to be compiled (once after installing)..."
         try:
             last = 0.0
-            for done, total in self.app.validation.steps():
+            steps = self.app.validation.steps()
+            # simulated in a worker thread: the session's other tabs and other sessions stay responsive
+            while (step := await asyncio.to_thread(next, steps, None)) is not None:
+                done, total = step
                 if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
                     self.progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
                     self.progress.value = done

@@ -1,0 +1,70 @@
+"""A fresh install (empty numba cache): the page says the engine is compiling, the other tabs
+work meanwhile, and the first Validation view arrives when the compiled code is ready."""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from dash_browser import goto_tab, open_app, screenshot
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture
+def fresh_app_url(tmp_path):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "NUMBA_CACHE_DIR": str(tmp_path / "numba_cache")}
+    log = open(tmp_path / "serve.log", "w")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "panel", "serve", str(REPO / "app.py"), "--port", str(port),
+         "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
+        stdout=log, stderr=subprocess.STDOUT, cwd=REPO, env=env)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            assert proc.poll() is None, (tmp_path / "serve.log").read_text()
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.3)
+        yield f"http://127.0.0.1:{port}/app"
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        log.close()
+
+
+@pytest.mark.slow
+def test_first_compile_is_announced_and_blocks_no_tab(page, fresh_app_url, console):
+    open_app(page, fresh_app_url)
+    status = page.locator(".compile-status").filter(has_text="Preparing the simulation engine")
+    status.first.wait_for(state="visible", timeout=60_000)
+    screenshot(page, "first_compile_status")
+    goto_tab(page, "Validation")  # starts the comparison: it waits for the compiled code
+    t0 = time.monotonic()
+    # meanwhile the other tabs build and respond (the comparison runs in a worker thread)
+    for title in ("Run", "Thermal", "Vehicles"):
+        goto_tab(page, title)
+        page.locator(f".page-{title.lower()}").first.wait_for(state="visible", timeout=20_000)
+    assert status.first.is_visible(), "the tabs were checked after compilation ended: the test proves nothing"
+    page.locator(".vehicles-table .tabulator-row").first.wait_for(timeout=20_000)
+    page.locator(".new-from-card").first.wait_for(timeout=20_000)
+    tabs_s = time.monotonic() - t0
+    goto_tab(page, "Validation")
+    page.locator(".page-validation").filter(has_text="model (EPA-adjusted) vs published label").first.wait_for(
+        timeout=600_000)
+    page.locator(".compile-status").first.wait_for(state="hidden", timeout=30_000)
+    screenshot(page, "first_validation_view")
+    assert tabs_s < 60
+    assert console.errors == [], "\n".join(console.errors)
