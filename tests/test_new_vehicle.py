@@ -151,7 +151,8 @@ def test_refusals(tmp_path, source, capsys):
 
 
 def test_extra_columns_and_notes_are_kept(tmp_path, bundled_workbook, capsys):
-    """A user's own column is copied from the similar vehicle; a note below the table stays put."""
+    """A user's own column is copied from the similar vehicle, a formula as its value; a note
+    below the table stays put."""
     src = tmp_path / "two.xlsx"
     write_workbook([bundled_workbook.vehicles[COROLLA], bundled_workbook.vehicles[LEAF]], src)
     book = openpyxl.load_workbook(src)
@@ -161,15 +162,18 @@ def test_extra_columns_and_notes_are_kept(tmp_path, bundled_workbook, capsys):
     ws.cell(4, extra, "bought 2019")
     ws.cell(5, extra, "=1+1")
     ws.cell(9, extra, "a note below the table")
+    glider = next(c.column for c in ws[2] if c.value == "glider_kg")
+    ws.cell(4, glider, "=1000+45.5")  # a formula in the copied row: the new row gets its value
     book.save(src)
     out = tmp_path / "three.xlsx"
     assert main(["new-vehicle", "--workbook", str(src), "--like", COROLLA, "--name", "Mine",
-                 "--set", "glider_kg=900", "--out", str(out)]) == 0
+                 "--set", "drag_coef=0.25", "--out", str(out)]) == 0
     ws2 = openpyxl.load_workbook(out)["Vehicles"]
+    assert ws2.cell(4, glider).value == "=1000+45.5" and ws2.cell(6, glider).value == 1045.5
     assert ws2.cell(6, extra).value == "bought 2019"
     assert ws2.cell(5, extra).value == "=1+1" and ws2.cell(9, extra).value == "a note below the table"
     wb = load_workbook(out, cache=False)
-    assert wb.rows["Mine"] == 6 and wb.vehicles["Mine"].glider_mass_kg == 900.0
+    assert wb.rows["Mine"] == 6 and wb.vehicles["Mine"].drag_coef == 0.25
 
 
 def test_derive_vehicle_notes_a_mass_override(bundled_workbook):

@@ -8,6 +8,7 @@ free port.  Without chromium every browser test is skipped with the reason.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import socket
 import subprocess
@@ -72,15 +73,12 @@ def _wait_http(url: str, port: int, proc: subprocess.Popen, timeout: float = 240
             raise RuntimeError(f"{url} answered HTTP {r.status}")
 
 
-@pytest.fixture(scope="session")
-def app_url():
-    if not os.access(CHROMIUM, os.X_OK):
-        pytest.skip(f"browser tests need Debian's chromium at {CHROMIUM}")
+@contextlib.contextmanager
+def _panel_serve(log_path: Path, **env_extra):
+    """``panel serve app.py`` on a free port (environment + ``env_extra``); yields the app's URL."""
     port = _free_port()
-    ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-    log = open(ARTIFACTS / "panel-serve.log", "w")
-    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    log = open(log_path, "w")
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", **env_extra}
     proc = subprocess.Popen(
         [sys.executable, "-m", "panel", "serve", str(REPO / "app.py"), "--port", str(port),
          "--address", "127.0.0.1", "--allow-websocket-origin", f"127.0.0.1:{port}"],
@@ -96,6 +94,26 @@ def app_url():
         except subprocess.TimeoutExpired:
             proc.kill()
         log.close()
+
+
+@pytest.fixture(scope="session")
+def app_url():
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.skip(f"browser tests need Debian's chromium at {CHROMIUM}")
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    with _panel_serve(ARTIFACTS / "panel-serve.log") as url:
+        yield url
+
+
+@pytest.fixture
+def fresh_app_url(tmp_path):
+    """A server of its own as on a fresh install: an empty numba cache folder."""
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.skip(f"browser tests need Debian's chromium at {CHROMIUM}")
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    with _panel_serve(ARTIFACTS / "panel-serve-fresh.log", NUMBA_CACHE_DIR=str(tmp_path / "numba_cache")) as url:
+        yield url
 
 
 class Console:
