@@ -1,4 +1,5 @@
-"""Start-up time of the command line and of the first workbook load (wall clock, fresh processes).
+"""Start-up time of the command line, a diagnosis and the dashboard's first Validation view
+(wall clock, fresh processes).
 
 Each case runs in a new Python process (``sys.executable``), so interpreter start, imports,
 the parsed-workbook cache and the numba cache load are all inside the measured time:
@@ -6,6 +7,7 @@ the parsed-workbook cache and the numba cache load are all inside the measured t
     help            fastsim-panel --help
     import          python -c "import fastsim_panel"
     run             fastsim-panel run --vehicles "2012 Ford Fusion" --cycles udds --out r.csv -q
+    diagnose        fastsim-panel diagnose on one 20-minute BMW i3 trip (TripB22 of the test corpus)
     load cold       fp.load_workbook() with an empty workbook cache folder
     load warm       fp.load_workbook() a second time with the same cache folder
     in-process      import fastsim_panel + load_workbook() timed inside the process (cold / warm)
@@ -15,9 +17,17 @@ before timing.  Every case is repeated ``--repeat`` times; the median, min and m
 and the child process's CPU time (user + system, less sensitive to other load than wall time)
 are printed with the 1-minute load average over the run (the machine is shared: read medians).
 
+``--cold N`` adds the cases of a fresh install, each in a new empty ``NUMBA_CACHE_DIR``
+(``N`` repeats; each takes a minute or more while numba compiles):
+
+    diagnose, empty numba cache       the same diagnosis compiling everything it uses
+    warm-up, empty numba cache        ``fastsim-panel warm-up`` (what ``serve`` starts in the background)
+    first Validation view, empty      the dashboard's Validation page computing its first view
+    first Validation view, warm       the same after the warm-up (cache filled)
+
 Usage (from the repository root)::
 
-    python benchmarks/startup.py [--repeat 7] [--json benchmarks/startup.json]
+    python benchmarks/startup.py [--repeat 7] [--cold 1] [--json benchmarks/startup.json]
     # before/after, alternating so that both see the same load:
     git archive BASE | tar -x -C /tmp/before && python benchmarks/startup.py --compare /tmp/before
 """
@@ -37,6 +47,17 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+
+TRIP = ROOT / "tests" / "data" / "diagnosis_corpus" / "TripB22" / "recording.csv"  # 1200 s of driving
+I3 = "2014 BMW i3 60Ah"
+
+#: the dashboard's first Validation view, in-process (as the served app builds it: lazily)
+VALIDATION_SNIPPET = (
+    "import time; t0 = time.perf_counter(); "
+    "from fastsim_panel.dashboard.app import Dashboard; d = Dashboard(lazy=True); d.show('Validation'); "
+    "assert d.state.validation.frame is not None and len(d.state.validation.frame) > 60; "
+    "print(time.perf_counter() - t0)"
+)
 
 LOAD_SNIPPET = (
     "import time; t0 = time.perf_counter(); import fastsim_panel as fp; "
@@ -77,12 +98,32 @@ def _cases(root: Path, tmp: Path, repeat_index: int) -> list[tuple[str, list[str
     cli = [py, "-m", "fastsim_panel"]
     run_cmd = cli + ["run", "--vehicles", "2012 Ford Fusion", "--cycles", "udds",
                      "--out", str(tmp / f"r-{tag}.csv"), "--force", "-q"]
+    diagnose_cmd = cli + ["diagnose", str(root / TRIP.relative_to(ROOT)), "--vehicle", I3]
     return [
         ("fastsim-panel --help", cli + ["--help"], env_warm),
         ("import fastsim_panel", [py, "-c", "import fastsim_panel"], env_warm),
         ("run: 1 vehicle x udds", run_cmd, env_warm),
+        ("diagnose: 1 i3 trip (20 min)", diagnose_cmd, env_warm),
         ("load_workbook() cold", [py, "-c", LOAD_SNIPPET], env_cold),
         ("load_workbook() warm", [py, "-c", LOAD_SNIPPET], env_cold),  # same folder, second time
+    ]
+
+
+def _cold_cases(root: Path, tmp: Path, index: int) -> list[tuple[str, list[str], dict]]:
+    """The fresh-install cases: each starts with an empty numba cache folder of its own."""
+    env = dict(os.environ, PYTHONPATH=str(root), FASTSIM_PANEL_CACHE_DIR=str(tmp / "cache-warm"),
+               XDG_CACHE_HOME=str(tmp / "cache-warm"))
+    py = sys.executable
+    cli = [py, "-m", "fastsim_panel"]
+    shared = tmp / f"numba-shared-{index}"  # warm-up, then the view: the same folder
+    return [
+        ("diagnose, empty numba cache", cli + ["diagnose", str(root / TRIP.relative_to(ROOT)), "--vehicle", I3],
+         dict(env, NUMBA_CACHE_DIR=str(tmp / f"numba-diagnose-{index}"))),
+        ("first Validation view, empty numba cache", [py, "-c", VALIDATION_SNIPPET],
+         dict(env, NUMBA_CACHE_DIR=str(tmp / f"numba-validation-{index}"))),
+        ("warm-up, empty numba cache", cli + ["warm-up", "-q"], dict(env, NUMBA_CACHE_DIR=str(shared))),
+        ("first Validation view, after the warm-up", [py, "-c", VALIDATION_SNIPPET],
+         dict(env, NUMBA_CACHE_DIR=str(shared))),
     ]
 
 
@@ -94,6 +135,8 @@ def main() -> int:
                     help="another source tree (e.g. an export of an older commit), measured "
                          "alternately with this one so that both see the same machine load")
     ap.add_argument("--json", type=Path, default=None, help="add the result to this JSON file")
+    ap.add_argument("--cold", type=int, default=0, metavar="N",
+                    help="also measure the fresh-install cases (empty numba cache) N times each")
     args = ap.parse_args()
 
     trees = {args.label or "this tree": ROOT}
@@ -116,6 +159,13 @@ def main() -> int:
                     if name.startswith("load_workbook"):
                         times[k].setdefault(f"{name}: in-process import + load", []).append(
                             float(stdout.strip()))
+            loads.append(os.getloadavg()[0])
+        for i in range(args.cold):
+            for k, root in trees.items():
+                for name, cmd, env in _cold_cases(root, tmp, i):
+                    dt, _, cpu = _wall(cmd, env, tmp)
+                    times[k].setdefault(name, []).append(dt)
+                    times[k].setdefault(f"{name} [CPU s]", []).append(cpu)
             loads.append(os.getloadavg()[0])
     result = {}
     for k, cases in times.items():
