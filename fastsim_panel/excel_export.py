@@ -250,11 +250,29 @@ def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]
     ws.column_dimensions["A"].width = 38
 
 
+#: Label-sheet column of the model value compared with the published combined mpgge: a PHEV's
+#: adjusted charge-sustaining value (its label's gasoline-only figure, as ``fastsim-panel
+#: validate`` compares it), another vehicle's adjusted combined value
+VALIDATION_COMB = "validation_comb_mpgge"
+
+
+def _with_validation_value(row: Mapping[str, Any]) -> dict:
+    """A label row with :data:`VALIDATION_COMB` added when it has a charge-sustaining value."""
+    out = dict(row)
+    cs = out.get("adj_cs_comb_mpgge")
+    if isinstance(cs, (int, float)) and math.isfinite(cs):
+        out[VALIDATION_COMB] = cs
+    elif isinstance(out.get("adj_comb_mpgge"), (int, float)):
+        out[VALIDATION_COMB] = out["adj_comb_mpgge"]
+    return out
+
+
 def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[str, Any]) -> None:
     """Label values as given, then the published values (``val_*``) and a model-vs-label chart."""
     from openpyxl.chart import Reference, ScatterChart, Series
     from openpyxl.chart.shapes import GraphicalProperties
 
+    label_rows = [_with_validation_value(row) for row in label_rows]
     columns: list[str] = []
     for row in label_rows:
         for key in row:
@@ -279,6 +297,8 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
     for model, field in targets:
         if field not in ("comb_mpgge", "comb_kwh_per_mi", "accel_0_60_s"):
             continue
+        if field == "comb_mpgge" and VALIDATION_COMB in all_columns:
+            model = VALIDATION_COMB  # a PHEV's published value is its charge-sustaining one
         mcol = all_columns.index(model) + 1
         vcol = all_columns.index(f"val_{field}") + 1
         pairs = [(ws.cell(r, vcol).value, ws.cell(r, mcol).value) for r in range(3, last + 1)]
@@ -289,7 +309,8 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
         chart.title = f"Model vs label: {field}"
         chart.style = 13
         chart.x_axis.title = f"published (EPA label) [{unit_of(field)}]"
-        chart.y_axis.title = f"model [{unit_of(field)}]"
+        chart.y_axis.title = (f"model (PHEV: charge-sustaining) [{unit_of(field)}]" if model == VALIDATION_COMB
+                              else f"model [{unit_of(field)}]")
         _axes_low(chart)
         xs = Reference(ws, min_col=vcol, min_row=3, max_row=last)
         ys = Reference(ws, min_col=mcol, min_row=3, max_row=last)
@@ -382,18 +403,22 @@ def _trace_sheet(ws, res: Any) -> None:
 
 #: columns a chart anchored right of a table spans (22 cm at the default ~1.7 cm column width)
 _CHART_COLUMNS = 14
+#: most columns printed side by side on one landscape page (wider sheets print on more pages
+#: across rather than too small to read)
+_COLUMNS_PER_PAGE = 45
 
 
 def _page_setup(ws, *, title_rows: str | None = "1:2") -> None:
-    """Print layout of a result sheet: landscape, fit to one page wide, the used range (and any
-    chart beside it) as print area, names and units rows repeated on each page."""
+    """Print layout of a result sheet: landscape, fit to the page width (one page, or one per
+    :data:`_COLUMNS_PER_PAGE` columns of a wide sheet), the used range (and any chart beside it)
+    as print area, names and units rows repeated on each page."""
     from openpyxl.worksheet.properties import PageSetupProperties
 
     max_col = ws.max_column + (_CHART_COLUMNS + 1 if ws._charts else 0)
     ws.print_area = f"A1:{_letter(max(max_col, 1))}{max(ws.max_row, 1)}"
     ws.page_setup.orientation = "landscape"
     ws.page_setup.paperSize = ws.PAPERSIZE_A4
-    ws.page_setup.fitToWidth = 1
+    ws.page_setup.fitToWidth = -(-max_col // _COLUMNS_PER_PAGE)
     ws.page_setup.fitToHeight = 0  # as many pages down as needed
     ws.sheet_properties.pageSetUpPr = PageSetupProperties(fitToPage=True)
     if title_rows and ws.max_row > 2:

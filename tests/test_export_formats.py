@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import re
 import zipfile
-from xml.etree import ElementTree as ET
 from dataclasses import dataclass
 from types import SimpleNamespace
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import openpyxl
@@ -71,13 +71,15 @@ def test_numbers_have_formats_of_their_units(tmp_path):
     assert lab.cell(3, lh.index("val_comb_mpgge") + 1).number_format == "0.0"
 
 
-def test_every_new_sheet_prints_landscape_one_page_wide(tmp_path):
+def test_every_new_sheet_prints_landscape_fit_to_width(tmp_path):
     results, labels, _ = _results()
     out = write_results(tmp_path / "r.xlsx", results, label_rows=labels)
     wb = openpyxl.load_workbook(out)
     for ws in wb.worksheets:
         assert ws.page_setup.orientation == "landscape", ws.title
-        assert ws.sheet_properties.pageSetUpPr.fitToPage and ws.page_setup.fitToWidth == 1, ws.title
+        # one page wide, or one per 45 columns of a wide sheet (the 83 vehicle-input columns: 2)
+        assert ws.sheet_properties.pageSetUpPr.fitToPage, ws.title
+        assert ws.page_setup.fitToWidth == (2 if ws.title == "Vehicles used" else 1), ws.title
         assert ws.page_setup.fitToHeight == 0, ws.title  # as many pages down as the rows need
         assert ws.print_area, ws.title
     trace = wb[next(n for n in wb.sheetnames if n.startswith("1 "))]
@@ -110,3 +112,20 @@ def test_chart_axes_labels_low_and_markers_coloured(tmp_path):
     titles = ["".join(t.text or "" for t in r.iter(A + "t")) for r in charts.values()
               if r.find(f".//{C}lineChart") is not None]
     assert any("speed [mph]" in t for t in titles)  # the dashboard's unit
+
+
+def test_a_plugins_label_point_is_its_charge_sustaining_value(tmp_path):
+    """A PHEV's published combined mpgge is its gasoline-only, charge-sustaining figure
+    (fueleconomy.gov; the FASTSim database's ``val_comb_mpgge`` of the Volt is 42), so the
+    chart compares it with the model's charge-sustaining value, not the utility-weighted one."""
+    v = Vehicle(name="Plug", powertrain=Powertrain.PHEV, validation=ValidationTargets(comb_mpgge=42.0))
+    res = _Result(v, SimpleNamespace(name="udds"), {"mpgge": 300.0, "dist_mi": 7.45})
+    label = {"vehicle_name": "Plug", "adj_comb_mpgge": 153.6, "adj_cs_comb_mpgge": 45.1, "adj_cd_comb_mpgge": 2293.0}
+    out = write_results(tmp_path / "r.xlsx", [res], label_rows=[label])
+    ws = openpyxl.load_workbook(out)["Label"]
+    head = [c.value for c in ws[1]]
+    assert ws.cell(3, head.index("validation_comb_mpgge") + 1).value == 45.1
+    charts = [ET.fromstring(x) for x in _xml(out, r"xl/charts/chart\d+\.xml").values()]
+    refs = [f.text for r in charts for f in r.iter(C + "f")]
+    col = openpyxl.utils.get_column_letter(head.index("validation_comb_mpgge") + 1)
+    assert any(f"${col}$3" in ref for ref in refs)  # the points' model values
