@@ -32,7 +32,7 @@ from fastsim_panel import units
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.workbook.xlsx import append_literal, literal
 
-__all__ = ["write_results", "trace_sheet_names", "SUMMARY_SHEET", "LABEL_SHEET", "VEHICLE_SHEET", "ABOUT_SHEET"]
+__all__ = ["write_results", "trace_sheet_names", "charge_mode", "SUMMARY_SHEET", "LABEL_SHEET", "VEHICLE_SHEET", "ABOUT_SHEET"]
 
 SUMMARY_SHEET = "Summary"
 LABEL_SHEET = "Label"
@@ -105,6 +105,39 @@ def unit_of(name: str) -> str:
         if name.endswith(suffix):
             return unit
     return "-"
+
+
+#: a plug-in's run is charge-sustaining when its battery's net discharge is at most this share
+#: of its fuel energy (SAE J1711's net-energy-change criterion for a charge-sustaining test)
+CS_NET_ENERGY_SHARE = 0.01
+
+
+def charge_mode(result: Any) -> str:
+    """``"CD"`` (charge-depleting: the battery supplies part of the energy, so the run's mpgge
+    counts the fuel only) or ``"CS"`` (charge-sustaining) for a PHEV run; ``""`` for another
+    powertrain.
+
+    CS when the battery's net discharge [kWh] is at most :data:`CS_NET_ENERGY_SHARE` of the
+    fuel energy [kWh].
+
+    Parameters
+    ----------
+    result : SimResult
+        A run (``.vehicle.powertrain``, ``.summary`` with ``fuel_kwh`` and ``battery_kwh``).
+    """
+    from fastsim_panel.vehicle import Powertrain
+
+    if getattr(result.vehicle, "powertrain", None) is not Powertrain.PHEV:
+        return ""
+
+    def num(key):
+        value = result.summary.get(key)
+        return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else math.nan
+
+    fuel, battery = num("fuel_kwh"), num("battery_kwh")
+    if not math.isfinite(battery):
+        return ""
+    return "CS" if battery <= CS_NET_ENERGY_SHARE * (fuel if math.isfinite(fuel) else 0.0) else "CD"
 
 
 def _cell_value(value: Any) -> Any:
@@ -233,14 +266,14 @@ def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]
             if key not in SUMMARY_UNITS and key not in extra:
                 extra.append(key)
     keys = [k for k in SUMMARY_UNITS if k not in ("vehicle_name", "powertrain", "cycle")] + extra
-    columns = ["vehicle_name", "powertrain", "cycle", *keys, "conditions", "trace_sheet"]
+    columns = ["vehicle_name", "powertrain", "cycle", *keys, "charge_mode", "conditions", "trace_sheet"]
     rows = []
     for res in results:
         powertrain = getattr(res.vehicle, "powertrain", None)
         rows.append([res.vehicle.name, powertrain, getattr(res.cycle, "name", None),
-                     *(res.summary.get(k) for k in keys), _run_conditions(res), None])
-    _write_table(ws, columns, rows, [unit_of(c) if c not in ("conditions", "trace_sheet") else "-"
-                                     for c in columns])
+                     *(res.summary.get(k) for k in keys), charge_mode(res) or None, _run_conditions(res), None])
+    _write_table(ws, columns, rows, [unit_of(c) if c not in ("charge_mode", "conditions", "trace_sheet")
+                                     else "CD/CS" if c == "charge_mode" else "-" for c in columns])
     link_col = len(columns)
     for r, name in enumerate(trace_names, start=3):
         if name:

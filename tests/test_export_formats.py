@@ -119,7 +119,8 @@ def test_a_plugins_label_point_is_its_charge_sustaining_value(tmp_path):
     (fueleconomy.gov; the FASTSim database's ``val_comb_mpgge`` of the Volt is 42), so the
     chart compares it with the model's charge-sustaining value, not the utility-weighted one."""
     v = Vehicle(name="Plug", powertrain=Powertrain.PHEV, validation=ValidationTargets(comb_mpgge=42.0))
-    res = _Result(v, SimpleNamespace(name="udds"), {"mpgge": 300.0, "dist_mi": 7.45})
+    res = _Result(v, SimpleNamespace(name="udds"), {"mpgge": 300.0, "dist_mi": 7.45, "fuel_kwh": 0.8,
+                                                    "battery_kwh": 1.9})
     label = {"vehicle_name": "Plug", "adj_comb_mpgge": 153.6, "adj_cs_comb_mpgge": 45.1, "adj_cd_comb_mpgge": 2293.0}
     out = write_results(tmp_path / "r.xlsx", [res], label_rows=[label])
     ws = openpyxl.load_workbook(out)["Label"]
@@ -129,3 +130,8 @@ def test_a_plugins_label_point_is_its_charge_sustaining_value(tmp_path):
     refs = [f.text for r in charts for f in r.iter(C + "f")]
     col = openpyxl.utils.get_column_letter(head.index("validation_comb_mpgge") + 1)
     assert any(f"${col}$3" in ref for ref in refs)  # the points' model values
+    # and its Summary row says the run was charge-depleting (the 300 mpgge counts the fuel only)
+    summary = openpyxl.load_workbook(out)["Summary"]
+    sh = [c.value for c in summary[1]]
+    assert summary.cell(2, sh.index("charge_mode") + 1).value == "CD/CS"
+    assert summary.cell(3, sh.index("charge_mode") + 1).value == "CD"

@@ -21,6 +21,7 @@ from fastsim_panel.dashboard.state.common import (
 )
 from fastsim_panel.dashboard.state.vehicles import VehicleStore
 from fastsim_panel.errors import InputError, Problem
+from fastsim_panel.excel_export import CS_NET_ENERGY_SHARE, charge_mode  # noqa: F401 - re-exported
 from fastsim_panel.units import L_PER_GAL, M_PER_MI
 from fastsim_panel.vehicle import Vehicle
 
@@ -32,27 +33,7 @@ _FIRST_VALUE = SUMMARY_COLUMNS.index("dist_mi")
 #: largest speed miss [m/s] of a run that still follows its trace: FASTSim's default
 #: ``SimDriveParams.trace_miss_speed_mps_tol``, above which FASTSim warns of a trace miss
 TRACE_MISS_TOL_MPS = 1.0
-#: a plug-in's run is charge-sustaining when its battery's net discharge is at most this share
-#: of its fuel energy (SAE J1711's net-energy-change criterion for a charge-sustaining test)
-CS_NET_ENERGY_SHARE = 0.01
 
-
-def charge_mode(result) -> str:
-    """``"CD"`` (charge-depleting: the battery supplies part of the energy, so the run's mpgge
-    counts the fuel only) or ``"CS"`` (charge-sustaining) for a PHEV run; ``""`` for another powertrain.
-
-    CS when the battery's net discharge [kWh] is at most :data:`CS_NET_ENERGY_SHARE` of the
-    fuel energy [kWh].
-    """
-    from fastsim_panel.vehicle import Powertrain
-
-    if result.vehicle.powertrain is not Powertrain.PHEV:
-        return ""
-    fuel, battery = _num(result.summary.get("fuel_kwh")), _num(result.summary.get("battery_kwh"))
-    if not math.isfinite(battery):
-        return ""
-    fuel = fuel if math.isfinite(fuel) else 0.0
-    return "CS" if battery <= CS_NET_ENERGY_SHARE * fuel else "CD"
 LABEL_COLUMNS = ["vehicle", "powertrain", "adj_udds_mpgge", "adj_hwy_mpgge", "adj_comb_mpgge",
                  "adj_comb_kwh_per_mi", "range_mi", "accel_0_60_s"]
 
