@@ -32,7 +32,7 @@ from fastsim_panel import units
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.workbook.xlsx import append_literal, literal
 
-__all__ = ["write_results", "trace_sheet_names", "SUMMARY_SHEET", "LABEL_SHEET", "VEHICLE_SHEET", "ABOUT_SHEET"]
+__all__ = ["write_results", "trace_sheet_names", "charge_mode", "SUMMARY_SHEET", "LABEL_SHEET", "VEHICLE_SHEET", "ABOUT_SHEET"]
 
 SUMMARY_SHEET = "Summary"
 LABEL_SHEET = "Label"
@@ -105,6 +105,39 @@ def unit_of(name: str) -> str:
         if name.endswith(suffix):
             return unit
     return "-"
+
+
+#: a plug-in's run is charge-sustaining when its battery's net discharge is at most this share
+#: of its fuel energy (SAE J1711's net-energy-change criterion for a charge-sustaining test)
+CS_NET_ENERGY_SHARE = 0.01
+
+
+def charge_mode(result: Any) -> str:
+    """``"CD"`` (charge-depleting: the battery supplies part of the energy, so the run's mpgge
+    counts the fuel only) or ``"CS"`` (charge-sustaining) for a PHEV run; ``""`` for another
+    powertrain.
+
+    CS when the battery's net discharge [kWh] is at most :data:`CS_NET_ENERGY_SHARE` of the
+    fuel energy [kWh].
+
+    Parameters
+    ----------
+    result : SimResult
+        A run (``.vehicle.powertrain``, ``.summary`` with ``fuel_kwh`` and ``battery_kwh``).
+    """
+    from fastsim_panel.vehicle import Powertrain
+
+    if getattr(result.vehicle, "powertrain", None) is not Powertrain.PHEV:
+        return ""
+
+    def num(key):
+        value = result.summary.get(key)
+        return float(value) if isinstance(value, (int, float)) and math.isfinite(value) else math.nan
+
+    fuel, battery = num("fuel_kwh"), num("battery_kwh")
+    if not math.isfinite(battery):
+        return ""
+    return "CS" if battery <= CS_NET_ENERGY_SHARE * (fuel if math.isfinite(fuel) else 0.0) else "CD"
 
 
 def _cell_value(value: Any) -> Any:
@@ -233,14 +266,14 @@ def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]
             if key not in SUMMARY_UNITS and key not in extra:
                 extra.append(key)
     keys = [k for k in SUMMARY_UNITS if k not in ("vehicle_name", "powertrain", "cycle")] + extra
-    columns = ["vehicle_name", "powertrain", "cycle", *keys, "conditions", "trace_sheet"]
+    columns = ["vehicle_name", "powertrain", "cycle", *keys, "charge_mode", "conditions", "trace_sheet"]
     rows = []
     for res in results:
         powertrain = getattr(res.vehicle, "powertrain", None)
         rows.append([res.vehicle.name, powertrain, getattr(res.cycle, "name", None),
-                     *(res.summary.get(k) for k in keys), _run_conditions(res), None])
-    _write_table(ws, columns, rows, [unit_of(c) if c not in ("conditions", "trace_sheet") else "-"
-                                     for c in columns])
+                     *(res.summary.get(k) for k in keys), charge_mode(res) or None, _run_conditions(res), None])
+    _write_table(ws, columns, rows, [unit_of(c) if c not in ("charge_mode", "conditions", "trace_sheet")
+                                     else "CD/CS" if c == "charge_mode" else "-" for c in columns])
     link_col = len(columns)
     for r, name in enumerate(trace_names, start=3):
         if name:
@@ -250,11 +283,29 @@ def _summary_sheet(ws, results: Sequence[Any], trace_names: Sequence[str | None]
     ws.column_dimensions["A"].width = 38
 
 
+#: Label-sheet column of the model value compared with the published combined mpgge: a PHEV's
+#: adjusted charge-sustaining value (its label's gasoline-only figure, as ``fastsim-panel
+#: validate`` compares it), another vehicle's adjusted combined value
+VALIDATION_COMB = "validation_comb_mpgge"
+
+
+def _with_validation_value(row: Mapping[str, Any]) -> dict:
+    """A label row with :data:`VALIDATION_COMB` added when it has a charge-sustaining value."""
+    out = dict(row)
+    cs = out.get("adj_cs_comb_mpgge")
+    if isinstance(cs, (int, float)) and math.isfinite(cs):
+        out[VALIDATION_COMB] = cs
+    elif isinstance(out.get("adj_comb_mpgge"), (int, float)):
+        out[VALIDATION_COMB] = out["adj_comb_mpgge"]
+    return out
+
+
 def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[str, Any]) -> None:
     """Label values as given, then the published values (``val_*``) and a model-vs-label chart."""
     from openpyxl.chart import Reference, ScatterChart, Series
     from openpyxl.chart.shapes import GraphicalProperties
 
+    label_rows = [_with_validation_value(row) for row in label_rows]
     columns: list[str] = []
     for row in label_rows:
         for key in row:
@@ -279,6 +330,8 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
     for model, field in targets:
         if field not in ("comb_mpgge", "comb_kwh_per_mi", "accel_0_60_s"):
             continue
+        if field == "comb_mpgge" and VALIDATION_COMB in all_columns:
+            model = VALIDATION_COMB  # a PHEV's published value is its charge-sustaining one
         mcol = all_columns.index(model) + 1
         vcol = all_columns.index(f"val_{field}") + 1
         pairs = [(ws.cell(r, vcol).value, ws.cell(r, mcol).value) for r in range(3, last + 1)]
@@ -289,7 +342,8 @@ def _label_sheet(ws, label_rows: Sequence[Mapping[str, Any]], vehicles: Mapping[
         chart.title = f"Model vs label: {field}"
         chart.style = 13
         chart.x_axis.title = f"published (EPA label) [{unit_of(field)}]"
-        chart.y_axis.title = f"model [{unit_of(field)}]"
+        chart.y_axis.title = (f"model (PHEV: charge-sustaining) [{unit_of(field)}]" if model == VALIDATION_COMB
+                              else f"model [{unit_of(field)}]")
         _axes_low(chart)
         xs = Reference(ws, min_col=vcol, min_row=3, max_row=last)
         ys = Reference(ws, min_col=mcol, min_row=3, max_row=last)
@@ -382,18 +436,22 @@ def _trace_sheet(ws, res: Any) -> None:
 
 #: columns a chart anchored right of a table spans (22 cm at the default ~1.7 cm column width)
 _CHART_COLUMNS = 14
+#: most columns printed side by side on one landscape page (wider sheets print on more pages
+#: across rather than too small to read)
+_COLUMNS_PER_PAGE = 45
 
 
 def _page_setup(ws, *, title_rows: str | None = "1:2") -> None:
-    """Print layout of a result sheet: landscape, fit to one page wide, the used range (and any
-    chart beside it) as print area, names and units rows repeated on each page."""
+    """Print layout of a result sheet: landscape, fit to the page width (one page, or one per
+    :data:`_COLUMNS_PER_PAGE` columns of a wide sheet), the used range (and any chart beside it)
+    as print area, names and units rows repeated on each page."""
     from openpyxl.worksheet.properties import PageSetupProperties
 
     max_col = ws.max_column + (_CHART_COLUMNS + 1 if ws._charts else 0)
     ws.print_area = f"A1:{_letter(max(max_col, 1))}{max(ws.max_row, 1)}"
     ws.page_setup.orientation = "landscape"
     ws.page_setup.paperSize = ws.PAPERSIZE_A4
-    ws.page_setup.fitToWidth = 1
+    ws.page_setup.fitToWidth = -(-max_col // _COLUMNS_PER_PAGE)
     ws.page_setup.fitToHeight = 0  # as many pages down as needed
     ws.sheet_properties.pageSetUpPr = PageSetupProperties(fitToPage=True)
     if title_rows and ws.max_row > 2:
