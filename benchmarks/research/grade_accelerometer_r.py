@@ -155,7 +155,7 @@ def analyse(cases_dir: Path, raw: Path, tools: Path, vehicle_name: str | None, w
         g = forced_profile(rec, veh)
         if g is not None:
             row["forced"] = compare_1km(g, gref, v)
-        g = forced_profile(rec, veh, {"aux_kw": recorded_hvac_kw(case, len(v))})
+        g = forced_profile(rec, veh, {"aux_kw": recorded_hvac_kw(case, len(v))}) if (case / "full.csv").exists() else None
         if g is not None:
             row["forced_hvac"] = compare_1km(g, gref, v)
         print(json.dumps(row), flush=True)
