@@ -16,6 +16,8 @@ this process only* (the package is not edited):
 ``no_net_bound``   ``RoadGrade.max_net_grade`` (1.5 % mean grade) off
 ``no_edges``       scalar fits on a grid bound accepted (``effects.edge_or_range`` bound test off)
 ``evidence2``      ``min_evidence`` 2 instead of 3
+``dist100/200``    folds by distance: 100 / 200 m stretches interleaved over the folds (a 400 m grade
+                   segment then has training seconds in every fold; ``locate.time_blocks`` replaced)
 =================  ==================================================================================
 
 Development trips only: in-sample figures, for aiming a change, not for choosing a threshold.
@@ -29,12 +31,16 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 VARIANTS = ("untouched", "block15", "block20", "block30", "no_one_block", "no_veto", "no_net_bound",
-            "no_edges", "evidence2")
+            "no_edges", "evidence2", "dist100", "dist200")
+#: speed trace [m/s] of the recording being diagnosed (for the distance folds)
+_SPEED: list = [None]
 
 
 def _patched(variant: str):
@@ -66,6 +72,18 @@ def _patched(variant: str):
         undo.append(lambda: setattr(E, "edge_or_range", orig_e))
     elif variant == "evidence2":
         opts["min_evidence"] = 2.0
+    elif variant.startswith("dist"):
+        stretch_m = float(variant[4:])
+        orig_tb = S.locate.time_blocks
+
+        def by_distance(n, n_folds=5, block_s=60):
+            v = _SPEED[0]
+            if v is None or len(v) != n:
+                return orig_tb(n, n_folds, block_s)
+            dist = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]))])
+            return (np.floor(dist / stretch_m).astype(int)) % max(n_folds, 1)
+        S.locate.time_blocks = by_distance
+        undo.append(lambda: setattr(S.locate, "time_blocks", orig_tb))
     elif variant != "untouched":
         raise SystemExit(f"unknown variant {variant}")
     return opts, lambda: [u() for u in undo]
@@ -80,9 +98,11 @@ def run_case(case_dir: str, variant: str) -> dict:
     truth = json.loads((case / "truth.json").read_text())
     wb = truth.get("workbook")
     veh = (fp.load_workbook((case / wb).resolve()).vehicles[truth["vehicle"]] if wb else find_vehicle(truth["vehicle"]))
+    rec = fp.load_recording(case / "recording.csv")
+    _SPEED[0] = np.asarray(rec.speed_mps, float)
     opts, undo = _patched(variant)
     try:
-        rep = fp.diagnose(fp.load_recording(case / "recording.csv"), veh, **opts)
+        rep = fp.diagnose(rec, veh, **opts)
     except Exception as exc:  # scored as naming nothing
         return {"name": case.name, "variant": variant, "truth": truth, "error": f"{type(exc).__name__}: {exc}"[:200]}
     finally:
