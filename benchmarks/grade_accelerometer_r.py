@@ -1,6 +1,6 @@
 """Does the diagnosis' road-grade profile follow the road? Correlation with the i3's accelerometer grade.
 
-    python benchmarks/research/grade_accelerometer_r.py --cases DIR [--raw DIR] [--tools DIR]
+    python benchmarks/grade_accelerometer_r.py --cases DIR [--raw DIR] [--tools DIR]
         [--vehicle NAME] [--workbook XLSX] [--named DIR] [--out STEM]
 
 For every case folder of DIR (``recording.csv`` + ``truth.json``, built by the shared
@@ -177,7 +177,7 @@ def markdown(rows: list[dict], meta: dict) -> str:
         return f"{x.get('r')} / {x.get('r_bins', '-')} / k {x.get('k')} / net {x['net_diag_m']:+.0f}"
     lines = ["# Road-grade profile of the diagnosis vs the i3 accelerometer grade (development trips, in-sample)", "",
              f"Vehicle `{meta['vehicle']}`; cases `{meta['cases']}`; {meta['date']}. "
-             "Regenerate: `python benchmarks/research/grade_accelerometer_r.py --cases ... --named ...`.", "",
+             "Regenerate: `python benchmarks/grade_accelerometer_r.py --cases ... --named ...`.", "",
              "Cells: r at 1 km (centred slopes on a 10 m grid) / r of 1 km bins / slope k of diagnosis on "
              "reference / net climb of the diagnosis profile [m]. The reference has its offset removed (no net "
              "climb of its own): compare net climbs with the recorded elevation's.", "",
