@@ -22,25 +22,20 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "tests" / "data" / "diagnosis_corpus"
 
-# measured on the corpus as bundled (development set, in-sample; benchmarks/diagnosis_corpus.md)
+# regression floors measured on the corpus as bundled (development set, in-sample;
+# benchmarks/diagnosis_corpus.md)
 FLOOR_MUST_NAMED = 15           # of 21 must-name effects
-# road_grade 3: TripB02's grade (4/8 before) was named for its heater's 30 kW warm-up pulse in the
-# first 4 minutes (a fitted climb of +258 m for +40 m recorded; evidence -11 without its best 60 s
-# block), not for the road, and is no longer kept by the one-block evidence check.  That "pulse"
-# is a logging gap (40-199 s) bridged by straight lines in every channel, the recorded +40 m climb
-# included; its seconds are now left out (diagnosis.gaps), and outside it the elevation spans 8 m
+# road_grade: TripB02's recorded climb lies in a logging gap bridged by straight lines in every
+# channel (its seconds left out, diagnosis.gaps); outside it the elevation spans 8 m
 FLOOR_BY_EFFECT = {"hvac_load": 12, "road_grade": 3, "added_mass": 0}
-# false findings in 15 trips: none.  Before (2: road_grade on TripA13, added_mass on TripB02) both
-# rested on one 60 s block of a heater transient the HVAC shapes do not follow (a heater switched
-# on for A13's last two minutes, B02's warm-up pulse): a finding's held-out evidence must stay
-# positive without the block that supports it most (diagnosis.search.one_block_evidence)
+# false findings in 15 trips: none.  A heater transient the HVAC shapes do not follow (a heater
+# switched on for the last minutes) supports a candidate through one 60 s block only, and a
+# finding's held-out evidence must stay positive without that block (diagnosis.evidence.one_block_evidence)
 CEIL_FALSE = 0
-# of 15 trips; 9 since a grade profile's net climb is refitted on the simulated residual
-# (diagnosis.search.refit_net_climb: TripA06's energy error after the findings -3.0 -> -0.5 %)
+# of 15 trips (a grade profile's net climb refitted on the simulated residual:
+# diagnosis.effects.road_grade.refit_net_climb)
 FLOOR_CLEAN = 9
-# 94 % since the HVAC load may decay after a cold start and is tested at standstill (TripA03,
-# TripA06 found; the winter loads no longer over-fitted); 82 % before, when fits on the bound of
-# their search range stopped being evidence (docs/diagnosis_corpus_baseline.md, cause 1)
+# the HVAC load may decay after a cold start and is measured at standstill; 2 points of margin
 FLOOR_MEDIAN_GAIN_PCT = 94.0 - 2.0
 
 
