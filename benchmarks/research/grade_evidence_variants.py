@@ -38,6 +38,8 @@ sys.path.insert(0, str(ROOT))
 import fastsim_panel as fp  # noqa: E402
 from fastsim_panel.diagnosis import effects as E  # noqa: E402
 from fastsim_panel.diagnosis import grade as G  # noqa: E402
+from fastsim_panel.diagnosis.evidence import standstill_core  # noqa: E402
+from fastsim_panel.diagnosis.settings import DEFAULT_SETTINGS  # noqa: E402
 
 CORPUS = ROOT / "tests" / "data" / "diagnosis_corpus"
 FLAT = {"TripA01", "TripA03", "TripA05", "TripA13", "TripA30", "TripB16", "TripB33"}
@@ -45,7 +47,7 @@ FLAT = {"TripA01", "TripA03", "TripA05", "TripA13", "TripA30", "TripB16", "TripB
 
 def stop_episodes(ctx):
     """(centre time index, seconds) of each standstill-core episode."""
-    core = E.standstill_core(ctx)
+    core = standstill_core(ctx)
     idx = np.flatnonzero(core)
     if not len(idx):
         return []
@@ -135,7 +137,7 @@ def evaluate(ctx, current, current_pred, eff, variants=("W", "H", "HW")):
     # the diagnosis' own design, for its sensitivity and its chosen warm-up
     design, tau, fold_fits = G.choose_warmup(
         G.ProfileDesign(a_unit, s_up, s_dn, seg, n_seg, eff.smooth, eff.max_grade), r, ctx.time_s, valid,
-        ctx.folds, ctx.n_folds, lp, eff.warmup_taus_s, return_fold_fits=True)
+        ctx.folds, ctx.n_folds, lp, DEFAULT_SETTINGS.grade_warmup_taus_s, return_fold_fits=True)
     fold_sse, heldout_sq = design.heldout(r, valid, ctx.folds, ctx.n_folds, lp, fold_fits)
     out = {"n_eff": n_eff, "n_seg": n_seg, "tau": tau,
            "diag_cv60": 0.5 * n_eff * np.log(cur_sse / float(np.sum(heldout_sq[valid])))}

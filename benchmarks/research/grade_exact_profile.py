@@ -36,6 +36,7 @@ from grade_variant_corpus import stop_hat_columns  # noqa: E402
 import fastsim_panel as fp  # noqa: E402
 from fastsim_panel.cycle import grade_from_elevation  # noqa: E402
 from fastsim_panel.diagnosis import effects as E  # noqa: E402
+from fastsim_panel.diagnosis.evidence import standstill_core  # noqa: E402
 from fastsim_panel.diagnosis.locate import time_blocks  # noqa: E402
 from fastsim_panel.recordings import load_recording  # noqa: E402
 
@@ -70,7 +71,7 @@ def scores(ctx, cur, pred, raw):
         sa += float(np.sum((lp(r) - xa @ ba)[te] ** 2))
         sb += float(np.sum((lp(r - col) - xa @ bb)[te] ** 2))
     out["beyond_const"] = 0.5 * ctx.n_eff * np.log(sa / sb)
-    hats = stop_hat_columns(len(r), E.standstill_core(ctx))
+    hats = stop_hat_columns(len(r), standstill_core(ctx))
     nuis = np.ones((len(r), 1)) if hats is None else np.hstack([np.ones((len(r), 1)), hats])
     X = np.column_stack([lp(col)] + [lp(c) for c in nuis.T])
     for name, phases in (("free60", (0,)), ("free60x3", (0, 20, 40))):

@@ -41,7 +41,10 @@ import diagnosis_corpus as dc  # noqa: E402
 
 from fastsim_panel.diagnosis import effects as E  # noqa: E402
 from fastsim_panel.diagnosis import grade as G  # noqa: E402
+from fastsim_panel.diagnosis.context import EffectFit, merge_conditions  # noqa: E402
+from fastsim_panel.diagnosis.evidence import standstill_core  # noqa: E402
 from fastsim_panel.diagnosis.locate import time_blocks  # noqa: E402
+from fastsim_panel.diagnosis.settings import DEFAULT_SETTINGS  # noqa: E402
 
 OPTS = {"pin_stops": False, "pin_min_s": 5, "road_load_nuisance": False, "heldout_block_s": 0,
         "heldout_phase_s": 0, "heldout_phases": 1, "test_only_smoothing": False, "smooth": 1.0}
@@ -111,7 +114,7 @@ def variant_fit(self, ctx, current, current_pred):
     dist = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]))])
     seg, n_seg = G.segments_of(dist, self.segment_m)
     r = ctx.measured_kw - p0
-    extra = stop_hat_columns(len(r), E.standstill_core(ctx), o["pin_min_s"]) if o["pin_stops"] else None
+    extra = stop_hat_columns(len(r), standstill_core(ctx), o["pin_min_s"]) if o["pin_stops"] else None
     if o["road_load_nuisance"]:
         rl = np.column_stack([0.5 * (s_up + s_dn) * v ** 3 / 1000.0, np.maximum(p0, 0.0)])
         extra = rl if extra is None else np.hstack([extra, rl])
@@ -126,7 +129,7 @@ def variant_fit(self, ctx, current, current_pred):
             folds = time_blocks(len(r) + ph, ctx.n_folds, b)[ph:]
         d0 = G.ProfileDesign(a_unit, s_up, s_dn, seg, n_seg, float(o["smooth"]), self.max_grade, extra)
         d_ph, _, fits = choose_warmup_base(d0, r, ctx.time_s, ctx.valid, folds, ctx.n_folds, ctx.lowpass,
-                                           self.warmup_taus_s)
+                                           DEFAULT_SETTINGS.grade_warmup_taus_s)
         fs, sq = heldout(d_ph, r, ctx.valid, folds, ctx.n_folds, ctx.lowpass, fits, o["test_only_smoothing"])
         if design is None:
             design, fold_sse, heldout_sq = d_ph, fs / n_ph, sq / n_ph
@@ -134,11 +137,11 @@ def variant_fit(self, ctx, current, current_pred):
             fold_sse, heldout_sq = fold_sse + fs / n_ph, heldout_sq + sq / n_ph
     g, sens, _ = design.fit(r, ctx.valid, zero_mean=False)
     grade_s = g[seg]
-    pred = ctx.run(E.merge_conditions(current, {"grade": grade_s}))
+    pred = ctx.run(merge_conditions(current, {"grade": grade_s}))
     for _ in range(2):  # Gauss-Newton refinement, as the diagnosis
         lin = a_unit * sens * grade_s
         g_new, sens, _ = design.fit(ctx.measured_kw - pred + lin, ctx.valid, zero_mean=False)
-        pred_new = ctx.run(E.merge_conditions(current, {"grade": g_new[seg]}))
+        pred_new = ctx.run(merge_conditions(current, {"grade": g_new[seg]}))
         if np.sum((ctx.measured_kw - pred_new)[ctx.valid] ** 2) >= np.sum((ctx.measured_kw - pred)[ctx.valid] ** 2):
             break
         g, grade_s, pred = g_new, g_new[seg], pred_new
@@ -146,7 +149,7 @@ def variant_fit(self, ctx, current, current_pred):
     params = {"grade": [round(float(x), 5) for x in grade_s],
               "elevation_range_m": round(float(elev.max() - elev.min()), 1),
               "net_elevation_change_m": round(float(elev[-1]), 1), "segment_m": self.segment_m}
-    return E.EffectFit(self.name, params, {"grade": grade_s}, pred, float(fold_sse.sum()), fold_sse,
+    return EffectFit(self.name, params, {"grade": grade_s}, pred, float(fold_sse.sum()), fold_sse,
                        {"delta_kw": pred - current_pred, "elevation_m": elev, "distance_m": float(dist[-1])},
                        heldout_sq=heldout_sq)
 

@@ -34,7 +34,7 @@ from calibrate_i3 import shaft_power_kw  # noqa: E402
 
 from fastsim_panel.calibration import find_vehicle  # noqa: E402
 from fastsim_panel.compare import moving_mean  # noqa: E402
-from fastsim_panel.diagnosis.search import effective_n  # noqa: E402
+from fastsim_panel.diagnosis.evidence import effective_n  # noqa: E402
 from fastsim_panel.engine import simulate  # noqa: E402
 from fastsim_panel.evaluation import HEATER_FAULT_FRACTION  # noqa: E402
 from fastsim_panel.recordings import load_recording  # noqa: E402

@@ -5,9 +5,11 @@ from pathlib import Path
 import numpy as np
 
 from fastsim_panel import compare
+from fastsim_panel.compare import moving_mean
 from fastsim_panel.cycle import grade_from_elevation
-from fastsim_panel.diagnosis.effects import moving_mean
-from fastsim_panel.diagnosis.search import _resolve_vehicle, prepare_trip
+from fastsim_panel.diagnosis.prepare import prepare_trip
+from fastsim_panel.diagnosis.search import _resolve_vehicle
+from fastsim_panel.diagnosis.settings import DEFAULT_SETTINGS
 from fastsim_panel.engine import simulate
 from fastsim_panel.recordings import load_recording
 
@@ -16,7 +18,7 @@ trips = sys.argv[1:] or [p.name for p in sorted(Path("tests/data/diagnosis_corpu
 for t in trips:
     rec = load_recording(f"tests/data/diagnosis_corpus/{t}/recording.csv")
     raw = load_recording(f"/work/shared/data/recordings/bmw_i3/{t}.csv")
-    td = prepare_trip(rec, veh)
+    td = prepare_trip(rec, veh, DEFAULT_SETTINGS).trip_data()
     cyc = td.cycle
     sim0 = compare.first_order_lag(np.asarray(simulate(veh, cyc, **td.conditions).ess_kw, float), td.tau_s)
     g = grade_from_elevation(cyc.step_dist_m, raw.channels["elevation_m"], 300.0)
