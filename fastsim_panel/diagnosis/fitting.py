@@ -88,28 +88,6 @@ def sse_rows(preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> np.nd
     return np.einsum("ij,ij->i", d, d)
 
 
-def best_on(grid: np.ndarray, preds: np.ndarray, measured: np.ndarray, mask: np.ndarray) -> float:
-    """Grid-and-parabola minimiser of the SSE over ``mask``.
-
-    Parameters
-    ----------
-    grid : ndarray
-        Sorted parameter values, in the parameter's unit.
-    preds : ndarray
-        The trace at each of them [kW].
-    measured : ndarray
-        The measured trace [kW].
-    mask : ndarray of bool
-        Seconds compared.
-
-    Returns
-    -------
-    float
-        The minimising parameter, in its unit.
-    """
-    return best_of(grid, sse_rows(preds, measured, mask))
-
-
 def best_of(grid: np.ndarray, sse: np.ndarray) -> float:
     """Grid-and-parabola minimiser of the SSE ``sse`` of each grid point.
 

@@ -1,7 +1,7 @@
 """The effects a diagnosis tries: the built-in ones, plus any registered.
 
 Every list of effects the search, the reports, the dashboard and the evaluation need is read from
-here: the candidates (:func:`registered`), their names, their signatures, the run conditions of
+here: the candidates (:func:`registered`), their names, the run conditions of
 "no effect" (:func:`neutral_conditions`) and the effects a context excludes (:func:`excluded_in`).
 
 Adding an effect: write its module (:class:`fastsim_panel.diagnosis.effects.base.Effect`) and
@@ -101,11 +101,6 @@ def get(name: str) -> Effect:
     Effect
     """
     return _EFFECTS[name]
-
-
-def signatures() -> dict[str, str]:
-    """``{name: physical signature}`` of the registered effects."""
-    return {e.name: e.signature for e in _EFFECTS.values()}
 
 
 def excluded_in(kind: str) -> list[str]:
