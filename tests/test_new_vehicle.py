@@ -53,7 +53,7 @@ def test_new_vehicle_round_trip(tmp_path, source, capsys, bundled_cycles):
     out = tmp_path / "mine.xlsx"
     code = main(["new-vehicle", "--workbook", str(source), "--like", COROLLA, "--name", "Heavy Corolla",
                  "--set", "veh_override_kg=1800", "drag_coef=0.27", "frontalAreaM2=2.4",
-                 "wheel_rr_coef=0.009", "--out", str(out)])
+                 "--out", str(out), "--set", "wheel_rr_coef=0.009"])  # --set may be given again
     assert code == 0
     printed = capsys.readouterr().out
     assert f"copied '{COROLLA}'" in printed

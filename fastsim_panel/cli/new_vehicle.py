@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--like", required=True, metavar="NAME",
                         help="the similar vehicle to copy (name as in the workbook)")
     parser.add_argument("--name", required=True, metavar="NEW", help="the new vehicle's name")
-    parser.add_argument("--set", nargs="+", default=[], metavar="COLUMN=VALUE", dest="settings",
+    parser.add_argument("--set", nargs="+", action="extend", default=[], metavar="COLUMN=VALUE", dest="settings",
                         help="workbook column values in workbook units, e.g. veh_override_kg=1800 "
                              "drag_coef=0.29 (COLUMN= empties the cell)")
     parser.add_argument("--out", required=True, metavar="NEW.xlsx", type=Path, help="the new workbook")
