@@ -196,7 +196,7 @@ def family_of(records: Iterable[Mapping], twins: Iterable[Iterable[str]] = REBAD
 
 def split_of_family(family_key: str) -> str:
     """``"fit"`` or ``"holdout"``: first byte of the SHA-256 of the family key, even = fit
-    (the rule the package has used for the old make + first-word key).
+    (a stable hash: the same family lands in the same half on every machine and run).
 
     Parameters
     ----------

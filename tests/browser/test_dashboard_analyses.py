@@ -76,8 +76,9 @@ def test_validation_scatter_has_one_point_per_vehicle(page, app_url, console):
 def test_fleet_workbook_upload_shows_every_configuration_and_filters(page, app_url, console, tmp_path):
     from fastsim_panel import epa
 
-    fleet = tmp_path / "fleet.xlsx"  # what `fastsim-panel import-epa --in <subset> --out fleet.xlsx` writes
-    epa.write_fleet_workbook(epa.build_fleet(epa.read_test_cars(EPA_SUBSET)), fleet)
+    # what `fastsim-panel import-epa <subset> --out fleet.xlsx --exclude sc03 bev phev fcev` writes
+    fleet = tmp_path / "fleet.xlsx"
+    epa.write_fleet_workbook(epa.build_fleet(epa.read_test_cars(EPA_SUBSET), exclude=tuple(epa.FLEET_PARTS)), fleet)
     open_app(page, app_url)
     goto_tab(page, "Validation")
     page.locator(".validation-mode button", has_text="EPA test cars").first.click()
@@ -87,7 +88,7 @@ def test_fleet_workbook_upload_shows_every_configuration_and_filters(page, app_u
     names = page.evaluate(model_data_js("fleet_points", "name"))
     # tests/data/epa/SOURCE.txt: 20 configurations with a warm FTP, 18 of them with measured tests
     # (the default import drops 2 whose tests are all analytically derived) make vehicles (one point
-    # each); the 2 tested only on the 20 degF FTP have no FTP point, the plug-in hybrid is rejected
+    # each); the 2 tested only on the 20 degF FTP have no FTP point, the plug-in hybrid is left out
     assert len(names) == len(set(names)) == 18
     drives = page.evaluate(model_data_js("fleet_points", "drive_code"))
     n_front = drives.count("F")
