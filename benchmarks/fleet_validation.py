@@ -377,7 +377,7 @@ def _cold_ftp_section(r: SimpleNamespace) -> list[str]:
           "10-minute key-off soak) carries bags 2 and 3. The extra fuel of the cold losses does not heat the "
           "engine in the model (post-processing of the kernel's run).", "",
           "Sump-oil lag, drivetrain warm-up distance and friction-viscosity exponent fitted on the fit half "
-          "(`python benchmarks/research/cold_loss_designs.py`: each design's amplitudes and eq. 20 strength refitted "
+          "(docs/decisions/epa-cold-losses.md: each design's amplitudes and eq. 20 strength refitted "
           "as `epa.cold_start.fit_cold_model` does, fit half only): over lags 0 / 300 / 900 / 1800 s x warm-up distances 5 / 10 "
           "/ 20 km x exponents 0.24 / 0.35 / 0.5 the best mean of the fit half's 22 degC and 20 degF FTP shares "
           f"within 5 % is the literature set ({OIL_LAG_S:g} s, 10 km, 0.24: 53.5 / 51.2 %; 1800 s ties, since the "

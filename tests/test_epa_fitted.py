@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import copy
 import json
+from pathlib import Path
 
 import pytest
 
 from fastsim_panel import epa
 from fastsim_panel.epa import fitted
 from fastsim_panel.errors import InputError
+
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _doc() -> dict:
@@ -27,7 +31,11 @@ def test_shipped_file_is_package_data_with_provenance():
     doc = _doc()
     for key, entry in doc["values"].items():
         assert entry["fit_half"] == "fit", key  # nothing fitted on the holdout
-        assert entry["fitted_by"].startswith("python benchmarks/"), key  # a command that fits it again
+        # a command that fits it again, or the decision note that records how it was chosen;
+        # either way the file it names exists in the repository
+        named = entry["fitted_by"].split()[1] if entry["fitted_by"].startswith("python ") else entry["fitted_by"].split()[0]
+        assert named.startswith(("benchmarks/", "docs/decisions/")), key
+        assert (REPO / named).is_file(), (key, named)
         assert all(entry[f].strip() for f in fitted.PROVENANCE_FIELDS), key
 
 

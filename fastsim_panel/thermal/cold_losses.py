@@ -52,7 +52,7 @@ ENGINE_SPEED_REF_MPS = 10.0
 #: :data:`DRIVETRAIN_WARM_DIST_M` and :data:`FRICTION_VISCOSITY_EXPONENT` on the ``fit`` half of
 #: the EPA 2022 list among 0 / 300 / 900 / 1800 s, 5 / 10 / 20 km and exponents 0.24 / 0.35 / 0.5
 #: (best mean of the FTP and 20 degF FTP shares within 5 %, amplitudes and eq. 20 strength
-#: refitted for each; benchmarks/research/cold_loss_designs.py): the literature values won.
+#: refitted for each; docs/decisions/epa-cold-losses.md): the literature values won.
 OIL_LAG_S = 900.0
 #: Warm temperature of transmission / axle oil and tyres on a dynamometer drive [degC].
 DRIVETRAIN_WARM_TEMP_C = 60.0
