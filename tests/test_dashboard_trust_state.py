@@ -113,3 +113,14 @@ def test_nothing_to_export_is_an_error_message_and_an_error_goes_with_a_later_su
     assert app.message_kind == "danger" and "run a simulation first" in app.message
     assert app.attempt(lambda: 42) == 42  # a later success
     assert app.message == ""
+
+
+def test_a_rerun_of_the_same_runs_redraws_the_traces():
+    app = st.DashboardState()
+    app.runs.settings.param.update(vehicles=[CONV], cycles=["udds"], with_label=False)
+    app.runs.run()
+    seen = []
+    app.traces.param.watch(lambda e: seen.append(e.new), "runs")
+    app.runs.run()  # same vehicle and cycle: same legend names, new results
+    assert seen == [[f"{CONV} | udds"]]
+    assert app.traces.chosen()[0][0] is app.runs.results[0]

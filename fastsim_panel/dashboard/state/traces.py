@@ -105,7 +105,11 @@ class TraceSelection(param.Parameterized):
         results = self.run_state.results
         labels = result_labels(results)
         self.param.runs.objects = labels
-        self.runs = [labels[i] for i in first_choice(results)]
+        chosen = [labels[i] for i in first_choice(results)]
+        if chosen == self.runs:  # the same names, new results (a rerun): still redraw
+            self.param.trigger("runs")
+        else:
+            self.runs = chosen
 
     def chosen(self) -> tuple[list, list[str]]:
         """The chosen runs (SimResults) and their legend names, in run order, at most :data:`MAX_TRACE_RUNS`."""
