@@ -561,7 +561,7 @@ def thermal_summary(th) -> str:
     rows = [f"| {tag} start | " + " | ".join(fmt(r.summary.get(k), spec) for k, _, spec in columns) + " |"
             for tag, r in (("cold", th.cold), ("hot", th.hot))]
     warm = (["engine at the open thermostat, catalyst lit"] if engine else []) + ["cabin at the set-point"] + (
-        ["battery and motor warm (the cabin set-point)"] if electric else [])
+        ["battery and motor at the cabin set-point (or the ambient, if warmer)"] if electric else [])
     penalty = cold_start_penalty_pct(th.cold, th.hot)
     text = ", ".join(f"{name} **{pct:+.1f} %**" for name, pct in penalty.items()) or "–"
     note = "" if thermal_channels(th.cold) else "\n\n*The engine returned no temperature channels for this run.*"
