@@ -123,6 +123,35 @@ def test_warmup_choice_fold_fits_are_the_chosen_designs_own_fits():
         np.testing.assert_allclose(nuis, nuis1, atol=1e-9)
 
 
+def _noise_sse_ratios(folds):
+    """Held-out over no-profile squared error of the 15 s smoothed residual, on four white-noise residuals."""
+    t, v, dist = _trace()
+    seg, n_seg = segments_of(dist, 400.0)
+    cols = MASS_KG * G_MPS2 * v / 1000.0
+    valid = np.ones(len(t), bool)
+    design = ProfileDesign(cols, np.ones(len(t)), np.ones(len(t)), seg, n_seg, 1.0, 0.15)
+    out = []
+    for seed in range(4):
+        r = np.random.default_rng(20 + seed).normal(0.0, 1.0, len(t))
+        out.append(design.heldout(r, valid, folds(dist), 5, lambda x: moving_mean(x, 15))[0].sum()
+                   / float(np.sum(moving_mean(r, 15) ** 2)))
+    return np.array(out)
+
+
+def test_window_folds_do_not_credit_a_profile_with_noise():
+    # a residual of white noise: no profile predicts it, so its held-out error must not fall below
+    # that of no profile (fitted in-sample, the profile takes about a third of the smoothed noise).
+    # Blocks of one 15 s score window, as RoadGrade cross-validates: at least that, 2 % allowed for
+    # the scatter of four noise draws
+    window = _noise_sse_ratios(lambda dist: (np.arange(len(dist)) // 15) % 5)
+    assert window.min() > 0.98
+    # folds shorter than the window (each 400 m segment cut into five 80 m stretches, one per
+    # fold) score a window mean of mostly fitted seconds: they credit the profile with noise,
+    # which is why the profile's folds are not shorter than the score window
+    stretches = _noise_sse_ratios(lambda dist: np.floor(dist / 80.0).astype(int) % 5)
+    assert stretches.max() < 0.98
+
+
 def test_profile_recovered_beside_an_offset_and_a_warmup():
     t, v, dist = _trace()
     seg, n_seg = segments_of(dist, 400.0)

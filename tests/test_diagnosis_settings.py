@@ -21,7 +21,7 @@ from fastsim_panel.recordings import load_recording
 CORPUS = Path(__file__).parent / "data" / "diagnosis_corpus"
 
 
-@pytest.mark.parametrize("trip", ["TripB22", "TripA11"])  # three findings; a grade profile found
+@pytest.mark.parametrize("trip", ["TripB16", "TripA11"])  # three findings, a grade profile among them; a grade profile found
 def test_coarse_weak_candidates_change_no_finding(trip, calibrated_vehicles):
     rec = load_recording(CORPUS / trip / "recording.csv", name=trip)
     veh = calibrated_vehicles["2014 BMW i3 60Ah"]

@@ -81,6 +81,15 @@ class DiagnosisSettings:
         from ``grade_warmup_taus_s`` because there the time constant is the finding's parameter
         (and the grid brackets the refinement); the two are kept apart, as each fit was designed
         and checked with its own.
+    grade_window_folds : bool
+        Cross-validate a grade profile on interleaved blocks of one score window
+        (``score_window_s``) rather than on the ``block_s`` blocks of the other effects.  A
+        grade is a function of position, one per 400 m segment: a block longer than a segment's
+        drive time holds the segment out whole, its grade then only guessed from its
+        neighbours' by the smoothness penalty.  A block shorter than the score window makes the
+        held-out score of its seconds, a window mean, mostly one of fitted seconds (an in-sample
+        score).  One window is the shortest block that is not.  A scalar effect is the same on
+        every second, so the longer blocks test it alike.
     """
 
     max_lag_s: int = 10
@@ -100,6 +109,7 @@ class DiagnosisSettings:
     net_climb_grid: tuple[float, ...] = (-0.012, -0.006, -0.003, 0.0, 0.003, 0.006, 0.012)
     grade_warmup_taus_s: tuple[float, ...] = (120.0, 300.0, 600.0)
     hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
+    grade_window_folds: bool = True
 
     @property
     def least_evidence(self) -> float:

@@ -8,6 +8,7 @@ from fastsim_panel.diagnosis.context import EffectFit, FitContext, merge_conditi
 from fastsim_panel.diagnosis.effects.base import ROAD_ONLY, Effect
 from fastsim_panel.diagnosis.fitting import fit_scalar
 from fastsim_panel.diagnosis.grade import ProfileDesign, choose_warmup, segments_of
+from fastsim_panel.diagnosis.locate import time_blocks
 
 #: elevation range from which an evaluation trip must name ``road_grade`` [m]
 GRADE_RANGE_MUST_M = 40.0
@@ -55,6 +56,26 @@ class RoadGrade(Effect):
         a_unit = asc_p / self.probe
         return p0, s_up, s_dn, a_unit
 
+    def folds(self, ctx: FitContext) -> np.ndarray:
+        """Cross-validation folds of the profile: interleaved blocks of one score window.
+
+        With ``ctx.settings.grade_window_folds`` the blocks are ``ctx.score_window_s`` long
+        (the settings' ``grade_window_folds`` says why); otherwise the recording's ``ctx.folds``.
+
+        Parameters
+        ----------
+        ctx : FitContext
+            The recording (its settings, folds, score window).
+
+        Returns
+        -------
+        ndarray of int
+            Fold of each second [-].
+        """
+        if not ctx.settings.grade_window_folds:
+            return ctx.folds
+        return time_blocks(len(ctx.valid), ctx.n_folds, max(int(ctx.score_window_s), 1))
+
     def fit(self, ctx, current, current_pred):
         """Fit the profile (:mod:`fastsim_panel.diagnosis.grade`), score its shape, re-simulate it.
 
@@ -88,10 +109,11 @@ class RoadGrade(Effect):
         dist = np.concatenate([[0.0], np.cumsum(0.5 * (ctx.speed_mps[1:] + ctx.speed_mps[:-1]))])
         seg, n_seg = segments_of(dist, self.segment_m)
         r = ctx.measured_kw - p0
+        folds = self.folds(ctx)
         design, _, fold_fits = choose_warmup(
             ProfileDesign(a_unit, s_up, s_dn, seg, n_seg, self.smooth, self.max_grade), r, ctx.time_s, ctx.valid,
-            ctx.folds, ctx.n_folds, ctx.lowpass, ctx.settings.grade_warmup_taus_s, return_fold_fits=True)
-        fold_sse, heldout_sq = design.heldout(r, ctx.valid, ctx.folds, ctx.n_folds, ctx.lowpass, fold_fits)
+            folds, ctx.n_folds, ctx.lowpass, ctx.settings.grade_warmup_taus_s, return_fold_fits=True)
+        fold_sse, heldout_sq = design.heldout(r, ctx.valid, folds, ctx.n_folds, ctx.lowpass, fold_fits)
         g, sens, _ = design.fit(r, ctx.valid, zero_mean=False)
         grade_s = g[seg]
         pred = ctx.run(merge_conditions(current, {"grade": grade_s}))
