@@ -28,7 +28,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+if str(ROOT / "benchmarks") not in sys.path:  # accelerometer_grade, in worker processes too
+    sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from accelerometer_grade import profile_r_1km, read_accelerometer  # noqa: E402
 from fastsim_panel.evaluation import (  # noqa: E402
     NONE_LABEL,
     CaseTruth,
@@ -78,7 +81,12 @@ def diagnose_case(case_dir: str, vehicle: str | None = None) -> dict:
         return {"name": case.name, "truth": truth, "error": f"{type(exc).__name__}: {exc}"[:300],
                 "seconds": round(time.perf_counter() - t0, 1)}
     d = rep.to_dict()
+    accel = case / "accelerometer.csv"
     for f in d["findings"]:
+        if f["effect"] == "road_grade" and "grade" in f["parameters"] and accel.is_file():
+            # the named profile against the road (the accelerometer is not a diagnosis input)
+            f["accelerometer_1km"] = profile_r_1km(np.asarray(f["parameters"]["grade"], float),
+                                                   np.asarray(rec.speed_mps, float), read_accelerometer(accel)[1])
         f["parameters"] = {k: v for k, v in f["parameters"].items() if k != "grade"}
     speed = np.asarray(rec.speed_mps, float)
     n = min(len(speed), len(rep.measured_kw))
@@ -127,6 +135,23 @@ def score_results(results: list[dict]):
     return score_corpus(scores)
 
 
+def grade_accelerometer_rows(results: list[dict]) -> list[dict]:
+    """The named grade profiles against the accelerometer grade: one row per trip naming ``road_grade``.
+
+    ``trip``, ``r`` and ``k`` at 1 km (:func:`accelerometer_grade.profile_r_1km`) and ``acc_valid``
+    (the truth's ``grade_reference``: the accelerometer grade explains the battery power at
+    physical scale; where it does not, the reference is no reference).
+    """
+    rows = []
+    for r in results:
+        ref = ((r.get("truth") or {}).get("parameters") or {}).get("grade_reference") or {}
+        for f in r.get("findings") or []:
+            if f["effect"] == "road_grade" and "accelerometer_1km" in f:
+                a = f["accelerometer_1km"]
+                rows.append({"trip": r["name"], "r": a.get("r"), "k": a.get("k"), "acc_valid": bool(ref.get("acc_valid"))})
+    return rows
+
+
 def figures_text(score) -> str:
     """One paragraph of the headline figures."""
     per = ", ".join(f"{k} {v[0]}/{v[1]}" for k, v in score.recall_by_effect.items())
@@ -166,6 +191,20 @@ def confusion_table(score) -> list[str]:
     return rows
 
 
+def grade_table(results: list[dict]) -> list[str]:
+    """Markdown section: each named grade profile's 1 km correlation with the accelerometer grade."""
+    rows = grade_accelerometer_rows(results)
+    if not rows:
+        return []
+    out = ["## Named grade profiles vs the accelerometer grade (1 km slopes)", "",
+           "| trip | r | k | accelerometer grade valid |", "|---|---|---|---|"]
+    out += [f"| {r['trip']} | {r['r']} | {r['k']} | {'yes' if r['acc_valid'] else 'no'} |" for r in rows]
+    rs = [r["r"] for r in rows if r["acc_valid"] and r["r"] is not None]
+    if rs:
+        out += ["", f"Median r {float(np.median(rs)):.3f} over the {len(rs)} profiles with a valid reference.", ""]
+    return out
+
+
 def write_outputs(results: list[dict], score, out: Path, meta: dict) -> None:
     """``<out>.json`` and ``<out>.md`` (atomic writes)."""
     from fastsim_panel._io import atomic_write_text
@@ -175,10 +214,11 @@ def write_outputs(results: list[dict], score, out: Path, meta: dict) -> None:
     md = ["# Diagnosis on the BMW i3 corpus (development set, in-sample)", "",
           f"{meta['n_cases']} trips of `{meta['cases']}`, vehicle `{meta['vehicle']}`, "
           f"{meta['wall_s']:.0f} s with {meta['jobs']} job(s). "
-          "Rules: `fastsim_panel/evaluation.py`. Regenerate: `python benchmarks/diagnosis_corpus.py`.", "",
+          "Truth: each case's `truth.json` (scored by `fastsim_panel/evaluation.py`; the bundled corpus "
+          "follows the revised rules, its `SOURCE.txt`). Regenerate: `python benchmarks/diagnosis_corpus.py`.", "",
           figures_text(score), "", "## Per trip", "", *case_table(results, score), "",
           "## Confusion (trips with the must-name effect in which each effect was named)", "",
-          *confusion_table(score), ""]
+          *confusion_table(score), "", *grade_table(results)]
     atomic_write_text(out.with_suffix(".md"), "\n".join(md))
 
 

@@ -1,6 +1,6 @@
 """Build the diagnosis corpus (tests/data/diagnosis_corpus) from the TUM BMW i3 development trips.
 
-    python scripts/make_diagnosis_corpus.py [--src DIR] [--out DIR]
+    python scripts/make_diagnosis_corpus.py [--src DIR] [--out DIR] [--revised-truth DIR]
 
 For every ``Trip*.csv`` in ``--src`` (default ``../shared/data/recordings/bmw_i3`` beside the
 repository or one of its parents) and its row of ``Overview.xlsx``, writes ``<out>/<trip>/recording.csv`` and
@@ -15,6 +15,12 @@ repository or one of its parents) and its row of ``Overview.xlsx``, writes ``<ou
 * truth.json: must / may / neutral effects by :func:`fastsim_panel.evaluation.truth_from_channels`
   and the summary values of the removed channels they come from (mean heater and AC power,
   elevation range and net climb, payload from the trip note, mean ambient temperature).
+  With ``--revised-truth DIR`` (the case folders the shared ``make_i3_cases.py`` writes: road
+  grade judged by the longitudinal accelerometer: the project's revised evaluation
+  rules) the must / may / neutral effects and the grade reference are taken from
+  ``DIR/<trip>/truth.json`` instead.
+* accelerometer.csv: the same 1 s bins of ``Longitudinal Acceleration [m/s^2]``, for tests that
+  compare a named grade profile with the road (never an input to the diagnosis).
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ COLUMNS = {
     "heat_lin_w": "Heating Power LIN [W]",
     "ac_kw": "AirCon Power [kW]",
     "ambient_c": "Ambient Temperature [",  # not "Ambient Temperature Sensor"
+    "accel_mps2": "Longitudinal Acceleration [m/s^2]",
 }
 
 SOURCE_TEXT = """\
@@ -70,13 +77,25 @@ What is here: DERIVED data, not the original files. Each <trip>/recording.csv ho
 discharge] only; heater, air-conditioning, temperature, elevation and SoC channels were removed.
 Each <trip>/truth.json holds the effects a diagnosis must / may name and the summary values of the
 removed channels (mean heater and AC power, elevation range and net climb, payload from the trip note
-of Overview.xlsx, mean ambient temperature).
+of Overview.xlsx, mean ambient temperature). {rules}
+Each <trip>/accelerometer.csv holds the same 1 s averages of the longitudinal accelerometer
+(Longitudinal Acceleration [m/s^2]): the road-grade reference of the tests, never a diagnosis input.
 
 Trips (the dataset's development set for diagnosis): {trips}.
 The dataset's other trips are the independent evaluation and are deliberately not included.
 
-Regenerate: python scripts/make_diagnosis_corpus.py --src <dir with the original Trip*.csv + Overview.xlsx>
+Regenerate: python scripts/make_diagnosis_corpus.py --src <dir with the original Trip*.csv + Overview.xlsx>{regen}
 """
+
+RULES_OLD = ("The effects follow fastsim_panel.evaluation.truth_from_channels (road grade from the recorded "
+             "elevation range and net climb).")
+RULES_REVISED = ("The effects follow the project's revised evaluation rules, as the shared\n"
+                 "make_i3_cases.py (with i3_grade_reference.py) sets them: hvac_load must from a mean recorded\n"
+                 "heater + AC power of 0.5 kW (may from 0.2 kW); road_grade must where the accelerometer grade\n"
+                 "is a valid reference (it explains the battery power at physical scale) and its grade power is\n"
+                 ">= 15 % of the traction energy, must-not where the road is flat by every channel, may between;\n"
+                 "added_mass may from a 60 kg payload; cold effects may below 10 degC. The reference's figures\n"
+                 "are kept under parameters.grade_reference.")
 
 
 def _col(header: list[str], prefix: str) -> int | None:
@@ -127,7 +146,7 @@ def bin_trip(cols: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     out = {"time_s": np.arange(n_bins, dtype=float),
            "speed_mps": _bin_mean(sec, cols["speed_kmh"][keep] / KMH_PER_MPS, n_bins),
            "battery_power_kw": _bin_mean(sec, power_kw, n_bins)}
-    for k in ("elevation_m", "heat_can_kw", "heat_lin_w", "ac_kw", "ambient_c"):
+    for k in ("elevation_m", "heat_can_kw", "heat_lin_w", "ac_kw", "ambient_c", "accel_mps2"):
         out[k] = _bin_mean(sec, cols[k][keep], n_bins)
     use = np.isfinite(out["speed_mps"]) & np.isfinite(out["battery_power_kw"])
     return {k: v[use] for k, v in out.items()}
@@ -182,6 +201,37 @@ def make_case(trip: str, bins: dict[str, np.ndarray], note: str) -> tuple[list[s
     return lines, doc
 
 
+def revised_truth(doc: dict, revised: dict) -> dict:
+    """``doc`` with the must / may / neutral effects and the grade reference of a ``make_i3_cases.py`` truth.
+
+    Parameters
+    ----------
+    doc : dict
+        The truth.json of :func:`make_case`.
+    revised : dict
+        The trip's truth.json written by the shared ``make_i3_cases.py``.
+
+    Returns
+    -------
+    dict
+        A new truth document (the summary values of :func:`make_case` kept).
+    """
+    out = dict(doc, effects=list(revised.get("effects") or []), allowed=list(revised.get("allowed") or []),
+               neutral=list(revised.get("neutral") or []))
+    ref = (revised.get("parameters") or {}).get("grade_reference") or {}
+    out["parameters"] = dict(doc["parameters"], grade_reference={
+        k: (round(v, 4) if isinstance(v, float) else v) for k, v in ref.items()})
+    return out
+
+
+def accelerometer_lines(bins: dict[str, np.ndarray]) -> list[str]:
+    """accelerometer.csv lines: ``time_s`` [s] and the 1 s mean longitudinal acceleration [m/s^2] (empty if none)."""
+    lines = ["time_s,longitudinal_acceleration_mps2"]
+    lines += [f"{int(t)}," + ("" if not np.isfinite(a) else f"{a:.4f}")
+              for t, a in zip(bins["time_s"], bins["accel_mps2"], strict=True)]
+    return lines
+
+
 def default_src() -> Path:
     """``shared/data/recordings/bmw_i3`` beside the repository (or beside a parent: git worktrees)."""
     rel = Path("shared") / "data" / "recordings" / "bmw_i3"
@@ -197,6 +247,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="folder of the original Trip*.csv and Overview.xlsx (default: ../shared/data/recordings/bmw_i3 "
                          "beside the repository or a parent of it)")
     ap.add_argument("--out", type=Path, default=ROOT / "tests" / "data" / "diagnosis_corpus")
+    ap.add_argument("--revised-truth", type=Path, default=None,
+                    help="case folders of the shared make_i3_cases.py: take each trip's effects from there")
     a = ap.parse_args(argv)
     from fastsim_panel._io import atomic_write_text
 
@@ -209,9 +261,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{trip}: only {len(bins['time_s'])} s, skipped")
             continue
         lines, doc = make_case(trip, bins, notes.get(trip, ""))
+        if a.revised_truth is not None:
+            doc = revised_truth(doc, json.loads((a.revised_truth / trip / "truth.json").read_text()))
         out = a.out / trip
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "recording.csv", "\n".join(lines) + "\n")
+        atomic_write_text(out / "accelerometer.csv", "\n".join(accelerometer_lines(bins)) + "\n")
         atomic_write_text(out / "truth.json", json.dumps(doc, indent=1) + "\n")
         trips.append(trip)
         p = doc["parameters"]
@@ -219,7 +274,9 @@ def main(argv: list[str] | None = None) -> int:
               f"hvac {p['mean_hvac_kw']:.2f} kW range {p['elevation_range_m']:.0f} m net {p['net_climb_m']:+.0f} m "
               f"payload {p['payload_kg']} kg ambient {p['mean_ambient_c']} C  must={doc['effects']} "
               f"may={doc['allowed']}")
-    atomic_write_text(a.out / "SOURCE.txt", SOURCE_TEXT.format(trips=", ".join(trips)))
+    regen = "" if a.revised_truth is None else " --revised-truth <make_i3_cases.py output>"
+    atomic_write_text(a.out / "SOURCE.txt", SOURCE_TEXT.format(
+        trips=", ".join(trips), rules=RULES_OLD if a.revised_truth is None else RULES_REVISED, regen=regen))
     return 0
 
 

@@ -17,45 +17,52 @@ a few tenths of a percent with floating-point summation order across platforms.
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "tests" / "data" / "diagnosis_corpus"
 
-# measured on the corpus as bundled (development set, in-sample; benchmarks/diagnosis_corpus.md)
-FLOOR_MUST_NAMED = 15           # of 21 must-name effects
-# road_grade 3: TripB02's grade (4/8 before) was named for its heater's 30 kW warm-up pulse in the
-# first 4 minutes (a fitted climb of +258 m for +40 m recorded; evidence -11 without its best 60 s
-# block), not for the road, and is no longer kept by the one-block evidence check.  That "pulse"
-# is a logging gap (40-199 s) bridged by straight lines in every channel, the recorded +40 m climb
-# included; its seconds are now left out (diagnosis.gaps), and outside it the elevation spans 8 m
-FLOOR_BY_EFFECT = {"hvac_load": 12, "road_grade": 3, "added_mass": 0}
-# false findings in 15 trips: none.  Before (2: road_grade on TripA13, added_mass on TripB02) both
-# rested on one 60 s block of a heater transient the HVAC shapes do not follow (a heater switched
-# on for A13's last two minutes, B02's warm-up pulse): a finding's held-out evidence must stay
-# positive without the block that supports it most (diagnosis.search.one_block_evidence)
+# measured on the corpus as bundled (development set, in-sample; benchmarks/diagnosis_corpus.md),
+# scored by the revised rules of its truth.json files (SOURCE.txt: road grade judged by the
+# accelerometer): 16 must-name effects, hvac_load on 12 trips, road_grade on 4 (A03, A05, A11, A15)
+MUST_TOTAL = 16
+FLOOR_MUST_NAMED = 15
+# road_grade 3 of 4: A05's profile follows the road (r 0.82 at 1 km when forced) but its held-out
+# evidence stays below the threshold (docs/decisions/diagnosis-grade-folds.md)
+FLOOR_BY_EFFECT = {"hvac_load": 12, "road_grade": 3}
+# false findings in 15 trips: none (road_grade is false on B33 only, hvac_load on A15, A22, A30:
+# no climate control there)
 CEIL_FALSE = 0
-# of 15 trips; 9 since a grade profile's net climb is refitted on the simulated residual
-# (diagnosis.search.refit_net_climb: TripA06's energy error after the findings -3.0 -> -0.5 %)
-FLOOR_CLEAN = 9
-# 94 % since the HVAC load may decay after a cold start and is tested at standstill (TripA03,
-# TripA06 found; the winter loads no longer over-fitted); 82 % before, when fits on the bound of
-# their search range stopped being evidence (docs/decisions/diagnosis-scalar-plausibility.md)
-FLOOR_MEDIAN_GAIN_PCT = 94.0 - 2.0
+# of 15 trips (A05, its grade missed, is the one not clean)
+FLOOR_CLEAN = 14
+# the median energy-error gain measured, 94.9 %, 2 points allowed (see the module notes)
+FLOOR_MEDIAN_GAIN_PCT = 94.9 - 2.0
 
 
-@pytest.fixture(scope="module")
-def score():
+def _bench():
     sys.path.insert(0, str(ROOT / "benchmarks"))
     try:
         import diagnosis_corpus as bench
     finally:
         sys.path.remove(str(ROOT / "benchmarks"))
+    return bench
+
+
+@pytest.fixture(scope="module")
+def results():
+    bench = _bench()
     cases = bench.list_cases(CASES)
     assert len(cases) == 15
-    results = bench.run_cases(cases, jobs=1, progress=lambda s: None)
-    errors = [r["name"] + ": " + r["error"] for r in results if "error" in r]
+    out = bench.run_cases(cases, jobs=1, progress=lambda s: None)
+    errors = [r["name"] + ": " + r["error"] for r in out if "error" in r]
     assert errors == []
+    return out
+
+
+@pytest.fixture(scope="module")
+def score(results):
+    bench = _bench()
     s = bench.score_results(results)
     print(bench.figures_text(s))
     return s
@@ -63,7 +70,7 @@ def score():
 
 @pytest.mark.slow
 def test_recall_floor(score):
-    assert score.must_total == 21
+    assert score.must_total == MUST_TOTAL
     assert score.must_named >= FLOOR_MUST_NAMED
     for effect, floor in FLOOR_BY_EFFECT.items():
         assert score.recall_by_effect[effect][0] >= floor, effect
@@ -82,3 +89,22 @@ def test_clean_trips_floor(score):
 @pytest.mark.slow
 def test_median_gain_floor(score):
     assert score.median_gain_pct >= FLOOR_MEDIAN_GAIN_PCT
+
+
+@pytest.mark.slow
+def test_named_grade_profiles_follow_the_accelerometer(results):
+    # every named grade profile against the road: the accelerometer grade of the same trip
+    # (tests/data/diagnosis_corpus/*/accelerometer.csv, never a diagnosis input), centred and
+    # averaged over 200 m (benchmarks/accelerometer_grade.py), both compared as 1 km slopes.
+    # Trips where the accelerometer grade is no valid reference (it does not explain the battery
+    # power at physical scale: truth.json grade_reference.acc_valid) are not judged.
+    rows = [r for r in _bench().grade_accelerometer_rows(results) if r["acc_valid"]]
+    print(rows)
+    # the must-name grades are among them: the test judges the profiles that count
+    assert {r["trip"] for r in rows} >= {"TripA03", "TripA11", "TripA15"}
+    rs = np.array([r["r"] for r in rows], float)
+    # issue #24's bar, not a measured figure: median r >= 0.5 at 1 km.  No single profile is held
+    # to it (the reference has its own errors: the sensor's pitch under braking, its offset
+    # drift), but none may run against the road (r <= 0: a profile climbing where the road falls)
+    assert np.median(rs) >= 0.5
+    assert rs.min() > 0.0
