@@ -54,9 +54,13 @@ from fastsim_panel.diagnosis.prepare import PreparedTrip, load, prepare_trip, si
 from fastsim_panel.diagnosis.report import DiagnosisReport, Finding, VehicleDiagnosisReport
 from fastsim_panel.diagnosis.settings import DEFAULT_SETTINGS, DiagnosisSettings
 from fastsim_panel.diagnosis.vehicle_level import (
+    CONFOUNDED_TRIP_EFFECTS,
     ONE_RECORDING_NOTE,
+    TELL_APART_NOTE,
+    abstained_trip_effects,
     corrected_vehicle,
     fit_vehicle_level,
+    is_calibrated,
     vehicle_findings,
 )
 from fastsim_panel.errors import InputError, Problem
@@ -512,7 +516,13 @@ def _blas_controller():
 
 
 def _diagnose_one(rec, vehicle, s: DiagnosisSettings, effects, prep_opts: dict) -> DiagnosisReport:
-    """One recording: the trip search, and the vehicle-level corrections it supports as possible."""
+    """One recording: the trip search, and the vehicle-level corrections it supports as possible.
+
+    With a vehicle not known to be calibrated (:func:`.vehicle_level.is_calibrated`, or
+    ``vehicle_calibrated``), a trip effect the vehicle's own error explains as well
+    (:func:`.vehicle_level.abstained_trip_effects`) is not named: the recording is searched again
+    without it and it is listed as possible, with what would tell the two apart.
+    """
     _check_effects(effects)
     prep = prepare_trip(rec, vehicle, s, **prep_opts)
     report = diagnose_prepared(prep, effects)
@@ -522,7 +532,24 @@ def _diagnose_one(rec, vehicle, s: DiagnosisSettings, effects, prep_opts: dict) 
     except (InputError, ValueError):
         return report
     _, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence, 1)
-    report.possible = list(report.possible) + possible
+    calibrated = is_calibrated(vehicle) if s.vehicle_calibrated is None else s.vehicle_calibrated
+    left_out: list = []
+    # searched again without what was left out, another confounded effect may take its place
+    for _ in range(len(CONFOUNDED_TRIP_EFFECTS)):
+        new = abstained_trip_effects(vfit, report.findings, s.possible_evidence) if not calibrated else []
+        if not new:
+            break
+        left_out += new
+        names = {f.effect for f in left_out}
+        report = diagnose_prepared(prep, [e for e in (effects or registry.names()) if e not in names])
+    if left_out:
+        why = (f"the vehicle's own error explains this recording as well (held-out gain {vfit.total_evidence:+.1f} "
+               "over the vehicle as given): not named; " + TELL_APART_NOTE)
+        report.possible = list(report.possible) + [
+            {"effect": f.effect, "parameters": f.parameters, "interval": f.interval, "evidence": f.evidence,
+             "note": why} for f in left_out]
+    note = ONE_RECORDING_NOTE + "; " + TELL_APART_NOTE
+    report.possible = list(report.possible) + [dict(p, note=note) for p in possible]
     return report
 
 
@@ -538,7 +565,7 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
     recs = [load(r) for r in recordings]
     trips = [prepare_trip(r, vehicle, s, **prep_opts).trip_data() for r in recs]
     vfit = fit_vehicle_level(vehicle, trips, simulate_many_fn(prep_opts["simulate_fn"]),
-                             window_s=s.score_window_s, n_folds=s.n_folds)
+                             window_s=s.score_window_s, n_folds=s.n_folds, min_evidence=s.min_evidence)
     found, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence, len(trips))
     fixed = corrected_vehicle(vehicle, vfit, {f[0] for f in found})
     reports = [diagnose_prepared(prepare_trip(r, fixed, s, **prep_opts), effects) for r in recs]
@@ -555,7 +582,8 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
     fit = {"scale_name": vfit.scale_name, "scale": vfit.scale, "scale_interval": vfit.scale_interval,
            "scale_loglik_gain": vfit.scale_evidence, "scale_at_edge": vfit.scale_at_edge,
            "base_load_kw": vfit.base_load_kw, "base_load_interval": vfit.base_load_interval,
-           "base_load_loglik_gain": vfit.base_load_evidence,
+           "base_load_loglik_gain": vfit.base_load_evidence, "terms": vfit.terms,
+           "vehicle_loglik_gain": vfit.total_evidence,
            "energy_error_pct_before": round(pooled_before, 3), "energy_error_pct_after": round(pooled_after, 3),
            "per_recording": [dict(pt, energy_error_pct_after=r.baseline["energy_error_pct"])
                              for pt, r in zip(vfit.per_trip, reports, strict=True)]}

@@ -81,6 +81,12 @@ class DiagnosisSettings:
         from ``grade_warmup_taus_s`` because there the time constant is the finding's parameter
         (and the grid brackets the refinement); the two are kept apart, as each fit was designed
         and checked with its own.
+    vehicle_calibrated : bool or None
+        Whether the vehicle is calibrated on recordings of the car.  On one recording of a
+        vehicle that is not, a trip effect its own error explains as well (added mass, road
+        grade, rolling resistance) is not named (:func:`.vehicle_level.abstained_trip_effects`).
+        ``None``: a bundled calibrated row or a row named ``"... (calibrated)"`` is, any other
+        (a spec-sheet row) is not (:func:`.vehicle_level.is_calibrated`).
     """
 
     max_lag_s: int = 10
@@ -100,6 +106,7 @@ class DiagnosisSettings:
     net_climb_grid: tuple[float, ...] = (-0.012, -0.006, -0.003, 0.0, 0.003, 0.006, 0.012)
     grade_warmup_taus_s: tuple[float, ...] = (120.0, 300.0, 600.0)
     hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
+    vehicle_calibrated: bool | None = None
 
     @property
     def least_evidence(self) -> float:

@@ -42,25 +42,47 @@ from fastsim_panel.compare import first_order_lag, moving_mean
 from fastsim_panel.diagnosis.evidence import jackknife_interval
 from fastsim_panel.diagnosis.fitting import best_of, interp_trace
 
-VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load")
+VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load", "road_load", "vehicle_mass", "aero_drag")
 #: the physical signature each vehicle-level correction is tested for
 VEHICLE_SIGNATURES = {
     "powertrain_efficiency": "power ~ traction power (a scale of the engine or motor map)",
     "base_load": "constant accessory power in every recording of the vehicle",
+    "road_load": "power ~ speed x weight in every recording (rolling resistance, drivetrain drag)",
+    "vehicle_mass": "power ~ inertia and weight in every recording (the mass the vehicle drives with)",
+    "aero_drag": "power ~ speed cubed in every recording (drag coefficient x frontal area)",
 }
 #: the value of "no correction" of each
-VEHICLE_NULLS = {"powertrain_efficiency": 1.0, "base_load": 0.0}
+VEHICLE_NULLS = {"powertrain_efficiency": 1.0, "base_load": 0.0, "road_load": 1.0, "vehicle_mass": None,
+                 "aero_drag": 1.0}
 #: smallest map-scale change reported [-]
 MIN_SCALE_CHANGE = 0.005
 
-#: search grids of the map scale [-] (ends are bounds: a fit stopped there is rejected)
-FC_SCALE_GRID = (0.70, 0.78, 0.86, 0.94, 1.0, 1.08, 1.16, 1.24, 1.32, 1.40, 1.48)
-MC_SCALE_GRID = (0.82, 0.86, 0.90, 0.94, 0.97, 1.0, 1.03, 1.06, 1.10, 1.14, 1.18)
-#: largest base-load correction [kW] either way
+#: search grids of the map scale [-]: +-50 % for an engine; a motor map scaled up saturates at an
+#: efficiency of 0.995 (:func:`fastsim_panel.calibration.apply_parameters`), so its grid stops at +12 %.
+#: A fit at an end is reported "at bound" (the error may be larger), never dropped.
+FC_SCALE_GRID = (0.50, 0.58, 0.66, 0.74, 0.82, 0.88, 0.94, 1.0, 1.06, 1.12, 1.2, 1.3, 1.4, 1.5)
+MC_SCALE_GRID = (0.50, 0.58, 0.66, 0.72, 0.78, 0.84, 0.90, 0.95, 1.0, 1.04, 1.08, 1.12)
+#: largest base-load correction [kW] either way (a lower bound keeps ``aux_power_kw`` >= 0)
 MAX_BASE_LOAD_KW = 3.0
 #: relative rise of the rolling resistance simulated to get a trip's road-load column [-] (the
 #: response is linear in the rolling resistance, so the size of the probe only sets the units)
 RR_PROBE = 0.5
+#: relative rise of the test mass simulated to get a trip's mass column [-] (linear, as above)
+MASS_PROBE = 0.1
+#: the shared linear terms, in the order of the columns
+LINEAR_TERMS = ("base_load", "road_load", "vehicle_mass", "aero_drag")
+#: the linear terms of the powertrain itself (the others are road load, set by a dynamometer)
+POWERTRAIN_TERMS = ("base_load",)
+#: relative rise of the drag coefficient simulated to get a trip's drag column [-] (linear, as above)
+DRAG_PROBE = 0.2
+#: simulations a trip's columns take (:func:`_probe_runs`): the base run and one per linear term
+PROBES_PER_TRIP = 1 + 4
+#: the engine's energy accuracy on a calibrated car [-] (FASTSim Validation Report: 5.6 % on-road
+#: RMSE, rounded): a vehicle-level correction moving the energy less is not named, and a map scale's
+#: interval is at least this wide either way
+MODEL_ACCURACY_REL = 0.05
+#: map-scale change beyond which the linear columns are simulated again at the fitted scale [-]
+PROBE_RESCALE = 0.03
 
 
 @dataclass
@@ -125,7 +147,7 @@ class VehicleFit:
     scale_evidence : float
         Held-out log-likelihood gain of the scale over no scale, offsets fitted in both [-].
     scale_at_edge : bool
-        ``scale`` lies on a bound of its search grid (stopped by the bound, no evidence).
+        ``scale`` lies on a bound of its search grid (reported "at bound": the error may be larger).
     base_load_kw : float
         Shared accessory-power correction [kW].
     base_load_interval : list of float
@@ -140,6 +162,16 @@ class VehicleFit:
     meas_minus_sim_kws : list of float
         Per recording: sum over its valid seconds of measured - simulated power with the
         original vehicle [kW s].
+    terms : dict
+        Per shared linear term (``LINEAR_TERMS``): ``value`` (base load [kW], rolling-resistance
+        factor [-], test mass [kg]), ``interval`` (95 %, jackknife) and ``evidence`` (held-out
+        log-likelihood gain of the term over the fit without it [-]).
+    total_evidence : float
+        Held-out log-likelihood gain of the whole vehicle-level correction over none [-].
+    scale_bounds : tuple of float
+        Ends of the map-scale search grid [-].
+    scale_kept : bool
+        The map scale is in the final model (:func:`fit_vehicle_level` with ``min_evidence``).
     """
 
     scale_name: str
@@ -153,6 +185,10 @@ class VehicleFit:
     offsets_kw: list
     per_trip: list = field(default_factory=list)
     meas_minus_sim_kws: list = field(default_factory=list)
+    terms: dict = field(default_factory=dict)
+    total_evidence: float = 0.0
+    scale_bounds: tuple = (0.0, float("inf"))
+    scale_kept: bool = True
 
 
 def vehicle_regressor(effect: str, time_s: np.ndarray, simulated_kw=None) -> tuple[np.ndarray, np.ndarray, str]:
@@ -211,77 +247,298 @@ def _scaled_vehicles(vehicle, scale_name: str, grid: tuple[float, ...]) -> tuple
     return tuple(apply_parameters(vehicle, {scale_name: g}) for g in grid)
 
 
-def _simulate_grid(vehicle, trips: list[TripData], scale_name: str, grid, simulate_many_fn):
-    """Source power of every trip at every grid scale, plus 1 kW of auxiliary load and the
-    rolling resistance raised by ``RR_PROBE`` at scale 1.
+def _probe_runs(vehicle, trips: list[TripData]) -> tuple[list, list, list]:
+    """Runs of the linear columns of every trip with ``vehicle``: base, +1 kW of auxiliary load,
+    the rolling resistance raised by ``RR_PROBE``, the test mass by ``MASS_PROBE`` and the drag
+    coefficient by ``DRAG_PROBE`` (``PROBES_PER_TRIP`` runs a trip)."""
+    from fastsim_panel.vehicle import vehicle_mass_kg
 
-    Returns ``preds[g][i]``, ``aux1[i]`` and ``rr1[i]`` [kW], sensor lag applied (one kernel call).
+    probe_kg = MASS_PROBE * vehicle_mass_kg(vehicle)
+    drag = vehicle.replace(drag_coef=float(vehicle.drag_coef) * (1.0 + DRAG_PROBE))
+    vehicles, cycles, conds = [], [], []
+    for tr in trips:
+        base = dict(tr.conditions)
+        aux = dict(base)
+        aux["aux_kw"] = np.asarray(base.get("aux_kw", 0.0), float) + 1.0
+        if np.ndim(aux["aux_kw"]) == 0:
+            aux["aux_kw"] = float(aux["aux_kw"])
+        rr = dict(base, rolling_resistance_factor=float(base.get("rolling_resistance_factor", 1.0)) * (1.0 + RR_PROBE))
+        mass = dict(base, added_mass_kg=float(base.get("added_mass_kg", 0.0)) + probe_kg)
+        for v, c in ((vehicle, base), (vehicle, aux), (vehicle, rr), (vehicle, mass), (drag, base)):
+            vehicles.append(v)
+            cycles.append(tr.cycle)
+            conds.append(c)
+    return vehicles, cycles, conds
+
+
+def _simulate_grid(vehicle, trips: list[TripData], scale_name: str, grid, simulate_many_fn, probe_scale=1.0):
+    """Source power of every trip at every grid scale and the trip's linear columns (:func:`_probe_runs`)
+    with the vehicle at map scale ``probe_scale``, sensor lag applied (one kernel call).
+
+    Returns ``preds[g][i]`` [kW] and ``cols[i]`` (seconds x ``LINEAR_TERMS``, [kW] per unit of each term).
     """
     vehicles, cycles, conds = [], [], []
     grid_t = tuple(float(g) for g in grid)
-    try:
-        scaled = _scaled_vehicles(vehicle, scale_name, grid_t)
-    except TypeError:  # a vehicle that cannot be hashed (a drop-in object): built every time
-        scaled = _scaled_vehicles.__wrapped__(vehicle, scale_name, grid_t)
-    for v in scaled:
-        for tr in trips:
-            vehicles.append(v)
-            cycles.append(tr.cycle)
-            conds.append(dict(tr.conditions))
-    for tr in trips:
-        vehicles.append(vehicle)
-        cycles.append(tr.cycle)
-        c = dict(tr.conditions)
-        c["aux_kw"] = np.asarray(c.get("aux_kw", 0.0), float) + 1.0
-        if np.ndim(c["aux_kw"]) == 0:
-            c["aux_kw"] = float(c["aux_kw"])
-        conds.append(c)
-    for tr in trips:  # the road-load probe: rolling resistance x (1 + RR_PROBE)
-        vehicles.append(vehicle)
-        cycles.append(tr.cycle)
-        c = dict(tr.conditions)
-        c["rolling_resistance_factor"] = float(c.get("rolling_resistance_factor", 1.0)) * (1.0 + RR_PROBE)
-        conds.append(c)
-    res = simulate_many_fn(vehicles, cycles, conditions=conds, pairwise=True)
-    traces = [first_order_lag(np.asarray(getattr(r, trips[k % len(trips)].attr), float),
-                              trips[k % len(trips)].tau_s) for k, r in enumerate(res)]
-    nt = len(trips)
-    preds = [traces[g * nt:(g + 1) * nt] for g in range(len(grid))]
-    aux1 = traces[len(grid) * nt:(len(grid) + 1) * nt]
-    rr1 = traces[(len(grid) + 1) * nt:]
-    return preds, aux1, rr1
+    if grid_t:
+        try:
+            scaled = _scaled_vehicles(vehicle, scale_name, grid_t)
+        except TypeError:  # a vehicle that cannot be hashed (a drop-in object): built every time
+            scaled = _scaled_vehicles.__wrapped__(vehicle, scale_name, grid_t)
+        for v in scaled:
+            for tr in trips:
+                vehicles.append(v)
+                cycles.append(tr.cycle)
+                conds.append(dict(tr.conditions))
+    from fastsim_panel.calibration import apply_parameters
+
+    at = {scale_name: float(probe_scale)} if probe_scale != 1.0 else {}
+    pv, pc, pk = _probe_runs(apply_parameters(vehicle, at) if at else vehicle, trips)
+    res = simulate_many_fn(vehicles + pv, cycles + pc, conditions=conds + pk, pairwise=True)
+    nt, ng = len(trips), len(grid_t)
+    npr = PROBES_PER_TRIP
+    trip_of = [k % nt for k in range(ng * nt)] + [k // npr for k in range(npr * nt)]
+    traces = [first_order_lag(np.asarray(getattr(r, trips[trip_of[k]].attr), float), trips[trip_of[k]].tau_s)
+              for k, r in enumerate(res)]
+    preds = [traces[g * nt:(g + 1) * nt] for g in range(ng)]
+    probes = traces[ng * nt:]
+    cols = [np.column_stack([probes[npr * i + j] - probes[npr * i] for j in range(1, npr)]) for i in range(nt)]
+    return preds, cols
 
 
-def _offset(resid: np.ndarray, d: np.ndarray, mask: np.ndarray) -> float:
-    den = float(np.dot(d[mask], d[mask]))
-    return float(np.dot(resid[mask], d[mask]) / den) if den > 0 else 0.0
+@dataclass
+class _Stats:
+    """Sufficient statistics of one recording's residual on one set of seconds (see :func:`_stats`)."""
+
+    rr: np.ndarray     # (n_grid,) squared residual at each grid scale [kW^2 s]
+    cross: np.ndarray  # (n_grid - 1,) residual of neighbouring grid scales multiplied [kW^2 s]
+    h: np.ndarray      # (n_grid, n_terms) columns times residual
+    gram: np.ndarray   # (n_terms, n_terms) columns times columns
+
+    def at(self, grid: np.ndarray, s: float) -> tuple[float, np.ndarray]:
+        """``(rr, h)`` at scale ``s``, the residual interpolated linearly between grid scales."""
+        if len(grid) == 1:
+            return float(self.rr[0]), self.h[0]
+        j = min(max(int(np.searchsorted(grid, s)) - 1, 0), len(grid) - 2)
+        w = (s - grid[j]) / (grid[j + 1] - grid[j])
+        rr = (1 - w) ** 2 * self.rr[j] + 2 * w * (1 - w) * self.cross[j] + w ** 2 * self.rr[j + 1]
+        return float(rr), (1 - w) * self.h[j] + w * self.h[j + 1]
 
 
-def _nuisance(resid: np.ndarray, d: np.ndarray, q: np.ndarray | None, mask: np.ndarray,
-              offset: float | None = None) -> tuple[float, float]:
-    """Per-recording offset [kW] (fitted, or given) and road-load coefficient [-] by least squares.
+def _stats(resid: np.ndarray, cols: np.ndarray, mask: np.ndarray) -> _Stats:
+    """:class:`_Stats` of ``resid`` (n_grid x seconds) and ``cols`` (seconds x terms) on ``mask``."""
+    r, x = resid[:, mask], cols[mask]
+    return _Stats(np.einsum("ij,ij->i", r, r), np.einsum("ij,ij->i", r[:-1], r[1:]), r @ x, x.T @ x)
 
-    ``d`` is the channel's response to 1 kW of auxiliary load, ``q`` its response to the rolling
-    resistance raised by ``RR_PROBE`` (``None``: no road-load term).  The road-load coefficient
-    is held non-negative (the least-squares optimum on its bound when the free one is negative):
-    it models what a trip adds to the road load of the vehicle as calibrated (cold or winter
-    tyres, a wet road); a road load below it on every recording is the vehicle's, not a trip's.
+
+def _excess(gram: np.ndarray, g: np.ndarray, n_free: int) -> np.ndarray:
+    """Non-negative trip excess ``e`` on the first ``n_free`` columns minimising
+    ``e' G e - 2 e' g`` (every active set tried: the optimum of a convex problem is one of them)."""
+    best, best_val = np.zeros(len(g)), 0.0
+    for k in range(1, 2 ** n_free):
+        idx = [j for j in range(n_free) if k >> j & 1]
+        sub = gram[np.ix_(idx, idx)]
+        if abs(np.linalg.det(sub)) < 1e-12 * max(float(np.trace(sub)) ** len(idx), 1e-300):
+            continue
+        e_s = np.linalg.solve(sub, g[idx])
+        if np.any(e_s < 0):
+            continue
+        e = np.zeros(len(g))
+        e[idx] = e_s
+        val = float(e @ gram @ e - 2 * e @ g)
+        if val < best_val:
+            best, best_val = e, val
+    return best
+
+
+def _solve(stats: list[_Stats], grid: np.ndarray, s: float, active: tuple[bool, ...], n_eff: np.ndarray,
+           n_excess: int, lower: np.ndarray, upper: np.ndarray, iters: int = 30):
+    """Shared linear terms and per-recording excesses at scale ``s`` (maximum profile likelihood).
+
+    Recording ``i``'s coefficients are ``theta + e_i`` with ``e_i >= 0`` on the first ``n_excess``
+    terms (what one trip adds: an HVAC load, cold tyres) and ``theta`` shared, held within
+    ``[lower, upper]``.  Block coordinate descent: each recording's excess given ``theta``, then
+    ``theta`` by least squares weighted by each recording's ``n_eff / SSE`` (the gradient of
+    ``sum_i (n_i / 2) ln SSE_i``).
+
+    Returns
+    -------
+    tuple
+        ``(theta, excess per recording, SSE per recording [kW^2 s])``.
     """
-    if q is None:
-        return (_offset(resid, d, mask) if offset is None else offset), 0.0
-    if offset is not None:
-        return offset, max(_offset(resid - offset * d, q, mask), 0.0)
-    if int(np.sum(mask)) < 2:
-        return 0.0, 0.0
-    coef, *_ = np.linalg.lstsq(np.column_stack([d[mask], q[mask]]), resid[mask], rcond=None)
-    if coef[1] >= 0:
-        return float(coef[0]), float(coef[1])
-    return _offset(resid, d, mask), 0.0
+    nt = len(stats)
+    rh = [st.at(grid, s) for st in stats]
+    theta = np.zeros(len(active))
+    exc = np.zeros((nt, len(active)))
+    act = np.flatnonzero(active)
+
+    def sse(i, beta):
+        return max(rh[i][0] - 2 * float(beta @ rh[i][1]) + float(beta @ stats[i].gram @ beta), 1e-12)
+
+    for _ in range(iters):
+        if n_excess:
+            for i in range(nt):
+                gvec = rh[i][1] - stats[i].gram @ theta
+                exc[i] = _excess(stats[i].gram, gvec, n_excess)
+        if not len(act):
+            break
+        w = n_eff / np.array([sse(i, theta + exc[i]) for i in range(nt)])
+        lhs = sum(w[i] * stats[i].gram[np.ix_(act, act)] for i in range(nt))
+        rhs = sum(w[i] * (rh[i][1] - stats[i].gram @ exc[i])[act] for i in range(nt))
+        try:
+            new = np.linalg.lstsq(lhs, rhs, rcond=1e-10)[0]
+        except np.linalg.LinAlgError:
+            break
+        new = np.clip(new, lower[act], upper[act])
+        moved = float(np.max(np.abs(new - theta[act])))
+        theta[act] = new
+        _lift_floor(theta, exc, n_excess, upper)
+        if moved < 1e-7 and not n_excess:
+            break
+    return theta, exc, np.array([sse(i, theta + exc[i]) for i in range(nt)])
+
+
+def _lift_floor(theta: np.ndarray, exc: np.ndarray, n_excess: int, upper: np.ndarray) -> None:
+    """Move what every recording's excess shares into the shared term (in place; the fit is unchanged).
+
+    A shared term below every recording's own is not identified by the fit: the vehicle's is the
+    floor of the recordings', the smallest (a trip load only adds power)."""
+    for j in range(n_excess):
+        m = min(float(np.min(exc[:, j])), max(float(upper[j] - theta[j]), 0.0))
+        if m > 0:
+            theta[j] += m
+            exc[:, j] -= m
+
+
+class _Model:
+    """The profile likelihood of the shared fit on one set of seconds of every recording."""
+
+    def __init__(self, stats, grid, n_eff, n_excess, lower, upper):
+        self.stats, self.grid, self.n_eff = stats, grid, n_eff
+        self.n_excess, self.lower, self.upper = n_excess, lower, upper
+
+    def at(self, s: float, active: tuple[bool, ...]):
+        return _solve(self.stats, self.grid, s, active, self.n_eff, self.n_excess, self.lower, self.upper)
+
+    def objective(self, sse: np.ndarray) -> float:
+        return float(np.sum(0.5 * self.n_eff * np.log(sse)))
+
+    def best_scale(self, active: tuple[bool, ...]) -> float:
+        obj = np.array([self.objective(self.at(float(g), active)[2]) for g in self.grid])
+        return best_of(self.grid, obj)
+
+
+def _fit_once(trips, grid, preds, cols, vehicle, window_s: int, n_folds: int, use_scale: bool = True,
+              active: tuple[bool, ...] | None = None, fixed_scale: float = 1.0):
+    """One shared fit with the given columns and terms (the map scale fitted, or held at ``fixed_scale``).
+
+    Returns ``(scale, theta, excess, fold scales, fold thetas, held-out gains per term and recording)``;
+    the gain of a term is the fit with it against the fit without it, ``"none"`` the fit against
+    no vehicle-level correction at all.
+    """
+    nt, nterm = len(trips), len(LINEAR_TERMS)
+    road = any(tr.hvac_possible for tr in trips)
+    # on the road each recording may add accessory power of its own (an HVAC load) to the shared
+    # base load; one recording cannot be split, so its whole load is then the vehicle's
+    n_excess = 1 if road and nt > 1 else 0
+    lower, upper = _term_bounds(vehicle)
+    n_eff = np.array([tr.n_eff for tr in trips], float)
+    lp = [moving_mean(np.asarray(tr.measured_kw, float), window_s) for tr in trips]
+    resid = [lp[i][None, :] - np.array([moving_mean(preds[g][i], window_s) for g in range(len(grid))])
+             for i in range(nt)]
+    xs = [np.column_stack([moving_mean(cols[i][:, j], window_s) for j in range(nterm)]) for i in range(nt)]
+    # a column that is zero everywhere (a term the vehicle cannot show) is left out
+    # a dynamometer applies the road load and inertia it was set to for the vehicle's test: only
+    # the powertrain's own terms (accessory power) are the vehicle's
+    has = tuple(any(bool(np.any(x[:, j] != 0)) for x in xs) and (road or name in POWERTRAIN_TERMS)
+                for j, name in enumerate(LINEAR_TERMS))
+    act = tuple(h and (active is None or a) for h, a in zip(has, active or has, strict=True))
+
+    def model(masks):
+        return _Model([_stats(resid[i], xs[i], masks[i]) for i in range(nt)], grid, n_eff, n_excess, lower, upper)
+
+    def scale_of(m, a):
+        return m.best_scale(a) if use_scale else fixed_scale
+
+    full = model([tr.valid for tr in trips])
+    s_hat = scale_of(full, act)
+    theta, exc, _ = full.at(s_hat, act)
+    # held-out: each reduced model refitted on the training seconds, scored on the held-out ones
+    reduced = {"none": (1.0, (False,) * nterm)}
+    if use_scale:
+        reduced["powertrain_efficiency"] = (1.0, act)
+    for j, name in enumerate(LINEAR_TERMS):
+        if act[j]:
+            reduced[name] = (None, tuple(a and k != j for k, a in enumerate(act)))
+    sse_full, floor_with, floor_without = np.zeros(nt), np.zeros(nt), np.zeros(nt)
+    sse_red = {k: np.zeros(nt) for k in reduced}
+    folds_s, folds_theta = [], []
+    for k in range(n_folds):
+        train = model([tr.valid & (tr.folds != k) for tr in trips])
+        test = [_stats(resid[i], xs[i], trips[i].valid & (trips[i].folds == k)) for i in range(nt)]
+        s_k = scale_of(train, act)
+        th_k, ex_k, _ = train.at(s_k, act)
+        folds_s.append(s_k)
+        folds_theta.append(th_k)
+        sse_full += _test_sse(test, grid, s_k, th_k, ex_k)
+        # the base load is a floor the trip loads cannot show by refitting (they would take it):
+        # its evidence is every recording with it against every recording without it, no trip load
+        ex_0 = ex_k.copy()
+        ex_0[:, 0] = 0.0
+        th_0 = th_k.copy()
+        th_0[0] = 0.0
+        floor_with += _test_sse(test, grid, s_k, th_k, ex_0)
+        floor_without += _test_sse(test, grid, s_k, th_0, ex_0)
+        for name, (s_red, a) in reduced.items():
+            s_use = s_k if s_red is None else s_red
+            th_r, ex_r, _ = train.at(s_use, a)
+            sse_red[name] += _test_sse(test, grid, s_use, th_r, ex_r)
+    gains = {name: 0.5 * n_eff * np.log(np.maximum(v, 1e-12) / np.maximum(sse_full, 1e-12))
+             for name, v in sse_red.items()}
+    if n_excess and act[0]:
+        gains["base_load"] = 0.5 * n_eff * np.log(np.maximum(floor_without, 1e-12) / np.maximum(floor_with, 1e-12))
+    return s_hat, theta, exc, folds_s, np.array(folds_theta), gains, _energy_shares(trips, grid, resid, xs, s_hat,
+                                                                                     theta)
+
+
+def _energy_shares(trips, grid, resid, xs, s_hat: float, theta: np.ndarray) -> dict:
+    """Share of the measured energy of all recordings each fitted correction moves [-]."""
+    valid = [tr.valid for tr in trips]
+    meas = sum(float(np.sum(np.asarray(tr.measured_kw, float)[tr.valid])) for tr in trips)
+    if not meas:
+        return {}
+    g1 = int(np.argmin(np.abs(grid - 1.0)))
+    moved = 0.0
+    for i, r in enumerate(resid):
+        at_s = interp_trace(grid, r, s_hat) if len(grid) > 1 else r[0]
+        moved += float(np.sum((r[g1] - at_s)[valid[i]]))
+    out = {"powertrain_efficiency": moved / abs(meas)}
+    for j, name in enumerate(LINEAR_TERMS):
+        out[name] = float(theta[j]) * sum(float(np.sum(x[:, j][valid[i]])) for i, x in enumerate(xs)) / abs(meas)
+    return out
+
+
+def _term_bounds(vehicle) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the shared linear terms in their column units: base load [kW] (``aux_power_kw``
+    stays >= 0), +-50 % on the rolling resistance and the drag, -20 % to +35 % on the test mass
+    (a spec sheet's is the car with a driver; four more occupants and the rotating inertia add
+    about a third)."""
+    lower = np.array([-float(vehicle.aux_power_kw), -0.5 / RR_PROBE, -0.2 / MASS_PROBE, -0.5 / DRAG_PROBE])
+    upper = np.array([MAX_BASE_LOAD_KW, 0.5 / RR_PROBE, 0.35 / MASS_PROBE, 0.5 / DRAG_PROBE])
+    return lower, upper
+
+
+def _test_sse(test: list[_Stats], grid, s: float, theta: np.ndarray, exc: np.ndarray) -> np.ndarray:
+    out = np.zeros(len(test))
+    for i, st in enumerate(test):
+        rr, h = st.at(grid, s)
+        beta = theta + exc[i]
+        out[i] = max(rr - 2 * float(beta @ h) + float(beta @ st.gram @ beta), 0.0)
+    return out
 
 
 def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s: int = 15,
-                      n_folds: int = 5) -> VehicleFit:
-    """Fit the shared map scale and base load across ``trips`` (see the module notes).
+                      n_folds: int = 5, min_evidence: float | None = None) -> VehicleFit:
+    """Fit the shared vehicle-level corrections across ``trips`` (see the module notes).
 
     Parameters
     ----------
@@ -294,130 +551,213 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
         Moving-mean length of the residual in fits and scores [s] (the trip search's).
     n_folds : int
         Cross-validation folds [-] (``TripData.folds`` holds each second's fold).
+    min_evidence : float, optional
+        With it, the corrections are selected (:func:`_select`) in two stages: the powertrain's
+        (map scale, accessory power) first, then the road load's (rolling resistance,
+        mass, drag) on top, the map scale held: the road-load terms trade with the map scale
+        (a heavier car and a less efficient motor both draw more when accelerating), so they
+        explain only what the powertrain leaves.  Without it, every correction is fitted at once.
 
     Returns
     -------
     VehicleFit
+        ``terms[name]["kept"]`` tells whether a correction is in the final model.
     """
     scale_name = scale_name_for(vehicle, trips[0].attr)
     grid = np.asarray(FC_SCALE_GRID if scale_name == "fc_eff_scale" else MC_SCALE_GRID, float)
-    preds, aux1, rr1 = _simulate_grid(vehicle, trips, scale_name, grid, simulate_many_fn)
+    preds, cols = _simulate_grid(vehicle, trips, scale_name, grid, simulate_many_fn)
+    staged = min_evidence is not None and len(trips) > 1
+    first = tuple(name in POWERTRAIN_TERMS or not staged for name in LINEAR_TERMS)
+
+    def run(use_scale=True, active=first, fixed=1.0):
+        return _fit_once(trips, grid, preds, cols, vehicle, window_s, n_folds, use_scale, active, fixed)
+
+    fit = run()
+    if abs(fit[0] - 1.0) > PROBE_RESCALE:
+        # the columns are responses of the vehicle at scale 1; far from it they are simulated again at
+        # the fitted scale (an efficiency error changes how much source power a road load costs)
+        _, cols = _simulate_grid(vehicle, trips, scale_name, (), simulate_many_fn, probe_scale=fit[0])
+        fit = run()
+    if not staged:
+        return _vehicle_fit(vehicle, trips, fit, _summarise(vehicle, fit, scale_name, grid), {}, scale_name, grid,
+                            preds)
+    fit, summary, dropped, use_scale, active = _select(vehicle, fit, run, True, list(first), min_evidence,
+                                                       scale_name, grid)
+    scale_terms = {k: v for k, v in {**summary, **dropped}.items() if k == "powertrain_efficiency"}
+    s_fixed = float(fit[0]) if use_scale else 1.0
+    second = tuple(a or name not in POWERTRAIN_TERMS for a, name in zip(active, LINEAR_TERMS, strict=True))
+    fit2 = run(False, second, s_fixed)
+    fit2, summary2, dropped2, _, _ = _select(vehicle, fit2, lambda u, a: run(False, a, s_fixed), False,
+                                             list(second), min_evidence, scale_name, grid,
+                                             [n for n in LINEAR_TERMS if n not in POWERTRAIN_TERMS])
+    dropped2.update({k: v for k, v in dropped.items() if k not in summary2 and k != "powertrain_efficiency"})
+    summary2.update({k: v for k, v in scale_terms.items() if k in summary})
+    dropped2.update({k: v for k, v in scale_terms.items() if k in dropped})
+    return _vehicle_fit(vehicle, trips, fit2, summary2, dropped2, scale_name, grid, preds)
+
+
+def _select(vehicle, fit, run, use_scale: bool, active: list, min_evidence: float, scale_name: str, grid,
+            candidates=None):
+    """Backward selection: the correction with the least held-out evidence of those that do not pass
+    (:func:`_passes`) is left out and the rest refitted (``run(use_scale, active)``), until every
+    one kept passes; the values of the kept ones are those of the model they are applied with.
+    Only ``candidates`` (default: all) may be left out.
+
+    Returns ``(fit, kept summaries, left-out summaries, use_scale, active)``.
+    """
+    summary = _summarise(vehicle, fit, scale_name, grid)
+    if not use_scale:
+        summary.pop("powertrain_efficiency", None)
+    dropped: dict = {}
+    while True:
+        weak = [(v["evidence"], k) for k, v in summary.items()
+                if not _passes(v, min_evidence) and (candidates is None or k in candidates)]
+        if not weak:
+            break
+        _, name = min(weak)
+        dropped[name] = dict(summary[name], kept=False)
+        if name == "powertrain_efficiency":
+            use_scale = False
+        else:
+            active[LINEAR_TERMS.index(name)] = False
+        if not use_scale and not any(active):
+            summary = {}
+            break
+        fit = run(use_scale, tuple(active))
+        summary = {k: v for k, v in _summarise(vehicle, fit, scale_name, grid).items()
+                   if k not in dropped and (use_scale or k != "powertrain_efficiency")}
+    return fit, summary, dropped, use_scale, active
+
+
+def _passes(term: dict, min_evidence: float) -> bool:
+    lo, hi = term["interval"]
+    return (term["evidence"] >= min_evidence and not (lo <= term["null"] <= hi)
+            and abs(term["energy_share"]) >= MODEL_ACCURACY_REL)
+
+
+def _summarise(vehicle, fit, scale_name: str, grid) -> dict:
+    """Value (in the reported unit), interval, evidence and null of every correction of a fit."""
+    from fastsim_panel.vehicle import vehicle_mass_kg
+
+    s_hat, theta, _, folds_s, folds_theta, gains, shares = fit
+    mass_kg = vehicle_mass_kg(vehicle)
+    unit = {"base_load": (0.0, 1.0), "road_load": (1.0, RR_PROBE), "vehicle_mass": (mass_kg, MASS_PROBE * mass_kg),
+            "aero_drag": (1.0, DRAG_PROBE)}
+    lower, upper = _term_bounds(vehicle)
+    out = {}
+    if "powertrain_efficiency" in gains:
+        lo, hi = jackknife_interval(s_hat, folds_s)
+        # the engine reproduces a calibrated car's energy to about MODEL_ACCURACY_REL: a map scale
+        # cannot be told more closely than that, however many seconds the fold fits agree on
+        half = MODEL_ACCURACY_REL * float(s_hat)
+        interval = [round(min(lo, s_hat - half), 4), round(max(hi, s_hat + half), 4)]
+        out["powertrain_efficiency"] = {"value": round(float(s_hat), 4), "interval": interval,
+                                        "evidence": round(float(gains["powertrain_efficiency"].sum()), 2),
+                                        "null": 1.0, "kept": True,
+                                        "energy_share": round(shares.get("powertrain_efficiency", 0.0), 4),
+                                        "at_bound": bool(s_hat <= grid[0] + 1e-9 or s_hat >= grid[-1] - 1e-9)}
+    for j, name in enumerate(LINEAR_TERMS):
+        if name not in gains:
+            continue
+        a, b = unit[name]
+        value = a + b * float(theta[j])
+        out[name] = {"value": round(value, 4), "interval": jackknife_interval(value, a + b * folds_theta[:, j]),
+                     "evidence": round(float(gains[name].sum()), 2), "null": a, "kept": True,
+                     "energy_share": round(shares.get(name, 0.0), 4),
+                     "at_bound": bool(theta[j] <= lower[j] + 1e-9 or theta[j] >= upper[j] - 1e-9)}
+    return out
+
+
+def _vehicle_fit(vehicle, trips, fit, summary: dict, dropped: dict, scale_name: str, grid, preds) -> VehicleFit:
+    """The :class:`VehicleFit` of the final model (``summary``) and the corrections left out."""
+    s_hat, theta, exc, _, _, gains, _ = fit
+    terms = {**{k: v for k, v in summary.items()}, **dropped}
+    scale = terms.get("powertrain_efficiency", {"value": 1.0, "interval": [1.0, 1.0], "evidence": 0.0})
+    base = terms.get("base_load", {"value": 0.0, "interval": [0.0, 0.0], "evidence": 0.0})
+    at_edge = bool(scale["value"] <= grid[0] + 1e-9 or scale["value"] >= grid[-1] - 1e-9)
     g1 = int(np.argmin(np.abs(grid - 1.0)))
-    lp = [moving_mean(np.asarray(tr.measured_kw, float), window_s) for tr in trips]
-    stacks = [np.array([moving_mean(preds[g][i], window_s) for g in range(len(grid))]) for i in range(len(trips))]
-    dvec = [moving_mean(aux1[i] - preds[g1][i], window_s) for i in range(len(trips))]
-    # on the road each recording has its own road load (tyre temperature, winter tyres, wet roads,
-    # wind): a per-recording rolling-resistance term keeps it out of the shared map scale, which
-    # is then told by what no recording's road load explains (accelerations, regeneration); a
-    # dynamometer applies the same set road-load coefficients to every test
-    road = any(tr.hvac_possible for tr in trips)
-    qvec = [moving_mean(rr1[i] - preds[g1][i], window_s) if road else None for i in range(len(trips))]
-    n_eff = np.array([tr.n_eff for tr in trips], float)
-
-    def sse_at(i: int, s: float, mask: np.ndarray, offset: float | None = None, test=None):
-        """SSE of trip i at scale s, offset (and road load) fitted on ``mask`` (or offset given), on ``test``."""
-        p = interp_trace(grid, stacks[i], s)
-        r = lp[i] - p
-        o, c = _nuisance(r, dvec[i], qvec[i], mask, offset)
-        sc = mask if test is None else test
-        e = r[sc] - o * dvec[i][sc] - (c * qvec[i][sc] if qvec[i] is not None else 0.0)
-        return float(np.sum(e ** 2)), o
-
-    def sse_grid(i: int, mask: np.ndarray) -> np.ndarray:
-        """``sse_at(i, s, mask)[0]`` at every grid scale ``s`` at once [kW^2 s] (the same fits)."""
-        r = lp[i][None, :] - stacks[i]  # at a grid scale the interpolation is that scale's trace
-        rm, dm = r[:, mask], dvec[i][mask]
-        q = qvec[i]
-        dd = float(np.dot(dm, dm))
-        h_d = rm @ dm
-        o_only = h_d / dd if dd > 0 else np.zeros(len(grid))
-        if q is None:
-            return np.sum((rm - o_only[:, None] * dm) ** 2, axis=1)
-        if int(np.sum(mask)) < 2:
-            return np.sum(rm ** 2, axis=1)
-        qm = q[mask]
-        gram = np.array([[dd, float(np.dot(dm, qm))], [float(np.dot(dm, qm)), float(np.dot(qm, qm))]])
-        if not np.linalg.cond(gram) < 1e8:  # nearly collinear columns: lstsq's minimum-norm answer
-            return np.array([sse_at(i, float(s), mask)[0] for s in grid])
-        coef = np.linalg.solve(gram, np.stack([h_d, rm @ qm]))  # (2, n_grid): offset, road load
-        neg = coef[1] < 0  # the road-load coefficient on its bound: the offset alone
-        o = np.where(neg, o_only, coef[0])
-        c = np.where(neg, 0.0, coef[1])
-        return np.sum((rm - o[:, None] * dm - c[:, None] * qm) ** 2, axis=1)
-
-    def best_scale(masks) -> float:
-        obj = sum(0.5 * n_eff[i] * np.log(np.maximum(sse_grid(i, masks[i]), 1e-12)) for i in range(len(trips)))
-        return best_of(grid, np.asarray(obj, float))
-
-    full = [tr.valid for tr in trips]
-    s_hat = best_scale(full)
-    offsets = [sse_at(i, s_hat, full[i])[1] for i in range(len(trips))]
-    on_dyno = not any(tr.hvac_possible for tr in trips)
-
-    def shared_offset(offs, masks) -> float:
-        if on_dyno:
-            w = np.array([float(np.sum(m)) for m in masks])
-            return float(np.dot(w, offs) / w.sum()) if w.sum() > 0 else 0.0
-        return float(min(offs))
-
-    b_hat = float(np.clip(shared_offset(offsets, full), -MAX_BASE_LOAD_KW, MAX_BASE_LOAD_KW))
-    g_scale, g_base, s_folds, b_folds = _heldout_gains(trips, n_folds, s_hat, n_eff, sse_at, best_scale,
-                                                       shared_offset)
-    step = grid[1] - grid[0], grid[-1] - grid[-2]
-    at_edge = bool(abs(s_hat - grid[0]) <= 0.05 * step[0] or abs(s_hat - grid[-1]) <= 0.05 * step[1])
     diff = [float(np.sum(tr.measured_kw[tr.valid] - preds[g1][i][tr.valid])) for i, tr in enumerate(trips)]
+    offsets = [float(theta[0] + exc[i][0]) for i in range(len(trips))]
+    zero = np.zeros(len(trips))
     per_trip = [{"name": tr.name, "offset_kw": round(offsets[i], 3),
                  "energy_error_pct_before": round(100.0 * diff[i] / float(np.sum(tr.measured_kw[tr.valid])), 3),
-                 "scale_loglik_gain": round(float(g_scale[i]), 2),
-                 "base_load_loglik_gain": round(float(g_base[i]), 2)} for i, tr in enumerate(trips)]
-    return VehicleFit(scale_name, round(s_hat, 4), jackknife_interval(s_hat, s_folds), round(float(g_scale.sum()), 2),
-                      at_edge, round(b_hat, 3), jackknife_interval(b_hat, b_folds), round(float(g_base.sum()), 2),
-                      [round(o, 3) for o in offsets], per_trip, diff)
-
-
-def _heldout_gains(trips, n_folds: int, s_hat: float, n_eff: np.ndarray, sse_at, best_scale, shared_offset):
-    """Held-out log-likelihood gains per recording of the scale and of the base load, and their fold fits.
-
-    The scale against none (offsets fitted on the training seconds in both models), the base load
-    against none (at the fitted scale); ``sse_at``, ``best_scale`` and ``shared_offset`` are the
-    fit's (:func:`fit_vehicle_level`).
-
-    Returns
-    -------
-    tuple
-        ``(scale gains [-], base-load gains [-], fold scales [-], fold base loads [kW])``.
-    """
-    ho_null = np.zeros(len(trips))
-    ho_scale = np.zeros(len(trips))
-    ho_zero = np.zeros(len(trips))
-    ho_base = np.zeros(len(trips))
-    s_folds, b_folds = [], []
-    for k in range(n_folds):
-        train = [tr.valid & (tr.folds != k) for tr in trips]
-        test = [tr.valid & (tr.folds == k) for tr in trips]
-        s_k = best_scale(train)
-        s_folds.append(s_k)
-        offs_k = []
-        for i in range(len(trips)):
-            ho_null[i] += sse_at(i, 1.0, train[i], test=test[i])[0]
-            e, o = sse_at(i, s_k, train[i], test=test[i])
-            ho_scale[i] += e
-            offs_k.append(o)
-        b_k = float(np.clip(shared_offset(offs_k, train), -MAX_BASE_LOAD_KW, MAX_BASE_LOAD_KW))
-        b_folds.append(b_k)
-        for i in range(len(trips)):
-            ho_zero[i] += sse_at(i, s_hat, train[i], offset=0.0, test=test[i])[0]
-            ho_base[i] += sse_at(i, s_hat, train[i], offset=b_k, test=test[i])[0]
-
-    def gain(cur, new):
-        return 0.5 * n_eff * np.log(np.maximum(cur, 1e-12) / np.maximum(new, 1e-12))
-
-    return gain(ho_null, ho_scale), gain(ho_zero, ho_base), s_folds, b_folds
+                 "scale_loglik_gain": round(float(gains.get("powertrain_efficiency", zero)[i]), 2),
+                 "base_load_loglik_gain": round(float(gains.get("base_load", zero)[i]), 2),
+                 "vehicle_loglik_gain": round(float(gains["none"][i]), 2)} for i, tr in enumerate(trips)]
+    return VehicleFit(scale_name, scale["value"], scale["interval"], scale["evidence"], at_edge,
+                      round(base["value"], 3), base["interval"], base["evidence"],
+                      [round(o, 3) for o in offsets], per_trip, diff,
+                      terms={k: v for k, v in terms.items() if k != "powertrain_efficiency"},
+                      total_evidence=round(float(gains["none"].sum()), 2),
+                      scale_bounds=(float(grid[0]), float(grid[-1])),
+                      scale_kept=scale.get("kept", False) and "powertrain_efficiency" in summary)
 
 
 #: what a vehicle-level correction cannot be told from on one recording
 ONE_RECORDING_NOTE = ("one recording cannot tell a vehicle-level correction from trip-level physics "
                       "(an efficiency error from a trip load): diagnose several recordings of this vehicle together")
+#: what tells a vehicle's own error from a trip effect, when one recording cannot
+TELL_APART_NOTE = ("what would tell them apart: another recording of this vehicle (diagnosed together, the "
+                   "vehicle's error is in every recording, a trip effect in one), or a warm drive with the "
+                   "climate control off (no trip load: what remains is the vehicle's)")
+
+
+#: trip effects whose signature a vehicle-level error shares on one recording (a heavier, draggier or
+#: less efficient vehicle looks like a payload, a climb or a wet road); an HVAC load is not among
+#: them: a warm trip's HVAC power shows at standstill and follows the cabin, not the drive
+CONFOUNDED_TRIP_EFFECTS = ("added_mass", "road_grade", "rolling_resistance")
+
+
+def is_calibrated(vehicle, bundled_names=None) -> bool:
+    """Whether ``vehicle`` is known to be calibrated on recordings of the car.
+
+    A bundled calibrated row (:func:`fastsim_panel.calibration.bundled_calibrated_vehicles`) or a
+    row named ``"... (calibrated)"`` (what :func:`corrected_vehicle` and ``diagnose
+    --calibrated-out`` write); any other row may be built from a spec sheet.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    bundled_names : iterable of str, optional
+        Names of the bundled calibrated rows (default: read them).
+
+    Returns
+    -------
+    bool
+    """
+    name = str(getattr(vehicle, "name", ""))
+    if name.endswith("(calibrated)"):
+        return True
+    if bundled_names is None:
+        from fastsim_panel.calibration import bundled_calibrated_vehicles
+
+        bundled_names = bundled_calibrated_vehicles().keys()
+    return name in set(bundled_names)
+
+
+def abstained_trip_effects(vfit: VehicleFit, findings: list, margin: float) -> list:
+    """The trip findings of one recording that the vehicle's own error explains as well.
+
+    The vehicle-level explanation (every shared correction fitted on this recording) explains a
+    finding as well when its held-out log-likelihood gain over the vehicle as given is within
+    ``margin`` of the finding's own: then a finding in ``CONFOUNDED_TRIP_EFFECTS`` is not named.
+
+    Parameters
+    ----------
+    vfit : VehicleFit
+        The vehicle-level fit of the one recording.
+    findings : list of Finding
+        The recording's trip findings.
+    margin : float
+        Held-out log-likelihood gain by which a finding must do better [-].
+
+    Returns
+    -------
+    list of Finding
+        The findings to leave out (empty: none is confounded, or each explains more).
+    """
+    return [f for f in findings if f.effect in CONFOUNDED_TRIP_EFFECTS
+            and vfit.total_evidence >= float((f.evidence or {}).get("heldout_loglik_gain", 0.0)) - margin]
 
 
 def corrected_vehicle(vehicle, vfit, found: set[str], name: str | None = None):
@@ -428,16 +768,18 @@ def corrected_vehicle(vehicle, vfit, found: set[str], name: str | None = None):
     vehicle : Vehicle
         The vehicle as given.
     vfit : VehicleFit
-        The shared fit (:func:`vehicle_level.fit_vehicle_level`): map scale [-], base load [kW].
+        The shared fit (:func:`vehicle_level.fit_vehicle_level`): map scale [-], base load [kW],
+        rolling-resistance factor [-], test mass [kg].
     found : set of str
-        The vehicle-level findings to apply (``"powertrain_efficiency"``, ``"base_load"``).
+        The vehicle-level findings to apply (``VEHICLE_EFFECT_NAMES``).
     name : str, optional
         Name of the corrected vehicle (default ``"<name> (calibrated)"``).
 
     Returns
     -------
     Vehicle
-        The map scaled and / or ``aux_power_kw`` [kW] raised by the base load.
+        The map scaled, ``aux_power_kw`` [kW] raised by the base load, ``wheel_rr_coef`` [-]
+        scaled, ``mass_override_kg`` [kg] set, as found.
     """
     from fastsim_panel.calibration import apply_parameters
 
@@ -446,12 +788,60 @@ def corrected_vehicle(vehicle, vfit, found: set[str], name: str | None = None):
         out = apply_parameters(vehicle, {vfit.scale_name: vfit.scale})
     if "base_load" in found:
         out = out.replace(aux_power_kw=float(vehicle.aux_power_kw) + float(vfit.base_load_kw))
+    if "road_load" in found:
+        out = out.replace(wheel_rr_coef=float(vehicle.wheel_rr_coef) * float(vfit.terms["road_load"]["value"]))
+    if "vehicle_mass" in found:
+        out = out.replace(mass_override_kg=float(vfit.terms["vehicle_mass"]["value"]))
+    if "aero_drag" in found:
+        out = out.replace(drag_coef=float(vehicle.drag_coef) * float(vfit.terms["aero_drag"]["value"]))
     return out.replace(name=name or f"{vehicle.name} (calibrated)")
+
+
+def _items(vehicle, vfit: VehicleFit, n_rec: int) -> list[tuple]:
+    """``(effect, parameters, interval, evidence, null, at bound, kept, explanation)`` of every correction."""
+    t = dict(vfit.terms or {})
+    lo, hi = vfit.scale_bounds
+    motor = vfit.scale_name == "mc_eff_scale"
+    out = [("powertrain_efficiency", {vfit.scale_name: vfit.scale}, {vfit.scale_name: vfit.scale_interval},
+            vfit.scale_evidence, 1.0, vfit.scale_at_edge, vfit.scale_kept,
+            f"the {'motor' if motor else 'engine'} efficiency map x{vfit.scale:.3f} fits all {n_rec} recording(s): "
+            "residual proportional to the modelled source power"
+            + (f"; at the bound of the search range ({lo:g}-{hi:g}): the error may be larger" if vfit.scale_at_edge
+               else ""))]
+    for name, term in t.items():
+        x = term["value"]
+        if name == "base_load":
+            new_aux = float(vehicle.aux_power_kw) + x
+            params = {"base_load_kw": x, "aux_power_kw": round(new_aux, 3)}
+            text = (f"accessory power {x:+.2f} kW in every recording (aux_power_kw "
+                    f"{vehicle.aux_power_kw:.2f} -> {new_aux:.2f} kW), also at standstill")
+        elif name == "road_load":
+            params = {"rolling_resistance_factor": x, "wheel_rr_coef": round(float(vehicle.wheel_rr_coef) * x, 5)}
+            text = (f"rolling resistance x{x:.3f} in every recording "
+                    f"(wheel_rr_coef {vehicle.wheel_rr_coef:.4f} -> {vehicle.wheel_rr_coef * x:.4f})")
+        elif name == "vehicle_mass":
+            params = {"mass_kg": round(x, 1), "mass_change_kg": round(x - term["null"], 1)}
+            text = (f"the vehicle drives with {x:.0f} kg in every recording ({x - term['null']:+.0f} kg on the "
+                    f"{term['null']:.0f} kg test mass: occupants, rotating inertia)")
+        else:  # aero_drag
+            params = {"drag_factor": x, "drag_coef": round(float(vehicle.drag_coef) * x, 4)}
+            text = (f"aerodynamic drag x{x:.3f} in every recording "
+                    f"(drag_coef {vehicle.drag_coef:.3f} -> {vehicle.drag_coef * x:.3f})")
+        if term.get("at_bound"):
+            text += "; at the bound of its search range: the error may be larger"
+        out.append((name, params, {next(iter(params)): term["interval"]}, term["evidence"], term["null"],
+                    bool(term.get("at_bound")), bool(term.get("kept", True)), text))
+    return out
 
 
 def vehicle_findings(vehicle, vfit: VehicleFit, min_evidence: float, possible_evidence: float,
                      n_rec: int) -> tuple[list, list]:
     """Vehicle-level findings (and possible ones) from a :class:`VehicleFit`.
+
+    A correction is found, with several recordings, when its held-out evidence (the fit with it
+    against the fit without it, summed over the recordings) reaches ``min_evidence`` and its
+    interval excludes "no correction".  A map scale at the end of its search range is found the
+    same way and reported "at bound" (the error may be larger).
 
     Parameters
     ----------
@@ -470,35 +860,20 @@ def vehicle_findings(vehicle, vfit: VehicleFit, min_evidence: float, possible_ev
     found : list of tuple
         ``(effect, parameters, interval, evidence, explanation)`` of each correction found.
     possible : list of dict
-        The corrections with some support, too weak to be found.
+        The corrections with some support, too weak to be found (with one recording: all of them
+        with support, as one recording cannot tell them from trip effects).
     """
     found, possible = [], []
-    scale_ok = not vfit.scale_at_edge
-    new_aux = float(vehicle.aux_power_kw) + vfit.base_load_kw
-    base_ok = new_aux >= 0.0 and abs(vfit.base_load_kw) < MAX_BASE_LOAD_KW
-    items = (
-        ("powertrain_efficiency", {vfit.scale_name: vfit.scale}, {vfit.scale_name: vfit.scale_interval},
-         vfit.scale_evidence, scale_ok and abs(vfit.scale - 1.0) >= MIN_SCALE_CHANGE,
-         f"the {'engine' if vfit.scale_name == 'fc_eff_scale' else 'motor'} efficiency map x{vfit.scale:.3f} "
-         f"fits all {n_rec} recording(s): residual proportional to the modelled source power"),
-        ("base_load", {"base_load_kw": vfit.base_load_kw, "aux_power_kw": round(new_aux, 3)},
-         {"base_load_kw": vfit.base_load_interval}, vfit.base_load_evidence, base_ok,
-         f"accessory power {vfit.base_load_kw:+.2f} kW in every recording (aux_power_kw "
-         f"{vehicle.aux_power_kw:.2f} -> {new_aux:.2f} kW)"),
-    )
-    for eff, params, interval, ev, ok, text in items:
+    for eff, params, interval, ev, null, at_bound, kept, text in _items(vehicle, vfit, n_rec):
         lo, hi = next(iter(interval.values()))
-        consistent = not (lo <= VEHICLE_NULLS[eff] <= hi)
+        excludes = not (lo <= null <= hi)
+        moved = abs(next(iter(params.values())) - null) >= (MIN_SCALE_CHANGE * max(abs(null), 1.0))
         evidence = {"signature": VEHICLE_SIGNATURES[eff], "heldout_loglik_gain": ev, "recordings": n_rec,
-                    "interval_excludes_null": consistent}
-        # several recordings: strong held-out evidence summed over them, as a trip-level finding needs
-        # (a fold interval excluding "no correction" with weaker evidence is only possible: such a
-        # map scale can take part of the trips' own loads from their diagnoses)
-        if ok and n_rec > 1 and ev >= min_evidence:
+                    "interval_excludes_null": excludes, "at_bound": at_bound}
+        if kept and n_rec > 1 and ev >= min_evidence and excludes and moved:
             found.append((eff, params, interval, evidence, text))
-        elif ok and ev >= possible_evidence:
+        elif ev >= possible_evidence and moved:
             possible.append({"effect": eff, "level": "vehicle", "parameters": params, "interval": interval,
                              "evidence": evidence, "note": ONE_RECORDING_NOTE if n_rec == 1 else
                              "some held-out support across the recordings, too weak to count as found"})
     return found, possible
-

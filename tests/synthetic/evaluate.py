@@ -103,7 +103,8 @@ def run(cases=None, folder: Path | None = None) -> list[dict]:
     for case in cases:
         if case.vehicle.name not in vehicles:
             vehicles[case.vehicle.name] = calibrated_vehicle(case.vehicle, folder)[0]
-        rep = diagnose(load_recording(case.write_csv(folder)), vehicles[case.vehicle.name])
+        # calibrated on the reference drives first: a trip effect is not taken for the vehicle's own error
+        rep = diagnose(load_recording(case.write_csv(folder)), vehicles[case.vehicle.name], vehicle_calibrated=True)
         rows.append({"case": case.name, "kind": case.vehicle.kind, "truth": case.effects,
                      "found": tuple(rep.effects), "unexplained": rep.unexplained,
                      "before_pct": rep.baseline["energy_error_pct"], "after_pct": rep.final["energy_error_pct"],
