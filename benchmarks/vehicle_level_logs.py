@@ -30,6 +30,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import fastsim_panel as fp  # noqa: E402
+from fastsim_panel.calibration import find_vehicle  # noqa: E402
+from fastsim_panel.diagnosis.prepare import prepare_trip  # noqa: E402
+from fastsim_panel.diagnosis.settings import DEFAULT_SETTINGS  # noqa: E402
 from fastsim_panel.errors import InputError  # noqa: E402
 from fastsim_panel.recordings import list_drives, load_recording  # noqa: E402
 
@@ -61,8 +64,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=None)
     a = ap.parse_args(argv)
     recs, skipped = _drives(a.logs, a.min_s)
+    vehicle = find_vehicle(a.vehicle, a.workbook)
+    usable = []
+    for r in recs:  # a drive the diagnosis refuses (units, too short) is left out, not the whole run
+        try:
+            prepare_trip(r, vehicle, DEFAULT_SETTINGS)
+            usable.append(r)
+        except InputError as exc:
+            skipped.append(f"{r.name}: {exc}")
+    recs = usable
     t0 = time.perf_counter()
-    rep = fp.diagnose(recs, a.vehicle, workbook=a.workbook)
+    rep = fp.diagnose(recs, vehicle)
     d = rep.to_dict()
     fit = d.get("vehicle_fit") or {}
     print(f"{len(recs)} drives of {a.logs} against {a.vehicle} ({time.perf_counter() - t0:.0f} s; in-sample)")
