@@ -432,8 +432,9 @@ def diagnose(recording, vehicle, *, workbook=None, simulate_fn: Callable | None 
     recording cannot tell an efficiency error from a trip load.
 
     With a list of recordings of one vehicle, the vehicle-level parameters (``powertrain_efficiency``:
-    the engine or motor map scale; ``base_load``: constant accessory power [kW]) are fitted once,
-    jointly across all of them (shared parameters, per-recording offsets;
+    the engine or motor map scale; ``base_load``: constant accessory power [kW]; ``road_load``,
+    ``vehicle_mass``, ``aero_drag``: rolling resistance, test mass and drag) are fitted once,
+    jointly across all of them (shared parameters, per-recording accessory excess;
     :func:`.vehicle_level.fit_vehicle_level`), the found ones applied to the vehicle, and each
     recording diagnosed with the corrected vehicle for its trip-level effects.
 

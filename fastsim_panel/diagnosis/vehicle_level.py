@@ -1,6 +1,7 @@
 """Vehicle-level corrections shared by every recording of one vehicle (a mixed model).
 
-Two corrections describe the vehicle, not a trip (design notes, "Diagnosing a mismatch"):
+Five corrections describe the vehicle, not a trip (design notes, "Diagnosing a mismatch"); a model
+built from a spec sheet is typically off in several of them at once:
 
 ============================  ==========================================  ==============================
 finding                       physics                                     signature in r(t)
@@ -9,21 +10,36 @@ powertrain_efficiency         engine or motor map off by a factor         ~ the 
                               (``fc_eff_scale`` / ``mc_eff_scale``)       every speed, in every trip
 base_load                     accessory power the vehicle always draws    constant offset, also at
                               (``aux_power_kw`` [kW])                     standstill, in every trip
+road_load                     rolling resistance (``wheel_rr_coef``)      ~ speed x weight
+vehicle_mass                  the mass it drives with (``mass_override``  ~ inertia and weight: both
+                              ``_kg`` [kg]: occupants, rotating inertia)  ways when braking
+aero_drag                     drag coefficient (``drag_coef``)            ~ speed cubed
 ============================  ==========================================  ==============================
 
-The model of recording ``i`` at second ``t`` is ``P_i(t; s) + o_i d_i(t)``: the re-simulated source
-power with the map scaled by ``s`` (shared by all recordings) plus a per-recording offset ``o_i`` [kW] of
-accessory power (``d_i`` the source power of 1 kW of auxiliary load, simulated), and on the road
-``+ c_i q_i(t)``, a per-recording road load (``q_i`` the response to the rolling resistance raised by
-``RR_PROBE``, ``c_i >= 0``): a winter trip's cold tyres or a wet road add road load to that trip only,
-and without its own term the shared scale takes it (and moves the trips without any effect).  ``s`` maximises the profile log-likelihood ``-sum_i (n_i / 2) ln SSE_i(s)`` (each
-recording with its own noise level and its nuisance terms fitted); the shared base load is the smallest recording offset on the road, where an HVAC load
-of one trip only adds power, and the pooled offset on a dynamometer, where the cell climate leaves no
-trip load.  Both are scored on held-out time blocks of every recording (the same folds as the trip
-search), as held-out log-likelihood gains summed over the recordings.  One recording cannot tell a
-10 % efficiency error from a 10 % extra load of that trip; several can.
+The model of recording ``i`` at second ``t`` is ``P_i(t; s) + sum_j (theta_j + e_ij) x_ij(t)``: the
+re-simulated source power with the map scaled by ``s``, plus linear terms ``x_ij``, each the
+simulated response of the recording to a small change of one vehicle quantity (1 kW of accessory
+power; rolling resistance, test mass and drag raised by ``RR_PROBE``, ``MASS_PROBE``,
+``DRAG_PROBE``), simulated again at the fitted scale when it is far from 1 (a less efficient motor
+draws more for the same road load).  ``s`` and ``theta`` are shared by all recordings; on the road
+each recording has its own accessory excess ``e_i >= 0`` (an HVAC load only adds power), so the
+shared base load is the floor of the recordings' accessory power, fitted jointly with the scale
+and the road load (not the smallest offset of separate per-trip fits, which an efficiency error
+left in the model moves).  The fit maximises the profile log-likelihood ``-sum_i (n_i / 2) ln
+SSE_i`` (each recording with its own noise level), by block coordinate descent on sufficient
+statistics of each recording.  Every correction is scored on held-out time blocks of every
+recording (the same folds as the trip search): the fit with it against the fit without it,
+summed over the recordings; the base load, a floor the trip excesses could take, against every
+recording without it.
 
-All runs of one fit go through one :func:`fastsim_panel.engine.simulate_many` call.
+The corrections are selected in two stages (:func:`fit_vehicle_level`): the powertrain's (map
+scale, base load) first, then the road load's on top with the map scale held, since a heavier car
+and a less efficient motor both draw more when accelerating.  One is kept when its held-out
+evidence is strong, its interval excludes "no correction" and it moves the energy of the
+recordings by more than the engine's own accuracy (``MODEL_ACCURACY_REL``); a fit at the end of
+its search range is reported "at bound".  A dynamometer sets the road load and inertia of the
+test, so there only the powertrain's are fitted.  One recording cannot tell a 10 % efficiency
+error from a 10 % extra load of that trip; several can.
 
 References
 ----------
