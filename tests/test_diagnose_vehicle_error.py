@@ -57,7 +57,7 @@ def test_several_recordings_name_the_efficiency_scale_and_the_base_load(setup):
 def test_one_recording_abstains_and_says_what_would_tell_them_apart(setup):
     vehicle, recs = setup
     rep = diagnose(recs[0], vehicle, vehicle_calibrated=False)
-    assert not set(rep.effects) & {"added_mass", "road_grade", "rolling_resistance"}
+    assert not set(rep.effects) & {"added_mass", "road_grade", "rolling_resistance", "air_density", "wind"}
     vl = [p for p in rep.possible if p.get("level") == "vehicle"]
     assert vl, rep.possible
     assert all("another recording" in p["note"] and "climate control off" in p["note"] for p in vl)

@@ -84,7 +84,8 @@ class DiagnosisSettings:
     vehicle_calibrated : bool or None
         Whether the vehicle is calibrated on recordings of the car.  On one recording of a
         vehicle that is not, a trip effect its own error explains as well (added mass, road
-        grade, rolling resistance) is not named (:func:`.vehicle_level.abstained_trip_effects`).
+        grade, rolling resistance, air density, wind) is not named
+        (:func:`.vehicle_level.abstained_trip_effects`).
         ``None``: a bundled calibrated row or a row named ``"... (calibrated)"`` is, any other
         (a spec-sheet row) is not (:func:`.vehicle_level.is_calibrated`).
     """

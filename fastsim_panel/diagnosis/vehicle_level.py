@@ -719,9 +719,10 @@ TELL_APART_NOTE = ("what would tell them apart: another recording of this vehicl
 
 
 #: trip effects whose signature a vehicle-level error shares on one recording (a heavier, draggier or
-#: less efficient vehicle looks like a payload, a climb or a wet road); an HVAC load is not among
-#: them: a warm trip's HVAC power shows at standstill and follows the cabin, not the drive
-CONFOUNDED_TRIP_EFFECTS = ("added_mass", "road_grade", "rolling_resistance")
+#: less efficient vehicle looks like a payload, a climb, a wet road, thin air (rho C_d A: the drag's
+#: very product) or a headwind); an HVAC load is not among them: it shows at standstill and follows
+#: the cabin, not the drive
+CONFOUNDED_TRIP_EFFECTS = ("added_mass", "road_grade", "rolling_resistance", "air_density", "wind")
 
 
 def is_calibrated(vehicle, bundled_names=None) -> bool:
