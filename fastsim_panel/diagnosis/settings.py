@@ -90,6 +90,13 @@ class DiagnosisSettings:
         held-out score of its seconds, a window mean, mostly one of fitted seconds (an in-sample
         score).  One window is the shortest block that is not.  A scalar effect is the same on
         every second, so the longer blocks test it alike.
+    vehicle_calibrated : bool or None
+        Whether the vehicle is calibrated on recordings of the car.  On one recording of a
+        vehicle that is not, a trip effect its own error explains as well (added mass, road
+        grade, rolling resistance, air density, wind) is not named
+        (:func:`.vehicle_level.abstained_trip_effects`).
+        ``None``: a bundled calibrated row or a row named ``"... (calibrated)"`` is, any other
+        (a spec-sheet row) is not (:func:`.vehicle_level.is_calibrated`).
     """
 
     max_lag_s: int = 10
@@ -110,6 +117,7 @@ class DiagnosisSettings:
     grade_warmup_taus_s: tuple[float, ...] = (120.0, 300.0, 600.0)
     hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
     grade_window_folds: bool = True
+    vehicle_calibrated: bool | None = None
 
     @property
     def least_evidence(self) -> float:
