@@ -56,7 +56,8 @@ def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> fl
     return max(ar1_effective_n(fast) / max(window_s, 1), 2.0) if n else 2.0
 
 
-def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: tuple[str, ...] = ()) -> dict:
+def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: tuple[str, ...] = (),
+                     own: str | None = None) -> dict:
     """Held-out log-likelihood gain of a candidate over the current model.
 
     Gaussian residuals: ``(n_eff / 2) ln(SSE_current / SSE_heldout)``, with the candidate's
@@ -82,6 +83,10 @@ def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: 
         The recording (valid seconds, ``n_eff`` [-]).
     separate : tuple of str, optional
         Keys of ``fit.detail`` holding held-out gains on separate data [-].
+    own : str, optional
+        Key of ``fit.detail`` holding the gain the effect is judged on in place of the gain over
+        the current model (:attr:`.effects.base.Effect.evidence_key`); that gain is then kept as
+        ``shape_loglik_gain`` [-].
 
     Returns
     -------
@@ -95,6 +100,12 @@ def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: 
     out = {"loglik_gain": 0.0, "n_eff": n_eff}
     if cur_sse > 0 and new_sse > 0:
         out["loglik_gain"] = 0.5 * n_eff * float(np.log(cur_sse / new_sse))
+    if own is not None and fit.detail.get(own) is not None:
+        # the effect is judged against a stricter alternative than the current model (the cold
+        # start: the current model with a free constant scale); its gain over the current model
+        # is kept as the shared one the found candidates are ranked on
+        out["shape_loglik_gain"] = out["loglik_gain"]
+        out["loglik_gain"] = float(fit.detail[own])
     extra = [(key, float(fit.detail[key])) for key in separate if fit.detail.get(key) is not None]
     if extra:
         # separate data (an HVAC load's standstill seconds: a second measurement of the load, a
@@ -140,10 +151,11 @@ def one_block_evidence(cur_sq: np.ndarray, fit: EffectFit, ev: dict, ctx: FitCon
     """
     if fit.heldout_sq is None:
         return float(ev["loglik_gain"])
+    cand_sq = fit.heldout_sq
     valid = ctx.valid
     blk = np.arange(len(valid)) // max(int(block_s), 1)
     cb = np.bincount(blk, weights=np.where(valid, cur_sq, 0.0))
-    nb = np.bincount(blk, weights=np.where(valid, fit.heldout_sq, 0.0))
+    nb = np.bincount(blk, weights=np.where(valid, cand_sq, 0.0))
     nv = np.bincount(blk, weights=valid.astype(float))
     b = int(np.argmax(cb - nb))
     cur, new = float(cb.sum() - cb[b]), float(nb.sum() - nb[b])
@@ -402,3 +414,47 @@ def standstill_evidence(ctx: FitContext, residual_kw: np.ndarray, stop: np.ndarr
         return 0.0
     return 0.5 * ar1_effective_n(residual_kw[stop]) * float(np.log(sse0 / sse1))
 
+
+
+def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray) -> float:
+    """Least-squares constant scale ``a`` of ``measured ~ a trace`` over ``mask`` [-] (1 when the trace is zero)."""
+    t = trace_lp[mask]
+    den = float(t @ t)
+    return float(t @ measured_lp[mask]) / den if den > 0 else 1.0
+
+
+def scale_alternative_evidence(ctx: FitContext, predicted_kw: np.ndarray, current_kw: np.ndarray) -> float:
+    """Held-out gain of a candidate over a constant scale of the current model [-].
+
+    A vehicle whose energy is off by a constant factor (an engine or motor map, a fuel sensor
+    reading high: the vehicle-level ``powertrain_efficiency``) leaves a residual proportional
+    to the simulated channel; on one recording a trip effect whose power grows with the
+    traction power (a mass, a warm-up excess that lasts the trip) can stand in for it.  Both
+    the current model and the candidate get a free constant scale, fitted on each fold's
+    training seconds of the smoothed channel (:meth:`FitContext.lowpass`) and scored on its
+    held-out seconds; the gain is ``(n_eff / 2) ln(SSE_scaled current / SSE_scaled candidate)``
+    (:func:`loglik_gain`).  What a candidate keeps over the scale is what the scale cannot
+    explain: the shape of its excess along the trip.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording (folds, valid seconds, ``n_eff``).
+    predicted_kw : ndarray
+        The channel simulated with the candidate [kW].
+    current_kw : ndarray
+        The channel of the current model [kW].
+
+    Returns
+    -------
+    float
+        The gain [-] (negative when the scale alone does better).
+    """
+    meas = ctx.measured_lp()
+    cand, cur = ctx.lowpass(np.asarray(predicted_kw, float)), ctx.lowpass(np.asarray(current_kw, float))
+    trains, tests = ctx.fold_masks()
+    sse_cand = sse_cur = 0.0
+    for train, test in zip(trains, tests, strict=True):
+        sse_cand += float(np.sum((meas[test] - fold_scale(cand, meas, train) * cand[test]) ** 2))
+        sse_cur += float(np.sum((meas[test] - fold_scale(cur, meas, train) * cur[test]) ** 2))
+    return loglik_gain(ctx, sse_cur, sse_cand)

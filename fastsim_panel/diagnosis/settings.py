@@ -81,6 +81,15 @@ class DiagnosisSettings:
         from ``grade_warmup_taus_s`` because there the time constant is the finding's parameter
         (and the grid brackets the refinement); the two are kept apart, as each fit was designed
         and checked with its own.
+    scale_alternative_evidence : float or None
+        Held-out gain a candidate needs over a constant scale of the current model [-]
+        (:func:`.evidence.scale_alternative_evidence`; 3: "strong"): on one recording a vehicle
+        whose energy is off by a constant factor must not be explained by a trip effect that
+        mimics the factor.  ``None``: not checked.
+    scale_alternative_min_error_pct : float
+        Baseline energy error from which that check applies [%]: 17 %, the smallest error of a
+        spec-sheet vehicle "known to be off" in the evaluation rules (a calibrated model is
+        within a few per cent; a trip effect alone rarely moves a whole trip this far).
     """
 
     max_lag_s: int = 10
@@ -100,6 +109,8 @@ class DiagnosisSettings:
     net_climb_grid: tuple[float, ...] = (-0.012, -0.006, -0.003, 0.0, 0.003, 0.006, 0.012)
     grade_warmup_taus_s: tuple[float, ...] = (120.0, 300.0, 600.0)
     hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
+    scale_alternative_evidence: float | None = 3.0
+    scale_alternative_min_error_pct: float = 30.0
 
     @property
     def least_evidence(self) -> float:

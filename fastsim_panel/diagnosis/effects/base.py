@@ -62,6 +62,10 @@ class Effect:
     evidence_is_heldout_sse: bool = True
     #: keys of ``EffectFit.detail`` holding held-out log-likelihood gains on separate data [-]
     separate_evidence: tuple[str, ...] = ()
+    #: key of ``EffectFit.detail`` holding the held-out log-likelihood gain the effect is judged on
+    #: in place of its gain over the current model (the cold start: its gain over the current model
+    #: with a free constant scale, :func:`.evidence.heldout_evidence`); ``None``: the gain over the model
+    evidence_key: str | None = None
     #: descriptive parameters left out of the candidate table (they are no fitted number)
     descriptive_parameters: tuple[str, ...] = ()
 

@@ -11,7 +11,8 @@ import numpy as np
 
 from fastsim_panel.diagnosis.context import EffectFit, merge_conditions
 from fastsim_panel.diagnosis.effects.base import Effect
-from fastsim_panel.diagnosis.fitting import fit_scalar
+from fastsim_panel.diagnosis.evidence import fold_scale, loglik_gain
+from fastsim_panel.diagnosis.fitting import best_of, interp_trace
 from fastsim_panel.errors import InputError
 from fastsim_panel.units import S_PER_H
 
@@ -55,8 +56,79 @@ def thermal_warmup_available(simulate_fn, vehicle, cycle, base: dict, channel_at
     return e_cold > e_hot * MIN_COLD_TO_HOT
 
 
+def scaled_shape_fit(ctx, grid: np.ndarray, raw_kw: np.ndarray, current_pred: np.ndarray) -> dict:
+    """Fit a warm-up shape on its grid with a free constant fuel scale: the decay, not the level.
+
+    Each grid trace ``P_g`` (smoothed, :meth:`FitContext.lowpass`) is compared with the smoothed
+    measured channel ``M`` after the least-squares scale ``a = (P_g . M) / (P_g . P_g)`` on the
+    same seconds: a vehicle whose fuel is off by a constant factor (an engine map or a fuel
+    sensor that reads high) is fitted by ``a`` alone, so the grid value is chosen by the shape
+    of the excess in time.  Each fold's value is fitted on its training seconds (grid and
+    parabola, :func:`.fitting.best_of`) and scored on its held-out seconds, with the scale of its
+    training seconds; the current model with a scale of its own is scored the same way.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording (folds, valid seconds, smoothing).
+    grid : ndarray
+        Sorted grid of the shape parameter, in its unit.
+    raw_kw : ndarray (len(grid), n)
+        The channel simulated at each grid value [kW].
+    current_pred : ndarray
+        The current model's channel [kW].
+
+    Returns
+    -------
+    dict
+        ``best`` (value fitted on all valid seconds), ``fold_params``, ``heldout_sq`` (per second:
+        squared held-out error of the unscaled trace at each fold's value [kW^2]),
+        ``scaled_sq`` and ``current_scaled_sq`` (per second: squared held-out error with the scale,
+        of the shape and of the current model [kW^2]), their sums over the valid seconds
+        ``scaled_sse`` and ``current_scaled_sse`` [kW^2 s], and ``scale`` (fitted on all seconds
+        at ``best`` [-]).
+    """
+    preds = ctx.lowpass(np.asarray(raw_kw, float))
+    meas = ctx.measured_lp()
+    cur = ctx.lowpass(np.asarray(current_pred, float))
+    pm_all, pp_all, mm_all = preds * meas, preds * preds, meas * meas
+
+    def scaled_sse(mask):
+        pm, pp = pm_all @ mask, pp_all @ mask
+        return float(mm_all @ mask) - np.where(pp > 0, pm * pm / np.where(pp > 0, pp, 1.0), 0.0)
+
+    def scale_of(trace, mask):
+        return fold_scale(trace, meas, mask)
+
+    trains, tests = ctx.fold_masks()
+    heldout_sq, shape_sq, cur_sq = np.zeros(len(meas)), np.zeros(len(meas)), np.zeros(len(meas))
+    fold_params = np.zeros(ctx.n_folds)
+    for k, (train, test) in enumerate(zip(trains, tests, strict=True)):
+        p_k = best_of(grid, scaled_sse(train.astype(float)))
+        trace = interp_trace(grid, preds, p_k)
+        shape_sq[test] = (meas[test] - scale_of(trace, train) * trace[test]) ** 2
+        cur_sq[test] = (meas[test] - scale_of(cur, train) * cur[test]) ** 2
+        heldout_sq[test] = (meas[test] - trace[test]) ** 2
+        fold_params[k] = p_k
+    best = best_of(grid, scaled_sse(ctx.valid.astype(float)))
+    valid = ctx.valid
+    return {"best": float(best), "fold_params": fold_params, "heldout_sq": heldout_sq,
+            "scaled_sse": float(np.sum(shape_sq[valid])), "current_scaled_sse": float(np.sum(cur_sq[valid])),
+            "scaled_sq": shape_sq, "current_scaled_sq": cur_sq,
+            "scale": scale_of(interp_trace(grid, preds, best), valid)}
+
+
 class ColdStart(Effect):
     """Engine warm-up: simulated with the engine's thermal model from a cold initial temperature.
+
+    The initial temperature (and the engine's thermal mass) is fitted to the *shape* of the
+    excess in time, with a free constant fuel scale (:func:`scaled_shape_fit`): a warm start of
+    a vehicle whose fuel is off by a constant factor has an excess constant in time, a cold
+    start one that decays as the engine warms up.  The decay is the evidence: the held-out
+    log-likelihood gain of the warm-up shape over the constant scale alone
+    (``detail["decay_loglik_gain"]``, :attr:`Effect.evidence_key`) is the candidate's evidence in
+    place of its gain over the current model, and a fit on the cold bound of the temperature
+    search (the coldest start it can describe) is reported at bound, not found.
 
     When the engine does not (yet) provide a warm-up model, a documented fallback is
     used: an auxiliary load on the engine that decays with cumulative fuel energy,
@@ -67,7 +139,8 @@ class ColdStart(Effect):
     name = "cold_start"
     label = "cold start"
     signature = "excess largest at the start, decaying with cumulative fuel"
-    temps_c = (-10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 70.0, 80.0)
+    evidence_key = "decay_loglik_gain"
+    temps_c = (-30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 70.0, 80.0)
     mass_scales = (0.25, 0.5, 1.0, 2.0)
     p0_grid = (0.0, 1.0, 2.0, 3.5, 5.0, 7.0, 10.0)
     e0_grid_kwh = (0.3, 0.7, 1.5, 3.0)
@@ -100,49 +173,80 @@ class ColdStart(Effect):
             return self._fit_thermal(ctx, current, current_pred)
         return self._fit_fallback(ctx, current, current_pred)
 
+    def plausible(self, fit, ctx=None, residual_kw=None):
+        """At bound (the coldest start searched), or no decay beyond a constant fuel scale: no evidence."""
+        if fit.at_edge:
+            param = "init_temp_c" if "init_temp_c" in fit.parameters else "warmup_extra_load_kw"
+            return False, (f"at bound: {param} = {fit.parameters[param]:g} is the bound of its search range "
+                           "(stopped by the bound, not the data)")
+        gain = fit.detail.get("decay_loglik_gain")
+        if gain is None:
+            return True, ""
+        return True, f"evidence: held-out gain of the warm-up decay over a constant fuel scale {gain:+.2f}"
+
+    def _finish(self, ctx, bound: tuple[float, float], sf: dict, to_conditions, current, current_pred,
+                params: dict) -> EffectFit:
+        """The fit at the shape's value: its run, held-out scores and decay evidence.
+
+        ``bound``: the grid end of the strongest warm-up (the coldest start, the largest extra
+        load) and the grid step next to it, in the parameter's unit: a fit within 5 % of that
+        step from it is at bound (the other end is "no cold start").
+        """
+        best = sf["best"]
+        cond = to_conditions(best)
+        pred = ctx.run(merge_conditions(current, cond))
+        at_edge = bool(abs(best - bound[0]) <= 0.05 * abs(bound[1]))
+        heldout = sf["heldout_sq"]
+        cv = float(np.sum(heldout[ctx.valid]))
+        fold_sse = np.array([float(np.sum(heldout[ctx.valid & (ctx.folds == k)])) for k in range(ctx.n_folds)])
+        decay = loglik_gain(ctx, sf["current_scaled_sse"], sf["scaled_sse"])
+        params = dict(params, fuel_scale_nuisance=round(sf["scale"], 3))
+        return EffectFit(self.name, params, cond, pred, cv, fold_sse,
+                         {"delta_kw": pred - current_pred, "decay_loglik_gain": decay},
+                         heldout_sq=heldout, fold_params=sf["fold_params"], at_edge=at_edge)
+
     def _fit_thermal(self, ctx, current, current_pred):
         """Initial engine temperature x engine thermal mass (warm-up duration), eqs. 29-32."""
         import dataclasses
 
         base = ctx.thermal_base
         scales = self.mass_scales if base is not None else (1.0,)
-        best = None
+        grid = np.asarray(self.temps_c, float)
+        extras, conds = [], []
         for scale in scales:
             extra = {}
             if base is not None:
                 extra["thermal_params"] = dataclasses.replace(
                     base, fc_thermal_mass_kj_per_k=base.fc_thermal_mass_kj_per_k * scale)
-
-            def cond(t0, extra=extra):
-                return {"thermal": True, "init_temp_c": float(t0), "ambient_temp_c": ctx.ambient_temp_c, **extra}
-            sf = fit_scalar(ctx, self.name, list(self.temps_c), cond, current)
-            if best is None or sf.cv_sse < best[3]:
-                best = (scale, sf.best, sf.predicted_kw, sf.cv_sse, sf.fold_sse, cond(sf.best), sf)
-        scale, t0, pred, cv, folds, cnd, sf = best
-        params = {"init_temp_c": round(t0, 1), "ambient_temp_c": ctx.ambient_temp_c,
+            extras.append(extra)
+            conds += [merge_conditions(current, self._thermal_cond(ctx, t, extra)) for t in grid]
+        raw = np.array(ctx.run_all(conds)).reshape(len(scales), len(grid), -1)
+        fits = [scaled_shape_fit(ctx, grid, raw[i], current_pred) for i in range(len(scales))]
+        i = int(np.argmin([f["scaled_sse"] for f in fits]))
+        params = {"init_temp_c": round(fits[i]["best"], 1), "ambient_temp_c": ctx.ambient_temp_c,
                   "model": "engine thermal model (Validation Report eqs. 29-32)"}
         if base is not None:
-            params["engine_thermal_mass_kj_per_k"] = round(base.fc_thermal_mass_kj_per_k * scale, 2)
+            params["engine_thermal_mass_kj_per_k"] = round(base.fc_thermal_mass_kj_per_k * scales[i], 2)
             params["thermal_params"] = base.name
-        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred},
-                         heldout_sq=sf.heldout_sq, fold_params=sf.fold_params)
+        return self._finish(ctx, (grid[0], grid[1] - grid[0]), fits[i], lambda t, e=extras[i]: self._thermal_cond(ctx, t, e),
+                            current, current_pred, params)
+
+    @staticmethod
+    def _thermal_cond(ctx, t0: float, extra: dict) -> dict:
+        return {"thermal": True, "init_temp_c": float(t0), "ambient_temp_c": ctx.ambient_temp_c, **extra}
 
     def _fit_fallback(self, ctx, current, current_pred):
         cum_kwh = np.concatenate([[0.0], np.cumsum(np.maximum(current_pred, 0.0))[:-1]]) / S_PER_H
-        best = None
-        for e0 in self.e0_grid_kwh:
-            shape = np.exp(-cum_kwh / e0)
-
-            def cond(p0, shape=shape):
-                return {"aux_kw": float(p0) * shape}
-            sf = fit_scalar(ctx, self.name, list(self.p0_grid), cond, current)
-            if best is None or sf.cv_sse < best[3]:
-                best = (e0, sf.best, sf.predicted_kw, sf.cv_sse, sf.fold_sse, cond(sf.best), sf)
-        e0, p0, pred, cv, folds, cnd, sf = best
-        params = {"warmup_extra_load_kw": round(p0, 3), "warmup_decay_fuel_kwh": e0,
+        grid = np.asarray(self.p0_grid, float)
+        shapes = [np.exp(-cum_kwh / e0) for e0 in self.e0_grid_kwh]
+        conds = [merge_conditions(current, {"aux_kw": float(p0) * shape}) for shape in shapes for p0 in grid]
+        raw = np.array(ctx.run_all(conds)).reshape(len(shapes), len(grid), -1)
+        fits = [scaled_shape_fit(ctx, grid, raw[i], current_pred) for i in range(len(shapes))]
+        i = int(np.argmin([f["scaled_sse"] for f in fits]))
+        params = {"warmup_extra_load_kw": round(fits[i]["best"], 3), "warmup_decay_fuel_kwh": self.e0_grid_kwh[i],
                   "model": "fallback: engine load decaying with cumulative fuel (no warm-up model in the engine)"}
-        return EffectFit(self.name, params, cnd, pred, cv, folds, {"delta_kw": pred - current_pred},
-                         heldout_sq=sf.heldout_sq, fold_params=sf.fold_params)
+        return self._finish(ctx, (grid[-1], grid[-1] - grid[-2]), fits[i], lambda p0, sh=shapes[i]: {"aux_kw": float(p0) * sh},
+                            current, current_pred, params)
 
     def explain(self, fit, ctx, residual_kw):
         r = residual_kw.copy()
