@@ -74,9 +74,12 @@ def _check_out(path: Path | None, suffix: str, force: bool, inputs: list[Path]) 
 
 def _print_report(report) -> None:
     b, f = report.baseline, report.final
-    print(f"vehicle: {report.vehicle}   channel: {report.channel}   sensor delay: {report.lag_s} s   "
+    print(f"vehicle: {report.vehicle}   channel: {report.channel}   sensor: {report.lag_text}   "
           f"context: {report.context.get('kind', 'road')}")
-    print(f"before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %")
+    print(f"summary: {report.summary}")
+    _print_channels(report)
+    print(f"before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %"
+          + (f" of {report.trip_energy_kwh:.2f} kWh measured" if report.trip_energy_kwh is not None else ""))
     for w in report.mismatch:
         print(f"  mismatch {w.t_start_s:.0f}-{w.t_end_s:.0f} s: {w.excess_kwh:+.3f} kWh")
     if not report.findings:
@@ -84,19 +87,57 @@ def _print_report(report) -> None:
     for i, fd in enumerate(report.findings, 1):
         _print_finding(i, fd)
     for pf in report.possible:
-        level = " (vehicle-level)" if pf.get("level") == "vehicle" else ""
-        print(f"possible{level} (too weak to count as found): {pf['effect']} {json.dumps(pf['parameters'])}")
-        if pf.get("level") == "vehicle":
-            print(f"   {pf['note']}")
+        _print_possible(pf)
     print(f"after: RMSE {f['rmse_kw']:.2f} kW, energy error {f['energy_error_pct']:+.1f} %")
+    if report.remaining_scaling.get("text"):
+        print(f"remaining: {report.remaining_scaling['text']}")
     print(f"unexplained: {str(report.unexplained).lower()}")
+    _print_legend(report.legend)
+
+
+def _print_channels(report) -> None:
+    ch = report.channels or {}
+    if ch.get("used"):
+        print("channels used: " + "; ".join(f"{k} ({v})" for k, v in ch["used"].items()))
+    if ch.get("ignored"):
+        print("channels ignored: " + ", ".join(ch["ignored"]) + " (hide one with --hide to conceal it)")
+    if ch.get("hidden"):
+        print("channels hidden: " + ", ".join(ch["hidden"]))
+    for eff, why in (report.context.get("known") or {}).items():
+        print(f"not searched: {eff} ({why})")
+
+
+def _print_possible(pf: dict) -> None:
+    level = " (vehicle-level)" if pf.get("level") == "vehicle" else ""
+    gain = (pf.get("evidence") or {}).get("heldout_loglik_gain")
+    conf = f", confidence {pf['confidence']}" if pf.get("confidence") else ""
+    print(f"possible{level}: {pf['effect']} {json.dumps(pf['parameters'])}"
+          + (f" (held-out log-likelihood gain {gain:.1f}{conf})" if gain is not None else ""))
+    if pf.get("interval"):
+        print("   95 % interval: " + ", ".join(f"{k} {lo:g} to {hi:g}" for k, (lo, hi) in pf["interval"].items()))
+    print(f"   {pf['note']}")
+
+
+def _print_legend(legend: dict) -> None:
+    if not legend:
+        return
+    print("legend: " + "; ".join(f"{k} = {v}" for k, v in legend["status"].items()))
+    print("   confidence (" + legend["scale"] + "): "
+          + ", ".join(f"{w} from {g:g}" for w, g in legend["confidence"].items()))
 
 
 def _print_finding(i: int, fd) -> None:
+    from fastsim_panel.diagnosis.explain import finding_energy_text
+
     params = {k: v for k, v in fd.parameters.items() if k != "grade"}
     print(f"{i}. {fd.effect} {json.dumps(params)}")
     if fd.interval:
         print("   95 % interval: " + ", ".join(f"{k} {lo:g} to {hi:g}" for k, (lo, hi) in fd.interval.items()))
+    energy = finding_energy_text(fd.energy_kwh, fd.energy_pct)
+    gain = (fd.evidence or {}).get("heldout_loglik_gain")
+    print("   " + ", ".join(x for x in (f"energy {energy}" if energy else "",
+                                       f"confidence {fd.confidence}" if fd.confidence else "",
+                                       f"held-out log-likelihood gain {gain:.1f}" if gain is not None else "") if x))
     print(f"   {fd.explanation}")
     print(f"   -> RMSE {fd.rmse_kw:.2f} kW, energy error {fd.energy_error_pct:+.1f} %")
 
@@ -133,8 +174,7 @@ def run(args: argparse.Namespace) -> int:
         for i, fd in enumerate(report.findings, 1):
             _print_finding(i, fd)
         for pf in report.possible:
-            print(f"possible vehicle-level (too weak to count as found): {pf['effect']} "
-                  f"{json.dumps(pf['parameters'])}: {pf['note']}")
+            _print_possible(dict(pf, level="vehicle"))
         for path, rep in zip(args.recording, report.reports, strict=True):
             print(f"\n== {path.name} (vehicle '{report.vehicle.name}')")
             _print_report(rep)

@@ -427,6 +427,13 @@ def _context(recording, context: str | None, ambient_c, altitude_m) -> tuple[str
                     air_density_kg_per_m3=round(rho, 4))
     elif kind == "road" and altitude_m is not None:
         info["altitude_m"] = float(altitude_m)
+    chans = getattr(recording, "channels", {}) or {}
+    recorded = "grade" if "grade" in chans else "elevation_m" if "elevation_m" in chans else None
+    if kind == "road" and recorded is not None and "road_grade" not in excluded:
+        # the simulation drives the recorded grade (Recording.to_cycle): a grade profile fitted
+        # on top would replace it, and report as left out what the model already has
+        excluded.append("road_grade")
+        info["known"] = {"road_grade": f"simulated from the recording's {recorded} channel"}
     info["excluded_effects"] = excluded
     return kind, info, base
 

@@ -50,9 +50,15 @@ class Finding:
     level : str, optional
         ``"trip"`` (an effect of this recording) or ``"vehicle"`` (a correction of the vehicle,
         shared by every recording of it).
+    confidence : str, optional
+        The held-out evidence in words (:func:`.explain.confidence`: ``"very strong"``,
+        ``"strong"``, ...).
     energy_kwh : float, optional
-        Energy the effect adds to the measured channel over the trip [kWh] (``None``: not given,
-        a vehicle-level correction).
+        Energy the effect adds to the measured channel over the trip [kWh] (for a vehicle-level
+        correction, over all recordings; ``None``: not given).
+    energy_pct : float, optional
+        ``energy_kwh`` as a share of the measured energy of the trip (of all recordings for a
+        vehicle-level finding) [%].
     """
 
     effect: str
@@ -64,11 +70,14 @@ class Finding:
     evidence: dict = field(default_factory=dict)
     interval: dict = field(default_factory=dict)
     level: str = "trip"
+    confidence: str = ""
     energy_kwh: float | None = None
+    energy_pct: float | None = None
 
     def to_dict(self) -> dict:
         return {"effect": self.effect, "level": self.level, "explanation": self.explanation,
                 "parameters": self.parameters, "interval": self.interval, "evidence": self.evidence,
+                "confidence": self.confidence, "energy_kwh": self.energy_kwh, "energy_pct": self.energy_pct,
                 "rmse_kw": self.rmse_kw, "energy_error_pct": self.energy_error_pct,
                 "heldout_gain_pct": self.heldout_gain_pct, "energy_kwh": self.energy_kwh}
 
@@ -85,7 +94,7 @@ class DiagnosisReport:
     channel : str
         The measured channel compared (``"fuel_power_kw"`` or ``"battery_power_kw"``) [kW].
     lag_s : int
-        Sensor delay removed from the measured channel [s].
+        How many seconds the measured channel lags the model (negative: leads), removed by aligning [s].
     sensor_tau_s : float
         First-order time constant of the measured channel's sensor [s]; applied to every
         simulated trace before comparison.
@@ -124,6 +133,15 @@ class DiagnosisReport:
         Simulated channel with the findings modelled [kW].
     final_conditions : dict, optional
         Run conditions that model the findings (merged onto the base conditions).
+    channels : dict, optional
+        The recording's channels the diagnosis ``used`` (with their role), ``ignored`` and
+        ``hidden`` (:func:`.explain.channels_report`).
+    remaining_scaling : dict, optional
+        What the residual after the findings scales with (:func:`.explain.residual_scaling`).
+    legend : dict, optional
+        Meaning of found / possible / unexplained and the confidence thresholds (:func:`.explain.legend`).
+    trip_energy_kwh : float, optional
+        Measured energy over the seconds compared [kWh] (the denominator of ``energy_pct``).
     """
 
     vehicle: str
@@ -146,11 +164,29 @@ class DiagnosisReport:
     baseline_kw: np.ndarray = field(default=None, repr=False)
     final_kw: np.ndarray = field(default=None, repr=False)
     final_conditions: dict = field(default_factory=dict, repr=False)
+    channels: dict = field(default_factory=dict)
+    remaining_scaling: dict = field(default_factory=dict)
+    legend: dict = field(default_factory=dict)
+    trip_energy_kwh: float | None = None
 
     @property
     def effects(self) -> list[str]:
         """Names of the effects found, in order."""
         return [f.effect for f in self.findings]
+
+    @property
+    def summary(self) -> str:
+        """What was left out, in one paragraph (:func:`.explain.summary_text`)."""
+        from fastsim_panel.diagnosis.explain import summary_text
+
+        return summary_text(self)
+
+    @property
+    def lag_text(self) -> str:
+        """The sensor delay in words (:func:`.explain.lag_text`)."""
+        from fastsim_panel.diagnosis.explain import lag_text
+
+        return lag_text(self.lag_s)
 
     def to_dict(self) -> dict:
         """The JSON report (what :meth:`to_json` writes).
@@ -161,12 +197,16 @@ class DiagnosisReport:
         ``t_start_s``, ``t_end_s`` [s] and ``excess_kwh`` [kWh]); ``findings`` (see
         :meth:`Finding.to_dict`); ``unexplained`` (bool); ``key_off_excluded_s`` [s];
         ``candidates`` (every effect tried at each step, with its held-out gain [%]);
-        ``possible`` (weakly supported effects, not findings); ``context``.
+        ``possible`` (weakly supported effects, not findings); ``context``; ``summary`` and
+        ``sensor_alignment`` (words); ``trip_energy_kwh`` [kWh]; ``channels`` (used / ignored /
+        hidden); ``remaining_scales_with`` (:func:`.explain.residual_scaling`); ``legend``.
         """
         return {
             "vehicle": self.vehicle,
             "channel": self.channel,
+            "summary": self.summary,
             "lag_s": self.lag_s,
+            "sensor_alignment": self.lag_text,
             "sensor_tau_s": self.sensor_tau_s,
             "noise_kw": self.noise_kw,
             "baseline": self.baseline,
@@ -179,6 +219,10 @@ class DiagnosisReport:
             "candidates": self.candidates,
             "possible": self.possible,
             "context": self.context,
+            "trip_energy_kwh": self.trip_energy_kwh,
+            "channels": self.channels,
+            "remaining_scales_with": self.remaining_scaling,
+            "legend": self.legend,
         }
 
     def to_json(self, path) -> None:
@@ -230,6 +274,7 @@ class VehicleDiagnosisReport:
     possible: list
     reports: list
     fit: dict = field(default_factory=dict)
+    legend: dict = field(default_factory=dict)
 
     @property
     def effects(self) -> list[str]:
@@ -245,7 +290,7 @@ class VehicleDiagnosisReport:
             recs.append({"name": trip.get("name", ""), **rep.to_dict()})
         return {"vehicle": self.vehicle_name, "corrected_vehicle": self.vehicle.name,
                 "vehicle_findings": [f.to_dict() for f in self.findings], "possible": self.possible,
-                "vehicle_fit": self.fit, "recordings": recs}
+                "vehicle_fit": self.fit, "legend": self.legend, "recordings": recs}
 
     def to_json(self, path) -> None:
         """Write :meth:`to_dict` as JSON atomically (a new file).
@@ -325,7 +370,7 @@ def build_layout(report):
         shaded) and the table of findings.
     """
     from bokeh.layouts import column
-    from bokeh.models import BoxAnnotation, ColumnDataSource, DataTable, Div, TableColumn
+    from bokeh.models import BoxAnnotation, ColumnDataSource, DataTable, TableColumn
     from bokeh.plotting import figure
 
     t = np.asarray(report.time_s, float)
@@ -350,26 +395,52 @@ def build_layout(report):
     p2.line("t", "r0s", source=src, color="#d62728", line_width=3, legend_label="before, 2 min mean")
     p2.line("t", "r1s", source=src, color="#1f77b4", line_width=3, legend_label="after, 2 min mean")
     p2.legend.click_policy = "hide"
-    rows = {"effect": [], "parameters": [], "rmse_kw": [], "energy_error_pct": [], "explanation": []}
+    rows = {"status": [], "effect": [], "parameters": [], "energy_kwh": [], "energy_pct": [], "confidence": [],
+            "rmse_kw": [], "energy_error_pct": [], "explanation": []}
     for f in report.findings:
-        rows["effect"].append(f.effect)
+        for key, val in (("status", "found"), ("effect", f.effect), ("energy_kwh", f.energy_kwh),
+                         ("energy_pct", f.energy_pct), ("confidence", f.confidence), ("rmse_kw", f.rmse_kw),
+                         ("energy_error_pct", f.energy_error_pct), ("explanation", f.explanation)):
+            rows[key].append(val)
         rows["parameters"].append(", ".join(f"{k}={v}" for k, v in Effect.reported_parameters(f.parameters).items()))
-        rows["rmse_kw"].append(f.rmse_kw)
-        rows["energy_error_pct"].append(f.energy_error_pct)
-        rows["explanation"].append(f.explanation)
+    for p in report.possible:
+        for key, val in (("status", "possible"), ("effect", p["effect"]), ("energy_kwh", None), ("energy_pct", None),
+                         ("confidence", p.get("confidence", "")), ("rmse_kw", None), ("energy_error_pct", None),
+                         ("explanation", p.get("note", ""))):
+            rows[key].append(val)
+        rows["parameters"].append(", ".join(f"{k}={v}" for k, v in p.get("parameters", {}).items()))
+    titles = {"energy_kwh": "energy [kWh]", "energy_pct": "share of trip energy [%]", "rmse_kw": "RMSE after [kW]",
+              "energy_error_pct": "energy error after [%]"}
     table = DataTable(source=ColumnDataSource(rows), sizing_mode="stretch_width", height=160,
-                      columns=[TableColumn(field=k, title=k) for k in rows])
+                      columns=[TableColumn(field=k, title=titles.get(k, k)) for k in rows])
+    return column(_head(report), p1, p2, table, sizing_mode="stretch_width")
+
+
+def _head(report):
+    """The header of the HTML report: summary, errors, channels, remaining mismatch, legend."""
+    from bokeh.models import Div
+
     b, fz = report.baseline, report.final
-    head = Div(text=(f"<h2>Diagnosis: {html.escape(report.vehicle)} ({html.escape(report.channel)})</h2>"
-                     f"<p>sensor delay removed: {report.lag_s} s; noise {report.noise_kw:.2f} kW. "
-                     f"Before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %. "
-                     f"After: RMSE {fz['rmse_kw']:.2f} kW, energy error {fz['energy_error_pct']:+.1f} %. "
-                     f"{'<b>Unexplained mismatch remains.</b>' if report.unexplained else ''}</p>"
-                     + ("".join(f"<p><b>{html.escape(f.effect)}</b>: {html.escape(f.explanation)}</p>"
-                                for f in report.findings) or "<p>No finding: the recording matches the model "
-                                                              "within its noise.</p>")),
-               sizing_mode="stretch_width")
-    return column(head, p1, p2, table, sizing_mode="stretch_width")
+    esc = html.escape
+    ch = report.channels or {}
+    legend = report.legend or {}
+    parts = [f"<h2>Diagnosis: {esc(report.vehicle)} ({esc(report.channel)})</h2>",
+             f"<p><b>{esc(report.summary[0].upper() + report.summary[1:])}</b></p>",
+             f"<p>Sensor: {esc(report.lag_text)}; noise {report.noise_kw:.2f} kW. "
+             f"Before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %. "
+             f"After: RMSE {fz['rmse_kw']:.2f} kW, energy error {fz['energy_error_pct']:+.1f} %.</p>"]
+    if ch:
+        parts.append("<p>Channels used: " + esc("; ".join(f"{k} ({v})" for k, v in ch.get("used", {}).items()))
+                     + ". Ignored: " + esc(", ".join(ch.get("ignored", [])) or "none")
+                     + (". Hidden: " + esc(", ".join(ch["hidden"])) if ch.get("hidden") else "") + ".</p>")
+    if report.remaining_scaling.get("text"):
+        parts.append(f"<p>Remaining: {esc(report.remaining_scaling['text'])}.</p>")
+    parts += [f"<p><b>{esc(f.effect)}</b>: {esc(f.explanation)}</p>" for f in report.findings]
+    if legend:
+        parts.append("<p><i>" + esc("; ".join(f"{k}: {v}" for k, v in legend["status"].items())) + ". Confidence ("
+                     + esc(legend["scale"]) + "): " + esc(", ".join(f"{w} from {g:g}"
+                                                              for w, g in legend["confidence"].items())) + ".</i></p>")
+    return Div(text="".join(parts), sizing_mode="stretch_width")
 
 
 def write_html(report, path) -> None:

@@ -44,6 +44,7 @@ from fastsim_panel.calibration import find_vehicle
 from fastsim_panel.diagnosis import locate, registry
 from fastsim_panel.diagnosis.context import EffectFit, FitContext, merge_conditions
 from fastsim_panel.diagnosis.effects.base import Effect
+from fastsim_panel.diagnosis.explain import channels_report, confidence, legend, null_in_interval, residual_scaling
 from fastsim_panel.diagnosis.evidence import (
     effective_n,
     heldout_evidence,
@@ -128,23 +129,28 @@ def evidence_summary(eff: Effect, ev: dict) -> dict:
     return out
 
 
-def possible_entry(c: Candidate) -> dict:
+def possible_entry(c: Candidate, settings: DiagnosisSettings, why: str = "") -> dict:
     """A weakly supported candidate as listed in the report's ``possible``.
 
     Parameters
     ----------
     c : Candidate
         The candidate.
+    settings : DiagnosisSettings
+        The thresholds of its confidence words.
+    why : str, optional
+        Why it is not found although its evidence is strong (its interval includes no effect).
 
     Returns
     -------
     dict
-        ``effect``, ``parameters``, ``interval``, ``evidence``, ``heldout_gain_pct`` [%], ``note``.
+        ``effect``, ``parameters``, ``interval``, ``evidence``, ``confidence``,
+        ``heldout_gain_pct`` [%], ``note``.
     """
     return {"effect": c.fit.effect, "parameters": Effect.reported_parameters(c.fit.parameters),
             "interval": parameter_interval(c.fit), "evidence": evidence_summary(c.effect, c.evidence),
-            "heldout_gain_pct": round(100 * c.gain, 2),
-            "note": "some held-out support, too weak to count as found"}
+            "confidence": confidence(c.loglik_gain, settings), "heldout_gain_pct": round(100 * c.gain, 2),
+            "note": f"{why}: possible, not found" if why else "some held-out support, too weak to count as found"}
 
 
 def _metrics(measured, simulated, valid) -> dict:
@@ -468,6 +474,14 @@ class TripSearch:
 
     # ------------------------------------------------------------------ step 5: accept
 
+    def null_reason(self, cand: Candidate) -> str:
+        """Why ``cand`` cannot be found although its evidence is strong ('' if it can): its 95 %
+        interval, or that of an earlier finding refitted with it, includes the value of no effect."""
+        why = null_in_interval(cand.effect, parameter_interval(cand.fit))
+        for old in cand.refit:
+            why = why or null_in_interval(self.by_name[old.effect], parameter_interval(old))
+        return why
+
     def accept(self, cand: Candidate) -> None:
         """Keep ``cand`` as a finding; the earlier findings take their jointly refitted parameters.
 
@@ -489,6 +503,7 @@ class TripSearch:
         self.findings.append(Finding(fit.effect, explanation, fit.parameters, m["rmse_kw"], m["energy_error_pct"],
                                      round(100 * cand.gain, 2), evidence=evidence_summary(cand.effect, cand.evidence),
                                      interval=parameter_interval(fit),
+                                     confidence=confidence(cand.loglik_gain, self.settings),
                                      energy_kwh=round(energy_kwh, 3) if np.isfinite(energy_kwh) else None))
 
     def run(self) -> DiagnosisReport:
@@ -502,9 +517,13 @@ class TripSearch:
             need = s.min_evidence if remaining else s.strong_evidence
             step = self.evaluate(self.accepted, self.current_pred, len(self.findings) + 1, self.candidates)
             found = [c for c in step if c.loglik_gain >= need]
+            # nothing is found whose interval includes "no effect": it is possible, with the reason
+            demoted = {c.effect.name: why for c in found if (why := self.null_reason(c))}
+            found = [c for c in found if c.effect.name not in demoted]
             if not found:
                 # what has some held-out support but not enough: reported as possible, not found
-                self.possible = [possible_entry(c) for c in step if c.loglik_gain >= s.possible_evidence]
+                self.possible = [possible_entry(c, s, demoted.get(c.effect.name, "")) for c in step
+                                 if c.loglik_gain >= s.possible_evidence]
                 break
             # an effect is found on all its evidence, but the found ones are ranked on the data they
             # share, the smoothed residual of every second: an effect with data of its own (an HVAC
@@ -515,6 +534,15 @@ class TripSearch:
         return self.report(baseline_windows, remaining)
 
     # ------------------------------------------------------------------ step 6: report
+
+    def finding_energies(self) -> None:
+        """Each finding's share of the measured trip energy [%] (``energy_pct``), from its energy
+        [kWh] when accepted (:meth:`Effect.energy_kwh`, the figure its explanation states)."""
+        meas_v, valid = self.prep.measured_kw, self.prep.valid
+        trip_kwh = float(np.sum(meas_v[valid])) / 3600.0
+        for finding in self.findings:
+            if finding.energy_kwh is not None and trip_kwh:
+                finding.energy_pct = round(100.0 * finding.energy_kwh / abs(trip_kwh), 2)
 
     def report(self, mismatch: list, remaining: list) -> DiagnosisReport:
         """The :class:`DiagnosisReport` of the search.
@@ -531,6 +559,8 @@ class TripSearch:
         DiagnosisReport
         """
         prep, meas_v, valid = self.prep, self.prep.measured_kw, self.prep.valid
+        self.finding_energies()
+        scaling = residual_scaling(self.mismatch.time_s, self.ctx.speed_mps, meas_v - self.current_pred, valid)
         return DiagnosisReport(
             vehicle=prep.vehicle.name, channel=prep.channel, lag_s=int(prep.lag_s), sensor_tau_s=prep.tau_s,
             noise_kw=round(self.mismatch.sigma_kw, 4), baseline=_metrics(meas_v, prep.baseline_kw, valid),
@@ -538,7 +568,9 @@ class TripSearch:
             findings=self.findings, unexplained=bool(remaining), key_off_s=int(prep.key_off.sum()),
             candidates=self.candidates, possible=self.possible, context=prep.context, time_s=self.mismatch.time_s,
             measured_kw=meas_v, baseline_kw=prep.baseline_kw, final_kw=self.current_pred,
-            final_conditions=self.current)
+            final_conditions=self.current, channels=channels_report(prep.recording, prep.channel),
+            remaining_scaling=scaling, legend=legend(self.settings),
+            trip_energy_kwh=round(float(np.sum(meas_v[valid])) / 3600.0, 4))
 
 
 def _check_effects(effects) -> None:
@@ -675,7 +707,8 @@ def _diagnose_one(rec, vehicle, s: DiagnosisSettings, effects, prep_opts: dict) 
     except (InputError, ValueError):
         return report
     _, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence, 1)
-    report.possible = list(report.possible) + possible
+    report.possible = list(report.possible) + [dict(p, confidence=confidence(p["evidence"]["heldout_loglik_gain"], s))
+                                               for p in possible]
     return report
 
 
@@ -701,10 +734,13 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
     pooled_after = 100.0 * (meas - sim) / abs(meas) if meas else 0.0
     rmse_after = float(np.sqrt(np.mean(np.concatenate([(r.measured_kw - r.baseline_kw) ** 2 for r in reports]))))
     findings = [Finding(eff, text, params, round(rmse_after, 4), round(pooled_after, 3), 0.0,
-                        evidence=evidence, interval=interval, level="vehicle")
+                        evidence=evidence, interval=interval, level="vehicle",
+                        confidence=confidence(evidence["heldout_loglik_gain"], s))
                 for eff, params, interval, evidence, text in found]
+    _vehicle_energies(findings, trips, vfit, reports)
     if len(recs) == 1:
         possible = [dict(p, note=ONE_RECORDING_NOTE) for p in possible]
+    possible = [dict(p, confidence=confidence(p["evidence"]["heldout_loglik_gain"], s)) for p in possible]
     fit = {"scale_name": vfit.scale_name, "scale": vfit.scale, "scale_interval": vfit.scale_interval,
            "scale_loglik_gain": vfit.scale_evidence, "scale_at_edge": vfit.scale_at_edge,
            "base_load_kw": vfit.base_load_kw, "base_load_interval": vfit.base_load_interval,
@@ -712,7 +748,32 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
            "energy_error_pct_before": round(pooled_before, 3), "energy_error_pct_after": round(pooled_after, 3),
            "per_recording": [dict(pt, energy_error_pct_after=r.baseline["energy_error_pct"])
                              for pt, r in zip(vfit.per_trip, reports, strict=True)]}
-    return VehicleDiagnosisReport(vehicle.name, fixed, findings, possible, reports, fit)
+    return VehicleDiagnosisReport(vehicle.name, fixed, findings, possible, reports, fit, legend=legend(s))
+
+
+def _vehicle_energies(findings: list, trips, vfit, reports) -> None:
+    """Energy [kWh] and share of the measured energy [%] of the vehicle-level findings, all recordings.
+
+    The change of the simulated energy from the vehicle as given to the corrected one, over the
+    seconds compared; with both corrections found, the base load's part is its power times those
+    seconds (exact at the battery; a lower bound on a fuel channel) and the map scale has the rest.
+    """
+    if not findings:
+        return
+    meas_kwh = sum(float(np.sum(t.measured_kw[t.valid])) for t in trips) / 3600.0
+    after = sum(float(np.sum(r.measured_kw - r.baseline_kw)) for r in reports)
+    total_kwh = (sum(float(e) for e in vfit.meas_minus_sim_kws) - after) / 3600.0
+    seconds = sum(int(np.sum(t.valid)) for t in trips)
+    base = next((f for f in findings if f.effect == "base_load"), None)
+    share = {f.effect: total_kwh for f in findings}
+    if base is not None and len(findings) > 1:
+        share["base_load"] = float(base.parameters["base_load_kw"]) * seconds / 3600.0
+        for f in findings:
+            if f.effect != "base_load":
+                share[f.effect] = total_kwh - share["base_load"]
+    for f in findings:
+        f.energy_kwh = round(share[f.effect], 4)
+        f.energy_pct = round(100.0 * share[f.effect] / abs(meas_kwh), 2) if meas_kwh else None
 
 
 def _pooled_energy_error(trips, vfit) -> float:

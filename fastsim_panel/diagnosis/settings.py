@@ -53,6 +53,9 @@ class DiagnosisSettings:
     possible_evidence : float
         Held-out log-likelihood gain from which an effect not found is listed as possible [-]
         (1: "positive"); also what a candidate must keep without its most favourable block.
+    very_strong_evidence : float
+        Held-out log-likelihood gain from which the evidence is called "very strong" in the
+        reports [-] (5, Kass & Raftery); it changes no decision.
     strong_evidence : float
         Gain a further effect needs once no significant mismatch remains [-], and the gain from
         which a candidate may worsen the energy error [-].
@@ -93,6 +96,7 @@ class DiagnosisSettings:
     min_evidence: float = 3.0
     possible_evidence: float = 1.0
     strong_evidence: float = 6.0
+    very_strong_evidence: float = 5.0
     max_energy_worsening_pct: float = 1.0
     max_findings: int = 3
     coarse_weak_candidates: bool = True

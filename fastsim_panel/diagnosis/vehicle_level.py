@@ -494,11 +494,15 @@ def vehicle_findings(vehicle, vfit: VehicleFit, min_evidence: float, possible_ev
         # several recordings: strong held-out evidence summed over them, as a trip-level finding needs
         # (a fold interval excluding "no correction" with weaker evidence is only possible: such a
         # map scale can take part of the trips' own loads from their diagnoses)
-        if ok and n_rec > 1 and ev >= min_evidence:
+        # nothing is found whose interval includes "no correction": it is possible, with the reason
+        if ok and n_rec > 1 and ev >= min_evidence and consistent:
             found.append((eff, params, interval, evidence, text))
         elif ok and ev >= possible_evidence:
+            note = ONE_RECORDING_NOTE if n_rec == 1 else (
+                "some held-out support across the recordings, too weak to count as found" if ev < min_evidence
+                else f"{eff}: its 95 % interval ({lo:g} to {hi:g}) includes {VEHICLE_NULLS[eff]:g}, the value of "
+                     "no correction: possible, not found")
             possible.append({"effect": eff, "level": "vehicle", "parameters": params, "interval": interval,
-                             "evidence": evidence, "note": ONE_RECORDING_NOTE if n_rec == 1 else
-                             "some held-out support across the recordings, too weak to count as found"})
+                             "evidence": evidence, "note": note})
     return found, possible
 

@@ -222,6 +222,14 @@ class Effect:
         """
         raise NotImplementedError
 
+    #: value of "no effect" of a fitted parameter (parameter -> value): a finding's 95 % interval
+    #: must exclude it (:func:`fastsim_panel.diagnosis.explain.null_in_interval`)
+    nulls: dict = {}
+
+    def null_of(self, parameter: str) -> float | None:
+        """The value of ``parameter`` that means "no effect" (``None``: the parameter has none)."""
+        return self.nulls.get(parameter)
+
     def energy_kwh(self, fit: EffectFit, ctx: FitContext) -> float:
         """Energy the fitted effect adds to the channel over the compared seconds (NaN if unknown).
 
@@ -336,6 +344,9 @@ class ScalarEffect(Effect):
 
     def neutral_conditions(self) -> dict:
         return {self.param: self.null} if self.null_is_engine_default else {}
+
+    def null_of(self, parameter: str) -> float | None:
+        return float(self.null) if parameter == self.param else super().null_of(parameter)
 
     def plausible(self, fit, ctx=None, residual_kw=None):
         ok, why = edge_or_range(fit, self.param, self.physical)

@@ -71,6 +71,8 @@ class ColdStart(Effect):
     mass_scales = (0.25, 0.5, 1.0, 2.0)
     p0_grid = (0.0, 1.0, 2.0, 3.5, 5.0, 7.0, 10.0)
     e0_grid_kwh = (0.3, 0.7, 1.5, 3.0)
+    #: the fallback's extra load at key-on; the thermal model's initial temperature has no single null
+    nulls = {"warmup_extra_load_kw": 0.0}
 
     def applicable(self, ctx):
         return ctx.has_engine
