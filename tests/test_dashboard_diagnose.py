@@ -220,3 +220,55 @@ def test_several_recordings_are_diagnosed_one_by_one_unless_the_vehicle_fit_is_a
     diag.load_files([(TUM.read_bytes(), "one.csv"), (TUM.read_bytes(), "two.csv")])
     diag.run()
     assert len(calls) == 2 and not any(isinstance(c, list) for c in calls) and not diag.joint
+
+
+def test_page_reports_like_an_engineer_and_resets_stale_state():
+    """Summary with kWh / % / confidence, legend, channels used and ignored, downloads, stale state."""
+    pytest.importorskip("panel")
+    from bokeh.document import Document
+
+    from fastsim_panel.dashboard.app import Dashboard
+
+    dash = Dashboard()
+    doc = Document()
+    doc.add_root(dash.view().get_root(doc))
+    page = dash.pages["Diagnose"]
+    d = dash.state.diagnose
+    assert all(dl.disabled for dl in page.downloads)  # nothing to download yet
+    dash.state.notify("an earlier error", "danger")
+    tum = REPO / "tests" / "data" / "recordings" / "bmw_i3" / "TripA01.csv"  # the TUM file, with its elevation
+    page.upload.param.update(value=[tum.read_bytes()], filename=["TripA01.csv"])
+    # the recorded channels can be hidden; speed and the measured power cannot
+    assert "elevation_m" in d.param.hide.objects and "speed_mps" not in d.param.hide.objects
+    d.hide = ["ac_power_kw"]
+    asyncio.run(page._on_run())
+    assert dash.state.message == ""  # the error banner is taken down by the success
+    rep = d.report
+    text = page.summary.object
+    assert text.startswith("**Left out:") and "kWh" in text and "% of the trip" in text and "confidence" in text
+    assert "lags the model" in text or "leads the model" in text or "no delay" in text
+    assert "Not searched: road grade (simulated from the recording's elevation_m channel)" in text
+    assert "road_grade" not in rep.effects
+    table = page.findings[1].value
+    assert {"energy_kwh", "energy_pct", "confidence", "value"} <= set(table.columns)
+    assert "parameters" not in table.columns  # the fitted value is shown with its unit instead
+    hv = table[table.effect == "hvac_load"].iloc[0]
+    assert hv.value.endswith(" kW") and hv.energy_kwh > 0
+    assert page.legend.visible and "**found**" in page.legend.object and "strong" in page.legend.object
+    ch = page.channels[1].value
+    assert set(ch[ch.use == "used"].channel) >= {"speed_mps", "battery_power_kw", "elevation_m"}
+    assert list(ch[ch.use == "hidden"].channel) == ["ac_power_kw"]
+    assert "heating_power_kw" in set(ch[ch.use == "ignored"].channel)
+    assert not any(dl.disabled for dl in page.downloads)
+    data = json.loads(page._json_file().getvalue())
+    assert data["summary"] == rep.summary and data["channels"]["hidden"] == ["ac_power_kw"]
+    assert data["findings"][0]["energy_kwh"] == rep.findings[0].energy_kwh
+    assert b"<html" in page._html_file().getvalue()[:400].lower()
+    assert b"Bokeh" in page._plots_file().getvalue()
+    # an example replaces the upload: the upload box is cleared, the old results go
+    page.example.value = st.example_titles()[1]
+    assert not page.upload.value and d.recording_name == "TripB16.csv"
+    assert page.findings.objects == [] and all(dl.disabled for dl in page.downloads)
+    # an upload replaces the example: the menu resets
+    page.upload.param.update(value=[TUM.read_bytes()], filename=["first.csv"])
+    assert page.example.value == page.NO_EXAMPLE and d.recording_name == "first.csv"

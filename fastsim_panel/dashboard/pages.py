@@ -901,6 +901,8 @@ class ValidationPage(Page):
 
 # --------------------------------------------------------------------------- Diagnose
 
+from fastsim_panel.dashboard.state import diagnose as diag_state  # noqa: E402
+
 
 class DiagnosePage(Page):
     title = "Diagnose"
@@ -923,6 +925,9 @@ class DiagnosePage(Page):
         self.fit_vehicle = pn.widgets.Checkbox.from_param(
             d.param.fit_vehicle, name="Fit the vehicle once across the recordings (similar conditions only)",
             css_classes=["diag-fit-vehicle"])
+        self.hide = pn.widgets.MultiChoice.from_param(
+            d.param.hide, name="Hide channels before diagnosing (conceal an effect, as --hide)", width=560,
+            css_classes=["diag-hide"])
         self.status = pn.pane.Markdown("*Upload one or more recordings (Argonne D3, BMW i3 trip, or generic CSV) "
                                        "or choose a bundled example.*", css_classes=["diag-status"])
         self.progress = pn.indicators.Progress(value=0, max=1, visible=False, sizing_mode="stretch_width",
@@ -936,7 +941,19 @@ class DiagnosePage(Page):
                                for f in self.evidence.figures]
         self.verdict = pn.Column(sizing_mode="stretch_width")
         self.findings = pn.Column(sizing_mode="stretch_width")
-        self.summary = pn.pane.Markdown("", css_classes=["diag-summary"])
+        self.legend = pn.pane.Markdown(diag_state.legend_markdown(), css_classes=["diag-legend"],
+                                       sizing_mode="stretch_width", visible=False)
+        self.summary = pn.pane.Markdown("", css_classes=["diag-summary"], sizing_mode="stretch_width")
+        self.channels = pn.Column(sizing_mode="stretch_width")
+        self.downloads = [
+            Download(callback=self._json_file, filename="diagnosis.json", label="Download JSON",
+                     color="primary", css_classes=["diag-dl-json"], stylesheets=[DOWNLOAD_CSS], disabled=True),
+            Download(callback=self._html_file, filename="diagnosis.html", label="Download HTML report",
+                     color="primary", css_classes=["diag-dl-html"], stylesheets=[DOWNLOAD_CSS], disabled=True),
+            Download(callback=self._plots_file, filename="diagnosis_evidence.html",
+                     label="Download evidence plots (HTML)", color="primary", css_classes=["diag-dl-plots"],
+                     stylesheets=[DOWNLOAD_CSS], disabled=True)]
+        self._resetting = False  # the example menu is being reset (not a user's choice)
         d.param.watch(self._draw, "shown")
 
     def _on_upload(self, event):
@@ -947,12 +964,20 @@ class DiagnosePage(Page):
             values, names = [values], [names]
         files = [(v, n or f"recording_{i + 1}.csv") for i, (v, n) in enumerate(zip(values, names, strict=False))]
         if self.app.attempt(lambda: self.app.diagnose.load_files(files) or True):
+            self._resetting = True  # an uploaded file replaces the example
+            try:
+                self.example.value = self.NO_EXAMPLE
+            finally:
+                self._resetting = False
             self._loaded_text()
 
     def _on_example(self, event):
-        if event.new == self.NO_EXAMPLE:
+        if event.new == self.NO_EXAMPLE or self._resetting:
             return
         if self.app.attempt(lambda: self.app.diagnose.load_example(event.new) or True):
+            if self.upload.value:  # the example replaces the uploaded files: the browser's box too
+                self.upload.param.update(value=None, filename=None)
+                self.upload.clear()
             self._loaded_text()
 
     def _loaded_text(self):
@@ -966,8 +991,17 @@ class DiagnosePage(Page):
             note = (" The recordings name different vehicles (" + ", ".join(sorted(suggested)) +
                     "): every recording of a run is compared with the one vehicle chosen.")
         self.status.object = f"Loaded {items}. Vehicle: **{d.vehicle}** (change it if needed), then press Diagnose.{note}"
+        self._clear_results()
+
+    def _clear_results(self):
+        """Take down the results of the previous run (they belong to other recordings)."""
         self.findings[:] = []
         self.verdict[:] = []
+        self.channels[:] = []
+        self.summary.object = ""
+        self.legend.visible = False
+        for dl in self.downloads:
+            dl.disabled = True
 
     async def _on_run(self, event=None):
         d = self.app.diagnose
@@ -994,6 +1028,7 @@ class DiagnosePage(Page):
             self.status.object = ""
         else:
             d.finish(results, d.last_joint)
+            self.app.clear_error()  # an earlier error is no longer current
             self._show()
         finally:
             self.run_btn.disabled = False
@@ -1004,7 +1039,8 @@ class DiagnosePage(Page):
         table = results_frame(d.results)
         n_ok = sum(r.report is not None for r in d.results)
         lines = [f"{len(d.results)} recording(s) diagnosed against **{d.vehicle}**"
-                 + (" (vehicle fitted jointly over every recording)" if d.joint else "") + "."]
+                 + (" (vehicle fitted jointly over every recording)" if d.joint else "")
+                 + (f", channels hidden: {', '.join(d.hide)}" if d.hide else "") + "."]
         for r in d.results:
             if r.report is None:
                 lines.append(f"- **{r.name}**: could not be diagnosed: {r.error}")
@@ -1013,10 +1049,30 @@ class DiagnosePage(Page):
         self.verdict[:] = [_note("**Unexplained mismatch** in " + ", ".join(unexplained) +
                                  ": a significant mismatch remains that no effect of the library explains.",
                                  "danger")] if unexplained else []
-        self.findings[:] = [pn.pane.Markdown("### Findings (found, possible, unexplained)"),
-                            _fmt_table(table, css_classes=["findings-table"]) if not table.empty
-                            else pn.pane.Markdown("*No result.*")]
+        shown = table[[c for c in diag_state.SHOWN_COLUMNS if c in table.columns]]
+        if len({*shown["recording"]}) <= 1:
+            shown = shown.drop(columns=["recording"])
+        self.findings[:] = [pn.pane.Markdown("### Findings"),
+                            self._findings_table(shown) if not table.empty else pn.pane.Markdown("*No result.*")]
+        self.legend.visible = not table.empty
+        self.downloads[0].disabled = n_ok == 0
         self._draw()
+
+    @staticmethod
+    def _findings_table(df: pd.DataFrame) -> pn.widgets.Tabulator:
+        """The findings with units in the titles; long texts wrap instead of being clipped."""
+        from bokeh.models.widgets.tables import NumberFormatter
+
+        formatters = {c: NumberFormatter(format="0,0.00", nan_format="–") for c in df.columns
+                      if pd.api.types.is_float_dtype(df[c])}
+        widths = {}
+        for c, w in (("explanation", 480), ("signature", 260), ("interval", 200), ("value", 150)):
+            if c in df.columns:
+                formatters[c], widths[c] = {"type": "textarea"}, w
+        return pn.widgets.Tabulator(df, disabled=True, show_index=False, formatters=formatters, widths=widths,
+                                    titles={c: diag_state.SHOWN_COLUMNS.get(c, c) for c in df.columns},
+                                    layout="fit_data_table", sizing_mode="stretch_width",
+                                    css_classes=["findings-table"])
 
     def _draw(self, *_):
         d = self.app.diagnose
@@ -1030,15 +1086,57 @@ class DiagnosePage(Page):
             self.evidence.update(items, res.name if res is not None else "")
         for pane, fig in zip(self.evidence_panes, self.evidence.figures, strict=True):
             pane.visible = fig.visible
-        if report is not None:
-            self.summary.object = diagnose_summary(report)
+        self.summary.object = diag_state.summary_markdown(res)
+        ch = diag_state.channels_frame(res)
+        self.channels[:] = [] if ch.empty else [
+            pn.pane.Markdown("**Channels of the recording** (hide one above and diagnose again to conceal it)"),
+            pn.widgets.Tabulator(ch, disabled=True, show_index=False, layout="fit_data_table",
+                                 css_classes=["diag-channels"])]
+        has_traces = report is not None and getattr(report, "time_s", None) is not None
+        self.downloads[1].disabled = not has_traces
+        self.downloads[2].disabled = not has_traces
+        name = res.name.rsplit(".", 1)[0] if res is not None else "diagnosis"
+        self.downloads[1].filename = f"diagnosis_{name}.html"
+        self.downloads[2].filename = f"diagnosis_{name}_evidence.html"
+
+    # ------------------------------------------------------------------ downloads
+    def _json_file(self):
+        d = self.app.diagnose
+        return self.app.attempt(lambda: bytes_io(diag_state.report_json_bytes(d.results, d.joint)))
+
+    def _html_file(self):
+        return self.app.attempt(lambda: bytes_io(diag_state.report_html_bytes(self.app.diagnose.result())))
+
+    def _plots_file(self):
+        return self.app.attempt(lambda: bytes_io(self._plots_html()))
+
+    def _plots_html(self) -> bytes:
+        """The Bokeh plots of the recording shown (trace and evidence), as a self-contained HTML page."""
+        from bokeh.embed import file_html
+        from bokeh.layouts import column
+        from bokeh.resources import INLINE
+
+        d = self.app.diagnose
+        res = d.result()
+        series = diagnose_series(res.report) if res is not None and res.report is not None else None
+        if series is None:
+            from fastsim_panel.errors import Problem
+
+            raise InputError(Problem("nothing to download: run a diagnosis first"))
+        trace, evidence = plots.DiagnosePlot(), plots.EvidencePlots()  # new models, outside the session document
+        trace.update(**series, title=f"Measured vs simulated: {res.name}, {res.report.vehicle}")
+        evidence.update(evidence_for(d), res.name)
+        figs = [trace.figure] + [f for f in evidence.figures if f.visible]
+        return file_html(column(*figs, sizing_mode="stretch_width"), INLINE,
+                         title=f"Diagnosis evidence {res.name}").encode("utf-8")
 
     def view(self):
         return pn.Column(
             pn.Row(pn.Column(pn.pane.Markdown("**Recordings** (one or more files)", margin=(0, 5)), self.upload),
                    self.example, self.vehicle, pn.Column(pn.Spacer(height=18), self.run_btn)),
-            self.fit_vehicle, self.progress, self.status, self.verdict, self.findings,
-            pn.pane.Markdown("### Recording shown"), self.shown_select, self.summary, self.pane,
+            pn.Row(self.fit_vehicle, self.hide), self.progress, self.status, self.verdict,
+            pn.pane.Markdown("### Recording shown"), self.shown_select, self.summary,
+            self.findings, self.legend, pn.Row(*self.downloads), self.channels, self.pane,
             pn.pane.Markdown("### Evidence of each finding\n\nResidual (measured - simulated power) against "
                              "the quantity the effect scales with, before (red) and after (green) the findings "
                              "are modelled: the effect is there when the red points follow the regressor and "
@@ -1062,20 +1160,8 @@ def diagnose_series(report) -> dict | None:
 
 
 def diagnose_summary(report) -> str:
-    """Markdown summary of a diagnosis: errors before / after and the verdict."""
-    b, f = report.baseline, report.final
-    lines = [f"**{report.vehicle}**, channel `{report.channel}`; sensor delay removed {report.lag_s} s, "
-             f"noise {report.noise_kw:.2f} kW.",
-             f"Before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %. "
-             f"After the findings: RMSE {f['rmse_kw']:.2f} kW, energy error {f['energy_error_pct']:+.1f} %."]
-    if report.findings:
-        lines.append("Found: " + ", ".join(f"**{x.effect}**" for x in report.findings) + ".")
-    else:
-        lines.append("No finding: the recording matches the model within its noise." if not report.unexplained
-                     else "No effect of the library explains the mismatch.")
-    if report.unexplained:
-        lines.append("**A significant mismatch remains unexplained.**")
-    return "\n\n".join(lines)
+    """Markdown summary of a diagnosis (:func:`fastsim_panel.dashboard.state.diagnose.summary_markdown`)."""
+    return diag_state.summary_markdown(diag_state.DiagnoseResult("", None, "", report))
 
 
 # --------------------------------------------------------------------------- Export

@@ -453,8 +453,24 @@ def write_html(report, path) -> None:
     path : str or path-like
         The HTML file to write (Bokeh resources inlined); its folder is created when missing.
     """
+    _write_text(path, to_html_text(report))
+
+
+def to_html_text(report, title: str | None = None) -> str:
+    """The self-contained Bokeh HTML report as text (Bokeh resources inlined).
+
+    Parameters
+    ----------
+    report : DiagnosisReport
+        The result of :func:`fastsim_panel.diagnosis.diagnose` on one recording.
+    title : str, optional
+        The page title (default ``Diagnosis <vehicle>``).
+
+    Returns
+    -------
+    str
+    """
     from bokeh.embed import file_html
     from bokeh.resources import INLINE
 
-    text = file_html(build_layout(report), INLINE, title=f"Diagnosis {report.vehicle}")
-    _write_text(path, text)
+    return file_html(build_layout(report), INLINE, title=title or f"Diagnosis {report.vehicle}")

@@ -130,6 +130,9 @@ class DiagnoseState(param.Parameterized):
     report = param.Parameter(default=None, doc="diagnosis report of the recording shown")
     results = param.List(default=[], doc="one DiagnoseResult per recording of the last run")
     joint = param.Boolean(default=False, doc="the last run fitted the recordings jointly")
+    hide = param.ListSelector(default=[], objects=[], doc=(
+        "channels of the loaded recordings hidden before the diagnosis (to conceal an effect, as the "
+        "command line's --hide)"))
     fit_vehicle = param.Boolean(default=False, doc=(
         "fit the vehicle's own parameters once across all the recordings (only for recordings "
         "driven in similar conditions: a shared efficiency scale otherwise absorbs what differs "
@@ -177,7 +180,8 @@ class DiagnoseState(param.Parameterized):
         if picked is not None:
             updates["vehicle"] = picked
         self.param.shown.objects = []
-        self.param.update(shown=None, **updates)
+        self.param.hide.objects = hideable_channels([x.recording for x in loaded])
+        self.param.update(shown=None, hide=[], **updates)
 
     def load_files(self, files) -> None:
         """Read uploaded recordings, ``files`` a sequence of ``(bytes, file name)``.
@@ -234,8 +238,9 @@ class DiagnoseState(param.Parameterized):
         total = len(self.loaded)
         self.last_joint = False
         yield 0, total, None
+        recs = [self.with_hidden(x.recording) for x in self.loaded]
         if total > 1 and self.fit_vehicle:
-            joint = _joint_reports(diagnose, [x.recording for x in self.loaded], vehicle)
+            joint = _joint_reports(diagnose, recs, vehicle)
             if joint is not None:
                 self.last_joint = True
                 reports, vehicle_findings = joint
@@ -243,14 +248,19 @@ class DiagnoseState(param.Parameterized):
                     yield i + 1, total, DiagnoseResult(item.name, item.recording, self.vehicle, rep,
                                                        vehicle_findings=vehicle_findings)
                 return
-        for i, item in enumerate(self.loaded):
+        for i, (item, rec) in enumerate(zip(self.loaded, recs, strict=True)):
             try:
-                rep = diagnose(item.recording, vehicle)
+                rep = diagnose(rec, vehicle)
             except InputError as exc:
                 res = DiagnoseResult(item.name, item.recording, self.vehicle, error=problems_text(exc))
             else:
                 res = DiagnoseResult(item.name, item.recording, self.vehicle, rep)
             yield i + 1, total, res
+
+    def with_hidden(self, recording):
+        """``recording`` without the channels of :attr:`hide` it has (``Recording.without``)."""
+        names = [c for c in self.hide if c in (getattr(recording, "channels", None) or {})]
+        return recording.without(*names) if names else recording
 
     def finish(self, results: list[DiagnoseResult], joint: bool = False) -> list[DiagnoseResult]:
         """Keep the results of a run and show the first recording's."""
@@ -340,8 +350,29 @@ def findings_frame(report) -> pd.DataFrame:
 
 
 #: columns of :func:`results_frame`
-RESULT_COLUMNS = ["recording", "status", "effect", "level", "parameters", "interval", "loglik_gain",
-                  "signature", "rmse_kw", "energy_error_pct", "explanation"]
+RESULT_COLUMNS = ["recording", "status", "effect", "level", "value", "interval", "energy_kwh", "energy_pct",
+                  "confidence", "loglik_gain", "rmse_kw", "energy_error_pct", "explanation", "signature",
+                  "parameters"]
+
+#: the columns of :func:`results_frame` the page shows, with their titles (units in brackets)
+SHOWN_COLUMNS = {"recording": "recording", "status": "status", "effect": "effect", "level": "level",
+                 "value": "fitted value", "interval": "95 % interval", "energy_kwh": "energy [kWh]",
+                 "energy_pct": "share of trip energy [%]", "confidence": "confidence",
+                 "loglik_gain": "held-out log-likelihood gain [-]", "rmse_kw": "RMSE after [kW]",
+                 "energy_error_pct": "energy error after [%]", "explanation": "explanation",
+                 "signature": "signature tested"}
+
+
+def _value_text(effect: str, params) -> str:
+    """The fitted main parameter with its unit (:func:`fastsim_panel.diagnosis.explain.headline_value`)."""
+    from fastsim_panel.diagnosis import registry
+    from fastsim_panel.diagnosis.explain import headline_value
+
+    if not isinstance(params, dict):
+        return ""
+    if effect in registry.names():
+        return headline_value(registry.get(effect), params)
+    return _params_text(params)
 
 
 def results_frame(results: list[DiagnoseResult]) -> pd.DataFrame:
@@ -366,6 +397,9 @@ def results_frame(results: list[DiagnoseResult]) -> pd.DataFrame:
             ev = _get(f, "evidence", {}) or {}
             rows.append({**base, "status": "found", "effect": _get(f, "effect"), "level": _get(f, "level", "trip"),
                          "parameters": _params_text(_get(f, "parameters")),
+                         "value": _value_text(_get(f, "effect"), _get(f, "parameters")),
+                         "energy_kwh": _get(f, "energy_kwh"), "energy_pct": _get(f, "energy_pct"),
+                         "confidence": _get(f, "confidence", ""),
                          "interval": _interval_text(_get(f, "interval")),
                          "loglik_gain": ev.get("heldout_loglik_gain"), "signature": ev.get("signature", ""),
                          "rmse_kw": _get(f, "rmse_kw"), "energy_error_pct": _get(f, "energy_error_pct"),
@@ -374,6 +408,8 @@ def results_frame(results: list[DiagnoseResult]) -> pd.DataFrame:
             ev = p.get("evidence", {}) or {}
             rows.append({**base, "status": "possible", "effect": p.get("effect"), "level": p.get("level", "trip"),
                          "parameters": _params_text(p.get("parameters")),
+                         "value": _value_text(p.get("effect"), p.get("parameters")),
+                         "confidence": p.get("confidence", ""),
                          "interval": _interval_text(p.get("interval")),
                          "loglik_gain": ev.get("heldout_loglik_gain"), "signature": ev.get("signature", ""),
                          "explanation": p.get("note", "")})
@@ -386,7 +422,7 @@ def results_frame(results: list[DiagnoseResult]) -> pd.DataFrame:
             rows.append({**base, "status": "no finding", "rmse_kw": final.get("rmse_kw"),
                          "energy_error_pct": final.get("energy_error_pct"),
                          "explanation": "the recording matches the model within its noise"})
-    numeric = ("loglik_gain", "rmse_kw", "energy_error_pct")
+    numeric = ("loglik_gain", "rmse_kw", "energy_error_pct", "energy_kwh", "energy_pct")
     blank = {c: (float("nan") if c in numeric else "") for c in RESULT_COLUMNS}
     rows = [{**blank, **{k: v for k, v in r.items() if v is not None}} for r in rows]
     frame = pd.DataFrame(rows, columns=RESULT_COLUMNS)
@@ -492,3 +528,90 @@ def evidence_for(state: DiagnoseState, name: str | None = None) -> list[dict]:
     for p in getattr(res.report, "possible", None) or []:
         out.append({**evidence_data(res, p, veh), "status": "possible"})
     return out
+
+
+# --------------------------------------------------------------------------- channels, summary, downloads
+
+#: channels never offered for hiding: without them there is nothing to diagnose
+ESSENTIAL_CHANNELS = ("speed_mps", "fuel_power_kw", "battery_power_kw")
+
+
+def hideable_channels(recs: list) -> list[str]:
+    """Channels of the recordings that can be hidden before a diagnosis (all but speed and power)."""
+    names = set()
+    for rec in recs:
+        names.update((getattr(rec, "channels", None) or {}).keys())
+    return sorted(names - set(ESSENTIAL_CHANNELS))
+
+
+def channels_frame(result: DiagnoseResult | None) -> pd.DataFrame:
+    """The channels of a diagnosed recording: ``channel``, ``use`` (used / ignored / hidden), ``role``."""
+    ch = getattr(getattr(result, "report", None), "channels", None) or {}
+    rows = [{"channel": k, "use": "used", "role": v} for k, v in (ch.get("used") or {}).items()]
+    rows += [{"channel": k, "use": "ignored", "role": "not read by the diagnosis"} for k in ch.get("ignored", [])]
+    rows += [{"channel": k, "use": "hidden", "role": "hidden before the diagnosis"} for k in ch.get("hidden", [])]
+    return pd.DataFrame(rows, columns=["channel", "use", "role"])
+
+
+def summary_markdown(result: DiagnoseResult | None) -> str:
+    """The engineer's summary of one diagnosed recording (Markdown): what was left out, errors, the rest."""
+    rep = getattr(result, "report", None)
+    if rep is None:
+        return ""
+    b, f = rep.baseline, rep.final
+    summary = getattr(rep, "summary", "")
+    lines = [f"**{summary[:1].upper() + summary[1:]}**" if summary else "",
+             f"{rep.vehicle}, channel `{rep.channel}`; sensor: {getattr(rep, 'lag_text', f'{rep.lag_s} s')}; "
+             f"noise {rep.noise_kw:.2f} kW.",
+             f"Before: RMSE {b['rmse_kw']:.2f} kW, energy error {b['energy_error_pct']:+.1f} %. "
+             f"After the findings: RMSE {f['rmse_kw']:.2f} kW, energy error {f['energy_error_pct']:+.1f} %"
+             + (f" of {rep.trip_energy_kwh:.2f} kWh measured." if getattr(rep, "trip_energy_kwh", None) else ".")]
+    for eff, why in ((getattr(rep, "context", None) or {}).get("known") or {}).items():
+        lines.append(f"Not searched: {eff.replace('_', ' ')} ({why}).")
+    scaling = getattr(rep, "remaining_scaling", None) or {}
+    if scaling.get("text"):
+        lines.append("Remaining: " + scaling["text"] + ".")
+    if rep.unexplained:
+        lines.append("**A significant mismatch remains unexplained.**")
+    return "\n\n".join(x for x in lines if x)
+
+
+def legend_markdown(settings=None) -> str:
+    """The legend of the findings table: found / possible / unexplained and the confidence words."""
+    from fastsim_panel.diagnosis import DiagnosisSettings
+    from fastsim_panel.diagnosis.explain import legend
+
+    lg = legend(settings or DiagnosisSettings())
+    status = " ".join(f"**{k}**: {v}." for k, v in lg["status"].items())
+    words = ", ".join(f"*{w}* from {g:g}" for w, g in lg["confidence"].items())
+    return f"{status} Confidence ({lg['scale']}): {words}; below {min(lg['confidence'].values()):g}: not shown."
+
+
+def report_json_bytes(results: list[DiagnoseResult], joint: bool = False) -> bytes:
+    """The JSON of a run: one report's layout (:meth:`DiagnosisReport.to_dict`) for one recording,
+    else ``{"recordings": [...], "vehicle_findings": [...], "joint": ...}``, each with its ``name``."""
+    import json
+
+    from fastsim_panel.diagnosis.report import _jsonable
+
+    done = [r for r in results if r.report is not None and hasattr(r.report, "to_dict")]
+    if not done:
+        raise InputError(Problem("nothing to download: run a diagnosis first"))
+    recs = [{"name": r.name, **r.report.to_dict()} for r in done]
+    if len(results) == 1:
+        out = recs[0]
+    else:
+        vf = [_as_dict(f) for f in (done[0].vehicle_findings or [])]
+        out = {"recordings": recs, "vehicle_findings": vf, "joint": joint,
+               "errors": {r.name: r.error for r in results if r.report is None}}
+    return json.dumps(_jsonable(out), indent=2).encode("utf-8")
+
+
+def report_html_bytes(result: DiagnoseResult | None) -> bytes:
+    """The self-contained HTML report of one recording (:func:`fastsim_panel.diagnosis.report.build_layout`)."""
+    from fastsim_panel.diagnosis.report import to_html_text
+
+    rep = getattr(result, "report", None)
+    if rep is None or getattr(rep, "time_s", None) is None:
+        raise InputError(Problem("nothing to download: run a diagnosis first"))
+    return to_html_text(rep, title=f"Diagnosis {result.name}").encode("utf-8")
