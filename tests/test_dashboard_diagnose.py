@@ -252,6 +252,8 @@ def test_page_reports_like_an_engineer_and_resets_stale_state():
     table = page.findings[1].value
     assert {"energy_kwh", "energy_pct", "confidence", "value"} <= set(table.columns)
     assert "parameters" not in table.columns  # the fitted value is shown with its unit instead
+    # the explanations are listed in full under the table (a table column would clip them)
+    assert rep.findings[0].explanation in page.findings[2].object
     hv = table[table.effect == "hvac_load"].iloc[0]
     assert hv.value.endswith(" kW") and hv.energy_kwh > 0
     assert page.legend.visible and "**found**" in page.legend.object and "strong" in page.legend.object

@@ -118,7 +118,8 @@ def test_residual_scaling_recovers_the_generating_term():
     assert out["residual_kwh"] == pytest.approx(float(np.sum(aero + noise)) / 3600, abs=1e-3)
     load = residual_scaling(t, v, 1.2 + noise)
     assert load["dominant"] == "time"
-    assert residual_scaling(t, v, noise)["dominant"] is None
+    assert {x["name"]: x["coefficient"] for x in load["terms"]}["time"] == pytest.approx(1.2, abs=0.05)
+    assert residual_scaling(t, v, noise - noise.mean())["dominant"] is None
 
 
 def test_sensor_delay_in_positive_words():

@@ -1052,8 +1052,12 @@ class DiagnosePage(Page):
         shown = table[[c for c in diag_state.SHOWN_COLUMNS if c in table.columns]]
         if len({*shown["recording"]}) <= 1:
             shown = shown.drop(columns=["recording"])
+        # the long texts as a list under the table: in a column they would be clipped
+        shown = shown.drop(columns=["explanation", "signature"])
         self.findings[:] = [pn.pane.Markdown("### Findings"),
-                            self._findings_table(shown) if not table.empty else pn.pane.Markdown("*No result.*")]
+                            self._findings_table(shown) if not table.empty else pn.pane.Markdown("*No result.*"),
+                            pn.pane.Markdown(diag_state.explanations_markdown(table), sizing_mode="stretch_width",
+                                             css_classes=["diag-explanations"])]
         self.legend.visible = not table.empty
         self.downloads[0].disabled = n_ok == 0
         self._draw()
@@ -1066,7 +1070,7 @@ class DiagnosePage(Page):
         formatters = {c: NumberFormatter(format="0,0.00", nan_format="–") for c in df.columns
                       if pd.api.types.is_float_dtype(df[c])}
         widths = {}
-        for c, w in (("explanation", 480), ("signature", 260), ("interval", 200), ("value", 150)):
+        for c, w in (("value", 150), ("interval", 190)):
             if c in df.columns:
                 formatters[c], widths[c] = {"type": "textarea"}, w
         return pn.widgets.Tabulator(df, disabled=True, show_index=False, formatters=formatters, widths=widths,

@@ -142,13 +142,15 @@ def scaling_regressors(time_s: np.ndarray, speed_mps: np.ndarray) -> dict:
 
 def residual_scaling(time_s: np.ndarray, speed_mps: np.ndarray, residual_kw: np.ndarray,
                      valid: np.ndarray | None = None, z: float = 2.0) -> dict:
-    """What a residual power scales with: least squares on time, distance, v^3, acceleration and drift.
+    """What a residual power scales with: time, distance, v^3, acceleration or a drift along the trip.
 
-    The residual ``r(t)`` [kW] is fitted jointly as ``sum_k c_k x_k(t)``
-    (:func:`scaling_regressors`).  Each term's energy is ``c_k sum x_k / 3600`` [kWh]; its
-    standard error uses the AR(1)-effective sample size of the fit's residual
+    The residual ``r(t)`` [kW] is fitted on each regressor of :func:`scaling_regressors` alone,
+    ``r = c_k x_k`` by least squares (the regressors are nearly collinear on a drive: fitted
+    jointly, a constant and a speed term cancel each other).  A term's energy is
+    ``c_k sum x_k / 3600`` [kWh] and its ``r2`` the share of the residual's mean square it
+    explains [-]; its standard error uses the AR(1)-effective sample size of the fit's residual
     (:func:`fastsim_panel.diagnosis.locate.ar1_effective_n`: per-second residuals are
-    correlated); a term is ``significant`` when ``|c_k| > z se_k``.
+    correlated), and it is ``significant`` when ``|c_k| > z se_k``.
 
     Parameters
     ----------
@@ -165,54 +167,48 @@ def residual_scaling(time_s: np.ndarray, speed_mps: np.ndarray, residual_kw: np.
     -------
     dict
         ``terms``: per term ``name``, ``meaning``, ``coefficient`` (unit ``unit``),
-        ``energy_kwh`` [kWh], ``significant`` (bool); ``residual_kwh`` [kWh] (the residual's
-        energy), ``r2`` [-] (share of its variance the terms explain), ``n_eff`` [-],
-        ``dominant`` (the significant term of largest absolute energy, or ``None``) and ``text``.
+        ``energy_kwh`` [kWh], ``r2`` [-], ``significant`` (bool); ``residual_kwh`` [kWh] (the
+        residual's energy), ``dominant`` (the significant term of largest ``r2``, or ``None``)
+        and ``text``.
     """
     r = np.asarray(residual_kw, float)
     ok = np.isfinite(r) if valid is None else (np.asarray(valid, bool) & np.isfinite(r))
     regs = scaling_regressors(time_s, speed_mps)
-    names = [k for k, _, _ in SCALING_TERMS]
-    x = np.column_stack([regs[k] for k in names])[ok]
     y = r[ok]
-    n = len(y)
-    out = {"terms": [], "residual_kwh": round(float(np.sum(y)) / S_PER_H, 4), "r2": 0.0, "n_eff": 0.0,
-           "dominant": None}
-    if n < len(names) + 2:
+    out = {"terms": [], "residual_kwh": round(float(np.sum(y)) / S_PER_H, 4), "dominant": None}
+    if len(y) < 10:
         out["text"] = "too few seconds to say what the remaining mismatch scales with"
         return out
-    scale = np.sqrt(np.mean(x ** 2, axis=0))
-    scale[scale == 0] = 1.0
-    coef_s, *_ = np.linalg.lstsq(x / scale, y, rcond=None)
-    coef = coef_s / scale
-    fit_res = y - x @ coef
-    n_eff = max(float(ar1_effective_n(fit_res)), len(names) + 1.0)
-    sigma2 = float(np.sum(fit_res ** 2)) / max(n - len(names), 1) * (n / n_eff)
-    cov = sigma2 * np.linalg.pinv((x / scale).T @ (x / scale))
-    se = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
-    ss = float(np.sum((y - y.mean()) ** 2))
-    out["r2"] = round(1.0 - float(np.sum(fit_res ** 2)) / ss, 3) if ss > 0 else 0.0
-    out["n_eff"] = round(n_eff, 1)
-    for (name, meaning, unit), c, s, col in zip(SCALING_TERMS, coef, se, x.T, strict=True):
-        out["terms"].append({"name": name, "meaning": meaning, "unit": unit, "coefficient": round(float(c), 6),
-                             "energy_kwh": round(float(c * np.sum(col)) / S_PER_H, 4),
-                             "significant": bool(abs(c) > z * s)})
+    ms = float(np.sum(y ** 2))
+    for name, meaning, unit in SCALING_TERMS:
+        x = regs[name][ok]
+        xx = float(np.dot(x, x))
+        if xx <= 0 or ms <= 0:
+            continue
+        c = float(np.dot(x, y)) / xx
+        res = y - c * x
+        n_eff = max(float(ar1_effective_n(res)), 2.0)
+        se = np.sqrt(float(np.sum(res ** 2)) / (len(y) - 1) * len(y) / n_eff / xx)
+        out["terms"].append({"name": name, "meaning": meaning, "unit": unit, "coefficient": round(c, 6),
+                             "energy_kwh": round(c * float(np.sum(x)) / S_PER_H, 4),
+                             "r2": round(1.0 - float(np.sum(res ** 2)) / ms, 3),
+                             "significant": bool(abs(c) > z * se)})
     sig = [t for t in out["terms"] if t["significant"]]
     if sig:
-        out["dominant"] = max(sig, key=lambda t: abs(t["energy_kwh"]))["name"]
+        out["dominant"] = max(sig, key=lambda t: t["r2"])["name"]
     out["text"] = scaling_text(out)
     return out
 
 
 def scaling_text(scaling: dict) -> str:
     """The result of :func:`residual_scaling` in one sentence."""
-    sig = sorted((t for t in scaling["terms"] if t["significant"]), key=lambda t: -abs(t["energy_kwh"]))
-    if not sig:
+    best = next((t for t in scaling["terms"] if t["name"] == scaling["dominant"]), None)
+    if best is None:
         return (f"the remaining mismatch ({scaling['residual_kwh']:+.3f} kWh) scales with none of time, distance, "
                 "v^3, acceleration or a drift along the trip: it looks like noise")
-    parts = [f"{t['name'].replace('v3', 'v^3')} ({t['energy_kwh']:+.3f} kWh: {t['meaning']})" for t in sig[:2]]
-    return (f"the remaining mismatch ({scaling['residual_kwh']:+.3f} kWh) scales mostly with "
-            + " and ".join(parts) + f"; these terms explain {100 * scaling['r2']:.0f} % of its variance")
+    return (f"the remaining mismatch ({scaling['residual_kwh']:+.3f} kWh) scales best with "
+            f"{best['name'].replace('v3', 'v^3')}, {best['meaning']}: that term carries {best['energy_kwh']:+.3f} kWh "
+            f"and explains {100 * best['r2']:.0f} % of its mean square")
 
 
 # --------------------------------------------------------------------------- channels
@@ -221,8 +217,8 @@ def scaling_text(scaling: dict) -> str:
 CHANNEL_ROLES = {
     "speed_mps": "the speed trace simulated",
     "grade": "road grade of the simulation",
-    "elevation_m": "road grade of the simulation (from the elevation)",
-    "ambient_temp_c": "ambient temperature of the effects (cold start, cabin load)",
+    "elevation_m": "road grade of the simulation, from the elevation",
+    "ambient_temp_c": "ambient temperature of the effects: cold start, cabin load",
 }
 
 
@@ -279,7 +275,9 @@ def headline_value(effect, parameters: dict) -> str:
     name = getattr(effect, "param", "")
     if name in parameters and isinstance(parameters[name], (int, float)):
         unit = getattr(effect, "unit", "")
-        return f"{parameters[name]:.3g}" + (f" {unit}" if unit and unit != "-" else "")
+        if unit == "-":  # a factor on the vehicle's value
+            return f"x{parameters[name]:.3g}"
+        return f"{parameters[name]:.3g}" + (f" {unit}" if unit else "")
     if "elevation_range_m" in parameters:
         return f"{parameters['elevation_range_m']:.0f} m elevation range"
     for k, v in parameters.items():

@@ -357,8 +357,8 @@ RESULT_COLUMNS = ["recording", "status", "effect", "level", "value", "interval",
 #: the columns of :func:`results_frame` the page shows, with their titles (units in brackets)
 SHOWN_COLUMNS = {"recording": "recording", "status": "status", "effect": "effect", "level": "level",
                  "value": "fitted value", "interval": "95 % interval", "energy_kwh": "energy [kWh]",
-                 "energy_pct": "share of trip energy [%]", "confidence": "confidence",
-                 "loglik_gain": "held-out log-likelihood gain [-]", "rmse_kw": "RMSE after [kW]",
+                 "energy_pct": "share of trip [%]", "confidence": "confidence",
+                 "loglik_gain": "log-likelihood gain [-]", "rmse_kw": "RMSE after [kW]",
                  "energy_error_pct": "energy error after [%]", "explanation": "explanation",
                  "signature": "signature tested"}
 
@@ -574,6 +574,18 @@ def summary_markdown(result: DiagnoseResult | None) -> str:
     if rep.unexplained:
         lines.append("**A significant mismatch remains unexplained.**")
     return "\n\n".join(x for x in lines if x)
+
+
+def explanations_markdown(frame: pd.DataFrame) -> str:
+    """Each row of :func:`results_frame` in words: status, effect, explanation and the signature tested."""
+    lines = []
+    for r in frame.itertuples():
+        head = " ".join(x for x in (f"**{r.status}**", f"`{r.effect}`" if r.effect else "",
+                                    f"({r.recording})" if frame["recording"].nunique() > 1 else "") if x)
+        sig = f" *Signature tested: {r.signature}.*" if r.signature else ""
+        text = str(r.explanation or "").rstrip()
+        lines.append(f"- {head}: {text}{'' if text.endswith(('.', ':')) or not text else '.'}{sig}")
+    return "\n".join(lines)
 
 
 def legend_markdown(settings=None) -> str:
