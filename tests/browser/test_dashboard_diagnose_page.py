@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path
 
 from dash_browser import get_model, goto_tab, model_data_js, open_app, screenshot, set_model
@@ -80,10 +81,10 @@ def test_bundled_example_shows_findings_and_evidence(page, app_url, console, tmp
     assert "Left out" in _download(page, "diag-dl-html", tmp_path).read_text()
     assert "diagnose_evidence_0" in _download(page, "diag-dl-plots", tmp_path).read_text()
     screenshot(page, "diagnose_example")
-    # the docs' picture: the report part of the page (summary, findings, legend, downloads, trace)
-    DOCS_IMG.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(DOCS_IMG / "dashboard_diagnose.png"), full_page=True,
-                    clip={"x": 0, "y": 0, "width": 1400, "height": 1560})
+    # the docs' picture, when asked: the report part of the page (summary to trace)
+    if os.environ.get("FASTSIM_PANEL_DOC_IMAGES") == "1":
+        page.screenshot(path=str(DOCS_IMG / "dashboard_diagnose.png"), full_page=True,
+                        clip={"x": 0, "y": 0, "width": 1400, "height": 1560})
     assert console.errors == [], "\n".join(console.errors)
 
 
@@ -136,7 +137,7 @@ def test_uploaded_file_with_elevation_hidden_channel_and_stale_state(page, app_u
     assert console.errors == [], "\n".join(console.errors)
 
 
-def test_several_uploaded_recordings_are_named_in_the_results(page, app_url, console):
+def test_several_uploaded_recordings_are_named_in_the_results(page, app_url, console, tmp_path):
     open_app(page, app_url)
     goto_tab(page, "Diagnose")
     files = [{"name": f"{trip}.csv", "mimeType": "text/csv",
@@ -155,4 +156,9 @@ def test_several_uploaded_recordings_are_named_in_the_results(page, app_url, con
     page.locator(".diag-shown select").select_option("TripB16.csv")
     page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('diagnose_trace').data.time_s.length"
                            " === 1529", timeout=30_000)
+    # the JSON of the run holds both recordings; the summary follows the recording shown
+    data = json.loads(_download(page, "diag-dl-json", tmp_path).read_text())
+    assert [r["name"] for r in data["recordings"]] == ["TripA01.csv", "TripB16.csv"]
+    b16 = data["recordings"][1]["summary"]
+    assert b16[:1].upper() + b16[1:] in " ".join(_pane_text(page, "diag-summary", "HVAC").split())
     assert console.errors == [], "\n".join(console.errors)
