@@ -180,7 +180,8 @@ def test_effect_regressors():
     assert list(st.effect_regressor("cold_start", t, v)[0]) == list(t)
 
 
-def test_page_draws_the_findings_table_and_evidence_plots():
+def _served_dashboard():
+    """A dashboard in a Bokeh document (as a served session has it) and its Diagnose page."""
     pytest.importorskip("panel")
     from bokeh.document import Document
 
@@ -189,7 +190,11 @@ def test_page_draws_the_findings_table_and_evidence_plots():
     dash = Dashboard()
     doc = Document()
     doc.add_root(dash.view().get_root(doc))
-    page = dash.pages["Diagnose"]
+    return dash, doc, dash.pages["Diagnose"]
+
+
+def test_page_draws_the_findings_table_and_evidence_plots():
+    dash, doc, page = _served_dashboard()
     page.example.value = st.example_titles()[2]  # TripA01: the shortest bundled trip
     assert dash.state.diagnose.vehicle == I3 and "Loaded" in page.status.object
     asyncio.run(page._on_run())
@@ -224,15 +229,7 @@ def test_several_recordings_are_diagnosed_one_by_one_unless_the_vehicle_fit_is_a
 
 def test_page_reports_like_an_engineer_and_resets_stale_state():
     """Summary with kWh / % / confidence, legend, channels used and ignored, downloads, stale state."""
-    pytest.importorskip("panel")
-    from bokeh.document import Document
-
-    from fastsim_panel.dashboard.app import Dashboard
-
-    dash = Dashboard()
-    doc = Document()
-    doc.add_root(dash.view().get_root(doc))
-    page = dash.pages["Diagnose"]
+    dash, _, page = _served_dashboard()
     d = dash.state.diagnose
     assert all(dl.disabled for dl in page.downloads)  # nothing to download yet
     dash.state.notify("an earlier error", "danger")
