@@ -890,7 +890,13 @@ def vehicle_findings(vehicle, vfit: VehicleFit, min_evidence: float, possible_ev
         if kept and n_rec > 1 and ev >= min_evidence and excludes and moved:
             found.append((eff, params, interval, evidence, text))
         elif ev >= possible_evidence and moved:
+            if n_rec == 1:
+                note = ONE_RECORDING_NOTE
+            elif ev < min_evidence or not kept:
+                note = "some held-out support across the recordings, too weak to count as found"
+            else:  # nothing is found whose interval includes "no correction"
+                note = (f"{eff}: its 95 % interval ({lo:g} to {hi:g}) includes {null:g}, the value of "
+                        "no correction: possible, not found")
             possible.append({"effect": eff, "level": "vehicle", "parameters": params, "interval": interval,
-                             "evidence": evidence, "note": ONE_RECORDING_NOTE if n_rec == 1 else
-                             "some held-out support across the recordings, too weak to count as found"})
+                             "evidence": evidence, "note": note})
     return found, possible
