@@ -358,12 +358,12 @@ def standstill_core(ctx: FitContext) -> np.ndarray:
     ndarray of bool
         Per second: valid, and speed below 0.1 m/s over the whole margin around it.
     """
-    from scipy.ndimage import maximum_filter1d
+    from fastsim_panel.diagnosis.fitting import running_max
 
     width = 2 * standstill_margin_s(ctx.sensor_tau_s) + 1
     got = ctx._standstill
     if got is None or got[0] is not ctx.valid or got[1] is not ctx.speed_mps or got[2] != width:
-        stop = ctx.valid & (maximum_filter1d(np.asarray(ctx.speed_mps, float), width, mode="nearest") < STANDSTILL_MPS)
+        stop = ctx.valid & (running_max(ctx.speed_mps, width) < STANDSTILL_MPS)
         got = ctx._standstill = (ctx.valid, ctx.speed_mps, width, stop)
     return got[3].copy()
 

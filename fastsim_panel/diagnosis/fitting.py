@@ -12,6 +12,7 @@ one- or two-column non-negative least squares of the load shapes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable
 
@@ -478,3 +479,136 @@ def nnls_normal(gram: np.ndarray, rhs: np.ndarray) -> np.ndarray:
                 best[j] = rhs[j] / gram[j, j]
     return best
 
+
+
+#: (3 - sqrt(5)) / 2: the golden-section fraction of Brent's search
+_GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
+#: square root of the double-precision machine epsilon (as Brent's ``eps`` for a relative tolerance)
+_SQRT_EPS = math.sqrt(2.2e-16)
+
+
+def brent_bounded(fun: Callable[[float], float], lo: float, hi: float, *, xatol: float = 1e-5,
+                  maxiter: int = 500) -> tuple[float, float, int]:
+    """Minimiser of a scalar function on ``[lo, hi]`` by Brent's bounded search.
+
+    Golden-section steps, replaced by the minimum of the parabola through the three best points
+    whenever that falls inside the bracket and moves less than half the step before last
+    (Brent 1973, ch. 5, procedure ``localmin``); stops when the bracket around the best point is
+    within ``2 (sqrt(eps) |x| + xatol / 3)`` or after ``maxiter`` evaluations.  The same steps and
+    stopping rule as ``fminbound`` of MATLAB and SciPy (``minimize_scalar(method="bounded")``),
+    so the evaluated points and the result are the same as theirs.
+
+    Parameters
+    ----------
+    fun : callable
+        ``x -> f(x)``, finite on ``[lo, hi]`` (the parabola needs numbers).
+    lo, hi : float
+        The bounds, ``lo <= hi``, finite, in the unit of ``x``.
+    xatol : float, default 1e-5
+        Absolute tolerance on ``x``, in its unit.
+    maxiter : int, default 500
+        Largest number of evaluations of ``fun``.
+
+    Returns
+    -------
+    x : float
+        The best point evaluated.
+    fx : float
+        ``fun(x)``.
+    nfev : int
+        Number of evaluations.
+
+    References
+    ----------
+    R. P. Brent, *Algorithms for Minimization without Derivatives*, Prentice-Hall 1973, ch. 5.
+    G. E. Forsythe, M. A. Malcolm, C. B. Moler, *Computer Methods for Mathematical Computations*,
+    Prentice-Hall 1977, ``fmin``.
+    """
+    a, b = float(lo), float(hi)
+    if not (math.isfinite(a) and math.isfinite(b)) or a > b:
+        raise ValueError(f"brent_bounded needs finite bounds lo <= hi, got {lo!r}, {hi!r}")
+    # x: best point so far, w: second best, v: the previous w (Brent's names); f* their values
+    v = w = x = a + _GOLDEN * (b - a)
+    fx = float(fun(x))
+    fv = fw = fx
+    nfev = 1
+    step = step_before = 0.0  # d and e of Brent: the last step and the one before
+    xm, tol1 = 0.5 * (a + b), _SQRT_EPS * abs(x) + xatol / 3.0
+    while abs(x - xm) > 2.0 * tol1 - 0.5 * (b - a):
+        step, step_before = _brent_step(a, b, x, w, v, fx, fw, fv, xm, tol1, step, step_before)
+        u = x + math.copysign(max(abs(step), tol1), 1.0 if step == 0 else step)
+        fu = float(fun(u))
+        nfev += 1
+        if fu <= fx:
+            if u >= x:
+                a = x
+            else:
+                b = x
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        else:
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v == x or v == w:
+                v, fv = u, fu
+        xm, tol1 = 0.5 * (a + b), _SQRT_EPS * abs(x) + xatol / 3.0
+        if nfev >= maxiter:
+            break
+    return x, fx, nfev
+
+
+def _brent_step(a, b, x, w, v, fx, fw, fv, xm, tol1, step, step_before):
+    """The next step of :func:`brent_bounded` from ``x``: ``(step, new step_before)``.
+
+    The parabola through ``(v, w, x)`` when its minimum lies inside ``(a, b)`` and the step to it
+    is under half of the step before last (kept ``tol1`` away from the bounds), else a
+    golden-section step into the larger part of the bracket.
+    """
+    if abs(step_before) > tol1:
+        r = (x - w) * (fx - fv)
+        q = (x - v) * (fx - fw)
+        p = (x - v) * q - (x - w) * r
+        q = 2.0 * (q - r)
+        if q > 0.0:
+            p = -p
+        q = abs(q)
+        if abs(p) < abs(0.5 * q * step_before) and q * (a - x) < p < q * (b - x):
+            new = p / q
+            u = x + new
+            if u - a < 2.0 * tol1 or b - u < 2.0 * tol1:
+                new = tol1 if xm - x >= 0 else -tol1
+            return new, step
+    step_before = (a - x) if x >= xm else (b - x)
+    return _GOLDEN * step_before, step_before
+
+
+def running_max(values: np.ndarray, width: int) -> np.ndarray:
+    """Maximum over a centred window of ``width`` samples, the window clipped at the ends.
+
+    Element ``i`` is ``max(values[i - width // 2 : i + (width - 1) // 2 + 1])`` within the array:
+    the same as ``scipy.ndimage.maximum_filter1d(values, width, mode="nearest")`` (repeating the
+    end values does not change a maximum) for values without NaN.
+
+    Parameters
+    ----------
+    values : ndarray (n,)
+        Samples (any unit).
+    width : int
+        Window length in samples, >= 1.
+
+    Returns
+    -------
+    ndarray (n,)
+        The running maximum, in the unit of ``values``.
+    """
+    x = np.asarray(values, dtype=float)
+    if width < 1:
+        raise ValueError(f"running_max needs width >= 1, got {width}")
+    if x.size == 0 or width == 1:
+        return x.copy()
+    left = width // 2
+    padded = np.concatenate([np.full(left, x[0]), x, np.full(width - 1 - left, x[-1])])
+    return np.lib.stride_tricks.sliding_window_view(padded, width).max(axis=1)

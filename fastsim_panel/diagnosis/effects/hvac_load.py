@@ -15,7 +15,7 @@ from fastsim_panel.diagnosis.evidence import (
     standstill_core,
     standstill_evidence,
 )
-from fastsim_panel.diagnosis.fitting import fit_scalar, nnls_normal
+from fastsim_panel.diagnosis.fitting import brent_bounded, fit_scalar, nnls_normal
 from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
 
 #: mean heater + air-conditioning power from which an evaluation trip must name ``hvac_load`` [kW]
@@ -176,7 +176,7 @@ class HvacLoad(ScalarEffect):
         of the warm-up excess (``4 exp(-t / 200)`` fitted as ``exp(-t / 300)``: +-0.4 kW over the
         first 20 minutes) that other effects then take (a grade profile's climb and descent, an
         air density).  The same held-out score is minimised over ``log(tau)`` by a bounded
-        scalar search (Brent; :func:`scipy.optimize.minimize_scalar`) inside the bracket of the
+        scalar search (Brent; :func:`~fastsim_panel.diagnosis.fitting.brent_bounded`) inside the bracket of the
         grid neighbours, so the refinement cannot leave the grid's range.
 
         Parameters
@@ -194,8 +194,6 @@ class HvacLoad(ScalarEffect):
         tuple
             The refined best (the grid's best when no refinement scores better).
         """
-        from scipy.optimize import minimize_scalar
-
         grid = list(taus_s)
         i = grid.index(best[1])
         lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
@@ -209,9 +207,8 @@ class HvacLoad(ScalarEffect):
             # a finite penalty where the stops cannot tell the decay (Brent's parabola needs numbers)
             return best[0] + 1e6 * (1.0 + abs(best[0])) if cand is None else cand[0]
 
-        res = minimize_scalar(obj, bounds=(np.log(lo), np.log(hi)), method="bounded",
-                              options={"xatol": 0.05, "maxiter": 12})
-        cand = memo.get(res.x)
+        x_best, _, _ = brent_bounded(obj, float(np.log(lo)), float(np.log(hi)), xatol=0.05, maxiter=12)
+        cand = memo.get(x_best)
         if cand is not None and cand[0] < best[0]:
             return cand
         return best
