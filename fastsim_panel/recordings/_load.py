@@ -13,9 +13,11 @@ from fastsim_panel.recordings._table import (
     decode,
     first_line,
     merge_units_row,
+    read_numeric_text,
     read_text,
     read_xlsx,
     sniff_separator,
+    split_line,
 )
 from fastsim_panel.recordings.channels import formats
 
@@ -40,7 +42,7 @@ def detect_format(header: list[str]) -> str:
     return loggers.detect(header) or "generic"
 
 
-def _read_table(path: Path, sheet: str | None) -> Table:
+def _read_table(path: Path, sheet: str | None, source_format: str | None = None) -> Table:
     if not path.exists():
         raise InputError(Problem("file not found", file=str(path)))
     if path.is_dir():
@@ -50,6 +52,12 @@ def _read_table(path: Path, sheet: str | None) -> Table:
     text = decode(path.read_bytes())
     first = first_line(text)
     header = leafspy.headerless_header(first, sniff_separator(first)) if first.strip() else None
+    if header is None and first.strip():
+        fmt = source_format or detect_format(split_line(first, sniff_separator(first)))
+        if fmt in tables.VARIABLE_MAPS:  # the readers of tables.py take float columns as they are
+            numbers = read_numeric_text(path, text)
+            if numbers is not None:
+                return numbers
     return read_text(path, text, header=header)
 
 
@@ -73,7 +81,7 @@ def unknown_layout(table: Table, problems: list[Problem]) -> InputError:
 def parse_file(path: str | Path, *, source_format: str | None = None, sheet: str | None = None) -> Parsed:
     """The rows of a recording file in channel units (before the time axis and resampling)."""
     path = Path(path)
-    table = _read_table(path, sheet)
+    table = _read_table(path, sheet, source_format)
     notes_pre: list[str] = []
     if table.note:
         notes_pre.append(table.note)

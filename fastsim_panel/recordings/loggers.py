@@ -9,9 +9,9 @@ families (:mod:`.carscanner`, :mod:`.leafspy`, :mod:`.torque`, :mod:`.obd`) add 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.recordings._pipeline import Parsed
@@ -24,6 +24,9 @@ from fastsim_panel.recordings.channels import (
     split_name_unit,
     unit_factor,
 )
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 _S_PER_DAY = 86400.0
 #: a phone or logger clock may step back this much between rows [s]: such rows are dropped with a note
@@ -174,6 +177,8 @@ def clock_seconds(col: pd.Series, table: Table, j: int, notes: list[str]) -> np.
     A phone's clock restarts at 00:00:00 at midnight: wherever the time falls by more than 12 h
     from one reading to the next, 24 h are added to it and everything after it.
     """
+    import pandas as pd
+
     text = col.astype("string").str.strip()
     td = pd.to_timedelta(text, errors="coerce")
     t = td.dt.total_seconds().to_numpy(dtype=float, na_value=np.nan)
@@ -203,6 +208,8 @@ def unwrap_midnight(t: np.ndarray, table: Table, notes: list[str]) -> np.ndarray
 
 def datetime_seconds(col: pd.Series, table: Table, j: int, fmt: str | None = None) -> np.ndarray:
     """Seconds since 1970 of a column of date-time stamps (``fmt`` a strptime format, or mixed)."""
+    import pandas as pd
+
     text = col.astype("string").str.strip()
     stamps = pd.to_datetime(text, errors="coerce", format=fmt or "mixed")
     t = (stamps - pd.Timestamp(0)).dt.total_seconds().to_numpy(dtype=float, na_value=np.nan)
@@ -251,6 +258,8 @@ def parse_rows(table: Table, spec: FormatSpec, time_s: np.ndarray, chosen: dict[
 
 def degrees_minutes(col: pd.Series) -> np.ndarray:
     """Decimal degrees of ``"<deg> <minutes>"`` cells (``"-84 6.17203"`` -> -84.1029); NaN if unreadable."""
+    import pandas as pd
+
     parts = col.astype("string").str.strip().str.extract(r"^(-?)(\d+)\s+(\d+(?:\.\d*)?)$")
     deg = pd.to_numeric(parts[1], errors="coerce").to_numpy(dtype=float, na_value=np.nan)
     minutes = pd.to_numeric(parts[2], errors="coerce").to_numpy(dtype=float, na_value=np.nan)

@@ -11,8 +11,9 @@ boundary).  Known names: ``channels.toml`` ``[formats.torque.names]``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pandas as pd
 
 from fastsim_panel.errors import InputError, Problem
 from fastsim_panel.recordings._pipeline import Parsed
@@ -26,6 +27,9 @@ from fastsim_panel.recordings.loggers import (
     time_column,
 )
 
+if TYPE_CHECKING:
+    pass
+
 #: Torque's ``Device Time`` stamps
 DEVICE_TIME_FORMAT = "%d-%b-%Y %H:%M:%S.%f"
 
@@ -33,6 +37,8 @@ DEVICE_TIME_FORMAT = "%d-%b-%Y %H:%M:%S.%f"
 def gps_time_seconds(table: Table, j: int) -> np.ndarray:
     """Seconds since 1970 (UTC) of Torque's ``GPS Time`` stamps, ``Tue Sep 03 17:13:06 GMT+02:00 2019``
     (Java's ``Date.toString()``: 1 s resolution, the phone's zone written as ``GMT+hh:mm``)."""
+    import pandas as pd
+
     text = table.column(j).astype("string").str.strip()
     parts = text.str.extract(r"^\w{3} (\w{3} \d{1,2} \d{2}:\d{2}:\d{2}) (?:GMT|UTC)?([+-]\d{2}):?(\d{2})? (\d{4})$")
     stamps = pd.to_datetime(parts[0] + " " + parts[3], format="%b %d %H:%M:%S %Y", errors="coerce")
