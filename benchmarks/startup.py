@@ -135,6 +135,8 @@ def main() -> int:
                     help="another source tree (e.g. an export of an older commit), measured "
                          "alternately with this one so that both see the same machine load")
     ap.add_argument("--json", type=Path, default=None, help="add the result to this JSON file")
+    ap.add_argument("--only", default=None, metavar="TEXT",
+                    help="measure only the cases whose name contains TEXT (e.g. diagnose)")
     ap.add_argument("--cold", type=int, default=0, metavar="N",
                     help="also measure the fresh-install cases (empty numba cache) N times each")
     args = ap.parse_args()
@@ -147,9 +149,12 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="fsp-startup-") as tmp:
         tmp = Path(tmp)
         for root in trees.values():  # warm the numba cache and the workbook cache of each tree
-            _wall(_cases(root, tmp, -1)[2][1], _cases(root, tmp, -1)[2][2], tmp)
+            for name, cmd, env in _cases(root, tmp, -1)[2:4]:  # the run and the diagnosis
+                if name.startswith("run") or args.only is None or args.only in name:
+                    _wall(cmd, env, tmp)
         for i in range(args.repeat):
-            per_tree = {k: _cases(root, tmp, i) for k, root in trees.items()}
+            per_tree = {k: [c for c in _cases(root, tmp, i) if args.only is None or args.only in c[0]]
+                        for k, root in trees.items()}
             for c in range(len(next(iter(per_tree.values())))):
                 for k, cases in per_tree.items():  # alternate trees within each case
                     name, cmd, env = cases[c]

@@ -1,0 +1,47 @@
+"""``fastsim-panel diagnose`` of a recording loads neither the dashboard nor pandas or SciPy's solvers.
+
+Start-up time (issue #23): a diagnosis of one trip reads the recording with numpy, simulates with
+the numba engine and searches with the diagnosis's own numerics.  Each check runs in a fresh
+interpreter, so modules imported by other tests do not count.  numba imports the top-level
+``scipy`` package itself (its version check), and ``scipy.linalg`` for its BLAS check when
+its CPU target starts; nothing of the diagnosis does.
+"""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import fastsim_panel as fp
+
+TRIP = Path(__file__).parent / "data" / "diagnosis_corpus" / "TripB22" / "recording.csv"
+
+LOADED = r"""
+import sys
+from fastsim_panel.cli import main
+assert main(sys.argv[1:]) == 0
+heavy = ("panel", "bokeh", "pandas", "pyarrow", "openpyxl", "formulas", "dask", "numba")
+print("LOADED", sorted({m.split(".")[0] for m in sys.modules if m.split(".")[0] in heavy}))
+print("SCIPY", sorted({".".join(m.split(".")[:2]) for m in sys.modules if m.startswith("scipy.")}))
+"""
+
+
+def _loaded(*argv) -> tuple[list[str], list[str]]:
+    proc = subprocess.run([sys.executable, "-c", LOADED, *map(str, argv)], capture_output=True, text=True,
+                          timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
+    lines = {x.split(" ", 1)[0]: x.split(" ", 1)[1] for x in proc.stdout.splitlines()
+             if x.startswith(("LOADED ", "SCIPY "))}
+    return eval(lines["LOADED"]), eval(lines["SCIPY"])  # list literals printed above
+
+
+@pytest.mark.slow
+def test_diagnose_of_a_trip_imports_no_pandas_scipy_solvers_or_dashboard(tmp_path):
+    fp.load_workbook()  # the parsed bundled workbook in this session's cache (else openpyxl reads it once)
+    loaded, scipy_parts = _loaded("diagnose", TRIP, "--vehicle", "2014 BMW i3 60Ah", "--json", tmp_path / "d.json")
+    assert loaded == ["numba"], loaded  # the engine, nothing else heavy
+    # what numba itself loads of SciPy (scipy._lib for its version check; scipy.linalg for BLAS)
+    assert set(scipy_parts) <= {"scipy._lib", "scipy._cyutility", "scipy._distributor_init", "scipy.__config__",
+                                "scipy.version", "scipy._ccallback", "scipy.linalg"}, scipy_parts
+    assert (tmp_path / "d.json").is_file()
