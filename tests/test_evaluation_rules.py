@@ -144,15 +144,26 @@ def test_truth_json_roundtrip():
     assert CaseTruth.from_dict(json.loads(json.dumps(t.to_dict()))) == t
 
 
+def _revised_truth(p: dict) -> CaseTruth:
+    """The corpus's rules (its SOURCE.txt: the revised rules of the shared make_i3_cases.py), restated."""
+    must, may = set(), set()
+    hvac = p["mean_hvac_kw"]
+    (must if hvac >= 0.5 else may if hvac >= 0.2 else set()).add("hvac_load")
+    grade = p["grade_reference"]["road_grade"]  # judged by the accelerometer, stored with the case
+    {"must": must, "allowed": may}.get(grade, set()).add("road_grade")
+    if p["payload_kg"] >= 60:
+        may.add("added_mass")
+    if p["mean_ambient_c"] is not None and p["mean_ambient_c"] < 10:
+        may |= {"cold_start", "air_density", "rolling_resistance"}
+    return CaseTruth(frozenset(must), frozenset(may), frozenset({"wind"}))
+
+
 def test_bundled_corpus_truth_follows_the_rules():
-    # every bundled case's truth is what the rules give for its stored summary values
+    # every bundled case's truth is what the corpus's rules give for its stored summary values
     cases = sorted(p for p in CORPUS.iterdir() if (p / "truth.json").is_file())
     assert len(cases) == 15
     for c in cases:
         d = json.loads((c / "truth.json").read_text())
-        p = d["parameters"]
-        want = truth_from_channels(p["mean_hvac_kw"], p["elevation_range_m"], p["net_climb_m"], p["payload_kg"],
-                                   p["mean_ambient_c"])
-        assert CaseTruth.from_dict(d) == want, c.name
+        assert CaseTruth.from_dict(d) == _revised_truth(d["parameters"]), c.name
         head = (c / "recording.csv").read_text().splitlines()[0]
         assert head == "time_s,speed_mps,battery_power_kw", c.name
