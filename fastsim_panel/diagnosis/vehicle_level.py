@@ -350,6 +350,10 @@ def _excess(gram: np.ndarray, g: np.ndarray, n_free: int) -> np.ndarray:
     """Non-negative trip excess ``e`` on the first ``n_free`` columns minimising
     ``e' G e - 2 e' g`` (every active set tried: the optimum of a convex problem is one of them)."""
     best, best_val = np.zeros(len(g)), 0.0
+    if n_free == 1:  # one column: the least-squares excess, or none
+        if gram[0, 0] > 0:
+            best[0] = max(float(g[0]) / float(gram[0, 0]), 0.0)
+        return best
     for k in range(1, 2 ** n_free):
         idx = [j for j in range(n_free) if k >> j & 1]
         sub = gram[np.ix_(idx, idx)]
