@@ -27,7 +27,9 @@ def _vehicle(sv):
 def _diagnose(tmp_path, sv, effects, seed=7):
     case = C.make_case(sv, effects, seed)
     rec = load_recording(case.write_csv(tmp_path))
-    return diagnose(rec, _vehicle(sv), simulate_fn=make_simulate(sv))
+    # the stand-in simulates the generator's own vehicle exactly: a calibrated vehicle, so a trip
+    # effect is not taken for the vehicle's own error
+    return diagnose(rec, _vehicle(sv), simulate_fn=make_simulate(sv), vehicle_calibrated=True)
 
 
 # (effect, parameter, true value, relative tolerance). Tolerances: noise (3 % + 0.25 kW) and the
