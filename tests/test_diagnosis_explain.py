@@ -52,7 +52,9 @@ def test_null_in_interval_names_parameter_and_null():
 def _vfit(interval):
     return VehicleFit(scale_name="mc_eff_scale", scale=1.0, scale_interval=[0.99, 1.01], scale_evidence=0.0,
                       scale_at_edge=False, base_load_kw=0.35, base_load_interval=interval, base_load_evidence=12.0,
-                      offsets_kw=[0.0, 0.0])
+                      offsets_kw=[0.0, 0.0],
+                      terms={"base_load": {"value": 0.35, "interval": list(interval), "evidence": 12.0, "null": 0.0,
+                                           "kept": True, "at_bound": False}})
 
 
 def test_vehicle_level_finding_needs_an_interval_excluding_zero():
