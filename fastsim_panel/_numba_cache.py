@@ -1,4 +1,4 @@
-"""Keep numba's on-disk cache consistent with the sources a compiled function inlines.
+"""numba's on-disk cache kept consistent with the sources a compiled function inlines; numba's start.
 
 numba's ``cache=True`` re-validates a cached function only against the stamp of the file that
 defines it, not against the njit functions and module constants it inlines from other files
@@ -8,11 +8,24 @@ change there would silently reuse stale machine code.  A :class:`CacheGuard` has
 source its functions depend on before they are compiled; when the hash differs from the stamp
 written beside numba's cache files, it deletes the cache files of its modules (and only those)
 and writes the new stamp.
+
+When the first compiled or cached function loads, numba imports its array-math registry
+(``numba.np.arraymath``), which checks for BLAS by importing ``scipy.linalg.cython_blas``. That
+import runs ``scipy/linalg/__init__.py`` first, the whole of ``scipy.linalg`` (0.15-0.2 s of CPU
+time), while numba needs only the one extension module whose function pointers it reads.
+:func:`import_array_math` loads that extension module from its file under its full name, imports
+``numba.np.arraymath`` (whose check then finds it) and takes the name out of ``sys.modules``
+again, so a later ``import scipy.linalg`` runs as always and gets the same module object (a
+Cython module is created once per interpreter). Without SciPy, or when its layout differs, numba
+imports as usual.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.machinery
+import importlib.util
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -82,3 +95,48 @@ class CacheGuard:
                     atomic_write_text(stamp, digest)
             except OSError:  # read-only install: numba then compiles in memory
                 continue
+
+
+_BLAS = "scipy.linalg.cython_blas"
+
+
+def _blas_extension_file() -> Path | None:
+    """The file of SciPy's ``cython_blas`` extension module, or None."""
+    scipy = sys.modules.get("scipy")  # imported by numba's own version check
+    origin = getattr(getattr(scipy, "__spec__", None), "origin", None)
+    if not origin:
+        return None
+    folder = Path(origin).parent / "linalg"
+    return next((folder / f"cython_blas{s}" for s in importlib.machinery.EXTENSION_SUFFIXES
+                 if (folder / f"cython_blas{s}").is_file()), None)
+
+
+def import_array_math() -> None:
+    """Import ``numba.np.arraymath`` with SciPy's BLAS extension module loaded on its own.
+
+    Call before the first numba function of the package is compiled or loaded from the cache;
+    afterwards (or when numba's array math is already imported) it does nothing.
+    """
+    if "numba.np.arraymath" in sys.modules:
+        return
+    added = False
+    if _BLAS not in sys.modules and "scipy.linalg" not in sys.modules:
+        try:
+            import numba  # noqa: F401  (imports scipy for its version check)
+
+            path = _blas_extension_file()
+            if path is not None:
+                loader = importlib.machinery.ExtensionFileLoader(_BLAS, str(path))
+                module = importlib.util.module_from_spec(importlib.util.spec_from_loader(_BLAS, loader))
+                sys.modules[_BLAS] = module
+                added = True
+                loader.exec_module(module)
+        except Exception:  # any other layout: numba's own import of scipy.linalg below
+            if added:
+                sys.modules.pop(_BLAS, None)
+                added = False
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if added:
+            sys.modules.pop(_BLAS, None)

@@ -185,6 +185,10 @@ def _lag_kernel():
     if not _LAG:
         from numba import njit
 
+        from fastsim_panel._numba_cache import import_array_math
+
+        import_array_math()
+
         @njit(cache=True, error_model="numpy")
         def lag_rows(x, a, b, y):  # pragma: no cover - compiled
             for r in range(x.shape[0]):

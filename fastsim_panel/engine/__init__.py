@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._numba_cache import CacheGuard
+from .._numba_cache import CacheGuard, import_array_math
 from ..conditions import Conditions
 from ..cycle import Cycle
 from ..errors import InputError, Problem
@@ -49,6 +49,7 @@ KERNEL_CACHE = CacheGuard(
                           *sorted((_ENGINE_DIR.parent / "thermal").glob("*.py"))],
 )
 KERNEL_CACHE.invalidate_stale()
+import_array_math()  # before the first kernel loads: numba's BLAS check without all of scipy.linalg
 
 from .kernel import run_batch, run_serial  # noqa: E402  (after the cache check, on purpose)
 from .pack import packed_cycle, packed_thermal, packed_vehicle  # noqa: E402

@@ -79,7 +79,7 @@ from fastsim_panel.thermal.params import (
 from fastsim_panel.thermal.step import engine_on_requested, thermal_demand, thermal_update
 from fastsim_panel.vehicle import Powertrain, Vehicle
 
-from .._numba_cache import CacheGuard
+from .._numba_cache import CacheGuard, import_array_math
 from .workbook_sets import use_workbook_sets, workbook_param_sets
 
 _THERMAL_DIR = Path(__file__).resolve().parent
@@ -92,6 +92,7 @@ THERMAL_CACHE = CacheGuard(
 )
 # numba compiles lazily: no thermal function has been loaded from the disk cache yet
 THERMAL_CACHE.invalidate_stale()
+import_array_math()  # numba's BLAS check without all of scipy.linalg
 
 __all__ = [
     "N_PARAMS", "N_STATE", "STATE_NAMES", "ThermalParams", "ThermalTrace",
