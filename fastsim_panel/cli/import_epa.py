@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+
 #: ``--exclude`` choices: the parts of ``fastsim_panel.epa.FLEET_PARTS`` (named here so that
 #: building the parser does not import the epa package; a test keeps the two equal).
 EXCLUDE_CHOICES = {
