@@ -13,7 +13,8 @@ the parsed-workbook cache and the numba cache load are all inside the measured t
     in-process      import fastsim_panel + load_workbook() timed inside the process (cold / warm)
 
 The numba cache (``NUMBA_CACHE_DIR``, default ``.numba_cache`` here) is warmed by one run
-before timing.  Every case is repeated ``--repeat`` times; the median, min and max wall time
+before timing, and so are Python's bytecode caches (``__pycache__``; ``PYTHONDONTWRITEBYTECODE``
+is dropped for the children, as an installed package has its bytecode).  Every case is repeated ``--repeat`` times; the median, min and max wall time
 and the child process's CPU time (user + system, less sensitive to other load than wall time)
 are printed with the 1-minute load average over the run (the machine is shared: read medians).
 
@@ -86,6 +87,7 @@ def _wall(cmd: list[str], env: dict, cwd: Path) -> tuple[float, str, float]:
 def _cases(root: Path, tmp: Path, repeat_index: int) -> list[tuple[str, list[str], dict]]:
     """(name, command, environment) of each case for the source tree ``root``."""
     env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)  # an installed package has its bytecode: so here
     env["NUMBA_CACHE_DIR"] = str(root / ".numba_cache") if root != ROOT else env.get(
         "NUMBA_CACHE_DIR", str(root / ".numba_cache"))
     env["PYTHONPATH"] = str(root)
@@ -113,6 +115,7 @@ def _cold_cases(root: Path, tmp: Path, index: int) -> list[tuple[str, list[str],
     """The fresh-install cases: each starts with an empty numba cache folder of its own."""
     env = dict(os.environ, PYTHONPATH=str(root), FASTSIM_PANEL_CACHE_DIR=str(tmp / "cache-warm"),
                XDG_CACHE_HOME=str(tmp / "cache-warm"))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     py = sys.executable
     cli = [py, "-m", "fastsim_panel"]
     shared = tmp / f"numba-shared-{index}"  # warm-up, then the view: the same folder

@@ -100,7 +100,7 @@ def test_help_imports_no_library(argv):
 
 
 def test_run_to_csv_loads_only_the_engine(tmp_path):
-    # a CSV run needs the numba engine (numba imports scipy.linalg for its BLAS check) and the
+    # a CSV run needs the numba engine (numba imports the scipy package for its version check) and the
     # cached workbook: no dashboard, no pandas, no openpyxl
     loaded = _loaded("run", "--vehicles", "2016 TOYOTA Corolla 4cyl 2WD", "--cycles", "udds", "-q",
                      "--out", tmp_path / "r.csv")
