@@ -332,6 +332,17 @@ class _LoadShapes:
         """Sum of ``x`` per fold over the fitting rows."""
         return np.bincount(self.fit_fold, weights=x, minlength=self.n_folds)[:self.n_folds]
 
+    def shape_score(self, stop_sse: float, fold_sse: np.ndarray, fold_delta: list) -> float:
+        """The score a load shape is chosen by (lower is better) [kW^2 or -].
+
+        With a standstill to fit on, the held-out standstill squared error [kW^2]; else, fitted on
+        all seconds, minus the held-out log-likelihood gain on all seconds and on the stops together.
+        """
+        if self.use_stop:
+            return stop_sse
+        return -(loglik_gain(self.ctx, self.cur_sse, float(fold_sse.sum()))
+                 + standstill_evidence(self.ctx, self.r, self.stop, fold_delta))
+
     def scored_warmup(self, shape, full=True):
         """:func:`scored` of a shape ``[1, exp(-t / tau)]``: only the decay column is new.
 
@@ -372,11 +383,7 @@ class _LoadShapes:
         fold_params = c0 + float(np.mean(shape[i_valid, 1])) * c1
         fold_load = np.column_stack([unit, e1]) @ coef.T
         fold_delta = list(fold_load.T)
-        if use_stop:
-            score = stop_sse
-        else:
-            score = -(loglik_gain(ctx, cur_sse, float(fold_sse.sum()))
-                      + standstill_evidence(ctx, r, stop, fold_delta))
+        score = self.shape_score(stop_sse, fold_sse, fold_delta)
         coef_all = (nnls_normal(np.array([[g00, g01], [g01, g11]]), np.array([h0, h1]))
                     if len(b_fit) >= 2 else np.zeros(2))
         return score, coef_all, fold_sse, heldout_sq, fold_params, fold_delta
@@ -417,13 +424,7 @@ class _LoadShapes:
         stop_sse = float(d @ d)
         fold_params = np.mean((shape[i_valid] @ coef.T), axis=0)
         fold_delta = list(fold_load.T)
-        # the shape is chosen on the seconds that fit it (held-out stops), or, fitted on all
-        # seconds, by its held-out log-likelihood on all seconds and on the stops together
-        if use_stop:
-            score = stop_sse
-        else:
-            score = -(loglik_gain(ctx, cur_sse, float(fold_sse.sum()))
-                      + standstill_evidence(ctx, r, stop, fold_delta))
+        score = self.shape_score(stop_sse, fold_sse, fold_delta)
         coef_all = nnls_normal(gram, rhs) if len(b_fit) >= n_col else np.zeros(n_col)
         return score, coef_all, fold_sse, heldout_sq, fold_params, fold_delta
 
