@@ -140,8 +140,8 @@ class ColdStart(Effect):
     label = "cold start"
     signature = "excess largest at the start, decaying with cumulative fuel"
     evidence_key = "decay_loglik_gain"
-    temps_c = (-30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 70.0, 80.0)
-    mass_scales = (0.25, 0.5, 1.0, 2.0)
+    temps_c = (-40.0, -30.0, -20.0, -10.0, 0.0, 10.0, 20.0, 30.0, 45.0, 60.0, 70.0, 80.0)
+    mass_scales = (0.25, 0.5, 1.0, 2.0, 4.0)
     p0_grid = (0.0, 1.0, 2.0, 3.5, 5.0, 7.0, 10.0)
     e0_grid_kwh = (0.3, 0.7, 1.5, 3.0)
 
@@ -174,11 +174,15 @@ class ColdStart(Effect):
         return self._fit_fallback(ctx, current, current_pred)
 
     def plausible(self, fit, ctx=None, residual_kw=None):
-        """At bound (the coldest start searched), or no decay beyond a constant fuel scale: no evidence."""
+        """At bound (the coldest start searched), or the warmest start searched: no cold start found."""
         if fit.at_edge:
             param = "init_temp_c" if "init_temp_c" in fit.parameters else "warmup_extra_load_kw"
             return False, (f"at bound: {param} = {fit.parameters[param]:g} is the bound of its search range "
                            "(stopped by the bound, not the data)")
+        if "init_temp_c" in fit.parameters and fit.parameters["init_temp_c"] >= self.temps_c[-1] - 0.05 * (
+                self.temps_c[-1] - self.temps_c[-2]):
+            return False, (f"a warm start: the fitted initial engine temperature {fit.parameters['init_temp_c']:g} degC "
+                           "is the warmest searched (what remains is the thermal model's, not a warm-up)")
         gain = fit.detail.get("decay_loglik_gain")
         if gain is None:
             return True, ""
