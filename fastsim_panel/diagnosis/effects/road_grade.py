@@ -114,8 +114,10 @@ class RoadGrade(Effect):
                           "coarse": coarse},
                          heldout_sq=heldout_sq)
 
-    #: largest net climb or descent of a plausible profile, per distance driven [-]
-    max_net_grade = 0.015
+    #: largest net climb or descent of a plausible profile, per distance driven [-]: a physical
+    #: bound, the steepest sustained grade of through roads (mountain passes reach 8-10 %), so a
+    #: net climb the road can have is never rejected for its size
+    max_net_grade = 0.08
 
     def plausible(self, fit: EffectFit, ctx: FitContext | None = None,
                   residual_kw: np.ndarray | None = None) -> tuple[bool, str]:
@@ -123,7 +125,7 @@ class RoadGrade(Effect):
 
         The offset of :meth:`fit` takes a constant excess, so a one-way climb is a real net
         climb (a trip up a valley); a net climb steeper than ``max_net_grade`` on average over
-        the whole trip is still a constant excess in disguise.
+        the whole trip is no road's: a constant excess in disguise.
 
         Parameters
         ----------
