@@ -57,7 +57,7 @@ def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> fl
 
 
 def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: tuple[str, ...] = (),
-                     own: str | None = None) -> dict:
+                     own: str = "") -> dict:
     """Held-out log-likelihood gain of a candidate over the current model.
 
     Gaussian residuals: ``(n_eff / 2) ln(SSE_current / SSE_heldout)``, with the candidate's
@@ -100,7 +100,7 @@ def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: 
     out = {"loglik_gain": 0.0, "n_eff": n_eff}
     if cur_sse > 0 and new_sse > 0:
         out["loglik_gain"] = 0.5 * n_eff * float(np.log(cur_sse / new_sse))
-    if own is not None and fit.detail.get(own) is not None:
+    if own and fit.detail.get(own) is not None:
         # the effect is judged against a stricter alternative than the current model (the cold
         # start: the current model with a free constant scale); its gain over the current model
         # is kept as the shared one the found candidates are ranked on
@@ -443,7 +443,22 @@ def standstill_evidence(ctx: FitContext, residual_kw: np.ndarray, stop: np.ndarr
 
 
 def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray) -> float:
-    """Least-squares constant scale ``a`` of ``measured ~ a trace`` over ``mask`` [-] (1 when the trace is zero)."""
+    """Least-squares constant scale ``a`` of ``measured ~ a trace`` over ``mask`` [-] (1 when the trace is zero).
+
+    Parameters
+    ----------
+    trace_lp : ndarray
+        The smoothed simulated channel [kW].
+    measured_lp : ndarray
+        The smoothed measured channel [kW].
+    mask : ndarray of bool
+        The seconds fitted.
+
+    Returns
+    -------
+    float
+        The scale [-].
+    """
     t = trace_lp[mask]
     den = float(t @ t)
     return float(t @ measured_lp[mask]) / den if den > 0 else 1.0

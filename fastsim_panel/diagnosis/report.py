@@ -266,6 +266,9 @@ class VehicleDiagnosisReport:
         The shared fit: map scale [-] and base load [kW] with intervals and evidence [-],
         per-recording offsets [kW] and gains [-], energy errors [%] before / after the
         vehicle-level correction.
+    legend : dict, optional
+        What found / possible / unexplained mean, with the evidence thresholds
+        (:func:`.explain.legend`).
     """
 
     vehicle_name: str

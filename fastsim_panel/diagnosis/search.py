@@ -489,8 +489,20 @@ class TripSearch:
     # ------------------------------------------------------------------ step 5: accept
 
     def null_reason(self, cand: Candidate) -> str:
-        """Why ``cand`` cannot be found although its evidence is strong ('' if it can): its 95 %
-        interval, or that of an earlier finding refitted with it, includes the value of no effect."""
+        """Why a candidate cannot be found although its evidence is strong ('' if it can).
+
+        Its 95 % interval, or that of an earlier finding refitted with it, includes the value of
+        no effect.
+
+        Parameters
+        ----------
+        cand : Candidate
+            The candidate.
+
+        Returns
+        -------
+        str
+        """
         why = null_in_interval(cand.effect, parameter_interval(cand.fit))
         for old in cand.refit:
             why = why or null_in_interval(self.by_name[old.effect], parameter_interval(old))

@@ -190,7 +190,20 @@ def list_drives(path: str | Path, *, source_format: str | None = None, sheet: st
 
 
 def load_drives(path: str | Path, **kwargs) -> list[Recording]:
-    """Every drive of a file as its own :class:`Recording` (keywords as for :func:`load_recording`)."""
+    """Every drive of a file as its own :class:`Recording`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The recording file.
+    **kwargs
+        Keywords as for :func:`load_recording` (except ``drive``).
+
+    Returns
+    -------
+    list of Recording
+        One per drive, in the file's order (split at key-off).
+    """
     gap = kwargs.get("keyoff_gap_s", 60.0)
     found = list_drives(path, source_format=kwargs.get("source_format"), sheet=kwargs.get("sheet"),
                         keyoff_gap_s=gap)

@@ -90,8 +90,8 @@ class Effect:
     separate_evidence: tuple[str, ...] = ()
     #: key of ``EffectFit.detail`` holding the held-out log-likelihood gain the effect is judged on
     #: in place of its gain over the current model (the cold start: its gain over the current model
-    #: with a free constant scale, :func:`.evidence.heldout_evidence`); ``None``: the gain over the model
-    evidence_key: str | None = None
+    #: with a free constant scale, :func:`.evidence.heldout_evidence`); empty: the gain over the model
+    evidence_key: str = ""
     #: descriptive parameters left out of the candidate table (they are no fitted number)
     descriptive_parameters: tuple[str, ...] = ()
 
@@ -231,7 +231,18 @@ class Effect:
     nulls: dict = {}
 
     def null_of(self, parameter: str) -> float | None:
-        """The value of ``parameter`` that means "no effect" (``None``: the parameter has none)."""
+        """The value of ``parameter`` that means "no effect".
+
+        Parameters
+        ----------
+        parameter : str
+            A fitted parameter's name.
+
+        Returns
+        -------
+        float or None
+            Its null value, in the parameter's unit (``None``: the parameter has none).
+        """
         return self.nulls.get(parameter)
 
     def energy_kwh(self, fit: EffectFit, ctx: FitContext) -> float:
@@ -350,6 +361,18 @@ class ScalarEffect(Effect):
         return {self.param: self.null} if self.null_is_engine_default else {}
 
     def null_of(self, parameter: str) -> float | None:
+        """The value of ``parameter`` that means "no effect": ``null`` for the effect's scalar.
+
+        Parameters
+        ----------
+        parameter : str
+            A fitted parameter's name.
+
+        Returns
+        -------
+        float or None
+            Its null value, in the parameter's unit (``None``: the parameter has none).
+        """
         return float(self.null) if parameter == self.param else super().null_of(parameter)
 
     def plausible(self, fit, ctx=None, residual_kw=None):
