@@ -228,3 +228,49 @@ def test_diagnose_plot_updates_in_place():
     p.update(t[:3], t[:3], t[:3])  # a diagnosis without findings: no improved line, no windows
     assert p.source is src and len(src.data["time_s"]) == 3 and not p.improved.visible
     assert list(p.windows.data["start_s"]) == [] and np.isnan(src.data["improved"]).all()
+
+
+def test_vehicles_download_is_disabled_without_vehicles_and_a_failing_callback_sends_nothing(monkeypatch):
+    from fastsim_panel.errors import InputError
+
+    dash = Dashboard()
+    page, store = dash.pages["Vehicles"], dash.state.store
+    assert not page.download.disabled
+    monkeypatch.setattr(store, "workbook_bytes", lambda: (_ for _ in ()).throw(InputError("cannot write")))
+    page.download._clicks += 1  # what a click in the browser does: Panel's FileDownload raised ValueError here
+    assert dash.state.message_kind == "danger" and "cannot write" in dash.state.message
+    assert page.download.data is None  # nothing sent to the browser
+    for name in store.names():
+        store.remove(name)
+    assert page.download.disabled
+
+
+def test_run_and_thermal_simulate_in_a_worker_thread_and_apply_results_on_the_loop(monkeypatch):
+    """The server's event loop is not blocked by a simulation (it may wait minutes for the first
+    numba compilation); the pages watching the results are updated from the loop's thread."""
+    import asyncio
+    import threading
+
+    from fastsim_panel import engine
+
+    dash = Dashboard()
+    real, sim_threads = engine.simulate, set()
+
+    def simulate(*args, **kwargs):
+        sim_threads.add(threading.get_ident())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(engine, "simulate", simulate)
+    loop_threads: dict[str, int] = {}
+    dash.state.runs.param.watch(lambda e: loop_threads.setdefault("results", threading.get_ident()), "results")
+    dash.state.thermal.param.watch(lambda e: loop_threads.setdefault("cold", threading.get_ident()), "cold")
+    dash.state.runs.settings.param.update(vehicles=[COROLLA], cycles=["udds"], with_label=False)
+    asyncio.run(dash.pages["Run"]._on_run())
+    assert len(dash.state.runs.results) == 1 and dash.state.message_kind != "danger", dash.state.message
+    dash.state.thermal.param.update(vehicle=COROLLA, cycle="udds")
+    asyncio.run(dash.pages["Thermal"]._on_run())
+    assert dash.state.thermal.cold is not None and dash.state.thermal.hot is not None
+    here = threading.get_ident()  # asyncio.run runs its loop in this thread
+    assert len(sim_threads) >= 1 and here not in sim_threads
+    assert loop_threads == {"results": here, "cold": here}
+    assert "Done: 1 run(s)" in dash.pages["Run"].status.object

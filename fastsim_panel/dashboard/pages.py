@@ -1,9 +1,12 @@
 """Panel views of the dashboard pages, bound to :mod:`fastsim_panel.dashboard.state`.
 
 One class per page with a ``view()``; the pages hold widgets only, all logic
-and data live in the state classes.  Long work (runs, fleet validation) is
-done in ``async`` callbacks that yield to the event loop between simulations
-so the progress bar moves.  Figures are built once per session and their raw
+and data live in the state classes.  Long work is done in ``async`` callbacks:
+the Run, Thermal and Validation simulations run in a worker thread
+(:func:`steps_in_worker`), so the server answers the other tabs meanwhile, also
+while a first simulation waits for the engine's compilation; their results are
+applied back on the event loop.  The fleet workbook upload simulates on the loop
+and yields to it between chunks so the progress bar moves.  Figures are built once per session and their raw
 Bokeh models updated in place inside ``pn.io.unlocked()`` (one model per name in
 the browser document, zoom kept).  Every error is shown as a message in the page.
 """
@@ -20,6 +23,7 @@ import pandas as pd
 import panel as pn
 
 from fastsim_panel.dashboard import plots
+from fastsim_panel.dashboard.warmup import WARMUP
 from fastsim_panel.dashboard.state import (
     FLEET_POWERTRAIN_NOTES,
     FLEET_PROCEDURES,
@@ -28,6 +32,7 @@ from fastsim_panel.dashboard.state import (
     VALIDATION_METRICS,
     DashboardState,
     bytes_io,
+    cold_and_hot,
     cold_start_penalty_pct,
     column_title,
     evidence_for,
@@ -67,6 +72,33 @@ class Download(pn.widgets.FileDownload):
 
 #: least time between progress-bar updates sent to the browser [s]
 PROGRESS_INTERVAL_S = 0.25
+
+#: the status line of a simulation started while the engine compiles (:data:`.warmup.WARMUP`)
+COMPILING_TEXT = "Waiting for the simulation engine to be compiled (once after installing)..."
+
+
+def busy_text(text: str) -> str:
+    """``text``, or :data:`COMPILING_TEXT` while the engine is being compiled (the first step waits for it)."""
+    return COMPILING_TEXT if WARMUP.running else text
+
+
+async def steps_in_worker(steps, progress: pn.indicators.Progress, status: pn.pane.Markdown, text) -> None:
+    """Advance the ``(done, total)`` iterator ``steps`` to its end in a worker thread, showing its progress.
+
+    Every step (a simulation, or a chunk of them) runs off the server's event loop, so the
+    session's other tabs and the other sessions stay responsive, also while a first step
+    waits for the engine's compilation; the progress bar and the status line
+    (``text(done, total)``) are updated on the loop between steps, at most every
+    :data:`PROGRESS_INTERVAL_S`.  What the steps produce is applied by the caller, on the loop.
+    """
+    last = 0.0
+    while (step := await asyncio.to_thread(next, steps, None)) is not None:
+        done, total = step
+        if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
+            progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
+            progress.value = done
+            status.object = text(done, total)
+            last = time.monotonic()
 
 
 def _note(text: str, kind: str = "warning") -> pn.pane.Alert:
@@ -204,9 +236,9 @@ class VehiclesPage(Page):
         self.add_btn.on_click(self._on_add)
         self.dup_btn.on_click(self._on_duplicate)
         self.del_btn.on_click(self._on_remove)
-        self.download = pn.widgets.FileDownload(callback=self._workbook_bytes, filename="vehicles_edited.xlsx",
-                                                label="Download edited workbook", css_classes=["wb-download"],
-                                                stylesheets=[DOWNLOAD_CSS], align="end")
+        self.download = Download(callback=self._workbook_bytes, filename="vehicles_edited.xlsx",
+                                 label="Download edited workbook", css_classes=["wb-download"],
+                                 stylesheets=[DOWNLOAD_CSS], align="end")
         self.info = pn.pane.Markdown("", margin=(0, 10))
         self.config = cfg = vehicle_table_config()
         self.columns = table_columns()
@@ -297,6 +329,7 @@ class VehiclesPage(Page):
 
     def _update_info(self):
         s = self.app.store
+        self.download.disabled = not s.vehicles  # no vehicle, no workbook: the button says so
         self.info.object = (f"**{len(s.vehicles)} vehicles** from *{s.source or 'no workbook'}*. "
                             "Edit a cell to change an input (units in the headers; hover a header "
                             "for its meaning). Invalid values are refused with the reason.")
@@ -445,20 +478,16 @@ class RunPage(Page):
         runs = self.app.runs
         self.run_btn.disabled = True
         self.progress.param.update(value=0, max=1, visible=True)
-        self.status.object = "Running..."
+        self.status.object = busy_text("Running...")
         try:
-            last = 0.0
-            for done, total in runs.steps():
-                if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                    self.progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
-                    self.progress.value = done
-                    self.status.object = f"Running... {done} / {total}"
-                    await asyncio.sleep(0)  # let the server send the progress to the browser
-                    last = time.monotonic()
+            batch = runs.batch()  # the choices as they are now
+            await steps_in_worker(iter(batch), self.progress, self.status,
+                                  lambda done, total: f"Running... {done} / {total}")
         except Exception as exc:  # shown in the page; the app keeps running
             self.status.object = ""
             self.fail(exc)
         else:
+            runs.finish(batch)  # on the loop: the pages that show results follow
             self.status.object = f"Done: {len(runs.results)} run(s). See **Traces** and **Export**."
             self.app.notify(runs.message, "warning" if runs.trace_misses() else "success")
         finally:
@@ -584,15 +613,16 @@ class ThermalPage(Page):
     async def _on_run(self, event=None):
         self.run_btn.disabled = True
         self.busy.visible = True
-        self.summary.object = "Running..."
-        await asyncio.sleep(0)
+        self.summary.object = busy_text("Running...")
+        th = self.app.thermal
         try:
-            self.app.thermal.run()
+            # simulated in a worker thread: the session's other tabs and other sessions stay responsive
+            cold, hot = await asyncio.to_thread(cold_and_hot, *th.inputs())
+            th.param.update(cold=cold, hot=hot)  # on the loop
         except Exception as exc:
             self.summary.object = ""
             self.fail(exc)
         else:
-            th = self.app.thermal
             self.app.clear_error()
             self.summary.object = thermal_summary(th)
             components = thermal_components(th.cold.vehicle.powertrain)
@@ -855,24 +885,12 @@ class ValidationPage(Page):
                               "|---|---|---|---|\n" + "\n".join(lines) + "\n\n" + "  \n".join(notes))
 
     async def _on_run(self, event=None):
-        from fastsim_panel.dashboard.warmup import WARMUP
-
         self.run_btn.disabled = True
         self.progress.param.update(value=0, max=1, visible=True)
-        if WARMUP.running:  # the first chunk waits for the engine's compilation
-            self.status.object = "Waiting for the simulation engine to be compiled (once after installing)..."
+        self.status.object = busy_text("")
         try:
-            last = 0.0
-            steps = self.app.validation.steps()
-            # simulated in a worker thread: the session's other tabs and other sessions stay responsive
-            while (step := await asyncio.to_thread(next, steps, None)) is not None:
-                done, total = step
-                if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                    self.progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
-                    self.progress.value = done
-                    self.status.object = f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles"
-                    await asyncio.sleep(0)  # let the server send the progress to the browser
-                    last = time.monotonic()
+            await steps_in_worker(self.app.validation.steps(), self.progress, self.status,
+                                  lambda done, total: f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles")
         except Exception as exc:
             self.fail(exc)
             self.status.object = ""

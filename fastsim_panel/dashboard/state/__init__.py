@@ -53,6 +53,7 @@ from fastsim_panel.dashboard.state.run import (
 from fastsim_panel.dashboard.state.session import DashboardState
 from fastsim_panel.dashboard.state.thermal import (
     ThermalState,
+    cold_and_hot,
     cold_start_penalty_pct,
     thermal_channels,
     thermal_components,
@@ -88,6 +89,6 @@ __all__ = [
     "MAX_TRACE_RUNS", "TRACE_MISS_TOL_MPS", "charge_mode", "RunSettings", "RunState", "TraceSelection", "ThermalState", "ValidationState", "VehicleStore", "bytes_io", "column_title",
     "edited_vehicle", "findings_frame", "follow_vehicles", "problems_text", "result_label",
     "results_workbook_bytes", "summary_csv_bytes", "table_columns", "thermal_channels", "thermal_components",
-    "cold_start_penalty_pct", "to_metric",
+    "cold_and_hot", "cold_start_penalty_pct", "to_metric",
     "validation_frame_row", "vehicle_record", "vehicles_frame", "within_share",
 ]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pandas as pd
@@ -91,6 +91,43 @@ class RunSettings(param.Parameterized):
         return cond
 
 
+@dataclasses.dataclass
+class RunBatch:
+    """The simulations one press of Run makes: every vehicle on every cycle under the same
+    conditions, and each vehicle's EPA label values when ``label_row`` is given.
+
+    Iterating simulates them one at a time and yields ``(done, total)``.  It sets no
+    parameter that a page watches, so a worker thread may iterate it while the session's
+    pages stay on the server's event loop; :meth:`RunState.finish` then publishes the
+    results there.
+    """
+
+    vehicles: list[Vehicle]
+    cycles: list
+    conditions: dict                                       #: ``engine.simulate`` keyword arguments
+    label_row: Callable[[Vehicle], dict] | None = None     #: label values of a vehicle, or no label
+    results: list = dataclasses.field(default_factory=list)  #: SimResults, vehicle-major order
+    labels: list = dataclasses.field(default_factory=list)   #: label rows, one per vehicle
+
+    @property
+    def total(self) -> int:
+        """Number of steps: one per simulation, plus one per vehicle for its label values."""
+        return len(self.vehicles) * (len(self.cycles) + (self.label_row is not None))
+
+    def __iter__(self) -> Iterator[tuple[int, int]]:
+        self.results, self.labels = [], []
+        done, total = 0, self.total
+        for v in self.vehicles:
+            for c in self.cycles:
+                self.results.append(engine.simulate(v, c, **self.conditions))
+                done += 1
+                yield done, total
+            if self.label_row is not None:
+                self.labels.append(self.label_row(v))
+                done += 1
+                yield done, total
+
+
 class RunState(param.Parameterized):
     """Simulation runs of the chosen vehicles x cycles and their results."""
 
@@ -141,6 +178,28 @@ class RunState(param.Parameterized):
         return bundled_cycle(name)
 
     # ---- running
+    def batch(self) -> RunBatch:
+        """The runs the current settings ask for (read now, on the caller's thread).
+
+        Raises
+        ------
+        InputError
+            No vehicle or no cycle is chosen.
+        """
+        s = self.settings
+        if not s.vehicles:
+            raise InputError("choose at least one vehicle")
+        if not s.cycles:
+            raise InputError("choose at least one cycle")
+        return RunBatch(vehicles=[self.store.vehicles[n] for n in s.vehicles if n in self.store.vehicles],
+                        cycles=[self.cycle(c) for c in s.cycles], conditions=s.conditions(),
+                        label_row=self.label_row if s.with_label else None)
+
+    def finish(self, batch: RunBatch) -> None:
+        """Publish the results of a batch simulated to its end (on the thread that owns the page)."""
+        self.param.update(results=list(batch.results), label_rows=list(batch.labels),
+                          message=self._run_message(batch.results))
+
     def steps(self) -> Iterator[tuple[int, int]]:
         """Run the chosen vehicles x cycles one at a time, yielding ``(done, total)``.
 
@@ -148,31 +207,15 @@ class RunState(param.Parameterized):
         results replace :attr:`results` when all are done; on an error the previous
         results are kept and :class:`InputError` / the error propagates.
         """
-        s = self.settings
-        if not s.vehicles:
-            raise InputError("choose at least one vehicle")
-        if not s.cycles:
-            raise InputError("choose at least one cycle")
-        vehicles = [self.store.vehicles[n] for n in s.vehicles if n in self.store.vehicles]
-        cycles = [self.cycle(c) for c in s.cycles]
-        cond = s.conditions()
-        do_label = s.with_label
-        total = len(vehicles) * len(cycles) + (len(vehicles) if do_label else 0)
-        self.param.update(progress=0, total=total, running=True)
-        results, labels = [], []
+        batch = self.batch()
+        self.param.update(progress=0, total=batch.total, running=True)
         try:
-            for v in vehicles:
-                for c in cycles:
-                    results.append(engine.simulate(v, c, **cond))
-                    self.progress += 1
-                    yield self.progress, total
-                if do_label:
-                    labels.append(self.label_row(v))
-                    self.progress += 1
-                    yield self.progress, total
+            for done, total in batch:
+                self.progress = done
+                yield done, total
         finally:
             self.running = False
-        self.param.update(results=results, label_rows=labels, message=self._run_message(results))
+        self.finish(batch)
 
     def trace_misses(self, results=None) -> list[tuple[str, float]]:
         """Runs that do not follow their trace: ``(vehicle | cycle, max speed miss [m/s])`` of each run

@@ -63,20 +63,30 @@ class ThermalState(param.Parameterized):
         self.store, self.runs = store, runs
         follow_vehicles(store, self, "vehicle", prefer="Fusion")  # a vehicle with a thermal set first
 
-    def run(self) -> None:
-        """Simulate cold start (soaked at ambient) and hot start (fully warm) at the same ambient.
-
-        The hot start is the thermal model's warm start (``init_temp_c=None``): engine at the
-        open thermostat, catalyst lit, cabin at the set-point, battery and motor warm
-        (:func:`fastsim_panel.thermal.initial_state`).
-        """
+    def inputs(self) -> tuple:
+        """``(vehicle, cycle, ambient_temp_c)`` of the comparison asked for, for :func:`cold_and_hot`."""
         if self.vehicle is None:
             raise InputError("choose a vehicle")
-        v, c = self.store.vehicles[self.vehicle], self.runs.cycle(self.cycle)
-        t = float(self.ambient_temp_c)
-        cold = engine.simulate(v, c, thermal=True, ambient_temp_c=t, init_temp_c=t)
-        hot = engine.simulate(v, c, thermal=True, ambient_temp_c=t, init_temp_c=None)
+        return self.store.vehicles[self.vehicle], self.runs.cycle(self.cycle), float(self.ambient_temp_c)
+
+    def run(self) -> None:
+        """Simulate the cold and the hot start (:func:`cold_and_hot`) and keep them."""
+        cold, hot = cold_and_hot(*self.inputs())
         self.param.update(cold=cold, hot=hot)
+
+
+def cold_and_hot(vehicle, cyc, ambient_temp_c: float) -> tuple:
+    """Cold start (soaked at ``ambient_temp_c`` [degC]) and hot start (fully warm) of ``vehicle``
+    on ``cyc`` at the same ambient, with the thermal model: ``(cold, hot)`` SimResults.
+
+    The hot start is the thermal model's warm start (``init_temp_c=None``): engine at the
+    open thermostat, catalyst lit, cabin at the set-point, battery and motor warm
+    (:func:`fastsim_panel.thermal.initial_state`).  Touches no state: any thread may run it.
+    """
+    t = float(ambient_temp_c)
+    cold = engine.simulate(vehicle, cyc, thermal=True, ambient_temp_c=t, init_temp_c=t)
+    hot = engine.simulate(vehicle, cyc, thermal=True, ambient_temp_c=t, init_temp_c=None)
+    return cold, hot
 
 
 def thermal_channels(result) -> dict[str, np.ndarray]:
