@@ -144,8 +144,9 @@ def _panel_serve(log_path: Path, **env_extra):
         proc.terminate()
         try:
             proc.wait(10)
-        except subprocess.TimeoutExpired:
+        except subprocess.TimeoutExpired:  # e.g. a compiling thread slows the shutdown: reap it all the same
             proc.kill()
+            proc.wait(10)
         log.close()
 
 
