@@ -231,14 +231,20 @@ def test_diagnose_plot_updates_in_place():
 
 
 def test_vehicles_download_is_disabled_without_vehicles_and_a_failing_callback_sends_nothing(monkeypatch):
+    import asyncio
+
     from fastsim_panel.errors import InputError
 
     dash = Dashboard()
     page, store = dash.pages["Vehicles"], dash.state.store
     assert not page.download.disabled
+    good = asyncio.run(page.download.callback())  # built in a worker thread
+    assert good.getvalue()[:2] == b"PK"  # an .xlsx file is a zip archive
     monkeypatch.setattr(store, "workbook_bytes", lambda: (_ for _ in ()).throw(InputError("cannot write")))
-    page.download._clicks += 1  # what a click in the browser does: Panel's FileDownload raised ValueError here
+    assert asyncio.run(page.download.callback()) is None
     assert dash.state.message_kind == "danger" and "cannot write" in dash.state.message
+    page.download.data = None
+    page.download._sync_data(None)  # what a click then does: Panel's FileDownload raised ValueError here
     assert page.download.data is None  # nothing sent to the browser
     for name in store.names():
         store.remove(name)

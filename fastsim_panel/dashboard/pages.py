@@ -16,14 +16,15 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import functools
+import io
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
 import panel as pn
 
 from fastsim_panel.dashboard import plots
-from fastsim_panel.dashboard.warmup import WARMUP
 from fastsim_panel.dashboard.state import (
     FLEET_POWERTRAIN_NOTES,
     FLEET_PROCEDURES,
@@ -44,6 +45,7 @@ from fastsim_panel.dashboard.state import (
     thermal_channels,
     thermal_components,
 )
+from fastsim_panel.dashboard.warmup import WARMUP
 from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import Powertrain
 
@@ -101,6 +103,19 @@ async def steps_in_worker(steps, progress: pn.indicators.Progress, status: pn.pa
             last = time.monotonic()
 
 
+def _outcome(make: Callable[[], object]) -> Callable[[], object]:
+    """``make()`` run now; a function that returns its value or raises its exception (on another thread)."""
+    try:
+        value = make()
+    except Exception as exc:  # noqa: BLE001 - raised again where the caller shows it
+        return functools.partial(_raise, exc)
+    return lambda: value
+
+
+def _raise(exc: BaseException):
+    raise exc
+
+
 def _note(text: str, kind: str = "warning") -> pn.pane.Alert:
     return pn.pane.Alert(text, alert_type=kind, margin=(5, 10))
 
@@ -150,6 +165,16 @@ class Page:
 
     def shown(self) -> None:
         """Called the first time the page's tab is shown (nothing by default)."""
+
+    async def file(self, make: Callable[[], bytes]) -> io.BytesIO | None:
+        """The file ``make()`` builds, for a :class:`Download` callback.
+
+        Built in a worker thread (a results workbook with its trace sheets takes seconds), so
+        the server answers the other tabs meanwhile.  An error is shown in the message area, on
+        the event loop, and ``None`` returned: nothing is sent.
+        """
+        data = self.app.attempt(await asyncio.to_thread(_outcome, make))
+        return bytes_io(data) if data is not None else None
 
 
 # --------------------------------------------------------------------------- Vehicles
@@ -396,9 +421,8 @@ class VehiclesPage(Page):
             self.app.store.remove(n)
         self.app.notify(f"Removed {', '.join(names)} (the workbook file is unchanged).", "info")
 
-    def _workbook_bytes(self):
-        data = self.app.attempt(self.app.store.workbook_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _workbook_bytes(self):
+        return await self.file(self.app.store.workbook_bytes)
 
     def view(self):
         head = []
@@ -556,9 +580,8 @@ class TracesPage(Page):
         app.traces.param.watch(self._redraw, "runs")
         self._redraw()
 
-    def _csv(self):
-        data = self.app.attempt(self.app.traces.csv_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _csv(self):
+        return await self.file(self.app.traces.csv_bytes)
 
     def _redraw(self, *_):
         results, labels = self.app.traces.chosen()
@@ -762,9 +785,8 @@ class ValidationPage(Page):
                                          "drives"])
         self._draw_fleet()
 
-    def _fleet_csv(self):
-        data = self.app.attempt(self.app.fleet.csv_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _fleet_csv(self):
+        return await self.file(self.app.fleet.csv_bytes)
 
     def _draw_fleet(self, *_):
         f = self.app.fleet
@@ -1134,13 +1156,11 @@ class ExportPage(Page):
         self.preview[:] = [pn.pane.Markdown("### Summary of the last run"),
                            _fmt_table(runs.summary_frame(), css_classes=["export-preview"])]
 
-    def _xlsx(self):
-        data = self.app.attempt(self.app.runs.export_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _xlsx(self):
+        return await self.file(self.app.runs.export_bytes)
 
-    def _csv(self):
-        data = self.app.attempt(lambda: summary_csv_bytes(self.app.runs))
-        return bytes_io(data) if data is not None else None
+    async def _csv(self):
+        return await self.file(lambda: summary_csv_bytes(self.app.runs))
 
     def view(self):
         return pn.Column(self.info, pn.Row(self.download, self.csv), self.preview,

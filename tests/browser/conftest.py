@@ -79,6 +79,12 @@ SERVER_PROBLEM = re.compile(r"Traceback \(most recent call last\)|\bERROR\b|^\w*
                             r"\b\w+(Error|Exception): ")
 
 
+#: what tornado logs when a browser page closes while the server is still sending to it (the
+#: next test's page replaces it): the client went away, no failure of the app
+CLIENT_GONE = re.compile(r"^.*Task exception was never retrieved\n.*WebSocketProtocol13\.write_message.*\n"
+                         r"(?:.*\n){0,16}?tornado\.websocket\.WebSocketClosedError *(?:\n|$)", re.M)
+
+
 class ServerLog:
     """The ``panel serve`` log (its stdout and stderr); :meth:`problems` lists the failure lines
     written since the last :meth:`mark`."""
@@ -96,7 +102,8 @@ class ServerLog:
             return fh.read()
 
     def problems(self) -> list[str]:
-        return [line for line in self.text().splitlines() if SERVER_PROBLEM.search(line)]
+        text = CLIENT_GONE.sub("", self.text())
+        return [line for line in text.splitlines() if SERVER_PROBLEM.search(line)]
 
 
 @pytest.fixture(scope="session")
