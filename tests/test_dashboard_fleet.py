@@ -207,3 +207,42 @@ def test_phev_and_fcev_rows_are_filter_values_and_summarised():
     f.powertrains = ["PHEV", "FCEV", "Conv"]
     assert f.summary()["powertrain"].tolist() == ["Conv", "PHEV", "PHEV", "FCEV"]
     assert set(st.FLEET_POWERTRAIN_NOTES) >= {"Conv", "HEV", "PHEV", "FCEV", "BEV"}
+
+
+def test_the_fleet_upload_simulates_in_a_worker_thread_and_shows_the_rows_on_the_loop(fleet_bytes):
+    import asyncio
+    import threading
+
+    from fastsim_panel.dashboard.app import Dashboard
+
+    dash = Dashboard()
+    page, f = dash.pages["Validation"], dash.state.fleet
+    threads = {}
+    f.param.watch(lambda e: threads.setdefault("rows", threading.get_ident()), "rows")
+    real = f.fleet_rows
+    f.fleet_rows = lambda *a, **k: _tracked(real(*a, **k), threads)
+
+    async def upload():
+        page.fleet_upload.param.update(value=fleet_bytes, filename="fleet.xlsx")
+        for _ in range(3000):  # the watcher's coroutine runs as a task of this loop
+            await asyncio.sleep(0.05)
+            if not page.fleet_upload.disabled and "rows" in threads:
+                return
+
+    asyncio.run(upload())
+    here = threading.get_ident()
+    assert threads.get("rows") == here and threads.get("simulated") not in (None, here)
+    assert f.rows is not None and "Loaded **fleet.xlsx**" in page.fleet_status.object
+
+
+def _tracked(work, threads):
+    """``work`` (a generator) noting the thread each step runs in; its return value kept."""
+    import threading
+
+    while True:
+        try:
+            step = next(work)
+        except StopIteration as stop:
+            return stop.value
+        threads.setdefault("simulated", threading.get_ident())
+        yield step

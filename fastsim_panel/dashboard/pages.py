@@ -5,8 +5,8 @@ and data live in the state classes.  Long work is done in ``async`` callbacks:
 the Run, Thermal and Validation simulations run in a worker thread
 (:func:`steps_in_worker`), so the server answers the other tabs meanwhile, also
 while a first simulation waits for the engine's compilation; their results are
-applied back on the event loop.  The fleet workbook upload simulates on the loop
-and yields to it between chunks so the progress bar moves.  Figures are built once per session and their raw
+applied back on the event loop.  The fleet workbook's simulations and the files
+of the download buttons are made in a worker thread too.  Figures are built once per session and their raw
 Bokeh models updated in place inside ``pn.io.unlocked()`` (one model per name in
 the browser document, zoom kept).  Every error is shown as a message in the page.
 """
@@ -84,23 +84,37 @@ def busy_text(text: str) -> str:
     return COMPILING_TEXT if WARMUP.running else text
 
 
-async def steps_in_worker(steps, progress: pn.indicators.Progress, status: pn.pane.Markdown, text) -> None:
-    """Advance the ``(done, total)`` iterator ``steps`` to its end in a worker thread, showing its progress.
+async def steps_in_worker(steps, progress: pn.indicators.Progress, status: pn.pane.Markdown, text):
+    """Advance the ``(done, total)`` iterator ``steps`` to its end in a worker thread, showing its
+    progress; return what it returns (a generator's ``return`` value).
 
     Every step (a simulation, or a chunk of them) runs off the server's event loop, so the
     session's other tabs and the other sessions stay responsive, also while a first step
     waits for the engine's compilation; the progress bar and the status line
     (``text(done, total)``) are updated on the loop between steps, at most every
-    :data:`PROGRESS_INTERVAL_S`.  What the steps produce is applied by the caller, on the loop.
+    :data:`PROGRESS_INTERVAL_S`.  What the steps produce (returned, or kept by the iterator)
+    is applied by the caller, on the loop.
     """
     last = 0.0
-    while (step := await asyncio.to_thread(next, steps, None)) is not None:
+    while True:
+        finished, step = await asyncio.to_thread(_advance, steps)
+        if finished:
+            return step
         done, total = step
         if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
             progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
             progress.value = done
             status.object = text(done, total)
             last = time.monotonic()
+
+
+def _advance(steps) -> tuple[bool, object]:
+    """``(False, next step)`` of ``steps``, or ``(True, its return value)`` once it is exhausted
+    (a StopIteration cannot cross from a worker thread to a coroutine)."""
+    try:
+        return False, next(steps)
+    except StopIteration as stop:
+        return True, stop.value
 
 
 def _outcome(make: Callable[[], object]) -> Callable[[], object]:
@@ -830,15 +844,12 @@ class ValidationPage(Page):
         self.fleet_progress.param.update(value=0, max=1, visible=True)
         try:
             if filename.lower().endswith((".xlsx", ".xlsm")):
-                last = 0.0
-                for done, total in f.fleet_steps(data, filename):
-                    if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                        self.fleet_progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
-                        self.fleet_progress.value = done
-                        self.fleet_status.object = (f"Simulating FTP-75, HWFET, US06 (base and extended physics): "
-                                                    f"{done} / {total} vehicles")
-                        await asyncio.sleep(0)  # let the server send the progress to the browser
-                        last = time.monotonic()
+                self.fleet_status.object = busy_text("Reading the fleet workbook...")
+                found = await steps_in_worker(
+                    f.fleet_rows(data, filename), self.fleet_progress, self.fleet_status,
+                    lambda done, total: f"Simulating FTP-75, HWFET, US06 (base and extended physics): "
+                                        f"{done} / {total} vehicles")
+                f.finish(found, filename)  # on the loop: the plot and the filters follow
             else:
                 f.load_bytes(data, filename)
         except Exception as exc:

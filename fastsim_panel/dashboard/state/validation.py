@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import io
 import math
-from collections.abc import Iterator
+from collections.abc import Generator, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -291,18 +291,19 @@ class FleetValidationState(param.Parameterized):
             raise InputError(Problem(f"not a readable CSV table: {exc}", file=filename)) from None
         self.set_rows(rows, filename)
 
-    def fleet_steps(self, data: bytes, filename: str,
-                    physics: tuple[str, ...] = ("base", "extended")) -> Iterator[tuple[int, int]]:
-        """Validate an uploaded fleet workbook (``fastsim-panel import-epa --out``), yielding ``(done, total)``.
+    def fleet_rows(self, data: bytes, filename: str, physics: tuple[str, ...] = ("base", "extended")
+                   ) -> Generator[tuple[int, int], None, tuple[pd.DataFrame, list[str]]]:
+        """Validate an uploaded fleet workbook (``fastsim-panel import-epa --out``), yielding
+        ``(done, total)`` and returning ``(rows, rejected)`` for :meth:`finish`.
 
         ``epa.validate_fleet`` on chunks of :data:`FLEET_CHUNK` vehicles without refitting
         (the same rows as one call: each vehicle uses only the fitted defaults).  A chunk
         whose simulation fails is redone per vehicle; a vehicle that still fails is listed
-        in :attr:`rejected`.
+        in ``rejected``.  Sets no parameter, so a worker thread may run it while the page
+        stays on the server's event loop.
         """
         vehicles, tests = read_upload(data, filename, epa.read_fleet_workbook, default_suffix=".xlsx")
         variants = [epa.Physics[p.upper()] for p in physics]
-        self.param.update(progress=0, total=len(vehicles))
         parts, rejected = [], []
 
         def one(vs, ts):
@@ -318,14 +319,32 @@ class FleetValidationState(param.Parameterized):
                         parts.append(one([v], ts.iloc[k:k + 1]))
                     except (InputError, ValueError, ArithmeticError) as exc:  # one bad car does not stop the fleet
                         rejected.append(f"{v.name}: {problems_text(exc)}")
-            self.progress = start + len(vs)
-            yield self.progress, len(vehicles)
+            yield start + len(vs), len(vehicles)
         rows = pd.concat([p for p in parts if len(p)], ignore_index=True) if any(len(p) for p in parts) else None
         if rows is None:
             raise InputError(Problem("no vehicle of the fleet has a measured FTP or HWFET that could be simulated",
                                      file=filename))
+        return rows, rejected
+
+    def finish(self, found: tuple[pd.DataFrame, list[str]], filename: str) -> None:
+        """Show the ``(rows, rejected)`` of :meth:`fleet_rows` (on the thread that owns the page)."""
+        rows, rejected = found
         self.set_rows(rows, filename)
         self.rejected = rejected
+
+    def fleet_steps(self, data: bytes, filename: str,
+                    physics: tuple[str, ...] = ("base", "extended")) -> Iterator[tuple[int, int]]:
+        """:meth:`fleet_rows`, its progress in :attr:`progress`, the rows then shown (:meth:`finish`)."""
+        work = self.fleet_rows(data, filename, physics)
+        while True:
+            try:
+                done, total = next(work)
+            except StopIteration as stop:
+                found = stop.value
+                break
+            self.param.update(progress=done, total=total)
+            yield done, total
+        self.finish(found, filename)
 
     def load_fleet_bytes(self, data: bytes, filename: str) -> None:
         """Validate an uploaded fleet workbook to completion (no progress reporting)."""
