@@ -1,9 +1,12 @@
 """Panel views of the dashboard pages, bound to :mod:`fastsim_panel.dashboard.state`.
 
 One class per page with a ``view()``; the pages hold widgets only, all logic
-and data live in the state classes.  Long work (runs, fleet validation) is
-done in ``async`` callbacks that yield to the event loop between simulations
-so the progress bar moves.  Figures are built once per session and their raw
+and data live in the state classes.  Long work is done in ``async`` callbacks:
+the Run, Thermal and Validation simulations run in a worker thread
+(:func:`steps_in_worker`), so the server answers the other tabs meanwhile, also
+while a first simulation waits for the engine's compilation; their results are
+applied back on the event loop.  The fleet workbook's simulations and the files
+of the download buttons are made in a worker thread too.  Figures are built once per session and their raw
 Bokeh models updated in place inside ``pn.io.unlocked()`` (one model per name in
 the browser document, zoom kept).  Every error is shown as a message in the page.
 """
@@ -13,7 +16,9 @@ from __future__ import annotations
 import asyncio
 import dataclasses
 import functools
+import io
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pandas as pd
@@ -28,6 +33,7 @@ from fastsim_panel.dashboard.state import (
     VALIDATION_METRICS,
     DashboardState,
     bytes_io,
+    cold_and_hot,
     cold_start_penalty_pct,
     column_title,
     evidence_for,
@@ -39,6 +45,7 @@ from fastsim_panel.dashboard.state import (
     thermal_channels,
     thermal_components,
 )
+from fastsim_panel.dashboard.warmup import WARMUP
 from fastsim_panel.errors import InputError
 from fastsim_panel.vehicle import Powertrain
 
@@ -67,6 +74,60 @@ class Download(pn.widgets.FileDownload):
 
 #: least time between progress-bar updates sent to the browser [s]
 PROGRESS_INTERVAL_S = 0.25
+
+#: the status line of a simulation started while the engine compiles (:data:`.warmup.WARMUP`)
+COMPILING_TEXT = "Waiting for the simulation engine to be compiled (once after installing)..."
+
+
+def busy_text(text: str) -> str:
+    """``text``, or :data:`COMPILING_TEXT` while the engine is being compiled (the first step waits for it)."""
+    return COMPILING_TEXT if WARMUP.running else text
+
+
+async def steps_in_worker(steps, progress: pn.indicators.Progress, status: pn.pane.Markdown, text):
+    """Advance the ``(done, total)`` iterator ``steps`` to its end in a worker thread, showing its
+    progress; return what it returns (a generator's ``return`` value).
+
+    Every step (a simulation, or a chunk of them) runs off the server's event loop, so the
+    session's other tabs and the other sessions stay responsive, also while a first step
+    waits for the engine's compilation; the progress bar and the status line
+    (``text(done, total)``) are updated on the loop between steps, at most every
+    :data:`PROGRESS_INTERVAL_S`.  What the steps produce (returned, or kept by the iterator)
+    is applied by the caller, on the loop.
+    """
+    last = 0.0
+    while True:
+        finished, step = await asyncio.to_thread(_advance, steps)
+        if finished:
+            return step
+        done, total = step
+        if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
+            progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
+            progress.value = done
+            status.object = text(done, total)
+            last = time.monotonic()
+
+
+def _advance(steps) -> tuple[bool, object]:
+    """``(False, next step)`` of ``steps``, or ``(True, its return value)`` once it is exhausted
+    (a StopIteration cannot cross from a worker thread to a coroutine)."""
+    try:
+        return False, next(steps)
+    except StopIteration as stop:
+        return True, stop.value
+
+
+def _outcome(make: Callable[[], object]) -> Callable[[], object]:
+    """``make()`` run now; a function that returns its value or raises its exception (on another thread)."""
+    try:
+        value = make()
+    except Exception as exc:  # noqa: BLE001 - raised again where the caller shows it
+        return functools.partial(_raise, exc)
+    return lambda: value
+
+
+def _raise(exc: BaseException):
+    raise exc
 
 
 def _note(text: str, kind: str = "warning") -> pn.pane.Alert:
@@ -118,6 +179,16 @@ class Page:
 
     def shown(self) -> None:
         """Called the first time the page's tab is shown (nothing by default)."""
+
+    async def file(self, make: Callable[[], bytes]) -> io.BytesIO | None:
+        """The file ``make()`` builds, for a :class:`Download` callback.
+
+        Built in a worker thread (a results workbook with its trace sheets takes seconds), so
+        the server answers the other tabs meanwhile.  An error is shown in the message area, on
+        the event loop, and ``None`` returned: nothing is sent.
+        """
+        data = self.app.attempt(await asyncio.to_thread(_outcome, make))
+        return bytes_io(data) if data is not None else None
 
 
 # --------------------------------------------------------------------------- Vehicles
@@ -204,9 +275,9 @@ class VehiclesPage(Page):
         self.add_btn.on_click(self._on_add)
         self.dup_btn.on_click(self._on_duplicate)
         self.del_btn.on_click(self._on_remove)
-        self.download = pn.widgets.FileDownload(callback=self._workbook_bytes, filename="vehicles_edited.xlsx",
-                                                label="Download edited workbook", css_classes=["wb-download"],
-                                                stylesheets=[DOWNLOAD_CSS], align="end")
+        self.download = Download(callback=self._workbook_bytes, filename="vehicles_edited.xlsx",
+                                 label="Download edited workbook", css_classes=["wb-download"],
+                                 stylesheets=[DOWNLOAD_CSS], align="end")
         self.info = pn.pane.Markdown("", margin=(0, 10))
         self.config = cfg = vehicle_table_config()
         self.columns = table_columns()
@@ -297,6 +368,7 @@ class VehiclesPage(Page):
 
     def _update_info(self):
         s = self.app.store
+        self.download.disabled = not s.vehicles  # no vehicle, no workbook: the button says so
         self.info.object = (f"**{len(s.vehicles)} vehicles** from *{s.source or 'no workbook'}*. "
                             "Edit a cell to change an input (units in the headers; hover a header "
                             "for its meaning). Invalid values are refused with the reason.")
@@ -363,9 +435,8 @@ class VehiclesPage(Page):
             self.app.store.remove(n)
         self.app.notify(f"Removed {', '.join(names)} (the workbook file is unchanged).", "info")
 
-    def _workbook_bytes(self):
-        data = self.app.attempt(self.app.store.workbook_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _workbook_bytes(self):
+        return await self.file(self.app.store.workbook_bytes)
 
     def view(self):
         head = []
@@ -445,20 +516,16 @@ class RunPage(Page):
         runs = self.app.runs
         self.run_btn.disabled = True
         self.progress.param.update(value=0, max=1, visible=True)
-        self.status.object = "Running..."
+        self.status.object = busy_text("Running...")
         try:
-            last = 0.0
-            for done, total in runs.steps():
-                if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                    self.progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
-                    self.progress.value = done
-                    self.status.object = f"Running... {done} / {total}"
-                    await asyncio.sleep(0)  # let the server send the progress to the browser
-                    last = time.monotonic()
+            batch = runs.batch()  # the choices as they are now
+            await steps_in_worker(iter(batch), self.progress, self.status,
+                                  lambda done, total: f"Running... {done} / {total}")
         except Exception as exc:  # shown in the page; the app keeps running
             self.status.object = ""
             self.fail(exc)
         else:
+            runs.finish(batch)  # on the loop: the pages that show results follow
             self.status.object = f"Done: {len(runs.results)} run(s). See **Traces** and **Export**."
             self.app.notify(runs.message, "warning" if runs.trace_misses() else "success")
         finally:
@@ -527,9 +594,8 @@ class TracesPage(Page):
         app.traces.param.watch(self._redraw, "runs")
         self._redraw()
 
-    def _csv(self):
-        data = self.app.attempt(self.app.traces.csv_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _csv(self):
+        return await self.file(self.app.traces.csv_bytes)
 
     def _redraw(self, *_):
         results, labels = self.app.traces.chosen()
@@ -584,15 +650,16 @@ class ThermalPage(Page):
     async def _on_run(self, event=None):
         self.run_btn.disabled = True
         self.busy.visible = True
-        self.summary.object = "Running..."
-        await asyncio.sleep(0)
+        self.summary.object = busy_text("Running...")
+        th = self.app.thermal
         try:
-            self.app.thermal.run()
+            # simulated in a worker thread: the session's other tabs and other sessions stay responsive
+            cold, hot = await asyncio.to_thread(cold_and_hot, *th.inputs())
+            th.param.update(cold=cold, hot=hot)  # on the loop
         except Exception as exc:
             self.summary.object = ""
             self.fail(exc)
         else:
-            th = self.app.thermal
             self.app.clear_error()
             self.summary.object = thermal_summary(th)
             components = thermal_components(th.cold.vehicle.powertrain)
@@ -732,9 +799,8 @@ class ValidationPage(Page):
                                          "drives"])
         self._draw_fleet()
 
-    def _fleet_csv(self):
-        data = self.app.attempt(self.app.fleet.csv_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _fleet_csv(self):
+        return await self.file(self.app.fleet.csv_bytes)
 
     def _draw_fleet(self, *_):
         f = self.app.fleet
@@ -778,15 +844,12 @@ class ValidationPage(Page):
         self.fleet_progress.param.update(value=0, max=1, visible=True)
         try:
             if filename.lower().endswith((".xlsx", ".xlsm")):
-                last = 0.0
-                for done, total in f.fleet_steps(data, filename):
-                    if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                        self.fleet_progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
-                        self.fleet_progress.value = done
-                        self.fleet_status.object = (f"Simulating FTP-75, HWFET, US06 (base and extended physics): "
-                                                    f"{done} / {total} vehicles")
-                        await asyncio.sleep(0)  # let the server send the progress to the browser
-                        last = time.monotonic()
+                self.fleet_status.object = busy_text("Reading the fleet workbook...")
+                found = await steps_in_worker(
+                    f.fleet_rows(data, filename), self.fleet_progress, self.fleet_status,
+                    lambda done, total: f"Simulating FTP-75, HWFET, US06 (base and extended physics): "
+                                        f"{done} / {total} vehicles")
+                f.finish(found, filename)  # on the loop: the plot and the filters follow
             else:
                 f.load_bytes(data, filename)
         except Exception as exc:
@@ -855,24 +918,12 @@ class ValidationPage(Page):
                               "|---|---|---|---|\n" + "\n".join(lines) + "\n\n" + "  \n".join(notes))
 
     async def _on_run(self, event=None):
-        from fastsim_panel.dashboard.warmup import WARMUP
-
         self.run_btn.disabled = True
         self.progress.param.update(value=0, max=1, visible=True)
-        if WARMUP.running:  # the first chunk waits for the engine's compilation
-            self.status.object = "Waiting for the simulation engine to be compiled (once after installing)..."
+        self.status.object = busy_text("")
         try:
-            last = 0.0
-            steps = self.app.validation.steps()
-            # simulated in a worker thread: the session's other tabs and other sessions stay responsive
-            while (step := await asyncio.to_thread(next, steps, None)) is not None:
-                done, total = step
-                if time.monotonic() - last > PROGRESS_INTERVAL_S or done == total:
-                    self.progress.max = max(total, 1)  # first: Progress bounds its value by max only after an update
-                    self.progress.value = done
-                    self.status.object = f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles"
-                    await asyncio.sleep(0)  # let the server send the progress to the browser
-                    last = time.monotonic()
+            await steps_in_worker(self.app.validation.steps(), self.progress, self.status,
+                                  lambda done, total: f"Simulating label cycles and 0-60 mph: {done} / {total} vehicles")
         except Exception as exc:
             self.fail(exc)
             self.status.object = ""
@@ -1206,13 +1257,11 @@ class ExportPage(Page):
         self.preview[:] = [pn.pane.Markdown("### Summary of the last run"),
                            _fmt_table(runs.summary_frame(), css_classes=["export-preview"])]
 
-    def _xlsx(self):
-        data = self.app.attempt(self.app.runs.export_bytes)
-        return bytes_io(data) if data is not None else None
+    async def _xlsx(self):
+        return await self.file(self.app.runs.export_bytes)
 
-    def _csv(self):
-        data = self.app.attempt(lambda: summary_csv_bytes(self.app.runs))
-        return bytes_io(data) if data is not None else None
+    async def _csv(self):
+        return await self.file(lambda: summary_csv_bytes(self.app.runs))
 
     def view(self):
         return pn.Column(self.info, pn.Row(self.download, self.csv), self.preview,
