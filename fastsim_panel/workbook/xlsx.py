@@ -112,9 +112,11 @@ def append_literal(ws, values) -> None:
     values : sequence
         The row's values.
     """
-    ws.append(values)
-    for cell in ws[ws.max_row]:
-        literal(cell)
+    from openpyxl.cell.cell import Cell
+
+    # a text value becomes a cell typed here, before it is appended: looking the row up after the
+    # append (ws[ws.max_row]) scans every cell of the sheet, rows^2 work for a whole table
+    ws.append([literal(Cell(ws, value=v)) if isinstance(v, str) else v for v in values])
 
 
 def append_frame(ws, frame) -> None:
