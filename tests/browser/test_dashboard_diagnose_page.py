@@ -17,7 +17,7 @@ from dash_browser import get_model, goto_tab, model_data_js, open_app, screensho
 REPO = Path(__file__).resolve().parents[2]
 CORPUS = REPO / "tests" / "data" / "diagnosis_corpus"
 TUM_A01 = REPO / "tests" / "data" / "recordings" / "bmw_i3" / "TripA01.csv"  # the TUM file, with its elevation
-B16_TITLE = "2014 BMW i3, winter trip B16 (3 degC, heater on; TUM)"
+B16_TITLE = "2014 BMW i3, winter trip B16 (3 °C, heater on; TUM)"
 DOCS_IMG = REPO / "docs" / "img"
 
 

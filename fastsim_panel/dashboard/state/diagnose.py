@@ -51,9 +51,9 @@ EXAMPLES: tuple[Example, ...] = (
     Example("2018 Toyota Camry XLE, hot-start UDDS (Argonne D3 dynamometer test 61811012)",
             "61811012 Test Data.txt", "2018 Toyota Camry XLE",
             "Argonne National Laboratory Downloadable Dynamometer Database; fuel flow at 1 Hz"),
-    Example("2014 BMW i3, winter trip B16 (3 degC, heater on; TUM)", "TripB16.csv", "2014 BMW i3 60Ah",
+    Example("2014 BMW i3, winter trip B16 (3 °C, heater on; TUM)", "TripB16.csv", "2014 BMW i3 60Ah",
             "TUM 'Battery and Heating Data in Real Driving Cycles', doi:10.21227/6jr9-5235; 1 s means"),
-    Example("2014 BMW i3, summer trip A01 (31 degC, air conditioning on; TUM)", "TripA01.csv",
+    Example("2014 BMW i3, summer trip A01 (31 °C, air conditioning on; TUM)", "TripA01.csv",
             "2014 BMW i3 60Ah",
             "TUM 'Battery and Heating Data in Real Driving Cycles', doi:10.21227/6jr9-5235; 1 s means"),
 )

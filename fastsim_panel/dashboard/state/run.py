@@ -66,9 +66,9 @@ class RunSettings(param.Parameterized):
 
     vehicles = param.ListSelector(default=[], objects=[], doc="vehicles to simulate")
     cycles = param.ListSelector(default=[], objects=[], doc="cycles to drive")
-    ambient_temp_c = param.Number(default=22.0, bounds=(-40.0, 50.0), doc="ambient temperature [degC]")
+    ambient_temp_c = param.Number(default=22.0, bounds=(-40.0, 50.0), doc="ambient temperature [°C]")
     hot_start = param.Boolean(default=True, doc="start fully warm (initial temperature ignored)")
-    init_temp_c = param.Number(default=22.0, bounds=(-40.0, 120.0), doc="initial temperature [degC]")
+    init_temp_c = param.Number(default=22.0, bounds=(-40.0, 120.0), doc="initial temperature [°C]")
     altitude_m = param.Number(default=0.0, bounds=(-500.0, 5000.0), doc="altitude [m]")
     headwind_mps = param.Number(default=0.0, bounds=(-30.0, 30.0), doc="headwind [m/s], negative = tailwind")
     thermal = param.Boolean(default=False, doc="thermal model on")

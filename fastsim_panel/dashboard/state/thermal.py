@@ -54,7 +54,7 @@ class ThermalState(param.Parameterized):
 
     vehicle = param.Selector(default=None, objects=[], allow_None=True)
     cycle = param.String(default="udds")
-    ambient_temp_c = param.Number(default=-7.0, bounds=(-40.0, 50.0), doc="ambient and cold-soak temperature [degC]")
+    ambient_temp_c = param.Number(default=-7.0, bounds=(-40.0, 50.0), doc="ambient and cold-soak temperature [°C]")
     cold = param.Parameter(default=None, doc="SimResult, cold start")
     hot = param.Parameter(default=None, doc="SimResult, hot start")
 
@@ -76,7 +76,7 @@ class ThermalState(param.Parameterized):
 
 
 def cold_and_hot(vehicle, cyc, ambient_temp_c: float) -> tuple:
-    """Cold start (soaked at ``ambient_temp_c`` [degC]) and hot start (fully warm) of ``vehicle``
+    """Cold start (soaked at ``ambient_temp_c`` [°C]) and hot start (fully warm) of ``vehicle``
     on ``cyc`` at the same ambient, with the thermal model: ``(cold, hot)`` SimResults.
 
     The hot start is the thermal model's warm start (``init_temp_c=None``): engine at the
@@ -90,7 +90,7 @@ def cold_and_hot(vehicle, cyc, ambient_temp_c: float) -> tuple:
 
 
 def thermal_channels(result) -> dict[str, np.ndarray]:
-    """Temperature channels [degC] (and HVAC power [kW]) of a SimResult, by name."""
+    """Temperature channels [°C] (and HVAC power [kW]) of a SimResult, by name."""
     temps = getattr(result, "temps", None)
     out: dict[str, np.ndarray] = {}
     if temps is None:
