@@ -314,8 +314,8 @@ def markdown(results: list[dict], meta: dict) -> str:
     """The report: one table of figures, then each dataset's per-case rows."""
     md = ["# Diagnosis datasets, scored by the shared scorers (development data: in-sample)", "",
           f"{meta['date']}, commit `{meta['commit']}`. Regenerate: `python benchmarks/diagnosis_datasets.py` "
-          "(`--leafspy DIR`, `--kit DIR --kit-vehicle NAME` for those datasets). The code is scored as it is "
-          "(untouched); every dataset is development data, so every figure is **in-sample**.", "",
+          "(`--leafspy DIR`, `--kit DIR --kit-vehicle NAME` for those datasets). The code of that commit is "
+          "scored; every dataset is development data, so every figure is **in-sample**.", "",
           "| dataset | vehicle | mode | sample | figures | recall by effect | false by effect | vehicle level |",
           "|---|---|---|---|---|---|---|---|"]
     for r in results:
