@@ -55,8 +55,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fastsim_panel.compare import first_order_lag, moving_mean
-from fastsim_panel.diagnosis.evidence import jackknife_interval
-from fastsim_panel.diagnosis.fitting import best_of, interp_trace
+from fastsim_panel.diagnosis.evidence import MIN_STANDSTILL_S, jackknife_interval, standstill_margin_s
+from fastsim_panel.diagnosis.fitting import best_of, interp_trace, running_max
+from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
 
 VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load", "road_load", "vehicle_mass", "aero_drag")
 #: the physical signature each vehicle-level correction is tested for
@@ -99,6 +100,10 @@ PROBES_PER_TRIP = 1 + 4
 MODEL_ACCURACY_REL = 0.05
 #: map-scale change beyond which the linear columns are simulated again at the fitted scale [-]
 PROBE_RESCALE = 0.03
+#: largest change of the simulated power at standstill between the ends of the map-scale grid for a
+#: second to measure the base load directly [kW] (an electric motor is off when stopped; an idling
+#: engine's fuel follows its map, so there the standstill draw is no separate measurement)
+STANDSTILL_SCALE_FREE_KW = 0.01
 
 
 @dataclass
@@ -429,12 +434,71 @@ def _lift_floor(theta: np.ndarray, exc: np.ndarray, n_excess: int, upper: np.nda
             exc[:, j] -= m
 
 
+@dataclass
+class _Standstill:
+    """The standstill seconds of each recording that measure the base load directly (see
+    :func:`standstill_draws`), and the residual and base-load column there."""
+
+    masks: list   # per recording: bool per second
+    resid: list   # per recording: measured - simulated power [kW]
+    column: list  # per recording: simulated response to 1 kW of accessory power [kW]
+
+    def floor(self, keep: list) -> float | None:
+        """The smallest standstill draw of the recordings on the seconds ``keep`` [kW] (``None``: no
+        recording has ``MIN_STANDSTILL_S`` of them)."""
+        draws = []
+        for m, r, x, k in zip(self.masks, self.resid, self.column, keep, strict=True):
+            use = m & k
+            den = float(np.sum(x[use]))
+            if int(np.sum(use)) >= MIN_STANDSTILL_S and den > 0:
+                draws.append(float(np.sum(r[use])) / den)
+        return min(draws) if draws else None
+
+
+def standstill_draws(trips: list[TripData], preds: list, cols: list) -> _Standstill | None:
+    """Each recording's residual on its standstill seconds, where the base load is measured directly.
+
+    A vehicle stopped with its motor off draws its accessory power and nothing else: there the
+    residual is the error of the base load (plus what a trip adds, an HVAC load), whatever the
+    errors of the map, the mass or the road load.  The seconds used are stopped with the margin of
+    :func:`.evidence.standstill_margin_s` either side (the sensor's smear of the driving around a
+    stop) and have a simulated power that the map scale does not change (``STANDSTILL_SCALE_FREE_KW``
+    between the grid's ends: not an idling engine, whose fuel follows its map).
+
+    Parameters
+    ----------
+    trips : list of TripData
+    preds : list
+        ``preds[g][i]``: simulated power of recording ``i`` at grid scale ``g`` [kW].
+    cols : list
+        Per recording, the linear columns (seconds x ``LINEAR_TERMS``) [kW per unit].
+
+    Returns
+    -------
+    _Standstill or None
+        ``None`` when no recording has ``MIN_STANDSTILL_S`` such seconds.
+    """
+    masks, resid, column = [], [], []
+    for i, tr in enumerate(trips):
+        width = 2 * standstill_margin_s(tr.tau_s) + 1
+        speed = np.asarray(tr.cycle.speed_mps, float)
+        m = np.asarray(tr.valid, bool) & (running_max(speed, width) < STANDSTILL_MPS)
+        m &= np.abs(np.asarray(preds[0][i]) - np.asarray(preds[-1][i])) <= STANDSTILL_SCALE_FREE_KW
+        masks.append(m)
+        # on these seconds every grid scale simulates the same power: the first stands for all
+        resid.append(np.asarray(tr.measured_kw, float) - np.asarray(preds[0][i], float))
+        column.append(np.asarray(cols[i][:, 0], float))
+    out = _Standstill(masks, resid, column)
+    return out if out.floor([tr.valid for tr in trips]) is not None else None
+
+
 class _Model:
     """The profile likelihood of the shared fit on one set of seconds of every recording."""
 
     def __init__(self, stats, grid, n_eff, n_excess, lower, upper):
         self.stats, self.grid, self.n_eff = stats, grid, n_eff
         self.n_excess, self.lower, self.upper = n_excess, lower, upper
+        self.base_at_standstill = False  # the base load is held at the standstill draw
 
     def at(self, s: float, active: tuple[bool, ...]):
         return _solve(self.stats, self.grid, s, active, self.n_eff, self.n_excess, self.lower, self.upper)
@@ -448,12 +512,15 @@ class _Model:
 
 
 def _fit_once(trips, grid, preds, cols, vehicle, window_s: int, n_folds: int, use_scale: bool = True,
-              active: tuple[bool, ...] | None = None, fixed_scale: float = 1.0):
+              active: tuple[bool, ...] | None = None, fixed_scale: float = 1.0,
+              standstill: _Standstill | None = None):
     """One shared fit with the given columns and terms (the map scale fitted, or held at ``fixed_scale``).
 
     Returns ``(scale, theta, excess, fold scales, fold thetas, held-out gains per term and recording)``;
     the gain of a term is the fit with it against the fit without it, ``"none"`` the fit against
-    no vehicle-level correction at all.
+    no vehicle-level correction at all.  With ``standstill`` (:func:`standstill_draws`), the base
+    load is not fitted on the driving: it is the floor of the recordings' standstill draws on the
+    seconds fitted (on each fold's training seconds for its held-out score).
     """
     nt, nterm = len(trips), len(LINEAR_TERMS)
     road = any(tr.hvac_possible for tr in trips)
@@ -474,7 +541,14 @@ def _fit_once(trips, grid, preds, cols, vehicle, window_s: int, n_folds: int, us
     act = tuple(h and (active is None or a) for h, a in zip(has, active or has, strict=True))
 
     def model(masks):
-        return _Model([_stats(resid[i], xs[i], masks[i]) for i in range(nt)], grid, n_eff, n_excess, lower, upper)
+        lo, up = lower, upper
+        draw = standstill.floor(masks) if standstill is not None and act[0] else None
+        if draw is not None:  # the base load measured at standstill, held (within its bounds)
+            lo, up = lower.copy(), upper.copy()
+            lo[0] = up[0] = float(np.clip(draw, lower[0], upper[0]))
+        m = _Model([_stats(resid[i], xs[i], masks[i]) for i in range(nt)], grid, n_eff, n_excess, lo, up)
+        m.base_at_standstill = draw is not None
+        return m
 
     def scale_of(m, a):
         return m.best_scale(a) if use_scale else fixed_scale
@@ -516,8 +590,8 @@ def _fit_once(trips, grid, preds, cols, vehicle, window_s: int, n_folds: int, us
              for name, v in sse_red.items()}
     if n_excess and act[0]:
         gains["base_load"] = 0.5 * n_eff * np.log(np.maximum(floor_without, 1e-12) / np.maximum(floor_with, 1e-12))
-    return s_hat, theta, exc, folds_s, np.array(folds_theta), gains, _energy_shares(trips, grid, resid, xs, s_hat,
-                                                                                     theta)
+    shares = _energy_shares(trips, grid, resid, xs, s_hat, theta)
+    return s_hat, theta, exc, folds_s, np.array(folds_theta), gains, shares, full.base_at_standstill
 
 
 def _energy_shares(trips, grid, resid, xs, s_hat: float, theta: np.ndarray) -> dict:
@@ -557,7 +631,8 @@ def _test_sse(test: list[_Stats], grid, s: float, theta: np.ndarray, exc: np.nda
 
 
 def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s: int = 15,
-                      n_folds: int = 5, min_evidence: float | None = None) -> VehicleFit:
+                      n_folds: int = 5, min_evidence: float | None = None,
+                      standstill_base_load: bool = True) -> VehicleFit:
     """Fit the shared vehicle-level corrections across ``trips`` (see the module notes).
 
     Parameters
@@ -577,6 +652,10 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
         mass, drag) on top, the map scale held: the road-load terms trade with the map scale
         (a heavier car and a less efficient motor both draw more when accelerating), so they
         explain only what the powertrain leaves.  Without it, every correction is fitted at once.
+    standstill_base_load : bool
+        Take the base load from the recordings' standstill draws where they measure it
+        (:func:`standstill_draws`) rather than fit it on the driving, where it trades with the
+        map scale and the road load.
 
     Returns
     -------
@@ -588,9 +667,11 @@ def fit_vehicle_level(vehicle, trips: list[TripData], simulate_many_fn, window_s
     preds, cols = _simulate_grid(vehicle, trips, scale_name, grid, simulate_many_fn)
     staged = min_evidence is not None and len(trips) > 1
     first = tuple(name in POWERTRAIN_TERMS or not staged for name in LINEAR_TERMS)
+    standstill = standstill_draws(trips, preds, cols) if standstill_base_load else None
 
     def run(use_scale=True, active=first, fixed=1.0):
-        return _fit_once(trips, grid, preds, cols, vehicle, window_s, n_folds, use_scale, active, fixed)
+        return _fit_once(trips, grid, preds, cols, vehicle, window_s, n_folds, use_scale, active, fixed,
+                         standstill)
 
     fit = run()
     if abs(fit[0] - 1.0) > PROBE_RESCALE:
@@ -650,16 +731,19 @@ def _select(vehicle, fit, run, use_scale: bool, active: list, min_evidence: floa
 
 
 def _passes(term: dict, min_evidence: float) -> bool:
+    """Strong held-out evidence, an interval excluding no correction, and an energy moved beyond the
+    engine's own accuracy; a base load measured at standstill (:func:`standstill_draws`) is no
+    estimate of the model's energy: there its sensor, not the engine's accuracy, bounds it."""
     lo, hi = term["interval"]
-    return (term["evidence"] >= min_evidence and not (lo <= term["null"] <= hi)
-            and abs(term["energy_share"]) >= MODEL_ACCURACY_REL)
+    material = abs(term["energy_share"]) >= MODEL_ACCURACY_REL or term.get("measured_at_standstill", False)
+    return term["evidence"] >= min_evidence and not (lo <= term["null"] <= hi) and material
 
 
 def _summarise(vehicle, fit, scale_name: str, grid) -> dict:
     """Value (in the reported unit), interval, evidence and null of every correction of a fit."""
     from fastsim_panel.vehicle import vehicle_mass_kg
 
-    s_hat, theta, _, folds_s, folds_theta, gains, shares = fit
+    s_hat, theta, _, folds_s, folds_theta, gains, shares, at_standstill = fit
     mass_kg = vehicle_mass_kg(vehicle)
     unit = {"base_load": (0.0, 1.0), "road_load": (1.0, RR_PROBE), "vehicle_mass": (mass_kg, MASS_PROBE * mass_kg),
             "aero_drag": (1.0, DRAG_PROBE)}
@@ -685,12 +769,14 @@ def _summarise(vehicle, fit, scale_name: str, grid) -> dict:
                      "evidence": round(float(gains[name].sum()), 2), "null": a, "kept": True,
                      "energy_share": round(shares.get(name, 0.0), 4),
                      "at_bound": bool(theta[j] <= lower[j] + 1e-9 or theta[j] >= upper[j] - 1e-9)}
+        if name == "base_load" and at_standstill:
+            out[name]["measured_at_standstill"] = True
     return out
 
 
 def _vehicle_fit(vehicle, trips, fit, summary: dict, dropped: dict, scale_name: str, grid, preds) -> VehicleFit:
     """The :class:`VehicleFit` of the final model (``summary``) and the corrections left out."""
-    s_hat, theta, exc, _, _, gains, _ = fit
+    s_hat, theta, exc, _, _, gains, _, _ = fit
     terms = {**{k: v for k, v in summary.items()}, **dropped}
     scale = terms.get("powertrain_efficiency", {"value": 1.0, "interval": [1.0, 1.0], "evidence": 0.0})
     base = terms.get("base_load", {"value": 0.0, "interval": [0.0, 0.0], "evidence": 0.0})
