@@ -50,7 +50,6 @@ from fastsim_panel.diagnosis.evidence import (
     heldout_evidence,
     one_block_evidence,
     parameter_interval,
-    scale_alternative_evidence,
 )
 from fastsim_panel.diagnosis.prepare import PreparedTrip, load, prepare_trip, simulate_many_fn
 from fastsim_panel.diagnosis.report import DiagnosisReport, Finding, VehicleDiagnosisReport
@@ -295,10 +294,6 @@ class TripSearch:
         self.accepted: list[EffectFit] = []
         self.current: dict = {}
         self.current_pred = prep.baseline_kw
-        # a baseline this far off is likely the vehicle's level: candidates must beat a constant scale
-        base_err = compare.energy_error_pct(prep.measured_kw[prep.valid], prep.baseline_kw[prep.valid])
-        self.level_in_doubt = (self.settings.scale_alternative_evidence is not None
-                               and abs(base_err) >= self.settings.scale_alternative_min_error_pct)
 
     # ------------------------------------------------------------------ step 3: screen
 
@@ -430,11 +425,6 @@ class TripSearch:
         if ok and ev["loglik_gain"] < s.strong_evidence and abs(e_after) > abs(e_before) + s.max_energy_worsening_pct:
             ok, why = False, (f"would worsen the energy error from {e_before:+.1f} % to {e_after:+.1f} %: "
                               "it does not explain the mismatch")
-        if ok and self.level_in_doubt:
-            alt = scale_alternative_evidence(ctx, fit.predicted_kw, meas_v - resid_others)
-            if alt < s.scale_alternative_evidence:
-                ok, why = False, (f"a constant scale of the model explains the excess as well (held-out gain "
-                                  f"over it {alt:+.2f}): a vehicle-level error, not this effect")
         drop1 = one_block_evidence(base["cur_sq"], fit, ev, ctx, s.block_s, eff.separate_evidence)
         if ok and drop1 < s.possible_evidence:
             ok, why = False, (f"its held-out evidence rests on one {s.block_s} s block: {drop1:+.2f} without "

@@ -100,15 +100,6 @@ class DiagnosisSettings:
         (:func:`.vehicle_level.abstained_trip_effects`).
         ``None``: a bundled calibrated row or a row named ``"... (calibrated)"`` is, any other
         (a spec-sheet row) is not (:func:`.vehicle_level.is_calibrated`).
-    scale_alternative_evidence : float or None
-        Held-out gain a candidate needs over a constant scale of the current model [-]
-        (:func:`.evidence.scale_alternative_evidence`; 3: "strong"): on one recording a vehicle
-        whose energy is off by a constant factor must not be explained by a trip effect that
-        mimics the factor.  ``None``: not checked.
-    scale_alternative_min_error_pct : float
-        Baseline energy error from which that check applies [%]: 17 %, the smallest error of a
-        spec-sheet vehicle "known to be off" in the evaluation rules (a calibrated model is
-        within a few per cent; a trip effect alone rarely moves a whole trip this far).
     """
 
     max_lag_s: int = 10
@@ -131,8 +122,6 @@ class DiagnosisSettings:
     hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
     grade_window_folds: bool = True
     vehicle_calibrated: bool | None = None
-    scale_alternative_evidence: float | None = 3.0
-    scale_alternative_min_error_pct: float = 30.0
 
     @property
     def least_evidence(self) -> float:

@@ -55,7 +55,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fastsim_panel.compare import first_order_lag, moving_mean
-from fastsim_panel.diagnosis.evidence import MIN_STANDSTILL_S, jackknife_interval, standstill_margin_s
+from fastsim_panel.diagnosis.evidence import (
+    MIN_STANDSTILL_S,
+    jackknife_interval,
+    standstill_margin_s,
+)
 from fastsim_panel.diagnosis.fitting import best_of, interp_trace, running_max
 from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
 
