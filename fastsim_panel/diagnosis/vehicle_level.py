@@ -25,7 +25,9 @@ draws more for the same road load).  ``s`` and ``theta`` are shared by all recor
 each recording has its own accessory excess ``e_i >= 0`` (an HVAC load only adds power), so the
 shared base load is the floor of the recordings' accessory power, fitted jointly with the scale
 and the road load (not the smallest offset of separate per-trip fits, which an efficiency error
-left in the model moves).  The fit maximises the profile log-likelihood ``-sum_i (n_i / 2) ln
+left in the model moves).  Where the recordings stop with the motor off, the base load is measured
+there instead: the floor of their standstill draws (:func:`standstill_draws`), which no map, mass
+or drag error moves.  The fit maximises the profile log-likelihood ``-sum_i (n_i / 2) ln
 SSE_i`` (each recording with its own noise level), by block coordinate descent on sufficient
 statistics of each recording.  Every correction is scored on held-out time blocks of every
 recording (the same folds as the trip search): the fit with it against the fit without it,
