@@ -52,8 +52,18 @@ def test_findings_reduce_error(rows):
             assert r["after_rmse"] < r["before_rmse"]
 
 
+def test_sedan_hvac_load_is_sized(rows):
+    # the sedan's HVAC load alone: its fuel follows the engine's Willans line (the generator's
+    # analytic engine has a constant marginal efficiency), so the load found is the concealed
+    # 1.8 kW; 20 % for the calibrated map's slope against the generator's and the sensor noise
+    # (simulated through the efficiency map alone it came out near half)
+    (row,) = [r for r in rows if r["kind"] == "conv" and r["truth"] == ("hvac_load",)]
+    assert row["found"] == ("hvac_load",)
+    assert row["parameters"][0]["aux_kw"] == pytest.approx(1.8, rel=0.20)
+
+
 def test_exactly_right_regression_floor(rows):
-    # tests/data/diagnose/RESULTS.md: 24 of the 30 cases exactly right with this
+    # tests/data/diagnose/RESULTS.md: 25 of the 30 cases exactly right with this
     # diagnosis (the synthetic generator is independent of the engine); a regression floor
     assert len(rows) == 30
-    assert E.exactly_right(rows) >= 24
+    assert E.exactly_right(rows) >= 25

@@ -47,7 +47,10 @@ class HvacLoad(ScalarEffect):
     that other effects model; the shape is then chosen by its held-out error on the stops (a
     warm-up needs at least ``MIN_STANDSTILL_S / 4`` stopped seconds both inside and after its
     time constant).  With fewer stops the load is fitted on all seconds, smoothed, and the shape
-    chosen by its held-out log-likelihood on all seconds plus that on the stops.
+    chosen by its held-out log-likelihood on all seconds plus that on the stops.  On a fuel
+    channel the constant load is simulated with the weights of :func:`engine_load_weights`, so
+    that its fuel follows the engine's Willans line (the same fuel per kW of load at idle and at
+    cruise, none on overrun) rather than the efficiency map's low-load slope.
 
     Evidence beyond the shape score: :func:`standstill_evidence` (``detail`` key
     ``standstill_loglik_gain``), the held-out gain of the load on the standstill seconds.
@@ -82,12 +85,18 @@ class HvacLoad(ScalarEffect):
         # and its idle efficiency, which the standstill residual cannot tell from an HVAC load
         use_stop = not ctx.has_engine and int(stop.sum()) >= MIN_STANDSTILL_S
         linear = None
+        to_conditions = self.conditions_for
         if not ctx.has_engine:  # the battery's response to a 1 kW auxiliary load [kW per kW]
             unit = ctx.run(merge_conditions(current, {"aux_kw": 1.0})) - current_pred
             linear = self._linear_grid(ctx, current, current_pred, unit)
-        sf = fit_scalar(ctx, self.name, list(self.grid), self.conditions_for, current,
+        else:
+            weights = engine_load_weights(ctx, current)
+            if weights is not None:
+                def to_conditions(value, w=weights):
+                    return {self.param: float(value) * w}
+        sf = fit_scalar(ctx, self.name, list(self.grid), to_conditions, current,
                         select=stop if use_stop else None, null=self.null, traces=linear)
-        const = EffectFit(self.name, {self.param: round(sf.best, 4)}, self.conditions_for(sf.best),
+        const = EffectFit(self.name, {self.param: round(sf.best, 4)}, to_conditions(sf.best),
                           sf.predicted_kw, sf.cv_sse, sf.fold_sse,
                           {"delta_kw": sf.predicted_kw - current_pred, "from_standstill": use_stop},
                           heldout_sq=sf.heldout_sq, fold_params=sf.fold_params, at_edge=sf.at_edge)
@@ -269,6 +278,69 @@ class HvacLoad(ScalarEffect):
         return (f"left out: {what}. Evidence: the residual is an offset present at standstill "
                 f"({fmt_kw(bands['standstill'])} while stopped, {fmt_kw(moving_kw)} while moving), {spread}, "
                 f"so it scales with time rather than distance or speed -> hvac_load.")
+
+
+#: overrun fuel cut-off: no positive traction demand above this speed [m/s] (15 km/h; an engine
+#: cuts its fuel on overrun down to about 1,200 rpm, reached near this speed in a low gear)
+FUEL_CUT_MIN_MPS = 4.2
+#: largest weight of :func:`engine_load_weights` [-]: the map's response to 1 kW more load at
+#: least a third of its Willans slope (a response below is a step of the map, not its slope)
+MAX_LOAD_WEIGHT = 3.0
+#: driving seconds the Willans slope of :func:`engine_load_weights` needs [s]
+MIN_DRIVING_S = 60
+
+
+def engine_load_weights(ctx, current: dict) -> np.ndarray | None:
+    """Per-second weights of an accessory load on an engine so its fuel follows the Willans line [-].
+
+    An accessory load (air-conditioning compressor, blower, heated screens via the alternator)
+    costs an engine fuel at its marginal efficiency: the slope of its Willans line (fuel power
+    vs output, nearly straight from idle to high load), the same at idle, at low and at high
+    load.  While the engine's fuel is cut on overrun (no traction demand at speed) the vehicle's
+    kinetic energy carries the load and it costs no fuel.  An efficiency map given as efficiency
+    against output (FASTSim's) passes through the origin instead: its fuel at the low outputs of
+    idling and creeping rises steeply with a load (there the model's response to 1 kW more load
+    is about 2.5 times the slope; at cruise it is near it), so a constant load simulated through
+    it puts most of its fuel at standstill, and a residual constant in time is fitted as a
+    smaller load plus a speed-dependent remainder that other effects then take.
+
+    The weights make the simulated load follow the Willans line: the slope ``k`` [kW fuel per
+    kW] is fitted by least squares to the current model's fuel against its engine output over
+    the seconds it drives the car; the map's response ``u(t)`` to 1 kW more load is simulated;
+    the weight is ``k / u(t)`` (at most ``MAX_LOAD_WEIGHT``), 0 on overrun and where the map's
+    fuel does not respond.  The load ``P`` [kW] is then simulated as ``P w(t)``: its fuel
+    ``P k`` wherever the engine is fuelled.
+
+    Parameters
+    ----------
+    ctx : FitContext
+        The recording (its simulation helpers and speed [m/s]).
+    current : dict
+        Run conditions of the current model.
+
+    Returns
+    -------
+    ndarray or None
+        The weights [-] per second; ``None`` when the model gives no Willans slope (fewer than
+        ``MIN_DRIVING_S`` driving seconds, or a slope that is not positive): the load is then
+        simulated as given.
+    """
+    r0, r1 = ctx.results_all([current, merge_conditions(current, {"aux_kw": 1.0})])
+    fuel0 = np.asarray(getattr(r0, ctx.channel_attr), float)
+    response = np.asarray(getattr(r1, ctx.channel_attr), float) - fuel0
+    out_kw = np.asarray(r0.fc_out_kw, float)
+    demand_kw = np.asarray(r0.trans_out_kw, float)
+    driving = (demand_kw > 0) & (out_kw > 0) & (fuel0 > 0)
+    if int(driving.sum()) < MIN_DRIVING_S:
+        return None
+    slope = float(np.polyfit(out_kw[driving], fuel0[driving], 1)[0])
+    if not slope > 0:
+        return None
+    overrun = (demand_kw <= 0) & (np.asarray(ctx.speed_mps, float) > FUEL_CUT_MIN_MPS)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        weights = np.where(response > 0, np.minimum(slope / response, MAX_LOAD_WEIGHT), 0.0)
+    weights[overrun] = 0.0
+    return weights
 
 
 class _LoadShapes:
