@@ -17,6 +17,7 @@ from fastsim_panel.diagnosis.evidence import (
 )
 from fastsim_panel.diagnosis.fitting import brent_bounded, fit_scalar, nnls_normal
 from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
+from fastsim_panel.vehicle import Powertrain
 
 #: mean heater + air-conditioning power from which an evaluation trip must name ``hvac_load`` [kW]
 HVAC_MUST_KW = 0.5
@@ -321,10 +322,12 @@ def engine_load_weights(ctx, current: dict) -> np.ndarray | None:
     Returns
     -------
     ndarray or None
-        The weights [-] per second; ``None`` when the model gives no Willans slope (fewer than
-        ``MIN_DRIVING_S`` driving seconds, or a slope that is not positive): the load is then
-        simulated as given.
+        The weights [-] per second; ``None`` for a vehicle that is not conventional (engine
+        only), or when the model gives no Willans slope (fewer than ``MIN_DRIVING_S`` driving
+        seconds, or a slope that is not positive): the load is then simulated as given.
     """
+    if getattr(ctx.vehicle, "powertrain", None) is not Powertrain.CONV:
+        return None  # a hybrid's load also reaches its battery, which the engine recharges later
     r0, r1 = ctx.results_all([current, merge_conditions(current, {"aux_kw": 1.0})])
     fuel0 = np.asarray(getattr(r0, ctx.channel_attr), float)
     response = np.asarray(getattr(r1, ctx.channel_attr), float) - fuel0
