@@ -323,16 +323,19 @@ def engine_load_weights(ctx, current: dict) -> np.ndarray | None:
     -------
     ndarray or None
         The weights [-] per second; ``None`` for a vehicle that is not conventional (engine
-        only), or when the model gives no Willans slope (fewer than ``MIN_DRIVING_S`` driving
+        only), a simulation that reports no engine output and traction demand (a ``simulate_fn``
+        other than the engine's), or when the model gives no Willans slope (fewer than ``MIN_DRIVING_S`` driving
         seconds, or a slope that is not positive): the load is then simulated as given.
     """
     if getattr(ctx.vehicle, "powertrain", None) is not Powertrain.CONV:
         return None  # a hybrid's load also reaches its battery, which the engine recharges later
     r0, r1 = ctx.results_all([current, merge_conditions(current, {"aux_kw": 1.0})])
+    out_kw, demand_kw = getattr(r0, "fc_out_kw", None), getattr(r0, "trans_out_kw", None)
+    if out_kw is None or demand_kw is None:
+        return None  # a simulate_fn that reports no engine output (not the engine's own)
+    out_kw, demand_kw = np.asarray(out_kw, float), np.asarray(demand_kw, float)
     fuel0 = np.asarray(getattr(r0, ctx.channel_attr), float)
     response = np.asarray(getattr(r1, ctx.channel_attr), float) - fuel0
-    out_kw = np.asarray(r0.fc_out_kw, float)
-    demand_kw = np.asarray(r0.trans_out_kw, float)
     driving = (demand_kw > 0) & (out_kw > 0) & (fuel0 > 0)
     if int(driving.sum()) < MIN_DRIVING_S:
         return None
