@@ -16,6 +16,7 @@ with a one-line message (argparse).  No traceback reaches the user for bad input
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 
@@ -78,8 +79,41 @@ def _command_of(argv: list[str]) -> str:
     return first if first in COMMANDS else ""
 
 
+#: the garbage collector's generation-0 threshold while a command runs as the program (Python's: 700)
+GC_GEN0_THRESHOLD = 50_000
+
+
+def _collect_less() -> None:
+    """Fewer garbage collections for a command run as the program.
+
+    Importing numba and loading its cached kernels creates some 10^5 long-lived objects, which
+    the collector's default generation-0 threshold (700 allocations) traverses over and over:
+    about 0.2 s of CPU time in a diagnosis of one trip.  Cycles are still collected, in larger
+    batches.
+    """
+    gen0, gen1, gen2 = gc.get_threshold()
+    gc.set_threshold(max(gen0, GC_GEN0_THRESHOLD), gen1, gen2)
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else list(argv)
+    """Run the command of ``argv`` (default: ``sys.argv[1:]``) and return its exit code.
+
+    Run as the program (``argv`` not given), the garbage collector collects less often
+    (:func:`_collect_less`) and, once the command is done, every remaining object is frozen
+    (:func:`gc.freeze`): the interpreter's exit then skips its collections over the objects of
+    numba and the other libraries (about 0.3 s of CPU time after a diagnosis), whose memory
+    goes with the process.  Called with ``argv`` (tests, notebooks), the collector is left alone.
+    """
+    if argv is not None:
+        return _main(list(argv))
+    _collect_less()
+    try:
+        return _main(sys.argv[1:])
+    finally:
+        gc.freeze()
+
+
+def _main(argv: list[str]) -> int:
     parser = build_parser(only=_command_of(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
