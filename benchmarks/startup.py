@@ -67,6 +67,20 @@ LOAD_SNIPPET = (
 )
 
 
+def _commit(root: Path) -> str:
+    """The git commit of the source tree ``root`` (``+`` when it has uncommitted changes), or ``""``."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True,
+                              text=True, timeout=30)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=30)
+    except OSError:
+        return ""
+    if head.returncode != 0 or head.stdout.strip() == "":
+        return ""
+    return head.stdout.strip() + ("+" if dirty.stdout.strip() else "")
+
+
 def _cpu_children() -> float:
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     return ru.ru_utime + ru.ru_stime
@@ -133,7 +147,8 @@ def _cold_cases(root: Path, tmp: Path, index: int) -> list[tuple[str, list[str],
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--label", default="", help="name of this measurement (e.g. before / after)")
+    ap.add_argument("--label", default="", help="name of this measurement (with --compare: the prefix "
+                                                "of its 'before' and 'after' columns)")
     ap.add_argument("--compare", type=Path, default=None, metavar="DIR",
                     help="another source tree (e.g. an export of an older commit), measured "
                          "alternately with this one so that both see the same machine load")
@@ -146,8 +161,10 @@ def main() -> int:
 
     trees = {args.label or "this tree": ROOT}
     if args.compare is not None:
-        trees = {"before": args.compare.resolve(), "after": ROOT}
+        prefix = f"{args.label} " if args.label else ""  # a label keeps earlier results in --json
+        trees = {f"{prefix}before": args.compare.resolve(), f"{prefix}after": ROOT}
     times: dict[str, dict[str, list[float]]] = {k: {} for k in trees}
+    started = time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime())
     loads = [os.getloadavg()[0]]
     with tempfile.TemporaryDirectory(prefix="fsp-startup-") as tmp:
         tmp = Path(tmp)
@@ -181,8 +198,11 @@ def main() -> int:
                             "n": len(v)} for name, v in cases.items()}
     load_text = (f"1-min load average {statistics.median(loads):.1f} (median; "
                  f"{min(loads):.1f}-{max(loads):.1f})")
-    print(f"\nstart-up: {os.cpu_count()} cores, {load_text}, {args.repeat} repeats, "
-          "median wall seconds [min-max]\n")
+    commits = {k: _commit(root) for k, root in trees.items()}
+    ended = time.strftime("%H:%M UTC", time.gmtime())
+    print(f"\nstart-up: {started} to {ended}, commit "
+          + ", ".join(f"{k} {c or '(not a git tree)'}" for k, c in commits.items())
+          + f"; {os.cpu_count()} cores, {load_text}, {args.repeat} repeats, median wall seconds [min-max]\n")
     labels = list(result)
     print("| case | " + " | ".join(labels) + " |")
     print("|---|" + "---:|" * len(labels))
@@ -192,8 +212,8 @@ def main() -> int:
         print(f"| {name} | " + " | ".join(cells) + " |")
     if args.json is not None:
         data = json.loads(args.json.read_text()) if args.json.exists() else {}
-        data.update({k: {"load_average_1min": loads, "cores": os.cpu_count(), "cases": v}
-                     for k, v in result.items()})
+        data.update({k: {"date": started, "commit": commits[k], "load_average_1min": loads,
+                         "cores": os.cpu_count(), "cases": v} for k, v in result.items()})
         from fastsim_panel._io import atomic_write_text
 
         atomic_write_text(args.json, json.dumps(data, indent=2) + "\n")
