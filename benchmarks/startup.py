@@ -200,8 +200,8 @@ def main() -> int:
                  f"{min(loads):.1f}-{max(loads):.1f})")
     commits = {k: _commit(root) for k, root in trees.items()}
     ended = time.strftime("%H:%M UTC", time.gmtime())
-    print(f"\nstart-up: {started} to {ended}, commit "
-          + ", ".join(f"{k} {c or '(not a git tree)'}" for k, c in commits.items())
+    print(f"\nstart-up: {started} to {ended}; "
+          + ", ".join(f"{k}: commit {c or '(not a git tree)'}" for k, c in commits.items())
           + f"; {os.cpu_count()} cores, {load_text}, {args.repeat} repeats, median wall seconds [min-max]\n")
     labels = list(result)
     print("| case | " + " | ".join(labels) + " |")
