@@ -22,7 +22,9 @@ import sys
 from fastsim_panel.cli import main
 assert main(sys.argv[1:]) == 0
 heavy = ("panel", "bokeh", "pandas", "pyarrow", "openpyxl", "formulas", "dask", "numba")
-print("LOADED", sorted({m.split(".")[0] for m in sys.modules if m.split(".")[0] in heavy}))
+loaded = {m.split(".")[0] for m in sys.modules if m.split(".")[0] in heavy}
+loaded |= {"fastsim_panel.dashboard" for m in sys.modules if m.startswith("fastsim_panel.dashboard")}
+print("LOADED", sorted(loaded))
 print("SCIPY", sorted({".".join(m.split(".")[:2]) for m in sys.modules if m.startswith("scipy.")}))
 """
 

@@ -1,4 +1,4 @@
-"""The command line must not load Panel or Bokeh (architecture.md: start-up cost, headless use).
+"""The command line must not load Panel, Bokeh or the dashboard (architecture.md: start-up cost, headless use).
 
 Each check runs in a fresh interpreter, so modules imported by other tests do not count.
 """
@@ -24,7 +24,7 @@ with contextlib.redirect_stdout(io.StringIO()) as out:
             assert exc.code == 0, exc.code
 assert "--vehicles" in out.getvalue() and "--scheduler" in out.getvalue()
 import fastsim_panel.batch  # the batch runner is part of the CLI's import graph
-loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("panel", "bokeh"))
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("panel", "bokeh") or m.startswith("fastsim_panel.dashboard"))
 print("LOADED", loaded)
 """
 
@@ -37,7 +37,7 @@ assert main(["run", "--vehicles", car, "--cycles", "udds", "--out", out + "/r.xl
 assert main(["run", "--vehicles", car, "--cycles", "udds", "--out", out + "/r.csv", "-q"]) == 0
 assert main(["batch", "--vehicles", car, "--cycles", trips, "--out", out + "/b.parquet", "-q",
              *sys.argv[3:]]) == 0
-loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("panel", "bokeh"))
+loaded = sorted(m for m in sys.modules if m.split(".")[0] in ("panel", "bokeh") or m.startswith("fastsim_panel.dashboard"))
 print("LOADED", loaded)
 """
 
@@ -80,7 +80,9 @@ except SystemExit as exc:
     code = exc.code
 assert code == 0, code
 heavy = ("panel", "bokeh", "pandas", "scipy", "numba", "numpy", "openpyxl", "dask", "formulas", "pyarrow")
-print("LOADED", sorted({m.split(".")[0] for m in sys.modules if m.split(".")[0] in heavy}))
+loaded = {m.split(".")[0] for m in sys.modules if m.split(".")[0] in heavy}
+loaded |= {"fastsim_panel.dashboard" for m in sys.modules if m.startswith("fastsim_panel.dashboard")}
+print("LOADED", sorted(loaded))
 """
 
 
@@ -104,12 +106,12 @@ def test_run_to_csv_loads_only_the_engine(tmp_path):
     # cached workbook: no dashboard, no pandas, no openpyxl
     loaded = _loaded("run", "--vehicles", "2016 TOYOTA Corolla 4cyl 2WD", "--cycles", "udds", "-q",
                      "--out", tmp_path / "r.csv")
-    assert not {"panel", "bokeh", "pandas", "openpyxl", "dask"} & set(loaded), loaded
+    assert not {"panel", "bokeh", "fastsim_panel.dashboard", "pandas", "openpyxl", "dask"} & set(loaded), loaded
     assert "numba" in loaded  # the run did simulate
 
 
 def test_new_vehicle_loads_no_engine_or_dashboard(tmp_path):
     loaded = _loaded("new-vehicle", "--like", "2016 TOYOTA Corolla 4cyl 2WD", "--name", "X",
                      "--set", "drag_coef=0.3", "--out", tmp_path / "n.xlsx")
-    assert not {"panel", "bokeh", "numba", "dask", "pandas"} & set(loaded), loaded
+    assert not {"panel", "bokeh", "fastsim_panel.dashboard", "numba", "dask", "pandas"} & set(loaded), loaded
     assert (tmp_path / "n.xlsx").is_file()
