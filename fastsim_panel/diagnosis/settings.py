@@ -109,6 +109,12 @@ class DiagnosisSettings:
         Baseline energy error from which that check applies [%]: 17 %, the smallest error of a
         spec-sheet vehicle "known to be off" in the evaluation rules (a calibrated model is
         within a few per cent; a trip effect alone rarely moves a whole trip this far).
+    cold_start_base_load_evidence : float or None
+        Held-out gain a cold start needs over a fuel scale and a constant base load on a
+        recording at least ``scale_alternative_min_error_pct`` off [-]
+        (:func:`.effects.cold_start.base_load_alternative_gain`; 1: "positive", what a candidate
+        must also keep without its best block): the pair of vehicle-level errors an uncalibrated
+        vehicle is off by, the second of which a constant fuel scale cannot take.  ``None``: not checked.
     """
 
     max_lag_s: int = 10
@@ -133,6 +139,7 @@ class DiagnosisSettings:
     vehicle_calibrated: bool | None = None
     scale_alternative_evidence: float | None = 3.0
     scale_alternative_min_error_pct: float = 30.0
+    cold_start_base_load_evidence: float | None = 1.0
 
     @property
     def least_evidence(self) -> float:
