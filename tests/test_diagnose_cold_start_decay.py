@@ -114,3 +114,12 @@ def test_refitted_penalty_at_its_largest_is_at_bound():
                     {"decay_loglik_gain": 50.0}, at_edge=True)
     ok, why = ColdStart().plausible(fit)
     assert not ok and why.startswith("at bound: warmup_penalty_scale")
+
+
+def test_thermal_mass_at_bound_is_said():
+    # the engine thermal mass is searched from 1/4 to 4 times the set's: a fit at an end is taken
+    # (it sets the warm-up's duration, not whether there is one) but reported at bound
+    fit = EffectFit("cold_start", {"init_temp_c": 20.0, "ambient_temp_c": 22.0}, {}, np.zeros(3), 1.0,
+                    np.ones(5), {"decay_loglik_gain": 50.0, "mass_at_bound": 4.0})
+    ok, why = ColdStart().plausible(fit)
+    assert ok and "thermal mass at bound (4 times" in why

@@ -369,6 +369,9 @@ class ColdStart(Effect):
                 note += f", the initial temperature still at bound ({fit.parameters['init_temp_c']:g} degC: the shape, not the amplitude)"
         if load_gain is not None:
             note += f", over a fuel scale and a constant base load {load_gain:+.2f}"
+        if "mass_at_bound" in fit.detail:
+            note += (f"; the engine thermal mass at bound ({fit.detail['mass_at_bound']:g} times the set's, an end of "
+                     "its search: the warm-up's duration is at least as far from the set's)")
         return True, note
 
     def _finish(self, ctx, bound: tuple[float, float], sf: dict, to_conditions, current, current_pred,
@@ -434,8 +437,11 @@ class ColdStart(Effect):
         if base is not None:
             params["engine_thermal_mass_kj_per_k"] = round(base.fc_thermal_mass_kj_per_k * scales[i], 2)
             params["thermal_params"] = base.name
-        return self._finish(ctx, (grid[0], grid[1] - grid[0]), fits[i], lambda t, e=extras[i]: self._thermal_cond(ctx, t, e),
-                            current, current_pred, params, amplitude=amplitude)
+        fit = self._finish(ctx, (grid[0], grid[1] - grid[0]), fits[i], lambda t, e=extras[i]: self._thermal_cond(ctx, t, e),
+                           current, current_pred, params, amplitude=amplitude)
+        if len(scales) > 1 and i in (0, len(scales) - 1):  # a shape parameter at bound: said, not hidden
+            fit.detail["mass_at_bound"] = float(scales[i])
+        return fit
 
     def _inside(self, grid: np.ndarray, best: float) -> bool:
         """Whether a fitted initial temperature is off both ends of the search (5 % of the step next to each)."""
