@@ -487,7 +487,8 @@ class ColdStart(Effect):
             what = (f"the engine started cold: fitted initial engine temperature "
                     f"{fit.parameters['init_temp_c']:.0f} degC at {fit.parameters['ambient_temp_c']:.0f} degC ambient"
                     + (f", engine thermal mass {mass:.1f} kJ/K" if mass is not None else "")
-                    + (f", a warm-up penalty {fit.parameters['warmup_penalty_scale']:.2f} times the thermal model's"
+                    + (f", a warm-up penalty {fit.parameters['warmup_penalty_scale']:.2f} times the thermal model's "
+                       "(with the penalty free, the initial temperature sets the warm-up's duration, not its depth)"
                        if "warmup_penalty_scale" in fit.parameters else "")
                     + ", warm-up simulated with the engine thermal model (eqs. 29-32)")
         else:
