@@ -100,6 +100,16 @@ class DiagnosisSettings:
         (:func:`.vehicle_level.abstained_trip_effects`).
         ``None``: a bundled calibrated row or a row named ``"... (calibrated)"`` is, any other
         (a spec-sheet row) is not (:func:`.vehicle_level.is_calibrated`).
+    cold_start_base_load_evidence : float or None
+        Held-out gain a cold start needs over a fuel scale and a constant base load on a
+        recording at least ``cold_start_base_load_min_error_pct`` off [-]
+        (:func:`.effects.cold_start.base_load_alternative_gain`; 1: "positive", what a candidate
+        must also keep without its best block): the pair of vehicle-level errors an uncalibrated
+        vehicle is off by, the second of which a constant fuel scale cannot take.  ``None``: not checked.
+    cold_start_base_load_min_error_pct : float
+        Baseline energy error from which that check applies [%]: a calibrated model is within a
+        few per cent, a spec-sheet vehicle 17-60 % off; a cold start alone seldom moves a whole
+        trip by 30 %.
     """
 
     max_lag_s: int = 10
@@ -122,6 +132,8 @@ class DiagnosisSettings:
     hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
     grade_window_folds: bool = True
     vehicle_calibrated: bool | None = None
+    cold_start_base_load_evidence: float | None = 1.0
+    cold_start_base_load_min_error_pct: float = 30.0
 
     @property
     def least_evidence(self) -> float:
