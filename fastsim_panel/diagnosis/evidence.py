@@ -28,13 +28,21 @@ URBAN_MAX_MPS = 13.9
 HIGHWAY_MIN_MPS = 22.2
 
 
-def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> float:
+def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int, step_s: float = 1.0) -> float:
     """Effective number of independent samples of a ``window_s``-smoothed residual [-].
 
     A ``window_s`` moving mean has an integrated autocorrelation time of ``window_s``; the
     second-to-second noise left under it (sensor lag, unmodelled dynamics) is correlated
     too, by the AR(1) factor of :func:`ar1_effective_n` of the residual's fast part (residual
     minus its moving mean).  One value per recording, so every candidate is measured alike.
+
+    A coarse log brought to 1 s by interpolation (``step_s`` > 1) measures once per row: its
+    seconds between two rows lie on the straight line between them, and their lag-1
+    correlation is the interpolation's, not the noise's.  The fast part is then taken at every
+    ``step_s``-th valid second (one value per row) and its AR(1)-effective count scaled back to
+    seconds (times ``step_s``): the independent windows are those the rows give.  Of the
+    ``step_s`` phases of that stride the one of the largest count is used: on the rows the
+    samples are measurements, between them blends of two rows, correlated by the blend.
 
     Parameters
     ----------
@@ -44,6 +52,8 @@ def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> fl
         Seconds compared.
     window_s : int
         Moving-mean length of the smoothed residual [s].
+    step_s : float, optional
+        Sample step of the log the recording was interpolated from [s] (1: a 1 s recording).
 
     Returns
     -------
@@ -53,7 +63,11 @@ def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> fl
     r = np.where(valid, np.asarray(residual_kw, float), 0.0)
     fast = (r - moving_mean(r, window_s))[valid]
     n = int(np.sum(valid))
-    return max(ar1_effective_n(fast) / max(window_s, 1), 2.0) if n else 2.0
+    if not n:
+        return 2.0
+    k = max(int(round(float(step_s))), 1)
+    best = max(ar1_effective_n(fast[j::k]) for j in range(min(k, len(fast))))
+    return max(best * k / max(window_s, 1), 2.0)
 
 
 def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: tuple[str, ...] = (),
@@ -442,7 +456,8 @@ def standstill_evidence(ctx: FitContext, residual_kw: np.ndarray, stop: np.ndarr
 
 
 
-def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray) -> float:
+def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray,
+               bounds: tuple[float, float] | None = None) -> float:
     """Least-squares constant scale ``a`` of ``measured ~ a trace`` over ``mask`` [-] (1 when the trace is zero).
 
     Parameters
@@ -453,6 +468,9 @@ def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray) 
         The smoothed measured channel [kW].
     mask : ndarray of bool
         The seconds fitted.
+    bounds : tuple of float, optional
+        ``(low, high)`` the scale is clipped to [-] (the squared error is a parabola in ``a``:
+        the clipped value is the bounded least-squares one); default unbounded.
 
     Returns
     -------
@@ -461,7 +479,8 @@ def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray) 
     """
     t = trace_lp[mask]
     den = float(t @ t)
-    return float(t @ measured_lp[mask]) / den if den > 0 else 1.0
+    a = float(t @ measured_lp[mask]) / den if den > 0 else 1.0
+    return a if bounds is None else min(max(a, float(bounds[0])), float(bounds[1]))
 
 
 def scale_alternative_evidence(ctx: FitContext, predicted_kw: np.ndarray, current_kw: np.ndarray) -> float:
@@ -475,7 +494,10 @@ def scale_alternative_evidence(ctx: FitContext, predicted_kw: np.ndarray, curren
     training seconds of the smoothed channel (:meth:`FitContext.lowpass`) and scored on its
     held-out seconds; the gain is ``(n_eff / 2) ln(SSE_scaled current / SSE_scaled candidate)``
     (:func:`loglik_gain`).  What a candidate keeps over the scale is what the scale cannot
-    explain: the shape of its excess along the trip.
+    explain: the shape of its excess along the trip.  The scale is bounded to the factor a
+    vehicle's energy can be off by (the settings' ``scale_alternative_range``): a descent that
+    recovers energy where the model draws it is no vehicle off by a factor, which would need a
+    negative or vanishing one.
 
     Parameters
     ----------
@@ -494,8 +516,9 @@ def scale_alternative_evidence(ctx: FitContext, predicted_kw: np.ndarray, curren
     meas = ctx.measured_lp()
     cand, cur = ctx.lowpass(np.asarray(predicted_kw, float)), ctx.lowpass(np.asarray(current_kw, float))
     trains, tests = ctx.fold_masks()
+    bounds = ctx.settings.scale_alternative_range
     sse_cand = sse_cur = 0.0
     for train, test in zip(trains, tests, strict=True):
-        sse_cand += float(np.sum((meas[test] - fold_scale(cand, meas, train) * cand[test]) ** 2))
-        sse_cur += float(np.sum((meas[test] - fold_scale(cur, meas, train) * cur[test]) ** 2))
+        sse_cand += float(np.sum((meas[test] - fold_scale(cand, meas, train, bounds) * cand[test]) ** 2))
+        sse_cur += float(np.sum((meas[test] - fold_scale(cur, meas, train, bounds) * cur[test]) ** 2))
     return loglik_gain(ctx, sse_cur, sse_cand)

@@ -66,3 +66,60 @@ def bridged_seconds(speed_mps: np.ndarray, measured_kw: np.ndarray,
         if b - a >= min_run_s:
             out[a : b + 2] = True  # triples a .. b-1 span samples a .. b+1
     return out
+
+
+#: share of the changing-speed seconds that must run on straight lines for a recording to read as
+#: interpolated from a coarser log [-]: between two rows of a log sampled every ``k`` s at least
+#: ``k - 2`` of ``k`` resampled seconds lie on the straight line (``k - 1`` when the rows fall on
+#: whole seconds), so from a 4 s step on at least half of them; real 1 s driving has almost none
+MIN_STRAIGHT_SHARE = 0.5
+#: coarsest source step inferred [s]: a longer median spacing of the rows is a bridged gap, not a rate
+MAX_INFERRED_STEP_S = 30.0
+
+
+def interpolated_step_s(speed_mps: np.ndarray, measured_kw: np.ndarray) -> float:
+    """The sample step of the log a 1 s recording was interpolated from [s] (1 when it was not).
+
+    A log sampled every few seconds and brought to 1 s by linear interpolation (a LeafSpy log,
+    every 5-7 s) runs on straight lines between its rows: the second difference of both the
+    speed and the measured channel is zero, within the rounding of the module's tolerances,
+    except at the seconds next to a row.  When at least ``MIN_STRAIGHT_SHARE`` of the seconds
+    whose speed changes are straight, the rows are those non-straight seconds (one or two per
+    row, as the row falls on or between whole seconds), and the step is the median spacing of
+    the starts of their runs.  Seconds at a constant speed are left out: a cruise simulated at
+    a steady speed is straight without being interpolated.
+
+    Parameters
+    ----------
+    speed_mps : ndarray
+        Vehicle speed [m/s], 1 Hz.
+    measured_kw : ndarray
+        Measured channel [kW], 1 Hz, on the same time base.
+
+    Returns
+    -------
+    float
+        The inferred source step [s]: 1.0 when the recording does not read as interpolated,
+        else the median row spacing (at most ``MAX_INFERRED_STEP_S``).
+    """
+    v = np.asarray(speed_mps, float)
+    p = np.asarray(measured_kw, float)
+    n = len(v)
+    if n < 10 or len(p) != n:
+        return 1.0
+    d2v = np.abs(np.diff(v, 2))
+    d2p = np.abs(np.diff(p, 2))
+    ok = np.isfinite(d2v) & np.isfinite(d2p)
+    straight = (d2v <= SPEED_TOL_MPS) & (d2p <= POWER_TOL_KW) & ok
+    changing = (np.abs(v[2:] - v[:-2]) > 0) & ok  # the speed changes across the triple
+    if int(changing.sum()) < 10 or float(np.mean(straight[changing])) < MIN_STRAIGHT_SHARE:
+        return 1.0
+    row = (~straight & ok).astype(np.int8)
+    starts = np.flatnonzero(np.diff(np.concatenate([[0], row])) == 1)
+    # the spacing of the rows where the speed changes on both sides of the spacing
+    gaps_s = np.diff(starts)
+    moving = changing[starts[:-1]] & changing[starts[1:]] if len(starts) > 1 else np.zeros(0, bool)
+    if int(moving.sum()) < 5:
+        return 1.0
+    step = float(np.median(gaps_s[moving]))
+    return step if 1.0 < step <= MAX_INFERRED_STEP_S else 1.0

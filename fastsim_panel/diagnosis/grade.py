@@ -617,6 +617,68 @@ class ProfileDesign:
         return fold_sse, heldout_sq
 
 
+def constant_grade_of(design: ProfileDesign, sens: np.ndarray, nuisance_kw: np.ndarray) -> float:
+    """The constant grade [-] in a zero-mean profile fit's nuisance power.
+
+    The nuisance power of :meth:`ProfileDesign.fit` (``zero_mean=True``) is ``b0 + c a(t) s(t) +
+    b2 e(t)``: an offset, the constant grade ``c`` on the grade column and the warm-up column
+    ``e`` (``design.extra_kw``); its coefficients are recovered by least squares on those columns
+    (exact: the power is their sum).
+
+    Parameters
+    ----------
+    design : ProfileDesign
+        The design the fit was made with.
+    sens : ndarray
+        The fit's sensitivity at each second [-].
+    nuisance_kw : ndarray
+        The fit's nuisance power at each second [kW].
+
+    Returns
+    -------
+    float
+        The constant grade ``c`` [-].
+    """
+    col = np.asarray(design.a_unit_kw, float) * np.asarray(sens, float)
+    cols = [np.ones(len(col)), col]
+    if design.extra_kw is not None and np.size(design.extra_kw):
+        cols.append(np.asarray(design.extra_kw, float)[:, 0])
+    x = np.stack(cols, axis=1)
+    coef = np.linalg.lstsq(x, np.asarray(nuisance_kw, float), rcond=None)[0]
+    return float(coef[1])
+
+
+def credit_net_climb(design: ProfileDesign, fold_fits: list, low: float, high: float) -> list:
+    """Fold fits whose profile carries the part of its constant grade outside ``[low, high]``.
+
+    A zero-mean profile's held-out score credits its shape only: its mean, a constant grade, is
+    power ~ m g v like a rolling-resistance error.  A constant grade beyond what such an error can
+    give (``low``, ``high``: the grades a rolling-resistance factor's search range adds,
+    ``(factor - 1) Crr``) is no rolling resistance: that part is the road's net climb or descent,
+    and it is added to each fold's profile, so that the held-out seconds are predicted with it.
+
+    Parameters
+    ----------
+    design : ProfileDesign
+        The design of the fits.
+    fold_fits : list of tuple
+        ``(g, sens, nuisance)`` of each fold (:func:`choose_warmup`).
+    low, high : float
+        The constant grades a rolling-resistance error can give [-] (``low <= 0 <= high``).
+
+    Returns
+    -------
+    list of tuple
+        The fold fits, each profile shifted by its constant grade's excess over ``[low, high]``.
+    """
+    out = []
+    for g, sens, nuis in fold_fits:
+        c = constant_grade_of(design, sens, nuis)
+        excess = c - min(max(c, low), high)
+        out.append((g + excess, sens, nuis) if excess else (g, sens, nuis))
+    return out
+
+
 def choose_warmup(design: ProfileDesign, r_kw: np.ndarray, time_s: np.ndarray, valid: np.ndarray,
                   folds: np.ndarray, n_folds: int, lowpass: Callable[[np.ndarray], np.ndarray],
                   taus_s=(), return_fold_fits: bool = False) -> tuple:

@@ -3,7 +3,11 @@
 :func:`prepare_trip` checks the recording, picks the measured channel, simulates the vehicle as
 given, estimates and removes the sensor delay and time constant, and keeps the seconds that can be
 compared (finite, inside the delay-shifted record, outside key-off soaks and outside logging gaps
-bridged by straight lines, :mod:`.gaps`).  The result, a :class:`PreparedTrip`, carries the
+bridged by straight lines, :mod:`.gaps`).  A coarse log brought to 1 s by interpolation (a LeafSpy
+log, every 5-7 s: the reader's step, or the one :func:`.gaps.interpolated_step_s` infers from the
+straight lines between its rows) is scored on windows of several rows, with its effective sample
+size counted in rows, and without the effects whose evidence is per-second acceleration
+(:func:`coarse_log`).  The result, a :class:`PreparedTrip`, carries the
 recording's simulations (:class:`Simulations`: a cache, batched runs through the engine's
 ``simulate_many``) into the search, and gives the vehicle-level fit its
 :class:`~fastsim_panel.diagnosis.vehicle_level.TripData`.
@@ -364,6 +368,8 @@ class PreparedTrip:
         Key-off soak seconds excluded (fuel channel).
     ambient_c : float
         Ambient temperature the effects use [degC] (given, the recording's mean, or 22 degC).
+    source_step_s : float, optional
+        Sample step of the log the recording was interpolated from [s] (1: a 1 s recording).
     """
 
     recording: object
@@ -383,6 +389,7 @@ class PreparedTrip:
     valid: np.ndarray
     key_off: np.ndarray
     ambient_c: float
+    source_step_s: float = 1.0
 
     @property
     def name(self) -> str:
@@ -404,7 +411,8 @@ class PreparedTrip:
         return TripData(name=self.name, cycle=self.cycle, measured_kw=meas_v, valid=valid, tau_s=float(self.tau_s),
                         attr=self.attr, conditions=self.base,
                         folds=locate.time_blocks(len(self.cycle.time_s), s.n_folds, s.block_s),
-                        n_eff=effective_n(meas_v - self.baseline_kw, valid, s.score_window_s),
+                        n_eff=effective_n(meas_v - self.baseline_kw, valid, s.score_window_s,
+                                          self.source_step_s),
                         hvac_possible=(self.kind == "road"))
 
 
@@ -462,6 +470,78 @@ def _ambient_c(recording, ambient_c) -> float:
     return ambient
 
 
+def source_step_s(recording, speed_mps: np.ndarray, measured_kw: np.ndarray) -> tuple[float, str]:
+    """Sample step of the log a recording was brought to 1 s from [s], and where it is known from.
+
+    The reader's own step when it flagged the file coarse (``Recording.coarse``: a LeafSpy file
+    read directly); else the step :func:`.gaps.interpolated_step_s` infers from the straight
+    lines the interpolation drew between the rows (a 1 s file written from a coarse log, which
+    no longer says so).
+
+    Parameters
+    ----------
+    recording : Recording
+        The recording (``coarse``, ``source_step_s``).
+    speed_mps, measured_kw : ndarray
+        Its 1 s speed [m/s] and measured channel [kW].
+
+    Returns
+    -------
+    step_s : float
+        The step [s] (1.0 for a recording sampled at 1 s or finer).
+    source : str
+        ``"file"``, ``"inferred"`` or ``""`` (1 s).
+    """
+    step = float(getattr(recording, "source_step_s", float("nan")))
+    if getattr(recording, "coarse", False) and np.isfinite(step) and step > 1.0:
+        return step, "file"
+    inferred = gaps.interpolated_step_s(speed_mps, measured_kw)
+    return (inferred, "inferred") if inferred > 1.0 else (1.0, "")
+
+
+def coarse_log(info: dict, step_s: float, source: str, settings: DiagnosisSettings) -> DiagnosisSettings:
+    """The settings of a coarse log, and its note in the context report (``info``, updated).
+
+    The score window is raised to ``coarse_window_steps`` source steps (windowed energy of
+    several rows, not the interpolation between two); the ``coarse_excluded_effects`` are not
+    searched (their evidence, per-second acceleration, is interpolated between the rows) and
+    are listed as ``known`` with the reason.
+
+    Parameters
+    ----------
+    info : dict
+        The context report (:func:`_context`): ``coarse_log`` added, ``excluded_effects`` and
+        ``known`` extended.
+    step_s : float
+        The source step [s].
+    source : str
+        Where it is known from (:func:`source_step_s`).
+    settings : DiagnosisSettings
+        The diagnosis's settings.
+
+    Returns
+    -------
+    DiagnosisSettings
+        ``settings`` with the raised ``score_window_s``.
+    """
+    window = max(int(settings.score_window_s), int(np.ceil(settings.coarse_window_steps * step_s - 1e-9)))
+    how = "the file's own step" if source == "file" else "inferred from the straight lines between its rows"
+    info["coarse_log"] = {
+        "source_step_s": round(float(step_s), 2), "step_from": source, "score_window_s": window,
+        "note": (f"a log sampled every {step_s:g} s ({how}), brought to 1 s by interpolation: the evidence is "
+                 f"the energy of {window} s windows ({settings.coarse_window_steps:g} rows or more); accelerations, "
+                 f"power peaks and sensor delays shorter than a step are not seen")}
+    known = dict(info.get("known") or {})
+    for eff in settings.coarse_excluded_effects:
+        if eff not in info["excluded_effects"]:
+            info["excluded_effects"].append(eff)
+            known[eff] = (f"not searched on a log sampled every {step_s:g} s: its evidence is per-second "
+                          "acceleration, interpolated between the rows, not measured")
+    if known:
+        info["known"] = known
+    return settings.with_options(score_window_s=window)
+
+
 def prepare_trip(recording, vehicle, settings: DiagnosisSettings, *, simulate_fn: Callable | None = None,
                  channel: str | None = None, conditions: dict | None = None, context: str | None = None,
                  ambient_c: float | None = None, altitude_m: float | None = None) -> PreparedTrip:
@@ -504,6 +584,11 @@ def prepare_trip(recording, vehicle, settings: DiagnosisSettings, *, simulate_fn
     kind, info, base_extra = _context(recording, context, ambient_c, altitude_m)
     cycle = recording.to_cycle()
     chan, measured_raw, finite = _measured_channel(recording, vehicle, channel, len(cycle.time_s), settings)
+    step_s, step_from = source_step_s(recording, np.asarray(cycle.speed_mps, float), measured_raw)
+    if step_s >= settings.coarse_min_step_s:
+        settings = coarse_log(info, step_s, step_from, settings)
+    else:
+        step_s = 1.0
     base = merge_conditions(base_extra, dict(conditions or {}))
     sims = Simulations(simulate_fn, batch_many, vehicle, cycle, base, CHANNELS[chan])
     lag, tau = compare.estimate_sensor(measured_raw, sims.run({}), settings.max_lag_s)
@@ -521,4 +606,5 @@ def prepare_trip(recording, vehicle, settings: DiagnosisSettings, *, simulate_fn
     return PreparedTrip(recording=recording, vehicle=vehicle, settings=settings, kind=kind, context=info,
                         channel=chan, attr=CHANNELS[chan], cycle=cycle, base=base, sims=sims, lag_s=int(lag),
                         tau_s=tau, baseline_kw=baseline_kw, measured_kw=np.where(valid, measured, baseline_kw),
-                        valid=valid, key_off=key_off, ambient_c=_ambient_c(recording, ambient_c))
+                        valid=valid, key_off=key_off, ambient_c=_ambient_c(recording, ambient_c),
+                        source_step_s=float(step_s))

@@ -268,7 +268,8 @@ def fit_context(prep: PreparedTrip) -> FitContext:
                      run_result_many=sims.results_many if sims.batch_many is not None else None,
                      settings=s, vehicle=prep.vehicle, cycle=cycle, simulate_fn=sims.simulate_fn,
                      base_conditions=prep.base, channel_attr=prep.attr)
-    ctx.n_eff = effective_n(prep.measured_kw - prep.baseline_kw, prep.valid, ctx.score_window_s)
+    ctx.n_eff = effective_n(prep.measured_kw - prep.baseline_kw, prep.valid, ctx.score_window_s,
+                            prep.source_step_s)
     return ctx
 
 

@@ -109,6 +109,28 @@ class DiagnosisSettings:
         Baseline energy error from which that check applies [%]: 17 %, the smallest error of a
         spec-sheet vehicle "known to be off" in the evaluation rules (a calibrated model is
         within a few per cent; a trip effect alone rarely moves a whole trip this far).
+    scale_alternative_range : tuple of float or None
+        Bounds of that constant scale [-]: a vehicle's energy off by up to a factor of two
+        either way (a spec-sheet model is within +-50 % on its scales).  ``None``: unbounded.
+    grade_net_climb_beyond_rr : tuple of float or None
+        Rolling-resistance factors [-] whose ``(factor - 1) Crr`` bound the constant grade a grade
+        profile's held-out score does not credit (:func:`.grade.credit_net_climb`): the range the
+        ``rolling_resistance`` effect searches.  Within it a steady climb is power ~ m g v like a
+        rolling-resistance error and only the profile's shape counts; beyond it the net climb or
+        descent is credited too (a climb of several per cent is no tyre).  ``None``: the shape only.
+    coarse_min_step_s : float
+        Source sample step from which a recording counts as a coarse log brought to 1 s by
+        interpolation [s] (the recordings reader's 1.5 output steps): the file's own step when
+        the reader knows it, else the step :func:`.gaps.interpolated_step_s` infers from the
+        straight lines between its rows.
+    coarse_window_steps : float
+        Shortest score window of a coarse log, in source steps [-]: a window of three rows holds
+        the energy of three measurements, where a 1 s window of an interpolated log holds a
+        fraction of one (``score_window_s`` is raised to it, in whole seconds).
+    coarse_excluded_effects : tuple of str
+        Effects not searched on a coarse log: their evidence is the power of per-second
+        acceleration (an added mass's m a v), which between the rows of a coarse log is the
+        interpolation's constant, not a measurement.
     """
 
     max_lag_s: int = 10
@@ -133,6 +155,11 @@ class DiagnosisSettings:
     vehicle_calibrated: bool | None = None
     scale_alternative_evidence: float | None = 3.0
     scale_alternative_min_error_pct: float = 30.0
+    scale_alternative_range: tuple[float, float] | None = (0.5, 2.0)
+    grade_net_climb_beyond_rr: tuple[float, float] | None = (0.6, 2.2)
+    coarse_min_step_s: float = 1.5
+    coarse_window_steps: float = 3.0
+    coarse_excluded_effects: tuple[str, ...] = ("added_mass",)
 
     @property
     def least_evidence(self) -> float:

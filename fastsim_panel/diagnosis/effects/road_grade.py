@@ -7,7 +7,12 @@ import numpy as np
 from fastsim_panel.diagnosis.context import EffectFit, FitContext, merge_conditions
 from fastsim_panel.diagnosis.effects.base import ROAD_ONLY, Effect
 from fastsim_panel.diagnosis.fitting import fit_scalar
-from fastsim_panel.diagnosis.grade import ProfileDesign, choose_warmup, segments_of
+from fastsim_panel.diagnosis.grade import (
+    ProfileDesign,
+    choose_warmup,
+    credit_net_climb,
+    segments_of,
+)
 from fastsim_panel.diagnosis.locate import time_blocks
 
 #: elevation range from which an evaluation trip must name ``road_grade`` [m]
@@ -87,7 +92,10 @@ class RoadGrade(Effect):
         which is power ~ m g v at every speed, the signature of rolling resistance (or of a
         drivetrain loss) as much as of a steady climb.  The evidence (the held-out scores) is
         the profile's shape: power ~ v * grade changing along the distance (design notes,
-        "Diagnosing a mismatch"), its time-weighted mean held at zero.  The profile reported and
+        "Diagnosing a mismatch"), its time-weighted mean held at zero, plus the part of that mean
+        that no rolling-resistance error can give (the settings' ``grade_net_climb_beyond_rr``,
+        :func:`~fastsim_panel.diagnosis.grade.credit_net_climb`): a steady climb steeper than the
+        tyres could mimic.  The profile reported and
         simulated keeps its mean (a real net climb or descent), the offset and the warm-up
         decays staying nuisance terms.
 
@@ -113,6 +121,10 @@ class RoadGrade(Effect):
         design, _, fold_fits = choose_warmup(
             ProfileDesign(a_unit, s_up, s_dn, seg, n_seg, self.smooth, self.max_grade), r, ctx.time_s, ctx.valid,
             folds, ctx.n_folds, ctx.lowpass, ctx.settings.grade_warmup_taus_s, return_fold_fits=True)
+        rr_range = ctx.settings.grade_net_climb_beyond_rr
+        crr = float(getattr(ctx.vehicle, "wheel_rr_coef", 0.0) or 0.0)
+        if rr_range is not None and crr > 0:
+            fold_fits = credit_net_climb(design, fold_fits, (rr_range[0] - 1.0) * crr, (rr_range[1] - 1.0) * crr)
         fold_sse, heldout_sq = design.heldout(r, ctx.valid, folds, ctx.n_folds, ctx.lowpass, fold_fits)
         g, sens, _ = design.fit(r, ctx.valid, zero_mean=False)
         grade_s = g[seg]
