@@ -158,3 +158,28 @@ def test_scale_alternative_is_bounded():
     assert fold_scale(trace, -trace, mask) == pytest.approx(-1.0)
     assert fold_scale(trace, -trace, mask, (0.5, 2.0)) == 0.5
     assert fold_scale(trace, 1.3 * trace, mask, (0.5, 2.0)) == pytest.approx(1.3)
+
+
+def test_recording_left_out_of_the_vehicle_fit_changes_nothing():
+    """A recording with ``in_fit`` cleared (a coarse log a road grade dominates) adds nothing to the
+    shared vehicle-level fit: the same scale, terms and evidence as without it (to rounding), while
+    its own figures are still reported."""
+    from pathlib import Path
+
+    from fastsim_panel.calibration import find_vehicle
+    from fastsim_panel.diagnosis.prepare import prepare_trip, simulate_many_fn
+    from fastsim_panel.diagnosis.settings import DEFAULT_SETTINGS
+    from fastsim_panel.diagnosis.vehicle_level import fit_vehicle_level
+
+    corpus = Path(__file__).parent / "data" / "diagnosis_corpus"
+    veh = find_vehicle("2014 BMW i3 60Ah", None)
+    trips = [prepare_trip(load_recording(corpus / n / "recording.csv"), veh, DEFAULT_SETTINGS).trip_data()
+             for n in ("TripA01", "TripA22", "TripB05")]
+    many = simulate_many_fn(None)
+    two = fit_vehicle_level(veh, trips[:2], many, min_evidence=3.0)
+    trips[2].in_fit = False
+    three = fit_vehicle_level(veh, trips, many, min_evidence=3.0)
+    assert three.scale == pytest.approx(two.scale, abs=1e-3)
+    assert three.base_load_kw == pytest.approx(two.base_load_kw, abs=1e-3)
+    assert three.total_evidence == pytest.approx(two.total_evidence, abs=0.02)
+    assert len(three.per_trip) == 3 and three.per_trip[2]["vehicle_loglik_gain"] == 0.0

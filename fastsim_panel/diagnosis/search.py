@@ -774,7 +774,9 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
         raise InputError(Problem("no recordings to diagnose"))
     _check_effects(effects)
     recs = [load(r) for r in recordings]
-    trips = [prepare_trip(r, vehicle, s, **prep_opts).trip_data() for r in recs]
+    preps = [prepare_trip(r, vehicle, s, **prep_opts) for r in recs]
+    trips = [p.trip_data() for p in preps]
+    graded = _graded_trips(preps, trips, s, effects)
     vfit = fit_vehicle_level(vehicle, trips, simulate_many_fn(prep_opts["simulate_fn"]),
                              window_s=s.score_window_s, n_folds=s.n_folds, min_evidence=s.min_evidence)
     found, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence, len(trips))
@@ -799,9 +801,52 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
            "base_load_loglik_gain": vfit.base_load_evidence, "terms": vfit.terms,
            "vehicle_loglik_gain": vfit.total_evidence,
            "energy_error_pct_before": round(pooled_before, 3), "energy_error_pct_after": round(pooled_after, 3),
+           "left_out_of_fit": graded,
            "per_recording": [dict(pt, energy_error_pct_after=r.baseline["energy_error_pct"])
                              for pt, r in zip(vfit.per_trip, reports, strict=True)]}
     return VehicleDiagnosisReport(vehicle.name, fixed, findings, possible, reports, fit, legend=legend(s))
+
+
+def _graded_trips(preps: list, trips: list, s: DiagnosisSettings, effects) -> list:
+    """The coarse logs a road grade dominates, left out of the shared fit (``TripData.in_fit`` cleared).
+
+    The shared fit has no term for a road's grade: on a recording that climbs or descends it
+    takes the climb's power for the vehicle's (a less efficient motor on the way up, a more
+    efficient one, or less drag, on the way down).  On a 1 s recording the accelerations and
+    stops in between tell the two apart (a climb does not change how traction and regeneration
+    power relate within a stop); a coarse log's rows, seconds apart, smear those and leave the
+    climb's energy.  So each coarse log (``PreparedTrip.source_step_s`` > 1) is searched for a
+    road grade alone with the vehicle as given; one where it is found (strong held-out evidence,
+    every check passed) tells the vehicle's error only through the grade the search fitted,
+    which has taken it in.  When every recording would be left out, all are kept.  With the
+    settings' ``vehicle_fit_without_grade_trips`` off, none is left out.
+
+    Parameters
+    ----------
+    preps : list of PreparedTrip
+        The recordings prepared with the vehicle as given.
+    trips : list of TripData
+        Their :meth:`PreparedTrip.trip_data` (``in_fit`` set here).
+    s : DiagnosisSettings
+        The settings.
+    effects : list of str or None
+        The candidates allowed (no road grade among them: none is left out).
+
+    Returns
+    -------
+    list of str
+        Names of the recordings left out.
+    """
+    if not s.vehicle_fit_without_grade_trips or len(trips) < 2 or (effects is not None and "road_grade" not in effects):
+        return []
+    graded = [tr for prep, tr in zip(preps, trips, strict=True)
+              if prep.source_step_s > 1.0 and "road_grade" not in prep.context["excluded_effects"]
+              and "road_grade" in TripSearch(prep, ["road_grade"]).run().effects]
+    if len(graded) == len(trips):
+        return []
+    for tr in graded:
+        tr.in_fit = False
+    return [tr.name for tr in graded]
 
 
 def _vehicle_energies(findings: list, trips, vfit, reports) -> None:

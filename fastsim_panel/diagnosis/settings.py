@@ -118,6 +118,10 @@ class DiagnosisSettings:
         ``rolling_resistance`` effect searches.  Within it a steady climb is power ~ m g v like a
         rolling-resistance error and only the profile's shape counts; beyond it the net climb or
         descent is credited too (a climb of several per cent is no tyre).  ``None``: the shape only.
+    vehicle_fit_without_grade_trips : bool
+        With several recordings, leave the coarse logs where a road grade alone is found (the
+        vehicle as given) out of the shared vehicle-level fit, which has no grade term and would
+        take a climb or descent for the vehicle's error (:func:`.search._graded_trips`).
     coarse_min_step_s : float
         Source sample step from which a recording counts as a coarse log brought to 1 s by
         interpolation [s] (the recordings reader's 1.5 output steps): the file's own step when
@@ -157,6 +161,7 @@ class DiagnosisSettings:
     scale_alternative_min_error_pct: float = 30.0
     scale_alternative_range: tuple[float, float] | None = (0.5, 2.0)
     grade_net_climb_beyond_rr: tuple[float, float] | None = (0.6, 2.2)
+    vehicle_fit_without_grade_trips: bool = True
     coarse_min_step_s: float = 1.5
     coarse_window_steps: float = 3.0
     coarse_excluded_effects: tuple[str, ...] = ("added_mass",)

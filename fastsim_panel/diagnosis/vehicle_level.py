@@ -134,6 +134,9 @@ class TripData:
         (:func:`fastsim_panel.diagnosis.evidence.effective_n`).
     hvac_possible : bool, optional
         A road recording (a trip HVAC load possible); ``False`` on a dynamometer.
+    in_fit : bool, optional
+        The recording's seconds enter the shared fit (``False``: a trip effect the fit has no
+        term for, a road grade, dominates it; its own figures are still reported).
     """
 
     name: str
@@ -146,6 +149,12 @@ class TripData:
     folds: np.ndarray
     n_eff: float
     hvac_possible: bool = True
+    in_fit: bool = True
+
+    @property
+    def fit_valid(self) -> np.ndarray:
+        """The seconds the shared fit uses [bool]: ``valid``, or none when not ``in_fit``."""
+        return self.valid if self.in_fit else np.zeros_like(self.valid)
 
 
 @dataclass
@@ -411,22 +420,27 @@ def _solve(stats: list[_Stats], grid: np.ndarray, s: float, active: tuple[bool, 
         new = np.clip(new, lower[act], upper[act])
         moved = float(np.max(np.abs(new - theta[act])))
         theta[act] = new
-        _lift_floor(theta, exc, n_excess, upper)
+        _lift_floor(theta, exc, n_excess, upper, np.array([np.trace(st.gram) > 0 for st in stats]))
         if moved < 1e-7 and not n_excess:
             break
     return theta, exc, np.array([sse(i, theta + exc[i]) for i in range(nt)])
 
 
-def _lift_floor(theta: np.ndarray, exc: np.ndarray, n_excess: int, upper: np.ndarray) -> None:
+def _lift_floor(theta: np.ndarray, exc: np.ndarray, n_excess: int, upper: np.ndarray,
+                live: np.ndarray | None = None) -> None:
     """Move what every recording's excess shares into the shared term (in place; the fit is unchanged).
 
     A shared term below every recording's own is not identified by the fit: the vehicle's is the
-    floor of the recordings', the smallest (a trip load only adds power)."""
+    floor of the recordings', the smallest (a trip load only adds power).  Only the recordings
+    with seconds in the fit (``live``, default all) have an excess to share."""
+    live = np.ones(len(exc), bool) if live is None else np.asarray(live, bool)
+    if not live.any():
+        return
     for j in range(n_excess):
-        m = min(float(np.min(exc[:, j])), max(float(upper[j] - theta[j]), 0.0))
+        m = min(float(np.min(exc[live, j])), max(float(upper[j] - theta[j]), 0.0))
         if m > 0:
             theta[j] += m
-            exc[:, j] -= m
+            exc[live, j] -= m
 
 
 class _Model:
@@ -479,7 +493,7 @@ def _fit_once(trips, grid, preds, cols, vehicle, window_s: int, n_folds: int, us
     def scale_of(m, a):
         return m.best_scale(a) if use_scale else fixed_scale
 
-    full = model([tr.valid for tr in trips])
+    full = model([tr.fit_valid for tr in trips])
     s_hat = scale_of(full, act)
     theta, exc, _ = full.at(s_hat, act)
     # held-out: each reduced model refitted on the training seconds, scored on the held-out ones
@@ -493,8 +507,8 @@ def _fit_once(trips, grid, preds, cols, vehicle, window_s: int, n_folds: int, us
     sse_red = {k: np.zeros(nt) for k in reduced}
     folds_s, folds_theta = [], []
     for k in range(n_folds):
-        train = model([tr.valid & (tr.folds != k) for tr in trips])
-        test = [_stats(resid[i], xs[i], trips[i].valid & (trips[i].folds == k)) for i in range(nt)]
+        train = model([tr.fit_valid & (tr.folds != k) for tr in trips])
+        test = [_stats(resid[i], xs[i], trips[i].fit_valid & (trips[i].folds == k)) for i in range(nt)]
         s_k = scale_of(train, act)
         th_k, ex_k, _ = train.at(s_k, act)
         folds_s.append(s_k)
