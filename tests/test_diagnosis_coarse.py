@@ -183,3 +183,15 @@ def test_recording_left_out_of_the_vehicle_fit_changes_nothing():
     assert three.base_load_kw == pytest.approx(two.base_load_kw, abs=1e-3)
     assert three.total_evidence == pytest.approx(two.total_evidence, abs=0.02)
     assert len(three.per_trip) == 3 and three.per_trip[2]["vehicle_loglik_gain"] == 0.0
+
+
+def test_cli_says_what_the_coarse_rate_prevents(tmp_path, capsys):
+    from fastsim_panel.cli import main
+
+    frame = C.make_case(M.SMALL_BEV, (), seed=7).frame
+    path = tmp_path / "coarse.csv"
+    _coarse(frame, np.arange(0.0, len(frame), 6.0)).to_csv(path, index=False)
+    assert main(["diagnose", str(path), "--vehicle", "2016 Leaf 24 kWh"]) == 0
+    out = capsys.readouterr().out
+    assert "coarse log: a log sampled every 6 s (inferred from the straight lines between its rows)" in out
+    assert "not searched: added_mass" in out

@@ -103,6 +103,9 @@ def _print_channels(report) -> None:
         print("channels ignored: " + ", ".join(ch["ignored"]) + " (hide one with --hide to conceal it)")
     if ch.get("hidden"):
         print("channels hidden: " + ", ".join(ch["hidden"]))
+    coarse = (report.context or {}).get("coarse_log")
+    if coarse:
+        print(f"coarse log: {coarse['note']}")
     for eff, why in (report.context.get("known") or {}).items():
         print(f"not searched: {eff} ({why})")
 
