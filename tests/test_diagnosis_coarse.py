@@ -117,20 +117,21 @@ def test_grade_found_blind_on_a_coarse_log(tmp_path, rows):
 
 
 def test_steady_climb_steeper_than_tyres_is_a_grade(tmp_path):
-    """A steady 3 % climb over the HWFET (495 m): its power ~ m g v is that of a rolling resistance
-    4.5 times the car's, beyond the 0.6-2.2 the rolling_resistance effect searches, so the net climb
-    is credited and road_grade named with about that climb (10 %: the profile's smoothness and noise);
-    scored on the profile's shape alone it is not."""
+    """A steady 3 % climb over the HWFET (495 m), read every 6 s: its power ~ m g v is that of a
+    rolling resistance 4.5 times the car's, beyond the 0.6-2.2 the rolling_resistance effect
+    searches, so the net climb is credited and road_grade named with about that climb (10 %: the
+    profile's smoothness and noise); scored on the profile's shape alone it is not."""
     sv = M.SMALL_BEV
     v = C.load_speed("hwfet")
     dist = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]))])
     fx = M.Effects(elevation_m=100.0 + 0.03 * dist)
     meas = M.add_sensor(M.source_power_kw(sv, v, fx), np.random.default_rng(3))
     frame = pd.DataFrame({"time_s": np.arange(len(v), dtype=float), "speed_mps": v, "battery_power_kw": meas})
+    frame = _coarse(frame, np.arange(0.0, len(v), 6.0))
     rep = _diagnose(frame, tmp_path / "climb.csv")
     assert rep.effects == ["road_grade"]
     assert rep.findings[0].parameters["net_elevation_change_m"] == pytest.approx(0.03 * dist[-1], rel=0.10)
-    shape_only = _diagnose(frame, tmp_path / "climb2.csv", grade_net_climb_beyond_rr=None)
+    shape_only = _diagnose(frame, tmp_path / "climb2.csv", coarse_grade_net_climb_beyond_rr=None)
     assert "road_grade" not in shape_only.effects
 
 

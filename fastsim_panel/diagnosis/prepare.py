@@ -503,9 +503,10 @@ def coarse_log(info: dict, step_s: float, source: str, settings: DiagnosisSettin
     """The settings of a coarse log, and its note in the context report (``info``, updated).
 
     The score window is raised to ``coarse_window_steps`` source steps (windowed energy of
-    several rows, not the interpolation between two); the ``coarse_excluded_effects`` are not
-    searched (their evidence, per-second acceleration, is interpolated between the rows) and
-    are listed as ``known`` with the reason.
+    several rows, not the interpolation between two); a grade profile's net climb is credited
+    beyond the tyres' range (``coarse_grade_net_climb_beyond_rr``); the
+    ``coarse_excluded_effects`` are not searched (their evidence, per-second acceleration, is
+    interpolated between the rows) and are listed as ``known`` with the reason.
 
     Parameters
     ----------
@@ -522,7 +523,7 @@ def coarse_log(info: dict, step_s: float, source: str, settings: DiagnosisSettin
     Returns
     -------
     DiagnosisSettings
-        ``settings`` with the raised ``score_window_s``.
+        ``settings`` with the raised ``score_window_s`` and the coarse log's grade credit.
     """
     window = max(int(settings.score_window_s), int(np.ceil(settings.coarse_window_steps * step_s - 1e-9)))
     how = "the file's own step" if source == "file" else "inferred from the straight lines between its rows"
@@ -539,7 +540,8 @@ def coarse_log(info: dict, step_s: float, source: str, settings: DiagnosisSettin
                           "acceleration, interpolated between the rows, not measured")
     if known:
         info["known"] = known
-    return settings.with_options(score_window_s=window)
+    credit = settings.grade_net_climb_beyond_rr or settings.coarse_grade_net_climb_beyond_rr
+    return settings.with_options(score_window_s=window, grade_net_climb_beyond_rr=credit)
 
 
 def prepare_trip(recording, vehicle, settings: DiagnosisSettings, *, simulate_fn: Callable | None = None,

@@ -114,10 +114,17 @@ class DiagnosisSettings:
         either way (a spec-sheet model is within +-50 % on its scales).  ``None``: unbounded.
     grade_net_climb_beyond_rr : tuple of float or None
         Rolling-resistance factors [-] whose ``(factor - 1) Crr`` bound the constant grade a grade
-        profile's held-out score does not credit (:func:`.grade.credit_net_climb`): the range the
-        ``rolling_resistance`` effect searches.  Within it a steady climb is power ~ m g v like a
-        rolling-resistance error and only the profile's shape counts; beyond it the net climb or
-        descent is credited too (a climb of several per cent is no tyre).  ``None``: the shape only.
+        profile's held-out score does not credit (:func:`.grade.credit_net_climb`): within them a
+        steady climb is power ~ m g v like a rolling-resistance error and only the profile's
+        shape counts; beyond them the net climb or descent is credited too.  ``None`` (the
+        default for a 1 s recording): the shape only.
+    coarse_grade_net_climb_beyond_rr : tuple of float or None
+        ``grade_net_climb_beyond_rr`` on a coarse log: the range the ``rolling_resistance``
+        effect searches (0.6-2.2).  Between rows seconds apart the profile's shape along the
+        distance is what the interpolation smooths (a 400 m segment is a few rows at road
+        speed), and a steady climb of several per cent, no tyre's, is what its windowed energy
+        keeps.  On 1 s recordings it is off: there a spec-sheet car's map error (the KIT Seat
+        Leon's fuel, +40 %) passes for such a climb.
     vehicle_fit_without_grade_trips : bool
         With several recordings, leave the coarse logs where a road grade alone is found (the
         vehicle as given) out of the shared vehicle-level fit, which has no grade term and would
@@ -160,7 +167,8 @@ class DiagnosisSettings:
     scale_alternative_evidence: float | None = 3.0
     scale_alternative_min_error_pct: float = 30.0
     scale_alternative_range: tuple[float, float] | None = (0.5, 2.0)
-    grade_net_climb_beyond_rr: tuple[float, float] | None = (0.6, 2.2)
+    grade_net_climb_beyond_rr: tuple[float, float] | None = None
+    coarse_grade_net_climb_beyond_rr: tuple[float, float] | None = (0.6, 2.2)
     vehicle_fit_without_grade_trips: bool = True
     coarse_min_step_s: float = 1.5
     coarse_window_steps: float = 3.0
