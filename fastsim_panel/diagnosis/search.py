@@ -737,7 +737,7 @@ def _diagnose_one(rec, vehicle, s: DiagnosisSettings, effects, prep_opts: dict) 
     report = diagnose_prepared(prep, effects)
     try:
         vfit = fit_vehicle_level(vehicle, [prep.trip_data()], simulate_many_fn(prep_opts["simulate_fn"]),
-                                 window_s=s.score_window_s, n_folds=s.n_folds)
+                                 window_s=prep.settings.score_window_s, n_folds=s.n_folds)
     except (InputError, ValueError):
         return report
     _, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence, 1)
@@ -778,7 +778,8 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
     trips = [p.trip_data() for p in preps]
     graded = _graded_trips(preps, trips, s, effects)
     vfit = fit_vehicle_level(vehicle, trips, simulate_many_fn(prep_opts["simulate_fn"]),
-                             window_s=s.score_window_s, n_folds=s.n_folds, min_evidence=s.min_evidence)
+                             window_s=max(p.settings.score_window_s for p in preps), n_folds=s.n_folds,
+                             min_evidence=s.min_evidence)
     found, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence, len(trips))
     fixed = corrected_vehicle(vehicle, vfit, {f[0] for f in found})
     reports = [diagnose_prepared(prepare_trip(r, fixed, s, **prep_opts), effects) for r in recs]
