@@ -31,6 +31,15 @@ POWER_TOL_KW = 0.02
 MIN_BRIDGE_S = 20
 
 
+def _straight_triples(v: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per triple of seconds ``i .. i + 2``: speed and channel on a straight line (second
+    differences within ``SPEED_TOL_MPS`` and ``POWER_TOL_KW``), and both finite [bool]."""
+    d2v = np.abs(np.diff(v, 2))
+    d2p = np.abs(np.diff(p, 2))
+    ok = np.isfinite(d2v) & np.isfinite(d2p)
+    return (d2v <= SPEED_TOL_MPS) & (d2p <= POWER_TOL_KW) & ok, ok
+
+
 def bridged_seconds(speed_mps: np.ndarray, measured_kw: np.ndarray,
                     min_run_s: int = MIN_BRIDGE_S) -> np.ndarray:
     """Seconds inside a stretch where speed and measured channel both run on straight lines [bool].
@@ -55,11 +64,9 @@ def bridged_seconds(speed_mps: np.ndarray, measured_kw: np.ndarray,
     out = np.zeros(n, bool)
     if n < 3 or len(p) != n:
         return out
-    d2v = np.abs(np.diff(v, 2))
-    d2p = np.abs(np.diff(p, 2))
     # straight at the middle sample i + 1 of each triple, and the speed is changing there
-    straight = (d2v <= SPEED_TOL_MPS) & (d2p <= POWER_TOL_KW) & (np.abs(np.diff(v)[1:]) > 0)
-    straight &= np.isfinite(d2v) & np.isfinite(d2p)
+    straight, _ = _straight_triples(v, p)
+    straight &= np.abs(np.diff(v)[1:]) > 0
     edges = np.diff(np.concatenate([[0], straight.astype(np.int8), [0]]))
     starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     for a, b in zip(starts, stops, strict=True):
@@ -107,10 +114,7 @@ def interpolated_step_s(speed_mps: np.ndarray, measured_kw: np.ndarray) -> float
     n = len(v)
     if n < 10 or len(p) != n:
         return 1.0
-    d2v = np.abs(np.diff(v, 2))
-    d2p = np.abs(np.diff(p, 2))
-    ok = np.isfinite(d2v) & np.isfinite(d2p)
-    straight = (d2v <= SPEED_TOL_MPS) & (d2p <= POWER_TOL_KW) & ok
+    straight, ok = _straight_triples(v, p)
     changing = (np.abs(v[2:] - v[:-2]) > 0) & ok  # the speed changes across the triple
     if int(changing.sum()) < 10 or float(np.mean(straight[changing])) < MIN_STRAIGHT_SHARE:
         return 1.0
