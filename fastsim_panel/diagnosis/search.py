@@ -780,7 +780,9 @@ def _diagnose_many(recordings, vehicle, s: DiagnosisSettings, effects, prep_opts
     vfit = fit_vehicle_level(vehicle, trips, simulate_many_fn(prep_opts["simulate_fn"]),
                              window_s=max(p.settings.score_window_s for p in preps), n_folds=s.n_folds,
                              min_evidence=s.min_evidence)
-    found, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence, len(trips))
+    # the recordings the shared fit rests on (those a road grade dominates left out)
+    found, possible = vehicle_findings(vehicle, vfit, s.min_evidence, s.possible_evidence,
+                                       sum(tr.in_fit for tr in trips))
     fixed = corrected_vehicle(vehicle, vfit, {f[0] for f in found})
     reports = [diagnose_prepared(prepare_trip(r, fixed, s, **prep_opts), effects) for r in recs]
     pooled_before = _pooled_energy_error(trips, vfit)
