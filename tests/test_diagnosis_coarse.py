@@ -196,3 +196,28 @@ def test_cli_says_what_the_coarse_rate_prevents(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "coarse log: a log sampled every 6 s (inferred from the straight lines between its rows)" in out
     assert "not searched: added_mass" in out
+
+
+def test_vehicle_fit_of_coarse_logs_fits_no_mass(tmp_path):
+    """The shared fit's vehicle_mass term is the response to inertia: coarse logs, whose
+    accelerations are the interpolation's, carry no evidence of it (left out with only such
+    recordings); the same drives at 1 s fit it."""
+    from fastsim_panel.calibration import find_vehicle
+    from fastsim_panel.diagnosis.prepare import prepare_trip, simulate_many_fn
+    from fastsim_panel.diagnosis.settings import DEFAULT_SETTINGS
+    from fastsim_panel.diagnosis.vehicle_level import fit_vehicle_level
+
+    veh = find_vehicle("2016 Leaf 24 kWh", None)
+    frames = [C.make_case(M.SMALL_BEV, fx, seed=s).frame for fx, s in (((), 7), (("hvac_load",), 8))]
+
+    def trips(coarse):
+        out = []
+        for k, fr in enumerate(frames):
+            path = tmp_path / f"d{k}{coarse}.csv"
+            (_coarse(fr, np.arange(0.0, len(fr), 6.0)) if coarse else fr).to_csv(path, index=False)
+            out.append(prepare_trip(load_recording(path), veh, DEFAULT_SETTINGS).trip_data())
+        return out
+
+    coarse = fit_vehicle_level(veh, trips(True), simulate_many_fn(None), min_evidence=3.0)
+    fine = fit_vehicle_level(veh, trips(False), simulate_many_fn(None), min_evidence=3.0)
+    assert "vehicle_mass" not in coarse.terms and "vehicle_mass" in fine.terms

@@ -137,6 +137,10 @@ class TripData:
     in_fit : bool, optional
         The recording's seconds enter the shared fit (``False``: a trip effect the fit has no
         term for, a road grade, dominates it; its own figures are still reported).
+    coarse : bool, optional
+        A coarse log brought to 1 s by interpolation: its per-second accelerations are the
+        interpolation's, so it carries no evidence of the mass the vehicle drives with (its
+        ``vehicle_mass`` column is left out; with only such recordings the term is not fitted).
     """
 
     name: str
@@ -150,6 +154,7 @@ class TripData:
     n_eff: float
     hvac_possible: bool = True
     in_fit: bool = True
+    coarse: bool = False
 
     @property
     def fit_valid(self) -> np.ndarray:
@@ -480,6 +485,9 @@ def _fit_once(trips, grid, preds, cols, vehicle, window_s: int, n_folds: int, us
     resid = [lp[i][None, :] - np.array([moving_mean(preds[g][i], window_s) for g in range(len(grid))])
              for i in range(nt)]
     xs = [np.column_stack([moving_mean(cols[i][:, j], window_s) for j in range(nterm)]) for i in range(nt)]
+    for i, tr in enumerate(trips):
+        if tr.coarse:  # its accelerations are the interpolation's: no evidence of the mass (TripData.coarse)
+            xs[i][:, LINEAR_TERMS.index("vehicle_mass")] = 0.0
     # a column that is zero everywhere (a term the vehicle cannot show) is left out
     # a dynamometer applies the road load and inertia it was set to for the vehicle's test: only
     # the powertrain's own terms (accessory power) are the vehicle's
