@@ -102,8 +102,11 @@ def test_coarse_log_context_and_no_acceleration_effect(tmp_path):
     assert "added_mass" in rep.context["excluded_effects"] and "added_mass" in rep.context["known"]
     assert not any(c["effect"] == "added_mass" for c in rep.candidates)
     assert rep.effects == []  # the interpolation invents nothing in a recording without an effect
+    # the synthetic sensor lags 2 s (tests/synthetic/model.add_sensor): seen at 1 s, not between 6 s rows
+    assert (rep.lag_s, rep.sensor_tau_s) == (0, 0.0)
     one_s = _diagnose(frame, tmp_path / "control_1s.csv")
     assert "coarse_log" not in one_s.context  # a 1 s recording keeps the 1 s path
+    assert one_s.lag_s == 2
 
 
 @pytest.mark.parametrize("rows", ["regular", "irregular"])

@@ -503,7 +503,10 @@ def coarse_log(info: dict, step_s: float, source: str, settings: DiagnosisSettin
     """The settings of a coarse log, and its note in the context report (``info``, updated).
 
     The score window is raised to ``coarse_window_steps`` source steps (windowed energy of
-    several rows, not the interpolation between two); a grade profile's net climb is credited
+    several rows, not the interpolation between two); no sensor delay or lag is estimated
+    (:func:`prepare_trip`: between rows the interpolation's smoothing, not the sensor's, would
+    be found, and its time constant would widen the standstill margins of an HVAC load's
+    evidence); a grade profile's net climb is credited
     beyond the tyres' range (``coarse_grade_net_climb_beyond_rr``); the
     ``coarse_excluded_effects`` are not searched (their evidence, per-second acceleration, is
     interpolated between the rows) and are listed as ``known`` with the reason.
@@ -531,7 +534,8 @@ def coarse_log(info: dict, step_s: float, source: str, settings: DiagnosisSettin
         "source_step_s": round(float(step_s), 2), "step_from": source, "score_window_s": window,
         "note": (f"a log sampled every {step_s:g} s ({how}), brought to 1 s by interpolation: the evidence is "
                  f"the energy of {window} s windows ({settings.coarse_window_steps:g} rows or more); accelerations, "
-                 f"power peaks and sensor delays shorter than a step are not seen")}
+                 f"power peaks and sensor delays shorter than a step are not seen (no delay or lag is "
+                 f"estimated: the interpolation's own would be)")}
     known = dict(info.get("known") or {})
     for eff in settings.coarse_excluded_effects:
         if eff not in info["excluded_effects"]:
@@ -593,7 +597,10 @@ def prepare_trip(recording, vehicle, settings: DiagnosisSettings, *, simulate_fn
         step_s = 1.0
     base = merge_conditions(base_extra, dict(conditions or {}))
     sims = Simulations(simulate_fn, batch_many, vehicle, cycle, base, CHANNELS[chan])
-    lag, tau = compare.estimate_sensor(measured_raw, sims.run({}), settings.max_lag_s)
+    if step_s > 1.0:  # a delay or lag shorter than a row is not seen: the interpolation's would be found
+        lag, tau = 0, 0.0
+    else:
+        lag, tau = compare.estimate_sensor(measured_raw, sims.run({}), settings.max_lag_s)
     sims.tau = tau
     baseline_kw = sims.run({})
     check_units(recording, chan, measured_raw, baseline_kw, np.asarray(cycle.speed_mps, float), vehicle.name)
