@@ -16,7 +16,7 @@ from synthetic import model as M
 from synthetic.standin import make_simulate
 
 from fastsim_panel.diagnosis import diagnose
-from fastsim_panel.diagnosis.evidence import effective_n, fold_scale
+from fastsim_panel.diagnosis.evidence import effective_n
 from fastsim_panel.diagnosis.gaps import interpolated_step_s
 from fastsim_panel.diagnosis.grade import ProfileDesign, constant_grade_of, credit_net_climb
 from fastsim_panel.diagnosis.prepare import source_step_s
@@ -153,15 +153,6 @@ def test_constant_grade_recovered_and_credited_beyond_the_tyres():
     np.testing.assert_allclose(g_new, g + (0.04 - 0.0096))
     (g_in, _, _), = credit_net_climb(design, [(g, sens, 0.3 + 0.005 * a * sens)], -0.003, 0.0096)
     np.testing.assert_array_equal(g_in, g)  # within what the tyres can give: the shape alone
-
-
-def test_scale_alternative_is_bounded():
-    trace = np.linspace(1.0, 10.0, 50)
-    mask = np.ones(50, bool)
-    # a descent that recovers what the model draws: the unbounded "scale" is -1, no vehicle's
-    assert fold_scale(trace, -trace, mask) == pytest.approx(-1.0)
-    assert fold_scale(trace, -trace, mask, (0.5, 2.0)) == 0.5
-    assert fold_scale(trace, 1.3 * trace, mask, (0.5, 2.0)) == pytest.approx(1.3)
 
 
 def test_recording_left_out_of_the_vehicle_fit_changes_nothing():

@@ -456,8 +456,7 @@ def standstill_evidence(ctx: FitContext, residual_kw: np.ndarray, stop: np.ndarr
 
 
 
-def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray,
-               bounds: tuple[float, float] | None = None) -> float:
+def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray) -> float:
     """Least-squares constant scale ``a`` of ``measured ~ a trace`` over ``mask`` [-] (1 when the trace is zero).
 
     Parameters
@@ -468,9 +467,6 @@ def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray,
         The smoothed measured channel [kW].
     mask : ndarray of bool
         The seconds fitted.
-    bounds : tuple of float, optional
-        ``(low, high)`` the scale is clipped to [-] (the squared error is a parabola in ``a``:
-        the clipped value is the bounded least-squares one); default unbounded.
 
     Returns
     -------
@@ -479,8 +475,7 @@ def fold_scale(trace_lp: np.ndarray, measured_lp: np.ndarray, mask: np.ndarray,
     """
     t = trace_lp[mask]
     den = float(t @ t)
-    a = float(t @ measured_lp[mask]) / den if den > 0 else 1.0
-    return a if bounds is None else min(max(a, float(bounds[0])), float(bounds[1]))
+    return float(t @ measured_lp[mask]) / den if den > 0 else 1.0
 
 
 def scale_alternative_evidence(ctx: FitContext, predicted_kw: np.ndarray, current_kw: np.ndarray) -> float:
@@ -494,10 +489,7 @@ def scale_alternative_evidence(ctx: FitContext, predicted_kw: np.ndarray, curren
     training seconds of the smoothed channel (:meth:`FitContext.lowpass`) and scored on its
     held-out seconds; the gain is ``(n_eff / 2) ln(SSE_scaled current / SSE_scaled candidate)``
     (:func:`loglik_gain`).  What a candidate keeps over the scale is what the scale cannot
-    explain: the shape of its excess along the trip.  The scale is bounded to the factor a
-    vehicle's energy can be off by (the settings' ``scale_alternative_range``): a descent that
-    recovers energy where the model draws it is no vehicle off by a factor, which would need a
-    negative or vanishing one.
+    explain: the shape of its excess along the trip.
 
     Parameters
     ----------
@@ -516,9 +508,8 @@ def scale_alternative_evidence(ctx: FitContext, predicted_kw: np.ndarray, curren
     meas = ctx.measured_lp()
     cand, cur = ctx.lowpass(np.asarray(predicted_kw, float)), ctx.lowpass(np.asarray(current_kw, float))
     trains, tests = ctx.fold_masks()
-    bounds = ctx.settings.scale_alternative_range
     sse_cand = sse_cur = 0.0
     for train, test in zip(trains, tests, strict=True):
-        sse_cand += float(np.sum((meas[test] - fold_scale(cand, meas, train, bounds) * cand[test]) ** 2))
-        sse_cur += float(np.sum((meas[test] - fold_scale(cur, meas, train, bounds) * cur[test]) ** 2))
+        sse_cand += float(np.sum((meas[test] - fold_scale(cand, meas, train) * cand[test]) ** 2))
+        sse_cur += float(np.sum((meas[test] - fold_scale(cur, meas, train) * cur[test]) ** 2))
     return loglik_gain(ctx, sse_cur, sse_cand)

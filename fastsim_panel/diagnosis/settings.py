@@ -73,6 +73,36 @@ class DiagnosisSettings:
         (:func:`.effects.road_grade.refit_net_climb`).
     net_climb_grid : tuple of float
         Constant grades added to a fitted profile when its net climb is refitted [-].
+    grade_net_climb_beyond_rr : tuple of float or None
+        Rolling-resistance factors [-] whose ``(factor - 1) Crr`` bound the constant grade a grade
+        profile's held-out score does not credit (:func:`.grade.credit_net_climb`): within them a
+        steady climb is power ~ m g v like a rolling-resistance error and only the profile's
+        shape counts; beyond them the net climb or descent is credited too.  ``None`` (the
+        default for a 1 s recording): the shape only.
+    coarse_grade_net_climb_beyond_rr : tuple of float or None
+        ``grade_net_climb_beyond_rr`` on a coarse log: the range the ``rolling_resistance``
+        effect searches (0.6-2.2).  Between rows seconds apart the profile's shape along the
+        distance is what the interpolation smooths (a 400 m segment is a few rows at road
+        speed), and a steady climb of several per cent, no tyre's, is what its windowed energy
+        keeps.  On 1 s recordings it is off: there a spec-sheet car's map error (the KIT Seat
+        Leon's fuel, +40 %) passes for such a climb.
+    vehicle_fit_without_grade_trips : bool
+        With several recordings, leave the coarse logs where a road grade alone is found (the
+        vehicle as given) out of the shared vehicle-level fit, which has no grade term and would
+        take a climb or descent for the vehicle's error (:func:`.search._graded_trips`).
+    coarse_min_step_s : float
+        Source sample step from which a recording counts as a coarse log brought to 1 s by
+        interpolation [s] (the recordings reader's 1.5 output steps): the file's own step when
+        the reader knows it, else the step :func:`.gaps.interpolated_step_s` infers from the
+        straight lines between its rows.
+    coarse_window_steps : float
+        Shortest score window of a coarse log, in source steps [-]: a window of three rows holds
+        the energy of three measurements, where a 1 s window of an interpolated log holds a
+        fraction of one (``score_window_s`` is raised to it, in whole seconds).
+    coarse_excluded_effects : tuple of str
+        Effects not searched on a coarse log: their evidence is the power of per-second
+        acceleration (an added mass's m a v), which between the rows of a coarse log is the
+        interpolation's constant, not a measurement.
     grade_warmup_taus_s : tuple of float
         Time constants of the cabin warm-up decay that a grade profile fits as a nuisance term
         [s] (the one of least held-out error is kept; empty: an offset only): the span of the
@@ -109,39 +139,6 @@ class DiagnosisSettings:
         Baseline energy error from which that check applies [%]: 17 %, the smallest error of a
         spec-sheet vehicle "known to be off" in the evaluation rules (a calibrated model is
         within a few per cent; a trip effect alone rarely moves a whole trip this far).
-    scale_alternative_range : tuple of float or None
-        Bounds of that constant scale [-]: a vehicle's energy off by up to a factor of two
-        either way (a spec-sheet model is within +-50 % on its scales).  ``None``: unbounded.
-    grade_net_climb_beyond_rr : tuple of float or None
-        Rolling-resistance factors [-] whose ``(factor - 1) Crr`` bound the constant grade a grade
-        profile's held-out score does not credit (:func:`.grade.credit_net_climb`): within them a
-        steady climb is power ~ m g v like a rolling-resistance error and only the profile's
-        shape counts; beyond them the net climb or descent is credited too.  ``None`` (the
-        default for a 1 s recording): the shape only.
-    coarse_grade_net_climb_beyond_rr : tuple of float or None
-        ``grade_net_climb_beyond_rr`` on a coarse log: the range the ``rolling_resistance``
-        effect searches (0.6-2.2).  Between rows seconds apart the profile's shape along the
-        distance is what the interpolation smooths (a 400 m segment is a few rows at road
-        speed), and a steady climb of several per cent, no tyre's, is what its windowed energy
-        keeps.  On 1 s recordings it is off: there a spec-sheet car's map error (the KIT Seat
-        Leon's fuel, +40 %) passes for such a climb.
-    vehicle_fit_without_grade_trips : bool
-        With several recordings, leave the coarse logs where a road grade alone is found (the
-        vehicle as given) out of the shared vehicle-level fit, which has no grade term and would
-        take a climb or descent for the vehicle's error (:func:`.search._graded_trips`).
-    coarse_min_step_s : float
-        Source sample step from which a recording counts as a coarse log brought to 1 s by
-        interpolation [s] (the recordings reader's 1.5 output steps): the file's own step when
-        the reader knows it, else the step :func:`.gaps.interpolated_step_s` infers from the
-        straight lines between its rows.
-    coarse_window_steps : float
-        Shortest score window of a coarse log, in source steps [-]: a window of three rows holds
-        the energy of three measurements, where a 1 s window of an interpolated log holds a
-        fraction of one (``score_window_s`` is raised to it, in whole seconds).
-    coarse_excluded_effects : tuple of str
-        Effects not searched on a coarse log: their evidence is the power of per-second
-        acceleration (an added mass's m a v), which between the rows of a coarse log is the
-        interpolation's constant, not a measurement.
     """
 
     max_lag_s: int = 10
@@ -160,19 +157,18 @@ class DiagnosisSettings:
     coarse_weak_candidates: bool = True
     net_climb_refit: bool = True
     net_climb_grid: tuple[float, ...] = (-0.012, -0.006, -0.003, 0.0, 0.003, 0.006, 0.012)
-    grade_warmup_taus_s: tuple[float, ...] = (120.0, 300.0, 600.0)
-    hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
-    grade_window_folds: bool = True
-    vehicle_calibrated: bool | None = None
-    scale_alternative_evidence: float | None = 3.0
-    scale_alternative_min_error_pct: float = 30.0
-    scale_alternative_range: tuple[float, float] | None = (0.5, 2.0)
     grade_net_climb_beyond_rr: tuple[float, float] | None = None
     coarse_grade_net_climb_beyond_rr: tuple[float, float] | None = (0.6, 2.2)
     vehicle_fit_without_grade_trips: bool = True
     coarse_min_step_s: float = 1.5
     coarse_window_steps: float = 3.0
     coarse_excluded_effects: tuple[str, ...] = ("added_mass",)
+    grade_warmup_taus_s: tuple[float, ...] = (120.0, 300.0, 600.0)
+    hvac_warmup_taus_s: tuple[float, ...] = (150.0, 300.0, 600.0, 1200.0)
+    grade_window_folds: bool = True
+    vehicle_calibrated: bool | None = None
+    scale_alternative_evidence: float | None = 3.0
+    scale_alternative_min_error_pct: float = 30.0
 
     @property
     def least_evidence(self) -> float:
