@@ -28,13 +28,21 @@ URBAN_MAX_MPS = 13.9
 HIGHWAY_MIN_MPS = 22.2
 
 
-def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> float:
+def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int, step_s: float = 1.0) -> float:
     """Effective number of independent samples of a ``window_s``-smoothed residual [-].
 
     A ``window_s`` moving mean has an integrated autocorrelation time of ``window_s``; the
     second-to-second noise left under it (sensor lag, unmodelled dynamics) is correlated
     too, by the AR(1) factor of :func:`ar1_effective_n` of the residual's fast part (residual
     minus its moving mean).  One value per recording, so every candidate is measured alike.
+
+    A coarse log brought to 1 s by interpolation (``step_s`` > 1) measures once per row: its
+    seconds between two rows lie on the straight line between them, and their lag-1
+    correlation is the interpolation's, not the noise's.  The fast part is then taken at every
+    ``step_s``-th valid second (one value per row) and its AR(1)-effective count scaled back to
+    seconds (times ``step_s``): the independent windows are those the rows give.  Of the
+    ``step_s`` phases of that stride the one of the largest count is used: on the rows the
+    samples are measurements, between them blends of two rows, correlated by the blend.
 
     Parameters
     ----------
@@ -44,6 +52,8 @@ def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> fl
         Seconds compared.
     window_s : int
         Moving-mean length of the smoothed residual [s].
+    step_s : float, optional
+        Sample step of the log the recording was interpolated from [s] (1: a 1 s recording).
 
     Returns
     -------
@@ -53,7 +63,11 @@ def effective_n(residual_kw: np.ndarray, valid: np.ndarray, window_s: int) -> fl
     r = np.where(valid, np.asarray(residual_kw, float), 0.0)
     fast = (r - moving_mean(r, window_s))[valid]
     n = int(np.sum(valid))
-    return max(ar1_effective_n(fast) / max(window_s, 1), 2.0) if n else 2.0
+    if not n:
+        return 2.0
+    k = max(int(round(float(step_s))), 1)
+    best = max(ar1_effective_n(fast[j::k]) for j in range(min(k, len(fast))))
+    return max(best * k / max(window_s, 1), 2.0)
 
 
 def heldout_evidence(cur_sse: float, fit: EffectFit, ctx: FitContext, separate: tuple[str, ...] = (),
