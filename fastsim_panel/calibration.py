@@ -122,6 +122,81 @@ def motor_map_with_no_load_loss(veh: Vehicle, no_load_loss_kw: float,
     return tuple(float(x) for x in frac), tuple(float(x) for x in np.clip(eff, 0.01, 0.995))
 
 
+def idle_output_kw(veh: Vehicle) -> float:
+    """Engine output at standstill [kW]: the accessory load, through the alternator when the engine carries it.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        The vehicle (``aux_power_kw`` [kW], ``alt_eff`` [-]).
+    """
+    from fastsim_panel.vehicle import aux_on_engine
+
+    return veh.aux_power_kw / veh.alt_eff if aux_on_engine(veh) and veh.alt_eff > 0 else veh.aux_power_kw
+
+
+def fuel_map_with_idle_fuel(veh: Vehicle, idle_fuel_kw: float) -> tuple[tuple, tuple]:
+    """Fuel-converter map whose part load follows a Willans line through the idle fuel.
+
+    Below its best-efficiency output ``P_b`` an engine's fuel power is close to linear in its
+    output (the Willans line; the intercept is the fuel burnt against friction and pumping):
+
+        F(P) = F_i + (F_b - F_i) (P - P_i) / (P_b - P_i),    eta(P) = P / F(P),
+
+    through the measured fuel at idle ``F_i`` at the standstill output ``P_i``
+    (:func:`idle_output_kw`) and the map's own best point ``(P_b, F_b = P_b / eta_b)``; the map
+    above ``P_b`` is kept.  FASTSim's maps pass through the origin (efficiency 0.08-0.10 at
+    zero output), so with the map alone the idle fuel follows the accessory load: a petrol car
+    at 0.6 kW of accessories idles at about 5 kW, and no accessory load matches a measured idle
+    without adding fuel at every other output.  The line is tabulated on the simulation's grid
+    (:data:`fastsim_panel.vehicle.FC_FRAC_GRID`) so the engine's interpolation reproduces it.
+    The efficiency at zero output is set to the first grid point's (the engine uses it only for
+    outputs inside the first grid step); the engine applies a grid point's efficiency up to the
+    next point, so the point below ``P_i`` gets ``P_i / F_i``.
+
+    Parameters
+    ----------
+    veh : Vehicle
+        Vehicle whose map (or FASTSim's default for its engine type) is the base.
+    idle_fuel_kw : float
+        Fuel power at idle [kW].
+
+    Returns
+    -------
+    frac, eff : tuple of float
+        Output fractions [-] and efficiencies [-].
+
+    References
+    ----------
+    Guzzella, L. and Sciarretta, A., "Vehicle Propulsion Systems", 3rd ed., Springer, 2013,
+    sec. 3.2 (Willans approximation of engine fuel consumption).
+    """
+    from fastsim_panel.vehicle import FC_FRAC_GRID, fc_eff_map
+
+    frac0, eff0 = (np.asarray(a, float) for a in fc_eff_map(veh))
+    best = int(np.argmax(eff0))
+    p_max = veh.fc_max_power_kw
+    p_best, p_idle = frac0[best] * p_max, idle_output_kw(veh)
+    if not p_idle < p_best or p_max <= 0:
+        return tuple(float(x) for x in frac0), tuple(float(x) for x in eff0)
+    f_best = p_best / eff0[best]
+    slope = (f_best - idle_fuel_kw) / (p_best - p_idle)
+    low = FC_FRAC_GRID[FC_FRAC_GRID < frac0[best]]
+    p_kw = low * p_max
+    fuel_kw = idle_fuel_kw + slope * (p_kw - p_idle)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eff_low = np.where(fuel_kw > 0, p_kw / fuel_kw, 0.99)
+    eff_low[0] = eff_low[1]
+    # the engine applies a grid point's efficiency up to the next point: the point below the
+    # standstill output carries the idle fuel exactly
+    j_idle = int(np.searchsorted(p_kw, p_idle, side="right")) - 1
+    if j_idle >= 0:
+        eff_low[j_idle] = p_idle / idle_fuel_kw if idle_fuel_kw > 0 else 0.99
+    frac = np.r_[low, frac0[best:]]
+    eff = np.clip(np.r_[eff_low, eff0[best:]], 0.01, 0.99)
+    return tuple(float(x) for x in frac), tuple(float(x) for x in eff)
+
+
 @dataclass(frozen=True)
 class DrivetrainLosses:
     """Electric drivetrain losses measured from recorded shaft and battery power.
@@ -222,7 +297,8 @@ def fit_drivetrain_losses(speed_mps: np.ndarray, shaft_kw: np.ndarray, battery_k
 #: parameters that can be calibrated; scales are relative to the starting vehicle
 PARAMETERS: dict[str, Parameter] = {p.name: p for p in (
     Parameter("fc_eff_scale", "-", (0.6, 1.4), "multiplier on the fuel-converter efficiency map"),
-    Parameter("idle_fc_power_kw", "kW", (0.0, 12.0), "fuel power at idle"),
+    Parameter("idle_fc_power_kw", "kW", (0.0, 12.0),
+              "fuel power at idle; of a conventional vehicle also its map's part load (fuel_map_with_idle_fuel)"),
     Parameter("aux_power_kw", "kW", (0.0, 6.0), "auxiliary load"),
     Parameter("drag_coef", "-", (0.15, 0.6), "aerodynamic drag coefficient"),
     Parameter("wheel_rr_coef", "-", (0.003, 0.02), "rolling resistance coefficient"),
@@ -282,7 +358,8 @@ def apply_parameters(vehicle: Vehicle, values: dict[str, float], base: Vehicle |
     """
     base = vehicle if base is None else base
     out = vehicle
-    for name, value in sorted(values.items(), key=lambda kv: kv[0] == "mc_no_load_loss_kw"):
+    last = ("mc_no_load_loss_kw", "idle_fc_power_kw")  # on the scaled map and the final accessory load
+    for name, value in sorted(values.items(), key=lambda kv: kv[0] in last):
         if name == "fc_eff_scale":
             scaled = _scale_fc_map(base, value)
             out = out.replace(fc_eff_map=scaled.fc_eff_map, fc_power_out_frac=scaled.fc_power_out_frac)
@@ -294,13 +371,17 @@ def apply_parameters(vehicle: Vehicle, values: dict[str, float], base: Vehicle |
             scaled = _scale_mc_map(base, values["mc_eff_scale"]) if "mc_eff_scale" in values else base
             frac, eff = motor_map_with_no_load_loss(scaled, value)
             out = out.replace(mc_eff_map=eff, mc_power_out_frac=frac)
+        elif name == "idle_fc_power_kw" and out.powertrain == Powertrain.CONV:
+            frac, eff = fuel_map_with_idle_fuel(out, value)
+            out = out.replace(idle_fc_power_kw=float(value), fc_eff_map=eff, fc_power_out_frac=frac)
         else:
             out = out.replace(**{name: float(value)})
     return out
 
 
 def current_value(vehicle: Vehicle, name: str) -> float:
-    """Starting value of a parameter (1 for scales; the vehicle's mass for ``mass_override_kg``).
+    """Starting value of a parameter (1 for scales; the vehicle's mass for ``mass_override_kg``; a
+    conventional vehicle's idle fuel from its map).
 
     Parameters
     ----------
@@ -313,6 +394,12 @@ def current_value(vehicle: Vehicle, name: str) -> float:
         return 1.0
     if name == "mc_no_load_loss_kw":
         return 0.0
+    if name == "idle_fc_power_kw" and vehicle.powertrain == Powertrain.CONV and vehicle.fc_max_power_kw > 0:
+        from fastsim_panel.vehicle import fc_eff_map
+
+        frac, eff = fc_eff_map(vehicle)  # the map's own fuel at idle (the field is FASTSim's hybrid idle setting)
+        p_idle = idle_output_kw(vehicle)
+        return float(p_idle / np.interp(p_idle / vehicle.fc_max_power_kw, frac, eff))
     if name == "mass_override_kg" and vehicle.mass_override_kg is None:
         from fastsim_panel.engine.components import vehicle_mass_kg
 
@@ -440,7 +527,8 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
         ``conditions(recording) -> dict`` giving each recording its own (e.g. its
         recorded air-conditioning power as ``aux_kw`` [kW]).
     bounds : dict, optional
-        Override search bounds per parameter (``(low, high)`` in the parameter's unit).
+        Override search bounds per parameter (``(low, high)`` in the parameter's unit); equal bounds
+        hold a parameter at that value, applied with the fitted ones (e.g. a measured idle fuel).
     name : str, optional
         Name of the calibrated vehicle.
     max_lag_s : int
@@ -483,6 +571,53 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
                              _score(vehicle, calibrated, extra, tune, simulate_fn),
                              _score(vehicle, calibrated, extra, hold, simulate_fn),
                              space.start, obj.n_eval, extra.get("thermal_params"))
+
+
+def standstill_fuel_kw(vehicle: Vehicle, recordings: Sequence, *, max_lag_s: int = 5,
+                       simulate_fn: Callable | None = None) -> float:
+    """Measured fuel power at standstill [kW]: a conventional vehicle's idle fuel.
+
+    Stopped, an engine burns only its idle fuel, so it is measured where nothing else is
+    consumed, as a battery car's base load is (``tests/synthetic/evaluate.py``): the mean of the
+    recorded fuel power over the stopped seconds, with the sensor delay removed and the stopped
+    seconds kept only inside a stop, by the margin the diagnosis uses
+    (:func:`fastsim_panel.diagnosis.evidence.standstill_margin_s`, from the estimated sensor
+    lag).  Pass it as ``idle_fc_power_kw`` (:func:`fuel_map_with_idle_fuel`), fixed with equal
+    bounds in :func:`calibrate`, before fitting the map scale and accessory load.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Starting vehicle (for the sensor delay estimate only).
+    recordings : sequence of Recording or path
+        Effect-free reference recordings with a ``fuel_power_kw`` channel [kW].
+    max_lag_s : int
+        Largest sensor delay searched [s].
+    simulate_fn : callable, optional
+        As in :func:`calibrate`.
+
+    Raises
+    ------
+    InputError
+        fewer than 30 standstill seconds in all the recordings.
+    """
+    from scipy.ndimage import maximum_filter1d
+
+    from fastsim_panel.diagnosis.evidence import standstill_margin_s
+    from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
+
+    if simulate_fn is None:
+        from fastsim_panel.engine import simulate as simulate_fn
+    values = []
+    for p in _prepare(recordings, vehicle, "fuel_power_kw", simulate_fn, {}, max_lag_s):
+        margin = standstill_margin_s(p.tau_s)
+        speed = np.asarray(p.cycle.speed_mps, float)
+        stop = maximum_filter1d(speed, 2 * margin + 1, mode="nearest") < STANDSTILL_MPS
+        values.append(p.measured_kw[stop & p.valid])
+    fuel = np.concatenate(values) if values else np.zeros(0)
+    if len(fuel) < 30:
+        raise InputError(Problem(f"idle fuel needs >= 30 standstill seconds in the recordings, got {len(fuel)}"))
+    return float(np.mean(fuel))
 
 
 def _check_calibrate_arguments(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str],
@@ -537,7 +672,8 @@ class _SearchSpace:
             bnd[p] = (bounds or {}).get(p, default)
         lo = np.array([bnd[p][0] for p in names])
         hi = np.array([bnd[p][1] for p in names])
-        x0 = np.clip((np.array([start[p] for p in names]) - lo) / (hi - lo), 0.0, 1.0)
+        span = np.where(hi > lo, hi - lo, 1.0)  # equal bounds hold a parameter at that value
+        x0 = np.clip((np.array([start[p] for p in names]) - lo) / span, 0.0, 1.0)
         return cls(vehicle, names, thermal_names, th_base, start, lo, hi, x0)
 
     def values(self, u: np.ndarray) -> np.ndarray:

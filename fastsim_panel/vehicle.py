@@ -115,6 +115,9 @@ class Vehicle:
     fc_specific_power_kw_per_kg: float = _f("kW/kg", "fuel converter specific power", 2.13, "fuel converter")
     min_fc_time_on_s: float = _f("s", "minimum engine on-time (hybrid control)", 30.0, "fuel converter")
     idle_fc_power_kw: float = _f("kW", "fuel power at idle", 2.5, "fuel converter")
+    fc_fuel_cut_speed_mps: float = _f(
+        "m/s", "deceleration fuel cut-off: no fuel while the engine has no traction demand above this speed; "
+        "0 = never (FASTSim)", 0.0, "fuel converter")
     # --- motor
     mc_max_power_kw: float = _f("kW", "motor rated power", 0.0, "motor")
     mc_power_out_frac: tuple[float, ...] | None = _f("-", "output power fractions of the motor map; None = default", None, "motor")

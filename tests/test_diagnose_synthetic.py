@@ -63,7 +63,7 @@ def test_sedan_hvac_load_is_sized(rows):
 
 
 def test_exactly_right_regression_floor(rows):
-    # tests/data/diagnose/RESULTS.md: 25 of the 30 cases exactly right with this
+    # tests/data/diagnose/RESULTS.md: 28 of the 30 cases exactly right with this
     # diagnosis (the synthetic generator is independent of the engine); a regression floor
     assert len(rows) == 30
-    assert E.exactly_right(rows) >= 25
+    assert E.exactly_right(rows) >= 28

@@ -96,6 +96,7 @@ from .layout import (
     P_GRAVITY_MPS2,
     P_HIGH_ACC_BUF_FRAC,
     P_IDLE_FC_KW,
+    P_FC_FUEL_CUT_MPS,
     P_INIT_SOC,
     P_IS_H2FC,
     P_MASS_KG,
@@ -449,7 +450,7 @@ _Veh = namedtuple("_Veh", [
     "mc_peak_eff", "max_regen", "accel_buf_frac", "max_regen_kwh", "fc_on_speed_mps", "fc_on_kw",
     "min_fc_time_on_s", "idle_fc_kw", "ess_dischg_frac", "ess_chg_frac",
     "gravity", "drag_coef", "frontal_area", "rr_coef", "wheel_inertia", "num_wheels", "wheel_radius",
-    "regen_a", "regen_b", "newton_gain", "newton_xtol", "newton_max_iter",
+    "regen_a", "regen_b", "newton_gain", "newton_xtol", "newton_max_iter", "fuel_cut_mps",
 ])
 
 
@@ -490,6 +491,7 @@ def _vehicle_constants(par, mct):
         par[P_GRAVITY_MPS2], par[P_DRAG_COEF], par[P_FRONTAL_AREA_M2], par[P_RR_COEF],
         par[P_WHEEL_INERTIA_KG_M2], par[P_NUM_WHEELS], par[P_WHEEL_RADIUS_M], par[P_REGEN_A],
         par[P_REGEN_B], par[P_NEWTON_GAIN], par[P_NEWTON_XTOL], int(par[P_NEWTON_MAX_ITER]),
+        par[P_FC_FUEL_CUT_MPS],
     )
 
 
@@ -847,11 +849,15 @@ def set_ess_energy(veh, dt, ess_cur_kwh, ess_out):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def set_fc_power(veh, fct, fc_starts, fc_inv_width, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux,
-                 cur_max_fc, high_acc, eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj):
+                 cur_max_fc, high_acc, eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj,
+                 mps):
     """Step phase (6), FASTSim ``set_fc_power``: engine output and fuel power [kW].
 
     Also the engine's time on [s] and, for stop/start on the 12 V battery, the aux load
     actually drawn [kW], the energy owed to that battery [kJ] and the charging loss [kW].
+    With a deceleration fuel cut-off (``fuel_cut_mps`` > 0, not in FASTSim) no fuel is burnt
+    while there is no traction demand above that speed [m/s]: the wheels drag the engine and
+    drive its accessories (its output stays on the books, with a negative engine loss).
     Returns ``(fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss)``.
     """
     fc_max = veh.fc_max
@@ -891,6 +897,8 @@ def set_fc_power(veh, fct, fc_starts, fc_inv_width, dt, trans_in, mc_out, mc_ele
         k = _first_gt_bucketed(fct, FC_KW_OUT, min(fc_out, fc_max), fc_starts, fc_inv_width)
         e = fct[FC_EFF, _wrap(k - 1, fct.shape[1])] * eff_factor  # the entry not above the output
         fc_in = fc_out / e if e != 0 else 0.0
+    if veh.fuel_cut_mps > 0.0 and trans_in <= 0.0 and mps > veh.fuel_cut_mps:
+        fc_in = 0.0
     return fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss
 
 
@@ -1043,7 +1051,7 @@ def _walk(par, fct, mct, inp, i0, n, init_soc, store, hist, th_init, th_par, th_
         ess_cur_kwh, soc = set_ess_energy(veh, dt, ess_cur_kwh, ess_out)
         fc_out, fc_in, fc_time_on, aux, ss_deficit_kj, ss_loss = set_fc_power(
             veh, fct, fc_starts, fc_inv_width, dt, trans_in, mc_out, mc_elec_in, ess_out, aux_total, aux, cur_max_fc, high_acc,
-            eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj)
+            eff_factor, can_all_elec, fc_forced_on, fc_time_on_prev, ss_deficit_kj, mps_ach)
         ess_loss = set_ess_loss(veh, ess_out, ss_loss)
         if veh.thermal:
             thermal_update(th_state, th_par, dt, mps_ach, inp[IN_AMBIENT_C, k], fc_in, fc_out, veh.fc_max,

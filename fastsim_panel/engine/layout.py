@@ -77,7 +77,8 @@ P_SS_AUX_BATT = 53  # 1.0: stop/start on the 12 V battery (conventional without 
 P_SS_BATT_RTE = 54
 P_SS_RECHARGE_MAX_KW = 55
 P_SS_USABLE_KJ = 56
-N_PAR = 57
+P_FC_FUEL_CUT_MPS = 57  # deceleration fuel cut-off above this speed [m/s]; 0: none (FASTSim)
+N_PAR = 58
 
 # --- efficiency tables
 FC_KW_OUT = 0

@@ -145,6 +145,7 @@ def vehicle_params(veh: Vehicle, cond: Conditions, init_soc: float | None = None
     p[L.P_FC_TIME_TO_PEAK_S] = veh.fc_time_to_peak_s
     p[L.P_MIN_FC_TIME_ON_S] = veh.min_fc_time_on_s
     p[L.P_IDLE_FC_KW] = veh.idle_fc_power_kw
+    p[L.P_FC_FUEL_CUT_MPS] = veh.fc_fuel_cut_speed_mps
     p[L.P_MC_MAX_KW] = veh.mc_max_power_kw
     p[L.P_MC_TIME_TO_PEAK_S] = veh.mc_time_to_peak_s
     p[L.P_ESS_MAX_KW] = veh.ess_max_power_kw

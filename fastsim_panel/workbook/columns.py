@@ -205,6 +205,8 @@ COLUMNS: tuple[Column, ...] = (
     Column("fc_kw_per_kg", "fc_specific_power_kw_per_kg", "kW/kg", _F, NONNEG, legacy="fuelConvKwPerKg"),
     Column("min_fc_time_on", "min_fc_time_on_s", "s", _F, NONNEG, legacy="minFcTimeOn"),
     Column("idle_fc_kw", "idle_fc_power_kw", "kW", _F, NONNEG, legacy="idleFcKw"),
+    Column("fc_fuel_cut_speed_mps", "fc_fuel_cut_speed_mps", "m/s", _F, NONNEG, required=False,
+           note="Not a FASTSim column; empty = 0 (no deceleration fuel cut-off, as FASTSim)"),
     # --- motor
     Column("mc_max_kw", "mc_max_power_kw", "kW", _F, NONNEG, legacy="maxMotorKw"),
     Column("mc_pwr_out_perc", "mc_power_out_frac", "-", _A, FRAC, False, legacy="mcPwrOutPerc",

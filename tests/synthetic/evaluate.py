@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fastsim_panel.calibration import calibrate
+from fastsim_panel.calibration import calibrate, standstill_fuel_kw
 from fastsim_panel.diagnosis import EFFECT_NAMES, diagnose
 from fastsim_panel.recordings import load_recording
 from fastsim_panel.vehicle import FcType, Powertrain, Vehicle
@@ -30,8 +30,9 @@ def nominal_vehicle(sv: M.SynthVehicle) -> Vehicle:
     common = dict(name=sv.name, drag_coef=sv.drag_coef, frontal_area_m2=sv.frontal_area_m2,
                   mass_override_kg=sv.mass_kg, wheel_rr_coef=sv.rr_coef, aux_power_kw=sv.aux_kw)
     if sv.kind == "conv":
+        # deceleration fuel cut-off above 15 km/h: standard on petrol cars (a spec, not a fit)
         return Vehicle(powertrain=Powertrain.CONV, fc_max_power_kw=sv.peak_kw, fc_eff_type=FcType.SI,
-                       fs_energy_kwh=500.0, **common)
+                       fs_energy_kwh=500.0, fc_fuel_cut_speed_mps=15.0 / 3.6, **common)
     return Vehicle(powertrain=Powertrain.BEV, mc_max_power_kw=sv.peak_kw, ess_max_power_kw=sv.peak_kw * 1.2,
                    ess_max_energy_kwh=40.0, min_soc=0.05, max_soc=0.95, fc_max_power_kw=0.0,
                    fs_max_power_kw=0.0, **common)
@@ -81,15 +82,20 @@ def standstill_base_load_kw(vehicle: Vehicle, paths: list[Path]) -> float:
 def calibrated_vehicle(sv: M.SynthVehicle, folder: Path) -> tuple[Vehicle, dict]:
     """Nominal vehicle calibrated on the effect-free reference recordings.
 
-    Conventional: fuel-map scale and accessory load on fuel-power RMSE.  BEV: the base load is
-    measured at standstill first (:func:`standstill_base_load_kw`), then only the motor-map scale
-    is fitted on battery-power RMSE.
+    Conventional: the idle fuel is measured at standstill first
+    (:func:`fastsim_panel.calibration.standstill_fuel_kw`; the map's part load becomes the
+    Willans line through it, :func:`fastsim_panel.calibration.fuel_map_with_idle_fuel`), then the
+    fuel-map scale and accessory load are fitted on fuel-power RMSE with the idle fuel held.
+    BEV: the base load is measured at standstill first (:func:`standstill_base_load_kw`), then
+    only the motor-map scale is fitted on battery-power RMSE.
     """
     paths = [c.write_csv(folder) for c in C.reference_cases(sv)]
     veh = nominal_vehicle(sv)
     if sv.kind == "conv":
-        res = calibrate(veh, paths, ["fc_eff_scale", "aux_power_kw"], objective="rmse")
-        return res.vehicle, res.to_dict()
+        idle_kw = standstill_fuel_kw(veh, paths)
+        res = calibrate(veh, paths, ["fc_eff_scale", "aux_power_kw", "idle_fc_power_kw"], objective="rmse",
+                        bounds={"idle_fc_power_kw": (idle_kw, idle_kw)})
+        return res.vehicle, {**res.to_dict(), "standstill_fuel_kw": idle_kw}
     base_kw = standstill_base_load_kw(veh, paths)
     res = calibrate(veh.replace(aux_power_kw=base_kw), paths, ["mc_eff_scale"], objective="rmse")
     return res.vehicle, {**res.to_dict(), "standstill_base_load_kw": base_kw}
