@@ -573,17 +573,17 @@ def calibrate(vehicle: Vehicle, recordings: Sequence, parameters: Sequence[str] 
                              space.start, obj.n_eval, extra.get("thermal_params"))
 
 
-def standstill_fuel_kw(vehicle: Vehicle, recordings: Sequence, *, max_lag_s: int = 5,
+def standstill_fuel_kw(vehicle: Vehicle, recordings: Sequence, *,
+                       stop_margin_s: int | Callable[[float], int] = 2, max_lag_s: int = 5,
                        simulate_fn: Callable | None = None) -> float:
     """Measured fuel power at standstill [kW]: a conventional vehicle's idle fuel.
 
     Stopped, an engine burns only its idle fuel, so it is measured where nothing else is
     consumed, as a battery car's base load is (``tests/synthetic/evaluate.py``): the mean of the
-    recorded fuel power over the stopped seconds, with the sensor delay removed and the stopped
-    seconds kept only inside a stop, by the margin the diagnosis uses
-    (:func:`fastsim_panel.diagnosis.evidence.standstill_margin_s`, from the estimated sensor
-    lag).  Pass it as ``idle_fc_power_kw`` (:func:`fuel_map_with_idle_fuel`), fixed with equal
-    bounds in :func:`calibrate`, before fitting the map scale and accessory load.
+    recorded fuel power over the stopped seconds (speed < 0.1 m/s), with the sensor delay removed
+    and only seconds stopped for ``stop_margin_s`` either side.  Pass it as ``idle_fc_power_kw``
+    (:func:`fuel_map_with_idle_fuel`), fixed with equal bounds in :func:`calibrate`, before
+    fitting the map scale and accessory load.
 
     Parameters
     ----------
@@ -591,6 +591,11 @@ def standstill_fuel_kw(vehicle: Vehicle, recordings: Sequence, *, max_lag_s: int
         Starting vehicle (for the sensor delay estimate only).
     recordings : sequence of Recording or path
         Effect-free reference recordings with a ``fuel_power_kw`` channel [kW].
+    stop_margin_s : int or callable
+        Stopped seconds required either side of a standstill second [s], or a function of the
+        channel's estimated sensor time constant [s] giving them (the synthetic evaluation passes
+        the diagnosis' :func:`fastsim_panel.diagnosis.evidence.standstill_margin_s`: the first
+        seconds of a stop still carry the smeared fuel of the driving before it).
     max_lag_s : int
         Largest sensor delay searched [s].
     simulate_fn : callable, optional
@@ -603,16 +608,13 @@ def standstill_fuel_kw(vehicle: Vehicle, recordings: Sequence, *, max_lag_s: int
     """
     from scipy.ndimage import maximum_filter1d
 
-    from fastsim_panel.diagnosis.evidence import standstill_margin_s
-    from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
-
     if simulate_fn is None:
         from fastsim_panel.engine import simulate as simulate_fn
     values = []
     for p in _prepare(recordings, vehicle, "fuel_power_kw", simulate_fn, {}, max_lag_s):
-        margin = standstill_margin_s(p.tau_s)
+        margin = int(stop_margin_s(p.tau_s) if callable(stop_margin_s) else stop_margin_s)
         speed = np.asarray(p.cycle.speed_mps, float)
-        stop = maximum_filter1d(speed, 2 * margin + 1, mode="nearest") < STANDSTILL_MPS
+        stop = maximum_filter1d(speed, 2 * margin + 1, mode="nearest") < 0.1
         values.append(p.measured_kw[stop & p.valid])
     fuel = np.concatenate(values) if values else np.zeros(0)
     if len(fuel) < 30:

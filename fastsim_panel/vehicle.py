@@ -619,6 +619,8 @@ def _broken_rules(veh: Vehicle) -> list[str]:
                 out.append("motor efficiencies must be > 0 wherever the output fraction is > 0")
         except ValueError as exc:
             out.append(str(exc))
+    if not veh.fc_fuel_cut_speed_mps >= 0:
+        out.append(f"fc_fuel_cut_speed_mps must be >= 0 (0 = no fuel cut-off), got {veh.fc_fuel_cut_speed_mps}")
     if veh.stop_start_aux_battery and not veh.stop_start:
         out.append("stop_start_aux_battery needs stop_start = True")
     if veh.stop_start_aux_battery and (veh.powertrain is not Powertrain.CONV or has_electric_drive(veh)):

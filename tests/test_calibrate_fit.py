@@ -2,9 +2,8 @@
 
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
 import pytest
+from engine_recordings import fuel_recording
 
 from fastsim_panel.calibration import (
     apply_parameters,
@@ -12,7 +11,6 @@ from fastsim_panel.calibration import (
     write_calibrated_workbook,
     write_vehicle_csv,
 )
-from fastsim_panel.cycle import load_cycle
 from fastsim_panel.engine import simulate
 from fastsim_panel.errors import InputError
 from fastsim_panel.recordings import load_recording
@@ -28,13 +26,7 @@ def camry16(bundled_workbook):
 
 def _recording(tmp_path, vehicle, cycle_name, seed):
     """A recording of a vehicle whose true parameters we set (engine output + 0.5 kW noise)."""
-    cyc = load_cycle(cycle_name)
-    fuel = simulate(vehicle, cyc).fuel_kw
-    rng = np.random.default_rng(seed)
-    path = tmp_path / f"{cycle_name}_{seed}.csv"
-    pd.DataFrame({"time_s": cyc.time_s, "speed_mps": cyc.speed_mps,
-                  "fuel_power_kw": fuel + rng.normal(0, 0.5, len(fuel))}).to_csv(path, index=False)
-    return path
+    return fuel_recording(tmp_path, vehicle, cycle_name, seed)
 
 
 def test_recovers_known_parameters(tmp_path, camry16):

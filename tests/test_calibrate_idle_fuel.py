@@ -8,8 +8,8 @@ braking seconds.
 """
 
 import numpy as np
-import pandas as pd
 import pytest
+from engine_recordings import fuel_recording
 
 from fastsim_panel.calibration import (
     apply_parameters,
@@ -46,6 +46,13 @@ def test_fuel_cut_off_burns_nothing_on_overrun_and_changes_nothing_else():
     np.testing.assert_array_equal(cut[traction], plain[traction])
 
 
+def test_negative_fuel_cut_speed_is_refused():
+    from fastsim_panel.errors import InputError
+
+    with pytest.raises(InputError, match="fc_fuel_cut_speed_mps must be >= 0"):
+        simulate(_sedan(fc_fuel_cut_speed_mps=-1.0), load_cycle("udds"))
+
+
 def test_idle_fuel_map_is_the_willans_line_through_the_idle_fuel():
     veh = _sedan()
     frac, eff = (np.asarray(a) for a in fuel_map_with_idle_fuel(veh, 11.0))
@@ -73,20 +80,10 @@ def test_standstill_fuel_is_the_idle_fuel(aux_kw):
     np.testing.assert_allclose(fuel[stop], 9.0, rtol=1e-9)
 
 
-def _recording(tmp_path, vehicle, cycle_name, seed):
-    cyc = load_cycle(cycle_name)
-    fuel = simulate(vehicle, cyc).fuel_kw
-    rng = np.random.default_rng(seed)
-    path = tmp_path / f"{cycle_name}_{seed}.csv"
-    pd.DataFrame({"time_s": cyc.time_s, "speed_mps": cyc.speed_mps,
-                  "fuel_power_kw": fuel + rng.normal(0, 0.5, len(fuel))}).to_csv(path, index=False)
-    return path
-
-
 def test_idle_fuel_measured_at_standstill_then_held_in_the_fit(tmp_path):
     start = _sedan(fc_fuel_cut_speed_mps=CUT_MPS)
     truth = apply_parameters(start, {"fc_eff_scale": 0.9, "idle_fc_power_kw": 8.0})
-    tune = [_recording(tmp_path, truth, "udds", 1), _recording(tmp_path, truth, "hwfet", 2)]
+    tune = [fuel_recording(tmp_path, truth, "udds", 1), fuel_recording(tmp_path, truth, "hwfet", 2)]
     idle = standstill_fuel_kw(start, tune)
     # UDDS: ~190 standstill seconds inside stops, 0.5 kW noise: 3 standard errors 0.11 kW, and
     # the engine's first second (no fuel, inside the first stop) lowers the mean by 0.04 kW

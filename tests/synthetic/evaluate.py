@@ -92,7 +92,9 @@ def calibrated_vehicle(sv: M.SynthVehicle, folder: Path) -> tuple[Vehicle, dict]
     paths = [c.write_csv(folder) for c in C.reference_cases(sv)]
     veh = nominal_vehicle(sv)
     if sv.kind == "conv":
-        idle_kw = standstill_fuel_kw(veh, paths)
+        from fastsim_panel.diagnosis.evidence import standstill_margin_s
+
+        idle_kw = standstill_fuel_kw(veh, paths, stop_margin_s=standstill_margin_s)
         res = calibrate(veh, paths, ["fc_eff_scale", "aux_power_kw", "idle_fc_power_kw"], objective="rmse",
                         bounds={"idle_fc_power_kw": (idle_kw, idle_kw)})
         return res.vehicle, {**res.to_dict(), "standstill_fuel_kw": idle_kw}
