@@ -200,3 +200,17 @@ def test_a_coarse_fit_keeps_its_heldout_scores_and_saves_runs(p_true):
     ctx, _ = _ctx(p_true, seed=3)
     ctx.coarse_above_sse = 10 * float(np.sum(fine.heldout_sq))  # far above: refined as usual
     assert E.fit_scalar(ctx, "p", GRID, lambda p: {"p": float(p)}, {}, null=0.0).best == fine.best
+
+
+def test_every_fold_at_a_bound_is_a_stop_at_the_bound():
+    # the added-mass grid (kg): a full-data fit refined to 977.7 kg, 22 kg inside the 1000 kg bound
+    # (more than 5 % of the 300 kg outermost step), whose five fold fits all stopped at 1000 kg, has
+    # no held-out spread (a zero-width jackknife interval): it stopped at the bound
+    grid = np.array([0.0, 100.0, 200.0, 350.0, 500.0, 700.0, 1000.0])
+    assert not E.stopped_at_bound(grid, 977.7, None, null=0.0)
+    assert E.stopped_at_bound(grid, 977.7, [1000.0] * 5, null=0.0)
+    # folds with a spread, or folds at the null bound ("no effect"), are no stop
+    assert not E.stopped_at_bound(grid, 977.7, [1000.0, 1000.0, 1000.0, 1000.0, 940.0], null=0.0)
+    assert not E.stopped_at_bound(grid, 40.0, [0.0] * 5, null=0.0)
+    # without a null, the lower bound counts as well
+    assert E.stopped_at_bound(grid, 40.0, [0.0] * 5)

@@ -110,6 +110,39 @@ def best_of(grid: np.ndarray, sse: np.ndarray) -> float:
     return float(grid[g])
 
 
+def stopped_at_bound(grid: np.ndarray, best: float, fold_params=None, null: float | None = None) -> bool:
+    """Whether a scalar fit stopped at a bound of its search range (one that is not ``null``).
+
+    A fit within 5 % of the outermost grid step of a bound stopped there; so did one whose every
+    fold fit stopped at the same bound, wherever the full-data refinement landed: the held-out
+    fits then have no spread (their interval would have zero width) and the data would take the
+    parameter beyond the range.
+
+    Parameters
+    ----------
+    grid : ndarray
+        Sorted search grid (its ends are the bounds), in the parameter's unit.
+    best : float
+        The parameter fitted on all data.
+    fold_params : sequence of float, optional
+        The parameter fitted on each fold's training data.
+    null : float, optional
+        The value of "no effect" (a bound equal to it is no stop).
+
+    Returns
+    -------
+    bool
+    """
+    folds = np.asarray(fold_params if fold_params is not None else [], float)
+    edges = ((grid[0], 0.05 * (grid[1] - grid[0])), (grid[-1], 0.05 * (grid[-1] - grid[-2])))
+    for e, tol in edges:
+        if null is not None and abs(e - null) <= tol:
+            continue
+        if abs(best - e) <= tol or (len(folds) > 1 and bool(np.all(np.abs(folds - e) <= tol))):
+            return True
+    return False
+
+
 @dataclass
 class ScalarFit:
     """Result of :func:`fit_scalar` (see there).
@@ -239,9 +272,7 @@ def fit_scalar(ctx: FitContext, name: str, grid: list[float], to_conditions: Cal
         predicted = np.asarray(traces(np.array([best]))[0], float)
     else:
         predicted = ctx.run(merge_conditions(current, to_conditions(best)))  # refine's last run: no new one
-    # within 5 % of the outermost grid step of a bound (that is not the null value)
-    edges = ((full[0], 0.05 * (full[1] - full[0])), (full[-1], 0.05 * (full[-1] - full[-2])))
-    at_edge = any(abs(best - e) <= tol and (null is None or abs(e - null) > tol) for e, tol in edges)
+    at_edge = stopped_at_bound(full, best, fold_params if heldout else None, null)
     ctx._last_fit[name] = best
     return ScalarFit(best, predicted, float(fold_sse.sum()), fold_sse, heldout_sq, fold_params, bool(at_edge))
 
