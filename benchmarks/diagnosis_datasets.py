@@ -2,7 +2,7 @@
 
     python benchmarks/diagnosis_datasets.py [--i3 DIR] [--tools DIR] [--work DIR] [--jobs 2]
         [--leafspy DIR [--leafspy-vehicle NAME] [--leafspy-workbook XLSX]]
-        [--kit DIR --kit-vehicle NAME [--kit-workbook XLSX]] [--no-synthetic] [--out STEM]
+        [--kit DIR [--kit-vehicle NAME] [--kit-workbook XLSX]] [--no-synthetic] [--out STEM]
 
 What is scored, each through ``fastsim-panel diagnose`` (this checkout's CLI) and the shared
 scorers of ``--tools`` (``score_effects.py``: one recording at a time; ``score_multi.py``: all
@@ -16,11 +16,11 @@ recordings of the vehicle in one diagnosis, with its vehicle-level fit):
 * **synthetic** (``tests/synthetic``): the concealed-effect cases of ``synthetic.cases``, each
   vehicle calibrated first on its effect-free references as ``synthetic.evaluate`` does; every
   concealed effect must be named, nothing else (no neutral effect: the generator knows the wind).
-* **LeafSpy 2017** (``--leafspy DIR``, logs ``Log_*_17MMDD*`` only) and **KIT** (``--kit DIR``,
-  files dated 2017-07 and 2018-02 only): read with :func:`fastsim_panel.recordings.load_recording`;
-  while no reader knows the format the slot reports "reader not available".  With a reader, each
-  development file becomes a case (time, speed and the energy channel only) whose truth follows
-  ``docs/diagnosis_evaluation.md`` from the channels the reader returns (:func:`truth_from_channels`).
+* **LeafSpy 2017** (``--leafspy DIR``, logs ``Log_*_17MMDD*`` only; the first ``--leafspy-limit``
+  drives, 40 by default) and **KIT** (``--kit DIR``, files dated 2017-07 and 2018-02 only): the
+  cases of ``benchmarks/make_leafspy_cases.py`` and ``benchmarks/make_kit_cases.py`` (time, speed
+  and the energy channel; truth by ``docs/diagnosis_evaluation.md``), single and multi-recording
+  (``--need-vehicle``: the database rows are known to be 40-60 % off).
 
 Writes ``STEM.md`` and ``STEM.json`` (date, figures, per-case rows, the kept JSON reports'
 vehicle-level fits).  Every dataset here is development data: all figures are **in-sample**.
@@ -50,8 +50,6 @@ I3_CALIBRATED = "2014 BMW i3 60Ah"
 I3_SPEC = "2014 BMW i3 60Ah (spec sheet)"
 #: the bundled row the spec-sheet i3 is copied from (a 2010s small BEV of the FASTSim database)
 I3_SPEC_TEMPLATE = "2016 CHEVROLET Spark EV"
-LEAFSPY_DEV = re.compile(r"^Log_.*_17\d{4}.*\.csv$", re.IGNORECASE)
-KIT_DEV = re.compile(r"(2017[-_]?07|2018[-_]?02)")
 
 _CLI = '''#!{python}
 """fastsim-panel CLI of {root}; keeps a copy of each --json report in $DIAG_KEEP (scorer wrapper)."""
@@ -152,7 +150,10 @@ def build_synthetic(work: Path) -> Path:
     vehicles = {}
     for case in cases:
         if case.vehicle.name not in vehicles:
-            vehicles[case.vehicle.name] = SE.calibrated_vehicle(case.vehicle, refs)[0]
+            veh = SE.calibrated_vehicle(case.vehicle, refs)[0]
+            # calibrated on its references, as synthetic.evaluate tells diagnose (vehicle_calibrated=True);
+            # through the CLI the row's name says it (vehicle_level.is_calibrated)
+            vehicles[case.vehicle.name] = veh.replace(name=f"{veh.name} (calibrated)")
     wb = write_workbook(list(vehicles.values()), work / "synthetic_vehicles.xlsx", overwrite=True)
     for case in cases:
         folder = out / case.name
@@ -166,93 +167,48 @@ def build_synthetic(work: Path) -> Path:
     return out
 
 
-def _mean(ch: dict, *names):
-    import numpy as np
+def build_external(src: Path, dataset: str, work: Path, vehicle: str, workbook: Path | None,
+                   limit: int | None) -> tuple[Path | None, str]:
+    """Case folders of a LeafSpy / KIT folder by the dataset's own case builder, or why there are none.
 
-    for n in names:
-        if n in ch:
-            x = np.asarray(ch[n], float)
-            if np.isfinite(x).any():
-                return float(np.nanmean(x)), x
-    return None, None
-
-
-def truth_from_channels(rec, dataset: str) -> dict:
-    """Must / may sets of one LeafSpy or KIT recording by ``docs/diagnosis_evaluation.md``.
-
-    Uses the channels the reader returns (HVAC power, GPS altitude, ambient and coolant
-    temperature); a rule whose channel is missing leaves its effect allowed (not judged).
+    ``benchmarks/make_leafspy_cases.py`` and ``benchmarks/make_kit_cases.py`` read the development
+    files only (LeafSpy logs dated 2017; KIT files dated 2017-07 and 2018-02) and write each drive
+    with its truth by ``docs/diagnosis_evaluation.md``.  ``limit`` keeps the first drives in name
+    order (the LeafSpy logs hold 251 drives).
     """
-    import numpy as np
+    import contextlib
+    import io
 
-    ch = rec.channels
-    must, may, notes = [], [], []
-    hvac = [m for m in (_mean(ch, n)[0] for n in ("hvac_power_kw", "heater_power_kw", "heating_power_kw",
-                                                  "ac_power_kw")) if m is not None]
-    amb, _ = _mean(ch, "ambient_temp_c")
-    if hvac:
-        h = sum(hvac)
-        (must if h >= 0.5 else may if h >= 0.2 else []).append("hvac_load")
-    elif amb is not None and amb < 15:
-        may.append("hvac_load")
-    else:
-        notes.append("hvac_load not judged (no HVAC channel)")
-    _, alt = _mean(ch, "elevation_m", "altitude_m", "gps_altitude_m")
-    if alt is not None and dataset == "leafspy":
-        a = alt[np.isfinite(alt)]
-        net, rng = float(a[-1] - a[0]), float(a.max() - a.min())
-        (must if abs(net) >= 60 or rng >= 100 else may if rng >= 30 else []).append("road_grade")
-    else:
-        may.append("road_grade")
-        notes.append("road_grade not judged (no altitude reference)")
-    _, cool = _mean(ch, "coolant_temp_c")
-    if dataset == "kit" and cool is not None:
-        c0 = float(cool[np.isfinite(cool)][0])
-        (must if c0 <= 40 else may if c0 <= 70 else []).append("cold_start")
-    elif dataset == "kit":
-        may.append("cold_start")
-        notes.append("cold_start not judged (no coolant channel)")
-    if amb is not None and amb < 10:
-        may += ["air_density", "rolling_resistance"] + (["cold_start"] if dataset == "leafspy" else [])
-    return {"effects": must, "allowed": sorted(set(may) - set(must)), "neutral": ["wind"],
-            "parameters": {"mean_hvac_kw": sum(hvac) if hvac else None, "ambient_c": amb, "notes": notes}}
+    bench = str(ROOT / "benchmarks")
+    if bench not in sys.path:
+        sys.path.insert(0, bench)
+    import make_kit_cases
+    import make_leafspy_cases
 
-
-def build_external(src: Path, dataset: str, work: Path, vehicle: str | None, workbook: Path | None):
-    """Case folders of a LeafSpy / KIT folder, or a one-line reason why there are none."""
-    import numpy as np
-    import pandas as pd
-
-    from fastsim_panel.recordings import load_recording
-
-    keep = LEAFSPY_DEV if dataset == "leafspy" else KIT_DEV
-    files = sorted(p for p in Path(src).rglob("*") if p.is_file() and keep.search(p.name))
-    if not files:
-        return None, f"no development files in {src}"
+    built = work / f"{dataset}_all"
+    if built.exists():
+        shutil.rmtree(built)
+    log = io.StringIO()
+    with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
+        if dataset == "leafspy":
+            rc = make_leafspy_cases.main(["--logs", str(src), "--out", str(built), "--vehicle", vehicle])
+        else:
+            rc = make_kit_cases.main(["--kit", str(src), "--out", str(built), "--vehicle", vehicle])
+    names = sorted(p.parent.name for p in built.glob("*/truth.json")) if built.exists() else []
+    if rc != 0 or not names:
+        return None, (log.getvalue().strip().splitlines() or ["no case written"])[-1]
+    kept = names[:limit] if limit else names
     out = work / dataset
-    made, why = 0, ""
-    chan = "fuel_power_kw" if dataset == "kit" else "battery_power_kw"
-    for f in files:
-        try:
-            rec = load_recording(f)
-        except Exception as exc:  # the reader's own message says what it could not read
-            why = f"reader not available ({type(exc).__name__}: {str(exc)[:120]})"
-            continue
-        if rec.source_format == "generic" or chan not in rec.channels:
-            why = f"reader not available (read as {rec.source_format!r} without {chan})"
-            continue
-        if not vehicle:
-            return None, f"{len(files)} development files readable; no vehicle given (--{dataset}-vehicle)"
-        folder = out / f.stem
-        folder.mkdir(parents=True, exist_ok=True)
-        pd.DataFrame({"time_s": np.asarray(rec.time_s, float), "speed_mps": np.asarray(rec.speed_mps, float),
-                      chan: np.asarray(rec.channels[chan], float)}).to_csv(folder / "recording.csv", index=False)
-        truth = dict(truth_from_channels(rec, dataset), vehicle=vehicle, source=str(f.name))
-        if workbook:
-            truth["workbook"] = os.path.relpath(Path(workbook).resolve(), folder)
-        (folder / "truth.json").write_text(json.dumps(truth, indent=1))
-        made += 1
-    return (out if made else None), (f"{made} of {len(files)} development files read" if made else why)
+    if out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    for n in kept:
+        shutil.copytree(built / n, out / n)
+    for n in kept if workbook is not None else ():
+        t = json.loads((out / n / "truth.json").read_text())
+        t["workbook"] = os.path.relpath(Path(workbook).resolve(), out / n)
+        (out / n / "truth.json").write_text(json.dumps(t, indent=1))
+    return out, f"{len(kept)} of {len(names)} development drives"
 
 
 _ROW = re.compile(r"^(\S+) (clean|MISS ) must=(\[.*?\]) got=(\[.*?\]) false=(\[.*?\])")
@@ -314,7 +270,7 @@ def markdown(results: list[dict], meta: dict) -> str:
     """The report: one table of figures, then each dataset's per-case rows."""
     md = ["# Diagnosis datasets, scored by the shared scorers (development data: in-sample)", "",
           f"{meta['date']}, commit `{meta['commit']}`. Regenerate: `python benchmarks/diagnosis_datasets.py` "
-          "(`--leafspy DIR`, `--kit DIR --kit-vehicle NAME` for those datasets). The code of that commit is "
+          "(`--leafspy DIR [--leafspy-limit N]`, `--kit DIR` for those datasets). The code of that commit is "
           "scored; every dataset is development data, so every figure is **in-sample**.", "",
           "| dataset | vehicle | mode | sample | figures | recall by effect | false by effect | vehicle level |",
           "|---|---|---|---|---|---|---|---|"]
@@ -354,8 +310,10 @@ def main(argv=None) -> int:
     ap.add_argument("--leafspy", type=Path, default=None)
     ap.add_argument("--leafspy-vehicle", default="2016 Leaf 24 kWh")
     ap.add_argument("--leafspy-workbook", type=Path, default=None)
+    ap.add_argument("--leafspy-limit", type=int, default=40,
+                    help="the first N LeafSpy drives in name order (default %(default)s; 0: all 251)")
     ap.add_argument("--kit", type=Path, default=None)
-    ap.add_argument("--kit-vehicle", default=None)
+    ap.add_argument("--kit-vehicle", default="2020 VW Golf 1.5TSI")
     ap.add_argument("--kit-workbook", type=Path, default=None)
     ap.add_argument("--no-synthetic", action="store_true")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="writes STEM.md and STEM.json")
@@ -376,11 +334,14 @@ def main(argv=None) -> int:
         if src is None:
             results.append({"dataset": name, "skipped": "not given"})
             continue
-        cases, why = build_external(src, "leafspy" if "Leaf" in name else "kit", a.work, veh, wb)
+        leaf = "Leaf" in name
+        cases, why = build_external(src, "leafspy" if leaf else "kit", a.work, veh, wb,
+                                    (a.leafspy_limit or None) if leaf else None)
         if cases is None:
-            results.append({"dataset": name, "vehicle": veh or "-", "skipped": why})
+            results.append({"dataset": name, "vehicle": veh, "skipped": why})
         else:
-            plan.append((name, veh, cases, "single", ()))
+            print(f"{name}: {why}", flush=True)
+            plan += [(name, veh, cases, "single", ()), (name, veh, cases, "multi", ("--need-vehicle",))]
     for name, veh, cases, mode, extra in plan:
         print(f"scoring {name}, {veh}, {mode} ...", flush=True)
         keep = a.work / "reports" / f"{cases.name}_{mode}"
