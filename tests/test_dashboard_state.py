@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -333,6 +334,24 @@ def test_uploaded_workbook_is_used_and_its_other_sheets_kept_on_download(tmp_pat
     out = openpyxl.load_workbook(io.BytesIO(store.workbook_bytes()))
     assert "My notes" in out.sheetnames
     assert out["My notes"]["A1"].value == "fleet study" and out["My notes"]["B2"].value == "=1+1"
+
+
+def test_an_uploaded_workbook_copy_is_removed_when_replaced_and_when_the_session_ends(tmp_path):
+    from fastsim_panel.workbook import bundled_workbook_path
+
+    src = tmp_path / "mine.xlsx"
+    shutil.copyfile(bundled_workbook_path(), src)
+    store = st.VehicleStore()
+    store.load_bytes(src.read_bytes(), "mine.xlsx")
+    first = store._upload_copy
+    assert first is not None and first.exists() and first != src
+    store.load_bytes(src.read_bytes(), "again.xlsx")  # a second upload replaces the first copy
+    second = store._upload_copy
+    assert second.exists() and not first.exists()
+    store.close()  # what the served session's on_session_destroyed calls
+    assert not second.exists() and store._upload_copy is None
+    assert src.exists()  # the user's own file is never touched
+    assert store.workbook_bytes()  # saving still works: from the bundled template
 
 
 def test_one_unsimulatable_vehicle_does_not_stop_the_fleet_validation():

@@ -69,6 +69,8 @@ class Dashboard:
     def __init__(self, workbook: str | os.PathLike | None = None, *, lazy: bool = False):
         _extension()
         self.state = DashboardState(workbook)
+        if pn.state.curdoc is not None:  # a served session: its uploaded copies go with it
+            pn.state.on_session_destroyed(lambda _ctx, store=self.state.store: store.close())
         self.lazy = lazy
         self.titles = [cls.title for cls in PAGES]
         self.pages = _Pages(self.state)

@@ -120,6 +120,7 @@ class VehicleStore(param.Parameterized):
     def __init__(self, **params):
         super().__init__(**params)
         self._template: Path | None = None
+        self._upload_copy: Path | None = None  # the private copy of an uploaded workbook
 
     # ---- loading
     def load(self, path: str | os.PathLike | None = None) -> None:
@@ -136,8 +137,20 @@ class VehicleStore(param.Parameterized):
         """Load an uploaded workbook (its bytes); the upload is kept as the template for saving."""
         if not filename.lower().endswith((".xlsx", ".xlsm")):
             raise InputError(Problem("not an Excel workbook: upload a .xlsx file", file=filename))
+        previous = self._upload_copy
         read_upload(data, filename, self.load, keep=True)
+        self._upload_copy = self._template
         self.source = filename
+        if previous is not None and previous != self._upload_copy:
+            previous.unlink(missing_ok=True)
+
+    def close(self) -> None:
+        """Remove the private copy of an uploaded workbook (the browser session has ended)."""
+        if self._upload_copy is not None:
+            self._upload_copy.unlink(missing_ok=True)
+            if self._template == self._upload_copy:
+                self._template = None
+            self._upload_copy = None
 
     # ---- table
     def frame(self, columns: list[str] | None = None) -> pd.DataFrame:
