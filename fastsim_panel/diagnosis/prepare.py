@@ -413,7 +413,8 @@ class PreparedTrip:
                         folds=locate.time_blocks(len(self.cycle.time_s), s.n_folds, s.block_s),
                         n_eff=effective_n(meas_v - self.baseline_kw, valid, s.score_window_s,
                                           self.source_step_s),
-                        hvac_possible=(self.kind == "road"), coarse=self.source_step_s > 1.0)
+                        hvac_possible=(self.kind == "road"), coarse=self.source_step_s > 1.0,
+                        source_step_s=float(self.source_step_s))
 
 
 def _context(recording, context: str | None, ambient_c, altitude_m) -> tuple[str, dict, dict]:

@@ -96,6 +96,10 @@ MASS_PROBE = 0.1
 LINEAR_TERMS = ("base_load", "road_load", "vehicle_mass", "aero_drag")
 #: the linear terms of the powertrain itself (the others are road load, set by a dynamometer)
 POWERTRAIN_TERMS = ("base_load",)
+#: source steps of a coarse log either side of a standstill second that must be stopped too for
+#: the second to measure the base load: the interpolation between rows smears the power of the
+#: last row before a stop (regeneration, a negative draw) over the step that follows it
+COARSE_STANDSTILL_STEPS = 2
 #: relative rise of the drag coefficient simulated to get a trip's drag column [-] (linear, as above)
 DRAG_PROBE = 0.2
 #: simulations a trip's columns take (:func:`_probe_runs`): the base run and one per linear term
@@ -152,6 +156,8 @@ class TripData:
         A coarse log brought to 1 s by interpolation: its per-second accelerations are the
         interpolation's, so it carries no evidence of the mass the vehicle drives with (its
         ``vehicle_mass`` column is left out; with only such recordings the term is not fitted).
+    source_step_s : float, optional
+        Time step of the source log [s] (:func:`.prepare.source_step_s`; 1 for a 1 s recording).
     """
 
     name: str
@@ -166,6 +172,7 @@ class TripData:
     hvac_possible: bool = True
     in_fit: bool = True
     coarse: bool = False
+    source_step_s: float = 1.0
 
     @property
     def fit_valid(self) -> np.ndarray:
@@ -480,6 +487,16 @@ class _Standstill:
         return min(draws) if draws else None
 
 
+def _standstill_margin_s(trip: TripData) -> int:
+    """Stopped seconds required either side of a standstill second of ``trip`` [s]: the sensor's
+    margin (:func:`.evidence.standstill_margin_s`), on a coarse log at least ``COARSE_STANDSTILL_STEPS``
+    source steps."""
+    margin = standstill_margin_s(trip.tau_s)
+    if trip.coarse:
+        margin = max(margin, int(np.ceil(COARSE_STANDSTILL_STEPS * float(trip.source_step_s) - 1e-9)))
+    return margin
+
+
 def standstill_draws(trips: list[TripData], preds: list, cols: list) -> _Standstill | None:
     """Each recording's residual on its standstill seconds, where the base load is measured directly.
 
@@ -487,7 +504,7 @@ def standstill_draws(trips: list[TripData], preds: list, cols: list) -> _Standst
     residual is the error of the base load (plus what a trip adds, an HVAC load), whatever the
     errors of the map, the mass or the road load.  The seconds used are stopped with the margin of
     :func:`.evidence.standstill_margin_s` either side (the sensor's smear of the driving around a
-    stop) and have a simulated power that the map scale does not change (``STANDSTILL_SCALE_FREE_KW``
+    stop; on a coarse log ``COARSE_STANDSTILL_STEPS`` source steps, the interpolation's) and have a simulated power that the map scale does not change (``STANDSTILL_SCALE_FREE_KW``
     between the grid's ends: not an idling engine, whose fuel follows its map).
 
     Parameters
@@ -505,7 +522,7 @@ def standstill_draws(trips: list[TripData], preds: list, cols: list) -> _Standst
     """
     masks, resid, column = [], [], []
     for i, tr in enumerate(trips):
-        width = 2 * standstill_margin_s(tr.tau_s) + 1
+        width = 2 * _standstill_margin_s(tr) + 1
         speed = np.asarray(tr.cycle.speed_mps, float)
         m = np.asarray(tr.valid, bool) & (running_max(speed, width) < STANDSTILL_MPS)
         m &= np.abs(np.asarray(preds[0][i]) - np.asarray(preds[-1][i])) <= STANDSTILL_SCALE_FREE_KW
