@@ -437,16 +437,60 @@ def _solve(stats: list[_Stats], grid: np.ndarray, s: float, active: tuple[bool, 
         lhs = sum(w[i] * stats[i].gram[np.ix_(act, act)] for i in range(nt))
         rhs = sum(w[i] * (rh[i][1] - stats[i].gram @ exc[i])[act] for i in range(nt))
         try:
-            new = np.linalg.lstsq(lhs, rhs, rcond=1e-10)[0]
+            new = bounded_quadratic_min(lhs, rhs, lower[act], upper[act])
         except np.linalg.LinAlgError:
             break
-        new = np.clip(new, lower[act], upper[act])
         moved = float(np.max(np.abs(new - theta[act])))
         theta[act] = new
         _lift_floor(theta, exc, n_excess, upper, np.array([np.trace(st.gram) > 0 for st in stats]))
         if moved < 1e-7 and not n_excess:
             break
     return theta, exc, np.array([sse(i, theta + exc[i]) for i in range(nt)])
+
+
+def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``x`` within ``[lower, upper]`` minimising ``x' A x - 2 x' b``.
+
+    Clipping the unbounded optimum term by term is not the bounded optimum when the terms are
+    correlated (a road load at its bound must hand what it cannot take to the drag, not drop it):
+    this solves the bounded least-squares problem on ``A``'s square root (bounded-variable least
+    squares), the directions ``A`` does not constrain held at the smallest-norm solution.
+
+    Parameters
+    ----------
+    a : ndarray
+        Symmetric positive semi-definite matrix ``A`` (n x n).
+    b : ndarray
+        Vector ``b`` (n).
+    lower, upper : ndarray
+        Bounds of ``x`` (n); equal bounds hold a term.
+
+    Returns
+    -------
+    ndarray
+        The minimiser (n).
+
+    References
+    ----------
+    Stark, P. B. and Parker, R. L., "Bounded-Variable Least-Squares: an Algorithm and
+    Applications", Computational Statistics 10 (1995) 129-141.
+    """
+    from scipy.optimize import lsq_linear
+
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    w, v = np.linalg.eigh(0.5 * (a + a.T))
+    keep = w > 1e-10 * max(float(np.max(w, initial=0.0)), 1e-300)
+    held = upper - lower <= 0.0
+    if not keep.any() or held.all():
+        return np.clip(np.zeros(len(b)), lower, upper)
+    root = (v[:, keep] * np.sqrt(w[keep])).T  # root' root = A on its range
+    target = (v[:, keep].T @ np.asarray(b, float)) / np.sqrt(w[keep])  # root' target = b
+    x = lower.copy()
+    free = ~held
+    res = lsq_linear(root[:, free], target - root[:, held] @ lower[held], bounds=(lower[free], upper[free]),
+                     method="bvls")
+    x[free] = res.x
+    return x
 
 
 def _lift_floor(theta: np.ndarray, exc: np.ndarray, n_excess: int, upper: np.ndarray,
