@@ -96,6 +96,10 @@ MASS_PROBE = 0.1
 LINEAR_TERMS = ("base_load", "road_load", "vehicle_mass", "aero_drag")
 #: the linear terms of the powertrain itself (the others are road load, set by a dynamometer)
 POWERTRAIN_TERMS = ("base_load",)
+#: source steps of a coarse log either side of a standstill second that must be stopped too for
+#: the second to measure the base load: the interpolation between rows smears the power of the
+#: last row before a stop (regeneration, a negative draw) over the step that follows it
+COARSE_STANDSTILL_STEPS = 2
 #: relative rise of the drag coefficient simulated to get a trip's drag column [-] (linear, as above)
 DRAG_PROBE = 0.2
 #: simulations a trip's columns take (:func:`_probe_runs`): the base run and one per linear term
@@ -152,6 +156,8 @@ class TripData:
         A coarse log brought to 1 s by interpolation: its per-second accelerations are the
         interpolation's, so it carries no evidence of the mass the vehicle drives with (its
         ``vehicle_mass`` column is left out; with only such recordings the term is not fitted).
+    source_step_s : float, optional
+        Time step of the source log [s] (:func:`.prepare.source_step_s`; 1 for a 1 s recording).
     """
 
     name: str
@@ -166,6 +172,7 @@ class TripData:
     hvac_possible: bool = True
     in_fit: bool = True
     coarse: bool = False
+    source_step_s: float = 1.0
 
     @property
     def fit_valid(self) -> np.ndarray:
@@ -430,16 +437,60 @@ def _solve(stats: list[_Stats], grid: np.ndarray, s: float, active: tuple[bool, 
         lhs = sum(w[i] * stats[i].gram[np.ix_(act, act)] for i in range(nt))
         rhs = sum(w[i] * (rh[i][1] - stats[i].gram @ exc[i])[act] for i in range(nt))
         try:
-            new = np.linalg.lstsq(lhs, rhs, rcond=1e-10)[0]
+            new = bounded_quadratic_min(lhs, rhs, lower[act], upper[act])
         except np.linalg.LinAlgError:
             break
-        new = np.clip(new, lower[act], upper[act])
         moved = float(np.max(np.abs(new - theta[act])))
         theta[act] = new
         _lift_floor(theta, exc, n_excess, upper, np.array([np.trace(st.gram) > 0 for st in stats]))
         if moved < 1e-7 and not n_excess:
             break
     return theta, exc, np.array([sse(i, theta + exc[i]) for i in range(nt)])
+
+
+def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``x`` within ``[lower, upper]`` minimising ``x' A x - 2 x' b``.
+
+    Clipping the unbounded optimum term by term is not the bounded optimum when the terms are
+    correlated (a road load at its bound must hand what it cannot take to the drag, not drop it):
+    this solves the bounded least-squares problem on ``A``'s square root (bounded-variable least
+    squares), the directions ``A`` does not constrain held at the smallest-norm solution.
+
+    Parameters
+    ----------
+    a : ndarray
+        Symmetric positive semi-definite matrix ``A`` (n x n).
+    b : ndarray
+        Vector ``b`` (n).
+    lower, upper : ndarray
+        Bounds of ``x`` (n); equal bounds hold a term.
+
+    Returns
+    -------
+    ndarray
+        The minimiser (n).
+
+    References
+    ----------
+    Stark, P. B. and Parker, R. L., "Bounded-Variable Least-Squares: an Algorithm and
+    Applications", Computational Statistics 10 (1995) 129-141.
+    """
+    from scipy.optimize import lsq_linear
+
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    w, v = np.linalg.eigh(0.5 * (a + a.T))
+    keep = w > 1e-10 * max(float(np.max(w, initial=0.0)), 1e-300)
+    held = upper - lower <= 0.0
+    if not keep.any() or held.all():
+        return np.clip(np.zeros(len(b)), lower, upper)
+    root = (v[:, keep] * np.sqrt(w[keep])).T  # root' root = A on its range
+    target = (v[:, keep].T @ np.asarray(b, float)) / np.sqrt(w[keep])  # root' target = b
+    x = lower.copy()
+    free = ~held
+    res = lsq_linear(root[:, free], target - root[:, held] @ lower[held], bounds=(lower[free], upper[free]),
+                     method="bvls")
+    x[free] = res.x
+    return x
 
 
 def _lift_floor(theta: np.ndarray, exc: np.ndarray, n_excess: int, upper: np.ndarray,
@@ -480,6 +531,16 @@ class _Standstill:
         return min(draws) if draws else None
 
 
+def _standstill_margin_s(trip: TripData) -> int:
+    """Stopped seconds required either side of a standstill second of ``trip`` [s]: the sensor's
+    margin (:func:`.evidence.standstill_margin_s`), on a coarse log at least ``COARSE_STANDSTILL_STEPS``
+    source steps."""
+    margin = standstill_margin_s(trip.tau_s)
+    if trip.coarse:
+        margin = max(margin, int(np.ceil(COARSE_STANDSTILL_STEPS * float(trip.source_step_s) - 1e-9)))
+    return margin
+
+
 def standstill_draws(trips: list[TripData], preds: list, cols: list) -> _Standstill | None:
     """Each recording's residual on its standstill seconds, where the base load is measured directly.
 
@@ -487,7 +548,7 @@ def standstill_draws(trips: list[TripData], preds: list, cols: list) -> _Standst
     residual is the error of the base load (plus what a trip adds, an HVAC load), whatever the
     errors of the map, the mass or the road load.  The seconds used are stopped with the margin of
     :func:`.evidence.standstill_margin_s` either side (the sensor's smear of the driving around a
-    stop) and have a simulated power that the map scale does not change (``STANDSTILL_SCALE_FREE_KW``
+    stop; on a coarse log ``COARSE_STANDSTILL_STEPS`` source steps, the interpolation's) and have a simulated power that the map scale does not change (``STANDSTILL_SCALE_FREE_KW``
     between the grid's ends: not an idling engine, whose fuel follows its map).
 
     Parameters
@@ -505,7 +566,7 @@ def standstill_draws(trips: list[TripData], preds: list, cols: list) -> _Standst
     """
     masks, resid, column = [], [], []
     for i, tr in enumerate(trips):
-        width = 2 * standstill_margin_s(tr.tau_s) + 1
+        width = 2 * _standstill_margin_s(tr) + 1
         speed = np.asarray(tr.cycle.speed_mps, float)
         m = np.asarray(tr.valid, bool) & (running_max(speed, width) < STANDSTILL_MPS)
         m &= np.abs(np.asarray(preds[0][i]) - np.asarray(preds[-1][i])) <= STANDSTILL_SCALE_FREE_KW
