@@ -64,3 +64,22 @@ def test_held_term_stays_at_its_value():
     x = bounded_quadratic_min(a, b, np.array([0.3, -5.0]), np.array([0.3, 5.0]))
     assert x[0] == 0.3
     assert abs(x[1] - (1.0 - 0.5 * 0.3) / 1.0) < 1e-6
+
+
+def test_the_active_set_solve_agrees_with_scipys_bvls_and_the_many_term_path():
+    # a second, independent algorithm (Stark & Parker's BVLS in scipy) on the problems the small
+    # path solves by active sets, and the scipy path (more than six terms) against the enumeration;
+    # 1e-6: BVLS's convergence
+    from scipy.optimize import lsq_linear
+
+    rng = np.random.default_rng(11)
+    for n in (2, 4, 5, 8):
+        for _ in range(10):
+            m = rng.normal(size=(n + 4, n))
+            m[:, 1] = m[:, 0] + 0.2 * m[:, 1]
+            y = rng.normal(0.0, 3.0, n + 4)
+            lower, upper = -rng.random(n), rng.random(n)
+            x = bounded_quadratic_min(m.T @ m, m.T @ y, lower, upper)
+            assert np.allclose(x, lsq_linear(m, y, bounds=(lower, upper), method="bvls").x, atol=1e-6)
+            if n == 8:
+                assert np.allclose(x, _enumerated(m.T @ m, m.T @ y, lower, upper), atol=1e-6)

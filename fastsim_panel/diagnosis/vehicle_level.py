@@ -448,6 +448,39 @@ def _solve(stats: list[_Stats], grid: np.ndarray, s: float, active: tuple[bool, 
     return theta, exc, np.array([sse(i, theta + exc[i]) for i in range(nt)])
 
 
+#: up to this many free terms the bounded least squares is solved by trying every active set
+#: (3**n small solves; the vehicle-level fit has at most five terms)
+_ACTIVE_SET_MAX_TERMS = 6
+
+
+def _bounded_lstsq_by_active_sets(m: np.ndarray, y: np.ndarray, lower: np.ndarray,
+                                  upper: np.ndarray) -> np.ndarray:
+    """``x`` within ``[lower, upper]`` minimising ``|m x - y|^2`` for a full-column-rank ``m``.
+
+    The problem is strictly convex, so its optimum is the least-squares solution of the terms
+    left free once the others are held at the bound they reach: every assignment of each term
+    to its lower bound, its upper bound or free is tried, and the best one within the bounds is
+    kept (an assignment with every term at a bound always is).
+    """
+    import itertools
+
+    n = len(lower)
+    best, best_x = np.inf, np.clip(np.zeros(n), lower, upper)
+    for states in itertools.product((0, 1, 2), repeat=n):  # 0 lower, 1 upper, 2 free
+        st = np.asarray(states)
+        x = np.where(st == 0, lower, upper).astype(float)
+        f = st == 2
+        if f.any():
+            x[f] = np.linalg.lstsq(m[:, f], y - m[:, ~f] @ x[~f], rcond=None)[0]
+            if np.any(x[f] < lower[f]) or np.any(x[f] > upper[f]):
+                continue
+        r = m @ x - y
+        cost = float(r @ r)
+        if cost < best:
+            best, best_x = cost, x
+    return best_x
+
+
 def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
     """``x`` within ``[lower, upper]`` minimising ``x' A x - 2 x' b``.
 
@@ -475,8 +508,6 @@ def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper
     Stark, P. B. and Parker, R. L., "Bounded-Variable Least-Squares: an Algorithm and
     Applications", Computational Statistics 10 (1995) 129-141.
     """
-    from scipy.optimize import lsq_linear
-
     lower, upper = np.asarray(lower, float), np.asarray(upper, float)
     w, v = np.linalg.eigh(0.5 * (a + a.T))
     keep = w > 1e-10 * max(float(np.max(w, initial=0.0)), 1e-300)
@@ -487,8 +518,13 @@ def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper
     target = (v[:, keep].T @ np.asarray(b, float)) / np.sqrt(w[keep])  # root' target = b
     x = lower.copy()
     free = ~held
-    res = lsq_linear(root[:, free], target - root[:, held] @ lower[held], bounds=(lower[free], upper[free]),
-                     method="bvls")
+    sub, rhs = root[:, free], target - root[:, held] @ lower[held]
+    if int(free.sum()) <= _ACTIVE_SET_MAX_TERMS and np.linalg.matrix_rank(sub) == int(free.sum()):
+        x[free] = _bounded_lstsq_by_active_sets(sub, rhs, lower[free], upper[free])
+        return x
+    from scipy.optimize import lsq_linear  # many terms or a singular problem (scipy.optimize imports in ~0.2 s)
+
+    res = lsq_linear(sub, rhs, bounds=(lower[free], upper[free]), method="bvls")
     x[free] = res.x
     return x
 
