@@ -522,7 +522,9 @@ def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper
     if int(free.sum()) <= _ACTIVE_SET_MAX_TERMS and np.linalg.matrix_rank(sub) == int(free.sum()):
         x[free] = _bounded_lstsq_by_active_sets(sub, rhs, lower[free], upper[free])
         return x
-    from scipy.optimize import lsq_linear  # many terms or a singular problem (scipy.optimize imports in ~0.2 s)
+    from scipy.optimize import (
+        lsq_linear,  # many terms or a singular problem (scipy.optimize imports in ~0.2 s)
+    )
 
     res = lsq_linear(sub, rhs, bounds=(lower[free], upper[free]), method="bvls")
     x[free] = res.x
