@@ -448,8 +448,8 @@ def _solve(stats: list[_Stats], grid: np.ndarray, s: float, active: tuple[bool, 
     return theta, exc, np.array([sse(i, theta + exc[i]) for i in range(nt)])
 
 
-#: up to this many free terms the bounded least squares is solved by trying every active set
-#: (3**n small solves; the vehicle-level fit has at most five terms)
+#: up to this many free terms the bounded least squares is solved here by active sets (the
+#: vehicle-level fit has at most five terms); beyond, by scipy's BVLS
 _ACTIVE_SET_MAX_TERMS = 6
 
 
@@ -457,11 +457,47 @@ def _bounded_lstsq_by_active_sets(m: np.ndarray, y: np.ndarray, lower: np.ndarra
                                   upper: np.ndarray) -> np.ndarray:
     """``x`` within ``[lower, upper]`` minimising ``|m x - y|^2`` for a full-column-rank ``m``.
 
-    The problem is strictly convex, so its optimum is the least-squares solution of the terms
-    left free once the others are held at the bound they reach: every assignment of each term
-    to its lower bound, its upper bound or free is tried, and the best one within the bounds is
-    kept (an assignment with every term at a bound always is).
+    A primal active-set method on the normal equations (Nocedal and Wright, *Numerical
+    Optimization*, 2nd ed., section 16.5): the terms at a bound are held, the others solved;
+    a step that would leave the box stops at the first bound it meets and holds that term; a
+    held term whose gradient points into the box is freed.  The problem is strictly convex, so
+    the point where no term moves is the optimum.  Should it not settle (it does in a few
+    steps on these 2-6 term problems), every assignment of each term to a bound or free is
+    tried instead.
     """
+    a, b = m.T @ m, m.T @ y
+    n = len(lower)
+    x = np.clip(np.linalg.solve(a, b), lower, upper)
+    at_low, at_up = x <= lower, x >= upper
+    for _ in range(8 * n + 8):
+        held = at_low | at_up
+        f = ~held
+        target = x.copy()
+        if f.any():
+            target[f] = np.linalg.solve(a[np.ix_(f, f)], b[f] - a[np.ix_(f, held)] @ x[held])
+        step = target - x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(step > 0, (upper - x) / step, np.where(step < 0, (lower - x) / step, np.inf))
+        room[held] = np.inf
+        k = int(np.argmin(room))
+        if room[k] < 1.0:  # the step leaves the box: go to the first bound and hold that term
+            x = np.clip(x + room[k] * step, lower, upper)
+            at_low[k], at_up[k] = step[k] < 0, step[k] > 0
+            continue
+        x = target
+        g = a @ x - b  # gradient of the objective / 2
+        wants = (at_low & (g < 0)) | (at_up & (g > 0))
+        if not wants.any():
+            return x
+        k = int(np.argmax(np.where(wants, np.abs(g), -1.0)))
+        at_low[k] = at_up[k] = False
+    return _bounded_lstsq_enumerated(m, y, lower, upper)
+
+
+def _bounded_lstsq_enumerated(m: np.ndarray, y: np.ndarray, lower: np.ndarray,
+                              upper: np.ndarray) -> np.ndarray:
+    """The same optimum by trying every assignment of each term to its lower bound, its upper
+    bound or free, keeping the best one within the bounds (one with every term at a bound is)."""
     import itertools
 
     n = len(lower)
