@@ -10,7 +10,7 @@ import itertools
 
 import numpy as np
 
-from fastsim_panel.diagnosis.vehicle_level import bounded_quadratic_min
+from fastsim_panel.diagnosis.fitting import bounded_quadratic_min
 
 
 def _enumerated(a, b, lower, upper):

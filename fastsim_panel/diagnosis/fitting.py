@@ -7,7 +7,8 @@ interpolated quadratically between the grid points and one simulated midpoint (:
 :func:`quartic_min`); the simulated traces are interpolated linearly between grid points
 (:func:`interp_trace`) so that each cross-validation fold is fitted on its training seconds and
 scored on its held-out seconds without further simulations.  :func:`nnls_normal` solves the
-one- or two-column non-negative least squares of the load shapes.
+one- or two-column non-negative least squares of the load shapes; :func:`bounded_quadratic_min`
+the box-bounded least squares of the vehicle-level terms.
 """
 
 from __future__ import annotations
@@ -643,3 +644,124 @@ def running_max(values: np.ndarray, width: int) -> np.ndarray:
     left = width // 2
     padded = np.concatenate([np.full(left, x[0]), x, np.full(width - 1 - left, x[-1])])
     return np.lib.stride_tricks.sliding_window_view(padded, width).max(axis=1)
+
+
+#: up to this many free terms the bounded least squares is solved here by active sets (the
+#: vehicle-level fit has at most five terms); beyond, by scipy's BVLS
+_ACTIVE_SET_MAX_TERMS = 6
+
+
+def _box_qp_active_set(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``x`` within ``[lower, upper]`` minimising ``x' A x - 2 x' b`` for a positive definite ``A``.
+
+    A primal active-set method (Nocedal and Wright, *Numerical Optimization*, 2nd ed., section
+    16.5): the terms at a bound are held, the others solved; a step that would leave the box
+    stops at the first bound it meets and holds that term; a held term whose gradient points into
+    the box is freed.  The problem is strictly convex, so the point where no term moves is the
+    optimum.  Should it not settle (it does in a few steps on these 2-6 term problems), every
+    assignment of each term to a bound or free is tried instead (:func:`_box_qp_enumerated`).
+    """
+    n = len(lower)
+    x = np.clip(np.linalg.solve(a, b), lower, upper)
+    at_low, at_up = x <= lower, x >= upper
+    for _ in range(8 * n + 8):
+        held = at_low | at_up
+        f = ~held
+        target = x.copy()
+        if f.any():
+            target[f] = np.linalg.solve(a[np.ix_(f, f)], b[f] - a[np.ix_(f, held)] @ x[held])
+        step = target - x
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(step > 0, (upper - x) / step, np.where(step < 0, (lower - x) / step, np.inf))
+        room[held] = np.inf
+        k = int(np.argmin(room))
+        if room[k] < 1.0:  # the step leaves the box: go to the first bound and hold that term
+            x = np.clip(x + room[k] * step, lower, upper)
+            at_low[k], at_up[k] = step[k] < 0, step[k] > 0
+            continue
+        x = target
+        g = a @ x - b  # half the gradient of the objective
+        wants = (at_low & (g < 0)) | (at_up & (g > 0))
+        if not wants.any():
+            return x
+        k = int(np.argmax(np.where(wants, np.abs(g), -1.0)))
+        at_low[k] = at_up[k] = False
+    return _box_qp_enumerated(a, b, lower, upper)
+
+
+def _box_qp_enumerated(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The same optimum by trying every assignment of each term to its lower bound, its upper
+    bound or free, keeping the best one within the bounds (one with every term at a bound is)."""
+    import itertools
+
+    n = len(lower)
+    best, best_x = np.inf, np.clip(np.zeros(n), lower, upper)
+    for states in itertools.product((0, 1, 2), repeat=n):  # 0 lower, 1 upper, 2 free
+        st = np.asarray(states)
+        x = np.where(st == 0, lower, upper).astype(float)
+        f = st == 2
+        if f.any():
+            x[f] = np.linalg.solve(a[np.ix_(f, f)], b[f] - a[np.ix_(f, ~f)] @ x[~f])
+            if np.any(x[f] < lower[f]) or np.any(x[f] > upper[f]):
+                continue
+        cost = float(x @ a @ x - 2.0 * x @ b)
+        if cost < best:
+            best, best_x = cost, x
+    return best_x
+
+
+def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``x`` within ``[lower, upper]`` minimising ``x' A x - 2 x' b``.
+
+    Clipping the unbounded optimum term by term is not the bounded optimum when the terms are
+    correlated (a road load at its bound must hand what it cannot take to the drag, not drop it).
+    Up to ``_ACTIVE_SET_MAX_TERMS`` free terms with a positive definite ``A`` (the vehicle-level
+    fit) this is solved by active sets (:func:`_box_qp_active_set`); otherwise as a bounded
+    least-squares problem on ``A``'s square root (bounded-variable least squares), the directions
+    ``A`` does not constrain held at the smallest-norm solution.
+
+    Parameters
+    ----------
+    a : ndarray
+        Symmetric positive semi-definite matrix ``A`` (n x n).
+    b : ndarray
+        Vector ``b`` (n).
+    lower, upper : ndarray
+        Bounds of ``x`` (n); equal bounds hold a term.
+
+    Returns
+    -------
+    ndarray
+        The minimiser (n).
+
+    References
+    ----------
+    Stark, P. B. and Parker, R. L., "Bounded-Variable Least-Squares: an Algorithm and
+    Applications", Computational Statistics 10 (1995) 129-141.
+    """
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    a, b = 0.5 * (a + a.T), np.asarray(b, float)
+    held = upper - lower <= 0.0
+    free = ~held
+    if held.all():
+        return lower.copy()
+    x = lower.copy()
+    a_ff, b_f = a[np.ix_(free, free)], b[free] - a[np.ix_(free, held)] @ lower[held]
+    if int(free.sum()) <= _ACTIVE_SET_MAX_TERMS:
+        w = np.linalg.eigvalsh(a_ff)
+        if w[0] > 1e-10 * max(float(np.max(np.abs(np.linalg.eigvalsh(a)))), 1e-300):
+            x[free] = _box_qp_active_set(a_ff, b_f, lower[free], upper[free])
+            return x
+    # many terms or a singular problem: scipy's BVLS (importing scipy.optimize costs ~0.2 s)
+    from scipy.optimize import lsq_linear
+
+    w, v = np.linalg.eigh(a)
+    keep = w > 1e-10 * max(float(np.max(w, initial=0.0)), 1e-300)
+    if not keep.any():
+        return np.clip(np.zeros(len(b)), lower, upper)
+    root = (v[:, keep] * np.sqrt(w[keep])).T  # root' root = A on its range
+    target = (v[:, keep].T @ b) / np.sqrt(w[keep])  # root' target = b
+    res = lsq_linear(root[:, free], target - root[:, held] @ lower[held], bounds=(lower[free], upper[free]),
+                     method="bvls")
+    x[free] = res.x
+    return x

@@ -62,7 +62,12 @@ from fastsim_panel.diagnosis.evidence import (
     jackknife_interval,
     standstill_margin_s,
 )
-from fastsim_panel.diagnosis.fitting import best_of, interp_trace, running_max
+from fastsim_panel.diagnosis.fitting import (
+    best_of,
+    bounded_quadratic_min,
+    interp_trace,
+    running_max,
+)
 from fastsim_panel.diagnosis.settings import STANDSTILL_MPS
 
 VEHICLE_EFFECT_NAMES = ("powertrain_efficiency", "base_load", "road_load", "vehicle_mass", "aero_drag")
@@ -446,125 +451,6 @@ def _solve(stats: list[_Stats], grid: np.ndarray, s: float, active: tuple[bool, 
         if moved < 1e-7 and not n_excess:
             break
     return theta, exc, np.array([sse(i, theta + exc[i]) for i in range(nt)])
-
-
-#: up to this many free terms the bounded least squares is solved here by active sets (the
-#: vehicle-level fit has at most five terms); beyond, by scipy's BVLS
-_ACTIVE_SET_MAX_TERMS = 6
-
-
-def _bounded_lstsq_by_active_sets(m: np.ndarray, y: np.ndarray, lower: np.ndarray,
-                                  upper: np.ndarray) -> np.ndarray:
-    """``x`` within ``[lower, upper]`` minimising ``|m x - y|^2`` for a full-column-rank ``m``.
-
-    A primal active-set method on the normal equations (Nocedal and Wright, *Numerical
-    Optimization*, 2nd ed., section 16.5): the terms at a bound are held, the others solved;
-    a step that would leave the box stops at the first bound it meets and holds that term; a
-    held term whose gradient points into the box is freed.  The problem is strictly convex, so
-    the point where no term moves is the optimum.  Should it not settle (it does in a few
-    steps on these 2-6 term problems), every assignment of each term to a bound or free is
-    tried instead.
-    """
-    a, b = m.T @ m, m.T @ y
-    n = len(lower)
-    x = np.clip(np.linalg.solve(a, b), lower, upper)
-    at_low, at_up = x <= lower, x >= upper
-    for _ in range(8 * n + 8):
-        held = at_low | at_up
-        f = ~held
-        target = x.copy()
-        if f.any():
-            target[f] = np.linalg.solve(a[np.ix_(f, f)], b[f] - a[np.ix_(f, held)] @ x[held])
-        step = target - x
-        with np.errstate(divide="ignore", invalid="ignore"):
-            room = np.where(step > 0, (upper - x) / step, np.where(step < 0, (lower - x) / step, np.inf))
-        room[held] = np.inf
-        k = int(np.argmin(room))
-        if room[k] < 1.0:  # the step leaves the box: go to the first bound and hold that term
-            x = np.clip(x + room[k] * step, lower, upper)
-            at_low[k], at_up[k] = step[k] < 0, step[k] > 0
-            continue
-        x = target
-        g = a @ x - b  # gradient of the objective / 2
-        wants = (at_low & (g < 0)) | (at_up & (g > 0))
-        if not wants.any():
-            return x
-        k = int(np.argmax(np.where(wants, np.abs(g), -1.0)))
-        at_low[k] = at_up[k] = False
-    return _bounded_lstsq_enumerated(m, y, lower, upper)
-
-
-def _bounded_lstsq_enumerated(m: np.ndarray, y: np.ndarray, lower: np.ndarray,
-                              upper: np.ndarray) -> np.ndarray:
-    """The same optimum by trying every assignment of each term to its lower bound, its upper
-    bound or free, keeping the best one within the bounds (one with every term at a bound is)."""
-    import itertools
-
-    n = len(lower)
-    best, best_x = np.inf, np.clip(np.zeros(n), lower, upper)
-    for states in itertools.product((0, 1, 2), repeat=n):  # 0 lower, 1 upper, 2 free
-        st = np.asarray(states)
-        x = np.where(st == 0, lower, upper).astype(float)
-        f = st == 2
-        if f.any():
-            x[f] = np.linalg.lstsq(m[:, f], y - m[:, ~f] @ x[~f], rcond=None)[0]
-            if np.any(x[f] < lower[f]) or np.any(x[f] > upper[f]):
-                continue
-        r = m @ x - y
-        cost = float(r @ r)
-        if cost < best:
-            best, best_x = cost, x
-    return best_x
-
-
-def bounded_quadratic_min(a: np.ndarray, b: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """``x`` within ``[lower, upper]`` minimising ``x' A x - 2 x' b``.
-
-    Clipping the unbounded optimum term by term is not the bounded optimum when the terms are
-    correlated (a road load at its bound must hand what it cannot take to the drag, not drop it):
-    this solves the bounded least-squares problem on ``A``'s square root (bounded-variable least
-    squares), the directions ``A`` does not constrain held at the smallest-norm solution.
-
-    Parameters
-    ----------
-    a : ndarray
-        Symmetric positive semi-definite matrix ``A`` (n x n).
-    b : ndarray
-        Vector ``b`` (n).
-    lower, upper : ndarray
-        Bounds of ``x`` (n); equal bounds hold a term.
-
-    Returns
-    -------
-    ndarray
-        The minimiser (n).
-
-    References
-    ----------
-    Stark, P. B. and Parker, R. L., "Bounded-Variable Least-Squares: an Algorithm and
-    Applications", Computational Statistics 10 (1995) 129-141.
-    """
-    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
-    w, v = np.linalg.eigh(0.5 * (a + a.T))
-    keep = w > 1e-10 * max(float(np.max(w, initial=0.0)), 1e-300)
-    held = upper - lower <= 0.0
-    if not keep.any() or held.all():
-        return np.clip(np.zeros(len(b)), lower, upper)
-    root = (v[:, keep] * np.sqrt(w[keep])).T  # root' root = A on its range
-    target = (v[:, keep].T @ np.asarray(b, float)) / np.sqrt(w[keep])  # root' target = b
-    x = lower.copy()
-    free = ~held
-    sub, rhs = root[:, free], target - root[:, held] @ lower[held]
-    if int(free.sum()) <= _ACTIVE_SET_MAX_TERMS and np.linalg.matrix_rank(sub) == int(free.sum()):
-        x[free] = _bounded_lstsq_by_active_sets(sub, rhs, lower[free], upper[free])
-        return x
-    from scipy.optimize import (
-        lsq_linear,  # many terms or a singular problem (scipy.optimize imports in ~0.2 s)
-    )
-
-    res = lsq_linear(sub, rhs, bounds=(lower[free], upper[free]), method="bvls")
-    x[free] = res.x
-    return x
 
 
 def _lift_floor(theta: np.ndarray, exc: np.ndarray, n_excess: int, upper: np.ndarray,
